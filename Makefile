@@ -1,0 +1,36 @@
+# Two commands set up a fresh machine completely (README.md):
+#   make run    the main job: a scenario run that records a bag and prints a summary
+#   make test   static checks + the whole test suite
+# Both first run tools/bootstrap.sh, which is idempotent and skips what is current.
+
+VENV := .venv
+PY := $(VENV)/bin/python
+SCENARIO ?= fig3_5_slip_levels
+PYTEST_ARGS ?=
+
+.PHONY: setup test check pytest run lock clean distclean
+
+setup:
+	@bash tools/bootstrap.sh
+
+check: setup
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
+
+pytest: setup
+	$(PY) -m pytest $(PYTEST_ARGS)
+
+test: check pytest
+
+run: setup
+	$(VENV)/bin/traction run $(SCENARIO)
+
+lock: setup
+	$(PY) tools/lock.py
+
+clean:
+	rm -rf build .pytest_cache .mypy_cache .ruff_cache
+
+distclean: clean
+	rm -rf $(VENV)

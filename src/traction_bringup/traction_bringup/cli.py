@@ -1,0 +1,75 @@
+"""The ``traction`` command: one entry point for every user-facing tool.
+
+Subcommands register themselves in :data:`COMMANDS`; each one is a function
+``(argparse.Namespace) -> int`` plus an argument-parser builder. Domain
+errors end the command with exit code 2 and a one-line message, never a
+traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+
+from traction_bringup import __version__
+from traction_plant.errors import TractionError
+
+Handler = Callable[[argparse.Namespace], int]
+Builder = Callable[[argparse.ArgumentParser], None]
+
+
+def _cmd_interfaces(args: argparse.Namespace) -> int:
+    """List the message types of the topic contract with their fields."""
+    import traction_msgs.msg as m
+
+    names = sorted(n for n in dir(m) if n[:1].isupper() and not n.startswith("_"))
+    for name in names:
+        cls = getattr(m, name)
+        fields = cls.get_fields_and_field_types()
+        print(f"traction_msgs/msg/{name}")
+        if args.verbose:
+            for field, typ in fields.items():
+                print(f"    {typ} {field}")
+    return 0
+
+
+def _build_interfaces(p: argparse.ArgumentParser) -> None:
+    p.add_argument("-v", "--verbose", action="store_true", help="also print every field")
+
+
+COMMANDS: dict[str, tuple[str, Builder, Handler]] = {
+    "interfaces": ("list the traction_msgs message types", _build_interfaces, _cmd_interfaces),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every registered subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="traction", description="Traction control node graph for electric locomotives."
+    )
+    parser.add_argument("--version", action="version", version=f"traction {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (help_text, builder, handler) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        builder(p)
+        p.set_defaults(handler=handler)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``traction`` command; returns the process exit code."""
+    args = build_parser().parse_args(argv)
+    handler: Handler = args.handler
+    try:
+        return handler(args)
+    except TractionError as exc:
+        print(f"traction {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"traction {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,53 @@
+"""Shared pytest fixtures.
+
+Isolation (DESIGN.md section 5, rule 11): this test process, and every node
+process it starts, uses its own ``ROS_DOMAIN_ID`` and localhost-only
+discovery, set here before anything imports rclpy.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+os.environ["ROS_DOMAIN_ID"] = os.environ.get("TRACTION_TEST_DOMAIN_ID", str(1 + os.getpid() % 100))
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.pop("ROS_LOCALHOST_ONLY", None)
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="session")
+def repo_root() -> Path:
+    """The repository root."""
+    return REPO_ROOT
+
+
+@pytest.fixture
+def ros_env() -> dict[str, str]:
+    """Environment for node subprocesses: this process's isolated domain, repo on the path."""
+    from traction_bringup.processes import ros_isolation_env
+
+    env = ros_isolation_env()
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get("PYTHONPATH")]))
+    return env
+
+
+@pytest.fixture
+def ros_node() -> Iterator[Any]:
+    """An rclpy node on a private context, shut down after the test."""
+    import rclpy
+    from rclpy.context import Context
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("pytest_probe", context=ctx)
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
