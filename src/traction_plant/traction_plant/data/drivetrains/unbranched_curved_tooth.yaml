@@ -1,0 +1,95 @@
+schema_version: 1
+name: unbranched_curved_tooth
+description: Unbranched seven-inertia drive with highly stiff curved-tooth couplings (seed Fig. 4.1c,
+  A.3, A.4; Sec. 4.4.4).
+derivation: 'Fitted by tools/fit_drivetrains.py: least squares over log-parameters on the seed''s eigenfrequencies
+  of the free undamped drive-train, with weak priors from the class 1016/1116 plausibility frame (DESIGN.md
+  section 4). Damping d = 2 zeta c / omega at the mode where the shaft is most stressed (zeta 0.02 steel,
+  0.05 rubber). Inertias and stiffnesses are on their own shafts (gear ratios in the shaft entries). Targets:
+  Fig. A.4 frequencies with J7 = 110.7 kg*m^2 held fixed.'
+motor: 1
+direct_wheel: 6
+indirect_wheel: 7
+brakes:
+- 6
+- 7
+wheel_radius_new_m: 0.575
+wheel_disc_inertia_fraction: 0.8
+hollow_shaft: 4-5
+wheelset_shaft: 6-7
+inertias:
+- number: 1
+  name: motor rotor
+  j_kgm2: 9.52906
+- number: 2
+  name: motor-side coupling
+  j_kgm2: 3.53007
+- number: 3
+  name: pinion
+  j_kgm2: 2.20857
+- number: 4
+  name: gear wheel
+  j_kgm2: 138.307
+- number: 5
+  name: hollow shaft
+  j_kgm2: 5.80209
+- number: 6
+  name: direct-driven wheel
+  j_kgm2: 137.957
+- number: 7
+  name: indirect-driven wheel
+  j_kgm2: 110.7
+shafts:
+- name: 1-2
+  c_nm_per_rad: 26486200.0
+  d_nms_per_rad: 291.6
+  ratio: 1.0
+  backlash_rad: 0.0
+  rubber: false
+- name: 2-3
+  c_nm_per_rad: 12358200.0
+  d_nms_per_rad: 406.4
+  ratio: 1.0
+  backlash_rad: 0.0
+  rubber: false
+- name: 3-4
+  c_nm_per_rad: 1101930000.0
+  d_nms_per_rad: 6620.0
+  ratio: 0.25
+  backlash_rad: 0.0
+  rubber: false
+- name: 4-5
+  c_nm_per_rad: 64058600.0
+  d_nms_per_rad: 727.4
+  ratio: 1.0
+  backlash_rad: 0.0
+  rubber: false
+- name: 5-6
+  c_nm_per_rad: 8071180.0
+  d_nms_per_rad: 1637.0
+  ratio: 1.0
+  backlash_rad: 0.0
+  rubber: false
+- name: 6-7
+  c_nm_per_rad: 9414120.0
+  d_nms_per_rad: 878.5
+  ratio: 1.0
+  backlash_rad: 0.0
+  rubber: false
+reference:
+  seed_frequencies_hz:
+  - 31.39
+  - 68.22
+  - 193.61
+  - 560.84
+  - 577.97
+  - 1059.61
+  model_frequencies_hz:
+  - 31.39
+  - 68.22
+  - 193.605
+  - 560.648
+  - 578.171
+  - 1059.638
+  max_abs_error_percent: 0.0348
+  j7_kgm2: 110.7

@@ -1,0 +1,161 @@
+"""Versioned YAML parameter files of the drive-trains.
+
+A drive-train is named (``branched``, ``unbranched_rubber``,
+``unbranched_curved_tooth``, ``axle_hung``: files shipped in
+``traction_plant/data/drivetrains/``) or given as a path to a YAML file of the
+same schema. Unknown keys and bad values raise :class:`ParameterError`
+naming the file, the key and the value.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from traction_plant.drivetrain import DriveTrainParameters, Shaft
+from traction_plant.errors import ParameterError
+
+SCHEMA_VERSION = 1
+DRIVETRAIN_NAMES = ("branched", "unbranched_rubber", "unbranched_curved_tooth", "axle_hung")
+
+_TOP_KEYS = {
+    "schema_version", "name", "description", "derivation", "motor", "direct_wheel",
+    "indirect_wheel", "brakes", "wheel_radius_new_m", "wheel_disc_inertia_fraction",
+    "hollow_shaft", "wheelset_shaft", "inertias", "shafts", "reference",
+}  # fmt: skip
+_INERTIA_KEYS = {"number", "name", "j_kgm2"}
+_SHAFT_KEYS = {"name", "c_nm_per_rad", "d_nms_per_rad", "ratio", "backlash_rad", "rubber", "note"}
+
+
+def builtin_path(name: str) -> Path:
+    """Path of the shipped parameter file of drive-train ``name``."""
+    if name not in DRIVETRAIN_NAMES:
+        raise ParameterError(
+            f"unknown drive-train {name!r}; choose one of {', '.join(DRIVETRAIN_NAMES)} "
+            "or give a path to a parameter file"
+        )
+    return Path(str(resources.files("traction_plant") / "data" / "drivetrains" / f"{name}.yaml"))
+
+
+def _check_keys(where: str, data: Any, allowed: set[str]) -> dict[str, Any]:
+    if not isinstance(data, dict):
+        raise ParameterError(f"{where}: expected a mapping, got {type(data).__name__}")
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise ParameterError(f"{where}: unknown key(s) {', '.join(unknown)}")
+    return data
+
+
+def load_drivetrain(
+    name_or_path: str | Path,
+    wheel_radius_ratio: float = 1.0,
+    rubber_stiffness_ratio: float = 1.0,
+) -> DriveTrainParameters:
+    """Load a drive-train by name or from a YAML path, at a wear/ageing state."""
+    text_name = str(name_or_path)
+    path = Path(text_name) if (text_name.endswith((".yaml", ".yml")) or "/" in text_name) else None
+    if path is None:
+        path = builtin_path(text_name)
+    if not path.is_file():
+        raise ParameterError(f"drive-train parameter file {path} does not exist")
+    try:
+        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{path}: not valid YAML: {exc}") from exc
+    where = str(path)
+    data = _check_keys(where, raw, _TOP_KEYS)
+    try:
+        if data.get("schema_version") != SCHEMA_VERSION:
+            raise ParameterError(
+                f"{where}: schema_version must be {SCHEMA_VERSION}, "
+                f"got {data.get('schema_version')!r}"
+            )
+        inertias = data["inertias"]
+        if not isinstance(inertias, list):
+            raise ParameterError(f"{where}: inertias must be a list")
+        for i, item in enumerate(inertias, start=1):
+            _check_keys(f"{where}: inertias[{i}]", item, _INERTIA_KEYS)
+            if item["number"] != i:
+                raise ParameterError(
+                    f"{where}: inertias[{i}].number is {item['number']!r}, expected {i}"
+                )
+        shafts = []
+        for k, item in enumerate(data["shafts"], start=1):
+            _check_keys(f"{where}: shafts[{k}]", item, _SHAFT_KEYS)
+            a_str, b_str = str(item["name"]).split("-")
+            shafts.append(
+                Shaft(
+                    a=int(a_str),
+                    b=int(b_str),
+                    stiffness_nm_per_rad=float(item["c_nm_per_rad"]),
+                    damping_nms_per_rad=float(item.get("d_nms_per_rad", 0.0)),
+                    ratio=float(item.get("ratio", 1.0)),
+                    backlash_rad=float(item.get("backlash_rad", 0.0)),
+                    rubber=bool(item.get("rubber", False)),
+                )
+            )
+        return DriveTrainParameters(
+            name=str(data["name"]),
+            inertias_kgm2=tuple(float(item["j_kgm2"]) for item in inertias),
+            inertia_names=tuple(str(item["name"]) for item in inertias),
+            shafts=tuple(shafts),
+            motor=int(data.get("motor", 1)),
+            direct_wheel=int(data["direct_wheel"]),
+            indirect_wheel=int(data["indirect_wheel"]),
+            brakes=tuple(int(b) for b in data.get("brakes", [])),
+            wheel_radius_new_m=float(data["wheel_radius_new_m"]),
+            wheel_disc_inertia_fraction=float(data.get("wheel_disc_inertia_fraction", 1.0)),
+            hollow_shaft=str(data.get("hollow_shaft", "4-5")),
+            wheelset_shaft=str(data.get("wheelset_shaft", "6-7")),
+            wheel_radius_ratio=float(wheel_radius_ratio),
+            rubber_stiffness_ratio=float(rubber_stiffness_ratio),
+            description=str(data.get("description", "")),
+        )
+    except KeyError as exc:
+        raise ParameterError(f"{where}: missing key {exc.args[0]!r}") from None
+    except (TypeError, ValueError) as exc:
+        if isinstance(exc, ParameterError):
+            raise ParameterError(f"{where}: {exc}") from None
+        raise ParameterError(f"{where}: bad value: {exc}") from None
+
+
+def dump_drivetrain(
+    params: DriveTrainParameters, description: str, derivation: str, reference: dict[str, Any]
+) -> str:
+    """YAML text of ``params`` (new condition) with its derivation and reference values."""
+    data: dict[str, Any] = {
+        "schema_version": SCHEMA_VERSION,
+        "name": params.name,
+        "description": description,
+        "derivation": derivation,
+        "motor": params.motor,
+        "direct_wheel": params.direct_wheel,
+        "indirect_wheel": params.indirect_wheel,
+        "brakes": list(params.brakes),
+        "wheel_radius_new_m": params.wheel_radius_new_m,
+        "wheel_disc_inertia_fraction": round(params.wheel_disc_inertia_fraction, 6),
+        "hollow_shaft": params.hollow_shaft,
+        "wheelset_shaft": params.wheelset_shaft,
+        "inertias": [
+            {"number": i, "name": nm, "j_kgm2": float(f"{j:.6g}")}
+            for i, (nm, j) in enumerate(
+                zip(params.inertia_names, params.inertias_kgm2, strict=True), 1
+            )
+        ],
+        "shafts": [
+            {
+                "name": s.name,
+                "c_nm_per_rad": float(f"{s.stiffness_nm_per_rad:.6g}"),
+                "d_nms_per_rad": float(f"{s.damping_nms_per_rad:.4g}"),
+                "ratio": s.ratio,
+                "backlash_rad": s.backlash_rad,
+                "rubber": s.rubber,
+            }
+            for s in params.shafts
+        ],
+        "reference": reference,
+    }
+    return yaml.safe_dump(data, sort_keys=False, allow_unicode=True, width=100)
