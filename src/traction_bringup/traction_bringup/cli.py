@@ -38,8 +38,57 @@ def _build_interfaces(p: argparse.ArgumentParser) -> None:
     p.add_argument("-v", "--verbose", action="store_true", help="also print every field")
 
 
+def _add_drivetrain_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--drivetrain",
+        default="branched",
+        metavar="NAME|PATH",
+        help="branched, unbranched_rubber, unbranched_curved_tooth, axle_hung, or a YAML file",
+    )
+    p.add_argument("--rw-ratio", type=float, default=1.0, help="wheel radius ratio r_w' (1 = new)")
+    p.add_argument(
+        "--cr-ratio", type=float, default=1.0, help="rubber stiffness ratio c_r' (1 = new)"
+    )
+
+
+def _build_modes(p: argparse.ArgumentParser) -> None:
+    _add_drivetrain_args(p)
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+
+
+def _cmd_modes(args: argparse.Namespace) -> int:
+    """Eigenfrequencies and most-stressed stiffness per mode (seed Tab. 3.1)."""
+    import json
+
+    from traction_plant.drivetrain import DriveTrain
+    from traction_plant.params_io import load_drivetrain
+
+    params = load_drivetrain(args.drivetrain, args.rw_ratio, args.cr_ratio)
+    modal = DriveTrain(params).modal_analysis()
+    freqs = [round(float(f), 4) for f in modal.frequencies_hz]
+    stressed = modal.most_stressed()
+    if args.json:
+        print(json.dumps({
+            "drivetrain": params.name,
+            "wheel_radius_ratio": params.wheel_radius_ratio,
+            "rubber_stiffness_ratio": params.rubber_stiffness_ratio,
+            "frequencies_hz": freqs,
+            "most_stressed": stressed,
+        }))  # fmt: skip
+        return 0
+    print(
+        f"{params.name}  (r_w' = {params.wheel_radius_ratio:g}, c_r' = {params.rubber_stiffness_ratio:g})"
+    )
+    print(f"{'mode':>4}  {'frequency/Hz':>12}  most stressed stiffness (energy share)")
+    for i, (f, name) in enumerate(zip(freqs, stressed, strict=True), start=1):
+        share = "" if name is None else f"{name}  ({modal.energy_shares[:, i - 1].max():.0%})"
+        print(f"{i:>4}  {f:>12.2f}  {share or 'rigid body'}")
+    return 0
+
+
 COMMANDS: dict[str, tuple[str, Builder, Handler]] = {
     "interfaces": ("list the traction_msgs message types", _build_interfaces, _cmd_interfaces),
+    "modes": ("modal analysis of a drive-train (Tab. 3.1)", _build_modes, _cmd_modes),
 }
 
 
