@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -94,8 +95,10 @@ def test_two_inertia_analytic_frequency(ratio: float) -> None:
 @pytest.mark.parametrize("name", DRIVETRAIN_NAMES)
 def test_undamped_state_space_eigenvalues_are_the_modal_frequencies(name: str) -> None:
     p = load_drivetrain(name)
-    undamped = DriveTrainParameters(**{**p.__dict__, "shafts": tuple(
-        Shaft(s.a, s.b, s.stiffness_nm_per_rad, 0.0, s.ratio, rubber=s.rubber) for s in p.shafts)})  # fmt: skip
+    free = tuple(
+        Shaft(s.a, s.b, s.stiffness_nm_per_rad, 0.0, s.ratio, rubber=s.rubber) for s in p.shafts
+    )
+    undamped = dataclasses.replace(p, shafts=free)  # fmt: skip
     dt = DriveTrain(undamped)
     a, _ = dt.state_space()
     ev = scipy.linalg.eigvals(a)
