@@ -76,9 +76,8 @@ def _cmd_modes(args: argparse.Namespace) -> int:
             "most_stressed": stressed,
         }))  # fmt: skip
         return 0
-    print(
-        f"{params.name}  (r_w' = {params.wheel_radius_ratio:g}, c_r' = {params.rubber_stiffness_ratio:g})"
-    )
+    rw, cr = params.wheel_radius_ratio, params.rubber_stiffness_ratio
+    print(f"{params.name}  (r_w' = {rw:g}, c_r' = {cr:g})")
     print(f"{'mode':>4}  {'frequency/Hz':>12}  most stressed stiffness (energy share)")
     for i, (f, name) in enumerate(zip(freqs, stressed, strict=True), start=1):
         share = "" if name is None else f"{name}  ({modal.energy_shares[:, i - 1].max():.0%})"
