@@ -42,7 +42,7 @@ from traction_plant.params_io import dump_drivetrain
 OUT = Path(__file__).resolve().parent.parent / "src/traction_plant/traction_plant/data/drivetrains"
 GEAR_U1 = 0.25  # motor -> wheelset: gear ratio 4 (DESIGN.md section 4)
 GEAR_U2 = 1.6  # gear wheel -> brake shaft (speed-up of the separate brake shaft)
-ZETA_STEEL, ZETA_RUBBER = 0.02, 0.05
+ZETA_STEEL, ZETA_RUBBER = 0.0055, 0.08
 WORN = {"wheel_radius_ratio": 0.898, "rubber_stiffness_ratio": 2.25}
 
 BRANCHED_TARGETS_HZ = [22.78, 65.31, 117.5, 138.4, 204.5, 241.3, 391.6, 1045.0, 1130.0]
@@ -208,7 +208,7 @@ def main() -> int:
         "Fitted by tools/fit_drivetrains.py: least squares over log-parameters on the seed's "
         "eigenfrequencies of the free undamped drive-train, with weak priors from the class "
         "1016/1116 plausibility frame (DESIGN.md section 4). Damping d = 2 zeta c / omega at the "
-        "mode where the shaft is most stressed (zeta 0.02 steel, 0.05 rubber). Inertias and "
+        "mode where the shaft is most stressed (zeta 0.0055 steel, 0.08 rubber, calibrated to a 2nd-mode stability limit of about -0.048 s/m). Inertias and "
         "stiffnesses are on their own shafts (gear ratios in the shaft entries)."
     )
     br = fit("branched", BRANCHED_NAMES, BRANCHED_SHAFTS, BRANCHED_PRIOR_J, BRANCHED_PRIOR_C,

@@ -33,25 +33,25 @@ inertias:
 shafts:
 - name: 1-2
   c_nm_per_rad: 20000000.0
-  d_nms_per_rad: 324.6
+  d_nms_per_rad: 89.27
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false
 - name: 2-3
   c_nm_per_rad: 4000000000.0
-  d_nms_per_rad: 7068.0
+  d_nms_per_rad: 1944.0
   ratio: 0.25
   backlash_rad: 0.0
   rubber: false
 - name: 3-4
   c_nm_per_rad: 60000000.0
-  d_nms_per_rad: 3321.0
+  d_nms_per_rad: 913.2
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false
 - name: 4-5
   c_nm_per_rad: 11000000.0
-  d_nms_per_rad: 1354.0
+  d_nms_per_rad: 372.3
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false

@@ -4,10 +4,11 @@ description: Branched ten-inertia cardan hollow-shaft drive with separate brake 
   4.1b; Tab. 3.1).
 derivation: 'Fitted by tools/fit_drivetrains.py: least squares over log-parameters on the seed''s eigenfrequencies
   of the free undamped drive-train, with weak priors from the class 1016/1116 plausibility frame (DESIGN.md
-  section 4). Damping d = 2 zeta c / omega at the mode where the shaft is most stressed (zeta 0.02 steel,
-  0.05 rubber). Inertias and stiffnesses are on their own shafts (gear ratios in the shaft entries). Targets:
-  Tab. 3.1 frequencies and most-stressed stiffnesses; worn and aged (c_r'' = 2.25, r_w'' = 0.898) 30.9
-  and 81.6 Hz (Sec. 4.3.4); the wheel-disc inertia fraction of the wear law is fitted too.'
+  section 4). Damping d = 2 zeta c / omega at the mode where the shaft is most stressed (zeta 0.0055 steel,
+  0.08 rubber, calibrated to a 2nd-mode stability limit of about -0.048 s/m). Inertias and stiffnesses
+  are on their own shafts (gear ratios in the shaft entries). Targets: Tab. 3.1 frequencies and most-stressed
+  stiffnesses; worn and aged (c_r'' = 2.25, r_w'' = 0.898) 30.9 and 81.6 Hz (Sec. 4.3.4); the wheel-disc
+  inertia fraction of the wear law is fitted too.'
 motor: 1
 direct_wheel: 6
 indirect_wheel: 7
@@ -52,55 +53,55 @@ inertias:
 shafts:
 - name: 1-2
   c_nm_per_rad: 16615600.0
-  d_nms_per_rad: 438.4
+  d_nms_per_rad: 120.6
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false
 - name: 2-3
   c_nm_per_rad: 634123000.0
-  d_nms_per_rad: 3864.0
+  d_nms_per_rad: 1062.0
   ratio: 0.25
   backlash_rad: 0.0
   rubber: false
 - name: 3-4
   c_nm_per_rad: 27041100.0
-  d_nms_per_rad: 3110.0
+  d_nms_per_rad: 4975.0
   ratio: 1.0
   backlash_rad: 0.0
   rubber: true
 - name: 4-5
   c_nm_per_rad: 11123900.0
-  d_nms_per_rad: 346.3
+  d_nms_per_rad: 95.23
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false
 - name: 5-6
   c_nm_per_rad: 9711590.0
-  d_nms_per_rad: 6788.0
+  d_nms_per_rad: 10860.0
   ratio: 1.0
   backlash_rad: 0.0
   rubber: true
 - name: 6-7
   c_nm_per_rad: 14676000.0
-  d_nms_per_rad: 1430.0
+  d_nms_per_rad: 393.3
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false
 - name: 3-8
   c_nm_per_rad: 206241000.0
-  d_nms_per_rad: 1162.0
+  d_nms_per_rad: 319.5
   ratio: 1.6
   backlash_rad: 0.0
   rubber: false
 - name: 8-9
   c_nm_per_rad: 4707590.0
-  d_nms_per_rad: 255.1
+  d_nms_per_rad: 70.14
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false
 - name: 9-10
   c_nm_per_rad: 5408050.0
-  d_nms_per_rad: 87.92
+  d_nms_per_rad: 24.18
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false

@@ -4,9 +4,10 @@ description: Unbranched seven-inertia drive with highly stiff curved-tooth coupl
   A.3, A.4; Sec. 4.4.4).
 derivation: 'Fitted by tools/fit_drivetrains.py: least squares over log-parameters on the seed''s eigenfrequencies
   of the free undamped drive-train, with weak priors from the class 1016/1116 plausibility frame (DESIGN.md
-  section 4). Damping d = 2 zeta c / omega at the mode where the shaft is most stressed (zeta 0.02 steel,
-  0.05 rubber). Inertias and stiffnesses are on their own shafts (gear ratios in the shaft entries). Targets:
-  Fig. A.4 frequencies with J7 = 110.7 kg*m^2 held fixed.'
+  section 4). Damping d = 2 zeta c / omega at the mode where the shaft is most stressed (zeta 0.0055 steel,
+  0.08 rubber, calibrated to a 2nd-mode stability limit of about -0.048 s/m). Inertias and stiffnesses
+  are on their own shafts (gear ratios in the shaft entries). Targets: Fig. A.4 frequencies with J7 =
+  110.7 kg*m^2 held fixed.'
 motor: 1
 direct_wheel: 6
 indirect_wheel: 7
@@ -42,37 +43,37 @@ inertias:
 shafts:
 - name: 1-2
   c_nm_per_rad: 26486200.0
-  d_nms_per_rad: 291.6
+  d_nms_per_rad: 80.2
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false
 - name: 2-3
   c_nm_per_rad: 12358200.0
-  d_nms_per_rad: 406.4
+  d_nms_per_rad: 111.8
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false
 - name: 3-4
   c_nm_per_rad: 1101930000.0
-  d_nms_per_rad: 6620.0
+  d_nms_per_rad: 1821.0
   ratio: 0.25
   backlash_rad: 0.0
   rubber: false
 - name: 4-5
   c_nm_per_rad: 64058600.0
-  d_nms_per_rad: 727.4
+  d_nms_per_rad: 200.0
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false
 - name: 5-6
   c_nm_per_rad: 8071180.0
-  d_nms_per_rad: 1637.0
+  d_nms_per_rad: 450.1
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false
 - name: 6-7
   c_nm_per_rad: 9414120.0
-  d_nms_per_rad: 878.5
+  d_nms_per_rad: 241.6
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false

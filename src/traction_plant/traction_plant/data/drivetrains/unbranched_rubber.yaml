@@ -39,37 +39,37 @@ inertias:
 shafts:
 - name: 1-2
   c_nm_per_rad: 16615600.0
-  d_nms_per_rad: 430.5
+  d_nms_per_rad: 118.4
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false
 - name: 2-3
   c_nm_per_rad: 634123000.0
-  d_nms_per_rad: 3742.0
+  d_nms_per_rad: 1029.0
   ratio: 0.25
   backlash_rad: 0.0
   rubber: false
 - name: 3-4
   c_nm_per_rad: 27041100.0
-  d_nms_per_rad: 3110.0
+  d_nms_per_rad: 4976.0
   ratio: 1.0
   backlash_rad: 0.0
   rubber: true
 - name: 4-5
   c_nm_per_rad: 11123900.0
-  d_nms_per_rad: 346.1
+  d_nms_per_rad: 95.17
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false
 - name: 5-6
   c_nm_per_rad: 9711590.0
-  d_nms_per_rad: 6681.0
+  d_nms_per_rad: 10690.0
   ratio: 1.0
   backlash_rad: 0.0
   rubber: true
 - name: 6-7
   c_nm_per_rad: 14676000.0
-  d_nms_per_rad: 1430.0
+  d_nms_per_rad: 393.2
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false
