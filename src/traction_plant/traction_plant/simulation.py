@@ -486,14 +486,14 @@ class Simulator:
         b.distance_m[0] += cfg.dt_s * float(z[self.model.i_v])
         b.step_index += 1
         # encoder: difference of quantised angles over one period
-        phi = float(z[self.model.i_phi])
+        angle = float(z[self.model.i_phi])
         count: float
         if self._q > 0:
-            count = float(math.floor(phi / self._q))
+            count = float(math.floor(angle / self._q))
             speed = (count - self._last_count) * self._q / self.cfg.dt_s
         else:
-            count = phi
-            speed = (phi - self._last_count) / self.cfg.dt_s
+            count = angle
+            speed = (angle - self._last_count) / self.cfg.dt_s
         self._last_count = count
         std = self.cfg.sensor.speed_noise_std_rad_s
         self._measured = speed + (std * float(self._noise.standard_normal()) if std > 0 else 0.0)
