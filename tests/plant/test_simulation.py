@@ -1,0 +1,242 @@
+"""Plant simulation: integrator accuracy, energy balance, and the seed's slip-stick physics."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+import scipy.signal
+from scipy.integrate import solve_ivp
+
+from tests.plant.closed_loop import (
+    KP_NMS_PER_RAD,
+    TN_S,
+    amplitude,
+    dominant_frequency_hz,
+    ramp_hold,
+    run_pi,
+)
+from traction_plant.adhesion import AdhesionCondition
+from traction_plant.components import (
+    ActuatorParameters,
+    AdhesionProfile,
+    SensorParameters,
+    TrainParameters,
+)
+from traction_plant.drivetrain import DriveTrain
+from traction_plant.errors import ParameterError, SimulationError
+from traction_plant.params_io import load_drivetrain
+from traction_plant.simulation import BatchSimulator, PlantConfig, Simulator
+
+IDEAL_SENSOR = SensorParameters(encoder_counts_per_rev=0, speed_noise_std_rad_s=0.0)
+
+
+def _cfg(
+    condition: AdhesionCondition = AdhesionCondition.CURVE_III,
+    sensor: SensorParameters | None = None,
+) -> PlantConfig:
+    cfg = PlantConfig(load_drivetrain("branched"), adhesion=AdhesionProfile.constant(condition))
+    return cfg if sensor is None else dataclasses.replace(cfg, sensor=sensor)
+
+
+def _operating_point_mode2_hz(cfg: PlantConfig, gradient_s_m: float) -> tuple[float, float]:
+    """Frequency and real part of the 2nd oscillatory mode at the operating point (Eq. 3.2)."""
+    p = cfg.drivetrain
+    d_ad = p.wheel_radius_m**2 * cfg.train.wheel_load_n * gradient_s_m
+    a, _ = DriveTrain(p).state_space((d_ad, d_ad))
+    ev = scipy.linalg.eigvals(a)
+    osc = sorted((e for e in ev if e.imag > 1.0), key=lambda e: e.imag)
+    return osc[1].imag / (2 * np.pi), osc[1].real
+
+
+def _envelope(x: np.ndarray) -> np.ndarray:
+    b, a = scipy.signal.butter(2, [30, 120], btype="band", fs=1000.0)
+    return np.abs(scipy.signal.hilbert(scipy.signal.filtfilt(b, a, x)))
+
+
+def test_integrator_matches_solve_ivp_on_a_slip_stick_event() -> None:
+    """2 s start-up into slip-stick on curve (III), same discrete PI, DOP853 at rtol 1e-9."""
+    cfg = _cfg(sensor=IDEAL_SENSOR)
+    rec = run_pi(cfg, 2.0, ramp_hold(0.75))
+    sim = Simulator(cfg)
+    md, batch = sim.model, sim.batch
+    u = np.zeros((1, md.n_nl))
+
+    def rhs(_t: float, z: np.ndarray, tr: float) -> np.ndarray:
+        batch._nonlinear(z[None, :], u)
+        return md.a @ z + md.b_ref * tr + md.b_nl @ u[0]
+
+    z = sim.state.copy()
+    integ, last_angle, meas, prev_cmd = 0.0, z[md.i_phi], z[0], 0.0
+    td, rw, gear = cfg.actuator.dead_time_s, cfg.drivetrain.wheel_radius_m, 4.0
+    t67 = np.zeros(2000)
+    for k in range(2000):
+        t = k * cfg.dt_s
+        torques = md.torque_matrix @ z[: md.n + md.m]
+        t67[k] = torques[md.k_wheelset]
+        err = (z[md.i_v] + 0.75 * min(1.0, t / 0.4)) / rw * gear - meas
+        integ += KP_NMS_PER_RAD / TN_S * err * cfg.dt_s
+        cmd = KP_NMS_PER_RAD * err + integ
+        if abs(cmd) > cfg.actuator.torque_limit_nm:
+            integ -= KP_NMS_PER_RAD / TN_S * err * cfg.dt_s
+            cmd = float(np.clip(cmd, -1e4, 1e4))
+        for ta, tb, tr in ((0.0, td, prev_cmd), (td, cfg.dt_s, cmd)):
+            sol = solve_ivp(
+                rhs, (t + ta, t + tb), z, method="DOP853", rtol=1e-9, atol=1e-9, args=(tr,)
+            )
+            z = sol.y[:, -1]
+        prev_cmd = cmd
+        meas = (z[md.i_phi] - last_angle) / cfg.dt_s
+        last_angle = z[md.i_phi]
+    amp = amplitude(t67[1000:])
+    assert amp > 30e3, "the run must contain a real slip-stick event"
+    assert np.max(np.abs(t67 - rec["t67"])) < 0.01 * amp
+
+
+def test_energy_balance_closes() -> None:
+    """Motor work = kinetic + elastic energy + dissipated + work on the rail (within 0.5 %)."""
+    cfg = _cfg(sensor=IDEAL_SENSOR)
+    sim = BatchSimulator(cfg, 1, track_energy=True)
+    e0 = sim.stored_energy()[0]
+    integ = 0.0
+    for k in range(1500):
+        z = sim.z[0]
+        w_ref = (z[sim.model.i_v] + 0.75 * min(1.0, k / 400)) / cfg.drivetrain.wheel_radius_m * 4.0
+        err = w_ref - z[0]
+        integ += KP_NMS_PER_RAD / TN_S * err * cfg.dt_s
+        sim.advance(np.array([np.clip(KP_NMS_PER_RAD * err + integ, -1e4, 1e4)]))
+    e = sim.energy
+    stored = sim.stored_energy()[0] - e0
+    balance = e["motor"][0] - (stored + e["dissipated"][0] + e["rail"][0])
+    assert e["motor"][0] > 1e5
+    assert abs(balance) < 0.005 * e["motor"][0]
+    # this axle's rail work splits into its share of the train work and slip losses
+    assert 0 < e["train"][0] / cfg.train.n_axles < e["rail"][0]
+
+
+def test_batch_and_single_simulators_agree() -> None:
+    cfg = _cfg(sensor=IDEAL_SENSOR)
+    single = Simulator(cfg)
+    batch = BatchSimulator(cfg, 3)
+    rng = np.random.default_rng(4)
+    for _ in range(300):
+        cmd = float(rng.uniform(0, 9000))
+        single.advance(cmd)
+        batch.advance(np.full(3, cmd))
+    np.testing.assert_allclose(batch.z, np.tile(single.state, (3, 1)), rtol=1e-10, atol=1e-8)
+
+
+@pytest.fixture(scope="module")
+def fig3_5_runs() -> dict[float, dict[str, np.ndarray]]:
+    cfg = _cfg()
+    return {dv: run_pi(cfg, 3.0, ramp_hold(dv)) for dv in (0.6, 0.75, 0.9)}
+
+
+def test_fig3_5_slip_stick_at_the_second_mode(
+    fig3_5_runs: dict[float, dict[str, np.ndarray]],
+) -> None:
+    cfg = _cfg()
+    for dv, rec in fig3_5_runs.items():
+        tail = slice(2000, 3000)
+        grad = float(np.median(rec["grad_i"][tail]))
+        f_mode, _ = _operating_point_mode2_hz(cfg, grad)
+        f_peak = dominant_frequency_hz(rec["t67"][tail], cfg.dt_s)
+        assert f_peak == pytest.approx(f_mode, rel=0.03), dv
+        # mostly in the wheelset shaft: its oscillation dwarfs the hollow shaft's
+        assert amplitude(rec["t67"][tail]) > 3 * amplitude(rec["t45"][tail] - np.convolve(
+            rec["t45"][tail], np.ones(50) / 50, mode="same"))  # fmt: skip
+
+
+def test_fig3_5_saturated_amplitude_grows_with_slip(
+    fig3_5_runs: dict[float, dict[str, np.ndarray]],
+) -> None:
+    amps = [amplitude(fig3_5_runs[dv]["t67"][2000:]) for dv in (0.6, 0.75, 0.9)]
+    assert amps[0] < amps[1] < amps[2]
+    assert amps[0] > 30e3 and amps[2] < 200e3  # the seed's +-50..120 kN*m frame
+
+
+def test_fig3_6_faster_rise_and_higher_amplitude_on_curve_iii() -> None:
+    rise = {}
+    for cond in (AdhesionCondition.CURVE_I, AdhesionCondition.CURVE_III):
+        rec = run_pi(_cfg(cond), 3.0, ramp_hold(0.75))
+        env = _envelope(rec["t67"])
+        sat = float(np.median(env[2500:]))
+        # growth rate between 10 % and 60 % of saturation after the start-up transient
+        t = rec["t"]
+        sel = (t > 0.6) & (env > 0.1 * sat) & (env < 0.6 * sat)
+        rise[cond] = np.polyfit(t[sel], np.log(env[sel]), 1)[0] if sel.sum() > 20 else math.inf
+    assert rise[AdhesionCondition.CURVE_III] > rise[AdhesionCondition.CURVE_I] > 0
+    seq = AdhesionProfile.sequence(
+        [(0.0, AdhesionCondition.CURVE_I), (3.0, AdhesionCondition.CURVE_III)]
+    )
+    rec = run_pi(dataclasses.replace(_cfg(), adhesion=seq), 6.0, ramp_hold(0.75))
+    env = _envelope(rec["t67"])
+    assert np.median(env[5000:6000]) > 1.1 * np.median(env[2000:3000])
+
+
+def test_second_mode_poles_move_right_and_cross_as_gradient_falls() -> None:
+    cfg = _cfg()
+    reals = [_operating_point_mode2_hz(cfg, g)[1] for g in np.linspace(0.0, -0.15, 16)]
+    assert np.all(np.diff(reals) > 0)
+    assert reals[0] < 0 < reals[-1]
+
+
+def test_wheel_rail_damping_eq_3_2_follows_from_the_model() -> None:
+    """d_ad = dz/domega = r_w^2 N dmu/d(dv), by finite differences of the simulated torque."""
+    cfg = _cfg()
+    sim = BatchSimulator(cfg, 1)
+    md = sim.model
+    z = sim.z.copy()
+    z[0, md.ii] = (z[0, md.i_v] + 0.75) / md.rw
+    u = np.zeros((1, md.n_nl))
+    eps = 1e-6
+    sim._nonlinear(z, u)
+    t0 = -u[0, md.col[md.ii]]
+    z[0, md.ii] += eps
+    sim._nonlinear(z, u)
+    d_num = (-u[0, md.col[md.ii]] - t0) / eps
+    _, grad = sim._mu(1, np.array([0.75]))
+    assert d_num == pytest.approx(md.rw**2 * cfg.train.wheel_load_n * grad[0], rel=1e-4)
+
+
+def test_actuator_is_a_second_order_lag_with_dead_time() -> None:
+    act = ActuatorParameters(bandwidth_hz=200, damping=0.7, dead_time_s=0.5e-3)
+    cfg = dataclasses.replace(_cfg(sensor=IDEAL_SENSOR), actuator=act, initial_speed_m_s=0.0)
+    sim = Simulator(cfg)
+    te = []
+    for _ in range(20):
+        sim.advance(1000.0)
+        te.append(sim.outputs().electromagnetic_torque_nm)
+    tau = act.time_constant_s
+    lag = scipy.signal.lti([1.0], [tau**2, 2 * act.damping * tau, 1.0])
+    t = np.arange(0, 41) * 0.5e-3  # lsim starts at T[0] = 0 (the end of the dead time)
+    _, y = scipy.signal.step(lag, T=t)
+    # sample k + 1 ms after the step is t = (k + 1) ms - t_d after the dead time
+    np.testing.assert_allclose(te, 1000.0 * y[1::2][:20], rtol=0, atol=1e-3)
+
+
+def test_encoder_quantises_the_speed() -> None:
+    sensor = SensorParameters(encoder_counts_per_rev=4096, speed_noise_std_rad_s=0.0)
+    sim = Simulator(_cfg(sensor=sensor))
+    q = sensor.angle_quantum_rad / 1e-3
+    for _ in range(50):
+        sim.advance(3000.0)
+        meas = sim.outputs().measured_motor_speed_rad_s
+        assert meas / q == pytest.approx(round(meas / q), abs=1e-6)
+
+
+def test_bad_inputs_get_clear_errors() -> None:
+    sim = Simulator(_cfg())
+    with pytest.raises(SimulationError, match="torque reference must be finite, got nan"):
+        sim.advance(float("nan"))
+    with pytest.raises(ParameterError, match=r"PlantConfig\.dt_s .* got 0\.5"):
+        dataclasses.replace(_cfg(), dt_s=0.5)
+    with pytest.raises(ParameterError, match=r"TrainParameters\.n_axles .* got 0"):
+        TrainParameters(n_axles=0)
+    with pytest.raises(ParameterError, match=r"ActuatorParameters\.bandwidth_hz .* got -1"):
+        ActuatorParameters(bandwidth_hz=-1)
+    with pytest.raises(ParameterError, match="unknown adhesion condition 'soapy'"):
+        AdhesionCondition.parse("soapy")
