@@ -436,3 +436,54 @@ class DriveTrain:
         cols = [-bm[:, self.params.direct_wheel - 1], -bm[:, self.params.indirect_wheel - 1]]
         cols += [-bm[:, k - 1] for k in self.params.brakes]
         return am, bi, np.column_stack(cols)
+
+
+def with_mechanical_absorber(
+    params: DriveTrainParameters, inertia_ratio: float = 0.1, mode: int = 2
+) -> DriveTrainParameters:
+    """Add a tuned mechanical absorber at the indirect-driven wheel (seed Fig. 6.10).
+
+    The absorber is an extra inertia ``J_a = inertia_ratio * J_wheel`` on a
+    spring-damper to the indirect-driven wheel, tuned to the drive's free mode
+    ``mode`` (2 = the wheelset-shaft mode of Sec. 3.1) by Den Hartog's rule for
+    the modal mass ``m_w = v^T M v / v_w^2`` seen at the wheel:
+    ``mu = J_a / m_w``, ``f_a = f_mode / (1 + mu)``,
+    ``zeta_a = sqrt(3 mu / (8 (1 + mu)^3))``, ``c_a = J_a (2 pi f_a)^2``,
+    ``d_a = 2 zeta_a J_a 2 pi f_a``.
+
+    Parameters
+    ----------
+    params
+        Drive-train without absorber.
+    inertia_ratio
+        ``J_a`` over the indirect wheel's inertia (the seed's absorber: >= 10 %).
+    mode
+        Vibration mode to tune to, counted without the 0 Hz rigid-body mode
+        (2 = the seed's second vibration mode, 65.3 Hz on the branched drive).
+    """
+    if not (np.isfinite(inertia_ratio) and 0.01 <= inertia_ratio <= 1.0):
+        raise ParameterError(f"inertia_ratio must be in [0.01, 1], got {inertia_ratio!r}")
+    dt = DriveTrain(params)
+    lam, vec = scipy.linalg.eigh(dt.stiffness_matrix, np.diag(dt.j_kgm2))
+    if not 1 <= mode < params.n_inertias:
+        raise ParameterError(f"mode must be in 1..{params.n_inertias - 1}, got {mode!r}")
+    v = vec[:, mode]
+    w = params.indirect_wheel - 1
+    modal_mass = float(v @ (dt.j_kgm2 * v)) / float(v[w] ** 2)
+    j_a = inertia_ratio * float(params.inertias_kgm2[w])
+    mu = j_a / modal_mass
+    omega_a = float(np.sqrt(lam[mode])) / (1.0 + mu)
+    zeta = float(np.sqrt(3 * mu / (8 * (1 + mu) ** 3)))
+    shaft = Shaft(
+        params.indirect_wheel,
+        params.n_inertias + 1,
+        j_a * omega_a**2,
+        2 * zeta * j_a * omega_a,
+    )
+    return replace(
+        params,
+        name=params.name + "+absorber",
+        inertias_kgm2=(*params.inertias_kgm2, j_a),
+        inertia_names=(*params.inertia_names, "mechanical absorber"),
+        shafts=(*params.shafts, shaft),
+    )
