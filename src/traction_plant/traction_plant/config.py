@@ -1,0 +1,213 @@
+"""Flat parameter sets (ROS parameters, YAML files) to a validated :class:`PlantConfig`.
+
+The plant node declares exactly the keys of :data:`PLANT_PARAMETER_DEFAULTS`
+(dotted names, as ROS 2 parameter files nest them). Every value is checked
+here, so a bad value is refused with the parameter's name and the value,
+whether it comes from a YAML file, the command line or a test.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from enum import Enum
+from typing import Any
+
+from traction_plant.adhesion import AdhesionCondition, AdhesionCurve
+from traction_plant.components import (
+    ActuatorParameters,
+    AdhesionProfile,
+    AdhesionSegment,
+    SegmentTrigger,
+    SensorParameters,
+    TrainParameters,
+)
+from traction_plant.drivetrain import with_mechanical_absorber
+from traction_plant.errors import ParameterError
+from traction_plant.params_io import load_drivetrain
+from traction_plant.simulation import PlantConfig
+
+
+class PlantMode(Enum):
+    """How the plant node paces itself (DESIGN.md section 3.4)."""
+
+    LOCKSTEP = "lockstep"
+    REALTIME = "realtime"
+
+
+#: Every plant parameter with its default (types matter: ROS declares them from these).
+PLANT_PARAMETER_DEFAULTS: dict[str, Any] = {
+    "drivetrain": "branched",
+    "wheel_radius_ratio": 1.0,
+    "rubber_stiffness_ratio": 1.0,
+    "mechanical_absorber_ratio": 0.0,
+    "adhesion.conditions": ["III"],
+    "adhesion.starts": [0.0],
+    "adhesion.trigger": "time",
+    "adhesion.fluctuation_std": 0.0,
+    "adhesion.direct_gradient_offset_s_m": 0.0,
+    "train.locomotive_mass_kg": 86_000.0,
+    "train.train_mass_kg": 1_500_000.0,
+    "train.n_axles": 4,
+    "train.initial_speed_m_s": 5.0,
+    "actuator.bandwidth_hz": 200.0,
+    "actuator.damping": 0.7,
+    "actuator.dead_time_s": 0.25e-3,
+    "actuator.torque_limit_nm": 10_000.0,
+    "sensor.encoder_counts_per_rev": 8192,
+    "sensor.speed_noise_std_rad_s": 0.02,
+    "sensor.torque_noise_std_nm": 0.0,
+    "dt_s": 1e-3,
+    "substeps": 8,
+    "seed": 0,
+    "mode": "lockstep",
+    "duration_s": 0.0,
+    "lockstep.timeout_s": 5.0,
+    "lockstep.start_timeout_s": 30.0,
+    "lockstep.wait_for_state_subscribers": 0,
+    "watchdog.timeout_s": 0.01,
+    "watchdog.ramp_nm_per_s": 50_000.0,
+}
+
+
+@dataclass(frozen=True)
+class PlantNodeSettings:
+    """The node-level settings that are not part of the physics."""
+
+    mode: PlantMode
+    duration_s: float
+    lockstep_timeout_s: float
+    start_timeout_s: float
+    wait_for_state_subscribers: int
+    watchdog_timeout_s: float
+    watchdog_ramp_nm_per_s: float
+
+
+def _get(params: Mapping[str, Any], key: str) -> Any:
+    unknown = sorted(set(params) - set(PLANT_PARAMETER_DEFAULTS))
+    if unknown:
+        raise ParameterError(f"unknown plant parameter(s): {', '.join(unknown)}")
+    return params.get(key, PLANT_PARAMETER_DEFAULTS[key])
+
+
+def _num(params: Mapping[str, Any], key: str, lo: float, hi: float) -> float:
+    value = _get(params, key)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ParameterError(f"parameter {key} must be a number, got {value!r}")
+    value = float(value)
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise ParameterError(f"parameter {key} must be in [{lo}, {hi}], got {value!r}")
+    return value
+
+
+def _int(params: Mapping[str, Any], key: str, lo: int, hi: int) -> int:
+    value = _get(params, key)
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise ParameterError(f"parameter {key} must be an integer in [{lo}, {hi}], got {value!r}")
+    return int(value)
+
+
+def _wrap(key: str, exc: ParameterError) -> ParameterError:
+    return ParameterError(f"parameter {key}: {exc}")
+
+
+def plant_config_from_parameters(
+    params: Mapping[str, Any],
+) -> tuple[PlantConfig, PlantNodeSettings]:
+    """Build and validate the plant's configuration from flat parameters."""
+    try:
+        drive = load_drivetrain(
+            str(_get(params, "drivetrain")),
+            _num(params, "wheel_radius_ratio", 0.8, 1.0),
+            _num(params, "rubber_stiffness_ratio", 1.0, 4.0),
+        )
+    except ParameterError as exc:
+        raise _wrap("drivetrain", exc) from None
+    absorber = _num(params, "mechanical_absorber_ratio", 0.0, 1.0)
+    if absorber > 0:
+        drive = with_mechanical_absorber(drive, absorber)
+    conds = _get(params, "adhesion.conditions")
+    starts = _get(params, "adhesion.starts")
+    if not isinstance(conds, list | tuple) or not conds:
+        raise ParameterError(
+            f"parameter adhesion.conditions must be a non-empty list, got {conds!r}"
+        )
+    if not isinstance(starts, list | tuple) or len(starts) != len(conds):
+        raise ParameterError(
+            f"parameter adhesion.starts must list one start per condition ({len(conds)}), "
+            f"got {starts!r}"
+        )
+    trig_text = str(_get(params, "adhesion.trigger"))
+    try:
+        trigger = SegmentTrigger(trig_text)
+    except ValueError:
+        raise ParameterError(
+            f"parameter adhesion.trigger must be 'time' or 'distance', got {trig_text!r}"
+        ) from None
+    offset = _num(params, "adhesion.direct_gradient_offset_s_m", -0.1, 0.1)
+    segments = []
+    for i, (text, start) in enumerate(zip(conds, starts, strict=True)):
+        try:
+            cond = AdhesionCondition.parse(str(text))
+            curve = AdhesionCurve.for_condition(cond)
+            direct = curve
+            if offset != 0.0 and cond is not AdhesionCondition.DRY:
+                from traction_plant.adhesion import SEED_GRADIENTS_S_M
+
+                direct = AdhesionCurve.from_falling_gradient(SEED_GRADIENTS_S_M[cond] + offset)
+            segments.append(AdhesionSegment(float(start), direct, curve, cond))
+        except (ParameterError, TypeError, ValueError) as exc:
+            raise ParameterError(f"parameter adhesion.conditions[{i}] = {text!r}: {exc}") from None
+    try:
+        adhesion = AdhesionProfile(
+            tuple(segments), trigger, _num(params, "adhesion.fluctuation_std", 0, 0.5)
+        )
+        train = TrainParameters(
+            locomotive_mass_kg=_num(params, "train.locomotive_mass_kg", 1e3, 1e6),
+            train_mass_kg=_num(params, "train.train_mass_kg", 1e3, 1e8),
+            n_axles=_int(params, "train.n_axles", 1, 12),
+        )
+        actuator = ActuatorParameters(
+            bandwidth_hz=_num(params, "actuator.bandwidth_hz", 1.0, 5000.0),
+            damping=_num(params, "actuator.damping", 0.1, 5.0),
+            dead_time_s=_num(params, "actuator.dead_time_s", 0.0, 0.05),
+            torque_limit_nm=_num(params, "actuator.torque_limit_nm", 1.0, 1e6),
+        )
+        sensor = SensorParameters(
+            encoder_counts_per_rev=_int(params, "sensor.encoder_counts_per_rev", 0, 10**7),
+            speed_noise_std_rad_s=_num(params, "sensor.speed_noise_std_rad_s", 0.0, 100.0),
+            torque_noise_std_nm=_num(params, "sensor.torque_noise_std_nm", 0.0, 1e5),
+        )
+        cfg = PlantConfig(
+            drivetrain=drive,
+            actuator=actuator,
+            sensor=sensor,
+            train=train,
+            adhesion=adhesion,
+            dt_s=_num(params, "dt_s", 1e-5, 0.1),
+            substeps=_int(params, "substeps", 1, 1000),
+            seed=_int(params, "seed", 0, 2**31 - 1),
+            initial_speed_m_s=_num(params, "train.initial_speed_m_s", 0.0, 100.0),
+        )
+    except ParameterError as exc:
+        if str(exc).startswith("parameter "):
+            raise
+        raise ParameterError(f"plant parameters: {exc}") from None
+    mode_text = str(_get(params, "mode"))
+    try:
+        mode = PlantMode(mode_text)
+    except ValueError:
+        raise ParameterError(
+            f"parameter mode must be 'lockstep' or 'realtime', got {mode_text!r}"
+        ) from None
+    settings = PlantNodeSettings(
+        mode=mode,
+        duration_s=_num(params, "duration_s", 0.0, 1e7),
+        lockstep_timeout_s=_num(params, "lockstep.timeout_s", 1e-3, 3600.0),
+        start_timeout_s=_num(params, "lockstep.start_timeout_s", 0.1, 3600.0),
+        wait_for_state_subscribers=_int(params, "lockstep.wait_for_state_subscribers", 0, 100),
+        watchdog_timeout_s=_num(params, "watchdog.timeout_s", 1e-4, 10.0),
+        watchdog_ramp_nm_per_s=_num(params, "watchdog.ramp_nm_per_s", 1.0, 1e8),
+    )
+    return cfg, settings

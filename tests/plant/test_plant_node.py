@@ -1,0 +1,199 @@
+"""The plant node in its own process, over DDS: lockstep protocol, errors, real-time watchdog."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
+
+from traction_plant.config import plant_config_from_parameters
+from traction_plant.simulation import Simulator
+
+pytestmark = pytest.mark.ros
+
+
+def _params_file(tmp_path: Path, **params: Any) -> Path:
+    import yaml
+
+    nested: dict[str, Any] = {}
+    for key, value in params.items():
+        d = nested
+        *head, last = key.split(".")
+        for h in head:
+            d = d.setdefault(h, {})
+        d[last] = value
+    path = tmp_path / "plant.yaml"
+    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": nested}}))
+    return path
+
+
+class Probe:
+    """The test's side of the contract: answers feedback, records everything."""
+
+    def __init__(self, node: Any, answer: Any) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rosgraph_msgs.msg import Clock
+        from traction_msgs.msg import DriveFeedback, DriveTrainState, TorqueCommand, VehicleSpeed
+
+        from traction_plant.node import CONTROL_QOS
+
+        self.feedback: list[Any] = []
+        self.states: list[Any] = []
+        self.speeds: list[Any] = []
+        self.clocks: list[Any] = []
+        self.diags: list[Any] = []
+        self.answer = answer
+        self.pub = node.create_publisher(TorqueCommand, "/drive/torque_command", CONTROL_QOS)
+        node.create_subscription(DriveFeedback, "/drive/feedback", self._on_feedback, CONTROL_QOS)
+        node.create_subscription(DriveTrainState, "/plant/state", self.states.append, CONTROL_QOS)
+        node.create_subscription(VehicleSpeed, "/vehicle/speed", self.speeds.append, CONTROL_QOS)
+        node.create_subscription(Clock, "/clock", self.clocks.append, CONTROL_QOS)
+        node.create_subscription(DiagnosticArray, "/diagnostics", self.diags.append, CONTROL_QOS)
+        self.cls = TorqueCommand
+
+    def _on_feedback(self, msg: Any) -> None:
+        self.feedback.append(msg)
+        reply = self.answer(msg)
+        if reply is not None:
+            step, torque = reply
+            self.pub.publish(self.cls(header=msg.header, step=step, torque_reference_nm=torque))
+
+
+def _command(step: int) -> float:
+    return 3000.0 + 1500.0 * math.sin(step / 7.0)
+
+
+def _run(
+    ros_node: Any, ros_env: dict[str, str], params: Path, probe: Probe, timeout_s: float = 60.0
+) -> Any:
+    from traction_bringup.processes import NodeProcess, spin_until
+
+    proc = NodeProcess(
+        "traction_plant.node", ["--ros-args", "--params-file", str(params)], env=ros_env
+    )
+    with proc:
+        proc.wait_for_topics(
+            ros_node, publishers={"/plant/state": 1}, subscribers={"/drive/torque_command": 1}
+        )
+        spin_until(ros_node, lambda: proc.returncode is not None, timeout_s, "the plant to finish")
+        spin_until(ros_node, lambda: True, 0.5, "late messages")
+        return proc.returncode, proc.output()
+
+
+def test_lockstep_run_equals_the_core(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    params = {"duration_s": 0.3, "adhesion.conditions": ["I", "III"], "adhesion.starts": [0.0, 0.1]}
+    path = _params_file(tmp_path, **params)
+    probe = Probe(ros_node, lambda m: (m.step, _command(m.step)))
+    code, out = _run(ros_node, ros_env, path, probe)
+    assert code == 0, out
+    steps = [m.step for m in probe.feedback]
+    assert steps == list(range(301))
+    assert [m.step for m in probe.states] == steps
+    assert [m.step for m in probe.speeds] == steps
+    assert len(probe.clocks) == 301
+    # stamps are simulation time in integer nanoseconds
+    assert (
+        probe.states[123].header.stamp.sec == 0
+        and probe.states[123].header.stamp.nanosec == 123_000_000
+    )
+    # the numbers the node publishes are the core's
+    cfg, _ = plant_config_from_parameters(params)
+    sim = Simulator(cfg)
+    t67 = []
+    for k in range(301):
+        t67.append(sim.outputs().wheelset_shaft_torque_nm)
+        if k < 300:
+            sim.advance(_command(k))
+    np.testing.assert_allclose(
+        [m.wheelset_shaft_torque_nm for m in probe.states], t67, rtol=1e-12, atol=1e-9
+    )
+    assert probe.states[-1].adhesion_condition == 3 and probe.states[50].adhesion_condition == 1
+
+
+@pytest.mark.parametrize(
+    ("answer", "message"),
+    [
+        (lambda m: (m.step + 1, 1000.0), "drive/torque_command for step 1 while at step 0"),
+        (
+            lambda m: (m.step, float("nan") if m.step == 5 else 1000.0),
+            "step 5: torque_reference_nm = nan is not finite",
+        ),
+        (lambda m: None, "no drive/torque_command for step 0 within 0.5 s"),
+    ],
+    ids=["future-step", "nan-torque", "timeout"],
+)
+def test_lockstep_violations_stop_the_run(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path, answer: Any, message: str
+) -> None:
+    path = _params_file(tmp_path, **{"duration_s": 1.0, "lockstep.timeout_s": 0.5})
+    probe = Probe(ros_node, answer)
+    code, out = _run(ros_node, ros_env, path, probe)
+    assert code == 1
+    assert message in out
+    assert probe.states, "a final plant/state is published"
+    errors = [s for d in probe.diags for s in d.status if s.level == DiagnosticStatus.ERROR]
+    assert errors and message in errors[-1].message
+
+
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        ({"drivetrain": "tram"}, "parameter drivetrain: unknown drive-train 'tram'"),
+        ({"adhesion.conditions": ["soapy"]}, "adhesion.conditions[0] = 'soapy'"),
+        (
+            {"actuator.bandwidth_hz": -5.0},
+            "parameter actuator.bandwidth_hz must be in [1.0, 5000.0], got -5.0",
+        ),
+        ({"mode": "turbo"}, "parameter mode must be 'lockstep' or 'realtime', got 'turbo'"),
+    ],
+)
+def test_bad_parameter_file_is_refused_by_name(
+    ros_env: dict[str, str], tmp_path: Path, params: dict[str, Any], message: str
+) -> None:
+    import subprocess
+    import sys
+
+    path = _params_file(tmp_path, **params)
+    res = subprocess.run(
+        [sys.executable, "-m", "traction_plant.node", "--ros-args", "--params-file", str(path)],
+        env=ros_env, capture_output=True, text=True, timeout=60, check=False,
+    )  # fmt: skip
+    assert res.returncode == 2
+    assert message in res.stderr
+    assert "Traceback" not in res.stderr
+
+
+def test_realtime_watchdog_ramps_torque_to_zero(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    path = _params_file(
+        tmp_path,
+        **{
+            "mode": "realtime",
+            "duration_s": 2.0,
+            "watchdog.timeout_s": 0.05,
+            "watchdog.ramp_nm_per_s": 20000.0,
+        },
+    )
+    sent = {"n": 0}
+
+    def answer(m: Any) -> tuple[int, float] | None:
+        if sent["n"] >= 300:  # then the controller "dies"
+            return None
+        sent["n"] += 1
+        return m.step, 4000.0
+
+    probe = Probe(ros_node, answer)
+    code, out = _run(ros_node, ros_env, path, probe)
+    assert code == 0, out
+    te = np.array([s.electromagnetic_torque_nm for s in probe.states])
+    assert te.max() > 3000.0  # commands were applied while they came
+    assert abs(te[-1]) < 50.0  # and ramped to zero after they stopped
+    errors = [s for d in probe.diags for s in d.status if s.level == DiagnosticStatus.ERROR]
+    assert errors and "watchdog" in errors[-1].message
