@@ -104,3 +104,16 @@ def test_mechanical_absorber_is_tuned_and_raises_the_damping_limit() -> None:
     assert _mode2_crossing(absorbed) < _mode2_crossing(base) - 0.02
     with pytest.raises(ParameterError, match="inertia_ratio"):
         with_mechanical_absorber(base, inertia_ratio=5.0)
+
+
+@pytest.mark.parametrize("gradient", [-0.03, -0.04, -0.1, -0.13, -0.14])
+def test_every_campaign_gradient_is_exact_at_the_reference_slip(gradient: float) -> None:
+    """The whole range of Fig. 3.10b (worst measured: -0.13 s/m) is representable."""
+    curve = AdhesionCurve.from_falling_gradient(gradient)
+    assert float(curve.gradient(0.75)) == pytest.approx(gradient, rel=1e-9)
+    assert curve.level_off() > 0
+
+
+def test_too_steep_gradient_is_refused() -> None:
+    with pytest.raises(ParameterError, match=r"-0\.3 s/m is too steep"):
+        AdhesionCurve.from_falling_gradient(-0.3)

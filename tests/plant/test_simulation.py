@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 import scipy.linalg
 import scipy.signal
-from scipy.integrate import solve_ivp
 
 from tests.plant.closed_loop import (
     KP_NMS_PER_RAD,
@@ -29,7 +28,7 @@ from traction_plant.components import (
 from traction_plant.drivetrain import DriveTrain
 from traction_plant.errors import ParameterError, SimulationError
 from traction_plant.params_io import load_drivetrain
-from traction_plant.simulation import BatchSimulator, PlantConfig, Simulator
+from traction_plant.simulation import BatchSimulator, PlantConfig, ReferenceSimulator, Simulator
 
 IDEAL_SENSOR = SensorParameters(encoder_counts_per_rev=0, speed_noise_std_rad_s=0.0)
 
@@ -61,36 +60,19 @@ def test_integrator_matches_solve_ivp_on_a_slip_stick_event() -> None:
     """2 s start-up into slip-stick on curve (III), same discrete PI, DOP853 at rtol 1e-9."""
     cfg = _cfg(sensor=IDEAL_SENSOR)
     rec = run_pi(cfg, 2.0, ramp_hold(0.75))
-    sim = Simulator(cfg)
-    md, batch = sim.model, sim.batch
-    u = np.zeros((1, md.n_nl))
-
-    def rhs(_t: float, z: np.ndarray, tr: float) -> np.ndarray:
-        batch._nonlinear(z[None, :], u)
-        return md.a @ z + md.b_ref * tr + md.b_nl @ u[0]
-
-    z = sim.state.copy()
-    integ, last_angle, meas, prev_cmd = 0.0, z[md.i_phi], z[0], 0.0
-    td, rw, gear = cfg.actuator.dead_time_s, cfg.drivetrain.wheel_radius_m, 4.0
+    ref = ReferenceSimulator(cfg, rtol=1e-9, atol=1e-9)
+    rw, gear, integ = cfg.drivetrain.wheel_radius_m, 4.0, 0.0
     t67 = np.zeros(2000)
     for k in range(2000):
-        t = k * cfg.dt_s
-        torques = md.torque_matrix @ z[: md.n + md.m]
-        t67[k] = torques[md.k_wheelset]
-        err = (z[md.i_v] + 0.75 * min(1.0, t / 0.4)) / rw * gear - meas
+        t67[k] = ref.wheelset_shaft_torque_nm()
+        v = ref.z[ref.model.i_v]
+        err = (v + 0.75 * min(1.0, k * cfg.dt_s / 0.4)) / rw * gear - ref.measured_motor_speed_rad_s
         integ += KP_NMS_PER_RAD / TN_S * err * cfg.dt_s
         cmd = KP_NMS_PER_RAD * err + integ
         if abs(cmd) > cfg.actuator.torque_limit_nm:
             integ -= KP_NMS_PER_RAD / TN_S * err * cfg.dt_s
             cmd = float(np.clip(cmd, -1e4, 1e4))
-        for ta, tb, tr in ((0.0, td, prev_cmd), (td, cfg.dt_s, cmd)):
-            sol = solve_ivp(
-                rhs, (t + ta, t + tb), z, method="DOP853", rtol=1e-9, atol=1e-9, args=(tr,)
-            )
-            z = sol.y[:, -1]
-        prev_cmd = cmd
-        meas = (z[md.i_phi] - last_angle) / cfg.dt_s
-        last_angle = z[md.i_phi]
+        ref.advance(cmd)
     amp = amplitude(t67[1000:])
     assert amp > 30e3, "the run must contain a real slip-stick event"
     assert np.max(np.abs(t67 - rec["t67"])) < 0.01 * amp

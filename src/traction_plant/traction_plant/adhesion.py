@@ -119,17 +119,28 @@ class AdhesionCurve:
 
         From ``gradient(x) = mu_r B e^{-B x} - (mu_f / lambda) e^{-x / lambda} = g``:
         ``mu_f = (mu_r B e^{-B x} - g) lambda e^{x / lambda}`` (the rising term's
-        residual slope is included exactly).
+        residual slope is included exactly). For gradients so steep that the curve
+        would not level off at a positive value, ``lambda`` is shortened until
+        ``mu_f <= 0.98 mu_r``; the gradient at ``at_slip_m_s`` is still exact.
         """
         if not (math.isfinite(gradient_s_m) and -0.5 < gradient_s_m < 0):
             raise ParameterError(
                 f"falling-branch gradient must be in (-0.5, 0) s/m, got {gradient_s_m!r}"
             )
         rise_slope = mu_rise * rise_s_per_m * math.exp(-rise_s_per_m * at_slip_m_s)
-        mu_fall = (
-            (rise_slope - gradient_s_m) * fall_scale_m_s * math.exp(at_slip_m_s / fall_scale_m_s)
-        )
-        return cls(mu_rise, rise_s_per_m, mu_fall, fall_scale_m_s)
+        lam = fall_scale_m_s
+        mu_fall = (rise_slope - gradient_s_m) * lam * math.exp(at_slip_m_s / lam)
+        # very steep branches (beyond about -0.125 s/m): shorten lambda (towards the
+        # minimum of mu_f at lambda = at_slip) until the curve still levels off at a
+        # positive value, mu_f <= 0.98 mu_r
+        while mu_fall > 0.98 * mu_rise and lam > at_slip_m_s:
+            lam = max(at_slip_m_s, lam * 0.97)
+            mu_fall = (rise_slope - gradient_s_m) * lam * math.exp(at_slip_m_s / lam)
+        if mu_fall >= mu_rise:
+            raise ParameterError(
+                f"falling-branch gradient {gradient_s_m!r} s/m is too steep for mu_rise = {mu_rise}"
+            )
+        return cls(mu_rise, rise_s_per_m, mu_fall, lam)
 
     @classmethod
     def for_condition(cls, condition: AdhesionCondition) -> AdhesionCurve:

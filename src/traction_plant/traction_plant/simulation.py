@@ -128,6 +128,14 @@ class PlantOutputs:
     adhesion_condition: int
 
 
+def _mu_scalar(curve: tuple[float, ...], dv: float) -> tuple[float, float]:
+    """``(mu, dmu/d(dv))`` of one curve ``(mu_r, B, mu_f, lambda)`` at slip ``dv`` (floats)."""
+    mr, b, mf, lam = curve
+    a = abs(dv)
+    e1, e2 = math.exp(-b * a), math.exp(-a / lam)
+    return math.copysign(mr * (1.0 - e1) - mf * (1.0 - e2), dv), mr * b * e1 - mf / lam * e2
+
+
 def _deadband(theta: Any, width: float) -> Any:
     """Eq. 2.8: zero inside ``|theta| < width/2``, shifted identity outside."""
     half = 0.5 * width
@@ -212,32 +220,57 @@ class BatchSimulator:
     four curve parameters, set by :meth:`set_curves`), the torque reference
     ``(N,)`` per step, and the fluctuation noise. Wear state and drive-train are
     shared (they fix the discretisation).
+
+    Internally the states are the columns of ``Z`` (``n_z x N``) so that every
+    signal is a contiguous row, and each half of the Heun step is one matrix
+    product with a stacked operator: ``Z_p = [Phi, Gamma_0, gamma_r] [Z; U_0; r]``
+    and ``Z' = [I, Gamma_1, -Gamma_1] [Z_p; U_1; U_0]``. The work buffers are
+    allocated once.
     """
 
     def __init__(self, cfg: PlantConfig, n_scenarios: int, track_energy: bool = False) -> None:
         if n_scenarios < 1:
             raise ParameterError(f"n_scenarios must be >= 1, got {n_scenarios}")
         self.cfg = cfg
-        self.model = _Model(cfg)
-        md = self.model
-        self.n_scenarios = n_scenarios
-        self.z = np.tile(md.initial_state(cfg.initial_speed_m_s), (n_scenarios, 1))
+        self.model = md = _Model(cfg)
+        self.n_scenarios = n = n_scenarios
+        nz, k = md.nz, md.n_nl
+        self._k = k
+        # stacked operators and work buffers
+        self._m1 = np.ascontiguousarray(np.column_stack([md.phi, md.gamma0, md.gamma_ref]))
+        self._m2 = np.ascontiguousarray(np.column_stack([np.eye(nz), md.gamma1, -md.gamma1]))
+        self._w1 = np.zeros((nz + k + 1, n))  # [Z; U0; r]
+        self._w2 = np.zeros((nz + 2 * k, n))  # [Zp; U1; U0]
+        self._w1[:nz] = md.initial_state(cfg.initial_speed_m_s)[:, None]
         self.step_index = 0
-        self.distance_m = np.zeros(n_scenarios)
-        self._phi_t = np.ascontiguousarray(md.phi.T)
-        self._g0_t = np.ascontiguousarray(md.gamma0.T)
-        self._g1_t = np.ascontiguousarray(md.gamma1.T)
+        self.distance_m = np.zeros(n)
         self._delay = round(cfg.actuator.dead_time_s / cfg.h_s)
-        self._ref_hist = np.zeros((self._delay // cfg.substeps + 2, n_scenarios))
-        self.curves = np.zeros((2, 4, n_scenarios))  # wheel, (mu_r, B, mu_f, lambda), scenario
+        self._ref_hist = np.zeros((self._delay // cfg.substeps + 2, n))
+        self.curves = np.zeros((2, 4, n))  # wheel, (mu_r, B, mu_f, lambda), scenario
+        self._c0 = np.zeros((2, n))
+        self._exp_coef = np.zeros((4, n))
+        self._exp_amp = np.zeros((4, n))
+        self._big = np.zeros((4, n))
+        self._buf = np.zeros((3, 2, n))  # dv, mu, f
+        self._bl_buf, self._sv, self._res = np.zeros(n), np.zeros(n), np.zeros(n)
+        self._rw = md.rw
+        self._inv_mass = 1.0 / cfg.train.train_mass_kg
+        self._views1 = self._views(self._w1[:nz], self._w1[nz : nz + k])
+        self._views2 = self._views(self._w2[:nz], self._w2[nz : nz + k])
+        self._seg_idx = 0
         seg = cfg.adhesion.segments[0]
         self.set_curves(seg.direct, seg.indirect)
         self.rng = np.random.default_rng(cfg.seed)
-        self.fluct = np.zeros((2, n_scenarios))
+        self.fluct = np.zeros((2, n))
+        self._load = np.full((2, n), md.wheel_load_n)
+        self._wheel_rows = [md.id, md.ii]
         self.track_energy = track_energy
-        self.energy = {k: np.zeros(n_scenarios) for k in ("motor", "dissipated", "rail", "train")}
-        self._u = np.zeros((n_scenarios, md.n_nl))
-        self._u1 = np.zeros((n_scenarios, md.n_nl))
+        self.energy = {key: np.zeros(n) for key in ("motor", "dissipated", "rail", "train")}
+
+    @property
+    def z(self) -> FloatArray:
+        """States as an ``(N, n_z)`` view (row ``i`` is scenario ``i``)."""
+        return self._w1[: self.model.nz].T
 
     def set_curves(
         self,
@@ -252,8 +285,14 @@ class BatchSimulator:
             self.curves[w] = np.array(
                 [[c.mu_rise, c.rise_s_per_m, c.mu_fall, c.fall_scale_m_s] for c in lst]
             ).T
+        self._c0[:] = self.curves[:, 0] - self.curves[:, 2]
+        self._exp_coef[:2] = -self.curves[:, 1]
+        self._exp_coef[2:] = -1.0 / self.curves[:, 3]
+        self._exp_amp[:2] = -self.curves[:, 0]
+        self._exp_amp[2:] = self.curves[:, 2]
 
     def _mu(self, w: int, dv: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``mu`` and ``dmu/d(dv)`` of wheel ``w`` (0 direct, 1 indirect) at slips ``dv``."""
         mr, b, mf, lam = self.curves[w]
         a = np.abs(dv)
         e1 = np.exp(-b * a)
@@ -262,112 +301,155 @@ class BatchSimulator:
         grad = mr * b * e1 - mf / lam * e2
         return mu, grad
 
-    def _nonlinear(self, z: FloatArray, out: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def _views(self, zc: FloatArray, u: FloatArray) -> tuple[Any, ...]:
+        """Row views of ``zc`` and ``u`` used by :meth:`_forces` (built once per buffer)."""
         md = self.model
-        v = z[:, md.i_v]
-        mu_d, _ = self._mu(0, md.rw * z[:, md.id] - v)
-        mu_i, _ = self._mu(1, md.rw * z[:, md.ii] - v)
-        f_d = mu_d * (1 + self.fluct[0]) * md.wheel_load_n
-        f_i = mu_i * (1 + self.fluct[1]) * md.wheel_load_n
-        out[:] = 0.0
-        out[:, md.col[md.id]] -= f_d * md.rw
-        out[:, md.col[md.ii]] -= f_i * md.rw
+        cd, ci = md.col[md.id], md.col[md.ii]
         p = self.cfg.drivetrain
-        for k in md.backlash:
-            s = p.shafts[k]
-            th = z[:, md.n + k]
-            corr = md.dt.c[k] * (_deadband(th, s.backlash_rad) - th)
-            out[:, md.col[s.a - 1]] -= s.ratio * corr
-            out[:, md.col[s.b - 1]] += corr
-        tr = self.cfg.train
-        sv = np.abs(v)
-        res = np.where(
-            sv > 1e-3,
-            np.sign(v)
-            * (
-                tr.resistance_n + tr.resistance_n_per_m_s * sv + tr.resistance_n_per_m2_s2 * sv * sv
-            ),
-            0.0,
-        )
-        out[:, -1] = (tr.n_axles * (f_d + f_i) - res) / tr.train_mass_kg
-        return f_d, f_i
+        bl = [
+            (zc[md.n + k], 0.5 * p.shafts[k].backlash_rad, float(md.dt.c[k]), p.shafts[k].ratio,
+             u[md.col[p.shafts[k].a - 1]], u[md.col[p.shafts[k].b - 1]])
+            for k in md.backlash
+        ]  # fmt: skip
+        return (zc[md.i_v], zc[md.id], zc[md.ii], u, u[cd], u[ci] if ci != cd else None, u[-1], bl)
 
-    def _power(self, z: FloatArray, f_d: FloatArray, f_i: FloatArray) -> dict[str, FloatArray]:
+    def _forces(
+        self, zc: FloatArray, u: FloatArray, views: tuple[Any, ...] | None = None
+    ) -> FloatArray:
+        """Nonlinear inputs of the column states ``zc`` (n_z x N) into ``u`` (k x N).
+
+        Every ufunc writes into a buffer allocated once (no per-substep
+        allocation). Returns the adhesion forces ``(2, N)`` (direct, indirect), N.
+        """
+        v, w_d, w_i, u, u_d, u_i, u_acc, bl = self._views(zc, u) if views is None else views
+        rw = self._rw
+        dv, mu, f = self._buf
+        big = self._big  # (4, N): |dv| twice, then the two exponentials of each wheel
+        np.multiply(w_d, rw, out=dv[0])
+        np.multiply(w_i, rw, out=dv[1])
+        dv -= v
+        np.abs(dv, out=big[:2])
+        big[2:] = big[:2]
+        big *= self._exp_coef  # [-B; -1/lambda]
+        np.exp(big, out=big)
+        big *= self._exp_amp  # [-mu_r; +mu_f]
+        np.add(big[:2], big[2:], out=mu)
+        mu += self._c0  # mu(|dv|) = (mu_r - mu_f) - mu_r e^{-B|dv|} + mu_f e^{-|dv|/lambda}
+        np.copysign(mu, dv, out=mu)  # mu(|dv|) >= 0 on every admissible curve
+        np.multiply(mu, self._load, out=f)
+        if bl or u_i is None:
+            u.fill(0.0)
+            u_d -= rw * f[0]
+            if u_i is None:
+                u_d -= rw * f[1]
+            else:
+                u_i -= rw * f[1]
+            clipped = self._bl_buf
+            for th, half, c, ratio, u_a, u_b in bl:
+                # db(theta) - theta = -clip(theta, -half, half)  (Eq. 2.8)
+                np.clip(th, -half, half, out=clipped)
+                clipped *= c
+                u_a += ratio * clipped  # noqa: PLW2901 - in-place on a row view
+                u_b -= clipped  # noqa: PLW2901 - in-place on a row view
+        else:
+            np.multiply(f[0], -rw, out=u_d)
+            np.multiply(f[1], -rw, out=u_i)
+        tr = self.cfg.train
+        sv, res = self._sv, self._res
+        np.abs(v, out=sv)
+        np.multiply(sv, tr.resistance_n_per_m2_s2, out=res)
+        res += tr.resistance_n_per_m_s
+        res *= sv
+        res += tr.resistance_n
+        np.copysign(res, v, out=res)
+        res[sv <= 1e-3] = 0.0
+        np.add(f[0], f[1], out=u_acc)
+        u_acc *= tr.n_axles
+        u_acc -= res
+        u_acc *= self._inv_mass
+        return f
+
+    def _nonlinear(self, z: FloatArray, out: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Row-layout form of :meth:`_forces`: ``z`` (N, n_z) into ``out`` (N, k)."""
+        u = np.zeros((self._k, z.shape[0]))
+        f = self._forces(np.ascontiguousarray(z.T), u)
+        out[:] = u.T
+        return f[0], f[1]
+
+    def _power(self, zc: FloatArray, f: FloatArray) -> dict[str, FloatArray]:
         md = self.model
-        om = z[:, : md.n]
-        diss = np.einsum("bi,ij,bj->b", om, md.dt.damping_matrix, om)
+        om = zc[: md.n]
+        diss = np.einsum("in,ij,jn->n", om, md.dt.damping_matrix, om)
         return {
-            "motor": z[:, md.i_te] * om[:, self.cfg.drivetrain.motor - 1],
+            "motor": zc[md.i_te] * om[self.cfg.drivetrain.motor - 1],
             "dissipated": diss,
-            "rail": md.rw * (f_d * om[:, md.id] + f_i * om[:, md.ii]),
-            "train": self.cfg.train.n_axles * (f_d + f_i) * z[:, md.i_v],
+            "rail": md.rw * (f[0] * om[md.id] + f[1] * om[md.ii]),
+            "train": self.cfg.train.n_axles * (f[0] + f[1]) * zc[md.i_v],
         }
 
     def stored_energy(self) -> FloatArray:
         """Kinetic + elastic energy of the drive-train, J (backlash dead band included)."""
         md = self.model
-        om = self.z[:, : md.n]
-        th = self.z[:, md.n : md.n + md.m].copy()
+        z = self._w1[: md.nz]
+        om = z[: md.n]
+        th = z[md.n : md.n + md.m].copy()
         for k in md.backlash:
-            th[:, k] = _deadband(th[:, k], self.cfg.drivetrain.shafts[k].backlash_rad)
-        return 0.5 * (om**2 @ md.dt.j_kgm2) + 0.5 * (th**2 @ md.dt.c)
+            th[k] = _deadband(th[k], self.cfg.drivetrain.shafts[k].backlash_rad)
+        return 0.5 * (md.dt.j_kgm2 @ om**2) + 0.5 * (md.dt.c @ th**2)
 
     def _update_adhesion(self) -> None:
         cfg = self.cfg
         prof = cfg.adhesion
         if len(prof.segments) > 1:
             t = self.step_index * cfg.dt_s
-            # one scenario set shares the profile: use the mean distance for distance triggers
+            # the scenarios share the profile: distance triggers use the mean distance
             idx = prof.segment_index(t, float(self.distance_m.mean()))
-            seg = prof.segments[idx]
-            if getattr(self, "_seg_idx", 0) != idx:
+            if idx != self._seg_idx:
+                seg = prof.segments[idx]
                 self.set_curves(seg.direct, seg.indirect)
                 self._seg_idx = idx
         if prof.fluctuation_std > 0:
             a = math.exp(-cfg.dt_s / prof.fluctuation_time_constant_s)
-            self.fluct = a * self.fluct + prof.fluctuation_std * math.sqrt(
-                1 - a * a
-            ) * self.rng.standard_normal(self.fluct.shape)
+            noise = self.rng.standard_normal(self.fluct.shape)
+            self.fluct = a * self.fluct + prof.fluctuation_std * math.sqrt(1 - a * a) * noise
+            self._load[:] = self.model.wheel_load_n * (1.0 + self.fluct)
 
     def advance(self, torque_reference_nm: FloatArray) -> None:
         """Integrate one control period with the given reference torques ``(N,)``."""
         cfg = self.cfg
-        ref = np.clip(
-            np.asarray(torque_reference_nm, dtype=float),
-            -cfg.actuator.torque_limit_nm,
-            cfg.actuator.torque_limit_nm,
-        )
+        ref = np.asarray(torque_reference_nm, dtype=float)
         if ref.shape != (self.n_scenarios,) or not np.all(np.isfinite(ref)):
             raise SimulationError(
                 f"torque reference must be {self.n_scenarios} finite values, got {ref!r}"
             )
+        lim = cfg.actuator.torque_limit_nm
         self._update_adhesion()
         hist = self._ref_hist
         hist[1:] = hist[:-1]
-        hist[0] = ref
+        np.clip(ref, -lim, lim, out=hist[0])
         md = self.model
-        z = self.z
-        u0, u1 = self._u, self._u1
+        nz, k = md.nz, self._k
+        w1, w2, m1, m2 = self._w1, self._w2, self._m1, self._m2
+        z1, u0, r = w1[:nz], w1[nz : nz + k], w1[nz + k]
+        zp, u1, u0c = w2[:nz], w2[nz : nz + k], w2[nz + k :]
         h = cfg.h_s
-        for j in range(cfg.substeps):
+        nsub = cfg.substeps
+        for j in range(nsub):
             lag = self._delay - j  # substeps of dead time left in this period
-            r = hist[0] if lag <= 0 else hist[(lag + cfg.substeps - 1) // cfg.substeps]
-            fd0, fi0 = self._nonlinear(z, u0)
+            r[:] = hist[0] if lag <= 0 else hist[(lag + nsub - 1) // nsub]
+            f0 = self._forces(z1, u0, self._views1)
             if self.track_energy:
-                p0 = self._power(z, fd0, fi0)
-            base = z @ self._phi_t + np.outer(r, md.gamma_ref)
-            zp = base + u0 @ self._g0_t
-            self._nonlinear(zp, u1)
-            z = zp + (u1 - u0) @ self._g1_t
+                p0 = self._power(z1, f0)
+            u0c[:] = u0
+            np.dot(m1, w1, out=zp)
+            self._forces(zp, u1, self._views2)
+            np.dot(m2, w2, out=z1)
             if self.track_energy:
-                # trapezoid of each power over the substep (corrector state for the end point)
-                self.z = z
-                fd2, fi2 = self._nonlinear(z, u1)
-                p1 = self._power(z, fd2, fi2)
-                for k in self.energy:
-                    self.energy[k] += 0.5 * h * (p0[k] + p1[k])
-        self.z = z
-        self.distance_m += cfg.dt_s * z[:, md.i_v]
+                f1 = self._forces(z1, np.zeros_like(u0))
+                p1 = self._power(z1, f1)
+                for key in self.energy:
+                    self.energy[key] += 0.5 * h * (p0[key] + p1[key])
+        self.distance_m += cfg.dt_s * z1[md.i_v]
         self.step_index += 1
 
 
@@ -393,10 +475,13 @@ class Simulator:
         self._last_count: float = float(math.floor(phi0 / q)) if q > 0 else float(phi0)
         self._measured = float(self.batch.z[0, cfg.drivetrain.motor - 1])
         md = self.model
-        self._phi, self._g0, self._g1, self._gr = md.phi, md.gamma0, md.gamma1, md.gamma_ref
-        self._z = self.batch.z[0].copy()
-        self._zp, self._base = np.zeros(md.nz), np.zeros(md.nz)
-        self._u0, self._u1, self._du = np.zeros(md.n_nl), np.zeros(md.n_nl), np.zeros(md.n_nl)
+        nz, k = md.nz, md.n_nl
+        self._m1, self._m2 = self.batch._m1, self.batch._m2
+        self._w1 = np.zeros(nz + k + 1)  # [z; u0; r]
+        self._w2 = np.zeros(nz + 2 * k)  # [zp; u1; u0]
+        self._w1[:nz] = self.batch.z[0]
+        self._z, self._u0 = self._w1[:nz], self._w1[nz : nz + k]
+        self._zp, self._u1, self._u0c = self._w2[:nz], self._w2[nz : nz + k], self._w2[nz + k :]
         self._delay = round(cfg.actuator.dead_time_s / cfg.h_s)
         self._hist = [0.0] * (self._delay // cfg.substeps + 2)
         self._col_d, self._col_i = md.col[md.id], md.col[md.ii]
@@ -405,13 +490,17 @@ class Simulator:
             for k in md.backlash
             for sh in (cfg.drivetrain.shafts[k],)
         ]
+        self._c_vec, self._d_vec, self._gt = md.dt.c, md.dt.d, np.ascontiguousarray(md.dt.G.T)
+        self._rw, self._i_v, self._i_d, self._i_i = md.rw, md.i_v, md.id, md.ii
+        self._n_axles = float(cfg.train.n_axles)
+        self._inv_mass = 1.0 / cfg.train.train_mass_kg
+        self._load_d = self._load_i = md.wheel_load_n
         self._refresh_curves()
 
     def _refresh_curves(self) -> None:
         b = self.batch
         self._curve = [tuple(float(x) for x in b.curves[w, :, 0]) for w in (0, 1)]
-        self._curve_src = b.curves
-        self._seg_seen = getattr(b, "_seg_idx", 0)
+        self._seg_seen = b._seg_idx
 
     @property
     def step_index(self) -> int:
@@ -424,30 +513,46 @@ class Simulator:
         return self.batch.z[0]
 
     def _nonlinear_scalar(self, z: FloatArray, out: FloatArray) -> None:
-        """Scalar twin of :meth:`BatchSimulator._nonlinear` (same equations, floats)."""
-        md = self.model
-        v = float(z[md.i_v])
-        fl = self.batch.fluct
-        w = md.wheel_load_n
-        forces = [0.0, 0.0]
-        for k, idx in ((0, md.id), (1, md.ii)):
-            mr, b, mf, lam = self._curve[k]
-            dv = md.rw * float(z[idx]) - v
-            a = abs(dv)
-            mu = mr * (1.0 - math.exp(-b * a)) - mf * (1.0 - math.exp(-a / lam))
-            forces[k] = math.copysign(mu, dv) * (1.0 + float(fl[k, 0])) * w
-        out.fill(0.0)
-        out[self._col_d] -= forces[0] * md.rw
-        out[self._col_i] -= forces[1] * md.rw
-        for k, ca, cb, ratio, width, c in self._backlash:
-            th = float(z[md.n + k])
-            half = 0.5 * width
-            dz = th - half if th > half else (th + half if th < -half else 0.0)
-            corr = c * (dz - th)
-            out[ca] -= ratio * corr
-            out[cb] += corr
+        """Scalar twin of :meth:`BatchSimulator._forces` (same equations, Python floats)."""
+        rw = self._rw
+        v = z.item(self._i_v)
+        mr, b, mf, lam = self._curve[0]
+        dv = rw * z.item(self._i_d) - v
+        a = dv if dv >= 0.0 else -dv
+        fd = (mr - mf - mr * math.exp(-b * a) + mf * math.exp(-a / lam)) * self._load_d
+        if dv < 0.0:
+            fd = -fd
+        mr, b, mf, lam = self._curve[1]
+        dv = rw * z.item(self._i_i) - v
+        a = dv if dv >= 0.0 else -dv
+        fi = (mr - mf - mr * math.exp(-b * a) + mf * math.exp(-a / lam)) * self._load_i
+        if dv < 0.0:
+            fi = -fi
+        if self._backlash:
+            out.fill(0.0)
+            out[self._col_d] -= fd * rw
+            out[self._col_i] -= fi * rw
+            n = self.model.n
+            for k, ca, cb, ratio, width, c in self._backlash:
+                th = z.item(n + k)
+                half = 0.5 * width
+                dz = th - half if th > half else (th + half if th < -half else 0.0)
+                corr = c * (dz - th)
+                out[ca] -= ratio * corr
+                out[cb] += corr
+        elif self._col_d == self._col_i:
+            out[self._col_d] = -(fd + fi) * rw
+        else:
+            out[self._col_d] = -fd * rw
+            out[self._col_i] = -fi * rw
         tr = self.cfg.train
-        out[-1] = (tr.n_axles * (forces[0] + forces[1]) - tr.resistance(v)) / tr.train_mass_kg
+        sv = v if v >= 0.0 else -v
+        res = 0.0
+        if sv > 1e-3:
+            res = tr.resistance_n + sv * (tr.resistance_n_per_m_s + tr.resistance_n_per_m2_s2 * sv)
+            if v < 0.0:
+                res = -res
+        out[-1] = (self._n_axles * (fd + fi) - res) * self._inv_mass
 
     def advance(self, torque_reference_nm: float) -> None:
         """Integrate one control period with reference torque ``T*`` (N*m at the motor).
@@ -462,26 +567,25 @@ class Simulator:
         lim = cfg.actuator.torque_limit_nm
         ref = min(max(float(torque_reference_nm), -lim), lim)
         b._update_adhesion()
-        if b.curves is not self._curve_src or getattr(b, "_seg_idx", 0) != self._seg_seen:
+        if b._seg_idx != self._seg_seen:
             self._refresh_curves()
+        self._load_d = float(b._load[0, 0])
+        self._load_i = float(b._load[1, 0])
         hist = self._hist
         hist.pop()
         hist.insert(0, ref)
-        z, zp, base, u0, u1, du = self._z, self._zp, self._base, self._u0, self._u1, self._du
-        phi, g0, g1, gr = self._phi, self._g0, self._g1, self._gr
+        z, zp, u0, u1, u0c = self._z, self._zp, self._u0, self._u1, self._u0c
+        w1, w2, m1, m2 = self._w1, self._w2, self._m1, self._m2
         nsub = cfg.substeps
+        i_r = w1.size - 1
         for j in range(nsub):
             lag = self._delay - j
-            r = hist[0] if lag <= 0 else hist[(lag + nsub - 1) // nsub]
+            w1[i_r] = hist[0] if lag <= 0 else hist[(lag + nsub - 1) // nsub]
             self._nonlinear_scalar(z, u0)
-            np.dot(phi, z, out=base)
-            base += r * gr
-            np.dot(g0, u0, out=zp)
-            zp += base
+            u0c[:] = u0
+            np.dot(m1, w1, out=zp)
             self._nonlinear_scalar(zp, u1)
-            np.subtract(u1, u0, out=du)
-            np.dot(g1, du, out=z)
-            z += zp
+            np.dot(m2, w2, out=z)
         b.z[0] = z
         b.distance_m[0] += cfg.dt_s * float(z[self.model.i_v])
         b.step_index += 1
@@ -502,26 +606,25 @@ class Simulator:
         """The sample at the current step (ground truth and measured signals)."""
         md = self.model
         cfg = self.cfg
-        z = self.batch.z[0]
+        z = self._z
         n, m = md.n, md.m
         th = z[n : n + m].copy()
         for k in md.backlash:
             th[k] = _deadband(th[k], cfg.drivetrain.shafts[k].backlash_rad)
-        torques = md.dt.c * th + md.dt.d * (md.dt.G.T @ z[:n])
+        torques = self._c_vec * th + self._d_vec * (self._gt @ z[:n])
         v = float(z[md.i_v])
         dvd = md.rw * float(z[md.id]) - v
         dvi = md.rw * float(z[md.ii]) - v
-        mu_d, g_d = self.batch._mu(0, np.array([dvd]))
-        mu_i, g_i = self.batch._mu(1, np.array([dvi]))
-        fl = self.batch.fluct[:, 0]
-        f_tot = md.wheel_load_n * (float(mu_d[0]) * (1 + fl[0]) + float(mu_i[0]) * (1 + fl[1]))
+        (mu_d, g_d), (mu_i, g_i) = _mu_scalar(self._curve[0], dvd), _mu_scalar(self._curve[1], dvi)
+        fl = self.batch.fluct
+        fl_d, fl_i = float(fl[0, 0]), float(fl[1, 0])
+        f_tot = md.wheel_load_n * (mu_d * (1 + fl_d) + mu_i * (1 + fl_i))
         tr = cfg.train
         acc = (tr.n_axles * f_tot - tr.resistance(v)) / tr.train_mass_kg
         te = float(z[md.i_te])
         tstd = cfg.sensor.torque_noise_std_nm
-        seg_idx = cfg.adhesion.segment_index(
-            self.step_index * cfg.dt_s, float(self.batch.distance_m[0])
-        )
+        segs = cfg.adhesion.segments
+        seg_idx = self.batch._seg_idx if len(segs) > 1 else 0
         return PlantOutputs(
             step=self.step_index,
             time_s=self.step_index * cfg.dt_s,
@@ -535,12 +638,69 @@ class Simulator:
             wheelset_shaft_torque_nm=float(torques[md.k_wheelset]),
             direct_wheel_slip_m_s=dvd,
             indirect_wheel_slip_m_s=dvi,
-            direct_adhesion_coefficient=float(mu_d[0] * (1 + fl[0])),
-            indirect_adhesion_coefficient=float(mu_i[0] * (1 + fl[1])),
-            direct_adhesion_gradient_s_m=float(g_d[0]),
-            indirect_adhesion_gradient_s_m=float(g_i[0]),
+            direct_adhesion_coefficient=mu_d * (1 + fl_d),
+            indirect_adhesion_coefficient=mu_i * (1 + fl_i),
+            direct_adhesion_gradient_s_m=g_d,
+            indirect_adhesion_gradient_s_m=g_i,
             train_speed_m_s=v,
             train_acceleration_m_s2=acc,
             distance_m=float(self.batch.distance_m[0]),
-            adhesion_condition=cfg.adhesion.segments[seg_idx].condition.value,
+            adhesion_condition=segs[seg_idx].condition.value,
         )
+
+
+class ReferenceSimulator:
+    """A second, independent integrator: ``scipy.integrate.solve_ivp`` per control period.
+
+    Same plant equations and the same dead-time / zero-order-hold treatment of
+    ``T*`` as :class:`Simulator`, but the nonlinear inputs are evaluated inside
+    an adaptive Runge-Kutta method (DOP853) instead of the exact-discretisation
+    predictor-corrector. Used to check the fast integrator and as the
+    benchmark baseline. Ideal sensor only (measured speed = mean motor speed
+    over the period).
+    """
+
+    def __init__(
+        self, cfg: PlantConfig, rtol: float = 1e-9, atol: float = 1e-9, method: str = "DOP853"
+    ) -> None:
+        self.cfg = cfg
+        self._batch = BatchSimulator(cfg, 1)
+        self.model = self._batch.model
+        self.z = self._batch.z[0].copy()
+        self.rtol, self.atol, self.method = rtol, atol, method
+        self._u = np.zeros((1, self.model.n_nl))
+        self._prev_cmd = 0.0
+        self.step_index = 0
+        self.nfev = 0
+        self.measured_motor_speed_rad_s = float(self.z[cfg.drivetrain.motor - 1])
+
+    def _rhs(self, _t: float, z: FloatArray, tr: float) -> FloatArray:
+        self._batch._nonlinear(z[None, :], self._u)
+        md = self.model
+        return np.asarray(md.a @ z + md.b_ref * tr + md.b_nl @ self._u[0])
+
+    def wheelset_shaft_torque_nm(self) -> float:
+        """Linear shaft torque T67 at the current state (no backlash)."""
+        md = self.model
+        return float((md.torque_matrix @ self.z[: md.n + md.m])[md.k_wheelset])
+
+    def advance(self, torque_reference_nm: float) -> None:
+        """Integrate one control period (dead time: the previous command first)."""
+        from scipy.integrate import solve_ivp
+
+        cfg = self.cfg
+        lim = cfg.actuator.torque_limit_nm
+        cmd = min(max(float(torque_reference_nm), -lim), lim)
+        td = min(round(cfg.actuator.dead_time_s / cfg.h_s) * cfg.h_s, cfg.dt_s)
+        t = self.step_index * cfg.dt_s
+        angle0 = float(self.z[self.model.i_phi])
+        for ta, tb, tr in ((0.0, td, self._prev_cmd), (td, cfg.dt_s, cmd)):
+            if tb - ta <= 0:
+                continue
+            sol = solve_ivp(self._rhs, (t + ta, t + tb), self.z, method=self.method,
+                            rtol=self.rtol, atol=self.atol, args=(tr,))  # fmt: skip
+            self.z = sol.y[:, -1]
+            self.nfev += int(sol.nfev)
+        self._prev_cmd = cmd
+        self.measured_motor_speed_rad_s = (float(self.z[self.model.i_phi]) - angle0) / cfg.dt_s
+        self.step_index += 1
