@@ -78,10 +78,13 @@ def test_integrator_matches_solve_ivp_on_a_slip_stick_event() -> None:
     assert np.max(np.abs(t67 - rec["t67"])) < 0.01 * amp
 
 
-def test_energy_balance_closes() -> None:
+@pytest.mark.parametrize("backlash", [False, True])
+def test_energy_balance_closes(backlash: bool) -> None:
     """Motor work = kinetic + elastic energy + dissipated + work on the rail (within 0.5 %)."""
     cfg = _cfg(sensor=IDEAL_SENSOR)
+    cfg = _with_backlash(cfg) if backlash else cfg
     sim = BatchSimulator(cfg, 1, track_energy=True)
+    sim.set_brake_torques(np.array([50.0, 20.0]))  # brakes dissipate too
     e0 = sim.stored_energy()[0]
     integ = 0.0
     for k in range(1500):
@@ -99,16 +102,67 @@ def test_energy_balance_closes() -> None:
     assert 0 < e["train"][0] / cfg.train.n_axles < e["rail"][0]
 
 
-def test_batch_and_single_simulators_agree() -> None:
+def _with_backlash(cfg: PlantConfig, width_rad: float = 2e-3) -> PlantConfig:
+    p = cfg.drivetrain
+    shafts = tuple(
+        dataclasses.replace(s, backlash_rad=width_rad) if s.name in ("2-3", "3-8") else s
+        for s in p.shafts
+    )
+    return dataclasses.replace(cfg, drivetrain=dataclasses.replace(p, shafts=shafts))
+
+
+@pytest.mark.parametrize("backlash", [False, True])
+def test_batch_and_single_simulators_agree(backlash: bool) -> None:
+    """Two implementations of the same equations (scalar floats vs stacked arrays)."""
     cfg = _cfg(sensor=IDEAL_SENSOR)
+    cfg = _with_backlash(cfg) if backlash else cfg
     single = Simulator(cfg)
     batch = BatchSimulator(cfg, 3)
-    rng = np.random.default_rng(4)
-    for _ in range(300):
-        cmd = float(rng.uniform(0, 9000))
+    single.batch.set_brake_torques(np.array([2000.0, 1000.0]))
+    batch.set_brake_torques(np.array([2000.0, 1000.0]))
+    for step in range(300):
+        # smooth commands keep the gears in contact: rattling through the dead band is an
+        # impact oscillator, chaotic enough that two roundings of one equation drift apart
+        cmd = 5000.0 + 2000.0 * math.sin(step / 9.0)
         single.advance(cmd)
         batch.advance(np.full(3, cmd))
-    np.testing.assert_allclose(batch.z, np.tile(single.state, (3, 1)), rtol=1e-10, atol=1e-8)
+    # with backlash the gears start centred in the dead band and rattle once: rounding
+    # differences at the impacts stay bounded (about 1e-6) but are no longer 1e-12
+    tol = 1e-5 if backlash else 1e-10
+    np.testing.assert_allclose(batch.z, np.tile(single.state, (3, 1)), rtol=tol, atol=tol)
+
+
+def test_backlash_torque_reversal_matches_solve_ivp() -> None:
+    """A slow torque reversal through a 2 mrad gear dead band, against DOP853."""
+    cfg = _with_backlash(_cfg(AdhesionCondition.DRY, sensor=IDEAL_SENSOR), width_rad=2e-3)
+    sim, ref = Simulator(cfg), ReferenceSimulator(cfg, rtol=1e-8, atol=1e-8)
+    md = sim.model
+    k = cfg.drivetrain.shaft_index("2-3")
+    ours, theirs = [], []
+    for step in range(400):
+        cmd = 3000.0 * math.cos(math.pi * step / 400)
+        sim.advance(cmd)
+        ref.advance(cmd)
+        ours.append(sim.state[md.n + k])
+        theirs.append(ref.z[md.n + k])
+    theta = np.array(theirs)
+    assert theta.min() < -1e-3 < 1e-3 < theta.max()  # the gear crossed the whole dead band
+    assert np.max(np.abs(np.array(ours) - theta)) < 0.15 * np.ptp(theta)
+    np.testing.assert_allclose(sim.state[: md.n], ref.z[: md.n], atol=0.05)
+
+
+def test_backlash_dead_band_transmits_no_torque() -> None:
+    """Eq. 2.8-2.9: inside the dead band the gear shaft carries only its damping torque."""
+    cfg = _with_backlash(_cfg(sensor=IDEAL_SENSOR), width_rad=0.02)
+    sim = Simulator(cfg)
+    k = cfg.drivetrain.shaft_index("2-3")
+    c = cfg.drivetrain.shafts[k].stiffness_nm_per_rad
+    sim.advance(0.0)
+    out = sim.outputs()
+    theta = sim.state[sim.model.n + k]
+    assert abs(theta) < 0.01
+    damping_part = out.shaft_torques_nm[k]
+    assert abs(damping_part) < 1e-3 * c * 0.01
 
 
 @pytest.fixture(scope="module")
@@ -175,11 +229,10 @@ def test_wheel_rail_damping_eq_3_2_follows_from_the_model() -> None:
     z[0, md.ii] = (z[0, md.i_v] + 0.75) / md.rw
     u = np.zeros((1, md.n_nl))
     eps = 1e-6
-    sim._nonlinear(z, u)
-    t0 = -u[0, md.col[md.ii]]
+    _, f0 = sim._nonlinear(z, u)
     z[0, md.ii] += eps
-    sim._nonlinear(z, u)
-    d_num = (-u[0, md.col[md.ii]] - t0) / eps
+    _, f1 = sim._nonlinear(z, u)
+    d_num = md.rw * (f1[0] - f0[0]) / eps  # z = F r_w (Eq. 2.17)
     _, grad = sim._mu(1, np.array([0.75]))
     assert d_num == pytest.approx(md.rw**2 * cfg.train.wheel_load_n * grad[0], rel=1e-4)
 

@@ -168,21 +168,36 @@ class _Model:
         a[self.i_dte, self.i_dte] = -2.0 * d / tau
         b_ref = np.zeros(nz)
         b_ref[self.i_dte] = 1.0 / tau**2
-        # nonlinear inputs: torques on the nodes that get them, then the train acceleration
+        # nonlinear inputs u_n: [z_d, z_i] (adhesion torques, acting as -z on the wheels),
+        # then node torques of backlash corrections and brakes, then the train acceleration
         self.backlash = [k for k, s in enumerate(p.shafts) if s.backlash_rad > 0]
-        nodes = {p.direct_wheel - 1, p.indirect_wheel - 1}
+        nodes: set[int] = {b - 1 for b in p.brakes}
         for k in self.backlash:
             nodes |= {p.shafts[k].a - 1, p.shafts[k].b - 1}
         self.nl_nodes = sorted(nodes)
-        self.col = {node: c for c, node in enumerate(self.nl_nodes)}
-        n_nl = len(self.nl_nodes) + 1
+        self.col = {node: c for c, node in enumerate(self.nl_nodes, start=2)}
+        n_nl = len(self.nl_nodes) + 3
         self.n_nl = n_nl
         b_nl = np.zeros((nz, n_nl))
+        b_nl[: n + m, 0] = -b_nodes[:, p.direct_wheel - 1]
+        b_nl[: n + m, 1] = -b_nodes[:, p.indirect_wheel - 1]
         for node, c in self.col.items():
             b_nl[: n + m, c] = b_nodes[:, node]
         b_nl[self.i_v, n_nl - 1] = 1.0
+        self.brake_cols = [self.col[b - 1] for b in p.brakes]
         self.a, self.b_ref, self.b_nl = a, b_ref, b_nl
-        self.phi, self.gamma_ref, self.gamma0, self.gamma1 = self._discretise(cfg.h_s)
+        self.phi, self.gamma_ref, self.gamma0, self.gamma1 = self._discretise(cfg.h_s, a)
+        # Backlash (Eq. 2.8-2.9) as switched linear models: mode bit j set = backlash
+        # shaft j inside its dead band (no elastic torque). In contact the shaft torque
+        # is c (theta -+ Delta phi_b / 2): the full spring stays in the linear part and
+        # the offset -+ c Delta phi_b / 2 enters as a node torque held over the substep.
+        self.modes = [(self.phi, self.gamma_ref, self.gamma0, self.gamma1)]
+        for mode in range(1, 2 ** len(self.backlash)):
+            a_m = a.copy()
+            for j, k in enumerate(self.backlash):
+                if mode >> j & 1:
+                    a_m[:n, n + k] = 0.0  # remove -M^-1 g_k c_k from the speed equations
+            self.modes.append(self._discretise(cfg.h_s, a_m))
         self.rw = p.wheel_radius_m
         self.wheel_load_n = cfg.train.wheel_load_n
         self.id, self.ii = p.direct_wheel - 1, p.indirect_wheel - 1
@@ -190,12 +205,14 @@ class _Model:
         self.k_wheelset = p.shaft_index(p.wheelset_shaft)
         self.torque_matrix = dt.shaft_torque_matrix()  # (m, n+m), linear part
 
-    def _discretise(self, h: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    def _discretise(
+        self, h: float, a: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         nz = self.nz
         b = np.column_stack([self.b_ref, self.b_nl])
         p = b.shape[1]
         big = np.zeros((nz + 2 * p, nz + 2 * p))
-        big[:nz, :nz] = self.a * h
+        big[:nz, :nz] = a * h
         big[:nz, nz : nz + p] = b * h
         big[nz : nz + p, nz + p :] = np.eye(p)
         e = scipy.linalg.expm(big)
@@ -218,14 +235,22 @@ class BatchSimulator:
 
     Scenario-specific inputs: adhesion curves per wheel (``(N,)`` arrays of the
     four curve parameters, set by :meth:`set_curves`), the torque reference
-    ``(N,)`` per step, and the fluctuation noise. Wear state and drive-train are
-    shared (they fix the discretisation).
+    ``(N,)`` per step, brake torques, and the fluctuation noise. Wear state and
+    drive-train are shared (they fix the discretisation).
 
     Internally the states are the columns of ``Z`` (``n_z x N``) so that every
     signal is a contiguous row, and each half of the Heun step is one matrix
-    product with a stacked operator: ``Z_p = [Phi, Gamma_0, gamma_r] [Z; U_0; r]``
-    and ``Z' = [I, Gamma_1, -Gamma_1] [Z_p; U_1; U_0]``. The work buffers are
-    allocated once.
+    product with a stacked operator::
+
+        [Z_p; s_p] = [M1; S M1] [Z; s; U_0; r],  M1 = [Phi, 0, Gamma_0, gamma_r]
+        [Z'; s']   = [M2; S M2] [Z_p; s_p; U_1; U_0],  M2 = [I, 0, Gamma_1, -Gamma_1]
+
+    where ``S`` maps a state to the two wheel slips ``r_w omega_w - v_t`` and the
+    twists of the backlash shafts, so the inputs of the adhesion law and the
+    dead band come out of the same products. Backlash uses one operator pair per
+    contact mode (``_Model.modes``); scenarios in different modes are grouped. The train
+    resistance ``F_res(v)`` is held over each control period (the train speed
+    changes by about 1e-4 m/s in 1 ms). Work buffers are allocated once.
     """
 
     def __init__(self, cfg: PlantConfig, n_scenarios: int, track_energy: bool = False) -> None:
@@ -236,34 +261,65 @@ class BatchSimulator:
         self.n_scenarios = n = n_scenarios
         nz, k = md.nz, md.n_nl
         self._k = k
-        # stacked operators and work buffers
-        self._m1 = np.ascontiguousarray(np.column_stack([md.phi, md.gamma0, md.gamma_ref]))
-        self._m2 = np.ascontiguousarray(np.column_stack([np.eye(nz), md.gamma1, -md.gamma1]))
-        self._w1 = np.zeros((nz + k + 1, n))  # [Z; U0; r]
-        self._w2 = np.zeros((nz + 2 * k, n))  # [Zp; U1; U0]
+        nbl = len(md.backlash)
+        self._nbl = nbl
+        sel = np.zeros((2 + nbl, nz))  # slips, then the twists of the backlash shafts
+        sel[0, md.id] += md.rw
+        sel[1, md.ii] += md.rw
+        sel[:2, md.i_v] -= 1.0
+        for j, kk in enumerate(md.backlash):
+            sel[2 + j, md.n + kk] = 1.0
+        self._sel = sel[:2]
+        self._sel_ext = sel
+        ns = 2 + nbl
+        zero = np.zeros((nz, ns))
+        self._m1s, self._m2s = [], []
+        for phi, g_ref, g0, g1 in md.modes:
+            m1 = np.column_stack([phi, zero, g0, g_ref])
+            m2 = np.column_stack([np.eye(nz), zero, g1, -g1])
+            self._m1s.append(np.ascontiguousarray(np.vstack([m1, sel @ m1])))
+            self._m2s.append(np.ascontiguousarray(np.vstack([m2, sel @ m2])))
+        self._m1, self._m2 = self._m1s[0], self._m2s[0]
+        self._bits = (2 ** np.arange(len(md.backlash))).reshape(-1, 1)
+        self._w1 = np.zeros((nz + ns + k + 1, n))  # [Z; dv; theta_bl; U0; r]
+        self._w2 = np.zeros((nz + ns + 2 * k, n))  # [Zp; dvp; theta_bl_p; U1; U0]
         self._w1[:nz] = md.initial_state(cfg.initial_speed_m_s)[:, None]
+        self._w1[nz : nz + ns] = sel @ self._w1[:nz]
+        self._ns = ns
+        # backlash offsets: node torques = -G_bl dT, dT = -+ c Delta phi_b / 2 in contact
+        p = cfg.drivetrain
+        half = np.array([[0.5 * p.shafts[kk].backlash_rad] for kk in md.backlash]).reshape(nbl, 1)
+        self._bl_lo, self._bl_hi = -half, half
+        self._bl_c = np.array([[md.dt.c[kk]] for kk in md.backlash]).reshape(nbl, 1)
+        g_bl = np.zeros((k - 3, nbl))
+        for j, kk in enumerate(md.backlash):
+            g_bl[md.col[p.shafts[kk].a - 1] - 2, j] += p.shafts[kk].ratio
+            g_bl[md.col[p.shafts[kk].b - 1] - 2, j] -= 1.0
+        self._g_bl = g_bl
+        self._bl_buf = np.zeros((nbl, n))
+        self._bl_half = half
+        self._bl_c_half = self._bl_c * half
+        self._mode0 = np.zeros(n, dtype=int)
         self.step_index = 0
         self.distance_m = np.zeros(n)
         self._delay = round(cfg.actuator.dead_time_s / cfg.h_s)
         self._ref_hist = np.zeros((self._delay // cfg.substeps + 2, n))
         self.curves = np.zeros((2, 4, n))  # wheel, (mu_r, B, mu_f, lambda), scenario
-        self._c0 = np.zeros((2, n))
+        self.fluct = np.zeros((2, n))
+        self._lever = np.full((2, n), md.rw * md.wheel_load_n)  # z = lever * mu
         self._exp_coef = np.zeros((4, n))
         self._exp_amp = np.zeros((4, n))
+        self._c0 = np.zeros((2, n))
         self._big = np.zeros((4, n))
-        self._buf = np.zeros((3, 2, n))  # dv, mu, f
-        self._bl_buf, self._sv, self._res = np.zeros(n), np.zeros(n), np.zeros(n)
-        self._rw = md.rw
-        self._inv_mass = 1.0 / cfg.train.train_mass_kg
-        self._views1 = self._views(self._w1[:nz], self._w1[nz : nz + k])
-        self._views2 = self._views(self._w2[:nz], self._w2[nz : nz + k])
+        self._res_over_m = np.zeros(n)
+        self.brake_torques_nm = np.zeros((len(cfg.drivetrain.brakes), n))
         self._seg_idx = 0
         seg = cfg.adhesion.segments[0]
         self.set_curves(seg.direct, seg.indirect)
         self.rng = np.random.default_rng(cfg.seed)
-        self.fluct = np.zeros((2, n))
-        self._load = np.full((2, n), md.wheel_load_n)
-        self._wheel_rows = [md.id, md.ii]
+        self._acc_gain = cfg.train.n_axles / (md.rw * cfg.train.train_mass_kg)
+        self._views1 = self._views(self._w1[nz : nz + ns], self._w1[nz + ns : nz + ns + k])
+        self._views2 = self._views(self._w2[nz : nz + ns], self._w2[nz + ns : nz + ns + k])
         self.track_energy = track_energy
         self.energy = {key: np.zeros(n) for key in ("motor", "dissipated", "rail", "train")}
 
@@ -285,11 +341,31 @@ class BatchSimulator:
             self.curves[w] = np.array(
                 [[c.mu_rise, c.rise_s_per_m, c.mu_fall, c.fall_scale_m_s] for c in lst]
             ).T
-        self._c0[:] = self.curves[:, 0] - self.curves[:, 2]
         self._exp_coef[:2] = -self.curves[:, 1]
         self._exp_coef[2:] = -1.0 / self.curves[:, 3]
-        self._exp_amp[:2] = -self.curves[:, 0]
-        self._exp_amp[2:] = self.curves[:, 2]
+        self._scale_curves()
+
+    def _scale_curves(self) -> None:
+        """Fold the lever ``r_w N (1 + fluctuation)`` into the curve amplitudes."""
+        self._exp_amp[:2] = -self.curves[:, 0] * self._lever
+        self._exp_amp[2:] = self.curves[:, 2] * self._lever
+        self._c0[:] = (self.curves[:, 0] - self.curves[:, 2]) * self._lever
+
+    def set_brake_torques(self, torques_nm: FloatArray) -> None:
+        """Brake torques on the drive's brake inertias, ``(n_brakes,)`` or ``(n_brakes, N)``, N*m.
+
+        A positive torque opposes forward rotation; held until changed.
+        """
+        arr = np.asarray(torques_nm, dtype=float)
+        if arr.shape[:1] != (self.brake_torques_nm.shape[0],):
+            raise SimulationError(
+                f"need {self.brake_torques_nm.shape[0]} brake torques (brakes "
+                f"{self.cfg.drivetrain.brakes}), got shape {arr.shape}"
+            )
+        t = np.broadcast_to(arr.reshape(arr.shape[0], -1), self.brake_torques_nm.shape)
+        if not np.all(np.isfinite(t)):
+            raise SimulationError(f"brake torques must be finite, got {torques_nm!r}")
+        self.brake_torques_nm[:] = t
 
     def _mu(self, w: int, dv: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``mu`` and ``dmu/d(dv)`` of wheel ``w`` (0 direct, 1 indirect) at slips ``dv``."""
@@ -301,91 +377,112 @@ class BatchSimulator:
         grad = mr * b * e1 - mf / lam * e2
         return mu, grad
 
-    def _views(self, zc: FloatArray, u: FloatArray) -> tuple[Any, ...]:
-        """Row views of ``zc`` and ``u`` used by :meth:`_forces` (built once per buffer)."""
-        md = self.model
-        cd, ci = md.col[md.id], md.col[md.ii]
-        p = self.cfg.drivetrain
-        bl = [
-            (zc[md.n + k], 0.5 * p.shafts[k].backlash_rad, float(md.dt.c[k]), p.shafts[k].ratio,
-             u[md.col[p.shafts[k].a - 1]], u[md.col[p.shafts[k].b - 1]])
-            for k in md.backlash
-        ]  # fmt: skip
-        return (zc[md.i_v], zc[md.id], zc[md.ii], u, u[cd], u[ci] if ci != cd else None, u[-1], bl)
+    def _views(self, sel_out: FloatArray, u: FloatArray) -> tuple[Any, ...]:
+        """Row views used by :meth:`_forces` (built once per buffer)."""
+        brakes = [u[c] for c in self.model.brake_cols]
+        return sel_out[:2], sel_out[2:], u, u[0:2], u[2:-1], u[-1], brakes
 
-    def _forces(
-        self, zc: FloatArray, u: FloatArray, views: tuple[Any, ...] | None = None
-    ) -> FloatArray:
-        """Nonlinear inputs of the column states ``zc`` (n_z x N) into ``u`` (k x N).
+    def _forces(self, views: tuple[Any, ...]) -> None:
+        """Adhesion torques and train acceleration of one buffer (Eq. 2.14-2.17).
 
-        Every ufunc writes into a buffer allocated once (no per-substep
-        allocation). Returns the adhesion forces ``(2, N)`` (direct, indirect), N.
+        ``z_w = r_w N (1 + n_w) mu(dv_w)`` with the curve written as
+        ``mu(|dv|) = (mu_r - mu_f) - mu_r e^{-B|dv|} + mu_f e^{-|dv|/lambda}`` and
+        the sign of ``dv``; the train acceleration ``(n_a (z_d + z_i) / r_w -
+        F_res) / m_t``. Backlash offsets and brakes: :meth:`_node_torques`. No
+        allocation.
         """
-        v, w_d, w_i, u, u_d, u_i, u_acc, bl = self._views(zc, u) if views is None else views
-        rw = self._rw
-        dv, mu, f = self._buf
-        big = self._big  # (4, N): |dv| twice, then the two exponentials of each wheel
-        np.multiply(w_d, rw, out=dv[0])
-        np.multiply(w_i, rw, out=dv[1])
-        dv -= v
+        dv, u_z, u_acc = views[0], views[3], views[5]
+        big = self._big
         np.abs(dv, out=big[:2])
         big[2:] = big[:2]
-        big *= self._exp_coef  # [-B; -1/lambda]
+        big *= self._exp_coef
         np.exp(big, out=big)
-        big *= self._exp_amp  # [-mu_r; +mu_f]
-        np.add(big[:2], big[2:], out=mu)
-        mu += self._c0  # mu(|dv|) = (mu_r - mu_f) - mu_r e^{-B|dv|} + mu_f e^{-|dv|/lambda}
-        np.copysign(mu, dv, out=mu)  # mu(|dv|) >= 0 on every admissible curve
-        np.multiply(mu, self._load, out=f)
-        if bl or u_i is None:
-            u.fill(0.0)
-            u_d -= rw * f[0]
-            if u_i is None:
-                u_d -= rw * f[1]
+        big *= self._exp_amp
+        np.add(big[:2], big[2:], out=u_z)
+        u_z += self._c0
+        np.copysign(u_z, dv, out=u_z)  # lever * mu(|dv|) >= 0 on every admissible curve
+        np.add(u_z[0], u_z[1], out=u_acc)
+        u_acc *= self._acc_gain
+        u_acc -= self._res_over_m
+
+    def _node_torques(
+        self, theta_bl: FloatArray, u_nodes: FloatArray, brakes: list[Any]
+    ) -> FloatArray:
+        """Backlash offsets and brake torques at the start of a substep; returns the modes.
+
+        Mode bit j is set where backlash shaft j is inside its dead band. In contact
+        the offset ``dT = -sign(theta) c Delta phi_b / 2`` completes ``T = c db(theta)``
+        (Eq. 2.8-2.9); node torques ``-G_bl dT``.
+        """
+        if self._nbl:
+            sign_c_half = self._bl_buf  # = -dT = sign(theta) c Delta phi_b / 2
+            np.copysign(self._bl_c_half, theta_bl, out=sign_c_half)
+            open_ = np.abs(theta_bl) <= self._bl_half
+            if open_.any():
+                sign_c_half[open_] = 0.0
+                modes = (open_ * self._bits).sum(axis=0)
             else:
-                u_i -= rw * f[1]
-            clipped = self._bl_buf
-            for th, half, c, ratio, u_a, u_b in bl:
-                # db(theta) - theta = -clip(theta, -half, half)  (Eq. 2.8)
-                np.clip(th, -half, half, out=clipped)
-                clipped *= c
-                u_a += ratio * clipped  # noqa: PLW2901 - in-place on a row view
-                u_b -= clipped  # noqa: PLW2901 - in-place on a row view
+                modes = self._mode0
+            np.dot(self._g_bl, sign_c_half, out=u_nodes)
         else:
-            np.multiply(f[0], -rw, out=u_d)
-            np.multiply(f[1], -rw, out=u_i)
+            modes = self._mode0
+            if brakes:
+                u_nodes.fill(0.0)
+        for row, torque in zip(brakes, self.brake_torques_nm, strict=True):
+            row -= torque  # noqa: PLW2901 - in-place on a row view
+        return np.asarray(modes)
+
+    def _resistance_over_mass(self, v: FloatArray) -> FloatArray:
         tr = self.cfg.train
-        sv, res = self._sv, self._res
-        np.abs(v, out=sv)
-        np.multiply(sv, tr.resistance_n_per_m2_s2, out=res)
-        res += tr.resistance_n_per_m_s
-        res *= sv
-        res += tr.resistance_n
-        np.copysign(res, v, out=res)
-        res[sv <= 1e-3] = 0.0
-        np.add(f[0], f[1], out=u_acc)
-        u_acc *= tr.n_axles
-        u_acc -= res
-        u_acc *= self._inv_mass
-        return f
+        sv = np.abs(v)
+        res = tr.resistance_n + sv * (tr.resistance_n_per_m_s + tr.resistance_n_per_m2_s2 * sv)
+        return np.asarray(np.where(sv > 1e-3, np.sign(v) * res, 0.0) / tr.train_mass_kg)
 
     def _nonlinear(self, z: FloatArray, out: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Row-layout form of :meth:`_forces`: ``z`` (N, n_z) into ``out`` (N, k)."""
-        u = np.zeros((self._k, z.shape[0]))
-        f = self._forces(np.ascontiguousarray(z.T), u)
-        out[:] = u.T
-        return f[0], f[1]
+        """Row-layout evaluation at arbitrary states ``z`` (N, n_z) into ``out`` (N, k).
 
-    def _power(self, zc: FloatArray, f: FloatArray) -> dict[str, FloatArray]:
+        Uses the train resistance at these states (for the reference integrator).
+        Returns the adhesion forces ``(F_d, F_i)``, N.
+        """
+        zc = np.ascontiguousarray(z.T)
+        sel_out = self._sel_ext @ zc
+        u = np.zeros((self._k, z.shape[0]))
+        saved = self._res_over_m.copy()
+        saved_buf = self._bl_buf
+        try:
+            self._res_over_m[:] = self._resistance_over_mass(zc[self.model.i_v])
+            self._bl_buf = np.zeros((self._nbl, z.shape[0]))
+            views = self._views(sel_out, u)
+            self._forces(views)
+            if self._nbl:
+                # continuous form for the reference integrator: c (db(theta) - theta)
+                clipped = np.clip(sel_out[2:], self._bl_lo, self._bl_hi) * self._bl_c
+                u[2:-1] = self._g_bl @ clipped
+            else:
+                u[2:-1] = 0.0
+            for c, torque in zip(self.model.brake_cols, self.brake_torques_nm, strict=True):
+                u[c] -= torque[: z.shape[0]]
+        finally:
+            self._res_over_m[:] = saved
+            self._bl_buf = saved_buf
+        out[:] = u.T
+        rw = self.model.rw
+        return u[0] / rw, u[1] / rw
+
+    def _power(self, zc: FloatArray, u: FloatArray) -> dict[str, FloatArray]:
         md = self.model
         om = zc[: md.n]
         diss = np.einsum("in,ij,jn->n", om, md.dt.damping_matrix, om)
-        return {
+        f = u[0:2] / md.rw
+        power = {
             "motor": zc[md.i_te] * om[self.cfg.drivetrain.motor - 1],
             "dissipated": diss,
             "rail": md.rw * (f[0] * om[md.id] + f[1] * om[md.ii]),
             "train": self.cfg.train.n_axles * (f[0] + f[1]) * zc[md.i_v],
         }
+        for b, torque in zip(self.cfg.drivetrain.brakes, self.brake_torques_nm, strict=True):
+            power["dissipated"] = power["dissipated"] + torque * om[b - 1]
+        return power
 
     def stored_energy(self) -> FloatArray:
         """Kinetic + elastic energy of the drive-train, J (backlash dead band included)."""
@@ -406,13 +503,14 @@ class BatchSimulator:
             idx = prof.segment_index(t, float(self.distance_m.mean()))
             if idx != self._seg_idx:
                 seg = prof.segments[idx]
-                self.set_curves(seg.direct, seg.indirect)
                 self._seg_idx = idx
+                self.set_curves(seg.direct, seg.indirect)
         if prof.fluctuation_std > 0:
             a = math.exp(-cfg.dt_s / prof.fluctuation_time_constant_s)
             noise = self.rng.standard_normal(self.fluct.shape)
             self.fluct = a * self.fluct + prof.fluctuation_std * math.sqrt(1 - a * a) * noise
-            self._load[:] = self.model.wheel_load_n * (1.0 + self.fluct)
+            self._lever[:] = self.model.rw * self.model.wheel_load_n * (1.0 + self.fluct)
+            self._scale_curves()
 
     def advance(self, torque_reference_nm: FloatArray) -> None:
         """Integrate one control period with the given reference torques ``(N,)``."""
@@ -429,24 +527,46 @@ class BatchSimulator:
         np.clip(ref, -lim, lim, out=hist[0])
         md = self.model
         nz, k = md.nz, self._k
-        w1, w2, m1, m2 = self._w1, self._w2, self._m1, self._m2
-        z1, u0, r = w1[:nz], w1[nz : nz + k], w1[nz + k]
-        zp, u1, u0c = w2[:nz], w2[nz : nz + k], w2[nz + k :]
+        w1, w2 = self._w1, self._w2
+        ns = self._ns
+        z1 = w1[:nz]
+        np.dot(self._sel_ext, z1, out=w1[nz : nz + ns])  # the state may have been set from outside
+        self._res_over_m[:] = self._resistance_over_mass(z1[md.i_v])
+        r = w1[nz + ns + k]
+        u0, u0c = w1[nz + ns : nz + ns + k], w2[nz + ns + k :]
+        out1, out2 = w2[: nz + ns], w1[: nz + ns]
+        v1, v2 = self._views1, self._views2
+        theta1, nodes0, nodes1, brakes0 = v1[1], v1[4], v2[4], v1[6]
         h = cfg.h_s
         nsub = cfg.substeps
         for j in range(nsub):
             lag = self._delay - j  # substeps of dead time left in this period
             r[:] = hist[0] if lag <= 0 else hist[(lag + nsub - 1) // nsub]
-            f0 = self._forces(z1, u0, self._views1)
+            modes = self._node_torques(theta1, nodes0, brakes0)
+            self._forces(v1)
             if self.track_energy:
-                p0 = self._power(z1, f0)
+                p0 = self._power(z1, u0)
             u0c[:] = u0
-            np.dot(m1, w1, out=zp)
-            self._forces(zp, u1, self._views2)
-            np.dot(m2, w2, out=z1)
+            mode0 = int(modes[0])
+            uniform = modes is self._mode0 or bool(np.all(modes == mode0))
+            if uniform:
+                np.dot(self._m1s[mode0], w1, out=out1)
+            else:
+                for mm in np.unique(modes):
+                    cols = np.nonzero(modes == mm)[0]
+                    out1[:, cols] = self._m1s[mm] @ w1[:, cols]
+            nodes1[:] = nodes0  # offsets and brakes are held over the substep
+            self._forces(v2)
+            if uniform:
+                np.dot(self._m2s[mode0], w2, out=out2)
+            else:
+                for mm in np.unique(modes):
+                    cols = np.nonzero(modes == mm)[0]
+                    out2[:, cols] = self._m2s[mm] @ w2[:, cols]
             if self.track_energy:
-                f1 = self._forces(z1, np.zeros_like(u0))
-                p1 = self._power(z1, f1)
+                self._node_torques(theta1, nodes0, brakes0)
+                self._forces(v1)
+                p1 = self._power(z1, u0)
                 for key in self.energy:
                     self.energy[key] += 0.5 * h * (p0[key] + p1[key])
         self.distance_m += cfg.dt_s * z1[md.i_v]
@@ -476,15 +596,19 @@ class Simulator:
         self._measured = float(self.batch.z[0, cfg.drivetrain.motor - 1])
         md = self.model
         nz, k = md.nz, md.n_nl
-        self._m1, self._m2 = self.batch._m1, self.batch._m2
-        self._w1 = np.zeros(nz + k + 1)  # [z; u0; r]
-        self._w2 = np.zeros(nz + 2 * k)  # [zp; u1; u0]
+        self._m1s, self._m2s = self.batch._m1s, self.batch._m2s
+        ns = self.batch._ns
+        self._w1 = np.zeros(nz + ns + k + 1)  # [z; dv; theta_bl; u0; r]
+        self._w2 = np.zeros(nz + ns + 2 * k)  # [zp; dvp; theta_bl_p; u1; u0]
         self._w1[:nz] = self.batch.z[0]
-        self._z, self._u0 = self._w1[:nz], self._w1[nz : nz + k]
-        self._zp, self._u1, self._u0c = self._w2[:nz], self._w2[nz : nz + k], self._w2[nz + k :]
+        self._z, self._u0 = self._w1[:nz], self._w1[nz + ns : nz + ns + k]
+        self._u1, self._u0c = self._w2[nz + ns : nz + ns + k], self._w2[nz + ns + k :]
+        self._dv1, self._dv2 = self._w1[nz : nz + 2], self._w2[nz : nz + 2]
+        self._out1, self._out2 = self._w2[: nz + ns], self._w1[: nz + ns]
+        self._sel = self.batch._sel
         self._delay = round(cfg.actuator.dead_time_s / cfg.h_s)
         self._hist = [0.0] * (self._delay // cfg.substeps + 2)
-        self._col_d, self._col_i = md.col[md.id], md.col[md.ii]
+        self._brake_cols = md.brake_cols
         self._backlash = [
             (k, md.col[sh.a - 1], md.col[sh.b - 1], sh.ratio, sh.backlash_rad, float(md.dt.c[k]))
             for k in md.backlash
@@ -492,9 +616,9 @@ class Simulator:
         ]
         self._c_vec, self._d_vec, self._gt = md.dt.c, md.dt.d, np.ascontiguousarray(md.dt.G.T)
         self._rw, self._i_v, self._i_d, self._i_i = md.rw, md.i_v, md.id, md.ii
-        self._n_axles = float(cfg.train.n_axles)
-        self._inv_mass = 1.0 / cfg.train.train_mass_kg
-        self._load_d = self._load_i = md.wheel_load_n
+        self._acc_gain = self.batch._acc_gain
+        self._res_over_m = 0.0
+        self._lever_d = self._lever_i = md.rw * md.wheel_load_n
         self._refresh_curves()
 
     def _refresh_curves(self) -> None:
@@ -512,47 +636,44 @@ class Simulator:
         """Augmented state ``z`` (view)."""
         return self.batch.z[0]
 
-    def _nonlinear_scalar(self, z: FloatArray, out: FloatArray) -> None:
-        """Scalar twin of :meth:`BatchSimulator._forces` (same equations, Python floats)."""
-        rw = self._rw
-        v = z.item(self._i_v)
-        mr, b, mf, lam = self._curve[0]
-        dv = rw * z.item(self._i_d) - v
-        a = dv if dv >= 0.0 else -dv
-        fd = (mr - mf - mr * math.exp(-b * a) + mf * math.exp(-a / lam)) * self._load_d
-        if dv < 0.0:
-            fd = -fd
-        mr, b, mf, lam = self._curve[1]
-        dv = rw * z.item(self._i_i) - v
-        a = dv if dv >= 0.0 else -dv
-        fi = (mr - mf - mr * math.exp(-b * a) + mf * math.exp(-a / lam)) * self._load_i
-        if dv < 0.0:
-            fi = -fi
-        if self._backlash:
-            out.fill(0.0)
-            out[self._col_d] -= fd * rw
-            out[self._col_i] -= fi * rw
+    def _node_torques_scalar(self, z: FloatArray, out: FloatArray) -> int:
+        """Scalar twin of :meth:`BatchSimulator._node_torques`; returns the backlash mode."""
+        mode = 0
+        if self._backlash or self._brake_cols:
+            out[2:-1] = 0.0
             n = self.model.n
-            for k, ca, cb, ratio, width, c in self._backlash:
+            for j, (k, ca, cb, ratio, width, c) in enumerate(self._backlash):
                 th = z.item(n + k)
                 half = 0.5 * width
-                dz = th - half if th > half else (th + half if th < -half else 0.0)
-                corr = c * (dz - th)
-                out[ca] -= ratio * corr
-                out[cb] += corr
-        elif self._col_d == self._col_i:
-            out[self._col_d] = -(fd + fi) * rw
-        else:
-            out[self._col_d] = -fd * rw
-            out[self._col_i] = -fi * rw
-        tr = self.cfg.train
-        sv = v if v >= 0.0 else -v
-        res = 0.0
-        if sv > 1e-3:
-            res = tr.resistance_n + sv * (tr.resistance_n_per_m_s + tr.resistance_n_per_m2_s2 * sv)
-            if v < 0.0:
-                res = -res
-        out[-1] = (self._n_axles * (fd + fi) - res) * self._inv_mass
+                if -half <= th <= half:
+                    mode |= 1 << j
+                    continue
+                d_t = -c * half if th > 0 else c * half
+                out[ca] -= ratio * d_t
+                out[cb] += d_t
+            for col, torque in zip(
+                self._brake_cols, self.batch.brake_torques_nm[:, 0], strict=True
+            ):
+                out[col] -= torque
+        return mode
+
+    def _nonlinear_scalar(self, dv: FloatArray, z: FloatArray, out: FloatArray) -> None:
+        """Scalar twin of :meth:`BatchSimulator._forces` (same equations, Python floats)."""
+        mr, b, mf, lam = self._curve[0]
+        x = dv.item(0)
+        a = x if x >= 0.0 else -x
+        zd = (mr - mf - mr * math.exp(-b * a) + mf * math.exp(-a / lam)) * self._lever_d
+        if x < 0.0:
+            zd = -zd
+        mr, b, mf, lam = self._curve[1]
+        x = dv.item(1)
+        a = x if x >= 0.0 else -x
+        zi = (mr - mf - mr * math.exp(-b * a) + mf * math.exp(-a / lam)) * self._lever_i
+        if x < 0.0:
+            zi = -zi
+        out[0] = zd
+        out[1] = zi
+        out[-1] = (zd + zi) * self._acc_gain - self._res_over_m
 
     def advance(self, torque_reference_nm: float) -> None:
         """Integrate one control period with reference torque ``T*`` (N*m at the motor).
@@ -569,23 +690,31 @@ class Simulator:
         b._update_adhesion()
         if b._seg_idx != self._seg_seen:
             self._refresh_curves()
-        self._load_d = float(b._load[0, 0])
-        self._load_i = float(b._load[1, 0])
+        self._lever_d = float(b._lever[0, 0])
+        self._lever_i = float(b._lever[1, 0])
         hist = self._hist
         hist.pop()
         hist.insert(0, ref)
-        z, zp, u0, u1, u0c = self._z, self._zp, self._u0, self._u1, self._u0c
-        w1, w2, m1, m2 = self._w1, self._w2, self._m1, self._m2
+        z, u0, u1, u0c, dv1, dv2 = self._z, self._u0, self._u1, self._u0c, self._dv1, self._dv2
+        w1, w2, out1, out2 = self._w1, self._w2, self._out1, self._out2
+        m1s, m2s = self._m1s, self._m2s
+        zp = self._w2[: self.model.nz]
+        np.dot(self._sel, z, out=dv1)
+        tr = cfg.train
+        v = z.item(self.model.i_v)
+        self._res_over_m = tr.resistance(v) / tr.train_mass_kg
         nsub = cfg.substeps
         i_r = w1.size - 1
         for j in range(nsub):
             lag = self._delay - j
             w1[i_r] = hist[0] if lag <= 0 else hist[(lag + nsub - 1) // nsub]
-            self._nonlinear_scalar(z, u0)
+            mode = self._node_torques_scalar(z, u0)
+            self._nonlinear_scalar(dv1, z, u0)
             u0c[:] = u0
-            np.dot(m1, w1, out=zp)
-            self._nonlinear_scalar(zp, u1)
-            np.dot(m2, w2, out=z)
+            np.dot(m1s[mode], w1, out=out1)
+            u1[2:-1] = u0[2:-1]  # offsets and brakes are held over the substep
+            self._nonlinear_scalar(dv2, zp, u1)
+            np.dot(m2s[mode], w2, out=out2)
         b.z[0] = z
         b.distance_m[0] += cfg.dt_s * float(z[self.model.i_v])
         b.step_index += 1
