@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -275,3 +276,28 @@ def test_bad_inputs_get_clear_errors() -> None:
         ActuatorParameters(bandwidth_hz=-1)
     with pytest.raises(ParameterError, match="unknown adhesion condition 'soapy'"):
         AdhesionCondition.parse("soapy")
+
+
+def test_every_plant_parameter_is_described_and_in_the_shipped_file() -> None:
+    import yaml
+
+    from traction_plant.config import PLANT_PARAMETER_DEFAULTS, PLANT_PARAMETER_DESCRIPTIONS
+
+    assert set(PLANT_PARAMETER_DESCRIPTIONS) == set(PLANT_PARAMETER_DEFAULTS)
+    shipped = Path(__file__).resolve().parents[2] / "src/traction_plant/config/plant.yaml"
+    tree = yaml.safe_load(shipped.read_text())["/**"]["ros__parameters"]
+
+    def flat(d: dict[str, object], prefix: str = "") -> dict[str, object]:
+        out: dict[str, object] = {}
+        for k, v in d.items():
+            if isinstance(v, dict):
+                out.update(flat(v, f"{prefix}{k}."))
+            else:
+                out[f"{prefix}{k}"] = v
+        return out
+
+    values = flat(tree)
+    assert set(values) == set(PLANT_PARAMETER_DEFAULTS)
+    from traction_plant.config import plant_config_from_parameters
+
+    plant_config_from_parameters(values)  # the shipped file is valid

@@ -71,6 +71,42 @@ PLANT_PARAMETER_DEFAULTS: dict[str, Any] = {
 }
 
 
+#: One-line description of every plant parameter (shown by ROS parameter introspection).
+PLANT_PARAMETER_DESCRIPTIONS: dict[str, str] = {
+    "drivetrain": "drive-train name (branched, unbranched_rubber, unbranched_curved_tooth, "
+    "axle_hung) or a YAML parameter file",
+    "wheel_radius_ratio": "wheel wear r_w' = r_w / r_w,new in [0.8, 1] (Eq. 4.37)",
+    "rubber_stiffness_ratio": "rubber ageing c_r' = c_r / c_r,new in [1, 4] (Eq. 4.36)",
+    "mechanical_absorber_ratio": "> 0 adds a tuned absorber at the indirect wheel (Fig. 6.10)",
+    "adhesion.conditions": "adhesion curve per segment: dry, I, II, III (Fig. 3.2)",
+    "adhesion.starts": "segment starts, s or m (see adhesion.trigger)",
+    "adhesion.trigger": "time or distance",
+    "adhesion.fluctuation_std": "relative std of the adhesion-force noise (OU process)",
+    "adhesion.direct_gradient_offset_s_m": "falling-gradient offset, direct-driven wheel, s/m",
+    "train.locomotive_mass_kg": "m_l: sets the wheel load (Eq. 2.14)",
+    "train.train_mass_kg": "m_t: whole train (Eq. 2.16)",
+    "train.n_axles": "n_a: driven axles",
+    "train.initial_speed_m_s": "train speed at t = 0, wheels rolling",
+    "actuator.bandwidth_hz": "torque-control bandwidth of Eq. 2.2",
+    "actuator.damping": "damping of the second-order lag of Eq. 2.2",
+    "actuator.dead_time_s": "inverter dead time t_d (multiple of dt_s / substeps)",
+    "actuator.torque_limit_nm": "limit of the reference torque at the motor",
+    "sensor.encoder_counts_per_rev": "encoder counts per revolution after quadrature (0: ideal)",
+    "sensor.speed_noise_std_rad_s": "white noise on the measured motor speed",
+    "sensor.torque_noise_std_nm": "white noise on the estimated torque T~e",
+    "dt_s": "control period",
+    "substeps": "integrator substeps per control period",
+    "seed": "seed of all noise sources",
+    "mode": "lockstep or realtime",
+    "duration_s": "stop after this simulated time (0: run until stopped)",
+    "lockstep.timeout_s": "stop with an error when no command arrives within this time",
+    "lockstep.start_timeout_s": "stop with an error when no controller appears within this time",
+    "lockstep.wait_for_state_subscribers": "start when this many subscribers are on plant/state",
+    "watchdog.timeout_s": "real time: commands older than this trip the watchdog",
+    "watchdog.ramp_nm_per_s": "real time: torque ramp to zero after a watchdog trip",
+}
+
+
 @dataclass(frozen=True)
 class PlantNodeSettings:
     """The node-level settings that are not part of the physics."""

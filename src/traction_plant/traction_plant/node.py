@@ -34,7 +34,12 @@ from traction_msgs.msg import (
     VehicleSpeed,
 )
 
-from traction_plant.config import PLANT_PARAMETER_DEFAULTS, PlantMode, plant_config_from_parameters
+from traction_plant.config import (
+    PLANT_PARAMETER_DEFAULTS,
+    PLANT_PARAMETER_DESCRIPTIONS,
+    PlantMode,
+    plant_config_from_parameters,
+)
 from traction_plant.errors import LockstepError, ParameterError, TractionError
 from traction_plant.simulation import PlantOutputs, Simulator
 from traction_plant.timebase import split_ns, step_to_ns
@@ -53,7 +58,10 @@ class PlantNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("plant", **kwargs)
         for name, default in PLANT_PARAMETER_DEFAULTS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True))
+            desc = ParameterDescriptor(
+                description=PLANT_PARAMETER_DESCRIPTIONS[name], dynamic_typing=True
+            )
+            self.declare_parameter(name, default, desc)
         values = {name: self.get_parameter(name).value for name in PLANT_PARAMETER_DEFAULTS}
         self.cfg, self.settings = plant_config_from_parameters(values)
         self.sim = Simulator(self.cfg)
