@@ -85,7 +85,55 @@ def _cmd_modes(args: argparse.Namespace) -> int:
     return 0
 
 
+def _build_inspect(p: argparse.ArgumentParser) -> None:
+    p.add_argument("bag", help="an .mcap file")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+    p.add_argument("--recover", action="store_true", help="read a truncated bag up to the damage")
+
+
+def _cmd_inspect(args: argparse.Namespace) -> int:
+    """Topics, types, counts, duration, time range and step gaps of a bag."""
+    import json
+
+    from traction_monitor.bag import inspect_bag
+
+    info = inspect_bag(args.bag, recover=args.recover)
+    if args.json:
+        print(json.dumps(info))
+        return 0
+    print(f"{info['path']}: {info['message_count']} messages, {info['duration_s']:.3f} s")
+    for topic, t in info["topics"].items():
+        steps = ""
+        if "first_step" in t:
+            gaps = t["step_gaps"]
+            steps = f"  steps {t['first_step']}..{t['last_step']}" + (
+                f", gaps {gaps}" if gaps else ""
+            )
+        print(f"  {topic:32s} {t['type']:40s} {t['count']:8d}{steps}")
+    return 0
+
+
+def _build_record(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", required=True, help="output .mcap file")
+    p.add_argument("--topics", nargs="*", default=[], help="topics to record (default: all)")
+    p.add_argument("--namespace", default="", help="ROS namespace of the graph")
+
+
+def _cmd_record(args: argparse.Namespace) -> int:
+    """Record the running graph until Ctrl-C (the recorder node in this process)."""
+    from traction_monitor.recorder_node import main as recorder_main
+
+    ros_args = ["--ros-args", "-p", f"output:={args.out}"]
+    if args.topics:
+        ros_args += ["-p", f"topics:=[{','.join(args.topics)}]"]
+    if args.namespace:
+        ros_args += ["-r", f"__ns:={args.namespace}"]
+    return recorder_main(ros_args)
+
+
 COMMANDS: dict[str, tuple[str, Builder, Handler]] = {
+    "inspect": ("topics, counts, duration and step gaps of a bag", _build_inspect, _cmd_inspect),
+    "record": ("record the running graph to MCAP until Ctrl-C", _build_record, _cmd_record),
     "interfaces": ("list the traction_msgs message types", _build_interfaces, _cmd_interfaces),
     "modes": ("modal analysis of a drive-train (Tab. 3.1)", _build_modes, _cmd_modes),
 }

@@ -143,7 +143,7 @@ class PlantNode(Node):
     def _publish_info(self) -> None:
         p = self.cfg.drivetrain
         info = DriveTrainInfo(drivetrain=p.name, control_period_s=self.cfg.dt_s)
-        info.header.stamp = self.get_clock().now().to_msg()
+        self._stamp(info, self.sim.outputs())
         info.inertia_names = [f"{i} {n}" for i, n in enumerate(p.inertia_names, start=1)]
         info.shaft_names = list(p.shaft_names)
         info.wheel_radius_m = p.wheel_radius_m

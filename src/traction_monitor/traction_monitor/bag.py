@@ -1,0 +1,378 @@
+"""rosbag2-compatible MCAP files from raw CDR messages: writer, reader, inspection.
+
+The writer wraps ``mcap.writer.Writer`` (as ``mcap_ros2`` does, without
+subclassing it) and follows the conventions of rosbag2's MCAP storage plugin,
+so that ``ros2 bag play``, Foxglove and ``rosbags`` open the files:
+
+* profile ``ros2``; schema encoding ``ros2msg`` whose data is the complete
+  message definition (the type's ``.msg`` text, then every dependency after a
+  line of 80 ``=`` and a ``MSG: pkg/msg/Type`` line); message encoding ``cdr``;
+* channel metadata ``offered_qos_profiles`` in rosbag2's integer YAML form;
+* zstd-compressed chunks, message indexes, statistics and a summary section;
+* a ``rosbag2`` metadata record with the bag's storage identifier.
+
+Messages are written as the CDR bytes received (``raw=True`` subscriptions),
+never deserialised. ``log_time`` is the header stamp (simulation time in
+lockstep runs) or the receive time.
+
+Crash safety: the mcap writer flushes the file after every chunk, so after
+SIGKILL at most the open chunk is lost (``chunk_size`` bytes of uncompressed
+records, 256 KiB by default: about 0.3 s of a five-topic 1 kHz graph);
+:func:`read_messages` with ``recover=True`` returns everything before it.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import re
+import shutil
+import struct
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
+
+from traction_plant.errors import BagError
+
+PRIMITIVES = {
+    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
+    "int32", "uint32", "int64", "uint64", "string", "wstring",
+}  # fmt: skip
+SEPARATOR = "=" * 80
+MIN_FREE_BYTES = 64 * 1024 * 1024
+
+
+#: rosbag2's QoS profile YAML (integer enums), reliable / volatile / keep last.
+def qos_yaml(reliable: bool = True, transient_local: bool = False, depth: int = 10) -> str:
+    """``offered_qos_profiles`` metadata in rosbag2's integer form (one profile)."""
+    inf = "\n    sec: 2147483647\n    nsec: 4294967295"
+    return (
+        f"- history: 1\n  depth: {depth}\n  reliability: {1 if reliable else 2}\n"
+        f"  durability: {1 if transient_local else 2}\n  deadline:{inf}\n  lifespan:{inf}\n"
+        f"  liveliness: 1\n  liveliness_lease_duration:{inf}\n"
+        "  avoid_ros_namespace_conventions: false"
+    )
+
+
+def _default_locator(package: str) -> Path:
+    """Share directory of a message package: ``AMENT_PREFIX_PATH`` entries, then this venv."""
+    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    prefixes.append(sys.prefix)
+    for prefix in prefixes:
+        share = Path(prefix) / "share" / package
+        if (share / "package.xml").is_file() or (share / "msg").is_dir():
+            return share
+    raise BagError(
+        f"message package {package!r} not found in {', '.join(prefixes)} (AMENT_PREFIX_PATH)"
+    )
+
+
+def _normalise(type_name: str, package: str) -> str:
+    """``Header`` / ``std_msgs/Header`` / ``std_msgs/msg/Header`` -> ``std_msgs/msg/Header``."""
+    if type_name == "Header":
+        return "std_msgs/msg/Header"
+    parts = type_name.split("/")
+    if len(parts) == 1:
+        return f"{package}/msg/{parts[0]}"
+    if len(parts) == 2:
+        return f"{parts[0]}/msg/{parts[1]}"
+    return type_name
+
+
+def message_definition(type_name: str, locate: Callable[[str], Path] = _default_locator) -> str:
+    """Complete ``ros2msg`` definition of ``pkg/msg/Type`` with all dependencies (rosbag2 form)."""
+    seen: list[str] = []
+    texts: dict[str, str] = {}
+
+    def visit(name: str) -> None:
+        if name in texts:
+            return
+        pkg, _, typ = name.split("/")
+        path = locate(pkg) / "msg" / f"{typ}.msg"
+        if not path.is_file():
+            raise BagError(f"no message definition for {name} at {path}")
+        text = path.read_text(encoding="utf-8")
+        texts[name] = text
+        seen.append(name)
+        for raw_line in text.splitlines():
+            line = raw_line.split("#", 1)[0].strip()
+            words = line.split()
+            if len(words) < 2 or "=" in words[1]:  # blank, or a constant
+                continue
+            field_type = re.sub(r"\[.*\]$", "", words[0])
+            field_type = re.sub(r"<=\d+$", "", field_type)
+            if field_type in PRIMITIVES or field_type.startswith(("string<", "wstring<")):
+                continue
+            visit(_normalise(field_type, pkg))
+
+    visit(type_name)
+    out = [texts[seen[0]].rstrip("\n")]
+    for name in seen[1:]:
+        out += [SEPARATOR, f"MSG: {name}", texts[name].rstrip("\n")]
+    return "\n".join(out) + "\n"
+
+
+def stamp_ns_from_cdr(data: bytes | memoryview) -> int | None:
+    """``header.stamp`` (or a leading ``builtin_interfaces/Time``) of a CDR message, ns.
+
+    Valid for every type whose first field is a ``std_msgs/Header`` or a
+    ``builtin_interfaces/Time`` (all control-rate contract types, ``/clock``,
+    ``/diagnostics``). Returns ``None`` for data too short to hold one.
+    """
+    if len(data) < 12:
+        return None
+    little = data[1] == 1
+    sec, nsec = struct.unpack_from("<iI" if little else ">iI", data, 4)
+    return int(sec) * 1_000_000_000 + int(nsec)
+
+
+def step_from_cdr(data: bytes | memoryview) -> int:
+    """The ``step`` field that follows ``std_msgs/Header`` in the control-rate types."""
+    little = data[1] == 1
+    end = "<" if little else ">"
+    (n,) = struct.unpack_from(f"{end}I", data, 12)  # frame_id length incl. NUL
+    pos = 16 + n  # 4 (encapsulation) + 8 (stamp) + 4 (length) + n
+    pos = 4 + ((pos - 4 + 7) // 8) * 8  # uint64 aligned to 8 relative to the CDR body
+    (step,) = struct.unpack_from(f"{end}Q", data, pos)
+    return int(step)
+
+
+class BagWriter:
+    """Write raw CDR messages to one rosbag2-compatible MCAP file.
+
+    Parameters
+    ----------
+    path
+        Output file (``.mcap``); its directory is created. An existing file is an error.
+    chunk_size
+        Uncompressed chunk size, bytes: the most data a SIGKILL can lose.
+    locate
+        Finds a message package's share directory (default: the ament index).
+
+    Raises
+    ------
+    BagError
+        At construction for an unwritable path or less than 64 MiB free space.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        chunk_size: int = 256 * 1024,
+        locate: Callable[[str], Path] = _default_locator,
+    ) -> None:
+        self.path = Path(path)
+        if self.path.exists():
+            raise BagError(f"bag {self.path} already exists; refusing to overwrite it")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed in close()
+        except OSError as exc:
+            raise BagError(f"cannot write bag {self.path}: {exc.strerror or exc}") from None
+        free = shutil.disk_usage(self.path.parent).free
+        if free < MIN_FREE_BYTES:
+            self._file.close()
+            self.path.unlink(missing_ok=True)
+            raise BagError(
+                f"only {free / 2**20:.0f} MiB free at {self.path.parent}; the recorder needs "
+                f"at least {MIN_FREE_BYTES / 2**20:.0f} MiB"
+            )
+        self._writer = McapWriter(
+            self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD, enable_crcs=True
+        )
+        self._writer.start(profile="ros2", library="traction_monitor (mcap)")
+        self._locate = locate
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._types: dict[str, str] = {}
+        self.counts: Counter[str] = Counter()
+        self._sequence = 0
+        self._closed = False
+        self.first_ns: int | None = None
+        self.last_ns: int | None = None
+
+    def add_topic(self, topic: str, type_name: str, qos: str | None = None) -> None:
+        """Register ``topic`` with ``pkg/msg/Type`` (idempotent)."""
+        if topic in self._channels:
+            if self._types[topic] != type_name:
+                raise BagError(
+                    f"topic {topic} already recorded as {self._types[topic]}, not {type_name}"
+                )
+            return
+        sid = self._schemas.get(type_name)
+        if sid is None:
+            sid = self._writer.register_schema(
+                name=type_name,
+                encoding="ros2msg",
+                data=message_definition(type_name, self._locate).encode(),
+            )
+            self._schemas[type_name] = sid
+        self._channels[topic] = self._writer.register_channel(
+            topic=topic,
+            message_encoding="cdr",
+            schema_id=sid,
+            metadata={"offered_qos_profiles": qos if qos is not None else qos_yaml()},
+        )
+        self._types[topic] = type_name
+
+    def write(
+        self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None
+    ) -> None:
+        """Append one raw CDR message."""
+        if self._closed:
+            raise BagError(f"bag {self.path} is closed")
+        self._writer.add_message(
+            channel_id=self._channels[topic],
+            log_time=log_time_ns,
+            data=data,
+            publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
+            sequence=self._sequence,
+        )
+        self._sequence += 1
+        self.counts[topic] += 1
+        if self.first_ns is None:
+            self.first_ns = log_time_ns
+        self.last_ns = log_time_ns
+
+    def close(self) -> None:
+        """Write the summary (statistics, indexes, rosbag2 metadata) and close. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._writer.add_metadata(
+                "rosbag2",
+                {
+                    "ROS_DISTRO": "jazzy",
+                    "storage_identifier": "mcap",
+                    "recorder": "traction_monitor",
+                },
+            )
+            self._writer.finish()
+        finally:
+            self._file.close()
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+@dataclass
+class BagMessage:
+    """One raw message read from a bag."""
+
+    topic: str
+    type_name: str
+    log_time_ns: int
+    data: bytes
+
+
+@dataclass
+class ReadResult:
+    """What :func:`read_messages` found: complete, or truncated at ``error_offset``."""
+
+    messages: list[BagMessage] = field(default_factory=list)
+    truncated: bool = False
+    error: str = ""
+
+
+def read_messages(path: str | Path, recover: bool = False) -> Iterator[BagMessage]:
+    """Yield every message of a bag in log-time order.
+
+    A file without a valid summary (truncated, killed recorder) raises
+    :class:`BagError` naming the position, unless ``recover`` is true: then the
+    records before the damage are streamed in file order.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise BagError(f"bag {path} does not exist")
+    with open(path, "rb") as f:
+        try:
+            reader = make_reader(f, validate_crcs=True)
+            summary = reader.get_summary()
+            if summary is None:
+                raise McapError("no summary section")
+            for schema, channel, message in reader.iter_messages(log_time_order=True):
+                yield BagMessage(
+                    channel.topic, schema.name if schema else "", message.log_time, message.data
+                )
+            return
+        except (McapError, struct.error, ValueError, EOFError) as exc:
+            if not recover:
+                raise BagError(
+                    f"bag {path} is truncated or corrupt ({exc}) at or after byte {f.tell()} of "
+                    f"{path.stat().st_size}; use recover=True (--recover) to read what is before it"
+                ) from None
+    yield from _stream_recover(path)
+
+
+def _stream_recover(path: Path) -> Iterator[BagMessage]:
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    with open(path, "rb") as f:
+        try:
+            for record in StreamReader(f, skip_magic=False, emit_chunks=False).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                elif isinstance(record, Message):
+                    ch = channels[record.channel_id]
+                    sc = schemas.get(ch.schema_id)
+                    yield BagMessage(ch.topic, sc.name if sc else "", record.log_time, record.data)
+        except (McapError, struct.error, ValueError, EOFError, KeyError):
+            return
+
+
+CONTROL_RATE_TYPES = {
+    "traction_msgs/msg/DriveFeedback", "traction_msgs/msg/TorqueCommand",
+    "traction_msgs/msg/VehicleSpeed", "traction_msgs/msg/DriveTrainState",
+    "traction_msgs/msg/VirtualSensors",
+}  # fmt: skip
+
+
+def inspect_bag(path: str | Path, recover: bool = False) -> dict[str, Any]:
+    """Topics, types, counts, duration, time range and gaps in ``step`` of a bag."""
+    topics: dict[str, dict[str, Any]] = {}
+    first = last = None
+    t0 = time.perf_counter()
+    for msg in read_messages(path, recover=recover):
+        info = topics.setdefault(msg.topic, {"type": msg.type_name, "count": 0, "steps": []})
+        info["count"] += 1
+        if msg.type_name in CONTROL_RATE_TYPES:
+            info["steps"].append(step_from_cdr(msg.data))
+        first = msg.log_time_ns if first is None else min(first, msg.log_time_ns)
+        last = msg.log_time_ns if last is None else max(last, msg.log_time_ns)
+    out_topics = {}
+    for topic, info in sorted(topics.items()):
+        entry: dict[str, Any] = {"type": info["type"], "count": info["count"]}
+        steps = sorted(set(info["steps"]))
+        if steps:
+            gaps = [[a, b] for a, b in itertools.pairwise(steps) if b != a + 1]
+            entry.update(first_step=steps[0], last_step=steps[-1], step_gaps=gaps,
+                         duplicate_steps=len(info["steps"]) - len(steps))  # fmt: skip
+        out_topics[topic] = entry
+    return {
+        "path": str(path),
+        "topics": out_topics,
+        "message_count": sum(t["count"] for t in out_topics.values()),
+        "start_ns": first,
+        "end_ns": last,
+        "duration_s": 0.0 if first is None or last is None else (last - first) / 1e9,
+        "read_s": time.perf_counter() - t0,
+        "finite": first is not None and math.isfinite(float(first)),
+    }

@@ -1,0 +1,158 @@
+"""Recorder node: every topic of the graph (or a configured list) to one MCAP file.
+
+Subscribes with ``raw=True`` and writes the CDR bytes as received
+(:class:`traction_monitor.bag.BagWriter`). ``log_time`` is the message's header
+stamp when its type starts with a ``std_msgs/Header`` or a
+``builtin_interfaces/Time`` (simulation time in lockstep runs) and the receive
+time otherwise (``time_source: receive`` forces receive time for all).
+SIGINT or SIGTERM finishes the file; the per-topic counts are printed as one
+JSON line on stdout.
+
+Run: ``python -m traction_monitor.recorder_node --ros-args -p output:=bags/run.mcap``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import sys
+import time
+from datetime import UTC, datetime
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from traction_monitor.bag import BagWriter, qos_yaml, stamp_ns_from_cdr
+from traction_plant.errors import BagError, ParameterError
+
+DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
+
+
+def message_class(type_name: str) -> Any:
+    """``pkg/msg/Type`` to the generated Python class."""
+    pkg, kind, name = type_name.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    except (ImportError, AttributeError):
+        raise BagError(f"message type {type_name} is not installed") from None
+
+
+class RecorderNode(Node):
+    """Records raw messages of the graph into one bag."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("recorder", **kwargs)
+        stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+        self.declare_parameter("output", f"bags/record-{stamp}.mcap")
+        self.declare_parameter("topics", [""])
+        self.declare_parameter("exclude", DEFAULT_EXCLUDE)
+        self.declare_parameter("time_source", "header")
+        self.declare_parameter("discovery_period_s", 0.1)
+        self.declare_parameter("chunk_size", 256 * 1024)
+        self.declare_parameter("depth", 2000)
+        output = str(self.get_parameter("output").value)
+        self.topics = [t for t in self.get_parameter("topics").value if t]
+        self.exclude = set(self.get_parameter("exclude").value)
+        self.time_source = str(self.get_parameter("time_source").value)
+        if self.time_source not in ("header", "receive"):
+            raise ParameterError(
+                f"parameter time_source must be 'header' or 'receive', got {self.time_source!r}"
+            )
+        period = float(self.get_parameter("discovery_period_s").value)
+        if not 0.001 <= period <= 60:
+            raise ParameterError(
+                f"parameter discovery_period_s must be in [0.001, 60], got {period!r}"
+            )
+        self.depth = int(self.get_parameter("depth").value)
+        self.bag = BagWriter(output, chunk_size=int(self.get_parameter("chunk_size").value))
+        self.get_logger().info(f"recording to {output}")
+        self._subs: dict[str, Any] = {}
+        self._discover()
+        self.create_timer(period, self._discover)
+
+    def _qos_for(self, topic: str) -> tuple[QoSProfile, str]:
+        infos = self.get_publishers_info_by_topic(topic)
+        latched = bool(infos) and all(
+            i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos
+        )
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=self.depth,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        )
+        return qos, qos_yaml(reliable=True, transient_local=latched, depth=10 if not latched else 1)
+
+    def _discover(self) -> None:
+        graph = dict(self.get_topic_names_and_types())
+        wanted = self.topics or sorted(graph)
+        # plant/state last: the plant starts when it is matched, the others are by then
+        wanted = sorted(wanted, key=lambda t: t.endswith("plant/state"))
+        for topic in wanted:
+            if topic in self._subs or topic in self.exclude or topic not in graph:
+                continue
+            types = graph[topic]
+            if len(types) != 1:
+                self.get_logger().warning(f"not recording {topic}: several types {types}")
+                self._subs[topic] = None
+                continue
+            type_name = types[0]
+            try:
+                cls = message_class(type_name)
+                qos, qos_text = self._qos_for(topic)
+                self.bag.add_topic(topic, type_name, qos_text)
+            except BagError as exc:
+                self.get_logger().error(f"not recording {topic}: {exc}")
+                self._subs[topic] = None
+                continue
+            fields = list(cls.get_fields_and_field_types().values())
+            stamped = self.time_source == "header" and bool(fields) and fields[0] in (
+                "std_msgs/Header", "builtin_interfaces/Time",
+            )  # fmt: skip
+            self._subs[topic] = self.create_subscription(
+                cls, topic, self._writer_for(topic, stamped), qos, raw=True
+            )
+            self.get_logger().info(f"recording {topic} [{type_name}]")
+
+    def _writer_for(self, topic: str, stamped: bool) -> Any:
+        bag = self.bag
+
+        def write(data: bytes) -> None:
+            t = stamp_ns_from_cdr(data) if stamped else None
+            bag.write(topic, data, time.time_ns() if t is None else t)
+
+        return write
+
+    def summary(self) -> dict[str, Any]:
+        """Per-topic message counts and the output path."""
+        return {"output": str(self.bag.path), "counts": dict(sorted(self.bag.counts.items()))}
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``python -m traction_monitor.recorder_node``."""
+    rclpy.init(args=args)
+    node: RecorderNode | None = None
+    try:
+        node = RecorderNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (ParameterError, BagError) as exc:
+        print(f"recorder: error: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.bag.close()
+            print(json.dumps(node.summary()), flush=True)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

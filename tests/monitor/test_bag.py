@@ -1,0 +1,172 @@
+"""The MCAP writer and reader: rosbag2 conventions, independent reading with rosbags, CRCs."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.interop.samples import all_type_names, make_sample, to_plain
+from tests.interop.test_contract import _assert_plain_equal
+from traction_monitor.bag import (
+    SEPARATOR,
+    BagWriter,
+    inspect_bag,
+    message_definition,
+    read_messages,
+    stamp_ns_from_cdr,
+    step_from_cdr,
+)
+from traction_plant.errors import BagError
+
+pytestmark = pytest.mark.ros
+
+
+def _write_samples(path: Path, repeats: int = 3) -> dict[str, list[Any]]:
+    from rclpy.serialization import serialize_message
+
+    written: dict[str, list[Any]] = {}
+    with BagWriter(path, chunk_size=4096) as bag:
+        for name in all_type_names():
+            bag.add_topic(f"/test/{name}", f"traction_msgs/msg/{name}")
+        for r in range(repeats):
+            for i, name in enumerate(all_type_names()):
+                msg = make_sample(name)
+                if hasattr(msg, "step"):
+                    msg.step = r
+                bag.write(f"/test/{name}", serialize_message(msg), log_time_ns=10**9 * r + i)
+                written.setdefault(name, []).append(msg)
+    return written
+
+
+def test_complete_definition_has_dependencies_in_rosbag2_form() -> None:
+    text = message_definition("traction_msgs/msg/DriveFeedback")
+    assert text.startswith("# Measured drive feedback")
+    assert f"\n{SEPARATOR}\nMSG: std_msgs/msg/Header\n" in text
+    assert f"\n{SEPARATOR}\nMSG: builtin_interfaces/msg/Time\n" in text
+    assert text.count("MSG: ") == 2
+
+
+def test_every_type_reads_back_equal_with_rosbags(tmp_path: Path) -> None:
+    from rosbags.highlevel import AnyReader
+
+    path = tmp_path / "samples.mcap"
+    written = _write_samples(path)
+    got: dict[str, list[Any]] = {}
+    with AnyReader([path]) as reader:
+        for conn, _t, raw in reader.messages():
+            msg = reader.deserialize(raw, conn.msgtype)
+            got.setdefault(conn.msgtype.split("/")[-1], []).append(msg)
+    assert sorted(got) == sorted(written)
+    for name, msgs in written.items():
+        assert len(got[name]) == len(msgs)
+        for a, b in zip(msgs, got[name], strict=True):
+            _assert_plain_equal(to_plain(a), to_plain(b), name)
+
+
+def test_mcap_reader_validates_every_crc_and_the_ros2_profile(tmp_path: Path) -> None:
+    from mcap.reader import make_reader
+
+    path = tmp_path / "samples.mcap"
+    _write_samples(path, repeats=20)
+    with open(path, "rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        header = reader.get_header()
+        summary = reader.get_summary()
+        n = sum(1 for _ in reader.iter_messages())
+    assert header.profile == "ros2"
+    assert summary is not None and summary.statistics is not None
+    assert summary.statistics.message_count == n == 20 * len(all_type_names())
+    assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+    assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
+    assert all("offered_qos_profiles" in c.metadata for c in summary.channels.values())
+    assert all(ci.compression == "zstd" for ci in summary.chunk_indexes)
+    with open(path, "rb") as f:
+        assert "rosbag2" in {m.name for m in make_reader(f).iter_metadata()}
+
+
+def test_raw_header_parsers_match_deserialisation() -> None:
+    from rclpy.serialization import serialize_message
+
+    for name in ("DriveFeedback", "DriveTrainState", "VirtualSensors", "TorqueCommand"):
+        msg = make_sample(name)
+        msg.step = 987654321
+        msg.header.frame_id = "a" * (len(name) % 5)  # exercise the alignment
+        data = serialize_message(msg)
+        assert step_from_cdr(data) == 987654321
+        assert stamp_ns_from_cdr(data) == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+
+
+def test_inspect_counts_and_finds_step_gaps(tmp_path: Path) -> None:
+    from rclpy.serialization import serialize_message
+    from traction_msgs.msg import DriveFeedback
+
+    path = tmp_path / "gaps.mcap"
+    with BagWriter(path) as bag:
+        bag.add_topic("/drive/feedback", "traction_msgs/msg/DriveFeedback")
+        for step in [0, 1, 2, 5, 6, 6, 7]:
+            bag.write("/drive/feedback", serialize_message(DriveFeedback(step=step)), step * 10**6)
+    info = inspect_bag(path)
+    fb = info["topics"]["/drive/feedback"]
+    assert fb["count"] == 7 and fb["step_gaps"] == [[2, 5]] and fb["duplicate_steps"] == 1
+    assert info["duration_s"] == pytest.approx(0.007)
+
+
+def test_truncated_bag_is_a_clear_error_and_recoverable(tmp_path: Path) -> None:
+    path = tmp_path / "samples.mcap"
+    _write_samples(path, repeats=200)
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(BagError, match=r"truncated or corrupt .* of \d+; use recover=True"):
+        list(read_messages(cut))
+    recovered = list(read_messages(cut, recover=True))
+    assert 0 < len(recovered) < 200 * len(all_type_names())
+
+
+def test_unwritable_path_and_existing_file_are_refused(tmp_path: Path) -> None:
+    existing = tmp_path / "x.mcap"
+    existing.write_bytes(b"keep me")
+    with pytest.raises(BagError, match="already exists"):
+        BagWriter(existing)
+    assert existing.read_bytes() == b"keep me"
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        # root ignores permissions: then use a path below a regular file instead
+        target = existing / "sub" / "bag.mcap" if os.geteuid() == 0 else ro / "bag.mcap"
+        with pytest.raises(BagError, match="cannot write bag"):
+            BagWriter(target)
+    finally:
+        ro.chmod(0o700)
+
+
+def test_sigkill_loses_at_most_the_open_chunk(tmp_path: Path) -> None:
+    """A writer killed mid-run leaves every flushed chunk readable."""
+    path = tmp_path / "killed.mcap"
+    script = f"""
+import sys, time
+sys.path.insert(0, {str(Path(__file__).resolve().parents[2])!r})
+from rclpy.serialization import serialize_message
+from traction_msgs.msg import DriveFeedback
+from traction_monitor.bag import BagWriter
+bag = BagWriter({str(path)!r}, chunk_size=8192)
+bag.add_topic("/drive/feedback", "traction_msgs/msg/DriveFeedback")
+for k in range(5000):
+    bag.write("/drive/feedback", serialize_message(DriveFeedback(step=k)), k * 10**6)
+print("written", flush=True)
+time.sleep(60)
+"""
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stdout.readline().strip() == "written"
+    proc.kill()
+    proc.wait()
+    steps = [step_from_cdr(m.data) for m in read_messages(path, recover=True)]
+    assert steps == list(range(len(steps)))
+    per_msg = 4 + 8 + 4 + 1 + 3 + 8 + 8 + 8  # CDR size of one DriveFeedback (uncompressed)
+    assert len(steps) >= 5000 - 8192 // per_msg - 1

@@ -1,0 +1,97 @@
+"""The recorder node over DDS: a lockstep run recorded without loss, read by rosbags."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.plant.test_plant_node import Probe, _params_file
+from traction_monitor.bag import inspect_bag, read_messages, step_from_cdr
+
+pytestmark = pytest.mark.ros
+
+CONTROL_TOPICS = [
+    "/clock",
+    "/drive/feedback",
+    "/drive/torque_command",
+    "/vehicle/speed",
+    "/plant/state",
+]
+
+
+def _record_run(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path, duration_s: float
+) -> tuple[Path, dict[str, Any], Probe]:
+    from traction_bringup.processes import NodeProcess, spin_until
+
+    bag = tmp_path / "run.mcap"
+    params = _params_file(
+        tmp_path, **{"duration_s": duration_s, "lockstep.wait_for_state_subscribers": 1}
+    )
+    probe = Probe(ros_node, lambda m: (m.step, 3000.0 + 1000.0 * math.sin(m.step / 5.0)))
+    rec = NodeProcess(
+        "traction_monitor.recorder_node",
+        ["--ros-args", "-p", f"output:={bag}", "-p", f"topics:={[*CONTROL_TOPICS, '/drive/info']}"],
+        env=ros_env,
+        name="recorder",
+    )
+    plant = NodeProcess(
+        "traction_plant.node",
+        ["--ros-args", "--params-file", str(params)],
+        env=ros_env,
+        name="plant",
+    )
+    with rec, plant:
+        plant.wait_for_topics(ros_node, publishers={"/plant/state": 1})
+        rec.wait_for_topics(ros_node, subscribers={"/plant/state": 1})
+        spin_until(
+            ros_node, lambda: plant.returncode is not None, 30 + 3 * duration_s, "the run", [rec]
+        )
+        assert plant.returncode == 0, plant.output()
+        spin_until(ros_node, lambda: True, 0.5, "late messages")
+        assert rec.stop() == 0, rec.output()
+        out = rec.output()
+    summary = json.loads([line for line in out.splitlines() if line.startswith("{")][-1])
+    return bag, summary, probe
+
+
+def test_lockstep_run_recorded_without_loss(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    from rclpy.serialization import deserialize_message
+    from rosbags.highlevel import AnyReader
+
+    bag, summary, probe = _record_run(ros_node, ros_env, tmp_path, duration_s=2.0)
+    n = 2001  # steps 0..2000 of every topic (the probe also answers the final feedback)
+    assert summary["counts"] == {
+        "/clock": n, "/drive/feedback": n, "/drive/info": 1, "/drive/torque_command": n,
+        "/plant/state": n, "/vehicle/speed": n,
+    }  # fmt: skip
+    info = inspect_bag(bag)
+    for topic in ("/drive/feedback", "/plant/state", "/vehicle/speed"):
+        assert (
+            info["topics"][topic]["step_gaps"] == []
+            and info["topics"][topic]["duplicate_steps"] == 0
+        )
+    assert info["duration_s"] == pytest.approx(2.0)  # log time is simulation time
+    # the recorded bytes decode to what was published (CDR padding bytes may differ)
+    from traction_msgs.msg import DriveTrainState
+
+    by_step = {m.step: m for m in probe.states}
+    recorded = {
+        step_from_cdr(m.data): deserialize_message(m.data, DriveTrainState)
+        for m in read_messages(bag)
+        if m.topic == "/plant/state"
+    }
+    assert recorded == by_step
+    # and an independent reader decodes every message
+    count = 0
+    with AnyReader([bag]) as reader:
+        for conn, _t, raw in reader.messages():
+            reader.deserialize(raw, conn.msgtype)
+            count += 1
+    assert count == info["message_count"]
