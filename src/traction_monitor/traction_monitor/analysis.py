@@ -1,0 +1,428 @@
+"""Vibration events, spectra, load cycles and fatigue damage (seed Ch. 3.2, 8.4-8.5).
+
+Everything here is streaming: samples arrive in chunks (one second of a 1 kHz
+graph, or a whole bag), state is carried between chunks, memory is bounded
+and the result is independent of the chunking (checked in the tests).
+
+* :class:`VibrationEventDetector` finds slip-stick events in the wheelset-shaft
+  torque T67 (measured or virtual): a band-pass around the vibration modes, a
+  causal envelope, hysteresis thresholds; per event the peak amplitude, the
+  exponential rise coefficient ``sigma`` of the envelope fit
+  ``A e^{sigma t}`` (Fig. 3.8), the frequency and the mean adhesion gradient.
+* :func:`amplitude_spectrum`, :func:`gradient_spectrum`: occurrence in % of the
+  normalised peak amplitude (Fig. 3.10a, 8.5a) and of the gradient in
+  0.01 s/m bins (Fig. 3.10b, 8.5b).
+* :class:`LoadCycleCounter`: rainflow counting (ASTM E1049, ``fatpack``) of
+  T67 and T45 with the residue carried between chunks, the load-cycle
+  histogram of T67 amplitude over wheel slip (Fig. 8.4), and Miner damage on
+  a documented S-N curve (:data:`AXLE_SN_CURVE`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import fatpack
+import numpy as np
+import scipy.signal
+from numpy.typing import NDArray
+
+from traction_plant.errors import ParameterError
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class VibrationEvent:
+    """One slip-stick event in T67."""
+
+    start_s: float
+    end_s: float
+    peak_amplitude_nm: float
+    sigma_1_s: float
+    frequency_hz: float
+    gradient_s_m: float
+    mean_slip_m_s: float
+
+    @property
+    def duration_s(self) -> float:
+        """``end - start``, s."""
+        return self.end_s - self.start_s
+
+
+@dataclass(frozen=True)
+class EventDetectorConfig:
+    """Thresholds of the event detector.
+
+    Parameters
+    ----------
+    dt_s
+        Sample period, s.
+    band_hz
+        Pass band of the vibration (the seed's slip-stick: the 2nd mode, 30-110 Hz
+        over the wear range), Hz.
+    start_threshold_nm
+        Envelope that starts an event, N*m (the seed's events reach 50-120 kN*m).
+    release_ratio
+        The event ends when the envelope stays below ``release_ratio * start``...
+    release_hold_s
+        ...for this long, s.
+    min_duration_s
+        Shorter bursts are not events, s.
+    """
+
+    dt_s: float = 1e-3
+    band_hz: tuple[float, float] = (25.0, 150.0)
+    start_threshold_nm: float = 10_000.0
+    release_ratio: float = 0.5
+    release_hold_s: float = 0.05
+    min_duration_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        lo, hi = self.band_hz
+        nyq = 0.5 / self.dt_s
+        if not (0 < lo < hi < nyq):
+            raise ParameterError(
+                f"band_hz must satisfy 0 < lo < hi < {nyq:g} Hz, got {self.band_hz!r}"
+            )
+        if not (math.isfinite(self.start_threshold_nm) and self.start_threshold_nm > 0):
+            raise ParameterError(f"start_threshold_nm must be > 0, got {self.start_threshold_nm!r}")
+        if not 0 < self.release_ratio <= 1:
+            raise ParameterError(f"release_ratio must be in (0, 1], got {self.release_ratio!r}")
+
+
+class VibrationEventDetector:
+    """Streaming slip-stick event detector on T67 (plus slip and gradient for labelling)."""
+
+    def __init__(self, config: EventDetectorConfig | None = None) -> None:
+        self.config = cfg = config or EventDetectorConfig()
+        fs = 1.0 / cfg.dt_s
+        self._band = scipy.signal.butter(2, cfg.band_hz, btype="band", fs=fs, output="sos")
+        self._smooth = scipy.signal.butter(2, cfg.band_hz[0] / 2.0, fs=fs, output="sos")
+        self._zi_band = np.zeros((self._band.shape[0], 2))
+        self._zi_smooth = np.zeros((self._smooth.shape[0], 2))
+        self._n = 0  # samples seen
+        self.events: list[VibrationEvent] = []
+        self._active = False
+        self._below = 0
+        self._cur: dict[str, Any] = {}
+        self._max_samples = round(20.0 / cfg.dt_s)  # the first 20 s of an event are analysed
+
+    def feed(
+        self, t67_nm: FloatArray, slip_m_s: FloatArray, gradient_s_m: FloatArray
+    ) -> list[VibrationEvent]:
+        """Process one chunk; returns the events closed in it."""
+        cfg = self.config
+        x = np.asarray(t67_nm, dtype=float)
+        bp, self._zi_band = scipy.signal.sosfilt(self._band, x, zi=self._zi_band)
+        # causal envelope: low-passed rectified band signal, scaled by pi/2 (mean of |sin|)
+        env, self._zi_smooth = scipy.signal.sosfilt(self._smooth, np.abs(bp), zi=self._zi_smooth)
+        env = env * (math.pi / 2.0)
+        closed: list[VibrationEvent] = []
+        release = cfg.release_ratio * cfg.start_threshold_nm
+        hold = round(cfg.release_hold_s / cfg.dt_s)
+        for i in range(x.size):
+            k = self._n + i
+            if not self._active:
+                if env[i] > cfg.start_threshold_nm:
+                    self._active = True
+                    self._below = 0
+                    self._cur = {"start": k, "peak": 0.0, "env": [], "bp": [], "grad": [],
+                                 "slip": []}  # fmt: skip
+                else:
+                    continue
+            cur = self._cur
+            cur["peak"] = max(cur["peak"], abs(bp[i]))
+            if len(cur["env"]) < self._max_samples:  # bounded memory per event
+                cur["env"].append(env[i])
+                cur["bp"].append(bp[i])
+                cur["grad"].append(gradient_s_m[i])
+                cur["slip"].append(slip_m_s[i])
+            self._below = self._below + 1 if env[i] < release else 0
+            if self._below >= hold:
+                ev = self._close(k - hold)
+                self._active = False
+                if ev is not None:
+                    closed.append(ev)
+        self._n += x.size
+        self.events.extend(closed)
+        return closed
+
+    def _close(self, end: int) -> VibrationEvent | None:
+        cfg = self.config
+        cur = self._cur
+        n = end - cur["start"] + 1
+        if n * cfg.dt_s < cfg.min_duration_s:
+            return None
+        env = np.asarray(cur["env"][:n])
+        ipk = int(np.argmax(env))
+        rise = env[: ipk + 1]
+        sel = (rise > 0.2 * env[ipk]) & (rise < 0.8 * env[ipk])
+        sigma = float("nan")
+        if sel.sum() >= 10:
+            t = np.arange(rise.size)[sel] * cfg.dt_s
+            sigma = float(np.polyfit(t, np.log(rise[sel]), 1)[0])  # Fig. 3.8: A e^{sigma t}
+        # frequency: largest peak of the zero-padded spectrum of the band signal
+        bp = np.asarray(cur["bp"][: env.size])
+        nfft = 1 << max(14, int(bp.size - 1).bit_length())
+        spec = np.abs(np.fft.rfft(bp * np.hanning(bp.size), n=nfft))
+        freq = float(np.fft.rfftfreq(nfft, cfg.dt_s)[int(np.argmax(spec))])
+        # the operating point's gradient: while the vibration arises (the slip still
+        # near its mean), not in the saturated stick-slip cycle
+        grad = np.asarray(cur["grad"][: env.size])
+        rising = grad[: ipk + 1][rise < 0.8 * env[ipk]]
+        slip = np.asarray(cur["slip"][: env.size])
+        return VibrationEvent(
+            start_s=cur["start"] * cfg.dt_s,
+            end_s=end * cfg.dt_s,
+            peak_amplitude_nm=float(cur["peak"]),
+            sigma_1_s=sigma,
+            frequency_hz=freq,
+            gradient_s_m=float(np.mean(rising if rising.size else grad))
+            if grad.size
+            else float("nan"),
+            mean_slip_m_s=float(np.mean(slip)) if slip.size else float("nan"),
+        )
+
+    def finish(self) -> list[VibrationEvent]:
+        """Close an event still open at the end of the data."""
+        if not self._active:
+            return []
+        self._active = False
+        ev = self._close(self._n - 1)
+        if ev is None:
+            return []
+        self.events.append(ev)
+        return [ev]
+
+
+@dataclass(frozen=True)
+class Spectrum:
+    """A 1-D histogram as occurrence in % (Fig. 3.10, 8.5)."""
+
+    quantity: str
+    unit: str
+    bin_edges: FloatArray
+    occurrence_percent: FloatArray
+    events: int
+    expected_value: float
+    maximum: float
+
+
+def amplitude_spectrum(
+    events: list[VibrationEvent], reference_max_nm: float | None = None
+) -> Spectrum:
+    """Peak amplitude per event normalised to the maximum (or a reference), in 10 % bins."""
+    amps = np.array([e.peak_amplitude_nm for e in events], dtype=float)
+    ref = float(amps.max()) if reference_max_nm is None and amps.size else (reference_max_nm or 1.0)
+    norm = amps / ref if amps.size else amps
+    edges = np.linspace(0.0, 1.0, 11)
+    counts, _ = np.histogram(np.clip(norm, 0.0, 1.0), edges)
+    occ = 100.0 * counts / max(1, amps.size)
+    mean = float(norm.mean()) if amps.size else 0.0
+    peak = float(norm.max()) if amps.size else 0.0
+    return Spectrum("wheelset_shaft_torque_amplitude", "1", edges, occ, int(amps.size), mean, peak)
+
+
+def gradient_spectrum(events: list[VibrationEvent], lowest_s_m: float = -0.15) -> Spectrum:
+    """Adhesion gradient per event in bins of 0.01 s/m from ``lowest`` to 0."""
+    grads = np.array([e.gradient_s_m for e in events if math.isfinite(e.gradient_s_m)], dtype=float)
+    edges = np.round(np.arange(lowest_s_m, 0.0 + 1e-9, 0.01), 4)
+    counts, _ = np.histogram(np.clip(grads, lowest_s_m, 0.0), edges)
+    occ = 100.0 * counts / max(1, grads.size)
+    mean = float(grads.mean()) if grads.size else 0.0
+    worst = float(grads.min()) if grads.size else 0.0
+    return Spectrum("adhesion_gradient", "s/m", edges, occ, int(grads.size), mean, worst)
+
+
+@dataclass(frozen=True)
+class SNCurve:
+    """Shear S-N curve of the wheelset shaft on the stress range.
+
+    Parameters
+    ----------
+    detail_category_mpa
+        Characteristic shear stress range at ``2e6`` cycles, MPa.
+    slope
+        Basquin slope ``m``.
+    cutoff_cycles
+        Ranges below the stress at this endurance do no damage.
+    shaft_diameter_m
+        Diameter of the solid wheelset shaft; ``tau = 16 T / (pi d^3)``.
+    """
+
+    detail_category_mpa: float = 100.0
+    slope: float = 5.0
+    cutoff_cycles: float = 1e8
+    shaft_diameter_m: float = 0.20
+    source: str = (
+        "EN 1993-1-9 Tab. 8.1 shear detail category 100 (m = 5, cut-off at 1e8 cycles) applied to "
+        "a solid 200 mm wheelset shaft; a conservative stand-in: EN 13103/13104 give permissible "
+        "stresses for axle design but no S-N curve."
+    )
+
+    def stress_range_mpa(self, torque_range_nm: FloatArray) -> FloatArray:
+        """Shear stress range of a torque range, MPa."""
+        return np.asarray(
+            16.0 * np.asarray(torque_range_nm) / (math.pi * self.shaft_diameter_m**3) / 1e6
+        )
+
+    def endurance(self, stress_range_mpa: FloatArray) -> FloatArray:
+        """Cycles to failure at each stress range (inf below the cut-off)."""
+        s = np.asarray(stress_range_mpa, dtype=float)
+        cutoff_stress = self.detail_category_mpa * (2e6 / self.cutoff_cycles) ** (1.0 / self.slope)
+        with np.errstate(divide="ignore"):
+            n = 2e6 * (self.detail_category_mpa / s) ** self.slope
+        return np.asarray(np.where(s > cutoff_stress, n, np.inf))
+
+    def fatpack_curve(self) -> Any:
+        """The same curve as a ``fatpack.BiLinearEnduranceCurve`` (cross-check)."""
+        curve = fatpack.BiLinearEnduranceCurve(self.detail_category_mpa)
+        curve.Nc = 2e6
+        curve.m1 = self.slope
+        curve.m2 = 1e12  # practically a cut-off
+        curve.Nd = self.cutoff_cycles
+        return curve
+
+
+AXLE_SN_CURVE = SNCurve()
+
+
+@dataclass
+class LoadCycleCounter:
+    """Streaming rainflow counting of one torque signal with Miner damage.
+
+    Reversals are found on a fixed grid of ``levels`` classes over
+    ``[-range_nm, range_nm]`` (``fatpack.find_reversals``) and counted by
+    ``fatpack.find_rainflow_cycles``; the rainflow residue and the raw samples
+    after the last certain reversal are carried to the next chunk, so the
+    cycles counted do not depend on the chunking.
+    """
+
+    range_nm: float = 400_000.0
+    levels: int = 800
+    curve: SNCurve = field(default_factory=SNCurve)
+    slip_edges_m_s: FloatArray = field(default_factory=lambda: np.linspace(0.0, 2.0, 21))
+    amplitude_edges_nm: FloatArray = field(default_factory=lambda: np.linspace(0.0, 150e3, 16))
+    damage: float = 0.0
+    cycles: float = 0.0
+    max_carry: int = 20_000
+    _residue: FloatArray = field(default_factory=lambda: np.zeros(0))
+    _carry: FloatArray = field(default_factory=lambda: np.zeros(0))
+    _started: bool = False
+    load_histogram: FloatArray = field(init=False)
+    range_histogram: FloatArray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.load_histogram = np.zeros(
+            (self.slip_edges_m_s.size - 1, self.amplitude_edges_nm.size - 1)
+        )
+        self.range_edges_nm = np.linspace(0.0, 2 * self.range_nm, 41)
+        self.range_histogram = np.zeros(self.range_edges_nm.size - 1)
+
+    def feed(self, torque_nm: FloatArray, slip_m_s: FloatArray | None = None) -> None:
+        """Count the full cycles closed by this chunk; damage and histograms accumulate.
+
+        The raw samples after the last certain reversal are carried to the next
+        chunk, so reversal detection sees the same signal whatever the chunking.
+        """
+        chunk = np.clip(np.asarray(torque_nm, dtype=float), -self.range_nm, self.range_nm)
+        y = np.concatenate([self._carry, chunk]) if self._carry.size else chunk
+        if y.size < 8:
+            self._carry = y
+            return
+        try:
+            rev, idx = fatpack.find_reversals(
+                y, k=self.levels, ymin=-self.range_nm, ymax=self.range_nm
+            )
+        except IndexError:  # fatpack needs two class changes; a flat piece has none
+            rev = idx = np.zeros(0)
+        if rev.size < 3:
+            self._carry = y[-self.max_carry :]
+            return
+        # the last reversal may still move: keep from the second-to-last one on
+        final = rev[(1 if self._started else 0) : -1]
+        self._carry = y[int(idx[-2]) :][-self.max_carry :]
+        self._started = True
+        mean_slip = float(np.mean(slip_m_s)) if slip_m_s is not None and len(slip_m_s) else 0.0
+        self._count(final, mean_slip)
+
+    def finish(self) -> None:
+        """End of the signal: the carried reversals are certain now; count what they close."""
+        y = self._carry
+        self._carry = np.zeros(0)
+        if y.size < 2:
+            return
+        try:
+            rev, _idx = fatpack.find_reversals(
+                y, k=self.levels, ymin=-self.range_nm, ymax=self.range_nm
+            )
+        except IndexError:
+            return
+        self._count(rev[1:] if self._started else rev, 0.0)
+        self._started = True
+
+    def _count(self, final: FloatArray, mean_slip: float) -> None:
+        seq = np.concatenate([self._residue, final]) if self._residue.size else final
+        if seq.size < 3:
+            self._residue = seq
+            return
+        cycles, residue = fatpack.find_rainflow_cycles(seq)
+        self._residue = np.asarray(residue, dtype=float)
+        if len(cycles) == 0:
+            return
+        ranges = np.abs(cycles[:, 1] - cycles[:, 0])
+        stress = self.curve.stress_range_mpa(ranges)
+        self.damage += float(np.sum(1.0 / self.curve.endurance(stress)))
+        self.cycles += float(len(ranges))
+        self.range_histogram += np.histogram(ranges, self.range_edges_nm)[0]
+        amp = np.clip(ranges / 2.0, 0, self.amplitude_edges_nm[-1] - 1e-9)
+        si = int(np.clip(np.searchsorted(self.slip_edges_m_s, mean_slip, side="right") - 1, 0,
+                         self.slip_edges_m_s.size - 2))  # fmt: skip
+        self.load_histogram[si] += np.histogram(amp, self.amplitude_edges_nm)[0]
+
+    def residue_damage(self) -> float:
+        """Damage of the residue counted as half cycles (ASTM E1049 end treatment)."""
+        if self._residue.size < 2:
+            return 0.0
+        ranges = np.abs(np.diff(self._residue))
+        return float(0.5 * np.sum(1.0 / self.curve.endurance(self.curve.stress_range_mpa(ranges))))
+
+
+@dataclass
+class DamageState:
+    """Accumulated Miner damage of one axle across runs, stored as JSON."""
+
+    axle: str
+    wheelset_shaft_damage: float = 0.0
+    hollow_shaft_damage: float = 0.0
+    runs: int = 0
+
+    @classmethod
+    def load(cls, path: str | Path, axle: str) -> DamageState:
+        """Read the state (a missing file is a new axle)."""
+        p = Path(path)
+        if not p.exists():
+            return cls(axle=axle)
+        try:
+            data = json.loads(p.read_text())
+            state = cls(**data)
+        except (ValueError, TypeError) as exc:
+            raise ParameterError(f"damage state file {p} is malformed: {exc}") from None
+        if state.axle != axle:
+            raise ParameterError(
+                f"damage state file {p} belongs to axle {state.axle!r}, not {axle!r}"
+            )
+        return state
+
+    def save(self, path: str | Path) -> None:
+        """Write atomically."""
+        p = Path(path)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        tmp = p.with_suffix(p.suffix + ".tmp")
+        tmp.write_text(json.dumps(asdict(self), indent=2))
+        tmp.replace(p)
