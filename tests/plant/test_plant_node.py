@@ -131,7 +131,9 @@ def test_lockstep_run_equals_the_core(
 def test_lockstep_violations_stop_the_run(
     ros_node: Any, ros_env: dict[str, str], tmp_path: Path, answer: Any, message: str
 ) -> None:
-    path = _params_file(tmp_path, **{"duration_s": 1.0, "lockstep.timeout_s": 0.5})
+    # a generous timeout where the probe answers, 0.5 s where the test is the timeout
+    timeout = 0.5 if "within" in message else 5.0
+    path = _params_file(tmp_path, **{"duration_s": 1.0, "lockstep.timeout_s": timeout})
     probe = Probe(ros_node, answer)
     code, out = _run(ros_node, ros_env, path, probe)
     assert code == 1
