@@ -26,6 +26,9 @@ setup(
     license="Apache-2.0",
     python_requires=">=3.11,<3.12",
     entry_points={
-        "console_scripts": ["recorder_node = traction_monitor.recorder_node:main"],
+        "console_scripts": [
+            "recorder_node = traction_monitor.recorder_node:main",
+            "monitor_node = traction_monitor.node:main",
+        ],
     },
 )

@@ -30,7 +30,7 @@ def _record_run(
 
     bag = tmp_path / "run.mcap"
     params = _params_file(
-        tmp_path, **{"duration_s": duration_s, "lockstep.wait_for_state_subscribers": 1}
+        tmp_path, **{"duration_s": duration_s, "lockstep.wait_for_state_subscribers": 2}
     )
     probe = Probe(ros_node, lambda m: (m.step, 3000.0 + 1000.0 * math.sin(m.step / 5.0)))
     rec = NodeProcess(

@@ -35,6 +35,7 @@
       timeout_s: 5.0
       start_timeout_s: 30.0
       wait_for_state_subscribers: 0
+      start_delay_s: 0.3          # settle time after all endpoints are matched
     watchdog:
       timeout_s: 0.01
       ramp_nm_per_s: 50000.0

@@ -66,6 +66,7 @@ PLANT_PARAMETER_DEFAULTS: dict[str, Any] = {
     "lockstep.timeout_s": 5.0,
     "lockstep.start_timeout_s": 30.0,
     "lockstep.wait_for_state_subscribers": 0,
+    "lockstep.start_delay_s": 0.3,
     "watchdog.timeout_s": 0.01,
     "watchdog.ramp_nm_per_s": 50_000.0,
 }
@@ -102,6 +103,7 @@ PLANT_PARAMETER_DESCRIPTIONS: dict[str, str] = {
     "lockstep.timeout_s": "stop with an error when no command arrives within this time",
     "lockstep.start_timeout_s": "stop with an error when no controller appears within this time",
     "lockstep.wait_for_state_subscribers": "start when this many subscribers are on plant/state",
+    "lockstep.start_delay_s": "wait this long once everything is matched (DDS discovery settles)",
     "watchdog.timeout_s": "real time: commands older than this trip the watchdog",
     "watchdog.ramp_nm_per_s": "real time: torque ramp to zero after a watchdog trip",
 }
@@ -116,6 +118,7 @@ class PlantNodeSettings:
     lockstep_timeout_s: float
     start_timeout_s: float
     wait_for_state_subscribers: int
+    start_delay_s: float
     watchdog_timeout_s: float
     watchdog_ramp_nm_per_s: float
 
@@ -243,6 +246,7 @@ def plant_config_from_parameters(
         lockstep_timeout_s=_num(params, "lockstep.timeout_s", 1e-3, 3600.0),
         start_timeout_s=_num(params, "lockstep.start_timeout_s", 0.1, 3600.0),
         wait_for_state_subscribers=_int(params, "lockstep.wait_for_state_subscribers", 0, 100),
+        start_delay_s=_num(params, "lockstep.start_delay_s", 0.0, 60.0),
         watchdog_timeout_s=_num(params, "watchdog.timeout_s", 1e-4, 10.0),
         watchdog_ramp_nm_per_s=_num(params, "watchdog.ramp_nm_per_s", 1.0, 1e8),
     )

@@ -87,6 +87,7 @@ class PlantNode(Node):
         self._t_created = time.monotonic()
         self._t_published = math.inf
         self.started = False
+        self._ready_since: float | None = None
         # real-time state
         self._latest_cmd: float | None = None
         self._latest_cmd_time = -math.inf
@@ -197,7 +198,16 @@ class PlantNode(Node):
                 and self.count_subscribers("plant/state")
                 >= self.settings.wait_for_state_subscribers
             )
-            if ready:
+            if ready and self._ready_since is None:
+                self._ready_since = now
+            if not ready:
+                self._ready_since = None
+            elif (
+                self._ready_since is not None
+                and now - self._ready_since >= self.settings.start_delay_s
+            ):
+                # DDS discovery is asymmetric: the writer may count a reader before the
+                # reader has matched the writer; the delay lets both sides finish
                 self.started = True
                 self._publish_outputs()
             elif now - self._t_created > self.settings.start_timeout_s:

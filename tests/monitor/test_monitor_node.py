@@ -1,0 +1,100 @@
+"""The monitor node over DDS: spectra and damage equal the offline analysis of the same samples."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from tests.plant.closed_loop import KP_NMS_PER_RAD, TN_S
+from tests.plant.test_plant_node import Probe, _params_file
+from traction_monitor.analysis import LoadCycleCounter, VibrationEventDetector, amplitude_spectrum
+
+pytestmark = pytest.mark.ros
+
+
+class PiAnswer:
+    """A PI speed loop as the probe's answer (slip reference ramp to 0.9 m/s, Fig. 3.5)."""
+
+    def __init__(self, probe_speeds: list[Any]) -> None:
+        self.speeds = probe_speeds
+        self.integ = 0.0
+
+    def __call__(self, m: Any) -> tuple[int, float]:
+        v = self.speeds[-1].speed_m_s if self.speeds else 5.0
+        w_ref = (v + 0.9 * min(1.0, m.step / 400)) / 0.575 * 4.0
+        err = w_ref - m.motor_speed_rad_s
+        self.integ += KP_NMS_PER_RAD / TN_S * err * 1e-3
+        cmd = KP_NMS_PER_RAD * err + self.integ
+        if abs(cmd) > 1e4:
+            self.integ -= KP_NMS_PER_RAD / TN_S * err * 1e-3
+            cmd = float(np.clip(cmd, -1e4, 1e4))
+        return m.step, cmd
+
+
+def test_monitor_histograms_equal_offline_analysis(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    from traction_bringup.processes import NodeProcess, spin_until
+
+    damage_file = tmp_path / "axle1-damage.json"
+    # the probe and the monitor are both on plant/state before step 0
+    params = _params_file(tmp_path, **{"duration_s": 3.0, "lockstep.wait_for_state_subscribers": 2})
+    speeds: list[Any] = []
+    probe = Probe(ros_node, PiAnswer(speeds))
+    probe.speeds = speeds  # the PI reads the ground speed the probe records
+    mon_args = [
+        "--ros-args",
+        "-p",
+        f"damage_state_file:={damage_file}",
+        "-p",
+        "publish_period_s:=0.2",
+    ]
+    mon = NodeProcess("traction_monitor.node", mon_args, env=ros_env, name="monitor")
+    plant = NodeProcess(
+        "traction_plant.node",
+        ["--ros-args", "--params-file", str(params)],
+        env=ros_env,
+        name="plant",
+    )
+    with mon, plant:
+        mon.wait_for_topics(ros_node, publishers={"/monitor/load_spectrum": 1})
+        spin_until(ros_node, lambda: plant.returncode is not None, 120, "the run", [mon])
+        assert plant.returncode == 0, plant.output()
+        spin_until(ros_node, lambda: True, 1.5, "late messages")
+        assert mon.stop() == 0, mon.output()
+        out = mon.output()
+    summary = json.loads([line for line in out.splitlines() if line.startswith("{")][-1])
+    states = probe.states
+    span = (summary["first_step"], summary["last_step"], summary["samples"], summary["step_gaps"])
+    assert span == (0, 3000, len(states), 0)
+    assert len(states) == 3001
+    # offline: the same samples through the same core, in one chunk
+    t67 = np.array([s.wheelset_shaft_torque_nm for s in states])
+    slip = np.array([s.indirect_wheel_slip_m_s for s in states])
+    grad = np.array([s.indirect_adhesion_gradient_s_m for s in states])
+    det = VibrationEventDetector()
+    det.feed(t67, slip, grad)
+    det.finish()
+    cyc = LoadCycleCounter()
+    cyc.feed(t67)
+    cyc.finish()
+    assert summary["events"] == len(det.events) >= 1
+    assert summary["max_t67_amplitude_nm"] == pytest.approx(
+        max(e.peak_amplitude_nm for e in det.events)
+    )
+    amp = amplitude_spectrum(det.events)
+    assert summary["load_spectrum"] == list(np.round(amp.occurrence_percent * amp.events / 100.0))
+    assert summary["t67_cycles"] == cyc.cycles
+    assert summary["t67_damage"] == pytest.approx(cyc.damage, rel=1e-12)
+    # the damage went into the axle's state file, and maintenance was assessed
+    saved = json.loads(damage_file.read_text())
+    assert saved["runs"] == 1 and saved["wheelset_shaft_damage"] == pytest.approx(
+        cyc.damage, rel=1e-12
+    )
+    names = {f["name"]: f for f in summary["findings"]}
+    assert names["wheels"]["level"] == "WARN" and "no estimate" in names["wheels"]["message"]
+    assert names["monitor"]["level"] == "OK"
