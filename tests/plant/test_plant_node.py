@@ -50,12 +50,13 @@ class Probe:
         self.pub = node.create_publisher(TorqueCommand, "/drive/torque_command", CONTROL_QOS)
         node.create_subscription(DriveFeedback, "/drive/feedback", self._on_feedback, CONTROL_QOS)
         node.create_subscription(DriveTrainState, "/plant/state", self.states.append, CONTROL_QOS)
-        node.create_subscription(
-            VehicleSpeed, "/vehicle/speed", lambda m: self.speeds.append(m), CONTROL_QOS
-        )
+        node.create_subscription(VehicleSpeed, "/vehicle/speed", self._on_speed, CONTROL_QOS)
         node.create_subscription(Clock, "/clock", self.clocks.append, CONTROL_QOS)
         node.create_subscription(DiagnosticArray, "/diagnostics", self.diags.append, CONTROL_QOS)
         self.cls = TorqueCommand
+
+    def _on_speed(self, msg: Any) -> None:
+        self.speeds.append(msg)  # late-bound: a test may swap the list
 
     def _on_speed(self, msg: Any) -> None:
         self.speeds.append(msg)  # late-bound: a test may swap the list
