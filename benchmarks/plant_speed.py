@@ -3,7 +3,8 @@
 Prints a human-readable report and, with ``--json``, a last line of JSON:
 
 * ``single``: one branched-drive run with adhesion (curve III), backlash on
-  the gear meshes and encoder quantisation + noise, closed by a PI at 1 kHz:
+  the motor-side gear mesh (2-3; the brake-shaft mesh 3-8 carries no load and
+  would rattle in its dead band) and encoder quantisation + noise, closed by a PI at 1 kHz:
   simulated seconds per wall second and per-step wall time percentiles;
 * ``batch``: ``BatchSimulator`` with 256 scenarios over the gradient range
   of Fig. 3.10b in one process: scenario-seconds per wall second, and its
@@ -41,15 +42,18 @@ from traction_plant.simulation import BatchSimulator, PlantConfig, ReferenceSimu
 KP, TN = 2000.0, 0.05
 
 
-def _config(backlash: bool, sensor: SensorParameters | None = None) -> PlantConfig:
+def _config(
+    backlash: bool, sensor: SensorParameters | None = None, substeps: int = 8
+) -> PlantConfig:
     p = load_drivetrain("branched")
     if backlash:
         shafts = tuple(
-            dataclasses.replace(s, backlash_rad=2e-4) if s.name in ("2-3", "3-8") else s
-            for s in p.shafts
+            dataclasses.replace(s, backlash_rad=2e-4) if s.name == "2-3" else s for s in p.shafts
         )
         p = dataclasses.replace(p, shafts=shafts)
-    cfg = PlantConfig(p, adhesion=AdhesionProfile.constant(AdhesionCondition.CURVE_III))
+    cfg = PlantConfig(
+        p, adhesion=AdhesionProfile.constant(AdhesionCondition.CURVE_III), substeps=substeps
+    )
     return cfg if sensor is None else dataclasses.replace(cfg, sensor=sensor)
 
 
@@ -79,8 +83,8 @@ def single_run(duration_s: float) -> dict[str, float]:
     }
 
 
-def batch_run(n: int, duration_s: float) -> dict[str, float]:
-    cfg = _config(backlash=True)
+def batch_run(n: int, duration_s: float, substeps: int = 8) -> dict[str, float]:
+    cfg = _config(backlash=True, substeps=substeps)
     sim = BatchSimulator(cfg, n)
     grads = np.linspace(-0.04, -0.13, n)
     curves = [AdhesionCurve.from_falling_gradient(float(g)) for g in grads]
@@ -161,6 +165,9 @@ def versus_solve_ivp(steps: int) -> dict[str, object]:
     amp = 0.5 * float(truth[steps // 2 :].max() - truth[steps // 2 :].min())
     ours, wall_ours = _event(lambda: Simulator(cfg), steps, cfg)
     err_ours = float(np.max(np.abs(ours - truth)) / amp)
+    cfg4 = dataclasses.replace(cfg, substeps=4)
+    ours4, _ = _event(lambda: Simulator(cfg4), steps, cfg4)
+    err_ours4 = float(np.max(np.abs(ours4 - truth)) / amp)
     tried = []
     wall_ivp, err_ivp, rtol_match = float("nan"), float("nan"), None
     for rtol in (1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9):
@@ -174,6 +181,7 @@ def versus_solve_ivp(steps: int) -> dict[str, object]:
         "event_s": steps * cfg.dt_s,
         "t67_amplitude_nm": amp,
         "ours_error_rel": err_ours,
+        "ours_4_substeps_error_rel": err_ours4,
         "ours_wall_s": wall_ours,
         "solve_ivp_rtol_matched": rtol_match,
         "solve_ivp_error_rel": err_ivp,
@@ -200,6 +208,10 @@ def main() -> int:
         f"batch of {batch['scenarios']}: {batch['scenario_s_per_s']:.0f} scenario-s/s "
         f"({batch['ratio_to_single']:.1f}x the single simulator)"
     )
+    batch4 = batch_run(32 if args.quick else 256, 0.5 if args.quick else 2.0, substeps=4)
+    print(
+        f"batch of {batch4['scenarios']} at 4 substeps: {batch4['scenario_s_per_s']:.0f} scenario-s/s"
+    )
     shard = sharded_batch_run(batch["scenarios"], 0.5 if args.quick else 2.0)
     shard["ratio_to_one_process"] = shard["scenario_s_per_s"] / batch["scenario_s_per_s"]
     print(
@@ -208,6 +220,7 @@ def main() -> int:
         f"({shard['ratio_to_one_process']:.2f}x one process)"
     )
     ivp = versus_solve_ivp(500 if args.quick else 2000)
+    print(f"accuracy at 4 substeps: {ivp['ours_4_substeps_error_rel']:.2%} of the T67 amplitude")
     print(
         f"vs solve_ivp at matched accuracy (ours {ivp['ours_error_rel']:.2%} of the T67 amplitude, "
         f"solve_ivp rtol {ivp['solve_ivp_rtol_matched']}): {ivp['speedup']:.1f}x faster"
