@@ -210,7 +210,8 @@ def main() -> int:
     )
     batch4 = batch_run(32 if args.quick else 256, 0.5 if args.quick else 2.0, substeps=4)
     print(
-        f"batch of {batch4['scenarios']} at 4 substeps: {batch4['scenario_s_per_s']:.0f} scenario-s/s"
+        f"batch of {batch4['scenarios']} at 4 substeps: "
+        f"{batch4['scenario_s_per_s']:.0f} scenario-s/s"
     )
     shard = sharded_batch_run(batch["scenarios"], 0.5 if args.quick else 2.0)
     shard["ratio_to_one_process"] = shard["scenario_s_per_s"] / batch["scenario_s_per_s"]
