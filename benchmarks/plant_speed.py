@@ -197,9 +197,14 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="shorter runs (smoke test)")
     args = ap.parse_args()
     dur = 1.0 if args.quick else 5.0
-    single = single_run(dur)
+    # this VM's speed varies by up to 40 % between runs: report the median of three
+    runs = sorted((single_run(dur) for _ in range(3)), key=lambda r: r["realtime_factor"])
+    single = dict(runs[1])
+    single["realtime_factor_min"] = runs[0]["realtime_factor"]
+    single["realtime_factor_max"] = runs[2]["realtime_factor"]
     print(
-        f"single run: {single['realtime_factor']:.1f}x real time "
+        f"single run: {single['realtime_factor']:.1f}x real time (median of 3, "
+        f"{single['realtime_factor_min']:.1f}-{single['realtime_factor_max']:.1f}) "
         f"(step p50 {single['step_p50_us']:.0f} us, p99 {single['step_p99_us']:.0f} us)"
     )
     batch = batch_run(32 if args.quick else 256, 0.5 if args.quick else 2.0)

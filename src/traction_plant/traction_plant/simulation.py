@@ -609,6 +609,7 @@ class Simulator:
         self._delay = round(cfg.actuator.dead_time_s / cfg.h_s)
         self._hist = [0.0] * (self._delay // cfg.substeps + 2)
         self._brake_cols = md.brake_cols
+        self._brakes_now: list[tuple[int, float]] = []
         self._backlash = [
             (k, md.col[sh.a - 1], md.col[sh.b - 1], sh.ratio, sh.backlash_rad, float(md.dt.c[k]))
             for k in md.backlash
@@ -639,7 +640,7 @@ class Simulator:
     def _node_torques_scalar(self, z: FloatArray, out: FloatArray) -> int:
         """Scalar twin of :meth:`BatchSimulator._node_torques`; returns the backlash mode."""
         mode = 0
-        if self._backlash or self._brake_cols:
+        if self._backlash or self._brakes_now:
             out[2:-1] = 0.0
             n = self.model.n
             for j, (k, ca, cb, ratio, width, c) in enumerate(self._backlash):
@@ -692,6 +693,11 @@ class Simulator:
             self._refresh_curves()
         self._lever_d = float(b._lever[0, 0])
         self._lever_i = float(b._lever[1, 0])
+        self._brakes_now = [
+            (col, float(t))
+            for col, t in zip(self._brake_cols, b.brake_torques_nm[:, 0], strict=True)
+            if t != 0.0
+        ]
         hist = self._hist
         hist.pop()
         hist.insert(0, ref)
