@@ -58,9 +58,6 @@ class Probe:
     def _on_speed(self, msg: Any) -> None:
         self.speeds.append(msg)  # late-bound: a test may swap the list
 
-    def _on_speed(self, msg: Any) -> None:
-        self.speeds.append(msg)  # late-bound: a test may swap the list
-
     def _on_feedback(self, msg: Any) -> None:
         self.feedback.append(msg)
         reply = self.answer(msg)
