@@ -234,7 +234,13 @@ def main() -> int:
     if args.json:
         print(
             json.dumps(
-                {"single": single, "batch": batch, "batch_sharded": shard, "vs_solve_ivp": ivp}
+                {
+                    "single": single,
+                    "batch": batch,
+                    "batch_4_substeps": batch4,
+                    "batch_sharded": shard,
+                    "vs_solve_ivp": ivp,
+                }
             )
         )
     return 0
