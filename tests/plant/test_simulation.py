@@ -301,3 +301,42 @@ def test_every_plant_parameter_is_described_and_in_the_shipped_file() -> None:
     from traction_plant.config import plant_config_from_parameters
 
     plant_config_from_parameters(values)  # the shipped file is valid
+
+
+def test_noise_sources_are_seeded_and_wheels_can_differ() -> None:
+    """Adhesion fluctuation and encoder noise repeat for a seed; the wheels can see other curves."""
+    from traction_plant.config import plant_config_from_parameters
+
+    def run(seed: int) -> tuple[np.ndarray, np.ndarray, float, float]:
+        cfg, _ = plant_config_from_parameters(
+            {
+                "seed": seed,
+                "adhesion.fluctuation_std": 0.05,
+                "adhesion.direct_gradient_offset_s_m": 0.03,
+            }
+        )
+        sim = Simulator(cfg)
+        mu, meas = [], []
+        for k in range(800):
+            sim.advance(6000.0 if k > 50 else 0.0)
+            out = sim.outputs()
+            mu.append(out.indirect_adhesion_coefficient)
+            meas.append(out.measured_motor_speed_rad_s)
+        grad = (out.direct_adhesion_gradient_s_m, out.indirect_adhesion_gradient_s_m)
+        return np.array(mu), np.array(meas), *grad
+
+    a, b, c = run(1), run(1), run(2)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    assert np.max(np.abs(a[0] - c[0])) > 1e-3 and np.max(np.abs(a[1] - c[1])) > 1e-3
+    # relative fluctuation of the adhesion force is about the configured 5 %
+    cfg, _ = plant_config_from_parameters({"seed": 1})
+    quiet = Simulator(cfg)
+    mu_q = []
+    for k in range(800):
+        quiet.advance(6000.0 if k > 50 else 0.0)
+        mu_q.append(quiet.outputs().indirect_adhesion_coefficient)
+    rel = (a[0][400:] - np.array(mu_q)[400:]) / np.array(mu_q)[400:]
+    assert 0.02 < np.std(rel) < 0.1
+    # direct wheel on a gentler falling branch than the indirect one (same slip region)
+    assert a[2] != pytest.approx(a[3])
