@@ -131,7 +131,51 @@ def _cmd_record(args: argparse.Namespace) -> int:
     return recorder_main(ros_args)
 
 
+def _build_replay(p: argparse.ArgumentParser) -> None:
+    p.add_argument("bag", help="an .mcap file")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument(
+        "--rate", type=float, default=1.0, help="playback speed (1 = recorded timing)"
+    )
+    mode.add_argument("--fast", action="store_true", help="ignore the timing, paced at --fast-rate")
+    p.add_argument(
+        "--fast-rate", type=float, default=10_000.0, help="messages per second with --fast"
+    )
+    p.add_argument("--topics", nargs="*", default=[], help="topics to replay (default: all)")
+    p.add_argument("--remap", nargs="*", default=[], metavar="FROM:=TO", help="topic remappings")
+    p.add_argument("--recover", action="store_true", help="replay a truncated bag up to the damage")
+    p.add_argument("--namespace", default="", help="ROS namespace of the replay node")
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    """Publish a bag's topics (raw CDR), /clock included."""
+    import json
+
+    import rclpy
+
+    from traction_monitor.replay import ReplayOptions, parse_remaps, replay
+
+    opts = ReplayOptions(
+        rate=args.rate,
+        fast=args.fast,
+        topics=args.topics,
+        remap=parse_remaps(args.remap),
+        recover=args.recover,
+        fast_msgs_per_s=args.fast_rate,
+    )
+    rclpy.init()
+    try:
+        node = rclpy.create_node("replay", namespace=args.namespace or None)
+        counts = replay(node, args.bag, opts)
+        print(json.dumps({"replayed": counts}))
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
 COMMANDS: dict[str, tuple[str, Builder, Handler]] = {
+    "replay": ("publish a bag's topics onto the graph", _build_replay, _cmd_replay),
     "inspect": ("topics, counts, duration and step gaps of a bag", _build_inspect, _cmd_inspect),
     "record": ("record the running graph to MCAP until Ctrl-C", _build_record, _cmd_record),
     "interfaces": ("list the traction_msgs message types", _build_interfaces, _cmd_interfaces),

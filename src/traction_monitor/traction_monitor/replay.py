@@ -1,0 +1,141 @@
+"""Replay a bag onto the graph: raw CDR bytes, in log-time order, with ``/clock`` from the bag.
+
+Testers drive a fresh estimator, controller or monitor from recorded plant
+topics. ``rate`` paces the replay on the recorded log times (1.0 = original
+timing); ``fast`` ignores the recorded timing and publishes in order at
+``fast_msgs_per_s`` (10 000 by default, what a Python subscriber reliably
+takes into its queue), which is what a lockstep recording needs for an
+exact, deterministic re-run of the passive nodes. The replay ends once every
+reader has acknowledged every message. Publishers are
+reliable with a queue of ``depth`` messages; latched topics (``drive/info``,
+``estimator/reduced_model``, ...) are replayed transient-local.
+
+Run: ``traction replay BAG [--fast | --rate R] [--topics T ...] [--remap FROM:=TO ...]``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from traction_monitor.bag import read_messages
+from traction_monitor.recorder_node import message_class
+from traction_plant.errors import BagError, ParameterError
+
+LATCHED_SUFFIXES = (
+    "drive/info",
+    "estimator/reduced_model",
+    "controller/status",
+    "monitor/load_spectrum",
+    "monitor/gradient_spectrum",
+    "monitor/load_cycles",
+)
+
+
+@dataclass
+class ReplayOptions:
+    """What and how to replay."""
+
+    rate: float = 1.0
+    fast: bool = False
+    topics: Sequence[str] = ()
+    remap: dict[str, str] = field(default_factory=dict)
+    recover: bool = False
+    wait_for_subscribers: int = 1
+    match_timeout_s: float = 20.0
+    depth: int = 10_000
+    fast_msgs_per_s: float = 10_000.0
+
+    def __post_init__(self) -> None:
+        if not self.fast and not (0 < self.rate <= 1000):
+            raise ParameterError(f"--rate must be in (0, 1000], got {self.rate!r}")
+
+
+def parse_remaps(items: Sequence[str]) -> dict[str, str]:
+    """``["/a:=/b", ...]`` to a dict; a malformed entry names itself."""
+    out = {}
+    for item in items:
+        if ":=" not in item:
+            raise ParameterError(f"remap {item!r} must look like FROM:=TO")
+        a, b = item.split(":=", 1)
+        out[a] = b
+    return out
+
+
+def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]:
+    """Publish the bag's messages through ``node``; returns the per-topic counts.
+
+    Waits (bounded) until every replayed topic that has a subscriber in the
+    graph is matched, then publishes. A truncated bag raises :class:`BagError`
+    before anything is published, unless ``options.recover``.
+    """
+    from rclpy.duration import Duration
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    messages = list(read_messages(bag, recover=options.recover))
+    wanted = set(options.topics)
+    messages = [m for m in messages if not wanted or m.topic in wanted]
+    if not messages:
+        raise BagError(
+            f"bag {bag} has no messages on the selected topics {sorted(wanted) or 'all'}"
+        )
+    pubs: dict[str, Any] = {}
+    for m in messages:
+        if m.topic in pubs:
+            continue
+        latched = m.topic.endswith(LATCHED_SUFFIXES)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=1 if latched else options.depth,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        )
+        pubs[m.topic] = node.create_publisher(
+            message_class(m.type_name), options.remap.get(m.topic, m.topic), qos
+        )
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        deadline = time.monotonic() + options.match_timeout_s
+        need = options.wait_for_subscribers
+        while need and any(
+            p.get_subscription_count() < need for t, p in pubs.items() if _has_subscribers(node, p)
+        ):
+            if time.monotonic() > deadline:
+                break
+            executor.spin_once(timeout_sec=0.02)
+        time.sleep(0.3)  # let the subscribers' side of discovery finish (see the plant node)
+        counts: dict[str, int] = {}
+        t0_log = messages[0].log_time_ns
+        t0_wall = time.monotonic()
+        for i, m in enumerate(messages):
+            if options.fast:
+                # paced at fast_msgs_per_s: acknowledgements arrive only with the DDS
+                # heartbeats (seconds apart), so they cannot pace a fast replay
+                due = t0_wall + i / options.fast_msgs_per_s
+            else:
+                due = t0_wall + (m.log_time_ns - t0_log) / 1e9 / options.rate
+            delay = due - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            pubs[m.topic].publish(m.data)
+            counts[m.topic] = counts.get(m.topic, 0) + 1
+            if i % 200 == 199:
+                executor.spin_once(timeout_sec=0)
+        for p in pubs.values():
+            p.wait_for_all_acked(Duration(seconds=options.match_timeout_s))
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        return counts
+    finally:
+        executor.remove_node(node)
+        executor.shutdown()
+
+
+def _has_subscribers(node: Any, pub: Any) -> bool:
+    return bool(node.count_subscribers(pub.topic_name))

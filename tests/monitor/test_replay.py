@@ -1,0 +1,107 @@
+"""Record a lockstep run with the monitor, replay the plant topics into a fresh monitor: exact."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.monitor.test_monitor_node import PiAnswer
+from tests.plant.test_plant_node import Probe, _params_file
+
+pytestmark = pytest.mark.ros
+
+
+def _summary(out: str) -> dict[str, Any]:
+    return json.loads([line for line in out.splitlines() if line.startswith("{")][-1])
+
+
+def test_replay_into_a_fresh_monitor_reproduces_its_histograms(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    from traction_bringup.processes import NodeProcess, spin_until
+
+    bag = tmp_path / "run.mcap"
+    params = _params_file(tmp_path, **{"duration_s": 2.5, "lockstep.wait_for_state_subscribers": 3})
+    speeds: list[Any] = []
+    probe = Probe(ros_node, PiAnswer(speeds))
+    probe.speeds = speeds
+    topics = "[/clock,/drive/feedback,/drive/torque_command,/vehicle/speed,/plant/state]"
+    rec = NodeProcess("traction_monitor.recorder_node", ["--ros-args", "-p", f"output:={bag}", "-p", f"topics:={topics}"],
+                      env=ros_env, name="recorder")  # fmt: skip
+    mon = NodeProcess(
+        "traction_monitor.node",
+        ["--ros-args", "-p", "publish_period_s:=0.25"],
+        env=ros_env,
+        name="monitor",
+    )
+    plant = NodeProcess(
+        "traction_plant.node",
+        ["--ros-args", "--params-file", str(params)],
+        env=ros_env,
+        name="plant",
+    )
+    with rec, mon, plant:
+        spin_until(ros_node, lambda: plant.returncode is not None, 120, "the run", [rec, mon])
+        assert plant.returncode == 0, plant.output()
+        spin_until(ros_node, lambda: True, 1.0, "late messages")
+        assert mon.stop() == 0 and rec.stop() == 0
+        original = _summary(mon.output())
+    assert original["samples"] == 2501 and original["events"] >= 1
+    # replay only the plant's state into a fresh monitor, as fast as it takes it
+    fresh = NodeProcess(
+        "traction_monitor.node",
+        ["--ros-args", "-p", "publish_period_s:=0.25"],
+        env=ros_env,
+        name="fresh",
+    )
+    with fresh:
+        fresh.wait_for_topics(ros_node, publishers={"/monitor/load_spectrum": 1})
+        res = subprocess.run(
+            [str(Path(sys.executable).parent / "traction"), "replay", str(bag), "--fast", "--topics", "/plant/state", "/clock"],
+            env=ros_env, capture_output=True, text=True, timeout=300, check=False,
+        )  # fmt: skip
+        assert res.returncode == 0, res.stderr
+        assert json.loads(res.stdout.splitlines()[-1])["replayed"] == {
+            "/clock": 2501,
+            "/plant/state": 2501,
+        }
+        spin_until(ros_node, lambda: True, 1.0, "late messages")
+        assert fresh.stop() == 0
+        replayed = _summary(fresh.output())
+    for key in ("samples", "step_gaps", "events", "event_list", "load_spectrum", "gradient_spectrum",
+                "t67_cycles", "t67_damage", "t45_damage"):  # fmt: skip
+        assert replayed[key] == original[key], key
+
+
+def test_replay_of_a_truncated_bag_is_a_clear_error(
+    tmp_path: Path, ros_env: dict[str, str]
+) -> None:
+    from rclpy.serialization import serialize_message
+    from traction_msgs.msg import DriveFeedback
+
+    from traction_monitor.bag import BagWriter
+
+    bag = tmp_path / "t.mcap"
+    with BagWriter(bag, chunk_size=2048) as w:
+        w.add_topic("/drive/feedback", "traction_msgs/msg/DriveFeedback")
+        for k in range(3000):
+            w.write("/drive/feedback", serialize_message(DriveFeedback(step=k)), k * 10**6)
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(bag.read_bytes()[:40_000])
+    exe = str(Path(sys.executable).parent / "traction")
+    res = subprocess.run([exe, "replay", str(cut), "--fast"], env=ros_env, capture_output=True, text=True,
+                         timeout=120, check=False)  # fmt: skip
+    assert res.returncode == 2
+    assert (
+        "truncated or corrupt" in res.stderr and "byte" in res.stderr and "--recover" in res.stderr
+    )
+    res = subprocess.run([exe, "replay", str(cut), "--fast", "--recover"], env=ros_env, capture_output=True,
+                         text=True, timeout=120, check=False)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    n = json.loads(res.stdout.splitlines()[-1])["replayed"]["/drive/feedback"]
+    assert 0 < n < 3000
