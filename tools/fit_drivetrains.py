@@ -52,25 +52,48 @@ CURVED_TARGETS_HZ = [31.39, 68.22, 193.61, 560.84, 577.97, 1059.61]
 CURVED_J7_KGM2 = 110.7
 
 BRANCHED_NAMES = (
-    "motor rotor", "pinion", "gear wheel", "hollow shaft (gear side)", "hollow shaft (wheel side)",
-    "direct-driven wheel", "indirect-driven wheel", "brake-shaft gear", "brake shaft", "brake disc",
-)  # fmt: skip
+    "motor rotor",
+    "pinion",
+    "gear wheel",
+    "hollow shaft (gear side)",
+    "hollow shaft (wheel side)",
+    "direct-driven wheel",
+    "indirect-driven wheel",
+    "brake-shaft gear",
+    "brake shaft",
+    "brake disc",
+)
 BRANCHED_SHAFTS = [  # (a, b, ratio, rubber)
-    (1, 2, 1.0, False), (2, 3, GEAR_U1, False), (3, 4, 1.0, True), (4, 5, 1.0, False),
-    (5, 6, 1.0, True), (6, 7, 1.0, False), (3, 8, GEAR_U2, False), (8, 9, 1.0, False),
+    (1, 2, 1.0, False),
+    (2, 3, GEAR_U1, False),
+    (3, 4, 1.0, True),
+    (4, 5, 1.0, False),
+    (5, 6, 1.0, True),
+    (6, 7, 1.0, False),
+    (3, 8, GEAR_U2, False),
+    (8, 9, 1.0, False),
     (9, 10, 1.0, False),
-]  # fmt: skip
+]
 BRANCHED_PRIOR_J = [20.0, 0.6, 60.0, 25.0, 25.0, 160.0, 110.0, 2.0, 3.0, 12.0]
 BRANCHED_PRIOR_C = [1.5e7, 4e9, 1.0e7, 2.0e7, 6.0e6, 1.1e7, 1.5e9, 2.0e6, 3.0e6]
 
 CURVED_NAMES = (
-    "motor rotor", "motor-side coupling", "pinion", "gear wheel", "hollow shaft",
-    "direct-driven wheel", "indirect-driven wheel",
-)  # fmt: skip
+    "motor rotor",
+    "motor-side coupling",
+    "pinion",
+    "gear wheel",
+    "hollow shaft",
+    "direct-driven wheel",
+    "indirect-driven wheel",
+)
 CURVED_SHAFTS = [
-    (1, 2, 1.0, False), (2, 3, 1.0, False), (3, 4, GEAR_U1, False), (4, 5, 1.0, False),
-    (5, 6, 1.0, False), (6, 7, 1.0, False),
-]  # fmt: skip
+    (1, 2, 1.0, False),
+    (2, 3, 1.0, False),
+    (3, 4, GEAR_U1, False),
+    (4, 5, 1.0, False),
+    (5, 6, 1.0, False),
+    (6, 7, 1.0, False),
+]
 CURVED_PRIOR_J = [20.0, 1.0, 0.6, 60.0, 40.0, 150.0, CURVED_J7_KGM2]
 CURVED_PRIOR_C = [2e7, 2e7, 4e9, 3e7, 8e6, 1.1e7]
 
@@ -211,59 +234,122 @@ def main() -> int:
         "mode where the shaft is most stressed (zeta 0.0055 steel, 0.08 rubber, calibrated to a 2nd-mode stability limit of about -0.048 s/m). Inertias and "
         "stiffnesses are on their own shafts (gear ratios in the shaft entries)."
     )
-    br = fit("branched", BRANCHED_NAMES, BRANCHED_SHAFTS, BRANCHED_PRIOR_J, BRANCHED_PRIOR_C,
-             BRANCHED_TARGETS_HZ, BRANCHED_STRESSED, BRANCHED_WORN_HZ, (6, 7), (9, 10), {},
-             "4-5", "6-7")  # fmt: skip
+    br = fit(
+        "branched",
+        BRANCHED_NAMES,
+        BRANCHED_SHAFTS,
+        BRANCHED_PRIOR_J,
+        BRANCHED_PRIOR_C,
+        BRANCHED_TARGETS_HZ,
+        BRANCHED_STRESSED,
+        BRANCHED_WORN_HZ,
+        (6, 7),
+        (9, 10),
+        {},
+        "4-5",
+        "6-7",
+    )
     ref = report(br, BRANCHED_TARGETS_HZ, BRANCHED_STRESSED)
     worn = DriveTrain(br.with_wear(**WORN)).modal_analysis().frequencies_hz[1:3]
     print(f"  worn/aged: {worn[0]:.3f} Hz (seed 30.9), {worn[1]:.3f} Hz (seed 81.6)")
     ref["worn_aged_frequencies_hz"] = [round(float(x), 3) for x in worn]
     ref["seed_worn_aged_frequencies_hz"] = BRANCHED_WORN_HZ
     ref["most_stressed_tab_3_1"] = BRANCHED_STRESSED
-    (OUT / "branched.yaml").write_text(dump_drivetrain(
-        br, "Branched ten-inertia cardan hollow-shaft drive with separate brake shaft "
-        "(seed Fig. 2.11/2.12, 4.1b; Tab. 3.1).", common + " Targets: Tab. 3.1 frequencies and "
-        "most-stressed stiffnesses; worn and aged (c_r' = 2.25, r_w' = 0.898) 30.9 and 81.6 Hz "
-        "(Sec. 4.3.4); the wheel-disc inertia fraction of the wear law is fitted too.", ref))  # fmt: skip
+    (OUT / "branched.yaml").write_text(
+        dump_drivetrain(
+            br,
+            "Branched ten-inertia cardan hollow-shaft drive with separate brake shaft "
+            "(seed Fig. 2.11/2.12, 4.1b; Tab. 3.1).",
+            common + " Targets: Tab. 3.1 frequencies and "
+            "most-stressed stiffnesses; worn and aged (c_r' = 2.25, r_w' = 0.898) 30.9 and 81.6 Hz "
+            "(Sec. 4.3.4); the wheel-disc inertia fraction of the wear law is fitted too.",
+            ref,
+        )
+    )
 
     # unbranched with rubber joints (Fig. 4.1a): the branched drive without its brake shaft
     keep = [s for s in br.shafts if s.a <= 7 and s.b <= 7]
-    ub = replace(br, name="unbranched_rubber", inertias_kgm2=br.inertias_kgm2[:7],
-                 inertia_names=br.inertia_names[:7], shafts=tuple(keep), brakes=(6, 7))  # fmt: skip
+    ub = replace(
+        br,
+        name="unbranched_rubber",
+        inertias_kgm2=br.inertias_kgm2[:7],
+        inertia_names=br.inertia_names[:7],
+        shafts=tuple(keep),
+        brakes=(6, 7),
+    )
     ub = with_damping(ub)
     modal = DriveTrain(ub).modal_analysis()
     print("unbranched_rubber:", np.round(modal.frequencies_hz, 2), modal.most_stressed())
-    (OUT / "unbranched_rubber.yaml").write_text(dump_drivetrain(
-        ub, "Unbranched seven-inertia cardan hollow-shaft drive with rubber joints (seed Fig. 4.1a): "
-        "braking forces act directly on the wheel discs.", "Derived from the branched drive by "
-        "removing the brake shaft (inertias 8-10 and shafts 3-8, 8-9, 9-10); all other values are "
-        "the branched drive's. The seed gives no frequencies for this drive.",
-        {"model_frequencies_hz": [round(float(x), 3) for x in modal.frequencies_hz[1:]]}))  # fmt: skip
+    (OUT / "unbranched_rubber.yaml").write_text(
+        dump_drivetrain(
+            ub,
+            "Unbranched seven-inertia cardan hollow-shaft drive with rubber joints (seed Fig. 4.1a): "
+            "braking forces act directly on the wheel discs.",
+            "Derived from the branched drive by "
+            "removing the brake shaft (inertias 8-10 and shafts 3-8, 8-9, 9-10); all other values are "
+            "the branched drive's. The seed gives no frequencies for this drive.",
+            {"model_frequencies_hz": [round(float(x), 3) for x in modal.frequencies_hz[1:]]},
+        )
+    )
 
-    ct = fit("unbranched_curved_tooth", CURVED_NAMES, CURVED_SHAFTS, CURVED_PRIOR_J, CURVED_PRIOR_C,
-             CURVED_TARGETS_HZ, None, None, (6, 7), (6, 7), {7: CURVED_J7_KGM2}, "4-5", "6-7")  # fmt: skip
+    ct = fit(
+        "unbranched_curved_tooth",
+        CURVED_NAMES,
+        CURVED_SHAFTS,
+        CURVED_PRIOR_J,
+        CURVED_PRIOR_C,
+        CURVED_TARGETS_HZ,
+        None,
+        None,
+        (6, 7),
+        (6, 7),
+        {7: CURVED_J7_KGM2},
+        "4-5",
+        "6-7",
+    )
     ref = report(ct, CURVED_TARGETS_HZ, None)
     ref["j7_kgm2"] = CURVED_J7_KGM2
-    (OUT / "unbranched_curved_tooth.yaml").write_text(dump_drivetrain(
-        ct, "Unbranched seven-inertia drive with highly stiff curved-tooth couplings "
-        "(seed Fig. 4.1c, A.3, A.4; Sec. 4.4.4).", common + " Targets: Fig. A.4 frequencies with "
-        "J7 = 110.7 kg*m^2 held fixed.", ref))  # fmt: skip
+    (OUT / "unbranched_curved_tooth.yaml").write_text(
+        dump_drivetrain(
+            ct,
+            "Unbranched seven-inertia drive with highly stiff curved-tooth couplings "
+            "(seed Fig. 4.1c, A.3, A.4; Sec. 4.4.4).",
+            common + " Targets: Fig. A.4 frequencies with J7 = 110.7 kg*m^2 held fixed.",
+            ref,
+        )
+    )
 
     # axle-hung (Fig. 2.13): motor, pinion, gear wheel on the axle, two wheels
     ah_shafts = [(1, 2, 1.0, False), (2, 3, GEAR_U1, False), (3, 4, 1.0, False), (4, 5, 1.0, False)]
     j = np.array([20.0, 0.6, 60.0, 160.0, 110.0])
     c = np.array([2.0e7, 4.0e9, 6.0e7, 1.1e7])
-    ah = with_damping(build("axle_hung", ("motor rotor", "pinion", "gear wheel", "direct-driven wheel",
-                                          "indirect-driven wheel"), ah_shafts, j, c, (4, 5), (4, 5),
-                            br.wheel_disc_inertia_fraction, "3-4", "4-5"))  # fmt: skip
+    ah = with_damping(
+        build(
+            "axle_hung",
+            ("motor rotor", "pinion", "gear wheel", "direct-driven wheel", "indirect-driven wheel"),
+            ah_shafts,
+            j,
+            c,
+            (4, 5),
+            (4, 5),
+            br.wheel_disc_inertia_fraction,
+            "3-4",
+            "4-5",
+        )
+    )
     modal = DriveTrain(ah).modal_analysis()
     print("axle_hung:", np.round(modal.frequencies_hz, 2), modal.most_stressed())
-    (OUT / "axle_hung.yaml").write_text(dump_drivetrain(
-        ah, "Axle-hung five-inertia drive without rubber elements (seed Fig. 2.13).",
-        "Plausibility values, not fitted: the seed gives no frequencies for this drive. Motor, "
-        "pinion and wheel inertias as the branched drive's priors; steel stiffnesses; the gear "
-        "wheel sits on the axle next to the direct-driven wheel (shaft 3-4), the wheelset shaft "
-        "is 4-5.", {"model_frequencies_hz": [round(float(x), 3) for x in modal.frequencies_hz[1:]]}))  # fmt: skip
+    (OUT / "axle_hung.yaml").write_text(
+        dump_drivetrain(
+            ah,
+            "Axle-hung five-inertia drive without rubber elements (seed Fig. 2.13).",
+            "Plausibility values, not fitted: the seed gives no frequencies for this drive. Motor, "
+            "pinion and wheel inertias as the branched drive's priors; steel stiffnesses; the gear "
+            "wheel sits on the axle next to the direct-driven wheel (shaft 3-4), the wheelset shaft "
+            "is 4-5.",
+            {"model_frequencies_hz": [round(float(x), 3) for x in modal.frequencies_hz[1:]]},
+        )
+    )
     return 0
 
 

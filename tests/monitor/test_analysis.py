@@ -70,8 +70,10 @@ def test_no_event_below_threshold() -> None:
 def test_spectra_are_occurrence_percentages() -> None:
     from traction_monitor.analysis import VibrationEvent
 
-    evs = [VibrationEvent(0, 1, a, 5.0, 65.0, g, 0.8) for a, g in
-           [(100e3, -0.061), (50e3, -0.065), (30e3, -0.121), (25e3, -0.064)]]  # fmt: skip
+    evs = [
+        VibrationEvent(0, 1, a, 5.0, 65.0, g, 0.8)
+        for a, g in [(100e3, -0.061), (50e3, -0.065), (30e3, -0.121), (25e3, -0.064)]
+    ]
     amp = amplitude_spectrum(evs)
     assert amp.occurrence_percent.sum() == pytest.approx(100.0)
     assert amp.maximum == 1.0 and amp.expected_value == pytest.approx((1 + 0.5 + 0.3 + 0.25) / 4)
@@ -107,8 +109,9 @@ def test_rainflow_matches_the_rainflow_package_and_is_chunk_independent() -> Non
     q = np.round((y + whole.range_nm) / step) * step - whole.range_nm
     full = sorted(r for r, _m, c, _i, _j in rainflow.extract_cycles(q) if c == 1.0)
     assert len(full) == pytest.approx(whole.cycles, rel=0.01)
-    assert np.median(full) == pytest.approx(np.median(
-        [r for r, _m, c, _i, _j in rainflow.extract_cycles(q) if c == 1.0]), rel=1e-12)  # fmt: skip
+    assert np.median(full) == pytest.approx(
+        np.median([r for r, _m, c, _i, _j in rainflow.extract_cycles(q) if c == 1.0]), rel=1e-12
+    )
 
 
 def test_constant_amplitude_damage_is_analytic() -> None:

@@ -68,9 +68,13 @@ def test_lockstep_run_recorded_without_loss(
     bag, summary, probe = _record_run(ros_node, ros_env, tmp_path, duration_s=2.0)
     n = 2001  # steps 0..2000 of every topic (the probe also answers the final feedback)
     assert summary["counts"] == {
-        "/clock": n, "/drive/feedback": n, "/drive/info": 1, "/drive/torque_command": n,
-        "/plant/state": n, "/vehicle/speed": n,
-    }  # fmt: skip
+        "/clock": n,
+        "/drive/feedback": n,
+        "/drive/info": 1,
+        "/drive/torque_command": n,
+        "/plant/state": n,
+        "/vehicle/speed": n,
+    }
     info = inspect_bag(bag)
     for topic in ("/drive/feedback", "/plant/state", "/vehicle/speed"):
         assert (

@@ -31,8 +31,12 @@ def test_replay_into_a_fresh_monitor_reproduces_its_histograms(
     probe = Probe(ros_node, PiAnswer(speeds))
     probe.speeds = speeds
     topics = "[/clock,/drive/feedback,/drive/torque_command,/vehicle/speed,/plant/state]"
-    rec = NodeProcess("traction_monitor.recorder_node", ["--ros-args", "-p", f"output:={bag}", "-p", f"topics:={topics}"],
-                      env=ros_env, name="recorder")  # fmt: skip
+    rec = NodeProcess(
+        "traction_monitor.recorder_node",
+        ["--ros-args", "-p", f"output:={bag}", "-p", f"topics:={topics}"],
+        env=ros_env,
+        name="recorder",
+    )
     mon = NodeProcess(
         "traction_monitor.node",
         ["--ros-args", "-p", "publish_period_s:=0.25"],
@@ -62,9 +66,21 @@ def test_replay_into_a_fresh_monitor_reproduces_its_histograms(
     with fresh:
         fresh.wait_for_topics(ros_node, publishers={"/monitor/load_spectrum": 1})
         res = subprocess.run(
-            [str(Path(sys.executable).parent / "traction"), "replay", str(bag), "--fast", "--topics", "/plant/state", "/clock"],
-            env=ros_env, capture_output=True, text=True, timeout=300, check=False,
-        )  # fmt: skip
+            [
+                str(Path(sys.executable).parent / "traction"),
+                "replay",
+                str(bag),
+                "--fast",
+                "--topics",
+                "/plant/state",
+                "/clock",
+            ],
+            env=ros_env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+            check=False,
+        )
         assert res.returncode == 0, res.stderr
         assert json.loads(res.stdout.splitlines()[-1])["replayed"] == {
             "/clock": 2501,
@@ -73,8 +89,17 @@ def test_replay_into_a_fresh_monitor_reproduces_its_histograms(
         spin_until(ros_node, lambda: True, 1.0, "late messages")
         assert fresh.stop() == 0
         replayed = _summary(fresh.output())
-    for key in ("samples", "step_gaps", "events", "event_list", "load_spectrum", "gradient_spectrum",
-                "t67_cycles", "t67_damage", "t45_damage"):  # fmt: skip
+    for key in (
+        "samples",
+        "step_gaps",
+        "events",
+        "event_list",
+        "load_spectrum",
+        "gradient_spectrum",
+        "t67_cycles",
+        "t67_damage",
+        "t45_damage",
+    ):
         assert replayed[key] == original[key], key
 
 
@@ -94,14 +119,26 @@ def test_replay_of_a_truncated_bag_is_a_clear_error(
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(bag.read_bytes()[:40_000])
     exe = str(Path(sys.executable).parent / "traction")
-    res = subprocess.run([exe, "replay", str(cut), "--fast"], env=ros_env, capture_output=True, text=True,
-                         timeout=120, check=False)  # fmt: skip
+    res = subprocess.run(
+        [exe, "replay", str(cut), "--fast"],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert res.returncode == 2
     assert (
         "truncated or corrupt" in res.stderr and "byte" in res.stderr and "--recover" in res.stderr
     )
-    res = subprocess.run([exe, "replay", str(cut), "--fast", "--recover"], env=ros_env, capture_output=True,
-                         text=True, timeout=120, check=False)  # fmt: skip
+    res = subprocess.run(
+        [exe, "replay", str(cut), "--fast", "--recover"],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert res.returncode == 0, res.stderr
     n = json.loads(res.stdout.splitlines()[-1])["replayed"]["/drive/feedback"]
     assert 0 < n < 3000

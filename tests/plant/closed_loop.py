@@ -46,10 +46,17 @@ def run_pi(
             cmd = float(np.clip(cmd, -lim, lim))
         sim.advance(cmd)
         values = (
-            o.time_s, o.wheelset_shaft_torque_nm, o.hollow_shaft_torque_nm,
-            o.electromagnetic_torque_nm, o.indirect_wheel_slip_m_s, o.direct_wheel_slip_m_s,
-            o.train_speed_m_s, o.indirect_adhesion_gradient_s_m, o.inertia_speeds_rad_s[0], cmd,
-        )  # fmt: skip
+            o.time_s,
+            o.wheelset_shaft_torque_nm,
+            o.hollow_shaft_torque_nm,
+            o.electromagnetic_torque_nm,
+            o.indirect_wheel_slip_m_s,
+            o.direct_wheel_slip_m_s,
+            o.train_speed_m_s,
+            o.indirect_adhesion_gradient_s_m,
+            o.inertia_speeds_rad_s[0],
+            cmd,
+        )
         for key, val in zip(keys, values, strict=True):
             rec[key][k] = val
     return rec

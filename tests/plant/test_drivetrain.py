@@ -81,10 +81,15 @@ def test_two_inertia_analytic_frequency(ratio: float) -> None:
     """omega^2 = c (1/J2 + u^2/J1); for u = 1 that is c (J1 + J2) / (J1 J2)."""
     j1, j2, c = 12.0, 150.0, 3.0e6
     p = DriveTrainParameters(
-        name="two", inertias_kgm2=(j1, j2), inertia_names=("a", "b"),
-        shafts=(Shaft(1, 2, c, ratio=ratio),), direct_wheel=2, indirect_wheel=2,
-        hollow_shaft="1-2", wheelset_shaft="1-2",
-    )  # fmt: skip
+        name="two",
+        inertias_kgm2=(j1, j2),
+        inertia_names=("a", "b"),
+        shafts=(Shaft(1, 2, c, ratio=ratio),),
+        direct_wheel=2,
+        indirect_wheel=2,
+        hollow_shaft="1-2",
+        wheelset_shaft="1-2",
+    )
     f = DriveTrain(p).modal_analysis().frequencies_hz
     omega = np.sqrt(c * (1 / j2 + ratio**2 / j1))
     assert f[1] == pytest.approx(omega / (2 * np.pi), rel=1e-12)
@@ -98,7 +103,7 @@ def test_undamped_state_space_eigenvalues_are_the_modal_frequencies(name: str) -
     free = tuple(
         Shaft(s.a, s.b, s.stiffness_nm_per_rad, 0.0, s.ratio, rubber=s.rubber) for s in p.shafts
     )
-    undamped = dataclasses.replace(p, shafts=free)  # fmt: skip
+    undamped = dataclasses.replace(p, shafts=free)
     dt = DriveTrain(undamped)
     a, _ = dt.state_space()
     ev = scipy.linalg.eigvals(a)
@@ -112,9 +117,11 @@ def test_seed_state_space_is_similar_to_internal_form() -> None:
     a, _ = dt.state_space()
     am, bi, bz = dt.seed_state_space()
     np.testing.assert_allclose(
-        np.sort_complex(scipy.linalg.eigvals(am)), np.sort_complex(scipy.linalg.eigvals(a)),
-        rtol=1e-6, atol=1e-6,
-    )  # fmt: skip
+        np.sort_complex(scipy.linalg.eigvals(am)),
+        np.sort_complex(scipy.linalg.eigvals(a)),
+        rtol=1e-6,
+        atol=1e-6,
+    )
     assert bi.shape == (19,) and bz.shape == (19, 4)  # z1, z2, f1, f2
     # Eq. 2.3: the motor speed derivative is T_e / J1
     assert bi[0] == pytest.approx(1.0 / dt.j_kgm2[0])
@@ -131,10 +138,15 @@ def test_bad_parameters_name_the_field_and_value(tmp_path: Path) -> None:
         Shaft(1, 2, -5.0)
     with pytest.raises(ModelError, match="closes a loop"):
         DriveTrainParameters(
-            name="loop", inertias_kgm2=(1.0, 1.0, 1.0), inertia_names=("a", "b", "c"),
-            shafts=(Shaft(1, 2, 1.0), Shaft(2, 1, 1.0)), direct_wheel=2, indirect_wheel=3,
-            hollow_shaft="1-2", wheelset_shaft="1-2",
-        )  # fmt: skip
+            name="loop",
+            inertias_kgm2=(1.0, 1.0, 1.0),
+            inertia_names=("a", "b", "c"),
+            shafts=(Shaft(1, 2, 1.0), Shaft(2, 1, 1.0)),
+            direct_wheel=2,
+            indirect_wheel=3,
+            hollow_shaft="1-2",
+            wheelset_shaft="1-2",
+        )
     with pytest.raises(ParameterError, match=r"rubber_stiffness_ratio .* got 0\.5"):
         load_drivetrain("branched", rubber_stiffness_ratio=0.5)
     with pytest.raises(ParameterError, match="unknown drive-train 'tram'"):
@@ -158,8 +170,10 @@ def test_modes_command_json() -> None:
     exe = Path(sys.executable).parent / "traction"
     out = subprocess.run(
         [str(exe), "modes", "--drivetrain", "branched", "--json"],
-        capture_output=True, text=True, check=True,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     data = json.loads(out.stdout)
     assert data["frequencies_hz"][0] == 0.0
     np.testing.assert_allclose(data["frequencies_hz"][1:], TAB_3_1_HZ, rtol=0.005)

@@ -167,8 +167,12 @@ def test_bad_parameter_file_is_refused_by_name(
     path = _params_file(tmp_path, **params)
     res = subprocess.run(
         [sys.executable, "-m", "traction_plant.node", "--ros-args", "--params-file", str(path)],
-        env=ros_env, capture_output=True, text=True, timeout=60, check=False,
-    )  # fmt: skip
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
     assert res.returncode == 2
     assert message in res.stderr
     assert "Traceback" not in res.stderr

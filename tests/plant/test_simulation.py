@@ -183,8 +183,9 @@ def test_fig3_5_slip_stick_at_the_second_mode(
         f_peak = dominant_frequency_hz(rec["t67"][tail], cfg.dt_s)
         assert f_peak == pytest.approx(f_mode, rel=0.03), dv
         # mostly in the wheelset shaft: its oscillation dwarfs the hollow shaft's
-        assert amplitude(rec["t67"][tail]) > 3 * amplitude(rec["t45"][tail] - np.convolve(
-            rec["t45"][tail], np.ones(50) / 50, mode="same"))  # fmt: skip
+        assert amplitude(rec["t67"][tail]) > 3 * amplitude(
+            rec["t45"][tail] - np.convolve(rec["t45"][tail], np.ones(50) / 50, mode="same")
+        )
 
 
 def test_fig3_5_saturated_amplitude_grows_with_slip(

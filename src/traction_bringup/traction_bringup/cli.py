@@ -68,13 +68,17 @@ def _cmd_modes(args: argparse.Namespace) -> int:
     freqs = [round(float(f), 4) for f in modal.frequencies_hz]
     stressed = modal.most_stressed()
     if args.json:
-        print(json.dumps({
-            "drivetrain": params.name,
-            "wheel_radius_ratio": params.wheel_radius_ratio,
-            "rubber_stiffness_ratio": params.rubber_stiffness_ratio,
-            "frequencies_hz": freqs,
-            "most_stressed": stressed,
-        }))  # fmt: skip
+        print(
+            json.dumps(
+                {
+                    "drivetrain": params.name,
+                    "wheel_radius_ratio": params.wheel_radius_ratio,
+                    "rubber_stiffness_ratio": params.rubber_stiffness_ratio,
+                    "frequencies_hz": freqs,
+                    "most_stressed": stressed,
+                }
+            )
+        )
         return 0
     rw, cr = params.wheel_radius_ratio, params.rubber_stiffness_ratio
     print(f"{params.name}  (r_w' = {rw:g}, c_r' = {cr:g})")

@@ -131,8 +131,14 @@ class VibrationEventDetector:
                 if env[i] > cfg.start_threshold_nm:
                     self._active = True
                     self._below = 0
-                    self._cur = {"start": k, "peak": 0.0, "env": [], "bp": [], "grad": [],
-                                 "slip": []}  # fmt: skip
+                    self._cur = {
+                        "start": k,
+                        "peak": 0.0,
+                        "env": [],
+                        "bp": [],
+                        "grad": [],
+                        "slip": [],
+                    }
                 else:
                     continue
             cur = self._cur
@@ -381,8 +387,13 @@ class LoadCycleCounter:
         self.cycles += float(len(ranges))
         self.range_histogram += np.histogram(ranges, self.range_edges_nm)[0]
         amp = np.clip(ranges / 2.0, 0, self.amplitude_edges_nm[-1] - 1e-9)
-        si = int(np.clip(np.searchsorted(self.slip_edges_m_s, mean_slip, side="right") - 1, 0,
-                         self.slip_edges_m_s.size - 2))  # fmt: skip
+        si = int(
+            np.clip(
+                np.searchsorted(self.slip_edges_m_s, mean_slip, side="right") - 1,
+                0,
+                self.slip_edges_m_s.size - 2,
+            )
+        )
         self.load_histogram[si] += np.histogram(amp, self.amplitude_edges_nm)[0]
 
     def residue_damage(self) -> float:

@@ -47,9 +47,22 @@ from mcap.writer import Writer as McapWriter
 from traction_plant.errors import BagError
 
 PRIMITIVES = {
-    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-    "int32", "uint32", "int64", "uint64", "string", "wstring",
-}  # fmt: skip
+    "bool",
+    "byte",
+    "char",
+    "float32",
+    "float64",
+    "int8",
+    "uint8",
+    "int16",
+    "uint16",
+    "int32",
+    "uint32",
+    "int64",
+    "uint64",
+    "string",
+    "wstring",
+}
 SEPARATOR = "=" * 80
 MIN_FREE_BYTES = 64 * 1024 * 1024
 
@@ -339,10 +352,12 @@ def _stream_recover(path: Path) -> Iterator[BagMessage]:
 
 
 CONTROL_RATE_TYPES = {
-    "traction_msgs/msg/DriveFeedback", "traction_msgs/msg/TorqueCommand",
-    "traction_msgs/msg/VehicleSpeed", "traction_msgs/msg/DriveTrainState",
+    "traction_msgs/msg/DriveFeedback",
+    "traction_msgs/msg/TorqueCommand",
+    "traction_msgs/msg/VehicleSpeed",
+    "traction_msgs/msg/DriveTrainState",
     "traction_msgs/msg/VirtualSensors",
-}  # fmt: skip
+}
 
 
 def inspect_bag(path: str | Path, recover: bool = False) -> dict[str, Any]:
@@ -363,8 +378,12 @@ def inspect_bag(path: str | Path, recover: bool = False) -> dict[str, Any]:
         steps = sorted(set(info["steps"]))
         if steps:
             gaps = [[a, b] for a, b in itertools.pairwise(steps) if b != a + 1]
-            entry.update(first_step=steps[0], last_step=steps[-1], step_gaps=gaps,
-                         duplicate_steps=len(info["steps"]) - len(steps))  # fmt: skip
+            entry.update(
+                first_step=steps[0],
+                last_step=steps[-1],
+                step_gaps=gaps,
+                duplicate_steps=len(info["steps"]) - len(steps),
+            )
         out_topics[topic] = entry
     return {
         "path": str(path),

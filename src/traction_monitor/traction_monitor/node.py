@@ -131,8 +131,14 @@ class MonitorNode(Node):
         self._last_sample_time = time.monotonic()
 
     def _on_state(self, m: DriveTrainState) -> None:
-        self._sample(m.step, m.header.stamp, m.wheelset_shaft_torque_nm, m.hollow_shaft_torque_nm,
-                     m.indirect_wheel_slip_m_s, m.indirect_adhesion_gradient_s_m)  # fmt: skip
+        self._sample(
+            m.step,
+            m.header.stamp,
+            m.wheelset_shaft_torque_nm,
+            m.hollow_shaft_torque_nm,
+            m.indirect_wheel_slip_m_s,
+            m.indirect_adhesion_gradient_s_m,
+        )
 
     def _on_state_labels(self, m: DriveTrainState) -> None:
         self._labels[m.step] = (m.indirect_wheel_slip_m_s, m.indirect_adhesion_gradient_s_m)

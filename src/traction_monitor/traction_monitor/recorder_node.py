@@ -109,9 +109,15 @@ class RecorderNode(Node):
                 self._subs[topic] = None
                 continue
             fields = list(cls.get_fields_and_field_types().values())
-            stamped = self.time_source == "header" and bool(fields) and fields[0] in (
-                "std_msgs/Header", "builtin_interfaces/Time",
-            )  # fmt: skip
+            stamped = (
+                self.time_source == "header"
+                and bool(fields)
+                and fields[0]
+                in (
+                    "std_msgs/Header",
+                    "builtin_interfaces/Time",
+                )
+            )
             self._subs[topic] = self.create_subscription(
                 cls, topic, self._writer_for(topic, stamped), qos, raw=True
             )

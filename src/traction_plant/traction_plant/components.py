@@ -206,9 +206,12 @@ class AdhesionProfile:
             raise ParameterError(f"AdhesionProfile.segments must be sorted by start, got {starts}")
         _check("AdhesionProfile", "fluctuation_std", self.fluctuation_std, 0.0, 0.5)
         _check(
-            "AdhesionProfile", "fluctuation_time_constant_s", self.fluctuation_time_constant_s,
-            1e-4, 100.0,
-        )  # fmt: skip
+            "AdhesionProfile",
+            "fluctuation_time_constant_s",
+            self.fluctuation_time_constant_s,
+            1e-4,
+            100.0,
+        )
 
     @staticmethod
     def constant(condition: AdhesionCondition) -> AdhesionProfile:

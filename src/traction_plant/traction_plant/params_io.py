@@ -22,10 +22,22 @@ SCHEMA_VERSION = 1
 DRIVETRAIN_NAMES = ("branched", "unbranched_rubber", "unbranched_curved_tooth", "axle_hung")
 
 _TOP_KEYS = {
-    "schema_version", "name", "description", "derivation", "motor", "direct_wheel",
-    "indirect_wheel", "brakes", "wheel_radius_new_m", "wheel_disc_inertia_fraction",
-    "hollow_shaft", "wheelset_shaft", "inertias", "shafts", "reference",
-}  # fmt: skip
+    "schema_version",
+    "name",
+    "description",
+    "derivation",
+    "motor",
+    "direct_wheel",
+    "indirect_wheel",
+    "brakes",
+    "wheel_radius_new_m",
+    "wheel_disc_inertia_fraction",
+    "hollow_shaft",
+    "wheelset_shaft",
+    "inertias",
+    "shafts",
+    "reference",
+}
 _INERTIA_KEYS = {"number", "name", "j_kgm2"}
 _SHAFT_KEYS = {"name", "c_nm_per_rad", "d_nms_per_rad", "ratio", "backlash_rad", "rubber", "note"}
 

@@ -832,8 +832,15 @@ class ReferenceSimulator:
         for ta, tb, tr in ((0.0, td, self._prev_cmd), (td, cfg.dt_s, cmd)):
             if tb - ta <= 0:
                 continue
-            sol = solve_ivp(self._rhs, (t + ta, t + tb), self.z, method=self.method,
-                            rtol=self.rtol, atol=self.atol, args=(tr,))  # fmt: skip
+            sol = solve_ivp(
+                self._rhs,
+                (t + ta, t + tb),
+                self.z,
+                method=self.method,
+                rtol=self.rtol,
+                atol=self.atol,
+                args=(tr,),
+            )
             self.z = sol.y[:, -1]
             self.nfev += int(sol.nfev)
         self._prev_cmd = cmd
