@@ -89,7 +89,7 @@ def test_replay_into_a_fresh_monitor_reproduces_its_histograms(
         spin_until(ros_node, lambda: True, 1.0, "late messages")
         assert fresh.stop() == 0
         replayed = _summary(fresh.output())
-    for key in (
+    exact = (
         "samples",
         "step_gaps",
         "events",
@@ -97,10 +97,12 @@ def test_replay_into_a_fresh_monitor_reproduces_its_histograms(
         "load_spectrum",
         "gradient_spectrum",
         "t67_cycles",
-        "t67_damage",
-        "t45_damage",
-    ):
+    )
+    for key in exact:
         assert replayed[key] == original[key], key
+    # the damage is a float sum over cycles; a different chunking changes only its rounding
+    for key in ("t67_damage", "t45_damage"):
+        assert replayed[key] == pytest.approx(original[key], rel=1e-12), key
 
 
 def test_replay_of_a_truncated_bag_is_a_clear_error(
