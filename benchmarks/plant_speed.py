@@ -42,18 +42,12 @@ from traction_plant.simulation import BatchSimulator, PlantConfig, ReferenceSimu
 KP, TN = 2000.0, 0.05
 
 
-def _config(
-    backlash: bool, sensor: SensorParameters | None = None, substeps: int = 8
-) -> PlantConfig:
+def _config(backlash: bool, sensor: SensorParameters | None = None, substeps: int = 8) -> PlantConfig:
     p = load_drivetrain("branched")
     if backlash:
-        shafts = tuple(
-            dataclasses.replace(s, backlash_rad=2e-4) if s.name == "2-3" else s for s in p.shafts
-        )
+        shafts = tuple(dataclasses.replace(s, backlash_rad=2e-4) if s.name == "2-3" else s for s in p.shafts)
         p = dataclasses.replace(p, shafts=shafts)
-    cfg = PlantConfig(
-        p, adhesion=AdhesionProfile.constant(AdhesionCondition.CURVE_III), substeps=substeps
-    )
+    cfg = PlantConfig(p, adhesion=AdhesionProfile.constant(AdhesionCondition.CURVE_III), substeps=substeps)
     return cfg if sensor is None else dataclasses.replace(cfg, sensor=sensor)
 
 
@@ -67,9 +61,7 @@ def single_run(duration_s: float) -> dict[str, float]:
     for k in range(steps):
         t0 = time.perf_counter()
         out = sim.outputs()
-        err = (
-            out.train_speed_m_s + 0.75 * min(1.0, k / 400)
-        ) / rw * 4.0 - out.measured_motor_speed_rad_s
+        err = (out.train_speed_m_s + 0.75 * min(1.0, k / 400)) / rw * 4.0 - out.measured_motor_speed_rad_s
         integ += KP / TN * err * cfg.dt_s
         sim.advance(min(max(KP * err + integ, -1e4), 1e4))
         per_step[k] = time.perf_counter() - t0
@@ -214,10 +206,7 @@ def main() -> int:
         f"({batch['ratio_to_single']:.1f}x the single simulator)"
     )
     batch4 = batch_run(32 if args.quick else 256, 0.5 if args.quick else 2.0, substeps=4)
-    print(
-        f"batch of {batch4['scenarios']} at 4 substeps: "
-        f"{batch4['scenario_s_per_s']:.0f} scenario-s/s"
-    )
+    print(f"batch of {batch4['scenarios']} at 4 substeps: {batch4['scenario_s_per_s']:.0f} scenario-s/s")
     shard = sharded_batch_run(batch["scenarios"], 0.5 if args.quick else 2.0)
     shard["ratio_to_one_process"] = shard["scenario_s_per_s"] / batch["scenario_s_per_s"]
     print(

@@ -115,8 +115,7 @@ def build(
         inertias_kgm2=tuple(float(x) for x in j),
         inertia_names=names,
         shafts=tuple(
-            Shaft(a, b, float(ck), 0.0, ratio=u, rubber=rub)
-            for (a, b, u, rub), ck in zip(shafts, c, strict=True)
+            Shaft(a, b, float(ck), 0.0, ratio=u, rubber=rub) for (a, b, u, rub), ck in zip(shafts, c, strict=True)
         ),
         direct_wheel=wheels[0],
         indirect_wheel=wheels[1],
@@ -166,9 +165,7 @@ def fit(
         for num, val in fixed_j.items():
             j[num - 1] = val
         frac = float(np.clip(np.exp(p[-1]), 0.05, 1.0))
-        return build(
-            name, names, shafts, j, np.exp(p[nj : nj + nc]), wheels, brakes, frac, hollow, wheelset
-        )
+        return build(name, names, shafts, j, np.exp(p[nj : nj + nc]), wheels, brakes, frac, hollow, wheelset)
 
     def residuals(p: NDArray[np.float64]) -> NDArray[np.float64]:
         params = unpack(p)
@@ -207,9 +204,7 @@ def fit(
     return with_damping(unpack(best.x))
 
 
-def report(
-    p: DriveTrainParameters, targets: list[float], stressed: list[str] | None
-) -> dict[str, object]:
+def report(p: DriveTrainParameters, targets: list[float], stressed: list[str] | None) -> dict[str, object]:
     modal = DriveTrain(p).modal_analysis()
     f = modal.frequencies_hz[1:]
     err = (f / np.array(targets) - 1.0) * 100

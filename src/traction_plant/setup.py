@@ -20,9 +20,7 @@ setup(
     zip_safe=False,
     maintainer="Traction control team",
     maintainer_email="traction@example.org",
-    description=(
-        "Drive-train models, actuator, wheel-rail adhesion, train, sensors and the plant node."
-    ),
+    description=("Drive-train models, actuator, wheel-rail adhesion, train, sensors and the plant node."),
     license="Apache-2.0",
     python_requires=">=3.11,<3.12",
     entry_points={

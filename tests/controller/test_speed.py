@@ -42,14 +42,10 @@ def test_closed_loop_on_a_rigid_drive_matches_python_control(scheme: AntiWindup)
     poles = control.poles(loop)
     assert np.all(poles.real < 0)
     # the discrete loop's poles map to the continuous ones (z = e^{s dt}) to first order
-    assert np.allclose(
-        sorted(poles.real), sorted(np.roots([J, p.kp_nms_per_rad, p.ki_nm_per_rad]).real)
-    )
+    assert np.allclose(sorted(poles.real), sorted(np.roots([J, p.kp_nms_per_rad, p.ki_nm_per_rad]).real))
 
 
-@pytest.mark.parametrize(
-    ("scheme", "bound_s"), [(AntiWindup.CLASSIC, 0.01), (AntiWindup.MODIFIED, 0.01)]
-)
+@pytest.mark.parametrize(("scheme", "bound_s"), [(AntiWindup.CLASSIC, 0.01), (AntiWindup.MODIFIED, 0.01)])
 def test_windup_prevention_releases_saturation_at_once(scheme: AntiWindup, bound_s: float) -> None:
     def release_time(s: AntiWindup) -> float:
         c = PISpeedController(PIParameters(anti_windup=s, torque_limit_nm=5000.0))

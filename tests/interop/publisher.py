@@ -16,9 +16,7 @@ from tests.interop.samples import all_type_names, make_sample
 def main() -> None:
     rclpy.init()
     node = rclpy.create_node("interop_publisher")
-    qos = QoSProfile(
-        depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-    )
+    qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     import traction_msgs.msg as m
 
     pubs = []

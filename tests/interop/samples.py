@@ -19,11 +19,7 @@ def all_type_names() -> list[str]:
     """Names of every message in traction_msgs, from the generated module."""
     import traction_msgs.msg as m
 
-    return sorted(
-        n
-        for n in dir(m)
-        if n[:1].isupper() and hasattr(getattr(m, n), "get_fields_and_field_types")
-    )
+    return sorted(n for n in dir(m) if n[:1].isupper() and hasattr(getattr(m, n), "get_fields_and_field_types"))
 
 
 def _value(typ: str, index: int) -> Any:

@@ -109,24 +109,18 @@ def test_cdr_from_rclpy_deserialises_equal_in_rosbags(name: str, repo_root: Path
     decoded = store.deserialize_cdr(cdr, f"traction_msgs/msg/{name}")
     _assert_plain_equal(to_plain(sample), to_plain(decoded), name)
     # and back: rosbags serialises to the same bytes rclpy reads
-    again = deserialize_message(
-        bytes(store.serialize_cdr(decoded, f"traction_msgs/msg/{name}")), getattr(m, name)
-    )
+    again = deserialize_message(bytes(store.serialize_cdr(decoded, f"traction_msgs/msg/{name}")), getattr(m, name))
     assert again == sample
 
 
-def test_every_type_arrives_equal_from_another_process(
-    ros_node: Any, ros_env: dict[str, str]
-) -> None:
+def test_every_type_arrives_equal_from_another_process(ros_node: Any, ros_env: dict[str, str]) -> None:
     import traction_msgs.msg as m
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
     from traction_bringup.processes import NodeProcess, spin_until
 
     names = all_type_names()
-    qos = QoSProfile(
-        depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-    )
+    qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     received: dict[str, Any] = {}
     for name in names:
         ros_node.create_subscription(

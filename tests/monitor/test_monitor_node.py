@@ -35,9 +35,7 @@ class PiAnswer:
         return m.step, cmd
 
 
-def test_monitor_histograms_equal_offline_analysis(
-    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
-) -> None:
+def test_monitor_histograms_equal_offline_analysis(ros_node: Any, ros_env: dict[str, str], tmp_path: Path) -> None:
     from traction_bringup.processes import NodeProcess, spin_until
 
     damage_file = tmp_path / "axle1-damage.json"
@@ -83,18 +81,14 @@ def test_monitor_histograms_equal_offline_analysis(
     cyc.feed(t67)
     cyc.finish()
     assert summary["events"] == len(det.events) >= 1
-    assert summary["max_t67_amplitude_nm"] == pytest.approx(
-        max(e.peak_amplitude_nm for e in det.events)
-    )
+    assert summary["max_t67_amplitude_nm"] == pytest.approx(max(e.peak_amplitude_nm for e in det.events))
     amp = amplitude_spectrum(det.events)
     assert summary["load_spectrum"] == list(np.round(amp.occurrence_percent * amp.events / 100.0))
     assert summary["t67_cycles"] == cyc.cycles
     assert summary["t67_damage"] == pytest.approx(cyc.damage, rel=1e-12)
     # the damage went into the axle's state file, and maintenance was assessed
     saved = json.loads(damage_file.read_text())
-    assert saved["runs"] == 1 and saved["wheelset_shaft_damage"] == pytest.approx(
-        cyc.damage, rel=1e-12
-    )
+    assert saved["runs"] == 1 and saved["wheelset_shaft_damage"] == pytest.approx(cyc.damage, rel=1e-12)
     names = {f["name"]: f for f in summary["findings"]}
     assert names["wheels"]["level"] == "WARN" and "no estimate" in names["wheels"]["message"]
     assert names["monitor"]["level"] == "OK"

@@ -29,9 +29,7 @@ def _record_run(
     from traction_bringup.processes import NodeProcess, spin_until
 
     bag = tmp_path / "run.mcap"
-    params = _params_file(
-        tmp_path, **{"duration_s": duration_s, "lockstep.wait_for_state_subscribers": 2}
-    )
+    params = _params_file(tmp_path, **{"duration_s": duration_s, "lockstep.wait_for_state_subscribers": 2})
     probe = Probe(ros_node, lambda m: (m.step, 3000.0 + 1000.0 * math.sin(m.step / 5.0)))
     rec = NodeProcess(
         "traction_monitor.recorder_node",
@@ -48,9 +46,7 @@ def _record_run(
     with rec, plant:
         plant.wait_for_topics(ros_node, publishers={"/plant/state": 1})
         rec.wait_for_topics(ros_node, subscribers={"/plant/state": 1})
-        spin_until(
-            ros_node, lambda: plant.returncode is not None, 30 + 3 * duration_s, "the run", [rec]
-        )
+        spin_until(ros_node, lambda: plant.returncode is not None, 30 + 3 * duration_s, "the run", [rec])
         assert plant.returncode == 0, plant.output()
         spin_until(ros_node, lambda: True, 0.5, "late messages")
         assert rec.stop() == 0, rec.output()
@@ -59,9 +55,7 @@ def _record_run(
     return bag, summary, probe
 
 
-def test_lockstep_run_recorded_without_loss(
-    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
-) -> None:
+def test_lockstep_run_recorded_without_loss(ros_node: Any, ros_env: dict[str, str], tmp_path: Path) -> None:
     from rclpy.serialization import deserialize_message
     from rosbags.highlevel import AnyReader
 
@@ -77,10 +71,7 @@ def test_lockstep_run_recorded_without_loss(
     }
     info = inspect_bag(bag)
     for topic in ("/drive/feedback", "/plant/state", "/vehicle/speed"):
-        assert (
-            info["topics"][topic]["step_gaps"] == []
-            and info["topics"][topic]["duplicate_steps"] == 0
-        )
+        assert info["topics"][topic]["step_gaps"] == [] and info["topics"][topic]["duplicate_steps"] == 0
     assert info["duration_s"] == pytest.approx(2.0)  # log time is simulation time
     # the recorded bytes decode to what was published (CDR padding bytes may differ)
     from traction_msgs.msg import DriveTrainState

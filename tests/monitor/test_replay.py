@@ -105,9 +105,7 @@ def test_replay_into_a_fresh_monitor_reproduces_its_histograms(
         assert replayed[key] == pytest.approx(original[key], rel=1e-12), key
 
 
-def test_replay_of_a_truncated_bag_is_a_clear_error(
-    tmp_path: Path, ros_env: dict[str, str]
-) -> None:
+def test_replay_of_a_truncated_bag_is_a_clear_error(tmp_path: Path, ros_env: dict[str, str]) -> None:
     from rclpy.serialization import serialize_message
     from traction_msgs.msg import DriveFeedback
 
@@ -130,9 +128,7 @@ def test_replay_of_a_truncated_bag_is_a_clear_error(
         check=False,
     )
     assert res.returncode == 2
-    assert (
-        "truncated or corrupt" in res.stderr and "byte" in res.stderr and "--recover" in res.stderr
-    )
+    assert "truncated or corrupt" in res.stderr and "byte" in res.stderr and "--recover" in res.stderr
     res = subprocess.run(
         [exe, "replay", str(cut), "--fast", "--recover"],
         env=ros_env,

@@ -62,9 +62,7 @@ def run_pi(
     return rec
 
 
-def ramp_hold(
-    target_m_s: float, ramp_s: float = 0.4, start_s: float = 0.0
-) -> Callable[[float], float]:
+def ramp_hold(target_m_s: float, ramp_s: float = 0.4, start_s: float = 0.0) -> Callable[[float], float]:
     """Slip reference: ramp from 0 to ``target`` in ``ramp_s`` after ``start_s``, then hold."""
 
     def ref(t: float) -> float:

@@ -52,9 +52,7 @@ def test_curves_order_and_bad_values() -> None:
 
 
 def test_profile_switches_by_time_and_distance() -> None:
-    prof = AdhesionProfile.sequence(
-        [(0.0, AdhesionCondition.CURVE_I), (3.0, AdhesionCondition.CURVE_III)]
-    )
+    prof = AdhesionProfile.sequence([(0.0, AdhesionCondition.CURVE_I), (3.0, AdhesionCondition.CURVE_III)])
     assert prof.segment_index(2.999, 0.0) == 0 and prof.segment_index(3.0, 0.0) == 1
     wet = AdhesionProfile.sequence(
         [

@@ -100,9 +100,7 @@ def test_two_inertia_analytic_frequency(ratio: float) -> None:
 @pytest.mark.parametrize("name", DRIVETRAIN_NAMES)
 def test_undamped_state_space_eigenvalues_are_the_modal_frequencies(name: str) -> None:
     p = load_drivetrain(name)
-    free = tuple(
-        Shaft(s.a, s.b, s.stiffness_nm_per_rad, 0.0, s.ratio, rubber=s.rubber) for s in p.shafts
-    )
+    free = tuple(Shaft(s.a, s.b, s.stiffness_nm_per_rad, 0.0, s.ratio, rubber=s.rubber) for s in p.shafts)
     undamped = dataclasses.replace(p, shafts=free)
     dt = DriveTrain(undamped)
     a, _ = dt.state_space()
@@ -151,9 +149,7 @@ def test_bad_parameters_name_the_field_and_value(tmp_path: Path) -> None:
         load_drivetrain("branched", rubber_stiffness_ratio=0.5)
     with pytest.raises(ParameterError, match="unknown drive-train 'tram'"):
         load_drivetrain("tram")
-    text = (
-        Path(load_drivetrain.__code__.co_filename).parent / "data/drivetrains/axle_hung.yaml"
-    ).read_text()
+    text = (Path(load_drivetrain.__code__.co_filename).parent / "data/drivetrains/axle_hung.yaml").read_text()
     bad = tmp_path / "bad.yaml"
     bad.write_text(text.replace("wheel_radius_new_m:", "wheel_radius_nm: 1\nwheel_radius_new_m:"))
     with pytest.raises(ParameterError, match=r"bad\.yaml: unknown key\(s\) wheel_radius_nm"):
@@ -178,11 +174,5 @@ def test_modes_command_json() -> None:
     assert data["frequencies_hz"][0] == 0.0
     np.testing.assert_allclose(data["frequencies_hz"][1:], TAB_3_1_HZ, rtol=0.005)
     assert data["most_stressed"] == [None, *TAB_3_1_STRESSED]
-    bad = subprocess.run(
-        [str(exe), "modes", "--drivetrain", "tram"], capture_output=True, text=True, check=False
-    )
-    assert (
-        bad.returncode == 2
-        and "unknown drive-train 'tram'" in bad.stderr
-        and "Traceback" not in bad.stderr
-    )
+    bad = subprocess.run([str(exe), "modes", "--drivetrain", "tram"], capture_output=True, text=True, check=False)
+    assert bad.returncode == 2 and "unknown drive-train 'tram'" in bad.stderr and "Traceback" not in bad.stderr

@@ -70,26 +70,18 @@ def _command(step: int) -> float:
     return 3000.0 + 1500.0 * math.sin(step / 7.0)
 
 
-def _run(
-    ros_node: Any, ros_env: dict[str, str], params: Path, probe: Probe, timeout_s: float = 60.0
-) -> Any:
+def _run(ros_node: Any, ros_env: dict[str, str], params: Path, probe: Probe, timeout_s: float = 60.0) -> Any:
     from traction_bringup.processes import NodeProcess, spin_until
 
-    proc = NodeProcess(
-        "traction_plant.node", ["--ros-args", "--params-file", str(params)], env=ros_env
-    )
+    proc = NodeProcess("traction_plant.node", ["--ros-args", "--params-file", str(params)], env=ros_env)
     with proc:
-        proc.wait_for_topics(
-            ros_node, publishers={"/plant/state": 1}, subscribers={"/drive/torque_command": 1}
-        )
+        proc.wait_for_topics(ros_node, publishers={"/plant/state": 1}, subscribers={"/drive/torque_command": 1})
         spin_until(ros_node, lambda: proc.returncode is not None, timeout_s, "the plant to finish")
         spin_until(ros_node, lambda: True, 0.5, "late messages")
         return proc.returncode, proc.output()
 
 
-def test_lockstep_run_equals_the_core(
-    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
-) -> None:
+def test_lockstep_run_equals_the_core(ros_node: Any, ros_env: dict[str, str], tmp_path: Path) -> None:
     params = {"duration_s": 0.3, "adhesion.conditions": ["I", "III"], "adhesion.starts": [0.0, 0.1]}
     path = _params_file(tmp_path, **params)
     probe = Probe(ros_node, lambda m: (m.step, _command(m.step)))
@@ -101,10 +93,7 @@ def test_lockstep_run_equals_the_core(
     assert [m.step for m in probe.speeds] == steps
     assert len(probe.clocks) == 301
     # stamps are simulation time in integer nanoseconds
-    assert (
-        probe.states[123].header.stamp.sec == 0
-        and probe.states[123].header.stamp.nanosec == 123_000_000
-    )
+    assert probe.states[123].header.stamp.sec == 0 and probe.states[123].header.stamp.nanosec == 123_000_000
     # the numbers the node publishes are the core's
     cfg, _ = plant_config_from_parameters(params)
     sim = Simulator(cfg)
@@ -113,9 +102,7 @@ def test_lockstep_run_equals_the_core(
         t67.append(sim.outputs().wheelset_shaft_torque_nm)
         if k < 300:
             sim.advance(_command(k))
-    np.testing.assert_allclose(
-        [m.wheelset_shaft_torque_nm for m in probe.states], t67, rtol=1e-12, atol=1e-9
-    )
+    np.testing.assert_allclose([m.wheelset_shaft_torque_nm for m in probe.states], t67, rtol=1e-12, atol=1e-9)
     assert probe.states[-1].adhesion_condition == 3 and probe.states[50].adhesion_condition == 1
 
 
@@ -178,9 +165,7 @@ def test_bad_parameter_file_is_refused_by_name(
     assert "Traceback" not in res.stderr
 
 
-def test_realtime_watchdog_ramps_torque_to_zero(
-    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
-) -> None:
+def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str, str], tmp_path: Path) -> None:
     path = _params_file(
         tmp_path,
         **{

@@ -105,10 +105,7 @@ def test_energy_balance_closes(backlash: bool) -> None:
 
 def _with_backlash(cfg: PlantConfig, width_rad: float = 2e-3) -> PlantConfig:
     p = cfg.drivetrain
-    shafts = tuple(
-        dataclasses.replace(s, backlash_rad=width_rad) if s.name in ("2-3", "3-8") else s
-        for s in p.shafts
-    )
+    shafts = tuple(dataclasses.replace(s, backlash_rad=width_rad) if s.name in ("2-3", "3-8") else s for s in p.shafts)
     return dataclasses.replace(cfg, drivetrain=dataclasses.replace(p, shafts=shafts))
 
 
@@ -207,9 +204,7 @@ def test_fig3_6_faster_rise_and_higher_amplitude_on_curve_iii() -> None:
         sel = (t > 0.6) & (env > 0.1 * sat) & (env < 0.6 * sat)
         rise[cond] = np.polyfit(t[sel], np.log(env[sel]), 1)[0] if sel.sum() > 20 else math.inf
     assert rise[AdhesionCondition.CURVE_III] > rise[AdhesionCondition.CURVE_I] > 0
-    seq = AdhesionProfile.sequence(
-        [(0.0, AdhesionCondition.CURVE_I), (3.0, AdhesionCondition.CURVE_III)]
-    )
+    seq = AdhesionProfile.sequence([(0.0, AdhesionCondition.CURVE_I), (3.0, AdhesionCondition.CURVE_III)])
     rec = run_pi(dataclasses.replace(_cfg(), adhesion=seq), 6.0, ramp_hold(0.75))
     env = _envelope(rec["t67"])
     assert np.median(env[5000:6000]) > 1.1 * np.median(env[2000:3000])

@@ -13,12 +13,8 @@ import pytest
 VENV = Path(sys.prefix)
 
 
-def _run(
-    cmd: list[str], cwd: Path, env: dict[str, str] | None = None
-) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=600, check=False
-    )
+def _run(cmd: list[str], cwd: Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=600, check=False)
 
 
 def test_second_setup_run_finds_everything_current(repo_root: Path) -> None:
@@ -59,9 +55,7 @@ def test_broken_msg_file_fails_with_the_file_named(tmp_path: Path, repo_root: Pa
     shutil.copytree(repo_root / "msgs", src)
     (src / "msg" / "Broken.msg").write_text("float64 Bad-Name  # not a valid field name\n")
     cmake = (src / "CMakeLists.txt").read_text()
-    (src / "CMakeLists.txt").write_text(
-        cmake.replace('"msg/Histogram.msg"', '"msg/Histogram.msg"\n  "msg/Broken.msg"')
-    )
+    (src / "CMakeLists.txt").write_text(cmake.replace('"msg/Histogram.msg"', '"msg/Histogram.msg"\n  "msg/Broken.msg"'))
     res = _run(
         [
             "bash",
@@ -95,9 +89,7 @@ def test_colcon_builds_the_repository_as_a_workspace(tmp_path: Path, repo_root: 
     (ws / "src").mkdir(parents=True)
     shutil.copytree(repo_root / "msgs", ws / "src" / "msgs")
     for pkg in sorted((repo_root / "src").glob("traction_*")):
-        shutil.copytree(
-            pkg, ws / "src" / pkg.name, ignore=shutil.ignore_patterns("*.egg-info", "__pycache__")
-        )
+        shutil.copytree(pkg, ws / "src" / pkg.name, ignore=shutil.ignore_patterns("*.egg-info", "__pycache__"))
     bindir = VENV / "bin"
     env: dict[str, str] = {
         "HOME": os.environ.get("HOME", str(tmp_path)),

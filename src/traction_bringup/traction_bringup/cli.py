@@ -46,9 +46,7 @@ def _add_drivetrain_args(p: argparse.ArgumentParser) -> None:
         help="branched, unbranched_rubber, unbranched_curved_tooth, axle_hung, or a YAML file",
     )
     p.add_argument("--rw-ratio", type=float, default=1.0, help="wheel radius ratio r_w' (1 = new)")
-    p.add_argument(
-        "--cr-ratio", type=float, default=1.0, help="rubber stiffness ratio c_r' (1 = new)"
-    )
+    p.add_argument("--cr-ratio", type=float, default=1.0, help="rubber stiffness ratio c_r' (1 = new)")
 
 
 def _build_modes(p: argparse.ArgumentParser) -> None:
@@ -110,9 +108,7 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
         steps = ""
         if "first_step" in t:
             gaps = t["step_gaps"]
-            steps = f"  steps {t['first_step']}..{t['last_step']}" + (
-                f", gaps {gaps}" if gaps else ""
-            )
+            steps = f"  steps {t['first_step']}..{t['last_step']}" + (f", gaps {gaps}" if gaps else "")
         print(f"  {topic:32s} {t['type']:40s} {t['count']:8d}{steps}")
     return 0
 
@@ -138,13 +134,9 @@ def _cmd_record(args: argparse.Namespace) -> int:
 def _build_replay(p: argparse.ArgumentParser) -> None:
     p.add_argument("bag", help="an .mcap file")
     mode = p.add_mutually_exclusive_group()
-    mode.add_argument(
-        "--rate", type=float, default=1.0, help="playback speed (1 = recorded timing)"
-    )
+    mode.add_argument("--rate", type=float, default=1.0, help="playback speed (1 = recorded timing)")
     mode.add_argument("--fast", action="store_true", help="ignore the timing, paced at --fast-rate")
-    p.add_argument(
-        "--fast-rate", type=float, default=10_000.0, help="messages per second with --fast"
-    )
+    p.add_argument("--fast-rate", type=float, default=10_000.0, help="messages per second with --fast")
     p.add_argument("--topics", nargs="*", default=[], help="topics to replay (default: all)")
     p.add_argument("--remap", nargs="*", default=[], metavar="FROM:=TO", help="topic remappings")
     p.add_argument("--recover", action="store_true", help="replay a truncated bag up to the damage")
@@ -178,7 +170,50 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _build_scenarios(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print a JSON list")
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    """List the shipped scenarios with the seed figure each reproduces."""
+    import json
+
+    from traction_bringup.scenario import list_scenarios
+
+    items = list_scenarios()
+    if args.json:
+        print(json.dumps([{"name": n, "figure": f, "description": d} for n, f, d in items]))
+    else:
+        for n, f, d in items:
+            print(f"{n:32s} {f:10s} {d}")
+    return 0
+
+
+def _build_run(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="scenario name (traction scenarios) or YAML path")
+    p.add_argument("--out", default=None, help="bag path (default bags/<scenario>-<UTC>.mcap)")
+    p.add_argument("--namespace", default="", help="ROS namespace of the axle, e.g. /axle1")
+    p.add_argument("--processes", action="store_true", default=True, help="one OS process per node (default)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    """Run a scenario across the nodes, record it, print the summary."""
+    import json
+    from pathlib import Path
+
+    from traction_bringup.run import format_summary, run_scenario
+    from traction_bringup.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    summary = run_scenario(scenario, out=Path(args.out) if args.out else None, namespace=args.namespace)
+    print(json.dumps(summary) if args.json else format_summary(summary))
+    return 130 if summary["interrupted"] else 0
+
+
 COMMANDS: dict[str, tuple[str, Builder, Handler]] = {
+    "run": ("run a scenario across the nodes, record a bag, print a summary", _build_run, _cmd_run),
+    "scenarios": ("list the scenarios", _build_scenarios, _cmd_scenarios),
     "replay": ("publish a bag's topics onto the graph", _build_replay, _cmd_replay),
     "inspect": ("topics, counts, duration and step gaps of a bag", _build_inspect, _cmd_inspect),
     "record": ("record the running graph to MCAP until Ctrl-C", _build_record, _cmd_record),

@@ -105,9 +105,7 @@ class NodeProcess:
         """Raise :class:`GraphTimeoutError` if the process has exited."""
         code = self.returncode
         if code is not None:
-            raise GraphTimeoutError(
-                f"node process {self.name!r} exited with code {code}:\n{self.output()}"
-            )
+            raise GraphTimeoutError(f"node process {self.name!r} exited with code {code}:\n{self.output()}")
 
     def wait_for_topics(
         self,

@@ -91,9 +91,7 @@ class PIParameters:
             if not (math.isfinite(v) and lo < v <= hi):
                 raise ParameterError(f"PIParameters.{name} must be in ({lo}, {hi}], got {v!r}")
         if not isinstance(self.anti_windup, AntiWindup):
-            raise ParameterError(
-                f"PIParameters.anti_windup must be an AntiWindup, got {self.anti_windup!r}"
-            )
+            raise ParameterError(f"PIParameters.anti_windup must be an AntiWindup, got {self.anti_windup!r}")
 
     @property
     def ki_nm_per_rad(self) -> float:
@@ -150,9 +148,7 @@ class SlipReference:
     def __post_init__(self) -> None:
         t, s = self.times_s, self.slips_m_s
         if len(t) != len(s) or not t:
-            raise ParameterError(
-                f"slip reference needs equal, non-empty times and slips, got {t!r}, {s!r}"
-            )
+            raise ParameterError(f"slip reference needs equal, non-empty times and slips, got {t!r}, {s!r}")
         if any(b < a for a, b in itertools.pairwise(t)) or not all(map(math.isfinite, t + s)):
             raise ParameterError(f"slip reference times must be finite and ascending, got {t!r}")
         if any(not -5.0 <= x <= 5.0 for x in s):
@@ -165,9 +161,7 @@ class SlipReference:
             times = tuple(float(p[0]) for p in points)
             slips = tuple(float(p[1]) for p in points)
         except (TypeError, IndexError, ValueError):
-            raise ParameterError(
-                f"slip reference points must be [time_s, slip_m_s] pairs, got {points!r}"
-            ) from None
+            raise ParameterError(f"slip reference points must be [time_s, slip_m_s] pairs, got {points!r}") from None
         return cls(times, slips)
 
     def slip(self, time_s: float) -> float:

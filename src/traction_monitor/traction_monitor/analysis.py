@@ -86,9 +86,7 @@ class EventDetectorConfig:
         lo, hi = self.band_hz
         nyq = 0.5 / self.dt_s
         if not (0 < lo < hi < nyq):
-            raise ParameterError(
-                f"band_hz must satisfy 0 < lo < hi < {nyq:g} Hz, got {self.band_hz!r}"
-            )
+            raise ParameterError(f"band_hz must satisfy 0 < lo < hi < {nyq:g} Hz, got {self.band_hz!r}")
         if not (math.isfinite(self.start_threshold_nm) and self.start_threshold_nm > 0):
             raise ParameterError(f"start_threshold_nm must be > 0, got {self.start_threshold_nm!r}")
         if not 0 < self.release_ratio <= 1:
@@ -112,9 +110,7 @@ class VibrationEventDetector:
         self._cur: dict[str, Any] = {}
         self._max_samples = round(20.0 / cfg.dt_s)  # the first 20 s of an event are analysed
 
-    def feed(
-        self, t67_nm: FloatArray, slip_m_s: FloatArray, gradient_s_m: FloatArray
-    ) -> list[VibrationEvent]:
+    def feed(self, t67_nm: FloatArray, slip_m_s: FloatArray, gradient_s_m: FloatArray) -> list[VibrationEvent]:
         """Process one chunk; returns the events closed in it."""
         cfg = self.config
         x = np.asarray(t67_nm, dtype=float)
@@ -188,9 +184,7 @@ class VibrationEventDetector:
             peak_amplitude_nm=float(cur["peak"]),
             sigma_1_s=sigma,
             frequency_hz=freq,
-            gradient_s_m=float(np.mean(rising if rising.size else grad))
-            if grad.size
-            else float("nan"),
+            gradient_s_m=float(np.mean(rising if rising.size else grad)) if grad.size else float("nan"),
             mean_slip_m_s=float(np.mean(slip)) if slip.size else float("nan"),
         )
 
@@ -219,9 +213,7 @@ class Spectrum:
     maximum: float
 
 
-def amplitude_spectrum(
-    events: list[VibrationEvent], reference_max_nm: float | None = None
-) -> Spectrum:
+def amplitude_spectrum(events: list[VibrationEvent], reference_max_nm: float | None = None) -> Spectrum:
     """Peak amplitude per event normalised to the maximum (or a reference), in 10 % bins."""
     amps = np.array([e.peak_amplitude_nm for e in events], dtype=float)
     ref = float(amps.max()) if reference_max_nm is None and amps.size else (reference_max_nm or 1.0)
@@ -273,9 +265,7 @@ class SNCurve:
 
     def stress_range_mpa(self, torque_range_nm: FloatArray) -> FloatArray:
         """Shear stress range of a torque range, MPa."""
-        return np.asarray(
-            16.0 * np.asarray(torque_range_nm) / (math.pi * self.shaft_diameter_m**3) / 1e6
-        )
+        return np.asarray(16.0 * np.asarray(torque_range_nm) / (math.pi * self.shaft_diameter_m**3) / 1e6)
 
     def endurance(self, stress_range_mpa: FloatArray) -> FloatArray:
         """Cycles to failure at each stress range (inf below the cut-off)."""
@@ -324,9 +314,7 @@ class LoadCycleCounter:
     range_histogram: FloatArray = field(init=False)
 
     def __post_init__(self) -> None:
-        self.load_histogram = np.zeros(
-            (self.slip_edges_m_s.size - 1, self.amplitude_edges_nm.size - 1)
-        )
+        self.load_histogram = np.zeros((self.slip_edges_m_s.size - 1, self.amplitude_edges_nm.size - 1))
         self.range_edges_nm = np.linspace(0.0, 2 * self.range_nm, 41)
         self.range_histogram = np.zeros(self.range_edges_nm.size - 1)
 
@@ -342,9 +330,7 @@ class LoadCycleCounter:
             self._carry = y
             return
         try:
-            rev, idx = fatpack.find_reversals(
-                y, k=self.levels, ymin=-self.range_nm, ymax=self.range_nm
-            )
+            rev, idx = fatpack.find_reversals(y, k=self.levels, ymin=-self.range_nm, ymax=self.range_nm)
         except IndexError:  # fatpack needs two class changes; a flat piece has none
             rev = idx = np.zeros(0)
         if rev.size < 3:
@@ -364,9 +350,7 @@ class LoadCycleCounter:
         if y.size < 2:
             return
         try:
-            rev, _idx = fatpack.find_reversals(
-                y, k=self.levels, ymin=-self.range_nm, ymax=self.range_nm
-            )
+            rev, _idx = fatpack.find_reversals(y, k=self.levels, ymin=-self.range_nm, ymax=self.range_nm)
         except IndexError:
             return
         self._count(rev[1:] if self._started else rev, 0.0)
@@ -425,9 +409,7 @@ class DamageState:
         except (ValueError, TypeError) as exc:
             raise ParameterError(f"damage state file {p} is malformed: {exc}") from None
         if state.axle != axle:
-            raise ParameterError(
-                f"damage state file {p} belongs to axle {state.axle!r}, not {axle!r}"
-            )
+            raise ParameterError(f"damage state file {p} belongs to axle {state.axle!r}, not {axle!r}")
         return state
 
     def save(self, path: str | Path) -> None:

@@ -87,9 +87,7 @@ def _default_locator(package: str) -> Path:
         share = Path(prefix) / "share" / package
         if (share / "package.xml").is_file() or (share / "msg").is_dir():
             return share
-    raise BagError(
-        f"message package {package!r} not found in {', '.join(prefixes)} (AMENT_PREFIX_PATH)"
-    )
+    raise BagError(f"message package {package!r} not found in {', '.join(prefixes)} (AMENT_PREFIX_PATH)")
 
 
 def _normalise(type_name: str, package: str) -> str:
@@ -202,9 +200,7 @@ class BagWriter:
                 f"only {free / 2**20:.0f} MiB free at {self.path.parent}; the recorder needs "
                 f"at least {MIN_FREE_BYTES / 2**20:.0f} MiB"
             )
-        self._writer = McapWriter(
-            self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD, enable_crcs=True
-        )
+        self._writer = McapWriter(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD, enable_crcs=True)
         self._writer.start(profile="ros2", library="traction_monitor (mcap)")
         self._locate = locate
         self._schemas: dict[str, int] = {}
@@ -220,9 +216,7 @@ class BagWriter:
         """Register ``topic`` with ``pkg/msg/Type`` (idempotent)."""
         if topic in self._channels:
             if self._types[topic] != type_name:
-                raise BagError(
-                    f"topic {topic} already recorded as {self._types[topic]}, not {type_name}"
-                )
+                raise BagError(f"topic {topic} already recorded as {self._types[topic]}, not {type_name}")
             return
         sid = self._schemas.get(type_name)
         if sid is None:
@@ -240,9 +234,7 @@ class BagWriter:
         )
         self._types[topic] = type_name
 
-    def write(
-        self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None
-    ) -> None:
+    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         """Append one raw CDR message."""
         if self._closed:
             raise BagError(f"bag {self.path} is closed")
@@ -320,9 +312,7 @@ def read_messages(path: str | Path, recover: bool = False) -> Iterator[BagMessag
             if summary is None:
                 raise McapError("no summary section")
             for schema, channel, message in reader.iter_messages(log_time_order=True):
-                yield BagMessage(
-                    channel.topic, schema.name if schema else "", message.log_time, message.data
-                )
+                yield BagMessage(channel.topic, schema.name if schema else "", message.log_time, message.data)
             return
         except (McapError, struct.error, ValueError, EOFError) as exc:
             if not recover:

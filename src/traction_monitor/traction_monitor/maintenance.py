@@ -47,18 +47,11 @@ class MaintenanceLimits:
 
     def __post_init__(self) -> None:
         if not 1.0 < self.rubber_warn < self.rubber_error:
-            raise ParameterError(
-                f"need 1 < rubber_warn < rubber_error, got {self.rubber_warn}, {self.rubber_error}"
-            )
+            raise ParameterError(f"need 1 < rubber_warn < rubber_error, got {self.rubber_warn}, {self.rubber_error}")
         if not 0.8 < self.wheel_error < self.wheel_warn < 1.0:
-            raise ParameterError(
-                "need 0.8 < wheel_error < wheel_warn < 1, "
-                f"got {self.wheel_error}, {self.wheel_warn}"
-            )
+            raise ParameterError(f"need 0.8 < wheel_error < wheel_warn < 1, got {self.wheel_error}, {self.wheel_warn}")
         if not 0.0 < self.damage_warn < self.damage_error:
-            raise ParameterError(
-                f"need 0 < damage_warn < damage_error, got {self.damage_warn}, {self.damage_error}"
-            )
+            raise ParameterError(f"need 0 < damage_warn < damage_error, got {self.damage_warn}, {self.damage_error}")
 
 
 @dataclass(frozen=True)
@@ -82,9 +75,7 @@ def assess(
     lim = limits or MaintenanceLimits()
     out: list[Finding] = []
     if rubber_stiffness_ratio is None or not math.isfinite(rubber_stiffness_ratio):
-        out.append(
-            Finding("rubber joints", Level.WARN, "no estimate of c_r' yet (no reduced model)", {})
-        )
+        out.append(Finding("rubber joints", Level.WARN, "no estimate of c_r' yet (no reduced model)", {}))
     else:
         c = rubber_stiffness_ratio
         if c >= lim.rubber_error:

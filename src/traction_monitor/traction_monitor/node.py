@@ -65,16 +65,12 @@ class MonitorNode(Node):
         self.declare_parameter("stale_after_s", 2.0)
         self.source = str(self.get_parameter("source").value)
         if self.source not in ("plant", "virtual"):
-            raise ParameterError(
-                f"parameter source must be 'plant' or 'virtual', got {self.source!r}"
-            )
+            raise ParameterError(f"parameter source must be 'plant' or 'virtual', got {self.source!r}")
         self.axle = str(self.get_parameter("axle").value)
         self.damage_file = str(self.get_parameter("damage_state_file").value)
         period = float(self.get_parameter("publish_period_s").value)
         if not 0.01 <= period <= 3600:
-            raise ParameterError(
-                f"parameter publish_period_s must be in [0.01, 3600], got {period!r}"
-            )
+            raise ParameterError(f"parameter publish_period_s must be in [0.01, 3600], got {period!r}")
         threshold = float(self.get_parameter("event_threshold_nm").value)
         self.reference_max = float(self.get_parameter("reference_max_nm").value) or None
         self.stale_after_s = float(self.get_parameter("stale_after_s").value)
@@ -94,18 +90,10 @@ class MonitorNode(Node):
         if self.source == "plant":
             self.create_subscription(DriveTrainState, "plant/state", self._on_state, INPUT_QOS)
         else:
-            self.create_subscription(
-                VirtualSensors, "estimator/virtual_sensors", self._on_virtual, INPUT_QOS
-            )
-            self.create_subscription(
-                DriveTrainState, "plant/state", self._on_state_labels, INPUT_QOS
-            )
-        self.create_subscription(
-            ReducedModel, "estimator/reduced_model", self._on_model, LATCHED_QOS
-        )
-        self.create_subscription(
-            ControllerStatus, "controller/status", self._on_status, LATCHED_QOS
-        )
+            self.create_subscription(VirtualSensors, "estimator/virtual_sensors", self._on_virtual, INPUT_QOS)
+            self.create_subscription(DriveTrainState, "plant/state", self._on_state_labels, INPUT_QOS)
+        self.create_subscription(ReducedModel, "estimator/reduced_model", self._on_model, LATCHED_QOS)
+        self.create_subscription(ControllerStatus, "controller/status", self._on_status, LATCHED_QOS)
         self.pub_load = self.create_publisher(Histogram, "monitor/load_spectrum", LATCHED_QOS)
         self.pub_grad = self.create_publisher(Histogram, "monitor/gradient_spectrum", LATCHED_QOS)
         self.pub_cycles = self.create_publisher(Histogram, "monitor/load_cycles", LATCHED_QOS)
@@ -114,9 +102,7 @@ class MonitorNode(Node):
         self._labels: dict[int, tuple[float, float]] = {}
 
     # --- inputs ------------------------------------------------------------------------------
-    def _sample(
-        self, step: int, stamp: Any, t67: float, t45: float, slip: float, grad: float
-    ) -> None:
+    def _sample(self, step: int, stamp: Any, t67: float, t45: float, slip: float, grad: float) -> None:
         if self._last_step >= 0 and step != self._last_step + 1:
             self.step_gaps += 1
         if self.samples == 0:
@@ -147,9 +133,7 @@ class MonitorNode(Node):
 
     def _on_virtual(self, m: VirtualSensors) -> None:
         slip, grad = self._labels.pop(m.step, (float("nan"), float("nan")))
-        self._sample(
-            m.step, m.header.stamp, m.wheelset_shaft_torque_nm, m.hollow_shaft_torque_nm, slip, grad
-        )
+        self._sample(m.step, m.header.stamp, m.wheelset_shaft_torque_nm, m.hollow_shaft_torque_nm, slip, grad)
 
     def _on_model(self, m: ReducedModel) -> None:
         self.model = m
@@ -172,9 +156,7 @@ class MonitorNode(Node):
             self.t67.finish()
             self.t45.finish()
 
-    def _histogram(
-        self, quantity: str, unit: str, edges: Any, counts: Any, events: int
-    ) -> Histogram:
+    def _histogram(self, quantity: str, unit: str, edges: Any, counts: Any, events: int) -> Histogram:
         h = Histogram(quantity=quantity, unit=unit, events=int(events))
         h.header.stamp.sec, h.header.stamp.nanosec = split_ns(self._stamp_ns)
         h.bin_edges = [float(x) for x in edges]
@@ -188,14 +170,10 @@ class MonitorNode(Node):
         grad = gradient_spectrum(evs)
         amp_counts = np.round(amp.occurrence_percent * amp.events / 100.0)
         grad_counts = np.round(grad.occurrence_percent * grad.events / 100.0)
-        load = self._histogram(
-            "wheelset_shaft_torque_amplitude", "1", amp.bin_edges, amp_counts, amp.events
-        )
+        load = self._histogram("wheelset_shaft_torque_amplitude", "1", amp.bin_edges, amp_counts, amp.events)
         gr = self._histogram("adhesion_gradient", "s/m", grad.bin_edges, grad_counts, grad.events)
         t67 = self.t67
-        cyc = self._histogram(
-            "indirect_wheel_slip", "m/s", t67.slip_edges_m_s, t67.load_histogram, int(t67.cycles)
-        )
+        cyc = self._histogram("indirect_wheel_slip", "m/s", t67.slip_edges_m_s, t67.load_histogram, int(t67.cycles))
         cyc.y_quantity, cyc.y_unit = "wheelset_shaft_torque_cycle_amplitude", "N*m"
         cyc.y_bin_edges = [float(x) for x in self.t67.amplitude_edges_nm]
         return load, gr, cyc
@@ -212,13 +190,9 @@ class MonitorNode(Node):
         if self.samples == 0:
             health = Finding("monitor", Level.WARN, f"no {topic} received yet", {})
         elif age > self.stale_after_s:
-            health = Finding(
-                "monitor", Level.WARN, f"no {topic} for {age:.1f} s (publisher missing?)", {}
-            )
+            health = Finding("monitor", Level.WARN, f"no {topic} for {age:.1f} s (publisher missing?)", {})
         elif self.step_gaps:
-            health = Finding(
-                "monitor", Level.WARN, f"{self.step_gaps} gaps in the step sequence", {}
-            )
+            health = Finding("monitor", Level.WARN, f"{self.step_gaps} gaps in the step sequence", {})
         else:
             health = Finding("monitor", Level.OK, "receiving", {})
         health.values.update(samples=str(self.samples), events=str(len(self.detector.events)))
@@ -227,17 +201,13 @@ class MonitorNode(Node):
     def tick(self) -> None:
         """Periodic analysis and publication."""
         self.analyse()
-        for pub, msg in zip(
-            (self.pub_load, self.pub_grad, self.pub_cycles), self.histograms(), strict=True
-        ):
+        for pub, msg in zip((self.pub_load, self.pub_grad, self.pub_cycles), self.histograms(), strict=True):
             pub.publish(msg)
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         prefix = self.get_fully_qualified_name()
         for f in self.findings():
-            st = DiagnosticStatus(
-                name=f"{prefix}: {f.name}", message=f.message, hardware_id=self.axle
-            )
+            st = DiagnosticStatus(name=f"{prefix}: {f.name}", message=f.message, hardware_id=self.axle)
             st.level = bytes([int(f.level)])
             st.values = [KeyValue(key=k, value=v) for k, v in f.values.items()]
             arr.status.append(st)
@@ -254,9 +224,7 @@ class MonitorNode(Node):
             "step_gaps": self.step_gaps,
             "events": len(evs),
             "max_t67_amplitude_nm": max((e.peak_amplitude_nm for e in evs), default=0.0),
-            "mean_t67_amplitude_nm": float(np.mean([e.peak_amplitude_nm for e in evs]))
-            if evs
-            else 0.0,
+            "mean_t67_amplitude_nm": float(np.mean([e.peak_amplitude_nm for e in evs])) if evs else 0.0,
             "event_list": [
                 {
                     "start_s": e.start_s,
@@ -273,10 +241,7 @@ class MonitorNode(Node):
             "t67_cycles": self.t67.cycles,
             "t67_damage": self.t67.damage,
             "t45_damage": self.t45.damage,
-            "findings": [
-                {"name": f.name, "level": f.level.name, "message": f.message}
-                for f in self.findings()
-            ],
+            "findings": [{"name": f.name, "level": f.level.name, "message": f.message} for f in self.findings()],
         }
 
     def close(self, publish: bool = True) -> None:

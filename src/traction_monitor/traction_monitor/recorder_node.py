@@ -58,14 +58,10 @@ class RecorderNode(Node):
         self.exclude = set(self.get_parameter("exclude").value)
         self.time_source = str(self.get_parameter("time_source").value)
         if self.time_source not in ("header", "receive"):
-            raise ParameterError(
-                f"parameter time_source must be 'header' or 'receive', got {self.time_source!r}"
-            )
+            raise ParameterError(f"parameter time_source must be 'header' or 'receive', got {self.time_source!r}")
         period = float(self.get_parameter("discovery_period_s").value)
         if not 0.001 <= period <= 60:
-            raise ParameterError(
-                f"parameter discovery_period_s must be in [0.001, 60], got {period!r}"
-            )
+            raise ParameterError(f"parameter discovery_period_s must be in [0.001, 60], got {period!r}")
         self.depth = int(self.get_parameter("depth").value)
         self.bag = BagWriter(output, chunk_size=int(self.get_parameter("chunk_size").value))
         self.get_logger().info(f"recording to {output}")
@@ -75,9 +71,7 @@ class RecorderNode(Node):
 
     def _qos_for(self, topic: str) -> tuple[QoSProfile, str]:
         infos = self.get_publishers_info_by_topic(topic)
-        latched = bool(infos) and all(
-            i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos
-        )
+        latched = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST,
             depth=self.depth,
@@ -118,9 +112,7 @@ class RecorderNode(Node):
                     "builtin_interfaces/Time",
                 )
             )
-            self._subs[topic] = self.create_subscription(
-                cls, topic, self._writer_for(topic, stamped), qos, raw=True
-            )
+            self._subs[topic] = self.create_subscription(cls, topic, self._writer_for(topic, stamped), qos, raw=True)
             self.get_logger().info(f"recording {topic} [{type_name}]")
 
     def _writer_for(self, topic: str, stamped: bool) -> Any:

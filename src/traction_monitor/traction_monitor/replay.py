@@ -80,9 +80,7 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
     wanted = set(options.topics)
     messages = [m for m in messages if not wanted or m.topic in wanted]
     if not messages:
-        raise BagError(
-            f"bag {bag} has no messages on the selected topics {sorted(wanted) or 'all'}"
-        )
+        raise BagError(f"bag {bag} has no messages on the selected topics {sorted(wanted) or 'all'}")
     pubs: dict[str, Any] = {}
     for m in messages:
         if m.topic in pubs:
@@ -94,17 +92,13 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
         )
-        pubs[m.topic] = node.create_publisher(
-            message_class(m.type_name), options.remap.get(m.topic, m.topic), qos
-        )
+        pubs[m.topic] = node.create_publisher(message_class(m.type_name), options.remap.get(m.topic, m.topic), qos)
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     try:
         deadline = time.monotonic() + options.match_timeout_s
         need = options.wait_for_subscribers
-        while need and any(
-            p.get_subscription_count() < need for t, p in pubs.items() if _has_subscribers(node, p)
-        ):
+        while need and any(p.get_subscription_count() < need for t, p in pubs.items() if _has_subscribers(node, p)):
             if time.monotonic() > deadline:
                 break
             executor.spin_once(timeout_sec=0.02)

@@ -60,9 +60,7 @@ class AdhesionCondition(Enum):
             return cls[key]
         except KeyError:
             names = ", ".join(m.name.lower() for m in cls if m is not cls.CUSTOM)
-            raise ParameterError(
-                f"unknown adhesion condition {text!r}; use one of {names}, I, II, III"
-            ) from None
+            raise ParameterError(f"unknown adhesion condition {text!r}; use one of {names}, I, II, III") from None
 
 
 #: Falling-branch gradients of Fig. 3.2 at the reference slip, s/m.
@@ -101,10 +99,7 @@ class AdhesionCurve:
             if not (math.isfinite(v) and v > 0):
                 raise ParameterError(f"AdhesionCurve.{name} must be finite and > 0, got {v!r}")
         if not (math.isfinite(self.mu_fall) and 0 <= self.mu_fall < self.mu_rise):
-            raise ParameterError(
-                f"AdhesionCurve.mu_fall must be in [0, mu_rise={self.mu_rise}), "
-                f"got {self.mu_fall!r}"
-            )
+            raise ParameterError(f"AdhesionCurve.mu_fall must be in [0, mu_rise={self.mu_rise}), got {self.mu_fall!r}")
 
     @classmethod
     def from_falling_gradient(
@@ -124,9 +119,7 @@ class AdhesionCurve:
         ``mu_f <= 0.98 mu_r``; the gradient at ``at_slip_m_s`` is still exact.
         """
         if not (math.isfinite(gradient_s_m) and -0.5 < gradient_s_m < 0):
-            raise ParameterError(
-                f"falling-branch gradient must be in (-0.5, 0) s/m, got {gradient_s_m!r}"
-            )
+            raise ParameterError(f"falling-branch gradient must be in (-0.5, 0) s/m, got {gradient_s_m!r}")
         rise_slope = mu_rise * rise_s_per_m * math.exp(-rise_s_per_m * at_slip_m_s)
         lam = fall_scale_m_s
         mu_fall = (rise_slope - gradient_s_m) * lam * math.exp(at_slip_m_s / lam)
@@ -137,9 +130,7 @@ class AdhesionCurve:
             lam = max(at_slip_m_s, lam * 0.97)
             mu_fall = (rise_slope - gradient_s_m) * lam * math.exp(at_slip_m_s / lam)
         if mu_fall >= mu_rise:
-            raise ParameterError(
-                f"falling-branch gradient {gradient_s_m!r} s/m is too steep for mu_rise = {mu_rise}"
-            )
+            raise ParameterError(f"falling-branch gradient {gradient_s_m!r} s/m is too steep for mu_rise = {mu_rise}")
         return cls(mu_rise, rise_s_per_m, mu_fall, lam)
 
     @classmethod
@@ -155,9 +146,7 @@ class AdhesionCurve:
         """Adhesion coefficient ``mu`` at slip velocity ``Delta v`` (odd in ``Delta v``)."""
         dv = np.asarray(slip_m_s, dtype=float)
         a = np.abs(dv)
-        m = self.mu_rise * -np.expm1(-self.rise_s_per_m * a) - self.mu_fall * -np.expm1(
-            -a / self.fall_scale_m_s
-        )
+        m = self.mu_rise * -np.expm1(-self.rise_s_per_m * a) - self.mu_fall * -np.expm1(-a / self.fall_scale_m_s)
         return np.asarray(np.sign(dv) * m)
 
     def gradient(self, slip_m_s: ArrayLike) -> FloatArray:
@@ -176,9 +165,7 @@ class AdhesionCurve:
         x = math.log(b * self.mu_rise * lam / self.mu_fall) / (b - 1.0 / lam)
         for _ in range(30):
             g = float(self.gradient(x))
-            dg = -self.mu_rise * b * b * math.exp(-b * x) + self.mu_fall / lam**2 * math.exp(
-                -x / lam
-            )
+            dg = -self.mu_rise * b * b * math.exp(-b * x) + self.mu_fall / lam**2 * math.exp(-x / lam)
             x -= g / dg
         return x, float(self.mu(x))
 

@@ -50,9 +50,7 @@ class ActuatorParameters:
         _check("ActuatorParameters", "bandwidth_hz", self.bandwidth_hz, 1.0, 5000.0)
         _check("ActuatorParameters", "damping", self.damping, 0.1, 5.0)
         _check("ActuatorParameters", "dead_time_s", self.dead_time_s, 0.0, 0.05)
-        _check(
-            "ActuatorParameters", "torque_limit_nm", self.torque_limit_nm, 0.0, 1e6, lo_open=True
-        )
+        _check("ActuatorParameters", "torque_limit_nm", self.torque_limit_nm, 0.0, 1e6, lo_open=True)
 
     @property
     def time_constant_s(self) -> float:
@@ -83,10 +81,7 @@ class SensorParameters:
     torque_noise_std_nm: float = 0.0
 
     def __post_init__(self) -> None:
-        if (
-            not isinstance(self.encoder_counts_per_rev, int)
-            or not 0 <= self.encoder_counts_per_rev <= 10**7
-        ):
+        if not isinstance(self.encoder_counts_per_rev, int) or not 0 <= self.encoder_counts_per_rev <= 10**7:
             raise ParameterError(
                 f"SensorParameters.encoder_counts_per_rev must be an int in [0, 1e7], "
                 f"got {self.encoder_counts_per_rev!r}"
@@ -97,9 +92,7 @@ class SensorParameters:
     @property
     def angle_quantum_rad(self) -> float:
         """One encoder count, rad (0 for an ideal sensor)."""
-        return (
-            0.0 if self.encoder_counts_per_rev == 0 else 2 * math.pi / self.encoder_counts_per_rev
-        )
+        return 0.0 if self.encoder_counts_per_rev == 0 else 2 * math.pi / self.encoder_counts_per_rev
 
 
 @dataclass(frozen=True)
@@ -129,9 +122,7 @@ class TrainParameters:
         _check("TrainParameters", "locomotive_mass_kg", self.locomotive_mass_kg, 1e3, 1e6)
         _check("TrainParameters", "train_mass_kg", self.train_mass_kg, self.locomotive_mass_kg, 1e8)
         if not isinstance(self.n_axles, int) or not 1 <= self.n_axles <= 12:
-            raise ParameterError(
-                f"TrainParameters.n_axles must be an int in [1, 12], got {self.n_axles!r}"
-            )
+            raise ParameterError(f"TrainParameters.n_axles must be an int in [1, 12], got {self.n_axles!r}")
         for name in ("resistance_n", "resistance_n_per_m_s", "resistance_n_per_m2_s2"):
             _check("TrainParameters", name, getattr(self, name), 0.0, 1e7)
 
@@ -165,9 +156,7 @@ class AdhesionSegment:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.start) and self.start >= 0):
-            raise ParameterError(
-                f"AdhesionSegment.start must be finite and >= 0, got {self.start!r}"
-            )
+            raise ParameterError(f"AdhesionSegment.start must be finite and >= 0, got {self.start!r}")
 
 
 @dataclass(frozen=True)
@@ -198,9 +187,7 @@ class AdhesionProfile:
         if not self.segments:
             raise ParameterError("AdhesionProfile.segments must not be empty")
         if self.segments[0].start != 0:
-            raise ParameterError(
-                f"AdhesionProfile.segments[0].start must be 0, got {self.segments[0].start!r}"
-            )
+            raise ParameterError(f"AdhesionProfile.segments[0].start must be 0, got {self.segments[0].start!r}")
         starts = [s.start for s in self.segments]
         if starts != sorted(starts):
             raise ParameterError(f"AdhesionProfile.segments must be sorted by start, got {starts}")

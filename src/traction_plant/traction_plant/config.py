@@ -169,21 +169,16 @@ def plant_config_from_parameters(
     conds = _get(params, "adhesion.conditions")
     starts = _get(params, "adhesion.starts")
     if not isinstance(conds, list | tuple) or not conds:
-        raise ParameterError(
-            f"parameter adhesion.conditions must be a non-empty list, got {conds!r}"
-        )
+        raise ParameterError(f"parameter adhesion.conditions must be a non-empty list, got {conds!r}")
     if not isinstance(starts, list | tuple) or len(starts) != len(conds):
         raise ParameterError(
-            f"parameter adhesion.starts must list one start per condition ({len(conds)}), "
-            f"got {starts!r}"
+            f"parameter adhesion.starts must list one start per condition ({len(conds)}), got {starts!r}"
         )
     trig_text = str(_get(params, "adhesion.trigger"))
     try:
         trigger = SegmentTrigger(trig_text)
     except ValueError:
-        raise ParameterError(
-            f"parameter adhesion.trigger must be 'time' or 'distance', got {trig_text!r}"
-        ) from None
+        raise ParameterError(f"parameter adhesion.trigger must be 'time' or 'distance', got {trig_text!r}") from None
     offset = _num(params, "adhesion.direct_gradient_offset_s_m", -0.1, 0.1)
     segments = []
     for i, (text, start) in enumerate(zip(conds, starts, strict=True)):
@@ -199,9 +194,7 @@ def plant_config_from_parameters(
         except (ParameterError, TypeError, ValueError) as exc:
             raise ParameterError(f"parameter adhesion.conditions[{i}] = {text!r}: {exc}") from None
     try:
-        adhesion = AdhesionProfile(
-            tuple(segments), trigger, _num(params, "adhesion.fluctuation_std", 0, 0.5)
-        )
+        adhesion = AdhesionProfile(tuple(segments), trigger, _num(params, "adhesion.fluctuation_std", 0, 0.5))
         train = TrainParameters(
             locomotive_mass_kg=_num(params, "train.locomotive_mass_kg", 1e3, 1e6),
             train_mass_kg=_num(params, "train.train_mass_kg", 1e3, 1e8),
@@ -237,9 +230,7 @@ def plant_config_from_parameters(
     try:
         mode = PlantMode(mode_text)
     except ValueError:
-        raise ParameterError(
-            f"parameter mode must be 'lockstep' or 'realtime', got {mode_text!r}"
-        ) from None
+        raise ParameterError(f"parameter mode must be 'lockstep' or 'realtime', got {mode_text!r}") from None
     settings = PlantNodeSettings(
         mode=mode,
         duration_s=_num(params, "duration_s", 0.0, 1e7),

@@ -72,13 +72,9 @@ class Shaft:
 
     def __post_init__(self) -> None:
         if self.a < 1 or self.b < 1 or self.a == self.b:
-            raise ParameterError(
-                f"shaft {self.a}-{self.b}: inertia numbers must be distinct and >= 1"
-            )
+            raise ParameterError(f"shaft {self.a}-{self.b}: inertia numbers must be distinct and >= 1")
         _finite_positive(f"shaft {self.name}.stiffness_nm_per_rad", self.stiffness_nm_per_rad)
-        _finite_positive(
-            f"shaft {self.name}.damping_nms_per_rad", self.damping_nms_per_rad, allow_zero=True
-        )
+        _finite_positive(f"shaft {self.name}.damping_nms_per_rad", self.damping_nms_per_rad, allow_zero=True)
         _finite_positive(f"shaft {self.name}.ratio", self.ratio)
         _finite_positive(f"shaft {self.name}.backlash_rad", self.backlash_rad, allow_zero=True)
 
@@ -143,8 +139,7 @@ class DriveTrainParameters:
             raise ParameterError(f"{self.name}: a drive-train needs >= 2 inertias, got {n}")
         if len(self.inertia_names) != n:
             raise ParameterError(
-                f"{self.name}: inertia_names has {len(self.inertia_names)} entries, "
-                f"inertias_kgm2 has {n}"
+                f"{self.name}: inertia_names has {len(self.inertia_names)} entries, inertias_kgm2 has {n}"
             )
         for i, j in enumerate(self.inertias_kgm2, start=1):
             _finite_positive(f"{self.name}.inertias_kgm2[{i}]", j)
@@ -157,17 +152,13 @@ class DriveTrainParameters:
             if not 1 <= num <= n:
                 raise ParameterError(f"{self.name}.{label} = {num} is not an inertia number 1..{n}")
         if len(self.shafts) != n - 1:
-            raise ModelError(
-                f"{self.name}: {n} inertias need {n - 1} shafts for a tree, got {len(self.shafts)}"
-            )
+            raise ModelError(f"{self.name}: {n} inertias need {n - 1} shafts for a tree, got {len(self.shafts)}")
         for label, shaft in (
             ("hollow_shaft", self.hollow_shaft),
             ("wheelset_shaft", self.wheelset_shaft),
         ):
             if shaft not in self.shaft_names:
-                raise ParameterError(
-                    f"{self.name}.{label} = {shaft!r} is not one of {self.shaft_names}"
-                )
+                raise ParameterError(f"{self.name}.{label} = {shaft!r} is not one of {self.shaft_names}")
         for s in self.shafts:
             if s.a > n or s.b > n:
                 raise ParameterError(f"{self.name}: shaft {s.name} names an inertia beyond {n}")
@@ -182,27 +173,20 @@ class DriveTrainParameters:
         for s in self.shafts:
             ra, rb = root(s.a), root(s.b)
             if ra == rb:
-                raise ModelError(
-                    f"{self.name}: shaft {s.name} closes a loop; topology must be a tree"
-                )
+                raise ModelError(f"{self.name}: shaft {s.name} closes a loop; topology must be a tree")
             parent[ra] = rb
         _finite_positive(f"{self.name}.wheel_radius_new_m", self.wheel_radius_new_m)
         if not 0.0 <= self.wheel_disc_inertia_fraction <= 1.0:
             raise ParameterError(
-                f"{self.name}.wheel_disc_inertia_fraction must be in [0, 1], "
-                f"got {self.wheel_disc_inertia_fraction!r}"
+                f"{self.name}.wheel_disc_inertia_fraction must be in [0, 1], got {self.wheel_disc_inertia_fraction!r}"
             )
         if not (np.isfinite(self.wheel_radius_ratio) and 0.8 <= self.wheel_radius_ratio <= 1.0):
             raise ParameterError(
-                f"{self.name}.wheel_radius_ratio (r_w') must be in [0.8, 1.0], "
-                f"got {self.wheel_radius_ratio!r}"
+                f"{self.name}.wheel_radius_ratio (r_w') must be in [0.8, 1.0], got {self.wheel_radius_ratio!r}"
             )
-        if not (
-            np.isfinite(self.rubber_stiffness_ratio) and 1.0 <= self.rubber_stiffness_ratio <= 4.0
-        ):
+        if not (np.isfinite(self.rubber_stiffness_ratio) and 1.0 <= self.rubber_stiffness_ratio <= 4.0):
             raise ParameterError(
-                f"{self.name}.rubber_stiffness_ratio (c_r') must be in [1.0, 4.0], "
-                f"got {self.rubber_stiffness_ratio!r}"
+                f"{self.name}.rubber_stiffness_ratio (c_r') must be in [1.0, 4.0], got {self.rubber_stiffness_ratio!r}"
             )
 
     @property
@@ -220,9 +204,7 @@ class DriveTrainParameters:
         try:
             return self.shaft_names.index(name)
         except ValueError:
-            raise ParameterError(
-                f"{self.name}: no shaft {name!r}; shafts are {', '.join(self.shaft_names)}"
-            ) from None
+            raise ParameterError(f"{self.name}: no shaft {name!r}; shafts are {', '.join(self.shaft_names)}") from None
 
     @property
     def wheel_radius_m(self) -> float:
@@ -241,19 +223,13 @@ class DriveTrainParameters:
     def effective_stiffnesses_nm_per_rad(self) -> FloatArray:
         """Stiffnesses at the current ageing state (rubber joints times ``c_r'``)."""
         return np.array(
-            [
-                s.stiffness_nm_per_rad * (self.rubber_stiffness_ratio if s.rubber else 1.0)
-                for s in self.shafts
-            ]
+            [s.stiffness_nm_per_rad * (self.rubber_stiffness_ratio if s.rubber else 1.0) for s in self.shafts]
         )
 
     def effective_dampings_nms_per_rad(self) -> FloatArray:
         """Dampings; aged rubber keeps its loss factor, so ``d`` scales with ``c`` too."""
         return np.array(
-            [
-                s.damping_nms_per_rad * (self.rubber_stiffness_ratio if s.rubber else 1.0)
-                for s in self.shafts
-            ]
+            [s.damping_nms_per_rad * (self.rubber_stiffness_ratio if s.rubber else 1.0) for s in self.shafts]
         )
 
     def with_wear(
@@ -262,9 +238,7 @@ class DriveTrainParameters:
         """Copy at another wear (``r_w'``) and ageing (``c_r'``) state."""
         return replace(
             self,
-            wheel_radius_ratio=self.wheel_radius_ratio
-            if wheel_radius_ratio is None
-            else float(wheel_radius_ratio),
+            wheel_radius_ratio=self.wheel_radius_ratio if wheel_radius_ratio is None else float(wheel_radius_ratio),
             rubber_stiffness_ratio=self.rubber_stiffness_ratio
             if rubber_stiffness_ratio is None
             else float(rubber_stiffness_ratio),
@@ -371,16 +345,12 @@ class DriveTrain:
         twist = self.G.T @ shapes  # (m, n)
         energy = self.c[:, None] * twist**2
         total = energy.sum(axis=0)
-        shares = np.divide(
-            energy, total, out=np.zeros_like(energy), where=total > 1e-12 * total.max()
-        )
+        shares = np.divide(energy, total, out=np.zeros_like(energy), where=total > 1e-12 * total.max())
         shares[:, 0] = 0.0
         return ModalAnalysis(freqs, shapes, shares, self.params.shaft_names)
 
     # --- state space -----------------------------------------------------------------
-    def state_space(
-        self, wheel_damping_nms_per_rad: Sequence[float] = (0.0, 0.0)
-    ) -> tuple[FloatArray, FloatArray]:
+    def state_space(self, wheel_damping_nms_per_rad: Sequence[float] = (0.0, 0.0)) -> tuple[FloatArray, FloatArray]:
         """Linear model ``x_dot = A x + B tau`` in the internal state ``[omega, theta]``.
 
         Parameters
@@ -399,12 +369,8 @@ class DriveTrain:
         n, m = self.n, self.m
         minv = np.diag(1.0 / self.j_kgm2)
         dm = self.damping_matrix.copy()
-        dm[self.params.direct_wheel - 1, self.params.direct_wheel - 1] += wheel_damping_nms_per_rad[
-            0
-        ]
-        dm[self.params.indirect_wheel - 1, self.params.indirect_wheel - 1] += (
-            wheel_damping_nms_per_rad[1]
-        )
+        dm[self.params.direct_wheel - 1, self.params.direct_wheel - 1] += wheel_damping_nms_per_rad[0]
+        dm[self.params.indirect_wheel - 1, self.params.indirect_wheel - 1] += wheel_damping_nms_per_rad[1]
         a = np.zeros((n + m, n + m))
         a[:n, :n] = -minv @ dm
         a[:n, n:] = -minv @ self.G @ np.diag(self.c)

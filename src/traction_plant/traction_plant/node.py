@@ -44,12 +44,8 @@ from traction_plant.errors import LockstepError, ParameterError, TractionError
 from traction_plant.simulation import PlantOutputs, Simulator
 from traction_plant.timebase import split_ns, step_to_ns
 
-CONTROL_QOS = QoSProfile(
-    depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST
-)
-LATCHED_QOS = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
+CONTROL_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class PlantNode(Node):
@@ -58,9 +54,7 @@ class PlantNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("plant", **kwargs)
         for name, default in PLANT_PARAMETER_DEFAULTS.items():
-            desc = ParameterDescriptor(
-                description=PLANT_PARAMETER_DESCRIPTIONS[name], dynamic_typing=True
-            )
+            desc = ParameterDescriptor(description=PLANT_PARAMETER_DESCRIPTIONS[name], dynamic_typing=True)
             self.declare_parameter(name, default, desc)
         values = {name: self.get_parameter(name).value for name in PLANT_PARAMETER_DEFAULTS}
         self.cfg, self.settings = plant_config_from_parameters(values)
@@ -69,20 +63,14 @@ class PlantNode(Node):
         self.exit_code = 0
         self.error = ""
         self.stale_commands = 0
-        self.steps_total = (
-            round(self.settings.duration_s / self.cfg.dt_s)
-            if self.settings.duration_s > 0
-            else None
-        )
+        self.steps_total = round(self.settings.duration_s / self.cfg.dt_s) if self.settings.duration_s > 0 else None
         self.pub_clock = self.create_publisher(Clock, "/clock", CONTROL_QOS)
         self.pub_feedback = self.create_publisher(DriveFeedback, "drive/feedback", CONTROL_QOS)
         self.pub_speed = self.create_publisher(VehicleSpeed, "vehicle/speed", CONTROL_QOS)
         self.pub_state = self.create_publisher(DriveTrainState, "plant/state", CONTROL_QOS)
         self.pub_info = self.create_publisher(DriveTrainInfo, "drive/info", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", CONTROL_QOS)
-        self.create_subscription(
-            TorqueCommand, "drive/torque_command", self._on_command, CONTROL_QOS
-        )
+        self.create_subscription(TorqueCommand, "drive/torque_command", self._on_command, CONTROL_QOS)
         self._publish_info()
         self._t_created = time.monotonic()
         self._t_published = math.inf
@@ -103,9 +91,7 @@ class PlantNode(Node):
     # --- publishing --------------------------------------------------------------------
     def _stamp(self, msg: Any, out: PlantOutputs) -> None:
         if self.settings.mode is PlantMode.LOCKSTEP:
-            msg.header.stamp.sec, msg.header.stamp.nanosec = split_ns(
-                step_to_ns(out.step, self.cfg.dt_s)
-            )
+            msg.header.stamp.sec, msg.header.stamp.nanosec = split_ns(step_to_ns(out.step, self.cfg.dt_s))
         else:
             msg.header.stamp = self.get_clock().now().to_msg()
 
@@ -154,17 +140,13 @@ class PlantNode(Node):
         self.pub_info.publish(info)
 
     def _publish_diagnostics(self) -> None:
-        status = DiagnosticStatus(
-            name=f"{self.get_fully_qualified_name()}: plant", hardware_id="simulation"
-        )
+        status = DiagnosticStatus(name=f"{self.get_fully_qualified_name()}: plant", hardware_id="simulation")
         if self.error or self.fault or self.watchdog_tripped:
             status.level = DiagnosticStatus.ERROR
             status.message = self.error or "watchdog: torque commands late, torque ramped to zero"
         else:
             status.level = DiagnosticStatus.OK
-            status.message = (
-                "running" if self.started or self.settings.mode is PlantMode.REALTIME else "waiting"
-            )
+            status.message = "running" if self.started or self.settings.mode is PlantMode.REALTIME else "waiting"
         status.values = [
             KeyValue(key="mode", value=self.settings.mode.value),
             KeyValue(key="step", value=str(self.sim.step_index)),
@@ -195,17 +177,13 @@ class PlantNode(Node):
             ready = (
                 self.count_subscribers("drive/feedback") >= 1
                 and self.count_publishers("drive/torque_command") >= 1
-                and self.count_subscribers("plant/state")
-                >= self.settings.wait_for_state_subscribers
+                and self.count_subscribers("plant/state") >= self.settings.wait_for_state_subscribers
             )
             if ready and self._ready_since is None:
                 self._ready_since = now
             if not ready:
                 self._ready_since = None
-            elif (
-                self._ready_since is not None
-                and now - self._ready_since >= self.settings.start_delay_s
-            ):
+            elif self._ready_since is not None and now - self._ready_since >= self.settings.start_delay_s:
                 # DDS discovery is asymmetric: the writer may count a reader before the
                 # reader has matched the writer; the delay lets both sides finish
                 self.started = True
@@ -239,15 +217,11 @@ class PlantNode(Node):
             return
         if msg.step < k:
             self.stale_commands += 1
-            self.get_logger().warning(
-                f"ignoring duplicate drive/torque_command for step {msg.step} (at {k})"
-            )
+            self.get_logger().warning(f"ignoring duplicate drive/torque_command for step {msg.step} (at {k})")
             return
         try:
             if msg.step > k:
-                raise LockstepError(
-                    f"lockstep: drive/torque_command for step {msg.step} while at step {k}"
-                )
+                raise LockstepError(f"lockstep: drive/torque_command for step {msg.step} while at step {k}")
             if not math.isfinite(msg.torque_reference_nm):
                 raise LockstepError(
                     f"lockstep: drive/torque_command step {k}: torque_reference_nm = "
@@ -277,9 +251,7 @@ class PlantNode(Node):
         if late or self.fault or self._latest_cmd is None:
             # no controller yet, late commands or invalid input: ramp the torque to zero
             dec = self.settings.watchdog_ramp_nm_per_s * self.cfg.dt_s
-            self._applied_nm = math.copysign(
-                max(0.0, abs(self._applied_nm) - dec), self._applied_nm
-            )
+            self._applied_nm = math.copysign(max(0.0, abs(self._applied_nm) - dec), self._applied_nm)
         else:
             self._applied_nm = self._latest_cmd
         self.sim.advance(self._applied_nm)

@@ -82,8 +82,7 @@ def load_drivetrain(
     try:
         if data.get("schema_version") != SCHEMA_VERSION:
             raise ParameterError(
-                f"{where}: schema_version must be {SCHEMA_VERSION}, "
-                f"got {data.get('schema_version')!r}"
+                f"{where}: schema_version must be {SCHEMA_VERSION}, got {data.get('schema_version')!r}"
             )
         inertias = data["inertias"]
         if not isinstance(inertias, list):
@@ -91,9 +90,7 @@ def load_drivetrain(
         for i, item in enumerate(inertias, start=1):
             _check_keys(f"{where}: inertias[{i}]", item, _INERTIA_KEYS)
             if item["number"] != i:
-                raise ParameterError(
-                    f"{where}: inertias[{i}].number is {item['number']!r}, expected {i}"
-                )
+                raise ParameterError(f"{where}: inertias[{i}].number is {item['number']!r}, expected {i}")
         shafts = []
         for k, item in enumerate(data["shafts"], start=1):
             _check_keys(f"{where}: shafts[{k}]", item, _SHAFT_KEYS)
@@ -134,9 +131,7 @@ def load_drivetrain(
         raise ParameterError(f"{where}: bad value: {exc}") from None
 
 
-def dump_drivetrain(
-    params: DriveTrainParameters, description: str, derivation: str, reference: dict[str, Any]
-) -> str:
+def dump_drivetrain(params: DriveTrainParameters, description: str, derivation: str, reference: dict[str, Any]) -> str:
     """YAML text of ``params`` (new condition) with its derivation and reference values."""
     data: dict[str, Any] = {
         "schema_version": SCHEMA_VERSION,
@@ -153,9 +148,7 @@ def dump_drivetrain(
         "wheelset_shaft": params.wheelset_shaft,
         "inertias": [
             {"number": i, "name": nm, "j_kgm2": float(f"{j:.6g}")}
-            for i, (nm, j) in enumerate(
-                zip(params.inertia_names, params.inertias_kgm2, strict=True), 1
-            )
+            for i, (nm, j) in enumerate(zip(params.inertia_names, params.inertias_kgm2, strict=True), 1)
         ],
         "shafts": [
             {

@@ -89,13 +89,9 @@ class PlantConfig:
         if not (math.isfinite(self.dt_s) and 1e-5 <= self.dt_s <= 0.1):
             raise ParameterError(f"PlantConfig.dt_s must be in [1e-5, 0.1] s, got {self.dt_s!r}")
         if not isinstance(self.substeps, int) or not 1 <= self.substeps <= 1000:
-            raise ParameterError(
-                f"PlantConfig.substeps must be an int in [1, 1000], got {self.substeps!r}"
-            )
+            raise ParameterError(f"PlantConfig.substeps must be an int in [1, 1000], got {self.substeps!r}")
         if not (math.isfinite(self.initial_speed_m_s) and 0 <= self.initial_speed_m_s <= 100):
-            raise ParameterError(
-                f"PlantConfig.initial_speed_m_s must be in [0, 100], got {self.initial_speed_m_s!r}"
-            )
+            raise ParameterError(f"PlantConfig.initial_speed_m_s must be in [0, 100], got {self.initial_speed_m_s!r}")
 
     @property
     def h_s(self) -> float:
@@ -205,9 +201,7 @@ class _Model:
         self.k_wheelset = p.shaft_index(p.wheelset_shaft)
         self.torque_matrix = dt.shaft_torque_matrix()  # (m, n+m), linear part
 
-    def _discretise(
-        self, h: float, a: FloatArray
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    def _discretise(self, h: float, a: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         nz = self.nz
         b = np.column_stack([self.b_ref, self.b_nl])
         p = b.shape[1]
@@ -338,9 +332,7 @@ class BatchSimulator:
             lst = curves if isinstance(curves, list) else [curves] * self.n_scenarios
             if len(lst) != self.n_scenarios:
                 raise ParameterError(f"need {self.n_scenarios} curves, got {len(lst)}")
-            self.curves[w] = np.array(
-                [[c.mu_rise, c.rise_s_per_m, c.mu_fall, c.fall_scale_m_s] for c in lst]
-            ).T
+            self.curves[w] = np.array([[c.mu_rise, c.rise_s_per_m, c.mu_fall, c.fall_scale_m_s] for c in lst]).T
         self._exp_coef[:2] = -self.curves[:, 1]
         self._exp_coef[2:] = -1.0 / self.curves[:, 3]
         self._scale_curves()
@@ -405,9 +397,7 @@ class BatchSimulator:
         u_acc *= self._acc_gain
         u_acc -= self._res_over_m
 
-    def _node_torques(
-        self, theta_bl: FloatArray, u_nodes: FloatArray, brakes: list[Any]
-    ) -> FloatArray:
+    def _node_torques(self, theta_bl: FloatArray, u_nodes: FloatArray, brakes: list[Any]) -> FloatArray:
         """Backlash offsets and brake torques at the start of a substep; returns the modes.
 
         Mode bit j is set where backlash shaft j is inside its dead band. In contact
@@ -517,9 +507,7 @@ class BatchSimulator:
         cfg = self.cfg
         ref = np.asarray(torque_reference_nm, dtype=float)
         if ref.shape != (self.n_scenarios,) or not np.all(np.isfinite(ref)):
-            raise SimulationError(
-                f"torque reference must be {self.n_scenarios} finite values, got {ref!r}"
-            )
+            raise SimulationError(f"torque reference must be {self.n_scenarios} finite values, got {ref!r}")
         lim = cfg.actuator.torque_limit_nm
         self._update_adhesion()
         hist = self._ref_hist
@@ -652,9 +640,7 @@ class Simulator:
                 d_t = -c * half if th > 0 else c * half
                 out[ca] -= ratio * d_t
                 out[cb] += d_t
-            for col, torque in zip(
-                self._brake_cols, self.batch.brake_torques_nm[:, 0], strict=True
-            ):
+            for col, torque in zip(self._brake_cols, self.batch.brake_torques_nm[:, 0], strict=True):
                 out[col] -= torque
         return mode
 
@@ -694,9 +680,7 @@ class Simulator:
         self._lever_d = float(b._lever[0, 0])
         self._lever_i = float(b._lever[1, 0])
         self._brakes_now = [
-            (col, float(t))
-            for col, t in zip(self._brake_cols, b.brake_torques_nm[:, 0], strict=True)
-            if t != 0.0
+            (col, float(t)) for col, t in zip(self._brake_cols, b.brake_torques_nm[:, 0], strict=True) if t != 0.0
         ]
         hist = self._hist
         hist.pop()
@@ -766,8 +750,7 @@ class Simulator:
             inertia_speeds_rad_s=z[:n].copy(),
             shaft_torques_nm=torques,
             electromagnetic_torque_nm=te,
-            estimated_torque_nm=te
-            + (tstd * float(self._noise.standard_normal()) if tstd > 0 else 0.0),
+            estimated_torque_nm=te + (tstd * float(self._noise.standard_normal()) if tstd > 0 else 0.0),
             measured_motor_speed_rad_s=self._measured,
             hollow_shaft_torque_nm=float(torques[md.k_hollow]),
             wheelset_shaft_torque_nm=float(torques[md.k_wheelset]),
@@ -795,9 +778,7 @@ class ReferenceSimulator:
     over the period).
     """
 
-    def __init__(
-        self, cfg: PlantConfig, rtol: float = 1e-9, atol: float = 1e-9, method: str = "DOP853"
-    ) -> None:
+    def __init__(self, cfg: PlantConfig, rtol: float = 1e-9, atol: float = 1e-9, method: str = "DOP853") -> None:
         self.cfg = cfg
         self._batch = BatchSimulator(cfg, 1)
         self.model = self._batch.model

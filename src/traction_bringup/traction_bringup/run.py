@@ -1,0 +1,242 @@
+"""``traction run SCENARIO``: the whole graph of one axle in lockstep, recorded to MCAP, summarised.
+
+Each node runs in its own OS process (the production shape, DDS in the loop)
+from a parameter file written for the run: recorder, monitor, controller and
+plant. The plant waits until the recorder and the monitor are on
+``plant/state`` (and the controller is matched), runs the scenario in lockstep
+and exits; then the others are stopped with SIGINT and report their JSON
+summaries. Ctrl-C stops everything cleanly with a finished bag; a node that
+dies stops the run with that node's output; no child outlives the run.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from traction_bringup.processes import GraphTimeoutError, NodeProcess, ros_isolation_env
+from traction_bringup.scenario import Scenario
+from traction_plant.config import plant_config_from_parameters
+from traction_plant.errors import TractionError
+
+RECORDED_TOPICS = [
+    "/clock",
+    "drive/feedback",
+    "drive/torque_command",
+    "vehicle/speed",
+    "plant/state",
+    "drive/info",
+    "controller/status",
+    "monitor/load_spectrum",
+    "monitor/gradient_spectrum",
+    "monitor/load_cycles",
+    "/diagnostics",
+]
+CONTROL_TOPICS = (
+    "/clock",
+    "drive/feedback",
+    "drive/torque_command",
+    "vehicle/speed",
+    "plant/state",
+)
+
+
+def _nest(flat: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in flat.items():
+        d = out
+        *head, last = key.split(".")
+        for h in head:
+            d = d.setdefault(h, {})
+        d[last] = value
+    return out
+
+
+def _params_file(directory: Path, name: str, flat: dict[str, Any]) -> Path:
+    path = directory / f"{name}.yaml"
+    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": _nest(flat)}}, sort_keys=False))
+    return path
+
+
+def _last_json(text: str) -> dict[str, Any]:
+    for line in reversed(text.splitlines()):
+        if line.startswith("{"):
+            try:
+                return dict(json.loads(line))
+            except ValueError:
+                continue
+    return {}
+
+
+def _utilisation(bag: Path, scenario: Scenario) -> dict[str, float]:
+    """Tractive effort used against the adhesion available: mean mu / mu_max of the active curve."""
+    from rclpy.serialization import deserialize_message
+    from traction_msgs.msg import DriveTrainState
+
+    from traction_monitor.bag import read_messages
+
+    cfg, _ = plant_config_from_parameters(scenario.plant_parameters)
+    peaks = [seg.indirect.peak()[1] for seg in cfg.adhesion.segments]
+    starts = [seg.start for seg in cfg.adhesion.segments]
+    util, slips = [], []
+    for m in read_messages(bag):
+        if not m.topic.endswith("plant/state"):
+            continue
+        s = deserialize_message(m.data, DriveTrainState)
+        t = s.step * cfg.dt_s
+        idx = max(i for i, st in enumerate(starts) if st <= t) if cfg.adhesion.trigger.value == "time" else 0
+        mu = 0.5 * (s.direct_adhesion_coefficient + s.indirect_adhesion_coefficient)
+        util.append(mu / peaks[idx])
+        slips.append(s.indirect_wheel_slip_m_s)
+    u = np.asarray(util)
+    return {
+        "mean_mu_utilisation": float(u.mean()) if u.size else 0.0,
+        "mean_indirect_slip_m_s": float(np.mean(slips)) if slips else 0.0,
+    }
+
+
+def run_scenario(
+    scenario: Scenario,
+    out: Path | None = None,
+    namespace: str = "",
+    domain_id: int | None = None,
+    timeout_s: float | None = None,
+) -> dict[str, Any]:
+    """Run ``scenario`` with one process per node; returns the summary (also written next to the bag)."""
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    bag = Path(out) if out else Path("bags") / f"{scenario.name}-{stamp}.mcap"
+    if bag.exists():
+        raise TractionError(f"output {bag} already exists")
+    env = ros_isolation_env(domain_id)
+    ns_args = ["-r", f"__ns:={namespace}"] if namespace else []
+    work = Path(tempfile.mkdtemp(prefix=f"traction-{scenario.name}-"))
+    plant_params = dict(scenario.plant_parameters)
+    plant_params["lockstep.wait_for_state_subscribers"] = 2  # recorder + monitor
+    plant_file = _params_file(work, "plant", plant_params)
+    ctrl_file = _params_file(work, "controller", scenario.controller_parameters)
+    topics = (
+        "["
+        + ",".join(t if t.startswith("/") else (f"{namespace}/{t}" if namespace else f"/{t}") for t in RECORDED_TOPICS)
+        + "]"
+    )
+    procs = {
+        "recorder": NodeProcess(
+            "traction_monitor.recorder_node",
+            ["--ros-args", "-p", f"output:={bag.resolve()}", "-p", f"topics:={topics}", *ns_args],
+            env=env,
+            name="recorder",
+        ),
+        "monitor": NodeProcess(
+            "traction_monitor.node",
+            ["--ros-args", "-p", "publish_period_s:=1.0", *ns_args],
+            env=env,
+            name="monitor",
+        ),
+        "controller": NodeProcess(
+            "traction_controller.node",
+            ["--ros-args", "--params-file", str(ctrl_file), *ns_args],
+            env=env,
+            name="controller",
+        ),
+        "plant": NodeProcess(
+            "traction_plant.node",
+            ["--ros-args", "--params-file", str(plant_file), *ns_args],
+            env=env,
+            name="plant",
+        ),
+    }
+    t0 = time.monotonic()
+    limit = timeout_s if timeout_s is not None else 60.0 + 20.0 * scenario.duration_s
+    summaries: dict[str, dict[str, Any]] = {}
+    interrupted = False
+    try:
+        for p in procs.values():
+            p.start()
+        plant = procs["plant"]
+        while plant.returncode is None:
+            for name, p in procs.items():
+                if name != "plant" and p.returncode is not None:
+                    raise GraphTimeoutError(f"{name} exited with code {p.returncode} during the run:\n{p.output()}")
+            if time.monotonic() - t0 > limit:
+                raise GraphTimeoutError(f"the run did not finish within {limit:.0f} s")
+            time.sleep(0.05)
+        if plant.returncode != 0:
+            raise TractionError(f"plant stopped the run (exit {plant.returncode}):\n{plant.output()}")
+        time.sleep(1.0)  # the last messages reach the recorder and the monitor
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        for name in ("plant", "controller", "monitor", "recorder"):
+            procs[name].stop()
+            summaries[name] = _last_json(procs[name].output())
+        for p in procs.values():
+            p.close()
+    wall = time.monotonic() - t0
+    from traction_monitor.bag import inspect_bag
+
+    info = inspect_bag(bag, recover=interrupted)
+    steps = round(scenario.duration_s / float(plant_params.get("dt_s", 1e-3)))
+    recorded = {t: v["count"] for t, v in info["topics"].items()}
+    expected = {t: steps + 1 for t in recorded if t.endswith(CONTROL_TOPICS)}
+    lost = {t: expected[t] - recorded[t] for t in expected if expected[t] > recorded[t]}
+    mon = summaries.get("monitor", {})
+    ctrl = summaries.get("controller", {})
+    summary: dict[str, Any] = {
+        "scenario": scenario.name,
+        "figure": scenario.figure,
+        "bag": str(bag),
+        "interrupted": interrupted,
+        "simulated_s": scenario.duration_s,
+        "wall_s": wall,
+        "realtime_factor": scenario.duration_s / wall,
+        "vibration_events": mon.get("events", 0),
+        "max_t67_amplitude_nm": mon.get("max_t67_amplitude_nm", 0.0),
+        "mean_t67_amplitude_nm": mon.get("mean_t67_amplitude_nm", 0.0),
+        "events": mon.get("event_list", []),
+        "state_transitions": ctrl.get("transitions", []),
+        "torque_lost_to_passive_readhesion_nms": ctrl.get("passive_torque_reduction_nms", 0.0),
+        "identified_parameters": None,
+        "wheelset_shaft_damage": mon.get("t67_damage", 0.0),
+        "messages_recorded": info["message_count"],
+        "messages_recorded_per_topic": recorded,
+        "messages_lost": lost,
+        "maintenance": mon.get("findings", []),
+    }
+    if not interrupted:
+        summary.update(_utilisation(bag, scenario))
+    bag.with_suffix(".summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def format_summary(s: dict[str, Any]) -> str:
+    """Human-readable form of :func:`run_scenario`'s summary."""
+    lines = [
+        f"{s['scenario']} ({s['figure']}): {s['simulated_s']:.1f} s simulated in {s['wall_s']:.1f} s "
+        f"({s['realtime_factor']:.2f}x real time)",
+        f"  bag: {s['bag']}  ({s['messages_recorded']} messages, lost: {s['messages_lost'] or 'none'})",
+        f"  vibration events: {s['vibration_events']}, T67 amplitude max {s['max_t67_amplitude_nm'] / 1e3:.1f} kN*m, "
+        f"mean {s['mean_t67_amplitude_nm'] / 1e3:.1f} kN*m",
+    ]
+    for e in s["events"]:
+        lines.append(
+            f"    {e['start_s']:6.2f}-{e['end_s']:6.2f} s  {e['peak_amplitude_nm'] / 1e3:6.1f} kN*m  "
+            f"{e['frequency_hz']:5.1f} Hz  sigma {e['sigma_1_s']:6.2f} 1/s  gradient {e['gradient_s_m']:+.3f} s/m"
+        )
+    if "mean_mu_utilisation" in s:
+        lines.append(
+            f"  adhesion utilisation (mean mu / mu_max): {s['mean_mu_utilisation']:.1%}, "
+            f"mean slip {s['mean_indirect_slip_m_s']:.2f} m/s"
+        )
+    lines.append(
+        f"  state transitions: {len(s['state_transitions'])}; torque lost to passive readhesion: "
+        f"{s['torque_lost_to_passive_readhesion_nms']:.0f} N*m*s; identified parameters: none"
+    )
+    lines.append(f"  wheelset-shaft fatigue damage (Miner): {s['wheelset_shaft_damage']:.3e}")
+    return "\n".join(lines)

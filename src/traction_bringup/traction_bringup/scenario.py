@@ -1,0 +1,144 @@
+"""Scenario files: what one ``traction run`` simulates (drive-train, wear, adhesion, driver, controller).
+
+Scenarios live in ``traction_bringup/scenarios/*.yaml`` (listed by ``traction
+scenarios``) or anywhere as a path. Each cites the seed figure it reproduces.
+Unknown keys and bad values are refused with the file, the key and the reason.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from traction_controller.speed import SlipReference
+from traction_plant.config import plant_config_from_parameters
+from traction_plant.errors import ParameterError, ScenarioError
+
+TOP_KEYS = {
+    "name",
+    "figure",
+    "description",
+    "drivetrain",
+    "wheel_radius_ratio",
+    "rubber_stiffness_ratio",
+    "mechanical_absorber_ratio",
+    "adhesion",
+    "driver",
+    "controller",
+    "duration_s",
+    "seed",
+    "sensor",
+    "train",
+}
+ADHESION_KEYS = {"conditions", "starts", "trigger", "fluctuation_std", "direct_gradient_offset_s_m"}
+DRIVER_KEYS = {"slip_reference"}
+CONTROLLER_KEYS = {"scheme", "kp_nms_per_rad", "tn_s", "anti_windup", "delta1_1_s"}
+SENSOR_KEYS = {"encoder_counts_per_rev", "speed_noise_std_rad_s", "torque_noise_std_nm"}
+TRAIN_KEYS = {"locomotive_mass_kg", "train_mass_kg", "n_axles", "initial_speed_m_s"}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: flat plant and controller parameters plus its metadata."""
+
+    name: str
+    figure: str
+    description: str
+    path: Path
+    duration_s: float
+    plant_parameters: dict[str, Any]
+    controller_parameters: dict[str, Any]
+
+
+def scenario_dir() -> Path:
+    """The folder of the shipped scenarios."""
+    return Path(str(resources.files("traction_bringup") / "scenarios"))
+
+
+def list_scenarios() -> list[tuple[str, str, str]]:
+    """``(name, figure, description)`` of every shipped scenario."""
+    out = []
+    for path in sorted(scenario_dir().glob("*.yaml")):
+        data = yaml.safe_load(path.read_text())
+        out.append((path.stem, str(data.get("figure", "")), str(data.get("description", ""))))
+    return out
+
+
+def _section(where: str, data: dict[str, Any], key: str, allowed: set[str]) -> dict[str, Any]:
+    sec = data.get(key, {}) or {}
+    if not isinstance(sec, dict):
+        raise ScenarioError(f"{where}: {key} must be a mapping, got {type(sec).__name__}")
+    unknown = sorted(set(sec) - allowed)
+    if unknown:
+        raise ScenarioError(
+            f"{where}: unknown key(s) {key}.{', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}"
+        )
+    return sec
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load and validate a scenario by name or path."""
+    text = str(name_or_path)
+    path = Path(text) if text.endswith((".yaml", ".yml")) or "/" in text else scenario_dir() / f"{text}.yaml"
+    if not path.is_file():
+        names = ", ".join(n for n, _f, _d in list_scenarios())
+        raise ScenarioError(f"unknown scenario {text!r} (no file {path}); known: {names}")
+    where = str(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{where}: not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{where}: a scenario is a mapping, got {type(data).__name__}")
+    unknown = sorted(set(data) - TOP_KEYS)
+    if unknown:
+        raise ScenarioError(f"{where}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(TOP_KEYS))}")
+    for req in ("name", "figure", "duration_s", "driver"):
+        if req not in data:
+            raise ScenarioError(f"{where}: missing key {req!r}")
+    duration = data["duration_s"]
+    if isinstance(duration, bool) or not isinstance(duration, int | float) or not 0 < duration <= 3600:
+        raise ScenarioError(f"{where}: duration_s must be in (0, 3600] s, got {duration!r}")
+    adhesion = _section(where, data, "adhesion", ADHESION_KEYS)
+    driver = _section(where, data, "driver", DRIVER_KEYS)
+    ctrl = _section(where, data, "controller", CONTROLLER_KEYS)
+    sensor = _section(where, data, "sensor", SENSOR_KEYS)
+    train = _section(where, data, "train", TRAIN_KEYS)
+    plant: dict[str, Any] = {"duration_s": float(duration), "seed": int(data.get("seed", 0))}
+    for key in (
+        "drivetrain",
+        "wheel_radius_ratio",
+        "rubber_stiffness_ratio",
+        "mechanical_absorber_ratio",
+    ):
+        if key in data:
+            plant[key] = data[key]
+    plant.update({f"adhesion.{k}": v for k, v in adhesion.items()})
+    plant.update({f"sensor.{k}": v for k, v in sensor.items()})
+    plant.update({f"train.{k}": v for k, v in train.items()})
+    if "adhesion.starts" in plant:
+        plant["adhesion.starts"] = [float(x) for x in plant["adhesion.starts"]]
+    try:
+        plant_config_from_parameters(plant)  # validates every value, names the parameter
+        ref = SlipReference.from_points(driver.get("slip_reference", []))
+    except ParameterError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+    scheme = ctrl.get("scheme", "standard_pi")
+    if scheme != "standard_pi":
+        raise ScenarioError(f"{where}: controller.scheme {scheme!r} is not implemented yet (available: standard_pi)")
+    controller = {k: v for k, v in ctrl.items()}
+    controller["slip_reference.times_s"] = list(ref.times_s)
+    controller["slip_reference.slips_m_s"] = list(ref.slips_m_s)
+    return Scenario(
+        name=str(data["name"]),
+        figure=str(data["figure"]),
+        description=str(data.get("description", "")),
+        path=path,
+        duration_s=float(duration),
+        plant_parameters=plant,
+        controller_parameters=controller,
+    )

@@ -1,0 +1,199 @@
+"""Controller node: the standard PI speed-control scheme on the topic contract (Fig. 2.10).
+
+Answers every ``drive/feedback`` at once with a ``drive/torque_command`` of the
+same step (the plant's lockstep), from the slip reference, the ground speed of
+``vehicle/speed`` and the wheel radius and gear ratio of ``drive/info``.
+Publishes ``controller/status`` (latched) on every state change and every
+``status_period_s``. A non-finite measurement moves the state machine to
+FAULT: the torque command is zero from then on and the status says why.
+
+Only ``scheme: standard_pi`` exists so far; the active schemes of Ch. 6 (modal
+state control, virtual absorber) are refused with a clear error.
+
+Run: ``python -m traction_controller.node --ros-args --params-file controller.yaml``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from enum import IntEnum
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from traction_msgs.msg import (
+    ControllerStatus,
+    DriveFeedback,
+    DriveTrainInfo,
+    TorqueCommand,
+    VehicleSpeed,
+)
+
+from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
+from traction_plant.errors import ParameterError
+from traction_plant.node import CONTROL_QOS, LATCHED_QOS
+
+PARAMETERS: dict[str, tuple[Any, str]] = {
+    "scheme": ("standard_pi", "control scheme; implemented: standard_pi"),
+    "kp_nms_per_rad": (2000.0, "PI gain K_p (Eq. 2.1)"),
+    "tn_s": (0.05, "PI reset time T_N (Eq. 2.1)"),
+    "anti_windup": ("modified", "none | classic | modified (Fig. 6.6)"),
+    "delta1_1_s": (20.0, "pole of the modified windup prevention"),
+    "torque_limit_nm": (10_000.0, "reference-torque limit"),
+    "dt_s": (1e-3, "control period"),
+    "slip_reference.times_s": ([0.0, 0.4], "breakpoints of the demanded slip, s"),
+    "slip_reference.slips_m_s": ([0.0, 0.75], "demanded slip at the breakpoints, m/s"),
+    "gear_ratio": (4.0, "motor/wheel speed ratio until drive/info arrives"),
+    "wheel_radius_m": (0.575, "wheel radius until drive/info arrives"),
+    "status_period_s": (0.1, "period of controller/status"),
+}
+
+
+class State(IntEnum):
+    """Looping state machine (Fig. 6.17); the standard scheme uses GO and FAULT."""
+
+    GO = ControllerStatus.STATE_GO
+    PROCEED_WITH_CAUTION = ControllerStatus.STATE_PROCEED_WITH_CAUTION
+    STOP = ControllerStatus.STATE_STOP
+    FAULT = ControllerStatus.STATE_FAULT
+
+
+class ControllerNode(Node):
+    """Standard PI traction controller."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("controller", **kwargs)
+        for name, (default, desc) in PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=desc, dynamic_typing=True))
+        val = {name: self.get_parameter(name).value for name in PARAMETERS}
+        if val["scheme"] != "standard_pi":
+            raise ParameterError(f"parameter scheme = {val['scheme']!r} is not implemented yet; available: standard_pi")
+        try:
+            aw = AntiWindup(str(val["anti_windup"]))
+        except ValueError:
+            raise ParameterError(
+                f"parameter anti_windup must be none, classic or modified, got {val['anti_windup']!r}"
+            ) from None
+        try:
+            self.pi = PISpeedController(
+                PIParameters(
+                    kp_nms_per_rad=float(val["kp_nms_per_rad"]),
+                    tn_s=float(val["tn_s"]),
+                    torque_limit_nm=float(val["torque_limit_nm"]),
+                    anti_windup=aw,
+                    delta1_1_s=float(val["delta1_1_s"]),
+                    dt_s=float(val["dt_s"]),
+                )
+            )
+            self.slip_ref = SlipReference(
+                tuple(float(x) for x in val["slip_reference.times_s"]),
+                tuple(float(x) for x in val["slip_reference.slips_m_s"]),
+            )
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(f"controller parameters: {exc}") from None
+        self.gear_ratio = float(val["gear_ratio"])
+        self.wheel_radius_m = float(val["wheel_radius_m"])
+        if not (self.gear_ratio > 0 and self.wheel_radius_m > 0):
+            raise ParameterError(
+                f"gear_ratio and wheel_radius_m must be > 0, got {self.gear_ratio}, {self.wheel_radius_m}"
+            )
+        self.ground_speed_m_s: float | None = None
+        self.state = State.GO
+        self.cause = "start: standard PI speed control"
+        self.transitions: list[dict[str, Any]] = []
+        self.steps = 0
+        self.saturated_steps = 0
+        self._last_stamp = None
+        self.pub_cmd = self.create_publisher(TorqueCommand, "drive/torque_command", CONTROL_QOS)
+        self.pub_status = self.create_publisher(ControllerStatus, "controller/status", LATCHED_QOS)
+        self.create_subscription(DriveFeedback, "drive/feedback", self._on_feedback, CONTROL_QOS)
+        self.create_subscription(VehicleSpeed, "vehicle/speed", self._on_speed, CONTROL_QOS)
+        self.create_subscription(DriveTrainInfo, "drive/info", self._on_info, LATCHED_QOS)
+        self.create_timer(float(val["status_period_s"]), self._publish_status)
+        self._publish_status()
+
+    def _on_info(self, m: DriveTrainInfo) -> None:
+        if m.gear_ratio > 0 and m.wheel_radius_m > 0:
+            self.gear_ratio, self.wheel_radius_m = float(m.gear_ratio), float(m.wheel_radius_m)
+
+    def _on_speed(self, m: VehicleSpeed) -> None:
+        self.ground_speed_m_s = float(m.speed_m_s)
+
+    def _transition(self, state: State, cause: str, step: int) -> None:
+        if state is self.state:
+            return
+        self.transitions.append({"step": step, "from": self.state.name, "to": state.name, "cause": cause})
+        self.state, self.cause = state, cause
+        self.get_logger().warning(f"{state.name}: {cause}")
+        self._publish_status()
+
+    def _on_feedback(self, m: DriveFeedback) -> None:
+        self._last_stamp = m.header.stamp
+        self._step = m.step
+        torque = 0.0
+        speed = m.motor_speed_rad_s
+        ground = self.ground_speed_m_s
+        if self.state is not State.FAULT:
+            if not math.isfinite(speed) or (ground is not None and not math.isfinite(ground)):
+                self._transition(State.FAULT, f"non-finite measurement at step {m.step}: motor_speed_rad_s = "
+                                 f"{speed!r}, vehicle speed = {ground!r}", m.step)  # fmt: skip
+            else:
+                t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+                v = ground if ground is not None else speed * self.wheel_radius_m / self.gear_ratio
+                ref = self.slip_ref.motor_speed_reference(t, v, self.wheel_radius_m, self.gear_ratio)
+                torque = self.pi.step(ref - speed)
+                self.saturated_steps += int(self.pi.saturated)
+        cmd = TorqueCommand(header=m.header, step=m.step, torque_reference_nm=torque)
+        cmd.saturated = bool(self.pi.saturated) and self.state is not State.FAULT
+        self.pub_cmd.publish(cmd)
+        self.steps += 1
+
+    def _publish_status(self) -> None:
+        st = ControllerStatus(state=int(self.state), scheme=ControllerStatus.SCHEME_STANDARD_PI)
+        if self._last_stamp is not None:
+            st.header.stamp = self._last_stamp
+        st.step = getattr(self, "_step", 0)
+        st.transition_cause = self.cause
+        st.sliding_factor = 0.0
+        st.recommendation = ControllerStatus.RECOMMENDATION_NO_ACTION
+        self.pub_status.publish(st)
+
+    def summary(self) -> dict[str, Any]:
+        """Steps answered, saturation and state transitions (printed at exit)."""
+        return {
+            "steps": self.steps,
+            "saturated_steps": self.saturated_steps,
+            "state": self.state.name,
+            "transitions": self.transitions,
+            "passive_torque_reduction_nms": 0.0,
+        }
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``python -m traction_controller.node``."""
+    rclpy.init(args=args)
+    node: ControllerNode | None = None
+    try:
+        node = ControllerNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except ParameterError as exc:
+        print(f"controller: error: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            print(json.dumps(node.summary()), flush=True)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,100 @@
+"""`traction run`: scenario files, the multi-process graph, the bag and the summary."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from traction_bringup.scenario import list_scenarios, load_scenario, scenario_dir
+from traction_plant.errors import ScenarioError
+
+EXE = str(Path(sys.executable).parent / "traction")
+
+
+def test_shipped_scenarios_load_and_cite_a_figure() -> None:
+    names = [n for n, _f, _d in list_scenarios()]
+    assert {"fig3_5_slip_levels", "fig3_6_gradients"} <= set(names)
+    for n in names:
+        sc = load_scenario(n)
+        assert sc.figure.startswith("Fig.")
+        assert sc.plant_parameters["duration_s"] == sc.duration_s
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        ({"colour": "red"}, "unknown key(s) colour"),
+        (
+            {"adhesion": {"conditions": ["soapy"], "starts": [0.0]}},
+            "adhesion.conditions[0] = 'soapy'",
+        ),
+        ({"adhesion": {"wetness": 1}}, "unknown key(s) adhesion.wetness"),
+        ({"duration_s": -1}, "duration_s must be in (0, 3600] s, got -1"),
+        (
+            {"wheel_radius_ratio": 0.5},
+            "parameter wheel_radius_ratio must be in [0.8, 1.0], got 0.5",
+        ),
+        (
+            {"controller": {"scheme": "virtual_absorber"}},
+            "'virtual_absorber' is not implemented yet",
+        ),
+    ],
+)
+def test_bad_scenarios_name_file_key_and_reason(tmp_path: Path, edit: dict[str, object], message: str) -> None:
+    data = yaml.safe_load((scenario_dir() / "fig3_5_slip_levels.yaml").read_text())
+    data.update(edit)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ScenarioError) as exc:
+        load_scenario(path)
+    assert str(path) in str(exc.value) and message in str(exc.value)
+
+
+def test_unknown_scenario_lists_the_known_ones() -> None:
+    res = subprocess.run([EXE, "run", "fig9_9_teleport"], capture_output=True, text=True, check=False)
+    assert res.returncode == 2
+    assert "unknown scenario 'fig9_9_teleport'" in res.stderr and "fig3_5_slip_levels" in res.stderr
+
+
+@pytest.mark.ros
+def test_run_records_every_message_and_summarises(tmp_path: Path) -> None:
+    data = yaml.safe_load((scenario_dir() / "fig3_5_slip_levels.yaml").read_text())
+    data["duration_s"] = 2.5
+    scen = tmp_path / "short.yaml"
+    scen.write_text(yaml.safe_dump(data))
+    bag = tmp_path / "run.mcap"
+    res = subprocess.run(
+        [EXE, "run", str(scen), "--out", str(bag), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    s = json.loads(res.stdout.splitlines()[-1])
+    assert s["messages_lost"] == {}
+    for topic in (
+        "/plant/state",
+        "/drive/feedback",
+        "/drive/torque_command",
+        "/vehicle/speed",
+        "/clock",
+    ):
+        assert s["messages_recorded_per_topic"][topic] == 2501
+    assert s["vibration_events"] >= 1 and 30e3 < s["max_t67_amplitude_nm"] < 200e3
+    assert 0.3 < s["mean_mu_utilisation"] <= 1.0
+    assert s["state_transitions"] == []
+    assert json.loads(bag.with_suffix(".summary.json").read_text())["bag"] == str(bag)
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:
+        assert {c.topic for c in reader.connections} >= {
+            "/plant/state",
+            "/controller/status",
+            "/drive/info",
+        }
