@@ -211,7 +211,24 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 130 if summary["interrupted"] else 0
 
 
+def _build_report(p: argparse.ArgumentParser) -> None:
+    p.add_argument("bag", help="an .mcap file")
+    p.add_argument("--out", required=True, help="output directory for the PNG plots and report.md")
+    p.add_argument("--recover", action="store_true", help="report on a truncated bag up to the damage")
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    """PNG plots (time series, spectra, load cycles) and a Markdown summary of a bag."""
+    import json
+
+    from traction_monitor.report import write_report
+
+    print(json.dumps(write_report(args.bag, args.out, recover=args.recover)))
+    return 0
+
+
 COMMANDS: dict[str, tuple[str, Builder, Handler]] = {
+    "report": ("PNG plots and a Markdown summary of a bag", _build_report, _cmd_report),
     "run": ("run a scenario across the nodes, record a bag, print a summary", _build_run, _cmd_run),
     "scenarios": ("list the scenarios", _build_scenarios, _cmd_scenarios),
     "replay": ("publish a bag's topics onto the graph", _build_replay, _cmd_replay),

@@ -1,0 +1,183 @@
+"""``traction report BAG --out DIR``: PNG plots and a Markdown summary of a recorded run.
+
+* ``timeseries.png``: omega_1, T45, omega_6, T67, omega_7, dv_i, T_e and the
+  state-machine state on a shared time axis (like Fig. 3.5 / 6.19);
+* ``spectra.png``: amplitude and gradient spectra of the vibration events (Fig. 8.5);
+* ``load_cycles.png``: rainflow cycles of T67, amplitude over wheel slip (Fig. 8.4);
+* ``report.md``: the run's figures in words.
+
+The analysis is the monitor's core run once over the whole bag.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from traction_monitor.analysis import LoadCycleCounter, VibrationEventDetector, amplitude_spectrum, gradient_spectrum
+from traction_monitor.bag import inspect_bag, read_messages
+from traction_plant.errors import BagError
+
+
+def _load(bag: Path, recover: bool) -> dict[str, Any]:
+    from rclpy.serialization import deserialize_message
+    from traction_msgs.msg import ControllerStatus, DriveTrainInfo, DriveTrainState
+
+    rows: list[tuple[float, ...]] = []
+    states: list[tuple[float, int]] = []
+    info = None
+    for m in read_messages(bag, recover=recover):
+        if m.topic.endswith("plant/state"):
+            s = deserialize_message(m.data, DriveTrainState)
+            w = s.inertia_speeds_rad_s
+            rows.append(
+                (
+                    m.log_time_ns / 1e9,
+                    w[0],
+                    s.hollow_shaft_torque_nm,
+                    s.wheelset_shaft_torque_nm,
+                    s.indirect_wheel_slip_m_s,
+                    s.electromagnetic_torque_nm,
+                    s.indirect_adhesion_gradient_s_m,
+                    s.step,
+                )
+            )
+        elif m.topic.endswith("controller/status"):
+            st = deserialize_message(m.data, ControllerStatus)
+            states.append((m.log_time_ns / 1e9, st.state))
+        elif m.topic.endswith("drive/info"):
+            info = deserialize_message(m.data, DriveTrainInfo)
+    if not rows:
+        raise BagError(f"bag {bag} has no plant/state messages to report on")
+    arr = np.array(rows)
+    # wheel speeds: the direct and indirect wheels are named in drive/info; default seed numbers 6, 7
+    wheels = {"direct": 5, "indirect": 6}
+    if info is not None:
+        for i, name in enumerate(info.inertia_names):
+            if "direct-driven" in name and "indirect" not in name:
+                wheels["direct"] = i
+            elif "indirect-driven" in name:
+                wheels["indirect"] = i
+    speeds = []
+    for m in read_messages(bag, recover=recover):
+        if m.topic.endswith("plant/state"):
+            s = deserialize_message(m.data, DriveTrainState)
+            speeds.append((s.inertia_speeds_rad_s[wheels["direct"]], s.inertia_speeds_rad_s[wheels["indirect"]]))
+    return {"data": arr, "wheels": np.array(speeds), "states": states, "info": info, "wheel_index": wheels}
+
+
+def write_report(bag: str | Path, out_dir: str | Path, recover: bool = False) -> dict[str, Any]:
+    """Write the plots and ``report.md``; returns the paths and the figures."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    bag, out = Path(bag), Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    loaded = _load(bag, recover)
+    d = loaded["data"]
+    t, w1, t45, t67, dv, te, grad = (d[:, i] for i in range(7))
+    wd, wi = loaded["wheels"][:, 0], loaded["wheels"][:, 1]
+    det = VibrationEventDetector()
+    det.feed(t67, dv, grad)
+    det.finish()
+    cyc = LoadCycleCounter()
+    cyc.feed(t67, dv)
+    cyc.finish()
+
+    fig, axes = plt.subplots(8, 1, figsize=(11, 14), sharex=True)
+    wi_num = loaded["wheel_index"]
+    series = [
+        (w1, r"$\omega_1$ [rad/s]", "motor speed"),
+        (t45 / 1e3, r"$T_{45}$ [kN·m]", "hollow-shaft torque"),
+        (wd, rf"$\omega_{wi_num['direct'] + 1}$ [rad/s]", "direct-driven wheel"),
+        (t67 / 1e3, r"$T_{67}$ [kN·m]", "wheelset-shaft torque"),
+        (wi, rf"$\omega_{wi_num['indirect'] + 1}$ [rad/s]", "indirect-driven wheel"),
+        (dv, r"$\Delta v_i$ [m/s]", "slip, indirect-driven wheel"),
+        (te / 1e3, r"$T_e$ [kN·m]", "electromagnetic torque"),
+    ]
+    for ax, (y, label, title) in zip(axes, series, strict=False):
+        ax.plot(t, y, lw=0.6)
+        ax.set_ylabel(label)
+        ax.set_title(title, fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+    st = loaded["states"]
+    if st:
+        ts, ss = zip(*st, strict=True)
+        axes[7].step(ts, ss, where="post")
+    axes[7].set_yticks([0, 1, 2, 3], ["GO", "CAUTION", "STOP", "FAULT"])
+    axes[7].set_ylabel("state")
+    axes[7].set_xlabel("time [s]")
+    for ev in det.events:
+        axes[3].axvspan(ev.start_s + t[0], ev.end_s + t[0], color="orange", alpha=0.15)
+    fig.suptitle(f"{bag.name}: time series")
+    fig.tight_layout()
+    ts_path = out / "timeseries.png"
+    fig.savefig(ts_path, dpi=90)
+    plt.close(fig)
+
+    amp = amplitude_spectrum(det.events)
+    gsp = gradient_spectrum(det.events)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    a1.bar(amp.bin_edges[:-1], amp.occurrence_percent, width=0.1, align="edge", edgecolor="k")
+    a1.set_xlabel(r"$T_{67}$ amplitude / maximum [1]")
+    a1.set_ylabel("occurrence [%]")
+    a1.set_title(f"amplitude spectrum ({amp.events} events, E = {amp.expected_value:.2f})")
+    a2.bar(gsp.bin_edges[:-1], gsp.occurrence_percent, width=0.01, align="edge", edgecolor="k")
+    a2.set_xlabel(r"adhesion gradient $\delta\mu/\delta(\Delta v)$ [s/m]")
+    a2.set_ylabel("occurrence [%]")
+    a2.set_title("gradient spectrum")
+    fig.tight_layout()
+    sp_path = out / "spectra.png"
+    fig.savefig(sp_path, dpi=90)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(8, 5))
+    h = cyc.load_histogram.T
+    mesh = ax.pcolormesh(cyc.slip_edges_m_s, cyc.amplitude_edges_nm / 1e3, np.where(h > 0, h, np.nan), shading="flat")
+    fig.colorbar(mesh, ax=ax, label="cycles")
+    ax.set_xlabel(r"wheel slip $\Delta v_i$ [m/s]")
+    ax.set_ylabel(r"$T_{67}$ cycle amplitude [kN·m]")
+    ax.set_title(f"load-cycle histogram (rainflow, {int(cyc.cycles)} cycles)")
+    fig.tight_layout()
+    lc_path = out / "load_cycles.png"
+    fig.savefig(lc_path, dpi=90)
+    plt.close(fig)
+
+    info = inspect_bag(bag, recover=recover)
+    lines = [
+        f"# Run report: {bag.name}",
+        "",
+        f"- duration: {info['duration_s']:.3f} s, {info['message_count']} messages on {len(info['topics'])} topics",
+        f"- vibration events: {len(det.events)}; T67 amplitude max "
+        f"{max((e.peak_amplitude_nm for e in det.events), default=0) / 1e3:.1f} kN·m",
+        f"- rainflow cycles of T67: {int(cyc.cycles)}, Miner damage {cyc.damage:.3e}",
+        "",
+        "| start [s] | end [s] | peak T67 [kN·m] | f [Hz] | σ [1/s] | gradient [s/m] |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for e in det.events:
+        lines.append(
+            f"| {e.start_s:.2f} | {e.end_s:.2f} | {e.peak_amplitude_nm / 1e3:.1f} | {e.frequency_hz:.1f} | "
+            f"{e.sigma_1_s:.2f} | {e.gradient_s_m:+.3f} |"
+        )
+    lines += [
+        "",
+        "![time series](timeseries.png)",
+        "",
+        "![spectra](spectra.png)",
+        "",
+        "![load cycles](load_cycles.png)",
+    ]
+    md = out / "report.md"
+    md.write_text("\n".join(lines) + "\n")
+    return {
+        "timeseries": str(ts_path),
+        "spectra": str(sp_path),
+        "load_cycles": str(lc_path),
+        "markdown": str(md),
+        "events": len(det.events),
+    }
