@@ -98,3 +98,26 @@ def test_run_records_every_message_and_summarises(tmp_path: Path) -> None:
             "/controller/status",
             "/drive/info",
         }
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_sixty_second_lockstep_run_loses_nothing(tmp_path: Path) -> None:
+    """Issue 6 acceptance: 60 s at 1 kHz with plant, controller, monitor and recorder, zero lost."""
+    data = yaml.safe_load((scenario_dir() / "fig3_5_slip_levels.yaml").read_text())
+    data["duration_s"] = 60.0
+    scen = tmp_path / "long.yaml"
+    scen.write_text(yaml.safe_dump(data))
+    bag = tmp_path / "long.mcap"
+    res = subprocess.run(
+        [EXE, "run", str(scen), "--out", str(bag), "--json"], capture_output=True, text=True, timeout=1200, check=False
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    s = json.loads(res.stdout.splitlines()[-1])
+    assert s["messages_lost"] == {}
+    for topic in ("/plant/state", "/drive/feedback", "/drive/torque_command", "/vehicle/speed", "/clock"):
+        assert s["messages_recorded_per_topic"][topic] == 60_001
+    from traction_monitor.bag import inspect_bag
+
+    info = inspect_bag(bag)
+    assert all(not t.get("step_gaps") for t in info["topics"].values())

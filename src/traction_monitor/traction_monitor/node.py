@@ -204,7 +204,8 @@ class MonitorNode(Node):
         for pub, msg in zip((self.pub_load, self.pub_grad, self.pub_cycles), self.histograms(), strict=True):
             pub.publish(msg)
         arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
+        # stamped like its input: simulation time in lockstep runs
+        arr.header.stamp.sec, arr.header.stamp.nanosec = split_ns(self._stamp_ns)
         prefix = self.get_fully_qualified_name()
         for f in self.findings():
             st = DiagnosticStatus(name=f"{prefix}: {f.name}", message=f.message, hardware_id=self.axle)

@@ -44,7 +44,10 @@ from traction_plant.errors import LockstepError, ParameterError, TractionError
 from traction_plant.simulation import PlantOutputs, Simulator
 from traction_plant.timebase import split_ns, step_to_ns
 
-CONTROL_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: Control-rate topics: reliable, keep last 1000. The deep *writer* history matters: a reader
+#: that falls behind (a recorder on a loaded machine, shared-memory buffers full) gets the
+#: samples retransmitted; with keep-last 10 they were gone after 10 ms (seen in 60 s runs).
+CONTROL_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -154,7 +157,10 @@ class PlantNode(Node):
             KeyValue(key="applied_torque_nm", value=f"{self._applied_nm:.1f}"),
         ]
         arr = DiagnosticArray(status=[status])
-        arr.header.stamp = self.get_clock().now().to_msg()
+        if self.settings.mode is PlantMode.LOCKSTEP:
+            arr.header.stamp.sec, arr.header.stamp.nanosec = split_ns(step_to_ns(self.sim.step_index, self.cfg.dt_s))
+        else:
+            arr.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(arr)
 
     # --- lockstep ------------------------------------------------------------------------
