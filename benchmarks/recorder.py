@@ -136,8 +136,8 @@ def realtime_node_path(duration_s: float) -> dict[str, object]:
     from traction_monitor.bag import inspect_bag
 
     info = inspect_bag(bag)
-    # real time has no /clock; the first milliseconds pass while DDS matches the new plant's
-    # writers, so losses are counted inside the recorded window (gaps in step)
+    # the first milliseconds pass while DDS matches the new plant's writers, so losses are
+    # counted inside the recorded window (gaps in step)
     lost = 0
     for t in ("/drive/feedback", "/vehicle/speed", "/plant/state"):
         ti = info["topics"].get(t, {})

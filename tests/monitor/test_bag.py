@@ -170,3 +170,15 @@ time.sleep(60)
     assert steps == list(range(len(steps)))
     per_msg = 4 + 8 + 4 + 1 + 3 + 8 + 8 + 8  # CDR size of one DriveFeedback (uncompressed)
     assert len(steps) >= 5000 - 8192 // per_msg - 1
+
+
+def test_full_disk_is_refused_at_start(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import shutil
+    from collections import namedtuple
+
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda _p: usage(10**9, 10**9 - 10 * 2**20, 10 * 2**20))
+    target = tmp_path / "full.mcap"
+    with pytest.raises(BagError, match=r"only 10 MiB free at .*; the recorder needs at least 64 MiB"):
+        BagWriter(target)
+    assert not target.exists()  # nothing half-written is left behind

@@ -118,7 +118,8 @@ def run_scenario(
     ns_args = ["-r", f"__ns:={namespace}"] if namespace else []
     work = Path(tempfile.mkdtemp(prefix=f"traction-{scenario.name}-"))
     plant_params = dict(scenario.plant_parameters)
-    plant_params["lockstep.wait_for_state_subscribers"] = 2  # recorder + monitor
+    # recorder on every plant topic, controller on feedback and speed, monitor on the state
+    plant_params["lockstep.min_subscribers"] = [1, 2, 2, 2]
     plant_file = _params_file(work, "plant", plant_params)
     ctrl_file = _params_file(work, "controller", scenario.controller_parameters)
     topics = (

@@ -36,6 +36,7 @@
       start_timeout_s: 30.0
       wait_for_state_subscribers: 0
       start_delay_s: 0.3          # settle time after all endpoints are matched
+      min_subscribers: [0, 1, 0, 0]   # matched readers on /clock, drive/feedback, vehicle/speed, plant/state
     watchdog:
       timeout_s: 0.01
       ramp_nm_per_s: 50000.0

@@ -67,6 +67,7 @@ PLANT_PARAMETER_DEFAULTS: dict[str, Any] = {
     "lockstep.start_timeout_s": 30.0,
     "lockstep.wait_for_state_subscribers": 0,
     "lockstep.start_delay_s": 0.3,
+    "lockstep.min_subscribers": [0, 1, 0, 0],
     "watchdog.timeout_s": 0.01,
     "watchdog.ramp_nm_per_s": 50_000.0,
 }
@@ -104,6 +105,7 @@ PLANT_PARAMETER_DESCRIPTIONS: dict[str, str] = {
     "lockstep.start_timeout_s": "stop with an error when no controller appears within this time",
     "lockstep.wait_for_state_subscribers": "start when this many subscribers are on plant/state",
     "lockstep.start_delay_s": "wait this long once everything is matched (DDS discovery settles)",
+    "lockstep.min_subscribers": "matched subscribers to wait for on /clock, drive/feedback, vehicle/speed, plant/state",
     "watchdog.timeout_s": "real time: commands older than this trip the watchdog",
     "watchdog.ramp_nm_per_s": "real time: torque ramp to zero after a watchdog trip",
 }
@@ -119,6 +121,7 @@ class PlantNodeSettings:
     start_timeout_s: float
     wait_for_state_subscribers: int
     start_delay_s: float
+    min_subscribers: tuple[int, int, int, int]
     watchdog_timeout_s: float
     watchdog_ramp_nm_per_s: float
 
@@ -149,6 +152,20 @@ def _int(params: Mapping[str, Any], key: str, lo: int, hi: int) -> int:
 
 def _wrap(key: str, exc: ParameterError) -> ParameterError:
     return ParameterError(f"parameter {key}: {exc}")
+
+
+def _min_subscribers(params: Mapping[str, Any]) -> tuple[int, int, int, int]:
+    value = _get(params, "lockstep.min_subscribers")
+    if (
+        not isinstance(value, list | tuple)
+        or len(value) != 4
+        or not all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 100 for v in value)
+    ):
+        raise ParameterError(
+            f"parameter lockstep.min_subscribers must be 4 integers in [0, 100] (/clock, drive/feedback, "
+            f"vehicle/speed, plant/state), got {value!r}"
+        )
+    return (int(value[0]), int(value[1]), int(value[2]), int(value[3]))
 
 
 def plant_config_from_parameters(
@@ -238,6 +255,7 @@ def plant_config_from_parameters(
         start_timeout_s=_num(params, "lockstep.start_timeout_s", 0.1, 3600.0),
         wait_for_state_subscribers=_int(params, "lockstep.wait_for_state_subscribers", 0, 100),
         start_delay_s=_num(params, "lockstep.start_delay_s", 0.0, 60.0),
+        min_subscribers=_min_subscribers(params),
         watchdog_timeout_s=_num(params, "watchdog.timeout_s", 1e-4, 10.0),
         watchdog_ramp_nm_per_s=_num(params, "watchdog.ramp_nm_per_s", 1.0, 1e8),
     )

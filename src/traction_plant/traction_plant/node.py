@@ -100,10 +100,10 @@ class PlantNode(Node):
 
     def _publish_outputs(self) -> None:
         out = self.sim.outputs()
-        if self.settings.mode is PlantMode.LOCKSTEP:
-            clock = Clock()
-            clock.clock.sec, clock.clock.nanosec = split_ns(step_to_ns(out.step, self.cfg.dt_s))
-            self.pub_clock.publish(clock)
+        # /clock carries simulation time in both modes (in real time it advances with the wall clock)
+        clock = Clock()
+        clock.clock.sec, clock.clock.nanosec = split_ns(step_to_ns(out.step, self.cfg.dt_s))
+        self.pub_clock.publish(clock)
         state = DriveTrainState()
         self._stamp(state, out)
         state.step = out.step
