@@ -121,3 +121,29 @@ def test_sixty_second_lockstep_run_loses_nothing(tmp_path: Path) -> None:
 
     info = inspect_bag(bag)
     assert all(not t.get("step_gaps") for t in info["topics"].values())
+
+
+@pytest.mark.ros
+def test_single_process_and_processes_give_the_same_run(tmp_path: Path) -> None:
+    """Lockstep is deterministic: the same scenario in both shapes gives the same physics."""
+    data = yaml.safe_load((scenario_dir() / "fig3_6_gradients.yaml").read_text())
+    data["duration_s"] = 2.0
+    scen = tmp_path / "short.yaml"
+    scen.write_text(yaml.safe_dump(data))
+    out = {}
+    for mode in ("--single-process", "--processes"):
+        bag = tmp_path / f"run{mode}.mcap"
+        res = subprocess.run(
+            [EXE, "run", str(scen), mode, "--out", str(bag), "--json"],
+            capture_output=True,
+            text=True,
+            timeout=600,
+            check=False,
+        )
+        assert res.returncode == 0, res.stderr[-3000:]
+        out[mode] = json.loads(res.stdout.splitlines()[-1])
+    a, b = out["--single-process"], out["--processes"]
+    assert a["mode"] == "single-process" and b["mode"] == "processes"
+    assert a["messages_lost"] == b["messages_lost"] == {}
+    for key in ("vibration_events", "max_t67_amplitude_nm", "wheelset_shaft_damage", "mean_mu_utilisation"):
+        assert a[key] == b[key], key

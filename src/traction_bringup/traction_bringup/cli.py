@@ -193,7 +193,9 @@ def _build_run(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario name (traction scenarios) or YAML path")
     p.add_argument("--out", default=None, help="bag path (default bags/<scenario>-<UTC>.mcap)")
     p.add_argument("--namespace", default="", help="ROS namespace of the axle, e.g. /axle1")
-    p.add_argument("--processes", action="store_true", default=True, help="one OS process per node (default)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--processes", action="store_true", help="one OS process per node (the default)")
+    mode.add_argument("--single-process", action="store_true", help="all nodes in this process on one executor")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
@@ -202,11 +204,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
 
-    from traction_bringup.run import format_summary, run_scenario
+    from traction_bringup.run import format_summary, run_scenario, run_scenario_single_process
     from traction_bringup.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    summary = run_scenario(scenario, out=Path(args.out) if args.out else None, namespace=args.namespace)
+    runner = run_scenario_single_process if args.single_process else run_scenario
+    summary = runner(scenario, out=Path(args.out) if args.out else None, namespace=args.namespace)
     print(json.dumps(summary) if args.json else format_summary(summary))
     return 130 if summary["interrupted"] else 0
 

@@ -179,7 +179,21 @@ def run_scenario(
             summaries[name] = _last_json(procs[name].output())
         for p in procs.values():
             p.close()
-    wall = time.monotonic() - t0
+    mon = summaries.get("monitor", {})
+    ctrl = summaries.get("controller", {})
+    return _summarise(scenario, bag, plant_params, time.monotonic() - t0, interrupted, mon, ctrl, "processes")
+
+
+def _summarise(
+    scenario: Scenario,
+    bag: Path,
+    plant_params: dict[str, Any],
+    wall: float,
+    interrupted: bool,
+    mon: dict[str, Any],
+    ctrl: dict[str, Any],
+    mode: str,
+) -> dict[str, Any]:
     from traction_monitor.bag import inspect_bag
 
     info = inspect_bag(bag, recover=interrupted)
@@ -187,11 +201,10 @@ def run_scenario(
     recorded = {t: v["count"] for t, v in info["topics"].items()}
     expected = {t: steps + 1 for t in recorded if t.endswith(CONTROL_TOPICS)}
     lost = {t: expected[t] - recorded[t] for t in expected if expected[t] > recorded[t]}
-    mon = summaries.get("monitor", {})
-    ctrl = summaries.get("controller", {})
     summary: dict[str, Any] = {
         "scenario": scenario.name,
         "figure": scenario.figure,
+        "mode": mode,
         "bag": str(bag),
         "interrupted": interrupted,
         "simulated_s": scenario.duration_s,
@@ -214,6 +227,78 @@ def run_scenario(
         summary.update(_utilisation(bag, scenario))
     bag.with_suffix(".summary.json").write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def _overrides(flat: dict[str, Any]) -> list[Any]:
+    from rclpy.parameter import Parameter
+
+    return [Parameter(k, value=v) for k, v in flat.items()]
+
+
+def run_scenario_single_process(
+    scenario: Scenario, out: Path | None = None, namespace: str = "", domain_id: int | None = None
+) -> dict[str, Any]:
+    """All four nodes in this process on one ``SingleThreadedExecutor`` (the embedded default)."""
+    import os
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    from traction_controller.node import ControllerNode
+    from traction_monitor.node import MonitorNode
+    from traction_monitor.recorder_node import RecorderNode
+    from traction_plant.node import PlantNode
+
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    bag = Path(out) if out else Path("bags") / f"{scenario.name}-{stamp}.mcap"
+    if bag.exists():
+        raise TractionError(f"output {bag} already exists")
+    env = ros_isolation_env(domain_id)
+    os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
+    plant_params = dict(scenario.plant_parameters)
+    plant_params["lockstep.min_subscribers"] = [1, 2, 2, 2]
+    plant_params["lockstep.start_delay_s"] = 0.1
+    topics = [t if t.startswith("/") else (f"{namespace}/{t}" if namespace else f"/{t}") for t in RECORDED_TOPICS]
+    ctx = Context()
+    rclpy.init(context=ctx)
+    ns = namespace or None
+    interrupted = False
+    t0 = time.monotonic()
+    nodes: list[Any] = []
+    try:
+        recorder = RecorderNode(
+            context=ctx, namespace=ns, parameter_overrides=_overrides({"output": str(bag), "topics": topics})
+        )
+        monitor = MonitorNode(context=ctx, namespace=ns, parameter_overrides=_overrides({"publish_period_s": 1.0}))
+        controller = ControllerNode(
+            context=ctx, namespace=ns, parameter_overrides=_overrides(scenario.controller_parameters)
+        )
+        plant = PlantNode(context=ctx, namespace=ns, parameter_overrides=_overrides(plant_params))
+        nodes = [recorder, monitor, controller, plant]
+        executor = SingleThreadedExecutor(context=ctx)
+        for n in nodes:
+            executor.add_node(n)
+        try:
+            while not plant.done:
+                executor.spin_once(timeout_sec=0.1)
+            end = time.monotonic() + 0.5
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.02)
+        except KeyboardInterrupt:
+            interrupted = True
+        if plant.exit_code != 0:
+            raise TractionError(f"plant stopped the run: {plant.error}")
+        monitor.close(publish=True)
+        mon, ctrl = monitor.summary(), controller.summary()
+    finally:
+        for n in nodes:
+            if isinstance(n, RecorderNode):
+                n.bag.close()
+            n.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    return _summarise(scenario, bag, plant_params, time.monotonic() - t0, interrupted, mon, ctrl, "single-process")
 
 
 def format_summary(s: dict[str, Any]) -> str:

@@ -111,7 +111,9 @@ class ControllerNode(Node):
         self.pub_cmd = self.create_publisher(TorqueCommand, "drive/torque_command", CONTROL_QOS)
         self.pub_status = self.create_publisher(ControllerStatus, "controller/status", LATCHED_QOS)
         self.create_subscription(DriveFeedback, "drive/feedback", self._on_feedback, CONTROL_QOS)
-        self.create_subscription(VehicleSpeed, "vehicle/speed", self._on_speed, CONTROL_QOS)
+        self._pending: DriveFeedback | None = None
+        self._speed_step = -1
+        self._speed_sub = self.create_subscription(VehicleSpeed, "vehicle/speed", self._on_speed, CONTROL_QOS)
         self.create_subscription(DriveTrainInfo, "drive/info", self._on_info, LATCHED_QOS)
         self.create_timer(float(val["status_period_s"]), self._publish_status)
         self._publish_status()
@@ -122,6 +124,23 @@ class ControllerNode(Node):
 
     def _on_speed(self, m: VehicleSpeed) -> None:
         self.ground_speed_m_s = float(m.speed_m_s)
+        self._speed_step = m.step
+        pending = self._pending
+        if pending is not None and pending.step == m.step:
+            self._pending = None
+            self._answer(pending)
+
+    def _on_feedback(self, m: DriveFeedback) -> None:
+        # Lockstep determinism: answer step k with the ground speed of step k. The two
+        # topics arrive in either order; a feedback waits (at most until the next one)
+        # for its speed sample unless no vehicle/speed publisher exists at all.
+        if self._pending is not None:
+            self._answer(self._pending)  # its speed never came: use the latest
+            self._pending = None
+        if self._speed_step == m.step or self._speed_sub.get_publisher_count() == 0:
+            self._answer(m)
+        else:
+            self._pending = m
 
     def _transition(self, state: State, cause: str, step: int) -> None:
         if state is self.state:
@@ -131,7 +150,7 @@ class ControllerNode(Node):
         self.get_logger().warning(f"{state.name}: {cause}")
         self._publish_status()
 
-    def _on_feedback(self, m: DriveFeedback) -> None:
+    def _answer(self, m: DriveFeedback) -> None:
         self._last_stamp = m.header.stamp
         self._step = m.step
         torque = 0.0
