@@ -6,6 +6,7 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 SCENARIO ?= fig3_5_slip_levels
+RUN_ARGS ?= --single-process
 PYTEST_ARGS ?=
 
 .PHONY: setup test check pytest run lock clean distclean
@@ -24,7 +25,7 @@ pytest: setup
 test: check pytest
 
 run: setup
-	$(VENV)/bin/traction run $(SCENARIO)
+	$(VENV)/bin/traction run $(SCENARIO) $(RUN_ARGS)
 
 lock: setup
 	$(PY) tools/lock.py
