@@ -3,7 +3,7 @@
 # of the drive-train: the encoder speed of the motor and the torque the
 # converter's own torque control reports (Fig. 2.10 of the seed).
 #
-# Topic: drive/feedback (relative), reliable, keep last 1000, 1 kHz.
+# Topic: drive/feedback (relative), reliable, keep last 10000, 1 kHz.
 
 std_msgs/Header header              # stamp: simulation time in lockstep mode, wall time in real time
 uint64 step                         # control step index k (0-based); the command for this step must echo it

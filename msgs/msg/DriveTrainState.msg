@@ -2,7 +2,7 @@
 # control rate. Inertia and shaft numbering follow the seed's figures
 # (inertia 1 = motor rotor; see drive/info for the names of this drive).
 #
-# Topic: plant/state (relative), reliable, keep last 1000, 1 kHz.
+# Topic: plant/state (relative), reliable, keep last 10000, 1 kHz.
 
 uint8 ADHESION_DRY=0                # high adhesion, operating point on the rising branch
 uint8 ADHESION_CURVE_I=1            # Fig. 3.2 curve (I): falling-branch gradient about -0.06 s/m

@@ -1,7 +1,7 @@
 # Reference torque from the traction controller to the drive's torque
 # control (actuator input T* of Eq. 2.2).
 #
-# Topic: drive/torque_command (relative), reliable, keep last 1000, 1 kHz.
+# Topic: drive/torque_command (relative), reliable, keep last 10000, 1 kHz.
 # In lockstep mode the plant applies a command only if its step equals the
 # step of the feedback it answers.
 

@@ -1,7 +1,7 @@
 # Ground speed of the vehicle (train speed v_t, Eq. 2.16), as a radar or a
 # non-driven axle would measure it. Never derived from the driven wheels.
 #
-# Topic: vehicle/speed (relative), reliable, keep last 1000, control rate or lower.
+# Topic: vehicle/speed (relative), reliable, keep last 10000, control rate or lower.
 
 std_msgs/Header header              # stamp: simulation time in lockstep mode
 uint64 step                         # control step index k of the plant sample

@@ -1,7 +1,7 @@
 # Virtual sensors of the modal estimator (Ch. 5 of the seed): the states of
 # the reduced three-inertia model estimated from motor speed and T~e alone.
 #
-# Topic: estimator/virtual_sensors (relative), reliable, keep last 1000, 1 kHz.
+# Topic: estimator/virtual_sensors (relative), reliable, keep last 10000, 1 kHz.
 
 std_msgs/Header header              # stamp: stamp of the drive/feedback sample that produced this estimate
 uint64 step                         # control step index k of that sample

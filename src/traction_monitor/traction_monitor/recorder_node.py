@@ -72,8 +72,9 @@ class RecorderNode(Node):
     def _qos_for(self, topic: str) -> tuple[QoSProfile, str]:
         infos = self.get_publishers_info_by_topic(topic)
         latched = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+        # keep all: the reader's queue never drops what the recorder has not yet written
         qos = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST,
+            history=HistoryPolicy.KEEP_ALL,
             depth=self.depth,
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,

@@ -44,10 +44,11 @@ from traction_plant.errors import LockstepError, ParameterError, TractionError
 from traction_plant.simulation import PlantOutputs, Simulator
 from traction_plant.timebase import split_ns, step_to_ns
 
-#: Control-rate topics: reliable, keep last 1000. The deep *writer* history matters: a reader
-#: that falls behind (a recorder on a loaded machine, shared-memory buffers full) gets the
-#: samples retransmitted; with keep-last 10 they were gone after 10 ms (seen in 60 s runs).
-CONTROL_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: Control-rate topics: reliable, keep last 10 000 (10 s at 1 kHz). The deep *writer* history
+#: matters: a reader that falls behind (a recorder starved of CPU on a 2-core machine while the
+#: lockstep loop runs) gets the samples retransmitted; with keep-last 10 they were gone after
+#: 10 ms, with 1000 after 1 s (both seen in test runs).
+CONTROL_QOS = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
