@@ -87,7 +87,7 @@ def test_replay_into_a_fresh_monitor_reproduces_its_histograms(
             "/plant/state": 2501,
         }
         spin_until(ros_node, lambda: True, 1.0, "late messages")
-        assert fresh.stop() == 0
+        assert fresh.stop() == 0, fresh.output()
         replayed = _summary(fresh.output())
     exact = (
         "samples",
@@ -120,7 +120,7 @@ def test_replay_of_a_truncated_bag_is_a_clear_error(tmp_path: Path, ros_env: dic
     cut.write_bytes(bag.read_bytes()[:40_000])
     exe = str(Path(sys.executable).parent / "traction")
     res = subprocess.run(
-        [exe, "replay", str(cut), "--fast"],
+        [exe, "replay", str(cut), "--fast", "--wait-for-subscribers", "0"],
         env=ros_env,
         capture_output=True,
         text=True,
@@ -130,7 +130,7 @@ def test_replay_of_a_truncated_bag_is_a_clear_error(tmp_path: Path, ros_env: dic
     assert res.returncode == 2
     assert "truncated or corrupt" in res.stderr and "byte" in res.stderr and "--recover" in res.stderr
     res = subprocess.run(
-        [exe, "replay", str(cut), "--fast", "--recover"],
+        [exe, "replay", str(cut), "--fast", "--recover", "--wait-for-subscribers", "0"],
         env=ros_env,
         capture_output=True,
         text=True,

@@ -141,6 +141,13 @@ def _build_replay(p: argparse.ArgumentParser) -> None:
     p.add_argument("--remap", nargs="*", default=[], metavar="FROM:=TO", help="topic remappings")
     p.add_argument("--recover", action="store_true", help="replay a truncated bag up to the damage")
     p.add_argument("--namespace", default="", help="ROS namespace of the replay node")
+    p.add_argument(
+        "--wait-for-subscribers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="wait (up to 20 s) until a topic has N matched readers (0: do not wait)",
+    )
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
@@ -158,6 +165,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         remap=parse_remaps(args.remap),
         recover=args.recover,
         fast_msgs_per_s=args.fast_rate,
+        wait_for_subscribers=args.wait_for_subscribers,
     )
     rclpy.init()
     try:

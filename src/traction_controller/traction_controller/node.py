@@ -35,7 +35,7 @@ from traction_msgs.msg import (
 
 from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
 from traction_plant.errors import ParameterError
-from traction_plant.node import CONTROL_QOS, LATCHED_QOS
+from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "scheme": ("standard_pi", "control scheme; implemented: standard_pi"),
@@ -110,10 +110,10 @@ class ControllerNode(Node):
         self._last_stamp = None
         self.pub_cmd = self.create_publisher(TorqueCommand, "drive/torque_command", CONTROL_QOS)
         self.pub_status = self.create_publisher(ControllerStatus, "controller/status", LATCHED_QOS)
-        self.create_subscription(DriveFeedback, "drive/feedback", self._on_feedback, CONTROL_QOS)
+        self.create_subscription(DriveFeedback, "drive/feedback", self._on_feedback, COMMAND_SUB_QOS)
         self._pending: DriveFeedback | None = None
         self._speed_step = -1
-        self._speed_sub = self.create_subscription(VehicleSpeed, "vehicle/speed", self._on_speed, CONTROL_QOS)
+        self._speed_sub = self.create_subscription(VehicleSpeed, "vehicle/speed", self._on_speed, COMMAND_SUB_QOS)
         self.create_subscription(DriveTrainInfo, "drive/info", self._on_info, LATCHED_QOS)
         self.create_timer(float(val["status_period_s"]), self._publish_status)
         self._publish_status()

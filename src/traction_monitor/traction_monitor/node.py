@@ -48,7 +48,8 @@ from traction_plant.errors import ParameterError
 from traction_plant.node import CONTROL_QOS, LATCHED_QOS
 from traction_plant.timebase import split_ns
 
-INPUT_QOS = CONTROL_QOS.__class__(depth=5000, reliability=CONTROL_QOS.reliability)
+#: transient-local like the plant's writers: a late side of discovery still gets step 0 on
+INPUT_QOS = CONTROL_QOS.__class__(depth=5000, reliability=CONTROL_QOS.reliability, durability=CONTROL_QOS.durability)
 
 
 class MonitorNode(Node):

@@ -90,19 +90,24 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
             history=HistoryPolicy.KEEP_LAST,
             depth=1 if latched else options.depth,
             reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,  # as the plant's writers: any reader matches
         )
         pubs[m.topic] = node.create_publisher(message_class(m.type_name), options.remap.get(m.topic, m.topic), qos)
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     try:
+        # wait (bounded) until some replayed topic has a matched reader, then let discovery
+        # settle for the others; the writers are transient-local, so a reader matched a little
+        # late still gets everything as long as this process is alive (see the final acks)
         deadline = time.monotonic() + options.match_timeout_s
         need = options.wait_for_subscribers
-        while need and any(p.get_subscription_count() < need for t, p in pubs.items() if _has_subscribers(node, p)):
+        while need and not any(p.get_subscription_count() >= need for p in pubs.values()):
             if time.monotonic() > deadline:
                 break
             executor.spin_once(timeout_sec=0.02)
-        time.sleep(0.3)  # let the subscribers' side of discovery finish (see the plant node)
+        settle = time.monotonic() + 0.5
+        while time.monotonic() < settle:
+            executor.spin_once(timeout_sec=0.02)
         counts: dict[str, int] = {}
         t0_log = messages[0].log_time_ns
         t0_wall = time.monotonic()
@@ -129,7 +134,3 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
     finally:
         executor.remove_node(node)
         executor.shutdown()
-
-
-def _has_subscribers(node: Any, pub: Any) -> bool:
-    return bool(node.count_subscribers(pub.topic_name))

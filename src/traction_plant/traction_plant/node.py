@@ -48,7 +48,17 @@ from traction_plant.timebase import split_ns, step_to_ns
 #: matters: a reader that falls behind (a recorder starved of CPU on a 2-core machine while the
 #: lockstep loop runs) gets the samples retransmitted; with keep-last 10 they were gone after
 #: 10 ms, with 1000 after 1 s (both seen in test runs).
-CONTROL_QOS = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: Writers are also transient-local: a reader whose side of discovery completes late (seen
+#: under CPU load, after the writer already counted it) still gets the samples from step 0.
+#: Volatile readers (a controller, a probe) are compatible with it.
+CONTROL_QOS = QoSProfile(
+    depth=10_000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+#: Readers of control-rate topics: volatile, so any reliable writer matches.
+COMMAND_SUB_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -74,7 +84,9 @@ class PlantNode(Node):
         self.pub_state = self.create_publisher(DriveTrainState, "plant/state", CONTROL_QOS)
         self.pub_info = self.create_publisher(DriveTrainInfo, "drive/info", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", CONTROL_QOS)
-        self.create_subscription(TorqueCommand, "drive/torque_command", self._on_command, CONTROL_QOS)
+        self.sub_command = self.create_subscription(
+            TorqueCommand, "drive/torque_command", self._on_command, COMMAND_SUB_QOS
+        )
         self._publish_info()
         self._t_created = time.monotonic()
         self._t_published = math.inf
@@ -181,10 +193,14 @@ class PlantNode(Node):
             return
         now = time.monotonic()
         if not self.started:
+            need = self.settings.min_subscribers
             ready = (
-                self.count_subscribers("drive/feedback") >= 1
-                and self.count_publishers("drive/torque_command") >= 1
-                and self.count_subscribers("plant/state") >= self.settings.wait_for_state_subscribers
+                # matched endpoints, not just graph entries
+                self.pub_clock.get_subscription_count() >= need[0]
+                and self.pub_feedback.get_subscription_count() >= max(1, need[1])
+                and self.pub_speed.get_subscription_count() >= need[2]
+                and self.pub_state.get_subscription_count() >= max(need[3], self.settings.wait_for_state_subscribers)
+                and self.sub_command.get_publisher_count() >= 1
             )
             if ready and self._ready_since is None:
                 self._ready_since = now
@@ -211,6 +227,9 @@ class PlantNode(Node):
         if self.done:
             return
         if self.settings.mode is PlantMode.REALTIME:
+            if msg.step + 2 < self.sim.step_index:  # an old command (e.g. a replayed history)
+                self.stale_commands += 1
+                return
             if math.isfinite(msg.torque_reference_nm):
                 self._latest_cmd = float(msg.torque_reference_nm)
                 self._latest_cmd_time = time.monotonic()
