@@ -79,7 +79,9 @@ class RecorderNode(Node):
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
         )
-        return qos, qos_yaml(reliable=True, transient_local=latched, depth=10 if not latched else 1)
+        # the offered profile as rosbag2 stores it: the publishers' own depth
+        depth = max((int(i.qos_profile.depth) for i in infos), default=10) or 10
+        return qos, qos_yaml(reliable=True, transient_local=latched, depth=depth)
 
     def _discover(self) -> None:
         graph = dict(self.get_topic_names_and_types())
