@@ -227,7 +227,8 @@ class PlantNode(Node):
         if self.done:
             return
         if self.settings.mode is PlantMode.REALTIME:
-            if msg.step + 2 < self.sim.step_index:  # an old command (e.g. a replayed history)
+            # a command older than the watchdog allows (e.g. a transient-local history) is stale
+            if (self.sim.step_index - msg.step) * self.cfg.dt_s > self.settings.watchdog_timeout_s:
                 self.stale_commands += 1
                 return
             if math.isfinite(msg.torque_reference_nm):
