@@ -39,7 +39,7 @@ class Probe:
         from rosgraph_msgs.msg import Clock
         from traction_msgs.msg import DriveFeedback, DriveTrainState, TorqueCommand, VehicleSpeed
 
-        from traction_plant.node import CONTROL_QOS
+        from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS
 
         self.feedback: list[Any] = []
         self.states: list[Any] = []
@@ -48,7 +48,9 @@ class Probe:
         self.diags: list[Any] = []
         self.answer = answer
         self.pub = node.create_publisher(TorqueCommand, "/drive/torque_command", CONTROL_QOS)
-        node.create_subscription(DriveFeedback, "/drive/feedback", self._on_feedback, CONTROL_QOS)
+        # volatile like a real controller: a transient-local history would arrive as a burst of
+        # old steps (the plant ignores them as stale), delaying the answers to the current one
+        node.create_subscription(DriveFeedback, "/drive/feedback", self._on_feedback, COMMAND_SUB_QOS)
         node.create_subscription(DriveTrainState, "/plant/state", self.states.append, CONTROL_QOS)
         node.create_subscription(VehicleSpeed, "/vehicle/speed", self._on_speed, CONTROL_QOS)
         node.create_subscription(Clock, "/clock", self.clocks.append, CONTROL_QOS)

@@ -15,15 +15,12 @@ Run: ``python -m traction_controller.node --ros-args --params-file controller.ya
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from enum import IntEnum
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from traction_msgs.msg import (
     ControllerStatus,
@@ -36,6 +33,7 @@ from traction_msgs.msg import (
 from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
 from traction_plant.errors import ParameterError
 from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
+from traction_plant.node_runner import spin_node
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "scheme": ("standard_pi", "control scheme; implemented: standard_pi"),
@@ -194,24 +192,7 @@ class ControllerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``python -m traction_controller.node``."""
-    rclpy.init(args=args)
-    node: ControllerNode | None = None
-    try:
-        node = ControllerNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except ParameterError as exc:
-        print(f"controller: error: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            print(json.dumps(node.summary()), flush=True)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(ControllerNode, "controller", args, lambda node: node.summary())
 
 
 if __name__ == "__main__":

@@ -17,7 +17,6 @@ replay reproduces the histograms exactly. The Miner damage is added to
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from typing import Any
@@ -25,7 +24,6 @@ from typing import Any
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from traction_msgs.msg import (
     ControllerStatus,
@@ -46,6 +44,7 @@ from traction_monitor.analysis import (
 from traction_monitor.maintenance import Finding, Level, assess
 from traction_plant.errors import ParameterError
 from traction_plant.node import CONTROL_QOS, LATCHED_QOS
+from traction_plant.node_runner import spin_node
 from traction_plant.timebase import split_ns
 
 #: transient-local like the plant's writers: a late side of discovery still gets step 0 on
@@ -258,27 +257,14 @@ class MonitorNode(Node):
             self.damage.save(self.damage_file)
 
 
+def _finish(node: MonitorNode) -> dict[str, Any]:
+    node.close(publish=rclpy.ok())
+    return node.summary()
+
+
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``python -m traction_monitor.node``."""
-    rclpy.init(args=args)
-    node: MonitorNode | None = None
-    try:
-        node = MonitorNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except ParameterError as exc:
-        print(f"monitor: error: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close(publish=rclpy.ok())
-            print(json.dumps(node.summary()), flush=True)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(MonitorNode, "monitor", args, _finish)
 
 
 if __name__ == "__main__":

@@ -14,19 +14,17 @@ Run: ``python -m traction_monitor.recorder_node --ros-args -p output:=bags/run.m
 from __future__ import annotations
 
 import importlib
-import json
 import sys
 import time
 from datetime import UTC, datetime
 from typing import Any
 
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from traction_monitor.bag import BagWriter, qos_yaml, stamp_ns_from_cdr
 from traction_plant.errors import BagError, ParameterError
+from traction_plant.node_runner import spin_node
 
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
 
@@ -132,27 +130,14 @@ class RecorderNode(Node):
         return {"output": str(self.bag.path), "counts": dict(sorted(self.bag.counts.items()))}
 
 
+def _finish(node: RecorderNode) -> dict[str, Any]:
+    node.bag.close()
+    return node.summary()
+
+
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``python -m traction_monitor.recorder_node``."""
-    rclpy.init(args=args)
-    node: RecorderNode | None = None
-    try:
-        node = RecorderNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (ParameterError, BagError) as exc:
-        print(f"recorder: error: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.bag.close()
-            print(json.dumps(node.summary()), flush=True)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(RecorderNode, "recorder", args, _finish)
 
 
 if __name__ == "__main__":
