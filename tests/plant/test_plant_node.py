@@ -17,18 +17,10 @@ pytestmark = pytest.mark.ros
 
 
 def _params_file(tmp_path: Path, **params: Any) -> Path:
-    import yaml
+    """A ROS parameter file for the plant (the same writer ``traction run`` uses)."""
+    from traction_bringup.run import _params_file as write_params
 
-    nested: dict[str, Any] = {}
-    for key, value in params.items():
-        d = nested
-        *head, last = key.split(".")
-        for h in head:
-            d = d.setdefault(h, {})
-        d[last] = value
-    path = tmp_path / "plant.yaml"
-    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": nested}}))
-    return path
+    return write_params(tmp_path, "plant", params)
 
 
 class Probe:

@@ -102,6 +102,19 @@ def _utilisation(bag: Path, scenario: Scenario) -> dict[str, float]:
     }
 
 
+def _prepare(scenario: Scenario, out: Path | None, namespace: str) -> tuple[Path, dict[str, Any], list[str]]:
+    """Bag path (refusing to overwrite), the plant's parameters for a recorded run, recorded topics."""
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    bag = Path(out) if out else Path("bags") / f"{scenario.name}-{stamp}.mcap"
+    if bag.exists():
+        raise TractionError(f"output {bag} already exists")
+    plant_params = dict(scenario.plant_parameters)
+    # recorder on every plant topic, controller on feedback and speed, monitor on the state
+    plant_params["lockstep.min_subscribers"] = [1, 2, 2, 2]
+    topics = [t if t.startswith("/") else (f"{namespace}/{t}" if namespace else f"/{t}") for t in RECORDED_TOPICS]
+    return bag, plant_params, topics
+
+
 def run_scenario(
     scenario: Scenario,
     out: Path | None = None,
@@ -110,23 +123,13 @@ def run_scenario(
     timeout_s: float | None = None,
 ) -> dict[str, Any]:
     """Run ``scenario`` with one process per node; returns the summary (also written next to the bag)."""
-    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
-    bag = Path(out) if out else Path("bags") / f"{scenario.name}-{stamp}.mcap"
-    if bag.exists():
-        raise TractionError(f"output {bag} already exists")
+    bag, plant_params, topic_list = _prepare(scenario, out, namespace)
     env = ros_isolation_env(domain_id)
     ns_args = ["-r", f"__ns:={namespace}"] if namespace else []
     work = Path(tempfile.mkdtemp(prefix=f"traction-{scenario.name}-"))
-    plant_params = dict(scenario.plant_parameters)
-    # recorder on every plant topic, controller on feedback and speed, monitor on the state
-    plant_params["lockstep.min_subscribers"] = [1, 2, 2, 2]
     plant_file = _params_file(work, "plant", plant_params)
     ctrl_file = _params_file(work, "controller", scenario.controller_parameters)
-    topics = (
-        "["
-        + ",".join(t if t.startswith("/") else (f"{namespace}/{t}" if namespace else f"/{t}") for t in RECORDED_TOPICS)
-        + "]"
-    )
+    topics = "[" + ",".join(topic_list) + "]"
     procs = {
         "recorder": NodeProcess(
             "traction_monitor.recorder_node",
@@ -250,17 +253,11 @@ def run_scenario_single_process(
     from traction_monitor.recorder_node import RecorderNode
     from traction_plant.node import PlantNode
 
-    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
-    bag = Path(out) if out else Path("bags") / f"{scenario.name}-{stamp}.mcap"
-    if bag.exists():
-        raise TractionError(f"output {bag} already exists")
+    bag, plant_params, topics = _prepare(scenario, out, namespace)
+    plant_params["lockstep.start_delay_s"] = 0.1
     env = ros_isolation_env(domain_id)
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
-    plant_params = dict(scenario.plant_parameters)
-    plant_params["lockstep.min_subscribers"] = [1, 2, 2, 2]
-    plant_params["lockstep.start_delay_s"] = 0.1
-    topics = [t if t.startswith("/") else (f"{namespace}/{t}" if namespace else f"/{t}") for t in RECORDED_TOPICS]
     ctx = Context()
     rclpy.init(context=ctx)
     ns = namespace or None
