@@ -32,7 +32,8 @@ def run_pi(
     rw = cfg.drivetrain.wheel_radius_m
     lim = cfg.actuator.torque_limit_nm
     steps = round(duration_s / cfg.dt_s)
-    keys = ("t", "t67", "t45", "te", "dv_i", "dv_d", "v", "grad_i", "w1", "cmd")
+    keys = ("t", "t67", "t45", "te", "dv_i", "dv_d", "v", "grad_i", "w1", "cmd", "w1_meas", "te_est", "w6", "w7", "z")
+    r_load = cfg.train.wheel_load_n * rw
     rec = {k: np.zeros(steps) for k in keys}
     integ = 0.0
     for k in range(steps):
@@ -56,6 +57,11 @@ def run_pi(
             o.indirect_adhesion_gradient_s_m,
             o.inertia_speeds_rad_s[0],
             cmd,
+            o.measured_motor_speed_rad_s,
+            o.estimated_torque_nm,
+            o.inertia_speeds_rad_s[cfg.drivetrain.direct_wheel - 1],
+            o.inertia_speeds_rad_s[cfg.drivetrain.indirect_wheel - 1],
+            (o.direct_adhesion_coefficient + o.indirect_adhesion_coefficient) * r_load,
         )
         for key, val in zip(keys, values, strict=True):
             rec[key][k] = val

@@ -1,0 +1,562 @@
+"""Parameter estimation of wear and ageing (seed Sec. 4.4, Eq. 4.41-4.56, Fig. 4.16).
+
+Split as Fig. 4.16 does:
+
+* **design stage** (:func:`design_stage`, once per drive-train series, from
+  the full model; stored in ``data/design/<name>.yaml`` by
+  ``tools/design_stage.py``): the decoupling-plane inertia ``J_s``, the
+  standstill frequency ``omega_s`` (constant, or a surface over ``omega2``,
+  ``omega3`` for drives with rubber joints, Fig. 4.12), the fine-tuning value
+  ``phi33`` and the calibration of ``c_r'`` and ``r_w'``;
+* **real time** (:meth:`DesignStage.estimate`): from the identified
+  ``omega2`` and ``omega3`` alone, ``omega_s`` -> mode shapes (Eq. 4.44-4.47)
+  -> ``J1 = J_s``, ``c1``, ``J2``, ``c2``, ``J3`` (Eq. 4.48-4.53) -> ``J_t``,
+  ``c_r'`` and ``r_w'`` (Eq. 4.54-4.56).
+
+How the design stage makes the seed's open relations concrete
+-------------------------------------------------------------
+* ``J_s`` and ``omega_s`` belong to the *reduced* model: its motor-side inertia
+  and its held-wheelset frequency ``sqrt(c1/J1)`` (Eq. 4.43, 4.48-4.49). They
+  are not the full model's sum of non-wheel inertias and its held-wheelset
+  eigenfrequency (:func:`held_wheelset_frequency_rad_s`): a three-inertia model
+  with those values cannot have the full model's ``omega2``, ``omega3`` and
+  ``J_t`` at once (shown in ``tests/estimator/test_estimation.py``). So the
+  design stage fits them: for every ``phi33`` on a grid, ``J_s`` and the
+  ``omega_s`` coefficients are chosen by least squares so that ``J_t`` of the
+  estimate equals the full model's ``J_t`` over the wear (and ageing) sweep -
+  either at the exact frequencies ("exact" calibration) or at the corners of
+  the identification error band as well ("band" calibration). The
+  ``phi33`` and calibration with the smallest worst-case error including the
+  band is kept (Sec. 4.4.4: "selected ... in such a way that the estimation
+  deviations including the identification errorband are minimized").
+* ``c_r ~ c1`` (Eq. 4.55): ``c1 = J_s omega_s^2`` and ``omega_s`` is a surface
+  over ``(omega2, omega3)``, so ``c_r'`` is in the end a surface over the two
+  frequencies; the design stage fits it directly as a cubic surface in
+  ``x = omega2/omega2,new - 1``, ``y = omega3/omega3,new - 1`` (a quadratic in
+  ``c1/c1,new`` alone leaves 1.6 % error on the branched drive, the cubic
+  surface 0.4 %). Drives without rubber joints give ``c_r' = 1``.
+* ``r_w ~ ((J2 + J3)/2)^(1/4)`` (Eq. 4.56): ``J1 = J_s`` is constant, so a
+  change of ``J2 + J3`` is the change of the wheelset's inertia. With the
+  plant's wheel law ``J_w = J_w,new ((1 - f) + f r_w'^4)`` and the full
+  model's wheelset inertia ``J_w,new``:
+  ``q = 1 + ((J2 + J3) - (J2 + J3)_new) / J_w,new``,
+  ``r_w' = ((q - (1 - f)) / f)^(1/4)``.
+* Eq. 4.50-4.53 are garbled in the extraction. :func:`estimate_arrays` solves
+  row 2 of the eigenvector problem for modes 2 and 3 (the 2x2 system of
+  Eq. 4.32-4.34) by Cramer's rule, which is what Eq. 4.50-4.52 write out; it
+  is tested equal to :func:`traction_estimator.reduced_model.modal_algorithm`
+  and to the eigenvalues of the resulting model.
+
+Information bound
+-----------------
+The wheelset inertia moves ``omega3`` by ``d ln omega3 / d ln J_w = -0.49``
+and ``omega2`` by ``-0.29 ... -0.33`` (full models). With independent errors
+of +-0.5 % on both frequencies no estimator can know ``ln J_w`` better than
+``0.005 / 0.49 = 1.0 %``, i.e. ``J_t`` (``J_w/J_t = 0.63 ... 0.66``) better than
+about 0.65 % in the worst case. :func:`information_bound` computes this from
+the full model; the tests check the estimator against it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+import yaml
+from numpy.typing import NDArray
+
+from traction_estimator.reduced_model import (
+    ReductionMethod,
+    ThreeInertiaModel,
+    full_model_reference,
+    modal_approximation,
+)
+from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
+from traction_plant.errors import IdentificationError, ParameterError
+
+FloatArray = NDArray[np.float64]
+
+#: Wear / ageing ranges of the design stage: wheel wear 0-100 % (Eq. 4.37) and rubber ageing (Eq. 4.36).
+WHEEL_RADIUS_RATIO_RANGE = (0.898, 1.0)
+RUBBER_STIFFNESS_RATIO_RANGE = (1.0, 2.25)
+DESIGN_DIR = Path(__file__).resolve().parent / "data" / "design"
+SCHEMA_VERSION = 1
+
+
+def estimation_shapes(omega2_rad_s: float, omega3_rad_s: float, omega_s_rad_s: float, phi33: float) -> FloatArray:
+    """Approximated mode shapes for parameter estimation (Eq. 4.41-4.47), columns ``[phi2, phi3]``."""
+    w2s, w3s, wss = omega2_rad_s**2, omega3_rad_s**2, omega_s_rad_s**2
+    if not (0.0 < wss < w3s and abs(wss - w2s) > 1e-9 * w3s):
+        raise IdentificationError(
+            f"omega_s = {omega_s_rad_s:.2f} rad/s must lie below omega3 = {omega3_rad_s:.2f} rad/s "
+            f"and differ from omega2 = {omega2_rad_s:.2f} rad/s"
+        )
+    p31 = -wss / (wss - w3s)  # Eq. 4.44
+    p22 = 1.0 - w2s / w3s * (1.0 + 1.0 / phi33)  # Eq. 4.46
+    p21 = wss / (wss - w2s) * p22  # Eq. 4.45
+    return np.array([[p21, p31], [p22, -1.0], [1.0, phi33]])
+
+
+def estimate_arrays(
+    omega2_rad_s: FloatArray, omega3_rad_s: FloatArray, omega_s_rad_s: FloatArray, phi33: float, js_kgm2: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Vectorised Eq. 4.44-4.53: ``(J1, c1, J2, c2, J3)`` for arrays of frequencies.
+
+    Non-physical results (a non-positive parameter) come out as NaN.
+    """
+    w2s, w3s, wss = np.square(omega2_rad_s), np.square(omega3_rad_s), np.square(omega_s_rad_s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p31 = -wss / (wss - w3s)  # Eq. 4.44
+        p22 = 1.0 - w2s / w3s * (1.0 + 1.0 / phi33)  # Eq. 4.46
+        p21 = wss / (wss - w2s) * p22  # Eq. 4.45
+        c1 = js_kgm2 * wss  # Eq. 4.48-4.49
+        # row 2 of (C - w^2 J) phi = 0 for modes 2 and 3 (Eq. 4.32-4.34), Cramer's rule
+        a11, a12, a21, a22 = p22 - p21, p22 - 1.0, -1.0 - p31, -1.0 - phi33
+        r1, r2 = w2s * p22, -w3s
+        det = a11 * a22 - a12 * a21  # = -xi of Eq. 4.53
+        c1_j2 = (r1 * a22 - a12 * r2) / det
+        c2_j2 = (a11 * r2 - r1 * a21) / det
+        j2 = c1 / c1_j2  # Eq. 4.50
+        c2 = c2_j2 * j2  # Eq. 4.51
+        j3 = c2 * (phi33 + 1.0) / (w3s * phi33)  # Eq. 4.52 (row 3 of mode 3, Eq. 4.31)
+    j1 = np.full_like(j2, js_kgm2)
+    bad = ~((j2 > 0) & (c2 > 0) & (j3 > 0) & (c1 > 0) & np.isfinite(j2 + c2 + j3) & (wss < w3s))
+    for arr in (c1, j2, c2, j3):
+        arr[bad] = np.nan
+    return j1, c1, j2, c2, j3
+
+
+def held_wheelset_frequency_rad_s(drivetrain: DriveTrain) -> float:
+    """Full model's lowest eigenfrequency with both wheels held (the physical idea of Sec. 4.4.1)."""
+    p = drivetrain.params
+    keep = [i for i in range(drivetrain.n) if i not in (p.direct_wheel - 1, p.indirect_wheel - 1)]
+    k = drivetrain.stiffness_matrix[np.ix_(keep, keep)]
+    m = np.diag(drivetrain.j_kgm2[keep])
+    lam = scipy.linalg.eigh(k, m, eigvals_only=True)
+    return float(math.sqrt(max(float(np.min(lam)), 0.0)))
+
+
+def wheelset_inertia_kgm2(drivetrain: DriveTrain) -> float:
+    """``J6 + J7`` of the full model (both wheels), referred to the wheelset."""
+    p = drivetrain.params
+    rel = drivetrain.rigid_mode / drivetrain.rigid_mode[p.indirect_wheel - 1]
+    return float(sum(drivetrain.j_kgm2[w - 1] / rel[w - 1] ** 2 for w in (p.direct_wheel, p.indirect_wheel)))
+
+
+@dataclass(frozen=True)
+class ParameterEstimate:
+    """Output of the real-time estimation (Fig. 4.16)."""
+
+    model: ThreeInertiaModel
+    omega_s_rad_s: float
+    total_inertia_kgm2: float
+    jt_ratio: float  # J_t / J_t,new of the design stage
+    cr_ratio: float  # c_r'
+    rw_ratio: float  # r_w'
+
+    def as_dict(self) -> dict[str, float]:
+        """JSON-ready figures (``traction estimate --json``)."""
+        m = self.model
+        return {
+            "jt_ratio": self.jt_ratio,
+            "cr_ratio": self.cr_ratio,
+            "rw_ratio": self.rw_ratio,
+            "total_inertia_kgm2": self.total_inertia_kgm2,
+            "omega_s_rad_s": self.omega_s_rad_s,
+            "j1_kgm2": m.j1_kgm2,
+            "c1_nm_per_rad": m.c1_nm_per_rad,
+            "j2_kgm2": m.j2_kgm2,
+            "c2_nm_per_rad": m.c2_nm_per_rad,
+            "j3_kgm2": m.j3_kgm2,
+        }
+
+
+@dataclass(frozen=True)
+class DesignStage:
+    """Design-stage data of one drive-train series (Fig. 4.16, upper half).
+
+    Attributes
+    ----------
+    name
+        Drive-train name.
+    js_kgm2
+        ``J_s = J1`` of the estimation model (Eq. 4.48).
+    phi33
+        Fine-tuning value (Eq. 4.47).
+    omega_s_coefficients
+        ``omega_s = k . [1, x, y, x^2, xy, y^2]`` with ``x = omega2/omega2_new - 1``,
+        ``y = omega3/omega3_new - 1`` (Fig. 4.12), rad/s.
+    omega2_new_rad_s, omega3_new_rad_s
+        Frequencies of the full model at new condition.
+    cr_coefficients
+        ``c_r' = a . [1, x, y, x^2, xy, y^2, x^3, x^2 y, x y^2, y^3]`` (Eq. 4.55).
+    c1_new_nm_per_rad
+        ``c1`` of the estimate at new condition.
+    wheels_new_kgm2
+        ``J2 + J3`` of the estimate at new condition.
+    wheelset_inertia_new_kgm2
+        ``J6 + J7`` of the full model at new condition.
+    total_inertia_new_kgm2
+        ``J_t`` of the full model at new condition.
+    wheel_disc_inertia_fraction
+        ``f`` of the wheel wear law.
+    gear_ratio
+        ``u`` of the drive-train.
+    calibration
+        ``"exact"`` or ``"band"`` (module docstring).
+    """
+
+    name: str
+    js_kgm2: float
+    phi33: float
+    omega_s_coefficients: tuple[float, ...]
+    omega2_new_rad_s: float
+    omega3_new_rad_s: float
+    cr_coefficients: tuple[float, ...]
+    c1_new_nm_per_rad: float
+    wheels_new_kgm2: float
+    wheelset_inertia_new_kgm2: float
+    total_inertia_new_kgm2: float
+    wheel_disc_inertia_fraction: float
+    gear_ratio: float
+    calibration: str = "exact"
+
+    def __post_init__(self) -> None:
+        for key in (
+            "js_kgm2",
+            "omega2_new_rad_s",
+            "omega3_new_rad_s",
+            "c1_new_nm_per_rad",
+            "wheels_new_kgm2",
+            "wheelset_inertia_new_kgm2",
+            "total_inertia_new_kgm2",
+            "gear_ratio",
+        ):
+            v = getattr(self, key)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ParameterError(f"DesignStage.{key} must be finite and > 0, got {v!r}")
+            object.__setattr__(self, key, float(v))
+        if not (math.isfinite(self.phi33) and 0.0 < self.phi33 < 2.0):
+            raise ParameterError(f"DesignStage.phi33 must be in (0, 2), got {self.phi33!r}")
+        if len(self.omega_s_coefficients) != 6 or not all(math.isfinite(c) for c in self.omega_s_coefficients):
+            raise ParameterError(
+                f"DesignStage.omega_s_coefficients needs 6 finite values, got {self.omega_s_coefficients!r}"
+            )
+        if len(self.cr_coefficients) != 10 or not all(math.isfinite(c) for c in self.cr_coefficients):
+            raise ParameterError(f"DesignStage.cr_coefficients needs 10 finite values, got {self.cr_coefficients!r}")
+        if not 0.0 <= self.wheel_disc_inertia_fraction <= 1.0:
+            raise ParameterError(
+                f"DesignStage.wheel_disc_inertia_fraction must be in [0, 1], got {self.wheel_disc_inertia_fraction!r}"
+            )
+        if self.calibration not in ("exact", "band"):
+            raise ParameterError(f"DesignStage.calibration must be 'exact' or 'band', got {self.calibration!r}")
+        object.__setattr__(self, "omega_s_coefficients", tuple(float(c) for c in self.omega_s_coefficients))
+        object.__setattr__(self, "cr_coefficients", tuple(float(c) for c in self.cr_coefficients))
+
+    def omega_s_rad_s(self, omega2_rad_s: Any, omega3_rad_s: Any) -> Any:
+        """``omega_s`` adapted against ``omega2`` and ``omega3`` (Fig. 4.12); arrays allowed."""
+        x = np.asarray(omega2_rad_s, dtype=float) / self.omega2_new_rad_s - 1.0
+        y = np.asarray(omega3_rad_s, dtype=float) / self.omega3_new_rad_s - 1.0
+        return _surface(x, y, self.omega_s_coefficients)
+
+    def _check(self, omega2_rad_s: float, omega3_rad_s: float) -> None:
+        for label, w in (("omega2_rad_s", omega2_rad_s), ("omega3_rad_s", omega3_rad_s)):
+            if not (isinstance(w, (int, float)) and math.isfinite(w) and w > 0):
+                raise ParameterError(f"{label} must be finite and > 0, got {w!r}")
+        if not omega2_rad_s < omega3_rad_s:
+            raise ParameterError(f"omega2 = {omega2_rad_s} rad/s must be below omega3 = {omega3_rad_s} rad/s")
+
+    def model(self, omega2_rad_s: float, omega3_rad_s: float) -> ThreeInertiaModel:
+        """Reduced model from ``omega2``, ``omega3`` (Eq. 4.43-4.53)."""
+        self._check(omega2_rad_s, omega3_rad_s)
+        ws = self.omega_s_rad_s(omega2_rad_s, omega3_rad_s)
+        j1, c1, j2, c2, j3 = (
+            float(a[0])
+            for a in estimate_arrays(
+                np.array([omega2_rad_s]), np.array([omega3_rad_s]), np.array([ws]), self.phi33, self.js_kgm2
+            )
+        )
+        if not math.isfinite(j2 + c2 + j3):
+            raise IdentificationError(
+                f"{self.name}: omega2 = {omega2_rad_s:.2f}, omega3 = {omega3_rad_s:.2f} rad/s give no physical "
+                f"three-inertia model with J_s = {self.js_kgm2:.1f} kg*m^2, omega_s = {ws:.2f} rad/s, "
+                f"phi33 = {self.phi33:.3f}"
+            )
+        return ThreeInertiaModel(j1, c1, j2, c2, j3, self.gear_ratio, ReductionMethod.PARAMETER_ESTIMATION)
+
+    def estimate(self, omega2_rad_s: float, omega3_rad_s: float) -> ParameterEstimate:
+        """Real-time parameter estimation (Eq. 4.54-4.56)."""
+        m = self.model(omega2_rad_s, omega3_rad_s)
+        x, y = omega2_rad_s / self.omega2_new_rad_s - 1.0, omega3_rad_s / self.omega3_new_rad_s - 1.0
+        cr = float(_surface(x, y, self.cr_coefficients))  # Eq. 4.55
+        q = 1.0 + (m.j2_kgm2 + m.j3_kgm2 - self.wheels_new_kgm2) / self.wheelset_inertia_new_kgm2
+        f = self.wheel_disc_inertia_fraction
+        base = (q - (1.0 - f)) / f if f > 0 else 1.0
+        if base <= 0:
+            raise IdentificationError(f"{self.name}: wheelset inertia ratio {q:.4f} is below any wheel radius's")
+        rw = base**0.25  # Eq. 4.56
+        jt = m.total_inertia_kgm2  # Eq. 4.54
+        return ParameterEstimate(
+            m, float(self.omega_s_rad_s(omega2_rad_s, omega3_rad_s)), jt, jt / self.total_inertia_new_kgm2, cr, rw
+        )
+
+    # --- files ----------------------------------------------------------------------------
+    def to_yaml(self) -> str:
+        """The design stage as a YAML document."""
+        data: dict[str, Any] = {"schema_version": SCHEMA_VERSION}
+        for key, val in self.__dict__.items():
+            data[key] = list(val) if isinstance(val, tuple) else val
+        return yaml.safe_dump(data, sort_keys=False)
+
+    @classmethod
+    def from_mapping(cls, data: Any, where: str) -> DesignStage:
+        """Validate a mapping (from YAML); every error names ``where`` and the field."""
+        if not isinstance(data, dict):
+            raise ParameterError(f"{where}: a design stage must be a mapping, got {type(data).__name__}")
+        if data.get("schema_version") != SCHEMA_VERSION:
+            raise ParameterError(
+                f"{where}: schema_version must be {SCHEMA_VERSION}, got {data.get('schema_version')!r}"
+            )
+        fields = {k for k in cls.__dataclass_fields__}
+        unknown = set(data) - fields - {"schema_version"}
+        if unknown:
+            raise ParameterError(f"{where}: unknown field(s) {', '.join(sorted(unknown))}")
+        missing = fields - set(data) - {"calibration"}
+        if missing:
+            raise ParameterError(f"{where}: missing field(s) {', '.join(sorted(missing))}")
+        kwargs: dict[str, Any] = {
+            k: (tuple(v) if isinstance(v, list) else v) for k, v in data.items() if k != "schema_version"
+        }
+        try:
+            return cls(**kwargs)
+        except ParameterError as exc:
+            raise ParameterError(f"{where}: {exc}") from exc
+        except TypeError as exc:
+            raise ParameterError(f"{where}: {exc}") from exc
+
+
+def load_design_stage(name_or_path: str | Path) -> DesignStage:
+    """Design stage by drive-train name (``data/design/<name>.yaml``) or from a YAML path."""
+    text = str(name_or_path)
+    path = Path(text) if (text.endswith((".yaml", ".yml")) or "/" in text) else DESIGN_DIR / f"{text}.yaml"
+    if not path.is_file():
+        known = sorted(p.stem for p in DESIGN_DIR.glob("*.yaml"))
+        raise ParameterError(f"design stage {text!r}: no file {path} (built-in: {', '.join(known)})")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{path}: not valid YAML: {exc}") from exc
+    return DesignStage.from_mapping(data, str(path))
+
+
+# --- design stage -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class WearSweep:
+    """Full-model truth over a wear/ageing grid (one row per state)."""
+
+    wheel_radius_ratio: FloatArray
+    rubber_stiffness_ratio: FloatArray
+    omega2_rad_s: FloatArray
+    omega3_rad_s: FloatArray
+    total_inertia_kgm2: FloatArray
+
+
+def wear_sweep(params: DriveTrainParameters, wheel_radius_ratios: Any, rubber_stiffness_ratios: Any) -> WearSweep:
+    """Frequencies and ``J_t`` of the full model on the grid ``r_w' x c_r'``."""
+    rws, crs, w2, w3, jt = [], [], [], [], []
+    for rw in np.atleast_1d(wheel_radius_ratios):
+        for cr in np.atleast_1d(rubber_stiffness_ratios):
+            ref = full_model_reference(DriveTrain(params.with_wear(float(rw), float(cr))))
+            rws.append(float(rw))
+            crs.append(float(cr))
+            w2.append(ref.omega2_rad_s)
+            w3.append(ref.omega3_rad_s)
+            jt.append(ref.total_inertia_kgm2)
+    return WearSweep(*(np.array(v) for v in (rws, crs, w2, w3, jt)))
+
+
+def _surface_basis(x: Any, y: Any, n: int) -> FloatArray:
+    """Monomials ``[1, x, y, x^2, xy, y^2(, x^3, x^2 y, x y^2, y^3)]`` as columns (n = 6 or 10)."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    cols = [np.ones_like(x), x, y, x * x, x * y, y * y]
+    if n == 10:
+        cols += [x**3, x * x * y, x * y * y, y**3]
+    return np.stack(np.broadcast_arrays(*cols), axis=-1)
+
+
+def _surface(x: Any, y: Any, coef: Any) -> Any:
+    """Polynomial surface with the coefficients of :func:`_surface_basis`."""
+    return _surface_basis(x, y, len(coef)) @ np.asarray(coef, dtype=float)
+
+
+_BAND = np.array([(e2, e3) for e2 in (-1.0, 0.0, 1.0) for e3 in (-1.0, 0.0, 1.0)])
+
+
+def _jt_errors(
+    sweep: WearSweep, js: float, phi33: float, coef: FloatArray, w2n: float, w3n: float, band: float
+) -> FloatArray:
+    e = _BAND * band if band > 0 else np.zeros((1, 2))
+    w2 = (sweep.omega2_rad_s[:, None] * (1.0 + e[None, :, 0])).ravel()
+    w3 = (sweep.omega3_rad_s[:, None] * (1.0 + e[None, :, 1])).ravel()
+    ws = _surface(w2 / w2n - 1.0, w3 / w3n - 1.0, coef)
+    j1, _c1, j2, _c2, j3 = estimate_arrays(w2, w3, ws, phi33, js)
+    jt_true = np.repeat(sweep.total_inertia_kgm2, e.shape[0])
+    err = (j1 + j2 + j3) / jt_true - 1.0
+    return np.where(np.isfinite(err), err, 1.0)
+
+
+def design_stage(
+    params: DriveTrainParameters,
+    phi33: float | None = None,
+    frequency_error: float = 0.005,
+    n_grid: int = 7,
+) -> DesignStage:
+    """Compute the design-stage data from the full model (Fig. 4.16; method in the module docstring).
+
+    Parameters
+    ----------
+    params
+        The full drive-train (its wear fields are ignored: new condition is the reference).
+    phi33
+        Fine-tuning value; ``None`` chooses it on a grid.
+    frequency_error
+        Half-width of the identification error band on both frequencies (relative).
+    n_grid
+        Grid points per swept parameter.
+    """
+    new = params.with_wear(1.0, 1.0)
+    dt_new = DriveTrain(new)
+    has_rubber = any(s.rubber for s in params.shafts)
+    rws = np.linspace(*WHEEL_RADIUS_RATIO_RANGE, n_grid)
+    crs = np.linspace(*RUBBER_STIFFNESS_RATIO_RANGE, n_grid) if has_rubber else np.array([1.0])
+    sweep = wear_sweep(params, rws, crs)
+    ref = full_model_reference(dt_new)
+    w2n, w3n, jtn = ref.omega2_rad_s, ref.omega3_rad_s, ref.total_inertia_kgm2
+    start = modal_approximation(ref).model
+    x0 = np.array([start.j1_kgm2, math.sqrt(start.c1_nm_per_rad / start.j1_kgm2), 0, 0, 0, 0, 0])
+
+    def calibrate(p33: float, mode: str) -> tuple[FloatArray, float]:
+        surface = has_rubber or mode == "band"
+        n_free = 7 if surface else 2
+        fit_band = frequency_error if mode == "band" else 0.0
+
+        def unpack(t: FloatArray) -> tuple[float, FloatArray]:
+            coef = np.zeros(6)
+            coef[: n_free - 1] = t[1:]
+            return float(t[0]), coef
+
+        def res(t: FloatArray) -> FloatArray:
+            js, coef = unpack(t)
+            return _jt_errors(sweep, js, p33, coef, w2n, w3n, fit_band)
+
+        sol = scipy.optimize.least_squares(res, x0[:n_free], x_scale=np.abs(x0[:n_free]) + 1.0)
+        js, coef = unpack(sol.x)
+        worst = float(np.max(np.abs(_jt_errors(sweep, js, p33, coef, w2n, w3n, frequency_error))))
+        return np.concatenate([[js], coef]), worst
+
+    candidates = [float(phi33)] if phi33 is not None else [float(p) for p in np.arange(0.4, 1.5001, 0.1)]
+    best: tuple[float, float, str, FloatArray] | None = None
+    for p33 in candidates:
+        for mode in ("exact", "band"):
+            theta, worst = calibrate(p33, mode)
+            if best is None or worst < best[0]:
+                best = (worst, p33, mode, theta)
+    assert best is not None
+    _, p33, mode, theta = best
+    js, coef = float(theta[0]), theta[1:]
+
+    def stage(c1_new: float, wheels_new: float, cr_coef: tuple[float, ...]) -> DesignStage:
+        return DesignStage(
+            name=params.name,
+            js_kgm2=js,
+            phi33=p33,
+            omega_s_coefficients=tuple(float(c) for c in coef),
+            omega2_new_rad_s=w2n,
+            omega3_new_rad_s=w3n,
+            cr_coefficients=cr_coef,
+            c1_new_nm_per_rad=c1_new,
+            wheels_new_kgm2=wheels_new,
+            wheelset_inertia_new_kgm2=wheelset_inertia_kgm2(dt_new),
+            total_inertia_new_kgm2=jtn,
+            wheel_disc_inertia_fraction=params.wheel_disc_inertia_fraction,
+            gear_ratio=dt_new.gear_ratio(),
+            calibration=mode,
+        )
+
+    cr_coef: tuple[float, ...] = (1.0,) + (0.0,) * 9
+    m_new = stage(1.0, 1.0, cr_coef).model(w2n, w3n)
+    if has_rubber:
+        x, y = sweep.omega2_rad_s / w2n - 1.0, sweep.omega3_rad_s / w3n - 1.0
+        basis = _surface_basis(x, y, 10)
+        a, *_ = np.linalg.lstsq(basis, sweep.rubber_stiffness_ratio, rcond=None)
+        cr_coef = tuple(float(v) for v in a)
+    return stage(m_new.c1_nm_per_rad, m_new.j2_kgm2 + m_new.j3_kgm2, cr_coef)
+
+
+def estimation_errors(
+    stage: DesignStage,
+    params: DriveTrainParameters,
+    wheel_radius_ratios: Any,
+    rubber_stiffness_ratios: Any,
+    frequency_error: float = 0.005,
+) -> dict[str, float]:
+    """Worst relative errors of ``J_t``, ``r_w'`` and ``c_r'`` over a sweep (Fig. 4.15).
+
+    Each state is estimated at the true frequencies and at the eight corners of
+    the band ``omega (1 +- frequency_error)``. Returns signed worst errors
+    (keys ``jt``, ``rw``, ``cr``) and the states where they occur.
+    """
+    sweep = wear_sweep(params, wheel_radius_ratios, rubber_stiffness_ratios)
+    band = _BAND * frequency_error if frequency_error > 0 else np.zeros((1, 2))
+    worst: dict[str, float] = {"jt": 0.0, "rw": 0.0, "cr": 0.0}
+    where: dict[str, float] = {}
+    for i in range(sweep.omega2_rad_s.size):
+        for e2, e3 in band:
+            est = stage.estimate(float(sweep.omega2_rad_s[i] * (1 + e2)), float(sweep.omega3_rad_s[i] * (1 + e3)))
+            errs = {
+                "jt": est.total_inertia_kgm2 / sweep.total_inertia_kgm2[i] - 1.0,
+                "rw": est.rw_ratio / sweep.wheel_radius_ratio[i] - 1.0,
+                "cr": est.cr_ratio / sweep.rubber_stiffness_ratio[i] - 1.0,
+            }
+            for k, v in errs.items():
+                if abs(v) > abs(worst[k]):
+                    worst[k] = v
+                    where[f"{k}_at_rw"] = float(sweep.wheel_radius_ratio[i])
+                    where[f"{k}_at_cr"] = float(sweep.rubber_stiffness_ratio[i])
+    return {**worst, **where}
+
+
+def information_bound(params: DriveTrainParameters, frequency_error: float = 0.005) -> dict[str, float]:
+    """Smallest worst-case error any estimator can reach with independent frequency errors.
+
+    Linearised at new condition: ``d ln(omega2, omega3) = S d ln(J_w, c_r)``
+    (finite differences of the full model). For the wheelset inertia alone
+    (``c_r`` known), the worst case of the best linear estimator over the box
+    ``|d ln omega| <= e`` is ``e / max|S[:, 0]|``; for both unknowns it is the
+    row sums of ``|S^-1|`` times ``e``. Returned as relative errors of ``J_t``,
+    ``r_w'`` and ``c_r'``.
+    """
+    h = 1e-4
+    base = wear_sweep(params, [1.0], [1.0])
+    ln_w = np.log([base.omega2_rad_s[0], base.omega3_rad_s[0]])
+    dt = DriveTrain(params)
+    jw = wheelset_inertia_kgm2(dt)
+    f = params.wheel_disc_inertia_fraction
+    rw_h = (1.0 - h / f) ** 0.25  # J_w -> J_w (1 - h)
+    s_w = wear_sweep(params, [rw_h], [1.0])
+    col_w = (np.log([s_w.omega2_rad_s[0], s_w.omega3_rad_s[0]]) - ln_w) / math.log(1.0 - h)
+    share = jw / base.total_inertia_kgm2[0]
+    has_rubber = any(s.rubber for s in params.shafts)
+    if not has_rubber:
+        ln_jw = frequency_error / float(np.max(np.abs(col_w)))
+        return {"jt": share * ln_jw, "rw": ln_jw / 4.0, "cr": 0.0}
+    s_c = wear_sweep(params, [1.0], [1.0 + h])
+    col_c = (np.log([s_c.omega2_rad_s[0], s_c.omega3_rad_s[0]]) - ln_w) / math.log(1.0 + h)
+    inv = np.linalg.inv(np.column_stack([col_w, col_c]))
+    ln_jw, ln_cr = frequency_error * np.abs(inv).sum(axis=1)
+    return {"jt": share * float(ln_jw), "rw": float(ln_jw) / 4.0, "cr": float(ln_cr)}

@@ -1,0 +1,45 @@
+"""Regenerate the estimator's design-stage files (seed Fig. 4.16, Sec. 4.4).
+
+Usage: ``python tools/design_stage.py [NAME ...]`` writes
+``src/traction_estimator/traction_estimator/data/design/<NAME>.yaml`` for the
+built-in drive-trains (all by default) and prints the worst estimation errors.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from traction_estimator.estimation import DESIGN_DIR, design_stage, estimation_errors, information_bound
+from traction_plant.params_io import DRIVETRAIN_NAMES, load_drivetrain
+
+
+def main(argv: list[str]) -> int:
+    """Write one design-stage file per drive-train."""
+    names = argv or [n for n in DRIVETRAIN_NAMES if n != "axle_hung"]
+    DESIGN_DIR.mkdir(parents=True, exist_ok=True)
+    for name in names:
+        params = load_drivetrain(name)
+        stage = design_stage(params)
+        rubber = any(s.rubber for s in params.shafts)
+        rw = np.linspace(0.898, 1.0, 13)
+        cr = np.linspace(1.0, 2.25, 7) if rubber else np.array([1.0])
+        exact = estimation_errors(stage, params, rw, cr, 0.0)
+        band = estimation_errors(stage, params, rw, cr, 0.005)
+        bound = information_bound(params, 0.005)
+        header = (
+            f"# Design stage of the {name} drive-train, written by tools/design_stage.py (do not edit).\n"
+            f"# Worst errors over r_w' 0.898-1{', c_r 1-2.25' if rubber else ''}: exact frequencies "
+            f"J_t {exact['jt']:+.4%}, r_w' {exact['rw']:+.4%}, c_r' {exact['cr']:+.4%};\n"
+            f"# with +-0.5 % on omega2/omega3: J_t {band['jt']:+.3%}, r_w' {band['rw']:+.3%}, c_r' {band['cr']:+.3%} "
+            f"(information bound {bound['jt']:.3%}, {bound['rw']:.3%}, {bound['cr']:.3%}).\n"
+        )
+        path = DESIGN_DIR / f"{name}.yaml"
+        path.write_text(header + stage.to_yaml(), encoding="utf-8")
+        print(header, end="")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
