@@ -26,6 +26,6 @@ setup(
     license="Apache-2.0",
     python_requires=">=3.11,<3.12",
     entry_points={
-        "console_scripts": [],
+        "console_scripts": ["estimator_node = traction_estimator.node:main"],
     },
 )

@@ -238,6 +238,103 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _build_identify(p: argparse.ArgumentParser) -> None:
+    p.add_argument("bag", help="MCAP bag with drive/feedback (any namespace)")
+    p.add_argument("--topic", default="", help="feedback topic (default: the one ending in drive/feedback)")
+    p.add_argument("--start-s", type=float, default=0.0, help="skip this much of the record first, s")
+    p.add_argument("--duration-s", type=float, default=0.0, help="use at most this much after --start-s (0 = all)")
+    p.add_argument("--band-hz", type=float, nargs=2, default=(8.0, 150.0), metavar=("F_MIN", "F_MAX"))
+    p.add_argument("--min-snr", type=float, default=3.0, help="peak / median spectrum a mode must exceed")
+    p.add_argument("--smoothing-hz", type=float, default=2.0, help="Savitzky-Golay width on the spectrum, Hz")
+    p.add_argument("--drivetrain", default="", help="also estimate wear with this design stage (name or YAML)")
+    p.add_argument("--recover", action="store_true", help="read a truncated bag up to the damage")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+
+
+def _cmd_identify(args: argparse.Namespace) -> int:
+    """Natural identification (Sec. 4.5) of omega2, omega3 from a bag's motor speed."""
+    import json
+
+    import numpy as np
+    from rclpy.serialization import deserialize_message
+    from traction_msgs.msg import DriveFeedback
+
+    from traction_estimator.estimation import load_design_stage
+    from traction_estimator.identification import IdentificationSettings, natural_identification
+    from traction_monitor.bag import read_messages
+    from traction_plant.errors import BagError
+
+    steps: list[int] = []
+    speed: list[float] = []
+    stamps: list[float] = []
+    topic = args.topic
+    for m in read_messages(args.bag, recover=args.recover):
+        if m.type_name != "traction_msgs/msg/DriveFeedback":
+            continue
+        if not topic:
+            if not m.topic.endswith("drive/feedback"):
+                continue
+            topic = m.topic
+        if m.topic != topic:
+            continue
+        fb = deserialize_message(m.data, DriveFeedback)
+        steps.append(int(fb.step))
+        speed.append(float(fb.motor_speed_rad_s))
+        stamps.append(fb.header.stamp.sec + 1e-9 * fb.header.stamp.nanosec)
+    if len(steps) < 2:
+        raise BagError(f"{args.bag}: no DriveFeedback on {topic or 'a topic ending in drive/feedback'}")
+    order = np.argsort(steps)
+    st = np.asarray(steps)[order]
+    w = np.asarray(speed)[order]
+    t = np.asarray(stamps)[order]
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0:
+        raise BagError(f"{args.bag}: feedback stamps do not increase; cannot infer the control period")
+    sel = t - t[0] >= args.start_s
+    if args.duration_s > 0:
+        sel &= t - t[0] < args.start_s + args.duration_s
+    gaps = int(np.count_nonzero(np.diff(st[sel]) != 1))
+    settings = IdentificationSettings(
+        band_hz=(args.band_hz[0], args.band_hz[1]), min_snr=args.min_snr, smoothing_hz=args.smoothing_hz
+    )
+    res = natural_identification(w[sel], dt, settings)
+    out: dict[str, object] = {**res.as_dict(), "topic": topic, "dt_s": dt, "step_gaps": gaps}
+    if args.drivetrain:
+        out.update(load_design_stage(args.drivetrain).estimate(res.omega2_rad_s, res.omega3_rad_s).as_dict())
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"{topic}: {res.samples} samples ({res.duration_s:.2f} s, dt {dt * 1e3:.3f} ms, {gaps} step gaps)")
+        print(f"omega2 = {res.omega2_rad_s:.2f} rad/s ({res.omega2_rad_s / 6.283185307:.2f} Hz), SNR {res.snr[0]:.1f}")
+        print(f"omega3 = {res.omega3_rad_s:.2f} rad/s ({res.omega3_rad_s / 6.283185307:.2f} Hz), SNR {res.snr[1]:.1f}")
+        if args.drivetrain:
+            print(f"J_t' = {out['jt_ratio']:.4f}, c_r' = {out['cr_ratio']:.3f}, r_w' = {out['rw_ratio']:.4f}")
+    return 0
+
+
+def _build_estimate(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--drivetrain", default="branched", metavar="NAME|PATH", help="design stage (name or YAML)")
+    p.add_argument("--omega2", type=float, required=True, help="identified omega2, rad/s")
+    p.add_argument("--omega3", type=float, required=True, help="identified omega3, rad/s")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+
+
+def _cmd_estimate(args: argparse.Namespace) -> int:
+    """Parameter estimation (Sec. 4.4): J_t, c_r', r_w' and the reduced model from omega2, omega3."""
+    import json
+
+    from traction_estimator.estimation import load_design_stage
+
+    est = load_design_stage(args.drivetrain).estimate(args.omega2, args.omega3)
+    d = est.as_dict()
+    if args.json:
+        print(json.dumps(d))
+    else:
+        for k, v in d.items():
+            print(f"{k:20s} {v:.6g}")
+    return 0
+
+
 COMMANDS: dict[str, tuple[str, Builder, Handler]] = {
     "report": ("PNG plots and a Markdown summary of a bag", _build_report, _cmd_report),
     "run": ("run a scenario across the nodes, record a bag, print a summary", _build_run, _cmd_run),
@@ -247,6 +344,12 @@ COMMANDS: dict[str, tuple[str, Builder, Handler]] = {
     "record": ("record the running graph to MCAP until Ctrl-C", _build_record, _cmd_record),
     "interfaces": ("list the traction_msgs message types", _build_interfaces, _cmd_interfaces),
     "modes": ("modal analysis of a drive-train (Tab. 3.1)", _build_modes, _cmd_modes),
+    "identify": (
+        "natural identification of omega2, omega3 from a recorded bag (Sec. 4.5)",
+        _build_identify,
+        _cmd_identify,
+    ),
+    "estimate": ("wear/ageing and reduced model from omega2, omega3 (Sec. 4.4)", _build_estimate, _cmd_estimate),
 }
 
 

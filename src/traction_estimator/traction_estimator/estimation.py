@@ -47,6 +47,21 @@ How the design stage makes the seed's open relations concrete
   is tested equal to :func:`traction_estimator.reduced_model.modal_algorithm`
   and to the eigenvalues of the resulting model.
 
+Virtual-sensor scale
+--------------------
+A three-inertia model with the full model's ``J_t``, ``omega2`` and ``omega3``
+does not reproduce how much wheelset-shaft torque a motor oscillation means in
+the wheelset-torsion mode (``T23 / phi1``, mode 3): on the branched drive the
+estimation model overstates it 1.9 to 2.4 times, the modal approximation 1.4
+to 1.8 times, so an observer on either reads the 2nd-mode ``T67`` amplitude
+that much too high. The design stage therefore also fits a quadratic surface
+``s(omega2, omega3)`` = full model's ``T67/phi1`` over the estimation model's,
+and :meth:`DesignStage.observer_model` runs the observer on the estimation
+model scaled by ``s`` (all ``J`` and ``c`` times ``s``: same frequencies and
+mode shapes, so the modal torque matches; the rigid-body inertia is then off,
+which only delays the disturbance estimate). The published reduced model
+keeps the physical ``J_t``.
+
 Information bound
 -----------------
 The wheelset inertia moves ``omega3`` by ``d ln omega3 / d ln J_w = -0.49``
@@ -145,7 +160,7 @@ def wheelset_inertia_kgm2(drivetrain: DriveTrain) -> float:
     """``J6 + J7`` of the full model (both wheels), referred to the wheelset."""
     p = drivetrain.params
     rel = drivetrain.rigid_mode / drivetrain.rigid_mode[p.indirect_wheel - 1]
-    return float(sum(drivetrain.j_kgm2[w - 1] / rel[w - 1] ** 2 for w in (p.direct_wheel, p.indirect_wheel)))
+    return float(sum(drivetrain.j_kgm2[w - 1] * rel[w - 1] ** 2 for w in (p.direct_wheel, p.indirect_wheel)))
 
 
 @dataclass(frozen=True)
@@ -209,6 +224,8 @@ class DesignStage:
         ``u`` of the drive-train.
     calibration
         ``"exact"`` or ``"band"`` (module docstring).
+    virtual_sensor_coefficients
+        Quadratic surface ``s(x, y)`` of the virtual-sensor scale (module docstring).
     """
 
     name: str
@@ -225,6 +242,7 @@ class DesignStage:
     wheel_disc_inertia_fraction: float
     gear_ratio: float
     calibration: str = "exact"
+    virtual_sensor_coefficients: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         for key in (
@@ -257,6 +275,16 @@ class DesignStage:
             raise ParameterError(f"DesignStage.calibration must be 'exact' or 'band', got {self.calibration!r}")
         object.__setattr__(self, "omega_s_coefficients", tuple(float(c) for c in self.omega_s_coefficients))
         object.__setattr__(self, "cr_coefficients", tuple(float(c) for c in self.cr_coefficients))
+        if len(self.virtual_sensor_coefficients) != 6 or not all(
+            math.isfinite(c) for c in self.virtual_sensor_coefficients
+        ):
+            raise ParameterError(
+                "DesignStage.virtual_sensor_coefficients needs 6 finite values, "
+                f"got {self.virtual_sensor_coefficients!r}"
+            )
+        object.__setattr__(
+            self, "virtual_sensor_coefficients", tuple(float(c) for c in self.virtual_sensor_coefficients)
+        )
 
     def omega_s_rad_s(self, omega2_rad_s: Any, omega3_rad_s: Any) -> Any:
         """``omega_s`` adapted against ``omega2`` and ``omega3`` (Fig. 4.12); arrays allowed."""
@@ -288,6 +316,18 @@ class DesignStage:
                 f"phi33 = {self.phi33:.3f}"
             )
         return ThreeInertiaModel(j1, c1, j2, c2, j3, self.gear_ratio, ReductionMethod.PARAMETER_ESTIMATION)
+
+    def virtual_sensor_scale(self, omega2_rad_s: float, omega3_rad_s: float) -> float:
+        """``s(omega2, omega3)`` of the virtual-sensor model (module docstring)."""
+        x, y = omega2_rad_s / self.omega2_new_rad_s - 1.0, omega3_rad_s / self.omega3_new_rad_s - 1.0
+        s = float(_surface(x, y, self.virtual_sensor_coefficients))
+        if not s > 0:
+            raise IdentificationError(f"{self.name}: virtual-sensor scale {s:.3f} at these frequencies is not positive")
+        return s
+
+    def observer_model(self, omega2_rad_s: float, omega3_rad_s: float) -> ThreeInertiaModel:
+        """The model the virtual sensors run on: the estimation model scaled by ``s``."""
+        return self.model(omega2_rad_s, omega3_rad_s).scaled(self.virtual_sensor_scale(omega2_rad_s, omega3_rad_s))
 
     def estimate(self, omega2_rad_s: float, omega3_rad_s: float) -> ParameterEstimate:
         """Real-time parameter estimation (Eq. 4.54-4.56)."""
@@ -326,7 +366,7 @@ class DesignStage:
         unknown = set(data) - fields - {"schema_version"}
         if unknown:
             raise ParameterError(f"{where}: unknown field(s) {', '.join(sorted(unknown))}")
-        missing = fields - set(data) - {"calibration"}
+        missing = fields - set(data) - {"calibration", "virtual_sensor_coefficients"}
         if missing:
             raise ParameterError(f"{where}: missing field(s) {', '.join(sorted(missing))}")
         kwargs: dict[str, Any] = {
@@ -364,11 +404,12 @@ class WearSweep:
     omega2_rad_s: FloatArray
     omega3_rad_s: FloatArray
     total_inertia_kgm2: FloatArray
+    wheelset_torque_per_motor_angle: FloatArray
 
 
 def wear_sweep(params: DriveTrainParameters, wheel_radius_ratios: Any, rubber_stiffness_ratios: Any) -> WearSweep:
     """Frequencies and ``J_t`` of the full model on the grid ``r_w' x c_r'``."""
-    rws, crs, w2, w3, jt = [], [], [], [], []
+    rws, crs, w2, w3, jt, t67 = [], [], [], [], [], []
     for rw in np.atleast_1d(wheel_radius_ratios):
         for cr in np.atleast_1d(rubber_stiffness_ratios):
             ref = full_model_reference(DriveTrain(params.with_wear(float(rw), float(cr))))
@@ -377,7 +418,8 @@ def wear_sweep(params: DriveTrainParameters, wheel_radius_ratios: Any, rubber_st
             w2.append(ref.omega2_rad_s)
             w3.append(ref.omega3_rad_s)
             jt.append(ref.total_inertia_kgm2)
-    return WearSweep(*(np.array(v) for v in (rws, crs, w2, w3, jt)))
+            t67.append(ref.wheelset_torque_per_motor_angle)
+    return WearSweep(*(np.array(v) for v in (rws, crs, w2, w3, jt, t67)))
 
 
 def _surface_basis(x: Any, y: Any, n: int) -> FloatArray:
@@ -470,7 +512,9 @@ def design_stage(
     _, p33, mode, theta = best
     js, coef = float(theta[0]), theta[1:]
 
-    def stage(c1_new: float, wheels_new: float, cr_coef: tuple[float, ...]) -> DesignStage:
+    def stage(
+        c1_new: float, wheels_new: float, cr_coef: tuple[float, ...], vs_coef: tuple[float, ...] = (1.0,) + (0.0,) * 5
+    ) -> DesignStage:
         return DesignStage(
             name=params.name,
             js_kgm2=js,
@@ -486,6 +530,7 @@ def design_stage(
             wheel_disc_inertia_fraction=params.wheel_disc_inertia_fraction,
             gear_ratio=dt_new.gear_ratio(),
             calibration=mode,
+            virtual_sensor_coefficients=vs_coef,
         )
 
     cr_coef: tuple[float, ...] = (1.0,) + (0.0,) * 9
@@ -495,7 +540,24 @@ def design_stage(
         basis = _surface_basis(x, y, 10)
         a, *_ = np.linalg.lstsq(basis, sweep.rubber_stiffness_ratio, rcond=None)
         cr_coef = tuple(float(v) for v in a)
-    return stage(m_new.c1_nm_per_rad, m_new.j2_kgm2 + m_new.j3_kgm2, cr_coef)
+    provisional = stage(m_new.c1_nm_per_rad, m_new.j2_kgm2 + m_new.j3_kgm2, cr_coef)
+    scale = np.array(
+        [
+            sweep.wheelset_torque_per_motor_angle[i]
+            / provisional.model(
+                float(sweep.omega2_rad_s[i]), float(sweep.omega3_rad_s[i])
+            ).wheelset_torque_per_motor_angle()
+            for i in range(sweep.omega2_rad_s.size)
+        ]
+    )
+    xv, yv = sweep.omega2_rad_s / w2n - 1.0, sweep.omega3_rad_s / w3n - 1.0
+    if has_rubber:
+        vs, *_ = np.linalg.lstsq(_surface_basis(xv, yv, 6), scale, rcond=None)
+    else:  # one free parameter (wear): a quadratic in y alone
+        sub = _surface_basis(xv, yv, 6)[:, [0, 2, 5]]
+        k, *_ = np.linalg.lstsq(sub, scale, rcond=None)
+        vs = np.array([k[0], 0.0, k[1], 0.0, 0.0, k[2]])
+    return stage(m_new.c1_nm_per_rad, m_new.j2_kgm2 + m_new.j3_kgm2, cr_coef, tuple(float(v) for v in vs))
 
 
 def estimation_errors(

@@ -230,6 +230,20 @@ class FullOrderObserver:
         """Current estimate ``[omega1, T12, omega2, T23, omega3, z]`` (wheelset-referred; a copy)."""
         return self._x.copy()
 
+    @property
+    def held_torque_nm(self) -> float:
+        """``T~e`` held for the next prediction, N*m at the motor."""
+        return float(self._z[6] / self.u_g)
+
+    def load_state(self, state: FloatArray, held_torque_nm: float) -> None:
+        """Continue from another observer's state (bumpless model change)."""
+        x = np.asarray(state, dtype=float)
+        if x.shape != (6,) or not np.all(np.isfinite(x)):
+            raise ParameterError(f"observer state must be 6 finite values, got {x!r}")
+        self._x[:] = x
+        self._z[6] = held_torque_nm * self.u_g
+        self.initialised = True
+
     def update(self, motor_speed_rad_s: float, electromagnetic_torque_nm: float) -> None:
         """One control step: measured ``omega_r`` and ``T~e`` of step ``k`` (motor side).
 
@@ -242,6 +256,10 @@ class FullOrderObserver:
         z[7] = motor_speed_rad_s / self.u_g
         np.dot(self._m, z, out=self._x)
         z[6] = electromagnetic_torque_nm * self.u_g
+
+    def predict(self) -> None:
+        """Advance one step without a measurement (a rejected sample): ``x = Phi x + Gamma u_held``."""
+        self._x[:] = self.phi @ self._x + self.gamma * self._z[6]
 
     def reading(self) -> VirtualSensorReading:
         """De-scaled virtual sensors (Eq. 5.38)."""

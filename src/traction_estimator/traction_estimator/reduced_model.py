@@ -176,6 +176,28 @@ class ThreeInertiaModel:
             num = np.array([c1 * c2 / (j2 * j3)])
         return num, den
 
+    def wheelset_torque_per_motor_angle(self) -> float:
+        """``T23 / phi1`` in mode 3: ``c2 (phi32 - phi33) / phi31`` (scale-free, N*m/rad).
+
+        How much wheelset-shaft torque a unit motor oscillation means in the
+        wheelset-torsion mode; the virtual ``T67`` sensor stands or falls with it.
+        """
+        sh = self.mode_shapes()
+        return float(self.c2_nm_per_rad * (sh[1, 2] - sh[2, 2]) / sh[0, 2])
+
+    def scaled(self, factor: float) -> ThreeInertiaModel:
+        """All inertias and stiffnesses times ``factor`` (same frequencies and mode shapes)."""
+        f = _positive("factor", factor)
+        return ThreeInertiaModel(
+            self.j1_kgm2 * f,
+            self.c1_nm_per_rad * f,
+            self.j2_kgm2 * f,
+            self.c2_nm_per_rad * f,
+            self.j3_kgm2 * f,
+            self.gear_ratio,
+            self.method,
+        )
+
     def state_space(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(A, b, c)`` of Eq. 5.1-5.5, state ``[omega1, T12, omega2, T23, omega3]``.
 
@@ -215,6 +237,7 @@ class FullModelReference:
     total_inertia_kgm2: float
     mode_shapes: FloatArray
     gear_ratio: float
+    wheelset_torque_per_motor_angle: float  # T67 / phi1 (referred) in the wheelset-torsion mode, N*m/rad
 
     @property
     def delta2_rad_s(self) -> float:
@@ -250,8 +273,13 @@ def full_model_reference(drivetrain: DriveTrain) -> FullModelReference:
     scale = rigid[p.indirect_wheel - 1] / rigid[idx]
     shapes = modal.mode_shapes[idx][:, 1:3] * scale[:, None]
     shapes = np.column_stack([shapes[:, 0] / shapes[2, 0], -shapes[:, 1] / shapes[1, 1]])
-    jt = float(np.sum(drivetrain.j_kgm2 / (rigid / rigid[p.indirect_wheel - 1]) ** 2))
-    return FullModelReference(float(w[1]), float(w[2]), float(z[0]), float(z[1]), jt, shapes, u)
+    # an inertia J_i turning rel_i times as fast as the wheelset counts J_i rel_i^2 at the wheelset
+    jt = float(np.sum(drivetrain.j_kgm2 * (rigid / rigid[p.indirect_wheel - 1]) ** 2))
+    v3 = modal.mode_shapes[:, 2]
+    k67 = p.shaft_index(p.wheelset_shaft)
+    t67 = drivetrain.c[k67] * float(drivetrain.G[:, k67] @ v3)
+    phi1 = v3[p.motor - 1] * rigid[p.indirect_wheel - 1] / rigid[p.motor - 1]
+    return FullModelReference(float(w[1]), float(w[2]), float(z[0]), float(z[1]), jt, shapes, u, t67 / phi1)
 
 
 # --- MAC ----------------------------------------------------------------------------------------
