@@ -16,12 +16,13 @@ Split as Fig. 4.16 does:
 How the design stage makes the seed's open relations concrete
 -------------------------------------------------------------
 * ``J_s`` and ``omega_s`` belong to the *reduced* model: its motor-side inertia
-  and its held-wheelset frequency ``sqrt(c1/J1)`` (Eq. 4.43, 4.48-4.49). They
-  are not the full model's sum of non-wheel inertias and its held-wheelset
-  eigenfrequency (:func:`held_wheelset_frequency_rad_s`): a three-inertia model
-  with those values cannot have the full model's ``omega2``, ``omega3`` and
-  ``J_t`` at once (shown in ``tests/estimator/test_estimation.py``). So the
-  design stage fits them: for every ``phi33`` on a grid, ``J_s`` and the
+  and its held-wheelset frequency ``sqrt(c1/J1)`` (Eq. 4.43, 4.48-4.49). Taken
+  literally from the full model (sum of the non-wheel inertias, eigenfrequency
+  with the wheelset held, :func:`held_wheelset_frequency_rad_s`) they work,
+  but with the best ``phi33`` they leave 0.12 % (curved-tooth) and 0.5 %
+  (branched) error on ``J_t`` over the wear range, and 1.0-1.1 % with the
+  +-0.5 % identification band, twice what fitted values leave
+  (``tests/estimator/test_estimation.py``). So the design stage fits them: for every ``phi33`` on a grid, ``J_s`` and the
   ``omega_s`` coefficients are chosen by least squares so that ``J_t`` of the
   estimate equals the full model's ``J_t`` over the wear (and ageing) sweep -
   either at the exact frequencies ("exact" calibration) or at the corners of

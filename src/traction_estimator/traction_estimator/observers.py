@@ -102,7 +102,7 @@ class ObserverPoles:
         Magnitudes of the two real poles (full order only), rad/s, distinct.
     """
 
-    zeta: float = 0.5
+    zeta: float = 0.2
     frequency_scale: float = 1.0
     rigid_pole_rad_s: float = 60.0
     disturbance_pole_rad_s: float = 40.0
