@@ -22,11 +22,12 @@ How the design stage makes the seed's open relations concrete
   but with the best ``phi33`` they leave 0.12 % (curved-tooth) and 0.5 %
   (branched) error on ``J_t`` over the wear range, and 1.0-1.1 % with the
   +-0.5 % identification band, twice what fitted values leave
-  (``tests/estimator/test_estimation.py``). So the design stage fits them: for every ``phi33`` on a grid, ``J_s`` and the
-  ``omega_s`` coefficients are chosen by least squares so that ``J_t`` of the
-  estimate equals the full model's ``J_t`` over the wear (and ageing) sweep -
-  either at the exact frequencies ("exact" calibration) or at the corners of
-  the identification error band as well ("band" calibration). The
+  (``tests/estimator/test_estimation.py``). So the design stage fits them:
+  for every ``phi33`` on a grid, ``J_s`` and the ``omega_s`` coefficients
+  are chosen by least squares so that ``J_t`` of the estimate equals the
+  full model's ``J_t`` over the wear (and ageing) sweep - either at the
+  exact frequencies ("exact" calibration) or at the corners of the
+  identification error band as well ("band" calibration). The
   ``phi33`` and calibration with the smallest worst-case error including the
   band is kept (Sec. 4.4.4: "selected ... in such a way that the estimation
   deviations including the identification errorband are minimized").
