@@ -69,9 +69,11 @@ Information bound
 The wheelset inertia moves ``omega3`` by ``d ln omega3 / d ln J_w = -0.49``
 and ``omega2`` by ``-0.29 ... -0.33`` (full models). With independent errors
 of +-0.5 % on both frequencies no estimator can know ``ln J_w`` better than
-``0.005 / 0.49 = 1.0 %``, i.e. ``J_t`` (``J_w/J_t = 0.63 ... 0.66``) better than
-about 0.65 % in the worst case. :func:`information_bound` computes this from
-the full model; the tests check the estimator against it.
+``0.005 / 0.49 = 1.0 %``, i.e. ``J_t`` (``J_w / J_t = 0.39 ... 0.45``) better
+than 0.40 % (curved-tooth) to 0.54 % (branched) in the worst case, and with
+rubber ageing unknown too, ``c_r'`` not better than about 3 %.
+:func:`information_bound` computes this from the full model; the tests check
+the estimator against it.
 """
 
 from __future__ import annotations
