@@ -11,7 +11,7 @@ estimator:
     observer.frequency_scale: 1.0
     observer.rigid_pole_rad_s: 60.0
     observer.disturbance_pole_rad_s: 40.0
-    identification.window_s: 8.0
+    identification.window_s: 16.0
     identification.interval_s: 0.0
     identification.vibration_threshold_nm: 20000.0
     identification.band_hz: [8.0, 150.0]

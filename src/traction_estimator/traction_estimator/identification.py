@@ -7,15 +7,22 @@ the open-loop ones and both vibration modes arise from the wheel-rail contact
 1. **polynomial filtering** in time: a least-squares polynomial (default
    degree 3) is subtracted, removing the speed ramp and the slow slip
    variation that would otherwise bury the low mode under the DC leakage;
-2. an FFT of the Hann-windowed residual, zero-padded (``pad_factor``);
+2. an FFT spectrum: Hann-windowed segments of ``segment_s`` with 75 %
+   overlap, zero-padded ``pad_factor`` times and averaged (Welch,
+   ``scipy.signal.welch``; one segment when the record is shorter);
 3. **polynomial filtering** of the amplitude spectrum (Savitzky-Golay,
    ``scipy.signal.savgol_filter``), which removes the ripple of encoder
    quantisation and noise;
 4. a **maxima search** (``scipy.signal.find_peaks``) for peaks that rise
-   ``min_snr`` times above the spectrum's median inside the search band; the
-   two most prominent are ``omega2 < omega3``, each refined by parabolic
-   least-squares parabola through the log-amplitude over the smoothing
-   width around the maximum (the vertex is the frequency).
+   ``min_snr`` times above the spectrum's median inside the search band and
+   stand out of their surroundings (prominence >= ``min_prominence`` times
+   their height, so ripple on the skirt of one resonance is no second mode);
+   the two most prominent are ``omega2 < omega3``;
+5. each maximum refined by a least-squares fit of a second-order resonance
+   ``A / ((f0^2 - f^2)^2 + (2 zeta f0 f)^2) + B`` to the power spectrum within
+   ``+-fit_half_width_hz`` (``scipy.optimize.least_squares`` on the log): a
+   broad, noisy peak of a well-damped mode (the 1st mode under slip-stick of
+   the 2nd) is located by its whole shape, not by its noisiest bin.
 
 Fewer than two such peaks raise :class:`IdentificationError` naming what was
 found: the caller keeps its old model.
@@ -27,6 +34,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.optimize
 import scipy.signal
 from numpy.typing import NDArray
 
@@ -45,22 +53,31 @@ class IdentificationSettings:
         Search band ``(f_min, f_max)``, Hz.
     detrend_degree
         Degree of the time-domain polynomial removed first.
+    segment_s
+        Length of the averaged FFT segments, s.
     pad_factor
-        Zero padding of the FFT (spectral interpolation), >= 1.
+        Zero padding of each segment's FFT (spectral interpolation), >= 1.
     smoothing_hz
         Width of the Savitzky-Golay window on the spectrum, Hz.
     min_snr
-        A peak must exceed this multiple of the in-band median amplitude.
+        A peak's amplitude must exceed this multiple of the in-band median amplitude.
     min_separation_hz
         Two accepted peaks lie at least this far apart, Hz.
+    min_prominence
+        A peak's prominence must be at least this fraction of its height, (0, 1].
+    fit_half_width_hz
+        Half-width of the resonance fit around each maximum, Hz.
     """
 
     band_hz: tuple[float, float] = (8.0, 150.0)
     detrend_degree: int = 3
-    pad_factor: int = 8
+    segment_s: float = 4.0
+    pad_factor: int = 4
     smoothing_hz: float = 2.0
-    min_snr: float = 4.0
+    min_snr: float = 3.0
     min_separation_hz: float = 10.0
+    min_prominence: float = 0.5
+    fit_half_width_hz: float = 4.0
 
     def __post_init__(self) -> None:
         lo, hi = self.band_hz
@@ -74,7 +91,11 @@ class IdentificationSettings:
             raise ParameterError(
                 f"IdentificationSettings.pad_factor must be an int in [1, 64], got {self.pad_factor!r}"
             )
-        for key in ("smoothing_hz", "min_snr", "min_separation_hz"):
+        if not (math.isfinite(self.min_prominence) and 0.0 < self.min_prominence <= 1.0):
+            raise ParameterError(
+                f"IdentificationSettings.min_prominence must be in (0, 1], got {self.min_prominence!r}"
+            )
+        for key in ("segment_s", "smoothing_hz", "min_snr", "min_separation_hz", "fit_half_width_hz"):
             v = getattr(self, key)
             if not (math.isfinite(v) and v > 0):
                 raise ParameterError(f"IdentificationSettings.{key} must be finite and > 0, got {v!r}")
@@ -104,10 +125,10 @@ class IdentificationResult:
         }
 
 
-def amplitude_spectrum(
+def power_spectrum(
     signal: FloatArray, dt_s: float, settings: IdentificationSettings | None = None
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Steps 1-3: ``(f_hz, raw amplitude, smoothed amplitude)`` of the detrended signal."""
+    """Steps 1-3: ``(f_hz, averaged power spectrum, smoothed amplitude spectrum)``."""
     st = IdentificationSettings() if settings is None else settings
     x = np.asarray(signal, dtype=float)
     if x.ndim != 1 or x.size < 64:
@@ -119,14 +140,42 @@ def amplitude_spectrum(
         raise ParameterError(f"dt_s must be finite and > 0, got {dt_s!r}")
     t = np.arange(x.size) * dt_s
     trend = np.polynomial.Polynomial.fit(t, x, st.detrend_degree)
-    resid = (x - trend(t)) * np.hanning(x.size)
-    n_fft = st.pad_factor * x.size
-    amp = np.abs(np.fft.rfft(resid, n=n_fft)) * 2.0 / np.sum(np.hanning(x.size))
-    f = np.fft.rfftfreq(n_fft, dt_s)
+    resid = x - trend(t)
+    if float(np.ptp(resid)) <= 1e-9 * max(1.0, float(np.max(np.abs(x)))):
+        raise IdentificationError("speed signal has no spectral content beyond its trend (constant signal?)")
+    nper = min(x.size, max(64, round(st.segment_s / dt_s)))
+    f, pxx = scipy.signal.welch(
+        resid, fs=1.0 / dt_s, window="hann", nperseg=nper, noverlap=(3 * nper) // 4, nfft=st.pad_factor * nper
+    )
+    amp = np.sqrt(pxx)
     df = f[1] - f[0]
     win = max(5, round(st.smoothing_hz / df) | 1)
     smooth = scipy.signal.savgol_filter(amp, win, 2, mode="interp") if win < amp.size else amp.copy()
-    return np.asarray(f, dtype=float), np.asarray(amp, dtype=float), np.clip(np.asarray(smooth, dtype=float), 0.0, None)
+    return np.asarray(f, dtype=float), np.asarray(pxx, dtype=float), np.clip(np.asarray(smooth, dtype=float), 0.0, None)
+
+
+def _resonance_fit(f: FloatArray, pxx: FloatArray, f_peak: float, half_width: float) -> float:
+    """Step 5: centre frequency of a second-order resonance fitted around ``f_peak``."""
+    m = (f > f_peak - half_width) & (f < f_peak + half_width) & (pxx > 0)
+    if np.count_nonzero(m) < 6:
+        return f_peak
+    fx, py = f[m], pxx[m]
+    peak = float(np.max(py))
+    zeta0 = 0.05
+
+    def res(p: FloatArray) -> FloatArray:
+        f0, zeta, a, b = p
+        model = a / ((f0**2 - fx**2) ** 2 + (2.0 * zeta * f0 * fx) ** 2) + b
+        return np.asarray(np.log(model) - np.log(py))
+
+    p0 = np.array([f_peak, zeta0, peak * (2 * zeta0 * f_peak**2) ** 2, float(np.min(py))])
+    lo = np.array([f_peak - half_width, 1e-3, 0.0, 0.0])
+    hi = np.array([f_peak + half_width, 0.5, np.inf, peak])
+    try:
+        sol = scipy.optimize.least_squares(res, p0, bounds=(lo, hi), x_scale="jac")
+    except ValueError:
+        return f_peak
+    return float(sol.x[0]) if sol.success else f_peak
 
 
 def natural_identification(
@@ -134,7 +183,7 @@ def natural_identification(
 ) -> IdentificationResult:
     """Identify ``omega2`` and ``omega3`` from a speed signal (Sec. 4.5); see the module docstring."""
     st = IdentificationSettings() if settings is None else settings
-    f, amp, smooth = amplitude_spectrum(signal, dt_s, st)
+    f, pxx, smooth = power_spectrum(signal, dt_s, st)
     lo, hi = st.band_hz
     nyq = 0.5 / dt_s
     if hi >= nyq:
@@ -148,30 +197,16 @@ def natural_identification(
     peaks, props = scipy.signal.find_peaks(
         smooth[idx], height=st.min_snr * floor, distance=max(1, int(st.min_separation_hz / df)), prominence=0.0
     )
+    keep = props["prominences"] >= st.min_prominence * props["peak_heights"]
+    peaks, props = peaks[keep], {k: v[keep] for k, v in props.items()}
     if peaks.size < 2:
         found = ", ".join(f"{f[idx[p]]:.1f} Hz (SNR {smooth[idx[p]] / floor:.1f})" for p in peaks) or "none"
         raise IdentificationError(
             f"fewer than two vibration modes excited in {lo:g}-{hi:g} Hz above {st.min_snr:g} x the median "
             f"spectrum: found {found}; lower Kp further or record during slip-stick"
         )
-    best = peaks[np.argsort(props["prominences"])[-2:]]
-    best = np.sort(best)
-    out: list[float] = []
-    snr: list[float] = []
-    half = max(2, round(0.5 * st.smoothing_hz / df))
-    for p in best:
-        k = int(idx[p])
-        lo_k, hi_k = max(k - half, 1), min(k + half, amp.size - 2)
-        seg = amp[lo_k : hi_k + 1]
-        if np.all(seg > 0) and seg.size >= 3:
-            # polynomial filtering of the peak: least-squares parabola through the log-amplitude
-            fx = f[lo_k : hi_k + 1] - f[k]
-            c2, c1, _c0 = np.polyfit(fx, np.log(seg), 2)
-            shift = -c1 / (2.0 * c2) if c2 < 0 else 0.0
-            shift = float(np.clip(shift, fx[0], fx[-1]))
-        else:
-            shift = 0.0
-        out.append(2 * math.pi * (f[k] + shift))
-        snr.append(float(smooth[idx[p]] / floor))
+    best = np.sort(peaks[np.argsort(props["prominences"])[-2:]])
+    out = [2 * math.pi * _resonance_fit(f, pxx, float(f[idx[p]]), st.fit_half_width_hz) for p in best]
+    snr = [float(smooth[idx[p]] / floor) for p in best]
     x = np.asarray(signal)
     return IdentificationResult(out[0], out[1], (snr[0], snr[1]), int(x.size), float(x.size * dt_s))

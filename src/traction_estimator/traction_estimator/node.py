@@ -47,7 +47,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "observer.frequency_scale": (1.0, "observer pole frequency / model frequency"),
     "observer.rigid_pole_rad_s": (60.0, "real observer pole of the rigid-body speed, rad/s"),
     "observer.disturbance_pole_rad_s": (40.0, "real observer pole of the disturbance integrator, rad/s"),
-    "identification.window_s": (8.0, "motor-speed history used by natural identification, s"),
+    "identification.window_s": (16.0, "motor-speed history used by natural identification, s"),
     "identification.interval_s": (0.0, "automatic identification interval while vibrating, s (0 = on request only)"),
     "identification.vibration_threshold_nm": (20_000.0, "std of T~67 that counts as vibrating, N*m"),
     "identification.band_hz": ([8.0, 150.0], "search band of the maxima search, Hz"),

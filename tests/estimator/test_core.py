@@ -1,0 +1,93 @@
+"""The estimator node's core: bad feedback never corrupts the observer, identification swaps models bumplessly."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.plant.closed_loop import ramp_hold, run_pi
+from traction_estimator.core import EstimateStatus, VirtualSensorCore
+from traction_estimator.estimation import load_design_stage
+from traction_estimator.observers import FullOrderObserver
+from traction_estimator.reduced_model import ReductionMethod
+from traction_plant.adhesion import AdhesionCondition
+from traction_plant.components import AdhesionProfile
+from traction_plant.errors import IdentificationError
+from traction_plant.params_io import load_drivetrain
+from traction_plant.simulation import PlantConfig
+
+
+@pytest.fixture(scope="module")
+def slip_stick_run() -> dict[str, np.ndarray]:
+    """Natural-identification conditions on the half-worn branched plant (Kp lowered, fluctuating contact)."""
+    segs = AdhesionProfile.constant(AdhesionCondition.CURVE_I).segments
+    profile = AdhesionProfile(segs, fluctuation_std=0.1, fluctuation_time_constant_s=0.002)
+    params = load_drivetrain("branched", 0.949, 1.625)
+    return run_pi(PlantConfig(params, adhesion=profile, seed=1), 17.0, ramp_hold(0.75), kp=700.0)
+
+
+def _feed(core: VirtualSensorCore, run: dict[str, np.ndarray], start: int, stop: int) -> np.ndarray:
+    out = np.empty((stop - start, 6))
+    for k in range(start, stop):
+        core.step(k, float(run["w1_meas"][k]), float(run["te_est"][k]))
+        out[k - start] = core.observer.state
+    return out
+
+
+def test_core_equals_the_bare_observer(slip_stick_run: dict[str, np.ndarray]) -> None:
+    stage = load_design_stage("branched")
+    core = VirtualSensorCore(stage)
+    got = _feed(core, slip_stick_run, 0, 3000)
+    ref = FullOrderObserver(stage.observer_model(stage.omega2_new_rad_s, stage.omega3_new_rad_s), 1e-3)
+    want = ref.run(slip_stick_run["w1_meas"][:3000], slip_stick_run["te_est"][:3000])
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9)
+    assert core.counters.accepted == 3000 and core.counters.resets == 1  # the start
+    assert core.status is EstimateStatus.OK
+
+
+def test_bad_feedback_is_counted_and_never_corrupts_the_state(slip_stick_run: dict[str, np.ndarray]) -> None:
+    run = slip_stick_run
+    stage = load_design_stage("branched")
+    core = VirtualSensorCore(stage)
+    _feed(core, run, 0, 1000)
+    # a NaN speed: predicted, flagged, counted; the next sample continues without a reset
+    assert core.step(1000, float("nan"), float(run["te_est"][1000])) is EstimateStatus.INPUT_REJECTED
+    assert np.all(np.isfinite(core.observer.state))
+    assert core.step(1001, float(run["w1_meas"][1001]), float(run["te_est"][1001])) is EstimateStatus.OK
+    # an infinite torque the same way
+    assert core.step(1002, float(run["w1_meas"][1002]), float("inf")) is EstimateStatus.INPUT_REJECTED
+    # out of order / duplicate: rejected, state untouched
+    before = core.observer.state
+    assert core.step(1001, 1e6, 1e6) is EstimateStatus.INPUT_REJECTED
+    np.testing.assert_array_equal(core.observer.state, before)
+    # a gap: reset to the measured speed, converging for a while, then OK again
+    assert core.step(1010, float(run["w1_meas"][1010]), float(run["te_est"][1010])) is EstimateStatus.CONVERGING
+    assert core.observer.state[0] == pytest.approx(run["w1_meas"][1010] / 4.0, rel=0.05)
+    statuses = [core.step(k, float(run["w1_meas"][k]), float(run["te_est"][k])) for k in range(1011, 2000)]
+    assert statuses[-1] is EstimateStatus.OK
+    c = core.counters.as_dict()
+    assert (c["non_finite"], c["out_of_order"], c["step_gaps"], c["resets"]) == (2, 1, 1, 2)
+    assert np.all(np.isfinite(core.observer.state))
+
+
+def test_identification_failure_keeps_the_model(slip_stick_run: dict[str, np.ndarray]) -> None:
+    core = VirtualSensorCore(load_design_stage("branched"))
+    _feed(core, slip_stick_run, 0, 500)
+    old = core.record
+    with pytest.raises(IdentificationError, match="buffered"):
+        core.identify()
+    assert core.record is old and core.log.attempts == 1 and "buffered" in core.log.last_error
+
+
+def test_identification_swaps_the_model_bumplessly(slip_stick_run: dict[str, np.ndarray]) -> None:
+    run = slip_stick_run
+    core = VirtualSensorCore(load_design_stage("branched"), window_s=16.0)
+    _feed(core, run, 0, 17000)
+    before = core.observer.state
+    rec = core.identify()
+    assert rec.revision == 2 and rec.model.method is ReductionMethod.NATURAL_IDENTIFICATION
+    np.testing.assert_array_equal(core.observer.state, before)  # same physical state
+    # the estimate of the half-worn drive: r_w' and c_r' moved toward the plant's 0.949 / 1.625
+    assert rec.estimate.rw_ratio == pytest.approx(0.949, rel=0.01)
+    assert rec.estimate.cr_ratio == pytest.approx(1.625, rel=0.10)
+    assert core.log.successes == 1 and core.log.last_error == ""
