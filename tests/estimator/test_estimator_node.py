@@ -82,7 +82,8 @@ def test_estimator_node_over_dds(ros_node: Any, ros_env: dict[str, str]) -> None
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
             pub.publish(msg)
             if i % 200 == 199:  # let the estimator keep up (its reader queue is 5000 deep)
-                spin_until(ros_node, lambda i=i: len(got) >= i - 1000, 30, "virtual sensors to keep up", [proc])
+                behind = i - 1000
+                spin_until(ros_node, lambda: len(got) >= behind, 30, "virtual sensors to keep up", [proc])
         spin_until(ros_node, lambda: len(got) >= len(sent), 60, "all virtual sensors", [proc])
         ok = call()
         assert ok.success, ok.message
@@ -122,6 +123,7 @@ def test_estimator_node_rejects_bad_parameters(ros_env: dict[str, str]) -> None:
             capture_output=True,
             text=True,
             timeout=60,
+            check=False,
         )
         assert res.returncode == 2, res.stderr
         assert field in res.stderr
