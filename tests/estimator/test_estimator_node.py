@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -28,6 +29,10 @@ def _feedback_run() -> dict[str, np.ndarray]:
     profile = AdhesionProfile(segs, fluctuation_std=0.1, fluctuation_time_constant_s=0.002)
     params = load_drivetrain("branched", 0.949, 1.625)
     return run_pi(PlantConfig(params, adhesion=profile, seed=1), N * 1e-3, ramp_hold(0.75), kp=700.0)
+
+
+def _at_least(received: dict[int, Any], count: int) -> Callable[[], bool]:
+    return lambda: len(received) >= count
 
 
 def test_estimator_node_over_dds(ros_node: Any, ros_env: dict[str, str]) -> None:
@@ -82,8 +87,7 @@ def test_estimator_node_over_dds(ros_node: Any, ros_env: dict[str, str]) -> None
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
             pub.publish(msg)
             if i % 200 == 199:  # let the estimator keep up (its reader queue is 5000 deep)
-                behind = i - 1000
-                spin_until(ros_node, lambda: len(got) >= behind, 30, "virtual sensors to keep up", [proc])
+                spin_until(ros_node, _at_least(got, i - 1000), 30, "virtual sensors to keep up", [proc])
         spin_until(ros_node, lambda: len(got) >= len(sent), 60, "all virtual sensors", [proc])
         ok = call()
         assert ok.success, ok.message
