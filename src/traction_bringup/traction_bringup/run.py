@@ -24,7 +24,7 @@ import yaml
 from traction_bringup.processes import GraphTimeoutError, NodeProcess, ros_isolation_env
 from traction_bringup.scenario import Scenario
 from traction_plant.config import plant_config_from_parameters
-from traction_plant.errors import TractionError
+from traction_plant.errors import ScenarioError, TractionError
 
 RECORDED_TOPICS = [
     "/clock",
@@ -34,6 +34,8 @@ RECORDED_TOPICS = [
     "plant/state",
     "drive/info",
     "controller/status",
+    "estimator/virtual_sensors",
+    "estimator/reduced_model",
     "monitor/load_spectrum",
     "monitor/gradient_spectrum",
     "monitor/load_cycles",
@@ -45,6 +47,7 @@ CONTROL_TOPICS = (
     "drive/torque_command",
     "vehicle/speed",
     "plant/state",
+    "estimator/virtual_sensors",
 )
 
 
@@ -109,8 +112,8 @@ def _prepare(scenario: Scenario, out: Path | None, namespace: str) -> tuple[Path
     if bag.exists():
         raise TractionError(f"output {bag} already exists")
     plant_params = dict(scenario.plant_parameters)
-    # recorder on every plant topic, controller on feedback and speed, monitor on the state
-    plant_params["lockstep.min_subscribers"] = [1, 2, 2, 2]
+    # recorder on every plant topic, controller on feedback and speed, estimator on feedback, monitor on the state
+    plant_params["lockstep.min_subscribers"] = [1, 3, 2, 2]
     topics = [t if t.startswith("/") else (f"{namespace}/{t}" if namespace else f"/{t}") for t in RECORDED_TOPICS]
     return bag, plant_params, topics
 
@@ -142,6 +145,12 @@ def run_scenario(
             ["--ros-args", "-p", "publish_period_s:=1.0", *ns_args],
             env=env,
             name="monitor",
+        ),
+        "estimator": NodeProcess(
+            "traction_estimator.node",
+            ["--ros-args", "-p", f"drivetrain:={_drivetrain_name(scenario)}", *ns_args],
+            env=env,
+            name="estimator",
         ),
         "controller": NodeProcess(
             "traction_controller.node",
@@ -177,14 +186,37 @@ def run_scenario(
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        for name in ("plant", "controller", "monitor", "recorder"):
+        for name in ("plant", "controller", "estimator", "monitor", "recorder"):
             procs[name].stop()
             summaries[name] = _last_json(procs[name].output())
         for p in procs.values():
             p.close()
     mon = summaries.get("monitor", {})
     ctrl = summaries.get("controller", {})
-    return _summarise(scenario, bag, plant_params, time.monotonic() - t0, interrupted, mon, ctrl, "processes")
+    est = summaries.get("estimator", {})
+    return _summarise(scenario, bag, plant_params, time.monotonic() - t0, interrupted, mon, ctrl, "processes", est)
+
+
+def _drivetrain_name(scenario: Scenario) -> str:
+    """The design stage the estimator uses: the scenario's drive-train series (must have one)."""
+    from traction_estimator.estimation import DESIGN_DIR
+
+    name = str(scenario.plant_parameters.get("drivetrain", "branched"))
+    if not (DESIGN_DIR / f"{name}.yaml").is_file():
+        known = ", ".join(sorted(p.stem for p in DESIGN_DIR.glob("*.yaml")))
+        raise ScenarioError(
+            f"scenario {scenario.name}: drivetrain {name!r} has no estimator design stage (have: {known}); "
+            f"write one with tools/design_stage.py"
+        )
+    return name
+
+
+def _identified(est: dict[str, Any]) -> dict[str, Any] | None:
+    """The estimator's current model when an identification succeeded during the run."""
+    if not est.get("identification_successes"):
+        return None
+    keys = ("omega2_rad_s", "omega3_rad_s", "estimate_jt_ratio", "estimate_cr_ratio", "estimate_rw_ratio")
+    return {k.removeprefix("estimate_"): est[k] for k in keys if k in est}
 
 
 def _summarise(
@@ -196,6 +228,7 @@ def _summarise(
     mon: dict[str, Any],
     ctrl: dict[str, Any],
     mode: str,
+    est: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     from traction_monitor.bag import inspect_bag
 
@@ -219,7 +252,10 @@ def _summarise(
         "events": mon.get("event_list", []),
         "state_transitions": ctrl.get("transitions", []),
         "torque_lost_to_passive_readhesion_nms": ctrl.get("passive_torque_reduction_nms", 0.0),
-        "identified_parameters": None,
+        "identified_parameters": _identified(est or {}),
+        "virtual_sensors": {
+            k: (est or {}).get(k, 0) for k in ("samples_published", "non_finite", "step_gaps", "resets")
+        },
         "wheelset_shaft_damage": mon.get("t67_damage", 0.0),
         "messages_recorded": info["message_count"],
         "messages_recorded_per_topic": recorded,
@@ -249,6 +285,7 @@ def run_scenario_single_process(
     from rclpy.executors import SingleThreadedExecutor
 
     from traction_controller.node import ControllerNode
+    from traction_estimator.node import EstimatorNode
     from traction_monitor.node import MonitorNode
     from traction_monitor.recorder_node import RecorderNode
     from traction_plant.node import PlantNode
@@ -272,8 +309,11 @@ def run_scenario_single_process(
         controller = ControllerNode(
             context=ctx, namespace=ns, parameter_overrides=_overrides(scenario.controller_parameters)
         )
+        estimator = EstimatorNode(
+            context=ctx, namespace=ns, parameter_overrides=_overrides({"drivetrain": _drivetrain_name(scenario)})
+        )
         plant = PlantNode(context=ctx, namespace=ns, parameter_overrides=_overrides(plant_params))
-        nodes = [recorder, monitor, controller, plant]
+        nodes = [recorder, monitor, controller, estimator, plant]
         executor = SingleThreadedExecutor(context=ctx)
         for n in nodes:
             executor.add_node(n)
@@ -288,14 +328,14 @@ def run_scenario_single_process(
         if plant.exit_code != 0:
             raise TractionError(f"plant stopped the run: {plant.error}")
         monitor.close(publish=True)
-        mon, ctrl = monitor.summary(), controller.summary()
+        mon, ctrl, est = monitor.summary(), controller.summary(), estimator.summary()
     finally:
         for n in nodes:
             if isinstance(n, RecorderNode):
                 n.bag.close()
             n.destroy_node()
         rclpy.try_shutdown(context=ctx)
-    return _summarise(scenario, bag, plant_params, time.monotonic() - t0, interrupted, mon, ctrl, "single-process")
+    return _summarise(scenario, bag, plant_params, time.monotonic() - t0, interrupted, mon, ctrl, "single-process", est)
 
 
 def format_summary(s: dict[str, Any]) -> str:
@@ -319,7 +359,18 @@ def format_summary(s: dict[str, Any]) -> str:
         )
     lines.append(
         f"  state transitions: {len(s['state_transitions'])}; torque lost to passive readhesion: "
-        f"{s['torque_lost_to_passive_readhesion_nms']:.0f} N*m*s; identified parameters: none"
+        f"{s['torque_lost_to_passive_readhesion_nms']:.0f} N*m*s; identified parameters: "
+        + (
+            ", ".join(f"{k} {v:.4g}" for k, v in s["identified_parameters"].items())
+            if s.get("identified_parameters")
+            else "none"
+        )
     )
+    vs = s.get("virtual_sensors") or {}
+    if vs:
+        lines.append(
+            f"  virtual sensors: {vs.get('samples_published', 0)} samples, {vs.get('non_finite', 0)} rejected, "
+            f"{vs.get('step_gaps', 0)} gaps"
+        )
     lines.append(f"  wheelset-shaft fatigue damage (Miner): {s['wheelset_shaft_damage']:.3e}")
     return "\n".join(lines)
