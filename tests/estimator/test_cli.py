@@ -1,0 +1,76 @@
+"""``traction identify`` and ``traction estimate``: the offline entry points of the estimator."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.plant.closed_loop import ramp_hold, run_pi
+from traction_estimator.estimation import load_design_stage
+from traction_estimator.identification import natural_identification
+from traction_monitor.bag import BagWriter
+from traction_plant.adhesion import AdhesionCondition
+from traction_plant.components import AdhesionProfile
+from traction_plant.params_io import load_drivetrain
+from traction_plant.simulation import PlantConfig
+
+pytestmark = pytest.mark.ros
+
+
+def _traction(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "traction_bringup.cli", *args], capture_output=True, text=True, timeout=120, check=False
+    )
+
+
+def test_estimate_prints_the_documented_keys() -> None:
+    res = _traction("estimate", "--drivetrain", "branched", "--omega2", "194.23", "--omega3", "512.56", "--json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    for key in ("jt_ratio", "cr_ratio", "rw_ratio", "j1_kgm2", "c1_nm_per_rad", "j2_kgm2", "c2_nm_per_rad", "j3_kgm2"):
+        assert key in out
+    want = load_design_stage("branched").estimate(194.23, 512.56)
+    assert out["rw_ratio"] == pytest.approx(want.rw_ratio, rel=1e-12)
+    assert out["rw_ratio"] == pytest.approx(0.898, rel=0.003)  # fully worn (Eq. 4.37)
+    bad = _traction("estimate", "--omega2", "500", "--omega3", "400")
+    assert bad.returncode == 2 and "omega2 = 500.0 rad/s must be below omega3" in bad.stderr
+
+
+def test_identify_reads_a_recorded_bag(tmp_path: Path) -> None:
+    from rclpy.serialization import serialize_message
+    from traction_msgs.msg import DriveFeedback
+
+    segs = AdhesionProfile.constant(AdhesionCondition.CURVE_I).segments
+    profile = AdhesionProfile(segs, fluctuation_std=0.1, fluctuation_time_constant_s=0.002)
+    run = run_pi(
+        PlantConfig(load_drivetrain("branched", 0.898, 2.25), adhesion=profile), 17.0, ramp_hold(0.75), kp=700.0
+    )
+    bag = tmp_path / "nid.mcap"
+    with BagWriter(bag) as w:
+        w.add_topic("/axle1/drive/feedback", "traction_msgs/msg/DriveFeedback")
+        for k, (speed, te) in enumerate(zip(run["w1_meas"], run["te_est"], strict=True)):
+            msg = DriveFeedback(step=k, motor_speed_rad_s=float(speed), electromagnetic_torque_nm=float(te))
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
+            w.write("/axle1/drive/feedback", serialize_message(msg), k * 1_000_000)
+    res = _traction("identify", str(bag), "--start-s", "1", "--drivetrain", "branched", "--json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    want = natural_identification(np.asarray(run["w1_meas"][1000:]), 1e-3)
+    assert out["omega2_rad_s"] == pytest.approx(want.omega2_rad_s, rel=1e-9)
+    assert out["omega3_rad_s"] == pytest.approx(want.omega3_rad_s, rel=1e-9)
+    assert out["topic"] == "/axle1/drive/feedback" and out["step_gaps"] == 0
+    assert out["dt_s"] == pytest.approx(1e-3)
+    assert out["rw_ratio"] == pytest.approx(0.898, rel=0.01)
+    # a bag without feedback, and a missing one, are clear errors
+    empty = tmp_path / "empty.mcap"
+    with BagWriter(empty) as w:
+        w.add_topic("/plant/state", "traction_msgs/msg/DriveTrainState")
+    res = _traction("identify", str(empty))
+    assert res.returncode == 2 and "no DriveFeedback" in res.stderr
+    res = _traction("identify", str(tmp_path / "missing.mcap"))
+    assert res.returncode == 2 and "does not exist" in res.stderr
