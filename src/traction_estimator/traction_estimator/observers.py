@@ -411,30 +411,24 @@ def rosenbrock_numerator(a: FloatArray, b: FloatArray, c: FloatArray, d: float =
     return np.real(coef_asc[::-1])
 
 
-def single_state_transfer_functions(
-    model: ThreeInertiaModel, poles: ObserverPoles | None = None, state: str = "T23", method: str = "direct"
-) -> SingleStateTransferFunctions:
-    """``F_T`` and ``F_Omega`` of one state of the full-order estimator (Eq. 5.37-5.50).
+def observer_transfer_functions(
+    a: FloatArray, b: FloatArray, c: FloatArray, poles: ComplexArray, r_a: FloatArray, method: str = "direct"
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(N_T, N_Omega, Delta)`` of ``r_a x~`` of a Luenberger observer, descending powers (Eq. 5.39-5.50).
 
-    Parameters
-    ----------
-    method
-        ``"indirect"``: Rosenbrock determinants with the gain ``l`` (Eq. 5.39-5.44);
-        ``"direct"``: coefficient matching without ``l`` (Eq. 5.45-5.50, derivation
-        in the module docstring).
+    ``x~' = A x~ + b u + l (y - c x~)`` with ``eig(A - l c) = poles``; ``r_a`` selects
+    a state (Sec. 5.3) or is a feedback gain vector (Eq. 6.26-6.29). ``"direct"``
+    never computes ``l`` (derivation in the module docstring), ``"indirect"`` uses
+    the Rosenbrock determinants.
     """
-    poles = ObserverPoles() if poles is None else poles
-    a, b, c = full_order_model(model)
-    r_a = _selector(state)
-    p = poles.full(model)
-    delta = np.real(np.poly(p))  # [1, Delta_5, ..., Delta_0]
+    delta = np.real(np.poly(poles))  # [1, Delta_{n-1}, ..., Delta_0]
     n = a.shape[0]
     if method == "indirect":
-        ell = observer_gain(a, c, p)
+        ell = observer_gain(a, c, poles)
         a_bar = a - np.outer(ell, c)
         n_t = rosenbrock_numerator(a_bar, b, r_a)[1:]  # degree <= n-1 (leading term is d = 0)
         n_om = rosenbrock_numerator(a_bar, ell, r_a)[1:]
-        return SingleStateTransferFunctions(n_t, n_om, delta, state)
+        return n_t, n_om, delta
     if method != "direct":
         raise ParameterError(f"method must be 'direct' or 'indirect', got {method!r}")
     powers = [np.linalg.matrix_power(a, k) for k in range(n + 1)]
@@ -453,4 +447,22 @@ def single_state_transfer_functions(
         for j in range(m + 1, n + 1):
             acc += float((delta[n - j] * r_a - n_om_full[j] * c) @ powers[j - m - 1] @ b)
         n_t_asc[m] = acc
-    return SingleStateTransferFunctions(n_t_asc[::-1], n_om_asc[::-1], delta, state)
+    return n_t_asc[::-1], n_om_asc[::-1], delta
+
+
+def single_state_transfer_functions(
+    model: ThreeInertiaModel, poles: ObserverPoles | None = None, state: str = "T23", method: str = "direct"
+) -> SingleStateTransferFunctions:
+    """``F_T`` and ``F_Omega`` of one state of the full-order estimator (Eq. 5.37-5.50).
+
+    Parameters
+    ----------
+    method
+        ``"indirect"``: Rosenbrock determinants with the gain ``l`` (Eq. 5.39-5.44);
+        ``"direct"``: coefficient matching without ``l`` (Eq. 5.45-5.50, derivation
+        in the module docstring).
+    """
+    poles = ObserverPoles() if poles is None else poles
+    a, b, c = full_order_model(model)
+    n_t, n_om, delta = observer_transfer_functions(a, b, c, poles.full(model), _selector(state), method)
+    return SingleStateTransferFunctions(n_t, n_om, delta, state)

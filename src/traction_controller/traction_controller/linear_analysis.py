@@ -1,0 +1,242 @@
+"""Linearised closed loops of the full plant and a discrete controller: stability, damping limit, noise.
+
+The plant is linearised at a slip on the falling branch (seed Eq. 3.1-3.2): the
+adhesion torque of each wheel changes by ``N r_w^2 (dmu/dDv) omega`` with the
+wheel load ``N``, i.e. a wheel damping ``d_ad = N r_w^2 g`` that is negative for
+``g < 0``; the train speed is held (its inertia is four orders larger). Added:
+
+* the actuator of Eq. 2.2 (second-order lag; the dead time as a first-order
+  Pade element),
+* the encoder's period-average speed ``omega_meas[k] = (phi[k] - phi[k-1]) / T``
+  (the plant's sensor model), as an angle increment restarted every period,
+* the measured torque ``T~e[k] = T_e(t_k)``.
+
+The continuous part is discretised with a zero-order hold at the control
+period (the lockstep plant holds ``T*[k]`` over one period) and closed with a
+discrete controller given as a state space ``(A_k, B_k, C_k, D_k)`` from
+``[omega_meas, T~e]`` to ``T*``.
+
+* :func:`spectral_radius` - stability of the closed loop;
+* :func:`damping_limit` - the most negative gradient ``g`` with every
+  closed-loop pole inside the unit circle (bisection; stability is monotone in
+  ``g`` over the searched range, checked on a grid first);
+* :func:`noise_torque_rms` - the RMS of ``T_e`` caused by the encoder alone:
+  the angle quantisation error (uniform, variance ``q^2/12``, white) enters as
+  ``(eps[k] - eps[k-1]) / T`` plus the additive white speed noise; the
+  stationary covariance comes from ``scipy.linalg.solve_discrete_lyapunov``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from traction_plant.components import ActuatorParameters, SensorParameters, TrainParameters
+from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
+from traction_plant.errors import ParameterError
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class DiscreteController:
+    """Linear discrete controller ``x+ = A x + B y``, ``T* = C x + D y``, ``y = [omega_meas, T~e]``."""
+
+    a: FloatArray
+    b: FloatArray
+    c: FloatArray
+    d: FloatArray
+
+    def __post_init__(self) -> None:
+        n = self.a.shape[0]
+        if self.a.shape != (n, n) or self.b.shape != (n, 2) or self.c.shape != (n,) or self.d.shape != (2,):
+            raise ParameterError(
+                f"controller shapes must be A (n,n), B (n,2), C (n,), D (2,); got {self.a.shape}, {self.b.shape}, "
+                f"{self.c.shape}, {self.d.shape}"
+            )
+
+
+@dataclass(frozen=True)
+class LinearPlant:
+    """ZOH-discretised linear plant ``x+ = Phi x + Gamma T*``, ``y = C x = [omega_meas, T~e]``, ``T_e = c_te x``."""
+
+    phi: FloatArray
+    gamma: FloatArray
+    c: FloatArray
+    c_te: FloatArray
+    i_eps: int  # index of the state holding the previous quantisation error (noise model only)
+
+
+def adhesion_damping_nms_per_rad(gradient_s_m: float, wheel_radius_m: float, train: TrainParameters) -> float:
+    """``d_ad = N r_w^2 dmu/dDv`` of one wheel (Eq. 3.2), N*m*s/rad."""
+    return train.wheel_load_n * wheel_radius_m**2 * gradient_s_m
+
+
+def linear_plant(
+    drivetrain: DriveTrainParameters,
+    gradient_s_m: float,
+    dt_s: float = 1e-3,
+    actuator: ActuatorParameters | None = None,
+    train: TrainParameters | None = None,
+) -> LinearPlant:
+    """The full drive-train with actuator and encoder, linearised at ``gradient_s_m``, ZOH at ``dt_s``."""
+    if not math.isfinite(gradient_s_m):
+        raise ParameterError(f"gradient_s_m must be finite, got {gradient_s_m!r}")
+    act = ActuatorParameters() if actuator is None else actuator
+    tr = TrainParameters() if train is None else train
+    dt = DriveTrain(drivetrain)
+    d_ad = adhesion_damping_nms_per_rad(gradient_s_m, drivetrain.wheel_radius_m, tr)
+    a_m, b_m = dt.state_space((d_ad, d_ad))
+    nm = a_m.shape[0]
+    motor = drivetrain.motor - 1
+    # actuator: Pade dead time (1 state) in series with the 2nd-order lag (2 states: T_e, dT_e)
+    w0 = 2 * math.pi * act.bandwidth_hz
+    zeta = act.damping
+    td = act.dead_time_s
+    n = nm + 4  # + pade, T_e, dT_e, phi
+    i_p, i_te, i_dte, i_phi = nm, nm + 1, nm + 2, nm + 3
+    a = np.zeros((n, n))
+    b = np.zeros(n)
+    a[:nm, :nm] = a_m
+    a[:nm, i_te] = b_m[:, motor]  # T_e drives the motor inertia
+    # Pade (1 - s td/2)/(1 + s td/2): x_p' = -(2/td) x_p + (2/td) u, out = -u + 2 x_p... written as
+    # out = 2 x_p - u with x_p' = (2/td)(u - x_p)
+    if td > 0:
+        a[i_p, i_p] = -2.0 / td
+        b[i_p] = 2.0 / td
+    # T_e'' = w0^2 (v - T_e) - 2 zeta w0 T_e', v = 2 x_p - u (or u without dead time)
+    a[i_te, i_dte] = 1.0
+    a[i_dte, i_te] = -(w0**2)
+    a[i_dte, i_dte] = -2 * zeta * w0
+    if td > 0:
+        a[i_dte, i_p] = 2 * w0**2
+        b[i_dte] = -(w0**2)
+    else:
+        b[i_dte] = w0**2
+    a[i_phi, motor] = 1.0
+    m = np.zeros((n + 1, n + 1))
+    m[:n, :n] = a
+    m[:n, n] = b
+    e = scipy.linalg.expm(m * dt_s)
+    phi_c, gam_c = e[:n, :n], e[:n, n]
+    # the angle state integrates the motor speed over one period and restarts from 0 at every sample,
+    # so its own previous value never matters: y[k] = phi[k] / T is the period-average speed
+    phi_c[:, i_phi] = 0.0
+    # discrete extra: the previous quantisation error (noise model only)
+    nd = n + 1
+    i_eps = n
+    phi = np.zeros((nd, nd))
+    phi[:n, :n] = phi_c
+    gam = np.zeros(nd)
+    gam[:n] = gam_c
+    c = np.zeros((2, nd))
+    c[0, i_phi] = 1.0 / dt_s
+    c[1, i_te] = 1.0
+    c_te = np.zeros(nd)
+    c_te[i_te] = 1.0
+    return LinearPlant(phi, gam, c, c_te, i_eps)
+
+
+def closed_loop(plant: LinearPlant, ctrl: DiscreteController) -> FloatArray:
+    """Closed-loop matrix of ``plant`` and ``ctrl``."""
+    n, k = plant.phi.shape[0], ctrl.a.shape[0]
+    a = np.zeros((n + k, n + k))
+    a[:n, :n] = plant.phi + np.outer(plant.gamma, ctrl.d @ plant.c)
+    a[:n, n:] = np.outer(plant.gamma, ctrl.c)
+    a[n:, :n] = ctrl.b @ plant.c
+    a[n:, n:] = ctrl.a
+    return a
+
+
+def spectral_radius(plant: LinearPlant, ctrl: DiscreteController) -> float:
+    """``max |eig|`` of the closed loop; < 1 is stable. The noise-only state (eigenvalue 0) is included."""
+    return float(np.max(np.abs(np.linalg.eigvals(closed_loop(plant, ctrl)))))
+
+
+def damping_limit(
+    drivetrain: DriveTrainParameters,
+    ctrl: DiscreteController,
+    dt_s: float = 1e-3,
+    lowest_s_m: float = -0.3,
+    tolerance_s_m: float = 1e-4,
+) -> float:
+    """Most negative ``dmu/dDv`` (s/m) with a stable linearised closed loop.
+
+    Returns ``lowest_s_m`` when the loop is stable all the way down, and raises
+    when it is unstable already at ``g = 0``.
+    """
+
+    def stable(g: float) -> bool:
+        return spectral_radius(linear_plant(drivetrain, g, dt_s), ctrl) < 1.0
+
+    if not stable(0.0):
+        raise ParameterError("the closed loop is unstable already at dmu/dDv = 0")
+    grid = np.linspace(0.0, lowest_s_m, 31)
+    last_ok = 0.0
+    for g in grid[1:]:
+        if not stable(float(g)):
+            lo, hi = float(g), last_ok  # unstable, stable
+            while hi - lo > tolerance_s_m:
+                mid = 0.5 * (lo + hi)
+                lo, hi = (lo, mid) if stable(mid) else (mid, hi)
+            return hi
+        last_ok = float(g)
+    return lowest_s_m
+
+
+def noise_torque_rms(
+    drivetrain: DriveTrainParameters,
+    ctrl: DiscreteController,
+    gradient_s_m: float = 0.0,
+    dt_s: float = 1e-3,
+    sensor: SensorParameters | None = None,
+) -> float:
+    """RMS of ``T_e`` caused by the encoder alone (quantisation + speed noise), N*m."""
+    sen = SensorParameters() if sensor is None else sensor
+    plant = linear_plant(drivetrain, gradient_s_m, dt_s)
+    a = closed_loop(plant, ctrl)
+    n = plant.phi.shape[0]
+    q = 2 * math.pi / sen.encoder_counts_per_rev if sen.encoder_counts_per_rev > 0 else 0.0
+    var_eps = q * q / 12.0
+    var_w = sen.speed_noise_std_rad_s**2
+    # noise inputs: eps[k] (angle quantisation error) and w[k]; y0 += (eps[k] - eps_prev)/dt + w
+    nz = a.shape[0]
+    g = np.zeros((nz, 2))
+    dy = np.array([1.0 / dt_s, 1.0])  # d(y0)/d(eps, w) at this step
+    # y enters the plant through Gamma D and the controller through B
+    g[:n, 0] = plant.gamma * ctrl.d[0] * dy[0]
+    g[:n, 1] = plant.gamma * ctrl.d[0] * dy[1]
+    g[n:, 0] = ctrl.b[:, 0] * dy[0]
+    g[n:, 1] = ctrl.b[:, 0] * dy[1]
+    # the -eps_prev/dt part: eps is stored in state i_eps and read back next step
+    a = a.copy()
+    a[:n, plant.i_eps] += plant.gamma * ctrl.d[0] * (-1.0 / dt_s)
+    a[n:, plant.i_eps] += ctrl.b[:, 0] * (-1.0 / dt_s)
+    g[plant.i_eps, 0] = 1.0
+    if float(np.max(np.abs(np.linalg.eigvals(a)))) >= 1.0:
+        raise ParameterError(f"closed loop unstable at dmu/dDv = {gradient_s_m}: noise RMS is infinite")
+    w = np.diag([var_eps, var_w])
+    p = scipy.linalg.solve_discrete_lyapunov(a, g @ w @ g.T)
+    c = np.zeros(nz)
+    c[:n] = plant.c_te
+    return float(math.sqrt(max(float(c @ p @ c), 0.0)))
+
+
+def pi_controller(
+    kp_nms_per_rad: float, tn_s: float, delta1_1_s: float = 20.0, dt_s: float = 1e-3
+) -> DiscreteController:
+    """The standard PI (Eq. 2.1) in the modified windup form of Fig. 6.6b, linear range, zero reference.
+
+    Same discretisation as :class:`traction_controller.speed.PISpeedController`.
+    """
+    a = math.exp(-delta1_1_s * dt_s)
+    ki = kp_nms_per_rad / tn_s
+    # u = Kp e + x1 + x2, e = -omega_meas; x1+ = a x1 + (1-a)/d1 (ki - kp d1) e; x2+ = a x2 + (1-a) u
+    g1 = (1 - a) / delta1_1_s * (ki - kp_nms_per_rad * delta1_1_s)
+    am = np.array([[a, 0.0], [1 - a, 1.0]])
+    bm = np.array([[-g1, 0.0], [-(1 - a) * kp_nms_per_rad, 0.0]])
+    return DiscreteController(am, bm, np.array([1.0, 1.0]), np.array([-kp_nms_per_rad, 0.0]))
