@@ -106,7 +106,7 @@ def test_frequency_domain_form_equals_the_time_domain_form() -> None:
     np.testing.assert_allclose(ff.n_t, ff_ind.n_t, rtol=1e-6, atol=1e-8 * np.max(np.abs(ff.n_t)))
     assert ff.n_t[0] == pytest.approx(cf.gains[5])  # N_t6 = r6 (Eq. 6.27)
     # closed loop of the polynomial form: omega1/omega1* = G_w (r7/s) / (1 + F_T G_T + F_W G_w + (r7/s) G_w)
-    a, b, c = design_model(DESIGN.model, DESIGN.tau_s)
+    a, b, _c = design_model(DESIGN.model, DESIGN.tau_s)
     w = np.logspace(0, 3.3, 120)
     eye = np.eye(6)
     for wk in w:
