@@ -5,12 +5,12 @@ The second of the two measurements of Tab. 6.5 / issue item 7 (the first is
 indirect wheel's slip at ``slip_m_s`` on an adhesion curve whose falling
 branch has exactly the gradient ``g`` there
 (:meth:`traction_plant.adhesion.AdhesionCurve.from_falling_gradient`). Once
-the start-up has settled, an event is *started* by a short torque pulse added
-to ``T*``; the wheelset-shaft torque is band-passed around the vibration modes
-and the growth rate of its envelope fitted over the next second, or until it
-reaches 60 % of its maximum (an event that grows saturates in the nonlinear
-contact, one that decays dies out). The limit is the gradient where the rate
-crosses zero (bisection).
+the start-up has settled, an event is *started* by a short burst at the
+wheelset-torsion frequency added to ``T*``; the wheelset-shaft torque is
+band-passed around that mode and its envelope compared just after the burst
+and 1.2 s later (an event that grows saturates in the nonlinear contact, one
+that decays dies down to the noise-driven background). The limit is the
+gradient where the rate crosses zero (bisection).
 """
 
 from __future__ import annotations
@@ -37,27 +37,36 @@ def event_growth_rate_1_s(
     gradient_s_m: float,
     controller: ControllerFactory,
     slip_m_s: float = 0.75,
-    duration_s: float = 3.0,
     sensor: SensorParameters | None = None,
-    band_hz: tuple[float, float] | None = None,
-    kick_at_s: float = 1.5,
-    kick_nm: float = -8000.0,
-    saturated_nm: float = 20_000.0,
+    kick_at_s: float = 2.5,
+    kick_nm: float = 4000.0,
+    kick_cycles: int = 4,
+    observe_s: float = 1.2,
+    seed: int = 0,
+    event_nm: float = 30_000.0,
 ) -> float:
-    """Growth rate (1/s) of the T67 vibration envelope at ``gradient_s_m``; > 0 means the event grows.
+    """Growth rate (1/s) of a started event's T67 amplitude at ``gradient_s_m``; > 0 means it grows.
 
-    ``inf`` when the envelope exceeds ``saturated_nm`` at any time after the
-    start-up: the event is already there (started by the start-up itself).
+    The event is started with a burst of ``kick_cycles`` periods of the
+    wheelset-torsion frequency (amplitude ``kick_nm`` on ``T*``), so that it
+    stands well above the noise-driven background. The rate compares the band
+    envelope just after the burst with the envelope ``observe_s`` later
+    (means over 0.1 s windows), i.e. ``ln(A_late / A_early) / dt``; ``inf`` when
+    an event larger than ``event_nm`` runs already before the kick.
     """
     if not (math.isfinite(gradient_s_m) and gradient_s_m < 0):
         raise ParameterError(f"gradient_s_m must be a finite falling-branch gradient < 0, got {gradient_s_m!r}")
     curve = AdhesionCurve.from_falling_gradient(gradient_s_m, at_slip_m_s=slip_m_s)
     profile = AdhesionProfile(segments=(AdhesionSegment(0.0, curve, curve),))
-    cfg = PlantConfig(drivetrain, adhesion=profile, sensor=SensorParameters() if sensor is None else sensor)
+    cfg = PlantConfig(drivetrain, adhesion=profile, sensor=SensorParameters() if sensor is None else sensor, seed=seed)
     sim = Simulator(cfg)
     ctrl = controller()
-    gear = DriveTrain(drivetrain).gear_ratio()
+    dt_model = DriveTrain(drivetrain)
+    gear = dt_model.gear_ratio()
+    f3 = float(dt_model.modal_analysis().frequencies_hz[2])
     rw = drivetrain.wheel_radius_m
+    burst_s = kick_cycles / f3
+    duration_s = kick_at_s + burst_s + observe_s + 0.3
     steps = round(duration_s / cfg.dt_s)
     t67 = np.empty(steps)
     ramp = 0.3
@@ -66,50 +75,53 @@ def event_growth_rate_1_s(
         t = k * cfg.dt_s
         w_ref = (o.train_speed_m_s + slip_m_s * min(1.0, t / ramp)) / rw * gear
         cmd = ctrl(w_ref, o.measured_motor_speed_rad_s, o.estimated_torque_nm)
-        if kick_at_s <= t < kick_at_s + 0.008:
-            cmd += kick_nm
+        if kick_at_s <= t < kick_at_s + burst_s:
+            cmd += kick_nm * math.sin(2 * math.pi * f3 * (t - kick_at_s))
         sim.advance(cmd)
         t67[k] = o.wheelset_shaft_torque_nm
-    if band_hz is None:  # around the wheelset-torsion mode, the one slip-stick excites first
-        f3 = float(DriveTrain(drivetrain).modal_analysis().frequencies_hz[2])
-        band_hz = (0.75 * f3, 1.25 * f3)
-    b, a = scipy.signal.butter(2, band_hz, btype="band", fs=1.0 / cfg.dt_s)
+    b, a = scipy.signal.butter(2, (0.75 * f3, 1.25 * f3), btype="band", fs=1.0 / cfg.dt_s)
     env = np.abs(scipy.signal.hilbert(scipy.signal.filtfilt(b, a, t67)))
     time_s = np.arange(steps) * cfg.dt_s
-    sel = (time_s > kick_at_s + 0.1) & (time_s < min(duration_s - 0.2, kick_at_s + 1.1))
-    # while small: stop at the first sample that reaches 60 % of the run's maximum (saturation)
-    peak = float(np.max(env[sel]))
-    idx = np.flatnonzero(sel)
-    stop = idx[np.argmax(env[idx] >= 0.6 * peak)] if np.any(env[idx] >= 0.6 * peak) else idx[-1]
-    fit = idx[idx <= stop]
-    if fit.size < 100:
-        fit = idx[:100]
-    rate = float(np.polyfit(time_s[fit], np.log(np.maximum(env[fit], 1e-9)), 1)[0])
-    if float(np.max(env[time_s > ramp + 0.2])) > saturated_nm:
-        return math.inf  # the vibration is already a saturated slip-stick event
-    return rate
+    t_early = kick_at_s + burst_s + 0.05
+    early = float(np.mean(env[(time_s >= t_early) & (time_s < t_early + 0.1)]))
+    late = float(np.mean(env[(time_s >= t_early + observe_s) & (time_s < t_early + observe_s + 0.1)]))
+    before = float(np.mean(env[(time_s >= kick_at_s - 0.3) & (time_s < kick_at_s)]))
+    if before > event_nm:
+        return math.inf  # a slip-stick event is already running before the kick
+    return math.log(max(late, 1e-9) / max(early, 1e-9)) / observe_s
+
+
+def mean_growth_rate_1_s(
+    drivetrain: DriveTrainParameters, gradient_s_m: float, controller: ControllerFactory, seeds: int = 2, **kwargs: Any
+) -> float:
+    """:func:`event_growth_rate_1_s` averaged over ``seeds`` noise realisations (the encoder noise scatters it)."""
+    return float(
+        np.mean([event_growth_rate_1_s(drivetrain, gradient_s_m, controller, seed=s, **kwargs) for s in range(seeds)])
+    )
 
 
 def nonlinear_damping_limit(
     drivetrain: DriveTrainParameters,
     controller: ControllerFactory,
-    low_s_m: float = -0.15,
+    low_s_m: float = -0.145,
     high_s_m: float = -0.01,
     tolerance_s_m: float = 0.0025,
     **kwargs: Any,
 ) -> float:
-    """Gradient (s/m) where the event growth rate crosses zero, by bisection in ``[low, high]``.
+    """Gradient (s/m) where the mean event growth rate crosses zero, by bisection in ``[low, high]``.
 
-    Raises when the event grows already at ``high`` or still decays at ``low``.
+    Raises when the event grows already at ``high``; returns ``low`` when it
+    still decays there (``AdhesionCurve.from_falling_gradient`` cannot make
+    much steeper curves).
     """
-    if event_growth_rate_1_s(drivetrain, high_s_m, controller, **kwargs) > 0:
+    if mean_growth_rate_1_s(drivetrain, high_s_m, controller, **kwargs) > 0:
         raise ParameterError(f"the event grows already at {high_s_m} s/m")
-    if event_growth_rate_1_s(drivetrain, low_s_m, controller, **kwargs) < 0:
+    if mean_growth_rate_1_s(drivetrain, low_s_m, controller, **kwargs) < 0:
         return low_s_m
     lo, hi = low_s_m, high_s_m  # grows at lo, decays at hi
     while hi - lo > tolerance_s_m:
         mid = 0.5 * (lo + hi)
-        if event_growth_rate_1_s(drivetrain, mid, controller, **kwargs) > 0:
+        if mean_growth_rate_1_s(drivetrain, mid, controller, **kwargs) > 0:
             lo = mid
         else:
             hi = mid

@@ -78,6 +78,11 @@ class ModalStatePoles:
         Their natural frequency relative to the model's ``omega2``, ``omega3``.
     rigid_pole_rad_s, integral_pole_rad_s
         Magnitudes of the two real poles (rigid-body speed, integrator), distinct.
+    decay_1_s
+        If > 0, the vibration-mode poles are ``-decay +- j omega`` instead (Eq. 5.36
+        style: a fixed added decay rate, which is what a gradient limit asks for).
+    decay3_1_s, frequency_scale3
+        Separate values for the wheelset mode (``omega3``); 0 = as for ``omega2``.
     """
 
     zeta: float = 0.25
@@ -85,6 +90,8 @@ class ModalStatePoles:
     rigid_pole_rad_s: float = 40.0
     integral_pole_rad_s: float = 15.0
     decay_1_s: float = 0.0
+    decay3_1_s: float = 0.0
+    frequency_scale3: float = 0.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.zeta) and 0.0 < self.zeta < 1.0):
@@ -93,16 +100,22 @@ class ModalStatePoles:
             v = getattr(self, key)
             if not (math.isfinite(v) and v > 0):
                 raise ParameterError(f"ModalStatePoles.{key} must be finite and > 0, got {v!r}")
+        for key in ("decay_1_s", "decay3_1_s", "frequency_scale3"):
+            v = getattr(self, key)
+            if not (math.isfinite(v) and v >= 0):
+                raise ParameterError(f"ModalStatePoles.{key} must be finite and >= 0, got {v!r}")
         if self.rigid_pole_rad_s == self.integral_pole_rad_s:
             raise ParameterError("ModalStatePoles.rigid_pole_rad_s and integral_pole_rad_s must differ")
 
     def continuous(self, model: ThreeInertiaModel, tau_s: float) -> ComplexArray:
         """The seven continuous poles."""
         out: list[complex] = []
-        for w in model.natural_frequencies_rad_s():
-            wn = w * self.frequency_scale
-            if self.decay_1_s > 0:  # -sigma +- j omega (Eq. 5.36 style)
-                re, im = -self.decay_1_s, wn
+        for i, w in enumerate(model.natural_frequencies_rad_s()):
+            third = i == 1
+            wn = w * (self.frequency_scale3 if third and self.frequency_scale3 > 0 else self.frequency_scale)
+            decay = self.decay3_1_s if third and self.decay3_1_s > 0 else self.decay_1_s
+            if decay > 0:  # -sigma +- j omega (Eq. 5.36 style)
+                re, im = -decay, wn
             else:
                 re, im = -self.zeta * wn, wn * math.sqrt(1.0 - self.zeta**2)
             out += [complex(re, im), complex(re, -im)]

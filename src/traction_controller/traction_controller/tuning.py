@@ -1,0 +1,188 @@
+"""Tuning of the modal state controller against the linearised full plant (design stage).
+
+The seed designs the modal state controller "to damp slip-stick vibrations
+originating from an adhesion force gradient of up to -0.1 s/m" and bounds
+the closed-loop dynamics by the speed-sensor noise (Sec. 6.2.3, 6.3.3). Here
+that trade-off is solved numerically: the pole parameters of
+:class:`ModalStatePoles` and :class:`ObserverPoles` are chosen to make the
+linearised damping limit (:func:`linear_analysis.damping_limit`) as negative as
+possible, subject to
+
+* a closed loop at ``dmu/dDv = 0`` on the *full* plant (all modes,
+  actuator, encoder; the reduced model alone would hide spill-over into the
+  higher modes) whose every pole decays at 2 1/s or faster (a margin), and
+* an encoder-noise torque RMS (:func:`linear_analysis.noise_torque_rms`) at
+  or below ``noise_limit_nm`` (5 % of the torque limit in the issue).
+
+Method: a seeded random search over log-spaced ranges, then Nelder-Mead from
+the best few points (``scipy.optimize.minimize``). The result is stored per
+drive-train in ``data/modal_state/<name>.yaml`` by ``tools/tune_controllers.py``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.optimize
+import yaml
+from numpy.typing import NDArray
+
+from traction_controller.linear_analysis import damping_limit, linear_plant, noise_torque_rms, spectral_radius
+from traction_controller.modal_state import ModalStateController, ModalStateDesign, ModalStatePoles
+from traction_estimator.observers import ObserverPoles
+from traction_estimator.reduced_model import ThreeInertiaModel, full_model_reference, modal_approximation
+from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
+from traction_plant.errors import ParameterError
+
+FloatArray = NDArray[np.float64]
+TUNING_DIR = Path(__file__).resolve().parent / "data" / "modal_state"
+#: Every closed-loop pole at dmu/dDv = 0 must decay at >= 2 1/s (|z| <= exp(-2 T)): a margin for what
+#: the linearisation leaves out (quantisation, saturation, the curvature of the adhesion characteristic).
+MARGIN_RADIUS = math.exp(-2.0 * 1e-3)
+
+
+@dataclass(frozen=True)
+class ModalStateTuning:
+    """Tuned pole parameters of one drive-train and the figures they reach."""
+
+    drivetrain: str
+    decay2_1_s: float
+    decay3_1_s: float
+    frequency_scale2: float
+    frequency_scale3: float
+    rigid_pole_rad_s: float
+    observer_zeta: float
+    observer_frequency_scale: float
+    observer_rigid_pole_rad_s: float
+    tau_s: float
+    linear_limit_s_per_m: float
+    noise_torque_rms_nm: float
+    noise_limit_nm: float
+
+    def design(self, model: ThreeInertiaModel, dt_s: float = 1e-3) -> ModalStateDesign:
+        """The controller design for ``model`` with these poles."""
+        return ModalStateDesign(
+            model,
+            ModalStatePoles(
+                decay_1_s=self.decay2_1_s,
+                decay3_1_s=self.decay3_1_s,
+                frequency_scale=self.frequency_scale2,
+                frequency_scale3=self.frequency_scale3,
+                rigid_pole_rad_s=self.rigid_pole_rad_s,
+                integral_pole_rad_s=self.rigid_pole_rad_s / 3.0,
+            ),
+            ObserverPoles(
+                zeta=self.observer_zeta,
+                frequency_scale=self.observer_frequency_scale,
+                rigid_pole_rad_s=self.observer_rigid_pole_rad_s,
+                disturbance_pole_rad_s=0.6 * self.observer_rigid_pole_rad_s,
+            ),
+            tau_s=self.tau_s,
+            dt_s=dt_s,
+        )
+
+    def to_yaml(self) -> str:
+        """YAML document of the tuning."""
+        return yaml.safe_dump({"schema_version": 1, **asdict(self)}, sort_keys=False)
+
+
+def load_tuning(name_or_path: str | Path) -> ModalStateTuning:
+    """Stored tuning by drive-train name or YAML path; errors name the file and field."""
+    text = str(name_or_path)
+    path = Path(text) if (text.endswith((".yaml", ".yml")) or "/" in text) else TUNING_DIR / f"{text}.yaml"
+    if not path.is_file():
+        known = ", ".join(sorted(p.stem for p in TUNING_DIR.glob("*.yaml")))
+        raise ParameterError(f"modal state tuning {text!r}: no file {path} (built-in: {known})")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{path}: not valid YAML: {exc}") from exc
+    if not isinstance(data, dict) or data.pop("schema_version", None) != 1:
+        raise ParameterError(f"{path}: a modal state tuning must be a mapping with schema_version: 1")
+    fields = set(ModalStateTuning.__dataclass_fields__)
+    if set(data) != fields:
+        raise ParameterError(
+            f"{path}: fields differ: unknown {sorted(set(data) - fields)}, missing {sorted(fields - set(data))}"
+        )
+    for key, val in data.items():
+        if key != "drivetrain" and not (isinstance(val, (int, float)) and math.isfinite(val)):
+            raise ParameterError(f"{path}: {key} must be a finite number, got {val!r}")
+    return ModalStateTuning(**data)
+
+
+def design_model_for(params: DriveTrainParameters) -> ThreeInertiaModel:
+    """The reduced model the controller is designed on: the modal approximation (Sec. 4.3)."""
+    return modal_approximation(full_model_reference(DriveTrain(params))).model
+
+
+def _theta_to_tuning(params: DriveTrainParameters, x: FloatArray, noise_limit_nm: float) -> ModalStateTuning:
+    return ModalStateTuning(
+        drivetrain=params.name,
+        decay2_1_s=float(math.exp(x[0])),
+        decay3_1_s=float(math.exp(x[1])),
+        frequency_scale2=float(x[2]),
+        frequency_scale3=float(x[3]),
+        rigid_pole_rad_s=float(math.exp(x[4])),
+        observer_zeta=float(math.exp(x[5])),
+        observer_frequency_scale=float(x[6]),
+        observer_rigid_pole_rad_s=float(math.exp(x[7])),
+        tau_s=float(math.exp(x[8])),
+        linear_limit_s_per_m=0.0,
+        noise_torque_rms_nm=0.0,
+        noise_limit_nm=noise_limit_nm,
+    )
+
+
+def evaluate(params: DriveTrainParameters, tuning: ModalStateTuning, model: ThreeInertiaModel) -> tuple[float, float]:
+    """``(linear limit, noise RMS)``; raises when unstable at ``g = 0``."""
+    lc = ModalStateController(tuning.design(model)).linear()
+    if spectral_radius(linear_plant(params, 0.0), lc) >= MARGIN_RADIUS:
+        raise ParameterError(
+            f"closed loop at dmu/dDv = 0 has a pole beyond |z| = {MARGIN_RADIUS} (decay < 2 1/s) on the full plant"
+        )
+    return damping_limit(params, lc, tolerance_s_m=2e-4), noise_torque_rms(params, lc)
+
+
+def tune_modal_state(
+    params: DriveTrainParameters, noise_limit_nm: float = 450.0, samples: int = 600, seed: int = 0
+) -> ModalStateTuning:
+    """Random search plus Nelder-Mead (module docstring); deterministic for a seed."""
+    model = design_model_for(params)
+    rng = np.random.default_rng(seed)
+
+    def objective(x: FloatArray) -> float:
+        try:
+            lim, noise = evaluate(params, _theta_to_tuning(params, x, noise_limit_nm), model)
+        except (ParameterError, ValueError, np.linalg.LinAlgError):
+            return 1.0
+        return lim + max(0.0, noise - noise_limit_nm) / 1000.0
+
+    # decay2, decay3, f-scale2, f-scale3, rigid pole, observer zeta, observer f-scale, observer pole, tau_s
+    lo = np.array([0.5, 0.5, 0.9, 0.9, 10.0, 0.005, 0.85, 10.0, 1e-3])
+    hi = np.array([10.0, 10.0, 1.1, 1.1, 60.0, 0.3, 1.15, 150.0, 3e-3])
+    logs = np.array([True, True, False, False, True, True, False, True, True])
+    lo = np.where(logs, np.log(lo), lo)
+    hi = np.where(logs, np.log(hi), hi)
+    cands = [(objective(x), x) for x in (lo + (hi - lo) * rng.random(lo.size) for _ in range(samples))]
+    cands.sort(key=lambda c: c[0])
+    best_f, best_x = cands[0]
+    for f0, x0 in cands[:3]:
+        if f0 >= 1.0:
+            break
+        res = scipy.optimize.minimize(objective, x0, method="Nelder-Mead", options={"maxfev": 300, "xatol": 1e-3})
+        if res.fun < best_f:
+            best_f, best_x = float(res.fun), np.asarray(res.x)
+    if best_f >= 1.0:
+        raise ParameterError(f"{params.name}: no stable modal state design found in {samples} samples")
+    t = _theta_to_tuning(params, best_x, noise_limit_nm)
+    lim, noise = evaluate(params, t, model)
+    return ModalStateTuning(**{**asdict(t), "linear_limit_s_per_m": lim, "noise_torque_rms_nm": noise})
+
+
+def as_dict(t: ModalStateTuning) -> dict[str, Any]:
+    """Plain dict (JSON)."""
+    return asdict(t)

@@ -1,0 +1,35 @@
+"""Regenerate the modal state controller tunings (``traction_controller/data/modal_state/<name>.yaml``).
+
+Usage: ``python tools/tune_controllers.py [NAME ...]`` (default: branched and
+unbranched_curved_tooth). Each file records the poles and the linearised
+damping limit and encoder-noise torque they reach on the full plant.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from traction_controller.tuning import TUNING_DIR, tune_modal_state
+from traction_plant.params_io import load_drivetrain
+
+
+def main(argv: list[str]) -> int:
+    """Tune and write one file per drive-train."""
+    TUNING_DIR.mkdir(parents=True, exist_ok=True)
+    for name in argv or ["branched", "unbranched_curved_tooth"]:
+        t0 = time.perf_counter()
+        tuning = tune_modal_state(load_drivetrain(name))
+        header = (
+            f"# Modal state controller tuning of the {name} drive-train, written by tools/tune_controllers.py.\n"
+            f"# Linearised damping limit {tuning.linear_limit_s_per_m:+.4f} s/m, encoder-noise T_e RMS "
+            f"{tuning.noise_torque_rms_nm:.0f} N*m (limit {tuning.noise_limit_nm:.0f}).\n"
+        )
+        (TUNING_DIR / f"{name}.yaml").write_text(header + tuning.to_yaml(), encoding="utf-8")
+        print(header, end="")
+        print(f"# ({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
