@@ -335,6 +335,80 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     return 0
 
 
+SCHEMES = ("standard", "passive", "modal_state", "virtual_absorber", "virtual_absorber_case3", "virtual_filters")
+
+
+def _build_damping_limit(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--drivetrain", default="unbranched_curved_tooth", metavar="NAME|PATH")
+    p.add_argument("--scheme", default="standard", choices=SCHEMES, help="control scheme (Tab. 6.5)")
+    p.add_argument("--no-nonlinear", action="store_true", help="skip the nonlinear-simulation limit (faster)")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+
+
+def _cmd_damping_limit(args: argparse.Namespace) -> int:
+    """Damping limit of a scheme, linearised and in the nonlinear plant, and its encoder-noise torque."""
+    import json
+
+    from traction_controller.limits import nonlinear_damping_limit
+    from traction_controller.linear_analysis import damping_limit, noise_torque_rms, pi_controller
+    from traction_controller.modal_state import ModalStateController
+    from traction_controller.speed import PIParameters, PISpeedController
+    from traction_controller.tuning import design_model_for, load_tuning
+    from traction_plant.errors import ParameterError
+    from traction_plant.params_io import load_drivetrain
+
+    params = load_drivetrain(args.drivetrain)
+    if args.scheme == "standard":
+        pi = PIParameters()
+        linear = pi_controller(pi.kp_nms_per_rad, pi.tn_s, pi.delta1_1_s, pi.dt_s)
+
+        def factory() -> object:
+            c = PISpeedController(pi)
+            return lambda w_ref, w, te: c.step(w_ref - w)
+
+    elif args.scheme == "modal_state":
+        design = load_tuning(params.name).design(design_model_for(params))
+        linear = ModalStateController(design).linear()
+
+        def factory() -> object:
+            c = ModalStateController(design)
+            started = [False]
+
+            def step(w_ref: float, w: float, te: float) -> float:
+                if not started[0]:
+                    c.observer.reset(w)
+                    started[0] = True
+                return c.step(w_ref, w, te)
+
+            return step
+
+    else:
+        raise ParameterError(
+            f"scheme {args.scheme!r} is not implemented yet (issue 5); available: standard, modal_state"
+        )
+    out: dict[str, object] = {"drivetrain": params.name, "scheme": args.scheme}
+    try:
+        out["linear_limit_s_per_m"] = damping_limit(params, linear)
+        out["noise_torque_rms_nm"] = noise_torque_rms(params, linear)
+        out["stable_at_zero_gradient"] = True
+    except ParameterError as exc:
+        out.update(linear_limit_s_per_m=None, noise_torque_rms_nm=None, stable_at_zero_gradient=False, note=str(exc))
+    if args.no_nonlinear or not out["stable_at_zero_gradient"]:
+        out["nonlinear_limit_s_per_m"] = None
+    else:
+        try:
+            out["nonlinear_limit_s_per_m"] = nonlinear_damping_limit(params, factory)  # type: ignore[arg-type]
+        except ParameterError as exc:
+            out["nonlinear_limit_s_per_m"] = None
+            out["note"] = str(exc)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for k, v in out.items():
+            print(f"{k:26s} {v}")
+    return 0
+
+
 COMMANDS: dict[str, tuple[str, Builder, Handler]] = {
     "report": ("PNG plots and a Markdown summary of a bag", _build_report, _cmd_report),
     "run": ("run a scenario across the nodes, record a bag, print a summary", _build_run, _cmd_run),
@@ -348,6 +422,11 @@ COMMANDS: dict[str, tuple[str, Builder, Handler]] = {
         "natural identification of omega2, omega3 from a recorded bag (Sec. 4.5)",
         _build_identify,
         _cmd_identify,
+    ),
+    "damping-limit": (
+        "damping limit of a control scheme, two ways, and its noise torque",
+        _build_damping_limit,
+        _cmd_damping_limit,
     ),
     "estimate": ("wear/ageing and reduced model from omega2, omega3 (Sec. 4.4)", _build_estimate, _cmd_estimate),
 }

@@ -1,0 +1,87 @@
+"""Modal state control on the full plant: the stored tunings, the damping limits two ways, the noise budget."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from collections.abc import Callable
+
+import pytest
+
+from traction_controller.limits import nonlinear_damping_limit
+from traction_controller.linear_analysis import damping_limit, noise_torque_rms
+from traction_controller.modal_state import ModalStateController, ModalStateDesign
+from traction_controller.tuning import design_model_for, load_tuning
+from traction_plant.errors import ParameterError
+from traction_plant.params_io import load_drivetrain
+
+NOISE_BUDGET_NM = 500.0  # 5 % of the 10 kN*m torque limit
+
+
+def _factory(design: ModalStateDesign) -> Callable[[], Callable[[float, float, float], float]]:
+    def make() -> Callable[[float, float, float], float]:
+        c = ModalStateController(design)
+        started = [False]
+
+        def step(w_ref: float, w: float, te: float) -> float:
+            if not started[0]:
+                c.observer.reset(w)
+                started[0] = True
+            return c.step(w_ref, w, te)
+
+        return step
+
+    return make
+
+
+@pytest.mark.parametrize("name", ["branched", "unbranched_curved_tooth"])
+def test_stored_tuning_reaches_its_recorded_figures(name: str) -> None:
+    params = load_drivetrain(name)
+    tuning = load_tuning(name)
+    lc = ModalStateController(tuning.design(design_model_for(params))).linear()
+    assert damping_limit(params, lc, tolerance_s_m=2e-4) == pytest.approx(tuning.linear_limit_s_per_m, abs=5e-4)
+    assert noise_torque_rms(params, lc) == pytest.approx(tuning.noise_torque_rms_nm, rel=1e-6)
+    assert tuning.noise_torque_rms_nm <= NOISE_BUDGET_NM
+
+
+@pytest.mark.parametrize("name", ["unbranched_curved_tooth", "branched"])
+def test_modal_state_damping_limit_two_ways(name: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """Tab. 6.5 / Tab. 8.1: modal state control damps the drive to <= -0.10 s/m within the noise budget."""
+    params = load_drivetrain(name)
+    design = load_tuning(name).design(design_model_for(params))
+    lc = ModalStateController(design).linear()
+    lin = damping_limit(params, lc)
+    noise = noise_torque_rms(params, lc)
+    nonlin = nonlinear_damping_limit(params, _factory(design))
+    with capsys.disabled():
+        print(
+            f"\nmodal state, {name}: linear {lin:+.4f} s/m, nonlinear {nonlin:+.4f} s/m, noise T_e RMS {noise:.0f} N*m"
+        )
+    assert lin <= -0.10 and nonlin <= -0.10
+    assert abs(lin - nonlin) <= 0.01
+    assert noise <= NOISE_BUDGET_NM
+
+
+def test_damping_limit_command() -> None:
+    def run(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(
+            [sys.executable, "-m", "traction_bringup.cli", "damping-limit", *args],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            check=False,
+        )
+
+    res = run("--drivetrain", "unbranched_curved_tooth", "--scheme", "modal_state", "--no-nonlinear", "--json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["linear_limit_s_per_m"] <= -0.10 and out["noise_torque_rms_nm"] <= NOISE_BUDGET_NM
+    assert out["nonlinear_limit_s_per_m"] is None
+    res = run("--drivetrain", "unbranched_curved_tooth", "--scheme", "standard", "--json")
+    out = json.loads(res.stdout)
+    assert out["stable_at_zero_gradient"] is False  # the finding of test_linear_analysis
+    res = run("--scheme", "virtual_absorber")
+    assert res.returncode == 2 and "not implemented yet" in res.stderr
+    with pytest.raises(ParameterError, match="no file"):
+        load_tuning("axle_hung")
