@@ -1,0 +1,100 @@
+"""Controller step time in the core, per scheme, against a baseline in the same run.
+
+* ``standard``: :class:`PISpeedController.step` (Eq. 2.1, modified windup form);
+* ``modal_state``: :class:`ModalStateController.step` - input checks, the
+  extended observer (Eq. 5.6-5.15), state feedback with the simplified
+  feed-forward (Eq. 6.20-6.21), integrator with windup prevention;
+* ``baseline_naive``: the modal state law written the obvious way with a
+  per-step allocation (``x = M @ z`` on new arrays, a dot product for ``r x``).
+
+Median and p99 per step in microseconds; the target is a median <= 50 us.
+Schemes not implemented yet (passive, virtual absorber, virtual filters) are
+listed as such. Usage: ``python benchmarks/controller_step.py [--json] [--steps N]``.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse
+import json
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from traction_controller.modal_state import ModalStateController
+from traction_controller.speed import PIParameters, PISpeedController
+from traction_controller.tuning import design_model_for, load_tuning
+from traction_plant.params_io import load_drivetrain
+
+TARGET_MEDIAN_US = 50.0
+NOT_YET = ("passive", "virtual_absorber", "virtual_absorber_case3", "virtual_filters")
+
+
+def _time(fn: Callable[[int], object], steps: int) -> np.ndarray:
+    out = np.empty(steps)
+    clock = time.perf_counter_ns
+    for k in range(steps):
+        t0 = clock()
+        fn(k)
+        out[k] = clock() - t0
+    return out / 1e3
+
+
+def _stats(us: np.ndarray) -> dict[str, float]:
+    return {"median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99))}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--steps", type=int, default=20_000)
+    args = ap.parse_args()
+    rng = np.random.default_rng(0)
+    w = 100.0 + rng.normal(0.0, 0.3, args.steps)
+    te = 5000.0 + rng.normal(0.0, 200.0, args.steps)
+    params = load_drivetrain("unbranched_curved_tooth")
+    design = load_tuning(params.name).design(design_model_for(params))
+
+    pi = PISpeedController(PIParameters())
+    res: dict[str, object] = {"standard": _stats(_time(lambda k: pi.step(101.0 - w[k]), args.steps))}
+    ms = ModalStateController(design)
+    ms.observer.reset(float(w[0]))
+    res["modal_state"] = _stats(_time(lambda k: ms.step(101.0, w[k], te[k]), args.steps))
+
+    obs = ModalStateController(design).observer
+    m, r, u_g = obs._m, ms.gains, design.model.gear_ratio
+    state = {"x": np.zeros(6), "u": 0.0, "xi": 0.0}
+
+    def naive(k: int) -> float:
+        z = np.concatenate([state["x"], [state["u"], w[k] / u_g]])
+        x = m @ z
+        xc = np.array([x[0] - 101.0 / u_g, x[1], x[2] - 101.0 / u_g, x[3], x[4] - 101.0 / u_g, te[k] * u_g])
+        v = float(-(r[:6] @ xc) - r[6] * state["xi"]) / u_g
+        state["x"], state["u"] = x, te[k] * u_g
+        state["xi"] += 1e-3 * (101.0 - w[k]) / u_g
+        return min(max(v, -1e4), 1e4)
+
+    res["baseline_naive"] = _stats(_time(naive, args.steps))
+    base = res["baseline_naive"]["median_us"]  # type: ignore[index]
+    for key in ("standard", "modal_state", "baseline_naive"):
+        s = res[key]
+        assert isinstance(s, dict)
+        s["ratio_to_naive"] = s["median_us"] / base
+        print(
+            f"{key:16s} median {s['median_us']:6.2f} us  p99 {s['p99_us']:6.2f} us  ({s['ratio_to_naive']:.2f}x naive)"
+        )
+    res["not_implemented"] = list(NOT_YET)
+    res["target_median_us"] = TARGET_MEDIAN_US
+    res["meets_target"] = all(res[k]["median_us"] <= TARGET_MEDIAN_US for k in ("standard", "modal_state"))  # type: ignore[index]
+    print(f"target median <= {TARGET_MEDIAN_US} us: {res['meets_target']}; not implemented yet: {', '.join(NOT_YET)}")
+    if args.json:
+        print(json.dumps(res))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
