@@ -128,9 +128,15 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     except ParameterError as exc:
         raise ScenarioError(f"{where}: {exc}") from None
     scheme = ctrl.get("scheme", "standard_pi")
-    if scheme != "standard_pi":
-        raise ScenarioError(f"{where}: controller.scheme {scheme!r} is not implemented yet (available: standard_pi)")
+    available = ("standard_pi", "standard", "passive", "modal_state")
+    if scheme in ("virtual_absorber", "virtual_absorber_case3", "virtual_filters"):
+        raise ScenarioError(
+            f"{where}: controller.scheme {scheme!r} is not implemented yet (available: {', '.join(available)})"
+        )
+    if scheme not in available:
+        raise ScenarioError(f"{where}: controller.scheme {scheme!r} is unknown (available: {', '.join(available)})")
     controller = {k: v for k, v in ctrl.items()}
+    controller["drivetrain"] = str(plant.get("drivetrain", "branched"))
     controller["slip_reference.times_s"] = list(ref.times_s)
     controller["slip_reference.slips_m_s"] = list(ref.slips_m_s)
     return Scenario(

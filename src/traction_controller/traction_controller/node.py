@@ -1,14 +1,18 @@
-"""Controller node: the standard PI speed-control scheme on the topic contract (Fig. 2.10).
+"""Controller node: a control scheme, the readhesion front end and the state machine on the topic contract.
 
 Answers every ``drive/feedback`` at once with a ``drive/torque_command`` of the
 same step (the plant's lockstep), from the slip reference, the ground speed of
 ``vehicle/speed`` and the wheel radius and gear ratio of ``drive/info``.
 Publishes ``controller/status`` (latched) on every state change and every
-``status_period_s``. A non-finite measurement moves the state machine to
-FAULT: the torque command is zero from then on and the status says why.
-
-Only ``scheme: standard_pi`` exists so far; the active schemes of Ch. 6 (modal
-state control, virtual absorber) are refused with a clear error.
+``status_period_s``. The scheme (``standard_pi``/``standard``, ``passive``,
+``modal_state``) runs in :class:`traction_controller.core.TractionControllerCore`
+with the advanced readhesion front end and the looping state machine
+(GO / PROCEED WITH CAUTION / STOP / FAULT, Fig. 6.17); every transition is
+logged with its cause and published. A non-finite measurement moves it to
+FAULT: the torque ramps to zero and the status says why. The design stage
+(front-end mapping, modal-state tuning) comes from the ``drivetrain`` series.
+Not implemented yet: ``virtual_absorber``, ``virtual_absorber_case3``,
+``virtual_filters`` (refused with a clear error).
 
 Run: ``python -m traction_controller.node --ros-args --params-file controller.yaml``.
 """
@@ -17,7 +21,6 @@ from __future__ import annotations
 
 import math
 import sys
-from enum import IntEnum
 from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -30,13 +33,15 @@ from traction_msgs.msg import (
     VehicleSpeed,
 )
 
+from traction_controller.core import CoreParameters, Scheme, State, TractionControllerCore, standard_mapping
 from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
 from traction_plant.errors import ParameterError
 from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
 from traction_plant.node_runner import spin_node
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
-    "scheme": ("standard_pi", "control scheme; implemented: standard_pi"),
+    "scheme": ("standard_pi", "control scheme: standard_pi (= standard), passive, modal_state"),
+    "drivetrain": ("branched", "drive-train series of the design stage (front-end mapping, modal-state tuning)"),
     "kp_nms_per_rad": (2000.0, "PI gain K_p (Eq. 2.1)"),
     "tn_s": (0.05, "PI reset time T_N (Eq. 2.1)"),
     "anti_windup": ("modified", "none | classic | modified (Fig. 6.6)"),
@@ -51,13 +56,18 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
 }
 
 
-class State(IntEnum):
-    """Looping state machine (Fig. 6.17); the standard scheme uses GO and FAULT."""
-
-    GO = ControllerStatus.STATE_GO
-    PROCEED_WITH_CAUTION = ControllerStatus.STATE_PROCEED_WITH_CAUTION
-    STOP = ControllerStatus.STATE_STOP
-    FAULT = ControllerStatus.STATE_FAULT
+SCHEMES = {
+    "standard_pi": Scheme.STANDARD,
+    "standard": Scheme.STANDARD,
+    "passive": Scheme.PASSIVE,
+    "modal_state": Scheme.MODAL_STATE,
+}
+NOT_YET = ("virtual_absorber", "virtual_absorber_case3", "virtual_filters")
+STATUS_SCHEME = {
+    Scheme.STANDARD: ControllerStatus.SCHEME_STANDARD_PI,
+    Scheme.PASSIVE: ControllerStatus.SCHEME_STANDARD_PI,
+    Scheme.MODAL_STATE: ControllerStatus.SCHEME_MODAL_STATE,
+}
 
 
 class ControllerNode(Node):
@@ -68,8 +78,13 @@ class ControllerNode(Node):
         for name, (default, desc) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=desc, dynamic_typing=True))
         val = {name: self.get_parameter(name).value for name in PARAMETERS}
-        if val["scheme"] != "standard_pi":
-            raise ParameterError(f"parameter scheme = {val['scheme']!r} is not implemented yet; available: standard_pi")
+        scheme_name = str(val["scheme"])
+        if scheme_name in NOT_YET:
+            raise ParameterError(
+                f"parameter scheme = {scheme_name!r} is not implemented yet; available: {', '.join(SCHEMES)}"
+            )
+        if scheme_name not in SCHEMES:
+            raise ParameterError(f"parameter scheme = {scheme_name!r} is unknown; choose one of {', '.join(SCHEMES)}")
         try:
             aw = AntiWindup(str(val["anti_windup"]))
         except ValueError:
@@ -99,10 +114,10 @@ class ControllerNode(Node):
             raise ParameterError(
                 f"gear_ratio and wheel_radius_m must be > 0, got {self.gear_ratio}, {self.wheel_radius_m}"
             )
+        self.scheme = SCHEMES[scheme_name]
+        self.core = _build_core(self.scheme, self.pi.params, str(val["drivetrain"]))
         self.ground_speed_m_s: float | None = None
-        self.state = State.GO
-        self.cause = "start: standard PI speed control"
-        self.transitions: list[dict[str, Any]] = []
+        self._state_seen = self.core.state
         self.steps = 0
         self.saturated_steps = 0
         self._last_stamp = None
@@ -140,54 +155,75 @@ class ControllerNode(Node):
         else:
             self._pending = m
 
-    def _transition(self, state: State, cause: str, step: int) -> None:
-        if state is self.state:
-            return
-        self.transitions.append({"step": step, "from": self.state.name, "to": state.name, "cause": cause})
-        self.state, self.cause = state, cause
-        self.get_logger().warning(f"{state.name}: {cause}")
-        self._publish_status()
-
     def _answer(self, m: DriveFeedback) -> None:
         self._last_stamp = m.header.stamp
         self._step = m.step
-        torque = 0.0
+        core = self.core
         speed = m.motor_speed_rad_s
         ground = self.ground_speed_m_s
-        if self.state is not State.FAULT:
-            if not math.isfinite(speed) or (ground is not None and not math.isfinite(ground)):
-                self._transition(State.FAULT, f"non-finite measurement at step {m.step}: motor_speed_rad_s = "
-                                 f"{speed!r}, vehicle speed = {ground!r}", m.step)  # fmt: skip
-            else:
-                t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-                v = ground if ground is not None else speed * self.wheel_radius_m / self.gear_ratio
-                ref = self.slip_ref.motor_speed_reference(t, v, self.wheel_radius_m, self.gear_ratio)
-                torque = self.pi.step(ref - speed)
-                self.saturated_steps += int(self.pi.saturated)
+        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        if math.isfinite(speed) and (ground is None or math.isfinite(ground)):
+            v = ground if ground is not None else speed * self.wheel_radius_m / self.gear_ratio
+            ref = self.slip_ref.motor_speed_reference(t, v, self.wheel_radius_m, self.gear_ratio)
+        else:
+            ref = float("nan")  # the core moves to FAULT and names the value
+            if ground is not None and not math.isfinite(ground):
+                ref = ground
+        torque = core.step(int(m.step), ref, float(speed), float(m.electromagnetic_torque_nm))
+        self.saturated_steps += int(core.saturated)
         cmd = TorqueCommand(header=m.header, step=m.step, torque_reference_nm=torque)
-        cmd.saturated = bool(self.pi.saturated) and self.state is not State.FAULT
+        cmd.saturated = bool(core.saturated) and core.state is not State.FAULT
         self.pub_cmd.publish(cmd)
         self.steps += 1
+        if core.state is not self._state_seen:
+            self._state_seen = core.state
+            log = self.get_logger().error if core.state is State.FAULT else self.get_logger().warning
+            log(f"{core.state.name}: {core.cause}")
+            self._publish_status()
 
     def _publish_status(self) -> None:
-        st = ControllerStatus(state=int(self.state), scheme=ControllerStatus.SCHEME_STANDARD_PI)
+        core = self.core
+        st = ControllerStatus(state=int(core.state), scheme=STATUS_SCHEME[self.scheme])
         if self._last_stamp is not None:
             st.header.stamp = self._last_stamp
         st.step = getattr(self, "_step", 0)
-        st.transition_cause = self.cause
-        st.sliding_factor = 0.0
-        st.recommendation = ControllerStatus.RECOMMENDATION_NO_ACTION
+        st.transition_cause = core.cause
+        st.sliding_factor = 1.0 if self.scheme is Scheme.MODAL_STATE else 0.0
+        st.passive_torque_reduction_nm = core.reduction_nm
+        st.adhesion_gradient_estimate_s_m = core.front.gradient_s_m
+        st.closed_loop_damping_1_s = core.front.sigma_cl_1_s
+        st.recommendation = int(core.front.recommendation)
         self.pub_status.publish(st)
 
     def summary(self) -> dict[str, Any]:
         """Steps answered, saturation and state transitions (printed at exit)."""
+        core = self.core
         return {
             "steps": self.steps,
+            "scheme": self.scheme.value,
             "saturated_steps": self.saturated_steps,
-            "state": self.state.name,
-            "transitions": self.transitions,
-            "passive_torque_reduction_nms": 0.0,
+            "state": core.state.name,
+            "transitions": [t.as_dict() for t in core.transitions],
+            "passive_torque_reduction_nms": core.torque_lost_nms,
         }
+
+
+def _build_core(scheme: Scheme, pi: PIParameters, drivetrain: str) -> TractionControllerCore:
+    """The design stage for one drive-train series: reduced model, front-end mapping, modal-state tuning."""
+    from traction_controller.modal_state import ModalStateController
+    from traction_controller.passive import calibrate_mapping
+    from traction_controller.tuning import design_model_for, load_tuning
+    from traction_plant.params_io import load_drivetrain
+
+    params = load_drivetrain(drivetrain)
+    model = design_model_for(params)
+    design = None
+    if scheme is Scheme.MODAL_STATE:
+        design = load_tuning(params.name).design(model, pi.dt_s)
+        mapping = calibrate_mapping(params, ModalStateController(design).linear())
+    else:
+        mapping = standard_mapping(params, pi)
+    return TractionControllerCore(CoreParameters(scheme, pi), model, mapping, design)
 
 
 def main(args: list[str] | None = None) -> int:

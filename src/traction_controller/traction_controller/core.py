@@ -1,0 +1,224 @@
+"""The controller node's core (no ROS): a scheme, the readhesion front end and the looping state machine.
+
+Schemes (:class:`Scheme`): ``STANDARD`` (PI, Eq. 2.1), ``PASSIVE`` (PI with
+passive readhesion), ``MODAL_STATE`` (modal state control coupled with
+passive readhesion beyond its limit, Fig. 6.9). Every scheme runs the
+advanced front end (Fig. 6.1) on a virtual ``T67`` - the modal state
+controller's own observer, or for the PI schemes an extended observer of the
+estimator core on the same reduced model.
+
+Looping state machine (Fig. 6.17) driven by the front end (Tab. 6.1):
+
+* ``GO`` -> ``PROCEED_WITH_CAUTION`` when the recommendation is ATTENTION
+  (gradient below ``attention_gradient_s_m`` within the tolerance band) or
+  T_p EVALUATION (a decaying vibration beyond it);
+* -> ``STOP`` on T_r REDUCTION (vibration beyond the tolerance band and still
+  growing): schemes with passive readhesion take torque off ``T*`` at
+  ``reduction_rate_nm_per_s`` while in STOP and give it back at
+  ``release_rate_nm_per_s`` afterwards;
+* back towards ``GO`` after the recommendation has been calmer for ``hold_s``;
+* ``FAULT`` on a non-finite input (latched): the command ramps to zero at
+  ``fault_ramp_nm_per_s``.
+
+Every transition is recorded with its step and cause.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+from traction_controller.linear_analysis import DiscreteController, pi_controller
+from traction_controller.modal_state import ModalStateController, ModalStateDesign
+from traction_controller.passive import (
+    FrontEndOutput,
+    FrontEndParameters,
+    GradientMapping,
+    ReadhesionFrontEnd,
+    Recommendation,
+    calibrate_mapping,
+)
+from traction_controller.speed import PIParameters, PISpeedController
+from traction_estimator.observers import FullOrderObserver
+from traction_estimator.reduced_model import ThreeInertiaModel
+from traction_plant.errors import ParameterError
+
+
+class Scheme(enum.Enum):
+    """Control schemes of the core (the others of issue 5 are not implemented yet)."""
+
+    STANDARD = "standard"
+    PASSIVE = "passive"
+    MODAL_STATE = "modal_state"
+
+
+class State(enum.IntEnum):
+    """Looping state machine (Fig. 6.17); values equal ``ControllerStatus.STATE_*``."""
+
+    GO = 0
+    PROCEED_WITH_CAUTION = 1
+    STOP = 2
+    FAULT = 3
+
+
+@dataclass(frozen=True)
+class CoreParameters:
+    """Settings of :class:`TractionControllerCore` besides the scheme's own design."""
+
+    scheme: Scheme = Scheme.STANDARD
+    pi: PIParameters = field(default_factory=PIParameters)
+    reduction_rate_nm_per_s: float = 40_000.0
+    release_rate_nm_per_s: float = 5_000.0
+    hold_s: float = 0.2
+    fault_ramp_nm_per_s: float = 20_000.0
+    max_amplitude_nm: float = 30_000.0
+    attention_gradient_s_m: float = -0.02
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.scheme, Scheme):
+            raise ParameterError(f"CoreParameters.scheme must be a Scheme, got {self.scheme!r}")
+        for key in (
+            "reduction_rate_nm_per_s",
+            "release_rate_nm_per_s",
+            "hold_s",
+            "fault_ramp_nm_per_s",
+            "max_amplitude_nm",
+        ):
+            v = getattr(self, key)
+            if not (math.isfinite(v) and v > 0):
+                raise ParameterError(f"CoreParameters.{key} must be finite and > 0, got {v!r}")
+        if not (math.isfinite(self.attention_gradient_s_m) and -0.2 < self.attention_gradient_s_m <= 0.0):
+            raise ParameterError(
+                f"CoreParameters.attention_gradient_s_m must be in (-0.2, 0], got {self.attention_gradient_s_m!r}"
+            )
+
+
+@dataclass(frozen=True)
+class Transition:
+    """One state change."""
+
+    step: int
+    source: State
+    target: State
+    cause: str
+
+    def as_dict(self) -> dict[str, object]:
+        """For summaries and JSON."""
+        return {"step": self.step, "from": self.source.name, "to": self.target.name, "cause": self.cause}
+
+
+class TractionControllerCore:
+    """One axle's controller: scheme + front end + state machine (module docstring)."""
+
+    def __init__(
+        self,
+        params: CoreParameters,
+        model: ThreeInertiaModel,
+        mapping: GradientMapping,
+        modal_design: ModalStateDesign | None = None,
+    ) -> None:
+        self.params = p = params
+        self.model = model
+        dt = p.pi.dt_s
+        self.pi = PISpeedController(p.pi)
+        self.modal: ModalStateController | None = None
+        if p.scheme is Scheme.MODAL_STATE:
+            if modal_design is None:
+                raise ParameterError("scheme modal_state needs a ModalStateDesign")
+            self.modal = ModalStateController(modal_design, p.pi.torque_limit_nm)
+            self.observer = self.modal.observer
+        else:
+            self.observer = FullOrderObserver(model, dt)
+        self.front_end = ReadhesionFrontEnd(
+            FrontEndParameters(mapping.mode_frequency_hz, max_amplitude_nm=p.max_amplitude_nm, dt_s=dt), mapping
+        )
+        self.state = State.GO
+        self.cause = f"start: {p.scheme.value}"
+        self.transitions: list[Transition] = []
+        self.reduction_nm = 0.0
+        self.torque_lost_nms = 0.0
+        self._calm_steps = 0
+        self._quiet_steps = 0
+        self._hold = max(1, round(p.hold_s / dt))
+        self._last = 0.0
+        self._started = False
+        self.saturated = False
+        self.front: FrontEndOutput = self.front_end.out
+
+    def _go(self, state: State, cause: str, step: int) -> None:
+        if state is not self.state:
+            self.transitions.append(Transition(step, self.state, state, cause))
+            self.state, self.cause = state, cause
+
+    def step(
+        self, step: int, omega1_ref_rad_s: float, motor_speed_rad_s: float, electromagnetic_torque_nm: float
+    ) -> float:
+        """One control period; returns the motor-side ``T*``."""
+        p = self.params
+        dt = p.pi.dt_s
+        if self.state is State.FAULT:
+            self._last = math.copysign(max(0.0, abs(self._last) - p.fault_ramp_nm_per_s * dt), self._last)
+            return self._last
+        bad = [
+            (k, v)
+            for k, v in (
+                ("omega1_ref_rad_s", omega1_ref_rad_s),
+                ("motor_speed_rad_s", motor_speed_rad_s),
+                ("electromagnetic_torque_nm", electromagnetic_torque_nm),
+            )
+            if not math.isfinite(v)
+        ]
+        if bad:
+            self._go(
+                State.FAULT, f"non-finite input at step {step}: " + ", ".join(f"{k} = {v!r}" for k, v in bad), step
+            )
+            return self.step(step, 0.0, 0.0, 0.0)
+        if not self._started:
+            self.observer.reset(motor_speed_rad_s)
+            self._started = True
+        if self.modal is not None:
+            torque = self.modal.step(omega1_ref_rad_s, motor_speed_rad_s, electromagnetic_torque_nm)
+            self.saturated = self.modal.saturated
+        else:
+            torque = self.pi.step(omega1_ref_rad_s - motor_speed_rad_s)
+            self.observer.update(motor_speed_rad_s, electromagnetic_torque_nm)
+            self.saturated = self.pi.saturated
+        front = self.front_end.step(float(self.observer.state[3]))
+        self.front = front
+        rec = front.recommendation
+        if rec is Recommendation.ATTENTION and front.gradient_s_m > p.attention_gradient_s_m:
+            rec = Recommendation.NO_ACTION  # the noise floor's slope is no warning
+        if rec is Recommendation.TR_REDUCTION:
+            self._calm_steps = self._quiet_steps = 0
+            self._go(
+                State.STOP, f"T_p* {front.tp_nm:.0f} N*m and dmu/dDv {front.gradient_s_m:+.3f} s/m: T_r reduction", step
+            )
+        else:
+            self._quiet_steps += 1  # steps without T_r reduction
+            self._calm_steps = self._calm_steps + 1 if rec is Recommendation.NO_ACTION else 0
+            if self.state is State.STOP and self._quiet_steps >= self._hold:
+                self._calm_steps = 0
+                self._go(State.PROCEED_WITH_CAUTION, f"no T_r reduction for {p.hold_s:.2f} s", step)
+            elif self.state is State.GO and rec is not Recommendation.NO_ACTION:
+                self._go(State.PROCEED_WITH_CAUTION, f"{rec.name.lower()}: dmu/dDv {front.gradient_s_m:+.3f} s/m", step)
+            elif self.state is State.PROCEED_WITH_CAUTION and self._calm_steps >= self._hold:
+                self._go(State.GO, f"no action for {p.hold_s:.2f} s", step)
+        if p.scheme is not Scheme.STANDARD:
+            if self.state is State.STOP:
+                self.reduction_nm += p.reduction_rate_nm_per_s * dt
+            else:
+                self.reduction_nm = max(0.0, self.reduction_nm - p.release_rate_nm_per_s * dt)
+            self.reduction_nm = min(self.reduction_nm, abs(torque))
+            reduced = torque - math.copysign(self.reduction_nm, torque)
+            self.torque_lost_nms += abs(torque - reduced) * dt
+            torque = reduced
+        self._last = torque
+        return torque
+
+
+def standard_mapping(drivetrain_params: object, pi: PIParameters | None = None) -> GradientMapping:
+    """The front end's mapping for the PI schemes on a full drive-train (design stage)."""
+    p = PIParameters() if pi is None else pi
+    ctrl: DiscreteController = pi_controller(p.kp_nms_per_rad, p.tn_s, p.delta1_1_s, p.dt_s)
+    return calibrate_mapping(drivetrain_params, ctrl)  # type: ignore[arg-type]

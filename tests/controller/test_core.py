@@ -1,0 +1,102 @@
+"""The controller core on the plant: schemes, front end and the looping state machine (Fig. 6.9, 6.17)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from traction_controller.core import CoreParameters, Scheme, State, TractionControllerCore, standard_mapping
+from traction_controller.modal_state import ModalStateController
+from traction_controller.passive import calibrate_mapping
+from traction_controller.tuning import design_model_for, load_tuning
+from traction_plant.adhesion import AdhesionCondition
+from traction_plant.components import AdhesionProfile
+from traction_plant.errors import ParameterError
+from traction_plant.params_io import load_drivetrain
+from traction_plant.simulation import PlantConfig, Simulator
+
+BRANCHED = load_drivetrain("branched")
+CYCLE = AdhesionProfile.sequence(
+    [(0.0, AdhesionCondition.CURVE_I), (3.0, AdhesionCondition.CURVE_II), (6.0, AdhesionCondition.CURVE_III)]
+)
+
+
+def _core(scheme: Scheme) -> TractionControllerCore:
+    model = design_model_for(BRANCHED)
+    if scheme is Scheme.MODAL_STATE:
+        design = load_tuning("branched").design(model)
+        return TractionControllerCore(
+            CoreParameters(scheme), model, calibrate_mapping(BRANCHED, ModalStateController(design).linear()), design
+        )
+    return TractionControllerCore(CoreParameters(scheme), model, standard_mapping(BRANCHED))
+
+
+@pytest.fixture(scope="module")
+def cycle_runs() -> dict[Scheme, tuple[TractionControllerCore, np.ndarray]]:
+    """Curves (I) -> (II) -> (III) at 0.75 m/s (the cycle of Fig. 6.9), one run per scheme."""
+    out = {}
+    for scheme in Scheme:
+        core = _core(scheme)
+        sim = Simulator(PlantConfig(BRANCHED, adhesion=CYCLE))
+        t67 = np.empty(9000)
+        for k in range(9000):
+            o = sim.outputs()
+            w_ref = (o.train_speed_m_s + 0.75 * min(1.0, k / 400)) / BRANCHED.wheel_radius_m * 4.0
+            sim.advance(core.step(k, w_ref, o.measured_motor_speed_rad_s, o.estimated_torque_nm))
+            t67[k] = o.wheelset_shaft_torque_nm
+        out[scheme] = (core, t67)
+    return out
+
+
+def _amp(t67: np.ndarray, start_s: float) -> float:
+    seg = t67[round(start_s * 1000) : round(start_s * 1000) + 1000]
+    return 0.5 * float(np.ptp(seg - np.convolve(seg, np.ones(50) / 50, mode="same")))
+
+
+def test_standard_scheme_slip_sticks_and_the_state_machine_says_stop(cycle_runs: dict) -> None:
+    core, t67 = cycle_runs[Scheme.STANDARD]
+    assert _amp(t67, 5.0) > 50e3 and _amp(t67, 8.0) > 50e3  # (II) and (III) beyond the PI's -0.05 s/m
+    assert core.state is State.STOP and core.torque_lost_nms == 0.0  # reported, no passive action
+    stop = next(t for t in core.transitions if t.target is State.STOP)
+    assert 3.0 < stop.step / 1000 < 4.5 and "T_r reduction" in stop.cause
+
+
+def test_passive_readhesion_stops_slip_stick_at_the_cost_of_torque(cycle_runs: dict) -> None:
+    core, t67 = cycle_runs[Scheme.PASSIVE]
+    assert _amp(t67, 5.0) < 15e3 and _amp(t67, 8.0) < 15e3
+    assert core.torque_lost_nms > 5_000.0
+    targets = [t.target for t in core.transitions]
+    assert targets.count(State.STOP) >= 2  # once on (II), once on (III)
+    assert State.PROCEED_WITH_CAUTION in targets[targets.index(State.STOP) :]  # and it loops back
+
+
+def test_modal_state_damps_all_three_curves_without_losing_torque(cycle_runs: dict) -> None:
+    """Our branched drive's modal-state limit is -0.13 s/m: (III) at -0.12 s/m is damped actively."""
+    core, t67 = cycle_runs[Scheme.MODAL_STATE]
+    for start in (2.0, 5.0, 8.0):
+        assert _amp(t67, start) < 20e3, start
+    assert core.torque_lost_nms == 0.0
+    assert State.STOP not in [t.target for t in core.transitions]
+    # the front end reads the falling branch: ATTENTION (negative gradient within the tolerance band)
+    assert core.state is State.PROCEED_WITH_CAUTION and core.front.gradient_s_m < 0.0
+
+
+def test_fault_on_non_finite_input_ramps_the_torque_to_zero() -> None:
+    core = _core(Scheme.STANDARD)
+    for k in range(200):
+        last = core.step(k, 101.0, 100.0, 2000.0)
+    assert last > 0
+    out = core.step(200, 101.0, float("nan"), 2000.0)
+    assert core.state is State.FAULT and "motor_speed_rad_s = nan" in core.transitions[-1].cause
+    ramp = [core.step(201 + k, 101.0, 100.0, 2000.0) for k in range(2000)]
+    assert out <= last and ramp[-1] == 0.0 and all(b <= a for a, b in zip([out, *ramp], ramp, strict=False))
+    assert core.state is State.FAULT  # latched
+
+
+def test_parameters_are_validated() -> None:
+    with pytest.raises(ParameterError, match="hold_s"):
+        CoreParameters(hold_s=0.0)
+    with pytest.raises(ParameterError, match="ModalStateDesign"):
+        TractionControllerCore(
+            CoreParameters(Scheme.MODAL_STATE), design_model_for(BRANCHED), standard_mapping(BRANCHED)
+        )
