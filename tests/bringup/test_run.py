@@ -88,7 +88,11 @@ def test_run_records_every_message_and_summarises(tmp_path: Path) -> None:
         assert s["messages_recorded_per_topic"][topic] == 2501
     assert s["vibration_events"] >= 1 and 30e3 < s["max_t67_amplitude_nm"] < 200e3
     assert 0.3 < s["mean_mu_utilisation"] <= 1.0
-    assert s["state_transitions"] == []
+    # the standard scheme only reports: slip-stick on curve (III) ends in STOP, with the front end's cause
+    assert [t["to"] for t in s["state_transitions"]][-1] == "STOP"
+    assert "T_r reduction" in s["state_transitions"][-1]["cause"]
+    assert s["torque_lost_to_passive_readhesion_nms"] == 0.0
+    assert "/estimator/virtual_sensors" in s["messages_recorded_per_topic"]
     assert json.loads(bag.with_suffix(".summary.json").read_text())["bag"] == str(bag)
     from rosbags.highlevel import AnyReader
 
