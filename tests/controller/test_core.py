@@ -100,3 +100,30 @@ def test_parameters_are_validated() -> None:
         TractionControllerCore(
             CoreParameters(Scheme.MODAL_STATE), design_model_for(BRANCHED), standard_mapping(BRANCHED)
         )
+
+
+def test_kappa_switching_faster_transitions_stress_the_shaft_less() -> None:
+    """Fig. 6.8: standard -> modal state on curve (II) during a growing event; hard beats soft, both recover."""
+    model = design_model_for(BRANCHED)
+    design = load_tuning("branched").design(model)
+    mapping = calibrate_mapping(BRANCHED, ModalStateController(design).linear())
+    stress, jump = {}, {}
+    for ramp in (0.0, 1.0):
+        params = CoreParameters(Scheme.MODAL_STATE, kappa_start_s=3.0, kappa_ramp_s=ramp, passive_coupling=False)
+        core = TractionControllerCore(params, model, mapping, design)
+        sim = Simulator(PlantConfig(BRANCHED, adhesion=AdhesionProfile.constant(AdhesionCondition.CURVE_II)))
+        t67, cmd = np.empty(6000), np.empty(6000)
+        for k in range(6000):
+            o = sim.outputs()
+            w_ref = (o.train_speed_m_s + 0.75 * min(1.0, k / 400)) / BRANCHED.wheel_radius_m * 4.0
+            cmd[k] = core.step(k, w_ref, o.measured_motor_speed_rad_s, o.estimated_torque_nm)
+            sim.advance(cmd[k])
+            t67[k] = o.wheelset_shaft_torque_nm
+        osc = t67 - np.convolve(t67, np.ones(50) / 50, mode="same")
+        assert _amp(t67, 2.5) > 50e3  # the standard controller let the event grow
+        assert _amp(t67, 5.0) < 20e3, ramp  # the active scheme took it down
+        stress[ramp] = float(np.sqrt(np.mean(osc[3000:4500] ** 2)))
+        jump[ramp] = abs(cmd[3000] - cmd[2999])
+        assert core.notes and "kappa switching" in core.notes[0][1]
+    assert stress[0.0] < 0.7 * stress[1.0]
+    assert jump[1.0] < 200.0  # the soft start continues from the standard controller's torque (tracking)

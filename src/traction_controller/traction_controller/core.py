@@ -74,6 +74,9 @@ class CoreParameters:
     fault_ramp_nm_per_s: float = 20_000.0
     max_amplitude_nm: float = 30_000.0
     attention_gradient_s_m: float = -0.02
+    kappa_start_s: float = 0.0
+    kappa_ramp_s: float = 0.0
+    passive_coupling: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.scheme, Scheme):
@@ -88,6 +91,10 @@ class CoreParameters:
             v = getattr(self, key)
             if not (math.isfinite(v) and v > 0):
                 raise ParameterError(f"CoreParameters.{key} must be finite and > 0, got {v!r}")
+        for key in ("kappa_start_s", "kappa_ramp_s"):
+            v = getattr(self, key)
+            if not (math.isfinite(v) and v >= 0):
+                raise ParameterError(f"CoreParameters.{key} must be finite and >= 0, got {v!r}")
         if not (math.isfinite(self.attention_gradient_s_m) and -0.2 < self.attention_gradient_s_m <= 0.0):
             raise ParameterError(
                 f"CoreParameters.attention_gradient_s_m must be in (-0.2, 0], got {self.attention_gradient_s_m!r}"
@@ -145,6 +152,15 @@ class TractionControllerCore:
         self._started = False
         self.saturated = False
         self.front: FrontEndOutput = self.front_end.out
+        self.kappa = (
+            0.0
+            if (params.scheme is Scheme.MODAL_STATE and params.kappa_start_s > 0)
+            else (1.0 if params.scheme is Scheme.MODAL_STATE else 0.0)
+        )
+        self.notes: list[tuple[int, str]] = []
+
+    def _go_note(self, step: int, text: str) -> None:
+        self.notes.append((step, text))
 
     def _go(self, state: State, cause: str, step: int) -> None:
         if state is not self.state:
@@ -178,8 +194,30 @@ class TractionControllerCore:
             self.observer.reset(motor_speed_rad_s)
             self._started = True
         if self.modal is not None:
-            torque = self.modal.step(omega1_ref_rad_s, motor_speed_rad_s, electromagnetic_torque_nm)
-            self.saturated = self.modal.saturated
+            t = step * dt
+            kappa = (
+                0.0
+                if t < p.kappa_start_s
+                else (1.0 if p.kappa_ramp_s == 0 else min(1.0, (t - p.kappa_start_s) / p.kappa_ramp_s))
+            )
+            t_ms = self.modal.step(omega1_ref_rad_s, motor_speed_rad_s, electromagnetic_torque_nm)
+            if kappa < 1.0:  # the standard controller runs; the active one tracks it (joint windup prevention)
+                t_pi = self.pi.step(omega1_ref_rad_s - motor_speed_rad_s)
+                if kappa == 0.0:
+                    self.modal.track(t_pi)
+                    t_ms = t_pi
+                torque = (1.0 - kappa) * t_pi + kappa * t_ms
+                self.saturated = self.pi.saturated
+            else:
+                torque = t_ms
+                self.saturated = self.modal.saturated
+            if kappa != self.kappa:
+                if self.kappa == 0.0:
+                    self._go_note(
+                        step,
+                        f"kappa switching {'hard' if p.kappa_ramp_s == 0 else 'soft'} from standard to modal state",
+                    )
+                self.kappa = kappa
         else:
             torque = self.pi.step(omega1_ref_rad_s - motor_speed_rad_s)
             self.observer.update(motor_speed_rad_s, electromagnetic_torque_nm)
@@ -204,7 +242,7 @@ class TractionControllerCore:
                 self._go(State.PROCEED_WITH_CAUTION, f"{rec.name.lower()}: dmu/dDv {front.gradient_s_m:+.3f} s/m", step)
             elif self.state is State.PROCEED_WITH_CAUTION and self._calm_steps >= self._hold:
                 self._go(State.GO, f"no action for {p.hold_s:.2f} s", step)
-        if p.scheme is not Scheme.STANDARD:
+        if p.scheme is Scheme.PASSIVE or (p.scheme is Scheme.MODAL_STATE and p.passive_coupling):
             if self.state is State.STOP:
                 self.reduction_nm += p.reduction_rate_nm_per_s * dt
             else:

@@ -272,6 +272,7 @@ class ModalStateController:
         self.u_g = design.model.gear_ratio
         self.x_i = 0.0
         self.saturated = False
+        self.last_unlimited_nm = 0.0
         self._r_mech = np.append(self.gains[:5], 0.0)  # z~ is not fed back
 
     def reset(self, integral: float = 0.0) -> None:
@@ -304,6 +305,7 @@ class ModalStateController:
             + r[5] * electromagnetic_torque_nm * u_g
         )
         v = (-dev - r[6] * self.x_i) / u_g  # r[6] = -r7
+        self.last_unlimited_nm = v
         u = min(max(v, -self.limit), self.limit)
         self.saturated = u != v
         err = w_ref - motor_speed_rad_s / u_g
@@ -311,6 +313,16 @@ class ModalStateController:
         if not winding:
             self.x_i += self.design.dt_s * err
         return u
+
+    def track(self, torque_nm: float) -> None:
+        """Shift the integrator so that the last output would have been ``torque_nm`` (bumpless start, Fig. 6.7).
+
+        The output depends on ``x_i`` through ``-r[6] / u_g``; moving ``x_i`` by
+        ``-(torque - v) u_g / r[6]`` makes the next output continue from ``torque_nm``.
+        """
+        r6 = self.gains[6]
+        if r6 != 0.0:
+            self.x_i -= (torque_nm - self.last_unlimited_nm) * self.u_g / r6
 
     def linear(self) -> DiscreteController:
         """The linear controller (zero reference) for :mod:`traction_controller.linear_analysis`.

@@ -42,6 +42,9 @@ from traction_plant.node_runner import spin_node
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "scheme": ("standard_pi", "control scheme: standard_pi (= standard), passive, modal_state"),
     "drivetrain": ("branched", "drive-train series of the design stage (front-end mapping, modal-state tuning)"),
+    "kappa_start_s": (0.0, "modal_state: time the sliding factor kappa leaves 0 (standard controller before), s"),
+    "kappa_ramp_s": (0.0, "modal_state: kappa ramp 0 -> 1 (0 = hard switching, Fig. 6.8), s"),
+    "passive_coupling": (True, "modal_state: passive readhesion beyond the active limit (Fig. 6.9)"),
     "kp_nms_per_rad": (2000.0, "PI gain K_p (Eq. 2.1)"),
     "tn_s": (0.05, "PI reset time T_N (Eq. 2.1)"),
     "anti_windup": ("modified", "none | classic | modified (Fig. 6.6)"),
@@ -115,7 +118,15 @@ class ControllerNode(Node):
                 f"gear_ratio and wheel_radius_m must be > 0, got {self.gear_ratio}, {self.wheel_radius_m}"
             )
         self.scheme = SCHEMES[scheme_name]
-        self.core = _build_core(self.scheme, self.pi.params, str(val["drivetrain"]))
+        try:
+            extra = {
+                "kappa_start_s": float(val["kappa_start_s"]),
+                "kappa_ramp_s": float(val["kappa_ramp_s"]),
+                "passive_coupling": bool(val["passive_coupling"]),
+            }
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(f"controller parameters: {exc}") from None
+        self.core = _build_core(self.scheme, self.pi.params, str(val["drivetrain"]), **extra)
         self.ground_speed_m_s: float | None = None
         self._state_seen = self.core.state
         self.steps = 0
@@ -188,7 +199,7 @@ class ControllerNode(Node):
             st.header.stamp = self._last_stamp
         st.step = getattr(self, "_step", 0)
         st.transition_cause = core.cause
-        st.sliding_factor = 1.0 if self.scheme is Scheme.MODAL_STATE else 0.0
+        st.sliding_factor = core.kappa
         st.passive_torque_reduction_nm = core.reduction_nm
         st.adhesion_gradient_estimate_s_m = core.front.gradient_s_m
         st.closed_loop_damping_1_s = core.front.sigma_cl_1_s
@@ -208,7 +219,7 @@ class ControllerNode(Node):
         }
 
 
-def _build_core(scheme: Scheme, pi: PIParameters, drivetrain: str) -> TractionControllerCore:
+def _build_core(scheme: Scheme, pi: PIParameters, drivetrain: str, **extra: Any) -> TractionControllerCore:
     """The design stage for one drive-train series: reduced model, front-end mapping, modal-state tuning."""
     from traction_controller.modal_state import ModalStateController
     from traction_controller.passive import calibrate_mapping
@@ -223,7 +234,7 @@ def _build_core(scheme: Scheme, pi: PIParameters, drivetrain: str) -> TractionCo
         mapping = calibrate_mapping(params, ModalStateController(design).linear())
     else:
         mapping = standard_mapping(params, pi)
-    return TractionControllerCore(CoreParameters(scheme, pi), model, mapping, design)
+    return TractionControllerCore(CoreParameters(scheme, pi, **extra), model, mapping, design)
 
 
 def main(args: list[str] | None = None) -> int:
