@@ -409,6 +409,25 @@ def _cmd_damping_limit(args: argparse.Namespace) -> int:
     return 0
 
 
+def _build_watch(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--namespace", default="", help="axle namespace, e.g. /axle1")
+    p.add_argument("--rate-hz", type=float, default=5.0, help="screen refresh rate (>= 5 Hz)")
+    p.add_argument("--duration-s", type=float, default=0.0, help="stop after this long (0 = until Ctrl-C)")
+    p.add_argument("--plain", action="store_true", help="no live screen: print the final view once (logs, tests)")
+
+
+def _cmd_watch(args: argparse.Namespace) -> int:
+    """Live terminal view of the running graph (or of a replay)."""
+    from traction_bringup.watch import run_watch
+
+    if args.rate_hz < 5.0:
+        from traction_plant.errors import ParameterError
+
+        raise ParameterError(f"--rate-hz must be >= 5, got {args.rate_hz}")
+    run_watch(args.namespace, args.rate_hz, args.duration_s, live=not args.plain)
+    return 0
+
+
 COMMANDS: dict[str, tuple[str, Builder, Handler]] = {
     "report": ("PNG plots and a Markdown summary of a bag", _build_report, _cmd_report),
     "run": ("run a scenario across the nodes, record a bag, print a summary", _build_run, _cmd_run),
@@ -422,6 +441,11 @@ COMMANDS: dict[str, tuple[str, Builder, Handler]] = {
         "natural identification of omega2, omega3 from a recorded bag (Sec. 4.5)",
         _build_identify,
         _cmd_identify,
+    ),
+    "watch": (
+        "live terminal view of one axle: state, torques, virtual T67, histograms, diagnostics",
+        _build_watch,
+        _cmd_watch,
     ),
     "damping-limit": (
         "damping limit of a control scheme, two ways, and its noise torque",
