@@ -151,3 +151,29 @@ def test_single_process_and_processes_give_the_same_run(tmp_path: Path) -> None:
     assert a["messages_lost"] == b["messages_lost"] == {}
     for key in ("vibration_events", "max_t67_amplitude_nm", "wheelset_shaft_damage", "mean_mu_utilisation"):
         assert a[key] == b[key], key
+
+
+@pytest.mark.ros
+def test_fig8_1_natural_identification_in_the_graph(tmp_path: Path) -> None:
+    """Issue 7 acceptance for fig8_1: the estimator node identifies omega2, omega3 within 2 % of the plant's."""
+    from traction_estimator.reduced_model import full_model_reference
+    from traction_plant.drivetrain import DriveTrain
+    from traction_plant.params_io import load_drivetrain
+
+    bag = tmp_path / "nid.mcap"
+    res = subprocess.run(
+        [EXE, "run", "fig8_1_natural_identification", "--single-process", "--out", str(bag), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    s = json.loads(res.stdout.splitlines()[-1])
+    ident = s["identified_parameters"]
+    assert ident is not None, s
+    ref = full_model_reference(DriveTrain(load_drivetrain("branched")))
+    assert ident["omega2_rad_s"] == pytest.approx(ref.omega2_rad_s, rel=0.02)
+    assert ident["omega3_rad_s"] == pytest.approx(ref.omega3_rad_s, rel=0.02)
+    assert ident["rw_ratio"] == pytest.approx(1.0, abs=0.01)
+    assert s["messages_lost"] == {}

@@ -157,8 +157,12 @@ class NodeProcess:
                 )
             executor.spin_once(timeout_sec=0.05)
 
-    def stop(self, timeout_s: float = 5.0) -> int | None:
-        """Stop the process: SIGINT, then SIGTERM, then SIGKILL. Returns the exit code."""
+    def stop(self, timeout_s: float = 15.0) -> int | None:
+        """Stop the process: SIGINT, then SIGTERM, then SIGKILL (each after ``timeout_s``). Returns the exit code.
+
+        The grace period is generous: a node writes its summary (and a monitor its last analysis) after
+        SIGINT, which can take seconds on a loaded machine; SIGTERM in the middle of that ends it with 1.
+        """
         p = self.popen
         if p is not None and p.poll() is None:
             for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):

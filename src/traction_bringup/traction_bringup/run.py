@@ -148,7 +148,13 @@ def run_scenario(
         ),
         "estimator": NodeProcess(
             "traction_estimator.node",
-            ["--ros-args", "-p", f"drivetrain:={_drivetrain_name(scenario)}", *ns_args],
+            [
+                "--ros-args",
+                "-p",
+                f"drivetrain:={_drivetrain_name(scenario)}",
+                *[a for k, v in scenario.estimator_parameters.items() for a in ("-p", f"{k}:={v}")],
+                *ns_args,
+            ],
             env=env,
             name="estimator",
         ),
@@ -310,7 +316,9 @@ def run_scenario_single_process(
             context=ctx, namespace=ns, parameter_overrides=_overrides(scenario.controller_parameters)
         )
         estimator = EstimatorNode(
-            context=ctx, namespace=ns, parameter_overrides=_overrides({"drivetrain": _drivetrain_name(scenario)})
+            context=ctx,
+            namespace=ns,
+            parameter_overrides=_overrides({"drivetrain": _drivetrain_name(scenario), **scenario.estimator_parameters}),
         )
         plant = PlantNode(context=ctx, namespace=ns, parameter_overrides=_overrides(plant_params))
         nodes = [recorder, monitor, controller, estimator, plant]

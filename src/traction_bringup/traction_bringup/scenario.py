@@ -7,7 +7,8 @@ Unknown keys and bad values are refused with the file, the key and the reason.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -33,8 +34,22 @@ TOP_KEYS = {
     "seed",
     "sensor",
     "train",
+    "estimator",
 }
-ADHESION_KEYS = {"conditions", "starts", "trigger", "fluctuation_std", "direct_gradient_offset_s_m"}
+ADHESION_KEYS = {
+    "conditions",
+    "starts",
+    "trigger",
+    "fluctuation_std",
+    "fluctuation_time_constant_s",
+    "direct_gradient_offset_s_m",
+}
+#: scenario key -> estimator node parameter
+ESTIMATOR_KEYS = {
+    "identification_interval_s": "identification.interval_s",
+    "identification_window_s": "identification.window_s",
+    "vibration_threshold_nm": "identification.vibration_threshold_nm",
+}
 DRIVER_KEYS = {"slip_reference"}
 CONTROLLER_KEYS = {"scheme", "kp_nms_per_rad", "tn_s", "anti_windup", "delta1_1_s"}
 SENSOR_KEYS = {"encoder_counts_per_rev", "speed_noise_std_rad_s", "torque_noise_std_nm"}
@@ -52,6 +67,7 @@ class Scenario:
     duration_s: float
     plant_parameters: dict[str, Any]
     controller_parameters: dict[str, Any]
+    estimator_parameters: dict[str, Any] = field(default_factory=dict)
 
 
 def scenario_dir() -> Path:
@@ -135,6 +151,12 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         )
     if scheme not in available:
         raise ScenarioError(f"{where}: controller.scheme {scheme!r} is unknown (available: {', '.join(available)})")
+    est = _section(where, data, "estimator", set(ESTIMATOR_KEYS))
+    estimator: dict[str, Any] = {}
+    for key, value in est.items():
+        if isinstance(value, bool) or not isinstance(value, int | float) or not (math.isfinite(value) and value >= 0):
+            raise ScenarioError(f"{where}: estimator.{key} must be a number >= 0, got {value!r}")
+        estimator[ESTIMATOR_KEYS[key]] = float(value)
     controller = {k: v for k, v in ctrl.items()}
     controller["drivetrain"] = str(plant.get("drivetrain", "branched"))
     controller["slip_reference.times_s"] = list(ref.times_s)
@@ -147,4 +169,5 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         duration_s=float(duration),
         plant_parameters=plant,
         controller_parameters=controller,
+        estimator_parameters=estimator,
     )

@@ -46,6 +46,7 @@ PLANT_PARAMETER_DEFAULTS: dict[str, Any] = {
     "adhesion.starts": [0.0],
     "adhesion.trigger": "time",
     "adhesion.fluctuation_std": 0.0,
+    "adhesion.fluctuation_time_constant_s": 0.05,
     "adhesion.direct_gradient_offset_s_m": 0.0,
     "train.locomotive_mass_kg": 86_000.0,
     "train.train_mass_kg": 1_500_000.0,
@@ -84,6 +85,7 @@ PLANT_PARAMETER_DESCRIPTIONS: dict[str, str] = {
     "adhesion.starts": "segment starts, s or m (see adhesion.trigger)",
     "adhesion.trigger": "time or distance",
     "adhesion.fluctuation_std": "relative std of the adhesion-force noise (OU process)",
+    "adhesion.fluctuation_time_constant_s": "correlation time of that noise, s",
     "adhesion.direct_gradient_offset_s_m": "falling-gradient offset, direct-driven wheel, s/m",
     "train.locomotive_mass_kg": "m_l: sets the wheel load (Eq. 2.14)",
     "train.train_mass_kg": "m_t: whole train (Eq. 2.16)",
@@ -211,7 +213,12 @@ def plant_config_from_parameters(
         except (ParameterError, TypeError, ValueError) as exc:
             raise ParameterError(f"parameter adhesion.conditions[{i}] = {text!r}: {exc}") from None
     try:
-        adhesion = AdhesionProfile(tuple(segments), trigger, _num(params, "adhesion.fluctuation_std", 0, 0.5))
+        adhesion = AdhesionProfile(
+            tuple(segments),
+            trigger,
+            _num(params, "adhesion.fluctuation_std", 0, 0.5),
+            _num(params, "adhesion.fluctuation_time_constant_s", 1e-4, 10.0),
+        )
         train = TrainParameters(
             locomotive_mass_kg=_num(params, "train.locomotive_mass_kg", 1e3, 1e6),
             train_mass_kg=_num(params, "train.train_mass_kg", 1e3, 1e8),
