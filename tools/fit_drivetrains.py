@@ -18,8 +18,10 @@ least-squares problem over log-parameters (scipy.optimize.least_squares):
 
 Damping (Sec. 2.1.2: "a constant value related to the occurring vibration
 frequency") is set per stiffness to ``d_k = 2 zeta_k c_k / omega_k`` with
-``omega_k`` the mode in which shaft ``k`` is most stressed, ``zeta`` 0.02 for
-steel and 0.05 for rubber joints.
+``omega_k`` the mode in which shaft ``k`` is most stressed, ``zeta`` 0.0055 for
+steel and 0.08 for rubber joints (``ZETA_STEEL``, ``ZETA_RUBBER``: calibrated so
+that the branched drive's 2nd mode goes unstable near -0.048 s/m with the
+standard PI).
 
 Run ``python tools/fit_drivetrains.py`` to regenerate
 ``src/traction_plant/traction_plant/data/drivetrains/*.yaml``; it prints the

@@ -11,6 +11,7 @@
       starts: [0.0]                 # segment starts, s or m (trigger)
       trigger: time                 # time | distance
       fluctuation_std: 0.0          # relative noise on the adhesion force
+      fluctuation_time_constant_s: 0.05   # correlation time of that noise (OU process)
       direct_gradient_offset_s_m: 0.0   # direct-driven wheel: falling gradient offset
     train:
       locomotive_mass_kg: 86000.0
