@@ -129,7 +129,7 @@ def build(
     )
 
 
-def with_damping(p: DriveTrainParameters) -> DriveTrainParameters:
+def with_damping(p: DriveTrainParameters, zeta_by_shaft: dict[str, float] | None = None) -> DriveTrainParameters:
     """Set ``d_k = 2 zeta c_k / omega_k`` at the mode where shaft ``k`` is most stressed."""
     modal = DriveTrain(p).modal_analysis()
     omega = 2 * np.pi * modal.frequencies_hz
@@ -137,8 +137,32 @@ def with_damping(p: DriveTrainParameters) -> DriveTrainParameters:
     for k, s in enumerate(p.shafts):
         mode = 1 + int(np.argmax(modal.energy_shares[k, 1:]))
         zeta = ZETA_RUBBER if s.rubber else ZETA_STEEL
+        if zeta_by_shaft and s.name in zeta_by_shaft:
+            zeta = zeta_by_shaft[s.name]
         new.append(replace(s, damping_nms_per_rad=2 * zeta * s.stiffness_nm_per_rad / omega[mode]))
     return replace(p, shafts=tuple(new))
+
+
+ZETA_MOTOR_COUPLING = 0.05  # motor-side curved-tooth coupling (2-3) of the stiff drive
+STIFF_STANDARD_LIMIT_S_M = -0.040  # the seed's standard scheme on the highly-stiff drive (Tab. 6.5, 8.1)
+
+
+def calibrate_curved_tooth(p: DriveTrainParameters) -> tuple[DriveTrainParameters, float]:
+    """Coupling damping of the stiff drive: 2-3 fixed, 5-6 so that the standard PI's limit is the target."""
+    from traction_controller.linear_analysis import damping_limit, pi_controller
+
+    ctrl = pi_controller(2000.0, 0.05)
+
+    def limit(zc: float) -> float:
+        q = with_damping(p, {"2-3": ZETA_MOTOR_COUPLING, "5-6": zc})
+        return damping_limit(q, ctrl, tolerance_s_m=2e-5)
+
+    lo, hi = 0.0055, 0.08  # limit(lo) above the target (less negative), limit(hi) below
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if limit(mid) > STIFF_STANDARD_LIMIT_S_M else (lo, mid)
+    zc = 0.5 * (lo + hi)
+    return with_damping(p, {"2-3": ZETA_MOTOR_COUPLING, "5-6": zc}), zc
 
 
 def fit(
@@ -304,14 +328,22 @@ def main() -> int:
         "4-5",
         "6-7",
     )
+    ct, zeta_ct = calibrate_curved_tooth(ct)
     ref = report(ct, CURVED_TARGETS_HZ, None)
     ref["j7_kgm2"] = CURVED_J7_KGM2
+    ref["motor_side_coupling_damping_ratio"] = ZETA_MOTOR_COUPLING
+    ref["wheel_side_coupling_damping_ratio"] = round(zeta_ct, 5)
     (OUT / "unbranched_curved_tooth.yaml").write_text(
         dump_drivetrain(
             ct,
             "Unbranched seven-inertia drive with highly stiff curved-tooth couplings "
             "(seed Fig. 4.1c, A.3, A.4; Sec. 4.4.4).",
-            common + " Targets: Fig. A.4 frequencies with J7 = 110.7 kg*m^2 held fixed.",
+            common
+            + " Targets: Fig. A.4 frequencies with J7 = 110.7 kg*m^2 held fixed. Damping of the curved-tooth"
+            + f" couplings: motor side (2-3) zeta {ZETA_MOTOR_COUPLING} (with steel damping the 194 Hz mode it"
+            + " carries is driven unstable by the standard PI's phase lag), wheel side (5-6) zeta"
+            + f" {zeta_ct:.4f}, calibrated (bisection on the linearised full plant with the standard PI) to a"
+            + f" standard-scheme damping limit of {STIFF_STANDARD_LIMIT_S_M} s/m (Tab. 6.5 / 8.1).",
             ref,
         )
     )

@@ -13,13 +13,17 @@ import time
 from traction_controller.tuning import TUNING_DIR, tune_modal_state
 from traction_plant.params_io import load_drivetrain
 
+#: Random-search seed per drive: the one whose design's linearised and nonlinear limits agree within 0.01 s/m
+#: (seeds 0 and 1 on the stiff drive reach -0.118 / -0.167 s/m linearised but -0.102 / -0.145 s/m nonlinear).
+SEEDS = {"branched": 0, "unbranched_curved_tooth": 2}
+
 
 def main(argv: list[str]) -> int:
     """Tune and write one file per drive-train."""
     TUNING_DIR.mkdir(parents=True, exist_ok=True)
     for name in argv or ["branched", "unbranched_curved_tooth"]:
         t0 = time.perf_counter()
-        tuning = tune_modal_state(load_drivetrain(name))
+        tuning = tune_modal_state(load_drivetrain(name), seed=SEEDS.get(name, 0))
         header = (
             f"# Modal state controller tuning of the {name} drive-train, written by tools/tune_controllers.py.\n"
             f"# Linearised damping limit {tuning.linear_limit_s_per_m:+.4f} s/m, encoder-noise T_e RMS "

@@ -111,26 +111,37 @@ def test_noise_rms_matches_the_nonlinear_plant() -> None:
     assert measured == pytest.approx(predicted, rel=0.2)
 
 
-def test_standard_pi_destabilises_the_curved_tooth_drive() -> None:
-    """A finding (issue 5): K_p = 2000 N*m*s/rad drives the stiff drive's 194 Hz mode unstable at g = 0.
+def test_curved_tooth_calibration_two_ways() -> None:
+    """The stiff drive's coupling damping (tools/fit_drivetrains.py) puts the standard limit at -0.04 s/m (Tab. 6.5).
 
-    The linear analysis says so, and the nonlinear plant agrees: the torque
-    oscillates between the limits. The standard controller for this drive
-    needs a lower gain or a speed filter; see the closing note of the session.
+    Why the calibration exists: with steel damping (zeta 0.0055) on the motor-side coupling 2-3, the standard
+    PI drives the 194 Hz mode that coupling carries unstable already at dmu/dDv = 0 (the phase lag of actuator,
+    dead time and sampling turns the PI's damping negative there); the nonlinear plant agrees.
     """
     stiff = load_drivetrain("unbranched_curved_tooth")
     ctrl = pi_controller(2000.0, 0.05)
-    a = closed_loop(linear_plant(stiff, 0.0), ctrl)
-    z = np.linalg.eigvals(a)
+    lin = damping_limit(stiff, ctrl)
+    nonlin = nonlinear_damping_limit(stiff, _pi)  # type: ignore[arg-type]
+    print(f"\nstandard PI, curved-tooth: linear {lin:+.4f} s/m, nonlinear {nonlin:+.4f} s/m")
+    assert lin == pytest.approx(-0.040, abs=0.002)
+    assert abs(lin - nonlin) <= 0.01
+    # the same drive with steel damping on the motor-side coupling
+    modal = DriveTrain(stiff).modal_analysis()
+    k = stiff.shaft_index("2-3")
+    mode = 1 + int(np.argmax(modal.energy_shares[k, 1:]))
+    steel = 2 * 0.0055 * stiff.shafts[k].stiffness_nm_per_rad / (2 * np.pi * modal.frequencies_hz[mode])
+    shafts = tuple(dataclasses.replace(s, damping_nms_per_rad=steel) if s.name == "2-3" else s for s in stiff.shafts)
+    bare = dataclasses.replace(stiff, shafts=shafts)
+    z = np.linalg.eigvals(closed_loop(linear_plant(bare, 0.0), ctrl))
     worst = z[np.argmax(np.abs(z))]
     assert abs(worst) > 1.0
     assert abs(np.angle(worst)) / (2 * np.pi * 1e-3) == pytest.approx(194.0, rel=0.03)
     curve = AdhesionCurve.from_falling_gradient(-0.02)
-    sim = Simulator(PlantConfig(stiff, adhesion=AdhesionProfile(segments=(AdhesionSegment(0.0, curve, curve),))))
+    sim = Simulator(PlantConfig(bare, adhesion=AdhesionProfile(segments=(AdhesionSegment(0.0, curve, curve),))))
     ctl = PISpeedController(PIParameters())
     te = np.empty(2000)
-    for k in range(2000):
+    for i in range(2000):
         o = sim.outputs()
-        sim.advance(ctl.step((o.train_speed_m_s + 0.3) / stiff.wheel_radius_m * 4.0 - o.measured_motor_speed_rad_s))
-        te[k] = o.electromagnetic_torque_nm
+        sim.advance(ctl.step((o.train_speed_m_s + 0.3) / bare.wheel_radius_m * 4.0 - o.measured_motor_speed_rad_s))
+        te[i] = o.electromagnetic_torque_nm
     assert np.ptp(te[-500:]) > 10_000.0

@@ -50,7 +50,7 @@ class RecorderNode(Node):
         self.declare_parameter("time_source", "header")
         self.declare_parameter("discovery_period_s", 0.1)
         self.declare_parameter("chunk_size", 256 * 1024)
-        self.declare_parameter("depth", 2000)
+        self.declare_parameter("depth", 10000)
         output = str(self.get_parameter("output").value)
         self.topics = [t for t in self.get_parameter("topics").value if t]
         self.exclude = set(self.get_parameter("exclude").value)

@@ -7,7 +7,10 @@ derivation: 'Fitted by tools/fit_drivetrains.py: least squares over log-paramete
   section 4). Damping d = 2 zeta c / omega at the mode where the shaft is most stressed (zeta 0.0055 steel,
   0.08 rubber, calibrated to a 2nd-mode stability limit of about -0.048 s/m). Inertias and stiffnesses
   are on their own shafts (gear ratios in the shaft entries). Targets: Fig. A.4 frequencies with J7 =
-  110.7 kg*m^2 held fixed.'
+  110.7 kg*m^2 held fixed. Damping of the curved-tooth couplings: motor side (2-3) zeta 0.05 (with steel
+  damping the 194 Hz mode it carries is driven unstable by the standard PI''s phase lag), wheel side (5-6)
+  zeta 0.0151, calibrated (bisection on the linearised full plant with the standard PI) to a standard-scheme
+  damping limit of -0.04 s/m (Tab. 6.5 / 8.1).'
 motor: 1
 direct_wheel: 6
 indirect_wheel: 7
@@ -49,7 +52,7 @@ shafts:
   rubber: false
 - name: 2-3
   c_nm_per_rad: 12358200.0
-  d_nms_per_rad: 111.8
+  d_nms_per_rad: 1016.0
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false
@@ -67,7 +70,7 @@ shafts:
   rubber: false
 - name: 5-6
   c_nm_per_rad: 8071180.0
-  d_nms_per_rad: 450.1
+  d_nms_per_rad: 1237.0
   ratio: 1.0
   backlash_rad: 0.0
   rubber: false
@@ -94,3 +97,5 @@ reference:
   - 1059.638
   max_abs_error_percent: 0.0348
   j7_kgm2: 110.7
+  motor_side_coupling_damping_ratio: 0.05
+  wheel_side_coupling_damping_ratio: 0.01512
