@@ -5,7 +5,7 @@
 
 VENV := .venv
 PY := $(VENV)/bin/python
-SCENARIO ?= fig3_5_slip_levels
+SCENARIO ?= fig6_9_active_passive
 RUN_ARGS ?= --single-process
 PYTEST_ARGS ?=
 

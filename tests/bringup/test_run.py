@@ -177,3 +177,36 @@ def test_fig8_1_natural_identification_in_the_graph(tmp_path: Path) -> None:
     assert ident["omega3_rad_s"] == pytest.approx(ref.omega3_rad_s, rel=0.02)
     assert ident["rw_ratio"] == pytest.approx(1.0, abs=0.01)
     assert s["messages_lost"] == {}
+
+
+@pytest.mark.ros
+def test_realtime_run_finishes_its_bag_and_says_so(tmp_path: Path) -> None:
+    """``--realtime``: wall-clock pacing; whatever the machine keeps up with, the bag is finished and readable."""
+    data = yaml.safe_load((scenario_dir() / "fig3_5_slip_levels.yaml").read_text())
+    data["duration_s"] = 1.0
+    scen = tmp_path / "rt.yaml"
+    scen.write_text(yaml.safe_dump(data))
+    bag = tmp_path / "rt.mcap"
+    res = subprocess.run(
+        [EXE, "run", str(scen), "--realtime", "--out", str(bag), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    s = json.loads(res.stdout.splitlines()[-1])
+    assert s["mode"] == "processes, realtime"
+    assert s["messages_recorded_per_topic"]["/drive/feedback"] == 1000  # the plant's own topics are complete
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:
+        assert sum(1 for _ in reader.messages()) == s["messages_recorded"]
+    res = subprocess.run(
+        [EXE, "run", str(scen), "--realtime", "--single-process", "--out", str(tmp_path / "x.mcap")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert res.returncode == 2 and "--realtime needs one process per node" in res.stderr

@@ -204,6 +204,9 @@ def _build_run(p: argparse.ArgumentParser) -> None:
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--processes", action="store_true", help="one OS process per node (the default)")
     mode.add_argument("--single-process", action="store_true", help="all nodes in this process on one executor")
+    p.add_argument(
+        "--realtime", action="store_true", help="wall-clock pacing with the plant's watchdog (processes mode only)"
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
@@ -216,8 +219,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from traction_bringup.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    runner = run_scenario_single_process if args.single_process else run_scenario
-    summary = runner(scenario, out=Path(args.out) if args.out else None, namespace=args.namespace)
+    out = Path(args.out) if args.out else None
+    if args.realtime:
+        if args.single_process:
+            from traction_plant.errors import ParameterError
+
+            raise ParameterError("--realtime needs one process per node (the single executor cannot keep 1 kHz)")
+        summary = run_scenario(scenario, out=out, namespace=args.namespace, realtime=True)
+    elif args.single_process:
+        summary = run_scenario_single_process(scenario, out=out, namespace=args.namespace)
+    else:
+        summary = run_scenario(scenario, out=out, namespace=args.namespace)
     print(json.dumps(summary) if args.json else format_summary(summary))
     return 130 if summary["interrupted"] else 0
 

@@ -122,11 +122,14 @@ def run_scenario(
     scenario: Scenario,
     out: Path | None = None,
     namespace: str = "",
+    realtime: bool = False,
     domain_id: int | None = None,
     timeout_s: float | None = None,
 ) -> dict[str, Any]:
     """Run ``scenario`` with one process per node; returns the summary (also written next to the bag)."""
     bag, plant_params, topic_list = _prepare(scenario, out, namespace)
+    if realtime:  # wall-clock pacing with the watchdog (DESIGN.md section 3)
+        plant_params["mode"] = "realtime"
     env = ros_isolation_env(domain_id)
     ns_args = ["-r", f"__ns:={namespace}"] if namespace else []
     work = Path(tempfile.mkdtemp(prefix=f"traction-{scenario.name}-"))
@@ -200,7 +203,8 @@ def run_scenario(
     mon = summaries.get("monitor", {})
     ctrl = summaries.get("controller", {})
     est = summaries.get("estimator", {})
-    return _summarise(scenario, bag, plant_params, time.monotonic() - t0, interrupted, mon, ctrl, "processes", est)
+    mode = "processes, realtime" if realtime else "processes"
+    return _summarise(scenario, bag, plant_params, time.monotonic() - t0, interrupted, mon, ctrl, mode, est)
 
 
 def _drivetrain_name(scenario: Scenario) -> str:
