@@ -210,3 +210,46 @@ def test_realtime_run_finishes_its_bag_and_says_so(tmp_path: Path) -> None:
         check=False,
     )
     assert res.returncode == 2 and "--realtime needs one process per node" in res.stderr
+
+
+def _bag_series(bag: Path, topic: str, fields: tuple[str, ...]) -> dict[str, list[float]]:
+    """Fields of every message on ``topic``, read with rosbags (an independent reader)."""
+    from rosbags.highlevel import AnyReader
+
+    out: dict[str, list[float]] = {f: [] for f in fields}
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        for conn, _t, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            for f in fields:
+                out[f].append(float(getattr(msg, f)))
+    return out
+
+
+@pytest.mark.ros
+def test_fig3_5_bag_shows_slip_stick_growing_with_slip(tmp_path: Path) -> None:
+    """Issue 7 acceptance for fig3_5, on the recorded bag: slip-stick at the 2nd mode, amplitude grows with slip."""
+    import numpy as np
+
+    bag = tmp_path / "fig3_5.mcap"
+    res = subprocess.run(
+        [EXE, "run", "fig3_5_slip_levels", "--single-process", "--out", str(bag), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    data = _bag_series(bag, "/plant/state", ("wheelset_shaft_torque_nm", "indirect_wheel_slip_m_s"))
+    t67 = np.array(data["wheelset_shaft_torque_nm"])
+    assert t67.size == 9001
+    amps = []
+    for start in (2.0, 5.0, 8.0):  # the settled end of each slip level (0.6, 0.75, 0.9 m/s)
+        seg = t67[round(start * 1000) : round(start * 1000) + 900]
+        seg = seg - seg.mean()
+        amps.append(0.5 * float(np.ptp(seg)))
+        spec = np.abs(np.fft.rfft(seg * np.hanning(seg.size), n=8192))
+        f = np.fft.rfftfreq(8192, 1e-3)
+        assert float(f[np.argmax(spec)]) == pytest.approx(65.3, rel=0.03)  # the 2nd mode (Tab. 3.1)
+    assert amps[0] < amps[1] < amps[2]
+    assert amps[0] > 30e3
