@@ -20,10 +20,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
 import json
-import time
-from collections.abc import Callable
 
 import numpy as np
+from _timing import per_step_us
 
 from traction_controller.modal_state import ModalStateController
 from traction_controller.speed import PIParameters, PISpeedController
@@ -32,16 +31,6 @@ from traction_plant.params_io import load_drivetrain
 
 TARGET_MEDIAN_US = 50.0
 NOT_YET = ("passive", "virtual_absorber", "virtual_absorber_case3", "virtual_filters")
-
-
-def _time(fn: Callable[[int], object], steps: int) -> np.ndarray:
-    out = np.empty(steps)
-    clock = time.perf_counter_ns
-    for k in range(steps):
-        t0 = clock()
-        fn(k)
-        out[k] = clock() - t0
-    return out / 1e3
 
 
 def _stats(us: np.ndarray) -> dict[str, float]:
@@ -60,10 +49,10 @@ def main() -> int:
     design = load_tuning(params.name).design(design_model_for(params))
 
     pi = PISpeedController(PIParameters())
-    res: dict[str, object] = {"standard": _stats(_time(lambda k: pi.step(101.0 - w[k]), args.steps))}
+    res: dict[str, object] = {"standard": _stats(per_step_us(lambda k: pi.step(101.0 - w[k]), args.steps))}
     ms = ModalStateController(design)
     ms.observer.reset(float(w[0]))
-    res["modal_state"] = _stats(_time(lambda k: ms.step(101.0, w[k], te[k]), args.steps))
+    res["modal_state"] = _stats(per_step_us(lambda k: ms.step(101.0, w[k], te[k]), args.steps))
 
     obs = ModalStateController(design).observer
     m, r, u_g = obs._m, ms.gains, design.model.gear_ratio
@@ -78,7 +67,7 @@ def main() -> int:
         state["xi"] += 1e-3 * (101.0 - w[k]) / u_g
         return min(max(v, -1e4), 1e4)
 
-    res["baseline_naive"] = _stats(_time(naive, args.steps))
+    res["baseline_naive"] = _stats(per_step_us(naive, args.steps))
     base = res["baseline_naive"]["median_us"]  # type: ignore[index]
     for key in ("standard", "modal_state", "baseline_naive"):
         s = res[key]

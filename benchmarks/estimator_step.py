@@ -24,10 +24,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
 import json
-import time
-from collections.abc import Callable
 
 import numpy as np
+from _timing import per_step_us
 
 from traction_estimator.core import VirtualSensorCore
 from traction_estimator.estimation import load_design_stage
@@ -53,16 +52,6 @@ def _signals(steps: int) -> tuple[np.ndarray, np.ndarray]:
     return w, te
 
 
-def _time(fn: Callable[[int], None], steps: int) -> np.ndarray:
-    out = np.empty(steps)
-    clock = time.perf_counter_ns
-    for k in range(steps):
-        t0 = clock()
-        fn(k)
-        out[k] = clock() - t0
-    return out / 1e3
-
-
 def _stats(us: np.ndarray) -> dict[str, float]:
     return {"median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)), "mean_us": float(us.mean())}
 
@@ -77,7 +66,7 @@ def main() -> int:
     model = stage.observer_model(stage.omega2_new_rad_s, stage.omega3_new_rad_s)
 
     core = VirtualSensorCore(stage)
-    core_us = _time(lambda k: core.step(k, w[k], te[k]), args.steps)
+    core_us = per_step_us(lambda k: core.step(k, w[k], te[k]), args.steps)
 
     from traction_msgs.msg import VirtualSensors
 
@@ -97,11 +86,11 @@ def main() -> int:
         msg.wheelset_shaft_torque_nm = r.wheelset_shaft_torque_nm
         msg.adhesion_torque_nm = r.adhesion_torque_nm
 
-    pub_us = _time(step_publish, args.steps)
+    pub_us = per_step_us(step_publish, args.steps)
 
     obs = FullOrderObserver(model, 1e-3)
     obs.reset(float(w[0]))
-    upd_us = _time(lambda k: obs.update(w[k], te[k]), args.steps)
+    upd_us = per_step_us(lambda k: obs.update(w[k], te[k]), args.steps)
 
     phi, gam, lc, c, u_g = obs.phi, obs.gamma, obs.l_current, obs.c, model.gear_ratio
     state = {"x": np.zeros(6), "u": 0.0}
@@ -112,7 +101,7 @@ def main() -> int:
         state["x"], state["u"] = x, te[k] * u_g
         _reading = [x[0] * u_g, x[2], x[4], x[1], x[3], x[5]]
 
-    base_us = _time(naive, args.steps)
+    base_us = per_step_us(naive, args.steps)
     # the naive form computes the same estimate
     check = FullOrderObserver(model, 1e-3)
     ref = check.run(w[:2000], te[:2000])

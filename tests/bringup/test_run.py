@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
@@ -14,6 +15,13 @@ from traction_bringup.scenario import list_scenarios, load_scenario, scenario_di
 from traction_plant.errors import ScenarioError
 
 EXE = str(Path(sys.executable).parent / "traction")
+
+
+def _run_json(*args: str, timeout_s: float = 600.0) -> dict[str, Any]:
+    """``traction run ARGS --json`` in a subprocess; the summary (fails with the tail of stderr)."""
+    res = subprocess.run([EXE, "run", *args, "--json"], capture_output=True, text=True, timeout=timeout_s, check=False)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return dict(json.loads(res.stdout.splitlines()[-1]))
 
 
 def test_shipped_scenarios_load_and_cite_a_figure() -> None:
@@ -68,15 +76,7 @@ def test_run_records_every_message_and_summarises(tmp_path: Path) -> None:
     scen = tmp_path / "short.yaml"
     scen.write_text(yaml.safe_dump(data))
     bag = tmp_path / "run.mcap"
-    res = subprocess.run(
-        [EXE, "run", str(scen), "--out", str(bag), "--json"],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
-    assert res.returncode == 0, res.stderr[-3000:]
-    s = json.loads(res.stdout.splitlines()[-1])
+    s = _run_json(str(scen), "--out", str(bag))
     assert s["messages_lost"] == {}
     for topic in (
         "/plant/state",
@@ -113,11 +113,7 @@ def test_sixty_second_lockstep_run_loses_nothing(tmp_path: Path) -> None:
     scen = tmp_path / "long.yaml"
     scen.write_text(yaml.safe_dump(data))
     bag = tmp_path / "long.mcap"
-    res = subprocess.run(
-        [EXE, "run", str(scen), "--out", str(bag), "--json"], capture_output=True, text=True, timeout=1200, check=False
-    )
-    assert res.returncode == 0, res.stderr[-3000:]
-    s = json.loads(res.stdout.splitlines()[-1])
+    s = _run_json(str(scen), "--out", str(bag), timeout_s=1200)
     assert s["messages_lost"] == {}
     for topic in ("/plant/state", "/drive/feedback", "/drive/torque_command", "/vehicle/speed", "/clock"):
         assert s["messages_recorded_per_topic"][topic] == 60_001
@@ -137,15 +133,7 @@ def test_single_process_and_processes_give_the_same_run(tmp_path: Path) -> None:
     out = {}
     for mode in ("--single-process", "--processes"):
         bag = tmp_path / f"run{mode}.mcap"
-        res = subprocess.run(
-            [EXE, "run", str(scen), mode, "--out", str(bag), "--json"],
-            capture_output=True,
-            text=True,
-            timeout=600,
-            check=False,
-        )
-        assert res.returncode == 0, res.stderr[-3000:]
-        out[mode] = json.loads(res.stdout.splitlines()[-1])
+        out[mode] = _run_json(str(scen), mode, "--out", str(bag))
     a, b = out["--single-process"], out["--processes"]
     assert a["mode"] == "single-process" and b["mode"] == "processes"
     assert a["messages_lost"] == b["messages_lost"] == {}
@@ -161,15 +149,7 @@ def test_fig8_1_natural_identification_in_the_graph(tmp_path: Path) -> None:
     from traction_plant.params_io import load_drivetrain
 
     bag = tmp_path / "nid.mcap"
-    res = subprocess.run(
-        [EXE, "run", "fig8_1_natural_identification", "--single-process", "--out", str(bag), "--json"],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
-    assert res.returncode == 0, res.stderr[-3000:]
-    s = json.loads(res.stdout.splitlines()[-1])
+    s = _run_json("fig8_1_natural_identification", "--single-process", "--out", str(bag))
     ident = s["identified_parameters"]
     assert ident is not None, s
     ref = full_model_reference(DriveTrain(load_drivetrain("branched")))
@@ -187,15 +167,7 @@ def test_realtime_run_finishes_its_bag_and_says_so(tmp_path: Path) -> None:
     scen = tmp_path / "rt.yaml"
     scen.write_text(yaml.safe_dump(data))
     bag = tmp_path / "rt.mcap"
-    res = subprocess.run(
-        [EXE, "run", str(scen), "--realtime", "--out", str(bag), "--json"],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
-    assert res.returncode == 0, res.stderr[-3000:]
-    s = json.loads(res.stdout.splitlines()[-1])
+    s = _run_json(str(scen), "--realtime", "--out", str(bag))
     assert s["mode"] == "processes, realtime"
     # what reaches the recorder in real time depends on the machine's load (discovery, a late start): no count here
     from rosbags.highlevel import AnyReader
@@ -232,14 +204,7 @@ def test_fig3_5_bag_shows_slip_stick_growing_with_slip(tmp_path: Path) -> None:
     import numpy as np
 
     bag = tmp_path / "fig3_5.mcap"
-    res = subprocess.run(
-        [EXE, "run", "fig3_5_slip_levels", "--single-process", "--out", str(bag), "--json"],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
-    assert res.returncode == 0, res.stderr[-3000:]
+    _run_json("fig3_5_slip_levels", "--single-process", "--out", str(bag))
     data = _bag_series(bag, "/plant/state", ("wheelset_shaft_torque_nm", "indirect_wheel_slip_m_s"))
     t67 = np.array(data["wheelset_shaft_torque_nm"])
     assert t67.size == 9001

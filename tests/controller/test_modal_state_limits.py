@@ -20,19 +20,8 @@ NOISE_BUDGET_NM = 500.0  # 5 % of the 10 kN*m torque limit
 
 
 def _factory(design: ModalStateDesign) -> Callable[[], Callable[[float, float, float], float]]:
-    def make() -> Callable[[float, float, float], float]:
-        c = ModalStateController(design)
-        started = [False]
-
-        def step(w_ref: float, w: float, te: float) -> float:
-            if not started[0]:
-                c.observer.reset(w)
-                started[0] = True
-            return c.step(w_ref, w, te)
-
-        return step
-
-    return make
+    """A fresh controller per run; its observer starts at the first measured speed."""
+    return lambda: ModalStateController(design).step
 
 
 @pytest.mark.parametrize("name", ["branched", "unbranched_curved_tooth"])

@@ -383,16 +383,7 @@ def _cmd_damping_limit(args: argparse.Namespace) -> int:
         linear = ModalStateController(design).linear()
 
         def factory() -> object:
-            c = ModalStateController(design)
-            started = [False]
-
-            def step(w_ref: float, w: float, te: float) -> float:
-                if not started[0]:
-                    c.observer.reset(w)
-                    started[0] = True
-                return c.step(w_ref, w, te)
-
-            return step
+            return ModalStateController(design).step  # its observer starts at the first measured speed
 
     else:
         raise ParameterError(

@@ -149,7 +149,6 @@ class TractionControllerCore:
         self._quiet_steps = 0
         self._hold = max(1, round(p.hold_s / dt))
         self._last = 0.0
-        self._started = False
         self.saturated = False
         self.front: FrontEndOutput = self.front_end.out
         self.kappa = (
@@ -190,9 +189,6 @@ class TractionControllerCore:
                 State.FAULT, f"non-finite input at step {step}: " + ", ".join(f"{k} = {v!r}" for k, v in bad), step
             )
             return self.step(step, 0.0, 0.0, 0.0)
-        if not self._started:
-            self.observer.reset(motor_speed_rad_s)
-            self._started = True
         if self.modal is not None:
             t = step * dt
             kappa = (

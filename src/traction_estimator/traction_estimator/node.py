@@ -31,11 +31,8 @@ from traction_estimator.estimation import load_design_stage
 from traction_estimator.identification import IdentificationSettings
 from traction_estimator.observers import ObserverPoles
 from traction_plant.errors import IdentificationError, ParameterError
-from traction_plant.node import CONTROL_QOS, LATCHED_QOS
+from traction_plant.node import CONTROL_QOS, INPUT_QOS, LATCHED_QOS
 from traction_plant.node_runner import spin_node
-
-#: Passive reader of the control-rate topics: deep queue, transient local (gets the writer's history).
-INPUT_QOS = CONTROL_QOS.__class__(depth=5000, reliability=CONTROL_QOS.reliability, durability=CONTROL_QOS.durability)
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "drivetrain": ("branched", "drive-train series whose design stage is used (data/design/<name>.yaml)"),

@@ -43,12 +43,11 @@ from traction_monitor.analysis import (
 )
 from traction_monitor.maintenance import Finding, Level, assess
 from traction_plant.errors import ParameterError
-from traction_plant.node import CONTROL_QOS, LATCHED_QOS
+from traction_plant.node import CONTROL_QOS, INPUT_QOS, LATCHED_QOS
 from traction_plant.node_runner import spin_node
 from traction_plant.timebase import split_ns
 
 #: transient-local like the plant's writers: a late side of discovery still gets step 0 on
-INPUT_QOS = CONTROL_QOS.__class__(depth=5000, reliability=CONTROL_QOS.reliability, durability=CONTROL_QOS.durability)
 
 
 class MonitorNode(Node):

@@ -60,6 +60,9 @@ CONTROL_QOS = QoSProfile(
 #: Readers of control-rate topics: volatile, so any reliable writer matches.
 COMMAND_SUB_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Passive readers of the control-rate topics (monitor, estimator): deep queue, transient local (they get the
+#: writer's history, so a late discovery loses nothing).
+INPUT_QOS = QoSProfile(depth=5000, reliability=CONTROL_QOS.reliability, durability=CONTROL_QOS.durability)
 
 
 class PlantNode(Node):

@@ -1,0 +1,19 @@
+"""Per-call timing shared by the step benchmarks (run as ``python benchmarks/<name>.py``)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+
+def per_step_us(fn: Callable[[int], object], steps: int) -> np.ndarray:
+    """Wall time of ``fn(k)`` for ``k = 0 .. steps-1``, one entry per call, microseconds."""
+    out = np.empty(steps)
+    clock = time.perf_counter_ns
+    for k in range(steps):
+        t0 = clock()
+        fn(k)
+        out[k] = clock() - t0
+    return out / 1e3
