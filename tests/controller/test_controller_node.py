@@ -9,8 +9,7 @@ from typing import Any
 
 import pytest
 
-from traction_controller.core import Scheme, State
-from traction_controller.node import _build_core
+from traction_controller.core import Scheme, State, build_core
 from traction_controller.speed import PIParameters, SlipReference
 
 pytestmark = pytest.mark.ros
@@ -34,7 +33,7 @@ def test_controller_node_answers_like_the_core(ros_node: Any, ros_env: dict[str,
     torques = [3000.0 + 5.0 * k for k in range(N)]
     ground = [5.0 + 0.001 * k for k in range(N)]
     # offline: the same core, the same inputs
-    core = _build_core(Scheme.MODAL_STATE, PIParameters(), "branched")
+    core = build_core(Scheme.MODAL_STATE, PIParameters(), "branched")
     ref = SlipReference((0.0, 0.4), (0.0, 0.75))
     want = []
     for k in range(N):

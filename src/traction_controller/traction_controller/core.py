@@ -26,8 +26,10 @@ Every transition is recorded with its step and cause.
 from __future__ import annotations
 
 import enum
+import functools
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from traction_controller.linear_analysis import DiscreteController, pi_controller
 from traction_controller.modal_state import ModalStateController, ModalStateDesign
@@ -256,3 +258,32 @@ def standard_mapping(drivetrain_params: object, pi: PIParameters | None = None) 
     p = PIParameters() if pi is None else pi
     ctrl: DiscreteController = pi_controller(p.kp_nms_per_rad, p.tn_s, p.delta1_1_s, p.dt_s)
     return calibrate_mapping(drivetrain_params, ctrl)  # type: ignore[arg-type]
+
+
+@functools.lru_cache(maxsize=16)
+def design_stage(
+    scheme: Scheme, pi: PIParameters, drivetrain: str
+) -> tuple[ThreeInertiaModel, GradientMapping, ModalStateDesign | None]:
+    """The design stage for one drive-train series: reduced model, front-end mapping, modal-state tuning.
+
+    Cached per process (a campaign builds one core per event from it).
+    """
+    from traction_controller.passive import calibrate_mapping
+    from traction_controller.tuning import design_model_for, load_tuning
+    from traction_plant.params_io import load_drivetrain
+
+    params = load_drivetrain(drivetrain)
+    model = design_model_for(params)
+    design = None
+    if scheme is Scheme.MODAL_STATE:
+        design = load_tuning(params.name).design(model, pi.dt_s)
+        mapping = calibrate_mapping(params, ModalStateController(design).linear())
+    else:
+        mapping = standard_mapping(params, pi)
+    return model, mapping, design
+
+
+def build_core(scheme: Scheme, pi: PIParameters, drivetrain: str, **extra: Any) -> TractionControllerCore:
+    """A fresh :class:`TractionControllerCore` for ``scheme`` on ``drivetrain`` (``extra``: CoreParameters fields)."""
+    model, mapping, design = design_stage(scheme, pi, drivetrain)
+    return TractionControllerCore(CoreParameters(scheme, pi, **extra), model, mapping, design)

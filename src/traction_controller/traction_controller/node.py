@@ -33,7 +33,7 @@ from traction_msgs.msg import (
     VehicleSpeed,
 )
 
-from traction_controller.core import CoreParameters, Scheme, State, TractionControllerCore, standard_mapping
+from traction_controller.core import Scheme, State, build_core
 from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
 from traction_plant.errors import ParameterError
 from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
@@ -126,7 +126,7 @@ class ControllerNode(Node):
             }
         except (TypeError, ValueError) as exc:
             raise ParameterError(f"controller parameters: {exc}") from None
-        self.core = _build_core(self.scheme, self.pi.params, str(val["drivetrain"]), **extra)
+        self.core = build_core(self.scheme, self.pi.params, str(val["drivetrain"]), **extra)
         self.ground_speed_m_s: float | None = None
         self._state_seen = self.core.state
         self.steps = 0
@@ -217,24 +217,6 @@ class ControllerNode(Node):
             "transitions": [t.as_dict() for t in core.transitions],
             "passive_torque_reduction_nms": core.torque_lost_nms,
         }
-
-
-def _build_core(scheme: Scheme, pi: PIParameters, drivetrain: str, **extra: Any) -> TractionControllerCore:
-    """The design stage for one drive-train series: reduced model, front-end mapping, modal-state tuning."""
-    from traction_controller.modal_state import ModalStateController
-    from traction_controller.passive import calibrate_mapping
-    from traction_controller.tuning import design_model_for, load_tuning
-    from traction_plant.params_io import load_drivetrain
-
-    params = load_drivetrain(drivetrain)
-    model = design_model_for(params)
-    design = None
-    if scheme is Scheme.MODAL_STATE:
-        design = load_tuning(params.name).design(model, pi.dt_s)
-        mapping = calibrate_mapping(params, ModalStateController(design).linear())
-    else:
-        mapping = standard_mapping(params, pi)
-    return TractionControllerCore(CoreParameters(scheme, pi, **extra), model, mapping, design)
 
 
 def main(args: list[str] | None = None) -> int:
