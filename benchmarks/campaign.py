@@ -7,7 +7,8 @@ into its own results file:
 * ``serial``: one process, the baseline;
 * ``local``: the default engine, a process pool over both cores;
 * ``dask``: ``dask.distributed`` on a ``LocalCluster`` of 2 worker processes
-  (cluster start-up excluded, as a standing cluster would have it).
+  (cluster start-up and the workers' design stage excluded, as a standing
+  cluster would have them).
 
 Printed per engine: wall time, events per minute, the ratio to ``serial``,
 per-event wall-time percentiles (from ``serial``), and the projected wall
@@ -30,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from traction_bringup.campaign import CampaignScheme, EventResult
+from traction_bringup.campaign import CampaignScheme, EventResult, prepare
 from traction_bringup.campaign_runner import CampaignSpec, ResultsFile, run_campaign
 
 
@@ -63,7 +64,7 @@ def main() -> int:
 
         cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
         with cluster, Client(cluster) as client:
-            client.run(lambda: None)  # workers up before the clock starts
+            client.run(prepare, spec.drivetrain, [x.value for x in spec.schemes])  # as a standing cluster has it
             t_dask, dask, _ = _timed(spec, tmp, "dask", engine="dask", scheduler=cluster.scheduler_address)
     identical = ref == local == dask
     full = 300 * 4  # the issue's 300-event, 4-scheme campaign

@@ -345,6 +345,16 @@ def run_event(
     )
 
 
+def prepare(drivetrain: str, schemes: Sequence[CampaignScheme | str]) -> None:
+    """Run the design stage of every scheme in this process (cached; a worker does it once, not per event)."""
+    from traction_controller.core import Scheme, design_stage
+    from traction_controller.speed import PIParameters
+
+    for sch in schemes:
+        core = Scheme.MODAL_STATE if CampaignScheme(sch) is CampaignScheme.MODAL_STATE_PASSIVE else Scheme.STANDARD
+        design_stage(core, PIParameters(), drivetrain)
+
+
 def torsion_envelope(t67_nm: FloatArray, frequency_hz: float, dt_s: float) -> FloatArray:
     """Envelope of ``T67`` band-passed at 0.75-1.25 ``frequency_hz`` (Butterworth, zero phase, Hilbert)."""
     b, a = scipy.signal.butter(2, (0.75 * frequency_hz, 1.25 * frequency_hz), btype="band", fs=1.0 / dt_s)

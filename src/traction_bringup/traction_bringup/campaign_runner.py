@@ -38,6 +38,7 @@ from traction_bringup.campaign import (
     EventSettings,
     config_digest,
     draw_event,
+    prepare,
     run_event,
 )
 from traction_plant.errors import ParameterError
@@ -181,6 +182,7 @@ def run_campaign(
         n = (os.cpu_count() or 1) if workers is None else workers
         if n < 1:
             raise ParameterError(f"workers must be >= 1, got {n}")
+        prepare(spec.drivetrain, spec.schemes)  # before the pool forks: the workers inherit the design stage
         if n == 1 or len(args) <= 1:
             for a in args:
                 finish(_task(*a))
@@ -228,6 +230,8 @@ def _run_dask(
     else:
         client = Client(scheduler)
     try:
+        if args:
+            client.run(prepare, args[0][0], sorted({a[1] for a in args}))  # the design stage once per worker
         futures = [client.submit(_task, *a, pure=False) for a in args]
         for fut in as_completed(futures):
             finish(fut.result())
