@@ -48,8 +48,8 @@ def test_shipped_scenarios_load_and_cite_a_figure() -> None:
             "parameter wheel_radius_ratio must be in [0.8, 1.0], got 0.5",
         ),
         (
-            {"controller": {"scheme": "virtual_absorber"}},
-            "'virtual_absorber' is not implemented yet",
+            {"controller": {"scheme": "virtual_filters"}},
+            "'virtual_filters' is not implemented yet",
         ),
     ],
 )

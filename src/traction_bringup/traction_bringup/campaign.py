@@ -75,6 +75,7 @@ class CampaignScheme(enum.Enum):
     STANDARD = "standard"
     STANDARD_PASSIVE = "standard_passive"
     MODAL_STATE_PASSIVE = "modal_state_passive"
+    VIRTUAL_ABSORBER_PASSIVE = "virtual_absorber_passive"
 
 
 #: Tab. 8.1 of the seed (highly-stiff drive), keyed like :class:`CampaignScheme`.
@@ -303,6 +304,7 @@ def run_event(
         CampaignScheme.STANDARD: Scheme.STANDARD,
         CampaignScheme.STANDARD_PASSIVE: Scheme.PASSIVE,
         CampaignScheme.MODAL_STATE_PASSIVE: Scheme.MODAL_STATE,
+        CampaignScheme.VIRTUAL_ABSORBER_PASSIVE: Scheme.VIRTUAL_ABSORBER,
     }[sch]
     core = build_core(core_scheme, PIParameters(), drivetrain)
     model = DriveTrain(params)
@@ -350,9 +352,12 @@ def prepare(drivetrain: str, schemes: Sequence[CampaignScheme | str]) -> None:
     from traction_controller.core import Scheme, design_stage
     from traction_controller.speed import PIParameters
 
+    core = {
+        CampaignScheme.MODAL_STATE_PASSIVE: Scheme.MODAL_STATE,
+        CampaignScheme.VIRTUAL_ABSORBER_PASSIVE: Scheme.VIRTUAL_ABSORBER,
+    }
     for sch in schemes:
-        core = Scheme.MODAL_STATE if CampaignScheme(sch) is CampaignScheme.MODAL_STATE_PASSIVE else Scheme.STANDARD
-        design_stage(core, PIParameters(), drivetrain)
+        design_stage(core.get(CampaignScheme(sch), Scheme.STANDARD), PIParameters(), drivetrain)
 
 
 def torsion_envelope(t67_nm: FloatArray, frequency_hz: float, dt_s: float) -> FloatArray:

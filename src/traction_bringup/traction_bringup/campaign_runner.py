@@ -251,7 +251,8 @@ def table_text(table: dict[str, dict[str, Any]]) -> str:
         ("damping up to, s/m", "damping_limit_s_m", "{:+.3f}"),
         ("vibration occurrence, %", "vibration_occurrence_pct", "{:.1f}"),
     ]
-    names = list(table)
+    order = {sch.value: k for k, sch in enumerate(CampaignScheme)}
+    names = sorted(table, key=lambda n: (order.get(n, len(order)), n))  # Tab. 8.1's column order
     width = max(22, *(len(n) + 2 for n in names))
     lines = ["".ljust(31) + "".join(n.ljust(width) for n in names)]
     for label, key, fmt in rows:

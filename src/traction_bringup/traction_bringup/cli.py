@@ -387,9 +387,19 @@ def _cmd_damping_limit(args: argparse.Namespace) -> int:
         def factory() -> object:
             return ModalStateController(design).step  # its observer starts at the first measured speed
 
+    elif args.scheme == "virtual_absorber":
+        from traction_controller.virtual_absorber import AbsorberTuning, VirtualAbsorberController
+
+        model = design_model_for(params)
+        linear = VirtualAbsorberController(AbsorberTuning(), model).linear()
+
+        def factory() -> object:
+            return VirtualAbsorberController(AbsorberTuning(), model).step
+
     else:
         raise ParameterError(
-            f"scheme {args.scheme!r} is not implemented yet (issue 5); available: standard, modal_state"
+            f"scheme {args.scheme!r} is not implemented yet (issue 5); "
+            "available: standard, modal_state, virtual_absorber"
         )
     out: dict[str, object] = {"drivetrain": params.name, "scheme": args.scheme}
     try:

@@ -42,6 +42,7 @@ from traction_controller.passive import (
     calibrate_mapping,
 )
 from traction_controller.speed import PIParameters, PISpeedController
+from traction_controller.virtual_absorber import AbsorberTuning, VirtualAbsorberController
 from traction_estimator.observers import FullOrderObserver
 from traction_estimator.reduced_model import ThreeInertiaModel
 from traction_plant.errors import ParameterError
@@ -53,6 +54,7 @@ class Scheme(enum.Enum):
     STANDARD = "standard"
     PASSIVE = "passive"
     MODAL_STATE = "modal_state"
+    VIRTUAL_ABSORBER = "virtual_absorber"
 
 
 class State(enum.IntEnum):
@@ -126,12 +128,17 @@ class TractionControllerCore:
         model: ThreeInertiaModel,
         mapping: GradientMapping,
         modal_design: ModalStateDesign | None = None,
+        absorber_tuning: AbsorberTuning | None = None,
     ) -> None:
         self.params = p = params
         self.model = model
         dt = p.pi.dt_s
         self.pi = PISpeedController(p.pi)
         self.modal: ModalStateController | None = None
+        self.absorber: VirtualAbsorberController | None = None
+        if p.scheme is Scheme.VIRTUAL_ABSORBER:  # the standard PI plus the absorber feedbacks (Fig. 6.15)
+            self.absorber = VirtualAbsorberController(absorber_tuning or AbsorberTuning(), model, p.pi)
+            self.pi = self.absorber.pi
         if p.scheme is Scheme.MODAL_STATE:
             if modal_design is None:
                 raise ParameterError("scheme modal_state needs a ModalStateDesign")
@@ -155,8 +162,8 @@ class TractionControllerCore:
         self.front: FrontEndOutput = self.front_end.out
         self.kappa = (
             0.0
-            if (params.scheme is Scheme.MODAL_STATE and params.kappa_start_s > 0)
-            else (1.0 if params.scheme is Scheme.MODAL_STATE else 0.0)
+            if (params.scheme in (Scheme.MODAL_STATE, Scheme.VIRTUAL_ABSORBER) and params.kappa_start_s > 0)
+            else (1.0 if params.scheme in (Scheme.MODAL_STATE, Scheme.VIRTUAL_ABSORBER) else 0.0)
         )
         self.notes: list[tuple[int, str]] = []
 
@@ -216,6 +223,17 @@ class TractionControllerCore:
                         f"kappa switching {'hard' if p.kappa_ramp_s == 0 else 'soft'} from standard to modal state",
                     )
                 self.kappa = kappa
+        elif self.absorber is not None:
+            t = step * dt
+            kappa = (
+                1.0
+                if t >= p.kappa_start_s + p.kappa_ramp_s
+                else (0.0 if t < p.kappa_start_s else (t - p.kappa_start_s) / p.kappa_ramp_s)
+            )
+            self.absorber.kappa = self.kappa = kappa  # Tab. 6.4: 0 off, 1 full performance
+            torque = self.absorber.step(omega1_ref_rad_s, motor_speed_rad_s, electromagnetic_torque_nm)
+            self.observer.update(motor_speed_rad_s, electromagnetic_torque_nm)
+            self.saturated = self.pi.saturated
         else:
             torque = self.pi.step(omega1_ref_rad_s - motor_speed_rad_s)
             self.observer.update(motor_speed_rad_s, electromagnetic_torque_nm)
@@ -240,7 +258,9 @@ class TractionControllerCore:
                 self._go(State.PROCEED_WITH_CAUTION, f"{rec.name.lower()}: dmu/dDv {front.gradient_s_m:+.3f} s/m", step)
             elif self.state is State.PROCEED_WITH_CAUTION and self._calm_steps >= self._hold:
                 self._go(State.GO, f"no action for {p.hold_s:.2f} s", step)
-        if p.scheme is Scheme.PASSIVE or (p.scheme is Scheme.MODAL_STATE and p.passive_coupling):
+        if p.scheme is Scheme.PASSIVE or (
+            p.scheme in (Scheme.MODAL_STATE, Scheme.VIRTUAL_ABSORBER) and p.passive_coupling
+        ):
             if self.state is State.STOP:
                 self.reduction_nm += p.reduction_rate_nm_per_s * dt
             else:
@@ -278,6 +298,8 @@ def design_stage(
     if scheme is Scheme.MODAL_STATE:
         design = load_tuning(params.name).design(model, pi.dt_s)
         mapping = calibrate_mapping(params, ModalStateController(design).linear())
+    elif scheme is Scheme.VIRTUAL_ABSORBER:
+        mapping = calibrate_mapping(params, VirtualAbsorberController(AbsorberTuning(), model, pi).linear())
     else:
         mapping = standard_mapping(params, pi)
     return model, mapping, design

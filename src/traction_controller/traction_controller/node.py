@@ -11,7 +11,9 @@ with the advanced readhesion front end and the looping state machine
 logged with its cause and published. A non-finite measurement moves it to
 FAULT: the torque ramps to zero and the status says why. The design stage
 (front-end mapping, modal-state tuning) comes from the ``drivetrain`` series.
-Not implemented yet: ``virtual_absorber``, ``virtual_absorber_case3``,
+``virtual_absorber`` is the standard PI plus the case-I absorber feedback of
+Eq. 6.45 (:mod:`traction_controller.virtual_absorber`). Not implemented yet:
+``virtual_absorber_case3``,
 ``virtual_filters`` (refused with a clear error).
 
 Run: ``python -m traction_controller.node --ros-args --params-file controller.yaml``.
@@ -64,12 +66,14 @@ SCHEMES = {
     "standard": Scheme.STANDARD,
     "passive": Scheme.PASSIVE,
     "modal_state": Scheme.MODAL_STATE,
+    "virtual_absorber": Scheme.VIRTUAL_ABSORBER,
 }
-NOT_YET = ("virtual_absorber", "virtual_absorber_case3", "virtual_filters")
+NOT_YET = ("virtual_absorber_case3", "virtual_filters")
 STATUS_SCHEME = {
     Scheme.STANDARD: ControllerStatus.SCHEME_STANDARD_PI,
     Scheme.PASSIVE: ControllerStatus.SCHEME_STANDARD_PI,
     Scheme.MODAL_STATE: ControllerStatus.SCHEME_MODAL_STATE,
+    Scheme.VIRTUAL_ABSORBER: ControllerStatus.SCHEME_VIRTUAL_ABSORBER,
 }
 
 
