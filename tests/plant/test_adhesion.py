@@ -115,3 +115,16 @@ def test_every_campaign_gradient_is_exact_at_the_reference_slip(gradient: float)
 def test_too_steep_gradient_is_refused() -> None:
     with pytest.raises(ParameterError, match=r"-0\.3 s/m is too steep"):
         AdhesionCurve.from_falling_gradient(-0.3)
+
+
+def test_a_segment_can_be_given_by_its_falling_gradient() -> None:
+    """``adhesion.conditions: [I, "gradient:-0.15"]``: the curve has exactly that slope at 0.75 m/s."""
+    from traction_plant.config import plant_config_from_parameters
+
+    cfg, _ = plant_config_from_parameters({"adhesion.conditions": ["I", "gradient:-0.15"], "adhesion.starts": [0, 3]})
+    seg = cfg.adhesion.segments[1]
+    assert seg.condition is AdhesionCondition.CUSTOM
+    assert float(seg.indirect.gradient(0.75)) == pytest.approx(-0.15, rel=1e-9)
+    for bad, words in (("gradient:-0.3", "too steep"), ("gradient:soft", "could not convert")):
+        with pytest.raises(ParameterError, match=rf"adhesion.conditions\[1\] = '{bad}'.*{words}"):
+            plant_config_from_parameters({"adhesion.conditions": ["I", bad], "adhesion.starts": [0, 3]})

@@ -222,6 +222,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     out = Path(args.out) if args.out else None
+    if scenario.sweep:
+        return _run_sweep(args, scenario, out)
     if args.realtime:
         if args.single_process:
             from traction_plant.errors import ParameterError
@@ -234,6 +236,38 @@ def _cmd_run(args: argparse.Namespace) -> int:
         summary = run_scenario(scenario, out=out, namespace=args.namespace)
     print(json.dumps(summary) if args.json else format_summary(summary))
     return 130 if summary["interrupted"] else 0
+
+
+def _run_sweep(args: argparse.Namespace, scenario: Any, out: Path | None) -> int:
+    """A ``sweep:`` scenario: one run (and bag) per value, then identified vs. plant per run."""
+    import json
+
+    from traction_bringup.run import format_summary, run_scenario, run_scenario_single_process, sweep_row
+
+    rows = []
+    summaries = []
+    for variant in scenario.variants():
+        bag = (
+            None if out is None else out.with_name(f"{out.stem}-{variant.name.removeprefix(scenario.name + '-')}.mcap")
+        )
+        if args.single_process:
+            s = run_scenario_single_process(variant, out=bag, namespace=args.namespace)
+        else:
+            s = run_scenario(variant, out=bag, namespace=args.namespace, realtime=args.realtime)
+        summaries.append(s)
+        rows.append(sweep_row(variant, s))
+        if not args.json:
+            print(format_summary(s))
+        if s["interrupted"]:
+            break
+    result = {"scenario": scenario.name, "sweep": rows, "runs": summaries}
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print("sweep: identified vs. plant (natural identification, Sec. 4.5; estimation, Sec. 4.4)")
+        for r in rows:
+            print("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in r.items()))
+    return 130 if any(s["interrupted"] for s in summaries) else 0
 
 
 def _build_report(p: argparse.ArgumentParser) -> None:

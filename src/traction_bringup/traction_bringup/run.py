@@ -350,6 +350,37 @@ def run_scenario_single_process(
     return _summarise(scenario, bag, plant_params, time.monotonic() - t0, interrupted, mon, ctrl, "single-process", est)
 
 
+def sweep_row(scenario: Scenario, summary: dict[str, Any]) -> dict[str, Any]:
+    """One run of a sweep: the plant's condition and eigenfrequencies beside what the estimator found."""
+    from traction_estimator.reduced_model import full_model_reference
+    from traction_plant.drivetrain import DriveTrain
+
+    cfg, _ = plant_config_from_parameters(scenario.plant_parameters)
+    ref = full_model_reference(DriveTrain(cfg.drivetrain))
+    p = scenario.plant_parameters
+    row: dict[str, Any] = {
+        "run": scenario.name,
+        "wheel_radius_ratio": float(p.get("wheel_radius_ratio", 1.0)),
+        "rubber_stiffness_ratio": float(p.get("rubber_stiffness_ratio", 1.0)),
+        "plant_omega2_rad_s": ref.omega2_rad_s,
+        "plant_omega3_rad_s": ref.omega3_rad_s,
+    }
+    ident = summary.get("identified_parameters")
+    if ident:
+        row.update(
+            identified_omega2_rad_s=float(ident["omega2_rad_s"]),
+            identified_omega3_rad_s=float(ident["omega3_rad_s"]),
+            omega2_error_pct=100.0 * (float(ident["omega2_rad_s"]) / ref.omega2_rad_s - 1.0),
+            omega3_error_pct=100.0 * (float(ident["omega3_rad_s"]) / ref.omega3_rad_s - 1.0),
+        )
+        for key in ("rw_ratio", "cr_ratio", "jt_ratio"):
+            if key in ident:
+                row[f"estimated_{key}"] = float(ident[key])
+    else:
+        row["identified"] = "no identification succeeded"
+    return row
+
+
 def format_summary(s: dict[str, Any]) -> str:
     """Human-readable form of :func:`run_scenario`'s summary."""
     lines = [

@@ -7,6 +7,7 @@ Unknown keys and bad values are refused with the file, the key and the reason.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from importlib import resources
@@ -35,7 +36,10 @@ TOP_KEYS = {
     "sensor",
     "train",
     "estimator",
+    "sweep",
 }
+#: keys a scenario's ``sweep:`` may vary (one run per value)
+SWEEP_KEYS = {"wheel_radius_ratio", "rubber_stiffness_ratio"}
 ADHESION_KEYS = {
     "conditions",
     "starts",
@@ -51,7 +55,17 @@ ESTIMATOR_KEYS = {
     "vibration_threshold_nm": "identification.vibration_threshold_nm",
 }
 DRIVER_KEYS = {"slip_reference"}
-CONTROLLER_KEYS = {"scheme", "kp_nms_per_rad", "tn_s", "anti_windup", "delta1_1_s"}
+CONTROLLER_KEYS = {
+    "scheme",
+    "kp_nms_per_rad",
+    "tn_s",
+    "anti_windup",
+    "delta1_1_s",
+    "kappa_start_s",
+    "kappa_ramp_s",
+    "passive_coupling",
+    "max_amplitude_nm",
+}
 SENSOR_KEYS = {"encoder_counts_per_rev", "speed_noise_std_rad_s", "torque_noise_std_nm"}
 TRAIN_KEYS = {"locomotive_mass_kg", "train_mass_kg", "n_axles", "initial_speed_m_s"}
 
@@ -68,6 +82,15 @@ class Scenario:
     plant_parameters: dict[str, Any]
     controller_parameters: dict[str, Any]
     estimator_parameters: dict[str, Any] = field(default_factory=dict)
+    sweep: tuple[tuple[str, float], ...] = ()
+
+    def variants(self) -> list[Scenario]:
+        """One scenario per value of ``sweep`` (named ``<name>-<key>-<value>``); ``[self]`` without a sweep."""
+        out = []
+        for key, value in self.sweep:
+            plant = {**self.plant_parameters, key: value}
+            out.append(dataclasses.replace(self, name=f"{self.name}-{key}-{value:g}", plant_parameters=plant, sweep=()))
+        return out or [self]
 
 
 def scenario_dir() -> Path:
@@ -157,6 +180,22 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         if isinstance(value, bool) or not isinstance(value, int | float) or not (math.isfinite(value) and value >= 0):
             raise ScenarioError(f"{where}: estimator.{key} must be a number >= 0, got {value!r}")
         estimator[ESTIMATOR_KEYS[key]] = float(value)
+    sweep: list[tuple[str, float]] = []
+    if "sweep" in data:
+        sw = data["sweep"]
+        if not isinstance(sw, dict) or len(sw) != 1:
+            raise ScenarioError(f"{where}: sweep must map one of {', '.join(sorted(SWEEP_KEYS))} to a list of values")
+        ((key, values),) = sw.items()
+        if key not in SWEEP_KEYS:
+            raise ScenarioError(f"{where}: sweep.{key} cannot be swept; allowed: {', '.join(sorted(SWEEP_KEYS))}")
+        if not isinstance(values, list) or not values:
+            raise ScenarioError(f"{where}: sweep.{key} must be a non-empty list, got {values!r}")
+        for v in values:
+            try:
+                plant_config_from_parameters({**plant, key: v})
+            except ParameterError as exc:
+                raise ScenarioError(f"{where}: sweep.{key} value {v!r}: {exc}") from None
+            sweep.append((key, float(v)))
     controller = {k: v for k, v in ctrl.items()}
     controller["drivetrain"] = str(plant.get("drivetrain", "branched"))
     controller["slip_reference.times_s"] = list(ref.times_s)
@@ -170,4 +209,5 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         plant_parameters=plant,
         controller_parameters=controller,
         estimator_parameters=estimator,
+        sweep=tuple(sweep),
     )

@@ -167,6 +167,22 @@ class TractionControllerCore:
         )
         self.notes: list[tuple[int, str]] = []
 
+    def adapt(self, model: ThreeInertiaModel) -> str:
+        """A new reduced model (``estimator/reduced_model``): the virtual absorber re-tunes bumplessly.
+
+        The virtual absorber's J_a, c_a, d_a and filters follow the model (Sec.
+        6.4.2); the other schemes keep their design stage (the modal state
+        design and the front-end mapping are made against the full plant). Returns
+        what was done, for the log.
+        """
+        self.model = model
+        if self.absorber is not None:
+            self.absorber.retune(model)
+            w_a = self.absorber.design.absorber.frequency_rad_s
+            w3 = model.natural_frequencies_rad_s()[1]
+            return f"virtual absorber re-tuned to omega_a {w_a:.1f} rad/s (omega3 {w3:.1f} rad/s)"
+        return f"{self.params.scheme.value}: design stage kept"
+
     def _go_note(self, step: int, text: str) -> None:
         self.notes.append((step, text))
 

@@ -31,6 +31,7 @@ from traction_msgs.msg import (
     ControllerStatus,
     DriveFeedback,
     DriveTrainInfo,
+    ReducedModel,
     TorqueCommand,
     VehicleSpeed,
 )
@@ -42,11 +43,12 @@ from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
 from traction_plant.node_runner import spin_node
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
-    "scheme": ("standard_pi", "control scheme: standard_pi (= standard), passive, modal_state"),
+    "scheme": ("standard_pi", "control scheme: standard_pi (= standard), passive, modal_state, virtual_absorber"),
     "drivetrain": ("branched", "drive-train series of the design stage (front-end mapping, modal-state tuning)"),
     "kappa_start_s": (0.0, "modal_state: time the sliding factor kappa leaves 0 (standard controller before), s"),
     "kappa_ramp_s": (0.0, "modal_state: kappa ramp 0 -> 1 (0 = hard switching, Fig. 6.8), s"),
-    "passive_coupling": (True, "modal_state: passive readhesion beyond the active limit (Fig. 6.9)"),
+    "passive_coupling": (True, "modal_state, virtual_absorber: passive readhesion beyond the active limit (Fig. 6.9)"),
+    "max_amplitude_nm": (30_000.0, "passive readhesion: tolerance band of the T67 envelope (T_p* > 0 above it), N*m"),
     "kp_nms_per_rad": (2000.0, "PI gain K_p (Eq. 2.1)"),
     "tn_s": (0.05, "PI reset time T_N (Eq. 2.1)"),
     "anti_windup": ("modified", "none | classic | modified (Fig. 6.6)"),
@@ -127,6 +129,7 @@ class ControllerNode(Node):
                 "kappa_start_s": float(val["kappa_start_s"]),
                 "kappa_ramp_s": float(val["kappa_ramp_s"]),
                 "passive_coupling": bool(val["passive_coupling"]),
+                "max_amplitude_nm": float(val["max_amplitude_nm"]),
             }
         except (TypeError, ValueError) as exc:
             raise ParameterError(f"controller parameters: {exc}") from None
@@ -143,8 +146,30 @@ class ControllerNode(Node):
         self._speed_step = -1
         self._speed_sub = self.create_subscription(VehicleSpeed, "vehicle/speed", self._on_speed, COMMAND_SUB_QOS)
         self.create_subscription(DriveTrainInfo, "drive/info", self._on_info, LATCHED_QOS)
+        self.create_subscription(ReducedModel, "estimator/reduced_model", self._on_model, LATCHED_QOS)
+        self.model_revisions: list[int] = []
         self.create_timer(float(val["status_period_s"]), self._publish_status)
         self._publish_status()
+
+    def _on_model(self, m: ReducedModel) -> None:
+        """A new reduced model from the estimator: the core re-adapts (bumplessly) or says why not."""
+        from traction_estimator.reduced_model import ThreeInertiaModel
+
+        try:
+            model = ThreeInertiaModel(
+                float(m.j1_kgm2),
+                float(m.c1_nm_per_rad),
+                float(m.j2_kgm2),
+                float(m.c2_nm_per_rad),
+                float(m.j3_kgm2),
+                float(m.gear_ratio),
+            )
+        except ParameterError as exc:
+            self.get_logger().error(f"estimator/reduced_model revision {m.revision} refused: {exc}")
+            return
+        note = self.core.adapt(model)
+        self.model_revisions.append(int(m.revision))
+        self.get_logger().info(f"estimator/reduced_model revision {m.revision}: {note}")
 
     def _on_info(self, m: DriveTrainInfo) -> None:
         if m.gear_ratio > 0 and m.wheel_radius_m > 0:
@@ -220,6 +245,7 @@ class ControllerNode(Node):
             "state": core.state.name,
             "transitions": [t.as_dict() for t in core.transitions],
             "passive_torque_reduction_nms": core.torque_lost_nms,
+            "reduced_model_revisions": self.model_revisions,
         }
 
 

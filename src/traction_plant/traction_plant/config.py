@@ -81,7 +81,10 @@ PLANT_PARAMETER_DESCRIPTIONS: dict[str, str] = {
     "wheel_radius_ratio": "wheel wear r_w' = r_w / r_w,new in [0.8, 1] (Eq. 4.37)",
     "rubber_stiffness_ratio": "rubber ageing c_r' = c_r / c_r,new in [1, 4] (Eq. 4.36)",
     "mechanical_absorber_ratio": "> 0 adds a tuned absorber at the indirect wheel (Fig. 6.10)",
-    "adhesion.conditions": "adhesion curve per segment: dry, I, II, III (Fig. 3.2)",
+    "adhesion.conditions": (
+        "adhesion curve per segment: dry, I, II, III (Fig. 3.2) or gradient:G (falling branch with "
+        "dmu/dDv = G s/m at 0.75 m/s)"
+    ),
     "adhesion.starts": "segment starts, s or m (see adhesion.trigger)",
     "adhesion.trigger": "time or distance",
     "adhesion.fluctuation_std": "relative std of the adhesion-force noise (OU process)",
@@ -202,10 +205,16 @@ def plant_config_from_parameters(
     segments = []
     for i, (text, start) in enumerate(zip(conds, starts, strict=True)):
         try:
-            cond = AdhesionCondition.parse(str(text))
-            curve = AdhesionCurve.for_condition(cond)
-            direct = curve
-            if offset != 0.0 and cond is not AdhesionCondition.DRY:
+            if str(text).strip().lower().startswith("gradient:"):  # a falling branch given by its gradient
+                g = float(str(text).split(":", 1)[1])
+                cond = AdhesionCondition.CUSTOM
+                curve = AdhesionCurve.from_falling_gradient(g)
+                direct = AdhesionCurve.from_falling_gradient(g + offset) if offset != 0.0 else curve
+            else:
+                cond = AdhesionCondition.parse(str(text))
+                curve = AdhesionCurve.for_condition(cond)
+                direct = curve
+            if offset != 0.0 and cond not in (AdhesionCondition.DRY, AdhesionCondition.CUSTOM):
                 from traction_plant.adhesion import SEED_GRADIENTS_S_M
 
                 direct = AdhesionCurve.from_falling_gradient(SEED_GRADIENTS_S_M[cond] + offset)

@@ -1,0 +1,139 @@
+"""Issue 7 acceptance: each scenario shows the seed's result, checked on the recorded bag (rosbags reads it)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from tests.bringup.test_run import _bag_series, _run_json
+
+pytestmark = pytest.mark.ros
+FS_HZ = 1000.0
+
+
+def _envelope(bag: Path) -> np.ndarray:
+    """Envelope of T67 band-passed around the wheelset mode (40-90 Hz; the branched drive's is 65 Hz)."""
+    t67 = np.array(_bag_series(bag, "/plant/state", ("wheelset_shaft_torque_nm",))["wheelset_shaft_torque_nm"])
+    b, a = scipy.signal.butter(2, (40.0, 90.0), btype="band", fs=FS_HZ)
+    return np.abs(scipy.signal.hilbert(scipy.signal.filtfilt(b, a, t67)))
+
+
+def _window(env: np.ndarray, t0: float, t1: float) -> np.ndarray:
+    return env[round(t0 * FS_HZ) : round(t1 * FS_HZ)]
+
+
+def _status(bag: Path) -> dict[str, np.ndarray]:
+    s = _bag_series(bag, "/controller/status", ("step", "state", "passive_torque_reduction_nm"))
+    return {k: np.array(v) for k, v in s.items()}
+
+
+@pytest.fixture(scope="module")
+def standard_fig3_6(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
+    bag = tmp_path_factory.mktemp("fig3_6") / "fig3_6.mcap"
+    return bag, _run_json("fig3_6_gradients", "--single-process", "--out", str(bag))
+
+
+def test_fig3_6_rises_faster_and_higher_on_curve_iii(standard_fig3_6: tuple[Path, dict[str, Any]]) -> None:
+    bag, _s = standard_fig3_6
+    env = _envelope(bag)
+    on_i, on_iii = _window(env, 0.5, 4.0), _window(env, 4.0, 8.0)  # the start-up transient excluded
+    print(f"\nfig3_6: max envelope on I {on_i.max() / 1e3:.1f} kN*m, on III {on_iii.max() / 1e3:.1f} kN*m")
+    assert on_iii.max() > 3.0 * on_i.max()
+    half = 0.5 * on_iii.max()
+    t_rise_iii = int(np.argmax(on_iii > half)) / FS_HZ
+    assert t_rise_iii < 0.5  # III: half its amplitude within 0.5 s; I never gets there in 3.5 s
+    assert on_i.max() < half
+
+
+def test_fig6_5_modal_state_damps_minus_0_06_and_not_minus_0_12(tmp_path: Path) -> None:
+    bag = tmp_path / "fig6_5.mcap"
+    _run_json("fig6_5_modal_state", "--single-process", "--out", str(bag))
+    env = _envelope(bag)
+    on_i, on_iii = _window(env, 2.0, 3.0), _window(env, 3.0, 7.0)
+    print(f"\nfig6_5: last second on I {on_i.max() / 1e3:.1f} kN*m, on III {on_iii.max() / 1e3:.1f} kN*m")
+    assert on_i.max() < 10e3  # -0.06 s/m: damped to the noise-driven background
+    assert on_iii.max() > 30e3 and on_iii.max() > 4 * on_i.max()  # -0.12 s/m: the event grows
+    st = _status(bag)
+    assert np.all(st["passive_torque_reduction_nm"] == 0.0)  # modal state alone (passive_coupling false)
+
+
+def test_fig6_8_kappa_switch_stops_the_growing_event(tmp_path: Path) -> None:
+    bag = tmp_path / "fig6_8.mcap"
+    s = _run_json("fig6_8_kappa_switching", "--single-process", "--out", str(bag))
+    env = _envelope(bag)
+    before, after = _window(env, 2.0, 3.0), _window(env, 4.0, 6.0)
+    print(f"\nfig6_8: standard before 3 s {before.max() / 1e3:.1f} kN*m, modal state after {after.max() / 1e3:.1f}")
+    assert before.max() > 30e3  # the standard PI lets it grow on curve II
+    assert after.max() < before.max() / 5  # after the hard kappa switch the event dies
+    assert s["torque_lost_to_passive_readhesion_nms"] == 0.0
+
+
+def test_fig6_9_passive_intervenes_beyond_the_active_limit_only(tmp_path: Path) -> None:
+    bag = tmp_path / "fig6_9.mcap"
+    s = _run_json("fig6_9_active_passive", "--single-process", "--out", str(bag))
+    st = _status(bag)
+    acting = st["step"][st["passive_torque_reduction_nm"] > 0]
+    lost = s["torque_lost_to_passive_readhesion_nms"]
+    print(f"\nfig6_9: passive acts from step {acting.min():.0f} to {acting.max():.0f}; lost {lost:.0f} N*m*s")
+    assert acting.size > 0 and acting.min() >= 6000  # never on I (0-3 s) or II (3-6 s)
+    assert acting.min() < 10_000  # it starts on the -0.15 s/m segment
+    env = _envelope(bag)
+    assert _window(env, 0.5, 6.0).max() < 18e3  # I and II: damped actively, below the tolerance band
+    assert _window(env, 12.0, 13.0).max() < 10e3  # back on II: active damping has resumed
+    assert st["state"][-1] != 2  # not left in STOP
+
+
+def test_fig6_21_virtual_absorber_cycle_against_the_standard(
+    standard_fig3_6: tuple[Path, dict[str, Any]], tmp_path: Path
+) -> None:
+    """Peak T67 at least 50 % below the standard PI's on the same cycle, and the first event suppressed.
+
+    On our drives the reduction is the passive readhesion's doing (the absorber alone keeps the standard
+    limit: test_virtual_absorber.py); the scenario couples both as Fig. 6.15 does.
+    """
+    std_bag, _ = standard_fig3_6
+    bag = tmp_path / "fig6_21.mcap"
+    s = _run_json("fig6_21_virtual_absorber", "--single-process", "--out", str(bag))
+    env_std, env_va = _envelope(std_bag), _envelope(bag)
+    peak_std, peak_va = _window(env_std, 0.5, 8.0).max(), _window(env_va, 0.5, 8.0).max()
+    print(f"\nfig6_21: peak T67 standard {peak_std / 1e3:.1f}, virtual absorber + passive {peak_va / 1e3:.1f} kN*m")
+    assert peak_va <= 0.5 * peak_std
+    assert _window(env_va, 0.5, 4.0).max() < 10e3  # the first event (curve I) is suppressed
+    assert s["torque_lost_to_passive_readhesion_nms"] > 0
+
+
+@pytest.mark.slow
+def test_wear_sweep_identifies_the_plant_at_every_wear_state(tmp_path: Path) -> None:
+    """Natural identification within 2 % of the plant's eigenfrequencies, wear estimate within 1 %."""
+    import json
+    import subprocess
+
+    from tests.bringup.test_run import EXE
+
+    res = subprocess.run(
+        [EXE, "run", "wear_sweep", "--single-process", "--out", str(tmp_path / "wear.mcap"), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = json.loads(res.stdout.splitlines()[-1])
+    rows = out["sweep"]
+    assert [r["wheel_radius_ratio"] for r in rows] == [1.0, 0.949, 0.898]
+    for r in rows:
+        print(
+            f"\nr_w' {r['wheel_radius_ratio']}: omega2 {r.get('omega2_error_pct', float('nan')):+.2f} %, "
+            f"omega3 {r.get('omega3_error_pct', float('nan')):+.2f} %, r_w' estimated {r.get('estimated_rw_ratio')}"
+        )
+        assert abs(r["omega2_error_pct"]) < 2.0 and abs(r["omega3_error_pct"]) < 2.0
+        assert r["estimated_rw_ratio"] == pytest.approx(r["wheel_radius_ratio"], abs=0.01)
+    assert sorted(p.name for p in tmp_path.glob("wear-*.mcap")) == [
+        "wear-wheel_radius_ratio-0.898.mcap",
+        "wear-wheel_radius_ratio-0.949.mcap",
+        "wear-wheel_radius_ratio-1.mcap",
+    ]
