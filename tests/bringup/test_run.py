@@ -26,7 +26,23 @@ def _run_json(*args: str, timeout_s: float = 600.0) -> dict[str, Any]:
 
 def test_shipped_scenarios_load_and_cite_a_figure() -> None:
     names = [n for n, _f, _d in list_scenarios()]
-    assert {"fig3_5_slip_levels", "fig3_6_gradients"} <= set(names)
+    assert {  # the list of issue 7
+        "fig3_5_slip_levels",
+        "fig3_6_gradients",
+        "fig6_5_modal_state",
+        "fig6_8_kappa_switching",
+        "fig6_9_active_passive",
+        "fig6_19_modal_state_passive",
+        "fig6_20_mechanical_absorber",
+        "fig6_21_virtual_absorber",
+        "fig8_1_natural_identification",
+        "wear_sweep",
+    } <= set(names)
+    assert [v.name for v in load_scenario("wear_sweep").variants()] == [
+        "wear_sweep-wheel_radius_ratio-1",
+        "wear_sweep-wheel_radius_ratio-0.949",
+        "wear_sweep-wheel_radius_ratio-0.898",
+    ]
     for n in names:
         sc = load_scenario(n)
         assert sc.figure.startswith("Fig.")
@@ -47,6 +63,9 @@ def test_shipped_scenarios_load_and_cite_a_figure() -> None:
             {"wheel_radius_ratio": 0.5},
             "parameter wheel_radius_ratio must be in [0.8, 1.0], got 0.5",
         ),
+        ({"sweep": {"train_mass_kg": [1.0]}}, "sweep.train_mass_kg cannot be swept"),
+        ({"sweep": {"wheel_radius_ratio": [1.0, 0.5]}}, "sweep.wheel_radius_ratio value 0.5"),
+        ({"adhesion": {"conditions": ["gradient:-0.3"], "starts": [0.0]}}, "too steep"),
         (
             {"controller": {"scheme": "virtual_filters"}},
             "'virtual_filters' is not implemented yet",

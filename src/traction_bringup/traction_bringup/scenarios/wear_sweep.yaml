@@ -3,7 +3,7 @@
 # 700 N*m*s/rad, curve I with a fluctuating contact). `traction run wear_sweep` prints, per run, the
 # plant's omega2, omega3 beside the identified ones and the estimated wheel radius ratio.
 name: wear_sweep
-figure: Sec. 4.4 / 8.1 (Fig. 4.15)
+figure: Fig. 4.15 / Sec. 8.1
 description: natural identification + wear estimate at new, half-worn and worn wheels (branched)
 drivetrain: branched
 sweep:
