@@ -12,6 +12,7 @@ uint8 STATE_FAULT=3                 # invalid input or lost feedback: torque ram
 uint8 SCHEME_STANDARD_PI=0          # PI speed controller (Eq. 2.1)
 uint8 SCHEME_MODAL_STATE=1          # modal state control (Eq. 6.1-6.21)
 uint8 SCHEME_VIRTUAL_ABSORBER=2     # virtual absorber (Eq. 6.30-6.50)
+uint8 SCHEME_VIRTUAL_FILTERS=3      # virtual filters + looping state machine (Sec. 6.5)
 
 uint8 RECOMMENDATION_NO_ACTION=0    # Tab. 6.1: envelope decays, no action
 uint8 RECOMMENDATION_ATTENTION=1    # Tab. 6.1: envelope grows slowly, watch it

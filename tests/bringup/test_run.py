@@ -67,8 +67,8 @@ def test_shipped_scenarios_load_and_cite_a_figure() -> None:
         ({"sweep": {"wheel_radius_ratio": [1.0, 0.5]}}, "sweep.wheel_radius_ratio value 0.5"),
         ({"adhesion": {"conditions": ["gradient:-0.3"], "starts": [0.0]}}, "too steep"),
         (
-            {"controller": {"scheme": "virtual_filters"}},
-            "'virtual_filters' is not implemented yet",
+            {"controller": {"scheme": "virtual_absorber_case3"}},
+            "'virtual_absorber_case3' is not implemented yet",
         ),
     ],
 )

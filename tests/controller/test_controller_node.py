@@ -79,7 +79,7 @@ def test_controller_node_answers_like_the_core(ros_node: Any, ros_env: dict[str,
 @pytest.mark.parametrize(
     ("arg", "message"),
     [
-        ("scheme:=virtual_filters", "not implemented yet"),
+        ("scheme:=virtual_absorber_case3", "not implemented yet"),
         ("scheme:=telepathy", "unknown"),
         ("drivetrain:=nope", "nope"),
     ],

@@ -28,6 +28,11 @@ def _core(scheme: Scheme) -> TractionControllerCore:
         return TractionControllerCore(
             CoreParameters(scheme), model, calibrate_mapping(BRANCHED, ModalStateController(design).linear()), design
         )
+    if scheme in (Scheme.VIRTUAL_ABSORBER, Scheme.VIRTUAL_FILTERS):
+        from traction_controller.core import build_core
+        from traction_controller.speed import PIParameters
+
+        return build_core(scheme, PIParameters(), "branched")
     return TractionControllerCore(CoreParameters(scheme), model, standard_mapping(BRANCHED))
 
 

@@ -10,6 +10,7 @@ import scipy.signal
 
 from traction_controller.limits import event_growth_rate_1_s, nonlinear_damping_limit
 from traction_controller.linear_analysis import (
+    DiscreteController,
     closed_loop,
     damping_limit,
     linear_plant,
@@ -83,6 +84,20 @@ def test_noise_rms_equals_a_monte_carlo_run_of_the_same_loop() -> None:
         te[k] = plant.c_te @ x[:n]
         x = a @ x + gy * noise[k]
     assert float(np.std(te[1000:])) == pytest.approx(rms, rel=0.03)
+
+
+def test_noise_rms_does_not_depend_on_the_controller_realisation() -> None:
+    """The same PI in coordinates scaled by 1e15 / 1e-15 (a badly scaled tf2ss realisation): same RMS.
+
+    Without balancing, the Lyapunov solver returned 0 N*m for such a loop (found with a stiff absorber
+    impedance); the residual check now refuses what it cannot solve.
+    """
+    ctrl = pi_controller(2000.0, 0.05)
+    t = np.diag([1e15, 1e-15])
+    ti = np.linalg.inv(t)
+    scaled = DiscreteController(ti @ ctrl.a @ t, ti @ ctrl.b, ctrl.c @ t, ctrl.d)
+    ref = noise_torque_rms(BRANCHED, ctrl)
+    assert noise_torque_rms(BRANCHED, scaled) == pytest.approx(ref, rel=1e-6)
 
 
 def test_noise_rms_matches_the_nonlinear_plant() -> None:

@@ -76,6 +76,7 @@ class CampaignScheme(enum.Enum):
     STANDARD_PASSIVE = "standard_passive"
     MODAL_STATE_PASSIVE = "modal_state_passive"
     VIRTUAL_ABSORBER_PASSIVE = "virtual_absorber_passive"
+    VIRTUAL_FILTERS_PASSIVE = "virtual_filters_passive"
 
 
 #: Tab. 8.1 of the seed (highly-stiff drive), keyed like :class:`CampaignScheme`.
@@ -305,6 +306,7 @@ def run_event(
         CampaignScheme.STANDARD_PASSIVE: Scheme.PASSIVE,
         CampaignScheme.MODAL_STATE_PASSIVE: Scheme.MODAL_STATE,
         CampaignScheme.VIRTUAL_ABSORBER_PASSIVE: Scheme.VIRTUAL_ABSORBER,
+        CampaignScheme.VIRTUAL_FILTERS_PASSIVE: Scheme.VIRTUAL_FILTERS,
     }[sch]
     core = build_core(core_scheme, PIParameters(), drivetrain)
     model = DriveTrain(params)
@@ -355,6 +357,7 @@ def prepare(drivetrain: str, schemes: Sequence[CampaignScheme | str]) -> None:
     core = {
         CampaignScheme.MODAL_STATE_PASSIVE: Scheme.MODAL_STATE,
         CampaignScheme.VIRTUAL_ABSORBER_PASSIVE: Scheme.VIRTUAL_ABSORBER,
+        CampaignScheme.VIRTUAL_FILTERS_PASSIVE: Scheme.VIRTUAL_FILTERS,
     }
     for sch in schemes:
         design_stage(core.get(CampaignScheme(sch), Scheme.STANDARD), PIParameters(), drivetrain)

@@ -430,10 +430,22 @@ def _cmd_damping_limit(args: argparse.Namespace) -> int:
         def factory() -> object:
             return VirtualAbsorberController(AbsorberTuning(), model).step
 
+    elif args.scheme == "virtual_filters":  # the yellow filter (PROCEED WITH CAUTION), the one facing the event
+        from traction_controller.virtual_filters import VirtualFilterController, load_virtual_filters
+
+        filters = load_virtual_filters(params.name)
+        linear = VirtualFilterController(filters).linear(green=0.0, yellow=1.0)
+
+        def factory() -> object:
+            ctrl = VirtualFilterController(filters)
+            ctrl.weights = [0.0, 1.0]
+            ctrl.apply(green=0.0, yellow=1.0)
+            return ctrl.step
+
     else:
         raise ParameterError(
             f"scheme {args.scheme!r} is not implemented yet (issue 5); "
-            "available: standard, modal_state, virtual_absorber"
+            "available: standard, modal_state, virtual_absorber, virtual_filters"
         )
     out: dict[str, object] = {"drivetrain": params.name, "scheme": args.scheme}
     try:

@@ -167,8 +167,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     except ParameterError as exc:
         raise ScenarioError(f"{where}: {exc}") from None
     scheme = ctrl.get("scheme", "standard_pi")
-    available = ("standard_pi", "standard", "passive", "modal_state", "virtual_absorber")
-    if scheme in ("virtual_absorber_case3", "virtual_filters"):
+    available = ("standard_pi", "standard", "passive", "modal_state", "virtual_absorber", "virtual_filters")
+    if scheme in ("virtual_absorber_case3",):
         raise ScenarioError(
             f"{where}: controller.scheme {scheme!r} is not implemented yet (available: {', '.join(available)})"
         )

@@ -43,6 +43,7 @@ from traction_controller.passive import (
 )
 from traction_controller.speed import PIParameters, PISpeedController
 from traction_controller.virtual_absorber import AbsorberTuning, VirtualAbsorberController
+from traction_controller.virtual_filters import VirtualFilterController, VirtualFilterTuning, load_virtual_filters
 from traction_estimator.observers import FullOrderObserver
 from traction_estimator.reduced_model import ThreeInertiaModel
 from traction_plant.errors import ParameterError
@@ -55,6 +56,7 @@ class Scheme(enum.Enum):
     PASSIVE = "passive"
     MODAL_STATE = "modal_state"
     VIRTUAL_ABSORBER = "virtual_absorber"
+    VIRTUAL_FILTERS = "virtual_filters"
 
 
 class State(enum.IntEnum):
@@ -129,6 +131,7 @@ class TractionControllerCore:
         mapping: GradientMapping,
         modal_design: ModalStateDesign | None = None,
         absorber_tuning: AbsorberTuning | None = None,
+        filter_tuning: VirtualFilterTuning | None = None,
     ) -> None:
         self.params = p = params
         self.model = model
@@ -139,6 +142,12 @@ class TractionControllerCore:
         if p.scheme is Scheme.VIRTUAL_ABSORBER:  # the standard PI plus the absorber feedbacks (Fig. 6.15)
             self.absorber = VirtualAbsorberController(absorber_tuning or AbsorberTuning(), model, p.pi)
             self.pi = self.absorber.pi
+        self.filters: VirtualFilterController | None = None
+        if p.scheme is Scheme.VIRTUAL_FILTERS:  # green / yellow on the standard PI, red = passive (Sec. 6.5)
+            if filter_tuning is None:
+                raise ParameterError("scheme virtual_filters needs a VirtualFilterTuning")
+            self.filters = VirtualFilterController(filter_tuning, p.pi)
+            self.pi = self.filters.pi
         if p.scheme is Scheme.MODAL_STATE:
             if modal_design is None:
                 raise ParameterError("scheme modal_state needs a ModalStateDesign")
@@ -239,6 +248,10 @@ class TractionControllerCore:
                         f"kappa switching {'hard' if p.kappa_ramp_s == 0 else 'soft'} from standard to modal state",
                     )
                 self.kappa = kappa
+        elif self.filters is not None:
+            torque = self.filters.step(omega1_ref_rad_s, motor_speed_rad_s, electromagnetic_torque_nm)
+            self.observer.update(motor_speed_rad_s, electromagnetic_torque_nm)
+            self.saturated = self.pi.saturated
         elif self.absorber is not None:
             t = step * dt
             kappa = (
@@ -274,8 +287,11 @@ class TractionControllerCore:
                 self._go(State.PROCEED_WITH_CAUTION, f"{rec.name.lower()}: dmu/dDv {front.gradient_s_m:+.3f} s/m", step)
             elif self.state is State.PROCEED_WITH_CAUTION and self._calm_steps >= self._hold:
                 self._go(State.GO, f"no action for {p.hold_s:.2f} s", step)
+        if self.filters is not None:  # Fig. 6.17: GO green, PROCEED WITH CAUTION yellow, STOP red (+ yellow)
+            go = self.state is State.GO
+            self.filters.apply(green=1.0 if go else 0.0, yellow=0.0 if go else 1.0)
         if p.scheme is Scheme.PASSIVE or (
-            p.scheme in (Scheme.MODAL_STATE, Scheme.VIRTUAL_ABSORBER) and p.passive_coupling
+            p.scheme in (Scheme.MODAL_STATE, Scheme.VIRTUAL_ABSORBER, Scheme.VIRTUAL_FILTERS) and p.passive_coupling
         ):
             if self.state is State.STOP:
                 self.reduction_nm += p.reduction_rate_nm_per_s * dt
@@ -316,6 +332,9 @@ def design_stage(
         mapping = calibrate_mapping(params, ModalStateController(design).linear())
     elif scheme is Scheme.VIRTUAL_ABSORBER:
         mapping = calibrate_mapping(params, VirtualAbsorberController(AbsorberTuning(), model, pi).linear())
+    elif scheme is Scheme.VIRTUAL_FILTERS:  # the front end evaluates events with the yellow filter on
+        filters = load_virtual_filters(params.name)
+        mapping = calibrate_mapping(params, VirtualFilterController(filters, pi).linear(green=0.0, yellow=1.0))
     else:
         mapping = standard_mapping(params, pi)
     return model, mapping, design
@@ -324,4 +343,9 @@ def design_stage(
 def build_core(scheme: Scheme, pi: PIParameters, drivetrain: str, **extra: Any) -> TractionControllerCore:
     """A fresh :class:`TractionControllerCore` for ``scheme`` on ``drivetrain`` (``extra``: CoreParameters fields)."""
     model, mapping, design = design_stage(scheme, pi, drivetrain)
-    return TractionControllerCore(CoreParameters(scheme, pi, **extra), model, mapping, design)
+    filters = None
+    if scheme is Scheme.VIRTUAL_FILTERS:
+        from traction_plant.params_io import load_drivetrain
+
+        filters = load_virtual_filters(load_drivetrain(drivetrain).name)
+    return TractionControllerCore(CoreParameters(scheme, pi, **extra), model, mapping, design, None, filters)

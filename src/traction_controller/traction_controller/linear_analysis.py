@@ -220,10 +220,28 @@ def noise_torque_rms(
     if float(np.max(np.abs(np.linalg.eigvals(a)))) >= 1.0:
         raise ParameterError(f"closed loop unstable at dmu/dDv = {gradient_s_m}: noise RMS is infinite")
     w = np.diag([var_eps, var_w])
-    p = scipy.linalg.solve_discrete_lyapunov(a, g @ w @ g.T)
     c = np.zeros(nz)
     c[:n] = plant.c_te
-    return float(math.sqrt(max(float(c @ p @ c), 0.0)))
+    # balance first: a controller realisation can span 30 orders of magnitude between states (tf2ss of a
+    # stiff impedance), where the Lyapunov solver silently returns garbage; check the residual after
+    _bal, (scale, _perm) = scipy.linalg.matrix_balance(a, permute=False, separate=True)
+    a_b = a / scale[:, None] * scale[None, :]
+    g_b = g / scale[:, None]
+    c_b = c * scale
+    q = g_b @ w @ g_b.T
+    p = scipy.linalg.solve_discrete_lyapunov(a_b, q)
+    q_norm = max(float(np.linalg.norm(q)), 1e-300)
+    residual = float(np.linalg.norm(a_b @ p @ a_b.T - p + q)) / q_norm
+    if not residual < 1e-6:
+        p = scipy.linalg.solve_discrete_lyapunov(a_b, q, method="direct")
+        residual = float(np.linalg.norm(a_b @ p @ a_b.T - p + q)) / q_norm
+    var = float(c_b @ p @ c_b)
+    if not (residual < 1e-6 and var >= 0.0):
+        raise ParameterError(
+            f"noise covariance not solvable to precision (residual {residual:.1e}, variance {var:.3g}): "
+            "the closed loop is too badly conditioned"
+        )
+    return float(math.sqrt(var))
 
 
 def pi_controller(

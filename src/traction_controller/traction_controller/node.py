@@ -12,9 +12,10 @@ logged with its cause and published. A non-finite measurement moves it to
 FAULT: the torque ramps to zero and the status says why. The design stage
 (front-end mapping, modal-state tuning) comes from the ``drivetrain`` series.
 ``virtual_absorber`` is the standard PI plus the case-I absorber feedback of
-Eq. 6.45 (:mod:`traction_controller.virtual_absorber`). Not implemented yet:
-``virtual_absorber_case3``,
-``virtual_filters`` (refused with a clear error).
+Eq. 6.45 (:mod:`traction_controller.virtual_absorber`); ``virtual_filters``
+the green / yellow / red filters switched by the state machine
+(:mod:`traction_controller.virtual_filters`). Not implemented yet:
+``virtual_absorber_case3`` (refused with a clear error).
 
 Run: ``python -m traction_controller.node --ros-args --params-file controller.yaml``.
 """
@@ -43,7 +44,10 @@ from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
 from traction_plant.node_runner import spin_node
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
-    "scheme": ("standard_pi", "control scheme: standard_pi (= standard), passive, modal_state, virtual_absorber"),
+    "scheme": (
+        "standard_pi",
+        "control scheme: standard_pi (= standard), passive, modal_state, virtual_absorber, virtual_filters",
+    ),
     "drivetrain": ("branched", "drive-train series of the design stage (front-end mapping, modal-state tuning)"),
     "kappa_start_s": (0.0, "modal_state: time the sliding factor kappa leaves 0 (standard controller before), s"),
     "kappa_ramp_s": (0.0, "modal_state: kappa ramp 0 -> 1 (0 = hard switching, Fig. 6.8), s"),
@@ -69,13 +73,15 @@ SCHEMES = {
     "passive": Scheme.PASSIVE,
     "modal_state": Scheme.MODAL_STATE,
     "virtual_absorber": Scheme.VIRTUAL_ABSORBER,
+    "virtual_filters": Scheme.VIRTUAL_FILTERS,
 }
-NOT_YET = ("virtual_absorber_case3", "virtual_filters")
+NOT_YET = ("virtual_absorber_case3",)
 STATUS_SCHEME = {
     Scheme.STANDARD: ControllerStatus.SCHEME_STANDARD_PI,
     Scheme.PASSIVE: ControllerStatus.SCHEME_STANDARD_PI,
     Scheme.MODAL_STATE: ControllerStatus.SCHEME_MODAL_STATE,
     Scheme.VIRTUAL_ABSORBER: ControllerStatus.SCHEME_VIRTUAL_ABSORBER,
+    Scheme.VIRTUAL_FILTERS: ControllerStatus.SCHEME_VIRTUAL_FILTERS,
 }
 
 

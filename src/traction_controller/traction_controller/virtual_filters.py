@@ -1,0 +1,346 @@
+"""Virtual filters (seed Sec. 6.5, Fig. 6.16-6.18) on the standard speed controller.
+
+"Instead of a simple mechanical absorber, any filter function can be virtually
+applied to the traction drive-train" (Sec. 6.5.1). Each filter here is a
+resonant speed feedback added to the standard PI:
+
+    T* = PI(e) + kappa_g F_green(s) e + kappa_y F_yellow(s) e,      e = omega1* - omega1
+
+    F(s) = K omega_b (cos(theta) s + sin(theta) omega_b) / (s^2 + 2 zeta omega_b s + omega_b^2)
+
+At its centre ``omega_b`` the filter acts like a damper of ``K / (2 zeta)``
+N*m*s/rad on the motor, with a phase of ``-theta`` that compensates the loop's
+delays there (actuator lag and dead time, the hold, the period-average encoder:
+about 30 degrees at the 68 Hz wheelset mode); away from it it fades (strictly
+proper: the encoder's high-frequency noise is not passed on). The filters are
+tuned against the linearised *full* plant (:func:`tune_filter`,
+``tools/tune_virtual_filters.py``, ``data/virtual_filters/<drive>.yaml``):
+
+* **yellow** (indirect-driven wheel; virtual absorber / active readhesion):
+  centred on the wheelset-torsion mode, chosen for the most negative damping
+  limit within the encoder-noise budget. This is what the absorber of
+  :mod:`traction_controller.virtual_absorber` is meant to do and, through Eq.
+  6.31, cannot on our drives (its motor-clamped modes stay untouched); the
+  resonant feedback acts on the wheelset mode through the motor's own small
+  participation in it.
+* **green** (direct-driven wheel; virtual protection): centred on the
+  hollow-shaft / rubber mode, chosen for the largest decay rate of that mode
+  at ``dmu/dDv = 0`` within a smaller noise budget, without giving up the
+  standard damping limit.
+* **red** (motor; virtual passive readhesion): the passive readhesion's T_r
+  reduction (:mod:`traction_controller.passive`).
+
+The looping state machine (Fig. 6.17, :class:`traction_controller.core.TractionControllerCore`)
+applies them mutually exclusively: GO - green, PROCEED WITH CAUTION - yellow,
+STOP - red on top of yellow (dropping the active filter while the event is at
+its largest would only let it grow; the red filter takes torque off as the
+coupling of Fig. 6.9 does). Transitions blend over ``blend_s`` (0 = switching).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.optimize
+import scipy.signal
+import yaml
+from numpy.typing import NDArray
+
+from traction_controller.linear_analysis import (
+    DiscreteController,
+    damping_limit,
+    linear_plant,
+    noise_torque_rms,
+    pi_controller,
+    spectral_radius,
+)
+from traction_controller.speed import PIParameters, PISpeedController
+from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
+from traction_plant.errors import ParameterError
+
+FloatArray = NDArray[np.float64]
+FILTER_DIR = Path(__file__).resolve().parent / "data" / "virtual_filters"
+
+
+class FilterRole(enum.Enum):
+    """Where the filter is virtually mounted (Fig. 6.16)."""
+
+    GREEN = "green"  # direct-driven wheel, mode 2: virtual protection
+    YELLOW = "yellow"  # indirect-driven wheel, wheelset mode: virtual absorber / active readhesion
+    RED = "red"  # motor: virtual passive readhesion
+
+
+@dataclass(frozen=True)
+class ResonantFilter:
+    """``F(s)`` of the module docstring, motor side (torque per motor-speed error)."""
+
+    gain_nms_per_rad: float
+    phase_rad: float
+    frequency_rad_s: float
+    damping_ratio: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.gain_nms_per_rad) and self.gain_nms_per_rad >= 0):
+            raise ParameterError(
+                f"ResonantFilter.gain_nms_per_rad must be finite and >= 0, got {self.gain_nms_per_rad!r}"
+            )
+        if not (math.isfinite(self.phase_rad) and -math.pi <= self.phase_rad <= math.pi):
+            raise ParameterError(f"ResonantFilter.phase_rad must be in [-pi, pi], got {self.phase_rad!r}")
+        if not (math.isfinite(self.frequency_rad_s) and 1.0 <= self.frequency_rad_s <= 2000.0):
+            raise ParameterError(
+                f"ResonantFilter.frequency_rad_s must be in [1, 2000] rad/s, got {self.frequency_rad_s!r}"
+            )
+        if not (math.isfinite(self.damping_ratio) and 0.005 <= self.damping_ratio <= 2.0):
+            raise ParameterError(f"ResonantFilter.damping_ratio must be in [0.005, 2], got {self.damping_ratio!r}")
+
+    def transfer_function(self) -> tuple[FloatArray, FloatArray]:
+        """Numerator and denominator, descending powers of ``s``."""
+        k, th, w, z = self.gain_nms_per_rad, self.phase_rad, self.frequency_rad_s, self.damping_ratio
+        return np.array([k * w * math.cos(th), k * w * w * math.sin(th)]), np.array([1.0, 2 * z * w, w * w])
+
+    def response(self, s: complex) -> complex:
+        """``F(s)``."""
+        num, den = self.transfer_function()
+        return complex(np.polyval(num, s) / np.polyval(den, s))
+
+    @property
+    def resonance_damping_nms_per_rad(self) -> float:
+        """``|F(j omega_b)| = K / (2 zeta)``: the virtual damper at the centre."""
+        return self.gain_nms_per_rad / (2.0 * self.damping_ratio)
+
+    def discrete(self, dt_s: float) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+        """Tustin state space ``(A, b, c, d)`` at ``dt_s``."""
+        num, den = self.transfer_function()
+        a, b, c, d = scipy.signal.tf2ss(num, den)
+        ad, bd, cd, dd, _ = scipy.signal.cont2discrete((a, b, c, d), dt_s, method="bilinear")
+        return ad, bd[:, 0], cd[0], float(dd[0, 0])
+
+
+@dataclass(frozen=True)
+class VirtualFilterTuning:
+    """The design stage of one drive-train series (``data/virtual_filters/<name>.yaml``)."""
+
+    drivetrain: str
+    yellow: ResonantFilter
+    green: ResonantFilter
+    blend_s: float = 0.05
+    linear_limit_s_per_m: float = 0.0
+    noise_torque_rms_nm: float = 0.0
+    noise_limit_nm: float = 450.0
+    green_decay_1_s: float = 0.0
+    standard_green_decay_1_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.blend_s) and 0 <= self.blend_s <= 2.0):
+            raise ParameterError(f"VirtualFilterTuning.blend_s must be in [0, 2] s, got {self.blend_s!r}")
+
+    def to_yaml(self) -> str:
+        """YAML text (``schema_version: 1``)."""
+        data: dict[str, Any] = {"schema_version": 1, **asdict(self)}
+        return yaml.safe_dump(data, sort_keys=False)
+
+
+def load_virtual_filters(name_or_path: str | Path) -> VirtualFilterTuning:
+    """Read a tuning by drive-train name or path; names the field and the reason when it is malformed."""
+    text = str(name_or_path)
+    path = Path(text) if text.endswith((".yaml", ".yml")) else FILTER_DIR / f"{text}.yaml"
+    if not path.is_file():
+        known = ", ".join(sorted(p.stem for p in FILTER_DIR.glob("*.yaml")))
+        raise ParameterError(f"no virtual-filter tuning {text!r} (no file {path}); known: {known}")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{path}: not valid YAML: {exc}") from exc
+    if not isinstance(data, dict) or data.pop("schema_version", None) != 1:
+        raise ParameterError(f"{path}: a virtual-filter tuning must be a mapping with schema_version: 1")
+    try:
+        yellow = ResonantFilter(**data.pop("yellow"))
+        green = ResonantFilter(**data.pop("green"))
+        return VirtualFilterTuning(yellow=yellow, green=green, **data)
+    except (TypeError, KeyError) as exc:
+        raise ParameterError(f"{path}: {exc}") from None
+    except ParameterError as exc:
+        raise ParameterError(f"{path}: {exc}") from None
+
+
+class VirtualFilterController:
+    """Standard PI plus the green and yellow filters with blending weights (Fig. 6.17-6.18)."""
+
+    def __init__(self, tuning: VirtualFilterTuning, pi: PIParameters | None = None) -> None:
+        self.tuning = tuning
+        self.pi_params = PIParameters() if pi is None else pi
+        self.pi = PISpeedController(self.pi_params)
+        dt = self.pi_params.dt_s
+        self._filters = [tuning.green.discrete(dt), tuning.yellow.discrete(dt)]
+        self._x = [np.zeros(f[0].shape[0]) for f in self._filters]
+        self.weights = [1.0, 0.0]  # green, yellow
+        self.targets = [1.0, 0.0]
+        self._rate = 1.0 if tuning.blend_s == 0 else dt / tuning.blend_s
+
+    def apply(self, green: float, yellow: float) -> None:
+        """Target weights; reached by blending over ``blend_s`` (at once when it is 0)."""
+        self.targets = [float(green), float(yellow)]
+
+    def step(self, omega1_ref_rad_s: float, motor_speed_rad_s: float, electromagnetic_torque_nm: float) -> float:
+        """Motor-side ``T*``, limited."""
+        e = omega1_ref_rad_s - motor_speed_rad_s
+        extra = 0.0
+        for i, (a, b, c, d) in enumerate(self._filters):
+            w, tgt = self.weights[i], self.targets[i]
+            self.weights[i] = w = w + max(-self._rate, min(self._rate, tgt - w))
+            y = float(c @ self._x[i]) + d * e
+            self._x[i] = a @ self._x[i] + b * e  # every filter runs, so a blend starts from a live state
+            extra += w * y
+        return self.pi.step(e, extra)  # the limit on the sum, joint windup prevention
+
+    def linear(self, green: float = 0.0, yellow: float = 1.0) -> DiscreteController:
+        """Linear controller at fixed weights (zero reference, ``y = [omega_meas, T~e]``)."""
+        p = self.pi_params
+        pic = pi_controller(p.kp_nms_per_rad, p.tn_s, p.delta1_1_s, p.dt_s)
+        blocks: list[tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = [(pic.a, pic.b, pic.c, pic.d)]
+        for wt, (a, b, c, d) in zip((green, yellow), self._filters, strict=True):
+            bb = np.zeros((a.shape[0], 2))
+            bb[:, 0] = -b  # e = -omega_meas
+            blocks.append((a, bb, wt * c, np.array([-wt * d, 0.0])))
+        n = sum(bl[0].shape[0] for bl in blocks)
+        am = np.zeros((n, n))
+        bm = np.zeros((n, 2))
+        cm = np.zeros(n)
+        dm = np.zeros(2)
+        k = 0
+        for blk_a, blk_b, blk_c, blk_d in blocks:
+            m = blk_a.shape[0]
+            am[k : k + m, k : k + m] = blk_a
+            bm[k : k + m] = blk_b
+            cm[k : k + m] = blk_c
+            dm += blk_d
+            k += m
+        return DiscreteController(am, bm, cm, dm)
+
+
+# --- design stage -----------------------------------------------------------------------------------
+def mode_decay_1_s(
+    params: DriveTrainParameters, ctrl: DiscreteController, mode: int, gradient_s_m: float = 0.0
+) -> float:
+    """Smallest decay rate ``-Re(s)`` of the closed-loop poles ringing within +-50 % of the drive's mode ``mode``."""
+    from traction_controller.linear_analysis import closed_loop
+
+    w = 2 * math.pi * float(DriveTrain(params).modal_analysis().frequencies_hz[mode])
+    dt = 1e-3
+    z = np.linalg.eigvals(closed_loop(linear_plant(params, gradient_s_m, dt), ctrl))
+    z = z[np.abs(z) > 1e-12]
+    s = np.log(z.astype(complex)) / dt
+    band = s[(s.imag > 0.5 * w) & (s.imag < 1.5 * w)]  # the mode and anything else ringing near it
+    if band.size == 0:
+        raise ParameterError(f"no closed-loop pole near mode {mode} ({w:.0f} rad/s)")
+    return float(np.min(-band.real))
+
+
+def _filter_of(x: FloatArray, w_ref: float) -> ResonantFilter:
+    return ResonantFilter(
+        float(math.exp(x[0])), float(np.clip(x[1], -math.pi, math.pi)), float(x[2] * w_ref), float(math.exp(x[3]))
+    )
+
+
+def tune_filter(
+    params: DriveTrainParameters,
+    role: FilterRole,
+    noise_limit_nm: float,
+    seed: int = 0,
+    samples: int = 300,
+    restarts: int = 4,
+    pi: PIParameters | None = None,
+    max_resonance_damping_nms_per_rad: float = math.inf,
+) -> ResonantFilter:
+    """Random search then Nelder-Mead over ``(log K, theta, omega_b / omega_mode, log zeta)``.
+
+    Yellow: the most negative damping limit (grid of 0.01 s/m); green: the
+    largest decay rate of mode 2 at ``dmu/dDv = 0`` with the standard damping
+    limit kept. Both with the encoder-noise RMS at most ``noise_limit_nm``.
+    """
+    if role is FilterRole.RED:
+        raise ParameterError("the red filter is the passive readhesion: nothing to tune here")
+    p = PIParameters() if pi is None else pi
+    pic = pi_controller(p.kp_nms_per_rad, p.tn_s, p.delta1_1_s, p.dt_s)
+    mode = 2 if role is FilterRole.YELLOW else 1
+    w_mode = 2 * math.pi * float(DriveTrain(params).modal_analysis().frequencies_hz[mode])
+    plants = {float(g): linear_plant(params, float(g)) for g in np.arange(0.0, -0.1601, -0.01)}
+    std_limit = _grid_limit(plants, pic)
+
+    def controller(x: FloatArray) -> DiscreteController:
+        f = _filter_of(x, w_mode)
+        tun = VirtualFilterTuning(params.name, yellow=f, green=f)
+        return VirtualFilterController(tun, p).linear(green=0.0, yellow=1.0)
+
+    def objective(x: FloatArray) -> float:
+        try:
+            c = controller(x)
+            if spectral_radius(plants[0.0], c) >= 1.0:
+                return 1.0
+            penalty = max(0.0, noise_torque_rms(params, c) - noise_limit_nm) / 1000.0
+            peak = _filter_of(x, w_mode).resonance_damping_nms_per_rad
+            penalty += max(0.0, peak / max_resonance_damping_nms_per_rad - 1.0)
+            if role is FilterRole.YELLOW:
+                return damping_limit(params, c, lowest_s_m=-0.16, tolerance_s_m=5e-4) + penalty
+            if _grid_limit(plants, c) > std_limit:
+                return 1.0
+            return -mode_decay_1_s(params, c, mode) / 100.0 + penalty
+        except (ParameterError, ValueError, np.linalg.LinAlgError):
+            return 1.0
+
+    rng = np.random.default_rng(seed)
+    found: list[tuple[float, FloatArray]] = []
+    for _ in range(samples):
+        x = np.array(
+            [
+                rng.uniform(math.log(100.0), math.log(20_000.0)),
+                rng.uniform(-math.pi, math.pi),
+                rng.uniform(0.8, 1.2),
+                rng.uniform(math.log(0.03), math.log(1.0)),
+            ]
+        )
+        found.append((objective(x), x))
+    found.sort(key=lambda t: t[0])
+    best_v, best_x = found[0]
+    for _v0, x0 in found[:restarts]:  # Nelder-Mead from the best few samples (the objective has plateaus)
+        res = scipy.optimize.minimize(objective, x0, method="Nelder-Mead", options={"maxiter": 300, "xatol": 1e-3})
+        if res.fun < best_v:
+            best_v, best_x = float(res.fun), np.asarray(res.x, dtype=float)
+    return _filter_of(best_x, w_mode)
+
+
+def _grid_limit(plants: dict[float, Any], ctrl: DiscreteController) -> float:
+    last = 0.0
+    for g, plant in plants.items():
+        if spectral_radius(plant, ctrl) >= 1.0:
+            return last
+        last = g
+    return last
+
+
+def design_virtual_filters(
+    params: DriveTrainParameters, noise_limit_nm: float = 400.0, green_noise_limit_nm: float = 300.0, seed: int = 0
+) -> VirtualFilterTuning:
+    """Tune yellow and green for one drive-train and record what they reach (the YAML's figures)."""
+    yellow = tune_filter(params, FilterRole.YELLOW, noise_limit_nm, seed)
+    green = tune_filter(params, FilterRole.GREEN, green_noise_limit_nm, seed)
+    tun = VirtualFilterTuning(params.name, yellow=yellow, green=green, noise_limit_nm=noise_limit_nm)
+    ctrl = VirtualFilterController(tun)
+    pi = PIParameters()
+    std = pi_controller(pi.kp_nms_per_rad, pi.tn_s, pi.delta1_1_s, pi.dt_s)
+    lin = ctrl.linear(0.0, 1.0)
+    return VirtualFilterTuning(
+        params.name,
+        yellow=yellow,
+        green=green,
+        linear_limit_s_per_m=damping_limit(params, lin),
+        noise_torque_rms_nm=noise_torque_rms(params, lin),
+        noise_limit_nm=noise_limit_nm,
+        green_decay_1_s=mode_decay_1_s(params, ctrl.linear(1.0, 0.0), 1),
+        standard_green_decay_1_s=mode_decay_1_s(params, std, 1),
+    )

@@ -1,0 +1,158 @@
+"""Virtual filters (Sec. 6.5): the resonant filter, runtime = linear form, blending, tunings, state machine."""
+
+from __future__ import annotations
+
+import cmath
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from traction_controller.core import Scheme, State, build_core
+from traction_controller.linear_analysis import damping_limit, noise_torque_rms
+from traction_controller.speed import PIParameters
+from traction_controller.tuning import load_tuning
+from traction_controller.virtual_filters import (
+    FILTER_DIR,
+    ResonantFilter,
+    VirtualFilterController,
+    VirtualFilterTuning,
+    load_virtual_filters,
+    mode_decay_1_s,
+)
+from traction_plant.errors import ParameterError
+from traction_plant.params_io import load_drivetrain
+
+DRIVES = ("branched", "unbranched_curved_tooth")
+
+
+def test_resonant_filter_is_a_phase_shifted_damper_at_its_centre() -> None:
+    f = ResonantFilter(gain_nms_per_rad=1200.0, phase_rad=-0.5, frequency_rad_s=420.0, damping_ratio=0.06)
+    at = f.response(1j * 420.0)
+    assert abs(at) == pytest.approx(1200.0 / (2 * 0.06), rel=1e-12) == f.resonance_damping_nms_per_rad
+    assert cmath.phase(at) == pytest.approx(0.5, abs=1e-12)  # a lead of -theta
+    assert abs(f.response(1j * 4200.0)) < 0.05 * abs(at)  # strictly proper: fades above
+    ad, bd, cd, dd = f.discrete(1e-3)  # Tustin agrees with F(s) well below the Nyquist rate
+    z = cmath.exp(1j * 20.0 * 1e-3)
+    hd = complex(cd @ np.linalg.solve(z * np.eye(2) - ad, bd) + dd)
+    assert hd == pytest.approx(f.response(1j * 20.0), rel=1e-3)
+    with pytest.raises(ParameterError, match=r"ResonantFilter\.damping_ratio"):
+        ResonantFilter(1.0, 0.0, 100.0, 0.0)
+
+
+def _tuning(blend_s: float = 0.05) -> VirtualFilterTuning:
+    t = load_virtual_filters("unbranched_curved_tooth")
+    return VirtualFilterTuning(t.drivetrain, t.yellow, t.green, blend_s=blend_s)
+
+
+@pytest.mark.parametrize(("green", "yellow"), [(1.0, 0.0), (0.0, 1.0), (0.4, 0.6)])
+def test_runtime_controller_equals_its_linear_form(green: float, yellow: float) -> None:
+    ctrl = VirtualFilterController(_tuning(blend_s=0.0))
+    ctrl.apply(green, yellow)
+    lin = ctrl.linear(green, yellow)
+    rng = np.random.default_rng(3)
+    w = rng.normal(0.0, 0.4, 300)
+    x = np.zeros(lin.a.shape[0])
+    for k in range(300):
+        y = np.array([w[k], 0.0])
+        expected = float(lin.c @ x + lin.d @ y)
+        x = lin.a @ x + lin.b @ y
+        assert ctrl.step(0.0, w[k], 0.0) == pytest.approx(expected, rel=1e-9, abs=1e-6)
+
+
+def test_blending_ramps_the_weights_and_switching_is_immediate() -> None:
+    ctrl = VirtualFilterController(_tuning(blend_s=0.05))
+    ctrl.apply(green=0.0, yellow=1.0)
+    seen = []
+    for _ in range(60):
+        ctrl.step(100.0, 100.0, 0.0)
+        seen.append(list(ctrl.weights))
+    assert seen[24] == pytest.approx([0.5, 0.5], abs=0.021) and seen[-1] == [0.0, 1.0]
+    sw = VirtualFilterController(_tuning(blend_s=0.0))
+    sw.apply(green=0.0, yellow=1.0)
+    sw.step(100.0, 100.0, 0.0)
+    assert sw.weights == [0.0, 1.0]
+
+
+@pytest.mark.parametrize("name", DRIVES)
+def test_shipped_tunings_reproduce_their_figures(name: str) -> None:
+    """The files are current: limit, noise and green decay recomputed from the stored filters."""
+    params = load_drivetrain(name)
+    t = load_virtual_filters(name)
+    ctrl = VirtualFilterController(t)
+    yellow = ctrl.linear(green=0.0, yellow=1.0)
+    assert damping_limit(params, yellow) == pytest.approx(t.linear_limit_s_per_m, abs=1e-3)
+    assert noise_torque_rms(params, yellow) == pytest.approx(t.noise_torque_rms_nm, rel=1e-3)
+    assert t.noise_torque_rms_nm <= t.noise_limit_nm
+    assert mode_decay_1_s(params, ctrl.linear(green=1.0, yellow=0.0), 1) == pytest.approx(t.green_decay_1_s, rel=1e-3)
+    assert t.green_decay_1_s > 2 * t.standard_green_decay_1_s  # green: virtual protection of mode 2
+    print(
+        f"\n{name}: yellow {t.linear_limit_s_per_m:+.4f} s/m, {t.noise_torque_rms_nm:.0f} N*m; "
+        f"green mode-2 decay {t.green_decay_1_s:.1f} 1/s (PI {t.standard_green_decay_1_s:.1f})"
+    )
+
+
+def test_yellow_filter_beats_the_targets_on_the_stiff_drive() -> None:
+    """Issue 5 item 7: <= -0.12 s/m on the highly-stiff drive, with less noise than modal state control."""
+    t = load_virtual_filters("unbranched_curved_tooth")
+    modal = load_tuning("unbranched_curved_tooth")
+    assert t.linear_limit_s_per_m <= -0.12
+    assert t.noise_torque_rms_nm < modal.noise_torque_rms_nm
+    assert t.noise_torque_rms_nm <= 0.05 * PIParameters().torque_limit_nm
+
+
+def test_bad_tuning_files_are_refused_with_the_field(tmp_path: Path) -> None:
+    text = (FILTER_DIR / "branched.yaml").read_text(encoding="utf-8")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("damping_ratio:", "dampingratio:", 1), encoding="utf-8")
+    with pytest.raises(ParameterError, match=r"bad\.yaml.*dampingratio"):
+        load_virtual_filters(bad)
+    with pytest.raises(ParameterError, match=r"no virtual-filter tuning 'tram'.*branched"):
+        load_virtual_filters("tram")
+
+
+def test_state_machine_applies_green_in_go_and_yellow_otherwise() -> None:
+    core = build_core(Scheme.VIRTUAL_FILTERS, PIParameters(), "unbranched_curved_tooth")
+    assert core.filters is not None
+    for k in range(20):
+        core.step(k, 300.0, 300.0, 5000.0)
+    assert core.state is State.GO and core.filters.targets == [1.0, 0.0]
+    core._go(State.PROCEED_WITH_CAUTION, "test: slip-stick arising", 20)
+    core.step(20, 300.0, 300.0, 5000.0)
+    assert core.filters.targets == [0.0, 1.0]
+
+
+@pytest.mark.slow
+def test_damping_limit_two_ways_on_the_branched_drive() -> None:
+    """Linearised and nonlinear limits of the yellow filter agree within 0.01 s/m (issue 5 item 7).
+
+    On the curved-tooth drive they do not (-0.141 vs -0.087 s/m): there the operating torque (about
+    8.5 kN*m) leaves 1.5 kN*m to the 10 kN*m limit and the filter's resonant gain saturates it in the
+    nonlinear plant (controller README).
+    """
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "traction_bringup.cli",
+            "damping-limit",
+            "--drivetrain",
+            "branched",
+            "--scheme",
+            "virtual_filters",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+        check=True,
+    )
+    out = json.loads(res.stdout)
+    print(f"\nvirtual filters, branched: {out}")
+    assert out["linear_limit_s_per_m"] <= -0.12
+    assert math.isfinite(out["nonlinear_limit_s_per_m"])
+    assert abs(out["linear_limit_s_per_m"] - out["nonlinear_limit_s_per_m"]) <= 0.01
