@@ -7,9 +7,14 @@
 * ``baseline_naive``: the modal state law written the obvious way with a
   per-step allocation (``x = M @ z`` on new arrays, a dot product for ``r x``).
 
+* ``virtual_absorber``: PI + the case-I absorber filter (10 states);
+* ``virtual_filters``: PI + green and yellow resonant filters (both run);
+* ``passive_core``: the whole core with the passive scheme (PI, observer,
+  front end, state machine, T_r reduction).
+
 Median and p99 per step in microseconds; the target is a median <= 50 us.
-Schemes not implemented yet (passive, virtual absorber, virtual filters) are
-listed as such. Usage: ``python benchmarks/controller_step.py [--json] [--steps N]``.
+Schemes not implemented yet (case III) are listed as such.
+Usage: ``python benchmarks/controller_step.py [--json] [--steps N]``.
 """
 
 from __future__ import annotations
@@ -24,13 +29,16 @@ import json
 import numpy as np
 from _timing import per_step_us
 
+from traction_controller.core import Scheme, build_core
 from traction_controller.modal_state import ModalStateController
 from traction_controller.speed import PIParameters, PISpeedController
 from traction_controller.tuning import design_model_for, load_tuning
+from traction_controller.virtual_absorber import AbsorberTuning, VirtualAbsorberController
+from traction_controller.virtual_filters import VirtualFilterController, load_virtual_filters
 from traction_plant.params_io import load_drivetrain
 
 TARGET_MEDIAN_US = 50.0
-NOT_YET = ("passive", "virtual_absorber", "virtual_absorber_case3", "virtual_filters")
+NOT_YET = ("virtual_absorber_case3",)
 
 
 def _stats(us: np.ndarray) -> dict[str, float]:
@@ -68,8 +76,16 @@ def main() -> int:
         return min(max(v, -1e4), 1e4)
 
     res["baseline_naive"] = _stats(per_step_us(naive, args.steps))
+    va = VirtualAbsorberController(AbsorberTuning(), design_model_for(params))
+    res["virtual_absorber"] = _stats(per_step_us(lambda k: va.step(101.0, w[k], te[k]), args.steps))
+    vf = VirtualFilterController(load_virtual_filters(params.name))
+    vf.apply(green=0.0, yellow=1.0)
+    res["virtual_filters"] = _stats(per_step_us(lambda k: vf.step(101.0, w[k], te[k]), args.steps))
+    core = build_core(Scheme.PASSIVE, PIParameters(), params.name)  # PI + observer + front end + state machine
+    res["passive_core"] = _stats(per_step_us(lambda k: core.step(k, 101.0, w[k], te[k]), args.steps))
+    keys = ("standard", "modal_state", "virtual_absorber", "virtual_filters", "passive_core", "baseline_naive")
     base = res["baseline_naive"]["median_us"]  # type: ignore[index]
-    for key in ("standard", "modal_state", "baseline_naive"):
+    for key in keys:
         s = res[key]
         assert isinstance(s, dict)
         s["ratio_to_naive"] = s["median_us"] / base
@@ -78,7 +94,7 @@ def main() -> int:
         )
     res["not_implemented"] = list(NOT_YET)
     res["target_median_us"] = TARGET_MEDIAN_US
-    res["meets_target"] = all(res[k]["median_us"] <= TARGET_MEDIAN_US for k in ("standard", "modal_state"))  # type: ignore[index]
+    res["meets_target"] = all(res[k]["median_us"] <= TARGET_MEDIAN_US for k in keys[:-1])  # type: ignore[index]
     print(f"target median <= {TARGET_MEDIAN_US} us: {res['meets_target']}; not implemented yet: {', '.join(NOT_YET)}")
     if args.json:
         print(json.dumps(res))
