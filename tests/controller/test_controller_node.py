@@ -94,3 +94,66 @@ def test_bad_parameters_stop_the_node_with_a_message(ros_env: dict[str, str], ar
         check=False,
     )
     assert res.returncode == 2 and message in res.stderr, res.stderr
+
+
+def test_scheme_and_gains_change_at_run_time_bumplessly(ros_node: Any, ros_env: dict[str, str]) -> None:
+    """set_parameters on the running node: standard -> modal_state and a new K_p, no torque step; bad -> refused."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from traction_msgs.msg import DriveFeedback, TorqueCommand
+
+    from traction_bringup.processes import NodeProcess, spin_until
+    from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS
+
+    got: dict[int, float] = {}
+    ros_node.create_subscription(
+        TorqueCommand,
+        "/drive/torque_command",
+        lambda m: got.__setitem__(m.step, m.torque_reference_nm),
+        COMMAND_SUB_QOS,
+    )
+    pub_fb = ros_node.create_publisher(DriveFeedback, "/drive/feedback", CONTROL_QOS)
+    client = ros_node.create_client(SetParameters, "/controller/set_parameters")
+
+    def feed(k: int) -> None:
+        fb = DriveFeedback(step=k, motor_speed_rad_s=40.0 + 0.002 * k, electromagnetic_torque_nm=4000.0)
+        fb.header.stamp.sec, fb.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
+        pub_fb.publish(fb)
+        spin_until(ros_node, _answered(got, k), 10, f"the command of step {k}", [proc])
+
+    def set_params(**values: object) -> Any:
+        req = SetParameters.Request()
+        for name, v in values.items():
+            pv = (
+                ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=v)
+                if isinstance(v, str)
+                else ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(v))  # type: ignore[arg-type]
+            )
+            req.parameters.append(Parameter(name=name.replace("__", "."), value=pv))
+        fut = client.call_async(req)
+        spin_until(ros_node, fut.done, 20, "set_parameters", [proc])
+        return fut.result().results[0]
+
+    args = ["--ros-args", "-p", "scheme:=standard", "-p", "slip_reference.slips_m_s:=[0.0, 0.01]"]  # unsaturated
+    proc = NodeProcess("traction_controller.node", args, env=ros_env, name="controller")
+    with proc:
+        proc.wait_for_topics(ros_node, publishers={"/drive/torque_command": 1}, subscribers={"/drive/feedback": 1})
+        spin_until(ros_node, client.service_is_ready, 20, "the parameter service", [proc])
+        for k in range(200):
+            feed(k)
+        res = set_params(scheme="modal_state", kp_nms_per_rad=1500.0)
+        assert res.successful, res.reason
+        for k in range(200, 260):
+            feed(k)
+        bad = set_params(scheme="telepathy")
+        assert not bad.successful and "scheme = 'telepathy' is unknown" in bad.reason
+        fixed = set_params(dt_s=0.002)
+        assert not fixed.successful and "dt_s cannot change at run time" in fixed.reason
+        feed(260)
+        assert proc.stop() == 0, proc.output()
+        log = proc.output(100_000)
+    assert "reconfigured at step 199" in log and "kp_nms_per_rad = 1500.0" in log, log[-2000:]
+    steady = max(abs(got[k + 1] - got[k]) for k in range(150, 199))
+    jump = abs(got[200] - got[199])
+    print(f"\nlargest step-to-step change before {steady:.1f} N*m, at the switch {jump:.1f} N*m")
+    assert jump < 5 * steady + 50.0  # bumpless: no step beyond the ordinary change

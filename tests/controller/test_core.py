@@ -132,3 +132,27 @@ def test_kappa_switching_faster_transitions_stress_the_shaft_less() -> None:
         assert core.notes and "kappa switching" in core.notes[0][1]
     assert stress[0.0] < 0.7 * stress[1.0]
     assert jump[1.0] < 200.0  # the soft start continues from the standard controller's torque (tracking)
+
+
+def test_take_over_is_bumpless_even_in_a_chain() -> None:
+    """Standard -> modal state (started by kappa) -> new K_p: the command continues without a step."""
+    from traction_controller.core import build_core
+    from traction_controller.speed import PIParameters
+
+    old = build_core(Scheme.STANDARD, PIParameters(), "branched")
+    out = []
+    for k in range(200):
+        w = 40.0 + 0.002 * k
+        out.append(old.step(k, w + 0.05 * min(1.0, k / 100), w, 4000.0))
+    mid = build_core(Scheme.MODAL_STATE, PIParameters(), "branched", kappa_start_s=0.25, kappa_ramp_s=0.2)
+    mid.take_over_from(old)  # two changes in one set_parameters call arrive one by one
+    new = build_core(
+        Scheme.MODAL_STATE, PIParameters(kp_nms_per_rad=1500.0), "branched", kappa_start_s=0.25, kappa_ramp_s=0.2
+    )
+    new.take_over_from(mid)
+    for k in range(200, 260):
+        w = 40.0 + 0.002 * k
+        out.append(new.step(k, w + 0.05, w, 4000.0))
+    d = np.abs(np.diff(out))
+    assert d[199] <= 2 * float(d[150:199].max()) + 1.0
+    assert new.state is old.state and new.transitions is old.transitions

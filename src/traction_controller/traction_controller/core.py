@@ -167,6 +167,8 @@ class TractionControllerCore:
         self._quiet_steps = 0
         self._hold = max(1, round(p.hold_s / dt))
         self._last = 0.0
+        self.last_controller_nm = 0.0
+        self.last_error_rad_s = 0.0
         self.saturated = False
         self.front: FrontEndOutput = self.front_end.out
         self.kappa = (
@@ -175,6 +177,21 @@ class TractionControllerCore:
             else (1.0 if params.scheme in (Scheme.MODAL_STATE, Scheme.VIRTUAL_ABSORBER) else 0.0)
         )
         self.notes: list[tuple[int, str]] = []
+
+    def take_over_from(self, old: TractionControllerCore) -> None:
+        """Continue where ``old`` stopped (run-time scheme or gain change), bumplessly.
+
+        The PI's integrator is preset so that it repeats the last command at the
+        last speed error; the observer continues from the old estimate; the state
+        machine keeps its state, history and the passive reduction. An active
+        scheme starts by kappa (set ``kappa_start_s`` ahead when building it).
+        """
+        self.pi.reset(old.last_controller_nm - self.pi.params.kp_nms_per_rad * old.last_error_rad_s)
+        if old.observer.initialised:
+            self.observer.load_state(old.observer.state, old.observer.held_torque_nm)
+        self.state, self.cause, self.transitions = old.state, old.cause, old.transitions
+        self.torque_lost_nms, self.reduction_nm, self._last = old.torque_lost_nms, old.reduction_nm, old._last
+        self.last_controller_nm, self.last_error_rad_s = old.last_controller_nm, old.last_error_rad_s  # chains too
 
     def adapt(self, model: ThreeInertiaModel) -> str:
         """A new reduced model (``estimator/reduced_model``): the virtual absorber re-tunes bumplessly.
@@ -223,6 +240,7 @@ class TractionControllerCore:
                 State.FAULT, f"non-finite input at step {step}: " + ", ".join(f"{k} = {v!r}" for k, v in bad), step
             )
             return self.step(step, 0.0, 0.0, 0.0)
+        self.last_error_rad_s = omega1_ref_rad_s - motor_speed_rad_s
         if self.modal is not None:
             t = step * dt
             kappa = (
@@ -287,6 +305,7 @@ class TractionControllerCore:
                 self._go(State.PROCEED_WITH_CAUTION, f"{rec.name.lower()}: dmu/dDv {front.gradient_s_m:+.3f} s/m", step)
             elif self.state is State.PROCEED_WITH_CAUTION and self._calm_steps >= self._hold:
                 self._go(State.GO, f"no action for {p.hold_s:.2f} s", step)
+        self.last_controller_nm = torque  # before the passive reduction
         if self.filters is not None:  # Fig. 6.17: GO green, PROCEED WITH CAUTION yellow, STOP red (+ yellow)
             go = self.state is State.GO
             self.filters.apply(green=1.0 if go else 0.0, yellow=0.0 if go else 1.0)

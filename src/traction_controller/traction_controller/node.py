@@ -26,8 +26,9 @@ import math
 import sys
 from typing import Any
 
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from traction_msgs.msg import (
     ControllerStatus,
     DriveFeedback,
@@ -37,7 +38,7 @@ from traction_msgs.msg import (
     VehicleSpeed,
 )
 
-from traction_controller.core import Scheme, State, build_core
+from traction_controller.core import Scheme, State, TractionControllerCore, build_core
 from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
 from traction_plant.errors import ParameterError
 from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
@@ -85,6 +86,64 @@ STATUS_SCHEME = {
 }
 
 
+#: parameters the running node accepts through ``set_parameters`` (the others need a restart)
+RUNTIME_PARAMETERS = {
+    "scheme",
+    "kp_nms_per_rad",
+    "tn_s",
+    "anti_windup",
+    "delta1_1_s",
+    "kappa_start_s",
+    "kappa_ramp_s",
+    "passive_coupling",
+    "max_amplitude_nm",
+    "slip_reference.times_s",
+    "slip_reference.slips_m_s",
+}
+
+
+def _configure(val: dict[str, Any]) -> tuple[PISpeedController, SlipReference, Scheme, TractionControllerCore]:
+    """PI, slip reference, scheme and core from parameter values; ParameterError names the bad one."""
+    scheme_name = str(val["scheme"])
+    if scheme_name in NOT_YET:
+        raise ParameterError(
+            f"parameter scheme = {scheme_name!r} is not implemented yet; available: {', '.join(SCHEMES)}"
+        )
+    if scheme_name not in SCHEMES:
+        raise ParameterError(f"parameter scheme = {scheme_name!r} is unknown; choose one of {', '.join(SCHEMES)}")
+    try:
+        aw = AntiWindup(str(val["anti_windup"]))
+    except ValueError:
+        raise ParameterError(
+            f"parameter anti_windup must be none, classic or modified, got {val['anti_windup']!r}"
+        ) from None
+    try:
+        pi = PISpeedController(
+            PIParameters(
+                kp_nms_per_rad=float(val["kp_nms_per_rad"]),
+                tn_s=float(val["tn_s"]),
+                torque_limit_nm=float(val["torque_limit_nm"]),
+                anti_windup=aw,
+                delta1_1_s=float(val["delta1_1_s"]),
+                dt_s=float(val["dt_s"]),
+            )
+        )
+        slip_ref = SlipReference(
+            tuple(float(x) for x in val["slip_reference.times_s"]),
+            tuple(float(x) for x in val["slip_reference.slips_m_s"]),
+        )
+        extra = {
+            "kappa_start_s": float(val["kappa_start_s"]),
+            "kappa_ramp_s": float(val["kappa_ramp_s"]),
+            "passive_coupling": bool(val["passive_coupling"]),
+            "max_amplitude_nm": float(val["max_amplitude_nm"]),
+        }
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"controller parameters: {exc}") from None
+    scheme = SCHEMES[scheme_name]
+    return pi, slip_ref, scheme, build_core(scheme, pi.params, str(val["drivetrain"]), **extra)
+
+
 class ControllerNode(Node):
     """Standard PI traction controller."""
 
@@ -93,53 +152,16 @@ class ControllerNode(Node):
         for name, (default, desc) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=desc, dynamic_typing=True))
         val = {name: self.get_parameter(name).value for name in PARAMETERS}
-        scheme_name = str(val["scheme"])
-        if scheme_name in NOT_YET:
-            raise ParameterError(
-                f"parameter scheme = {scheme_name!r} is not implemented yet; available: {', '.join(SCHEMES)}"
-            )
-        if scheme_name not in SCHEMES:
-            raise ParameterError(f"parameter scheme = {scheme_name!r} is unknown; choose one of {', '.join(SCHEMES)}")
-        try:
-            aw = AntiWindup(str(val["anti_windup"]))
-        except ValueError:
-            raise ParameterError(
-                f"parameter anti_windup must be none, classic or modified, got {val['anti_windup']!r}"
-            ) from None
-        try:
-            self.pi = PISpeedController(
-                PIParameters(
-                    kp_nms_per_rad=float(val["kp_nms_per_rad"]),
-                    tn_s=float(val["tn_s"]),
-                    torque_limit_nm=float(val["torque_limit_nm"]),
-                    anti_windup=aw,
-                    delta1_1_s=float(val["delta1_1_s"]),
-                    dt_s=float(val["dt_s"]),
-                )
-            )
-            self.slip_ref = SlipReference(
-                tuple(float(x) for x in val["slip_reference.times_s"]),
-                tuple(float(x) for x in val["slip_reference.slips_m_s"]),
-            )
-        except (TypeError, ValueError) as exc:
-            raise ParameterError(f"controller parameters: {exc}") from None
+        self.values = val
+        self.pi, self.slip_ref, self.scheme, self.core = _configure(val)
         self.gear_ratio = float(val["gear_ratio"])
         self.wheel_radius_m = float(val["wheel_radius_m"])
         if not (self.gear_ratio > 0 and self.wheel_radius_m > 0):
             raise ParameterError(
                 f"gear_ratio and wheel_radius_m must be > 0, got {self.gear_ratio}, {self.wheel_radius_m}"
             )
-        self.scheme = SCHEMES[scheme_name]
-        try:
-            extra = {
-                "kappa_start_s": float(val["kappa_start_s"]),
-                "kappa_ramp_s": float(val["kappa_ramp_s"]),
-                "passive_coupling": bool(val["passive_coupling"]),
-                "max_amplitude_nm": float(val["max_amplitude_nm"]),
-            }
-        except (TypeError, ValueError) as exc:
-            raise ParameterError(f"controller parameters: {exc}") from None
-        self.core = build_core(self.scheme, self.pi.params, str(val["drivetrain"]), **extra)
+        self.reconfigurations: list[str] = []
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.ground_speed_m_s: float | None = None
         self._state_seen = self.core.state
         self.steps = 0
@@ -156,6 +178,42 @@ class ControllerNode(Node):
         self.model_revisions: list[int] = []
         self.create_timer(float(val["status_period_s"]), self._publish_status)
         self._publish_status()
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Scheme and gains at run time: a new core that continues from the last torque (bumpless).
+
+        The new PI's integrator is set so that it outputs the last command at zero
+        error, the modal state controller tracks it (joint windup prevention), the
+        state machine keeps its state and history. Anything invalid is refused with
+        the field and the reason; the running core is untouched then.
+        """
+        changes = {p.name: p.value for p in params}
+        fixed = sorted(set(changes) - RUNTIME_PARAMETERS)
+        if fixed:
+            return SetParametersResult(
+                successful=False, reason=f"{', '.join(fixed)} cannot change at run time (restart the node)"
+            )
+        merged = {**self.values, **changes}
+        now_s = getattr(self, "_step", 0) * float(merged["dt_s"])
+        built = dict(merged)
+        if SCHEMES.get(str(merged["scheme"])) in (Scheme.MODAL_STATE, Scheme.VIRTUAL_ABSORBER):
+            # started by the sliding factor (Fig. 6.7): the PI drives on for 50 ms while the active
+            # controller tracks it (joint windup prevention), then kappa ramps it in
+            built["kappa_start_s"] = now_s + 0.05
+            built["kappa_ramp_s"] = max(float(merged["kappa_ramp_s"]), 0.2)
+        try:
+            pi, slip_ref, scheme, core = _configure(built)
+        except ParameterError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        last = self.core._last
+        core.take_over_from(self.core)
+        self.values, self.pi, self.slip_ref, self.scheme, self.core = merged, pi, slip_ref, scheme, core
+        text = ", ".join(f"{k} = {v!r}" for k, v in sorted(changes.items()))
+        self.reconfigurations.append(text)
+        self.get_logger().info(
+            f"reconfigured at step {getattr(self, '_step', 0)}: {text} (continuing from {last:.0f} N*m)"
+        )
+        return SetParametersResult(successful=True)
 
     def _on_model(self, m: ReducedModel) -> None:
         """A new reduced model from the estimator: the core re-adapts (bumplessly) or says why not."""
@@ -252,6 +310,7 @@ class ControllerNode(Node):
             "transitions": [t.as_dict() for t in core.transitions],
             "passive_torque_reduction_nms": core.torque_lost_nms,
             "reduced_model_revisions": self.model_revisions,
+            "reconfigurations": self.reconfigurations,
         }
 
 
