@@ -115,27 +115,21 @@ class PISpeedController:
         self._x2 = float(integral_nm)  # modified: delta1/(s + delta1) of the saturated output
         self.saturated = False
 
-    def step(self, error_rad_s: float, added_nm: float = 0.0) -> float:
-        """One control period: speed error in, limited reference torque out.
-
-        ``added_nm`` is a feedback added to the PI's output before the limit (a
-        virtual filter or absorber): the limit applies to the sum and the windup
-        prevention sees the PI's own share of the limited sum (joint windup
-        prevention, as for kappa switching). Returns the limited sum.
-        """
+    def step(self, error_rad_s: float) -> float:
+        """One control period: speed error in, limited reference torque out."""
         p = self.params
         if not math.isfinite(error_rad_s):
             raise ParameterError(f"speed error must be finite, got {error_rad_s!r}")
         lim = p.torque_limit_nm
         kp, ki = p.kp_nms_per_rad, p.ki_nm_per_rad
         if p.anti_windup is AntiWindup.MODIFIED:
-            v = kp * error_rad_s + self._x1 + self._x2 + added_nm
+            v = kp * error_rad_s + self._x1 + self._x2
             u = min(max(v, -lim), lim)
             a, d1 = self._a, p.delta1_1_s
             self._x1 = a * self._x1 + (1 - a) / d1 * (ki - kp * d1) * error_rad_s
-            self._x2 = a * self._x2 + (1 - a) * (u - added_nm)
+            self._x2 = a * self._x2 + (1 - a) * u
         else:
-            v = kp * error_rad_s + self.integral_nm + added_nm
+            v = kp * error_rad_s + self.integral_nm
             u = min(max(v, -lim), lim)
             winding = v != u and (v > 0) == (error_rad_s > 0)
             if p.anti_windup is AntiWindup.NONE or not winding:

@@ -457,7 +457,8 @@ class VirtualAbsorberController:
     def step(self, omega1_ref_rad_s: float, motor_speed_rad_s: float, electromagnetic_torque_nm: float) -> float:
         """Motor-side ``T*`` (limited by the PI's torque limit)."""
         fb = self.kappa * self.feedback_nm(motor_speed_rad_s, electromagnetic_torque_nm)
-        return self.pi.step(omega1_ref_rad_s - motor_speed_rad_s, -fb)  # joint windup prevention
+        lim = self.pi_params.torque_limit_nm
+        return max(-lim, min(lim, self.pi.step(omega1_ref_rad_s - motor_speed_rad_s) - fb))
 
     def linear(self) -> DiscreteController:
         """The linear controller from ``[omega_meas, T~e]`` to ``T*`` for :mod:`linear_analysis`."""

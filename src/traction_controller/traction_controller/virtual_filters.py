@@ -196,7 +196,10 @@ class VirtualFilterController:
             y = float(c @ self._x[i]) + d * e
             self._x[i] = a @ self._x[i] + b * e  # every filter runs, so a blend starts from a live state
             extra += w * y
-        return self.pi.step(e, extra)  # the limit on the sum, joint windup prevention
+        lim = self.pi_params.torque_limit_nm
+        # the PI's own windup prevention only: feeding the limited sum back into it (joint prevention)
+        # was tried and lowers the nonlinear limit (branched -0.140 -> -0.100 s/m)
+        return max(-lim, min(lim, self.pi.step(e) + extra))
 
     def linear(self, green: float = 0.0, yellow: float = 1.0) -> DiscreteController:
         """Linear controller at fixed weights (zero reference, ``y = [omega_meas, T~e]``)."""

@@ -1,0 +1,192 @@
+"""The node graph against the middleware floor, in one run on this machine (issue 7).
+
+* ``ping_pong``: the raw rclpy round trip between two processes - this
+  process publishes a ``DriveFeedback`` on ``bench/ping``, ``_echo_node.py``
+  answers with a ``TorqueCommand`` on ``bench/pong`` (the lockstep exchange
+  with no work in it); p50 / p99 over ``--round-trips``;
+* ``processes`` / ``single_process``: ``traction run SCENARIO`` in both
+  shapes (lockstep, as fast as it goes): the real-time factor (simulated /
+  wall seconds) and the wall time per 1 kHz step, also as a multiple of the
+  ping-pong p50 (the graph's step overhead over the floor);
+* ``realtime``: ``traction run SCENARIO --realtime`` (wall-clock pacing,
+  watchdog) with a probe node in this process: the latency from its receiving
+  ``drive/feedback`` of a step to its receiving the ``drive/torque_command``
+  of the same step, p50 / p99, and the steps without a command.
+
+Targets (issue 7): real-time factor >= 1.5 multi-process and >= 2 single-process,
+step overhead <= 1.5x the round trip, p99 latency <= 2 ms. Usage:
+``python benchmarks/graph.py [--json] [--scenario NAME] [--round-trips N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+TRACTION = str(Path(sys.executable).parent / "traction")
+
+
+def ping_pong(round_trips: int, env: dict[str, str]) -> dict[str, float]:
+    """Round trips through the echo node in its own process, microseconds."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from traction_msgs.msg import DriveFeedback, TorqueCommand
+
+    from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS
+
+    echo = subprocess.Popen([sys.executable, str(HERE / "_echo_node.py")], env=env)
+    rclpy.init()
+    node = rclpy.create_node("bench_ping")
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    got: dict[str, int] = {"step": -1}
+    node.create_subscription(TorqueCommand, "bench/pong", lambda m: got.__setitem__("step", m.step), COMMAND_SUB_QOS)
+    pub = node.create_publisher(DriveFeedback, "bench/ping", CONTROL_QOS)
+    try:
+        deadline = time.monotonic() + 60
+        while pub.get_subscription_count() == 0 or node.count_publishers("bench/pong") == 0:
+            ex.spin_once(timeout_sec=0.05)
+            if time.monotonic() > deadline:
+                raise TimeoutError("the echo node did not come up in 60 s")
+        rtt = np.empty(round_trips)
+        warm = 200
+        for k in range(-warm, round_trips):
+            t0 = time.perf_counter_ns()
+            pub.publish(DriveFeedback(step=k + warm, motor_speed_rad_s=1.0))
+            while got["step"] != k + warm:
+                ex.spin_once(timeout_sec=1.0)
+            if k >= 0:
+                rtt[k] = (time.perf_counter_ns() - t0) / 1e3
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        echo.terminate()
+        echo.wait(10)
+    return {"p50_us": float(np.median(rtt)), "p99_us": float(np.percentile(rtt, 99)), "round_trips": round_trips}
+
+
+def graph_run(scenario: str, mode: str, out: Path, env: dict[str, str]) -> dict[str, Any]:
+    """``traction run`` in one shape; its summary."""
+    res = subprocess.run(
+        [TRACTION, "run", scenario, mode, "--out", str(out), "--json"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=1800,
+        check=False,
+    )
+    if res.returncode not in (0, 130):
+        raise RuntimeError(f"traction run {scenario} {mode} failed:\n{res.stderr[-3000:]}")
+    return dict(json.loads(res.stdout.splitlines()[-1]))
+
+
+def realtime_latency(scenario: str, out: Path, env: dict[str, str]) -> dict[str, Any]:
+    """``traction run --realtime`` with a probe node here: arrival of drive/feedback -> drive/torque_command.
+
+    The bag's log times are simulation time (the header stamps), so the latency is taken live: this
+    process subscribes to both topics (the passive readers' QoS) and stamps each arrival with its own
+    clock; latency = command arrival - feedback arrival of the same ``step``.
+    """
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from traction_msgs.msg import DriveFeedback, TorqueCommand
+
+    from traction_plant.node import INPUT_QOS
+
+    rclpy.init()
+    node = rclpy.create_node("bench_latency_probe")
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    fb: dict[int, int] = {}
+    cmd: dict[int, int] = {}
+    node.create_subscription(
+        DriveFeedback, "/drive/feedback", lambda m: fb.setdefault(m.step, time.perf_counter_ns()), INPUT_QOS
+    )
+    node.create_subscription(
+        TorqueCommand, "/drive/torque_command", lambda m: cmd.setdefault(m.step, time.perf_counter_ns()), INPUT_QOS
+    )
+    proc = subprocess.Popen(
+        [TRACTION, "run", scenario, "--realtime", "--out", str(out), "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+        env=env,
+    )
+    try:
+        while proc.poll() is None:
+            ex.spin_once(timeout_sec=0.01)
+        stdout = proc.stdout.read() if proc.stdout else ""
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    summary = json.loads(stdout.splitlines()[-1])
+    lat = np.array([(cmd[k] - fb[k]) / 1e6 for k in fb if k in cmd])
+    return {
+        "p50_ms": float(np.median(lat)) if lat.size else float("nan"),
+        "p99_ms": float(np.percentile(lat, 99)) if lat.size else float("nan"),
+        "matched_steps": int(lat.size),
+        "feedback_steps": len(fb),
+        "realtime_factor": summary["realtime_factor"],
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--scenario", default="fig6_8_kappa_switching")
+    ap.add_argument("--round-trips", type=int, default=3000)
+    args = ap.parse_args()
+    from traction_bringup.processes import ros_isolation_env
+
+    env = ros_isolation_env()
+    os.environ.update(env)  # this process talks on the same isolated graph as the echo node
+    out: dict[str, Any] = {"scenario": args.scenario}
+    out["ping_pong"] = pp = ping_pong(args.round_trips, env)
+    print(f"ping-pong (2 processes): p50 {pp['p50_us']:.0f} us, p99 {pp['p99_us']:.0f} us")
+    with tempfile.TemporaryDirectory() as tmp:
+        for key, mode in (("processes", "--processes"), ("single_process", "--single-process")):
+            s = graph_run(args.scenario, mode, Path(tmp) / f"{key}.mcap", env)
+            steps = round(s["simulated_s"] / 1e-3)
+            per_step_us = 1e6 * s["wall_s"] / steps
+            out[key] = {
+                "realtime_factor": s["realtime_factor"],
+                "wall_s": s["wall_s"],
+                "step_us": per_step_us,
+                "step_over_round_trip": per_step_us / pp["p50_us"],
+                "messages_lost": s["messages_lost"],
+            }
+            r = out[key]
+            print(
+                f"{key:15s} real-time factor {r['realtime_factor']:.2f}, {r['step_us']:.0f} us per step "
+                f"= {r['step_over_round_trip']:.1f}x the round trip"
+            )
+        out["realtime"] = lat = realtime_latency(args.scenario, Path(tmp) / "realtime.mcap", env)
+        print(
+            f"realtime        feedback -> command p50 {lat['p50_ms']:.2f} ms, p99 {lat['p99_ms']:.2f} ms "
+            f"({lat['matched_steps']} of {lat['feedback_steps']} steps answered)"
+        )
+    targets = {
+        "realtime_factor_processes_ge_1_5": out["processes"]["realtime_factor"] >= 1.5,
+        "realtime_factor_single_ge_2": out["single_process"]["realtime_factor"] >= 2.0,
+        "step_overhead_le_1_5x": out["processes"]["step_over_round_trip"] <= 1.5,
+        "p99_latency_le_2_ms": out["realtime"]["p99_ms"] <= 2.0,
+    }
+    out["targets"] = targets
+    print("targets: " + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in targets.items()))
+    if args.json:
+        print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
