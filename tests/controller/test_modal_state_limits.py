@@ -71,7 +71,7 @@ def test_damping_limit_command() -> None:
     out = json.loads(res.stdout)
     assert out["stable_at_zero_gradient"] is True
     assert out["linear_limit_s_per_m"] == pytest.approx(-0.04, abs=0.002)  # the calibration of the stiff drive
-    res = run("--scheme", "virtual_absorber_case3")
-    assert res.returncode == 2 and "not implemented yet" in res.stderr
+    res = run("--scheme", "telepathy")
+    assert res.returncode == 2 and "invalid choice: 'telepathy'" in res.stderr
     with pytest.raises(ParameterError, match="no file"):
         load_tuning("axle_hung")

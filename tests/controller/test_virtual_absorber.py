@@ -200,3 +200,48 @@ def test_core_adapts_the_absorber_to_a_new_reduced_model_bumplessly(curved_model
     assert abs(after - out[-1]) <= 2 * steady_change + 1.0
     modal = build_core(Scheme.MODAL_STATE, PIParameters(), "unbranched_curved_tooth")
     assert "design stage kept" in modal.adapt(worn)
+
+
+def test_case_iii_blend_solves_eq_6_31_and_lowers_the_noise(curved_model: ThreeInertiaModel) -> None:
+    """Case III (Eq. 6.49): every blend solves Eq. 6.31; the optimal one has less noise than cases I and II."""
+    from traction_controller.virtual_absorber import noise_optimal_blend
+    from traction_plant.components import SensorParameters
+
+    chain = ChainModel.from_reduced(curved_model, 0.05)
+    design = VirtualAbsorberDesign(chain, tuned_absorber(curved_model, 0.1), 1.36e-3, AbsorberCase.NOISE_OPTIMAL, 0.4)
+    assert design.design_identity_residual(GRID_631) < 1e-6
+    params = load_drivetrain("unbranched_curved_tooth")
+    noisy = SensorParameters(torque_noise_std_nm=500.0)  # a torque estimate with noise: an interior optimum
+    r = noise_optimal_blend(params, curved_model, sensor=noisy)
+    print(
+        f"\ncase III: blend {r.blend:.3f}, noise {r.noise_torque_rms_nm:.2f} vs I {r.case_i_noise_torque_rms_nm:.2f}"
+        f" / II {r.case_ii_noise_torque_rms_nm:.2f} N*m; limits {r.linear_limit_s_per_m:+.4f} "
+        f"({r.case_i_linear_limit_s_per_m:+.4f} / {r.case_ii_linear_limit_s_per_m:+.4f}) s/m"
+    )
+    assert 0.0 < r.blend < 1.0
+    assert r.noise_torque_rms_nm < min(r.case_i_noise_torque_rms_nm, r.case_ii_noise_torque_rms_nm)
+    assert abs(r.linear_limit_s_per_m - r.case_ii_linear_limit_s_per_m) < 0.002  # at equal damping
+
+
+def test_torque_estimate_noise_channel_equals_a_monte_carlo_run(curved_model: ThreeInertiaModel) -> None:
+    """noise_torque_rms with T~e noise only, against 100 000 steps of the same linear loop (case II absorber)."""
+    from traction_controller.linear_analysis import closed_loop, linear_plant
+    from traction_plant.components import SensorParameters
+
+    params = load_drivetrain("unbranched_curved_tooth")
+    ctrl = VirtualAbsorberController(AbsorberTuning(case=AbsorberCase.TORQUE, mass_ratio=0.3), curved_model).linear()
+    only_torque = SensorParameters(encoder_counts_per_rev=0, speed_noise_std_rad_s=0.0, torque_noise_std_nm=500.0)
+    rms = noise_torque_rms(params, ctrl, sensor=only_torque)
+    plant = linear_plant(params, 0.0)
+    a = closed_loop(plant, ctrl)
+    n = plant.phi.shape[0]
+    gy = np.concatenate([plant.gamma * ctrl.d[1], ctrl.b[:, 1]])
+    rng = np.random.default_rng(5)
+    noise = rng.standard_normal(100_000) * 500.0
+    x = np.zeros(a.shape[0])
+    te = np.empty(noise.size)
+    for k in range(noise.size):
+        te[k] = plant.c_te @ x[:n]
+        x = a @ x + gy * noise[k]
+    assert rms > 0.0
+    assert float(np.std(te[1000:])) == pytest.approx(rms, rel=0.05)

@@ -430,6 +430,22 @@ def _cmd_damping_limit(args: argparse.Namespace) -> int:
         def factory() -> object:
             return VirtualAbsorberController(AbsorberTuning(), model).step
 
+    elif args.scheme == "virtual_absorber_case3":  # Eq. 6.49: the noise-optimal split, plant's sensor model
+        from traction_controller.virtual_absorber import (
+            AbsorberCase,
+            AbsorberTuning,
+            VirtualAbsorberController,
+            noise_optimal_blend,
+        )
+
+        model = design_model_for(params)
+        blend = noise_optimal_blend(params, model).blend
+        tuning3 = AbsorberTuning(case=AbsorberCase.NOISE_OPTIMAL, blend=blend)
+        linear = VirtualAbsorberController(tuning3, model).linear()
+
+        def factory() -> object:
+            return VirtualAbsorberController(tuning3, model).step
+
     elif args.scheme == "virtual_filters":  # the yellow filter (PROCEED WITH CAUTION), the one facing the event
         from traction_controller.virtual_filters import VirtualFilterController, load_virtual_filters
 

@@ -195,7 +195,12 @@ def noise_torque_rms(
     dt_s: float = 1e-3,
     sensor: SensorParameters | None = None,
 ) -> float:
-    """RMS of ``T_e`` caused by the encoder alone (quantisation + speed noise), N*m."""
+    """RMS of ``T_e`` caused by the sensors alone, N*m.
+
+    The encoder (quantisation + speed noise) and, when the sensor model has it,
+    white noise of the torque estimate ``T~e`` (``torque_noise_std_nm``; 0 in
+    the plant's default model).
+    """
     sen = SensorParameters() if sensor is None else sensor
     plant = linear_plant(drivetrain, gradient_s_m, dt_s)
     a = closed_loop(plant, ctrl)
@@ -205,7 +210,7 @@ def noise_torque_rms(
     var_w = sen.speed_noise_std_rad_s**2
     # noise inputs: eps[k] (angle quantisation error) and w[k]; y0 += (eps[k] - eps_prev)/dt + w
     nz = a.shape[0]
-    g = np.zeros((nz, 2))
+    g = np.zeros((nz, 3))
     dy = np.array([1.0 / dt_s, 1.0])  # d(y0)/d(eps, w) at this step
     # y enters the plant through Gamma D and the controller through B
     g[:n, 0] = plant.gamma * ctrl.d[0] * dy[0]
@@ -217,9 +222,12 @@ def noise_torque_rms(
     a[:n, plant.i_eps] += plant.gamma * ctrl.d[0] * (-1.0 / dt_s)
     a[n:, plant.i_eps] += ctrl.b[:, 0] * (-1.0 / dt_s)
     g[plant.i_eps, 0] = 1.0
+    # the torque estimate's noise: y1 += n_t, into the plant through Gamma D1, the controller through B1
+    g[:n, 2] = plant.gamma * ctrl.d[1]
+    g[n:, 2] = ctrl.b[:, 1]
     if float(np.max(np.abs(np.linalg.eigvals(a)))) >= 1.0:
         raise ParameterError(f"closed loop unstable at dmu/dDv = {gradient_s_m}: noise RMS is infinite")
-    w = np.diag([var_eps, var_w])
+    w = np.diag([var_eps, var_w, sen.torque_noise_std_nm**2])
     c = np.zeros(nz)
     c[:n] = plant.c_te
     # balance first: a controller realisation can span 30 orders of magnitude between states (tf2ss of a

@@ -66,12 +66,15 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+import scipy.optimize
 import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
 from traction_controller.linear_analysis import DiscreteController, pi_controller
 from traction_controller.speed import PIParameters, PISpeedController
 from traction_estimator.reduced_model import ThreeInertiaModel
+from traction_plant.components import SensorParameters
+from traction_plant.drivetrain import DriveTrainParameters
 from traction_plant.errors import ParameterError
 
 FloatArray = NDArray[np.float64]
@@ -83,6 +86,7 @@ class AbsorberCase(enum.Enum):
 
     SPEED = "case_i"  # F_T = 0
     TORQUE = "case_ii"  # F_Omega = 0
+    NOISE_OPTIMAL = "case_iii"  # the split of Eq. 6.31 with the least sensor-noise torque (Eq. 6.49)
 
 
 @dataclass(frozen=True)
@@ -316,8 +320,11 @@ class VirtualAbsorberDesign:
     absorber: MechanicalAbsorber
     tau_s: float = 1.36e-3
     case: AbsorberCase = AbsorberCase.SPEED
+    blend: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.blend) and 0.0 <= self.blend <= 1.0):
+            raise ParameterError(f"VirtualAbsorberDesign.blend must be in [0, 1], got {self.blend!r}")
         if not (math.isfinite(self.tau_s) and 0 < self.tau_s < 0.1):
             raise ParameterError(f"VirtualAbsorberDesign.tau_s must be in (0, 0.1) s, got {self.tau_s!r}")
         if not isinstance(self.case, AbsorberCase):
@@ -333,14 +340,16 @@ class VirtualAbsorberDesign:
         return StateSpace(a, np.concatenate([b1, b2]), np.concatenate([c1, -c2]), d1 - d2)
 
     def f_omega(self) -> StateSpace:
-        """``F_Omega(s)`` (case I, Eq. 6.45); zero in case II."""
-        if self.case is AbsorberCase.TORQUE:
+        """``F_Omega(s)``: case I (Eq. 6.45); zero in case II; ``blend`` times case I's in case III."""
+        if self.case is AbsorberCase.TORQUE or (self.case is AbsorberCase.NOISE_OPTIMAL and self.blend == 0.0):
             return StateSpace(np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0)
-        return _times_lead(self.impedance_difference(), self.tau_s)
+        f = _times_lead(self.impedance_difference(), self.tau_s)
+        w = self.blend if self.case is AbsorberCase.NOISE_OPTIMAL else 1.0
+        return StateSpace(f.a, f.b, w * f.c, w * f.d)
 
     def f_t(self) -> StateSpace:
-        """``F_T(s)`` (case II, Eq. 6.47), minimal realisation; zero in case I."""
-        if self.case is AbsorberCase.SPEED:
+        """``F_T(s)``: case II (Eq. 6.47); zero in case I; ``1 - blend`` times case II's in case III."""
+        if self.case is AbsorberCase.SPEED or (self.case is AbsorberCase.NOISE_OPTIMAL and self.blend == 1.0):
             return StateSpace(np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0)
         diff = self.impedance_difference()
         a, b, c = self.chain.state_space()
@@ -353,7 +362,9 @@ class VirtualAbsorberDesign:
         b_s = np.concatenate([b, np.zeros(m)])
         c_s = np.concatenate([diff.d * c, diff.c])
         sys_ = _remove_unobservable_origin_mode(StateSpace(a_s, b_s, c_s, 0.0))
-        return _times_lead(sys_, self.tau_s)
+        f = _times_lead(sys_, self.tau_s)
+        w = 1.0 - self.blend if self.case is AbsorberCase.NOISE_OPTIMAL else 1.0
+        return StateSpace(f.a, f.b, w * f.c, w * f.d)
 
     def design_identity_residual(self, omega_rad_s: FloatArray) -> float:
         """Largest relative error of Eq. 6.31 on ``s = j omega``."""
@@ -375,6 +386,7 @@ class AbsorberTuning:
     design_damping_ratio: float = 0.15
     tau_s: float = 1.36e-3
     case: AbsorberCase = AbsorberCase.SPEED
+    blend: float = 0.0
 
     def design(self, model: ThreeInertiaModel) -> VirtualAbsorberDesign:
         """Eq. 6.31 for ``model`` (re-run on every new reduced model: the adaptation of Sec. 6.4.2)."""
@@ -383,6 +395,7 @@ class AbsorberTuning:
             tuned_absorber(model, self.mass_ratio, self.frequency_ratio),
             self.tau_s,
             self.case,
+            self.blend,
         )
 
 
@@ -477,3 +490,65 @@ class VirtualAbsorberController:
         c = np.concatenate([pic.c, -self.kappa * self._cw, -self.kappa * self._ct])
         d = pic.d + np.array([-self.kappa * self._dw, -self.kappa * self._dt])
         return DiscreteController(a, b, c, d)
+
+
+@dataclass(frozen=True)
+class CaseIIIResult:
+    """Case III on one drive-train: the blend and the noise and limits of the three cases."""
+
+    blend: float
+    noise_torque_rms_nm: float
+    case_i_noise_torque_rms_nm: float
+    case_ii_noise_torque_rms_nm: float
+    linear_limit_s_per_m: float
+    case_i_linear_limit_s_per_m: float
+    case_ii_linear_limit_s_per_m: float
+
+
+def noise_optimal_blend(
+    params: DriveTrainParameters,
+    model: ThreeInertiaModel,
+    tuning: AbsorberTuning | None = None,
+    sensor: SensorParameters | None = None,
+) -> CaseIIIResult:
+    """Case III (Eq. 6.49): the split of Eq. 6.31 with the least sensor-noise torque.
+
+    Eq. 6.31 leaves one degree of freedom: ``F_Omega = w F_Omega,I`` and
+    ``F_T = (1 - w) F_T,II`` solve it exactly for every ``w`` (``F_T,II = R``,
+    ``F_Omega,I G_na = R``). ``w`` is chosen by a bounded scalar minimisation of
+    :func:`traction_controller.linear_analysis.noise_torque_rms` on the
+    linearised *full* plant with the given sensor model (encoder quantisation,
+    speed noise, and the torque estimate's noise when it has any). The speed
+    noise reaches ``T_e`` only through ``F_Omega`` and the torque-estimate noise
+    only through ``F_T``: with the plant's default model (a noise-free
+    ``T~e``) the optimum is ``w = 0``, case II; a noisy torque estimate moves it
+    towards case I.
+    """
+    import dataclasses
+
+    from traction_controller.linear_analysis import damping_limit, noise_torque_rms
+
+    base = AbsorberTuning() if tuning is None else tuning
+
+    def ctrl(case: AbsorberCase, w: float = 0.0) -> DiscreteController:
+        t = dataclasses.replace(base, case=case, blend=w)
+        return VirtualAbsorberController(t, model).linear()
+
+    def noise(w: float) -> float:
+        return noise_torque_rms(params, ctrl(AbsorberCase.NOISE_OPTIMAL, w), sensor=sensor)
+
+    res = scipy.optimize.minimize_scalar(noise, bounds=(0.0, 1.0), method="bounded", options={"xatol": 1e-3})
+    w_best, n_best = float(res.x), float(res.fun)
+    for w_end in (0.0, 1.0):  # the bounded search never evaluates the ends themselves
+        n_end = noise(w_end)
+        if n_end < n_best:
+            w_best, n_best = w_end, n_end
+    return CaseIIIResult(
+        blend=w_best,
+        noise_torque_rms_nm=n_best,
+        case_i_noise_torque_rms_nm=noise_torque_rms(params, ctrl(AbsorberCase.SPEED), sensor=sensor),
+        case_ii_noise_torque_rms_nm=noise_torque_rms(params, ctrl(AbsorberCase.TORQUE), sensor=sensor),
+        linear_limit_s_per_m=damping_limit(params, ctrl(AbsorberCase.NOISE_OPTIMAL, w_best)),
+        case_i_linear_limit_s_per_m=damping_limit(params, ctrl(AbsorberCase.SPEED)),
+        case_ii_linear_limit_s_per_m=damping_limit(params, ctrl(AbsorberCase.TORQUE)),
+    )
