@@ -279,7 +279,7 @@ def run_event(
     recovered_gradient_s_m: float = EventDistribution.recovered_gradient_s_m,
 ) -> EventResult:
     """Simulate one event under one scheme (plant core + controller core at 1 kHz)."""
-    from traction_controller.core import Scheme, State, build_core
+    from traction_controller.core import State, build_core
     from traction_controller.speed import PIParameters
     from traction_plant.adhesion import AdhesionCurve
     from traction_plant.components import AdhesionProfile, AdhesionSegment, SensorParameters
@@ -301,13 +301,7 @@ def run_event(
     profile = AdhesionProfile(segments=segments, fluctuation_std=spec.fluctuation_std)
     cfg = PlantConfig(params, adhesion=profile, sensor=SensorParameters(), seed=spec.noise_seed)
     sim = Simulator(cfg)
-    core_scheme = {
-        CampaignScheme.STANDARD: Scheme.STANDARD,
-        CampaignScheme.STANDARD_PASSIVE: Scheme.PASSIVE,
-        CampaignScheme.MODAL_STATE_PASSIVE: Scheme.MODAL_STATE,
-        CampaignScheme.VIRTUAL_ABSORBER_PASSIVE: Scheme.VIRTUAL_ABSORBER,
-        CampaignScheme.VIRTUAL_FILTERS_PASSIVE: Scheme.VIRTUAL_FILTERS,
-    }[sch]
+    core_scheme = _core_scheme(sch)
     core = build_core(core_scheme, PIParameters(), drivetrain)
     model = DriveTrain(params)
     gear = model.gear_ratio()
@@ -349,18 +343,26 @@ def run_event(
     )
 
 
-def prepare(drivetrain: str, schemes: Sequence[CampaignScheme | str]) -> None:
-    """Run the design stage of every scheme in this process (cached; a worker does it once, not per event)."""
-    from traction_controller.core import Scheme, design_stage
-    from traction_controller.speed import PIParameters
+def _core_scheme(scheme: CampaignScheme) -> Any:
+    """The controller core's scheme behind a campaign column (passive coupling is the core's default)."""
+    from traction_controller.core import Scheme
 
-    core = {
+    return {
+        CampaignScheme.STANDARD: Scheme.STANDARD,
+        CampaignScheme.STANDARD_PASSIVE: Scheme.PASSIVE,
         CampaignScheme.MODAL_STATE_PASSIVE: Scheme.MODAL_STATE,
         CampaignScheme.VIRTUAL_ABSORBER_PASSIVE: Scheme.VIRTUAL_ABSORBER,
         CampaignScheme.VIRTUAL_FILTERS_PASSIVE: Scheme.VIRTUAL_FILTERS,
-    }
+    }[scheme]
+
+
+def prepare(drivetrain: str, schemes: Sequence[CampaignScheme | str]) -> None:
+    """Run the design stage of every scheme in this process (cached; a worker does it once, not per event)."""
+    from traction_controller.core import design_stage
+    from traction_controller.speed import PIParameters
+
     for sch in schemes:
-        design_stage(core.get(CampaignScheme(sch), Scheme.STANDARD), PIParameters(), drivetrain)
+        design_stage(_core_scheme(CampaignScheme(sch)), PIParameters(), drivetrain)
 
 
 def torsion_envelope(t67_nm: FloatArray, frequency_hz: float, dt_s: float) -> FloatArray:

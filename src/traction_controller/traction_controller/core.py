@@ -178,6 +178,13 @@ class TractionControllerCore:
         )
         self.notes: list[tuple[int, str]] = []
 
+    def _kappa(self, t_s: float) -> float:
+        """Sliding factor at ``t_s`` (Fig. 6.7, Tab. 6.4): 0 before ``kappa_start_s``, then a ramp (or a step) to 1."""
+        p = self.params
+        if t_s < p.kappa_start_s:
+            return 0.0
+        return 1.0 if p.kappa_ramp_s == 0 else min(1.0, (t_s - p.kappa_start_s) / p.kappa_ramp_s)
+
     def take_over_from(self, old: TractionControllerCore) -> None:
         """Continue where ``old`` stopped (run-time scheme or gain change), bumplessly.
 
@@ -242,12 +249,7 @@ class TractionControllerCore:
             return self.step(step, 0.0, 0.0, 0.0)
         self.last_error_rad_s = omega1_ref_rad_s - motor_speed_rad_s
         if self.modal is not None:
-            t = step * dt
-            kappa = (
-                0.0
-                if t < p.kappa_start_s
-                else (1.0 if p.kappa_ramp_s == 0 else min(1.0, (t - p.kappa_start_s) / p.kappa_ramp_s))
-            )
+            kappa = self._kappa(step * dt)
             t_ms = self.modal.step(omega1_ref_rad_s, motor_speed_rad_s, electromagnetic_torque_nm)
             if kappa < 1.0:  # the standard controller runs; the active one tracks it (joint windup prevention)
                 t_pi = self.pi.step(omega1_ref_rad_s - motor_speed_rad_s)
@@ -271,12 +273,7 @@ class TractionControllerCore:
             self.observer.update(motor_speed_rad_s, electromagnetic_torque_nm)
             self.saturated = self.pi.saturated
         elif self.absorber is not None:
-            t = step * dt
-            kappa = (
-                1.0
-                if t >= p.kappa_start_s + p.kappa_ramp_s
-                else (0.0 if t < p.kappa_start_s else (t - p.kappa_start_s) / p.kappa_ramp_s)
-            )
+            kappa = self._kappa(step * dt)
             self.absorber.kappa = self.kappa = kappa  # Tab. 6.4: 0 off, 1 full performance
             torque = self.absorber.step(omega1_ref_rad_s, motor_speed_rad_s, electromagnetic_torque_nm)
             self.observer.update(motor_speed_rad_s, electromagnetic_torque_nm)

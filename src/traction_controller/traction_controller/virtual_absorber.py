@@ -164,9 +164,7 @@ class ChainModel:
     def motor_speed_response(self, s: ArrayLike) -> ComplexArray:
         """``G(s) = omega1 / T_e`` on the points ``s``."""
         a, b, c = self.state_space()
-        eye = np.eye(a.shape[0])
-        pts = np.atleast_1d(np.asarray(s, dtype=complex))
-        return np.array([c @ np.linalg.solve(si * eye - a, b) for si in pts], dtype=complex)
+        return StateSpace(a, b, c, 0.0).response(s)
 
 
 def chain_base_impedance(chain: ChainModel) -> tuple[FloatArray, FloatArray, FloatArray, float]:
