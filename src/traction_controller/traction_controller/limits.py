@@ -7,10 +7,16 @@ branch has exactly the gradient ``g`` there
 (:meth:`traction_plant.adhesion.AdhesionCurve.from_falling_gradient`). Once
 the start-up has settled, an event is *started* by a short burst at the
 wheelset-torsion frequency added to ``T*``; the wheelset-shaft torque is
-band-passed around that mode and its envelope compared just after the burst
-and 1.2 s later (an event that grows saturates in the nonlinear contact, one
-that decays dies down to the noise-driven background). The limit is the
-gradient where the rate crosses zero (bisection).
+band-passed around that mode and the growth rate is the least-squares slope of
+the log envelope over the 1.2 s after the burst (an event that grows saturates
+in the nonlinear contact, one that decays dies down to the noise-driven
+background). The limit is the gradient where the rate crosses zero (bisection).
+
+A slope, not the ratio of two envelope samples: with a resonant feedback the
+wheelset mode and the filter's own pole sit close together (curved-tooth
+drive: 440 and 423 rad/s), the envelope beats with a period of about 0.4 s,
+and a two-sample ratio reads the phase of the beat; it put the yellow virtual
+filter's limit anywhere between -0.09 and -0.14 s/m.
 """
 
 from __future__ import annotations
@@ -49,10 +55,10 @@ def event_growth_rate_1_s(
 
     The event is started with a burst of ``kick_cycles`` periods of the
     wheelset-torsion frequency (amplitude ``kick_nm`` on ``T*``), so that it
-    stands well above the noise-driven background. The rate compares the band
-    envelope just after the burst with the envelope ``observe_s`` later
-    (means over 0.1 s windows), i.e. ``ln(A_late / A_early) / dt``; ``inf`` when
-    an event larger than ``event_nm`` runs already before the kick.
+    stands well above the noise-driven background. The rate is the
+    least-squares slope of ``ln A`` (band envelope) over ``observe_s`` from just
+    after the burst; ``inf`` when an event larger than ``event_nm`` runs already
+    before the kick.
     """
     if not (math.isfinite(gradient_s_m) and gradient_s_m < 0):
         raise ParameterError(f"gradient_s_m must be a finite falling-branch gradient < 0, got {gradient_s_m!r}")
@@ -83,12 +89,15 @@ def event_growth_rate_1_s(
     env = np.abs(scipy.signal.hilbert(scipy.signal.filtfilt(b, a, t67)))
     time_s = np.arange(steps) * cfg.dt_s
     t_early = kick_at_s + burst_s + 0.05
-    early = float(np.mean(env[(time_s >= t_early) & (time_s < t_early + 0.1)]))
-    late = float(np.mean(env[(time_s >= t_early + observe_s) & (time_s < t_early + observe_s + 0.1)]))
     before = float(np.mean(env[(time_s >= kick_at_s - 0.3) & (time_s < kick_at_s)]))
     if before > event_nm:
         return math.inf  # a slip-stick event is already running before the kick
-    return math.log(max(late, 1e-9) / max(early, 1e-9)) / observe_s
+    # least-squares slope of ln(envelope) over the whole window: two close, lightly damped poles (the
+    # wheelset mode and the filter's or observer's own) beat with a period of a few tenths of a second,
+    # and a two-point ratio then reads the beat's phase instead of the decay
+    window = (time_s >= t_early) & (time_s < t_early + observe_s)
+    slope = np.polyfit(time_s[window] - t_early, np.log(np.maximum(env[window], 1e-9)), 1)[0]
+    return float(slope)
 
 
 def mean_growth_rate_1_s(

@@ -163,18 +163,25 @@ def damping_limit(
     dt_s: float = 1e-3,
     lowest_s_m: float = -0.3,
     tolerance_s_m: float = 1e-4,
+    margin_1_s: float = 0.0,
 ) -> float:
     """Most negative ``dmu/dDv`` (s/m) with a stable linearised closed loop.
 
-    Returns ``lowest_s_m`` when the loop is stable all the way down, and raises
-    when it is unstable already at ``g = 0``.
+    With ``margin_1_s`` > 0 "stable" means every pole decays at least that fast
+    (``|z| < exp(-margin T)``): the limit a design keeps with a margin for what
+    the linearisation leaves out (curvature of the adhesion characteristic at
+    large slip amplitudes, saturation). Returns ``lowest_s_m`` when the loop is
+    stable all the way down, and raises when it is unstable already at ``g = 0``.
     """
+    if not (math.isfinite(margin_1_s) and margin_1_s >= 0):
+        raise ParameterError(f"margin_1_s must be finite and >= 0, got {margin_1_s!r}")
+    radius = math.exp(-margin_1_s * dt_s)
 
     def stable(g: float) -> bool:
-        return spectral_radius(linear_plant(drivetrain, g, dt_s), ctrl) < 1.0
+        return spectral_radius(linear_plant(drivetrain, g, dt_s), ctrl) < radius
 
     if not stable(0.0):
-        raise ParameterError("the closed loop is unstable already at dmu/dDv = 0")
+        raise ParameterError(f"the closed loop is unstable already at dmu/dDv = 0 (decay margin {margin_1_s} 1/s)")
     grid = np.linspace(0.0, lowest_s_m, 31)
     last_ok = 0.0
     for g in grid[1:]:

@@ -65,6 +65,8 @@ from traction_plant.errors import ParameterError
 
 FloatArray = NDArray[np.float64]
 FILTER_DIR = Path(__file__).resolve().parent / "data" / "virtual_filters"
+#: Decay margin (1/s) the yellow filter keeps down to its damping limit (:func:`design_virtual_filters`).
+YELLOW_MARGIN_1_S = 2.0
 
 
 class FilterRole(enum.Enum):
@@ -134,10 +136,14 @@ class VirtualFilterTuning:
     noise_limit_nm: float = 450.0
     green_decay_1_s: float = 0.0
     standard_green_decay_1_s: float = 0.0
+    margin_1_s: float = 0.0
+    margin_limit_s_per_m: float = 0.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.blend_s) and 0 <= self.blend_s <= 2.0):
             raise ParameterError(f"VirtualFilterTuning.blend_s must be in [0, 2] s, got {self.blend_s!r}")
+        if not (math.isfinite(self.margin_1_s) and self.margin_1_s >= 0):
+            raise ParameterError(f"VirtualFilterTuning.margin_1_s must be finite and >= 0, got {self.margin_1_s!r}")
 
     def to_yaml(self) -> str:
         """YAML text (``schema_version: 1``)."""
@@ -259,6 +265,7 @@ def tune_filter(
     restarts: int = 4,
     pi: PIParameters | None = None,
     max_resonance_damping_nms_per_rad: float = math.inf,
+    margin_1_s: float = 0.0,
 ) -> ResonantFilter:
     """Random search then Nelder-Mead over ``(log K, theta, omega_b / omega_mode, log zeta)``.
 
@@ -289,7 +296,7 @@ def tune_filter(
             peak = _filter_of(x, w_mode).resonance_damping_nms_per_rad
             penalty += max(0.0, peak / max_resonance_damping_nms_per_rad - 1.0)
             if role is FilterRole.YELLOW:
-                return damping_limit(params, c, lowest_s_m=-0.16, tolerance_s_m=5e-4) + penalty
+                return damping_limit(params, c, lowest_s_m=-0.16, tolerance_s_m=5e-4, margin_1_s=margin_1_s) + penalty
             if _grid_limit(plants, c) > std_limit:
                 return 1.0
             return -mode_decay_1_s(params, c, mode) / 100.0 + penalty
@@ -327,10 +334,22 @@ def _grid_limit(plants: dict[float, Any], ctrl: DiscreteController) -> float:
 
 
 def design_virtual_filters(
-    params: DriveTrainParameters, noise_limit_nm: float = 400.0, green_noise_limit_nm: float = 300.0, seed: int = 0
+    params: DriveTrainParameters,
+    noise_limit_nm: float = 400.0,
+    green_noise_limit_nm: float = 300.0,
+    seed: int = 0,
+    margin_1_s: float = YELLOW_MARGIN_1_S,
 ) -> VirtualFilterTuning:
-    """Tune yellow and green for one drive-train and record what they reach (the YAML's figures)."""
-    yellow = tune_filter(params, FilterRole.YELLOW, noise_limit_nm, seed)
+    """Tune yellow and green for one drive-train and record what they reach (the YAML's figures).
+
+    The yellow filter maximises the damping limit *with a decay margin*: down to
+    the limit every closed-loop pole decays at >= ``margin_1_s``. Without it
+    the optimum holds the wheelset mode barely stable (about 1.5 1/s) over a
+    wide band of gradients and the nonlinear plant (curvature of the adhesion
+    characteristic at the event's slip amplitude, the torque limit) tips it
+    over: curved-tooth drive linear -0.141 s/m but nonlinear -0.09 s/m.
+    """
+    yellow = tune_filter(params, FilterRole.YELLOW, noise_limit_nm, seed, margin_1_s=margin_1_s)
     green = tune_filter(params, FilterRole.GREEN, green_noise_limit_nm, seed)
     tun = VirtualFilterTuning(params.name, yellow=yellow, green=green, noise_limit_nm=noise_limit_nm)
     ctrl = VirtualFilterController(tun)
@@ -346,4 +365,6 @@ def design_virtual_filters(
         noise_limit_nm=noise_limit_nm,
         green_decay_1_s=mode_decay_1_s(params, ctrl.linear(1.0, 0.0), 1),
         standard_green_decay_1_s=mode_decay_1_s(params, std, 1),
+        margin_1_s=margin_1_s,
+        margin_limit_s_per_m=damping_limit(params, lin, margin_1_s=margin_1_s),
     )

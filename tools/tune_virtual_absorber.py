@@ -1,0 +1,41 @@
+"""Regenerate the virtual absorber tunings (``traction_controller/data/virtual_absorber/<name>.yaml``).
+
+Usage: ``python tools/tune_virtual_absorber.py [NAME ...]`` (default: branched and
+unbranched_curved_tooth). Each file records the absorber and observer ratios of
+:mod:`traction_controller.observer_absorber` and what they reach on the
+linearised full plant: the damping limit, the limit with the decay margin and
+the encoder-noise torque.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from traction_controller.observer_absorber import ABSORBER_DIR, tune_observer_absorber
+from traction_controller.tuning import design_model_for
+from traction_plant.params_io import load_drivetrain
+
+
+def main(argv: list[str]) -> int:
+    """Tune and write one file per drive-train."""
+    ABSORBER_DIR.mkdir(parents=True, exist_ok=True)
+    for name in argv or ["branched", "unbranched_curved_tooth"]:
+        t0 = time.perf_counter()
+        params = load_drivetrain(name)
+        t = tune_observer_absorber(params, design_model_for(params))
+        header = (
+            f"# Virtual absorber (on the observer's indirect-driven wheel) of the {name} drive-train,\n"
+            f"# written by tools/tune_virtual_absorber.py. Linearised damping limit "
+            f"{t.linear_limit_s_per_m:+.4f} s/m;\n"
+            f"# every pole decays at >= {t.margin_1_s:g} 1/s down to {t.margin_limit_s_per_m:+.4f} s/m; encoder-noise\n"
+            f"# T_e RMS {t.noise_torque_rms_nm:.0f} N*m (limit {t.noise_limit_nm:.0f}).\n"
+        )
+        (ABSORBER_DIR / f"{name}.yaml").write_text(header + t.to_yaml(), encoding="utf-8")
+        print(header, end="")
+        print(f"# ({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
