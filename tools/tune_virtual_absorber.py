@@ -13,8 +13,14 @@ import sys
 import time
 
 from traction_controller.observer_absorber import ABSORBER_DIR, tune_observer_absorber
-from traction_controller.tuning import design_model_for
+from traction_controller.tuning import design_model_for, load_tuning
 from traction_plant.params_io import load_drivetrain
+
+#: The absorber's noise budget: this share of modal state control's encoder-noise torque on the same drive
+#: (Sec. 6.6.1: the virtual absorber amplifies the sensor noise less).
+NOISE_SHARE = 0.97
+#: Random-search seeds; the best margin limit within the budget is kept.
+SEEDS = (1, 2, 3)
 
 
 def main(argv: list[str]) -> int:
@@ -23,7 +29,12 @@ def main(argv: list[str]) -> int:
     for name in argv or ["branched", "unbranched_curved_tooth"]:
         t0 = time.perf_counter()
         params = load_drivetrain(name)
-        t = tune_observer_absorber(params, design_model_for(params))
+        model = design_model_for(params)
+        noise_limit = NOISE_SHARE * load_tuning(name).noise_torque_rms_nm
+        t = min(
+            (tune_observer_absorber(params, model, noise_limit_nm=noise_limit, seed=s) for s in SEEDS),
+            key=lambda c: c.margin_limit_s_per_m + max(0.0, c.noise_torque_rms_nm - noise_limit) / 1000.0,
+        )
         header = (
             f"# Virtual absorber (on the observer's indirect-driven wheel) of the {name} drive-train,\n"
             f"# written by tools/tune_virtual_absorber.py. Linearised damping limit "

@@ -92,8 +92,8 @@ def test_fig6_21_virtual_absorber_cycle_against_the_standard(
 ) -> None:
     """Peak T67 at least 50 % below the standard PI's on the same cycle, and the first event suppressed.
 
-    On our drives the reduction is the passive readhesion's doing (the absorber alone keeps the standard
-    limit: test_virtual_absorber.py); the scenario couples both as Fig. 6.15 does.
+    As in Fig. 6.21 the absorber (on the observer's indirect-driven wheel, branched limit -0.127 s/m linear,
+    -0.121 s/m nonlinear) damps both events actively: the coupled passive readhesion never has to act.
     """
     std_bag, _ = standard_fig3_6
     bag = tmp_path / "fig6_21.mcap"
@@ -103,7 +103,7 @@ def test_fig6_21_virtual_absorber_cycle_against_the_standard(
     print(f"\nfig6_21: peak T67 standard {peak_std / 1e3:.1f}, virtual absorber + passive {peak_va / 1e3:.1f} kN*m")
     assert peak_va <= 0.5 * peak_std
     assert _window(env_va, 0.5, 4.0).max() < 10e3  # the first event (curve I) is suppressed
-    assert s["torque_lost_to_passive_readhesion_nms"] > 0
+    assert s["torque_lost_to_passive_readhesion_nms"] == 0.0  # no traction lost: active damping alone
 
 
 @pytest.mark.slow

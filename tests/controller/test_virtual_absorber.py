@@ -175,33 +175,6 @@ def test_damping_limit_and_noise_on_the_stiff_drive(curved_model: ThreeInertiaMo
     assert noise_va < 1.05 * noise_std
 
 
-def test_core_adapts_the_absorber_to_a_new_reduced_model_bumplessly(curved_model: ThreeInertiaModel) -> None:
-    """What the node does on estimator/reduced_model: re-tune, no torque step beyond one step's change."""
-    from traction_controller.core import Scheme, build_core
-
-    core = build_core(Scheme.VIRTUAL_ABSORBER, PIParameters(), "unbranched_curved_tooth")
-    w = 300.0
-    out = [core.step(k, w + 0.2, w + 0.05 * np.sin(0.4 * k), 5000.0) for k in range(300)]
-    steady_change = max(abs(b - a) for a, b in zip(out[-50:-1], out[-49:], strict=True))
-    worn = ThreeInertiaModel(
-        curved_model.j1_kgm2,
-        curved_model.c1_nm_per_rad,
-        curved_model.j2_kgm2 * 0.93,
-        curved_model.c2_nm_per_rad * 1.02,
-        curved_model.j3_kgm2 * 0.93,
-        curved_model.gear_ratio,
-    )
-    note = core.adapt(worn)
-    assert "re-tuned" in note and core.absorber is not None
-    assert core.absorber.design.absorber.frequency_rad_s == pytest.approx(
-        tuned_absorber(worn, AbsorberTuning().mass_ratio, AbsorberTuning().frequency_ratio).frequency_rad_s
-    )
-    after = core.step(300, w + 0.2, w + 0.05 * np.sin(0.4 * 300), 5000.0)
-    assert abs(after - out[-1]) <= 2 * steady_change + 1.0
-    modal = build_core(Scheme.MODAL_STATE, PIParameters(), "unbranched_curved_tooth")
-    assert "design stage kept" in modal.adapt(worn)
-
-
 def test_case_iii_blend_solves_eq_6_31_and_lowers_the_noise(curved_model: ThreeInertiaModel) -> None:
     """Case III (Eq. 6.49): every blend solves Eq. 6.31; the optimal one has less noise than cases I and II."""
     from traction_controller.virtual_absorber import noise_optimal_blend

@@ -383,7 +383,15 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     return 0
 
 
-SCHEMES = ("standard", "passive", "modal_state", "virtual_absorber", "virtual_absorber_case3", "virtual_filters")
+SCHEMES = (
+    "standard",
+    "passive",
+    "modal_state",
+    "virtual_absorber",
+    "virtual_absorber_eq631",
+    "virtual_absorber_case3",
+    "virtual_filters",
+)
 
 
 def _build_damping_limit(p: argparse.ArgumentParser) -> None:
@@ -421,7 +429,17 @@ def _cmd_damping_limit(args: argparse.Namespace) -> int:
         def factory() -> object:
             return ModalStateController(design).step  # its observer starts at the first measured speed
 
-    elif args.scheme == "virtual_absorber":
+    elif args.scheme == "virtual_absorber":  # the absorber on the observer's indirect-driven wheel
+        from traction_controller.observer_absorber import ObserverAbsorberController, load_observer_absorber
+
+        model = design_model_for(params)
+        absorber = load_observer_absorber(params.name)
+        linear = ObserverAbsorberController(absorber, model).linear()
+
+        def factory() -> object:
+            return ObserverAbsorberController(absorber, model).step
+
+    elif args.scheme == "virtual_absorber_eq631":  # case I of Eq. 6.31 solved exactly (the documented finding)
         from traction_controller.virtual_absorber import AbsorberTuning, VirtualAbsorberController
 
         model = design_model_for(params)

@@ -33,6 +33,11 @@ from typing import Any
 
 from traction_controller.linear_analysis import DiscreteController, pi_controller
 from traction_controller.modal_state import ModalStateController, ModalStateDesign
+from traction_controller.observer_absorber import (
+    ObserverAbsorberController,
+    ObserverAbsorberTuning,
+    load_observer_absorber,
+)
 from traction_controller.passive import (
     FrontEndOutput,
     FrontEndParameters,
@@ -42,7 +47,6 @@ from traction_controller.passive import (
     calibrate_mapping,
 )
 from traction_controller.speed import PIParameters, PISpeedController
-from traction_controller.virtual_absorber import AbsorberTuning, VirtualAbsorberController
 from traction_controller.virtual_filters import VirtualFilterController, VirtualFilterTuning, load_virtual_filters
 from traction_estimator.observers import FullOrderObserver
 from traction_estimator.reduced_model import ThreeInertiaModel
@@ -130,7 +134,7 @@ class TractionControllerCore:
         model: ThreeInertiaModel,
         mapping: GradientMapping,
         modal_design: ModalStateDesign | None = None,
-        absorber_tuning: AbsorberTuning | None = None,
+        absorber_tuning: ObserverAbsorberTuning | None = None,
         filter_tuning: VirtualFilterTuning | None = None,
     ) -> None:
         self.params = p = params
@@ -138,9 +142,11 @@ class TractionControllerCore:
         dt = p.pi.dt_s
         self.pi = PISpeedController(p.pi)
         self.modal: ModalStateController | None = None
-        self.absorber: VirtualAbsorberController | None = None
-        if p.scheme is Scheme.VIRTUAL_ABSORBER:  # the standard PI plus the absorber feedbacks (Fig. 6.15)
-            self.absorber = VirtualAbsorberController(absorber_tuning or AbsorberTuning(), model, p.pi)
+        self.absorber: ObserverAbsorberController | None = None
+        if p.scheme is Scheme.VIRTUAL_ABSORBER:  # the standard PI plus the absorber on the observer (Fig. 6.15)
+            if absorber_tuning is None:
+                raise ParameterError("scheme virtual_absorber needs an ObserverAbsorberTuning")
+            self.absorber = ObserverAbsorberController(absorber_tuning, model, p.pi)
             self.pi = self.absorber.pi
         self.filters: VirtualFilterController | None = None
         if p.scheme is Scheme.VIRTUAL_FILTERS:  # green / yellow on the standard PI, red = passive (Sec. 6.5)
@@ -153,6 +159,8 @@ class TractionControllerCore:
                 raise ParameterError("scheme modal_state needs a ModalStateDesign")
             self.modal = ModalStateController(modal_design, p.pi.torque_limit_nm)
             self.observer = self.modal.observer
+        elif self.absorber is not None:
+            self.observer = self.absorber.observer
         else:
             self.observer = FullOrderObserver(model, dt)
         self.front_end = ReadhesionFrontEnd(
@@ -203,15 +211,16 @@ class TractionControllerCore:
     def adapt(self, model: ThreeInertiaModel) -> str:
         """A new reduced model (``estimator/reduced_model``): the virtual absorber re-tunes bumplessly.
 
-        The virtual absorber's J_a, c_a, d_a and filters follow the model (Sec.
-        6.4.2); the other schemes keep their design stage (the modal state
+        The virtual absorber's J_a, c_a, d_a, its observer and modal gain follow
+        the model (Sec. 6.4.2); the other schemes keep their design stage (the modal state
         design and the front-end mapping are made against the full plant). Returns
         what was done, for the log.
         """
         self.model = model
         if self.absorber is not None:
             self.absorber.retune(model)
-            w_a = self.absorber.design.absorber.frequency_rad_s
+            self.observer = self.absorber.observer
+            w_a = self.absorber.absorber.frequency_rad_s
             w3 = model.natural_frequencies_rad_s()[1]
             return f"virtual absorber re-tuned to omega_a {w_a:.1f} rad/s (omega3 {w3:.1f} rad/s)"
         return f"{self.params.scheme.value}: design stage kept"
@@ -275,8 +284,7 @@ class TractionControllerCore:
         elif self.absorber is not None:
             kappa = self._kappa(step * dt)
             self.absorber.kappa = self.kappa = kappa  # Tab. 6.4: 0 off, 1 full performance
-            torque = self.absorber.step(omega1_ref_rad_s, motor_speed_rad_s, electromagnetic_torque_nm)
-            self.observer.update(motor_speed_rad_s, electromagnetic_torque_nm)
+            torque = self.absorber.step(omega1_ref_rad_s, motor_speed_rad_s, electromagnetic_torque_nm)  # + observer
             self.saturated = self.pi.saturated
         else:
             torque = self.pi.step(omega1_ref_rad_s - motor_speed_rad_s)
@@ -347,7 +355,8 @@ def design_stage(
         design = load_tuning(params.name).design(model, pi.dt_s)
         mapping = calibrate_mapping(params, ModalStateController(design).linear())
     elif scheme is Scheme.VIRTUAL_ABSORBER:
-        mapping = calibrate_mapping(params, VirtualAbsorberController(AbsorberTuning(), model, pi).linear())
+        absorber = load_observer_absorber(params.name)
+        mapping = calibrate_mapping(params, ObserverAbsorberController(absorber, model, pi).linear())
     elif scheme is Scheme.VIRTUAL_FILTERS:  # the front end evaluates events with the yellow filter on
         filters = load_virtual_filters(params.name)
         mapping = calibrate_mapping(params, VirtualFilterController(filters, pi).linear(green=0.0, yellow=1.0))
@@ -360,8 +369,13 @@ def build_core(scheme: Scheme, pi: PIParameters, drivetrain: str, **extra: Any) 
     """A fresh :class:`TractionControllerCore` for ``scheme`` on ``drivetrain`` (``extra``: CoreParameters fields)."""
     model, mapping, design = design_stage(scheme, pi, drivetrain)
     filters = None
-    if scheme is Scheme.VIRTUAL_FILTERS:
+    absorber = None
+    if scheme in (Scheme.VIRTUAL_FILTERS, Scheme.VIRTUAL_ABSORBER):
         from traction_plant.params_io import load_drivetrain
 
-        filters = load_virtual_filters(load_drivetrain(drivetrain).name)
-    return TractionControllerCore(CoreParameters(scheme, pi, **extra), model, mapping, design, None, filters)
+        name = load_drivetrain(drivetrain).name
+        if scheme is Scheme.VIRTUAL_FILTERS:
+            filters = load_virtual_filters(name)
+        else:
+            absorber = load_observer_absorber(name)
+    return TractionControllerCore(CoreParameters(scheme, pi, **extra), model, mapping, design, absorber, filters)

@@ -8,7 +8,8 @@ branch has exactly the gradient ``g`` there
 the start-up has settled, an event is *started* by a short burst at the
 wheelset-torsion frequency added to ``T*``; the wheelset-shaft torque is
 band-passed around that mode and the growth rate is the least-squares slope of
-the log envelope over the 1.2 s after the burst (an event that grows saturates
+the log envelope over the 1.2 s after the burst, for as long as the event
+stands clear of the noise-driven background (an event that grows saturates
 in the nonlinear contact, one that decays dies down to the noise-driven
 background). The limit is the gradient where the rate crosses zero (bisection).
 
@@ -35,6 +36,10 @@ from traction_plant.errors import ParameterError
 from traction_plant.simulation import PlantConfig, Simulator
 
 #: ``controller(omega1_ref_motor, measured_speed, measured_torque) -> T*``, built fresh per run.
+#: The growth fit stops where the envelope falls below this multiple of the background before the kick ...
+BACKGROUND_FACTOR = 2.0
+#: ... provided at least this many samples (50 ms) stand above it; otherwise the whole window is fitted.
+MIN_FIT_SAMPLES = 50
 ControllerFactory = Callable[[], Callable[[float, float, float], float]]
 
 
@@ -95,8 +100,14 @@ def event_growth_rate_1_s(
     # least-squares slope of ln(envelope) over the whole window: two close, lightly damped poles (the
     # wheelset mode and the filter's or observer's own) beat with a period of a few tenths of a second,
     # and a two-point ratio then reads the beat's phase instead of the decay
-    window = (time_s >= t_early) & (time_s < t_early + observe_s)
-    slope = np.polyfit(time_s[window] - t_early, np.log(np.maximum(env[window], 1e-9)), 1)[0]
+    # only while the event stands clear of the noise-driven background: a decayed event's envelope is the
+    # background's, whose slope is zero, and would pull a fast decay towards "neither"
+    t_w = time_s[(time_s >= t_early) & (time_s < t_early + observe_s)]
+    e_w = env[(time_s >= t_early) & (time_s < t_early + observe_s)]
+    below = np.flatnonzero(e_w < BACKGROUND_FACTOR * before)
+    if below.size and below[0] >= MIN_FIT_SAMPLES:
+        t_w, e_w = t_w[: below[0]], e_w[: below[0]]
+    slope = np.polyfit(t_w - t_early, np.log(np.maximum(e_w, 1e-9)), 1)[0]
     return float(slope)
 
 

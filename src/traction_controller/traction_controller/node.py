@@ -11,11 +11,13 @@ with the advanced readhesion front end and the looping state machine
 logged with its cause and published. A non-finite measurement moves it to
 FAULT: the torque ramps to zero and the status says why. The design stage
 (front-end mapping, modal-state tuning) comes from the ``drivetrain`` series.
-``virtual_absorber`` is the standard PI plus the case-I absorber feedback of
-Eq. 6.45 (:mod:`traction_controller.virtual_absorber`); ``virtual_filters``
-the green / yellow / red filters switched by the state machine
-(:mod:`traction_controller.virtual_filters`). Not implemented yet:
-``virtual_absorber_case3`` (refused with a clear error).
+``virtual_absorber`` is the standard PI plus the absorber mounted on the
+observer's indirect-driven wheel (:mod:`traction_controller.observer_absorber`;
+re-tuned on every ``estimator/reduced_model``); ``virtual_filters`` the green /
+yellow / red filters switched by the state machine
+(:mod:`traction_controller.virtual_filters`). Not a node scheme:
+``virtual_absorber_case3`` (the exact Eq. 6.31 split, an analysis in
+``traction damping-limit``; refused with a clear error).
 
 Run: ``python -m traction_controller.node --ros-args --params-file controller.yaml``.
 """

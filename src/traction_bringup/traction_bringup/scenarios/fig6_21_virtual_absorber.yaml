@@ -1,7 +1,8 @@
-# Seed Fig. 6.21: the Fig. 3.6 cycle with the virtual absorber (Sec. 6.4, case I of Eq. 6.31) on the
-# standard PI, coupled with passive readhesion. Our finding (traction_controller README): Eq. 6.31 leaves
-# the motor-clamped wheelset mode as it is, so on our drives the absorber damps no further than the PI
-# (-0.052 s/m branched) and the passive readhesion (tolerance band 18 kN*m, as in fig6_9) has to act.
+# Seed Fig. 6.21: the Fig. 3.6 cycle with the virtual absorber (Sec. 6.4) on the standard PI, coupled with
+# passive readhesion (Fig. 6.15). The absorber is mounted on the observer's indirect-driven wheel
+# (traction_controller/observer_absorber.py; the exact Eq. 6.31 solution cannot damp the wheelset mode, see
+# the controller README): it damps both events actively, the passive readhesion (tolerance band 18 kN*m, as
+# in fig6_9) stands by.
 name: fig6_21_virtual_absorber
 figure: Fig. 6.21
 description: Fig. 3.6 cycle (I then III), virtual absorber with passive readhesion (branched)

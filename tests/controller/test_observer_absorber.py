@@ -1,0 +1,192 @@
+"""The virtual absorber on the observer's indirect-driven wheel: modal gain, absorber filter, runtime form,
+the stored tunings, the core's re-tuning and the damping limits two ways."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from traction_controller.core import Scheme, build_core
+from traction_controller.linear_analysis import damping_limit, linear_plant, noise_torque_rms, spectral_radius
+from traction_controller.observer_absorber import (
+    ObserverAbsorberController,
+    load_observer_absorber,
+    modal_gain,
+)
+from traction_controller.speed import PIParameters
+from traction_controller.tuning import design_model_for, load_tuning
+from traction_estimator.reduced_model import ThreeInertiaModel
+from traction_plant.errors import ParameterError
+from traction_plant.params_io import load_drivetrain
+
+DRIVES = ("branched", "unbranched_curved_tooth")
+#: Linear vs nonlinear agreement (issue: 0.01 s/m; see tests/controller/test_modal_state_limits.py).
+AGREEMENT_S_M = {"branched": 0.01, "unbranched_curved_tooth": 0.015}
+
+
+@pytest.fixture(scope="module")
+def curved_model() -> ThreeInertiaModel:
+    return design_model_for(load_drivetrain("unbranched_curved_tooth"))
+
+
+def test_modal_gain_is_the_mode_shape_ratio_of_the_mass_stiffness_problem(curved_model: ThreeInertiaModel) -> None:
+    """phi3/phi1 of the wheelset mode, against scipy.linalg.eigh of K phi = w^2 M phi (angles, not the state space)."""
+    m = curved_model
+    mass = np.diag([m.j1_kgm2, m.j2_kgm2, m.j3_kgm2])
+    c1, c2 = m.c1_nm_per_rad, m.c2_nm_per_rad
+    stiff = np.array([[c1, -c1, 0.0], [-c1, c1 + c2, -c2], [0.0, -c2, c2]])
+    w2, vecs = scipy.linalg.eigh(stiff, mass)
+    phi = vecs[:, int(np.argmax(w2))]  # the highest mode: wheelset torsion
+    assert math.sqrt(float(np.max(w2))) == pytest.approx(m.natural_frequencies_rad_s()[1], rel=1e-9)
+    assert modal_gain(m) == pytest.approx(phi[2] / phi[0], rel=1e-9)
+    with pytest.raises(ParameterError, match="node of the wheelset mode"):
+        # a motor so heavy that it stands still in the mode
+        modal_gain(ThreeInertiaModel(1e12, m.c1_nm_per_rad, m.j2_kgm2, m.c2_nm_per_rad, m.j3_kgm2, m.gear_ratio))
+
+
+def test_absorber_filter_is_the_mechanical_absorbers_impedance(curved_model: ThreeInertiaModel) -> None:
+    """T_a / omega3 of the discrete absorber = J_a s (c_a + d_a s) / (J_a s^2 + d_a s + c_a) (Sec. 6.4.1)."""
+    ctrl = ObserverAbsorberController(load_observer_absorber("unbranched_curved_tooth"), curved_model)
+    ab = ctrl.absorber
+    dt = ctrl.pi_params.dt_s
+    for w in (50.0, 200.0, 400.0, 430.0, 600.0):
+        s = 1j * w
+        analytic = (
+            ab.inertia_kgm2
+            * s
+            * (ab.stiffness_nm_per_rad + ab.damping_nms_per_rad * s)
+            / (ab.inertia_kgm2 * s * s + ab.damping_nms_per_rad * s + ab.stiffness_nm_per_rad)
+        )
+        z = np.exp(1j * w * dt)
+        wd = 2.0 / dt * math.tan(w * dt / 2.0)  # Tustin maps the analogue frequency wd onto w
+        sd = 1j * wd
+        analytic_warped = (
+            ab.inertia_kgm2
+            * sd
+            * (ab.stiffness_nm_per_rad + ab.damping_nms_per_rad * sd)
+            / (ab.inertia_kgm2 * sd * sd + ab.damping_nms_per_rad * sd + ab.stiffness_nm_per_rad)
+        )
+        discrete = ctrl._cd @ np.linalg.solve(z * np.eye(2) - ctrl._ad, ctrl._bd) + ctrl._dd
+        assert discrete == pytest.approx(analytic_warped, rel=1e-9)
+        assert abs(discrete - analytic) <= 0.15 * abs(analytic)  # frequency warping at 1 kHz only
+
+
+def test_runtime_controller_equals_its_linear_form(curved_model: ThreeInertiaModel) -> None:
+    tuning = load_observer_absorber("unbranched_curved_tooth")
+    ctrl = ObserverAbsorberController(tuning, curved_model)
+    ctrl.kappa = 0.7
+    lin = ctrl.linear()
+    rng = np.random.default_rng(3)
+    w = np.concatenate([[0.0], 0.5 * rng.standard_normal(300)])
+    te = np.concatenate([[0.0], 300.0 * rng.standard_normal(300)])
+    x = np.zeros(lin.a.shape[0])
+    for k in range(w.size):
+        y = np.array([w[k], te[k]])
+        ref = float(lin.c @ x + lin.d @ y)
+        x = lin.a @ x + lin.b @ y
+        assert ctrl.step(0.0, float(w[k]), float(te[k])) == pytest.approx(ref, rel=1e-9, abs=1e-6)
+    with pytest.raises(ParameterError, match="motor_speed_rad_s"):
+        ctrl.step(0.0, float("nan"), 0.0)
+
+
+@pytest.mark.parametrize("name", DRIVES)
+def test_stored_tunings_reproduce_their_figures(name: str) -> None:
+    """The files are current; the absorber makes less encoder noise than modal state control (Sec. 6.6.1)."""
+    params = load_drivetrain(name)
+    t = load_observer_absorber(name)
+    lin = ObserverAbsorberController(t, design_model_for(params)).linear()
+    assert spectral_radius(linear_plant(params, 0.0), lin) < math.exp(-2e-3)
+    assert damping_limit(params, lin, tolerance_s_m=5e-4) == pytest.approx(t.linear_limit_s_per_m, abs=1e-3)
+    margin = damping_limit(params, lin, tolerance_s_m=5e-4, margin_1_s=t.margin_1_s)
+    assert margin == pytest.approx(t.margin_limit_s_per_m, abs=1e-3)
+    noise = noise_torque_rms(params, lin)
+    assert noise == pytest.approx(t.noise_torque_rms_nm, rel=1e-3)
+    modal = load_tuning(name)
+    assert noise < modal.noise_torque_rms_nm
+    print(
+        f"\n{name}: virtual absorber linear {t.linear_limit_s_per_m:+.4f} s/m, with {t.margin_1_s:g} 1/s margin "
+        f"{t.margin_limit_s_per_m:+.4f} s/m, noise {noise:.0f} N*m (modal state {modal.noise_torque_rms_nm:.0f})"
+    )
+    assert t.linear_limit_s_per_m <= -0.12
+
+
+def test_bad_tuning_files_are_refused_with_the_field(tmp_path: Path) -> None:
+    good = load_observer_absorber("branched")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(good.to_yaml().replace(f"mass_ratio: {good.mass_ratio}", "mass_ratio: -1.0"), encoding="utf-8")
+    with pytest.raises(ParameterError, match=r"bad.yaml: ObserverAbsorberTuning.mass_ratio must be in"):
+        load_observer_absorber(bad)
+    bad.write_text(good.to_yaml() + "colour: yellow\n", encoding="utf-8")
+    with pytest.raises(ParameterError, match=r"unknown \['colour'\]"):
+        load_observer_absorber(bad)
+    bad.write_text("schema_version: 1\nmass_ratio: [\n", encoding="utf-8")
+    with pytest.raises(ParameterError, match="not valid YAML"):
+        load_observer_absorber(bad)
+    with pytest.raises(ParameterError, match="no file"):
+        load_observer_absorber("no_such_drive")
+    with pytest.raises(ParameterError, match="observer_zeta"):
+        dataclasses.replace(good, observer_zeta=1.5)
+
+
+def test_core_adapts_the_absorber_to_a_new_reduced_model_bumplessly(curved_model: ThreeInertiaModel) -> None:
+    """What the node does on estimator/reduced_model: re-tune, no torque step beyond one step's change."""
+    core = build_core(Scheme.VIRTUAL_ABSORBER, PIParameters(), "unbranched_curved_tooth")
+    w = 300.0
+    out = [core.step(k, w + 0.2, w + 0.05 * np.sin(0.4 * k), 5000.0) for k in range(300)]
+    steady_change = max(abs(b - a) for a, b in zip(out[-50:-1], out[-49:], strict=True))
+    worn = ThreeInertiaModel(
+        curved_model.j1_kgm2,
+        curved_model.c1_nm_per_rad,
+        curved_model.j2_kgm2 * 0.93,
+        curved_model.c2_nm_per_rad * 1.02,
+        curved_model.j3_kgm2 * 0.93,
+        curved_model.gear_ratio,
+    )
+    note = core.adapt(worn)
+    assert "re-tuned" in note and core.absorber is not None
+    t = load_observer_absorber("unbranched_curved_tooth")
+    assert core.absorber.absorber == t.absorber(worn)
+    assert core.absorber.gain == pytest.approx(t.modal_gain_scale * modal_gain(worn))
+    assert core.observer is core.absorber.observer  # the front end reads the re-tuned observer
+    assert core.absorber.absorber.frequency_rad_s > t.absorber(curved_model).frequency_rad_s  # lighter wheels
+    after = core.step(300, w + 0.2, w + 0.05 * np.sin(0.4 * 300), 5000.0)
+    assert abs(after - out[-1]) <= 2 * steady_change + 1.0
+    modal = build_core(Scheme.MODAL_STATE, PIParameters(), "unbranched_curved_tooth")
+    assert "design stage kept" in modal.adapt(worn)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", DRIVES)
+def test_damping_limit_two_ways(name: str) -> None:
+    """Issue 5 item 7: <= -0.12 s/m linearised and nonlinear, within the agreement, less noise than modal state."""
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "traction_bringup.cli",
+            "damping-limit",
+            "--drivetrain",
+            name,
+            "--scheme",
+            "virtual_absorber",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+        check=True,
+    )
+    out = json.loads(res.stdout)
+    print(f"\nvirtual absorber, {name}: {out}")
+    lin, nonlin = out["linear_limit_s_per_m"], out["nonlinear_limit_s_per_m"]
+    assert lin <= -0.12 and nonlin <= -0.12
+    assert abs(lin - nonlin) <= AGREEMENT_S_M[name]
+    assert out["noise_torque_rms_nm"] < load_tuning(name).noise_torque_rms_nm
