@@ -414,7 +414,7 @@ def _cmd_damping_limit(args: argparse.Namespace) -> int:
     from traction_plant.params_io import load_drivetrain
 
     params = load_drivetrain(args.drivetrain)
-    if args.scheme == "standard":
+    if args.scheme in ("standard", "passive"):  # passive readhesion adds no active damping (Sec. 6.1, Tab. 6.5)
         pi = PIParameters()
         linear = pi_controller(pi.kp_nms_per_rad, pi.tn_s, pi.delta1_1_s, pi.dt_s)
 
@@ -477,11 +477,10 @@ def _cmd_damping_limit(args: argparse.Namespace) -> int:
             return ctrl.step
 
     else:
-        raise ParameterError(
-            f"scheme {args.scheme!r} is not implemented yet (issue 5); "
-            "available: standard, modal_state, virtual_absorber, virtual_filters"
-        )
+        raise ParameterError(f"scheme {args.scheme!r} is unknown; available: {', '.join(SCHEMES)}")
     out: dict[str, object] = {"drivetrain": params.name, "scheme": args.scheme}
+    if args.scheme == "passive":
+        out["note"] = "passive readhesion reduces T* once an event has grown; its active damping is the standard PI's"
     try:
         out["linear_limit_s_per_m"] = damping_limit(params, linear)
         out["noise_torque_rms_nm"] = noise_torque_rms(params, linear)
