@@ -7,13 +7,16 @@
 * ``baseline_naive``: the modal state law written the obvious way with a
   per-step allocation (``x = M @ z`` on new arrays, a dot product for ``r x``).
 
-* ``virtual_absorber``: PI + the case-I absorber filter (10 states);
+* ``virtual_absorber``: PI + the absorber on the observer's indirect-driven
+  wheel (observer, 2-state absorber, modal gain; the node's scheme);
+* ``virtual_absorber_eq631``: PI + the exact case-I absorber filter of Eq. 6.45;
 * ``virtual_filters``: PI + green and yellow resonant filters (both run);
 * ``passive_core``: the whole core with the passive scheme (PI, observer,
   front end, state machine, T_r reduction).
 
 Median and p99 per step in microseconds; the target is a median <= 50 us.
-Schemes not implemented yet (case III) are listed as such.
+Case III (the noise-optimal split of the exact Eq. 6.31 solution) is an
+analysis, not a runtime scheme, and is listed as such.
 Usage: ``python benchmarks/controller_step.py [--json] [--steps N]``.
 """
 
@@ -31,6 +34,7 @@ from _timing import per_step_us
 
 from traction_controller.core import Scheme, build_core
 from traction_controller.modal_state import ModalStateController
+from traction_controller.observer_absorber import ObserverAbsorberController, load_observer_absorber
 from traction_controller.speed import PIParameters, PISpeedController
 from traction_controller.tuning import design_model_for, load_tuning
 from traction_controller.virtual_absorber import AbsorberTuning, VirtualAbsorberController
@@ -38,7 +42,7 @@ from traction_controller.virtual_filters import VirtualFilterController, load_vi
 from traction_plant.params_io import load_drivetrain
 
 TARGET_MEDIAN_US = 50.0
-NOT_YET = ("virtual_absorber_case3",)
+NOT_RUNTIME = ("virtual_absorber_case3",)
 
 
 def _stats(us: np.ndarray) -> dict[str, float]:
@@ -76,14 +80,24 @@ def main() -> int:
         return min(max(v, -1e4), 1e4)
 
     res["baseline_naive"] = _stats(per_step_us(naive, args.steps))
+    oa = ObserverAbsorberController(load_observer_absorber(params.name), design_model_for(params))
+    res["virtual_absorber"] = _stats(per_step_us(lambda k: oa.step(101.0, w[k], te[k]), args.steps))
     va = VirtualAbsorberController(AbsorberTuning(), design_model_for(params))
-    res["virtual_absorber"] = _stats(per_step_us(lambda k: va.step(101.0, w[k], te[k]), args.steps))
+    res["virtual_absorber_eq631"] = _stats(per_step_us(lambda k: va.step(101.0, w[k], te[k]), args.steps))
     vf = VirtualFilterController(load_virtual_filters(params.name))
     vf.apply(green=0.0, yellow=1.0)
     res["virtual_filters"] = _stats(per_step_us(lambda k: vf.step(101.0, w[k], te[k]), args.steps))
     core = build_core(Scheme.PASSIVE, PIParameters(), params.name)  # PI + observer + front end + state machine
     res["passive_core"] = _stats(per_step_us(lambda k: core.step(k, 101.0, w[k], te[k]), args.steps))
-    keys = ("standard", "modal_state", "virtual_absorber", "virtual_filters", "passive_core", "baseline_naive")
+    keys = (
+        "standard",
+        "modal_state",
+        "virtual_absorber",
+        "virtual_absorber_eq631",
+        "virtual_filters",
+        "passive_core",
+        "baseline_naive",
+    )
     base = res["baseline_naive"]["median_us"]  # type: ignore[index]
     for key in keys:
         s = res[key]
@@ -92,10 +106,12 @@ def main() -> int:
         print(
             f"{key:16s} median {s['median_us']:6.2f} us  p99 {s['p99_us']:6.2f} us  ({s['ratio_to_naive']:.2f}x naive)"
         )
-    res["not_implemented"] = list(NOT_YET)
+    res["not_runtime"] = list(NOT_RUNTIME)
     res["target_median_us"] = TARGET_MEDIAN_US
     res["meets_target"] = all(res[k]["median_us"] <= TARGET_MEDIAN_US for k in keys[:-1])  # type: ignore[index]
-    print(f"target median <= {TARGET_MEDIAN_US} us: {res['meets_target']}; not implemented yet: {', '.join(NOT_YET)}")
+    print(
+        f"target median <= {TARGET_MEDIAN_US} us: {res['meets_target']}; not a runtime scheme: {', '.join(NOT_RUNTIME)}"
+    )
     if args.json:
         print(json.dumps(res))
     return 0

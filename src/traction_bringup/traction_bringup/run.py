@@ -287,18 +287,18 @@ def _overrides(flat: dict[str, Any]) -> list[Any]:
 def run_scenario_single_process(
     scenario: Scenario, out: Path | None = None, namespace: str = "", domain_id: int | None = None
 ) -> dict[str, Any]:
-    """All four nodes in this process on one ``SingleThreadedExecutor`` (the embedded default)."""
+    """All four nodes in this process on one executor (the embedded default; ``$TRACTION_EXECUTOR``)."""
     import os
 
     import rclpy
     from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
 
     from traction_controller.node import ControllerNode
     from traction_estimator.node import EstimatorNode
     from traction_monitor.node import MonitorNode
     from traction_monitor.recorder_node import RecorderNode
     from traction_plant.node import PlantNode
+    from traction_plant.node_runner import make_executor
 
     bag, plant_params, topics = _prepare(scenario, out, namespace)
     plant_params["lockstep.start_delay_s"] = 0.1
@@ -326,7 +326,7 @@ def run_scenario_single_process(
         )
         plant = PlantNode(context=ctx, namespace=ns, parameter_overrides=_overrides(plant_params))
         nodes = [recorder, monitor, controller, estimator, plant]
-        executor = SingleThreadedExecutor(context=ctx)
+        executor = make_executor(context=ctx)
         for n in nodes:
             executor.add_node(n)
         try:

@@ -8,17 +8,37 @@ stop prints the node's JSON summary (if it has one) as the last stdout line.
 from __future__ import annotations
 
 import json
+import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.context import Context
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from traction_plant.errors import TractionError
 
 N = TypeVar("N", bound=Node)
+
+#: Environment variable choosing the executor of every traction node: ``single`` (rclpy's
+#: ``SingleThreadedExecutor``, the default) or ``events`` (rclpy's C++ ``EventsExecutor``, experimental in
+#: Jazzy; ``benchmarks/graph.py`` measures both).
+EXECUTOR_ENV = "TRACTION_EXECUTOR"
+EXECUTORS = ("single", "events")
+
+
+def make_executor(context: Context | None = None) -> Executor:
+    """The executor named by ``$TRACTION_EXECUTOR`` (default ``single``); an unknown name is refused."""
+    name = os.environ.get(EXECUTOR_ENV, "single") or "single"
+    if name == "single":
+        return SingleThreadedExecutor(context=context)
+    if name == "events":
+        from rclpy.experimental.events_executor import EventsExecutor
+
+        return EventsExecutor(context=context)
+    raise TractionError(f"{EXECUTOR_ENV} = {name!r} is unknown; choose one of {', '.join(EXECUTORS)}")
 
 
 def spin_node(
@@ -32,7 +52,7 @@ def spin_node(
     node: N | None = None
     try:
         node = factory()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         executor.spin()
     except TractionError as exc:
