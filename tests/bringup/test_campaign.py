@@ -236,3 +236,27 @@ def test_shortened_campaign_shows_the_ordering_of_tab_8_1(tmp_path: Path) -> Non
     assert pas["torque_lost_nms"] > 0 and mod["torque_lost_nms"] < pas["torque_lost_nms"]
     mod_max = mod["amplitude_maximum"] or 0.0
     assert mod_max <= 0.75 * std["amplitude_maximum"]  # the active scheme cuts the maximum by >= 25 %
+
+
+def test_the_digest_covers_the_code_and_the_controller_design_files(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A re-tuned controller makes earlier results another campaign's: a resume must not mix them in."""
+    from traction_bringup import campaign
+    from traction_controller.observer_absorber import ABSORBER_DIR
+
+    dist, settings = EventDistribution(), EventSettings()
+    campaign.code_digest.cache_clear()
+    base = campaign.config_digest(CURVED, 0, dist, settings)
+    target = ABSORBER_DIR / f"{CURVED}.yaml"
+    original = Path.read_bytes
+
+    def retuned(self: Path) -> bytes:
+        return original(self) + (b"\n# re-tuned\n" if self == target else b"")
+
+    monkeypatch.setattr(Path, "read_bytes", retuned)
+    campaign.code_digest.cache_clear()
+    try:
+        assert campaign.config_digest(CURVED, 0, dist, settings) != base
+    finally:
+        monkeypatch.undo()
+        campaign.code_digest.cache_clear()
+    assert campaign.config_digest(CURVED, 0, dist, settings) == base  # and it is a pure function of the files

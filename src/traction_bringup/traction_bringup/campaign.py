@@ -53,11 +53,13 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import hashlib
 import json
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -426,14 +428,38 @@ def summarise(results: Iterable[EventResult]) -> dict[str, dict[str, Any]]:
     return out
 
 
+#: The packages whose code and data decide an event's outcome (the plant and every controller design file).
+DECIDING_PACKAGES = ("traction_plant", "traction_estimator", "traction_controller")
+
+
+@functools.lru_cache(maxsize=1)
+def code_digest() -> str:
+    """SHA-256 over the sources and data files (``*.py``, ``*.yaml``) of :data:`DECIDING_PACKAGES`.
+
+    Part of :func:`config_digest`: a re-tuned controller or a changed plant makes
+    earlier results another campaign's, so a resume refuses them instead of
+    mixing them in.
+    """
+    import importlib
+
+    h = hashlib.sha256()
+    for pkg in DECIDING_PACKAGES:
+        root = Path(importlib.import_module(pkg).__file__ or "").parent
+        for f in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".yaml") and "__pycache__" not in p.parts):
+            h.update(f.relative_to(root.parent).as_posix().encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def config_digest(drivetrain: str, seed: int, dist: EventDistribution, settings: EventSettings) -> str:
-    """Identity of a campaign's conditions: a results file is resumed only under the same digest."""
+    """Identity of a campaign's conditions and code: a results file is resumed only under the same digest."""
     blob = json.dumps(
         {
             "drivetrain": drivetrain,
             "seed": seed,
             "distribution": dataclasses.asdict(dist),
             "settings": dataclasses.asdict(settings),
+            "code": code_digest(),
         },
         sort_keys=True,
     )
