@@ -13,9 +13,9 @@
   ``drive/feedback`` of a step to its receiving the ``drive/torque_command``
   of the same step, p50 / p99, and the steps without a command.
 
-Every measurement runs twice: with rclpy's ``SingleThreadedExecutor`` in every
-node (the default) and with its C++ ``EventsExecutor`` (keys ``*_events_executor``;
-``$TRACTION_EXECUTOR=events``); the lockstep topics are bit-identical either way.
+The single-process graph runs twice: on rclpy's C++ ``EventsExecutor`` (its
+default) and on the ``SingleThreadedExecutor`` (``single_process_single_executor``,
+``$TRACTION_EXECUTOR=single``); the lockstep topics are bit-identical either way.
 
 Targets (issue 7): real-time factor >= 1.5 multi-process and >= 2 single-process,
 step overhead <= 1.5x the round trip, p99 latency <= 2 ms. Usage:
@@ -144,9 +144,13 @@ def realtime_latency(scenario: str, out: Path, env: dict[str, str]) -> dict[str,
     }
 
 
-MODES = (("processes", "--processes"), ("single_process", "--single-process"))
-#: Executor of every node (``$TRACTION_EXECUTOR``, ``traction_plant.node_runner.make_executor``) and the key suffix.
-EXECUTOR_RUNS = (("single", ""), ("events", "_events_executor"))
+#: ``(key, traction run mode, $TRACTION_EXECUTOR)``: the node processes always run rclpy's SingleThreadedExecutor;
+#: the single-process graph runs the EventsExecutor by default, and is measured with the other one as the baseline.
+RUNS = (
+    ("processes", "--processes", "single"),
+    ("single_process", "--single-process", "events"),
+    ("single_process_single_executor", "--single-process", "single"),
+)
 
 
 def main() -> int:
@@ -164,8 +168,7 @@ def main() -> int:
     out["ping_pong"] = pp = ping_pong(args.round_trips, env)
     print(f"ping-pong (2 processes): p50 {pp['p50_us']:.0f} us, p99 {pp['p99_us']:.0f} us")
     with tempfile.TemporaryDirectory() as tmp:
-        runs = [(key + suffix, mode, ex) for ex, suffix in EXECUTOR_RUNS for key, mode in MODES]
-        for key, mode, ex in runs:
+        for key, mode, ex in RUNS:
             s = graph_run(args.scenario, mode, Path(tmp) / f"{key}.mcap", {**env, EXECUTOR_ENV: ex})
             steps = round(s["simulated_s"] / 1e-3)
             per_step_us = 1e6 * s["wall_s"] / steps
@@ -181,23 +184,21 @@ def main() -> int:
                 f"{key:30s} real-time factor {r['realtime_factor']:.2f}, {r['step_us']:.0f} us per step "
                 f"= {r['step_over_round_trip']:.1f}x the round trip"
             )
-        for ex, suffix in EXECUTOR_RUNS:
-            key = "realtime" + suffix
-            out[key] = lat = realtime_latency(args.scenario, Path(tmp) / f"{key}.mcap", {**env, EXECUTOR_ENV: ex})
-            print(
-                f"{key:22s} feedback -> command p50 {lat['p50_ms']:.2f} ms, p99 {lat['p99_ms']:.2f} ms "
-                f"({lat['matched_steps']} of {lat['feedback_steps']} steps answered)"
-            )
-    targets = {}
-    for _ex, suffix in EXECUTOR_RUNS:
-        targets.update(
-            {
-                f"realtime_factor_processes_ge_1_5{suffix}": out["processes" + suffix]["realtime_factor"] >= 1.5,
-                f"realtime_factor_single_ge_2{suffix}": out["single_process" + suffix]["realtime_factor"] >= 2.0,
-                f"step_overhead_le_1_5x{suffix}": out["processes" + suffix]["step_over_round_trip"] <= 1.5,
-                f"p99_latency_le_2_ms{suffix}": out["realtime" + suffix]["p99_ms"] <= 2.0,
-            }
+        out["realtime"] = lat = realtime_latency(args.scenario, Path(tmp) / "realtime.mcap", env)
+        print(
+            f"{'realtime':30s} feedback -> command p50 {lat['p50_ms']:.2f} ms, p99 {lat['p99_ms']:.2f} ms "
+            f"({lat['matched_steps']} of {lat['feedback_steps']} steps answered)"
         )
+    targets = {
+        "realtime_factor_processes_ge_1_5": out["processes"]["realtime_factor"] >= 1.5,
+        "realtime_factor_single_ge_2": out["single_process"]["realtime_factor"] >= 2.0,
+        "step_overhead_le_1_5x": out["processes"]["step_over_round_trip"] <= 1.5,
+        "p99_latency_le_2_ms": out["realtime"]["p99_ms"] <= 2.0,
+    }
+    out["single_process_speedup_by_events_executor"] = (
+        out["single_process"]["realtime_factor"] / out["single_process_single_executor"]["realtime_factor"]
+    )
+    print(f"single process: EventsExecutor x{out['single_process_speedup_by_events_executor']:.2f} over single")
     out["targets"] = targets
     print("targets: " + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in targets.items()))
     if args.json:

@@ -287,7 +287,8 @@ def _overrides(flat: dict[str, Any]) -> list[Any]:
 def run_scenario_single_process(
     scenario: Scenario, out: Path | None = None, namespace: str = "", domain_id: int | None = None
 ) -> dict[str, Any]:
-    """All four nodes in this process on one executor (the embedded default; ``$TRACTION_EXECUTOR``)."""
+    """All four nodes in this process on one executor (the embedded default; ``EventsExecutor`` unless
+    ``$TRACTION_EXECUTOR`` says ``single``, :func:`traction_plant.node_runner.make_executor`)."""
     import os
 
     import rclpy
@@ -326,7 +327,7 @@ def run_scenario_single_process(
         )
         plant = PlantNode(context=ctx, namespace=ns, parameter_overrides=_overrides(plant_params))
         nodes = [recorder, monitor, controller, estimator, plant]
-        executor = make_executor(context=ctx)
+        executor = make_executor(context=ctx, default="events")
         for n in nodes:
             executor.add_node(n)
         try:

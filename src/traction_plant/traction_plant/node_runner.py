@@ -22,16 +22,18 @@ from traction_plant.errors import TractionError
 
 N = TypeVar("N", bound=Node)
 
-#: Environment variable choosing the executor of every traction node: ``single`` (rclpy's
-#: ``SingleThreadedExecutor``, the default) or ``events`` (rclpy's C++ ``EventsExecutor``, experimental in
-#: Jazzy; ``benchmarks/graph.py`` measures both).
+#: Environment variable choosing the executor of the single-process graph (``traction run --single-process``):
+#: ``events`` (rclpy's C++ ``EventsExecutor``, experimental in Jazzy; its default there: 2.8x faster, the
+#: lockstep topics bit-identical) or ``single`` (rclpy's ``SingleThreadedExecutor``). The separate node
+#: processes always use ``single``: there the ``EventsExecutor`` livelocked the lockstep graph (four nodes at
+#: 50 % CPU, the plant waiting) and ignored SIGTERM (measured here with the test suite).
 EXECUTOR_ENV = "TRACTION_EXECUTOR"
 EXECUTORS = ("single", "events")
 
 
-def make_executor(context: Context | None = None) -> Executor:
-    """The executor named by ``$TRACTION_EXECUTOR`` (default ``single``); an unknown name is refused."""
-    name = os.environ.get(EXECUTOR_ENV, "single") or "single"
+def make_executor(context: Context | None = None, default: str = "single") -> Executor:
+    """The executor named by ``$TRACTION_EXECUTOR`` (else ``default``); an unknown name is refused."""
+    name = os.environ.get(EXECUTOR_ENV, "") or default
     if name == "single":
         return SingleThreadedExecutor(context=context)
     if name == "events":
@@ -52,7 +54,7 @@ def spin_node(
     node: N | None = None
     try:
         node = factory()
-        executor = make_executor()
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except TractionError as exc:
