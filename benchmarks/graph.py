@@ -178,11 +178,14 @@ def main() -> int:
                 "step_us": per_step_us,
                 "step_over_round_trip": per_step_us / pp["p50_us"],
                 "messages_lost": s["messages_lost"],
+                # the lockstep loop alone (single process; start-up with the design stage excluded)
+                "stepping_realtime_factor": s.get("stepping_realtime_factor"),
             }
             r = out[key]
             print(
                 f"{key:30s} real-time factor {r['realtime_factor']:.2f}, {r['step_us']:.0f} us per step "
                 f"= {r['step_over_round_trip']:.1f}x the round trip"
+                + (f"; loop alone {r['stepping_realtime_factor']:.2f}" if r["stepping_realtime_factor"] else "")
             )
         out["realtime"] = lat = realtime_latency(args.scenario, Path(tmp) / "realtime.mcap", env)
         print(
@@ -192,6 +195,7 @@ def main() -> int:
     targets = {
         "realtime_factor_processes_ge_1_5": out["processes"]["realtime_factor"] >= 1.5,
         "realtime_factor_single_ge_2": out["single_process"]["realtime_factor"] >= 2.0,
+        "realtime_factor_single_loop_ge_2": (out["single_process"]["stepping_realtime_factor"] or 0.0) >= 2.0,
         "step_overhead_le_1_5x": out["processes"]["step_over_round_trip"] <= 1.5,
         "p99_latency_le_2_ms": out["realtime"]["p99_ms"] <= 2.0,
     }

@@ -239,6 +239,7 @@ def _summarise(
     ctrl: dict[str, Any],
     mode: str,
     est: dict[str, Any] | None = None,
+    stepping_wall_s: float | None = None,
 ) -> dict[str, Any]:
     from traction_monitor.bag import inspect_bag
 
@@ -256,6 +257,9 @@ def _summarise(
         "simulated_s": scenario.duration_s,
         "wall_s": wall,
         "realtime_factor": scenario.duration_s / wall,
+        # the lockstep loop alone (single process: the plant's first to last step, no start-up or design stage)
+        "stepping_wall_s": stepping_wall_s,
+        "stepping_realtime_factor": None if not stepping_wall_s else scenario.duration_s / stepping_wall_s,
         "vibration_events": mon.get("events", 0),
         "max_t67_amplitude_nm": mon.get("max_t67_amplitude_nm", 0.0),
         "mean_t67_amplitude_nm": mon.get("mean_t67_amplitude_nm", 0.0),
@@ -342,13 +346,15 @@ def run_scenario_single_process(
             raise TractionError(f"plant stopped the run: {plant.error}")
         monitor.close(publish=True)
         mon, ctrl, est = monitor.summary(), controller.summary(), estimator.summary()
+        stepping = plant.stepping_wall_s
     finally:
         for n in nodes:
             if isinstance(n, RecorderNode):
                 n.bag.close()
             n.destroy_node()
         rclpy.try_shutdown(context=ctx)
-    return _summarise(scenario, bag, plant_params, time.monotonic() - t0, interrupted, mon, ctrl, "single-process", est)
+    wall = time.monotonic() - t0
+    return _summarise(scenario, bag, plant_params, wall, interrupted, mon, ctrl, "single-process", est, stepping)
 
 
 def sweep_row(scenario: Scenario, summary: dict[str, Any]) -> dict[str, Any]:

@@ -93,6 +93,8 @@ class PlantNode(Node):
         self._publish_info()
         self._t_created = time.monotonic()
         self._t_published = math.inf
+        self.stepping_first_s: float | None = None
+        self.stepping_last_s = 0.0
         self.started = False
         self._ready_since: float | None = None
         # real-time state
@@ -263,6 +265,7 @@ class PlantNode(Node):
             self._fail(str(exc))
             return
         self._publish_outputs()
+        self._mark_step()
         if self.steps_total is not None and self.sim.step_index >= self.steps_total:
             self.get_logger().info(f"run complete: {self.sim.step_index} steps")
             self._publish_diagnostics()
@@ -286,8 +289,21 @@ class PlantNode(Node):
             self._applied_nm = self._latest_cmd
         self.sim.advance(self._applied_nm)
         self._publish_outputs()
+        self._mark_step()
         if self.steps_total is not None and self.sim.step_index >= self.steps_total:
             self.done = True
+
+    def _mark_step(self) -> None:
+        self.stepping_last_s = time.monotonic()
+        if self.stepping_first_s is None:
+            self.stepping_first_s = self.stepping_last_s
+
+    @property
+    def stepping_wall_s(self) -> float | None:
+        """Wall time from the first to the last step (start-up and linger excluded); ``None`` before two steps."""
+        if self.stepping_first_s is None or self.stepping_last_s <= self.stepping_first_s:
+            return None
+        return self.stepping_last_s - self.stepping_first_s
 
 
 def main(args: list[str] | None = None) -> int:
