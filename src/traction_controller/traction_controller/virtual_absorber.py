@@ -51,7 +51,9 @@ untouched. On the real drive the wheelset-torsion mode lies next to such a
 zero (curved-tooth drive: pole 428.6, zero 423.7 rad/s) and the negative
 adhesion damping acts on exactly the wheels that move while the motor stands
 still: the hidden mode goes unstable as in the standard loop. Measured:
-``traction damping-limit --scheme virtual_absorber`` (README of the package).
+``traction damping-limit --scheme virtual_absorber_eq631`` (README of the package).
+The runtime ``virtual_absorber`` scheme therefore mounts the absorber on the
+observer's indirect-driven wheel instead (:mod:`traction_controller.observer_absorber`).
 
 Units: the design works on the wheelset-referred reduced model (torques
 ``u T``, speeds ``omega / u``); :class:`VirtualAbsorberController` takes and
