@@ -128,6 +128,10 @@ def run_scenario(
 ) -> dict[str, Any]:
     """Run ``scenario`` with one process per node; returns the summary (also written next to the bag)."""
     bag, plant_params, topic_list = _prepare(scenario, out, namespace)
+    # the plant waits for the subscribers of its own topics; the recorder must also have matched the
+    # controller's drive/torque_command, which DDS discovery between those two processes does not promise
+    # within the default 0.3 s on a loaded machine (a run once lost its first 294 commands that way)
+    plant_params.setdefault("lockstep.start_delay_s", 1.0)
     if realtime:  # wall-clock pacing with the watchdog (DESIGN.md section 3)
         plant_params["mode"] = "realtime"
     env = ros_isolation_env(domain_id)
