@@ -51,6 +51,7 @@ import scipy.signal
 from numpy.typing import NDArray
 
 from traction_controller.linear_analysis import DiscreteController
+from traction_controller.speed import require_finite_inputs
 from traction_estimator.observers import (
     FullOrderObserver,
     ObserverPoles,
@@ -283,13 +284,7 @@ class ModalStateController:
 
     def step(self, omega1_ref_rad_s: float, motor_speed_rad_s: float, electromagnetic_torque_nm: float) -> float:
         """One control period (motor-side quantities in and out)."""
-        for label, v in (
-            ("omega1_ref_rad_s", omega1_ref_rad_s),
-            ("motor_speed_rad_s", motor_speed_rad_s),
-            ("electromagnetic_torque_nm", electromagnetic_torque_nm),
-        ):
-            if not math.isfinite(v):
-                raise ParameterError(f"{label} must be finite, got {v!r}")
+        require_finite_inputs(omega1_ref_rad_s, motor_speed_rad_s, electromagnetic_torque_nm)
         u_g = self.u_g
         obs = self.observer
         obs.update(motor_speed_rad_s, electromagnetic_torque_nm)

@@ -69,7 +69,8 @@ from traction_controller.linear_analysis import (
     pi_controller,
     spectral_radius,
 )
-from traction_controller.speed import PIParameters, PISpeedController
+from traction_controller.speed import PIParameters, PISpeedController, require_finite_inputs
+from traction_controller.tuning import read_design_file
 from traction_controller.virtual_absorber import MechanicalAbsorber, tuned_absorber
 from traction_estimator.observers import FullOrderObserver, ObserverPoles
 from traction_estimator.reduced_model import ThreeInertiaModel
@@ -140,17 +141,7 @@ class ObserverAbsorberTuning:
 
 def load_observer_absorber(name_or_path: str | Path) -> ObserverAbsorberTuning:
     """Stored tuning by drive-train name or YAML path; errors name the file, the field and the reason."""
-    text = str(name_or_path)
-    path = Path(text) if text.endswith((".yaml", ".yml")) or "/" in text else ABSORBER_DIR / f"{text}.yaml"
-    if not path.is_file():
-        known = ", ".join(sorted(p.stem for p in ABSORBER_DIR.glob("*.yaml")))
-        raise ParameterError(f"virtual absorber tuning {text!r}: no file {path} (built-in: {known})")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML: {exc}") from exc
-    if not isinstance(data, dict) or data.pop("schema_version", None) != 1:
-        raise ParameterError(f"{path}: a virtual absorber tuning must be a mapping with schema_version: 1")
+    path, data = read_design_file(name_or_path, ABSORBER_DIR, "virtual absorber tuning")
     fields = set(ObserverAbsorberTuning.__dataclass_fields__)
     if set(data) - fields or {"drivetrain", *_RANGES} - set(data):
         raise ParameterError(
@@ -237,13 +228,7 @@ class ObserverAbsorberController:
 
     def step(self, omega1_ref_rad_s: float, motor_speed_rad_s: float, electromagnetic_torque_nm: float) -> float:
         """Motor-side ``T*`` (limited by the PI's torque limit)."""
-        for label, v in (
-            ("omega1_ref_rad_s", omega1_ref_rad_s),
-            ("motor_speed_rad_s", motor_speed_rad_s),
-            ("electromagnetic_torque_nm", electromagnetic_torque_nm),
-        ):
-            if not math.isfinite(v):
-                raise ParameterError(f"{label} must be finite, got {v!r}")
+        require_finite_inputs(omega1_ref_rad_s, motor_speed_rad_s, electromagnetic_torque_nm)
         fb = self.kappa * self.feedback_nm(motor_speed_rad_s, electromagnetic_torque_nm)
         lim = self.pi_params.torque_limit_nm
         return max(-lim, min(lim, self.pi.step(omega1_ref_rad_s - motor_speed_rad_s) - fb))

@@ -40,6 +40,17 @@ class AntiWindup(Enum):
     MODIFIED = "modified"
 
 
+def require_finite_inputs(omega1_ref_rad_s: float, motor_speed_rad_s: float, electromagnetic_torque_nm: float) -> None:
+    """Raise :class:`ParameterError` naming the first non-finite input of a controller step."""
+    for label, v in (
+        ("omega1_ref_rad_s", omega1_ref_rad_s),
+        ("motor_speed_rad_s", motor_speed_rad_s),
+        ("electromagnetic_torque_nm", electromagnetic_torque_nm),
+    ):
+        if not math.isfinite(v):
+            raise ParameterError(f"{label} must be finite, got {v!r}")
+
+
 @dataclass(frozen=True)
 class PIParameters:
     """Standard speed controller.

@@ -90,19 +90,29 @@ class ModalStateTuning:
         return yaml.safe_dump({"schema_version": 1, **asdict(self)}, sort_keys=False)
 
 
-def load_tuning(name_or_path: str | Path) -> ModalStateTuning:
-    """Stored tuning by drive-train name or YAML path; errors name the file and field."""
+def read_design_file(name_or_path: str | Path, directory: Path, what: str) -> tuple[Path, dict[str, Any]]:
+    """A design-stage YAML file (``schema_version: 1``) by drive-train name in ``directory`` or by path.
+
+    Shared by the modal state, virtual-filter and virtual-absorber tunings; errors name ``what``, the file
+    and the reason. Returns the path and the mapping without ``schema_version``.
+    """
     text = str(name_or_path)
-    path = Path(text) if (text.endswith((".yaml", ".yml")) or "/" in text) else TUNING_DIR / f"{text}.yaml"
+    path = Path(text) if (text.endswith((".yaml", ".yml")) or "/" in text) else directory / f"{text}.yaml"
     if not path.is_file():
-        known = ", ".join(sorted(p.stem for p in TUNING_DIR.glob("*.yaml")))
-        raise ParameterError(f"modal state tuning {text!r}: no file {path} (built-in: {known})")
+        known = ", ".join(sorted(p.stem for p in directory.glob("*.yaml")))
+        raise ParameterError(f"no {what} {text!r}: no file {path} (built-in: {known})")
     try:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as exc:
         raise ParameterError(f"{path}: not valid YAML: {exc}") from exc
     if not isinstance(data, dict) or data.pop("schema_version", None) != 1:
-        raise ParameterError(f"{path}: a modal state tuning must be a mapping with schema_version: 1")
+        raise ParameterError(f"{path}: a {what} must be a mapping with schema_version: 1")
+    return path, data
+
+
+def load_tuning(name_or_path: str | Path) -> ModalStateTuning:
+    """Stored tuning by drive-train name or YAML path; errors name the file and field."""
+    path, data = read_design_file(name_or_path, TUNING_DIR, "modal state tuning")
     fields = set(ModalStateTuning.__dataclass_fields__)
     if set(data) != fields:
         raise ParameterError(

@@ -60,6 +60,7 @@ from traction_controller.linear_analysis import (
     spectral_radius,
 )
 from traction_controller.speed import PIParameters, PISpeedController
+from traction_controller.tuning import read_design_file
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
 from traction_plant.errors import ParameterError
 
@@ -153,17 +154,7 @@ class VirtualFilterTuning:
 
 def load_virtual_filters(name_or_path: str | Path) -> VirtualFilterTuning:
     """Read a tuning by drive-train name or path; names the field and the reason when it is malformed."""
-    text = str(name_or_path)
-    path = Path(text) if text.endswith((".yaml", ".yml")) else FILTER_DIR / f"{text}.yaml"
-    if not path.is_file():
-        known = ", ".join(sorted(p.stem for p in FILTER_DIR.glob("*.yaml")))
-        raise ParameterError(f"no virtual-filter tuning {text!r} (no file {path}); known: {known}")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML: {exc}") from exc
-    if not isinstance(data, dict) or data.pop("schema_version", None) != 1:
-        raise ParameterError(f"{path}: a virtual-filter tuning must be a mapping with schema_version: 1")
+    path, data = read_design_file(name_or_path, FILTER_DIR, "virtual-filter tuning")
     try:
         yellow = ResonantFilter(**data.pop("yellow"))
         green = ResonantFilter(**data.pop("green"))
