@@ -9,18 +9,14 @@ from collections.abc import Callable
 
 import pytest
 
-from traction_controller.limits import nonlinear_damping_limit
+from tests.controller.limit_targets import NOISE_BUDGET_NM, assert_limits_agree, damping_limit_json
+from traction_controller.limits import IDEAL_SENSOR, SMALL_SIGNAL_KICK_NM, event_growth_rate_1_s
 from traction_controller.linear_analysis import damping_limit, noise_torque_rms
 from traction_controller.modal_state import ModalStateController, ModalStateDesign
+from traction_controller.speed import PIParameters
 from traction_controller.tuning import design_model_for, load_tuning
 from traction_plant.errors import ParameterError
 from traction_plant.params_io import load_drivetrain
-
-NOISE_BUDGET_NM = 500.0  # 5 % of the 10 kN*m torque limit
-#: Linear vs nonlinear agreement. The issue asks 0.01 s/m; the curved-tooth drive misses it by 0.0025: a started
-#: (large) event there loses about 0.012 s/m to the curvature of the adhesion characteristic under every active
-#: scheme (modal state -0.144 / -0.131, yellow virtual filter -0.133 / -0.121 s/m). A shortfall, reported.
-AGREEMENT_S_M = {"branched": 0.01, "unbranched_curved_tooth": 0.015}
 
 
 def _factory(design: ModalStateDesign) -> Callable[[], Callable[[float, float, float], float]]:
@@ -39,21 +35,39 @@ def test_stored_tuning_reaches_its_recorded_figures(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", ["unbranched_curved_tooth", "branched"])
-def test_modal_state_damping_limit_two_ways(name: str, capsys: pytest.CaptureFixture[str]) -> None:
+def test_modal_state_damping_limit_two_ways(name: str) -> None:
     """Tab. 6.5 / Tab. 8.1: modal state control damps the drive to <= -0.10 s/m within the noise budget."""
-    params = load_drivetrain(name)
-    design = load_tuning(name).design(design_model_for(params))
-    lc = ModalStateController(design).linear()
-    lin = damping_limit(params, lc)
-    noise = noise_torque_rms(params, lc)
-    nonlin = nonlinear_damping_limit(params, _factory(design))
-    with capsys.disabled():
-        print(
-            f"\nmodal state, {name}: linear {lin:+.4f} s/m, nonlinear {nonlin:+.4f} s/m, noise T_e RMS {noise:.0f} N*m"
-        )
-    assert lin <= -0.10 and nonlin <= -0.10
-    assert abs(lin - nonlin) <= AGREEMENT_S_M[name]
-    assert noise <= NOISE_BUDGET_NM
+    assert_limits_agree(damping_limit_json(name, "modal_state"), -0.10)
+
+
+def test_a_large_event_clips_the_torque_and_grows_where_a_small_one_decays() -> None:
+    """Why the encoder/large-event limit falls short of the small-signal one (limits.py), on the stiff drive.
+
+    Ideal encoder at -0.14 s/m (beyond the large-event limit, inside the linear one): a 500 N*m kick decays,
+    a 4 kN*m kick drives T* into the 10 kN*m torque limit and the clipped event keeps growing.
+    """
+    params = load_drivetrain("unbranched_curved_tooth")
+    design = load_tuning(params.name).design(design_model_for(params))
+    torques: list[float] = []
+
+    def recording() -> Callable[[float, float, float], float]:
+        step = ModalStateController(design).step
+
+        def run(w_ref: float, w: float, te: float) -> float:
+            torques.append(step(w_ref, w, te))
+            return torques[-1]
+
+        return run
+
+    small = event_growth_rate_1_s(params, -0.14, recording, sensor=IDEAL_SENSOR, kick_nm=SMALL_SIGNAL_KICK_NM)
+    small_peak = max(torques[2000:])
+    torques.clear()
+    large = event_growth_rate_1_s(params, -0.14, recording, sensor=IDEAL_SENSOR, kick_nm=4000.0)
+    large_peak = max(torques[2000:])
+    print(f"\n-0.14 s/m: small event {small:+.2f} 1/s (T* <= {small_peak:.0f}), large {large:+.2f} ({large_peak:.0f})")
+    assert small < -0.5 and large > 0.0
+    limit = PIParameters().torque_limit_nm
+    assert small_peak < 0.95 * limit and large_peak == pytest.approx(limit)
 
 
 def test_damping_limit_command() -> None:
@@ -70,7 +84,7 @@ def test_damping_limit_command() -> None:
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
     assert out["linear_limit_s_per_m"] <= -0.10 and out["noise_torque_rms_nm"] <= NOISE_BUDGET_NM
-    assert out["nonlinear_limit_s_per_m"] is None
+    assert out["nonlinear_limit_s_per_m"] is None and out["nonlinear_limit_with_encoder_s_per_m"] is None
     res = run("--drivetrain", "unbranched_curved_tooth", "--scheme", "standard", "--no-nonlinear", "--json")
     out = json.loads(res.stdout)
     assert out["stable_at_zero_gradient"] is True

@@ -4,16 +4,14 @@ the stored tunings, the core's re-tuning and the damping limits two ways."""
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.linalg
 
+from tests.controller.limit_targets import assert_limits_agree, damping_limit_json
 from traction_controller.core import Scheme, build_core
 from traction_controller.linear_analysis import damping_limit, linear_plant, noise_torque_rms, spectral_radius
 from traction_controller.observer_absorber import (
@@ -28,8 +26,6 @@ from traction_plant.errors import ParameterError
 from traction_plant.params_io import load_drivetrain
 
 DRIVES = ("branched", "unbranched_curved_tooth")
-#: Linear vs nonlinear agreement (issue: 0.01 s/m; see tests/controller/test_modal_state_limits.py).
-AGREEMENT_S_M = {"branched": 0.01, "unbranched_curved_tooth": 0.015}
 
 
 @pytest.fixture(scope="module")
@@ -167,26 +163,6 @@ def test_core_adapts_the_absorber_to_a_new_reduced_model_bumplessly(curved_model
 @pytest.mark.parametrize("name", DRIVES)
 def test_damping_limit_two_ways(name: str) -> None:
     """Issue 5 item 7: <= -0.12 s/m linearised and nonlinear, within the agreement, less noise than modal state."""
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "traction_bringup.cli",
-            "damping-limit",
-            "--drivetrain",
-            name,
-            "--scheme",
-            "virtual_absorber",
-            "--json",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=1800,
-        check=True,
-    )
-    out = json.loads(res.stdout)
-    print(f"\nvirtual absorber, {name}: {out}")
-    lin, nonlin = out["linear_limit_s_per_m"], out["nonlinear_limit_s_per_m"]
-    assert lin <= -0.12 and nonlin <= -0.12
-    assert abs(lin - nonlin) <= AGREEMENT_S_M[name]
+    out = damping_limit_json(name, "virtual_absorber")
+    assert_limits_agree(out, -0.12)
     assert out["noise_torque_rms_nm"] < load_tuning(name).noise_torque_rms_nm

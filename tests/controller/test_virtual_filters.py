@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import cmath
-import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.controller.limit_targets import assert_limits_agree, damping_limit_json
 from traction_controller.core import Scheme, State, build_core
 from traction_controller.linear_analysis import damping_limit, linear_plant, noise_torque_rms, spectral_radius
 from traction_controller.speed import PIParameters
@@ -28,8 +26,6 @@ from traction_plant.errors import ParameterError
 from traction_plant.params_io import load_drivetrain
 
 DRIVES = ("branched", "unbranched_curved_tooth")
-#: Linear vs nonlinear agreement (issue: 0.01 s/m; see tests/controller/test_modal_state_limits.py).
-AGREEMENT_S_M = {"branched": 0.01, "unbranched_curved_tooth": 0.015}
 
 
 def test_resonant_filter_is_a_phase_shifted_damper_at_its_centre() -> None:
@@ -140,29 +136,8 @@ def test_damping_limit_two_ways(name: str) -> None:
     """The yellow filter: linearised and nonlinear limits <= -0.12 s/m, below modal state's noise (issue 5 item 7).
 
     The curved-tooth filter is tuned with a 2 1/s decay margin (``tools/tune_virtual_filters.py``); without it
-    the linear limit was -0.141 s/m but the nonlinear -0.09 s/m. Agreement: ``AGREEMENT_S_M`` (0.01 asked; the
-    curved-tooth drive misses it by 0.002).
+    the linear limit was -0.141 s/m but the nonlinear -0.09 s/m.
     """
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "traction_bringup.cli",
-            "damping-limit",
-            "--drivetrain",
-            name,
-            "--scheme",
-            "virtual_filters",
-            "--json",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=1800,
-        check=True,
-    )
-    out = json.loads(res.stdout)
-    print(f"\nvirtual filters, {name}: {out}")
-    assert out["linear_limit_s_per_m"] <= -0.12
-    assert math.isfinite(out["nonlinear_limit_s_per_m"]) and out["nonlinear_limit_s_per_m"] <= -0.12
-    assert abs(out["linear_limit_s_per_m"] - out["nonlinear_limit_s_per_m"]) <= AGREEMENT_S_M[name]
+    out = damping_limit_json(name, "virtual_filters")
+    assert_limits_agree(out, -0.12)
     assert out["noise_torque_rms_nm"] < load_tuning(name).noise_torque_rms_nm  # less noise than modal state

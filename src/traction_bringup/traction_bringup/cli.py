@@ -397,7 +397,7 @@ SCHEMES = (
 def _build_damping_limit(p: argparse.ArgumentParser) -> None:
     p.add_argument("--drivetrain", default="unbranched_curved_tooth", metavar="NAME|PATH")
     p.add_argument("--scheme", default="standard", choices=SCHEMES, help="control scheme (Tab. 6.5)")
-    p.add_argument("--no-nonlinear", action="store_true", help="skip the nonlinear-simulation limit (faster)")
+    p.add_argument("--no-nonlinear", action="store_true", help="skip the two nonlinear-simulation limits (faster)")
     p.add_argument("--json", action="store_true", help="print a JSON object")
 
 
@@ -405,7 +405,7 @@ def _cmd_damping_limit(args: argparse.Namespace) -> int:
     """Damping limit of a scheme, linearised and in the nonlinear plant, and its encoder-noise torque."""
     import json
 
-    from traction_controller.limits import nonlinear_damping_limit
+    from traction_controller.limits import nonlinear_damping_limit, small_signal_damping_limit
     from traction_controller.linear_analysis import damping_limit, noise_torque_rms, pi_controller
     from traction_controller.modal_state import ModalStateController
     from traction_controller.speed import PIParameters, PISpeedController
@@ -487,19 +487,24 @@ def _cmd_damping_limit(args: argparse.Namespace) -> int:
         out["stable_at_zero_gradient"] = True
     except ParameterError as exc:
         out.update(linear_limit_s_per_m=None, noise_torque_rms_nm=None, stable_at_zero_gradient=False, note=str(exc))
-    if args.no_nonlinear or not out["stable_at_zero_gradient"]:
-        out["nonlinear_limit_s_per_m"] = None
-    else:
+    # small signal (ideal encoder, 500 N*m kick: the linearisation's counterpart) and a large started event
+    # with the plant's encoder (4 kN*m kick: clipped at the torque limit, the campaigns' regime); limits.py
+    for key, measure in (
+        ("nonlinear_limit_s_per_m", small_signal_damping_limit),
+        ("nonlinear_limit_with_encoder_s_per_m", nonlinear_damping_limit),
+    ):
+        out[key] = None
+        if args.no_nonlinear or not out["stable_at_zero_gradient"]:
+            continue
         try:
-            out["nonlinear_limit_s_per_m"] = nonlinear_damping_limit(params, factory)  # type: ignore[arg-type]
+            out[key] = measure(params, factory)  # type: ignore[arg-type]
         except ParameterError as exc:
-            out["nonlinear_limit_s_per_m"] = None
-            out["note"] = str(exc)
+            out["note"] = f"{key}: {exc}"
     if args.json:
         print(json.dumps(out))
     else:
         for k, v in out.items():
-            print(f"{k:26s} {v}")
+            print(f"{k:38s} {v}")
     return 0
 
 

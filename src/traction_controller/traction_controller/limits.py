@@ -18,6 +18,29 @@ wheelset mode and the filter's own pole sit close together (curved-tooth
 drive: 440 and 423 rad/s), the envelope beats with a period of about 0.4 s,
 and a two-sample ratio reads the phase of the beat; it put the yellow virtual
 filter's limit anywhere between -0.09 and -0.14 s/m.
+
+Two regimes, both reported by ``traction damping-limit``:
+
+* :func:`small_signal_damping_limit` (``nonlinear_limit_s_per_m``): an ideal
+  encoder and a 500 N*m kick. The event stays inside the drive's torque
+  headroom, so it measures the quantity the linearised loop (a) predicts, the
+  gradient where the adhesion's negative damping cancels the active damping,
+  with every other nonlinearity of the plant (adhesion characteristic, actuator
+  lag and dead time, sampling) in the loop. This is the issue's two-way check.
+* :func:`nonlinear_damping_limit` with its defaults
+  (``nonlinear_limit_with_encoder_s_per_m``): the plant's encoder (quantisation
+  and white noise, :class:`~traction_plant.components.SensorParameters`) and a
+  4 kN*m kick, the large started event of the campaigns. Measured on the
+  curved-tooth drive: the operating torque at 0.75 m/s slip is 5.8-7.8 kN*m of
+  the 10 kN*m torque limit, the encoder alone holds a 2-8 kN*m background in
+  the wheelset mode near the limit, and a large event then clips ``T*`` at the
+  limit; a clipped damping torque damps less per unit amplitude, so a large
+  event settles into a limit cycle (growth rate about +0.2 1/s) at gradients
+  where a small one still decays (modal state at -0.14 s/m, ideal encoder:
+  -1.1 1/s after a 2 kN*m kick, +1.0 1/s after a 4 kN*m kick, ``T*`` at
+  10 kN*m). That is the practical limit with the real sensor and the real
+  torque headroom, about 0.01 s/m short of the small-signal one for the
+  high-gain schemes (modal state, yellow virtual filter).
 """
 
 from __future__ import annotations
@@ -41,6 +64,10 @@ BACKGROUND_FACTOR = 2.0
 #: ... provided at least this many samples (50 ms) stand above it; otherwise the whole window is fitted.
 MIN_FIT_SAMPLES = 50
 ControllerFactory = Callable[[], Callable[[float, float, float], float]]
+#: The small-signal measurement's encoder: no quantisation, no noise.
+IDEAL_SENSOR = SensorParameters(encoder_counts_per_rev=0, speed_noise_std_rad_s=0.0)
+#: The small-signal measurement's kick on ``T*``, N*m: well inside the 2-4 kN*m torque headroom at the limit.
+SMALL_SIGNAL_KICK_NM = 500.0
 
 
 def event_growth_rate_1_s(
@@ -146,3 +173,17 @@ def nonlinear_damping_limit(
         else:
             hi = mid
     return 0.5 * (lo + hi)
+
+
+def small_signal_damping_limit(drivetrain: DriveTrainParameters, controller: ControllerFactory, **kwargs: Any) -> float:
+    """:func:`nonlinear_damping_limit` of a small event (``SMALL_SIGNAL_KICK_NM``) with an ideal encoder.
+
+    Noise-free runs are deterministic, so one run per gradient suffices. This is
+    the nonlinear-plant counterpart of the linearised limit
+    (:func:`traction_controller.linear_analysis.damping_limit`): see the module
+    docstring for why a large event with the plant's encoder stops short of it.
+    """
+    kwargs.setdefault("sensor", IDEAL_SENSOR)
+    kwargs.setdefault("kick_nm", SMALL_SIGNAL_KICK_NM)
+    kwargs.setdefault("seeds", 1)
+    return nonlinear_damping_limit(drivetrain, controller, **kwargs)

@@ -1,0 +1,54 @@
+"""Issue 5 item 7, shared by the scheme tests: the damping limits two ways, through ``traction damping-limit``."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from typing import Any
+
+#: Linearised limit vs the nonlinear plant's small-signal limit (ideal encoder, 500 N*m kick), s/m.
+AGREEMENT_S_M = 0.01
+#: A large started event (4 kN*m kick) with the plant's encoder can only lose damping: T* clips at the torque
+#: limit and the encoder holds a background in the wheelset mode (traction_controller/limits.py). It may fall
+#: short of the small-signal limit by this much (measured: 0.013 s/m for modal state on the curved-tooth drive).
+ENCODER_SHORTFALL_S_M = 0.02
+#: 5 % of the 10 kN*m torque limit: the encoder-noise T_e RMS a damping limit counts under.
+NOISE_BUDGET_NM = 500.0
+
+
+def damping_limit_json(drivetrain: str, scheme: str, *extra: str) -> dict[str, Any]:
+    """``traction damping-limit --drivetrain D --scheme S --json`` in a fresh interpreter, parsed."""
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "traction_bringup.cli",
+            "damping-limit",
+            "--drivetrain",
+            drivetrain,
+            "--scheme",
+            scheme,
+            "--json",
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+        check=True,
+    )
+    out: dict[str, Any] = json.loads(res.stdout)
+    print(f"\n{scheme}, {drivetrain}: {out}")
+    return out
+
+
+def assert_limits_agree(out: dict[str, Any], target_s_m: float) -> None:
+    """Both nonlinear limits reach ``target_s_m``; the small-signal one agrees with the linearised loop."""
+    lin = out["linear_limit_s_per_m"]
+    small = out["nonlinear_limit_s_per_m"]
+    encoder = out["nonlinear_limit_with_encoder_s_per_m"]
+    assert lin <= target_s_m and small <= target_s_m and encoder <= target_s_m
+    assert abs(lin - small) <= AGREEMENT_S_M
+    assert encoder >= small - 0.005  # the large, noisy event never damps better (bisection resolution 0.0025)
+    assert encoder - small <= ENCODER_SHORTFALL_S_M
+    assert out["noise_torque_rms_nm"] <= NOISE_BUDGET_NM
