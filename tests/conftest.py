@@ -7,7 +7,10 @@ discovery, set here before anything imports rclpy.
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -17,6 +20,11 @@ import pytest
 os.environ["ROS_DOMAIN_ID"] = os.environ.get("TRACTION_TEST_DOMAIN_ID", str(1 + os.getpid() % 100))
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
+# the design-model cache (traction_controller.tuning.design_model_for) of this session only: the suite never
+# reads what an earlier checkout wrote, and every node process it starts shares the session's entries
+if "TRACTION_CACHE_DIR" not in os.environ:
+    os.environ["TRACTION_CACHE_DIR"] = tempfile.mkdtemp(prefix="traction-test-cache-")
+    atexit.register(shutil.rmtree, os.environ["TRACTION_CACHE_DIR"], True)
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 

@@ -21,7 +21,10 @@ drive-train in ``data/modal_state/<name>.yaml`` by ``tools/tune_controllers.py``
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
+import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -33,8 +36,15 @@ from numpy.typing import NDArray
 
 from traction_controller.linear_analysis import damping_limit, linear_plant, noise_torque_rms, spectral_radius
 from traction_controller.modal_state import ModalStateController, ModalStateDesign, ModalStatePoles
+from traction_estimator import reduced_model as _reduced_model_module
 from traction_estimator.observers import ObserverPoles
-from traction_estimator.reduced_model import ThreeInertiaModel, full_model_reference, modal_approximation
+from traction_estimator.reduced_model import (
+    ReductionMethod,
+    ThreeInertiaModel,
+    full_model_reference,
+    modal_approximation,
+)
+from traction_plant import drivetrain as _drivetrain_module
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
 from traction_plant.errors import ParameterError
 
@@ -124,9 +134,67 @@ def load_tuning(name_or_path: str | Path) -> ModalStateTuning:
     return ModalStateTuning(**data)
 
 
+#: Directory of the design-model cache (:func:`design_model_for`); ``off`` disables it. Default
+#: ``$XDG_CACHE_HOME/traction`` (``~/.cache/traction``).
+CACHE_ENV = "TRACTION_CACHE_DIR"
+
+
+def _cache_dir() -> Path | None:
+    value = os.environ.get(CACHE_ENV, "")
+    if value == "off":
+        return None
+    if value:
+        return Path(value)
+    return Path(os.environ.get("XDG_CACHE_HOME", "") or Path.home() / ".cache") / "traction"
+
+
+def design_model_key(params: DriveTrainParameters) -> str:
+    """Cache key of :func:`design_model_for`: the drive-train parameters and the code that reduces them.
+
+    ``repr`` of the frozen parameter dataclass lists every field (floats exactly);
+    the sources of the modal analysis and of the modal approximation are hashed
+    with it, so an edited algorithm never reads a stale model.
+    """
+    digest = hashlib.sha256(repr(params).encode())
+    for module in (_reduced_model_module, _drivetrain_module):
+        digest.update(Path(str(module.__file__)).read_bytes())
+    return digest.hexdigest()
+
+
 def design_model_for(params: DriveTrainParameters) -> ThreeInertiaModel:
-    """The reduced model the controller is designed on: the modal approximation (Sec. 4.3)."""
-    return modal_approximation(full_model_reference(DriveTrain(params))).model
+    """The reduced model the controller is designed on: the modal approximation (Sec. 4.3).
+
+    The approximation (a search over the mode-shape component phi33, about
+    1.7 s) is the bulk of a node's start-up, so its result is cached on disk by
+    :func:`design_model_key` (``$TRACTION_CACHE_DIR``, ``off`` to disable). The
+    cached model is bit-identical (floats stored by ``repr``); an unreadable or
+    foreign cache file is ignored and rewritten, an unwritable cache directory
+    only costs the time.
+    """
+    directory = _cache_dir()
+    key = design_model_key(params)
+    path = None if directory is None else directory / f"design-model-{key[:32]}.json"
+    if path is not None and path.is_file():
+        try:
+            data = json.loads(path.read_text())
+            if data.get("key") == key:
+                fields = data["model"]
+                fields["method"] = ReductionMethod[fields["method"]]
+                return ThreeInertiaModel(**fields)
+        except (OSError, ValueError, KeyError, TypeError, ParameterError):
+            pass  # recomputed and rewritten below
+    model = modal_approximation(full_model_reference(DriveTrain(params))).model
+    if path is not None:
+        fields = {f: getattr(model, f) for f in ThreeInertiaModel.__dataclass_fields__}
+        fields["method"] = model.method.name
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_text(json.dumps({"key": key, "drivetrain": params.name, "model": fields}))
+            os.replace(tmp, path)
+        except OSError:
+            pass
+    return model
 
 
 def _theta_to_tuning(params: DriveTrainParameters, x: FloatArray, noise_limit_nm: float) -> ModalStateTuning:

@@ -22,7 +22,7 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -41,6 +41,7 @@ from traction_plant.config import (
     plant_config_from_parameters,
 )
 from traction_plant.errors import LockstepError, ParameterError, TractionError
+from traction_plant.node_runner import make_executor
 from traction_plant.simulation import PlantOutputs, Simulator
 from traction_plant.timebase import split_ns, step_to_ns
 
@@ -312,7 +313,7 @@ def main(args: list[str] | None = None) -> int:
     node: PlantNode | None = None
     try:
         node = PlantNode()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         while rclpy.ok() and not node.done:
             executor.spin_once(timeout_sec=0.1)

@@ -54,9 +54,10 @@ def spin_node(
     node: N | None = None
     try:
         node = factory()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
-        executor.spin()
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except TractionError as exc:
         print(f"{label}: error: {exc}", file=sys.stderr)
         return 2
