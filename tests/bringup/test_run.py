@@ -193,14 +193,14 @@ def test_realtime_run_finishes_its_bag_and_says_so(tmp_path: Path) -> None:
 
     with AnyReader([bag]) as reader:
         assert sum(1 for _ in reader.messages()) == s["messages_recorded"]
-    res = subprocess.run(
-        [EXE, "run", str(scen), "--realtime", "--single-process", "--out", str(tmp_path / "x.mcap")],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
-    assert res.returncode == 2 and "--realtime needs one process per node" in res.stderr
+    # the single-process graph keeps 1 kHz on its EventsExecutor: every step answered, the watchdog quiet
+    one = _run_json(str(scen), "--realtime", "--single-process", "--out", str(tmp_path / "one.mcap"))
+    assert one["mode"] == "single-process, realtime"
+    with AnyReader([tmp_path / "one.mcap"]) as reader:
+        assert sum(1 for _ in reader.messages()) == one["messages_recorded"]
+        conns = [c for c in reader.connections if c.topic == "/drive/torque_command"]
+        commands = sum(1 for _ in reader.messages(connections=conns))
+    assert commands >= 0.9 * round(data["duration_s"] / 1e-3)
 
 
 def _bag_series(bag: Path, topic: str, fields: tuple[str, ...]) -> dict[str, list[float]]:

@@ -206,9 +206,7 @@ def _build_run(p: argparse.ArgumentParser) -> None:
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--processes", action="store_true", help="one OS process per node (the default)")
     mode.add_argument("--single-process", action="store_true", help="all nodes in this process on one executor")
-    p.add_argument(
-        "--realtime", action="store_true", help="wall-clock pacing with the plant's watchdog (processes mode only)"
-    )
+    p.add_argument("--realtime", action="store_true", help="wall-clock pacing with the plant's watchdog")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
@@ -224,16 +222,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else None
     if scenario.sweep:
         return _run_sweep(args, scenario, out)
-    if args.realtime:
-        if args.single_process:
-            from traction_plant.errors import ParameterError
-
-            raise ParameterError("--realtime needs one process per node (the single executor cannot keep 1 kHz)")
-        summary = run_scenario(scenario, out=out, namespace=args.namespace, realtime=True)
-    elif args.single_process:
-        summary = run_scenario_single_process(scenario, out=out, namespace=args.namespace)
+    if args.single_process:
+        summary = run_scenario_single_process(scenario, out=out, namespace=args.namespace, realtime=args.realtime)
     else:
-        summary = run_scenario(scenario, out=out, namespace=args.namespace)
+        summary = run_scenario(scenario, out=out, namespace=args.namespace, realtime=args.realtime)
     print(json.dumps(summary) if args.json else format_summary(summary))
     return 130 if summary["interrupted"] else 0
 
@@ -251,7 +243,7 @@ def _run_sweep(args: argparse.Namespace, scenario: Any, out: Path | None) -> int
             None if out is None else out.with_name(f"{out.stem}-{variant.name.removeprefix(scenario.name + '-')}.mcap")
         )
         if args.single_process:
-            s = run_scenario_single_process(variant, out=bag, namespace=args.namespace)
+            s = run_scenario_single_process(variant, out=bag, namespace=args.namespace, realtime=args.realtime)
         else:
             s = run_scenario(variant, out=bag, namespace=args.namespace, realtime=args.realtime)
         summaries.append(s)

@@ -208,7 +208,9 @@ def run_scenario(
     ctrl = summaries.get("controller", {})
     est = summaries.get("estimator", {})
     mode = "processes, realtime" if realtime else "processes"
-    return _summarise(scenario, bag, plant_params, time.monotonic() - t0, interrupted, mon, ctrl, mode, est)
+    stepping = summaries.get("plant", {}).get("stepping_wall_s")
+    wall = time.monotonic() - t0
+    return _summarise(scenario, bag, plant_params, wall, interrupted, mon, ctrl, mode, est, stepping)
 
 
 def _drivetrain_name(scenario: Scenario) -> str:
@@ -293,10 +295,18 @@ def _overrides(flat: dict[str, Any]) -> list[Any]:
 
 
 def run_scenario_single_process(
-    scenario: Scenario, out: Path | None = None, namespace: str = "", domain_id: int | None = None
+    scenario: Scenario,
+    out: Path | None = None,
+    namespace: str = "",
+    domain_id: int | None = None,
+    realtime: bool = False,
 ) -> dict[str, Any]:
     """All four nodes in this process on one executor (the embedded default; ``EventsExecutor`` unless
-    ``$TRACTION_EXECUTOR`` says ``single``, :func:`traction_plant.node_runner.make_executor`)."""
+    ``$TRACTION_EXECUTOR`` says ``single``, :func:`traction_plant.node_runner.make_executor`).
+
+    With ``realtime`` the plant paces the run on its 1 kHz wall-clock timer with the watchdog, as in the
+    processes shape; the EventsExecutor keeps that pace with room to spare (lockstep loop at 2.3-2.6x real
+    time here), the SingleThreadedExecutor does not (0.5x: the watchdog ramps the torque down)."""
     import os
 
     import rclpy
@@ -311,6 +321,8 @@ def run_scenario_single_process(
 
     bag, plant_params, topics = _prepare(scenario, out, namespace)
     plant_params["lockstep.start_delay_s"] = 0.1
+    if realtime:
+        plant_params["mode"] = "realtime"
     env = ros_isolation_env(domain_id)
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
@@ -358,7 +370,8 @@ def run_scenario_single_process(
             n.destroy_node()
         rclpy.try_shutdown(context=ctx)
     wall = time.monotonic() - t0
-    return _summarise(scenario, bag, plant_params, wall, interrupted, mon, ctrl, "single-process", est, stepping)
+    mode = "single-process, realtime" if realtime else "single-process"
+    return _summarise(scenario, bag, plant_params, wall, interrupted, mon, ctrl, mode, est, stepping)
 
 
 def sweep_row(scenario: Scenario, summary: dict[str, Any]) -> dict[str, Any]:

@@ -14,6 +14,7 @@ Run: ``python -m traction_plant.node --ros-args --params-file plant.yaml``.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
@@ -119,12 +120,23 @@ class PlantNode(Node):
 
     def _publish_outputs(self) -> None:
         out = self.sim.outputs()
+        # the controller's two inputs first (speed, then feedback: it answers on the feedback without waiting),
+        # then what only the passive readers take; the lockstep wait for step k's command starts with the
+        # feedback, so /clock and plant/state go out while the controller computes
+        state = DriveTrainState()
+        self._stamp(state, out)
+        speed = VehicleSpeed(header=state.header, step=out.step, speed_m_s=out.train_speed_m_s)
+        speed.acceleration_m_s2 = out.train_acceleration_m_s2
+        fb = DriveFeedback(header=state.header, step=out.step)
+        fb.motor_speed_rad_s = out.measured_motor_speed_rad_s
+        fb.electromagnetic_torque_nm = out.estimated_torque_nm
+        self.pub_speed.publish(speed)
+        self.pub_feedback.publish(fb)
+        self._t_published = time.monotonic()
         # /clock carries simulation time in both modes (in real time it advances with the wall clock)
         clock = Clock()
         clock.clock.sec, clock.clock.nanosec = split_ns(step_to_ns(out.step, self.cfg.dt_s))
         self.pub_clock.publish(clock)
-        state = DriveTrainState()
-        self._stamp(state, out)
         state.step = out.step
         state.inertia_speeds_rad_s = out.inertia_speeds_rad_s.tolist()
         state.shaft_torques_nm = out.shaft_torques_nm.tolist()
@@ -139,15 +151,7 @@ class PlantNode(Node):
         state.indirect_adhesion_gradient_s_m = out.indirect_adhesion_gradient_s_m
         state.train_speed_m_s = out.train_speed_m_s
         state.adhesion_condition = out.adhesion_condition
-        speed = VehicleSpeed(header=state.header, step=out.step, speed_m_s=out.train_speed_m_s)
-        speed.acceleration_m_s2 = out.train_acceleration_m_s2
-        fb = DriveFeedback(header=state.header, step=out.step)
-        fb.motor_speed_rad_s = out.measured_motor_speed_rad_s
-        fb.electromagnetic_torque_nm = out.estimated_torque_nm
         self.pub_state.publish(state)
-        self.pub_speed.publish(speed)
-        self.pub_feedback.publish(fb)
-        self._t_published = time.monotonic()
 
     def _publish_info(self) -> None:
         p = self.cfg.drivetrain
@@ -313,7 +317,7 @@ def main(args: list[str] | None = None) -> int:
     node: PlantNode | None = None
     try:
         node = PlantNode()
-        executor = make_executor()
+        executor = make_executor(default="events")
         executor.add_node(node)
         while rclpy.ok() and not node.done:
             executor.spin_once(timeout_sec=0.1)
@@ -321,6 +325,8 @@ def main(args: list[str] | None = None) -> int:
         linger_end = time.monotonic() + 0.3
         while rclpy.ok() and time.monotonic() < linger_end:
             executor.spin_once(timeout_sec=0.05)
+        # the last stdout line: the supervisor's summary takes the lockstep loop's wall time from it
+        print(json.dumps({"steps": node.sim.step_index, "stepping_wall_s": node.stepping_wall_s}), flush=True)
         return node.exit_code
     except ParameterError as exc:
         print(f"plant: error: {exc}", file=sys.stderr)

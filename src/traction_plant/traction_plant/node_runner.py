@@ -22,11 +22,12 @@ from traction_plant.errors import TractionError
 
 N = TypeVar("N", bound=Node)
 
-#: Environment variable choosing the executor of the single-process graph (``traction run --single-process``):
-#: ``events`` (rclpy's C++ ``EventsExecutor``, experimental in Jazzy; its default there: 2.8x faster, the
-#: lockstep topics bit-identical) or ``single`` (rclpy's ``SingleThreadedExecutor``). The separate node
-#: processes always use ``single``: there the ``EventsExecutor`` livelocked the lockstep graph (four nodes at
-#: 50 % CPU, the plant waiting) and ignored SIGTERM (measured here with the test suite).
+#: Environment variable choosing the executor of every node, in the single-process graph and in the node
+#: processes: ``events`` (rclpy's C++ ``EventsExecutor``, experimental in Jazzy; the default: single process
+#: 2.8x faster, the lockstep topics bit-identical) or ``single`` (rclpy's ``SingleThreadedExecutor``).
+#: Every node spins it in ``spin_once(timeout_sec=0.1)`` steps: the ``EventsExecutor``'s own ``spin()``
+#: busy-loops in a process of its own (four passive nodes at 50 % CPU each, the plant starved) and never
+#: returns to Python, so SIGINT/SIGTERM went unanswered; between steps Python's signal handlers run.
 EXECUTOR_ENV = "TRACTION_EXECUTOR"
 EXECUTORS = ("single", "events")
 
@@ -54,7 +55,7 @@ def spin_node(
     node: N | None = None
     try:
         node = factory()
-        executor = make_executor()
+        executor = make_executor(default="events")
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)

@@ -1,0 +1,199 @@
+"""The graph's message skeleton, with no work in it: one role per process (benchmarks/graph.py, ``skeleton``).
+
+Each role has exactly the publishers, subscriptions, message types and QoS of
+the node it stands for on the lockstep contract (DESIGN.md section 3.3) and
+does nothing else: the plant publishes ``/clock``, ``plant/state``,
+``vehicle/speed`` and ``drive/feedback`` of step k (in the plant node's order)
+and waits for ``drive/torque_command`` of step k; the controller answers a
+feedback once it has the speed of the same step; the estimator answers every
+feedback with ``estimator/virtual_sensors``; the monitor takes ``plant/state``
+and the virtual sensors; the recorder takes every control-rate topic raw (as
+the recorder node does), without writing. Whatever a real node computes comes
+on top, so the skeleton's real-time factor bounds what any implementation of
+the contract in rclpy reaches with this process layout on this machine.
+
+Usage: ``python _skeleton_node.py ROLE [STEPS]``; the plant prints
+``{"steps": N, "wall_s": ...}`` (first to last step) and exits; the others run
+until SIGINT. The executor is ``$TRACTION_EXECUTOR`` (``single`` | ``events``).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from traction_msgs.msg import DriveFeedback, DriveTrainState, TorqueCommand, VehicleSpeed, VirtualSensors
+
+from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, INPUT_QOS
+from traction_plant.node_runner import make_executor
+
+#: The recorder's control-rate topics (the latched ones carry no per-step load).
+RECORDED = (
+    ("/clock", Clock),
+    ("drive/feedback", DriveFeedback),
+    ("drive/torque_command", TorqueCommand),
+    ("vehicle/speed", VehicleSpeed),
+    ("plant/state", DriveTrainState),
+    ("estimator/virtual_sensors", VirtualSensors),
+)
+
+
+class Plant(Node):
+    """Lockstep driver: step k's four topics out, step k's command in."""
+
+    def __init__(self, steps: int) -> None:
+        super().__init__("skeleton_plant")
+        self.steps = steps
+        self.k = -1
+        self.t_first = self.t_last = 0.0
+        self.done = False
+        self.pub_clock = self.create_publisher(Clock, "/clock", CONTROL_QOS)
+        self.pub_state = self.create_publisher(DriveTrainState, "plant/state", CONTROL_QOS)
+        self.pub_speed = self.create_publisher(VehicleSpeed, "vehicle/speed", CONTROL_QOS)
+        self.pub_feedback = self.create_publisher(DriveFeedback, "drive/feedback", CONTROL_QOS)
+        self.create_subscription(TorqueCommand, "drive/torque_command", self._on_command, COMMAND_SUB_QOS)
+        self.inertias = [0.0] * 10  # the branched drive's ten inertias, nine shafts
+        self.shafts = [0.0] * 9
+
+    def ready(self) -> bool:
+        """Every reader of the contract has matched (controller, estimator, monitor, recorder)."""
+        return (
+            self.pub_feedback.get_subscription_count() >= 3
+            and self.pub_state.get_subscription_count() >= 2
+            and self.pub_speed.get_subscription_count() >= 2
+            and self.pub_clock.get_subscription_count() >= 1
+            and self.count_publishers("drive/torque_command") >= 1
+            and self.count_subscribers("estimator/virtual_sensors") >= 2
+        )
+
+    def publish_step(self) -> None:
+        self.k += 1
+        k = self.k
+        self.pub_clock.publish(Clock())
+        state = DriveTrainState(step=k)
+        state.inertia_speeds_rad_s = self.inertias
+        state.shaft_torques_nm = self.shafts
+        self.pub_state.publish(state)
+        self.pub_speed.publish(VehicleSpeed(header=state.header, step=k, speed_m_s=10.0))
+        self.pub_feedback.publish(DriveFeedback(header=state.header, step=k, motor_speed_rad_s=100.0))
+
+    def _on_command(self, m: TorqueCommand) -> None:
+        if m.step != self.k or self.done:
+            return
+        if self.k == 0:
+            self.t_first = time.perf_counter()
+        if self.k == self.steps:
+            self.t_last = time.perf_counter()
+            self.done = True
+            return
+        self.publish_step()
+
+
+class Controller(Node):
+    """One command per feedback, once the speed of the same step is in."""
+
+    def __init__(self) -> None:
+        super().__init__("skeleton_controller")
+        self.pub = self.create_publisher(TorqueCommand, "drive/torque_command", CONTROL_QOS)
+        self.create_subscription(DriveFeedback, "drive/feedback", self._on_feedback, COMMAND_SUB_QOS)
+        self.create_subscription(VehicleSpeed, "vehicle/speed", self._on_speed, COMMAND_SUB_QOS)
+        self.speed_step = -1
+        self.pending: DriveFeedback | None = None
+
+    def _on_speed(self, m: VehicleSpeed) -> None:
+        self.speed_step = m.step
+        if self.pending is not None and self.pending.step == m.step:
+            self._answer(self.pending)
+
+    def _on_feedback(self, m: DriveFeedback) -> None:
+        if self.speed_step == m.step:
+            self._answer(m)
+        else:
+            self.pending = m
+
+    def _answer(self, m: DriveFeedback) -> None:
+        self.pending = None
+        self.pub.publish(TorqueCommand(header=m.header, step=m.step, torque_reference_nm=1.0))
+
+
+class Estimator(Node):
+    """Virtual sensors for every feedback."""
+
+    def __init__(self) -> None:
+        super().__init__("skeleton_estimator")
+        self.pub = self.create_publisher(VirtualSensors, "estimator/virtual_sensors", CONTROL_QOS)
+        self.create_subscription(DriveFeedback, "drive/feedback", self._on_feedback, INPUT_QOS)
+
+    def _on_feedback(self, m: DriveFeedback) -> None:
+        self.pub.publish(VirtualSensors(header=m.header, step=m.step))
+
+
+class Monitor(Node):
+    """Takes plant/state and the virtual sensors."""
+
+    def __init__(self) -> None:
+        super().__init__("skeleton_monitor")
+        self.count = 0
+        self.create_subscription(DriveTrainState, "plant/state", self._on_any, INPUT_QOS)
+        self.create_subscription(VirtualSensors, "estimator/virtual_sensors", self._on_any, INPUT_QOS)
+
+    def _on_any(self, _: Any) -> None:
+        self.count += 1
+
+
+class Recorder(Node):
+    """Every control-rate topic, raw, not written."""
+
+    def __init__(self) -> None:
+        super().__init__("skeleton_recorder")
+        self.count = 0
+        for topic, cls in RECORDED:
+            self.create_subscription(cls, topic, self._on_raw, INPUT_QOS, raw=True)
+
+    def _on_raw(self, _: bytes) -> None:
+        self.count += 1
+
+
+ROLES = {"controller": Controller, "estimator": Estimator, "monitor": Monitor, "recorder": Recorder}
+
+
+def main() -> int:
+    role = sys.argv[1]
+    rclpy.init()
+    executor = make_executor()
+    try:
+        if role == "plant":
+            plant = Plant(int(sys.argv[2]))
+            executor.add_node(plant)
+            deadline = time.monotonic() + 60
+            while not plant.ready():
+                executor.spin_once(timeout_sec=0.05)
+                if time.monotonic() > deadline:
+                    raise TimeoutError("the skeleton's readers did not match within 60 s")
+            end = time.monotonic() + 1.0  # as the plant node: the readers' readers match too
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.05)
+            plant.publish_step()
+            while not plant.done:
+                executor.spin_once(timeout_sec=1.0)
+            print(json.dumps({"steps": plant.steps, "wall_s": plant.t_last - plant.t_first}), flush=True)
+            return 0
+        node = ROLES[role]()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
