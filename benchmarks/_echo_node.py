@@ -12,6 +12,7 @@ from rclpy.node import Node
 from traction_msgs.msg import DriveFeedback, TorqueCommand
 
 from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS
+from traction_plant.node_runner import make_executor
 
 
 class Echo(Node):
@@ -29,8 +30,11 @@ class Echo(Node):
 def main() -> None:
     rclpy.init()
     node = Echo()
+    executor = make_executor(default="events")  # $TRACTION_EXECUTOR, as every node
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -3,23 +3,26 @@
 * ``ping_pong``: the raw rclpy round trip between two processes - this
   process publishes a ``DriveFeedback`` on ``bench/ping``, ``_echo_node.py``
   answers with a ``TorqueCommand`` on ``bench/pong`` (the lockstep exchange
-  with no work in it); p50 / p99 over ``--round-trips``;
+  with no work in it); p50 / p99 over ``--round-trips``; on the
+  EventsExecutor (the nodes' default) and on the SingleThreadedExecutor;
+* ``skeleton``: the graph's messages with no work in them
+  (``_skeleton_node.py``: the five processes, their topics, types and QoS,
+  the lockstep exchange) - the floor of *this contract* with rclpy on this
+  machine, which no implementation of the nodes can beat;
 * ``processes`` / ``single_process``: ``traction run SCENARIO`` in both
   shapes (lockstep, as fast as it goes): the real-time factor (simulated /
-  wall seconds) and the wall time per 1 kHz step, also as a multiple of the
-  ping-pong p50 (the graph's step overhead over the floor);
-* ``realtime``: ``traction run SCENARIO --realtime`` (wall-clock pacing,
-  watchdog) with a probe node in this process: the latency from its receiving
-  ``drive/feedback`` of a step to its receiving the ``drive/torque_command``
-  of the same step, p50 / p99, and the steps without a command.
-
-The single-process graph runs twice: on rclpy's C++ ``EventsExecutor`` (its
-default) and on the ``SingleThreadedExecutor`` (``single_process_single_executor``,
-``$TRACTION_EXECUTOR=single``); the lockstep topics are bit-identical either way.
+  wall seconds, whole run and lockstep loop alone) and the wall time per
+  1 kHz step of the loop, also as a multiple of the ping-pong p50 (the
+  graph's step overhead over the floor); each shape on both executors;
+* ``realtime`` / ``realtime_single_process``: ``traction run SCENARIO
+  --realtime`` (wall-clock pacing, watchdog) in each shape with a probe node
+  in this process: the latency from its receiving ``drive/feedback`` of a
+  step to its receiving the ``drive/torque_command`` of the same step,
+  p50 / p99, and the steps without a command.
 
 Targets (issue 7): real-time factor >= 1.5 multi-process and >= 2 single-process,
 step overhead <= 1.5x the round trip, p99 latency <= 2 ms. Usage:
-``python benchmarks/graph.py [--json] [--scenario NAME] [--round-trips N]``.
+``python benchmarks/graph.py [--json] [--scenario NAME] [--round-trips N] [--skeleton-steps N]``.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -41,17 +45,18 @@ TRACTION = str(Path(sys.executable).parent / "traction")
 
 
 def ping_pong(round_trips: int, env: dict[str, str]) -> dict[str, float]:
-    """Round trips through the echo node in its own process, microseconds."""
+    """Round trips through the echo node in its own process, microseconds (both ends on ``$TRACTION_EXECUTOR``)."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from traction_msgs.msg import DriveFeedback, TorqueCommand
 
     from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS
+    from traction_plant.node_runner import EXECUTOR_ENV, make_executor
 
     echo = subprocess.Popen([sys.executable, str(HERE / "_echo_node.py")], env=env)
     rclpy.init()
     node = rclpy.create_node("bench_ping")
-    ex = SingleThreadedExecutor()
+    os.environ[EXECUTOR_ENV] = env[EXECUTOR_ENV]
+    ex = make_executor()
     ex.add_node(node)
     got: dict[str, int] = {"step": -1}
     node.create_subscription(TorqueCommand, "bench/pong", lambda m: got.__setitem__("step", m.step), COMMAND_SUB_QOS)
@@ -79,6 +84,30 @@ def ping_pong(round_trips: int, env: dict[str, str]) -> dict[str, float]:
     return {"p50_us": float(np.median(rtt)), "p99_us": float(np.percentile(rtt, 99)), "round_trips": round_trips}
 
 
+def skeleton(steps: int, env: dict[str, str]) -> dict[str, float]:
+    """The contract's messages with no work (``_skeleton_node.py``), one process per role: lockstep step time."""
+    passive = [
+        subprocess.Popen([sys.executable, str(HERE / "_skeleton_node.py"), role], env=env)
+        for role in ("controller", "estimator", "monitor", "recorder")
+    ]
+    try:
+        res = subprocess.run(
+            [sys.executable, str(HERE / "_skeleton_node.py"), "plant", str(steps)],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+            check=True,
+        )
+    finally:
+        for p in passive:
+            p.send_signal(signal.SIGINT)
+        for p in passive:
+            p.wait(20)
+    wall = float(json.loads(res.stdout.splitlines()[-1])["wall_s"])
+    return {"realtime_factor": steps * 1e-3 / wall, "step_us": 1e6 * wall / steps, "steps": steps}
+
+
 def graph_run(scenario: str, mode: str, out: Path, env: dict[str, str]) -> dict[str, Any]:
     """``traction run`` in one shape; its summary."""
     res = subprocess.run(
@@ -94,8 +123,8 @@ def graph_run(scenario: str, mode: str, out: Path, env: dict[str, str]) -> dict[
     return dict(json.loads(res.stdout.splitlines()[-1]))
 
 
-def realtime_latency(scenario: str, out: Path, env: dict[str, str]) -> dict[str, Any]:
-    """``traction run --realtime`` with a probe node here: arrival of drive/feedback -> drive/torque_command.
+def realtime_latency(scenario: str, mode: str, out: Path, env: dict[str, str]) -> dict[str, Any]:
+    """``traction run MODE --realtime`` with a probe node here: arrival of drive/feedback -> drive/torque_command.
 
     The bag's log times are simulation time (the header stamps), so the latency is taken live: this
     process subscribes to both topics (the passive readers' QoS) and stamps each arrival with its own
@@ -120,7 +149,7 @@ def realtime_latency(scenario: str, out: Path, env: dict[str, str]) -> dict[str,
         TorqueCommand, "/drive/torque_command", lambda m: cmd.setdefault(m.step, time.perf_counter_ns()), INPUT_QOS
     )
     proc = subprocess.Popen(
-        [TRACTION, "run", scenario, "--realtime", "--out", str(out), "--json"],
+        [TRACTION, "run", scenario, mode, "--realtime", "--out", str(out), "--json"],
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         text=True,
@@ -144,10 +173,11 @@ def realtime_latency(scenario: str, out: Path, env: dict[str, str]) -> dict[str,
     }
 
 
-#: ``(key, traction run mode, $TRACTION_EXECUTOR)``: the node processes always run rclpy's SingleThreadedExecutor;
-#: the single-process graph runs the EventsExecutor by default, and is measured with the other one as the baseline.
+#: ``(key, traction run mode, $TRACTION_EXECUTOR)``: every node runs rclpy's EventsExecutor by default; each shape
+#: is measured with the SingleThreadedExecutor too, as the baseline.
 RUNS = (
-    ("processes", "--processes", "single"),
+    ("processes", "--processes", "events"),
+    ("processes_single_executor", "--processes", "single"),
     ("single_process", "--single-process", "events"),
     ("single_process_single_executor", "--single-process", "single"),
 )
@@ -158,6 +188,7 @@ def main() -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--scenario", default="fig6_8_kappa_switching")
     ap.add_argument("--round-trips", type=int, default=3000)
+    ap.add_argument("--skeleton-steps", type=int, default=5000)
     args = ap.parse_args()
     from traction_bringup.processes import ros_isolation_env
     from traction_plant.node_runner import EXECUTOR_ENV
@@ -165,44 +196,59 @@ def main() -> int:
     env = ros_isolation_env()
     os.environ.update(env)  # this process talks on the same isolated graph as the echo node
     out: dict[str, Any] = {"scenario": args.scenario}
-    out["ping_pong"] = pp = ping_pong(args.round_trips, env)
-    print(f"ping-pong (2 processes): p50 {pp['p50_us']:.0f} us, p99 {pp['p99_us']:.0f} us")
+    for ex in ("events", "single"):
+        key = "ping_pong" if ex == "events" else "ping_pong_single_executor"
+        out[key] = pp = ping_pong(args.round_trips, {**env, EXECUTOR_ENV: ex})
+        print(f"{key:30s} (2 processes): p50 {pp['p50_us']:.0f} us, p99 {pp['p99_us']:.0f} us")
+    floor_us = out["ping_pong"]["p50_us"]
+    for ex in ("events", "single"):
+        key = "skeleton" if ex == "events" else "skeleton_single_executor"
+        out[key] = sk = skeleton(args.skeleton_steps, {**env, EXECUTOR_ENV: ex})
+        sk["step_over_round_trip"] = sk["step_us"] / floor_us
+        print(
+            f"{key:30s} (5 processes, no work): real-time factor {sk['realtime_factor']:.2f}, "
+            f"{sk['step_us']:.0f} us per step = {sk['step_over_round_trip']:.1f}x the round trip"
+        )
     with tempfile.TemporaryDirectory() as tmp:
         for key, mode, ex in RUNS:
             s = graph_run(args.scenario, mode, Path(tmp) / f"{key}.mcap", {**env, EXECUTOR_ENV: ex})
             steps = round(s["simulated_s"] / 1e-3)
-            per_step_us = 1e6 * s["wall_s"] / steps
+            loop_s = s.get("stepping_wall_s") or s["wall_s"]
             out[key] = {
                 "realtime_factor": s["realtime_factor"],
                 "wall_s": s["wall_s"],
-                "step_us": per_step_us,
-                "step_over_round_trip": per_step_us / pp["p50_us"],
-                "messages_lost": s["messages_lost"],
-                # the lockstep loop alone (single process; start-up with the design stage excluded)
+                # the lockstep loop alone (start-up and shut-down excluded)
                 "stepping_realtime_factor": s.get("stepping_realtime_factor"),
+                "step_us": 1e6 * loop_s / steps,
+                "step_over_round_trip": 1e6 * loop_s / steps / floor_us,
+                "messages_lost": s["messages_lost"],
             }
             r = out[key]
             print(
-                f"{key:30s} real-time factor {r['realtime_factor']:.2f}, {r['step_us']:.0f} us per step "
-                f"= {r['step_over_round_trip']:.1f}x the round trip"
-                + (f"; loop alone {r['stepping_realtime_factor']:.2f}" if r["stepping_realtime_factor"] else "")
+                f"{key:30s} real-time factor {r['realtime_factor']:.2f} "
+                f"(loop alone {r['stepping_realtime_factor']:.2f}), "
+                f"{r['step_us']:.0f} us per step = {r['step_over_round_trip']:.1f}x the round trip"
             )
-        out["realtime"] = lat = realtime_latency(args.scenario, Path(tmp) / "realtime.mcap", env)
-        print(
-            f"{'realtime':30s} feedback -> command p50 {lat['p50_ms']:.2f} ms, p99 {lat['p99_ms']:.2f} ms "
-            f"({lat['matched_steps']} of {lat['feedback_steps']} steps answered)"
-        )
+        for key, mode in (("realtime", "--processes"), ("realtime_single_process", "--single-process")):
+            out[key] = lat = realtime_latency(args.scenario, mode, Path(tmp) / f"{key}.mcap", env)
+            print(
+                f"{key:30s} feedback -> command p50 {lat['p50_ms']:.2f} ms, p99 {lat['p99_ms']:.2f} ms "
+                f"({lat['matched_steps']} of {lat['feedback_steps']} steps answered)"
+            )
     targets = {
         "realtime_factor_processes_ge_1_5": out["processes"]["realtime_factor"] >= 1.5,
+        "realtime_factor_processes_loop_ge_1_5": (out["processes"]["stepping_realtime_factor"] or 0.0) >= 1.5,
         "realtime_factor_single_ge_2": out["single_process"]["realtime_factor"] >= 2.0,
         "realtime_factor_single_loop_ge_2": (out["single_process"]["stepping_realtime_factor"] or 0.0) >= 2.0,
         "step_overhead_le_1_5x": out["processes"]["step_over_round_trip"] <= 1.5,
-        "p99_latency_le_2_ms": out["realtime"]["p99_ms"] <= 2.0,
+        "p99_latency_le_2_ms_processes": out["realtime"]["p99_ms"] <= 2.0,
+        "p99_latency_le_2_ms_single_process": out["realtime_single_process"]["p99_ms"] <= 2.0,
     }
-    out["single_process_speedup_by_events_executor"] = (
-        out["single_process"]["realtime_factor"] / out["single_process_single_executor"]["realtime_factor"]
-    )
-    print(f"single process: EventsExecutor x{out['single_process_speedup_by_events_executor']:.2f} over single")
+    for shape in ("processes", "single_process"):
+        out[f"{shape}_speedup_by_events_executor"] = (
+            out[shape]["stepping_realtime_factor"] / out[f"{shape}_single_executor"]["stepping_realtime_factor"]
+        )
+        print(f"{shape}: EventsExecutor x{out[f'{shape}_speedup_by_events_executor']:.2f} over single (loop)")
     out["targets"] = targets
     print("targets: " + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in targets.items()))
     if args.json:
