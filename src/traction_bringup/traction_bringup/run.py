@@ -353,9 +353,18 @@ def run_scenario_single_process(
         try:
             while not plant.done:
                 executor.spin_once(timeout_sec=0.1)
+            # the last messages reach the recorder and the monitor: spin until the bag has grown by nothing
+            # for 50 ms (at most 0.5 s; in one process the delivery takes a few ms, a fixed 0.5 s was 15 % of
+            # a 6 s run's wall time)
             end = time.monotonic() + 0.5
+            written, quiet_since = -1, time.monotonic()
             while time.monotonic() < end:
-                executor.spin_once(timeout_sec=0.02)
+                executor.spin_once(timeout_sec=0.01)
+                now_written = sum(recorder.bag.counts.values())
+                if now_written != written:
+                    written, quiet_since = now_written, time.monotonic()
+                elif time.monotonic() - quiet_since > 0.05:
+                    break
         except KeyboardInterrupt:
             interrupted = True
         if plant.exit_code != 0:
