@@ -11,8 +11,9 @@ from typing import Any
 AGREEMENT_S_M = 0.01
 #: A large started event (4 kN*m kick) with the plant's encoder can only lose damping: T* clips at the torque
 #: limit and the encoder holds a background in the wheelset mode (traction_controller/limits.py). It may fall
-#: short of the small-signal limit by this much (measured: 0.013 s/m for modal state on the curved-tooth drive).
-ENCODER_SHORTFALL_S_M = 0.02
+#: short of the small-signal limit by this much (measured, modal state: 0.013 s/m on the curved-tooth drive,
+#: 0.019 on the branched one, whose slow slip mode settles slowly; virtual absorber 0.006 / 0.004).
+ENCODER_SHORTFALL_S_M = 0.025
 #: 5 % of the 10 kN*m torque limit: the encoder-noise T_e RMS a damping limit counts under.
 NOISE_BUDGET_NM = 500.0
 
@@ -42,13 +43,20 @@ def damping_limit_json(drivetrain: str, scheme: str, *extra: str) -> dict[str, A
     return out
 
 
-def assert_limits_agree(out: dict[str, Any], target_s_m: float) -> None:
-    """Both nonlinear limits reach ``target_s_m``; the small-signal one agrees with the linearised loop."""
+def assert_limits_agree(out: dict[str, Any], target_s_m: float, encoder_target: bool = True) -> None:
+    """The linearised and the small-signal limit reach ``target_s_m`` and agree within ``AGREEMENT_S_M``.
+
+    The large-event limit with the plant's encoder never damps better than the small-signal one; with
+    ``encoder_target`` it reaches ``target_s_m`` too, within ``ENCODER_SHORTFALL_S_M`` of the small-signal
+    limit (the yellow virtual filter has no target of its own for large events: ``encoder_target=False``).
+    """
     lin = out["linear_limit_s_per_m"]
     small = out["nonlinear_limit_s_per_m"]
     encoder = out["nonlinear_limit_with_encoder_s_per_m"]
-    assert lin <= target_s_m and small <= target_s_m and encoder <= target_s_m
+    assert lin <= target_s_m and small <= target_s_m
     assert abs(lin - small) <= AGREEMENT_S_M
-    assert encoder >= small - 0.005  # the large, noisy event never damps better (bisection resolution 0.0025)
-    assert encoder - small <= ENCODER_SHORTFALL_S_M
+    assert encoder is not None and encoder >= small - 0.005  # bisection resolution 0.0025
+    if encoder_target:
+        assert encoder <= target_s_m
+        assert encoder - small <= ENCODER_SHORTFALL_S_M
     assert out["noise_torque_rms_nm"] <= NOISE_BUDGET_NM

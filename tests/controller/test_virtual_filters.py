@@ -16,14 +16,19 @@ from traction_controller.speed import PIParameters
 from traction_controller.tuning import load_tuning
 from traction_controller.virtual_filters import (
     FILTER_DIR,
+    WASHOUT_RAD_S,
     ResonantFilter,
     VirtualFilterController,
     VirtualFilterTuning,
     load_virtual_filters,
     mode_decay_1_s,
 )
+from traction_plant.adhesion import AdhesionCurve
+from traction_plant.components import AdhesionProfile, AdhesionSegment
+from traction_plant.drivetrain import DriveTrain
 from traction_plant.errors import ParameterError
 from traction_plant.params_io import load_drivetrain
+from traction_plant.simulation import PlantConfig, Simulator
 
 DRIVES = ("branched", "unbranched_curved_tooth")
 
@@ -31,13 +36,17 @@ DRIVES = ("branched", "unbranched_curved_tooth")
 def test_resonant_filter_is_a_phase_shifted_damper_at_its_centre() -> None:
     f = ResonantFilter(gain_nms_per_rad=1200.0, phase_rad=-0.5, frequency_rad_s=420.0, damping_ratio=0.06)
     at = f.response(1j * 420.0)
-    assert abs(at) == pytest.approx(1200.0 / (2 * 0.06), rel=1e-12) == f.resonance_damping_nms_per_rad
-    assert cmath.phase(at) == pytest.approx(0.5, abs=1e-12)  # a lead of -theta
+    washout = 420j / (420j + WASHOUT_RAD_S)
+    assert f.resonance_damping_nms_per_rad == 1200.0 / (2 * 0.06)
+    assert abs(at) == pytest.approx(f.resonance_damping_nms_per_rad * abs(washout), rel=1e-12)
+    assert cmath.phase(at) == pytest.approx(0.5 + cmath.phase(washout), abs=1e-12)  # a lead of -theta (+1.4 deg)
+    assert f.response(0.0) == 0.0  # the washout: no proportional speed gain of its own at DC
     assert abs(f.response(1j * 4200.0)) < 0.05 * abs(at)  # strictly proper: fades above
     ad, bd, cd, dd = f.discrete(1e-3)  # Tustin agrees with F(s) well below the Nyquist rate
     z = cmath.exp(1j * 20.0 * 1e-3)
-    hd = complex(cd @ np.linalg.solve(z * np.eye(2) - ad, bd) + dd)
+    hd = complex(cd @ np.linalg.solve(z * np.eye(ad.shape[0]) - ad, bd) + dd)
     assert hd == pytest.approx(f.response(1j * 20.0), rel=1e-3)
+    assert abs(complex(cd @ np.linalg.solve(np.eye(ad.shape[0]) - ad, bd) + dd)) < 1e-9  # z = 1: zero at DC too
     with pytest.raises(ParameterError, match=r"ResonantFilter\.damping_ratio"):
         ResonantFilter(1.0, 0.0, 100.0, 0.0)
 
@@ -45,6 +54,31 @@ def test_resonant_filter_is_a_phase_shifted_damper_at_its_centre() -> None:
 def _tuning(blend_s: float = 0.05) -> VirtualFilterTuning:
     t = load_virtual_filters("unbranched_curved_tooth")
     return VirtualFilterTuning(t.drivetrain, t.yellow, t.green, blend_s=blend_s)
+
+
+@pytest.mark.parametrize("name", DRIVES)
+def test_yellow_filter_takes_the_drive_onto_the_falling_branch(name: str) -> None:
+    """Start-up on a -0.10 s/m curve: the slip reaches the demanded 0.75 m/s with the yellow filter on.
+
+    Without the washout the filter's DC gain capped T* below the adhesion maximum and the slip stuck at
+    0.07 m/s (virtual_filters module docstring).
+    """
+    params = load_drivetrain(name)
+    ctrl = VirtualFilterController(load_virtual_filters(name))
+    ctrl.weights = [0.0, 1.0]
+    ctrl.apply(green=0.0, yellow=1.0)
+    curve = AdhesionCurve.from_falling_gradient(-0.10, at_slip_m_s=0.75)
+    sim = Simulator(PlantConfig(params, adhesion=AdhesionProfile(segments=(AdhesionSegment(0.0, curve, curve),))))
+    gear, rw = DriveTrain(params).gear_ratio(), params.wheel_radius_m
+    slip = []
+    for k in range(2500):
+        o = sim.outputs()
+        ref = (o.train_speed_m_s + 0.75 * min(1.0, k * 1e-3 / 0.3)) / rw * gear
+        sim.advance(ctrl.step(ref, o.measured_motor_speed_rad_s, o.estimated_torque_nm))
+        slip.append(o.indirect_wheel_slip_m_s)
+    settled = float(np.mean(slip[-300:]))
+    print(f"\n{name}: yellow filter, slip after 2.2-2.5 s {settled:.3f} m/s (demand 0.75)")
+    assert settled == pytest.approx(0.75, abs=0.02)
 
 
 @pytest.mark.parametrize(("green", "yellow"), [(1.0, 0.0), (0.0, 1.0), (0.4, 0.6)])
@@ -139,5 +173,5 @@ def test_damping_limit_two_ways(name: str) -> None:
     the linear limit was -0.141 s/m but the nonlinear -0.09 s/m.
     """
     out = damping_limit_json(name, "virtual_filters")
-    assert_limits_agree(out, -0.12)
+    assert_limits_agree(out, -0.12, encoder_target=False)  # no target of its own for a large event
     assert out["noise_torque_rms_nm"] < load_tuning(name).noise_torque_rms_nm  # less noise than modal state

@@ -19,6 +19,17 @@ drive: 440 and 423 rad/s), the envelope beats with a period of about 0.4 s,
 and a two-sample ratio reads the phase of the beat; it put the yellow virtual
 filter's limit anywhere between -0.09 and -0.14 s/m.
 
+The event is started only once the drive holds the operating point (the
+50 ms means of the slip within 0.05 m/s of the demand for 0.3 s, by 8 s at the
+latest; else the loop counts as unstable at that gradient). Without that check
+two earlier figures were measured on the wrong part of the characteristic: the
+branched drive's modal state design has a slow slip mode (8 rad/s, unstable
+from -0.14 s/m, linearised) that the start-up over the adhesion maximum excites
+for seconds, so at -0.14 s/m the event was kicked at 0.13 m/s slip, near the
+maximum, and "decayed" (reported: "<= -0.145"); and the yellow virtual filter
+never left 0.07 m/s slip (its DC gain, removed since by a washout:
+:mod:`traction_controller.virtual_filters`).
+
 Two regimes, both reported by ``traction damping-limit``:
 
 * :func:`small_signal_damping_limit` (``nonlinear_limit_s_per_m``): an ideal
@@ -64,6 +75,10 @@ BACKGROUND_FACTOR = 2.0
 #: ... provided at least this many samples (50 ms) stand above it; otherwise the whole window is fitted.
 MIN_FIT_SAMPLES = 50
 ControllerFactory = Callable[[], Callable[[float, float, float], float]]
+#: The operating point is held when the 50 ms means of the slip stay this close to the demand for 0.3 s, m/s ...
+SLIP_TOLERANCE_M_S = 0.05
+#: ... which it must be by this time after the start (else the loop does not hold the slip: unstable), s.
+SETTLE_MAX_S = 8.0
 #: The small-signal measurement's encoder: no quantisation, no noise.
 IDEAL_SENSOR = SensorParameters(encoder_counts_per_rev=0, speed_noise_std_rad_s=0.0)
 #: The small-signal measurement's kick on ``T*``, N*m: well inside the 2-4 kN*m torque headroom at the limit.
@@ -82,15 +97,25 @@ def event_growth_rate_1_s(
     observe_s: float = 1.2,
     seed: int = 0,
     event_nm: float = 30_000.0,
+    slip_tolerance_m_s: float = SLIP_TOLERANCE_M_S,
+    settle_max_s: float = SETTLE_MAX_S,
 ) -> float:
     """Growth rate (1/s) of a started event's T67 amplitude at ``gradient_s_m``; > 0 means it grows.
 
-    The event is started with a burst of ``kick_cycles`` periods of the
+    The slip demand ramps to ``slip_m_s`` in 0.3 s. The event is started,
+    at ``kick_at_s`` or later, once the drive holds that operating point: the
+    50 ms means of the indirect wheel's slip stay within
+    ``slip_tolerance_m_s`` of it for 0.3 s (a design with a slow slip mode can
+    take seconds to settle after the start-up crosses the adhesion maximum).
+    It is started with a burst of ``kick_cycles`` periods of the
     wheelset-torsion frequency (amplitude ``kick_nm`` on ``T*``), so that it
     stands well above the noise-driven background. The rate is the
     least-squares slope of ``ln A`` (band envelope) over ``observe_s`` from just
-    after the burst; ``inf`` when an event larger than ``event_nm`` runs already
-    before the kick.
+    after the burst. ``inf`` when an event larger than ``event_nm`` runs already
+    before the kick, or when the drive has not settled at the operating point by
+    ``settle_max_s``: the loop is then unstable at this gradient in a slower mode
+    than the event's, or the event would be measured on another part of the
+    characteristic.
     """
     if not (math.isfinite(gradient_s_m) and gradient_s_m < 0):
         raise ParameterError(f"gradient_s_m must be a finite falling-branch gradient < 0, got {gradient_s_m!r}")
@@ -103,25 +128,43 @@ def event_growth_rate_1_s(
     gear = dt_model.gear_ratio()
     f3 = float(dt_model.modal_analysis().frequencies_hz[2])
     rw = drivetrain.wheel_radius_m
+    dt = cfg.dt_s
     burst_s = kick_cycles / f3
-    duration_s = kick_at_s + burst_s + observe_s + 0.3
-    steps = round(duration_s / cfg.dt_s)
-    t67 = np.empty(steps)
-    ramp = 0.3
-    for k in range(steps):
+    block = round(0.05 / dt)  # 50 ms means: the wheelset mode's slip oscillation averages out
+    window = round(0.3 / dt)
+    first_kick = round(kick_at_s / dt)
+    tail = round((burst_s + observe_s + 0.3) / dt)
+    capacity = round(max(settle_max_s, kick_at_s) / dt) + tail + 1
+    t67 = np.empty(capacity)
+    slip = np.empty(capacity)
+    ramp_s = 0.3
+    kick_k = -1
+    k = 0
+    while kick_k < 0 or k < kick_k + tail:
+        if kick_k < 0 and k >= first_kick and k % block == 0:
+            means = slip[k - window : k].reshape(-1, block).mean(axis=1)
+            if np.max(np.abs(means - slip_m_s)) <= slip_tolerance_m_s:
+                kick_k = k
+            elif k * dt >= settle_max_s:
+                return math.inf
         o = sim.outputs()
-        t = k * cfg.dt_s
-        w_ref = (o.train_speed_m_s + slip_m_s * min(1.0, t / ramp)) / rw * gear
+        t = k * dt
+        w_ref = (o.train_speed_m_s + slip_m_s * min(1.0, t / ramp_s)) / rw * gear
         cmd = ctrl(w_ref, o.measured_motor_speed_rad_s, o.estimated_torque_nm)
-        if kick_at_s <= t < kick_at_s + burst_s:
-            cmd += kick_nm * math.sin(2 * math.pi * f3 * (t - kick_at_s))
+        if kick_k >= 0 and t < (kick_k * dt) + burst_s:
+            cmd += kick_nm * math.sin(2 * math.pi * f3 * (t - kick_k * dt))
         sim.advance(cmd)
         t67[k] = o.wheelset_shaft_torque_nm
-    b, a = scipy.signal.butter(2, (0.75 * f3, 1.25 * f3), btype="band", fs=1.0 / cfg.dt_s)
+        slip[k] = o.indirect_wheel_slip_m_s
+        k += 1
+    steps = k
+    t67 = t67[:steps]
+    kick_s = kick_k * dt
+    b, a = scipy.signal.butter(2, (0.75 * f3, 1.25 * f3), btype="band", fs=1.0 / dt)
     env = np.abs(scipy.signal.hilbert(scipy.signal.filtfilt(b, a, t67)))
-    time_s = np.arange(steps) * cfg.dt_s
-    t_early = kick_at_s + burst_s + 0.05
-    before = float(np.mean(env[(time_s >= kick_at_s - 0.3) & (time_s < kick_at_s)]))
+    time_s = np.arange(steps) * dt
+    t_early = kick_s + burst_s + 0.05
+    before = float(np.mean(env[(time_s >= kick_s - 0.3) & (time_s < kick_s)]))
     if before > event_nm:
         return math.inf  # a slip-stick event is already running before the kick
     # least-squares slope of ln(envelope) over the whole window: two close, lightly damped poles (the

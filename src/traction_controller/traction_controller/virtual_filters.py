@@ -7,6 +7,16 @@ resonant speed feedback added to the standard PI:
     T* = PI(e) + kappa_g F_green(s) e + kappa_y F_yellow(s) e,      e = omega1* - omega1
 
     F(s) = K omega_b (cos(theta) s + sin(theta) omega_b) / (s^2 + 2 zeta omega_b s + omega_b^2)
+           * s / (s + omega_w)
+
+The washout ``s / (s + omega_w)`` (``WASHOUT_RAD_S``, 10 rad/s) gives the filter
+zero gain at DC. Without it ``F(0) = K sin(theta)`` is a proportional speed gain
+of its own (yellow filter of the curved-tooth drive: -468 N*m*s/rad); added
+after the PI's own saturation it capped ``T*`` at the torque limit minus
+``468 e``: at start-up the drive stuck at 0.07 m/s slip, below the adhesion
+maximum, and never reached the falling branch it was tuned for (measured: T*
+7.8 kN*m, speed error 4.7 rad/s for good). At the 65-70 Hz modes the washout
+leads by about 1.4 degrees.
 
 At its centre ``omega_b`` the filter acts like a damper of ``K / (2 zeta)``
 N*m*s/rad on the motor, with a phase of ``-theta`` that compensates the loop's
@@ -65,6 +75,8 @@ from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
 from traction_plant.errors import ParameterError
 
 FloatArray = NDArray[np.float64]
+#: Corner of the washout that makes every filter zero at DC (rad/s, module docstring).
+WASHOUT_RAD_S = 10.0
 FILTER_DIR = Path(__file__).resolve().parent / "data" / "virtual_filters"
 #: Decay margin (1/s) the yellow filter keeps down to its damping limit (:func:`design_virtual_filters`).
 YELLOW_MARGIN_1_S = 2.0
@@ -102,9 +114,11 @@ class ResonantFilter:
             raise ParameterError(f"ResonantFilter.damping_ratio must be in [0.005, 2], got {self.damping_ratio!r}")
 
     def transfer_function(self) -> tuple[FloatArray, FloatArray]:
-        """Numerator and denominator, descending powers of ``s``."""
+        """Numerator and denominator, descending powers of ``s`` (resonant part times the washout)."""
         k, th, w, z = self.gain_nms_per_rad, self.phase_rad, self.frequency_rad_s, self.damping_ratio
-        return np.array([k * w * math.cos(th), k * w * w * math.sin(th)]), np.array([1.0, 2 * z * w, w * w])
+        num = np.array([k * w * math.cos(th), k * w * w * math.sin(th), 0.0])
+        den = np.convolve([1.0, 2 * z * w, w * w], [1.0, WASHOUT_RAD_S])
+        return num, den
 
     def response(self, s: complex) -> complex:
         """``F(s)``."""

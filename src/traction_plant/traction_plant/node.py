@@ -220,6 +220,10 @@ class PlantNode(Node):
                 # DDS discovery is asymmetric: the writer may count a reader before the
                 # reader has matched the writer; the delay lets both sides finish
                 self.started = True
+                self.get_logger().info(
+                    f"lockstep start: readers matched {self._ready_since - self._t_created:.2f} s after the node "
+                    f"came up, first step {now - self._t_created:.2f} s after"
+                )
                 self._publish_outputs()
             elif now - self._t_created > self.settings.start_timeout_s:
                 self._fail(
