@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from collections.abc import Callable
@@ -68,6 +69,22 @@ def test_a_large_event_clips_the_torque_and_grows_where_a_small_one_decays() -> 
     assert small < -0.5 and large > 0.0
     limit = PIParameters().torque_limit_nm
     assert small_peak < 0.95 * limit and large_peak == pytest.approx(limit)
+
+
+def test_an_event_is_started_only_where_the_drive_holds_the_operating_point() -> None:
+    """A loop that never reaches the demanded slip counts as unstable there: no growth rate off the curve.
+
+    The branched drive's modal state design: at -0.12 s/m the slip settles and the started event decays
+    about as fast as the linearised wheelset mode (-0.97 1/s); at -0.14 s/m its slow slip mode (8 rad/s,
+    linearised unstable from -0.14) keeps the slip swinging between 0.1 and 1.4 m/s for good.
+    """
+    params = load_drivetrain("branched")
+    design = load_tuning(params.name).design(design_model_for(params))
+    rate = event_growth_rate_1_s(params, -0.12, _factory(design), sensor=IDEAL_SENSOR, kick_nm=SMALL_SIGNAL_KICK_NM)
+    assert -1.5 < rate < -0.6
+    assert event_growth_rate_1_s(params, -0.14, _factory(design), sensor=IDEAL_SENSOR, kick_nm=500.0) == math.inf
+    # no torque at all: the slip never leaves 0, the event is never started
+    assert event_growth_rate_1_s(params, -0.05, lambda: lambda w_ref, w, te: 0.0, settle_max_s=3.0) == math.inf
 
 
 def test_damping_limit_command() -> None:

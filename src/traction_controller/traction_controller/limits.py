@@ -50,8 +50,9 @@ Two regimes, both reported by ``traction damping-limit``:
   where a small one still decays (modal state at -0.14 s/m, ideal encoder:
   -1.1 1/s after a 2 kN*m kick, +1.0 1/s after a 4 kN*m kick, ``T*`` at
   10 kN*m). That is the practical limit with the real sensor and the real
-  torque headroom, about 0.01 s/m short of the small-signal one for the
-  high-gain schemes (modal state, yellow virtual filter).
+  torque headroom: short of the small-signal one by 0.013-0.019 s/m for modal
+  state control, 0.004-0.006 for the virtual absorber and 0.04-0.05 for the
+  yellow virtual filter (both drives).
 """
 
 from __future__ import annotations
@@ -141,7 +142,7 @@ def event_growth_rate_1_s(
     kick_k = -1
     k = 0
     while kick_k < 0 or k < kick_k + tail:
-        if kick_k < 0 and k >= first_kick and k % block == 0:
+        if kick_k < 0 and k >= max(first_kick, window) and k % block == 0:
             means = slip[k - window : k].reshape(-1, block).mean(axis=1)
             if np.max(np.abs(means - slip_m_s)) <= slip_tolerance_m_s:
                 kick_k = k
