@@ -12,6 +12,10 @@ the recorder node does), without writing. Whatever a real node computes comes
 on top, so the skeleton's real-time factor bounds what any implementation of
 the contract in rclpy reaches with this process layout on this machine.
 
+The ``echo`` role is the ping-pong partner of ``ping_pong`` (the smallest node
+that does what the controller does on the contract: one command per feedback,
+same ``step``), so the round trip through it is the middleware floor.
+
 Usage: ``python _skeleton_node.py ROLE [STEPS]``; the plant prints
 ``{"steps": N, "wall_s": ...}`` (first to last step) and exits; the others run
 until SIGINT. The executor is ``$TRACTION_EXECUTOR`` (``single`` | ``events``).
@@ -160,7 +164,19 @@ class Recorder(Node):
         self.count += 1
 
 
-ROLES = {"controller": Controller, "estimator": Estimator, "monitor": Monitor, "recorder": Recorder}
+class Echo(Node):
+    """``bench/ping`` -> ``bench/pong``: the lockstep exchange alone, for the raw round trip (``ping_pong``)."""
+
+    def __init__(self) -> None:
+        super().__init__("bench_echo")
+        self.pub = self.create_publisher(TorqueCommand, "bench/pong", CONTROL_QOS)
+        self.create_subscription(DriveFeedback, "bench/ping", self._on_ping, COMMAND_SUB_QOS)
+
+    def _on_ping(self, m: DriveFeedback) -> None:
+        self.pub.publish(TorqueCommand(header=m.header, step=m.step, torque_reference_nm=m.motor_speed_rad_s))
+
+
+ROLES = {"controller": Controller, "estimator": Estimator, "monitor": Monitor, "recorder": Recorder, "echo": Echo}
 
 
 def main() -> int:

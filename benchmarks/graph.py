@@ -1,7 +1,7 @@
 """The node graph against the middleware floor, in one run on this machine (issue 7).
 
 * ``ping_pong``: the raw rclpy round trip between two processes - this
-  process publishes a ``DriveFeedback`` on ``bench/ping``, ``_echo_node.py``
+  process publishes a ``DriveFeedback`` on ``bench/ping``, ``_skeleton_node.py echo``
   answers with a ``TorqueCommand`` on ``bench/pong`` (the lockstep exchange
   with no work in it); p50 / p99 over ``--round-trips``; on the
   EventsExecutor (the nodes' default) and on the SingleThreadedExecutor;
@@ -52,7 +52,7 @@ def ping_pong(round_trips: int, env: dict[str, str]) -> dict[str, float]:
     from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS
     from traction_plant.node_runner import EXECUTOR_ENV, make_executor
 
-    echo = subprocess.Popen([sys.executable, str(HERE / "_echo_node.py")], env=env)
+    echo = subprocess.Popen([sys.executable, str(HERE / "_skeleton_node.py"), "echo"], env=env)
     rclpy.init()
     node = rclpy.create_node("bench_ping")
     ex = make_executor(default=env[EXECUTOR_ENV])
@@ -139,7 +139,7 @@ def realtime_latency(scenario: str, mode: str, out: Path, env: dict[str, str]) -
     node = rclpy.create_node("bench_latency_probe")
     # the probe on the EventsExecutor: on the SingleThreadedExecutor it lags behind 2 kHz of arrivals itself
     # and stamps its own backlog (single-process graph: p99 13 ms with it, 0.9 ms without)
-    ex = make_executor(default="events")
+    ex = make_executor()
     ex.add_node(node)
     fb: dict[int, int] = {}
     cmd: dict[int, int] = {}

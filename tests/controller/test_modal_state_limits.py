@@ -82,7 +82,10 @@ def test_an_event_is_started_only_where_the_drive_holds_the_operating_point() ->
     design = load_tuning(params.name).design(design_model_for(params))
     rate = event_growth_rate_1_s(params, -0.12, _factory(design), sensor=IDEAL_SENSOR, kick_nm=SMALL_SIGNAL_KICK_NM)
     assert -1.5 < rate < -0.6
-    assert event_growth_rate_1_s(params, -0.14, _factory(design), sensor=IDEAL_SENSOR, kick_nm=500.0) == math.inf
+    assert (
+        event_growth_rate_1_s(params, -0.14, _factory(design), sensor=IDEAL_SENSOR, kick_nm=SMALL_SIGNAL_KICK_NM)
+        == math.inf
+    )
     # no torque at all: the slip never leaves 0, the event is never started
     assert event_growth_rate_1_s(params, -0.05, lambda: lambda w_ref, w, te: 0.0, settle_max_s=3.0) == math.inf
 

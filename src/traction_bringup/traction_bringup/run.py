@@ -347,7 +347,7 @@ def run_scenario_single_process(
         )
         plant = PlantNode(context=ctx, namespace=ns, parameter_overrides=_overrides(plant_params))
         nodes = [recorder, monitor, controller, estimator, plant]
-        executor = make_executor(context=ctx, default="events")
+        executor = make_executor(context=ctx)
         for n in nodes:
             executor.add_node(n)
         try:

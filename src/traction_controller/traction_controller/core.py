@@ -29,7 +29,7 @@ import enum
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 from traction_controller.linear_analysis import DiscreteController, pi_controller
 from traction_controller.modal_state import ModalStateController, ModalStateDesign
@@ -336,11 +336,19 @@ def standard_mapping(drivetrain_params: object, pi: PIParameters | None = None) 
     return calibrate_mapping(drivetrain_params, ctrl)  # type: ignore[arg-type]
 
 
+class ControllerDesignStage(NamedTuple):
+    """What :func:`design_stage` returns: the arguments of :class:`TractionControllerCore` after its parameters."""
+
+    model: ThreeInertiaModel
+    mapping: GradientMapping
+    modal_design: ModalStateDesign | None = None
+    absorber_tuning: ObserverAbsorberTuning | None = None
+    filter_tuning: VirtualFilterTuning | None = None
+
+
 @functools.lru_cache(maxsize=16)
-def design_stage(
-    scheme: Scheme, pi: PIParameters, drivetrain: str
-) -> tuple[ThreeInertiaModel, GradientMapping, ModalStateDesign | None]:
-    """The design stage for one drive-train series: reduced model, front-end mapping, modal-state tuning.
+def design_stage(scheme: Scheme, pi: PIParameters, drivetrain: str) -> ControllerDesignStage:
+    """The design stage for one drive-train series: reduced model, front-end mapping and the scheme's tuning.
 
     Cached per process (a campaign builds one core per event from it).
     """
@@ -350,32 +358,21 @@ def design_stage(
 
     params = load_drivetrain(drivetrain)
     model = design_model_for(params)
-    design = None
     if scheme is Scheme.MODAL_STATE:
         design = load_tuning(params.name).design(model, pi.dt_s)
         mapping = calibrate_mapping(params, ModalStateController(design).linear())
-    elif scheme is Scheme.VIRTUAL_ABSORBER:
+        return ControllerDesignStage(model, mapping, modal_design=design)
+    if scheme is Scheme.VIRTUAL_ABSORBER:
         absorber = load_observer_absorber(params.name)
         mapping = calibrate_mapping(params, ObserverAbsorberController(absorber, model, pi).linear())
-    elif scheme is Scheme.VIRTUAL_FILTERS:  # the front end evaluates events with the yellow filter on
+        return ControllerDesignStage(model, mapping, absorber_tuning=absorber)
+    if scheme is Scheme.VIRTUAL_FILTERS:  # the front end evaluates events with the yellow filter on
         filters = load_virtual_filters(params.name)
         mapping = calibrate_mapping(params, VirtualFilterController(filters, pi).linear(green=0.0, yellow=1.0))
-    else:
-        mapping = standard_mapping(params, pi)
-    return model, mapping, design
+        return ControllerDesignStage(model, mapping, filter_tuning=filters)
+    return ControllerDesignStage(model, standard_mapping(params, pi))
 
 
 def build_core(scheme: Scheme, pi: PIParameters, drivetrain: str, **extra: Any) -> TractionControllerCore:
     """A fresh :class:`TractionControllerCore` for ``scheme`` on ``drivetrain`` (``extra``: CoreParameters fields)."""
-    model, mapping, design = design_stage(scheme, pi, drivetrain)
-    filters = None
-    absorber = None
-    if scheme in (Scheme.VIRTUAL_FILTERS, Scheme.VIRTUAL_ABSORBER):
-        from traction_plant.params_io import load_drivetrain
-
-        name = load_drivetrain(drivetrain).name
-        if scheme is Scheme.VIRTUAL_FILTERS:
-            filters = load_virtual_filters(name)
-        else:
-            absorber = load_observer_absorber(name)
-    return TractionControllerCore(CoreParameters(scheme, pi, **extra), model, mapping, design, absorber, filters)
+    return TractionControllerCore(CoreParameters(scheme, pi, **extra), *design_stage(scheme, pi, drivetrain))

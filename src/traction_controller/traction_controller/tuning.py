@@ -21,6 +21,7 @@ drive-train in ``data/modal_state/<name>.yaml`` by ``tools/tune_controllers.py``
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -155,17 +156,23 @@ def design_model_key(params: DriveTrainParameters) -> str:
     the sources of the modal analysis and of the modal approximation are hashed
     with it, so an edited algorithm never reads a stale model.
     """
-    digest = hashlib.sha256(repr(params).encode())
+    return hashlib.sha256(repr(params).encode() + _reduction_code_digest()).hexdigest()
+
+
+@functools.lru_cache(maxsize=1)
+def _reduction_code_digest() -> bytes:
+    """SHA-256 of the modal analysis's and the modal approximation's sources, read once per process."""
+    digest = hashlib.sha256()
     for module in (_reduced_model_module, _drivetrain_module):
         digest.update(Path(str(module.__file__)).read_bytes())
-    return digest.hexdigest()
+    return digest.digest()
 
 
 def design_model_for(params: DriveTrainParameters) -> ThreeInertiaModel:
     """The reduced model the controller is designed on: the modal approximation (Sec. 4.3).
 
     The approximation (a search over the mode-shape component phi33, about
-    1.7 s) is the bulk of a node's start-up, so its result is cached on disk by
+    1.1 s) is the bulk of a node's start-up, so its result is cached on disk by
     :func:`design_model_key` (``$TRACTION_CACHE_DIR``, ``off`` to disable). The
     cached model is bit-identical (floats stored by ``repr``); an unreadable or
     foreign cache file is ignored and rewritten, an unwritable cache directory
@@ -185,8 +192,7 @@ def design_model_for(params: DriveTrainParameters) -> ThreeInertiaModel:
             pass  # recomputed and rewritten below
     model = modal_approximation(full_model_reference(DriveTrain(params))).model
     if path is not None:
-        fields = {f: getattr(model, f) for f in ThreeInertiaModel.__dataclass_fields__}
-        fields["method"] = model.method.name
+        fields = {**asdict(model), "method": model.method.name}
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(f".{os.getpid()}.tmp")

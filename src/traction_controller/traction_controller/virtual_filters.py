@@ -18,7 +18,7 @@ maximum, and never reached the falling branch it was tuned for (measured: T*
 7.8 kN*m, speed error 4.7 rad/s for good). At the 65-70 Hz modes the washout
 leads by about 1.4 degrees.
 
-At its centre ``omega_b`` the filter acts like a damper of ``K / (2 zeta)``
+At its centre ``omega_b`` the filter acts like a damper of (very nearly) ``K / (2 zeta)``
 N*m*s/rad on the motor, with a phase of ``-theta`` that compensates the loop's
 delays there (actuator lag and dead time, the hold, the period-average encoder:
 about 30 degrees at the 68 Hz wheelset mode); away from it it fades (strictly
@@ -127,7 +127,10 @@ class ResonantFilter:
 
     @property
     def resonance_damping_nms_per_rad(self) -> float:
-        """``|F(j omega_b)| = K / (2 zeta)``: the virtual damper at the centre."""
+        """``K / (2 zeta)``: the virtual damper at the centre, ``|F(j omega_b)|`` of the resonant part.
+
+        The washout scales it by ``omega_b / sqrt(omega_b^2 + omega_w^2)`` (0.9997 at 420 rad/s).
+        """
         return self.gain_nms_per_rad / (2.0 * self.damping_ratio)
 
     def discrete(self, dt_s: float) -> tuple[FloatArray, FloatArray, FloatArray, float]:

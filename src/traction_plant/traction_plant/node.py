@@ -321,7 +321,7 @@ def main(args: list[str] | None = None) -> int:
     node: PlantNode | None = None
     try:
         node = PlantNode()
-        executor = make_executor(default="events")
+        executor = make_executor()
         executor.add_node(node)
         while rclpy.ok() and not node.done:
             executor.spin_once(timeout_sec=0.1)

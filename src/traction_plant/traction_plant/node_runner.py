@@ -32,7 +32,7 @@ EXECUTOR_ENV = "TRACTION_EXECUTOR"
 EXECUTORS = ("single", "events")
 
 
-def make_executor(context: Context | None = None, default: str = "single") -> Executor:
+def make_executor(context: Context | None = None, default: str = "events") -> Executor:
     """The executor named by ``$TRACTION_EXECUTOR`` (else ``default``); an unknown name is refused."""
     name = os.environ.get(EXECUTOR_ENV, "") or default
     if name == "single":
@@ -55,7 +55,7 @@ def spin_node(
     node: N | None = None
     try:
         node = factory()
-        executor = make_executor(default="events")
+        executor = make_executor()
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
