@@ -29,7 +29,8 @@ def _record_run(
     from traction_bringup.processes import NodeProcess, spin_until
 
     bag = tmp_path / "run.mcap"
-    params = _params_file(tmp_path, **{"duration_s": duration_s, "lockstep.wait_for_state_subscribers": 2})
+    # the plant starts once the recorder and the probe match every topic it records (plant/state alone is not enough)
+    params = _params_file(tmp_path, **{"duration_s": duration_s, "lockstep.min_subscribers": [2, 2, 2, 2]})
     probe = Probe(ros_node, lambda m: (m.step, 3000.0 + 1000.0 * math.sin(m.step / 5.0)))
     rec = NodeProcess(
         "traction_monitor.recorder_node",
@@ -43,11 +44,12 @@ def _record_run(
         env=ros_env,
         name="plant",
     )
-    with rec, plant:
-        plant.wait_for_topics(ros_node, publishers={"/plant/state": 1})
-        rec.wait_for_topics(ros_node, subscribers={"/plant/state": 1})
-        spin_until(ros_node, lambda: plant.returncode is not None, 30 + 3 * duration_s, "the run", [rec])
-        assert plant.returncode == 0, plant.output()
+    with rec:
+        # the recorder also records the probe's answers: matched before the first step
+        spin_until(ros_node, lambda: probe.pub.get_subscription_count() >= 1, 60, "the recorder's commands", [rec])
+        with plant:
+            spin_until(ros_node, lambda: plant.returncode is not None, 30 + 3 * duration_s, "the run", [rec])
+            assert plant.returncode == 0, plant.output()
         spin_until(ros_node, lambda: True, 0.5, "late messages")
         assert rec.stop() == 0, rec.output()
         out = rec.output()

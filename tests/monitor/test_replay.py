@@ -26,7 +26,16 @@ def test_replay_into_a_fresh_monitor_reproduces_its_histograms(
     from traction_bringup.processes import NodeProcess, spin_until
 
     bag = tmp_path / "run.mcap"
-    params = _params_file(tmp_path, **{"duration_s": 2.5, "lockstep.wait_for_state_subscribers": 3})
+    # the plant starts once the recorder (and the probe) match every topic it records: /clock, feedback,
+    # speed; plant/state also has the monitor. Counting plant/state alone once lost 223 clocks in CI.
+    params = _params_file(
+        tmp_path,
+        **{
+            "duration_s": 2.5,
+            "lockstep.wait_for_state_subscribers": 3,
+            "lockstep.min_subscribers": [2, 2, 2, 3],
+        },
+    )
     speeds: list[Any] = []
     probe = Probe(ros_node, PiAnswer(speeds))
     probe.speeds = speeds
@@ -49,9 +58,12 @@ def test_replay_into_a_fresh_monitor_reproduces_its_histograms(
         env=ros_env,
         name="plant",
     )
-    with rec, mon, plant:
-        spin_until(ros_node, lambda: plant.returncode is not None, 120, "the run", [rec, mon])
-        assert plant.returncode == 0, plant.output()
+    with rec, mon:
+        # the recorder also records the probe's answers: matched before the first step
+        spin_until(ros_node, lambda: probe.pub.get_subscription_count() >= 1, 60, "the recorder's commands", [rec])
+        with plant:
+            spin_until(ros_node, lambda: plant.returncode is not None, 120, "the run", [rec, mon])
+            assert plant.returncode == 0, plant.output()
         spin_until(ros_node, lambda: True, 1.0, "late messages")
         assert mon.stop() == 0 and rec.stop() == 0
         original = _summary(mon.output())
