@@ -48,6 +48,7 @@ from traction_estimator.reduced_model import (
 from traction_plant import drivetrain as _drivetrain_module
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
 from traction_plant.errors import ParameterError
+from traction_plant.params_io import read_named_yaml
 
 FloatArray = NDArray[np.float64]
 TUNING_DIR = Path(__file__).resolve().parent / "data" / "modal_state"
@@ -107,15 +108,7 @@ def read_design_file(name_or_path: str | Path, directory: Path, what: str) -> tu
     Shared by the modal state, virtual-filter and virtual-absorber tunings; errors name ``what``, the file
     and the reason. Returns the path and the mapping without ``schema_version``.
     """
-    text = str(name_or_path)
-    path = Path(text) if (text.endswith((".yaml", ".yml")) or "/" in text) else directory / f"{text}.yaml"
-    if not path.is_file():
-        known = ", ".join(sorted(p.stem for p in directory.glob("*.yaml")))
-        raise ParameterError(f"no {what} {text!r}: no file {path} (built-in: {known})")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML: {exc}") from exc
+    path, data = read_named_yaml(name_or_path, directory, what)
     if not isinstance(data, dict) or data.pop("schema_version", None) != 1:
         raise ParameterError(f"{path}: a {what} must be a mapping with schema_version: 1")
     return path, data

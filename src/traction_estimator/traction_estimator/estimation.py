@@ -97,6 +97,7 @@ from traction_estimator.reduced_model import (
 )
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
 from traction_plant.errors import IdentificationError, ParameterError
+from traction_plant.params_io import read_named_yaml
 
 FloatArray = NDArray[np.float64]
 
@@ -386,15 +387,7 @@ class DesignStage:
 
 def load_design_stage(name_or_path: str | Path) -> DesignStage:
     """Design stage by drive-train name (``data/design/<name>.yaml``) or from a YAML path."""
-    text = str(name_or_path)
-    path = Path(text) if (text.endswith((".yaml", ".yml")) or "/" in text) else DESIGN_DIR / f"{text}.yaml"
-    if not path.is_file():
-        known = sorted(p.stem for p in DESIGN_DIR.glob("*.yaml"))
-        raise ParameterError(f"design stage {text!r}: no file {path} (built-in: {', '.join(known)})")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML: {exc}") from exc
+    path, data = read_named_yaml(name_or_path, DESIGN_DIR, "design stage")
     return DesignStage.from_mapping(data, str(path))
 
 

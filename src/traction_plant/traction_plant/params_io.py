@@ -42,6 +42,52 @@ _INERTIA_KEYS = {"number", "name", "j_kgm2"}
 _SHAFT_KEYS = {"name", "c_nm_per_rad", "d_nms_per_rad", "ratio", "backlash_rad", "rubber", "note"}
 
 
+#: Directory of the shipped drive-train parameter files.
+DRIVETRAIN_DIR = Path(str(resources.files("traction_plant") / "data" / "drivetrains"))
+
+
+def is_path(name_or_path: str | Path) -> bool:
+    """Whether a name-or-path text names a file (ends in ``.yaml``/``.yml`` or holds a ``/``)."""
+    text = str(name_or_path)
+    return text.endswith((".yaml", ".yml")) or "/" in text
+
+
+def read_named_yaml(name_or_path: str | Path, directory: Path, what: str) -> tuple[Path, Any]:
+    """A YAML file by built-in name (``directory/<name>.yaml``) or by path, parsed with ``yaml.safe_load``.
+
+    Shared by the drive-train parameters, the estimator's design stage and the controller's tunings, so that
+    all of them resolve names and report a missing or malformed file in the same words.
+
+    Parameters
+    ----------
+    name_or_path
+        A built-in name, or a path (see :func:`is_path`).
+    directory
+        Where the built-in files are.
+    what
+        What the file is, for the error messages (``"modal state tuning"``).
+
+    Returns
+    -------
+    tuple of (Path, Any)
+        The file's path and its parsed content (not yet validated).
+
+    Raises
+    ------
+    ParameterError
+        No such file (naming ``what``, the text, the path and the built-in names), or not valid YAML.
+    """
+    text = str(name_or_path)
+    path = Path(text) if is_path(text) else directory / f"{text}.yaml"
+    if not path.is_file():
+        known = ", ".join(sorted(p.stem for p in directory.glob("*.yaml")))
+        raise ParameterError(f"no {what} {text!r}: no file {path} (built-in: {known})")
+    try:
+        return path, yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{path}: not valid YAML: {exc}") from exc
+
+
 def builtin_path(name: str) -> Path:
     """Path of the shipped parameter file of drive-train ``name``."""
     if name not in DRIVETRAIN_NAMES:
@@ -49,7 +95,7 @@ def builtin_path(name: str) -> Path:
             f"unknown drive-train {name!r}; choose one of {', '.join(DRIVETRAIN_NAMES)} "
             "or give a path to a parameter file"
         )
-    return Path(str(resources.files("traction_plant") / "data" / "drivetrains" / f"{name}.yaml"))
+    return DRIVETRAIN_DIR / f"{name}.yaml"
 
 
 def _check_keys(where: str, data: Any, allowed: set[str]) -> dict[str, Any]:
@@ -67,16 +113,9 @@ def load_drivetrain(
     rubber_stiffness_ratio: float = 1.0,
 ) -> DriveTrainParameters:
     """Load a drive-train by name or from a YAML path, at a wear/ageing state."""
-    text_name = str(name_or_path)
-    path = Path(text_name) if (text_name.endswith((".yaml", ".yml")) or "/" in text_name) else None
-    if path is None:
-        path = builtin_path(text_name)
-    if not path.is_file():
-        raise ParameterError(f"drive-train parameter file {path} does not exist")
-    try:
-        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML: {exc}") from exc
+    if not is_path(name_or_path):
+        builtin_path(str(name_or_path))  # an unknown name fails here, naming the known ones
+    path, raw = read_named_yaml(name_or_path, DRIVETRAIN_DIR, "drive-train parameter file")
     where = str(path)
     data = _check_keys(where, raw, _TOP_KEYS)
     try:
