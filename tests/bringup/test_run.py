@@ -17,11 +17,20 @@ from traction_plant.errors import ScenarioError
 EXE = str(Path(sys.executable).parent / "traction")
 
 
+def strict_json(text: str) -> Any:
+    """``json.loads`` that refuses ``NaN`` / ``Infinity`` (not JSON; jq and browsers reject them)."""
+
+    def refuse(constant: str) -> None:
+        raise AssertionError(f"{constant} in the JSON output")
+
+    return json.loads(text, parse_constant=refuse)
+
+
 def _run_json(*args: str, timeout_s: float = 600.0) -> dict[str, Any]:
     """``traction run ARGS --json`` in a subprocess; the summary (fails with the tail of stderr)."""
     res = subprocess.run([EXE, "run", *args, "--json"], capture_output=True, text=True, timeout=timeout_s, check=False)
     assert res.returncode == 0, res.stderr[-3000:]
-    return dict(json.loads(res.stdout.splitlines()[-1]))
+    return dict(strict_json(res.stdout.splitlines()[-1]))
 
 
 def test_shipped_scenarios_load_and_cite_a_figure() -> None:
@@ -112,7 +121,7 @@ def test_run_records_every_message_and_summarises(tmp_path: Path) -> None:
     assert "T_r reduction" in s["state_transitions"][-1]["cause"]
     assert s["torque_lost_to_passive_readhesion_nms"] == 0.0
     assert "/estimator/virtual_sensors" in s["messages_recorded_per_topic"]
-    assert json.loads(bag.with_suffix(".summary.json").read_text())["bag"] == str(bag)
+    assert strict_json(bag.with_suffix(".summary.json").read_text())["bag"] == str(bag)
     from rosbags.highlevel import AnyReader
 
     with AnyReader([bag]) as reader:

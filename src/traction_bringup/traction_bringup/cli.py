@@ -16,6 +16,7 @@ from typing import Any
 
 from traction_bringup import __version__
 from traction_plant.errors import TractionError
+from traction_plant.jsonout import dumps as json_dumps
 
 Handler = Callable[[argparse.Namespace], int]
 Builder = Callable[[argparse.ArgumentParser], None]
@@ -58,7 +59,6 @@ def _build_modes(p: argparse.ArgumentParser) -> None:
 
 def _cmd_modes(args: argparse.Namespace) -> int:
     """Eigenfrequencies and most-stressed stiffness per mode (seed Tab. 3.1)."""
-    import json
 
     from traction_plant.drivetrain import DriveTrain
     from traction_plant.params_io import load_drivetrain
@@ -69,7 +69,7 @@ def _cmd_modes(args: argparse.Namespace) -> int:
     stressed = modal.most_stressed()
     if args.json:
         print(
-            json.dumps(
+            json_dumps(
                 {
                     "drivetrain": params.name,
                     "wheel_radius_ratio": params.wheel_radius_ratio,
@@ -97,13 +97,12 @@ def _build_inspect(p: argparse.ArgumentParser) -> None:
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
     """Topics, types, counts, duration, time range and step gaps of a bag."""
-    import json
 
     from traction_monitor.bag import inspect_bag
 
     info = inspect_bag(args.bag, recover=args.recover)
     if args.json:
-        print(json.dumps(info))
+        print(json_dumps(info))
         return 0
     print(f"{info['path']}: {info['message_count']} messages, {info['duration_s']:.3f} s")
     for topic, t in info["topics"].items():
@@ -154,7 +153,6 @@ def _build_replay(p: argparse.ArgumentParser) -> None:
 
 def _cmd_replay(args: argparse.Namespace) -> int:
     """Publish a bag's topics (raw CDR), /clock included."""
-    import json
 
     import rclpy
 
@@ -173,7 +171,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     try:
         node = rclpy.create_node("replay", namespace=args.namespace or None)
         counts = replay(node, args.bag, opts)
-        print(json.dumps({"replayed": counts}))
+        print(json_dumps({"replayed": counts}))
         node.destroy_node()
     finally:
         rclpy.try_shutdown()
@@ -186,13 +184,12 @@ def _build_scenarios(p: argparse.ArgumentParser) -> None:
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
     """List the shipped scenarios with the seed figure each reproduces."""
-    import json
 
     from traction_bringup.scenario import list_scenarios
 
     items = list_scenarios()
     if args.json:
-        print(json.dumps([{"name": n, "figure": f, "description": d} for n, f, d in items]))
+        print(json_dumps([{"name": n, "figure": f, "description": d} for n, f, d in items]))
     else:
         for n, f, d in items:
             print(f"{n:32s} {f:10s} {d}")
@@ -212,7 +209,6 @@ def _build_run(p: argparse.ArgumentParser) -> None:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     """Run a scenario across the nodes, record it, print the summary."""
-    import json
     from pathlib import Path
 
     from traction_bringup.run import format_summary, run_scenario, run_scenario_single_process
@@ -226,13 +222,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
         summary = run_scenario_single_process(scenario, out=out, namespace=args.namespace, realtime=args.realtime)
     else:
         summary = run_scenario(scenario, out=out, namespace=args.namespace, realtime=args.realtime)
-    print(json.dumps(summary) if args.json else format_summary(summary))
+    print(json_dumps(summary) if args.json else format_summary(summary))
     return 130 if summary["interrupted"] else 0
 
 
 def _run_sweep(args: argparse.Namespace, scenario: Any, out: Path | None) -> int:
     """A ``sweep:`` scenario: one run (and bag) per value, then identified vs. plant per run."""
-    import json
 
     from traction_bringup.run import format_summary, run_scenario, run_scenario_single_process, sweep_row
 
@@ -254,7 +249,7 @@ def _run_sweep(args: argparse.Namespace, scenario: Any, out: Path | None) -> int
             break
     result = {"scenario": scenario.name, "sweep": rows, "runs": summaries}
     if args.json:
-        print(json.dumps(result))
+        print(json_dumps(result))
     else:
         print("sweep: identified vs. plant (natural identification, Sec. 4.5; estimation, Sec. 4.4)")
         for r in rows:
@@ -270,11 +265,10 @@ def _build_report(p: argparse.ArgumentParser) -> None:
 
 def _cmd_report(args: argparse.Namespace) -> int:
     """PNG plots (time series, spectra, load cycles) and a Markdown summary of a bag."""
-    import json
 
     from traction_monitor.report import write_report
 
-    print(json.dumps(write_report(args.bag, args.out, recover=args.recover)))
+    print(json_dumps(write_report(args.bag, args.out, recover=args.recover)))
     return 0
 
 
@@ -293,7 +287,6 @@ def _build_identify(p: argparse.ArgumentParser) -> None:
 
 def _cmd_identify(args: argparse.Namespace) -> int:
     """Natural identification (Sec. 4.5) of omega2, omega3 from a bag's motor speed."""
-    import json
 
     import numpy as np
     from rclpy.serialization import deserialize_message
@@ -342,7 +335,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     if args.drivetrain:
         out.update(load_design_stage(args.drivetrain).estimate(res.omega2_rad_s, res.omega3_rad_s).as_dict())
     if args.json:
-        print(json.dumps(out))
+        print(json_dumps(out))
     else:
         print(f"{topic}: {res.samples} samples ({res.duration_s:.2f} s, dt {dt * 1e3:.3f} ms, {gaps} step gaps)")
         print(f"omega2 = {res.omega2_rad_s:.2f} rad/s ({res.omega2_rad_s / 6.283185307:.2f} Hz), SNR {res.snr[0]:.1f}")
@@ -361,14 +354,13 @@ def _build_estimate(p: argparse.ArgumentParser) -> None:
 
 def _cmd_estimate(args: argparse.Namespace) -> int:
     """Parameter estimation (Sec. 4.4): J_t, c_r', r_w' and the reduced model from omega2, omega3."""
-    import json
 
     from traction_estimator.estimation import load_design_stage
 
     est = load_design_stage(args.drivetrain).estimate(args.omega2, args.omega3)
     d = est.as_dict()
     if args.json:
-        print(json.dumps(d))
+        print(json_dumps(d))
     else:
         for k, v in d.items():
             print(f"{k:20s} {v:.6g}")
@@ -395,7 +387,6 @@ def _build_damping_limit(p: argparse.ArgumentParser) -> None:
 
 def _cmd_damping_limit(args: argparse.Namespace) -> int:
     """Damping limit of a scheme, linearised and in the nonlinear plant, and its encoder-noise torque."""
-    import json
 
     from traction_controller.limits import nonlinear_damping_limit, small_signal_damping_limit
     from traction_controller.linear_analysis import damping_limit, noise_torque_rms, pi_controller
@@ -493,7 +484,7 @@ def _cmd_damping_limit(args: argparse.Namespace) -> int:
         except ParameterError as exc:
             out["note"] = f"{key}: {exc}"
     if args.json:
-        print(json.dumps(out))
+        print(json_dumps(out))
     else:
         for k, v in out.items():
             print(f"{k:38s} {v}")
@@ -537,7 +528,6 @@ def _build_campaign(p: argparse.ArgumentParser) -> None:
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
     """Tab. 8.1: N slip-stick events per scheme, resumable, table + spectra (issue 8)."""
-    import json
 
     from traction_bringup.campaign import schemes_from, summarise
     from traction_bringup.campaign_runner import CampaignSpec, ResultsFile, plot_spectra, run_campaign, table_text
@@ -558,10 +548,10 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     finally:
         results.close()
     table = summarise(rows)
-    (out / "table.json").write_text(json.dumps(table, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    (out / "table.json").write_text(json_dumps(table, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     plot = None if args.no_plot else plot_spectra(table, out / "spectra.png")
     if args.json:
-        print(json.dumps(table, sort_keys=True))
+        print(json_dumps(table, sort_keys=True))
     else:
         print(table_text(table))
         print(f"results: {out / 'results.jsonl'} ({resumed} events resumed), table: {out / 'table.json'}")

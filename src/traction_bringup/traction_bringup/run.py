@@ -12,6 +12,7 @@ dies stops the run with that node's output; no child outlives the run.
 from __future__ import annotations
 
 import json
+import math
 import tempfile
 import time
 from datetime import UTC, datetime
@@ -25,6 +26,7 @@ from traction_bringup.processes import GraphTimeoutError, NodeProcess, ros_isola
 from traction_bringup.scenario import Scenario
 from traction_plant.config import plant_config_from_parameters
 from traction_plant.errors import ScenarioError, TractionError
+from traction_plant.jsonout import dumps as json_dumps
 
 RECORDED_TOPICS = [
     "/clock",
@@ -284,7 +286,7 @@ def _summarise(
     }
     if not interrupted:
         summary.update(_utilisation(bag, scenario))
-    bag.with_suffix(".summary.json").write_text(json.dumps(summary, indent=2))
+    bag.with_suffix(".summary.json").write_text(json_dumps(summary, indent=2))
     return summary
 
 
@@ -414,6 +416,17 @@ def sweep_row(scenario: Scenario, summary: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
+def _number(value: float | None, spec: str) -> str:
+    """``value`` formatted by ``spec``; ``n/a`` (same width) where it is not a finite number.
+
+    An event's ``sigma`` is not measured when its envelope rose from 20 % to 80 % of the peak in fewer than
+    10 samples (:class:`traction_monitor.analysis.VibrationEventDetector`); in JSON it is ``null``.
+    """
+    if value is None or not math.isfinite(value):
+        return "n/a".rjust(len(format(0.0, spec)))
+    return format(value, spec)
+
+
 def format_summary(s: dict[str, Any]) -> str:
     """Human-readable form of :func:`run_scenario`'s summary."""
     lines = [
@@ -426,7 +439,8 @@ def format_summary(s: dict[str, Any]) -> str:
     for e in s["events"]:
         lines.append(
             f"    {e['start_s']:6.2f}-{e['end_s']:6.2f} s  {e['peak_amplitude_nm'] / 1e3:6.1f} kN*m  "
-            f"{e['frequency_hz']:5.1f} Hz  sigma {e['sigma_1_s']:6.2f} 1/s  gradient {e['gradient_s_m']:+.3f} s/m"
+            f"{e['frequency_hz']:5.1f} Hz  sigma {_number(e['sigma_1_s'], '6.2f')} 1/s  "
+            f"gradient {_number(e['gradient_s_m'], '+.3f')} s/m"
         )
     if "mean_mu_utilisation" in s:
         lines.append(

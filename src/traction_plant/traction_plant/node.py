@@ -14,7 +14,6 @@ Run: ``python -m traction_plant.node --ros-args --params-file plant.yaml``.
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -42,6 +41,7 @@ from traction_plant.config import (
     plant_config_from_parameters,
 )
 from traction_plant.errors import LockstepError, ParameterError, TractionError
+from traction_plant.jsonout import dumps as json_dumps
 from traction_plant.node_runner import make_executor
 from traction_plant.simulation import PlantOutputs, Simulator
 from traction_plant.timebase import split_ns, step_to_ns
@@ -330,7 +330,7 @@ def main(args: list[str] | None = None) -> int:
         while rclpy.ok() and time.monotonic() < linger_end:
             executor.spin_once(timeout_sec=0.05)
         # the last stdout line: the supervisor's summary takes the lockstep loop's wall time from it
-        print(json.dumps({"steps": node.sim.step_index, "stepping_wall_s": node.stepping_wall_s}), flush=True)
+        print(json_dumps({"steps": node.sim.step_index, "stepping_wall_s": node.stepping_wall_s}), flush=True)
         return node.exit_code
     except ParameterError as exc:
         print(f"plant: error: {exc}", file=sys.stderr)

@@ -7,7 +7,6 @@ stop prints the node's JSON summary (if it has one) as the last stdout line.
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -19,6 +18,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.node import Node
 
 from traction_plant.errors import TractionError
+from traction_plant.jsonout import dumps as json_dumps
 
 N = TypeVar("N", bound=Node)
 
@@ -68,7 +68,7 @@ def spin_node(
         if node is not None:
             summary = on_exit(node) if on_exit is not None else None
             if summary is not None:
-                print(json.dumps(summary), flush=True)
+                print(json_dumps(summary), flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
