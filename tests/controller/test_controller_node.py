@@ -18,6 +18,14 @@ N = 400
 NAN_STEP = 300
 
 
+def _all_matched(endpoints: Any) -> bool:
+    """Every publisher has a matched subscription and every subscription a matched publisher."""
+    return all(
+        (e.get_subscription_count() if hasattr(e, "get_subscription_count") else e.get_publisher_count()) >= 1
+        for e in endpoints
+    )
+
+
 def _answered(got: dict[int, float], step: int) -> Callable[[], bool]:
     return lambda: step in got
 
@@ -43,7 +51,7 @@ def test_controller_node_answers_like_the_core(ros_node: Any, ros_env: dict[str,
 
     got: dict[int, float] = {}
     status: list[Any] = []
-    ros_node.create_subscription(
+    cmd_sub = ros_node.create_subscription(
         TorqueCommand,
         "/drive/torque_command",
         lambda m: got.__setitem__(m.step, m.torque_reference_nm),
@@ -58,6 +66,9 @@ def test_controller_node_answers_like_the_core(ros_node: Any, ros_env: dict[str,
         proc.wait_for_topics(
             ros_node, publishers={"/drive/torque_command": 1}, subscribers={"/drive/feedback": 1, "/vehicle/speed": 1}
         )
+        # graph entries are not matched endpoints: a volatile step 0 sent before the match is lost
+        matched = (pub_fb, pub_v, cmd_sub)
+        spin_until(ros_node, lambda: _all_matched(matched), 20, "matched endpoints", [proc])
         for k in range(N):
             stamp = divmod(k * 1_000_000, 1_000_000_000)
             v = VehicleSpeed(step=k, speed_m_s=ground[k])
@@ -106,7 +117,7 @@ def test_scheme_and_gains_change_at_run_time_bumplessly(ros_node: Any, ros_env: 
     from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS
 
     got: dict[int, float] = {}
-    ros_node.create_subscription(
+    cmd_sub = ros_node.create_subscription(
         TorqueCommand,
         "/drive/torque_command",
         lambda m: got.__setitem__(m.step, m.torque_reference_nm),
@@ -138,6 +149,7 @@ def test_scheme_and_gains_change_at_run_time_bumplessly(ros_node: Any, ros_env: 
     proc = NodeProcess("traction_controller.node", args, env=ros_env, name="controller")
     with proc:
         proc.wait_for_topics(ros_node, publishers={"/drive/torque_command": 1}, subscribers={"/drive/feedback": 1})
+        spin_until(ros_node, lambda: _all_matched((pub_fb, cmd_sub)), 20, "matched endpoints", [proc])
         spin_until(ros_node, client.service_is_ready, 20, "the parameter service", [proc])
         for k in range(200):
             feed(k)
