@@ -122,6 +122,11 @@ def test_run_records_every_message_and_summarises(tmp_path: Path) -> None:
     assert s["torque_lost_to_passive_readhesion_nms"] == 0.0
     assert "/estimator/virtual_sensors" in s["messages_recorded_per_topic"]
     assert strict_json(bag.with_suffix(".summary.json").read_text())["bag"] == str(bag)
+    from traction_monitor.bag import inspect_bag
+
+    # every node stamps simulation time in a lockstep run (the estimator's model and diagnostics once had
+    # the wall clock, and the bag "lasted" 57 years)
+    assert inspect_bag(bag)["duration_s"] == pytest.approx(2.5)
     from rosbags.highlevel import AnyReader
 
     with AnyReader([bag]) as reader:

@@ -58,6 +58,13 @@ def test_report_writes_readable_plots_and_a_summary(tmp_path: Path) -> None:
     md = Path(paths["markdown"]).read_text()
     assert "vibration events: " in md and "![time series](timeseries.png)" in md
     assert md.count("\n| ") >= 2 + paths["events"]  # header, rule, one row per event
+    assert "- duration: 2.499 s, 2500 messages" in md and "nan" not in md  # steps 0..2499
+
+
+def test_an_unmeasured_value_is_n_a_in_the_table() -> None:
+    from traction_monitor.report import _cell
+
+    assert _cell(float("nan"), ".2f") == "n/a" and _cell(-0.0904, "+.3f") == "-0.090"
 
 
 def test_report_on_a_bag_without_plant_state_is_a_clear_error(tmp_path: Path) -> None:

@@ -170,7 +170,9 @@ class EstimatorNode(Node):
         rec = self.core.record
         m, e = rec.model, rec.estimate
         msg = ReducedModel()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        # stamped like its input (the last feedback: simulation time in lockstep runs), as the controller and
+        # monitor stamp theirs; zero for the start-up model, before any feedback
+        msg.header.stamp = self._msg.header.stamp
         msg.revision = rec.revision
         msg.method = int(m.method)
         msg.j1_kgm2, msg.c1_nm_per_rad, msg.j2_kgm2 = m.j1_kgm2, m.c1_nm_per_rad, m.j2_kgm2
@@ -203,7 +205,7 @@ class EstimatorNode(Node):
         }
         st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.header.stamp = self._msg.header.stamp  # the last feedback's, like the reduced model
         arr.status = [st]
         self.pub_diag.publish(arr)
 

@@ -11,6 +11,7 @@ The analysis is the monitor's core run once over the whole bag.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +67,11 @@ def _load(bag: Path, recover: bool) -> dict[str, Any]:
             s = deserialize_message(m.data, DriveTrainState)
             speeds.append((s.inertia_speeds_rad_s[wheels["direct"]], s.inertia_speeds_rad_s[wheels["indirect"]]))
     return {"data": arr, "wheels": np.array(speeds), "states": states, "info": info, "wheel_index": wheels}
+
+
+def _cell(value: float, spec: str) -> str:
+    """A table cell: ``value`` by ``spec``, or ``n/a`` where it was not measured (NaN: a rise too fast to fit)."""
+    return format(value, spec) if math.isfinite(value) else "n/a"
 
 
 def write_report(bag: str | Path, out_dir: str | Path, recover: bool = False) -> dict[str, Any]:
@@ -162,7 +168,7 @@ def write_report(bag: str | Path, out_dir: str | Path, recover: bool = False) ->
     for e in det.events:
         lines.append(
             f"| {e.start_s:.2f} | {e.end_s:.2f} | {e.peak_amplitude_nm / 1e3:.1f} | {e.frequency_hz:.1f} | "
-            f"{e.sigma_1_s:.2f} | {e.gradient_s_m:+.3f} |"
+            f"{_cell(e.sigma_1_s, '.2f')} | {_cell(e.gradient_s_m, '+.3f')} |"
         )
     lines += [
         "",
