@@ -118,10 +118,17 @@ def test_full_model_reference_against_eig(branched_ref: FullModelReference) -> N
     w = np.unique(np.round(w[w > 1.0], 6))
     assert ref.omega2_rad_s == pytest.approx(w[0], rel=1e-8)
     assert ref.omega3_rad_s == pytest.approx(w[1], rel=1e-8)
-    # zeros of omega_r / T_e of the undamped full model (scipy.signal.ss2zpk)
-    c = np.zeros((1, a.shape[0]))
+    # zeros of omega_r / T_e of the undamped full model: the finite generalised eigenvalues of the Rosenbrock
+    # pencil [[A, B], [C, 0]] - s [[I, 0], [0, 0]] (scipy.linalg.eig; the transfer-function route through
+    # ss2zpk is badly conditioned here and warns)
+    ns = a.shape[0]
+    c = np.zeros((1, ns))
     c[0, 0] = 1.0
-    z, _p, _k = scipy.signal.ss2zpk(a_free, b[:, [0]], c, np.zeros((1, 1)))
+    pencil = np.block([[a_free, b[:, [0]]], [c, np.zeros((1, 1))]])
+    mass = np.zeros((ns + 1, ns + 1))
+    mass[:ns, :ns] = np.eye(ns)
+    z = scipy.linalg.eig(pencil, mass, right=False)
+    z = z[np.isfinite(z)]
     zi = np.sort(np.abs(z.imag[np.abs(z.imag) > 1.0]))
     assert ref.zero2_rad_s == pytest.approx(zi[0], rel=1e-6)
     assert ref.zero3_rad_s == pytest.approx(zi[2], rel=1e-6)

@@ -239,7 +239,10 @@ def noise_torque_rms(
     c[:n] = plant.c_te
     # balance first: a controller realisation can span 30 orders of magnitude between states (tf2ss of a
     # stiff impedance), where the Lyapunov solver silently returns garbage; check the residual after
-    _bal, (scale, _perm) = scipy.linalg.matrix_balance(a, permute=False, separate=True)
+    # (with permute=False scipy still casts gebal's scale factors to int for the unused permutation; factors
+    # beyond the int range raise numpy's harmless "invalid value encountered in cast": silenced here only)
+    with np.errstate(invalid="ignore"):
+        _bal, (scale, _perm) = scipy.linalg.matrix_balance(a, permute=False, separate=True)
     a_b = a / scale[:, None] * scale[None, :]
     g_b = g / scale[:, None]
     c_b = c * scale
