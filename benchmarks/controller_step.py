@@ -10,7 +10,9 @@
 * ``virtual_absorber``: PI + the absorber on the observer's indirect-driven
   wheel (observer, 2-state absorber, modal gain; the node's scheme);
 * ``virtual_absorber_eq631``: PI + the exact case-I absorber filter of Eq. 6.45;
-* ``virtual_filters``: PI + green and yellow resonant filters (both run);
+* ``virtual_filters``: the scheme's controller: PI + the green resonant filter + the yellow pair, the
+  absorber on the observer (all run);
+* ``virtual_filters_resonant``: PI + green and yellow resonant filters (both run);
 * ``passive_core``: the whole core with the passive scheme (PI, observer,
   front end, state machine, T_r reduction).
 
@@ -84,9 +86,13 @@ def main() -> int:
     res["virtual_absorber"] = _stats(per_step_us(lambda k: oa.step(101.0, w[k], te[k]), args.steps))
     va = VirtualAbsorberController(AbsorberTuning(), design_model_for(params))
     res["virtual_absorber_eq631"] = _stats(per_step_us(lambda k: va.step(101.0, w[k], te[k]), args.steps))
-    vf = VirtualFilterController(load_virtual_filters(params.name))
+    yellow = ObserverAbsorberController(load_observer_absorber(params.name), design_model_for(params))
+    vf = VirtualFilterController(load_virtual_filters(params.name), absorber=yellow)
     vf.apply(green=0.0, yellow=1.0)
     res["virtual_filters"] = _stats(per_step_us(lambda k: vf.step(101.0, w[k], te[k]), args.steps))
+    vfr = VirtualFilterController(load_virtual_filters(params.name))
+    vfr.apply(green=0.0, yellow=1.0)
+    res["virtual_filters_resonant"] = _stats(per_step_us(lambda k: vfr.step(101.0, w[k], te[k]), args.steps))
     core = build_core(Scheme.PASSIVE, PIParameters(), params.name)  # PI + observer + front end + state machine
     res["passive_core"] = _stats(per_step_us(lambda k: core.step(k, 101.0, w[k], te[k]), args.steps))
     keys = (
@@ -95,6 +101,7 @@ def main() -> int:
         "virtual_absorber",
         "virtual_absorber_eq631",
         "virtual_filters",
+        "virtual_filters_resonant",
         "passive_core",
         "baseline_naive",
     )

@@ -12,11 +12,13 @@ import pytest
 from tests.controller.limit_targets import assert_limits_agree, damping_limit_json
 from traction_controller.core import Scheme, State, build_core
 from traction_controller.linear_analysis import damping_limit, linear_plant, noise_torque_rms, spectral_radius
+from traction_controller.observer_absorber import ObserverAbsorberController, load_observer_absorber
 from traction_controller.speed import PIParameters
-from traction_controller.tuning import load_tuning
+from traction_controller.tuning import design_model_for, load_tuning
 from traction_controller.virtual_filters import (
     FILTER_DIR,
     WASHOUT_RAD_S,
+    FloatArray,
     ResonantFilter,
     VirtualFilterController,
     VirtualFilterTuning,
@@ -96,6 +98,57 @@ def test_runtime_controller_equals_its_linear_form(green: float, yellow: float) 
         assert ctrl.step(0.0, w[k], 0.0) == pytest.approx(expected, rel=1e-9, abs=1e-6)
 
 
+def _absorber_yellow() -> tuple[VirtualFilterController, ObserverAbsorberController]:
+    """The scheme's controller: yellow = the virtual absorber on the observer; and that absorber alone."""
+    params = load_drivetrain("unbranched_curved_tooth")
+    model = design_model_for(params)
+    tuning = load_observer_absorber(params.name)
+    ctrl = VirtualFilterController(_tuning(blend_s=0.0), absorber=ObserverAbsorberController(tuning, model))
+    return ctrl, ObserverAbsorberController(tuning, model)
+
+
+def _inputs(n: int = 300) -> tuple[FloatArray, FloatArray]:
+    rng = np.random.default_rng(5)
+    return (
+        np.concatenate([[0.0], 0.5 * rng.standard_normal(n)]),
+        np.concatenate([[0.0], 300.0 * rng.standard_normal(n)]),
+    )
+
+
+def test_yellow_channel_is_the_virtual_absorber() -> None:
+    """Yellow on, green off: step by step the same T* as the virtual absorber scheme (standard PI + absorber)."""
+    ctrl, absorber = _absorber_yellow()
+    ctrl.apply(green=0.0, yellow=1.0)
+    w, te = _inputs()
+    for k in range(w.size):
+        want = absorber.step(300.0, 300.0 + float(w[k]), 5000.0 + float(te[k]))
+        assert ctrl.step(300.0, 300.0 + float(w[k]), 5000.0 + float(te[k])) == pytest.approx(want, rel=1e-12), k
+
+
+@pytest.mark.parametrize(("green", "yellow"), [(1.0, 0.0), (0.0, 1.0), (0.4, 0.6)])
+def test_absorber_yellow_runtime_equals_its_linear_form(green: float, yellow: float) -> None:
+    ctrl, _ = _absorber_yellow()
+    ctrl.apply(green, yellow)
+    lin = ctrl.linear(green, yellow)
+    w, te = _inputs()
+    x = np.zeros(lin.a.shape[0])
+    for k in range(w.size):
+        y = np.array([w[k], te[k]])
+        expected = float(lin.c @ x + lin.d @ y)
+        x = lin.a @ x + lin.b @ y
+        assert ctrl.step(0.0, float(w[k]), float(te[k])) == pytest.approx(expected, rel=1e-9, abs=1e-6), k
+
+
+def test_absorber_yellow_closed_loop_has_the_absorber_limit() -> None:
+    """In PROCEED WITH CAUTION the loop is the virtual absorber's: same linear limit, same noise."""
+    params = load_drivetrain("unbranched_curved_tooth")
+    ctrl, absorber = _absorber_yellow()
+    lin = ctrl.linear(green=0.0, yellow=1.0)
+    t = load_observer_absorber(params.name)
+    assert damping_limit(params, lin, tolerance_s_m=5e-4) == pytest.approx(t.linear_limit_s_per_m, abs=1e-3)
+    assert noise_torque_rms(params, lin) == pytest.approx(noise_torque_rms(params, absorber.linear()), rel=1e-9)
+
+
 def test_blending_ramps_the_weights_and_switching_is_immediate() -> None:
     ctrl = VirtualFilterController(_tuning(blend_s=0.05))
     ctrl.apply(green=0.0, yellow=1.0)
@@ -166,12 +219,15 @@ def test_state_machine_applies_green_in_go_and_yellow_otherwise() -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["branched", "unbranched_curved_tooth"])
-def test_damping_limit_two_ways(name: str) -> None:
-    """The yellow filter: linearised and nonlinear limits <= -0.12 s/m, below modal state's noise (issue 5 item 7).
+@pytest.mark.parametrize("scheme", ["virtual_filters", "virtual_filters_resonant"])
+def test_damping_limit_two_ways(name: str, scheme: str) -> None:
+    """The yellow filter pair: linearised and nonlinear limits <= -0.12 s/m, below modal state's noise (item 7).
 
-    The curved-tooth filter is tuned with a 2 1/s decay margin (``tools/tune_virtual_filters.py``); without it
-    the linear limit was -0.141 s/m but the nonlinear -0.09 s/m.
+    ``virtual_filters`` (the scheme): yellow = the virtual absorber on the observer, so a large event with the
+    plant's encoder meets the target too. ``virtual_filters_resonant``: the resonant speed filter of the tuning
+    file, tuned with a 2 1/s decay margin on the curved-tooth drive (``tools/tune_virtual_filters.py``; without
+    it the linear limit was -0.141 s/m but the nonlinear -0.09 s/m); it has no large-event target.
     """
-    out = damping_limit_json(name, "virtual_filters")
-    assert_limits_agree(out, -0.12, encoder_target=False)  # no target of its own for a large event
+    out = damping_limit_json(name, scheme)
+    assert_limits_agree(out, -0.12, encoder_target=scheme == "virtual_filters")
     assert out["noise_torque_rms_nm"] < load_tuning(name).noise_torque_rms_nm  # less noise than modal state

@@ -375,6 +375,7 @@ SCHEMES = (
     "virtual_absorber_eq631",
     "virtual_absorber_case3",
     "virtual_filters",
+    "virtual_filters_resonant",
 )
 
 
@@ -447,17 +448,28 @@ def _cmd_damping_limit(args: argparse.Namespace) -> int:
         def factory() -> object:
             return VirtualAbsorberController(tuning3, model).step
 
-    elif args.scheme == "virtual_filters":  # the yellow filter (PROCEED WITH CAUTION), the one facing the event
+    elif args.scheme in ("virtual_filters", "virtual_filters_resonant"):
+        # the yellow filter pair (PROCEED WITH CAUTION), the one facing the event: the virtual absorber on the
+        # observer (the scheme's), or the resonant speed filter it had before (for comparison)
+        from traction_controller.observer_absorber import ObserverAbsorberController, load_observer_absorber
         from traction_controller.virtual_filters import VirtualFilterController, load_virtual_filters
 
         filters = load_virtual_filters(params.name)
-        linear = VirtualFilterController(filters).linear(green=0.0, yellow=1.0)
+        resonant = args.scheme == "virtual_filters_resonant"
+        model = design_model_for(params)
+        yellow_tuning = None if resonant else load_observer_absorber(params.name)
 
-        def factory() -> object:
-            ctrl = VirtualFilterController(filters)
+        def make() -> VirtualFilterController:
+            yellow = None if yellow_tuning is None else ObserverAbsorberController(yellow_tuning, model)
+            ctrl = VirtualFilterController(filters, absorber=yellow)
             ctrl.weights = [0.0, 1.0]
             ctrl.apply(green=0.0, yellow=1.0)
-            return ctrl.step
+            return ctrl
+
+        linear = make().linear(green=0.0, yellow=1.0)
+
+        def factory() -> object:
+            return make().step
 
     else:
         raise ParameterError(f"scheme {args.scheme!r} is unknown; available: {', '.join(SCHEMES)}")

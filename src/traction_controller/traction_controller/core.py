@@ -2,10 +2,14 @@
 
 Schemes (:class:`Scheme`): ``STANDARD`` (PI, Eq. 2.1), ``PASSIVE`` (PI with
 passive readhesion), ``MODAL_STATE`` (modal state control coupled with
-passive readhesion beyond its limit, Fig. 6.9). Every scheme runs the
-advanced front end (Fig. 6.1) on a virtual ``T67`` - the modal state
-controller's own observer, or for the PI schemes an extended observer of the
-estimator core on the same reduced model.
+passive readhesion beyond its limit, Fig. 6.9), ``VIRTUAL_ABSORBER`` (the
+standard PI plus the absorber on the observer's indirect-driven wheel, Sec.
+6.4.2) and ``VIRTUAL_FILTERS`` (Sec. 6.5: green resonant filter in GO, the
+virtual absorber as the yellow pair otherwise, the passive T_r reduction as red
+in STOP). Every scheme runs the advanced front end (Fig. 6.1) on a virtual
+``T67`` - the modal state controller's or the absorber's own observer, or for
+the PI schemes an extended observer of the estimator core on the same reduced
+model.
 
 Looping state machine (Fig. 6.17) driven by the front end (Tab. 6.1):
 
@@ -152,7 +156,10 @@ class TractionControllerCore:
         if p.scheme is Scheme.VIRTUAL_FILTERS:  # green / yellow on the standard PI, red = passive (Sec. 6.5)
             if filter_tuning is None:
                 raise ParameterError("scheme virtual_filters needs a VirtualFilterTuning")
-            self.filters = VirtualFilterController(filter_tuning, p.pi)
+            # yellow = the virtual absorber on the observer when its tuning is given (design_stage gives it)
+            if absorber_tuning is not None:
+                self.absorber = ObserverAbsorberController(absorber_tuning, model, p.pi)
+            self.filters = VirtualFilterController(filter_tuning, p.pi, self.absorber)
             self.pi = self.filters.pi
         if p.scheme is Scheme.MODAL_STATE:
             if modal_design is None:
@@ -279,7 +286,8 @@ class TractionControllerCore:
                 self.kappa = kappa
         elif self.filters is not None:
             torque = self.filters.step(omega1_ref_rad_s, motor_speed_rad_s, electromagnetic_torque_nm)
-            self.observer.update(motor_speed_rad_s, electromagnetic_torque_nm)
+            if self.absorber is None:  # else the absorber's observer (the front end's too) was updated in step
+                self.observer.update(motor_speed_rad_s, electromagnetic_torque_nm)
             self.saturated = self.pi.saturated
         elif self.absorber is not None:
             kappa = self._kappa(step * dt)
@@ -366,10 +374,12 @@ def design_stage(scheme: Scheme, pi: PIParameters, drivetrain: str) -> Controlle
         absorber = load_observer_absorber(params.name)
         mapping = calibrate_mapping(params, ObserverAbsorberController(absorber, model, pi).linear())
         return ControllerDesignStage(model, mapping, absorber_tuning=absorber)
-    if scheme is Scheme.VIRTUAL_FILTERS:  # the front end evaluates events with the yellow filter on
+    if scheme is Scheme.VIRTUAL_FILTERS:  # the front end evaluates events with the yellow filter (absorber) on
         filters = load_virtual_filters(params.name)
-        mapping = calibrate_mapping(params, VirtualFilterController(filters, pi).linear(green=0.0, yellow=1.0))
-        return ControllerDesignStage(model, mapping, filter_tuning=filters)
+        absorber = load_observer_absorber(params.name)
+        yellow = ObserverAbsorberController(absorber, model, pi)
+        mapping = calibrate_mapping(params, VirtualFilterController(filters, pi, yellow).linear(green=0.0, yellow=1.0))
+        return ControllerDesignStage(model, mapping, absorber_tuning=absorber, filter_tuning=filters)
     return ControllerDesignStage(model, standard_mapping(params, pi))
 
 

@@ -277,6 +277,19 @@ class ObserverAbsorberController:
         d[0] += g * self._dd * r_y
         return DiscreteController(a, b, c, d)
 
+    def feedback_linear(self) -> DiscreteController:
+        """The absorber's share of :meth:`linear` alone: ``-kappa T_m / u`` from ``[omega_meas, T~e]``, no PI.
+
+        The PI's two states lead :meth:`linear`'s state vector and feed nothing else, so the rest is the
+        observer and absorber (the yellow channel of
+        :class:`~traction_controller.virtual_filters.VirtualFilterController`).
+        """
+        full = self.linear()
+        p = self.pi_params
+        pic = pi_controller(p.kp_nms_per_rad, p.tn_s, p.delta1_1_s, p.dt_s)
+        k = pic.a.shape[0]
+        return DiscreteController(full.a[k:, k:].copy(), full.b[k:].copy(), full.c[k:].copy(), full.d - pic.d)
+
 
 def evaluate(
     params: DriveTrainParameters, tuning: ObserverAbsorberTuning, model: ThreeInertiaModel, margin_1_s: float = 0.0

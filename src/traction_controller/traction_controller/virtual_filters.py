@@ -1,10 +1,12 @@
 """Virtual filters (seed Sec. 6.5, Fig. 6.16-6.18) on the standard speed controller.
 
 "Instead of a simple mechanical absorber, any filter function can be virtually
-applied to the traction drive-train" (Sec. 6.5.1). Each filter here is a
-resonant speed feedback added to the standard PI:
+applied to the traction drive-train" (Sec. 6.5.1). The green filter (and the
+resonant yellow one, see below) is a resonant speed feedback added to the
+standard PI; the scheme's yellow pair is the virtual absorber:
 
-    T* = PI(e) + kappa_g F_green(s) e + kappa_y F_yellow(s) e,      e = omega1* - omega1
+    T* = PI(e) + kappa_g F_green(s) e + kappa_y F_yellow(s) e,      e = omega1* - omega1   (resonant yellow)
+    T* = PI(e) + kappa_g F_green(s) e - kappa_y T_m / u                                    (absorber yellow)
 
     F(s) = K omega_b (cos(theta) s + sin(theta) omega_b) / (s^2 + 2 zeta omega_b s + omega_b^2)
            * s / (s + omega_w)
@@ -27,12 +29,18 @@ tuned against the linearised *full* plant (:func:`tune_filter`,
 ``tools/tune_virtual_filters.py``, ``data/virtual_filters/<drive>.yaml``):
 
 * **yellow** (indirect-driven wheel; virtual absorber / active readhesion):
-  centred on the wheelset-torsion mode, chosen for the most negative damping
-  limit within the encoder-noise budget. This is what the absorber of
-  :mod:`traction_controller.virtual_absorber` is meant to do and, through Eq.
-  6.31, cannot on our drives (its motor-clamped modes stay untouched); the
-  resonant feedback acts on the wheelset mode through the motor's own small
-  participation in it.
+  in the scheme, the virtual absorber on the observer's indirect-driven wheel
+  (:class:`~traction_controller.observer_absorber.ObserverAbsorberController`,
+  ``absorber=`` of :class:`VirtualFilterController`), the filter pair
+  "designed in analogy to Chapter 6.4.2" that Sec. 6.5.2 asks for. Without
+  it, a resonant filter centred on the wheelset-torsion mode, tuned for the
+  most negative damping limit within the encoder-noise budget
+  (``virtual_filters_resonant`` of ``traction damping-limit``): it damps small
+  events as well as the absorber or better, but a large event with the
+  plant's encoder saturates ``T*`` and it loses 0.04-0.05 s/m there (the
+  absorber 0.004-0.006), so the scheme uses the absorber. (The exact Eq. 6.31
+  absorber of :mod:`traction_controller.virtual_absorber` cannot serve: its
+  motor-clamped modes stay untouched on our drives.)
 * **green** (direct-driven wheel; virtual protection): centred on the
   hollow-shaft / rubber mode, chosen for the largest decay rate of that mode
   at ``dmu/dDv = 0`` within a smaller noise budget, without giving up the
@@ -69,6 +77,7 @@ from traction_controller.linear_analysis import (
     pi_controller,
     spectral_radius,
 )
+from traction_controller.observer_absorber import ObserverAbsorberController
 from traction_controller.speed import PIParameters, PISpeedController
 from traction_controller.tuning import read_design_file
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
@@ -183,14 +192,28 @@ def load_virtual_filters(name_or_path: str | Path) -> VirtualFilterTuning:
 
 
 class VirtualFilterController:
-    """Standard PI plus the green and yellow filters with blending weights (Fig. 6.17-6.18)."""
+    """Standard PI plus the green and yellow filters with blending weights (Fig. 6.17-6.18).
 
-    def __init__(self, tuning: VirtualFilterTuning, pi: PIParameters | None = None) -> None:
+    ``absorber``: the yellow filter pair is the virtual absorber on the observer's indirect-driven wheel
+    (:class:`~traction_controller.observer_absorber.ObserverAbsorberController`, Sec. 6.4.2, what Sec. 6.5.2
+    asks of every filter pair); without it, the resonant yellow filter of ``tuning``. The absorber's own PI is
+    not used: the filters share this controller's PI.
+    """
+
+    def __init__(
+        self,
+        tuning: VirtualFilterTuning,
+        pi: PIParameters | None = None,
+        absorber: ObserverAbsorberController | None = None,
+    ) -> None:
         self.tuning = tuning
         self.pi_params = PIParameters() if pi is None else pi
         self.pi = PISpeedController(self.pi_params)
+        self.absorber = absorber
         dt = self.pi_params.dt_s
         self._filters = [tuning.green.discrete(dt), tuning.yellow.discrete(dt)]
+        if absorber is not None:
+            del self._filters[1]  # the yellow channel is the absorber
         self._x = [np.zeros(f[0].shape[0]) for f in self._filters]
         self.weights = [1.0, 0.0]  # green, yellow
         self.targets = [1.0, 0.0]
@@ -210,6 +233,10 @@ class VirtualFilterController:
             y = float(c @ self._x[i]) + d * e
             self._x[i] = a @ self._x[i] + b * e  # every filter runs, so a blend starts from a live state
             extra += w * y
+        if self.absorber is not None:  # the yellow channel: observer + absorber, always running
+            w, tgt = self.weights[1], self.targets[1]
+            self.weights[1] = w = w + max(-self._rate, min(self._rate, tgt - w))
+            extra -= w * self.absorber.feedback_nm(motor_speed_rad_s, electromagnetic_torque_nm)
         lim = self.pi_params.torque_limit_nm
         # the PI's own windup prevention only: feeding the limited sum back into it (joint prevention)
         # was tried and lowers the nonlinear limit (branched -0.140 -> -0.100 s/m)
@@ -220,10 +247,13 @@ class VirtualFilterController:
         p = self.pi_params
         pic = pi_controller(p.kp_nms_per_rad, p.tn_s, p.delta1_1_s, p.dt_s)
         blocks: list[tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = [(pic.a, pic.b, pic.c, pic.d)]
-        for wt, (a, b, c, d) in zip((green, yellow), self._filters, strict=True):
+        for wt, (a, b, c, d) in zip((green, yellow), self._filters, strict=False):
             bb = np.zeros((a.shape[0], 2))
             bb[:, 0] = -b  # e = -omega_meas
             blocks.append((a, bb, wt * c, np.array([-wt * d, 0.0])))
+        if self.absorber is not None:
+            fb = self.absorber.feedback_linear()
+            blocks.append((fb.a, fb.b, yellow * fb.c, yellow * fb.d))
         n = sum(bl[0].shape[0] for bl in blocks)
         am = np.zeros((n, n))
         bm = np.zeros((n, 2))
