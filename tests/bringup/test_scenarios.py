@@ -106,6 +106,38 @@ def test_fig6_21_virtual_absorber_cycle_against_the_standard(
     assert s["torque_lost_to_passive_readhesion_nms"] == 0.0  # no traction lost: active damping alone
 
 
+def test_fig6_17_virtual_filters_damp_iii_on_yellow_and_publish_every_transition(
+    standard_fig3_6: tuple[Path, dict[str, Any]], tmp_path: Path
+) -> None:
+    """The looping state machine on the Fig. 3.6 cycle: yellow (the virtual absorber) holds curve III.
+
+    Peak T67 at most half the standard PI's, no passive intervention, PROCEED WITH CAUTION on III, and every
+    transition of the summary published on controller/status with its cause (read back from the bag).
+    """
+    from rosbags.highlevel import AnyReader
+
+    std_bag, _ = standard_fig3_6
+    bag = tmp_path / "fig6_17.mcap"
+    s = _run_json("fig6_17_virtual_filters", "--single-process", "--out", str(bag))
+    env_std, env_vf = _envelope(std_bag), _envelope(bag)
+    peak_std, peak_vf = _window(env_std, 0.5, 8.0).max(), _window(env_vf, 0.5, 8.0).max()
+    print(f"\nfig6_17: peak T67 standard {peak_std / 1e3:.1f}, virtual filters + passive {peak_vf / 1e3:.1f} kN*m")
+    assert peak_vf <= 0.5 * peak_std
+    assert s["torque_lost_to_passive_readhesion_nms"] == 0.0
+    st = _status(bag)
+    on_iii = st["state"][st["step"] >= 4500]
+    assert on_iii.size > 0 and np.all(on_iii == 1)  # PROCEED WITH CAUTION: the yellow pair
+    causes: list[tuple[int, str]] = []
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/controller/status"]
+        for conn, _t, raw in reader.messages(connections=conns):
+            m = reader.deserialize(raw, conn.msgtype)
+            if not causes or causes[-1][1] != m.transition_cause:
+                causes.append((int(m.state), m.transition_cause))
+    published = [c for _state, c in causes if not c.startswith("start")]
+    assert published == [t["cause"] for t in s["state_transitions"]]
+
+
 @pytest.mark.slow
 def test_wear_sweep_identifies_the_plant_at_every_wear_state(tmp_path: Path) -> None:
     """Natural identification within 2 % of the plant's eigenfrequencies, wear estimate within 1 %."""

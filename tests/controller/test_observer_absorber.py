@@ -6,13 +6,14 @@ from __future__ import annotations
 import dataclasses
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 import scipy.linalg
 
 from tests.controller.limit_targets import assert_limits_agree, damping_limit_json
-from traction_controller.core import Scheme, build_core
+from traction_controller.core import Scheme, build_core, design_model_at_wear
 from traction_controller.linear_analysis import damping_limit, linear_plant, noise_torque_rms, spectral_radius
 from traction_controller.observer_absorber import (
     ObserverAbsorberController,
@@ -157,6 +158,79 @@ def test_core_adapts_the_absorber_to_a_new_reduced_model_bumplessly(curved_model
     assert abs(after - out[-1]) <= 2 * steady_change + 1.0
     modal = build_core(Scheme.MODAL_STATE, PIParameters(), "unbranched_curved_tooth")
     assert "design stage kept" in modal.adapt(worn)
+
+
+def _estimator_start_up_record(name: str) -> Any:
+    """What the estimator node publishes first on estimator/reduced_model (its design stage, new condition)."""
+    from traction_estimator.core import VirtualSensorCore
+    from traction_estimator.estimation import load_design_stage
+
+    return VirtualSensorCore(load_design_stage(name)).record
+
+
+@pytest.mark.parametrize("name", DRIVES)
+def test_the_estimator_start_up_message_gives_the_design_model(name: str) -> None:
+    """The controller takes the wear estimate, not the estimator's five parameters (another reduction)."""
+    rec = _estimator_start_up_record(name)
+    design = design_model_for(load_drivetrain(name))
+    mine = design_model_at_wear(name, rec.estimate.rw_ratio, rec.estimate.cr_ratio)
+    assert mine == design  # new condition: exactly the design stage's model
+    est = rec.model  # same frequencies and total inertia, other mode shapes
+    assert est.natural_frequencies_rad_s() == pytest.approx(design.natural_frequencies_rad_s(), rel=1e-6)
+    assert est.j1_kgm2 + est.j2_kgm2 + est.j3_kgm2 == pytest.approx(
+        design.j1_kgm2 + design.j2_kgm2 + design.j3_kgm2,
+        rel=2e-3,  # J_t estimated: 0.05 % off
+    )
+    assert abs(est.j3_kgm2 / design.j3_kgm2 - 1.0) > 0.2
+
+
+def test_wear_estimates_are_rounded_clipped_or_refused() -> None:
+    params = load_drivetrain("unbranched_curved_tooth")
+    worn = design_model_at_wear(params.name, 0.9504, 1.0)
+    assert worn == design_model_for(params.with_wear(0.95, 1.0))  # r_w' on a 0.001 grid
+    assert design_model_at_wear(params.name, 1.004, 0.996) == design_model_for(params)  # noise past new: new
+    with pytest.raises(ParameterError, match="wheel_radius_ratio"):
+        design_model_at_wear(params.name, 1.2, 1.0)
+    with pytest.raises(ParameterError, match="rubber_stiffness_ratio = nan"):
+        design_model_at_wear(params.name, 1.0, math.nan)
+
+
+def _fig3_6_peak_on_iii(core: Any) -> float:
+    """Peak T67 envelope on curve III of the Fig. 3.6 cycle (I, then III from 4 s), curved-tooth drive."""
+    from traction_bringup.campaign import torsion_envelope
+    from traction_controller.speed import SlipReference
+    from traction_plant.config import plant_config_from_parameters
+    from traction_plant.drivetrain import DriveTrain
+    from traction_plant.simulation import Simulator
+
+    cfg, _ = plant_config_from_parameters(
+        {"drivetrain": "unbranched_curved_tooth", "adhesion.conditions": ["I", "III"], "adhesion.starts": [0.0, 4.0]}
+    )
+    sim = Simulator(cfg)
+    dt = DriveTrain(cfg.drivetrain)
+    gear, rw = dt.gear_ratio(), cfg.drivetrain.wheel_radius_m
+    ref = SlipReference((0.0, 0.4), (0.0, 0.75))
+    t67 = np.empty(8000)
+    for k in range(t67.size):
+        o = sim.outputs()
+        w_ref = ref.motor_speed_reference(k * cfg.dt_s, o.train_speed_m_s, rw, gear)
+        sim.advance(core.step(k, w_ref, o.measured_motor_speed_rad_s, o.estimated_torque_nm))
+        t67[k] = o.wheelset_shaft_torque_nm
+    env = torsion_envelope(t67, float(dt.modal_analysis().frequencies_hz[2]), cfg.dt_s)
+    return float(env[4000:].max())
+
+
+def test_adapting_to_the_estimator_parameters_would_undo_the_absorber() -> None:
+    """Why the node re-derives its model: on the estimator's estimation model the absorber loses curve III."""
+    name = "unbranched_curved_tooth"
+    rec = _estimator_start_up_record(name)
+    ours = build_core(Scheme.VIRTUAL_ABSORBER, PIParameters(), name, max_amplitude_nm=18_000.0)
+    ours.adapt(design_model_at_wear(name, rec.estimate.rw_ratio, rec.estimate.cr_ratio))
+    theirs = build_core(Scheme.VIRTUAL_ABSORBER, PIParameters(), name, max_amplitude_nm=18_000.0)
+    theirs.adapt(rec.model)
+    peak_ours, peak_theirs = _fig3_6_peak_on_iii(ours), _fig3_6_peak_on_iii(theirs)
+    print(f"\ncurve III peak T67: own reduction {peak_ours / 1e3:.1f}, estimator's {peak_theirs / 1e3:.1f} kN*m")
+    assert peak_ours < 15e3 < 2 * peak_ours < peak_theirs
 
 
 @pytest.mark.slow

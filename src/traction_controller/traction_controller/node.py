@@ -40,7 +40,7 @@ from traction_msgs.msg import (
     VehicleSpeed,
 )
 
-from traction_controller.core import Scheme, State, TractionControllerCore, build_core
+from traction_controller.core import Scheme, State, TractionControllerCore, build_core, design_model_at_wear
 from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
 from traction_plant.errors import ParameterError
 from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
@@ -218,24 +218,20 @@ class ControllerNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_model(self, m: ReducedModel) -> None:
-        """A new reduced model from the estimator: the core re-adapts (bumplessly) or says why not."""
-        from traction_estimator.reduced_model import ThreeInertiaModel
+        """A new wear estimate from the estimator: the core re-adapts (bumplessly) or says why not.
 
+        The controller's model is its own reduction of the drive-train series at the estimated ``r_w'``,
+        ``c_r'`` (:func:`traction_controller.core.design_model_at_wear`), not the estimator's five parameters.
+        """
+        rw, cr = float(m.wheel_radius_ratio), float(m.rubber_stiffness_ratio)
         try:
-            model = ThreeInertiaModel(
-                float(m.j1_kgm2),
-                float(m.c1_nm_per_rad),
-                float(m.j2_kgm2),
-                float(m.c2_nm_per_rad),
-                float(m.j3_kgm2),
-                float(m.gear_ratio),
-            )
+            model = design_model_at_wear(str(self.values["drivetrain"]), rw, cr)
         except ParameterError as exc:
             self.get_logger().error(f"estimator/reduced_model revision {m.revision} refused: {exc}")
             return
         note = self.core.adapt(model)
         self.model_revisions.append(int(m.revision))
-        self.get_logger().info(f"estimator/reduced_model revision {m.revision}: {note}")
+        self.get_logger().info(f"estimator/reduced_model revision {m.revision} (r_w' {rw:.4f}, c_r' {cr:.3f}): {note}")
 
     def _on_info(self, m: DriveTrainInfo) -> None:
         if m.gear_ratio > 0 and m.wheel_radius_m > 0:

@@ -41,6 +41,12 @@ def _finite_positive(name: str, value: float, allow_zero: bool = False) -> None:
         raise ParameterError(f"{name} must be finite and {bound}, got {value!r}")
 
 
+#: Valid wear state: wheel radius ratio ``r_w'`` (worn to 80 % of new) ...
+WHEEL_RADIUS_RATIO_RANGE = (0.8, 1.0)
+#: ... and rubber-joint stiffness ratio ``c_r'`` (aged up to 4 times as stiff).
+RUBBER_STIFFNESS_RATIO_RANGE = (1.0, 4.0)
+
+
 @dataclass(frozen=True)
 class Shaft:
     """One torsional stiffness of the drive-train.
@@ -180,13 +186,16 @@ class DriveTrainParameters:
             raise ParameterError(
                 f"{self.name}.wheel_disc_inertia_fraction must be in [0, 1], got {self.wheel_disc_inertia_fraction!r}"
             )
-        if not (np.isfinite(self.wheel_radius_ratio) and 0.8 <= self.wheel_radius_ratio <= 1.0):
+        lo, hi = WHEEL_RADIUS_RATIO_RANGE
+        if not (np.isfinite(self.wheel_radius_ratio) and lo <= self.wheel_radius_ratio <= hi):
             raise ParameterError(
-                f"{self.name}.wheel_radius_ratio (r_w') must be in [0.8, 1.0], got {self.wheel_radius_ratio!r}"
+                f"{self.name}.wheel_radius_ratio (r_w') must be in [{lo}, {hi}], got {self.wheel_radius_ratio!r}"
             )
-        if not (np.isfinite(self.rubber_stiffness_ratio) and 1.0 <= self.rubber_stiffness_ratio <= 4.0):
+        lo, hi = RUBBER_STIFFNESS_RATIO_RANGE
+        if not (np.isfinite(self.rubber_stiffness_ratio) and lo <= self.rubber_stiffness_ratio <= hi):
             raise ParameterError(
-                f"{self.name}.rubber_stiffness_ratio (c_r') must be in [1.0, 4.0], got {self.rubber_stiffness_ratio!r}"
+                f"{self.name}.rubber_stiffness_ratio (c_r') must be in [{lo}, {hi}], "
+                f"got {self.rubber_stiffness_ratio!r}"
             )
 
     @property
