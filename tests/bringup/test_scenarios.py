@@ -131,7 +131,7 @@ def test_fig6_17_virtual_filters_damp_iii_on_yellow_and_publish_every_transition
     with AnyReader([bag]) as reader:
         conns = [c for c in reader.connections if c.topic == "/controller/status"]
         for conn, _t, raw in reader.messages(connections=conns):
-            m = reader.deserialize(raw, conn.msgtype)
+            m: Any = reader.deserialize(raw, conn.msgtype)
             if not causes or causes[-1][1] != m.transition_cause:
                 causes.append((int(m.state), m.transition_cause))
     published = [c for _state, c in causes if not c.startswith("start")]
