@@ -111,10 +111,10 @@ def test_scheme_and_gains_change_at_run_time_bumplessly(ros_node: Any, ros_env: 
     """set_parameters on the running node: standard -> modal_state and a new K_p, no torque step; bad -> refused."""
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
-    from traction_msgs.msg import DriveFeedback, TorqueCommand
+    from traction_msgs.msg import DriveFeedback, ReducedModel, TorqueCommand
 
     from traction_bringup.processes import NodeProcess, spin_until
-    from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS
+    from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
 
     got: dict[int, float] = {}
     cmd_sub = ros_node.create_subscription(
@@ -161,10 +161,17 @@ def test_scheme_and_gains_change_at_run_time_bumplessly(ros_node: Any, ros_env: 
         assert not bad.successful and "scheme = 'telepathy' is unknown" in bad.reason
         fixed = set_params(dt_s=0.002)
         assert not fixed.successful and "dt_s cannot change at run time" in fixed.reason
+        # a wear estimate, then a scheme change: the rebuilt core re-adapts to it (not to the design stage)
+        pub_model = ros_node.create_publisher(ReducedModel, "/estimator/reduced_model", LATCHED_QOS)
+        pub_model.publish(ReducedModel(revision=7, wheel_radius_ratio=0.95, rubber_stiffness_ratio=1.0))
+        spin_until(ros_node, lambda: "revision 7 (r_w' 0.9500" in proc.output(100_000), 60, "the wear estimate", [proc])
+        assert set_params(scheme="virtual_absorber").successful
         feed(260)
         assert proc.stop() == 0, proc.output()
         log = proc.output(100_000)
     assert "reconfigured at step 199" in log and "kp_nms_per_rad = 1500.0" in log, log[-2000:]
+    assert "revision 7 (r_w' 0.9500, c_r' 1.000): modal_state: design stage kept" in log, log[-2000:]
+    assert "scheme = 'virtual_absorber'; virtual absorber re-tuned" in log, log[-2000:]
     steady = max(abs(got[k + 1] - got[k]) for k in range(150, 199))
     jump = abs(got[200] - got[199])
     print(f"\nlargest step-to-step change before {steady:.1f} N*m, at the switch {jump:.1f} N*m")

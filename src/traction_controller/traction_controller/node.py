@@ -178,6 +178,7 @@ class ControllerNode(Node):
         self.create_subscription(DriveTrainInfo, "drive/info", self._on_info, LATCHED_QOS)
         self.create_subscription(ReducedModel, "estimator/reduced_model", self._on_model, LATCHED_QOS)
         self.model_revisions: list[int] = []
+        self.wear_model: Any = None  # the model of the last wear estimate (a rebuilt core re-adapts to it)
         self.create_timer(float(val["status_period_s"]), self._publish_status)
         self._publish_status()
 
@@ -208,9 +209,11 @@ class ControllerNode(Node):
         except ParameterError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         last = self.core._last
+        # a new core starts from the design stage: back to the last wear estimate first, then continue
+        adapted = f"; {core.adapt(self.wear_model)}" if self.wear_model is not None else ""
         core.take_over_from(self.core)
         self.values, self.pi, self.slip_ref, self.scheme, self.core = merged, pi, slip_ref, scheme, core
-        text = ", ".join(f"{k} = {v!r}" for k, v in sorted(changes.items()))
+        text = ", ".join(f"{k} = {v!r}" for k, v in sorted(changes.items())) + adapted
         self.reconfigurations.append(text)
         self.get_logger().info(
             f"reconfigured at step {getattr(self, '_step', 0)}: {text} (continuing from {last:.0f} N*m)"
@@ -230,6 +233,7 @@ class ControllerNode(Node):
             self.get_logger().error(f"estimator/reduced_model revision {m.revision} refused: {exc}")
             return
         note = self.core.adapt(model)
+        self.wear_model = model
         self.model_revisions.append(int(m.revision))
         self.get_logger().info(f"estimator/reduced_model revision {m.revision} (r_w' {rw:.4f}, c_r' {cr:.3f}): {note}")
 
