@@ -54,6 +54,7 @@ from traction_controller.speed import PIParameters, PISpeedController
 from traction_controller.virtual_filters import VirtualFilterController, VirtualFilterTuning, load_virtual_filters
 from traction_estimator.observers import FullOrderObserver
 from traction_estimator.reduced_model import ThreeInertiaModel
+from traction_plant.drivetrain import DriveTrainParameters
 from traction_plant.errors import ParameterError
 
 
@@ -391,27 +392,16 @@ WEAR_GRID = (1e-3, 1e-2)
 WEAR_SLACK = 0.02
 
 
-def design_model_at_wear(
-    drivetrain: str, wheel_radius_ratio: float, rubber_stiffness_ratio: float
-) -> ThreeInertiaModel:
-    """The controller's reduced model of ``drivetrain`` at an estimated wear state (``estimator/reduced_model``).
+def wear_parameters(drivetrain: str, wheel_radius_ratio: float, rubber_stiffness_ratio: float) -> DriveTrainParameters:
+    """The drive-train series at an estimated wear state, rounded to :data:`WEAR_GRID` (cheap; validates).
 
-    The estimator's five parameters are those of its *estimation* model (Sec. 4.4, Eq. 4.41-4.56: ``J_s = J1``
-    and its fine-tuned ``phi33``): the same ``omega2``, ``omega3`` and ``J_t`` as the controller's design
-    reduction (the modal approximation of :func:`traction_controller.tuning.design_model_for`) but other mode
-    shapes (curved-tooth drive: ``J3`` 46.8 against 126 kg*m^2). The absorber's tuning is made on the latter;
-    re-tuned on the former it lost its damping (Fig. 3.6 cycle, curved-tooth, virtual absorber: the peak on
-    curve III rose from 11 to 48 kN*m, with passive T_r reductions). So the controller takes the *wear
-    estimate* from the message and reduces the full model of its own series at that state, rounded to
-    :data:`WEAR_GRID` (``r_w'`` to 0.001, ``c_r'`` to 0.01; a new state costs about 1 s of design stage, a
-    repeated one is cached).
+    An estimate within :data:`WEAR_SLACK` outside the valid range is taken as the range's end.
 
     Raises
     ------
     ParameterError
-        A wear ratio outside the drive-train's valid range, or not finite.
+        A wear ratio further outside the drive-train's valid range, or not finite.
     """
-    from traction_controller.tuning import design_model_for
     from traction_plant.drivetrain import RUBBER_STIFFNESS_RATIO_RANGE, WHEEL_RADIUS_RATIO_RANGE
     from traction_plant.params_io import load_drivetrain
 
@@ -425,7 +415,32 @@ def design_model_at_wear(
         # an estimate just outside the valid range is estimation noise: the range's end
         v = min(max(value, lo), hi) if lo - WEAR_SLACK <= value <= hi + WEAR_SLACK else value
         ratios.append(round(round(v / step) * step, 6))
-    return design_model_for(load_drivetrain(drivetrain).with_wear(*ratios))
+    return load_drivetrain(drivetrain).with_wear(*ratios)
+
+
+def design_model_at_wear(
+    drivetrain: str, wheel_radius_ratio: float, rubber_stiffness_ratio: float
+) -> ThreeInertiaModel:
+    """The controller's reduced model of ``drivetrain`` at an estimated wear state (``estimator/reduced_model``).
+
+    The estimator's five parameters are those of its *estimation* model (Sec. 4.4, Eq. 4.41-4.56: ``J_s = J1``
+    and its fine-tuned ``phi33``): the same ``omega2``, ``omega3`` and ``J_t`` as the controller's design
+    reduction (the modal approximation of :func:`traction_controller.tuning.design_model_for`) but other mode
+    shapes (curved-tooth drive: ``J3`` 46.8 against 126 kg*m^2). The absorber's tuning is made on the latter;
+    re-tuned on the former it lost its damping (Fig. 3.6 cycle, curved-tooth, virtual absorber: the peak on
+    curve III rose from 11 to 48 kN*m, with passive T_r reductions). So the controller takes the *wear
+    estimate* from the message and reduces the full model of its own series at that state
+    (:func:`wear_parameters`: rounded to :data:`WEAR_GRID`, ``r_w'`` to 0.001, ``c_r'`` to 0.01; a new state
+    costs about 1 s of design stage, a repeated one is cached).
+
+    Raises
+    ------
+    ParameterError
+        A wear ratio outside the drive-train's valid range, or not finite.
+    """
+    from traction_controller.tuning import design_model_for
+
+    return design_model_for(wear_parameters(drivetrain, wheel_radius_ratio, rubber_stiffness_ratio))
 
 
 def build_core(scheme: Scheme, pi: PIParameters, drivetrain: str, **extra: Any) -> TractionControllerCore:

@@ -40,8 +40,9 @@ from traction_msgs.msg import (
     VehicleSpeed,
 )
 
-from traction_controller.core import Scheme, State, TractionControllerCore, build_core, design_model_at_wear
+from traction_controller.core import Scheme, State, TractionControllerCore, build_core, wear_parameters
 from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
+from traction_controller.tuning import design_model_for
 from traction_plant.errors import ParameterError
 from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
 from traction_plant.node_runner import spin_node
@@ -178,7 +179,7 @@ class ControllerNode(Node):
         self.create_subscription(DriveTrainInfo, "drive/info", self._on_info, LATCHED_QOS)
         self.create_subscription(ReducedModel, "estimator/reduced_model", self._on_model, LATCHED_QOS)
         self.model_revisions: list[int] = []
-        self.wear_model: Any = None  # the model of the last wear estimate (a rebuilt core re-adapts to it)
+        self.wear: Any = None  # the series at the last wear estimate (a rebuilt core re-adapts to it)
         self.create_timer(float(val["status_period_s"]), self._publish_status)
         self._publish_status()
 
@@ -210,7 +211,7 @@ class ControllerNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         last = self.core._last
         # a new core starts from the design stage: back to the last wear estimate first, then continue
-        adapted = f"; {core.adapt(self.wear_model)}" if self.wear_model is not None else ""
+        adapted = f"; {self._adapt(core)}" if self.wear is not None else ""
         core.take_over_from(self.core)
         self.values, self.pi, self.slip_ref, self.scheme, self.core = merged, pi, slip_ref, scheme, core
         text = ", ".join(f"{k} = {v!r}" for k, v in sorted(changes.items())) + adapted
@@ -220,6 +221,12 @@ class ControllerNode(Node):
         )
         return SetParametersResult(successful=True)
 
+    def _adapt(self, core: TractionControllerCore) -> str:
+        """``core`` to the last wear estimate; only a scheme that re-tunes pays the ~1 s design stage."""
+        if core.absorber is None:
+            return f"{core.params.scheme.value}: design stage kept"
+        return core.adapt(design_model_for(self.wear))
+
     def _on_model(self, m: ReducedModel) -> None:
         """A new wear estimate from the estimator: the core re-adapts (bumplessly) or says why not.
 
@@ -228,12 +235,12 @@ class ControllerNode(Node):
         """
         rw, cr = float(m.wheel_radius_ratio), float(m.rubber_stiffness_ratio)
         try:
-            model = design_model_at_wear(str(self.values["drivetrain"]), rw, cr)
+            wear = wear_parameters(str(self.values["drivetrain"]), rw, cr)
         except ParameterError as exc:
             self.get_logger().error(f"estimator/reduced_model revision {m.revision} refused: {exc}")
             return
-        note = self.core.adapt(model)
-        self.wear_model = model
+        self.wear = wear
+        note = self._adapt(self.core)
         self.model_revisions.append(int(m.revision))
         self.get_logger().info(f"estimator/reduced_model revision {m.revision} (r_w' {rw:.4f}, c_r' {cr:.3f}): {note}")
 
