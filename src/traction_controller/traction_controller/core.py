@@ -233,6 +233,18 @@ class TractionControllerCore:
             return f"virtual absorber re-tuned to omega_a {w_a:.1f} rad/s (omega3 {w3:.1f} rad/s)"
         return f"{self.params.scheme.value}: design stage kept"
 
+    def adapt_to_wear(self, wear: DriveTrainParameters) -> str:
+        """:meth:`adapt` to this controller's own reduction of the series at an estimated wear state.
+
+        ``wear`` from :func:`wear_parameters`; see :func:`design_model_at_wear` for why not the estimator's
+        five parameters. Only a scheme that re-tunes pays the reduction (about 1 s for a new state).
+        """
+        if self.absorber is None:
+            return f"{self.params.scheme.value}: design stage kept"
+        from traction_controller.tuning import design_model_for
+
+        return self.adapt(design_model_for(wear))
+
     def _go_note(self, step: int, text: str) -> None:
         self.notes.append((step, text))
 

@@ -42,7 +42,7 @@ from traction_msgs.msg import (
 
 from traction_controller.core import Scheme, State, TractionControllerCore, build_core, wear_parameters
 from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
-from traction_controller.tuning import design_model_for
+from traction_plant.drivetrain import DriveTrainParameters
 from traction_plant.errors import ParameterError
 from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
 from traction_plant.node_runner import spin_node
@@ -179,7 +179,8 @@ class ControllerNode(Node):
         self.create_subscription(DriveTrainInfo, "drive/info", self._on_info, LATCHED_QOS)
         self.create_subscription(ReducedModel, "estimator/reduced_model", self._on_model, LATCHED_QOS)
         self.model_revisions: list[int] = []
-        self.wear: Any = None  # the series at the last wear estimate (a rebuilt core re-adapts to it)
+        # the series at the last wear estimate (a rebuilt core re-adapts to it)
+        self.wear: DriveTrainParameters | None = None
         self.create_timer(float(val["status_period_s"]), self._publish_status)
         self._publish_status()
 
@@ -211,7 +212,7 @@ class ControllerNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         last = self.core._last
         # a new core starts from the design stage: back to the last wear estimate first, then continue
-        adapted = f"; {self._adapt(core)}" if self.wear is not None else ""
+        adapted = f"; {core.adapt_to_wear(self.wear)}" if self.wear is not None else ""
         core.take_over_from(self.core)
         self.values, self.pi, self.slip_ref, self.scheme, self.core = merged, pi, slip_ref, scheme, core
         text = ", ".join(f"{k} = {v!r}" for k, v in sorted(changes.items())) + adapted
@@ -220,12 +221,6 @@ class ControllerNode(Node):
             f"reconfigured at step {getattr(self, '_step', 0)}: {text} (continuing from {last:.0f} N*m)"
         )
         return SetParametersResult(successful=True)
-
-    def _adapt(self, core: TractionControllerCore) -> str:
-        """``core`` to the last wear estimate; only a scheme that re-tunes pays the ~1 s design stage."""
-        if core.absorber is None:
-            return f"{core.params.scheme.value}: design stage kept"
-        return core.adapt(design_model_for(self.wear))
 
     def _on_model(self, m: ReducedModel) -> None:
         """A new wear estimate from the estimator: the core re-adapts (bumplessly) or says why not.
@@ -240,7 +235,7 @@ class ControllerNode(Node):
             self.get_logger().error(f"estimator/reduced_model revision {m.revision} refused: {exc}")
             return
         self.wear = wear
-        note = self._adapt(self.core)
+        note = self.core.adapt_to_wear(wear)
         self.model_revisions.append(int(m.revision))
         self.get_logger().info(f"estimator/reduced_model revision {m.revision} (r_w' {rw:.4f}, c_r' {cr:.3f}): {note}")
 
