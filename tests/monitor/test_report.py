@@ -62,9 +62,9 @@ def test_report_writes_readable_plots_and_a_summary(tmp_path: Path) -> None:
 
 
 def test_an_unmeasured_value_is_n_a_in_the_table() -> None:
-    from traction_monitor.report import _cell
+    from traction_monitor.report import format_measured
 
-    assert _cell(float("nan"), ".2f") == "n/a" and _cell(-0.0904, "+.3f") == "-0.090"
+    assert format_measured(float("nan"), ".2f") == "n/a" and format_measured(-0.0904, "+.3f") == "-0.090"
 
 
 def test_report_on_a_bag_without_plant_state_is_a_clear_error(tmp_path: Path) -> None:

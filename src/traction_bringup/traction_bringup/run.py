@@ -12,7 +12,6 @@ dies stops the run with that node's output; no child outlives the run.
 from __future__ import annotations
 
 import json
-import math
 import tempfile
 import time
 from datetime import UTC, datetime
@@ -417,14 +416,10 @@ def sweep_row(scenario: Scenario, summary: dict[str, Any]) -> dict[str, Any]:
 
 
 def _number(value: float | None, spec: str) -> str:
-    """``value`` formatted by ``spec``; ``n/a`` (same width) where it is not a finite number.
+    """:func:`traction_monitor.report.format_measured`, ``n/a`` padded to the width of a number (summary columns)."""
+    from traction_monitor.report import format_measured
 
-    An event's ``sigma`` is not measured when its envelope rose from 20 % to 80 % of the peak in fewer than
-    10 samples (:class:`traction_monitor.analysis.VibrationEventDetector`); in JSON it is ``null``.
-    """
-    if value is None or not math.isfinite(value):
-        return "n/a".rjust(len(format(0.0, spec)))
-    return format(value, spec)
+    return format_measured(value, spec).rjust(len(format(0.0, spec)))
 
 
 def format_summary(s: dict[str, Any]) -> str:

@@ -211,9 +211,8 @@ class VirtualFilterController:
         self.pi = PISpeedController(self.pi_params)
         self.absorber = absorber
         dt = self.pi_params.dt_s
-        self._filters = [tuning.green.discrete(dt), tuning.yellow.discrete(dt)]
-        if absorber is not None:
-            del self._filters[1]  # the yellow channel is the absorber
+        # with an absorber the yellow channel is the absorber, not the tuning's resonant filter
+        self._filters = [tuning.green.discrete(dt)] + ([tuning.yellow.discrete(dt)] if absorber is None else [])
         self._x = [np.zeros(f[0].shape[0]) for f in self._filters]
         self.weights = [1.0, 0.0]  # green, yellow
         self.targets = [1.0, 0.0]

@@ -69,9 +69,13 @@ def _load(bag: Path, recover: bool) -> dict[str, Any]:
     return {"data": arr, "wheels": np.array(speeds), "states": states, "info": info, "wheel_index": wheels}
 
 
-def _cell(value: float, spec: str) -> str:
-    """A table cell: ``value`` by ``spec``, or ``n/a`` where it was not measured (NaN: a rise too fast to fit)."""
-    return format(value, spec) if math.isfinite(value) else "n/a"
+def format_measured(value: float | None, spec: str) -> str:
+    """``value`` by ``spec``, or ``n/a`` where it was not measured (NaN, or ``null`` read back from JSON).
+
+    An event's ``sigma`` is not measured when its envelope rose from 20 % to 80 % of the peak in fewer than
+    10 samples (:class:`~traction_monitor.analysis.VibrationEventDetector`).
+    """
+    return format(value, spec) if value is not None and math.isfinite(value) else "n/a"
 
 
 def write_report(bag: str | Path, out_dir: str | Path, recover: bool = False) -> dict[str, Any]:
@@ -168,7 +172,7 @@ def write_report(bag: str | Path, out_dir: str | Path, recover: bool = False) ->
     for e in det.events:
         lines.append(
             f"| {e.start_s:.2f} | {e.end_s:.2f} | {e.peak_amplitude_nm / 1e3:.1f} | {e.frequency_hz:.1f} | "
-            f"{_cell(e.sigma_1_s, '.2f')} | {_cell(e.gradient_s_m, '+.3f')} |"
+            f"{format_measured(e.sigma_1_s, '.2f')} | {format_measured(e.gradient_s_m, '+.3f')} |"
         )
     lines += [
         "",
