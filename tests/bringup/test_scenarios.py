@@ -87,6 +87,19 @@ def test_fig6_9_passive_intervenes_beyond_the_active_limit_only(tmp_path: Path) 
     assert st["state"][-1] != 2  # not left in STOP
 
 
+def _run_against_the_standard(
+    standard: tuple[Path, dict[str, Any]], scenario: str, tmp_path: Path
+) -> tuple[Path, dict[str, Any], np.ndarray]:
+    """Run ``scenario`` (a Fig. 3.6 cycle); its peak T67 is at most half the standard PI's. Bag, summary, envelope."""
+    bag = tmp_path / f"{scenario}.mcap"
+    s = _run_json(scenario, "--single-process", "--out", str(bag))
+    env_std, env = _envelope(standard[0]), _envelope(bag)
+    peak_std, peak = _window(env_std, 0.5, 8.0).max(), _window(env, 0.5, 8.0).max()
+    print(f"\n{scenario}: peak T67 standard {peak_std / 1e3:.1f}, this scheme {peak / 1e3:.1f} kN*m")
+    assert peak <= 0.5 * peak_std
+    return bag, s, env
+
+
 def test_fig6_21_virtual_absorber_cycle_against_the_standard(
     standard_fig3_6: tuple[Path, dict[str, Any]], tmp_path: Path
 ) -> None:
@@ -95,13 +108,7 @@ def test_fig6_21_virtual_absorber_cycle_against_the_standard(
     As in Fig. 6.21 the absorber (on the observer's indirect-driven wheel, branched limit -0.127 s/m linear,
     -0.121 s/m nonlinear) damps both events actively: the coupled passive readhesion never has to act.
     """
-    std_bag, _ = standard_fig3_6
-    bag = tmp_path / "fig6_21.mcap"
-    s = _run_json("fig6_21_virtual_absorber", "--single-process", "--out", str(bag))
-    env_std, env_va = _envelope(std_bag), _envelope(bag)
-    peak_std, peak_va = _window(env_std, 0.5, 8.0).max(), _window(env_va, 0.5, 8.0).max()
-    print(f"\nfig6_21: peak T67 standard {peak_std / 1e3:.1f}, virtual absorber + passive {peak_va / 1e3:.1f} kN*m")
-    assert peak_va <= 0.5 * peak_std
+    _bag, s, env_va = _run_against_the_standard(standard_fig3_6, "fig6_21_virtual_absorber", tmp_path)
     assert _window(env_va, 0.5, 4.0).max() < 10e3  # the first event (curve I) is suppressed
     assert s["torque_lost_to_passive_readhesion_nms"] == 0.0  # no traction lost: active damping alone
 
@@ -116,13 +123,7 @@ def test_fig6_17_virtual_filters_damp_iii_on_yellow_and_publish_every_transition
     """
     from rosbags.highlevel import AnyReader
 
-    std_bag, _ = standard_fig3_6
-    bag = tmp_path / "fig6_17.mcap"
-    s = _run_json("fig6_17_virtual_filters", "--single-process", "--out", str(bag))
-    env_std, env_vf = _envelope(std_bag), _envelope(bag)
-    peak_std, peak_vf = _window(env_std, 0.5, 8.0).max(), _window(env_vf, 0.5, 8.0).max()
-    print(f"\nfig6_17: peak T67 standard {peak_std / 1e3:.1f}, virtual filters + passive {peak_vf / 1e3:.1f} kN*m")
-    assert peak_vf <= 0.5 * peak_std
+    bag, s, _env = _run_against_the_standard(standard_fig3_6, "fig6_17_virtual_filters", tmp_path)
     assert s["torque_lost_to_passive_readhesion_nms"] == 0.0
     st = _status(bag)
     on_iii = st["state"][st["step"] >= 4500]
