@@ -223,7 +223,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     else:
         summary = run_scenario(scenario, out=out, namespace=args.namespace, realtime=args.realtime)
     print(json_dumps(summary) if args.json else format_summary(summary))
-    return 130 if summary["interrupted"] else 0
+    if summary["error"]:
+        print(f"traction run: error: {summary['error']}", file=sys.stderr)
+    return int(summary["exit_code"])
 
 
 def _run_sweep(args: argparse.Namespace, scenario: Any, out: Path | None) -> int:
@@ -254,7 +256,7 @@ def _run_sweep(args: argparse.Namespace, scenario: Any, out: Path | None) -> int
         print("sweep: identified vs. plant (natural identification, Sec. 4.5; estimation, Sec. 4.4)")
         for r in rows:
             print("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in r.items()))
-    return 130 if any(s["interrupted"] for s in summaries) else 0
+    return max((int(s["exit_code"]) for s in summaries), default=0)
 
 
 def _build_report(p: argparse.ArgumentParser) -> None:

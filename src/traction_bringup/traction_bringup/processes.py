@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from traction_plant.errors import TractionError
+from traction_plant.supervision import child_environment
 
 
 class GraphTimeoutError(TractionError, TimeoutError):
@@ -78,7 +79,8 @@ class NodeProcess:
         self._log = tempfile.TemporaryFile()  # noqa: SIM115 - closed in stop()
         self.popen = subprocess.Popen(
             [sys.executable, "-m", self.module, *self.args],
-            env=dict(self.env) if self.env is not None else ros_isolation_env(),
+            # the parent's PID: the child arms PR_SET_PDEATHSIG (traction_plant.supervision.die_with_parent)
+            env=child_environment(self.env if self.env is not None else ros_isolation_env()),
             stdout=self._log,
             stderr=subprocess.STDOUT,
             start_new_session=True,

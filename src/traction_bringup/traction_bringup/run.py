@@ -12,20 +12,24 @@ dies stops the run with that node's output; no child outlives the run.
 from __future__ import annotations
 
 import json
+import signal
 import tempfile
 import time
+from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import yaml
 
+from traction_bringup.lifecycle_manager import AFTER_DRAIN, LifecycleManager, LocalMember, Member, RemoteMember
 from traction_bringup.processes import GraphTimeoutError, NodeProcess, ros_isolation_env
 from traction_bringup.scenario import Scenario
 from traction_plant.config import plant_config_from_parameters
 from traction_plant.errors import ScenarioError, TractionError
 from traction_plant.jsonout import dumps as json_dumps
+from traction_plant.supervision import StopSignals, exit_code_for
 
 RECORDED_TOPICS = [
     "/clock",
@@ -119,6 +123,177 @@ def _prepare(scenario: Scenario, out: Path | None, namespace: str) -> tuple[Path
     return bag, plant_params, topics
 
 
+class _Graph(Protocol):
+    """What the supervision loop needs of a running graph, in either shape."""
+
+    manager: LifecycleManager
+
+    def spin(self, timeout_s: float) -> None: ...
+    def check_alive(self) -> None: ...
+    def plant_report(self) -> dict[str, str] | None: ...
+    def recorder_counts(self) -> dict[str, int]: ...
+
+
+#: bound on waiting for the recorder to write every message the plant published (after the run / on a signal)
+DRAIN_TIMEOUT_S = 30.0
+DRAIN_TIMEOUT_INTERRUPTED_S = 5.0
+
+
+def _wait(graph: _Graph, until: Callable[[], bool], timeout_s: float, stop: StopSignals | None = None) -> bool:
+    """Spin ``graph`` until ``until()`` (True) or ``timeout_s`` / a stop signal (False)."""
+    deadline = time.monotonic() + timeout_s
+    while not until():
+        graph.check_alive()
+        if time.monotonic() > deadline or (stop is not None and stop.requested):
+            return False
+        graph.spin(0.02)
+    return True
+
+
+def _expected_counts(published_steps: int, topics: list[str]) -> dict[str, int]:
+    """Every control topic carries one message per published plant step (the controller and estimator answer
+    every feedback)."""
+    return {t: published_steps for t in topics if t.endswith(CONTROL_TOPICS)}
+
+
+def _supervise(graph: _Graph, stop: StopSignals, topics: list[str], limit_s: float) -> dict[str, Any]:
+    """Bring the graph up, run it until the plant is done or a signal comes, take it down in order.
+
+    Returns ``{"interrupted", "error", "published_steps", "drain"}``; the drain is the lossless check: the
+    recorder's per-topic counts against the plant's published steps, waited for (bounded) before the
+    recorder is stopped.
+    """
+    mgr = graph.manager
+    t0 = time.monotonic()
+    error = ""
+    fatal = False  # a node died: no drain, the bag is finished with what arrived
+    try:
+        if mgr.bring_up(lambda: stop.requested):
+            _wait(graph, lambda: (graph.plant_report() or {}).get("done") == "true", limit_s, stop)
+            if not stop.requested and (graph.plant_report() or {}).get("done") != "true":
+                error = f"the run did not finish within {limit_s:.0f} s"
+    except TractionError as exc:
+        error, fatal = str(exc), True
+    expected: dict[str, int] = {}
+    drained = True
+    try:
+        # the drive first: a run still going ramps its torque to zero (every ramp step published and answered)
+        mgr.deactivate("plant")
+        if not fatal:
+            _wait(graph, lambda: (graph.plant_report() or {}).get("done") == "true", 5.0)
+            report = graph.plant_report() or {}
+            published = int(report.get("published_steps", "0"))
+            error = error or (report.get("error") or "")
+            expected = _expected_counts(published, topics)
+            bound = DRAIN_TIMEOUT_INTERRUPTED_S if stop.requested or error else DRAIN_TIMEOUT_S
+
+            def complete() -> bool:
+                counts = graph.recorder_counts()
+                return all(counts.get(t, 0) >= n for t, n in expected.items())
+
+            drained = _wait(graph, complete, bound)
+        for name in AFTER_DRAIN:
+            mgr.deactivate(name)
+        if not fatal:
+            # the monitor's final histograms reach the bag: wait until the recorder's counts stop growing
+            last: list[int] = [-1]
+            quiet_since = [time.monotonic()]
+
+            def settled() -> bool:
+                n = sum(graph.recorder_counts().values())
+                if n != last[0]:
+                    last[0], quiet_since[0] = n, time.monotonic()
+                return time.monotonic() - quiet_since[0] > 0.15
+
+            _wait(graph, settled, 3.0)
+    except TractionError as exc:
+        error, fatal = error or str(exc), True
+    finally:
+        mgr.shutdown_all()
+    return {
+        "interrupted": stop.requested,
+        "signal": stop.name,
+        "error": error,
+        "published_steps": max(expected.values(), default=0),
+        "drained": drained,
+        "wall_s": time.monotonic() - t0,
+    }
+
+
+class _ProcessesGraph:
+    """The graph as one OS process per node, managed over the lifecycle services."""
+
+    def __init__(self, procs: dict[str, NodeProcess], namespace: str, env: dict[str, str], t0: float) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
+
+        self.procs = procs
+        self.ctx = Context()
+        rclpy.init(
+            context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]), signal_handler_options=SignalHandlerOptions.NO
+        )
+        self.node = rclpy.create_node("traction_run", namespace=namespace or None, context=self.ctx)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self._plant: dict[str, str] | None = None
+        self._counts: dict[str, int] = {}
+        prefix = namespace.rstrip("/")
+        plant_fqn = f"{prefix}/plant"
+
+        def on_diag(msg: DiagnosticArray) -> None:
+            for st in msg.status:
+                if st.name.startswith(f"{plant_fqn}: plant"):
+                    values = {kv.key: kv.value for kv in st.values}
+                    values["error"] = st.message if st.level == DiagnosticStatus.ERROR else ""
+                    self._plant = values
+
+        def on_status(msg: DiagnosticStatus) -> None:
+            self._counts = {kv.key: int(kv.value) for kv in msg.values}
+
+        self.node.create_subscription(
+            DiagnosticArray, "/diagnostics", on_diag, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        )
+        latched = QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+        )
+        self.node.create_subscription(DiagnosticStatus, "recorder/status", on_status, latched)
+        members: dict[str, Member] = {
+            name: RemoteMember(name, self.node, self.spin, f"{prefix}/{name}", p.check_alive)
+            for name, p in procs.items()
+        }
+        self.manager = LifecycleManager(members, t0)
+
+    def wait_for_services(self, timeout_s: float) -> None:
+        for m in self.manager.members.values():
+            assert isinstance(m, RemoteMember)
+            m.wait_for_services(timeout_s)
+
+    def spin(self, timeout_s: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout_s)
+
+    def check_alive(self) -> None:
+        for name, p in self.procs.items():
+            if p.returncode is not None:
+                raise GraphTimeoutError(f"{name} exited with code {p.returncode} during the run:\n{p.output()}")
+
+    def plant_report(self) -> dict[str, str] | None:
+        return self._plant
+
+    def recorder_counts(self) -> dict[str, int]:
+        return self._counts
+
+    def close(self) -> None:
+        import rclpy
+
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.ctx)
+
+
 def run_scenario(
     scenario: Scenario,
     out: Path | None = None,
@@ -127,7 +302,12 @@ def run_scenario(
     domain_id: int | None = None,
     timeout_s: float | None = None,
 ) -> dict[str, Any]:
-    """Run ``scenario`` with one process per node; returns the summary (also written next to the bag)."""
+    """Run ``scenario`` with one process per node; returns the summary (also written next to the bag).
+
+    The nodes start unconfigured (``autostart:=false``) and this process manages their lifecycle over the
+    ``lifecycle_msgs`` services (:mod:`traction_bringup.lifecycle_manager`). SIGINT / SIGTERM stop the run in
+    order (summary ``interrupted``); every child arms ``PR_SET_PDEATHSIG``, so none outlives this process.
+    """
     bag, plant_params, topic_list = _prepare(scenario, out, namespace)
     # the plant waits for the subscribers of its own topics; the recorder must also have matched the
     # controller's drive/torque_command, which DDS discovery between those two processes does not promise
@@ -137,44 +317,40 @@ def run_scenario(
         plant_params["mode"] = "realtime"
     env = ros_isolation_env(domain_id)
     ns_args = ["-r", f"__ns:={namespace}"] if namespace else []
+    managed = ["-p", "autostart:=false"]
     work = Path(tempfile.mkdtemp(prefix=f"traction-{scenario.name}-"))
     plant_file = _params_file(work, "plant", plant_params)
     ctrl_file = _params_file(work, "controller", scenario.controller_parameters)
     topics = "[" + ",".join(topic_list) + "]"
+    est_params = {"drivetrain": _drivetrain_name(scenario), **scenario.estimator_parameters}
     procs = {
         "recorder": NodeProcess(
             "traction_monitor.recorder_node",
-            ["--ros-args", "-p", f"output:={bag.resolve()}", "-p", f"topics:={topics}", *ns_args],
+            ["--ros-args", "-p", f"output:={bag.resolve()}", "-p", f"topics:={topics}", *managed, *ns_args],
             env=env,
             name="recorder",
         ),
         "monitor": NodeProcess(
             "traction_monitor.node",
-            ["--ros-args", "-p", "publish_period_s:=1.0", *ns_args],
+            ["--ros-args", "-p", "publish_period_s:=1.0", *managed, *ns_args],
             env=env,
             name="monitor",
         ),
         "estimator": NodeProcess(
             "traction_estimator.node",
-            [
-                "--ros-args",
-                "-p",
-                f"drivetrain:={_drivetrain_name(scenario)}",
-                *[a for k, v in scenario.estimator_parameters.items() for a in ("-p", f"{k}:={v}")],
-                *ns_args,
-            ],
+            ["--ros-args", *[a for k, v in est_params.items() for a in ("-p", f"{k}:={v}")], *managed, *ns_args],
             env=env,
             name="estimator",
         ),
         "controller": NodeProcess(
             "traction_controller.node",
-            ["--ros-args", "--params-file", str(ctrl_file), *ns_args],
+            ["--ros-args", "--params-file", str(ctrl_file), *managed, *ns_args],
             env=env,
             name="controller",
         ),
         "plant": NodeProcess(
             "traction_plant.node",
-            ["--ros-args", "--params-file", str(plant_file), *ns_args],
+            ["--ros-args", "--params-file", str(plant_file), *managed, *ns_args],
             env=env,
             name="plant",
         ),
@@ -182,36 +358,39 @@ def run_scenario(
     t0 = time.monotonic()
     limit = timeout_s if timeout_s is not None else 60.0 + 20.0 * scenario.duration_s
     summaries: dict[str, dict[str, Any]] = {}
-    interrupted = False
-    try:
-        for p in procs.values():
-            p.start()
-        plant = procs["plant"]
-        while plant.returncode is None:
-            for name, p in procs.items():
-                if name != "plant" and p.returncode is not None:
-                    raise GraphTimeoutError(f"{name} exited with code {p.returncode} during the run:\n{p.output()}")
-            if time.monotonic() - t0 > limit:
-                raise GraphTimeoutError(f"the run did not finish within {limit:.0f} s")
-            time.sleep(0.05)
-        if plant.returncode != 0:
-            raise TractionError(f"plant stopped the run (exit {plant.returncode}):\n{plant.output()}")
-        time.sleep(1.0)  # the last messages reach the recorder and the monitor
-    except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        for name in ("plant", "controller", "estimator", "monitor", "recorder"):
-            procs[name].stop()
-            summaries[name] = _last_json(procs[name].output())
-        for p in procs.values():
-            p.close()
-    mon = summaries.get("monitor", {})
-    ctrl = summaries.get("controller", {})
-    est = summaries.get("estimator", {})
+    graph: _ProcessesGraph | None = None
+    outcome: dict[str, Any] = {"interrupted": False, "signal": "", "error": "", "published_steps": 0, "drained": True}
+    lifecycle: list[dict[str, Any]] = []
+    with StopSignals() as stop:
+        try:
+            for p in procs.values():
+                p.start()
+            graph = _ProcessesGraph(procs, namespace, env, t0)
+            graph.wait_for_services(60.0)
+            outcome = _supervise(graph, stop, topic_list, limit)
+            lifecycle = graph.manager.as_list()
+        except TractionError as exc:
+            outcome["error"] = str(exc)
+            if graph is not None:
+                lifecycle = graph.manager.as_list()
+        finally:
+            for name in ("plant", "controller", "estimator", "monitor", "recorder"):
+                procs[name].stop()
+                summaries[name] = _last_json(procs[name].output())
+            for p in procs.values():
+                p.close()
+            if graph is not None:
+                graph.close()
+        outcome["interrupted"] = stop.requested
+        outcome["signal"] = stop.name
     mode = "processes, realtime" if realtime else "processes"
-    stepping = summaries.get("plant", {}).get("stepping_wall_s")
-    wall = time.monotonic() - t0
-    return _summarise(scenario, bag, plant_params, wall, interrupted, mon, ctrl, mode, est, stepping)
+    plant = summaries.get("plant", {})
+    if not outcome["published_steps"]:
+        outcome["published_steps"] = int(plant.get("published_steps") or 0)
+    outcome["error"] = outcome["error"] or str(plant.get("error") or "")
+    return _summarise(
+        scenario, bag, plant_params, time.monotonic() - t0, outcome, summaries, mode, lifecycle, topic_list
+    )
 
 
 def _drivetrain_name(scenario: Scenario) -> str:
@@ -236,54 +415,78 @@ def _identified(est: dict[str, Any]) -> dict[str, Any] | None:
     return {k.removeprefix("estimate_"): est[k] for k in keys if k in est}
 
 
+def _exit_code(outcome: dict[str, Any], lost: dict[str, int]) -> int:
+    """0 complete, 1 messages lost, 2 the run failed, 130 / 143 interrupted by SIGINT / SIGTERM."""
+    if outcome.get("interrupted"):
+        return exit_code_for(getattr(signal, str(outcome.get("signal") or "SIGINT")))
+    if outcome.get("error"):
+        return 2
+    return 1 if lost else 0
+
+
 def _summarise(
     scenario: Scenario,
     bag: Path,
     plant_params: dict[str, Any],
     wall: float,
-    interrupted: bool,
-    mon: dict[str, Any],
-    ctrl: dict[str, Any],
+    outcome: dict[str, Any],
+    summaries: dict[str, dict[str, Any]],
     mode: str,
-    est: dict[str, Any] | None = None,
-    stepping_wall_s: float | None = None,
+    lifecycle: list[dict[str, Any]],
+    topics: list[str],
 ) -> dict[str, Any]:
     from traction_monitor.bag import inspect_bag
 
-    info = inspect_bag(bag, recover=interrupted)
-    steps = round(scenario.duration_s / float(plant_params.get("dt_s", 1e-3)))
+    mon, ctrl = summaries.get("monitor", {}), summaries.get("controller", {})
+    est, plant = summaries.get("estimator", {}), summaries.get("plant", {})
+    interrupted = bool(outcome.get("interrupted"))
+    dt_s = float(plant_params.get("dt_s", 1e-3))
+    simulated_s = int(plant.get("steps") or 0) * dt_s
+    stepping_wall_s = plant.get("stepping_wall_s")
+    try:
+        info = inspect_bag(bag)
+    except TractionError as exc:  # a node died mid-write: say so, and read what is there
+        outcome["error"] = outcome.get("error") or f"bag {bag}: {exc}"
+        info = inspect_bag(bag, recover=True)
     recorded = {t: v["count"] for t, v in info["topics"].items()}
-    expected = {t: steps + 1 for t in recorded if t.endswith(CONTROL_TOPICS)}
-    lost = {t: expected[t] - recorded[t] for t in expected if expected[t] > recorded[t]}
+    expected = _expected_counts(int(outcome.get("published_steps") or 0), topics)
+    lost = {t: n - recorded.get(t, 0) for t, n in expected.items() if n > recorded.get(t, 0)}
+    code = _exit_code(outcome, lost)
+    status = "interrupted" if interrupted else "failed" if outcome.get("error") else "messages lost" if lost else "ok"
     summary: dict[str, Any] = {
         "scenario": scenario.name,
         "figure": scenario.figure,
         "mode": mode,
         "bag": str(bag),
+        "status": status,
+        "exit_code": code,
+        "error": outcome.get("error") or None,
         "interrupted": interrupted,
-        "simulated_s": scenario.duration_s,
+        "signal": outcome.get("signal") or None,
+        "simulated_s": simulated_s,
+        "scenario_duration_s": scenario.duration_s,
         "wall_s": wall,
-        "realtime_factor": scenario.duration_s / wall,
-        # the lockstep loop alone (single process: the plant's first to last step, no start-up or design stage)
+        "realtime_factor": simulated_s / wall if wall > 0 else 0.0,
+        # the lockstep loop alone (the plant's first to last step, no start-up or design stage)
         "stepping_wall_s": stepping_wall_s,
-        "stepping_realtime_factor": None if not stepping_wall_s else scenario.duration_s / stepping_wall_s,
+        "stepping_realtime_factor": None if not stepping_wall_s else simulated_s / stepping_wall_s,
         "vibration_events": mon.get("events", 0),
         "max_t67_amplitude_nm": mon.get("max_t67_amplitude_nm", 0.0),
         "mean_t67_amplitude_nm": mon.get("mean_t67_amplitude_nm", 0.0),
         "events": mon.get("event_list", []),
         "state_transitions": ctrl.get("transitions", []),
         "torque_lost_to_passive_readhesion_nms": ctrl.get("passive_torque_reduction_nms", 0.0),
-        "identified_parameters": _identified(est or {}),
-        "virtual_sensors": {
-            k: (est or {}).get(k, 0) for k in ("samples_published", "non_finite", "step_gaps", "resets")
-        },
+        "identified_parameters": _identified(est),
+        "virtual_sensors": {k: est.get(k, 0) for k in ("samples_published", "non_finite", "step_gaps", "resets")},
         "wheelset_shaft_damage": mon.get("t67_damage", 0.0),
+        "messages_published_per_topic": expected,
         "messages_recorded": info["message_count"],
         "messages_recorded_per_topic": recorded,
         "messages_lost": lost,
         "maintenance": mon.get("findings", []),
+        "lifecycle": lifecycle,
     }
-    if not interrupted:
+    if status == "ok":
         summary.update(_utilisation(bag, scenario))
     bag.with_suffix(".summary.json").write_text(json_dumps(summary, indent=2))
     return summary
@@ -295,6 +498,31 @@ def _overrides(flat: dict[str, Any]) -> list[Any]:
     return [Parameter(k, value=v) for k, v in flat.items()]
 
 
+class _EmbeddedGraph:
+    """The graph's nodes on one executor in this process, managed by direct transitions."""
+
+    def __init__(self, nodes: dict[str, Any], executor: Any, t0: float) -> None:
+        self.nodes = nodes
+        self.executor = executor
+        self.manager = LifecycleManager({n: LocalMember(n, node) for n, node in nodes.items()}, t0)
+
+    def spin(self, timeout_s: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout_s)
+
+    def check_alive(self) -> None:
+        return None
+
+    def plant_report(self) -> dict[str, str] | None:
+        plant = self.nodes["plant"]
+        if not hasattr(plant, "sim"):
+            return None
+        return {"done": str(plant.done).lower(), "published_steps": str(plant.published_steps), "error": plant.error}
+
+    def recorder_counts(self) -> dict[str, int]:
+        bag = self.nodes["recorder"].bag
+        return {} if bag is None else dict(bag.counts)
+
+
 def run_scenario_single_process(
     scenario: Scenario,
     out: Path | None = None,
@@ -302,8 +530,9 @@ def run_scenario_single_process(
     domain_id: int | None = None,
     realtime: bool = False,
 ) -> dict[str, Any]:
-    """All four nodes in this process on one executor (the embedded default; ``EventsExecutor`` unless
-    ``$TRACTION_EXECUTOR`` says ``single``, :func:`traction_plant.node_runner.make_executor`).
+    """All nodes in this process on one executor (the embedded default; ``EventsExecutor`` unless
+    ``$TRACTION_EXECUTOR`` says ``single``, :func:`traction_plant.node_runner.make_executor`), managed through
+    the same lifecycle sequence as the processes shape (:func:`_supervise`).
 
     With ``realtime`` the plant paces the run on its 1 kHz wall-clock timer with the watchdog, as in the
     processes shape; the EventsExecutor keeps that pace with room to spare (lockstep loop at 2.3-2.6x real
@@ -312,6 +541,7 @@ def run_scenario_single_process(
 
     import rclpy
     from rclpy.context import Context
+    from rclpy.signals import SignalHandlerOptions
 
     from traction_controller.node import ControllerNode
     from traction_estimator.node import EstimatorNode
@@ -328,60 +558,54 @@ def run_scenario_single_process(
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
     ctx = Context()
-    rclpy.init(context=ctx)
+    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
     ns = namespace or None
-    interrupted = False
     t0 = time.monotonic()
-    nodes: list[Any] = []
-    try:
-        recorder = RecorderNode(
-            context=ctx, namespace=ns, parameter_overrides=_overrides({"output": str(bag), "topics": topics})
-        )
-        monitor = MonitorNode(context=ctx, namespace=ns, parameter_overrides=_overrides({"publish_period_s": 1.0}))
-        controller = ControllerNode(
-            context=ctx, namespace=ns, parameter_overrides=_overrides(scenario.controller_parameters)
-        )
-        estimator = EstimatorNode(
-            context=ctx,
-            namespace=ns,
-            parameter_overrides=_overrides({"drivetrain": _drivetrain_name(scenario), **scenario.estimator_parameters}),
-        )
-        plant = PlantNode(context=ctx, namespace=ns, parameter_overrides=_overrides(plant_params))
-        nodes = [recorder, monitor, controller, estimator, plant]
-        executor = make_executor(context=ctx)
-        for n in nodes:
-            executor.add_node(n)
+    nodes: dict[str, Any] = {}
+    summaries: dict[str, dict[str, Any]] = {}
+    outcome: dict[str, Any] = {"interrupted": False, "signal": "", "error": "", "published_steps": 0, "drained": True}
+    lifecycle: list[dict[str, Any]] = []
+    managed = {"autostart": False}
+    with StopSignals() as stop:
         try:
-            while not plant.done:
-                executor.spin_once(timeout_sec=0.1)
-            # the last messages reach the recorder and the monitor: spin until the bag has grown by nothing
-            # for 50 ms (at most 0.5 s; in one process the delivery takes a few ms, a fixed 0.5 s was 15 % of
-            # a 6 s run's wall time)
-            end = time.monotonic() + 0.5
-            written, quiet_since = -1, time.monotonic()
-            while time.monotonic() < end:
-                executor.spin_once(timeout_sec=0.01)
-                now_written = sum(recorder.bag.counts.values())
-                if now_written != written:
-                    written, quiet_since = now_written, time.monotonic()
-                elif time.monotonic() - quiet_since > 0.05:
-                    break
-        except KeyboardInterrupt:
-            interrupted = True
-        if plant.exit_code != 0:
-            raise TractionError(f"plant stopped the run: {plant.error}")
-        monitor.close(publish=True)
-        mon, ctrl, est = monitor.summary(), controller.summary(), estimator.summary()
-        stepping = plant.stepping_wall_s
-    finally:
-        for n in nodes:
-            if isinstance(n, RecorderNode):
-                n.bag.close()
-            n.destroy_node()
-        rclpy.try_shutdown(context=ctx)
-    wall = time.monotonic() - t0
+            nodes["recorder"] = RecorderNode(
+                context=ctx,
+                namespace=ns,
+                parameter_overrides=_overrides({"output": str(bag), "topics": topics, **managed}),
+            )
+            nodes["monitor"] = MonitorNode(
+                context=ctx, namespace=ns, parameter_overrides=_overrides({"publish_period_s": 1.0, **managed})
+            )
+            nodes["controller"] = ControllerNode(
+                context=ctx, namespace=ns, parameter_overrides=_overrides({**scenario.controller_parameters, **managed})
+            )
+            est = {"drivetrain": _drivetrain_name(scenario), **scenario.estimator_parameters, **managed}
+            nodes["estimator"] = EstimatorNode(context=ctx, namespace=ns, parameter_overrides=_overrides(est))
+            nodes["plant"] = PlantNode(
+                context=ctx, namespace=ns, parameter_overrides=_overrides({**plant_params, **managed})
+            )
+            executor = make_executor(context=ctx)
+            for n in nodes.values():
+                executor.add_node(n)
+            graph = _EmbeddedGraph(nodes, executor, t0)
+            outcome = _supervise(graph, stop, topics, 60.0 + 20.0 * scenario.duration_s)
+            lifecycle = graph.manager.as_list()
+            summaries = {
+                "monitor": nodes["monitor"].summary() if hasattr(nodes["monitor"], "detector") else {},
+                "controller": nodes["controller"].summary(),
+                "estimator": nodes["estimator"].summary(),
+                "plant": nodes["plant"].summary(),
+            }
+        finally:
+            for n in nodes.values():
+                if isinstance(n, RecorderNode) and n.bag is not None:
+                    n.bag.close()
+                n.destroy_node()
+            rclpy.try_shutdown(context=ctx)
+        outcome["interrupted"] = stop.requested
+        outcome["signal"] = stop.name
     mode = "single-process, realtime" if realtime else "single-process"
-    return _summarise(scenario, bag, plant_params, wall, interrupted, mon, ctrl, mode, est, stepping)
+    return _summarise(scenario, bag, plant_params, time.monotonic() - t0, outcome, summaries, mode, lifecycle, topics)
 
 
 def sweep_row(scenario: Scenario, summary: dict[str, Any]) -> dict[str, Any]:
@@ -424,9 +648,12 @@ def _number(value: float | None, spec: str) -> str:
 
 def format_summary(s: dict[str, Any]) -> str:
     """Human-readable form of :func:`run_scenario`'s summary."""
+    status = s["status"]
+    if s["interrupted"]:
+        status = f"interrupted by {s['signal']} at {s['simulated_s']:.3f} s of {s['scenario_duration_s']:g} s"
     lines = [
         f"{s['scenario']} ({s['figure']}): {s['simulated_s']:.1f} s simulated in {s['wall_s']:.1f} s "
-        f"({s['realtime_factor']:.2f}x real time)",
+        f"({s['realtime_factor']:.2f}x real time); {status}",
         f"  bag: {s['bag']}  ({s['messages_recorded']} messages, lost: {s['messages_lost'] or 'none'})",
         f"  vibration events: {s['vibration_events']}, T67 amplitude max {s['max_t67_amplitude_nm'] / 1e3:.1f} kN*m, "
         f"mean {s['mean_t67_amplitude_nm'] / 1e3:.1f} kN*m",

@@ -253,6 +253,10 @@ class TractionControllerCore:
             self.transitions.append(Transition(step, self.state, state, cause))
             self.state, self.cause = state, cause
 
+    def fault(self, step: int, cause: str) -> None:
+        """Latch FAULT with ``cause`` (e.g. a second drive on ``drive/feedback``): the command ramps to zero."""
+        self._go(State.FAULT, cause, step)
+
     def step(
         self, step: int, omega1_ref_rad_s: float, motor_speed_rad_s: float, electromagnetic_torque_nm: float
     ) -> float:

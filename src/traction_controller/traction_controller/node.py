@@ -29,7 +29,6 @@ import sys
 from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from traction_msgs.msg import (
     ControllerStatus,
@@ -42,10 +41,11 @@ from traction_msgs.msg import (
 
 from traction_controller.core import Scheme, State, TractionControllerCore, build_core, wear_parameters
 from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
+from traction_plant.authority import CommandAuthority, Endpoint
 from traction_plant.drivetrain import DriveTrainParameters
 from traction_plant.errors import ParameterError
+from traction_plant.managed import ManagedNode, spin_managed
 from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
-from traction_plant.node_runner import spin_node
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "scheme": (
@@ -147,13 +147,26 @@ def _configure(val: dict[str, Any]) -> tuple[PISpeedController, SlipReference, S
     return pi, slip_ref, scheme, build_core(scheme, pi.params, str(val["drivetrain"]), **extra)
 
 
-class ControllerNode(Node):
-    """Standard PI traction controller."""
+class ControllerNode(ManagedNode):
+    """Traction controller of one axle (a managed node).
+
+    *configure* builds the scheme's core from the parameters (a bad one fails the
+    transition, naming it); *activate* answers ``drive/feedback``; *deactivate*
+    stops commanding. Only one drive may publish ``drive/feedback``: a second one
+    latches FAULT (the command ramps to zero, the status names both).
+    """
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("controller", **kwargs)
         for name, (default, desc) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=desc, dynamic_typing=True))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.steps = 0
+        self.saturated_steps = 0
+        self.model_revisions: list[int] = []
+        self.reconfigurations: list[str] = []
+
+    def configure_node(self) -> None:
         val = {name: self.get_parameter(name).value for name in PARAMETERS}
         self.values = val
         self.pi, self.slip_ref, self.scheme, self.core = _configure(val)
@@ -163,25 +176,45 @@ class ControllerNode(Node):
             raise ParameterError(
                 f"gear_ratio and wheel_radius_m must be > 0, got {self.gear_ratio}, {self.wheel_radius_m}"
             )
-        self.reconfigurations: list[str] = []
-        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.ground_speed_m_s: float | None = None
         self._state_seen = self.core.state
-        self.steps = 0
-        self.saturated_steps = 0
         self._last_stamp = None
-        self.pub_cmd = self.create_publisher(TorqueCommand, "drive/torque_command", CONTROL_QOS)
-        self.pub_status = self.create_publisher(ControllerStatus, "controller/status", LATCHED_QOS)
-        self.create_subscription(DriveFeedback, "drive/feedback", self._on_feedback, COMMAND_SUB_QOS)
+        self.feedback_authority = CommandAuthority("drive/feedback")
+        self.pub_cmd = self.create_lifecycle_publisher(TorqueCommand, "drive/torque_command", CONTROL_QOS)
+        self.pub_status = self.create_lifecycle_publisher(ControllerStatus, "controller/status", LATCHED_QOS)
+        self._feedback_sub = self.subscription(DriveFeedback, "drive/feedback", self._on_feedback, COMMAND_SUB_QOS)
         self._pending: DriveFeedback | None = None
         self._speed_step = -1
-        self._speed_sub = self.create_subscription(VehicleSpeed, "vehicle/speed", self._on_speed, COMMAND_SUB_QOS)
-        self.create_subscription(DriveTrainInfo, "drive/info", self._on_info, LATCHED_QOS)
-        self.create_subscription(ReducedModel, "estimator/reduced_model", self._on_model, LATCHED_QOS)
-        self.model_revisions: list[int] = []
+        self._speed_sub = self.subscription(VehicleSpeed, "vehicle/speed", self._on_speed, COMMAND_SUB_QOS)
+        self.subscription(DriveTrainInfo, "drive/info", self._on_info, LATCHED_QOS)
+        self.subscription(ReducedModel, "estimator/reduced_model", self._on_model, LATCHED_QOS)
         # the series at the last wear estimate (a rebuilt core re-adapts to it)
         self.wear: DriveTrainParameters | None = None
-        self.create_timer(float(val["status_period_s"]), self._publish_status)
+        self.timer(float(val["status_period_s"]), self._on_status_timer)
+
+    def activate_node(self) -> None:
+        self.feedback_authority = CommandAuthority(self._feedback_sub.topic_name)
+        self._publish_status()
+
+    def deactivate_node(self) -> None:
+        self._publish_status()
+
+    def on_fault(self, cause: str) -> None:
+        """FAULT and its cause on ``controller/status`` before the error transition."""
+        self.core.fault(getattr(self, "_step", 0), cause)
+        self._publish_status()
+
+    def _on_status_timer(self) -> None:
+        """Periodic status; a second drive on ``drive/feedback`` latches FAULT first."""
+        endpoints = [
+            Endpoint(f"{i.node_namespace.rstrip('/')}/{i.node_name}", bytes(i.endpoint_gid).hex())
+            for i in self.get_publishers_info_by_topic(self._feedback_sub.topic_name)
+        ]
+        problem = self.feedback_authority.check(endpoints)
+        if problem is not None and self.core.state is not State.FAULT:
+            self.core.fault(getattr(self, "_step", 0), f"feedback authority: {problem}")
+            self._state_seen = self.core.state
+            self.get_logger().error(f"FAULT: {self.core.cause}")
         self._publish_status()
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -193,6 +226,8 @@ class ControllerNode(Node):
         the field and the reason; the running core is untouched then.
         """
         changes = {p.name: p.value for p in params}
+        if not self.configured:
+            return SetParametersResult(successful=True)  # read and validated by the configure transition
         fixed = sorted(set(changes) - RUNTIME_PARAMETERS)
         if fixed:
             return SetParametersResult(
@@ -305,6 +340,8 @@ class ControllerNode(Node):
 
     def summary(self) -> dict[str, Any]:
         """Steps answered, saturation and state transitions (printed at exit)."""
+        if not hasattr(self, "core"):
+            return {"steps": self.steps, "state": "UNCONFIGURED", "transitions": [], "error": self.last_error}
         core = self.core
         return {
             "steps": self.steps,
@@ -315,12 +352,13 @@ class ControllerNode(Node):
             "passive_torque_reduction_nms": core.torque_lost_nms,
             "reduced_model_revisions": self.model_revisions,
             "reconfigurations": self.reconfigurations,
+            "error": self.last_error,
         }
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``python -m traction_controller.node``."""
-    return spin_node(ControllerNode, "controller", args, lambda node: node.summary())
+    return spin_managed(ControllerNode, "controller", args, lambda node: node.summary())
 
 
 if __name__ == "__main__":

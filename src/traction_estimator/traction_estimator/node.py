@@ -22,7 +22,6 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
 from std_srvs.srv import Trigger
 from traction_msgs.msg import DriveFeedback, ReducedModel, VirtualSensors
 
@@ -31,8 +30,8 @@ from traction_estimator.estimation import load_design_stage
 from traction_estimator.identification import IdentificationSettings
 from traction_estimator.observers import ObserverPoles
 from traction_plant.errors import IdentificationError, ParameterError
+from traction_plant.managed import ManagedNode, spin_managed
 from traction_plant.node import CONTROL_QOS, INPUT_QOS, LATCHED_QOS
-from traction_plant.node_runner import spin_node
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "drivetrain": ("branched", "drive-train series whose design stage is used (data/design/<name>.yaml)"),
@@ -64,13 +63,17 @@ def _float(name: str, value: Any, lo: float, hi: float) -> float:
     return v
 
 
-class EstimatorNode(Node):
-    """Thin ROS adapter around :class:`VirtualSensorCore`."""
+class EstimatorNode(ManagedNode):
+    """Thin ROS adapter around :class:`VirtualSensorCore` (a managed node: *configure* builds the core
+    from the design stage, *activate* publishes the start-up model and starts estimating)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("estimator", **kwargs)
         for name, (default, desc) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=desc, dynamic_typing=True))
+        self.samples_published = 0
+
+    def configure_node(self) -> None:
         val = {name: self.get_parameter(name).value for name in PARAMETERS}
         stage = load_design_stage(str(val["design_stage_file"]) or str(val["drivetrain"]))
         w2 = _float("initial_omega2_rad_s", val["initial_omega2_rad_s"], 0.0, 1e4)
@@ -106,13 +109,16 @@ class EstimatorNode(Node):
         )
         self.samples_published = 0
         self._last_auto_step = 0
-        self.pub_vs = self.create_publisher(VirtualSensors, "estimator/virtual_sensors", CONTROL_QOS)
-        self.pub_model = self.create_publisher(ReducedModel, "estimator/reduced_model", LATCHED_QOS)
+        self.pub_vs = self.create_lifecycle_publisher(VirtualSensors, "estimator/virtual_sensors", CONTROL_QOS)
+        self.pub_model = self.create_lifecycle_publisher(ReducedModel, "estimator/reduced_model", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", CONTROL_QOS)
-        self.create_subscription(DriveFeedback, "drive/feedback", self._on_feedback, INPUT_QOS)
+        self.subscription(DriveFeedback, "drive/feedback", self._on_feedback, INPUT_QOS)
         self.create_service(Trigger, "estimator/identify", self._on_identify)
-        self.create_timer(_float("diagnostics_period_s", val["diagnostics_period_s"], 0.01, 3600.0), self._diagnose)
+        period_s = _float("diagnostics_period_s", val["diagnostics_period_s"], 0.01, 3600.0)
+        self.timer(period_s, self._diagnose, active_only=False)
         self._msg = VirtualSensors()
+
+    def activate_node(self) -> None:
         self._publish_model()
 
     # --- real time ----------------------------------------------------------------------------
@@ -163,6 +169,9 @@ class EstimatorNode(Node):
         return True, msg
 
     def _on_identify(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        if not self.active:
+            response.success, response.message = False, f"estimator is {self.lifecycle_label}, not active"
+            return response
         response.success, response.message = self._identify("requested")
         return response
 
@@ -211,6 +220,8 @@ class EstimatorNode(Node):
 
     def summary(self) -> dict[str, Any]:
         """Counters, model and identification outcomes (printed at exit)."""
+        if not hasattr(self, "core"):
+            return {"samples_published": self.samples_published, "error": self.last_error}
         rec = self.core.record
         return {
             "samples_published": self.samples_published,
@@ -227,7 +238,7 @@ class EstimatorNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``python -m traction_estimator.node`` / ``estimator_node``."""
-    return spin_node(EstimatorNode, "estimator", args, lambda node: node.summary())
+    return spin_managed(EstimatorNode, "estimator", args, lambda node: node.summary())
 
 
 if __name__ == "__main__":

@@ -22,9 +22,7 @@ import time
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.node import Node
 from traction_msgs.msg import (
     ControllerStatus,
     DriveTrainState,
@@ -43,15 +41,20 @@ from traction_monitor.analysis import (
 )
 from traction_monitor.maintenance import Finding, Level, assess
 from traction_plant.errors import ParameterError
+from traction_plant.managed import ManagedNode, spin_managed
 from traction_plant.node import CONTROL_QOS, INPUT_QOS, LATCHED_QOS
-from traction_plant.node_runner import spin_node
 from traction_plant.timebase import split_ns
 
 #: transient-local like the plant's writers: a late side of discovery still gets step 0 on
 
 
-class MonitorNode(Node):
-    """Histogram and maintenance monitor of one axle."""
+class MonitorNode(ManagedNode):
+    """Histogram and maintenance monitor of one axle (a managed node).
+
+    *configure* reads the parameters and the damage state; *activate* starts the
+    analysis; *deactivate* (and shutdown) runs the final analysis, publishes the final
+    histograms and adds the run's damage to ``damage_state_file``.
+    """
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("monitor", **kwargs)
@@ -62,6 +65,9 @@ class MonitorNode(Node):
         self.declare_parameter("event_threshold_nm", 10_000.0)
         self.declare_parameter("reference_max_nm", 0.0)
         self.declare_parameter("stale_after_s", 2.0)
+        self.closed = True
+
+    def configure_node(self) -> None:
         self.source = str(self.get_parameter("source").value)
         if self.source not in ("plant", "virtual"):
             raise ParameterError(f"parameter source must be 'plant' or 'virtual', got {self.source!r}")
@@ -86,19 +92,24 @@ class MonitorNode(Node):
         self.model: ReducedModel | None = None
         self.status: ControllerStatus | None = None
         self._stamp_ns = 0
-        if self.source == "plant":
-            self.create_subscription(DriveTrainState, "plant/state", self._on_state, INPUT_QOS)
-        else:
-            self.create_subscription(VirtualSensors, "estimator/virtual_sensors", self._on_virtual, INPUT_QOS)
-            self.create_subscription(DriveTrainState, "plant/state", self._on_state_labels, INPUT_QOS)
-        self.create_subscription(ReducedModel, "estimator/reduced_model", self._on_model, LATCHED_QOS)
-        self.create_subscription(ControllerStatus, "controller/status", self._on_status, LATCHED_QOS)
-        self.pub_load = self.create_publisher(Histogram, "monitor/load_spectrum", LATCHED_QOS)
-        self.pub_grad = self.create_publisher(Histogram, "monitor/gradient_spectrum", LATCHED_QOS)
-        self.pub_cycles = self.create_publisher(Histogram, "monitor/load_cycles", LATCHED_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", CONTROL_QOS)
-        self.create_timer(period, self.tick)
         self._labels: dict[int, tuple[float, float]] = {}
+        if self.source == "plant":
+            self.subscription(DriveTrainState, "plant/state", self._on_state, INPUT_QOS)
+        else:
+            self.subscription(VirtualSensors, "estimator/virtual_sensors", self._on_virtual, INPUT_QOS)
+            self.subscription(DriveTrainState, "plant/state", self._on_state_labels, INPUT_QOS)
+        self.subscription(ReducedModel, "estimator/reduced_model", self._on_model, LATCHED_QOS)
+        self.subscription(ControllerStatus, "controller/status", self._on_status, LATCHED_QOS)
+        self.pub_load = self.create_lifecycle_publisher(Histogram, "monitor/load_spectrum", LATCHED_QOS)
+        self.pub_grad = self.create_lifecycle_publisher(Histogram, "monitor/gradient_spectrum", LATCHED_QOS)
+        self.pub_cycles = self.create_lifecycle_publisher(Histogram, "monitor/load_cycles", LATCHED_QOS)
+        self.pub_diag = self.create_lifecycle_publisher(DiagnosticArray, "/diagnostics", CONTROL_QOS)
+        self.timer(period, self.tick)
+        self.closed = False
+
+    def deactivate_node(self) -> None:
+        """The final analysis and histograms (published while still active), the damage saved."""
+        self.close(publish=True)
 
     # --- inputs ------------------------------------------------------------------------------
     def _sample(self, step: int, stamp: Any, t67: float, t45: float, slip: float, grad: float) -> None:
@@ -245,7 +256,10 @@ class MonitorNode(Node):
         }
 
     def close(self, publish: bool = True) -> None:
-        """Final analysis, a last publication, and the damage added to the axle's state file."""
+        """Final analysis, a last publication, and the damage added to the axle's state file (once per run)."""
+        if self.closed:
+            return
+        self.closed = True
         self.analyse(final=True)
         if publish:
             self.tick()
@@ -256,14 +270,16 @@ class MonitorNode(Node):
             self.damage.save(self.damage_file)
 
 
-def _finish(node: MonitorNode) -> dict[str, Any]:
-    node.close(publish=rclpy.ok())
+def _finish(node: MonitorNode) -> dict[str, Any] | None:
+    if not hasattr(node, "detector"):
+        return {"error": node.last_error}
+    node.close(publish=False)
     return node.summary()
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``python -m traction_monitor.node``."""
-    return spin_node(MonitorNode, "monitor", args, _finish)
+    return spin_managed(MonitorNode, "monitor", args, _finish)
 
 
 if __name__ == "__main__":

@@ -19,12 +19,13 @@ import time
 from datetime import UTC, datetime
 from typing import Any
 
-from rclpy.node import Node
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from traction_monitor.bag import BagWriter, qos_yaml, stamp_ns_from_cdr
 from traction_plant.errors import BagError, ParameterError
-from traction_plant.node_runner import spin_node
+from traction_plant.managed import ManagedNode, spin_managed
+from traction_plant.node import LATCHED_QOS
 
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
 
@@ -38,8 +39,16 @@ def message_class(type_name: str) -> Any:
         raise BagError(f"message type {type_name} is not installed") from None
 
 
-class RecorderNode(Node):
-    """Records raw messages of the graph into one bag."""
+class RecorderNode(ManagedNode):
+    """Records raw messages of the graph into one bag (a managed node).
+
+    *configure* opens the bag (an unwritable path fails the transition, naming it)
+    and starts discovering topics; *activate* starts writing; *cleanup* and
+    *shutdown* finish the file. While active it publishes its per-topic counts
+    on ``recorder/status`` (latched ``diagnostic_msgs/DiagnosticStatus``, key =
+    topic, value = messages written, every 0.1 s) so that a supervisor can wait
+    until every message published has been written.
+    """
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder", **kwargs)
@@ -51,6 +60,9 @@ class RecorderNode(Node):
         self.declare_parameter("discovery_period_s", 0.1)
         self.declare_parameter("chunk_size", 256 * 1024)
         self.declare_parameter("depth", 10000)
+        self.bag: BagWriter | None = None
+
+    def configure_node(self) -> None:
         output = str(self.get_parameter("output").value)
         self.topics = [t for t in self.get_parameter("topics").value if t]
         self.exclude = set(self.get_parameter("exclude").value)
@@ -64,8 +76,28 @@ class RecorderNode(Node):
         self.bag = BagWriter(output, chunk_size=int(self.get_parameter("chunk_size").value))
         self.get_logger().info(f"recording to {output}")
         self._subs: dict[str, Any] = {}
+        self.pub_status = self.create_publisher(DiagnosticStatus, "recorder/status", LATCHED_QOS)
+        self.timer(period, self._discover)
+        self.timer(0.1, self.publish_status)
+
+    def activate_node(self) -> None:
         self._discover()
-        self.create_timer(period, self._discover)
+        self.publish_status()
+
+    def cleanup_node(self) -> None:
+        self.publish_status()
+        if self.bag is not None:
+            self.bag.close()
+
+    def publish_status(self) -> None:
+        """Per-topic counts on ``recorder/status`` (what a supervisor drains against)."""
+        bag = self.bag
+        if bag is None:
+            return
+        st = DiagnosticStatus(name=f"{self.get_fully_qualified_name()}: recorder", message=str(bag.path))
+        st.level = DiagnosticStatus.OK
+        st.values = [KeyValue(key=t, value=str(n)) for t, n in sorted(bag.counts.items())]
+        self.pub_status.publish(st)
 
     def _qos_for(self, topic: str) -> tuple[QoSProfile, str]:
         infos = self.get_publishers_info_by_topic(topic)
@@ -82,6 +114,9 @@ class RecorderNode(Node):
         return qos, qos_yaml(reliable=True, transient_local=latched, depth=depth)
 
     def _discover(self) -> None:
+        bag = self.bag
+        if bag is None:
+            return
         graph = dict(self.get_topic_names_and_types())
         wanted = self.topics or sorted(graph)
         # plant/state last: the plant starts when it is matched, the others are by then
@@ -98,7 +133,7 @@ class RecorderNode(Node):
             try:
                 cls = message_class(type_name)
                 qos, qos_text = self._qos_for(topic)
-                self.bag.add_topic(topic, type_name, qos_text)
+                bag.add_topic(topic, type_name, qos_text)
             except BagError as exc:
                 self.get_logger().error(f"not recording {topic}: {exc}")
                 self._subs[topic] = None
@@ -113,11 +148,12 @@ class RecorderNode(Node):
                     "builtin_interfaces/Time",
                 )
             )
-            self._subs[topic] = self.create_subscription(cls, topic, self._writer_for(topic, stamped), qos, raw=True)
+            self._subs[topic] = self.subscription(cls, topic, self._writer_for(topic, stamped), qos, raw=True)
             self.get_logger().info(f"recording {topic} [{type_name}]")
 
     def _writer_for(self, topic: str, stamped: bool) -> Any:
         bag = self.bag
+        assert bag is not None
 
         def write(data: bytes) -> None:
             t = stamp_ns_from_cdr(data) if stamped else None
@@ -127,17 +163,20 @@ class RecorderNode(Node):
 
     def summary(self) -> dict[str, Any]:
         """Per-topic message counts and the output path."""
+        if self.bag is None:
+            return {"output": "", "counts": {}, "error": self.last_error}
         return {"output": str(self.bag.path), "counts": dict(sorted(self.bag.counts.items()))}
 
 
 def _finish(node: RecorderNode) -> dict[str, Any]:
-    node.bag.close()
+    if node.bag is not None:
+        node.bag.close()
     return node.summary()
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``python -m traction_monitor.recorder_node``."""
-    return spin_node(RecorderNode, "recorder", args, _finish)
+    return spin_managed(RecorderNode, "recorder", args, _finish)
 
 
 if __name__ == "__main__":

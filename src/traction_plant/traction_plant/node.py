@@ -19,11 +19,8 @@ import sys
 import time
 from typing import Any
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from traction_msgs.msg import (
@@ -34,15 +31,15 @@ from traction_msgs.msg import (
     VehicleSpeed,
 )
 
+from traction_plant.authority import CommandAuthority, Endpoint, conflicting_command, describe
 from traction_plant.config import (
     PLANT_PARAMETER_DEFAULTS,
     PLANT_PARAMETER_DESCRIPTIONS,
     PlantMode,
     plant_config_from_parameters,
 )
-from traction_plant.errors import LockstepError, ParameterError, TractionError
-from traction_plant.jsonout import dumps as json_dumps
-from traction_plant.node_runner import make_executor
+from traction_plant.errors import LockstepError, TractionError
+from traction_plant.managed import ManagedNode, spin_managed
 from traction_plant.simulation import PlantOutputs, Simulator
 from traction_plant.timebase import split_ns, step_to_ns
 
@@ -67,14 +64,29 @@ LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durabi
 INPUT_QOS = QoSProfile(depth=5000, reliability=CONTROL_QOS.reliability, durability=CONTROL_QOS.durability)
 
 
-class PlantNode(Node):
-    """Simulated drive-train, actuator, adhesion and train on the topic contract."""
+class PlantNode(ManagedNode):
+    """Simulated drive-train, actuator, adhesion and train on the topic contract (a managed node).
+
+    *configure* builds the simulator from the parameters; *activate* starts the
+    lockstep handshake (or the real-time timer); *deactivate* during a run ramps
+    the applied torque to zero at ``watchdog.ramp_nm_per_s``, publishing every
+    ramp step; a finished lockstep run deactivates itself.
+    """
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("plant", **kwargs)
         for name, default in PLANT_PARAMETER_DEFAULTS.items():
             desc = ParameterDescriptor(description=PLANT_PARAMETER_DESCRIPTIONS[name], dynamic_typing=True)
             self.declare_parameter(name, default, desc)
+        self.done = False
+        self.error = ""
+        self.started = False
+        self.published_steps = 0
+        self.stepping_first_s: float | None = None
+        self.stepping_last_s = 0.0
+        self.authority = CommandAuthority()
+
+    def configure_node(self) -> None:
         values = {name: self.get_parameter(name).value for name in PLANT_PARAMETER_DEFAULTS}
         self.cfg, self.settings = plant_config_from_parameters(values)
         self.sim = Simulator(self.cfg)
@@ -82,34 +94,49 @@ class PlantNode(Node):
         self.exit_code = 0
         self.error = ""
         self.stale_commands = 0
+        self.published_steps = 0
         self.steps_total = round(self.settings.duration_s / self.cfg.dt_s) if self.settings.duration_s > 0 else None
-        self.pub_clock = self.create_publisher(Clock, "/clock", CONTROL_QOS)
-        self.pub_feedback = self.create_publisher(DriveFeedback, "drive/feedback", CONTROL_QOS)
-        self.pub_speed = self.create_publisher(VehicleSpeed, "vehicle/speed", CONTROL_QOS)
-        self.pub_state = self.create_publisher(DriveTrainState, "plant/state", CONTROL_QOS)
-        self.pub_info = self.create_publisher(DriveTrainInfo, "drive/info", LATCHED_QOS)
+        self.pub_clock = self.create_lifecycle_publisher(Clock, "/clock", CONTROL_QOS)
+        self.pub_feedback = self.create_lifecycle_publisher(DriveFeedback, "drive/feedback", CONTROL_QOS)
+        self.pub_speed = self.create_lifecycle_publisher(VehicleSpeed, "vehicle/speed", CONTROL_QOS)
+        self.pub_state = self.create_lifecycle_publisher(DriveTrainState, "plant/state", CONTROL_QOS)
+        self.pub_info = self.create_lifecycle_publisher(DriveTrainInfo, "drive/info", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", CONTROL_QOS)
-        self.sub_command = self.create_subscription(
-            TorqueCommand, "drive/torque_command", self._on_command, COMMAND_SUB_QOS
-        )
-        self._publish_info()
-        self._t_created = time.monotonic()
-        self._t_published = math.inf
-        self.stepping_first_s: float | None = None
+        self.sub_command = self.subscription(TorqueCommand, "drive/torque_command", self._on_command, COMMAND_SUB_QOS)
+        self.stepping_first_s = None
         self.stepping_last_s = 0.0
         self.started = False
         self._ready_since: float | None = None
+        self._applied_step = -1
+        self._applied_step_nm = 0.0
         # real-time state
         self._latest_cmd: float | None = None
         self._latest_cmd_time = -math.inf
         self._applied_nm = 0.0
-        self.fault = False  # invalid command seen (sticky)
+        self.fault = False  # invalid or unauthorised command seen (sticky)
         self.watchdog_tripped = False
         if self.settings.mode is PlantMode.LOCKSTEP:
-            self.create_timer(0.02, self._lockstep_watch)
+            self.timer(0.02, self._lockstep_watch)
         else:
-            self.create_timer(self.cfg.dt_s, self._realtime_tick)
-        self.create_timer(1.0, self._publish_diagnostics)
+            self.timer(self.cfg.dt_s, self._realtime_tick)
+            self.timer(0.02, self._check_authority)
+        self.timer(1.0, self._publish_diagnostics, active_only=False)
+
+    def activate_node(self) -> None:
+        self.authority = CommandAuthority(self.sub_command.topic_name)
+        self._t_created = time.monotonic()
+        self._t_published = math.inf
+        self._publish_info()
+
+    def deactivate_node(self) -> None:
+        """The drive interface is switched off mid-run: ramp the applied torque to zero (every step published)."""
+        if self.done:
+            return
+        if self.started:
+            steps = self._ramp_to_zero()
+            self.get_logger().info(f"deactivated at step {self.sim.step_index}: torque ramped to zero in {steps} steps")
+        self.done = True
+        self._publish_diagnostics()
 
     # --- publishing --------------------------------------------------------------------
     def _stamp(self, msg: Any, out: PlantOutputs) -> None:
@@ -152,6 +179,7 @@ class PlantNode(Node):
         state.train_speed_m_s = out.train_speed_m_s
         state.adhesion_condition = out.adhesion_condition
         self.pub_state.publish(state)
+        self.published_steps += 1
 
     def _publish_info(self) -> None:
         p = self.cfg.drivetrain
@@ -178,6 +206,10 @@ class PlantNode(Node):
             KeyValue(key="step", value=str(self.sim.step_index)),
             KeyValue(key="stale_commands", value=str(self.stale_commands)),
             KeyValue(key="applied_torque_nm", value=f"{self._applied_nm:.1f}"),
+            # what a supervisor drains the recorder against, and whether the run is over
+            KeyValue(key="published_steps", value=str(self.published_steps)),
+            KeyValue(key="done", value=str(self.done).lower()),
+            KeyValue(key="lifecycle", value=self.lifecycle_label),
         ]
         arr = DiagnosticArray(status=[status])
         if self.settings.mode is PlantMode.LOCKSTEP:
@@ -186,17 +218,66 @@ class PlantNode(Node):
             arr.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(arr)
 
+    # --- command authority (traction_plant.authority) ---------------------------------------
+    def _endpoints(self, topic: str) -> list[Endpoint]:
+        return [
+            Endpoint(f"{i.node_namespace.rstrip('/')}/{i.node_name}", bytes(i.endpoint_gid).hex())
+            for i in self.get_publishers_info_by_topic(topic)
+        ]
+
+    def _check_authority(self) -> bool:
+        """Fault (and False) while ``drive/torque_command`` has a publisher other than the authorised one."""
+        if self.done:
+            return True
+        problem = self.authority.check(self._endpoints(self.sub_command.topic_name))
+        if problem is None:
+            return True
+        self._fault(f"command authority: {problem}")
+        return False
+
+    def _fault(self, message: str) -> None:
+        """Lockstep: stop the run with ``message``; real time: FAULT, torque ramp to zero, ERROR diagnostics."""
+        if self.settings.mode is PlantMode.LOCKSTEP:
+            self._fail(message)
+        elif not self.fault:
+            self.fault = True
+            self.error = message
+            self.get_logger().error(message)
+            self._publish_diagnostics()
+
     # --- lockstep ------------------------------------------------------------------------
+    def _ramp_to_zero(self) -> int:
+        """Advance with the applied torque ramped to zero at ``watchdog.ramp_nm_per_s``; returns the steps taken."""
+        dec = self.settings.watchdog_ramp_nm_per_s * self.cfg.dt_s
+        steps = 0
+        while self._applied_nm != 0.0 and steps < 1_000_000:
+            self._applied_nm = math.copysign(max(0.0, abs(self._applied_nm) - dec), self._applied_nm)
+            self.sim.advance(self._applied_nm)
+            self._publish_outputs()
+            self._mark_step()
+            steps += 1
+        return steps
+
     def _fail(self, message: str) -> None:
-        """Stop the run: log, final plant/state, ERROR diagnostics, non-zero exit."""
+        """Stop the run: log, torque ramped to zero (every step published), ERROR diagnostics, non-zero exit."""
         if self.done:
             return
         self.error = message
+        self.fault = True
         self.get_logger().error(message)
-        self._publish_outputs()
-        self._publish_diagnostics()
+        if self.started:
+            self._ramp_to_zero()
+        else:
+            self._publish_outputs()
         self.exit_code = 1
+        self._finish()
+
+    def _finish(self) -> None:
+        """The run is over: final diagnostics (``done``), then the drive deactivates itself."""
         self.done = True
+        self._publish_diagnostics()
+        if self.lifecycle_label == "active":
+            self.trigger_deactivate()
 
     def _lockstep_watch(self) -> None:
         if self.done:
@@ -219,10 +300,21 @@ class PlantNode(Node):
             elif self._ready_since is not None and now - self._ready_since >= self.settings.start_delay_s:
                 # DDS discovery is asymmetric: the writer may count a reader before the
                 # reader has matched the writer; the delay lets both sides finish
+                me = self.get_fully_qualified_name()
+                clocks = [e for e in self._endpoints(self.pub_clock.topic_name) if e.node != me]
+                if clocks:
+                    self._fail(
+                        f"lockstep: refusing to start: another /clock publisher on ROS_DOMAIN_ID "
+                        f"{self.context.get_domain_id()}: {describe(clocks)} (one time owner per domain)"
+                    )
+                    return
+                if not self._check_authority():
+                    return
                 self.started = True
                 self.get_logger().info(
-                    f"lockstep start: readers matched {self._ready_since - self._t_created:.2f} s after the node "
-                    f"came up, first step {now - self._t_created:.2f} s after"
+                    f"lockstep start: readers matched {self._ready_since - self._t_created:.2f} s after "
+                    f"activation, first step {now - self._t_created:.2f} s after; commanded by "
+                    f"{describe([self.authority.authorised] if self.authority.authorised else [])}"
                 )
                 self._publish_outputs()
             elif now - self._t_created > self.settings.start_timeout_s:
@@ -230,6 +322,8 @@ class PlantNode(Node):
                     f"lockstep: no controller on drive/feedback + drive/torque_command within "
                     f"{self.settings.start_timeout_s:g} s"
                 )
+            return
+        if not self._check_authority():
             return
         if now - self._t_published > self.settings.lockstep_timeout_s:
             self._fail(
@@ -250,13 +344,17 @@ class PlantNode(Node):
                 self._latest_cmd_time = time.monotonic()
             else:
                 value = msg.torque_reference_nm
-                self.error = f"torque_reference_nm = {value!r} (step {msg.step}) is not finite"
-                self.fault = True
+                self._fault(f"torque_reference_nm = {value!r} (step {msg.step}) is not finite")
             return
         k = self.sim.step_index
         if not self.started:
             return
         if msg.step < k:
+            if msg.step == self._applied_step:
+                conflict = conflicting_command(msg.step, self._applied_step_nm, float(msg.torque_reference_nm))
+                if conflict is not None:
+                    self._fail(f"command authority: {conflict}")
+                    return
             self.stale_commands += 1
             self.get_logger().warning(f"ignoring duplicate drive/torque_command for step {msg.step} (at {k})")
             return
@@ -269,6 +367,7 @@ class PlantNode(Node):
                     f"{msg.torque_reference_nm!r} is not finite"
                 )
             self._applied_nm = float(msg.torque_reference_nm)
+            self._applied_step, self._applied_step_nm = k, self._applied_nm
             self.sim.advance(self._applied_nm)
         except TractionError as exc:
             self._fail(str(exc))
@@ -277,13 +376,13 @@ class PlantNode(Node):
         self._mark_step()
         if self.steps_total is not None and self.sim.step_index >= self.steps_total:
             self.get_logger().info(f"run complete: {self.sim.step_index} steps")
-            self._publish_diagnostics()
-            self.done = True
+            self._finish()
 
     # --- real time -----------------------------------------------------------------------------
     def _realtime_tick(self) -> None:
         if self.done:
             return
+        self.started = True
         age = time.monotonic() - self._latest_cmd_time
         late = self._latest_cmd is not None and age > self.settings.watchdog_timeout_s
         if late and not self.watchdog_tripped:
@@ -291,7 +390,7 @@ class PlantNode(Node):
             self._publish_diagnostics()
         self.watchdog_tripped = late
         if late or self.fault or self._latest_cmd is None:
-            # no controller yet, late commands or invalid input: ramp the torque to zero
+            # no controller yet, late commands, invalid input or a second commander: ramp the torque to zero
             dec = self.settings.watchdog_ramp_nm_per_s * self.cfg.dt_s
             self._applied_nm = math.copysign(max(0.0, abs(self._applied_nm) - dec), self._applied_nm)
         else:
@@ -300,7 +399,7 @@ class PlantNode(Node):
         self._publish_outputs()
         self._mark_step()
         if self.steps_total is not None and self.sim.step_index >= self.steps_total:
-            self.done = True
+            self._finish()
 
     def _mark_step(self) -> None:
         self.stepping_last_s = time.monotonic()
@@ -314,33 +413,25 @@ class PlantNode(Node):
             return None
         return self.stepping_last_s - self.stepping_first_s
 
+    def summary(self) -> dict[str, Any]:
+        """Steps, messages published per control topic, the lockstep loop's wall time, the error (if any)."""
+        sim = getattr(self, "sim", None)
+        return {
+            "steps": 0 if sim is None else sim.step_index,
+            "published_steps": self.published_steps,
+            "stepping_wall_s": self.stepping_wall_s,
+            "error": self.error,
+            "exit_code": self.exit_code,
+        }
+
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point of ``python -m traction_plant.node`` / the ``plant_node`` executable."""
-    rclpy.init(args=args)
-    node: PlantNode | None = None
-    try:
-        node = PlantNode()
-        executor = make_executor()
-        executor.add_node(node)
-        while rclpy.ok() and not node.done:
-            executor.spin_once(timeout_sec=0.1)
-        # linger so that the final plant/state and diagnostics reach every subscriber
-        linger_end = time.monotonic() + 0.3
-        while rclpy.ok() and time.monotonic() < linger_end:
-            executor.spin_once(timeout_sec=0.05)
-        # the last stdout line: the supervisor's summary takes the lockstep loop's wall time from it
-        print(json_dumps({"steps": node.sim.step_index, "stepping_wall_s": node.stepping_wall_s}), flush=True)
-        return node.exit_code
-    except ParameterError as exc:
-        print(f"plant: error: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """Entry point of ``python -m traction_plant.node`` / the ``plant_node`` executable.
+
+    The last stdout line is :meth:`PlantNode.summary` (the supervisor's run summary takes the lockstep
+    loop's wall time and the published step count from it).
+    """
+    return spin_managed(PlantNode, "plant", args, lambda node: node.summary())
 
 
 if __name__ == "__main__":

@@ -1,0 +1,296 @@
+"""Managed (lifecycle) nodes: the base class of every traction node and its ``main()``.
+
+Every node of the graph is an ``rclpy.lifecycle`` node (ROS 2 managed node,
+DESIGN.md section 3.5; ros2/demos ``lifecycle_py/talker.py`` is the model):
+
+=============  ===================================================================================
+transition     what a traction node does
+=============  ===================================================================================
+configure      read and validate the parameters, build the core, create publishers,
+               subscriptions, timers and services (:meth:`ManagedNode.configure_node`).
+               A bad parameter fails the transition (the node stays *unconfigured*) and
+               :attr:`ManagedNode.last_error` / the log name the parameter and its value.
+activate       start publishing and commanding (:meth:`ManagedNode.activate_node`).
+deactivate     stop commanding; the drive ramps its torque to zero (:meth:`ManagedNode.deactivate_node`).
+cleanup        release every entity created by *configure* (:meth:`ManagedNode.cleanup_node`).
+shutdown       deactivate and clean up from any primary state; the recorder finishes its bag.
+error          an exception escaping a callback (:meth:`ManagedNode.guard`) or :meth:`ManagedNode.fail`:
+               the node's :meth:`ManagedNode.on_fault` reports it first (the controller publishes
+               FAULT and the cause), then the node goes through *errorprocessing* to *unconfigured*.
+=============  ===================================================================================
+
+Data publishers are ``rclpy.lifecycle`` publishers (silent unless active), and
+every timer and subscription callback made with :meth:`ManagedNode.timer` /
+:meth:`ManagedNode.subscription` runs only while the node is active.
+
+A node started by itself (``autostart`` true, the default of ``python -m traction_*.node``)
+configures and activates itself and exits when it leaves *active* on its own (a
+finished lockstep run, a fault). ``traction run`` starts the nodes with
+``autostart:=false`` and drives them through the standard ``lifecycle_msgs``
+services (``<node>/change_state``, ``<node>/get_state``), as any external
+manager can.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.lifecycle import LifecycleNode, LifecyclePublisher, LifecycleState, TransitionCallbackReturn
+from rclpy.signals import SignalHandlerOptions
+
+from traction_plant.errors import TractionError
+from traction_plant.jsonout import dumps as json_dumps
+from traction_plant.node_runner import make_executor
+from traction_plant.supervision import StopSignals, die_with_parent
+
+SUCCESS = TransitionCallbackReturn.SUCCESS
+FAILURE = TransitionCallbackReturn.FAILURE
+ERROR = TransitionCallbackReturn.ERROR
+
+N = TypeVar("N", bound="ManagedNode")
+
+
+class ManagedNode(LifecycleNode):
+    """Lifecycle node with the project's transition semantics (module docstring).
+
+    Subclasses implement :meth:`configure_node` and, where needed, the other
+    ``*_node`` hooks; they never override the ``on_*`` callbacks themselves.
+    """
+
+    def __init__(self, node_name: str, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self.declare_parameter(
+            "autostart",
+            True,
+            ParameterDescriptor(
+                description="configure and activate at start-up (a node run by itself); "
+                "traction run sets false and manages the lifecycle over lifecycle_msgs services",
+                read_only=True,
+            ),
+        )
+        self.autostart = bool(self.get_parameter("autostart").value)
+        self.active = False
+        self.configured = False
+        #: the reason of the last failed transition or fault ("" if none)
+        self.last_error = ""
+        self.exit_code = 0
+        self._error_pending = False
+        self._base = self._entities()
+
+    # --- hooks of the subclasses ------------------------------------------------------------
+    def configure_node(self) -> None:
+        """Read parameters, build the core, create the entities; raise :class:`TractionError` if invalid."""
+
+    def activate_node(self) -> None:
+        """Start publishing (called after the lifecycle publishers are enabled)."""
+
+    def deactivate_node(self) -> None:
+        """Stop commanding (called while the publishers are still enabled: a last message can go out)."""
+
+    def cleanup_node(self) -> None:
+        """Release what :meth:`configure_node` built beyond ROS entities (files, cores)."""
+
+    def on_fault(self, cause: str) -> None:
+        """Report a fault before the error transition (while still active)."""
+
+    # --- entities -----------------------------------------------------------------------------
+    def _entities(self) -> set[int]:
+        return {
+            id(e)
+            for group in (self.publishers, self.subscriptions, self.timers, self.services, self.clients)
+            for e in group
+        }
+
+    def _release(self) -> None:
+        """Destroy every entity created since construction (the lifecycle services and parameters stay)."""
+        keep = self._base
+        for t in [t for t in self.timers if id(t) not in keep]:
+            self.destroy_timer(t)
+        for s in [s for s in self.subscriptions if id(s) not in keep]:
+            self.destroy_subscription(s)
+        for p in [p for p in self.publishers if id(p) not in keep]:
+            if isinstance(p, LifecyclePublisher):
+                self.destroy_lifecycle_publisher(p)
+            else:
+                self.destroy_publisher(p)
+        for v in [v for v in self.services if id(v) not in keep]:
+            self.destroy_service(v)
+        for c in [c for c in self.clients if id(c) not in keep]:
+            self.destroy_client(c)
+
+    def guard(self, callback: Callable[..., object], active_only: bool = True) -> Callable[..., None]:
+        """``callback`` that runs only while active (unless ``active_only`` is false) and faults on an exception."""
+
+        def guarded(*args: Any) -> None:
+            if active_only and not self.active:
+                return
+            try:
+                callback(*args)
+            except Exception as exc:
+                self.fail(f"{type(exc).__name__} in {getattr(callback, '__name__', 'callback')}: {exc}", exc)
+
+        return guarded
+
+    def timer(self, period_s: float, callback: Callable[[], object], active_only: bool = True) -> Any:
+        """A timer whose callback is guarded (:meth:`guard`)."""
+        return self.create_timer(period_s, self.guard(callback, active_only))
+
+    def subscription(self, msg_type: Any, topic: str, callback: Callable[..., None], qos: Any, **kw: Any) -> Any:
+        """A subscription whose callback is guarded (:meth:`guard`); ``raw=True`` passes through."""
+        return self.create_subscription(msg_type, topic, self.guard(callback), qos, **kw)
+
+    # --- faults -------------------------------------------------------------------------------
+    def fail(self, cause: str, exc: BaseException | None = None) -> None:
+        """A fault at run time: report it (:meth:`on_fault`), then go through *errorprocessing*."""
+        if self._error_pending:
+            return
+        self.last_error = cause
+        self.exit_code = self.exit_code or 1
+        if exc is not None and not isinstance(exc, TractionError):
+            self.get_logger().error("".join(traceback.format_exception(exc)).rstrip())
+        self.get_logger().error(f"FAULT: {cause}")
+        try:
+            self.on_fault(cause)
+        except Exception as report_exc:
+            self.get_logger().error(f"could not report the fault: {report_exc}")
+        self._error_pending = True
+        if self.lifecycle_label == "active":
+            self.trigger_deactivate()  # on_deactivate returns ERROR -> errorprocessing -> on_error
+
+    @property
+    def lifecycle_label(self) -> str:
+        """The primary (or transition) state's label: unconfigured, inactive, active, finalized, ..."""
+        return str(self._state_machine.current_state[1])
+
+    # --- the rclpy lifecycle callbacks --------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release()
+        self._error_pending = False
+        try:
+            self.configure_node()
+        except TractionError as exc:
+            self.last_error = str(exc)
+            self.get_logger().error(f"configure failed: {exc}")
+            self._release()
+            return FAILURE
+        except Exception as exc:
+            self.last_error = f"{type(exc).__name__}: {exc}"
+            self.get_logger().error("".join(traceback.format_exception(exc)).rstrip())
+            self._release()
+            return ERROR
+        self.configured = True
+        self.last_error = ""
+        return SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        ret = super().on_activate(state)  # enables the lifecycle publishers
+        self.active = True
+        try:
+            self.activate_node()
+        except TractionError as exc:
+            self.last_error = str(exc)
+            self.get_logger().error(f"activate failed: {exc}")
+            self.active = False
+            super().on_deactivate(state)
+            return FAILURE
+        return ret
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:
+            self.deactivate_node()
+        finally:
+            self.active = False
+            super().on_deactivate(state)
+        return ERROR if self._error_pending else SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.cleanup_node()
+        self._release()
+        self.configured = False
+        return SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self.active:
+            self.deactivate_node()
+            self.active = False
+            super().on_deactivate(state)
+        if self.configured:
+            self.cleanup_node()
+            self.configured = False
+        self._release()
+        return SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        # entities stay until the next configure / cleanup / shutdown: this may run inside one of their callbacks
+        self.active = False
+        self._error_pending = False
+        self.get_logger().error(f"error processing after {state.label}: {self.last_error or 'unknown cause'}")
+        return SUCCESS
+
+
+def spin_managed(
+    factory: Callable[[], N],
+    label: str,
+    args: Sequence[str] | None = None,
+    on_exit: Callable[[N], dict[str, Any] | None] | None = None,
+) -> int:
+    """``main()`` of a managed node process; returns the exit code.
+
+    Arms the parent-death signal (:func:`traction_plant.supervision.die_with_parent`),
+    starts the node, configures and activates it if ``autostart`` is set, and spins
+    in ``spin_once`` steps (the EventsExecutor's ``spin()`` never returns to Python).
+    SIGINT / SIGTERM, a ``shutdown`` transition, or (with ``autostart``) leaving
+    *active* on its own end the loop; the node is then shut down (deactivate,
+    cleanup: a recorder finishes its bag), its JSON summary printed as the last
+    stdout line. A configure that fails exits 2 with the reason.
+    """
+    die_with_parent()
+    rclpy.init(args=list(args) if args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
+    node: N | None = None
+    code = 0
+    with StopSignals() as stop:
+        try:
+            node = factory()
+            executor = make_executor()
+            executor.add_node(node)
+            was_active = False
+            if node.autostart:
+                if node.trigger_configure() != SUCCESS:
+                    print(f"{label}: error: {node.last_error or 'configure failed'}", file=sys.stderr)
+                    return 2
+                node.trigger_activate()
+            while not stop.requested and rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+                state = node.lifecycle_label
+                if state == "finalized":
+                    break
+                was_active = was_active or state == "active"
+                if node.autostart and was_active and state != "active":
+                    # finished or faulted by itself: linger so that its last messages reach every reader
+                    end = time.monotonic() + 0.3
+                    while time.monotonic() < end and not stop.requested:
+                        executor.spin_once(timeout_sec=0.05)
+                    break
+            if node.lifecycle_label in ("unconfigured", "inactive", "active"):
+                node.trigger_shutdown()
+            code = node.exit_code
+        except TractionError as exc:
+            print(f"{label}: error: {exc}", file=sys.stderr)
+            return 2
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            if node is not None:
+                summary = on_exit(node) if on_exit is not None else None
+                if summary is not None:
+                    print(json_dumps(summary), flush=True)
+                node.destroy_node()
+            rclpy.try_shutdown()
+    return code
