@@ -105,7 +105,7 @@ def test_run_records_every_message_and_summarises(tmp_path: Path) -> None:
     scen.write_text(yaml.safe_dump(data))
     bag = tmp_path / "run.mcap"
     s = _run_json(str(scen), "--out", str(bag))
-    assert s["messages_lost"] == {}
+    assert s["messages_lost"] == {} and s["status"] == "ok" and s["exit_code"] == 0
     for topic in (
         "/plant/state",
         "/drive/feedback",
@@ -113,7 +113,13 @@ def test_run_records_every_message_and_summarises(tmp_path: Path) -> None:
         "/vehicle/speed",
         "/clock",
     ):
-        assert s["messages_recorded_per_topic"][topic] == 2501
+        assert s["messages_recorded_per_topic"][topic] == 2501 == s["messages_published_per_topic"][topic]
+    # traction run is the lifecycle manager: configure all, activate all with the plant last, shut down in reverse
+    steps = [(r["node"], r["transition"]) for r in s["lifecycle"]]
+    order = ["recorder", "monitor", "estimator", "controller", "plant"]
+    assert steps[:10] == [(n, "configure") for n in order] + [(n, "activate") for n in order]
+    assert [n for n, t in steps if t == "shutdown"] == order[::-1]
+    assert all(r["success"] and r["duration_s"] >= 0.0 and "utc" in r for r in s["lifecycle"])
     assert s["vibration_events"] >= 1 and 30e3 < s["max_t67_amplitude_nm"] < 200e3
     assert 0.3 < s["mean_mu_utilisation"] <= 1.0
     # the standard scheme only reports: slip-stick on curve (III) ends in STOP, with the front end's cause
@@ -135,6 +141,27 @@ def test_run_records_every_message_and_summarises(tmp_path: Path) -> None:
             "/controller/status",
             "/drive/info",
         }
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("shape", ["--processes", "--single-process"])
+def test_run_loses_nothing_under_cpu_load(tmp_path: Path, shape: str) -> None:
+    """Issue 15, part 4: two busy-looping processes at the same priority on the 2-core machine; the run's
+    bag still holds every message the plant published (the manager drains the recorder before stopping it)."""
+    data = yaml.safe_load((scenario_dir() / "fig3_5_slip_levels.yaml").read_text())
+    data["duration_s"] = 2.5
+    scen = tmp_path / "short.yaml"
+    scen.write_text(yaml.safe_dump(data))
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        s = _run_json(str(scen), shape, "--out", str(tmp_path / "run.mcap"))
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+    assert s["messages_lost"] == {}, s["messages_recorded_per_topic"]
+    for topic in ("/clock", "/drive/feedback", "/drive/torque_command", "/plant/state", "/estimator/virtual_sensors"):
+        assert s["messages_recorded_per_topic"][topic] == 2501
 
 
 @pytest.mark.ros

@@ -42,6 +42,7 @@ from traction_bringup.campaign import (
     run_event,
 )
 from traction_plant.errors import ParameterError
+from traction_plant.supervision import arm_parent_death
 
 #: ``progress(done, total, elapsed_s)``, called after every finished event.
 Progress = Callable[[int, int, float], None]
@@ -197,7 +198,8 @@ def run_campaign(
 
 def _run_pool(args: Sequence[tuple[Any, ...]], workers: int, finish: Callable[[EventResult], None]) -> None:
     # a bounded window of submitted events: a Ctrl-C loses only those in flight
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    # every worker arms PR_SET_PDEATHSIG: none outlives the campaign, even one killed with SIGKILL
+    with ProcessPoolExecutor(max_workers=workers, initializer=arm_parent_death, initargs=(os.getpid(),)) as pool:
         pending: set[Future[EventResult]] = set()
         it = iter(args)
         try:

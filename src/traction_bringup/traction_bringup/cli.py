@@ -17,6 +17,7 @@ from typing import Any
 from traction_bringup import __version__
 from traction_plant.errors import TractionError
 from traction_plant.jsonout import dumps as json_dumps
+from traction_plant.supervision import StopSignals
 
 Handler = Callable[[argparse.Namespace], int]
 Builder = Callable[[argparse.ArgumentParser], None]
@@ -129,7 +130,7 @@ def _cmd_record(args: argparse.Namespace) -> int:
         ros_args += ["-p", f"topics:=[{','.join(args.topics)}]"]
     if args.namespace:
         ros_args += ["-r", f"__ns:={args.namespace}"]
-    return recorder_main(ros_args)
+    return recorder_main(ros_args, signal_exit_code=True)
 
 
 def _build_replay(p: argparse.ArgumentParser) -> None:
@@ -167,7 +168,9 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         fast_msgs_per_s=args.fast_rate,
         wait_for_subscribers=args.wait_for_subscribers,
     )
-    rclpy.init()
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)  # SIGINT / SIGTERM: traction_bringup.cli.main
     try:
         node = rclpy.create_node("replay", namespace=args.namespace or None)
         counts = replay(node, args.bag, opts)
@@ -662,14 +665,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``traction`` command; returns the process exit code."""
     args = build_parser().parse_args(argv)
     handler: Handler = args.handler
-    try:
-        return handler(args)
-    except TractionError as exc:
-        print(f"traction {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"traction {args.command}: interrupted", file=sys.stderr)
-        return 130
+    # SIGINT and SIGTERM always stop a command, even one started in the background of a script (which
+    # inherits SIGINT ignored): `traction run` and `traction record` stop in order and return 130 / 143
+    # themselves; the others get KeyboardInterrupt, finish their files in `finally`, and exit 130 / 143
+    with StopSignals(raise_first=True) as stop:
+        try:
+            code = handler(args)
+            # a command that caught the interrupt itself (watch) still reports which signal ended it
+            return stop.exit_code if stop.requested and code == 0 else code
+        except TractionError as exc:
+            print(f"traction {args.command}: error: {exc}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            print(f"traction {args.command}: interrupted ({stop.name or 'SIGINT'})", file=sys.stderr)
+            return stop.exit_code or 130
 
 
 if __name__ == "__main__":

@@ -150,13 +150,31 @@ def _wait(graph: _Graph, until: Callable[[], bool], timeout_s: float, stop: Stop
     return True
 
 
-def _expected_counts(published_steps: int, topics: list[str]) -> dict[str, int]:
-    """Every control topic carries one message per published plant step (the controller and estimator answer
-    every feedback)."""
-    return {t: published_steps for t in topics if t.endswith(CONTROL_TOPICS)}
+#: what the plant itself publishes once per step (its own count is the reference)
+PLANT_TOPICS = ("/clock", "drive/feedback", "vehicle/speed", "plant/state")
 
 
-def _supervise(graph: _Graph, stop: StopSignals, topics: list[str], limit_s: float) -> dict[str, Any]:
+def _expected_counts(
+    published_steps: int, topics: list[str], commands: int | None = None, virtual_sensors: int | None = None
+) -> dict[str, int]:
+    """Messages published per control topic: the plant's steps on its own topics; on ``drive/torque_command``
+    and ``estimator/virtual_sensors`` the controller's and estimator's own counts when given (real time: a
+    backlog left at deactivation is never answered), else one per plant step (lockstep: every feedback is
+    answered before the next step)."""
+    out: dict[str, int] = {}
+    for t in topics:
+        if t.endswith(PLANT_TOPICS):
+            out[t] = published_steps
+        elif t.endswith("drive/torque_command"):
+            out[t] = published_steps if commands is None else commands
+        elif t.endswith("estimator/virtual_sensors"):
+            out[t] = published_steps if virtual_sensors is None else virtual_sensors
+    return out
+
+
+def _supervise(
+    graph: _Graph, stop: StopSignals, topics: list[str], limit_s: float, lockstep: bool = True
+) -> dict[str, Any]:
     """Bring the graph up, run it until the plant is done or a signal comes, take it down in order.
 
     Returns ``{"interrupted", "error", "published_steps", "drain"}``; the drain is the lossless check: the
@@ -185,6 +203,8 @@ def _supervise(graph: _Graph, stop: StopSignals, topics: list[str], limit_s: flo
             published = int(report.get("published_steps", "0"))
             error = error or (report.get("error") or "")
             expected = _expected_counts(published, topics)
+            if not lockstep:  # the answers are counted by their publishers (see _expected_counts)
+                expected = {t: n for t, n in expected.items() if t.endswith(PLANT_TOPICS)}
             bound = DRAIN_TIMEOUT_INTERRUPTED_S if stop.requested or error else DRAIN_TIMEOUT_S
 
             def complete() -> bool:
@@ -367,7 +387,7 @@ def run_scenario(
                 p.start()
             graph = _ProcessesGraph(procs, namespace, env, t0)
             graph.wait_for_services(60.0)
-            outcome = _supervise(graph, stop, topic_list, limit)
+            outcome = _supervise(graph, stop, topic_list, limit, lockstep=not realtime)
             lifecycle = graph.manager.as_list()
         except TractionError as exc:
             outcome["error"] = str(exc)
@@ -449,7 +469,12 @@ def _summarise(
         outcome["error"] = outcome.get("error") or f"bag {bag}: {exc}"
         info = inspect_bag(bag, recover=True)
     recorded = {t: v["count"] for t, v in info["topics"].items()}
-    expected = _expected_counts(int(outcome.get("published_steps") or 0), topics)
+    expected = _expected_counts(
+        int(outcome.get("published_steps") or 0),
+        topics,
+        commands=ctrl.get("steps"),
+        virtual_sensors=est.get("samples_published"),
+    )
     lost = {t: n - recorded.get(t, 0) for t, n in expected.items() if n > recorded.get(t, 0)}
     code = _exit_code(outcome, lost)
     status = "interrupted" if interrupted else "failed" if outcome.get("error") else "messages lost" if lost else "ok"
@@ -588,7 +613,7 @@ def run_scenario_single_process(
             for n in nodes.values():
                 executor.add_node(n)
             graph = _EmbeddedGraph(nodes, executor, t0)
-            outcome = _supervise(graph, stop, topics, 60.0 + 20.0 * scenario.duration_s)
+            outcome = _supervise(graph, stop, topics, 60.0 + 20.0 * scenario.duration_s, lockstep=not realtime)
             lifecycle = graph.manager.as_list()
             summaries = {
                 "monitor": nodes["monitor"].summary() if hasattr(nodes["monitor"], "detector") else {},

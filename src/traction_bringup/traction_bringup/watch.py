@@ -181,7 +181,9 @@ def run_watch(namespace: str = "", rate_hz: float = 5.0, duration_s: float = 0.0
     ns = namespace.rstrip("/")
     model = WatchModel()
     ctx = Context()
-    rclpy.init(context=ctx)
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)  # SIGINT / SIGTERM: cli.main
     node = rclpy.create_node("traction_watch", context=ctx)
     feed_qos = CONTROL_QOS.__class__(depth=100, reliability=CONTROL_QOS.reliability)
     node.create_subscription(DriveFeedback, f"{ns}/drive/feedback", model.on_feedback, feed_qos)

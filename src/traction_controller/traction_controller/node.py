@@ -41,7 +41,7 @@ from traction_msgs.msg import (
 
 from traction_controller.core import Scheme, State, TractionControllerCore, build_core, wear_parameters
 from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
-from traction_plant.authority import CommandAuthority, Endpoint
+from traction_plant.authority import CommandAuthority, Endpoint, names_known
 from traction_plant.drivetrain import DriveTrainParameters
 from traction_plant.errors import ParameterError
 from traction_plant.managed import ManagedNode, spin_managed
@@ -180,6 +180,7 @@ class ControllerNode(ManagedNode):
         self._state_seen = self.core.state
         self._last_stamp = None
         self.feedback_authority = CommandAuthority("drive/feedback")
+        self._feedback_fault_named = False
         self.pub_cmd = self.create_lifecycle_publisher(TorqueCommand, "drive/torque_command", CONTROL_QOS)
         self.pub_status = self.create_lifecycle_publisher(ControllerStatus, "controller/status", LATCHED_QOS)
         self._feedback_sub = self.subscription(DriveFeedback, "drive/feedback", self._on_feedback, COMMAND_SUB_QOS)
@@ -211,10 +212,17 @@ class ControllerNode(ManagedNode):
             for i in self.get_publishers_info_by_topic(self._feedback_sub.topic_name)
         ]
         problem = self.feedback_authority.check(endpoints)
-        if problem is not None and self.core.state is not State.FAULT:
-            self.core.fault(getattr(self, "_step", 0), f"feedback authority: {problem}")
+        if problem is not None and not self._feedback_fault_named:
+            # FAULT at once; the cause is completed once discovery names every publisher's node
+            named = names_known(endpoints)
+            if self.core.state is not State.FAULT:
+                self.core.fault(getattr(self, "_step", 0), f"feedback authority: {problem}")
+            elif named and self.core.cause.startswith("feedback authority"):
+                self.core.cause = f"feedback authority: {problem}"
+            self._feedback_fault_named = named
             self._state_seen = self.core.state
-            self.get_logger().error(f"FAULT: {self.core.cause}")
+            if named:
+                self.get_logger().error(f"FAULT: {self.core.cause}")
         self._publish_status()
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:

@@ -174,9 +174,10 @@ def _finish(node: RecorderNode) -> dict[str, Any]:
     return node.summary()
 
 
-def main(args: list[str] | None = None) -> int:
-    """Entry point of ``python -m traction_monitor.recorder_node``."""
-    return spin_managed(RecorderNode, "recorder", args, _finish)
+def main(args: list[str] | None = None, signal_exit_code: bool = False) -> int:
+    """Entry point of ``python -m traction_monitor.recorder_node`` (and ``traction record``, which exits
+    130 / 143 after SIGINT / SIGTERM with the bag finished)."""
+    return spin_managed(RecorderNode, "recorder", args, _finish, signal_exit_code=signal_exit_code)
 
 
 if __name__ == "__main__":

@@ -29,6 +29,15 @@ class Endpoint:
             raise ValueError("Endpoint.node must be a node name, got ''")
 
 
+#: how long a fault report waits for DDS discovery to name a new publisher's node (the fault itself does not wait)
+NAME_WAIT_S = 0.5
+
+
+def names_known(endpoints: Sequence[Endpoint]) -> bool:
+    """False while DDS discovery has an endpoint but not yet its node (``_NODE_NAME_UNKNOWN_``)."""
+    return not any("_UNKNOWN_" in e.node for e in endpoints)
+
+
 def describe(endpoints: Sequence[Endpoint]) -> str:
     """``/axle1/controller, /intruder`` (node names, sorted)."""
     return ", ".join(sorted(e.node for e in endpoints)) or "none"

@@ -68,6 +68,7 @@ PLANT_PARAMETER_DEFAULTS: dict[str, Any] = {
     "lockstep.start_timeout_s": 30.0,
     "lockstep.wait_for_state_subscribers": 0,
     "lockstep.start_delay_s": 0.3,
+    "lockstep.discovery_settle_s": 1.5,
     "lockstep.min_subscribers": [0, 1, 0, 0],
     "watchdog.timeout_s": 0.01,
     "watchdog.ramp_nm_per_s": 50_000.0,
@@ -110,6 +111,8 @@ PLANT_PARAMETER_DESCRIPTIONS: dict[str, str] = {
     "lockstep.start_timeout_s": "stop with an error when no controller appears within this time",
     "lockstep.wait_for_state_subscribers": "start when this many subscribers are on plant/state",
     "lockstep.start_delay_s": "wait this long once everything is matched (DDS discovery settles)",
+    "lockstep.discovery_settle_s": "start no earlier than this after the node came up: the domain's other "
+    "/clock publishers are discovered (measured here: about 0.6 s after a participant appears)",
     "lockstep.min_subscribers": "matched subscribers to wait for on /clock, drive/feedback, vehicle/speed, plant/state",
     "watchdog.timeout_s": "real time: commands older than this trip the watchdog",
     "watchdog.ramp_nm_per_s": "real time: torque ramp to zero after a watchdog trip",
@@ -126,6 +129,7 @@ class PlantNodeSettings:
     start_timeout_s: float
     wait_for_state_subscribers: int
     start_delay_s: float
+    discovery_settle_s: float
     min_subscribers: tuple[int, int, int, int]
     watchdog_timeout_s: float
     watchdog_ramp_nm_per_s: float
@@ -271,6 +275,7 @@ def plant_config_from_parameters(
         start_timeout_s=_num(params, "lockstep.start_timeout_s", 0.1, 3600.0),
         wait_for_state_subscribers=_int(params, "lockstep.wait_for_state_subscribers", 0, 100),
         start_delay_s=_num(params, "lockstep.start_delay_s", 0.0, 60.0),
+        discovery_settle_s=_num(params, "lockstep.discovery_settle_s", 0.0, 60.0),
         min_subscribers=_min_subscribers(params),
         watchdog_timeout_s=_num(params, "watchdog.timeout_s", 1e-4, 10.0),
         watchdog_ramp_nm_per_s=_num(params, "watchdog.ramp_nm_per_s", 1.0, 1e8),

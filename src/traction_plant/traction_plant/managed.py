@@ -240,8 +240,12 @@ def spin_managed(
     label: str,
     args: Sequence[str] | None = None,
     on_exit: Callable[[N], dict[str, Any] | None] | None = None,
+    signal_exit_code: bool = False,
 ) -> int:
     """``main()`` of a managed node process; returns the exit code.
+
+    With ``signal_exit_code`` a stop by SIGINT / SIGTERM exits 130 / 143 (a command such as
+    ``traction record``); a node process of a graph exits 0 after a clean stop.
 
     Arms the parent-death signal (:func:`traction_plant.supervision.die_with_parent`),
     starts the node, configures and activates it if ``autostart`` is set, and spins
@@ -293,4 +297,6 @@ def spin_managed(
                     print(json_dumps(summary), flush=True)
                 node.destroy_node()
             rclpy.try_shutdown()
+    if signal_exit_code and stop.requested and code == 0:
+        return stop.exit_code
     return code

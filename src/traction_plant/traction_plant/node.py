@@ -31,7 +31,14 @@ from traction_msgs.msg import (
     VehicleSpeed,
 )
 
-from traction_plant.authority import CommandAuthority, Endpoint, conflicting_command, describe
+from traction_plant.authority import (
+    NAME_WAIT_S,
+    CommandAuthority,
+    Endpoint,
+    conflicting_command,
+    describe,
+    names_known,
+)
 from traction_plant.config import (
     PLANT_PARAMETER_DEFAULTS,
     PLANT_PARAMETER_DESCRIPTIONS,
@@ -85,6 +92,7 @@ class PlantNode(ManagedNode):
         self.stepping_first_s: float | None = None
         self.stepping_last_s = 0.0
         self.authority = CommandAuthority()
+        self._t_node = time.monotonic()  # the participant's age decides when discovery has settled
 
     def configure_node(self) -> None:
         values = {name: self.get_parameter(name).value for name in PLANT_PARAMETER_DEFAULTS}
@@ -109,6 +117,7 @@ class PlantNode(ManagedNode):
         self._ready_since: float | None = None
         self._applied_step = -1
         self._applied_step_nm = 0.0
+        self._doubt_since: float | None = None
         # real-time state
         self._latest_cmd: float | None = None
         self._latest_cmd_time = -math.inf
@@ -197,7 +206,11 @@ class PlantNode(ManagedNode):
         status = DiagnosticStatus(name=f"{self.get_fully_qualified_name()}: plant", hardware_id="simulation")
         if self.error or self.fault or self.watchdog_tripped:
             status.level = DiagnosticStatus.ERROR
-            status.message = self.error or "watchdog: torque commands late, torque ramped to zero"
+            status.message = self.error or (
+                "command authority: a second publisher on drive/torque_command (being named), torque ramped to zero"
+                if self._doubt_since is not None
+                else "watchdog: torque commands late, torque ramped to zero"
+            )
         else:
             status.level = DiagnosticStatus.OK
             status.message = "running" if self.started or self.settings.mode is PlantMode.REALTIME else "waiting"
@@ -226,12 +239,24 @@ class PlantNode(ManagedNode):
         ]
 
     def _check_authority(self) -> bool:
-        """Fault (and False) while ``drive/torque_command`` has a publisher other than the authorised one."""
+        """Fault (and False) while ``drive/torque_command`` has a publisher other than the authorised one.
+
+        The doubt acts at once: no further command is applied (lockstep) and the torque ramps down (real
+        time, :attr:`fault`). The report waits up to :data:`~traction_plant.authority.NAME_WAIT_S` for
+        discovery to name every publisher's node.
+        """
         if self.done:
             return True
-        problem = self.authority.check(self._endpoints(self.sub_command.topic_name))
+        endpoints = self._endpoints(self.sub_command.topic_name)
+        problem = self.authority.check(endpoints)
         if problem is None:
             return True
+        now = time.monotonic()
+        if self._doubt_since is None:
+            self._doubt_since = now
+            self.fault = True
+        if not names_known(endpoints) and now - self._doubt_since < NAME_WAIT_S:
+            return False
         self._fault(f"command authority: {problem}")
         return False
 
@@ -239,7 +264,7 @@ class PlantNode(ManagedNode):
         """Lockstep: stop the run with ``message``; real time: FAULT, torque ramp to zero, ERROR diagnostics."""
         if self.settings.mode is PlantMode.LOCKSTEP:
             self._fail(message)
-        elif not self.fault:
+        elif not self.error:
             self.fault = True
             self.error = message
             self.get_logger().error(message)
@@ -297,7 +322,11 @@ class PlantNode(ManagedNode):
                 self._ready_since = now
             if not ready:
                 self._ready_since = None
-            elif self._ready_since is not None and now - self._ready_since >= self.settings.start_delay_s:
+            elif (
+                self._ready_since is not None
+                and now - self._ready_since >= self.settings.start_delay_s
+                and now - self._t_node >= self.settings.discovery_settle_s
+            ):
                 # DDS discovery is asymmetric: the writer may count a reader before the
                 # reader has matched the writer; the delay lets both sides finish
                 me = self.get_fully_qualified_name()
@@ -334,6 +363,8 @@ class PlantNode(ManagedNode):
     def _on_command(self, msg: TorqueCommand) -> None:
         if self.done:
             return
+        if self.fault and self.settings.mode is PlantMode.LOCKSTEP:
+            return  # an authority doubt: no command is applied until the run stops with the report
         if self.settings.mode is PlantMode.REALTIME:
             # a command older than the watchdog allows (e.g. a transient-local history) is stale
             if (self.sim.step_index - msg.step) * self.cfg.dt_s > self.settings.watchdog_timeout_s:

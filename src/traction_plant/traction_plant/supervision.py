@@ -46,8 +46,10 @@ class StopSignals:
 
     Use as a context manager around a supervising loop; the previous handlers
     come back on exit. ``signum`` is the first stop signal received (``None``
-    while none came); a second signal of any kind raises ``KeyboardInterrupt``
-    so that a stuck teardown can still be broken by a second Ctrl-C.
+    while none came); a third signal raises ``KeyboardInterrupt`` so that a
+    stuck teardown can still be broken by repeated Ctrl-C. With ``raise_first``
+    the first signal raises ``KeyboardInterrupt`` at once (a command whose
+    ``finally`` blocks do the teardown), SIGTERM included.
 
     Examples
     --------
@@ -56,8 +58,9 @@ class StopSignals:
     ...         break
     """
 
-    def __init__(self, signals: tuple[signal.Signals, ...] = STOP_SIGNALS) -> None:
+    def __init__(self, signals: tuple[signal.Signals, ...] = STOP_SIGNALS, raise_first: bool = False) -> None:
         self.signals = signals
+        self.raise_first = raise_first
         self.signum: int | None = None
         self.count = 0
         self._previous: dict[int, Any] = {}
@@ -81,6 +84,8 @@ class StopSignals:
         self.count += 1
         if self.signum is None:
             self.signum = signum
+            if self.raise_first:
+                raise KeyboardInterrupt(signal.Signals(signum).name)
         elif self.count > 2:
             raise KeyboardInterrupt(f"{signal.Signals(signum).name} received again during the teardown")
 
@@ -104,6 +109,23 @@ def child_environment(env: Mapping[str, str]) -> dict[str, str]:
     return out
 
 
+def arm_parent_death(parent_pid: int, sig: int = signal.SIGTERM) -> bool:
+    """``prctl(PR_SET_PDEATHSIG, sig)`` in this process; exit at once if ``parent_pid`` is no longer the parent.
+
+    Usable as a process-pool ``initializer`` (the campaign's workers): a pool worker then never
+    outlives the command that started it, even one killed with SIGKILL.
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0) != 0:
+        return False
+    if os.getppid() != int(parent_pid):
+        # the supervisor died before the signal was armed: the kernel will not tell us any more
+        os._exit(1)
+    return True
+
+
 def die_with_parent(sig: int = signal.SIGTERM) -> bool:
     """Have the kernel send ``sig`` to this process when its supervising parent dies.
 
@@ -117,12 +139,6 @@ def die_with_parent(sig: int = signal.SIGTERM) -> bool:
         Whether the parent-death signal was armed (False outside Linux or without a supervisor).
     """
     expected = os.environ.get(PARENT_PID_ENV)
-    if not expected or not sys.platform.startswith("linux"):
+    if not expected:
         return False
-    libc = ctypes.CDLL(None, use_errno=True)
-    if libc.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0) != 0:
-        return False
-    if os.getppid() != int(expected):
-        # the supervisor died before the signal was armed: the kernel will not tell us any more
-        os._exit(1)
-    return True
+    return arm_parent_death(int(expected), sig)
