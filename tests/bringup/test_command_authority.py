@@ -93,7 +93,7 @@ def test_a_second_lockstep_plant_on_the_domain_refuses_to_start(tmp_path: Path, 
         )
     finally:
         first.send_signal(2)
-        first_out, first_err = first.communicate(timeout=120)
+        _out, first_err = first.communicate(timeout=120)
     assert res.returncode == 2, res.stderr[-3000:] + "\n--- the first run ---\n" + first_err[-3000:]
     s = json.loads(res.stdout.splitlines()[-1])
     assert "refusing to start: another /clock publisher" in s["error"] and "/axle1/plant" in s["error"]

@@ -113,7 +113,7 @@ def test_estimator_node_over_dds(ros_node: Any, ros_env: dict[str, str]) -> None
     summary = json.loads([line for line in out.splitlines() if line.startswith("{")][-1])
     assert summary["non_finite"] == 1 and summary["step_gaps"] == 1
     assert summary["identification_attempts"] == 2 and summary["identification_successes"] == 1
-    assert any(st.name == "traction/estimator" for d in diags for st in d.status)
+    assert any(st.name == "/estimator: estimator" for d in diags for st in d.status)
 
 
 def test_estimator_node_rejects_bad_parameters(ros_env: dict[str, str]) -> None:

@@ -130,7 +130,11 @@ class _Graph(Protocol):
 
     def spin(self, timeout_s: float) -> None: ...
     def check_alive(self) -> None: ...
-    def plant_report(self) -> dict[str, str] | None: ...
+    def report(self, name: str) -> dict[str, str]:
+        """The last ``/diagnostics`` values of node ``name`` (plant: ``done``, ``published_steps``, ``error``;
+        controller and estimator: ``published``, ``lifecycle``); empty before the first."""
+        ...
+
     def recorder_counts(self) -> dict[str, int]: ...
 
 
@@ -187,8 +191,8 @@ def _supervise(
     fatal = False  # a node died: no drain, the bag is finished with what arrived
     try:
         if mgr.bring_up(lambda: stop.requested):
-            _wait(graph, lambda: (graph.plant_report() or {}).get("done") == "true", limit_s, stop)
-            if not stop.requested and (graph.plant_report() or {}).get("done") != "true":
+            _wait(graph, lambda: (graph.report("plant")).get("done") == "true", limit_s, stop)
+            if not stop.requested and (graph.report("plant")).get("done") != "true":
                 error = f"the run did not finish within {limit_s:.0f} s"
     except TractionError as exc:
         error, fatal = str(exc), True
@@ -198,8 +202,8 @@ def _supervise(
         # the drive first: a run still going ramps its torque to zero (every ramp step published and answered)
         mgr.deactivate("plant")
         if not fatal:
-            _wait(graph, lambda: (graph.plant_report() or {}).get("done") == "true", 5.0)
-            report = graph.plant_report() or {}
+            _wait(graph, lambda: (graph.report("plant")).get("done") == "true", 5.0)
+            report = graph.report("plant")
             published = int(report.get("published_steps", "0"))
             error = error or (report.get("error") or "")
             expected = _expected_counts(published, topics)
@@ -214,6 +218,23 @@ def _supervise(
             drained = _wait(graph, complete, bound)
         for name in AFTER_DRAIN:
             mgr.deactivate(name)
+        if not fatal and not lockstep:
+            # real time: the controller's and estimator's answers are counted by their publishers; their final
+            # diagnostics (no longer active) give the counts, the recorder is drained against them too
+            answers = {"drive/torque_command": "controller", "estimator/virtual_sensors": "estimator"}
+
+            def final(name: str) -> bool:
+                return graph.report(name).get("lifecycle") == "inactive"
+
+            _wait(graph, lambda: all(final(n) for n in answers.values()), 5.0)
+            more = {
+                t: int(graph.report(n).get("published", "0"))
+                for t in topics
+                for suffix, n in answers.items()
+                if t.endswith(suffix) and final(n)
+            }
+            expected.update(more)
+            drained = _wait(graph, complete, bound) and drained
         if not fatal:
             # the monitor's final histograms reach the bag: wait until the recorder's counts stop growing
             last: list[int] = [-1]
@@ -259,17 +280,18 @@ class _ProcessesGraph:
         self.node = rclpy.create_node("traction_run", namespace=namespace or None, context=self.ctx)
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
-        self._plant: dict[str, str] | None = None
+        self._reports: dict[str, dict[str, str]] = {}
         self._counts: dict[str, int] = {}
         prefix = namespace.rstrip("/")
-        plant_fqn = f"{prefix}/plant"
+        names = {f"{prefix}/{n}: {n}": n for n in ("plant", "controller", "estimator")}
 
         def on_diag(msg: DiagnosticArray) -> None:
             for st in msg.status:
-                if st.name.startswith(f"{plant_fqn}: plant"):
+                name = names.get(st.name)
+                if name is not None:
                     values = {kv.key: kv.value for kv in st.values}
                     values["error"] = st.message if st.level == DiagnosticStatus.ERROR else ""
-                    self._plant = values
+                    self._reports[name] = values
 
         def on_status(msg: DiagnosticStatus) -> None:
             self._counts = {kv.key: int(kv.value) for kv in msg.values}
@@ -300,8 +322,8 @@ class _ProcessesGraph:
             if p.returncode is not None:
                 raise GraphTimeoutError(f"{name} exited with code {p.returncode} during the run:\n{p.output()}")
 
-    def plant_report(self) -> dict[str, str] | None:
-        return self._plant
+    def report(self, name: str) -> dict[str, str]:
+        return self._reports.get(name, {})
 
     def recorder_counts(self) -> dict[str, int]:
         return self._counts
@@ -537,11 +559,18 @@ class _EmbeddedGraph:
     def check_alive(self) -> None:
         return None
 
-    def plant_report(self) -> dict[str, str] | None:
-        plant = self.nodes["plant"]
-        if not hasattr(plant, "sim"):
-            return None
-        return {"done": str(plant.done).lower(), "published_steps": str(plant.published_steps), "error": plant.error}
+    def report(self, name: str) -> dict[str, str]:
+        node = self.nodes[name]
+        lifecycle = "active" if node.active else "inactive"
+        if name == "plant":
+            if not hasattr(node, "sim"):
+                return {}
+            return {"done": str(node.done).lower(), "published_steps": str(node.published_steps), "error": node.error}
+        if name == "controller":
+            return {"published": str(node.steps), "lifecycle": lifecycle}
+        if name == "estimator":
+            return {"published": str(node.samples_published), "lifecycle": lifecycle}
+        return {}
 
     def recorder_counts(self) -> dict[str, int]:
         bag = self.nodes["recorder"].bag

@@ -28,6 +28,7 @@ import math
 import sys
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.parameter import Parameter
 from traction_msgs.msg import (
@@ -192,6 +193,8 @@ class ControllerNode(ManagedNode):
         # the series at the last wear estimate (a rebuilt core re-adapts to it)
         self.wear: DriveTrainParameters | None = None
         self.timer(float(val["status_period_s"]), self._on_status_timer)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", CONTROL_QOS)
+        self.timer(1.0, self._publish_diagnostics, active_only=False)
 
     def activate_node(self) -> None:
         self.feedback_authority = CommandAuthority(self._feedback_sub.topic_name)
@@ -199,6 +202,26 @@ class ControllerNode(ManagedNode):
 
     def deactivate_node(self) -> None:
         self._publish_status()
+        self.active = False  # the final diagnostics say so
+        self._publish_diagnostics()
+
+    def _publish_diagnostics(self) -> None:
+        """Health on ``/diagnostics``: state and cause, commands published (what a supervisor drains against)."""
+        core = self.core
+        level = DiagnosticStatus.ERROR if core.state is State.FAULT else DiagnosticStatus.OK
+        st = DiagnosticStatus(level=level, name=f"{self.get_fully_qualified_name()}: controller", message=core.cause)
+        st.hardware_id = self.scheme.value
+        values = {
+            "state": core.state.name,
+            "published": str(self.steps),
+            "lifecycle": "active" if self.active else "inactive",
+            "saturated_steps": str(self.saturated_steps),
+        }
+        st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        arr = DiagnosticArray(status=[st])
+        if self._last_stamp is not None:
+            arr.header.stamp = self._last_stamp
+        self.pub_diag.publish(arr)
 
     def on_fault(self, cause: str) -> None:
         """FAULT and its cause on ``controller/status`` before the error transition."""

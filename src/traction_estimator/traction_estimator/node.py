@@ -121,6 +121,10 @@ class EstimatorNode(ManagedNode):
     def activate_node(self) -> None:
         self._publish_model()
 
+    def deactivate_node(self) -> None:
+        self.active = False  # the final diagnostics say so
+        self._diagnose()
+
     # --- real time ----------------------------------------------------------------------------
     def _on_feedback(self, m: DriveFeedback) -> None:
         core = self.core
@@ -203,8 +207,12 @@ class EstimatorNode(ManagedNode):
             level, text = DiagnosticStatus.WARN, f"{bad} bad feedback samples"
         if core.log.last_error:
             level, text = DiagnosticStatus.WARN, f"last identification failed: {core.log.last_error}"
-        st = DiagnosticStatus(level=level, name="traction/estimator", message=text, hardware_id=core.stage.name)
+        name = f"{self.get_fully_qualified_name()}: estimator"
+        st = DiagnosticStatus(level=level, name=name, message=text, hardware_id=core.stage.name)
         values = {
+            # what a supervisor drains the recorder against once the node is no longer active
+            "published": str(self.samples_published),
+            "lifecycle": "active" if self.active else "inactive",
             **{k: str(v) for k, v in c.as_dict().items()},
             "model_revision": str(core.record.revision),
             "omega2_rad_s": f"{core.record.omega2_rad_s:.3f}",

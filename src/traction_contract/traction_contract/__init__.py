@@ -1,0 +1,66 @@
+"""The topic contract of the traction graph: one place for topic names, types and QoS profiles.
+
+Every node, the recorder, replay, watch, ``traction run`` and the tests take
+the names and profiles from here (``msgs/`` holds the message definitions,
+the source of truth for the fields). Topic names are relative, so a whole
+graph runs under a namespace per axle; :meth:`Topic.resolve` and
+:meth:`Topic.matches` turn them into, and recognise them among, fully
+qualified names (``/axle1/plant/state`` matches ``plant/state``,
+``/axle1/xplant/state`` does not).
+"""
+
+from __future__ import annotations
+
+from traction_contract.qos import COMMAND_SUB_QOS, CONTROL_QOS, INPUT_QOS, LATCHED_QOS, STATUS_QOS
+from traction_contract.topics import (
+    CLOCK,
+    CONTROL_TOPICS,
+    CONTROLLER_STATUS,
+    DIAGNOSTICS,
+    DRIVE_FEEDBACK,
+    DRIVE_INFO,
+    GRADIENT_SPECTRUM,
+    LOAD_CYCLES,
+    LOAD_SPECTRUM,
+    PLANT_STATE,
+    PLANT_TOPICS,
+    RECORDED_TOPICS,
+    RECORDER_STATUS,
+    REDUCED_MODEL,
+    TOPICS,
+    TORQUE_COMMAND,
+    VEHICLE_SPEED,
+    VIRTUAL_SENSORS,
+    Topic,
+    find,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CLOCK",
+    "COMMAND_SUB_QOS",
+    "CONTROLLER_STATUS",
+    "CONTROL_QOS",
+    "CONTROL_TOPICS",
+    "DIAGNOSTICS",
+    "DRIVE_FEEDBACK",
+    "DRIVE_INFO",
+    "GRADIENT_SPECTRUM",
+    "INPUT_QOS",
+    "LATCHED_QOS",
+    "LOAD_CYCLES",
+    "LOAD_SPECTRUM",
+    "PLANT_STATE",
+    "PLANT_TOPICS",
+    "RECORDED_TOPICS",
+    "RECORDER_STATUS",
+    "REDUCED_MODEL",
+    "STATUS_QOS",
+    "TOPICS",
+    "TORQUE_COMMAND",
+    "VEHICLE_SPEED",
+    "VIRTUAL_SENSORS",
+    "Topic",
+    "find",
+]

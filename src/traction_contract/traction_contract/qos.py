@@ -1,0 +1,32 @@
+"""QoS profiles of the contract (README, "Topic contract").
+
+Control-rate writers are reliable, transient-local and keep the last 10 000
+samples (10 s at 1 kHz). The deep *writer* history matters: a reader that
+falls behind (a recorder starved of CPU on a 2-core machine while the
+lockstep loop runs) gets the samples retransmitted; with keep-last 10 they
+were gone after 10 ms, with 1000 after 1 s (both seen in test runs).
+Transient-local: a reader whose side of discovery completes late (seen under
+CPU load, after the writer already counted it) still gets the samples from
+step 0. Volatile readers (a controller, a probe) are compatible with it.
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+#: writers of the control-rate topics (and ``/diagnostics``)
+CONTROL_QOS = QoSProfile(
+    depth=10_000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+#: readers on the critical path (plant on commands, controller on feedback): volatile, any reliable writer matches
+COMMAND_SUB_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+#: latched topics (``drive/info``, ``estimator/reduced_model``, ``controller/status``, histograms)
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: passive readers of the control-rate topics (monitor, estimator): deep queue, transient local (they get the
+#: writer's history, so a late discovery loses nothing)
+INPUT_QOS = QoSProfile(depth=5000, reliability=CONTROL_QOS.reliability, durability=CONTROL_QOS.durability)
+#: readers of low-rate status topics (``/diagnostics`` in a supervisor): volatile, reliable
+STATUS_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
