@@ -34,7 +34,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from traction_msgs.msg import DriveFeedback, DriveTrainState, TorqueCommand, VehicleSpeed, VirtualSensors
 
-from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, INPUT_QOS
+from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS, INPUT_QOS
 from traction_plant.node_runner import make_executor
 
 #: The recorder's control-rate topics (the latched ones carry no per-step load).

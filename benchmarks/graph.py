@@ -49,7 +49,7 @@ def ping_pong(round_trips: int, env: dict[str, str]) -> dict[str, float]:
     import rclpy
     from traction_msgs.msg import DriveFeedback, TorqueCommand
 
-    from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS
+    from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS
     from traction_plant.node_runner import EXECUTOR_ENV, make_executor
 
     echo = subprocess.Popen([sys.executable, str(HERE / "_skeleton_node.py"), "echo"], env=env)
@@ -132,7 +132,7 @@ def realtime_latency(scenario: str, mode: str, out: Path, env: dict[str, str]) -
     import rclpy
     from traction_msgs.msg import DriveFeedback, TorqueCommand
 
-    from traction_plant.node import INPUT_QOS
+    from traction_contract import INPUT_QOS
     from traction_plant.node_runner import make_executor
 
     rclpy.init()

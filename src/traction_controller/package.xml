@@ -13,6 +13,7 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>traction_msgs</exec_depend>
+  <exec_depend>traction_contract</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

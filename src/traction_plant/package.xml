@@ -15,6 +15,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>traction_msgs</exec_depend>
+  <exec_depend>traction_contract</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -12,7 +12,7 @@ import rclpy
 from rclpy.node import Node
 from traction_msgs.msg import DriveFeedback, TorqueCommand
 
-from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS
+from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS
 
 
 def main() -> int:

@@ -106,7 +106,7 @@ def test_a_second_lockstep_plant_on_the_domain_refuses_to_start(tmp_path: Path, 
 def test_a_second_drive_on_feedback_latches_controller_fault(ros_node: Any, ros_env: dict[str, str]) -> None:
     from traction_msgs.msg import ControllerStatus
 
-    from traction_plant.node import LATCHED_QOS
+    from traction_contract import LATCHED_QOS
 
     status: list[Any] = []
     ros_node.create_subscription(ControllerStatus, "/controller/status", status.append, LATCHED_QOS)

@@ -46,7 +46,7 @@ def test_estimator_through_every_transition(ros_node: Any, ros_env: dict[str, st
     """configure creates the entities, activate publishes, deactivate stops, cleanup releases, shutdown exits."""
     from traction_msgs.msg import DriveFeedback, ReducedModel, VirtualSensors
 
-    from traction_plant.node import CONTROL_QOS, LATCHED_QOS
+    from traction_contract import CONTROL_QOS, LATCHED_QOS
 
     models: list[Any] = []
     sensors: list[Any] = []
@@ -113,7 +113,7 @@ def test_plant_deactivation_ramps_the_torque_to_zero(ros_node: Any, ros_env: dic
     """Deactivating the drive mid-run ramps T* to zero at watchdog.ramp_nm_per_s, publishing every ramp step."""
     from traction_msgs.msg import DriveFeedback, DriveTrainState, TorqueCommand
 
-    from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS
+    from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS
 
     states: list[Any] = []
     cmd = ros_node.create_publisher(TorqueCommand, "/drive/torque_command", CONTROL_QOS)

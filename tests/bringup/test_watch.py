@@ -72,7 +72,7 @@ def test_watch_command_against_a_publishing_graph(ros_node: Any, ros_env: dict[s
     from traction_msgs.msg import ControllerStatus, DriveFeedback
 
     from traction_bringup.processes import spin_until
-    from traction_plant.node import CONTROL_QOS, LATCHED_QOS
+    from traction_contract import CONTROL_QOS, LATCHED_QOS
 
     fb, st, *_ = _messages()
     pub_fb = ros_node.create_publisher(DriveFeedback, "/axle1/drive/feedback", CONTROL_QOS)

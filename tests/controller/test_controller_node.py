@@ -34,7 +34,7 @@ def test_controller_node_answers_like_the_core(ros_node: Any, ros_env: dict[str,
     from traction_msgs.msg import ControllerStatus, DriveFeedback, TorqueCommand, VehicleSpeed
 
     from traction_bringup.processes import NodeProcess, spin_until
-    from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
+    from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
 
     speeds = [40.0 + 0.01 * k + (0.5 if k % 7 == 0 else 0.0) for k in range(N)]
     speeds[NAN_STEP] = float("nan")
@@ -114,7 +114,7 @@ def test_scheme_and_gains_change_at_run_time_bumplessly(ros_node: Any, ros_env: 
     from traction_msgs.msg import DriveFeedback, ReducedModel, TorqueCommand
 
     from traction_bringup.processes import NodeProcess, spin_until
-    from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
+    from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
 
     got: dict[int, float] = {}
     cmd_sub = ros_node.create_subscription(

@@ -41,7 +41,7 @@ def test_estimator_node_over_dds(ros_node: Any, ros_env: dict[str, str]) -> None
     from traction_msgs.msg import DriveFeedback, ReducedModel, VirtualSensors
 
     from traction_bringup.processes import NodeProcess, spin_until
-    from traction_plant.node import CONTROL_QOS, LATCHED_QOS
+    from traction_contract import CONTROL_QOS, LATCHED_QOS
 
     run = _feedback_run()
     speed = run["w1_meas"].copy()

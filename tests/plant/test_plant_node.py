@@ -31,7 +31,7 @@ class Probe:
         from rosgraph_msgs.msg import Clock
         from traction_msgs.msg import DriveFeedback, DriveTrainState, TorqueCommand, VehicleSpeed
 
-        from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS
+        from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS
 
         self.feedback: list[Any] = []
         self.states: list[Any] = []

@@ -111,6 +111,7 @@ def test_colcon_builds_the_repository_as_a_workspace(tmp_path: Path, repo_root: 
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     for name in [
         "traction_msgs",
+        "traction_contract",
         "traction_plant",
         "traction_estimator",
         "traction_controller",

@@ -297,6 +297,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     from rclpy.serialization import deserialize_message
     from traction_msgs.msg import DriveFeedback
 
+    from traction_contract import DRIVE_FEEDBACK
     from traction_estimator.estimation import load_design_stage
     from traction_estimator.identification import IdentificationSettings, natural_identification
     from traction_monitor.bag import read_messages
@@ -310,7 +311,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         if m.type_name != "traction_msgs/msg/DriveFeedback":
             continue
         if not topic:
-            if not m.topic.endswith("drive/feedback"):
+            if not DRIVE_FEEDBACK.matches(m.topic):
                 continue
             topic = m.topic
         if m.topic != topic:

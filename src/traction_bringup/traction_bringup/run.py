@@ -26,34 +26,21 @@ import yaml
 from traction_bringup.lifecycle_manager import AFTER_DRAIN, LifecycleManager, LocalMember, Member, RemoteMember
 from traction_bringup.processes import GraphTimeoutError, NodeProcess, ros_isolation_env
 from traction_bringup.scenario import Scenario
+from traction_contract import (
+    DIAGNOSTICS,
+    LATCHED_QOS,
+    PLANT_STATE,
+    PLANT_TOPICS,
+    RECORDED_TOPICS,
+    RECORDER_STATUS,
+    STATUS_QOS,
+    TORQUE_COMMAND,
+    VIRTUAL_SENSORS,
+)
 from traction_plant.config import plant_config_from_parameters
 from traction_plant.errors import ScenarioError, TractionError
 from traction_plant.jsonout import dumps as json_dumps
 from traction_plant.supervision import StopSignals, exit_code_for
-
-RECORDED_TOPICS = [
-    "/clock",
-    "drive/feedback",
-    "drive/torque_command",
-    "vehicle/speed",
-    "plant/state",
-    "drive/info",
-    "controller/status",
-    "estimator/virtual_sensors",
-    "estimator/reduced_model",
-    "monitor/load_spectrum",
-    "monitor/gradient_spectrum",
-    "monitor/load_cycles",
-    "/diagnostics",
-]
-CONTROL_TOPICS = (
-    "/clock",
-    "drive/feedback",
-    "drive/torque_command",
-    "vehicle/speed",
-    "plant/state",
-    "estimator/virtual_sensors",
-)
 
 
 def _nest(flat: dict[str, Any]) -> dict[str, Any]:
@@ -95,7 +82,7 @@ def _utilisation(bag: Path, scenario: Scenario) -> dict[str, float]:
     starts = [seg.start for seg in cfg.adhesion.segments]
     util, slips = [], []
     for m in read_messages(bag):
-        if not m.topic.endswith("plant/state"):
+        if not PLANT_STATE.matches(m.topic):
             continue
         s = deserialize_message(m.data, DriveTrainState)
         t = s.step * cfg.dt_s
@@ -119,7 +106,7 @@ def _prepare(scenario: Scenario, out: Path | None, namespace: str) -> tuple[Path
     plant_params = dict(scenario.plant_parameters)
     # recorder on every plant topic, controller on feedback and speed, estimator on feedback, monitor on the state
     plant_params["lockstep.min_subscribers"] = [1, 3, 2, 2]
-    topics = [t if t.startswith("/") else (f"{namespace}/{t}" if namespace else f"/{t}") for t in RECORDED_TOPICS]
+    topics = [t.resolve(namespace) for t in RECORDED_TOPICS]
     return bag, plant_params, topics
 
 
@@ -154,10 +141,6 @@ def _wait(graph: _Graph, until: Callable[[], bool], timeout_s: float, stop: Stop
     return True
 
 
-#: what the plant itself publishes once per step (its own count is the reference)
-PLANT_TOPICS = ("/clock", "drive/feedback", "vehicle/speed", "plant/state")
-
-
 def _expected_counts(
     published_steps: int, topics: list[str], commands: int | None = None, virtual_sensors: int | None = None
 ) -> dict[str, int]:
@@ -167,11 +150,11 @@ def _expected_counts(
     answered before the next step)."""
     out: dict[str, int] = {}
     for t in topics:
-        if t.endswith(PLANT_TOPICS):
+        if any(p.matches(t) for p in PLANT_TOPICS):
             out[t] = published_steps
-        elif t.endswith("drive/torque_command"):
+        elif TORQUE_COMMAND.matches(t):
             out[t] = published_steps if commands is None else commands
-        elif t.endswith("estimator/virtual_sensors"):
+        elif VIRTUAL_SENSORS.matches(t):
             out[t] = published_steps if virtual_sensors is None else virtual_sensors
     return out
 
@@ -208,7 +191,7 @@ def _supervise(
             error = error or (report.get("error") or "")
             expected = _expected_counts(published, topics)
             if not lockstep:  # the answers are counted by their publishers (see _expected_counts)
-                expected = {t: n for t, n in expected.items() if t.endswith(PLANT_TOPICS)}
+                expected = {t: n for t, n in expected.items() if any(p.matches(t) for p in PLANT_TOPICS)}
             bound = DRAIN_TIMEOUT_INTERRUPTED_S if stop.requested or error else DRAIN_TIMEOUT_S
 
             def complete() -> bool:
@@ -221,7 +204,7 @@ def _supervise(
         if not fatal and not lockstep:
             # real time: the controller's and estimator's answers are counted by their publishers; their final
             # diagnostics (no longer active) give the counts, the recorder is drained against them too
-            answers = {"drive/torque_command": "controller", "estimator/virtual_sensors": "estimator"}
+            answers = {TORQUE_COMMAND: "controller", VIRTUAL_SENSORS: "estimator"}
 
             def final(name: str) -> bool:
                 return graph.report(name).get("lifecycle") == "inactive"
@@ -231,7 +214,7 @@ def _supervise(
                 t: int(graph.report(n).get("published", "0"))
                 for t in topics
                 for suffix, n in answers.items()
-                if t.endswith(suffix) and final(n)
+                if suffix.matches(t) and final(n)
             }
             expected.update(more)
             drained = _wait(graph, complete, bound) and drained
@@ -269,7 +252,6 @@ class _ProcessesGraph:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rclpy.signals import SignalHandlerOptions
 
         self.procs = procs
@@ -296,13 +278,8 @@ class _ProcessesGraph:
         def on_status(msg: DiagnosticStatus) -> None:
             self._counts = {kv.key: int(kv.value) for kv in msg.values}
 
-        self.node.create_subscription(
-            DiagnosticArray, "/diagnostics", on_diag, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        )
-        latched = QoSProfile(
-            depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-        )
-        self.node.create_subscription(DiagnosticStatus, "recorder/status", on_status, latched)
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS.name, on_diag, STATUS_QOS)
+        self.node.create_subscription(DiagnosticStatus, RECORDER_STATUS.name, on_status, LATCHED_QOS)
         members: dict[str, Member] = {
             name: RemoteMember(name, self.node, self.spin, f"{prefix}/{name}", p.check_alive)
             for name, p in procs.items()

@@ -174,7 +174,7 @@ def run_watch(namespace: str = "", rate_hz: float = 5.0, duration_s: float = 0.0
     from rich.live import Live
     from traction_msgs.msg import ControllerStatus, DriveFeedback, Histogram, VirtualSensors
 
-    from traction_plant.node import CONTROL_QOS, LATCHED_QOS
+    from traction_contract import CONTROL_QOS, LATCHED_QOS
 
     if not (math.isfinite(rate_hz) and rate_hz >= 5.0):
         raise ValueError(f"rate_hz must be >= 5, got {rate_hz!r}")

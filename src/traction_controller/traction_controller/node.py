@@ -40,13 +40,24 @@ from traction_msgs.msg import (
     VehicleSpeed,
 )
 
+from traction_contract import (
+    COMMAND_SUB_QOS,
+    CONTROL_QOS,
+    CONTROLLER_STATUS,
+    DIAGNOSTICS,
+    DRIVE_FEEDBACK,
+    DRIVE_INFO,
+    LATCHED_QOS,
+    REDUCED_MODEL,
+    TORQUE_COMMAND,
+    VEHICLE_SPEED,
+)
 from traction_controller.core import Scheme, State, TractionControllerCore, build_core, wear_parameters
 from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
 from traction_plant.authority import CommandAuthority, Endpoint, names_known
 from traction_plant.drivetrain import DriveTrainParameters
 from traction_plant.errors import ParameterError
 from traction_plant.managed import ManagedNode, spin_managed
-from traction_plant.node import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "scheme": (
@@ -182,18 +193,18 @@ class ControllerNode(ManagedNode):
         self._last_stamp = None
         self.feedback_authority = CommandAuthority("drive/feedback")
         self._feedback_fault_named = False
-        self.pub_cmd = self.create_lifecycle_publisher(TorqueCommand, "drive/torque_command", CONTROL_QOS)
-        self.pub_status = self.create_lifecycle_publisher(ControllerStatus, "controller/status", LATCHED_QOS)
-        self._feedback_sub = self.subscription(DriveFeedback, "drive/feedback", self._on_feedback, COMMAND_SUB_QOS)
+        self.pub_cmd = self.create_lifecycle_publisher(TorqueCommand, TORQUE_COMMAND.name, CONTROL_QOS)
+        self.pub_status = self.create_lifecycle_publisher(ControllerStatus, CONTROLLER_STATUS.name, LATCHED_QOS)
+        self._feedback_sub = self.subscription(DriveFeedback, DRIVE_FEEDBACK.name, self._on_feedback, COMMAND_SUB_QOS)
         self._pending: DriveFeedback | None = None
         self._speed_step = -1
-        self._speed_sub = self.subscription(VehicleSpeed, "vehicle/speed", self._on_speed, COMMAND_SUB_QOS)
-        self.subscription(DriveTrainInfo, "drive/info", self._on_info, LATCHED_QOS)
-        self.subscription(ReducedModel, "estimator/reduced_model", self._on_model, LATCHED_QOS)
+        self._speed_sub = self.subscription(VehicleSpeed, VEHICLE_SPEED.name, self._on_speed, COMMAND_SUB_QOS)
+        self.subscription(DriveTrainInfo, DRIVE_INFO.name, self._on_info, LATCHED_QOS)
+        self.subscription(ReducedModel, REDUCED_MODEL.name, self._on_model, LATCHED_QOS)
         # the series at the last wear estimate (a rebuilt core re-adapts to it)
         self.wear: DriveTrainParameters | None = None
         self.timer(float(val["status_period_s"]), self._on_status_timer)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", CONTROL_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, CONTROL_QOS)
         self.timer(1.0, self._publish_diagnostics, active_only=False)
 
     def activate_node(self) -> None:

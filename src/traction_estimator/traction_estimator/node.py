@@ -25,13 +25,21 @@ from rcl_interfaces.msg import ParameterDescriptor
 from std_srvs.srv import Trigger
 from traction_msgs.msg import DriveFeedback, ReducedModel, VirtualSensors
 
+from traction_contract import (
+    CONTROL_QOS,
+    DIAGNOSTICS,
+    DRIVE_FEEDBACK,
+    INPUT_QOS,
+    LATCHED_QOS,
+    REDUCED_MODEL,
+    VIRTUAL_SENSORS,
+)
 from traction_estimator.core import EstimateStatus, VirtualSensorCore
 from traction_estimator.estimation import load_design_stage
 from traction_estimator.identification import IdentificationSettings
 from traction_estimator.observers import ObserverPoles
 from traction_plant.errors import IdentificationError, ParameterError
 from traction_plant.managed import ManagedNode, spin_managed
-from traction_plant.node import CONTROL_QOS, INPUT_QOS, LATCHED_QOS
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "drivetrain": ("branched", "drive-train series whose design stage is used (data/design/<name>.yaml)"),
@@ -109,10 +117,10 @@ class EstimatorNode(ManagedNode):
         )
         self.samples_published = 0
         self._last_auto_step = 0
-        self.pub_vs = self.create_lifecycle_publisher(VirtualSensors, "estimator/virtual_sensors", CONTROL_QOS)
-        self.pub_model = self.create_lifecycle_publisher(ReducedModel, "estimator/reduced_model", LATCHED_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", CONTROL_QOS)
-        self.subscription(DriveFeedback, "drive/feedback", self._on_feedback, INPUT_QOS)
+        self.pub_vs = self.create_lifecycle_publisher(VirtualSensors, VIRTUAL_SENSORS.name, CONTROL_QOS)
+        self.pub_model = self.create_lifecycle_publisher(ReducedModel, REDUCED_MODEL.name, LATCHED_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, CONTROL_QOS)
+        self.subscription(DriveFeedback, DRIVE_FEEDBACK.name, self._on_feedback, INPUT_QOS)
         self.create_service(Trigger, "estimator/identify", self._on_identify)
         period_s = _float("diagnostics_period_s", val["diagnostics_period_s"], 0.01, 3600.0)
         self.timer(period_s, self._diagnose, active_only=False)

@@ -31,6 +31,19 @@ from traction_msgs.msg import (
     VirtualSensors,
 )
 
+from traction_contract import (
+    CONTROL_QOS,
+    CONTROLLER_STATUS,
+    DIAGNOSTICS,
+    GRADIENT_SPECTRUM,
+    INPUT_QOS,
+    LATCHED_QOS,
+    LOAD_CYCLES,
+    LOAD_SPECTRUM,
+    PLANT_STATE,
+    REDUCED_MODEL,
+    VIRTUAL_SENSORS,
+)
 from traction_monitor.analysis import (
     DamageState,
     EventDetectorConfig,
@@ -42,7 +55,6 @@ from traction_monitor.analysis import (
 from traction_monitor.maintenance import Finding, Level, assess
 from traction_plant.errors import ParameterError
 from traction_plant.managed import ManagedNode, spin_managed
-from traction_plant.node import CONTROL_QOS, INPUT_QOS, LATCHED_QOS
 from traction_plant.timebase import split_ns
 
 #: transient-local like the plant's writers: a late side of discovery still gets step 0 on
@@ -94,16 +106,16 @@ class MonitorNode(ManagedNode):
         self._stamp_ns = 0
         self._labels: dict[int, tuple[float, float]] = {}
         if self.source == "plant":
-            self.subscription(DriveTrainState, "plant/state", self._on_state, INPUT_QOS)
+            self.subscription(DriveTrainState, PLANT_STATE.name, self._on_state, INPUT_QOS)
         else:
-            self.subscription(VirtualSensors, "estimator/virtual_sensors", self._on_virtual, INPUT_QOS)
-            self.subscription(DriveTrainState, "plant/state", self._on_state_labels, INPUT_QOS)
-        self.subscription(ReducedModel, "estimator/reduced_model", self._on_model, LATCHED_QOS)
-        self.subscription(ControllerStatus, "controller/status", self._on_status, LATCHED_QOS)
-        self.pub_load = self.create_lifecycle_publisher(Histogram, "monitor/load_spectrum", LATCHED_QOS)
-        self.pub_grad = self.create_lifecycle_publisher(Histogram, "monitor/gradient_spectrum", LATCHED_QOS)
-        self.pub_cycles = self.create_lifecycle_publisher(Histogram, "monitor/load_cycles", LATCHED_QOS)
-        self.pub_diag = self.create_lifecycle_publisher(DiagnosticArray, "/diagnostics", CONTROL_QOS)
+            self.subscription(VirtualSensors, VIRTUAL_SENSORS.name, self._on_virtual, INPUT_QOS)
+            self.subscription(DriveTrainState, PLANT_STATE.name, self._on_state_labels, INPUT_QOS)
+        self.subscription(ReducedModel, REDUCED_MODEL.name, self._on_model, LATCHED_QOS)
+        self.subscription(ControllerStatus, CONTROLLER_STATUS.name, self._on_status, LATCHED_QOS)
+        self.pub_load = self.create_lifecycle_publisher(Histogram, LOAD_SPECTRUM.name, LATCHED_QOS)
+        self.pub_grad = self.create_lifecycle_publisher(Histogram, GRADIENT_SPECTRUM.name, LATCHED_QOS)
+        self.pub_cycles = self.create_lifecycle_publisher(Histogram, LOAD_CYCLES.name, LATCHED_QOS)
+        self.pub_diag = self.create_lifecycle_publisher(DiagnosticArray, DIAGNOSTICS.name, CONTROL_QOS)
         self.timer(period, self.tick)
         self.closed = False
 
@@ -196,7 +208,7 @@ class MonitorNode(ManagedNode):
         rw = self.model.wheel_radius_ratio if self.model else None
         out = assess(cr, rw, prior_ws + self.t67.damage, prior_hs + self.t45.damage)
         age = time.monotonic() - self._last_sample_time
-        topic = "plant/state" if self.source == "plant" else "estimator/virtual_sensors"
+        topic = PLANT_STATE.name if self.source == "plant" else VIRTUAL_SENSORS.name
         if self.samples == 0:
             health = Finding("monitor", Level.WARN, f"no {topic} received yet", {})
         elif age > self.stale_after_s:

@@ -22,10 +22,10 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from traction_contract import LATCHED_QOS, PLANT_STATE, RECORDER_STATUS
 from traction_monitor.bag import BagWriter, qos_yaml, stamp_ns_from_cdr
 from traction_plant.errors import BagError, ParameterError
 from traction_plant.managed import ManagedNode, spin_managed
-from traction_plant.node import LATCHED_QOS
 
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
 
@@ -76,7 +76,7 @@ class RecorderNode(ManagedNode):
         self.bag = BagWriter(output, chunk_size=int(self.get_parameter("chunk_size").value))
         self.get_logger().info(f"recording to {output}")
         self._subs: dict[str, Any] = {}
-        self.pub_status = self.create_publisher(DiagnosticStatus, "recorder/status", LATCHED_QOS)
+        self.pub_status = self.create_publisher(DiagnosticStatus, RECORDER_STATUS.name, LATCHED_QOS)
         self.timer(period, self._discover)
         self.timer(0.1, self.publish_status)
 
@@ -120,7 +120,7 @@ class RecorderNode(ManagedNode):
         graph = dict(self.get_topic_names_and_types())
         wanted = self.topics or sorted(graph)
         # plant/state last: the plant starts when it is matched, the others are by then
-        wanted = sorted(wanted, key=lambda t: t.endswith("plant/state"))
+        wanted = sorted(wanted, key=PLANT_STATE.matches)
         for topic in wanted:
             if topic in self._subs or topic in self.exclude or topic not in graph:
                 continue

@@ -21,18 +21,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from traction_contract import TOPICS
 from traction_monitor.bag import read_messages
 from traction_monitor.recorder_node import message_class
 from traction_plant.errors import BagError, ParameterError
-
-LATCHED_SUFFIXES = (
-    "drive/info",
-    "estimator/reduced_model",
-    "controller/status",
-    "monitor/load_spectrum",
-    "monitor/gradient_spectrum",
-    "monitor/load_cycles",
-)
 
 
 @dataclass
@@ -85,7 +77,7 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
     for m in messages:
         if m.topic in pubs:
             continue
-        latched = m.topic.endswith(LATCHED_SUFFIXES)
+        latched = any(t.latched and t.matches(m.topic) for t in TOPICS)
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST,
             depth=1 if latched else options.depth,

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from traction_contract import CONTROLLER_STATUS, DRIVE_INFO, PLANT_STATE
 from traction_monitor.analysis import LoadCycleCounter, VibrationEventDetector, amplitude_spectrum, gradient_spectrum
 from traction_monitor.bag import inspect_bag, read_messages
 from traction_plant.errors import BagError
@@ -30,7 +31,7 @@ def _load(bag: Path, recover: bool) -> dict[str, Any]:
     states: list[tuple[float, int]] = []
     info = None
     for m in read_messages(bag, recover=recover):
-        if m.topic.endswith("plant/state"):
+        if PLANT_STATE.matches(m.topic):
             s = deserialize_message(m.data, DriveTrainState)
             w = s.inertia_speeds_rad_s
             rows.append(
@@ -45,10 +46,10 @@ def _load(bag: Path, recover: bool) -> dict[str, Any]:
                     s.step,
                 )
             )
-        elif m.topic.endswith("controller/status"):
+        elif CONTROLLER_STATUS.matches(m.topic):
             st = deserialize_message(m.data, ControllerStatus)
             states.append((m.log_time_ns / 1e9, st.state))
-        elif m.topic.endswith("drive/info"):
+        elif DRIVE_INFO.matches(m.topic):
             info = deserialize_message(m.data, DriveTrainInfo)
     if not rows:
         raise BagError(f"bag {bag} has no plant/state messages to report on")
@@ -63,7 +64,7 @@ def _load(bag: Path, recover: bool) -> dict[str, Any]:
                 wheels["indirect"] = i
     speeds = []
     for m in read_messages(bag, recover=recover):
-        if m.topic.endswith("plant/state"):
+        if PLANT_STATE.matches(m.topic):
             s = deserialize_message(m.data, DriveTrainState)
             speeds.append((s.inertia_speeds_rad_s[wheels["direct"]], s.inertia_speeds_rad_s[wheels["indirect"]]))
     return {"data": arr, "wheels": np.array(speeds), "states": states, "info": info, "wheel_index": wheels}

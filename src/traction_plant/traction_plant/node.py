@@ -21,7 +21,6 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from traction_msgs.msg import (
     DriveFeedback,
@@ -31,6 +30,18 @@ from traction_msgs.msg import (
     VehicleSpeed,
 )
 
+from traction_contract import (
+    CLOCK,
+    COMMAND_SUB_QOS,
+    CONTROL_QOS,
+    DIAGNOSTICS,
+    DRIVE_FEEDBACK,
+    DRIVE_INFO,
+    LATCHED_QOS,
+    PLANT_STATE,
+    TORQUE_COMMAND,
+    VEHICLE_SPEED,
+)
 from traction_plant.authority import (
     NAME_WAIT_S,
     CommandAuthority,
@@ -49,26 +60,6 @@ from traction_plant.errors import LockstepError, TractionError
 from traction_plant.managed import ManagedNode, spin_managed
 from traction_plant.simulation import PlantOutputs, Simulator
 from traction_plant.timebase import split_ns, step_to_ns
-
-#: Control-rate topics: reliable, keep last 10 000 (10 s at 1 kHz). The deep *writer* history
-#: matters: a reader that falls behind (a recorder starved of CPU on a 2-core machine while the
-#: lockstep loop runs) gets the samples retransmitted; with keep-last 10 they were gone after
-#: 10 ms, with 1000 after 1 s (both seen in test runs).
-#: Writers are also transient-local: a reader whose side of discovery completes late (seen
-#: under CPU load, after the writer already counted it) still gets the samples from step 0.
-#: Volatile readers (a controller, a probe) are compatible with it.
-CONTROL_QOS = QoSProfile(
-    depth=10_000,
-    reliability=ReliabilityPolicy.RELIABLE,
-    history=HistoryPolicy.KEEP_LAST,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
-#: Readers of control-rate topics: volatile, so any reliable writer matches.
-COMMAND_SUB_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: Passive readers of the control-rate topics (monitor, estimator): deep queue, transient local (they get the
-#: writer's history, so a late discovery loses nothing).
-INPUT_QOS = QoSProfile(depth=5000, reliability=CONTROL_QOS.reliability, durability=CONTROL_QOS.durability)
 
 
 class PlantNode(ManagedNode):
@@ -104,13 +95,13 @@ class PlantNode(ManagedNode):
         self.stale_commands = 0
         self.published_steps = 0
         self.steps_total = round(self.settings.duration_s / self.cfg.dt_s) if self.settings.duration_s > 0 else None
-        self.pub_clock = self.create_lifecycle_publisher(Clock, "/clock", CONTROL_QOS)
-        self.pub_feedback = self.create_lifecycle_publisher(DriveFeedback, "drive/feedback", CONTROL_QOS)
-        self.pub_speed = self.create_lifecycle_publisher(VehicleSpeed, "vehicle/speed", CONTROL_QOS)
-        self.pub_state = self.create_lifecycle_publisher(DriveTrainState, "plant/state", CONTROL_QOS)
-        self.pub_info = self.create_lifecycle_publisher(DriveTrainInfo, "drive/info", LATCHED_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", CONTROL_QOS)
-        self.sub_command = self.subscription(TorqueCommand, "drive/torque_command", self._on_command, COMMAND_SUB_QOS)
+        self.pub_clock = self.create_lifecycle_publisher(Clock, CLOCK.name, CONTROL_QOS)
+        self.pub_feedback = self.create_lifecycle_publisher(DriveFeedback, DRIVE_FEEDBACK.name, CONTROL_QOS)
+        self.pub_speed = self.create_lifecycle_publisher(VehicleSpeed, VEHICLE_SPEED.name, CONTROL_QOS)
+        self.pub_state = self.create_lifecycle_publisher(DriveTrainState, PLANT_STATE.name, CONTROL_QOS)
+        self.pub_info = self.create_lifecycle_publisher(DriveTrainInfo, DRIVE_INFO.name, LATCHED_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, CONTROL_QOS)
+        self.sub_command = self.subscription(TorqueCommand, TORQUE_COMMAND.name, self._on_command, COMMAND_SUB_QOS)
         self.stepping_first_s = None
         self.stepping_last_s = 0.0
         self.started = False
