@@ -131,9 +131,7 @@ def test_plant_deactivation_ramps_the_torque_to_zero(ros_node: Any, ros_env: dic
         _wait(plant, lambda: len(states) >= 300, 60, "300 lockstep steps")
         ok, _ = plant.change_state("deactivate")
         assert ok and plant.get_state() == "inactive"
-        n_before = len(states)
-        _wait(plant, lambda: len(states) >= n_before + 10, 20, "the ramp steps")
-        _spin_for(plant, 1.0)
+        _spin_for(plant, 1.0)  # the ramp steps (some may have arrived while the request was answered)
         plant.change_state("shutdown")
         proc.popen.wait(timeout=30)  # type: ignore[union-attr]
     steps = [m.step for m in states]

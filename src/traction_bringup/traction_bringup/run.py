@@ -540,7 +540,7 @@ class _EmbeddedGraph:
         node = self.nodes[name]
         lifecycle = "active" if node.active else "inactive"
         if name == "plant":
-            if not hasattr(node, "sim"):
+            if node.session is None:
                 return {}
             return {"done": str(node.done).lower(), "published_steps": str(node.published_steps), "error": node.error}
         if name == "controller":

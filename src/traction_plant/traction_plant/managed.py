@@ -45,10 +45,20 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecyclePublisher, LifecycleState, TransitionCallbackReturn
 from rclpy.signals import SignalHandlerOptions
 
+from traction_plant.authority import Endpoint
 from traction_plant.errors import TractionError
 from traction_plant.jsonout import dumps as json_dumps
 from traction_plant.node_runner import make_executor
 from traction_plant.supervision import StopSignals, die_with_parent
+
+
+def endpoints_of(node: Any, topic: str) -> list[Endpoint]:
+    """The publishers on ``topic`` as the graph knows them (node name may still be ``_NODE_NAME_UNKNOWN_``)."""
+    return [
+        Endpoint(f"{i.node_namespace.rstrip('/')}/{i.node_name}", bytes(i.endpoint_gid).hex())
+        for i in node.get_publishers_info_by_topic(topic)
+    ]
+
 
 SUCCESS = TransitionCallbackReturn.SUCCESS
 FAILURE = TransitionCallbackReturn.FAILURE

@@ -1,34 +1,25 @@
-"""Plant node: the thin rclpy adapter around :class:`traction_plant.simulation.Simulator`.
+"""Plant node: the thin rclpy adapter around :class:`traction_plant.drive.DriveSession`.
 
-Lockstep (default): at step k publish ``/clock``, ``drive/feedback``,
-``vehicle/speed`` and ``plant/state``; wait for ``drive/torque_command`` with
-``step == k``; advance one period. A command for a future step, a non-finite
-torque, or no command within ``lockstep.timeout_s`` stops the run with an
-error and a final ``plant/state``; a duplicate of an already applied step is
-ignored and counted. Real time: a wall-clock timer applies the latest
-command; a watchdog ramps the torque to zero and reports ERROR on
-``/diagnostics`` when commands are late.
+Lockstep (default): at step k publish ``/clock``, ``drive/feedback``, ``vehicle/speed`` and ``plant/state``;
+wait for ``drive/torque_command`` with ``step == k``; advance one period. Real time: a wall-clock timer applies
+the latest command under the watchdog. What a command means, when a run starts, the authority rule and the ramp
+to zero are the session's (:mod:`traction_plant.drive`); this module converts, asks the graph and publishes.
 
 Run: ``python -m traction_plant.node --ros-args --params-file plant.yaml``.
 """
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from rosgraph_msgs.msg import Clock
-from traction_msgs.msg import (
-    DriveFeedback,
-    DriveTrainInfo,
-    DriveTrainState,
-    TorqueCommand,
-    VehicleSpeed,
-)
+from std_msgs.msg import Header
+from traction_msgs.msg import DriveFeedback, DriveTrainInfo, DriveTrainState, TorqueCommand, VehicleSpeed
 
 from traction_contract import (
     CLOCK,
@@ -41,60 +32,37 @@ from traction_contract import (
     PLANT_STATE,
     TORQUE_COMMAND,
     VEHICLE_SPEED,
+    convert,
 )
-from traction_plant.authority import (
-    NAME_WAIT_S,
-    CommandAuthority,
-    Endpoint,
-    conflicting_command,
-    describe,
-    names_known,
-)
-from traction_plant.config import (
-    PLANT_PARAMETER_DEFAULTS,
-    PLANT_PARAMETER_DESCRIPTIONS,
-    PlantMode,
-    plant_config_from_parameters,
-)
-from traction_plant.errors import LockstepError, TractionError
-from traction_plant.managed import ManagedNode, spin_managed
-from traction_plant.simulation import PlantOutputs, Simulator
+from traction_plant.authority import CommandAuthority, describe, names_known
+from traction_plant.config import PLANT_PARAMETER_DEFAULTS, PLANT_PARAMETER_DESCRIPTIONS, plant_config_from_parameters
+from traction_plant.drive import DriveSession, Start
+from traction_plant.errors import TractionError
+from traction_plant.lockstep import Decision
+from traction_plant.managed import ManagedNode, endpoints_of, spin_managed
 from traction_plant.timebase import split_ns, step_to_ns
 
 
 class PlantNode(ManagedNode):
-    """Simulated drive-train, actuator, adhesion and train on the topic contract (a managed node).
-
-    *configure* builds the simulator from the parameters; *activate* starts the
-    lockstep handshake (or the real-time timer); *deactivate* during a run ramps
-    the applied torque to zero at ``watchdog.ramp_nm_per_s``, publishing every
-    ramp step; a finished lockstep run deactivates itself.
-    """
+    """Simulated drive on the topic contract (a managed node): *configure* builds the session, *activate*
+    starts the lockstep handshake or the real-time timer, *deactivate* mid-run ramps the torque to zero
+    (every step published); a finished run deactivates itself."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("plant", **kwargs)
         for name, default in PLANT_PARAMETER_DEFAULTS.items():
             desc = ParameterDescriptor(description=PLANT_PARAMETER_DESCRIPTIONS[name], dynamic_typing=True)
             self.declare_parameter(name, default, desc)
-        self.done = False
-        self.error = ""
-        self.started = False
+        self.session: DriveSession | None = None
         self.published_steps = 0
         self.stepping_first_s: float | None = None
         self.stepping_last_s = 0.0
-        self.authority = CommandAuthority()
-        self._t_node = time.monotonic()  # the participant's age decides when discovery has settled
+        self._t_node = time.monotonic()
 
     def configure_node(self) -> None:
-        values = {name: self.get_parameter(name).value for name in PLANT_PARAMETER_DEFAULTS}
-        self.cfg, self.settings = plant_config_from_parameters(values)
-        self.sim = Simulator(self.cfg)
-        self.done = False
-        self.exit_code = 0
-        self.error = ""
-        self.stale_commands = 0
-        self.published_steps = 0
-        self.steps_total = round(self.settings.duration_s / self.cfg.dt_s) if self.settings.duration_s > 0 else None
+        cfg, settings = plant_config_from_parameters({n: self.get_parameter(n).value for n in PLANT_PARAMETER_DEFAULTS})
+        self.session = s = DriveSession(cfg, settings, self._t_node)
+        self.published_steps, self.stepping_first_s = 0, None
         self.pub_clock = self.create_lifecycle_publisher(Clock, CLOCK.name, CONTROL_QOS)
         self.pub_feedback = self.create_lifecycle_publisher(DriveFeedback, DRIVE_FEEDBACK.name, CONTROL_QOS)
         self.pub_speed = self.create_lifecycle_publisher(VehicleSpeed, VEHICLE_SPEED.name, CONTROL_QOS)
@@ -102,357 +70,215 @@ class PlantNode(ManagedNode):
         self.pub_info = self.create_lifecycle_publisher(DriveTrainInfo, DRIVE_INFO.name, LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, CONTROL_QOS)
         self.sub_command = self.subscription(TorqueCommand, TORQUE_COMMAND.name, self._on_command, COMMAND_SUB_QOS)
-        self.stepping_first_s = None
-        self.stepping_last_s = 0.0
-        self.started = False
-        self._ready_since: float | None = None
-        self._applied_step = -1
-        self._applied_step_nm = 0.0
-        self._doubt_since: float | None = None
-        # real-time state
-        self._latest_cmd: float | None = None
-        self._latest_cmd_time = -math.inf
-        self._applied_nm = 0.0
-        self.fault = False  # invalid or unauthorised command seen (sticky)
-        self.watchdog_tripped = False
-        if self.settings.mode is PlantMode.LOCKSTEP:
-            self.timer(0.02, self._lockstep_watch)
-        else:
-            self.timer(self.cfg.dt_s, self._realtime_tick)
-            self.timer(0.02, self._check_authority)
+        self.authority = CommandAuthority(self.sub_command.topic_name)
+        self.timer(0.02, self._watch)
+        if not s.lockstep_mode:
+            self.timer(cfg.dt_s, self._realtime_tick)
         self.timer(1.0, self._publish_diagnostics, active_only=False)
 
     def activate_node(self) -> None:
         self.authority = CommandAuthority(self.sub_command.topic_name)
-        self._t_created = time.monotonic()
-        self._t_published = math.inf
-        self._publish_info()
-
-    def deactivate_node(self) -> None:
-        """The drive interface is switched off mid-run: ramp the applied torque to zero (every step published)."""
-        if self.done:
-            return
-        if self.started:
-            steps = self._ramp_to_zero()
-            self.get_logger().info(f"deactivated at step {self.sim.step_index}: torque ramped to zero in {steps} steps")
-        self.done = True
-        self._publish_diagnostics()
-
-    # --- publishing --------------------------------------------------------------------
-    def _stamp(self, msg: Any, out: PlantOutputs) -> None:
-        if self.settings.mode is PlantMode.LOCKSTEP:
-            msg.header.stamp.sec, msg.header.stamp.nanosec = split_ns(step_to_ns(out.step, self.cfg.dt_s))
-        else:
-            msg.header.stamp = self.get_clock().now().to_msg()
-
-    def _publish_outputs(self) -> None:
-        out = self.sim.outputs()
-        # the controller's two inputs first (speed, then feedback: it answers on the feedback without waiting),
-        # then what only the passive readers take; the lockstep wait for step k's command starts with the
-        # feedback, so /clock and plant/state go out while the controller computes
-        state = DriveTrainState()
-        self._stamp(state, out)
-        speed = VehicleSpeed(header=state.header, step=out.step, speed_m_s=out.train_speed_m_s)
-        speed.acceleration_m_s2 = out.train_acceleration_m_s2
-        fb = DriveFeedback(header=state.header, step=out.step)
-        fb.motor_speed_rad_s = out.measured_motor_speed_rad_s
-        fb.electromagnetic_torque_nm = out.estimated_torque_nm
-        self.pub_speed.publish(speed)
-        self.pub_feedback.publish(fb)
-        self._t_published = time.monotonic()
-        # /clock carries simulation time in both modes (in real time it advances with the wall clock)
-        clock = Clock()
-        clock.clock.sec, clock.clock.nanosec = split_ns(step_to_ns(out.step, self.cfg.dt_s))
-        self.pub_clock.publish(clock)
-        state.step = out.step
-        state.inertia_speeds_rad_s = out.inertia_speeds_rad_s.tolist()
-        state.shaft_torques_nm = out.shaft_torques_nm.tolist()
-        state.electromagnetic_torque_nm = out.electromagnetic_torque_nm
-        state.hollow_shaft_torque_nm = out.hollow_shaft_torque_nm
-        state.wheelset_shaft_torque_nm = out.wheelset_shaft_torque_nm
-        state.direct_wheel_slip_m_s = out.direct_wheel_slip_m_s
-        state.indirect_wheel_slip_m_s = out.indirect_wheel_slip_m_s
-        state.direct_adhesion_coefficient = out.direct_adhesion_coefficient
-        state.indirect_adhesion_coefficient = out.indirect_adhesion_coefficient
-        state.direct_adhesion_gradient_s_m = out.direct_adhesion_gradient_s_m
-        state.indirect_adhesion_gradient_s_m = out.indirect_adhesion_gradient_s_m
-        state.train_speed_m_s = out.train_speed_m_s
-        state.adhesion_condition = out.adhesion_condition
-        self.pub_state.publish(state)
-        self.published_steps += 1
-
-    def _publish_info(self) -> None:
-        p = self.cfg.drivetrain
-        info = DriveTrainInfo(drivetrain=p.name, control_period_s=self.cfg.dt_s)
-        self._stamp(info, self.sim.outputs())
+        self.s.activate(time.monotonic())
+        p, dt = self.s.cfg.drivetrain, self.s.cfg.dt_s
+        info = DriveTrainInfo(
+            header=self._header(), drivetrain=p.name, control_period_s=dt, gear_ratio=self.s.sim.model.dt.gear_ratio()
+        )
         info.inertia_names = [f"{i} {n}" for i, n in enumerate(p.inertia_names, start=1)]
-        info.shaft_names = list(p.shaft_names)
-        info.wheel_radius_m = p.wheel_radius_m
-        info.wheel_radius_ratio = p.wheel_radius_ratio
-        info.rubber_stiffness_ratio = p.rubber_stiffness_ratio
-        info.gear_ratio = self.sim.model.dt.gear_ratio()
+        info.shaft_names, info.wheel_radius_m = list(p.shaft_names), p.wheel_radius_m
+        info.wheel_radius_ratio, info.rubber_stiffness_ratio = p.wheel_radius_ratio, p.rubber_stiffness_ratio
         self.pub_info.publish(info)
 
+    def deactivate_node(self) -> None:
+        """The drive is switched off mid-run: the torque ramps to zero (every step published)."""
+        if self.s.done:
+            return
+        if self.s.started:
+            steps = self._ramp()
+            self.get_logger().info(f"deactivated at step {self.s.step}: torque ramped to zero in {steps} steps")
+        self.s.done = True
+        self._publish_diagnostics()
+
+    @property
+    def s(self) -> DriveSession:
+        assert self.session is not None, "not configured"
+        return self.session
+
+    # --- publishing --------------------------------------------------------------------------
+    def _stamp(self) -> Time:
+        if self.s.lockstep_mode:  # simulation time; real time: the wall clock (/clock carries simulation time)
+            sec, nanosec = split_ns(step_to_ns(self.s.step, self.s.cfg.dt_s))
+            return Time(sec=sec, nanosec=nanosec)
+        return self.get_clock().now().to_msg()
+
+    def _header(self) -> Header:
+        return Header(stamp=self._stamp())
+
+    def _publish_outputs(self) -> None:
+        # the controller's inputs first (speed, then feedback: it answers the feedback at once), then what only
+        # the passive readers take: /clock and plant/state go out while the controller computes
+        out, header = self.s.sim.outputs(), self._header()
+        self.pub_speed.publish(convert.vehicle_speed(out, header))
+        self.pub_feedback.publish(convert.drive_feedback(out, header))
+        self.s.last_published_s = self.stepping_last_s = time.monotonic()
+        self.stepping_first_s = self.stepping_first_s or self.stepping_last_s
+        sec, nanosec = split_ns(step_to_ns(out.step, self.s.cfg.dt_s))
+        self.pub_clock.publish(convert.clock(Time(sec=sec, nanosec=nanosec)))
+        self.pub_state.publish(convert.drive_train_state(out, header))
+        self.published_steps += 1
+
     def _publish_diagnostics(self) -> None:
-        status = DiagnosticStatus(name=f"{self.get_fully_qualified_name()}: plant", hardware_id="simulation")
-        if self.error or self.fault or self.watchdog_tripped:
-            status.level = DiagnosticStatus.ERROR
-            status.message = self.error or (
-                "command authority: a second publisher on drive/torque_command (being named), torque ramped to zero"
-                if self._doubt_since is not None
-                else "watchdog: torque commands late, torque ramped to zero"
-            )
-        else:
-            status.level = DiagnosticStatus.OK
-            status.message = "running" if self.started or self.settings.mode is PlantMode.REALTIME else "waiting"
-        status.values = [
-            KeyValue(key="mode", value=self.settings.mode.value),
-            KeyValue(key="step", value=str(self.sim.step_index)),
-            KeyValue(key="stale_commands", value=str(self.stale_commands)),
-            KeyValue(key="applied_torque_nm", value=f"{self._applied_nm:.1f}"),
-            # what a supervisor drains the recorder against, and whether the run is over
-            KeyValue(key="published_steps", value=str(self.published_steps)),
-            KeyValue(key="done", value=str(self.done).lower()),
-            KeyValue(key="lifecycle", value=self.lifecycle_label),
-        ]
-        arr = DiagnosticArray(status=[status])
-        if self.settings.mode is PlantMode.LOCKSTEP:
-            arr.header.stamp.sec, arr.header.stamp.nanosec = split_ns(step_to_ns(self.sim.step_index, self.cfg.dt_s))
-        else:
-            arr.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diag.publish(arr)
+        s = self.s
+        ok = not (s.error or s.fault or s.watchdog_tripped)
+        message = s.error or (
+            "command authority: a second publisher on drive/torque_command (being named), torque ramped to zero"
+            if s.doubt_since_s is not None
+            else "watchdog: torque commands late, torque ramped to zero"
+        )
+        values = {
+            "mode": s.settings.mode.value,
+            "step": s.step,
+            "stale_commands": s.lockstep.duplicates,
+            "applied_torque_nm": f"{s.applied_nm:.1f}",
+            "published_steps": self.published_steps,  # what a supervisor drains the recorder against
+            "done": str(s.done).lower(),
+            "lifecycle": self.lifecycle_label,
+        }
+        name = f"{self.get_fully_qualified_name()}: plant"
+        level = DiagnosticStatus.OK if ok else DiagnosticStatus.ERROR
+        text = message if not ok else ("running" if s.started or not s.lockstep_mode else "waiting")
+        st = convert.diagnostic_status(name, level, text, values, hardware_id="simulation")
+        self.pub_diag.publish(convert.diagnostic_array([st], self._stamp()))
 
-    # --- command authority (traction_plant.authority) ---------------------------------------
-    def _endpoints(self, topic: str) -> list[Endpoint]:
-        return [
-            Endpoint(f"{i.node_namespace.rstrip('/')}/{i.node_name}", bytes(i.endpoint_gid).hex())
-            for i in self.get_publishers_info_by_topic(topic)
-        ]
-
-    def _check_authority(self) -> bool:
-        """Fault (and False) while ``drive/torque_command`` has a publisher other than the authorised one.
-
-        The doubt acts at once: no further command is applied (lockstep) and the torque ramps down (real
-        time, :attr:`fault`). The report waits up to :data:`~traction_plant.authority.NAME_WAIT_S` for
-        discovery to name every publisher's node.
-        """
-        if self.done:
-            return True
-        endpoints = self._endpoints(self.sub_command.topic_name)
-        problem = self.authority.check(endpoints)
-        if problem is None:
-            return True
-        now = time.monotonic()
-        if self._doubt_since is None:
-            self._doubt_since = now
-            self.fault = True
-        if not names_known(endpoints) and now - self._doubt_since < NAME_WAIT_S:
-            return False
-        self._fault(f"command authority: {problem}")
-        return False
-
-    def _fault(self, message: str) -> None:
-        """Lockstep: stop the run with ``message``; real time: FAULT, torque ramp to zero, ERROR diagnostics."""
-        if self.settings.mode is PlantMode.LOCKSTEP:
-            self._fail(message)
-        elif not self.error:
-            self.fault = True
-            self.error = message
-            self.get_logger().error(message)
-            self._publish_diagnostics()
-
-    # --- lockstep ------------------------------------------------------------------------
-    def _ramp_to_zero(self) -> int:
-        """Advance with the applied torque ramped to zero at ``watchdog.ramp_nm_per_s``; returns the steps taken."""
-        dec = self.settings.watchdog_ramp_nm_per_s * self.cfg.dt_s
-        steps = 0
-        while self._applied_nm != 0.0 and steps < 1_000_000:
-            self._applied_nm = math.copysign(max(0.0, abs(self._applied_nm) - dec), self._applied_nm)
-            self.sim.advance(self._applied_nm)
+    # --- decisions of the session ------------------------------------------------------------------
+    def _ramp(self) -> int:
+        n = 0
+        for _ in self.s.ramp():
             self._publish_outputs()
-            self._mark_step()
-            steps += 1
-        return steps
+            n += 1
+        return n
 
     def _fail(self, message: str) -> None:
-        """Stop the run: log, torque ramped to zero (every step published), ERROR diagnostics, non-zero exit."""
-        if self.done:
+        """A fault: lockstep stops the run (torque ramped to zero, every step published); real time ramps on."""
+        s = self.s
+        if s.done or (s.error and not s.lockstep_mode):
             return
-        self.error = message
-        self.fault = True
+        s.fail(message)
+        self.exit_code = max(self.exit_code, s.exit_code)
         self.get_logger().error(message)
-        if self.started:
-            self._ramp_to_zero()
+        if s.lockstep_mode:
+            if s.started:
+                self._ramp()
+            else:
+                self._publish_outputs()
+            self._finish()
         else:
-            self._publish_outputs()
-        self.exit_code = 1
-        self._finish()
+            self._publish_diagnostics()
 
     def _finish(self) -> None:
         """The run is over: final diagnostics (``done``), then the drive deactivates itself."""
-        self.done = True
+        self.s.done = True
         self._publish_diagnostics()
         if self.lifecycle_label == "active":
             self.trigger_deactivate()
 
-    def _lockstep_watch(self) -> None:
-        if self.done:
-            return
-        now = time.monotonic()
-        if not self.started:
-            need = self.settings.min_subscribers
-            ready = (
-                # matched endpoints, not just graph entries
-                self.pub_clock.get_subscription_count() >= need[0]
-                and self.pub_feedback.get_subscription_count() >= max(1, need[1])
-                and self.pub_speed.get_subscription_count() >= need[2]
-                and self.pub_state.get_subscription_count() >= max(need[3], self.settings.wait_for_state_subscribers)
-                and self.sub_command.get_publisher_count() >= 1
-            )
-            if ready and self._ready_since is None:
-                self._ready_since = now
-            if not ready:
-                self._ready_since = None
-            elif (
-                self._ready_since is not None
-                and now - self._ready_since >= self.settings.start_delay_s
-                and now - self._t_node >= self.settings.discovery_settle_s
-            ):
-                # DDS discovery is asymmetric: the writer may count a reader before the
-                # reader has matched the writer; the delay lets both sides finish
-                me = self.get_fully_qualified_name()
-                clocks = [e for e in self._endpoints(self.pub_clock.topic_name) if e.node != me]
-                if clocks:
-                    self._fail(
-                        f"lockstep: refusing to start: another /clock publisher on ROS_DOMAIN_ID "
-                        f"{self.context.get_domain_id()}: {describe(clocks)} (one time owner per domain)"
-                    )
-                    return
-                if not self._check_authority():
-                    return
-                self.started = True
-                self.get_logger().info(
-                    f"lockstep start: readers matched {self._ready_since - self._t_created:.2f} s after "
-                    f"activation, first step {now - self._t_created:.2f} s after; commanded by "
-                    f"{describe([self.authority.authorised] if self.authority.authorised else [])}"
-                )
-                self._publish_outputs()
-            elif now - self._t_created > self.settings.start_timeout_s:
-                self._fail(
-                    f"lockstep: no controller on drive/feedback + drive/torque_command within "
-                    f"{self.settings.start_timeout_s:g} s"
-                )
-            return
-        if not self._check_authority():
-            return
-        if now - self._t_published > self.settings.lockstep_timeout_s:
-            self._fail(
-                f"lockstep: no drive/torque_command for step {self.sim.step_index} within "
-                f"{self.settings.lockstep_timeout_s:g} s"
-            )
+    def _check_authority(self) -> bool:
+        endpoints = endpoints_of(self, self.sub_command.topic_name)
+        message = self.s.doubt(self.authority.check(endpoints), names_known(endpoints), time.monotonic())
+        if message is not None:
+            self._fail(message)
+        return self.s.doubt_since_s is None
 
-    def _on_command(self, msg: TorqueCommand) -> None:
-        if self.done:
-            return
-        if self.fault and self.settings.mode is PlantMode.LOCKSTEP:
-            return  # an authority doubt: no command is applied until the run stops with the report
-        if self.settings.mode is PlantMode.REALTIME:
-            # a command older than the watchdog allows (e.g. a transient-local history) is stale
-            if (self.sim.step_index - msg.step) * self.cfg.dt_s > self.settings.watchdog_timeout_s:
-                self.stale_commands += 1
-                return
-            if math.isfinite(msg.torque_reference_nm):
-                self._latest_cmd = float(msg.torque_reference_nm)
-                self._latest_cmd_time = time.monotonic()
-            else:
-                value = msg.torque_reference_nm
-                self._fault(f"torque_reference_nm = {value!r} (step {msg.step}) is not finite")
-            return
-        k = self.sim.step_index
-        if not self.started:
-            return
-        if msg.step < k:
-            if msg.step == self._applied_step:
-                conflict = conflicting_command(msg.step, self._applied_step_nm, float(msg.torque_reference_nm))
-                if conflict is not None:
-                    self._fail(f"command authority: {conflict}")
-                    return
-            self.stale_commands += 1
-            self.get_logger().warning(f"ignoring duplicate drive/torque_command for step {msg.step} (at {k})")
+    def _watch(self) -> None:
+        """Every 20 ms: the authority rule, then (lockstep) the start handshake or the command timeout."""
+        s, now = self.s, time.monotonic()
+        if s.done or not self._check_authority() or not s.lockstep_mode:
             return
         try:
-            if msg.step > k:
-                raise LockstepError(f"lockstep: drive/torque_command for step {msg.step} while at step {k}")
-            if not math.isfinite(msg.torque_reference_nm):
-                raise LockstepError(
-                    f"lockstep: drive/torque_command step {k}: torque_reference_nm = "
-                    f"{msg.torque_reference_nm!r} is not finite"
-                )
-            self._applied_nm = float(msg.torque_reference_nm)
-            self._applied_step, self._applied_step_nm = k, self._applied_nm
-            self.sim.advance(self._applied_nm)
+            if s.started:
+                s.check_timeout(now)
+                return
+            matched = (
+                self.pub_clock.get_subscription_count() >= s.settings.min_subscribers[0]
+                and self.pub_feedback.get_subscription_count() >= max(1, s.settings.min_subscribers[1])
+                and self.pub_speed.get_subscription_count() >= s.settings.min_subscribers[2]
+                and self.pub_state.get_subscription_count()
+                >= max(s.settings.min_subscribers[3], s.settings.wait_for_state_subscribers)
+                and self.sub_command.get_publisher_count() >= 1
+            )
+            if s.readiness(matched, now) is Start.WAITING:
+                return
         except TractionError as exc:
             self._fail(str(exc))
             return
-        self._publish_outputs()
-        self._mark_step()
-        if self.steps_total is not None and self.sim.step_index >= self.steps_total:
-            self.get_logger().info(f"run complete: {self.sim.step_index} steps")
-            self._finish()
-
-    # --- real time -----------------------------------------------------------------------------
-    def _realtime_tick(self) -> None:
-        if self.done:
+        me = self.get_fully_qualified_name()
+        clocks = [e for e in endpoints_of(self, self.pub_clock.topic_name) if e.node != me]
+        if clocks:
+            domain = self.context.get_domain_id()
+            self._fail(
+                f"lockstep: refusing to start: another /clock publisher on ROS_DOMAIN_ID {domain}: "
+                f"{describe(clocks)} (one time owner per domain)"
+            )
             return
-        self.started = True
-        age = time.monotonic() - self._latest_cmd_time
-        late = self._latest_cmd is not None and age > self.settings.watchdog_timeout_s
-        if late and not self.watchdog_tripped:
-            self.get_logger().error(f"watchdog: last torque command {age * 1e3:.1f} ms old")
-            self._publish_diagnostics()
-        self.watchdog_tripped = late
-        if late or self.fault or self._latest_cmd is None:
-            # no controller yet, late commands, invalid input or a second commander: ramp the torque to zero
-            dec = self.settings.watchdog_ramp_nm_per_s * self.cfg.dt_s
-            self._applied_nm = math.copysign(max(0.0, abs(self._applied_nm) - dec), self._applied_nm)
-        else:
-            self._applied_nm = self._latest_cmd
-        self.sim.advance(self._applied_nm)
+        s.started = True
+        matched_s, first_s = s.waited_s(now)
+        commander = describe([self.authority.authorised] if self.authority.authorised else [])
+        self.get_logger().info(
+            f"lockstep start: readers matched {matched_s:.2f} s after activation, first step "
+            f"{first_s:.2f} s after; commanded by {commander}"
+        )
         self._publish_outputs()
-        self._mark_step()
-        if self.steps_total is not None and self.sim.step_index >= self.steps_total:
+
+    def _on_command(self, msg: TorqueCommand) -> None:
+        decision, reason = self.s.command(int(msg.step), float(msg.torque_reference_nm), time.monotonic())
+        if decision.is_fault:
+            self._fail(reason)
+        elif decision is Decision.APPLY and self.s.lockstep_mode:
+            self._publish_outputs()
+            if self.s.complete:
+                self.get_logger().info(f"run complete: {self.s.step} steps")
+                self._finish()
+        elif decision is Decision.DUPLICATE and self.s.started and self.s.lockstep_mode and not self.s.fault:
+            self.get_logger().warning(f"ignoring {reason}")
+
+    def _realtime_tick(self) -> None:
+        if self.s.done:
+            return
+        if self.s.tick(time.monotonic()):
+            self.get_logger().error("watchdog: torque commands late, torque ramped to zero")
+            self._publish_diagnostics()
+        self._publish_outputs()
+        if self.s.complete:
             self._finish()
 
-    def _mark_step(self) -> None:
-        self.stepping_last_s = time.monotonic()
-        if self.stepping_first_s is None:
-            self.stepping_first_s = self.stepping_last_s
+    # --- what the supervisor and the summary read ----------------------------------------------------
+    @property
+    def done(self) -> bool:
+        return self.session is not None and self.session.done
+
+    @property
+    def error(self) -> str:
+        return "" if self.session is None else self.session.error
 
     @property
     def stepping_wall_s(self) -> float | None:
         """Wall time from the first to the last step (start-up and linger excluded); ``None`` before two steps."""
-        if self.stepping_first_s is None or self.stepping_last_s <= self.stepping_first_s:
-            return None
-        return self.stepping_last_s - self.stepping_first_s
+        first = self.stepping_first_s
+        return None if first is None or self.stepping_last_s <= first else self.stepping_last_s - first
 
     def summary(self) -> dict[str, Any]:
         """Steps, messages published per control topic, the lockstep loop's wall time, the error (if any)."""
-        sim = getattr(self, "sim", None)
+        s = self.session
         return {
-            "steps": 0 if sim is None else sim.step_index,
+            "steps": 0 if s is None else s.step,
             "published_steps": self.published_steps,
             "stepping_wall_s": self.stepping_wall_s,
-            "error": self.error,
+            "error": self.error or self.last_error,
             "exit_code": self.exit_code,
         }
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point of ``python -m traction_plant.node`` / the ``plant_node`` executable.
-
-    The last stdout line is :meth:`PlantNode.summary` (the supervisor's run summary takes the lockstep
-    loop's wall time and the published step count from it).
-    """
+    """Entry point of ``python -m traction_plant.node``; the last stdout line is :meth:`PlantNode.summary`."""
     return spin_managed(PlantNode, "plant", args, lambda node: node.summary())
 
 

@@ -1,0 +1,269 @@
+"""One controller's run-time session without ROS: parameters, the core, the speed join, bumpless rebuilds.
+
+The controller node (:mod:`traction_controller.node`) converts messages and
+parameters and publishes; everything it decides lives here, deterministic and
+testable without DDS:
+
+* :func:`configure` turns parameter values into the PI, the slip reference and
+  the scheme's core (:class:`traction_controller.core.TractionControllerCore`),
+  refusing a bad value with its name;
+* the **speed join**: step ``k``'s feedback is answered with step ``k``'s
+  ground speed (lockstep determinism). The two topics arrive in either order;
+  a feedback waits, at most until the next one, for its speed sample
+  (:meth:`ControllerSession.on_feedback`, :meth:`ControllerSession.on_speed`);
+* **NaN handling**: a non-finite motor speed, torque or ground speed gives a
+  non-finite reference, and the core latches FAULT naming the field and value
+  (the command ramps to zero);
+* the **bumpless scheme switch** (:meth:`ControllerSession.reconfigure`): a new
+  core that continues from the last torque, the modal state / absorber schemes
+  started by the sliding factor (Fig. 6.7), the state machine's state kept;
+* the wear adaptation on a new reduced model (:meth:`ControllerSession.on_wear`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from traction_controller.core import Scheme, State, TractionControllerCore, build_core, wear_parameters
+from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
+from traction_plant.drivetrain import DriveTrainParameters
+from traction_plant.errors import ParameterError
+
+PARAMETERS: dict[str, tuple[Any, str]] = {
+    "scheme": (
+        "standard_pi",
+        "control scheme: standard_pi (= standard), passive, modal_state, virtual_absorber, virtual_filters",
+    ),
+    "drivetrain": ("branched", "drive-train series of the design stage (front-end mapping, modal-state tuning)"),
+    "kappa_start_s": (0.0, "modal_state: time the sliding factor kappa leaves 0 (standard controller before), s"),
+    "kappa_ramp_s": (0.0, "modal_state: kappa ramp 0 -> 1 (0 = hard switching, Fig. 6.8), s"),
+    "passive_coupling": (True, "modal_state, virtual_absorber: passive readhesion beyond the active limit (Fig. 6.9)"),
+    "max_amplitude_nm": (30_000.0, "passive readhesion: tolerance band of the T67 envelope (T_p* > 0 above it), N*m"),
+    "kp_nms_per_rad": (2000.0, "PI gain K_p (Eq. 2.1)"),
+    "tn_s": (0.05, "PI reset time T_N (Eq. 2.1)"),
+    "anti_windup": ("modified", "none | classic | modified (Fig. 6.6)"),
+    "delta1_1_s": (20.0, "pole of the modified windup prevention"),
+    "torque_limit_nm": (10_000.0, "reference-torque limit"),
+    "dt_s": (1e-3, "control period"),
+    "slip_reference.times_s": ([0.0, 0.4], "breakpoints of the demanded slip, s"),
+    "slip_reference.slips_m_s": ([0.0, 0.75], "demanded slip at the breakpoints, m/s"),
+    "gear_ratio": (4.0, "motor/wheel speed ratio until drive/info arrives"),
+    "wheel_radius_m": (0.575, "wheel radius until drive/info arrives"),
+    "status_period_s": (0.1, "period of controller/status"),
+}
+
+
+SCHEMES = {
+    "standard_pi": Scheme.STANDARD,
+    "standard": Scheme.STANDARD,
+    "passive": Scheme.PASSIVE,
+    "modal_state": Scheme.MODAL_STATE,
+    "virtual_absorber": Scheme.VIRTUAL_ABSORBER,
+    "virtual_filters": Scheme.VIRTUAL_FILTERS,
+}
+NOT_YET = ("virtual_absorber_case3",)
+
+
+#: parameters the running node accepts through ``set_parameters`` (the others need a restart)
+RUNTIME_PARAMETERS = {
+    "scheme",
+    "kp_nms_per_rad",
+    "tn_s",
+    "anti_windup",
+    "delta1_1_s",
+    "kappa_start_s",
+    "kappa_ramp_s",
+    "passive_coupling",
+    "max_amplitude_nm",
+    "slip_reference.times_s",
+    "slip_reference.slips_m_s",
+}
+
+
+def configure(val: dict[str, Any]) -> tuple[PISpeedController, SlipReference, Scheme, TractionControllerCore]:
+    """PI, slip reference, scheme and core from parameter values; ParameterError names the bad one."""
+    scheme_name = str(val["scheme"])
+    if scheme_name in NOT_YET:
+        raise ParameterError(
+            f"parameter scheme = {scheme_name!r} is not implemented yet; available: {', '.join(SCHEMES)}"
+        )
+    if scheme_name not in SCHEMES:
+        raise ParameterError(f"parameter scheme = {scheme_name!r} is unknown; choose one of {', '.join(SCHEMES)}")
+    try:
+        aw = AntiWindup(str(val["anti_windup"]))
+    except ValueError:
+        raise ParameterError(
+            f"parameter anti_windup must be none, classic or modified, got {val['anti_windup']!r}"
+        ) from None
+    try:
+        pi = PISpeedController(
+            PIParameters(
+                kp_nms_per_rad=float(val["kp_nms_per_rad"]),
+                tn_s=float(val["tn_s"]),
+                torque_limit_nm=float(val["torque_limit_nm"]),
+                anti_windup=aw,
+                delta1_1_s=float(val["delta1_1_s"]),
+                dt_s=float(val["dt_s"]),
+            )
+        )
+        slip_ref = SlipReference(
+            tuple(float(x) for x in val["slip_reference.times_s"]),
+            tuple(float(x) for x in val["slip_reference.slips_m_s"]),
+        )
+        extra = {
+            "kappa_start_s": float(val["kappa_start_s"]),
+            "kappa_ramp_s": float(val["kappa_ramp_s"]),
+            "passive_coupling": bool(val["passive_coupling"]),
+            "max_amplitude_nm": float(val["max_amplitude_nm"]),
+        }
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"controller parameters: {exc}") from None
+    scheme = SCHEMES[scheme_name]
+    return pi, slip_ref, scheme, build_core(scheme, pi.params, str(val["drivetrain"]), **extra)
+
+
+@dataclass(frozen=True)
+class Answer:
+    """The command for one feedback step."""
+
+    step: int
+    torque_nm: float
+    saturated: bool
+    state_changed: bool
+
+
+class ControllerSession:
+    """The controller's state between messages (module docstring).
+
+    Parameters
+    ----------
+    values
+        Parameter values (every key of :data:`PARAMETERS`).
+    """
+
+    def __init__(self, values: dict[str, Any]) -> None:
+        self.values = dict(values)
+        self.pi, self.slip_ref, self.scheme, self.core = configure(self.values)
+        self.gear_ratio = float(values["gear_ratio"])
+        self.wheel_radius_m = float(values["wheel_radius_m"])
+        if not (self.gear_ratio > 0 and self.wheel_radius_m > 0):
+            raise ParameterError(
+                f"gear_ratio and wheel_radius_m must be > 0, got {self.gear_ratio}, {self.wheel_radius_m}"
+            )
+        self.ground_speed_m_s: float | None = None
+        self.step = 0
+        self.answered = 0
+        self.saturated_steps = 0
+        self.reconfigurations: list[str] = []
+        self.model_revisions: list[int] = []
+        self.wear: DriveTrainParameters | None = None  # the series at the last wear estimate
+        self._state_seen = self.core.state
+        self._speed_step = -1
+        self._pending: tuple[int, float, float, float] | None = None
+
+    # --- the speed join ---------------------------------------------------------------------------
+    def on_speed(self, step: int, speed_m_s: float) -> list[Answer]:
+        """A ``vehicle/speed`` sample; answers the feedback that waited for it."""
+        self.ground_speed_m_s, self._speed_step = float(speed_m_s), int(step)
+        pending = self._pending
+        if pending is not None and pending[0] == step:
+            self._pending = None
+            return [self.answer(*pending)]
+        return []
+
+    def on_feedback(
+        self, step: int, t_s: float, motor_speed_rad_s: float, torque_nm: float, speed_publisher: bool = True
+    ) -> list[Answer]:
+        """A ``drive/feedback`` sample: answered now if its speed is here (or no speed publisher exists),
+        else held until its speed comes or the next feedback does (then answered with the latest speed)."""
+        out = []
+        if self._pending is not None:
+            out.append(self.answer(*self._pending))  # its speed never came: the latest one
+            self._pending = None
+        if self._speed_step == step or not speed_publisher:
+            out.append(self.answer(step, t_s, motor_speed_rad_s, torque_nm))
+        else:
+            self._pending = (step, t_s, motor_speed_rad_s, torque_nm)
+        return out
+
+    def answer(self, step: int, t_s: float, motor_speed_rad_s: float, torque_nm: float) -> Answer:
+        """One control period of the core for feedback ``step`` at simulation time ``t_s``."""
+        self.step = step
+        ground = self.ground_speed_m_s
+        if math.isfinite(motor_speed_rad_s) and (ground is None or math.isfinite(ground)):
+            v = ground if ground is not None else motor_speed_rad_s * self.wheel_radius_m / self.gear_ratio
+            ref = self.slip_ref.motor_speed_reference(t_s, v, self.wheel_radius_m, self.gear_ratio)
+        else:  # the core moves to FAULT and names the value
+            ref = ground if ground is not None and not math.isfinite(ground) else float("nan")
+        core = self.core
+        torque = core.step(int(step), ref, float(motor_speed_rad_s), float(torque_nm))
+        self.saturated_steps += int(core.saturated)
+        self.answered += 1
+        changed = core.state is not self._state_seen
+        self._state_seen = core.state
+        return Answer(step, torque, bool(core.saturated) and core.state is not State.FAULT, changed)
+
+    def on_info(self, gear_ratio: float, wheel_radius_m: float) -> None:
+        """``drive/info``: the drive's gear ratio and wheel radius (ignored unless both are positive)."""
+        if gear_ratio > 0 and wheel_radius_m > 0:
+            self.gear_ratio, self.wheel_radius_m = float(gear_ratio), float(wheel_radius_m)
+
+    def fault(self, cause: str) -> None:
+        """Latch FAULT with ``cause`` (a second drive, an exception at the node's boundary)."""
+        self.core.fault(self.step, cause)
+        self._state_seen = self.core.state
+
+    # --- design time at run time --------------------------------------------------------------------
+    def on_wear(self, revision: int, wheel_radius_ratio: float, rubber_stiffness_ratio: float) -> str:
+        """A wear estimate (``estimator/reduced_model``): the core re-adapts (bumplessly) or says why not.
+
+        The model is the controller's own reduction of the drive-train series at ``r_w'``, ``c_r'``
+        (:func:`traction_controller.core.design_model_at_wear`). Raises :class:`ParameterError` if refused.
+        """
+        wear = wear_parameters(str(self.values["drivetrain"]), wheel_radius_ratio, rubber_stiffness_ratio)
+        self.wear = wear
+        note = self.core.adapt_to_wear(wear)
+        self.model_revisions.append(int(revision))
+        return note
+
+    def reconfigure(self, changes: dict[str, Any]) -> str:
+        """Scheme and gains at run time: a new core that continues from the last torque (bumpless).
+
+        The new PI's integrator is set so that it outputs the last command at zero error, the modal state
+        controller tracks it (joint windup prevention), the state machine keeps its state and history.
+        Returns the change's description; raises :class:`ParameterError` (the running core untouched).
+        """
+        fixed = sorted(set(changes) - RUNTIME_PARAMETERS)
+        if fixed:
+            raise ParameterError(f"{', '.join(fixed)} cannot change at run time (restart the node)")
+        merged = {**self.values, **changes}
+        built = dict(merged)
+        if SCHEMES.get(str(merged["scheme"])) in (Scheme.MODAL_STATE, Scheme.VIRTUAL_ABSORBER):
+            # started by the sliding factor (Fig. 6.7): the PI drives on for 50 ms while the active
+            # controller tracks it (joint windup prevention), then kappa ramps it in
+            built["kappa_start_s"] = self.step * float(merged["dt_s"]) + 0.05
+            built["kappa_ramp_s"] = max(float(merged["kappa_ramp_s"]), 0.2)
+        pi, slip_ref, scheme, core = configure(built)
+        # a new core starts from the design stage: back to the last wear estimate first, then continue
+        adapted = f"; {core.adapt_to_wear(self.wear)}" if self.wear is not None else ""
+        core.take_over_from(self.core)
+        self.values, self.pi, self.slip_ref, self.scheme, self.core = merged, pi, slip_ref, scheme, core
+        text = ", ".join(f"{k} = {v!r}" for k, v in sorted(changes.items())) + adapted
+        self.reconfigurations.append(text)
+        return text
+
+    def summary(self) -> dict[str, Any]:
+        """Steps answered, saturation and state transitions (printed at exit)."""
+        core = self.core
+        return {
+            "steps": self.answered,
+            "scheme": self.scheme.value,
+            "saturated_steps": self.saturated_steps,
+            "state": core.state.name,
+            "transitions": [t.as_dict() for t in core.transitions],
+            "passive_torque_reduction_nms": core.torque_lost_nms,
+            "reduced_model_revisions": self.model_revisions,
+            "reconfigurations": self.reconfigurations,
+        }

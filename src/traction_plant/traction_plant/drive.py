@@ -1,0 +1,185 @@
+"""The drive interface's run policy without ROS: one :class:`Simulator` run under lockstep or real-time command.
+
+:class:`DriveSession` holds everything the plant node decides: when a lockstep
+run may start (readers matched, ``lockstep.start_delay_s``, the discovery
+settle time, the start timeout), what a command means
+(:class:`traction_plant.lockstep.Lockstep`), the real-time dead-man
+(:class:`traction_plant.lockstep.Watchdog`), the command-authority doubt
+(:mod:`traction_plant.authority`), the ramp to zero on a fault or a
+deactivation, and when the run is over. The node (:mod:`traction_plant.node`)
+converts messages, asks the graph, publishes and logs. Times are monotonic
+seconds passed in by the caller, so every decision is testable without a clock.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Iterator
+
+from traction_plant.authority import NAME_WAIT_S
+from traction_plant.config import PlantMode, PlantNodeSettings
+from traction_plant.errors import LockstepError
+from traction_plant.lockstep import Decision, Lockstep, Watchdog, ramp_toward_zero
+from traction_plant.simulation import PlantConfig, Simulator
+
+
+class Start(enum.Enum):
+    """Where a lockstep run stands before its first step."""
+
+    WAITING = "waiting"
+    START = "start"
+
+
+class DriveSession:
+    """One run of the simulated drive (module docstring).
+
+    Parameters
+    ----------
+    cfg, settings
+        The plant's physics and node settings (:func:`traction_plant.config.plant_config_from_parameters`).
+    now_s
+        Monotonic time the node came up (the discovery settle time counts from it).
+    """
+
+    def __init__(self, cfg: PlantConfig, settings: PlantNodeSettings, now_s: float) -> None:
+        self.cfg, self.settings = cfg, settings
+        self.sim = Simulator(cfg)
+        self.lockstep = Lockstep()
+        self.watchdog = Watchdog(settings.watchdog_timeout_s, settings.watchdog_ramp_nm_per_s, cfg.dt_s)
+        self.steps_total = round(settings.duration_s / cfg.dt_s) if settings.duration_s > 0 else None
+        self.started = False
+        self.done = False
+        self.fault = False  # invalid or unauthorised command, or a doubt about one (sticky)
+        self.error = ""
+        self.exit_code = 0
+        self.applied_nm = 0.0
+        self.doubt_since_s: float | None = None
+        self._t_node = now_s
+        self._t_activated = now_s
+        self._ready_since: float | None = None
+        self.last_published_s = math.inf
+
+    @property
+    def lockstep_mode(self) -> bool:
+        """True in lockstep, False in real time."""
+        return self.settings.mode is PlantMode.LOCKSTEP
+
+    @property
+    def step(self) -> int:
+        """The simulator's current step."""
+        return int(self.sim.step_index)
+
+    def activate(self, now_s: float) -> None:
+        """The node was activated: the start timeout counts from here."""
+        self._t_activated, self._ready_since, self.last_published_s = now_s, None, math.inf
+
+    # --- lockstep start ------------------------------------------------------------------------
+    def readiness(self, matched: bool, now_s: float) -> Start:
+        """``START`` once ``matched`` has held for ``start_delay_s`` and the node is ``discovery_settle_s`` old.
+
+        Raises
+        ------
+        LockstepError
+            No controller within ``lockstep.start_timeout_s`` of the activation.
+        """
+        s = self.settings
+        if not matched:
+            self._ready_since = None
+        elif self._ready_since is None:
+            self._ready_since = now_s
+        if (
+            self._ready_since is not None
+            and now_s - self._ready_since >= s.start_delay_s
+            and now_s - self._t_node >= s.discovery_settle_s
+        ):
+            return Start.START
+        if now_s - self._t_activated > s.start_timeout_s:
+            raise LockstepError(
+                f"lockstep: no controller on drive/feedback + drive/torque_command within {s.start_timeout_s:g} s"
+            )
+        return Start.WAITING
+
+    def waited_s(self, now_s: float) -> tuple[float, float]:
+        """(readers matched, first step) in seconds after the activation, for the start log."""
+        ready = self._ready_since if self._ready_since is not None else now_s
+        return ready - self._t_activated, now_s - self._t_activated
+
+    def check_timeout(self, now_s: float) -> None:
+        """Raise :class:`LockstepError` when the command of the current step is later than ``lockstep.timeout_s``."""
+        if self.started and now_s - self.last_published_s > self.settings.lockstep_timeout_s:
+            raise LockstepError(
+                f"lockstep: no drive/torque_command for step {self.step} within {self.settings.lockstep_timeout_s:g} s"
+            )
+
+    # --- commands --------------------------------------------------------------------------------
+    def command(self, command_step: int, torque_nm: float, now_s: float) -> tuple[Decision, str]:
+        """One ``drive/torque_command``. Lockstep: ``APPLY`` advances the simulator one period (the caller
+        publishes); a fault decision is to be passed to :meth:`fail`. Real time: a fresh finite command feeds the
+        watchdog (``APPLY``), a stale one is a ``DUPLICATE``, a non-finite one a ``NON_FINITE`` fault."""
+        if self.done or (self.fault and self.lockstep_mode):
+            return Decision.DUPLICATE, "no command is applied (run over, or a fault)"
+        if not self.lockstep_mode:
+            if self.watchdog.is_stale(self.step, command_step):
+                self.lockstep.duplicates += 1
+                return Decision.DUPLICATE, f"stale drive/torque_command for step {command_step} (at {self.step})"
+            if not math.isfinite(torque_nm):
+                return Decision.NON_FINITE, f"torque_reference_nm = {torque_nm!r} (step {command_step}) is not finite"
+            self.watchdog.command(torque_nm, now_s)
+            return Decision.APPLY, ""
+        if not self.started:
+            return Decision.DUPLICATE, "lockstep not started"
+        decision, reason = self.lockstep.decide(self.step, command_step, torque_nm)
+        if decision is Decision.APPLY:
+            self.applied_nm = self.lockstep.applied_nm
+            self.sim.advance(self.applied_nm)
+        return decision, reason
+
+    def tick(self, now_s: float) -> bool:
+        """One real-time period: advance with the watchdog's torque; True if the watchdog just tripped."""
+        self.started = True
+        self.applied_nm, tripped = self.watchdog.tick(now_s, fault=self.fault)
+        self.sim.advance(self.applied_nm)
+        return tripped
+
+    @property
+    def watchdog_tripped(self) -> bool:
+        """Real time: the last command is older than ``watchdog.timeout_s``."""
+        return self.watchdog.tripped
+
+    @property
+    def complete(self) -> bool:
+        """The scenario's duration is reached."""
+        return self.steps_total is not None and self.step >= self.steps_total
+
+    # --- faults, authority and the end -----------------------------------------------------------
+    def doubt(self, problem: str | None, names_known: bool, now_s: float) -> str | None:
+        """An authority check's outcome; returns the fault message once it is due.
+
+        A problem acts at once (:attr:`fault`: no command applied in lockstep, the torque ramps in real time);
+        its report waits up to :data:`~traction_plant.authority.NAME_WAIT_S` for discovery to name the nodes.
+        """
+        if problem is None:
+            return None
+        if self.doubt_since_s is None:
+            self.doubt_since_s, self.fault = now_s, True
+        if not names_known and now_s - self.doubt_since_s < NAME_WAIT_S:
+            return None
+        return f"command authority: {problem}"
+
+    def fail(self, message: str) -> None:
+        """A fault that ends a lockstep run (real time: the watchdog ramps the torque, the run goes on)."""
+        self.fault = True
+        self.error = self.error or message
+        if self.lockstep_mode:
+            self.exit_code = 1
+
+    def ramp(self) -> Iterator[int]:
+        """Advance with the applied torque ramped to zero at ``watchdog.ramp_nm_per_s``; yields each step (the
+        caller publishes it). Used at a lockstep fault and at a deactivation during a run."""
+        rate, dt = self.settings.watchdog_ramp_nm_per_s, self.cfg.dt_s
+        while self.applied_nm != 0.0:
+            self.applied_nm = ramp_toward_zero(self.applied_nm, rate, dt)
+            self.watchdog.applied_nm = self.applied_nm
+            self.sim.advance(self.applied_nm)
+            yield self.step
