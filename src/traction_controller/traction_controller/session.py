@@ -132,6 +132,8 @@ class Answer:
     torque_nm: float
     saturated: bool
     state_changed: bool
+    #: what the caller passed with the feedback (the node: its header), handed back with the answer
+    tag: Any = None
 
 
 class ControllerSession:
@@ -161,7 +163,7 @@ class ControllerSession:
         self.wear: DriveTrainParameters | None = None  # the series at the last wear estimate
         self._state_seen = self.core.state
         self._speed_step = -1
-        self._pending: tuple[int, float, float, float] | None = None
+        self._pending: tuple[int, float, float, float, Any] | None = None
 
     # --- the speed join ---------------------------------------------------------------------------
     def on_speed(self, step: int, speed_m_s: float) -> list[Answer]:
@@ -174,7 +176,13 @@ class ControllerSession:
         return []
 
     def on_feedback(
-        self, step: int, t_s: float, motor_speed_rad_s: float, torque_nm: float, speed_publisher: bool = True
+        self,
+        step: int,
+        t_s: float,
+        motor_speed_rad_s: float,
+        torque_nm: float,
+        speed_publisher: bool = True,
+        tag: Any = None,
     ) -> list[Answer]:
         """A ``drive/feedback`` sample: answered now if its speed is here (or no speed publisher exists),
         else held until its speed comes or the next feedback does (then answered with the latest speed)."""
@@ -183,12 +191,12 @@ class ControllerSession:
             out.append(self.answer(*self._pending))  # its speed never came: the latest one
             self._pending = None
         if self._speed_step == step or not speed_publisher:
-            out.append(self.answer(step, t_s, motor_speed_rad_s, torque_nm))
+            out.append(self.answer(step, t_s, motor_speed_rad_s, torque_nm, tag))
         else:
-            self._pending = (step, t_s, motor_speed_rad_s, torque_nm)
+            self._pending = (step, t_s, motor_speed_rad_s, torque_nm, tag)
         return out
 
-    def answer(self, step: int, t_s: float, motor_speed_rad_s: float, torque_nm: float) -> Answer:
+    def answer(self, step: int, t_s: float, motor_speed_rad_s: float, torque_nm: float, tag: Any = None) -> Answer:
         """One control period of the core for feedback ``step`` at simulation time ``t_s``."""
         self.step = step
         ground = self.ground_speed_m_s
@@ -203,7 +211,7 @@ class ControllerSession:
         self.answered += 1
         changed = core.state is not self._state_seen
         self._state_seen = core.state
-        return Answer(step, torque, bool(core.saturated) and core.state is not State.FAULT, changed)
+        return Answer(step, torque, bool(core.saturated) and core.state is not State.FAULT, changed, tag)
 
     def on_info(self, gear_ratio: float, wheel_radius_m: float) -> None:
         """``drive/info``: the drive's gear ratio and wheel radius (ignored unless both are positive)."""

@@ -1,0 +1,111 @@
+"""The controller's session core without ROS (traction_controller.session): the speed join, NaN handling,
+the bumpless scheme switch and the wear adaptation, deterministic."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import Any
+
+import pytest
+
+from traction_controller.core import State
+from traction_controller.session import PARAMETERS, ControllerSession
+from traction_plant.errors import ParameterError
+
+
+def _values(**over: Any) -> dict[str, Any]:
+    return {**{k: v for k, (v, _d) in PARAMETERS.items()}, **over}
+
+
+def test_a_feedback_waits_for_its_speed_sample_and_is_answered_once() -> None:
+    s = ControllerSession(_values())
+    assert s.on_feedback(0, 0.0, 40.0, 0.0, tag="h0") == []  # its speed has not come yet
+    (a,) = s.on_speed(0, 5.0)
+    assert (a.step, a.tag) == (0, "h0") and s.ground_speed_m_s == 5.0
+    s.on_speed(1, 5.0)  # speed first this time
+    (b,) = s.on_feedback(1, 0.001, 40.0, 0.0, tag="h1")
+    assert b.step == 1 and b.tag == "h1" and s.answered == 2
+
+
+def test_a_feedback_whose_speed_never_comes_is_answered_with_the_next_one() -> None:
+    s = ControllerSession(_values())
+    s.on_speed(0, 5.0)
+    assert s.on_feedback(1, 0.001, 40.0, 0.0, tag="h1") == []
+    out = s.on_feedback(2, 0.002, 40.0, 0.0, tag="h2")
+    assert [a.step for a in out] == [1] and out[0].tag == "h1"  # answered with the latest speed, own header
+    assert s.on_feedback(3, 0.003, 40.0, 0.0, speed_publisher=False)[-1].step == 3  # no speed publisher at all
+
+
+def test_the_join_makes_the_answer_independent_of_arrival_order() -> None:
+    """Lockstep determinism: speed-then-feedback and feedback-then-speed give bit-identical commands."""
+    a, b = ControllerSession(_values()), ControllerSession(_values())
+    ta, tb = [], []
+    for k in range(300):
+        v, w, te = 5.0 + 1e-3 * k, 40.0 + 0.01 * k + (0.3 if k % 5 == 0 else 0.0), 2000.0 + k
+        a.on_speed(k, v)
+        ta += [x.torque_nm for x in a.on_feedback(k, k * 1e-3, w, te)]
+        got = b.on_feedback(k, k * 1e-3, w, te)
+        tb += [x.torque_nm for x in got + b.on_speed(k, v)]
+    assert ta == tb and len(ta) == 300
+
+
+@pytest.mark.parametrize(
+    ("field", "speed", "ground"), [("motor_speed_rad_s", math.nan, 5.0), ("omega1_ref_rad_s", 40.0, math.inf)]
+)
+def test_non_finite_input_latches_fault_naming_the_field(field: str, speed: float, ground: float) -> None:
+    s = ControllerSession(_values())
+    for k in range(50):
+        s.on_speed(k, 5.0)
+        s.on_feedback(k, k * 1e-3, 40.0, 3000.0)
+    s.on_speed(50, ground)
+    (a,) = s.on_feedback(50, 0.05, speed, 3000.0)
+    assert a.state_changed and s.core.state is State.FAULT and field in s.core.cause
+    torques = []
+    for k in range(51, 800):
+        s.on_speed(k, 5.0)
+        torques += [x.torque_nm for x in s.on_feedback(k, k * 1e-3, 40.0, 3000.0)]
+    # ramped to zero at 20 kN*m/s (10 kN*m in 0.5 s), and latched there whatever the input
+    assert abs(torques[0]) - abs(torques[1]) == pytest.approx(20.0)
+    assert torques[-1] == 0.0 and all(abs(b) <= abs(a) for a, b in itertools.pairwise(torques))
+    assert s.core.state is State.FAULT
+
+
+def test_bumpless_switch_to_modal_state_continues_from_the_last_torque() -> None:
+    s = ControllerSession(_values())
+    last = 0.0
+    for k in range(400):
+        s.on_speed(k, 5.0)
+        last = s.on_feedback(k, k * 1e-3, 40.0 + 0.002 * k, 3000.0)[-1].torque_nm
+    text = s.reconfigure({"scheme": "modal_state"})
+    assert "scheme = 'modal_state'" in text and s.reconfigurations == [text]
+    s.on_speed(400, 5.0)
+    nxt = s.on_feedback(400, 0.4, 40.0 + 0.002 * 400, 3000.0)[-1].torque_nm
+    assert nxt == pytest.approx(last, abs=0.05 * abs(last) + 50.0)  # no jump at the switch
+    assert s.core.kappa == 0.0  # the sliding factor starts the active controller 50 ms later (Fig. 6.7)
+
+
+def test_bad_runtime_changes_are_refused_and_change_nothing() -> None:
+    s = ControllerSession(_values())
+    core = s.core
+    with pytest.raises(ParameterError, match="dt_s cannot change at run time"):
+        s.reconfigure({"dt_s": 2e-3})
+    with pytest.raises(ParameterError, match="'bogus' is unknown"):
+        s.reconfigure({"scheme": "bogus"})
+    assert s.core is core and s.reconfigurations == []
+
+
+def test_wear_estimate_is_validated_before_it_is_used() -> None:
+    s = ControllerSession(_values(scheme="standard_pi"))
+    assert "design stage kept" in s.on_wear(2, 0.95, 1.5)
+    assert s.model_revisions == [2] and s.wear is not None
+    with pytest.raises(ParameterError):
+        s.on_wear(3, 0.5, 1.0)  # a wheel radius ratio outside the wear range
+    assert s.model_revisions == [2]
+
+
+def test_bad_parameters_name_the_field() -> None:
+    with pytest.raises(ParameterError, match="gear_ratio and wheel_radius_m must be > 0"):
+        ControllerSession(_values(gear_ratio=0.0))
+    with pytest.raises(ParameterError, match="anti_windup"):
+        ControllerSession(_values(anti_windup="sometimes"))
