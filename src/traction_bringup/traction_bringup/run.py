@@ -622,7 +622,7 @@ def run_scenario_single_process(
             outcome = _supervise(graph, stop, topics, 60.0 + 20.0 * scenario.duration_s, lockstep=not realtime)
             lifecycle = graph.manager.as_list()
             summaries = {
-                "monitor": nodes["monitor"].summary() if hasattr(nodes["monitor"], "detector") else {},
+                "monitor": nodes["monitor"].summary() if nodes["monitor"].session is not None else {},
                 "controller": nodes["controller"].summary(),
                 "estimator": nodes["estimator"].summary(),
                 "plant": nodes["plant"].summary(),

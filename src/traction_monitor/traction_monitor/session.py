@@ -1,0 +1,219 @@
+"""One axle's monitoring session without ROS: sample buffering, gap detection, analysis, health and damage.
+
+The monitor node (:mod:`traction_monitor.node`) converts messages and
+publishes; :class:`MonitorSession` decides. Samples are buffered as they
+arrive (:meth:`MonitorSession.sample`) and analysed in chunks
+(:meth:`MonitorSession.analyse`): the event detector and the rainflow
+counters are chunk-independent, so a replay reproduces the histograms. A
+step that is not the previous one + 1 is a gap. With ``source: virtual`` the
+T67 / T45 come from ``estimator/virtual_sensors`` and the slip and gradient
+labels from ``plant/state`` of the same step (:meth:`MonitorSession.label`).
+Times are monotonic seconds passed in by the caller.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from traction_monitor.analysis import (
+    DamageState,
+    EventDetectorConfig,
+    LoadCycleCounter,
+    VibrationEventDetector,
+    amplitude_spectrum,
+    gradient_spectrum,
+)
+from traction_monitor.maintenance import Finding, Level, assess
+from traction_plant.errors import ParameterError
+
+#: labels kept for virtual samples not yet received (10 s at 1 kHz)
+LABELS_KEPT = 10_000
+
+
+class Source(enum.Enum):
+    """Where the shaft torques come from."""
+
+    PLANT = "plant"
+    VIRTUAL = "virtual"
+
+    @classmethod
+    def parse(cls, text: str) -> Source:
+        """``plant`` / ``virtual``; anything else is a :class:`ParameterError` naming the value."""
+        try:
+            return cls(text)
+        except ValueError:
+            raise ParameterError(f"parameter source must be 'plant' or 'virtual', got {text!r}") from None
+
+
+@dataclass(frozen=True)
+class MonitorSettings:
+    """Validated monitor parameters."""
+
+    source: Source = Source.PLANT
+    axle: str = "axle1"
+    damage_state_file: str = ""
+    publish_period_s: float = 1.0
+    event_threshold_nm: float = 10_000.0
+    reference_max_nm: float = 0.0
+    stale_after_s: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not 0.01 <= self.publish_period_s <= 3600:
+            raise ParameterError(f"parameter publish_period_s must be in [0.01, 3600], got {self.publish_period_s!r}")
+        for name in ("event_threshold_nm", "reference_max_nm", "stale_after_s"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ParameterError(f"parameter {name} must be finite and >= 0, got {v!r}")
+
+    @property
+    def input_topic(self) -> str:
+        """The topic the shaft torques come from (for the health text)."""
+        return "plant/state" if self.source is Source.PLANT else "estimator/virtual_sensors"
+
+
+class MonitorSession:
+    """The state of one axle's monitor (module docstring)."""
+
+    def __init__(self, settings: MonitorSettings, now_s: float) -> None:
+        self.settings = settings
+        s = settings
+        self.damage = DamageState.load(s.damage_state_file, s.axle) if s.damage_state_file else None
+        self.detector = VibrationEventDetector(EventDetectorConfig(start_threshold_nm=s.event_threshold_nm))
+        self.t67 = LoadCycleCounter()
+        self.t45 = LoadCycleCounter()
+        self._buf: dict[str, list[float]] = {"t67": [], "t45": [], "slip": [], "grad": []}
+        self._labels: dict[int, tuple[float, float]] = {}
+        self.last_step = -1
+        self.first_step = -1
+        self.step_gaps = 0
+        self.samples = 0
+        self.last_sample_s = now_s
+        self.stamp_ns = 0
+        self.rubber_stiffness_ratio: float | None = None
+        self.wheel_radius_ratio: float | None = None
+        self.closed = False
+
+    # --- inputs ---------------------------------------------------------------------------------
+    def sample(
+        self, step: int, stamp_ns: int, t67_nm: float, t45_nm: float, slip_m_s: float, grad_s_m: float, now_s: float
+    ) -> None:
+        """One sample of the shaft torques with its slip and gradient labels; a step gap is counted."""
+        if self.last_step >= 0 and step != self.last_step + 1:
+            self.step_gaps += 1
+        if self.samples == 0:
+            self.first_step = step
+        self.last_step = step
+        b = self._buf
+        b["t67"].append(t67_nm)
+        b["t45"].append(t45_nm)
+        b["slip"].append(slip_m_s)
+        b["grad"].append(grad_s_m)
+        self.samples += 1
+        self.stamp_ns, self.last_sample_s = stamp_ns, now_s
+
+    def label(self, step: int, slip_m_s: float, grad_s_m: float) -> None:
+        """``plant/state``'s slip and gradient of ``step``, waiting for the virtual sample of that step."""
+        self._labels[step] = (slip_m_s, grad_s_m)
+        if len(self._labels) > LABELS_KEPT:
+            self._labels.pop(next(iter(self._labels)))
+
+    def virtual(self, step: int, stamp_ns: int, t67_nm: float, t45_nm: float, now_s: float) -> None:
+        """A virtual-sensor sample; its labels are those of the same step (NaN if none came)."""
+        slip, grad = self._labels.pop(step, (float("nan"), float("nan")))
+        self.sample(step, stamp_ns, t67_nm, t45_nm, slip, grad, now_s)
+
+    def model(self, rubber_stiffness_ratio: float, wheel_radius_ratio: float) -> None:
+        """The latest reduced model's wear estimate (``estimator/reduced_model``)."""
+        self.rubber_stiffness_ratio, self.wheel_radius_ratio = rubber_stiffness_ratio, wheel_radius_ratio
+
+    # --- analysis -------------------------------------------------------------------------------
+    def analyse(self, final: bool = False) -> None:
+        """Feed the buffered samples to the detector and the cycle counters (``final``: close open events)."""
+        buf = {k: np.asarray(v) for k, v in self._buf.items()}
+        for v in self._buf.values():
+            v.clear()
+        if buf["t67"].size:
+            self.detector.feed(buf["t67"], buf["slip"], buf["grad"])
+            self.t67.feed(buf["t67"], buf["slip"])
+            self.t45.feed(buf["t45"], buf["slip"])
+        if final:
+            self.detector.finish()
+            self.t67.finish()
+            self.t45.finish()
+
+    def spectra(self) -> dict[str, tuple[Any, Any, int]]:
+        """``{name: (bin edges, counts, events)}`` of the amplitude and gradient spectra (Fig. 8.5)."""
+        evs = self.detector.events
+        amp = amplitude_spectrum(evs, self.settings.reference_max_nm or None)
+        grad = gradient_spectrum(evs)
+        return {
+            "load_spectrum": (amp.bin_edges, np.round(amp.occurrence_percent * amp.events / 100.0), amp.events),
+            "gradient_spectrum": (grad.bin_edges, np.round(grad.occurrence_percent * grad.events / 100.0), grad.events),
+        }
+
+    def findings(self, now_s: float) -> list[Finding]:
+        """Maintenance findings (wear, damage) and the monitor's own health (no input, stale, gaps)."""
+        prior_ws = self.damage.wheelset_shaft_damage if self.damage else 0.0
+        prior_hs = self.damage.hollow_shaft_damage if self.damage else 0.0
+        out = assess(
+            self.rubber_stiffness_ratio, self.wheel_radius_ratio, prior_ws + self.t67.damage, prior_hs + self.t45.damage
+        )
+        age, topic = now_s - self.last_sample_s, self.settings.input_topic
+        if self.samples == 0:
+            health = Finding("monitor", Level.WARN, f"no {topic} received yet", {})
+        elif age > self.settings.stale_after_s:
+            health = Finding("monitor", Level.WARN, f"no {topic} for {age:.1f} s (publisher missing?)", {})
+        elif self.step_gaps:
+            health = Finding("monitor", Level.WARN, f"{self.step_gaps} gaps in the step sequence", {})
+        else:
+            health = Finding("monitor", Level.OK, "receiving", {})
+        health.values.update(samples=str(self.samples), events=str(len(self.detector.events)))
+        return [health, *out]
+
+    def close(self) -> bool:
+        """The final analysis and the run's damage added to the axle's state file, once; False if done before."""
+        if self.closed:
+            return False
+        self.closed = True
+        self.analyse(final=True)
+        if self.damage is not None:
+            self.damage.wheelset_shaft_damage += self.t67.damage
+            self.damage.hollow_shaft_damage += self.t45.damage
+            self.damage.runs += 1
+            self.damage.save(self.settings.damage_state_file)
+        return True
+
+    def summary(self, now_s: float) -> dict[str, Any]:
+        """Events, spectra and damage as a JSON-ready dict (printed at exit)."""
+        evs = self.detector.events
+        spectra = self.spectra()
+        return {
+            "samples": self.samples,
+            "first_step": self.first_step,
+            "last_step": self.last_step,
+            "step_gaps": self.step_gaps,
+            "events": len(evs),
+            "max_t67_amplitude_nm": max((e.peak_amplitude_nm for e in evs), default=0.0),
+            "mean_t67_amplitude_nm": float(np.mean([e.peak_amplitude_nm for e in evs])) if evs else 0.0,
+            "event_list": [
+                {
+                    "start_s": e.start_s,
+                    "end_s": e.end_s,
+                    "peak_amplitude_nm": e.peak_amplitude_nm,
+                    "sigma_1_s": e.sigma_1_s,
+                    "frequency_hz": e.frequency_hz,
+                    "gradient_s_m": e.gradient_s_m,
+                }
+                for e in evs
+            ],
+            "load_spectrum": [float(x) for x in np.ravel(spectra["load_spectrum"][1])],
+            "gradient_spectrum": [float(x) for x in np.ravel(spectra["gradient_spectrum"][1])],
+            "t67_cycles": self.t67.cycles,
+            "t67_damage": self.t67.damage,
+            "t45_damage": self.t45.damage,
+            "findings": [{"name": f.name, "level": f.level.name, "message": f.message} for f in self.findings(now_s)],
+        }

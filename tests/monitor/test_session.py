@@ -1,0 +1,95 @@
+"""The monitor's session core without ROS (traction_monitor.session): buffering, gaps, labels, health, damage."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from traction_monitor.maintenance import Level
+from traction_monitor.session import MonitorSession, MonitorSettings, Source
+from traction_plant.errors import ParameterError
+
+
+def _burst(n: int = 4000, dt: float = 1e-3) -> np.ndarray:
+    """A growing then decaying 65 Hz slip-stick burst in T67 on a 40 kN*m mean."""
+    t = np.arange(n) * dt
+    env = 60e3 * np.exp(-(((t - 2.0) / 0.6) ** 2))
+    return 40e3 + env * np.sin(2 * np.pi * 65.3 * t)
+
+
+def _feed(s: MonitorSession, t67: np.ndarray, chunk: int) -> None:
+    for k, x in enumerate(t67):
+        s.sample(k, k * 1_000_000, float(x), 0.5 * float(x), 0.75, -0.08, now_s=k * 1e-3)
+        if (k + 1) % chunk == 0:
+            s.analyse()
+    s.close()
+
+
+@pytest.mark.parametrize("chunk", [1, 7, 250, 1000, 10_000])
+def test_the_analysis_does_not_depend_on_chunking(chunk: int) -> None:
+    ref = MonitorSession(MonitorSettings(), 0.0)
+    _feed(ref, _burst(), 10**9)
+    s = MonitorSession(MonitorSettings(), 0.0)
+    _feed(s, _burst(), chunk)
+    assert len(ref.detector.events) == len(s.detector.events) == 1
+    assert s.detector.events[0].peak_amplitude_nm == ref.detector.events[0].peak_amplitude_nm
+    assert s.t67.cycles == ref.t67.cycles
+    assert s.t67.damage == pytest.approx(ref.t67.damage, rel=1e-12)  # the same cycles, summed in chunks
+
+
+def test_step_gaps_are_counted_and_reported() -> None:
+    s = MonitorSession(MonitorSettings(), 0.0)
+    for k in (0, 1, 2, 5, 6, 9):
+        s.sample(k, k, 0.0, 0.0, 0.0, 0.0, now_s=0.0)
+    assert (s.first_step, s.last_step, s.step_gaps, s.samples) == (0, 9, 2, 6)
+    health = s.findings(now_s=0.1)[0]
+    assert health.level is Level.WARN and "2 gaps" in health.message
+
+
+def test_health_no_input_stale_and_ok() -> None:
+    s = MonitorSession(MonitorSettings(stale_after_s=2.0), 0.0)
+    assert "no plant/state received yet" in s.findings(0.0)[0].message
+    s.sample(0, 0, 1.0, 1.0, 0.0, 0.0, now_s=10.0)
+    assert s.findings(11.0)[0].level is Level.OK
+    stale = s.findings(12.5)[0]
+    assert stale.level is Level.WARN and "no plant/state for 2.5 s" in stale.message
+
+
+def test_virtual_samples_take_the_labels_of_their_own_step() -> None:
+    s = MonitorSession(MonitorSettings(source=Source.VIRTUAL), 0.0)
+    s.label(3, 0.7, -0.09)
+    s.label(4, 0.8, -0.10)
+    s.virtual(4, 4, 100.0, 50.0, now_s=0.0)
+    s.virtual(5, 5, 100.0, 50.0, now_s=0.0)  # no label came: NaN, never another step's
+    assert s._buf["slip"][0] == 0.8 and math.isnan(s._buf["slip"][1])
+    assert "estimator/virtual_sensors" in s.findings(100.0)[0].message
+
+
+def test_damage_is_added_to_the_state_file_once(tmp_path: Path) -> None:
+    f = tmp_path / "axle1-damage.json"
+    s = MonitorSession(MonitorSettings(damage_state_file=str(f)), 0.0)
+    _feed(s, _burst(), 500)
+    assert s.t67.damage > 0
+    assert not s.close()  # a second close (deactivate, then shutdown) adds nothing
+    again = MonitorSession(MonitorSettings(damage_state_file=str(f)), 0.0)
+    assert again.damage is not None and again.damage.runs == 1
+    assert again.damage.wheelset_shaft_damage == pytest.approx(s.t67.damage)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"publish_period_s": 0.0}, "publish_period_s must be in [0.01, 3600], got 0.0"),
+        ({"stale_after_s": math.nan}, "stale_after_s must be finite and >= 0, got nan"),
+        ({"event_threshold_nm": -1.0}, "event_threshold_nm"),
+    ],
+)
+def test_bad_settings_name_the_field(kwargs: dict[str, float], message: str) -> None:
+    with pytest.raises(ParameterError) as exc:
+        MonitorSettings(**kwargs)  # type: ignore[arg-type]
+    assert message in str(exc.value)
+    with pytest.raises(ParameterError, match="'bogus'"):
+        Source.parse("bogus")
