@@ -544,7 +544,7 @@ class _EmbeddedGraph:
                 return {}
             return {"done": str(node.done).lower(), "published_steps": str(node.published_steps), "error": node.error}
         if name == "controller":
-            return {"published": str(node.steps), "lifecycle": lifecycle}
+            return {} if node.session is None else {"published": str(node.session.answered), "lifecycle": lifecycle}
         if name == "estimator":
             return {"published": str(node.samples_published), "lifecycle": lifecycle}
         return {}

@@ -37,7 +37,7 @@
       start_timeout_s: 30.0
       wait_for_state_subscribers: 0
       start_delay_s: 0.3          # settle time after all endpoints are matched
-      discovery_settle_s: 1.5     # no start earlier after the node came up: other /clock publishers discovered
+      discovery_settle_s: 3.0     # no start earlier after the node came up: other /clock publishers discovered
       min_subscribers: [0, 1, 0, 0]   # matched readers on /clock, drive/feedback, vehicle/speed, plant/state
     watchdog:
       timeout_s: 0.01

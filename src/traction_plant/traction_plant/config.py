@@ -68,7 +68,7 @@ PLANT_PARAMETER_DEFAULTS: dict[str, Any] = {
     "lockstep.start_timeout_s": 30.0,
     "lockstep.wait_for_state_subscribers": 0,
     "lockstep.start_delay_s": 0.3,
-    "lockstep.discovery_settle_s": 1.5,
+    "lockstep.discovery_settle_s": 3.0,
     "lockstep.min_subscribers": [0, 1, 0, 0],
     "watchdog.timeout_s": 0.01,
     "watchdog.ramp_nm_per_s": 50_000.0,
@@ -112,7 +112,8 @@ PLANT_PARAMETER_DESCRIPTIONS: dict[str, str] = {
     "lockstep.wait_for_state_subscribers": "start when this many subscribers are on plant/state",
     "lockstep.start_delay_s": "wait this long once everything is matched (DDS discovery settles)",
     "lockstep.discovery_settle_s": "start no earlier than this after the node came up: the domain's other "
-    "/clock publishers are discovered (measured here: about 0.6 s after a participant appears)",
+    "/clock publishers are discovered (about 0.6 s after a participant appears on a quiet machine, "
+    "over 1.5 s beside a real-time run)",
     "lockstep.min_subscribers": "matched subscribers to wait for on /clock, drive/feedback, vehicle/speed, plant/state",
     "watchdog.timeout_s": "real time: commands older than this trip the watchdog",
     "watchdog.ramp_nm_per_s": "real time: torque ramp to zero after a watchdog trip",
