@@ -174,7 +174,17 @@ def run_watch(namespace: str = "", rate_hz: float = 5.0, duration_s: float = 0.0
     from rich.live import Live
     from traction_msgs.msg import ControllerStatus, DriveFeedback, Histogram, VirtualSensors
 
-    from traction_contract import CONTROL_QOS, LATCHED_QOS
+    from traction_contract import (
+        CONTROLLER_STATUS,
+        DIAGNOSTICS,
+        DRIVE_FEEDBACK,
+        GRADIENT_SPECTRUM,
+        LATCHED_QOS,
+        LOAD_CYCLES,
+        LOAD_SPECTRUM,
+        STATUS_QOS,
+        VIRTUAL_SENSORS,
+    )
 
     if not (math.isfinite(rate_hz) and rate_hz >= 5.0):
         raise ValueError(f"rate_hz must be >= 5, got {rate_hz!r}")
@@ -185,14 +195,14 @@ def run_watch(namespace: str = "", rate_hz: float = 5.0, duration_s: float = 0.0
 
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)  # SIGINT / SIGTERM: cli.main
     node = rclpy.create_node("traction_watch", context=ctx)
-    feed_qos = CONTROL_QOS.__class__(depth=100, reliability=CONTROL_QOS.reliability)
-    node.create_subscription(DriveFeedback, f"{ns}/drive/feedback", model.on_feedback, feed_qos)
-    node.create_subscription(VirtualSensors, f"{ns}/estimator/virtual_sensors", model.on_virtual, feed_qos)
-    node.create_subscription(ControllerStatus, f"{ns}/controller/status", model.on_status, LATCHED_QOS)
-    for h in ("load_spectrum", "gradient_spectrum", "load_cycles"):
-        topic = f"{ns}/monitor/{h}"
+    feed_qos = STATUS_QOS  # volatile, reliable, shallow: a live view, not a recorder
+    node.create_subscription(DriveFeedback, DRIVE_FEEDBACK.resolve(ns), model.on_feedback, feed_qos)
+    node.create_subscription(VirtualSensors, VIRTUAL_SENSORS.resolve(ns), model.on_virtual, feed_qos)
+    node.create_subscription(ControllerStatus, CONTROLLER_STATUS.resolve(ns), model.on_status, LATCHED_QOS)
+    for h in (LOAD_SPECTRUM, GRADIENT_SPECTRUM, LOAD_CYCLES):
+        topic = h.resolve(ns)
         node.create_subscription(Histogram, topic, _histogram_callback(model, topic), LATCHED_QOS)
-    node.create_subscription(DiagnosticArray, "/diagnostics", model.on_diagnostics, feed_qos)
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS.name, model.on_diagnostics, feed_qos)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
     console = Console()
