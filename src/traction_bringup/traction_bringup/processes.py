@@ -159,6 +159,15 @@ class NodeProcess:
                 )
             executor.spin_once(timeout_sec=0.05)
 
+    def wait(self, timeout_s: float) -> int | None:
+        """Wait (bounded) for the process to exit by itself; its exit code, or ``None`` if still running."""
+        if self.popen is None:
+            return None
+        try:
+            return self.popen.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            return None
+
     def stop(self, timeout_s: float = 15.0) -> int | None:
         """Stop the process: SIGINT, then SIGTERM, then SIGKILL (each after ``timeout_s``). Returns the exit code.
 

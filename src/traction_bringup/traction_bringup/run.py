@@ -394,8 +394,11 @@ def run_scenario(
                 lifecycle = graph.manager.as_list()
         finally:
             for name in ("plant", "controller", "estimator", "monitor", "recorder"):
+                # a node shut down by its lifecycle exits by itself (after its summary line): wait for that first,
+                # a signal in the middle of its interpreter's exit aborted it and buried the summary
+                procs[name].wait(10.0)
                 procs[name].stop()
-                summaries[name] = _last_json(procs[name].output())
+                summaries[name] = _last_json(procs[name].output(tail_chars=1_000_000))
             for p in procs.values():
                 p.close()
             if graph is not None:

@@ -33,6 +33,7 @@ manager can.
 
 from __future__ import annotations
 
+import signal
 import sys
 import time
 import traceback
@@ -307,6 +308,10 @@ def spin_managed(
                     print(json_dumps(summary), flush=True)
                 node.destroy_node()
             rclpy.try_shutdown()
+    # exiting: a late stop signal must not interrupt the interpreter's teardown of rclpy (it aborted a node
+    # in a C++ destructor, its summary buried under the crash report)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
     if signal_exit_code and stop.requested and code == 0:
         return stop.exit_code
     return code
