@@ -23,6 +23,8 @@ import enum
 import math
 from dataclasses import dataclass
 
+from traction_plant.authority import conflicting_command
+
 
 class Decision(enum.Enum):
     """What the drive does with one lockstep command."""
@@ -77,11 +79,13 @@ class Lockstep:
         ``APPLY`` records the command as applied; the caller then advances the plant.
         """
         if command_step < current_step:
-            if command_step == self.applied_step and torque_nm != self.applied_nm:
-                return Decision.CONFLICT, (
-                    f"two different drive/torque_command for step {command_step}: {self.applied_nm!r} N*m "
-                    f"applied, then {torque_nm!r} N*m"
-                )
+            conflict = (
+                conflicting_command(command_step, self.applied_nm, torque_nm)
+                if command_step == self.applied_step
+                else None
+            )
+            if conflict is not None:
+                return Decision.CONFLICT, conflict
             self.duplicates += 1
             return Decision.DUPLICATE, f"duplicate drive/torque_command for step {command_step} (at {current_step})"
         if command_step > current_step:

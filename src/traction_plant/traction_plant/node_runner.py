@@ -1,24 +1,18 @@
-"""The shared ``main()`` of the passive nodes: init, spin until Ctrl-C/SIGTERM, report, shut down.
+"""The executor every traction node spins (``make_executor``, ``$TRACTION_EXECUTOR``).
 
-Domain errors at construction (a bad parameter, an unwritable bag) end the
-process with exit code 2 and a one-line message naming the problem; a clean
-stop prints the node's JSON summary (if it has one) as the last stdout line.
+Every node's ``main()`` is :func:`traction_plant.managed.spin_managed`.
 """
 
 from __future__ import annotations
 
 import os
-import sys
-from collections.abc import Callable, Sequence
-from typing import Any, TypeVar
+from typing import TypeVar
 
-import rclpy
 from rclpy.context import Context
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 
 from traction_plant.errors import TractionError
-from traction_plant.jsonout import dumps as json_dumps
 
 N = TypeVar("N", bound=Node)
 
@@ -42,33 +36,3 @@ def make_executor(context: Context | None = None, default: str = "events") -> Ex
 
         return EventsExecutor(context=context)
     raise TractionError(f"{EXECUTOR_ENV} = {name!r} is unknown; choose one of {', '.join(EXECUTORS)}")
-
-
-def spin_node(
-    factory: Callable[[], N],
-    label: str,
-    args: Sequence[str] | None = None,
-    on_exit: Callable[[N], dict[str, Any] | None] | None = None,
-) -> int:
-    """Run one node until it is interrupted; returns the process exit code."""
-    rclpy.init(args=list(args) if args is not None else None)
-    node: N | None = None
-    try:
-        node = factory()
-        executor = make_executor()
-        executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except TractionError as exc:
-        print(f"{label}: error: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            summary = on_exit(node) if on_exit is not None else None
-            if summary is not None:
-                print(json_dumps(summary), flush=True)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
