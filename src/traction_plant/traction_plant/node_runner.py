@@ -6,15 +6,12 @@ Every node's ``main()`` is :func:`traction_plant.managed.spin_managed`.
 from __future__ import annotations
 
 import os
-from typing import TypeVar
 
 from rclpy.context import Context
 from rclpy.executors import Executor, SingleThreadedExecutor
-from rclpy.node import Node
 
 from traction_plant.errors import TractionError
 
-N = TypeVar("N", bound=Node)
 
 #: Environment variable choosing the executor of every node, in the single-process graph and in the node
 #: processes: ``events`` (rclpy's C++ ``EventsExecutor``, experimental in Jazzy; the default: single process
