@@ -12,7 +12,6 @@ from rclpy.executors import Executor, SingleThreadedExecutor
 
 from traction_plant.errors import TractionError
 
-
 #: Environment variable choosing the executor of every node, in the single-process graph and in the node
 #: processes: ``events`` (rclpy's C++ ``EventsExecutor``, experimental in Jazzy; the default: single process
 #: 2.8x faster, the lockstep topics bit-identical) or ``single`` (rclpy's ``SingleThreadedExecutor``).
