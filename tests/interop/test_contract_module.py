@@ -59,3 +59,41 @@ def test_every_type_is_installed_and_in_the_readme(topic: Topic, repo_root: Path
     row = next((line for line in table.splitlines() if line.startswith(f"| `{topic.name}`")), None)
     assert row is not None, f"{topic.name} missing from the README's topic contract"
     assert f"{pkg}/{name}" in row
+
+
+def test_the_cores_reports_carry_the_message_field_names_and_codes() -> None:
+    """The dataclasses the converters turn into messages field by field, and the codes they carry."""
+    import dataclasses
+
+    from traction_msgs.msg import ControllerStatus, Histogram
+
+    from traction_contract import convert
+    from traction_controller.core import Scheme
+    from traction_controller.session import SCHEME_CODES, StatusReport
+    from traction_monitor.session import HistogramData
+
+    for report, msg in ((StatusReport, ControllerStatus), (HistogramData, Histogram)):
+        fields = {f.name for f in dataclasses.fields(report)}
+        assert fields == set(msg.get_fields_and_field_types()) - {"header"}, report.__name__
+    assert SCHEME_CODES[Scheme.STANDARD] == SCHEME_CODES[Scheme.PASSIVE] == ControllerStatus.SCHEME_STANDARD_PI
+    assert SCHEME_CODES[Scheme.MODAL_STATE] == ControllerStatus.SCHEME_MODAL_STATE
+    assert SCHEME_CODES[Scheme.VIRTUAL_ABSORBER] == ControllerStatus.SCHEME_VIRTUAL_ABSORBER
+    assert SCHEME_CODES[Scheme.VIRTUAL_FILTERS] == ControllerStatus.SCHEME_VIRTUAL_FILTERS
+    assert set(SCHEME_CODES) == set(Scheme)
+    h = convert.histogram(HistogramData("q", "1", [0.0, 1.0], [3.0], 3), convert.stamp(1_500_000_001))
+    assert (h.header.stamp.sec, h.header.stamp.nanosec, h.counts.tolist(), h.events) == (1, 500_000_001, [3.0], 3)
+
+
+def test_stamps_and_message_classes_are_exact_and_well_errored() -> None:
+    from traction_contract import UnknownMessageTypeError, convert, message_class
+
+    t = convert.stamp(9_001_000_000)
+    assert (t.sec, t.nanosec) == (9, 1_000_000)
+    with pytest.raises(ValueError, match="a stamp must be >= 0 ns, got -1"):
+        convert.stamp(-1)
+    assert message_class("traction_msgs/msg/DriveFeedback").__name__ == "DriveFeedback"
+    assert message_class("std_msgs/Header").__name__ == "Header"
+    with pytest.raises(UnknownMessageTypeError, match="message type nope_msgs/msg/X is not installed"):
+        message_class("nope_msgs/msg/X")
+    with pytest.raises(UnknownMessageTypeError, match="is not pkg/msg/Type"):
+        message_class("a/b/c/d")

@@ -38,6 +38,7 @@ from traction_contract import (
     VIRTUAL_SENSORS,
 )
 from traction_plant.config import plant_config_from_parameters
+from traction_plant.diagnosis import Level
 from traction_plant.errors import ScenarioError, TractionError
 from traction_plant.jsonout import dumps as json_dumps
 from traction_plant.supervision import StopSignals, exit_code_for
@@ -540,21 +541,20 @@ class _EmbeddedGraph:
         return None
 
     def report(self, name: str) -> dict[str, str]:
+        # what the node's /diagnostics status says (the processes shape reads the same from DDS)
         node = self.nodes[name]
-        lifecycle = "active" if node.active else "inactive"
-        if name == "plant":
-            if node.session is None:
-                return {}
-            return {"done": str(node.done).lower(), "published_steps": str(node.published_steps), "error": node.error}
-        if name == "controller":
-            return {} if node.session is None else {"published": str(node.session.answered), "lifecycle": lifecycle}
-        if name == "estimator":
-            return {"published": str(node.samples_published), "lifecycle": lifecycle}
-        return {}
+        findings = node.health()
+        if not findings:
+            return {}
+        f = findings[0]
+        values = {k: str(v) for k, v in f.values.items()}
+        values["lifecycle"] = "active" if node.active else "inactive"
+        values["error"] = f.message if f.level >= Level.ERROR else ""
+        return values
 
     def recorder_counts(self) -> dict[str, int]:
-        bag = self.nodes["recorder"].bag
-        return {} if bag is None else dict(bag.counts)
+        recording = self.nodes["recorder"].session
+        return {} if recording is None else dict(recording.bag.counts)
 
 
 def run_scenario_single_process(
@@ -632,8 +632,8 @@ def run_scenario_single_process(
             }
         finally:
             for n in nodes.values():
-                if isinstance(n, RecorderNode) and n.bag is not None:
-                    n.bag.close()
+                if isinstance(n, RecorderNode):
+                    n.at_exit()  # the bag finished
                 n.destroy_node()
             rclpy.try_shutdown(context=ctx)
         outcome["interrupted"] = stop.requested

@@ -11,7 +11,7 @@ qualified names (``/axle1/plant/state`` matches ``plant/state``,
 
 from __future__ import annotations
 
-from traction_contract.qos import COMMAND_SUB_QOS, CONTROL_QOS, INPUT_QOS, LATCHED_QOS, STATUS_QOS
+from traction_contract.qos import COMMAND_SUB_QOS, CONTROL_QOS, INPUT_QOS, LATCHED_QOS, STATUS_QOS, writer_qos
 from traction_contract.topics import (
     CLOCK,
     CONTROL_TOPICS,
@@ -34,6 +34,7 @@ from traction_contract.topics import (
     Topic,
     find,
 )
+from traction_contract.types import UnknownMessageTypeError, message_class
 
 __version__ = "0.1.0"
 
@@ -62,5 +63,8 @@ __all__ = [
     "VEHICLE_SPEED",
     "VIRTUAL_SENSORS",
     "Topic",
+    "UnknownMessageTypeError",
     "find",
+    "message_class",
+    "writer_qos",
 ]

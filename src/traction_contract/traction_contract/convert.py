@@ -8,12 +8,23 @@ field. Each converter takes the core's object by its attributes (a
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from typing import Any, Protocol
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rosgraph_msgs.msg import Clock
-from traction_msgs.msg import DriveFeedback, DriveTrainState, VehicleSpeed
+from traction_msgs.msg import (
+    ControllerStatus,
+    DriveFeedback,
+    DriveTrainInfo,
+    DriveTrainState,
+    Histogram,
+    ReducedModel,
+    VehicleSpeed,
+    VirtualSensors,
+)
 
 
 class DriveOutputs(Protocol):
@@ -55,6 +66,14 @@ def vehicle_speed(out: DriveOutputs, header: Any) -> VehicleSpeed:
     )
 
 
+def stamp(ns: int) -> Time:
+    """A ``builtin_interfaces/Time`` of integer nanoseconds >= 0 (exact: no float on the way)."""
+    if ns < 0:
+        raise ValueError(f"a stamp must be >= 0 ns, got {ns}")
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
 def clock(stamp: Any) -> Clock:
     """``/clock`` carrying ``stamp`` (a ``builtin_interfaces/Time``)."""
     return Clock(clock=stamp)
@@ -79,6 +98,93 @@ def drive_train_state(out: DriveOutputs, header: Any) -> DriveTrainState:
         train_speed_m_s=out.train_speed_m_s,
         adhesion_condition=out.adhesion_condition,
     )
+
+
+class DriveTrainParameters(Protocol):
+    """What ``traction_plant.drivetrain.DriveTrainParameters`` provides (the drive's description)."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def inertia_names(self) -> Sequence[str]: ...
+    @property
+    def shaft_names(self) -> Sequence[str]: ...
+    @property
+    def wheel_radius_m(self) -> float: ...
+    @property
+    def wheel_radius_ratio(self) -> float: ...
+    @property
+    def rubber_stiffness_ratio(self) -> float: ...
+
+
+def drive_train_info(
+    p: DriveTrainParameters, control_period_s: float, gear_ratio: float, header: Any
+) -> DriveTrainInfo:
+    """``drive/info`` (latched): the drive-train series, its inertias and shafts, the wheel radius and gear ratio."""
+    return DriveTrainInfo(
+        header=header,
+        drivetrain=p.name,
+        control_period_s=control_period_s,
+        gear_ratio=gear_ratio,
+        inertia_names=[f"{i} {n}" for i, n in enumerate(p.inertia_names, start=1)],
+        shaft_names=list(p.shaft_names),
+        wheel_radius_m=p.wheel_radius_m,
+        wheel_radius_ratio=p.wheel_radius_ratio,
+        rubber_stiffness_ratio=p.rubber_stiffness_ratio,
+    )
+
+
+def controller_status(report: Any, stamp: Any) -> ControllerStatus:
+    """``controller/status`` from a ``traction_controller.session.StatusReport`` (a dataclass with the
+    message's field names), stamped ``stamp`` (``None``: zero, before the first feedback)."""
+    msg = ControllerStatus(**dataclasses.asdict(report))
+    if stamp is not None:
+        msg.header.stamp = stamp
+    return msg
+
+
+def fill_virtual_sensors(msg: VirtualSensors, header: Any, step: int, status: int, revision: int, r: Any) -> None:
+    """Fill a reused ``estimator/virtual_sensors`` message (no allocation per sample) from a
+    ``traction_estimator.core.VirtualReading`` ``r`` of feedback ``step``."""
+    msg.header, msg.step, msg.status, msg.model_revision = header, step, int(status), revision
+    msg.motor_speed_rad_s = r.motor_speed_rad_s
+    msg.direct_wheel_speed_rad_s = r.direct_wheel_speed_rad_s
+    msg.indirect_wheel_speed_rad_s = r.indirect_wheel_speed_rad_s
+    msg.hollow_shaft_torque_nm = r.hollow_shaft_torque_nm
+    msg.wheelset_shaft_torque_nm = r.wheelset_shaft_torque_nm
+    msg.adhesion_torque_nm = r.adhesion_torque_nm
+
+
+def reduced_model(record: Any, phi33: float, stamp: Any) -> ReducedModel:
+    """``estimator/reduced_model`` (latched) from a ``traction_estimator.core.ModelRecord``: the reduced
+    three-inertia model (Eq. 3.1-3.8), its natural frequencies and the wear estimate (Eq. 4.36-4.37)."""
+    m, e = record.model, record.estimate
+    msg = ReducedModel(
+        revision=record.revision,
+        method=int(m.method),
+        j1_kgm2=m.j1_kgm2,
+        c1_nm_per_rad=m.c1_nm_per_rad,
+        j2_kgm2=m.j2_kgm2,
+        c2_nm_per_rad=m.c2_nm_per_rad,
+        j3_kgm2=m.j3_kgm2,
+        gear_ratio=m.gear_ratio,
+        omega2_rad_s=record.omega2_rad_s,
+        omega3_rad_s=record.omega3_rad_s,
+        total_inertia_kgm2=e.total_inertia_kgm2,
+        rubber_stiffness_ratio=e.cr_ratio,
+        wheel_radius_ratio=e.rw_ratio,
+        phi33=phi33,
+    )
+    msg.header.stamp = stamp
+    return msg
+
+
+def histogram(data: Any, stamp: Any) -> Histogram:
+    """A ``traction_msgs/Histogram`` from a ``traction_monitor.session.HistogramData`` (the message's field
+    names), stamped ``stamp``."""
+    msg = Histogram(**dataclasses.asdict(data))
+    msg.header.stamp = stamp
+    return msg
 
 
 def diagnostic_status(

@@ -30,3 +30,8 @@ LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durabi
 INPUT_QOS = QoSProfile(depth=5000, reliability=CONTROL_QOS.reliability, durability=CONTROL_QOS.durability)
 #: readers of low-rate status topics (``/diagnostics`` in a supervisor): volatile, reliable
 STATUS_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def writer_qos(latched: bool) -> QoSProfile:
+    """The profile a node of the graph offers on a contract topic: :data:`LATCHED_QOS` or :data:`CONTROL_QOS`."""
+    return LATCHED_QOS if latched else CONTROL_QOS

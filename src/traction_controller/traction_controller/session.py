@@ -23,11 +23,14 @@ testable without DDS:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from traction_controller.core import Scheme, State, TractionControllerCore, build_core, wear_parameters
 from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
+from traction_plant.authority import CommandAuthority, Endpoint, names_known
+from traction_plant.diagnosis import Finding, Level
 from traction_plant.drivetrain import DriveTrainParameters
 from traction_plant.errors import ParameterError
 
@@ -124,6 +127,32 @@ def configure(val: dict[str, Any]) -> tuple[PISpeedController, SlipReference, Sc
     return pi, slip_ref, scheme, build_core(scheme, pi.params, str(val["drivetrain"]), **extra)
 
 
+#: ``controller/status`` ``scheme`` codes (``ControllerStatus.SCHEME_*``; the passive scheme is the standard PI
+#: with passive readhesion)
+SCHEME_CODES = {
+    Scheme.STANDARD: 0,
+    Scheme.PASSIVE: 0,
+    Scheme.MODAL_STATE: 1,
+    Scheme.VIRTUAL_ABSORBER: 2,
+    Scheme.VIRTUAL_FILTERS: 3,
+}
+
+
+@dataclass(frozen=True)
+class StatusReport:
+    """What ``controller/status`` carries (its field names; Fig. 6.17-6.18, Tab. 6.1)."""
+
+    step: int
+    state: int
+    scheme: int
+    transition_cause: str
+    sliding_factor: float
+    passive_torque_reduction_nm: float
+    adhesion_gradient_estimate_s_m: float
+    closed_loop_damping_1_s: float
+    recommendation: int
+
+
 @dataclass(frozen=True)
 class Answer:
     """The command for one feedback step."""
@@ -164,6 +193,26 @@ class ControllerSession:
         self._state_seen = self.core.state
         self._speed_step = -1
         self._pending: tuple[int, float, float, float, Any] | None = None
+        self.activate()
+
+    def activate(self, feedback_topic: str = "drive/feedback") -> None:
+        """Activated: the feedback authority takes the next sole publisher of ``feedback_topic``."""
+        self.authority = CommandAuthority(feedback_topic)
+        self._named = False
+
+    def check_feedback(self, publishers: Sequence[Endpoint]) -> str | None:
+        """The publishers of ``drive/feedback``: a second drive latches FAULT at once, named in the cause once
+        discovery knows the names; returns the cause to log then (``None`` otherwise)."""
+        problem = self.authority.check(publishers)
+        if problem is None or self._named:
+            return None
+        core = self.core
+        if core.state is not State.FAULT:
+            self.fault(f"feedback authority: {problem}")
+        elif core.cause.startswith("feedback authority"):
+            core.cause = f"feedback authority: {problem}"
+        self._named = names_known(publishers)
+        return core.cause if self._named else None
 
     # --- the speed join ---------------------------------------------------------------------------
     def on_speed(self, step: int, speed_m_s: float) -> list[Answer]:
@@ -261,6 +310,29 @@ class ControllerSession:
         text = ", ".join(f"{k} = {v!r}" for k, v in sorted(changes.items())) + adapted
         self.reconfigurations.append(text)
         return text
+
+    # --- what the node publishes ---------------------------------------------------------------------
+    def status(self) -> StatusReport:
+        """The state machine's state, the scheme, the sliding factor and the front end's findings."""
+        core = self.core
+        return StatusReport(
+            step=self.step,
+            state=int(core.state),
+            scheme=SCHEME_CODES[self.scheme],
+            transition_cause=core.cause,
+            sliding_factor=core.kappa,
+            passive_torque_reduction_nm=core.reduction_nm,
+            adhesion_gradient_estimate_s_m=core.front.gradient_s_m,
+            closed_loop_damping_1_s=core.front.sigma_cl_1_s,
+            recommendation=int(core.front.recommendation),
+        )
+
+    def findings(self) -> list[Finding]:
+        """Health: ERROR in FAULT (the cause), the commands published (what a supervisor drains against)."""
+        core = self.core
+        level = Level.ERROR if core.state is State.FAULT else Level.OK
+        values = {"state": core.state.name, "published": self.answered, "saturated_steps": self.saturated_steps}
+        return [Finding("controller", level, core.cause, values, self.scheme.value)]
 
     def summary(self) -> dict[str, Any]:
         """Steps answered, saturation and state transitions (printed at exit)."""

@@ -68,6 +68,18 @@ MIN_FREE_BYTES = 64 * 1024 * 1024
 
 
 #: rosbag2's QoS profile YAML (integer enums), reliable / volatile / keep last.
+def message_class(type_name: str) -> Any:
+    """``pkg/msg/Type`` to the generated Python class (:func:`traction_contract.message_class`); a type that is
+    not installed raises :class:`BagError` naming it."""
+    from traction_contract import UnknownMessageTypeError
+    from traction_contract import message_class as lookup
+
+    try:
+        return lookup(type_name)
+    except UnknownMessageTypeError as exc:
+        raise BagError(str(exc)) from None
+
+
 def qos_yaml(reliable: bool = True, transient_local: bool = False, depth: int = 10) -> str:
     """``offered_qos_profiles`` metadata in rosbag2's integer form (one profile)."""
     inf = "\n    sec: 2147483647\n    nsec: 4294967295"

@@ -21,17 +21,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from enum import IntEnum
 
+from traction_plant.diagnosis import Finding, Level
 from traction_plant.errors import ParameterError
 
-
-class Level(IntEnum):
-    """Severity, numerically equal to ``DiagnosticStatus.OK/WARN/ERROR``."""
-
-    OK = 0
-    WARN = 1
-    ERROR = 2
+__all__ = ["Finding", "Level", "MaintenanceLimits", "assess"]
 
 
 @dataclass(frozen=True)
@@ -52,16 +46,6 @@ class MaintenanceLimits:
             raise ParameterError(f"need 0.8 < wheel_error < wheel_warn < 1, got {self.wheel_error}, {self.wheel_warn}")
         if not 0.0 < self.damage_warn < self.damage_error:
             raise ParameterError(f"need 0 < damage_warn < damage_error, got {self.damage_warn}, {self.damage_error}")
-
-
-@dataclass(frozen=True)
-class Finding:
-    """One diagnostic entry."""
-
-    name: str
-    level: Level
-    message: str
-    values: dict[str, str]
 
 
 def assess(

@@ -22,8 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from traction_contract import TOPICS
-from traction_monitor.bag import read_messages
-from traction_monitor.recorder_node import message_class
+from traction_monitor.bag import message_class, read_messages
 from traction_plant.errors import BagError, ParameterError
 
 

@@ -14,7 +14,8 @@ Times are monotonic seconds passed in by the caller.
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -47,6 +48,24 @@ class Source(enum.Enum):
             return cls(text)
         except ValueError:
             raise ParameterError(f"parameter source must be 'plant' or 'virtual', got {text!r}") from None
+
+
+def _floats(values: Any) -> list[float]:
+    return [float(x) for x in np.ravel(values)]
+
+
+@dataclass(frozen=True)
+class HistogramData:
+    """One ``traction_msgs/Histogram`` (its field names; the counts row-major for 2-D)."""
+
+    quantity: str
+    unit: str
+    bin_edges: list[float]
+    counts: list[float]
+    events: int
+    y_quantity: str = ""
+    y_unit: str = ""
+    y_bin_edges: list[float] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -155,8 +174,34 @@ class MonitorSession:
             "gradient_spectrum": (grad.bin_edges, np.round(grad.occurrence_percent * grad.events / 100.0), grad.events),
         }
 
-    def findings(self, now_s: float) -> list[Finding]:
-        """Maintenance findings (wear, damage) and the monitor's own health (no input, stale, gaps)."""
+    def histograms(self) -> dict[str, HistogramData]:
+        """The three histograms of the current state (``monitor/load_spectrum``, ``monitor/gradient_spectrum``:
+        Fig. 8.5a-b; ``monitor/load_cycles``: rainflow cycles of T67 over the wheel slip, Fig. 8.4)."""
+        units = {
+            "load_spectrum": ("wheelset_shaft_torque_amplitude", "1"),
+            "gradient_spectrum": ("adhesion_gradient", "s/m"),
+        }
+        out = {
+            name: HistogramData(units[name][0], units[name][1], _floats(edges), _floats(counts), int(events))
+            for name, (edges, counts, events) in self.spectra().items()
+        }
+        t67 = self.t67
+        out["load_cycles"] = HistogramData(
+            "indirect_wheel_slip",
+            "m/s",
+            _floats(t67.slip_edges_m_s),
+            _floats(t67.load_histogram),
+            int(t67.cycles),
+            "wheelset_shaft_torque_cycle_amplitude",
+            "N*m",
+            _floats(t67.amplitude_edges_nm),
+        )
+        return out
+
+    def findings(self, now_s: float | None = None) -> list[Finding]:
+        """Maintenance findings (wear, damage) and the monitor's own health (no input, stale, gaps) at monotonic
+        ``now_s`` (default: now)."""
+        now_s = time.monotonic() if now_s is None else now_s
         prior_ws = self.damage.wheelset_shaft_damage if self.damage else 0.0
         prior_hs = self.damage.hollow_shaft_damage if self.damage else 0.0
         out = assess(
@@ -164,15 +209,16 @@ class MonitorSession:
         )
         age, topic = now_s - self.last_sample_s, self.settings.input_topic
         if self.samples == 0:
-            health = Finding("monitor", Level.WARN, f"no {topic} received yet", {})
+            level, text = Level.WARN, f"no {topic} received yet"
         elif age > self.settings.stale_after_s:
-            health = Finding("monitor", Level.WARN, f"no {topic} for {age:.1f} s (publisher missing?)", {})
+            level, text = Level.WARN, f"no {topic} for {age:.1f} s (publisher missing?)"
         elif self.step_gaps:
-            health = Finding("monitor", Level.WARN, f"{self.step_gaps} gaps in the step sequence", {})
+            level, text = Level.WARN, f"{self.step_gaps} gaps in the step sequence"
         else:
-            health = Finding("monitor", Level.OK, "receiving", {})
-        health.values.update(samples=str(self.samples), events=str(len(self.detector.events)))
-        return [health, *out]
+            level, text = Level.OK, "receiving"
+        values = {"samples": str(self.samples), "events": str(len(self.detector.events))}
+        axle = self.settings.axle
+        return [Finding("monitor", level, text, values, axle), *(replace(f, hardware_id=axle) for f in out)]
 
     def close(self) -> bool:
         """The final analysis and the run's damage added to the axle's state file, once; False if done before."""
@@ -187,8 +233,9 @@ class MonitorSession:
             self.damage.save(self.settings.damage_state_file)
         return True
 
-    def summary(self, now_s: float) -> dict[str, Any]:
+    def summary(self, now_s: float | None = None) -> dict[str, Any]:
         """Events, spectra and damage as a JSON-ready dict (printed at exit)."""
+        now_s = time.monotonic() if now_s is None else now_s
         evs = self.detector.events
         spectra = self.spectra()
         return {

@@ -30,7 +30,7 @@ class Endpoint:
 
 
 #: how long a fault report waits for DDS discovery to name a new publisher's node (the fault itself does not wait)
-NAME_WAIT_S = 0.5
+NAME_WAIT_S = 3.0  # 0.5 s was too short on a loaded 2-core machine (a name still unknown)
 
 
 def names_known(endpoints: Sequence[Endpoint]) -> bool:
@@ -89,3 +89,14 @@ def conflicting_command(step: int, applied_nm: float, received_nm: float) -> str
     if received_nm == applied_nm:
         return None
     return f"two different drive/torque_command for step {step}: {applied_nm!r} N*m applied, then {received_nm!r} N*m"
+
+
+def foreign_clocks(endpoints: Sequence[Endpoint], me: str, domain_id: int) -> str | None:
+    """A lockstep plant owns ``/clock`` on its domain: another publisher there refuses the start (named)."""
+    others = [e for e in endpoints if e.node != me]
+    if not others:
+        return None
+    return (
+        f"lockstep: refusing to start: another /clock publisher on ROS_DOMAIN_ID {domain_id}: "
+        f"{describe(others)} (one time owner per domain)"
+    )

@@ -15,13 +15,18 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Sequence
 
-from traction_plant.authority import NAME_WAIT_S
+from traction_plant.authority import NAME_WAIT_S, CommandAuthority, Endpoint, describe, foreign_clocks, names_known
 from traction_plant.config import PlantMode, PlantNodeSettings
+from traction_plant.diagnosis import Finding, Level
 from traction_plant.errors import LockstepError
 from traction_plant.lockstep import Decision, Lockstep, Watchdog, ramp_toward_zero
 from traction_plant.simulation import PlantConfig, Simulator
+from traction_plant.timebase import step_to_ns
+
+#: :meth:`DriveSession.summary` of a node never configured
+NO_RUN: dict[str, object] = {"steps": 0, "published_steps": 0, "stepping_wall_s": None, "error": ""}
 
 
 class Start(enum.Enum):
@@ -55,10 +60,13 @@ class DriveSession:
         self.exit_code = 0
         self.applied_nm = 0.0
         self.doubt_since_s: float | None = None
+        self.authority = CommandAuthority("drive/torque_command")
         self._t_node = now_s
         self._t_activated = now_s
         self._ready_since: float | None = None
         self.last_published_s = math.inf
+        self.published_steps = 0  # what a supervisor drains the recorder against
+        self.stepping_first_s: float | None = None
 
     @property
     def lockstep_mode(self) -> bool:
@@ -70,11 +78,40 @@ class DriveSession:
         """The simulator's current step."""
         return int(self.sim.step_index)
 
-    def activate(self, now_s: float) -> None:
-        """The node was activated: the start timeout counts from here."""
+    def activate(self, now_s: float, command_topic: str = "drive/torque_command") -> None:
+        """The node was activated: the start timeout counts from here, and the command authority
+        (:class:`~traction_plant.authority.CommandAuthority`) takes the next sole publisher of ``command_topic``."""
         self._t_activated, self._ready_since, self.last_published_s = now_s, None, math.inf
+        self.authority = CommandAuthority(command_topic)
+
+    def published(self, now_s: float) -> None:
+        """The node published the outputs of the current step at ``now_s``."""
+        self.last_published_s = now_s
+        self.stepping_first_s = self.stepping_first_s if self.stepping_first_s is not None else now_s
+        self.published_steps += 1
+
+    @property
+    def stepping_wall_s(self) -> float | None:
+        """Wall time from the first to the last step published (start-up and linger excluded); ``None`` before
+        two steps."""
+        first = self.stepping_first_s
+        return None if first is None or self.last_published_s <= first else self.last_published_s - first
 
     # --- lockstep start ------------------------------------------------------------------------
+    def readers_matched(self, *counts: int) -> bool:
+        """The matched subscriber counts of ``/clock``, ``drive/feedback``, ``vehicle/speed`` and ``plant/state``
+        (and the publishers of ``drive/torque_command``) meet ``lockstep.min_subscribers`` /
+        ``lockstep.wait_for_state_subscribers``: at least one controller. ``counts`` are in that order."""
+        clock, feedback, speed, state, commanders = counts
+        need = self.settings.min_subscribers
+        return (
+            clock >= need[0]
+            and feedback >= max(1, need[1])
+            and speed >= need[2]
+            and state >= max(need[3], self.settings.wait_for_state_subscribers)
+            and commanders >= 1
+        )
+
     def readiness(self, matched: bool, now_s: float) -> Start:
         """``START`` once ``matched`` has held for ``start_delay_s`` and the node is ``discovery_settle_s`` old.
 
@@ -105,6 +142,30 @@ class DriveSession:
         ready = self._ready_since if self._ready_since is not None else now_s
         return ready - self._t_activated, now_s - self._t_activated
 
+    def try_start(
+        self, now_s: float, matched: bool, clock_publishers: Callable[[], Sequence[Endpoint]], me: str, domain_id: int
+    ) -> str | None:
+        """Start the lockstep run once :meth:`readiness` says so and no other node publishes ``/clock``;
+        returns the start's log line (``None`` while waiting).
+
+        Raises
+        ------
+        LockstepError
+            The start timeout, or another ``/clock`` publisher on the domain (named).
+        """
+        if self.readiness(matched, now_s) is Start.WAITING:
+            return None
+        refusal = foreign_clocks(clock_publishers(), me, domain_id)
+        if refusal is not None:
+            raise LockstepError(refusal)
+        self.started = True
+        matched_s, first_s = self.waited_s(now_s)
+        commander = describe([self.authority.authorised] if self.authority.authorised else [])
+        return (
+            f"lockstep start: readers matched {matched_s:.2f} s after activation, first step {first_s:.2f} s after; "
+            f"commanded by {commander}"
+        )
+
     def check_timeout(self, now_s: float) -> None:
         """Raise :class:`LockstepError` when the command of the current step is later than ``lockstep.timeout_s``."""
         if self.started and now_s - self.last_published_s > self.settings.lockstep_timeout_s:
@@ -116,19 +177,19 @@ class DriveSession:
     def command(self, command_step: int, torque_nm: float, now_s: float) -> tuple[Decision, str]:
         """One ``drive/torque_command``. Lockstep: ``APPLY`` advances the simulator one period (the caller
         publishes); a fault decision is to be passed to :meth:`fail`. Real time: a fresh finite command feeds the
-        watchdog (``APPLY``), a stale one is a ``DUPLICATE``, a non-finite one a ``NON_FINITE`` fault."""
+        watchdog (``APPLY``), a stale one is ``IGNORED`` (counted), a non-finite one a ``NON_FINITE`` fault."""
         if self.done or (self.fault and self.lockstep_mode):
-            return Decision.DUPLICATE, "no command is applied (run over, or a fault)"
+            return Decision.IGNORED, "no command is applied (run over, or a fault)"
         if not self.lockstep_mode:
             if self.watchdog.is_stale(self.step, command_step):
                 self.lockstep.duplicates += 1
-                return Decision.DUPLICATE, f"stale drive/torque_command for step {command_step} (at {self.step})"
+                return Decision.IGNORED, f"stale drive/torque_command for step {command_step} (at {self.step})"
             if not math.isfinite(torque_nm):
                 return Decision.NON_FINITE, f"torque_reference_nm = {torque_nm!r} (step {command_step}) is not finite"
             self.watchdog.command(torque_nm, now_s)
             return Decision.APPLY, ""
         if not self.started:
-            return Decision.DUPLICATE, "lockstep not started"
+            return Decision.IGNORED, "lockstep not started"
         decision, reason = self.lockstep.decide(self.step, command_step, torque_nm)
         if decision is Decision.APPLY:
             self.applied_nm = self.lockstep.applied_nm
@@ -153,33 +214,77 @@ class DriveSession:
         return self.steps_total is not None and self.step >= self.steps_total
 
     # --- faults, authority and the end -----------------------------------------------------------
-    def doubt(self, problem: str | None, names_known: bool, now_s: float) -> str | None:
-        """An authority check's outcome; returns the fault message once it is due.
+    def doubt(self, commanders: Sequence[Endpoint], now_s: float) -> str | None:
+        """Check the publishers of the command topic; returns the fault message once it is due.
 
         A problem acts at once (:attr:`fault`: no command applied in lockstep, the torque ramps in real time);
         its report waits up to :data:`~traction_plant.authority.NAME_WAIT_S` for discovery to name the nodes.
         """
+        problem = self.authority.check(commanders)
         if problem is None:
             return None
         if self.doubt_since_s is None:
             self.doubt_since_s, self.fault = now_s, True
-        if not names_known and now_s - self.doubt_since_s < NAME_WAIT_S:
+        if not names_known(commanders) and now_s - self.doubt_since_s < NAME_WAIT_S:
             return None
         return f"command authority: {problem}"
 
-    def fail(self, message: str) -> None:
-        """A fault that ends a lockstep run (real time: the watchdog ramps the torque, the run goes on)."""
+    def fail(self, message: str) -> bool:
+        """A fault that ends a lockstep run (real time: the watchdog ramps the torque, the run goes on); False if
+        there is nothing more to do (the run is over, or a real-time fault is already reported)."""
+        if self.done or (self.error and not self.lockstep_mode):
+            return False
         self.fault = True
         self.error = self.error or message
         if self.lockstep_mode:
             self.exit_code = 1
+        return True
 
-    def ramp(self) -> Iterator[int]:
-        """Advance with the applied torque ramped to zero at ``watchdog.ramp_nm_per_s``; yields each step (the
-        caller publishes it). Used at a lockstep fault and at a deactivation during a run."""
-        rate, dt = self.settings.watchdog_ramp_nm_per_s, self.cfg.dt_s
+    def ramp(self, publish: Callable[[], object]) -> int:
+        """Advance with the applied torque ramped to zero at ``watchdog.ramp_nm_per_s``, calling ``publish`` after
+        each step; returns the number of steps. Used at a lockstep fault and at a deactivation during a run."""
+        rate, dt, steps = self.settings.watchdog_ramp_nm_per_s, self.cfg.dt_s, 0
         while self.applied_nm != 0.0:
             self.applied_nm = ramp_toward_zero(self.applied_nm, rate, dt)
             self.watchdog.applied_nm = self.applied_nm
             self.sim.advance(self.applied_nm)
-            yield self.step
+            publish()
+            steps += 1
+        return steps
+
+    @property
+    def stamp_ns(self) -> int | None:
+        """The stamp of the current step's messages: its simulation time in lockstep, ``None`` (the wall clock)
+        in real time (``/clock`` always carries simulation time: :func:`~traction_plant.timebase.step_to_ns`)."""
+        return step_to_ns(self.step, self.cfg.dt_s) if self.lockstep_mode else None
+
+    # --- what the node reports -----------------------------------------------------------------------
+    def findings(self) -> list[Finding]:
+        """The drive's health for ``/diagnostics``: ERROR on a fault, an authority doubt or a tripped watchdog."""
+        ok = not (self.error or self.fault or self.watchdog_tripped)
+        if ok:
+            text = "running" if self.started or not self.lockstep_mode else "waiting"
+        elif self.error:
+            text = self.error
+        elif self.doubt_since_s is not None:
+            text = "command authority: a second publisher on drive/torque_command (being named), torque ramped to zero"
+        else:
+            text = "watchdog: torque commands late, torque ramped to zero"
+        values = {
+            "mode": self.settings.mode.value,
+            "step": self.step,
+            "stale_commands": self.lockstep.duplicates,
+            "applied_torque_nm": f"{self.applied_nm:.1f}",
+            "published_steps": self.published_steps,
+            "done": str(self.done).lower(),
+        }
+        return [Finding("plant", Level.OK if ok else Level.ERROR, text, values, "simulation")]
+
+    def summary(self) -> dict[str, object]:
+        """Steps, steps published, the stepping wall time and the error ("" if none; :data:`NO_RUN` before a run)."""
+        return {
+            "steps": self.step,
+            "published_steps": self.published_steps,
+            "stepping_wall_s": self.stepping_wall_s,
+            "error": self.error,
+        }

@@ -30,7 +30,10 @@ class Decision(enum.Enum):
     """What the drive does with one lockstep command."""
 
     APPLY = "apply"
+    #: an old or repeated step (counted; worth a warning while the run goes on)
     DUPLICATE = "duplicate"
+    #: not applied, nothing to report: before the start, after the end or a fault, a stale real-time command
+    IGNORED = "ignored"
     CONFLICT = "conflict"
     FUTURE = "future"
     NON_FINITE = "non_finite"

@@ -37,16 +37,20 @@ import signal
 import sys
 import time
 import traceback
-from collections.abc import Callable, Sequence
-from typing import Any, TypeVar
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any, ClassVar, Generic, Protocol, TypeVar
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecyclePublisher, LifecycleState, TransitionCallbackReturn
+from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
+from traction_contract import CONTROL_QOS, DIAGNOSTICS, Topic, convert, message_class, writer_qos
 from traction_plant.authority import Endpoint
+from traction_plant.diagnosis import Finding
 from traction_plant.errors import TractionError
 from traction_plant.jsonout import dumps as json_dumps
 from traction_plant.node_runner import make_executor
@@ -65,15 +69,35 @@ SUCCESS = TransitionCallbackReturn.SUCCESS
 FAILURE = TransitionCallbackReturn.FAILURE
 ERROR = TransitionCallbackReturn.ERROR
 
-N = TypeVar("N", bound="ManagedNode")
+
+class Session(Protocol):
+    """What a node's ROS-free core provides to :class:`ManagedNode`: its health and its summary."""
+
+    def findings(self) -> Sequence[Finding]:
+        """What ``/diagnostics`` says of it."""
+        ...
+
+    def summary(self) -> Mapping[str, object]:
+        """Its JSON-ready account of the run (printed as the process's last stdout line)."""
+        ...
 
 
-class ManagedNode(LifecycleNode):
+N = TypeVar("N", bound="ManagedNode[Any]")
+S = TypeVar("S", bound=Session)
+
+
+class ManagedNode(LifecycleNode, Generic[S]):
     """Lifecycle node with the project's transition semantics (module docstring).
 
     Subclasses implement :meth:`configure_node` and, where needed, the other
     ``*_node`` hooks; they never override the ``on_*`` callbacks themselves.
+    ``S`` is the type of the node's ROS-free core, :attr:`session` (built by *configure*).
     """
+
+    #: the node's core, built by :meth:`configure_node` (``None`` before)
+    session: S | None = None
+    #: :meth:`summary` of a node never configured (plus ``error`` and ``exit_code``)
+    UNCONFIGURED_SUMMARY: ClassVar[Mapping[str, object]] = {}
 
     def __init__(self, node_name: str, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
@@ -95,6 +119,12 @@ class ManagedNode(LifecycleNode):
         self._error_pending = False
         self._base = self._entities()
 
+    @property
+    def s(self) -> S:
+        """:attr:`session`, once configured."""
+        assert self.session is not None, f"{self.get_name()} is not configured"
+        return self.session
+
     # --- hooks of the subclasses ------------------------------------------------------------
     def configure_node(self) -> None:
         """Read parameters, build the core, create the entities; raise :class:`TractionError` if invalid."""
@@ -110,6 +140,24 @@ class ManagedNode(LifecycleNode):
 
     def on_fault(self, cause: str) -> None:
         """Report a fault before the error transition (while still active)."""
+
+    def at_exit(self) -> None:
+        """Last words of the process before :meth:`summary` is printed (finish files, final analyses)."""
+
+    # --- what the node reports ----------------------------------------------------------------
+    def health(self) -> list[Finding]:
+        """The findings of :attr:`session` (none before *configure*)."""
+        return [] if self.session is None else list(self.session.findings())
+
+    def publish_health(self, stamp: Any) -> None:
+        """:meth:`health` on ``/diagnostics`` (:meth:`publish_findings`), stamped ``stamp``."""
+        self.publish_findings(self.health(), stamp)
+
+    def summary(self) -> dict[str, Any]:
+        """The session's summary (or :attr:`UNCONFIGURED_SUMMARY`), its ``error`` or the last failed
+        transition's, and the exit code."""
+        out = dict(self.session.summary() if self.session is not None else self.UNCONFIGURED_SUMMARY)
+        return {**out, "error": out.get("error") or self.last_error, "exit_code": self.exit_code}
 
     # --- entities -----------------------------------------------------------------------------
     def _entities(self) -> set[int]:
@@ -156,6 +204,48 @@ class ManagedNode(LifecycleNode):
     def subscription(self, msg_type: Any, topic: str, callback: Callable[..., None], qos: Any, **kw: Any) -> Any:
         """A subscription whose callback is guarded (:meth:`guard`); ``raw=True`` passes through."""
         return self.create_subscription(msg_type, topic, self.guard(callback), qos, **kw)
+
+    def publisher(self, topic: Topic, qos: QoSProfile | None = None) -> LifecyclePublisher:
+        """A lifecycle publisher (silent unless active) on a contract topic, of its message type, offering
+        ``qos`` (default: :func:`traction_contract.writer_qos` of the topic)."""
+        cls = message_class(topic.type_name)
+        return self.create_lifecycle_publisher(cls, topic.name, qos or writer_qos(topic.latched))
+
+    def subscribe(self, topic: Topic, callback: Callable[..., None], qos: QoSProfile) -> Any:
+        """A guarded subscription (:meth:`subscription`) on a contract topic, of its message type."""
+        return self.subscription(message_class(topic.type_name), topic.name, callback, qos)
+
+    # --- parameters and diagnostics ------------------------------------------------------------
+    def declare_table(self, table: Mapping[str, tuple[Any, str]]) -> None:
+        """Declare every ``name: (default, description)`` of a core's parameter table (dynamically typed:
+        the core validates the type and range at *configure* and names the parameter when it refuses)."""
+        for name, (default, desc) in table.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=desc, dynamic_typing=True))
+
+    def values_of(self, names: Iterable[str]) -> dict[str, Any]:
+        """The current values of ``names``."""
+        return {name: self.get_parameter(name).value for name in names}
+
+    def create_diagnostics(self, lifecycle: bool = False) -> None:
+        """The ``/diagnostics`` publisher of :meth:`publish_findings` (``lifecycle``: silent unless active)."""
+        create = self.create_lifecycle_publisher if lifecycle else self.create_publisher
+        self._pub_diag = create(DiagnosticArray, DIAGNOSTICS.name, CONTROL_QOS)
+
+    def publish_findings(self, findings: Sequence[Finding], stamp: Any) -> None:
+        """One ``/diagnostics`` array: each finding named ``<fqn>: <name>``, with the value ``lifecycle``
+        (``active`` / ``inactive``: what a supervisor waits for before it drains the recorder)."""
+        prefix, lifecycle = self.get_fully_qualified_name(), "active" if self.active else "inactive"
+        statuses = [
+            convert.diagnostic_status(
+                f"{prefix}: {f.name}",
+                bytes([int(f.level)]),
+                f.message,
+                {**f.values, "lifecycle": lifecycle},
+                f.hardware_id,
+            )
+            for f in findings
+        ]
+        self._pub_diag.publish(convert.diagnostic_array(statuses, stamp))
 
     # --- faults -------------------------------------------------------------------------------
     def fail(self, cause: str, exc: BaseException | None = None) -> None:
@@ -214,10 +304,10 @@ class ManagedNode(LifecycleNode):
         return ret
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False  # guarded callbacks stop; the final diagnostics say "inactive"
         try:
             self.deactivate_node()
         finally:
-            self.active = False
             super().on_deactivate(state)
         return ERROR if self._error_pending else SUCCESS
 
@@ -229,8 +319,8 @@ class ManagedNode(LifecycleNode):
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         if self.active:
-            self.deactivate_node()
             self.active = False
+            self.deactivate_node()
             super().on_deactivate(state)
         if self.configured:
             self.cleanup_node()
@@ -250,7 +340,6 @@ def spin_managed(
     factory: Callable[[], N],
     label: str,
     args: Sequence[str] | None = None,
-    on_exit: Callable[[N], dict[str, Any] | None] | None = None,
     signal_exit_code: bool = False,
 ) -> int:
     """``main()`` of a managed node process; returns the exit code.
@@ -303,9 +392,8 @@ def spin_managed(
             pass
         finally:
             if node is not None:
-                summary = on_exit(node) if on_exit is not None else None
-                if summary is not None:
-                    print(json_dumps(summary), flush=True)
+                node.at_exit()
+                print(json_dumps(node.summary()), flush=True)
                 node.destroy_node()
             rclpy.try_shutdown()
     # exiting: a late stop signal must not interrupt the interpreter's teardown of rclpy (it aborted a node

@@ -1,0 +1,110 @@
+"""What the recorder decides without ROS (traction_monitor.recording): settings, topics, QoS, time source."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from traction_monitor.bag import inspect_bag
+from traction_monitor.recording import (
+    DEFAULT_EXCLUDE,
+    Offer,
+    RecorderSettings,
+    Recording,
+    RecordingPlan,
+    TimeSource,
+    header_stamped,
+    reader_profile,
+)
+from traction_plant.diagnosis import Level
+from traction_plant.errors import BagError, ParameterError
+
+PARAMS: dict[str, Any] = {
+    "output": "bags/x.mcap",
+    "topics": [""],
+    "exclude": list(DEFAULT_EXCLUDE),
+    "time_source": "header",
+    "discovery_period_s": 0.1,
+    "chunk_size": 262144,
+    "depth": 10000,
+}
+
+
+@pytest.mark.parametrize(
+    ("over", "text"),
+    [
+        ({"time_source": "wall"}, "parameter time_source must be 'header' or 'receive', got 'wall'"),
+        ({"discovery_period_s": 0.0}, "parameter discovery_period_s must be in [0.001, 60], got 0.0"),
+        ({"chunk_size": 10}, "parameter chunk_size must be in [1024, 2**30] bytes, got 10"),
+        ({"depth": 0}, "parameter depth must be in [1, 1000000], got 0"),
+        ({"depth": "deep"}, "parameters discovery_period_s, chunk_size, depth must be numbers"),
+        ({"output": ""}, "parameter output must be a file path, got ''"),
+    ],
+)
+def test_bad_settings_name_the_parameter_and_value(over: dict[str, Any], text: str) -> None:
+    with pytest.raises(ParameterError) as info:
+        RecorderSettings.from_parameters({**PARAMS, **over})
+    assert str(info.value).startswith(text)
+
+
+def test_settings_from_parameters() -> None:
+    s = RecorderSettings.from_parameters({**PARAMS, "topics": ["/a", ""], "time_source": "receive"})
+    assert s.topics == ("/a",) and s.time_source is TimeSource.RECEIVE and s.exclude == DEFAULT_EXCLUDE
+
+
+def test_the_reader_matches_every_offer() -> None:
+    latched = Offer(reliable=True, transient_local=True, depth=1)
+    control = Offer(reliable=True, transient_local=True, depth=10_000)
+    volatile = Offer(reliable=True, transient_local=False, depth=10)
+    best_effort = Offer(reliable=False, transient_local=False, depth=5)
+    # a latched topic: transient local, so the last sample published before discovery reaches the bag
+    assert reader_profile([latched], 100) == (p := reader_profile([latched], 100)) and p.transient_local
+    assert p.reliable and p.depth == 100 and p.offered_depth == 1
+    assert reader_profile([control, latched], 100).offered_depth == 10_000
+    # one volatile publisher: a transient-local reader would not match it
+    assert not reader_profile([latched, volatile], 100).transient_local
+    # a best-effort publisher: a reliable reader would not match it (nothing recorded)
+    p = reader_profile([volatile, best_effort], 100)
+    assert not p.reliable and not p.transient_local
+    # no publisher known yet: reliable, volatile, rosbag2's default depth
+    assert reader_profile([], 100) == type(p)(True, False, 100, 10)
+
+
+def test_header_stamped_types_are_logged_at_their_stamp() -> None:
+    assert header_stamped(["std_msgs/Header", "uint64"], TimeSource.HEADER)
+    assert header_stamped(["builtin_interfaces/Time"], TimeSource.HEADER)  # rosgraph_msgs/Clock
+    assert not header_stamped(["std_msgs/Header"], TimeSource.RECEIVE)
+    assert not header_stamped(["string", "std_msgs/Header"], TimeSource.HEADER)
+    assert not header_stamped([], TimeSource.HEADER)
+
+
+def test_the_plan_takes_new_topics_once_plant_state_last_and_refuses_mixed_types() -> None:
+    plan = RecordingPlan(RecorderSettings.from_parameters(PARAMS))
+    graph = {
+        "/axle1/plant/state": ["traction_msgs/msg/DriveTrainState"],
+        "/clock": ["rosgraph_msgs/msg/Clock"],
+        "/rosout": ["rcl_interfaces/msg/Log"],
+        "/mixed": ["std_msgs/msg/String", "std_msgs/msg/Int32"],
+    }
+    first = plan.new_topics(graph)
+    assert [t for t, _, _ in first] == ["/clock", "/mixed", "/axle1/plant/state"]  # /rosout excluded
+    assert first[1][1] is None and "several types" in first[1][2]
+    assert plan.new_topics(graph) == []  # decided once
+    graph["/axle1/drive/feedback"] = ["traction_msgs/msg/DriveFeedback"]
+    assert plan.new_topics(graph) == [("/axle1/drive/feedback", "traction_msgs/msg/DriveFeedback", "")]
+    only = RecordingPlan(RecorderSettings.from_parameters({**PARAMS, "topics": ["/clock", "/absent"]}))
+    assert [t for t, _, _ in only.new_topics(graph)] == ["/clock"]  # the absent one waits for discovery
+
+
+def test_a_recording_refuses_an_existing_file_and_finishes_a_readable_bag(tmp_path: Path) -> None:
+    out = tmp_path / "r.mcap"
+    rec = Recording(RecorderSettings.from_parameters({**PARAMS, "output": str(out)}))
+    (f,) = rec.findings()
+    assert (f.name, f.level, f.message, dict(f.values)) == ("recorder", Level.OK, str(out), {})
+    rec.close()
+    rec.close()  # idempotent
+    assert inspect_bag(out)["message_count"] == 0 and rec.summary() == {"output": str(out), "counts": {}}
+    with pytest.raises(BagError, match="already exists"):
+        Recording(RecorderSettings.from_parameters({**PARAMS, "output": str(out)}))

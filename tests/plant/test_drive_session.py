@@ -1,0 +1,178 @@
+"""The drive interface's run policy without ROS (traction_plant.drive.DriveSession): the lockstep start,
+commands, the authority doubt, faults, the ramp to zero and the health, all at times passed in."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pytest
+
+from traction_plant.authority import NAME_WAIT_S, Endpoint
+from traction_plant.config import PLANT_PARAMETER_DEFAULTS, plant_config_from_parameters
+from traction_plant.diagnosis import Level
+from traction_plant.drive import NO_RUN, DriveSession, Start
+from traction_plant.errors import LockstepError
+from traction_plant.lockstep import Decision, ramp_steps
+from traction_plant.simulation import Simulator
+from traction_plant.timebase import step_to_ns
+
+CTRL = Endpoint("/axle1/controller", "aa01")
+INTRUDER = Endpoint("/intruder", "bb02")
+UNNAMED = Endpoint("/_NODE_NAME_UNKNOWN_", "cc03")
+T0 = 100.0  # monotonic time the node came up
+
+
+def _session(**over: Any) -> DriveSession:
+    cfg, settings = plant_config_from_parameters({**PLANT_PARAMETER_DEFAULTS, **over})
+    s = DriveSession(cfg, settings, T0)
+    s.activate(T0, "/axle1/drive/torque_command")
+    return s
+
+
+def _started(**over: Any) -> DriveSession:
+    s = _session(**over)
+    t = T0 + s.settings.discovery_settle_s
+    assert s.try_start(t, True, lambda: [], "/axle1/plant", 0) is None  # matched: the start delay runs
+    line = s.try_start(t + s.settings.start_delay_s + 0.01, True, lambda: [], "/axle1/plant", 0)
+    assert line is not None and s.started
+    return s
+
+
+def test_the_start_waits_for_the_readers_the_delay_and_the_discovery_settle_time() -> None:
+    s = _session()
+    assert s.readers_matched(0, 1, 0, 0, 1) and not s.readers_matched(0, 0, 0, 0, 1)  # a controller is needed
+    assert not s.readers_matched(0, 1, 0, 0, 0)  # and a commander
+    # matched at once, but the node is younger than discovery_settle_s (3 s): wait
+    assert s.readiness(True, T0 + 0.5) is Start.WAITING
+    assert s.readiness(True, T0 + 1.0) is Start.WAITING
+    assert s.readiness(True, T0 + 3.0) is Start.START
+    # losing the readers restarts the start delay
+    s = _session()
+    assert s.readiness(True, T0 + 3.0) is Start.WAITING
+    assert s.readiness(False, T0 + 3.2) is Start.WAITING
+    assert s.readiness(True, T0 + 3.25) is Start.WAITING
+    assert s.readiness(True, T0 + 3.25 + s.settings.start_delay_s - 0.01) is Start.WAITING
+    assert s.readiness(True, T0 + 3.25 + s.settings.start_delay_s + 0.01) is Start.START
+
+
+def test_no_controller_within_the_start_timeout_raises_naming_it() -> None:
+    s = _session()
+    with pytest.raises(LockstepError, match=r"no controller on drive/feedback .* within 30 s"):
+        s.readiness(False, T0 + 30.1)
+
+
+def test_another_clock_publisher_refuses_the_start_and_is_named() -> None:
+    s = _session()
+    t = T0 + 5.0
+    s.readiness(True, t)
+    clocks = [Endpoint("/axle1/plant", "p1"), Endpoint("/axle2/plant", "p2")]
+    with pytest.raises(LockstepError, match=r"another /clock publisher on ROS_DOMAIN_ID 7: /axle2/plant"):
+        s.try_start(t + 1.0, True, lambda: clocks, "/axle1/plant", 7)
+    assert not s.started
+
+
+def test_commands_advance_the_simulation_like_a_bare_simulator() -> None:
+    s = _started()
+    ref = Simulator(s.cfg)
+    for k, torque in enumerate([0.0, 500.0, 1500.0, 1500.0]):
+        decision, reason = s.command(k, torque, T0 + 10 + k * 1e-3)
+        assert (decision, reason) == (Decision.APPLY, "")
+        ref.advance(torque)
+        s.published(T0 + 10 + k * 1e-3)
+    assert s.step == 4 and s.applied_nm == 1500.0
+    assert s.sim.outputs().inertia_speeds_rad_s.tolist() == ref.outputs().inertia_speeds_rad_s.tolist()
+    assert s.stamp_ns == step_to_ns(4, s.cfg.dt_s)
+    assert s.summary()["published_steps"] == 4 and s.stepping_wall_s == pytest.approx(3e-3)
+
+
+def test_a_repeat_is_a_duplicate_a_conflict_and_a_future_step_are_faults() -> None:
+    s = _started()
+    s.command(0, 100.0, T0 + 10)
+    assert s.command(0, 100.0, T0 + 10)[0] is Decision.DUPLICATE
+    decision, reason = s.command(0, 90.0, T0 + 10)
+    assert decision is Decision.CONFLICT and "two different drive/torque_command for step 0" in reason
+    assert s.command(5, 0.0, T0 + 10)[0] is Decision.FUTURE
+    assert s.command(1, math.nan, T0 + 10)[0] is Decision.NON_FINITE
+
+
+def test_commands_before_the_start_or_after_a_fault_are_ignored() -> None:
+    s = _session()
+    assert s.command(0, 100.0, T0)[0] is Decision.IGNORED and s.step == 0
+    s = _started()
+    assert s.fail("lockstep: something") and s.exit_code == 1 and s.error == "lockstep: something"
+    assert s.command(0, 100.0, T0 + 10)[0] is Decision.IGNORED and s.step == 0
+    assert s.fail("a second fault") and s.error == "lockstep: something"  # the first cause is kept
+    s.done = True
+    assert not s.fail("after the end")  # nothing more to do once the run is over
+    rt = _session(mode="realtime")
+    assert rt.fail("watchdog") and rt.exit_code == 0  # real time goes on, ramping
+    assert not rt.fail("again")  # reported once
+
+
+def test_a_fault_ramps_the_applied_torque_to_zero_at_the_watchdog_rate() -> None:
+    s = _started()
+    for k in range(3):
+        s.command(k, 6000.0, T0 + 10)
+    published: list[int] = []
+    s.fail("command authority: test")
+    steps = s.ramp(lambda: published.append(s.step))
+    rate = s.settings.watchdog_ramp_nm_per_s
+    assert steps == ramp_steps(6000.0, rate, s.cfg.dt_s) == len(published) == 120
+    assert published == list(range(4, 4 + steps)) and s.applied_nm == 0.0
+    assert s.ramp(lambda: published.append(-1)) == 0  # nothing more to ramp
+
+
+def test_a_second_publisher_faults_at_once_and_is_reported_once_named() -> None:
+    s = _started()
+    assert s.doubt([CTRL], T0 + 10) is None and s.authority.authorised == CTRL
+    # an unnamed second publisher: the fault acts at once, the report waits for discovery to name it
+    assert s.doubt([CTRL, UNNAMED], T0 + 11) is None and s.fault
+    assert s.command(3, 0.0, T0 + 11)[0] is Decision.IGNORED
+    message = s.doubt([CTRL, UNNAMED], T0 + 11 + NAME_WAIT_S)
+    assert message is not None and message.startswith("command authority: /axle1/drive/torque_command has 2")
+    # named at once: reported at once
+    s = _started()
+    s.doubt([CTRL], T0 + 10)
+    message = s.doubt([CTRL, INTRUDER], T0 + 10)
+    assert message is not None and "/axle1/controller, /intruder" in message
+
+
+def test_the_health_says_waiting_running_and_names_the_fault() -> None:
+    s = _session()
+    (f,) = s.findings()
+    assert (f.name, f.level, f.message, f.hardware_id) == ("plant", Level.OK, "waiting", "simulation")
+    assert f.values["done"] == "false" and f.values["published_steps"] == 0
+    s = _started()
+    assert s.findings()[0].message == "running"
+    s.fail("lockstep: no drive/torque_command for step 0 within 5 s")
+    (f,) = s.findings()
+    assert f.level is Level.ERROR and f.message == "lockstep: no drive/torque_command for step 0 within 5 s"
+
+
+def test_a_late_command_times_out_naming_the_step() -> None:
+    s = _started()
+    s.published(T0 + 10)
+    s.check_timeout(T0 + 14.9)
+    with pytest.raises(LockstepError, match="no drive/torque_command for step 0 within 5 s"):
+        s.check_timeout(T0 + 15.1)
+
+
+def test_real_time_stale_commands_are_ignored_and_the_watchdog_trips() -> None:
+    s = _session(mode="realtime")
+    assert s.stamp_ns is None  # stamped by the wall clock
+    assert s.command(0, 800.0, T0)[0] is Decision.APPLY
+    assert not s.tick(T0 + 0.001) and s.applied_nm == 800.0
+    for _ in range(20):
+        s.tick(T0 + 0.002)
+    # a command for a step older than the watchdog timeout (10 ms) is stale: counted, not applied
+    assert s.command(0, 900.0, T0 + 0.002)[0] is Decision.IGNORED and s.lockstep.duplicates == 1
+    assert s.command(s.step, math.inf, T0 + 0.002)[0] is Decision.NON_FINITE
+    assert s.tick(T0 + 0.05)  # no fresh command for 10 ms: tripped, ramping
+    assert s.watchdog_tripped
+    assert s.applied_nm < 800.0 and s.findings()[0].level is Level.ERROR
+
+
+def test_the_summary_of_no_run() -> None:
+    assert NO_RUN == {"steps": 0, "published_steps": 0, "stepping_wall_s": None, "error": ""}
+    assert _session().summary() == {**NO_RUN}
