@@ -58,13 +58,27 @@ def test_replay_into_a_fresh_monitor_reproduces_its_histograms(
         env=ros_env,
         name="plant",
     )
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    from traction_contract import LATCHED_QOS, RECORDER_STATUS
+
+    counts: dict[str, int] = {}
+
+    def on_status(m: Any) -> None:
+        counts.update({kv.key: int(kv.value) for kv in m.values})
+
+    ros_node.create_subscription(DiagnosticStatus, RECORDER_STATUS.name, on_status, LATCHED_QOS)
     with rec, mon:
         # the recorder also records the probe's answers: matched before the first step
         spin_until(ros_node, lambda: probe.pub.get_subscription_count() >= 1, 60, "the recorder's commands", [rec])
         with plant:
             spin_until(ros_node, lambda: plant.returncode is not None, 120, "the run", [rec, mon])
             assert plant.returncode == 0, plant.output()
-        spin_until(ros_node, lambda: True, 1.0, "late messages")
+        # lossless: stop the recorder once its recorder/status says every step is written (a loaded machine
+        # once left 262 /clock messages in its queue 1 s after the run)
+        done = lambda: all(counts.get(t, 0) >= 2501 for t in ("/clock", "/plant/state"))  # noqa: E731
+        spin_until(ros_node, done, 60, "the recorder writing every step", [rec])
+        spin_until(ros_node, lambda: True, 0.5, "late messages")
         assert mon.stop() == 0 and rec.stop() == 0
         original = _summary(mon.output())
     assert original["samples"] == 2501 and original["events"] >= 1

@@ -74,6 +74,12 @@ class RecorderNode(ManagedNode[Recording]):
         if self.session is not None:
             self.session.close()
 
+    def draining(self) -> bool:
+        """Still writing what was received before the stop signal (the count grew since the last call)."""
+        total = 0 if self.session is None else sum(self.session.bag.counts.values())
+        grew, self._drained = total > getattr(self, "_drained", -1), total
+        return grew
+
     def publish_status(self) -> None:
         """Per-topic counts on ``recorder/status`` (what a supervisor drains against)."""
         if self.session is not None:

@@ -65,6 +65,9 @@ def endpoints_of(node: Any, topic: str) -> list[Endpoint]:
     ]
 
 
+#: bound on taking the messages already queued after a stop signal (:meth:`ManagedNode.draining`)
+DRAIN_S = 3.0
+
 SUCCESS = TransitionCallbackReturn.SUCCESS
 FAILURE = TransitionCallbackReturn.FAILURE
 ERROR = TransitionCallbackReturn.ERROR
@@ -143,6 +146,11 @@ class ManagedNode(LifecycleNode, Generic[S]):
 
     def at_exit(self) -> None:
         """Last words of the process before :meth:`summary` is printed (finish files, final analyses)."""
+
+    def draining(self) -> bool:
+        """After a stop signal: True while messages already received are still being taken (the recorder:
+        its count grew since the last call); :func:`spin_managed` spins on, bounded by :data:`DRAIN_S`."""
+        return False
 
     # --- what the node reports ----------------------------------------------------------------
     def health(self) -> list[Finding]:
@@ -382,6 +390,10 @@ def spin_managed(
                     while time.monotonic() < end and not stop.requested:
                         executor.spin_once(timeout_sec=0.05)
                     break
+            drain_end = time.monotonic() + DRAIN_S
+            while stop.requested and node.active and node.draining() and time.monotonic() < drain_end:
+                for _ in range(20):  # what the reader queues already hold, before the shutdown
+                    executor.spin_once(timeout_sec=0.005)
             if node.lifecycle_label in ("unconfigured", "inactive", "active"):
                 node.trigger_shutdown()
             code = node.exit_code
