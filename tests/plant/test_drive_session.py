@@ -176,3 +176,76 @@ def test_real_time_stale_commands_are_ignored_and_the_watchdog_trips() -> None:
 def test_the_summary_of_no_run() -> None:
     assert NO_RUN == {"steps": 0, "published_steps": 0, "stepping_wall_s": None, "error": ""}
     assert _session().summary() == {**NO_RUN}
+
+
+class FakeIO:
+    """The node side of the session (DriveIO), recording what the session asked for."""
+
+    def __init__(self, session: DriveSession) -> None:
+        self.s = session
+        self.events: list[tuple[str, Any]] = []
+        self.logger = self
+
+    def info(self, message: str) -> None:
+        self.events.append(("info", message))
+
+    def warning(self, message: str) -> None:
+        self.events.append(("warning", message))
+
+    def error(self, message: str) -> None:
+        self.events.append(("error", message))
+
+    def publish_step(self) -> None:
+        self.events.append(("step", self.s.step))
+
+    def report_health(self) -> None:
+        self.events.append(("health", self.s.findings()[0].level))
+
+    def end_run(self) -> None:
+        self.events.append(("end", self.s.exit_code))
+
+
+def test_a_lockstep_run_publishes_every_step_and_ends_at_its_duration() -> None:
+    s = _started(duration_s=0.005)
+    io = FakeIO(s)
+    for k in range(5):
+        s.on_command(k, 100.0, T0 + 10, io)
+    s.on_command(2, 100.0, T0 + 10, io)  # after the end: ignored, nothing published
+    assert [e for e in io.events if e[0] == "step"] == [("step", k) for k in range(1, 6)]
+    assert io.events[-4:] == [("step", 5), ("info", "run complete: 5 steps"), ("health", Level.OK), ("end", 0)]
+    assert s.done and s.complete
+
+
+def test_a_conflicting_command_stops_the_run_ramping_every_step_published() -> None:
+    s = _started()
+    io = FakeIO(s)
+    s.on_command(0, 5000.0, T0 + 10, io)
+    s.on_command(1, 5000.0, T0 + 10, io)
+    s.on_command(0, 5000.0, T0 + 10, io)  # an equal repeat: a logged duplicate, the run goes on
+    assert io.events[-1][0] == "warning" and "step 0" in str(io.events[-1][1])
+    io.events.clear()
+    s.on_command(1, 10.0, T0 + 10, io)
+    errors = [m for kind, m in io.events if kind == "error"]
+    assert len(errors) == 1 and "two different drive/torque_command for step 1" in errors[0]
+    ramp = [k for kind, k in io.events if kind == "step"]
+    assert len(ramp) == ramp_steps(5000.0, s.settings.watchdog_ramp_nm_per_s, s.cfg.dt_s) and s.applied_nm == 0.0
+    assert io.events[-2:] == [("health", Level.ERROR), ("end", 1)]
+
+
+def test_a_fault_before_the_start_publishes_the_step_it_stopped_at() -> None:
+    s = _session()
+    io = FakeIO(s)
+    s.on_fault("lockstep: no controller", io)
+    assert io.events == [("error", "lockstep: no controller"), ("step", 0), ("health", Level.ERROR), ("end", 1)]
+
+
+def test_a_real_time_fault_is_reported_and_the_run_goes_on() -> None:
+    s = _session(mode="realtime", duration_s=0.003)
+    io = FakeIO(s)
+    s.on_command(0, 800.0, T0, io)
+    s.on_fault("command authority: a second publisher", io)
+    assert io.events[-2:] == [("error", "command authority: a second publisher"), ("health", Level.ERROR)]
+    for k in range(3):
+        s.on_tick(T0 + 0.001 * (k + 1), io)
+    assert [k for kind, k in io.events if kind == "step"] == [1, 2, 3] and io.events[-1] == ("end", 0)
+    assert s.applied_nm < 800.0  # the fault ramps the torque although the command is fresh

@@ -16,6 +16,7 @@ from __future__ import annotations
 import enum
 import math
 from collections.abc import Callable, Sequence
+from typing import Any, Protocol
 
 from traction_plant.authority import NAME_WAIT_S, CommandAuthority, Endpoint, describe, foreign_clocks, names_known
 from traction_plant.config import PlantMode, PlantNodeSettings
@@ -34,6 +35,29 @@ class Start(enum.Enum):
 
     WAITING = "waiting"
     START = "start"
+
+
+class Logger(Protocol):
+    """What the session logs to (an rclpy logger has these)."""
+
+    def info(self, message: str) -> Any: ...
+    def warning(self, message: str) -> Any: ...
+    def error(self, message: str) -> Any: ...
+
+
+class DriveIO(Protocol):
+    """What the session needs of its node to act on a decision (the plant node; a list-recording fake in tests)."""
+
+    @property
+    def logger(self) -> Logger: ...
+    def publish_step(self) -> None:
+        """Publish the current step (``drive/feedback``, ``vehicle/speed``, ``/clock``, ``plant/state``)."""
+
+    def report_health(self) -> None:
+        """Publish :meth:`DriveSession.findings` on ``/diagnostics``."""
+
+    def end_run(self) -> None:
+        """The run is over: the node deactivates itself."""
 
 
 class DriveSession:
@@ -257,6 +281,54 @@ class DriveSession:
         """The stamp of the current step's messages: its simulation time in lockstep, ``None`` (the wall clock)
         in real time (``/clock`` always carries simulation time: :func:`~traction_plant.timebase.step_to_ns`)."""
         return step_to_ns(self.step, self.cfg.dt_s) if self.lockstep_mode else None
+
+    # --- acting on the decisions (through the node's DriveIO) ---------------------------------------
+    def on_command(self, command_step: int, torque_nm: float, now_s: float, io: DriveIO) -> None:
+        """A ``drive/torque_command``: a fault stops the run, an applied lockstep command publishes the next
+        step, a duplicate is logged (:meth:`command` decides)."""
+        decision, reason = self.command(command_step, torque_nm, now_s)
+        if decision.is_fault:
+            self.on_fault(reason, io)
+        elif decision is Decision.APPLY and self.lockstep_mode:
+            self.advanced(io)
+        elif decision is Decision.DUPLICATE:
+            io.logger.warning(f"ignoring {reason}")
+
+    def on_tick(self, now_s: float, io: DriveIO) -> None:
+        """One real-time period (:meth:`tick`); the watchdog's trip is logged and reported."""
+        if self.done:
+            return
+        if self.tick(now_s):
+            io.logger.error("watchdog: torque commands late, torque ramped to zero")
+            io.report_health()
+        self.advanced(io)
+
+    def advanced(self, io: DriveIO) -> None:
+        """A step was simulated: publish it; the end of the scenario ends the run."""
+        io.publish_step()
+        if self.complete:
+            io.logger.info(f"run complete: {self.step} steps")
+            self.finish(io)
+
+    def on_fault(self, message: str, io: DriveIO) -> None:
+        """A fault (:meth:`fail`): lockstep stops the run with the torque ramped to zero, every step published
+        (before the start: the step it stopped at); real time reports it and ramps on under the watchdog."""
+        if not self.fail(message):
+            return
+        io.logger.error(message)
+        if not self.lockstep_mode:
+            io.report_health()
+            return
+        if not self.started:
+            io.publish_step()
+        self.ramp(io.publish_step)
+        self.finish(io)
+
+    def finish(self, io: DriveIO) -> None:
+        """The run is over: the final health (``done``), then the run ends."""
+        self.done = True
+        io.report_health()
+        io.end_run()
 
     # --- what the node reports -----------------------------------------------------------------------
     def findings(self) -> list[Finding]:
