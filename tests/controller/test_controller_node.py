@@ -160,7 +160,7 @@ def test_scheme_and_gains_change_at_run_time_bumplessly(ros_node: Any, ros_env: 
         bad = set_params(scheme="telepathy")
         assert not bad.successful and "scheme = 'telepathy' is unknown" in bad.reason
         fixed = set_params(dt_s=0.002)
-        assert not fixed.successful and "dt_s cannot change at run time" in fixed.reason
+        assert not fixed.successful and "Trying to set a read-only parameter: dt_s" in fixed.reason
         # a wear estimate, then a scheme change: the rebuilt core re-adapts to it (not to the design stage)
         pub_model = ros_node.create_publisher(ReducedModel, "/estimator/reduced_model", LATCHED_QOS)
         pub_model.publish(ReducedModel(revision=7, wheel_radius_ratio=0.95, rubber_stiffness_ratio=1.0))

@@ -105,7 +105,39 @@ def test_wear_estimate_is_validated_before_it_is_used() -> None:
 
 
 def test_bad_parameters_name_the_field() -> None:
-    with pytest.raises(ParameterError, match="gear_ratio and wheel_radius_m must be > 0"):
+    with pytest.raises(ParameterError, match=r"parameter gear_ratio must be a number in \[0\.1, 100\], got 0\.0"):
         ControllerSession(_values(gear_ratio=0.0))
     with pytest.raises(ParameterError, match="anti_windup"):
         ControllerSession(_values(anti_windup="sometimes"))
+    with pytest.raises(ParameterError, match=r"parameter kp_nms_per_rad must be a number in .*, got nan"):
+        ControllerSession(_values(kp_nms_per_rad=math.nan))
+    with pytest.raises(ParameterError, match=r"parameter feedback_timeout_s must be a number in \[0, 60\], got '1s'"):
+        ControllerSession(_values(feedback_timeout_s="1s"))
+    # the slip reference names the list that is wrong
+    with pytest.raises(ParameterError, match=r"slip_reference\.slips_m_s must be finite and in \[-5, 5\] m/s"):
+        ControllerSession(_values(**{"slip_reference.slips_m_s": [0.0, math.nan]}))
+    with pytest.raises(ParameterError, match=r"slip_reference\.times_s must be finite and ascending"):
+        ControllerSession(_values(**{"slip_reference.times_s": [0.4, 0.0]}))
+
+
+def test_lost_feedback_latches_fault_after_the_timeout() -> None:
+    s = ControllerSession(_values(feedback_timeout_s=0.5))
+    assert s.check_feedback_timeout(100.0) is None  # not armed before the first sample
+    torques = [0.0]
+    for k in range(600):  # the slip reference demands torque
+        s.feedback_seen(100.0 + k * 1e-3)
+        (a,) = s.on_feedback(k, k * 1e-3, 40.0, torques[-1], speed_publisher=False)
+        torques.append(a.torque_nm)
+    assert abs(torques[-1]) > 1000.0
+    assert s.check_feedback_timeout(100.599 + 0.5) is None and s.core.state is not State.FAULT
+    cause = s.check_feedback_timeout(100.599 + 0.61)
+    assert cause is not None and cause.startswith("feedback timeout: no drive/feedback for 0.61 s after step 599")
+    assert s.core.state is State.FAULT and s.status().state == int(State.FAULT)
+    assert s.check_feedback_timeout(102.0) is None  # reported once
+    # the drive comes back: FAULT holds and the command ramps to zero
+    after = [s.on_feedback(k, k * 1e-3, 40.0, 0.0, speed_publisher=False)[0].torque_nm for k in range(600, 1600)]
+    assert all(abs(b) <= abs(a) for a, b in zip([torques[-1], *after], after, strict=False))
+    assert after[-1] == 0.0
+    off = ControllerSession(_values(feedback_timeout_s=0.0))
+    off.feedback_seen(0.0)
+    assert off.check_feedback_timeout(1e6) is None

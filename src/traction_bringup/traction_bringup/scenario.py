@@ -200,6 +200,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     controller["drivetrain"] = str(plant.get("drivetrain", "branched"))
     controller["slip_reference.times_s"] = list(ref.times_s)
     controller["slip_reference.slips_m_s"] = list(ref.slips_m_s)
+    # the simulated drive's lockstep owns the timing (a stall of the loaded machine is no lost drive, and the
+    # feedback ends with the run); a scenario may still set it
+    controller.setdefault("feedback_timeout_s", 0.0)
     return Scenario(
         name=str(data["name"]),
         figure=str(data["figure"]),

@@ -11,6 +11,7 @@ Run: ``python -m traction_controller.node --ros-args --params-file controller.ya
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -21,7 +22,7 @@ from traction_msgs.msg import DriveFeedback, DriveTrainInfo, ReducedModel, Torqu
 import traction_contract as tc
 from traction_contract import convert
 from traction_controller.core import State
-from traction_controller.session import PARAMETERS, Answer, ControllerSession
+from traction_controller.session import PARAMETERS, RANGES, RUNTIME_PARAMETERS, Answer, ControllerSession
 from traction_plant.errors import ParameterError
 from traction_plant.managed import ManagedNode, endpoints_of, spin_managed
 
@@ -34,7 +35,7 @@ class ControllerNode(ManagedNode[ControllerSession]):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("controller", **kwargs)
-        self.declare_table(PARAMETERS)
+        self.declare_table(PARAMETERS, RANGES, RUNTIME_PARAMETERS)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
     def configure_node(self) -> None:
@@ -67,6 +68,7 @@ class ControllerNode(ManagedNode[ControllerSession]):
         self._send(self.s.on_speed(int(m.step), float(m.speed_m_s)))
 
     def _on_feedback(self, m: DriveFeedback) -> None:
+        self.s.feedback_seen(time.monotonic())
         t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
         present = self._speed_sub.get_publisher_count() > 0
         speed, torque = m.motor_speed_rad_s, m.electromagnetic_torque_nm
@@ -110,8 +112,10 @@ class ControllerNode(ManagedNode[ControllerSession]):
 
     # --- outputs --------------------------------------------------------------------------------------
     def _on_status_timer(self) -> None:
-        """Periodic status; a second drive on ``drive/feedback`` latches FAULT first (named once discovered)."""
+        """Periodic status; a second drive on ``drive/feedback`` (named once discovered) or lost feedback latch
+        FAULT first."""
         cause = self.s.check_feedback(endpoints_of(self, self._feedback_sub.topic_name))
+        cause = cause or self.s.check_feedback_timeout(time.monotonic())
         if cause is not None:
             self.get_logger().error(f"FAULT: {cause}")
         self._publish_status()

@@ -44,17 +44,38 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "kappa_ramp_s": (0.0, "modal_state: kappa ramp 0 -> 1 (0 = hard switching, Fig. 6.8), s"),
     "passive_coupling": (True, "modal_state, virtual_absorber: passive readhesion beyond the active limit (Fig. 6.9)"),
     "max_amplitude_nm": (30_000.0, "passive readhesion: tolerance band of the T67 envelope (T_p* > 0 above it), N*m"),
-    "kp_nms_per_rad": (2000.0, "PI gain K_p (Eq. 2.1)"),
-    "tn_s": (0.05, "PI reset time T_N (Eq. 2.1)"),
+    "kp_nms_per_rad": (2000.0, "PI gain K_p (Eq. 2.1), N*m*s/rad"),
+    "tn_s": (0.05, "PI reset time T_N (Eq. 2.1), s"),
     "anti_windup": ("modified", "none | classic | modified (Fig. 6.6)"),
-    "delta1_1_s": (20.0, "pole of the modified windup prevention"),
-    "torque_limit_nm": (10_000.0, "reference-torque limit"),
-    "dt_s": (1e-3, "control period"),
+    "delta1_1_s": (20.0, "pole of the modified windup prevention, 1/s"),
+    "torque_limit_nm": (10_000.0, "reference-torque limit, N*m"),
+    "dt_s": (1e-3, "control period, s"),
     "slip_reference.times_s": ([0.0, 0.4], "breakpoints of the demanded slip, s"),
     "slip_reference.slips_m_s": ([0.0, 0.75], "demanded slip at the breakpoints, m/s"),
-    "gear_ratio": (4.0, "motor/wheel speed ratio until drive/info arrives"),
-    "wheel_radius_m": (0.575, "wheel radius until drive/info arrives"),
-    "status_period_s": (0.1, "period of controller/status"),
+    "gear_ratio": (4.0, "motor/wheel speed ratio until drive/info arrives (then the drive's)"),
+    "wheel_radius_m": (0.575, "wheel radius until drive/info arrives (then the drive's), m"),
+    "status_period_s": (0.1, "period of controller/status, s"),
+    "feedback_timeout_s": (
+        0.5,
+        "FAULT when drive/feedback stops for this long while active (wall clock, after the first sample), s; "
+        "0 = off (traction run: the simulated drive's lockstep owns the timing)",
+    ),
+}
+
+#: the inclusive range of each numeric parameter (declared as the ROS range, checked by :func:`configure`)
+RANGES: dict[str, tuple[float, float]] = {
+    "kappa_start_s": (0.0, 1e5),
+    "kappa_ramp_s": (0.0, 1e3),
+    "max_amplitude_nm": (0.0, 1e7),
+    "kp_nms_per_rad": (1e-3, 1e7),
+    "tn_s": (1e-4, 100.0),
+    "delta1_1_s": (0.0, 1e4),
+    "torque_limit_nm": (1.0, 1e6),
+    "dt_s": (1e-5, 0.01),
+    "gear_ratio": (0.1, 100.0),
+    "wheel_radius_m": (0.1, 2.0),
+    "status_period_s": (1e-3, 60.0),
+    "feedback_timeout_s": (0.0, 60.0),
 }
 
 
@@ -87,6 +108,10 @@ RUNTIME_PARAMETERS = {
 
 def configure(val: dict[str, Any]) -> tuple[PISpeedController, SlipReference, Scheme, TractionControllerCore]:
     """PI, slip reference, scheme and core from parameter values; ParameterError names the bad one."""
+    for name, (lo, hi) in RANGES.items():
+        value = val[name]
+        if isinstance(value, bool) or not isinstance(value, int | float) or not lo <= value <= hi:  # NaN fails
+            raise ParameterError(f"parameter {name} must be a number in [{lo:g}, {hi:g}], got {value!r}")
     scheme_name = str(val["scheme"])
     if scheme_name in NOT_YET:
         raise ParameterError(
@@ -193,12 +218,33 @@ class ControllerSession:
         self._state_seen = self.core.state
         self._speed_step = -1
         self._pending: tuple[int, float, float, float, Any] | None = None
+        self.feedback_timeout_s = float(values["feedback_timeout_s"])
         self.activate()
 
     def activate(self, feedback_topic: str = "drive/feedback") -> None:
-        """Activated: the feedback authority takes the next sole publisher of ``feedback_topic``."""
+        """Activated: the feedback authority takes the next sole publisher of ``feedback_topic``; the feedback
+        timeout arms at the first sample."""
         self.authority = CommandAuthority(feedback_topic)
         self._named = False
+        self.last_feedback_s: float | None = None
+
+    def feedback_seen(self, now_s: float) -> None:
+        """A ``drive/feedback`` sample arrived at monotonic ``now_s`` (the timeout counts from the last one)."""
+        self.last_feedback_s = now_s
+
+    def check_feedback_timeout(self, now_s: float) -> str | None:
+        """Lost feedback (``ControllerStatus.STATE_FAULT``): no sample for ``feedback_timeout_s`` after the first
+        one latches FAULT; returns the cause once, when it does (``None`` otherwise, or with the timeout off)."""
+        last = self.last_feedback_s
+        if self.feedback_timeout_s <= 0 or last is None or self.core.state is State.FAULT:
+            return None
+        if now_s - last <= self.feedback_timeout_s:
+            return None
+        self.fault(
+            f"feedback timeout: no drive/feedback for {now_s - last:.2f} s after step {self.step} "
+            f"(feedback_timeout_s {self.feedback_timeout_s:g} s)"
+        )
+        return self.core.cause
 
     def check_feedback(self, publishers: Sequence[Endpoint]) -> str | None:
         """The publishers of ``drive/feedback``: a second drive latches FAULT at once, named in the cause once

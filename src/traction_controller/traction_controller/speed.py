@@ -159,11 +159,14 @@ class SlipReference:
     def __post_init__(self) -> None:
         t, s = self.times_s, self.slips_m_s
         if len(t) != len(s) or not t:
-            raise ParameterError(f"slip reference needs equal, non-empty times and slips, got {t!r}, {s!r}")
-        if any(b < a for a, b in itertools.pairwise(t)) or not all(map(math.isfinite, t + s)):
-            raise ParameterError(f"slip reference times must be finite and ascending, got {t!r}")
-        if any(not -5.0 <= x <= 5.0 for x in s):
-            raise ParameterError(f"slip reference values must be in [-5, 5] m/s, got {s!r}")
+            raise ParameterError(
+                "slip_reference.times_s and slip_reference.slips_m_s must be equally long and non-empty, "
+                f"got {t!r}, {s!r}"
+            )
+        if any(b < a for a, b in itertools.pairwise(t)) or not all(map(math.isfinite, t)):
+            raise ParameterError(f"slip_reference.times_s must be finite and ascending, got {t!r}")
+        if any(not -5.0 <= x <= 5.0 for x in s):  # NaN fails too
+            raise ParameterError(f"slip_reference.slips_m_s must be finite and in [-5, 5] m/s, got {s!r}")
 
     @classmethod
     def from_points(cls, points: Sequence[Sequence[float]]) -> SlipReference:

@@ -1,6 +1,6 @@
 # Parameters of the estimator node (python -m traction_estimator.node --ros-args --params-file estimator.yaml).
 # Every parameter is listed in traction_estimator/README.md.
-estimator:
+/**:
   ros__parameters:
     drivetrain: branched
     design_stage_file: ""

@@ -21,7 +21,7 @@ from traction_msgs.msg import DriveFeedback, VirtualSensors
 import traction_contract as tc
 from traction_contract import convert
 from traction_estimator.core import EstimateStatus
-from traction_estimator.session import PARAMETERS, EstimatorSession
+from traction_estimator.session import PARAMETERS, RANGES, EstimatorSession
 from traction_plant.managed import ManagedNode, spin_managed
 
 
@@ -33,7 +33,7 @@ class EstimatorNode(ManagedNode[EstimatorSession]):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("estimator", **kwargs)
-        self.declare_table(PARAMETERS)
+        self.declare_table(PARAMETERS, RANGES)
 
     def configure_node(self) -> None:
         self.session = EstimatorSession(self.values_of(PARAMETERS))

@@ -18,11 +18,10 @@ from traction_msgs.msg import ControllerStatus, DriveTrainState, ReducedModel, V
 
 import traction_contract as tc
 from traction_contract import convert
-from traction_monitor.session import MonitorSession, MonitorSettings, Source
+from traction_monitor.session import PARAMETERS, RANGES, MonitorSession, MonitorSettings, Source, axle_of
 from traction_plant.managed import ManagedNode, spin_managed
 from traction_plant.timebase import join_ns
 
-DEFAULTS = MonitorSettings()
 HISTOGRAMS = {
     "load_spectrum": tc.LOAD_SPECTRUM,
     "gradient_spectrum": tc.GRADIENT_SPECTRUM,
@@ -35,17 +34,13 @@ class MonitorNode(ManagedNode[MonitorSession]):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("monitor", **kwargs)
-        for name in MonitorSettings.__dataclass_fields__:
-            default = getattr(DEFAULTS, name)
-            self.declare_parameter(name, default.value if isinstance(default, Source) else default)
+        self.declare_table(PARAMETERS, RANGES)
         self.status: ControllerStatus | None = None
 
     def configure_node(self) -> None:
-        v = self.values_of(MonitorSettings.__dataclass_fields__)
-        numbers = ("publish_period_s", "event_threshold_nm", "reference_max_nm", "stale_after_s")
-        settings = MonitorSettings(
-            **{**v, "source": Source.parse(str(v["source"])), **{k: float(v[k]) for k in numbers}}
-        )
+        v = self.values_of(PARAMETERS)
+        v["source"], v["axle"] = Source.parse(str(v["source"])), axle_of(self.get_namespace(), str(v["axle"]))
+        settings = MonitorSettings(**{**v, **{k: float(v[k]) for k in RANGES}})
         self.session = MonitorSession(settings, time.monotonic())
         if settings.source is Source.PLANT:
             self.subscribe(tc.PLANT_STATE, self._on_state, tc.INPUT_QOS)

@@ -41,6 +41,9 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
 }
 
 
+RANGES = {"discovery_period_s": (0.001, 60.0), "chunk_size": (1024, 1 << 30), "depth": (1, 1_000_000)}
+
+
 class RecorderNode(ManagedNode[Recording]):
     """Records raw messages of the graph into one bag (a managed node): *configure* opens the bag (an existing
     or unwritable path fails the transition, naming it) and starts discovering topics; *activate* starts writing;
@@ -51,7 +54,7 @@ class RecorderNode(ManagedNode[Recording]):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder", **kwargs)
-        self.declare_table(PARAMETERS)
+        self.declare_table(PARAMETERS, RANGES)
 
     def configure_node(self) -> None:
         values = self.values_of(PARAMETERS)

@@ -94,6 +94,35 @@ class MonitorSettings:
         return "plant/state" if self.source is Source.PLANT else "estimator/virtual_sensors"
 
 
+#: the monitor node's parameters: ``name: (default, description)`` (the defaults of :class:`MonitorSettings`;
+#: ``axle`` '' = the last segment of the node's namespace, ``axle1`` without one)
+PARAMETERS: dict[str, tuple[Any, str]] = {
+    "source": (
+        "plant",
+        "where the shaft torques come from: plant (plant/state) or virtual (estimator/virtual_sensors)",
+    ),
+    "axle": ("", "the axle's name in the damage state file and hardware_id ('' = from the namespace: /axle2 -> axle2)"),
+    "damage_state_file": ("", "JSON file the run's Miner damage is added to, per axle, across runs ('' = none)"),
+    "publish_period_s": (1.0, "period of the histograms and /diagnostics, s"),
+    "event_threshold_nm": (10_000.0, "T67 envelope that starts a vibration event, N*m"),
+    "reference_max_nm": (0.0, "normalisation of the load spectrum's amplitude axis, N*m (0 = the largest event)"),
+    "stale_after_s": (2.0, "no input for this long is reported (WARN), s"),
+}
+#: the inclusive range of each numeric parameter
+RANGES: dict[str, tuple[float, float]] = {
+    "publish_period_s": (0.01, 3600.0),
+    "event_threshold_nm": (0.0, 1e8),
+    "reference_max_nm": (0.0, 1e8),
+    "stale_after_s": (0.0, 1e5),
+}
+
+
+def axle_of(namespace: str, axle: str = "") -> str:
+    """The axle's name: ``axle`` if given, else the namespace's last segment (``/train/axle2`` -> ``axle2``),
+    ``axle1`` at the root."""
+    return axle or namespace.rstrip("/").rsplit("/", 1)[-1] or "axle1"
+
+
 class MonitorSession:
     """The state of one axle's monitor (module docstring)."""
 

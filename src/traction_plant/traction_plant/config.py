@@ -136,6 +136,39 @@ class PlantNodeSettings:
     watchdog_ramp_nm_per_s: float
 
 
+#: the inclusive range of every numeric plant parameter (validated here, declared as the ROS parameter range)
+PLANT_PARAMETER_RANGES: dict[str, tuple[float, float]] = {
+    "wheel_radius_ratio": (0.8, 1.0),
+    "rubber_stiffness_ratio": (1.0, 4.0),
+    "mechanical_absorber_ratio": (0.0, 1.0),
+    "adhesion.direct_gradient_offset_s_m": (-0.1, 0.1),
+    "adhesion.fluctuation_std": (0, 0.5),
+    "adhesion.fluctuation_time_constant_s": (1e-4, 10.0),
+    "train.locomotive_mass_kg": (1e3, 1e6),
+    "train.train_mass_kg": (1e3, 1e8),
+    "train.n_axles": (1, 12),
+    "actuator.bandwidth_hz": (1.0, 5000.0),
+    "actuator.damping": (0.1, 5.0),
+    "actuator.dead_time_s": (0.0, 0.05),
+    "actuator.torque_limit_nm": (1.0, 1e6),
+    "sensor.encoder_counts_per_rev": (0, 10**7),
+    "sensor.speed_noise_std_rad_s": (0.0, 100.0),
+    "sensor.torque_noise_std_nm": (0.0, 1e5),
+    "dt_s": (1e-5, 0.1),
+    "substeps": (1, 1000),
+    "seed": (0, 2**31 - 1),
+    "train.initial_speed_m_s": (0.0, 100.0),
+    "duration_s": (0.0, 1e7),
+    "lockstep.timeout_s": (1e-3, 3600.0),
+    "lockstep.start_timeout_s": (0.1, 3600.0),
+    "lockstep.wait_for_state_subscribers": (0, 100),
+    "lockstep.start_delay_s": (0.0, 60.0),
+    "lockstep.discovery_settle_s": (0.0, 60.0),
+    "watchdog.timeout_s": (1e-4, 10.0),
+    "watchdog.ramp_nm_per_s": (1.0, 1e8),
+}
+
+
 def _get(params: Mapping[str, Any], key: str) -> Any:
     unknown = sorted(set(params) - set(PLANT_PARAMETER_DEFAULTS))
     if unknown:
@@ -143,7 +176,8 @@ def _get(params: Mapping[str, Any], key: str) -> Any:
     return params.get(key, PLANT_PARAMETER_DEFAULTS[key])
 
 
-def _num(params: Mapping[str, Any], key: str, lo: float, hi: float) -> float:
+def _num(params: Mapping[str, Any], key: str) -> float:
+    lo, hi = PLANT_PARAMETER_RANGES[key]
     value = _get(params, key)
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ParameterError(f"parameter {key} must be a number, got {value!r}")
@@ -153,7 +187,8 @@ def _num(params: Mapping[str, Any], key: str, lo: float, hi: float) -> float:
     return value
 
 
-def _int(params: Mapping[str, Any], key: str, lo: int, hi: int) -> int:
+def _int(params: Mapping[str, Any], key: str) -> int:
+    lo, hi = (int(x) for x in PLANT_PARAMETER_RANGES[key])
     value = _get(params, key)
     if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
         raise ParameterError(f"parameter {key} must be an integer in [{lo}, {hi}], got {value!r}")
@@ -185,12 +220,12 @@ def plant_config_from_parameters(
     try:
         drive = load_drivetrain(
             str(_get(params, "drivetrain")),
-            _num(params, "wheel_radius_ratio", 0.8, 1.0),
-            _num(params, "rubber_stiffness_ratio", 1.0, 4.0),
+            _num(params, "wheel_radius_ratio"),
+            _num(params, "rubber_stiffness_ratio"),
         )
     except ParameterError as exc:
         raise _wrap("drivetrain", exc) from None
-    absorber = _num(params, "mechanical_absorber_ratio", 0.0, 1.0)
+    absorber = _num(params, "mechanical_absorber_ratio")
     if absorber > 0:
         drive = with_mechanical_absorber(drive, absorber)
     conds = _get(params, "adhesion.conditions")
@@ -206,7 +241,7 @@ def plant_config_from_parameters(
         trigger = SegmentTrigger(trig_text)
     except ValueError:
         raise ParameterError(f"parameter adhesion.trigger must be 'time' or 'distance', got {trig_text!r}") from None
-    offset = _num(params, "adhesion.direct_gradient_offset_s_m", -0.1, 0.1)
+    offset = _num(params, "adhesion.direct_gradient_offset_s_m")
     segments = []
     for i, (text, start) in enumerate(zip(conds, starts, strict=True)):
         try:
@@ -230,24 +265,24 @@ def plant_config_from_parameters(
         adhesion = AdhesionProfile(
             tuple(segments),
             trigger,
-            _num(params, "adhesion.fluctuation_std", 0, 0.5),
-            _num(params, "adhesion.fluctuation_time_constant_s", 1e-4, 10.0),
+            _num(params, "adhesion.fluctuation_std"),
+            _num(params, "adhesion.fluctuation_time_constant_s"),
         )
         train = TrainParameters(
-            locomotive_mass_kg=_num(params, "train.locomotive_mass_kg", 1e3, 1e6),
-            train_mass_kg=_num(params, "train.train_mass_kg", 1e3, 1e8),
-            n_axles=_int(params, "train.n_axles", 1, 12),
+            locomotive_mass_kg=_num(params, "train.locomotive_mass_kg"),
+            train_mass_kg=_num(params, "train.train_mass_kg"),
+            n_axles=_int(params, "train.n_axles"),
         )
         actuator = ActuatorParameters(
-            bandwidth_hz=_num(params, "actuator.bandwidth_hz", 1.0, 5000.0),
-            damping=_num(params, "actuator.damping", 0.1, 5.0),
-            dead_time_s=_num(params, "actuator.dead_time_s", 0.0, 0.05),
-            torque_limit_nm=_num(params, "actuator.torque_limit_nm", 1.0, 1e6),
+            bandwidth_hz=_num(params, "actuator.bandwidth_hz"),
+            damping=_num(params, "actuator.damping"),
+            dead_time_s=_num(params, "actuator.dead_time_s"),
+            torque_limit_nm=_num(params, "actuator.torque_limit_nm"),
         )
         sensor = SensorParameters(
-            encoder_counts_per_rev=_int(params, "sensor.encoder_counts_per_rev", 0, 10**7),
-            speed_noise_std_rad_s=_num(params, "sensor.speed_noise_std_rad_s", 0.0, 100.0),
-            torque_noise_std_nm=_num(params, "sensor.torque_noise_std_nm", 0.0, 1e5),
+            encoder_counts_per_rev=_int(params, "sensor.encoder_counts_per_rev"),
+            speed_noise_std_rad_s=_num(params, "sensor.speed_noise_std_rad_s"),
+            torque_noise_std_nm=_num(params, "sensor.torque_noise_std_nm"),
         )
         cfg = PlantConfig(
             drivetrain=drive,
@@ -255,10 +290,10 @@ def plant_config_from_parameters(
             sensor=sensor,
             train=train,
             adhesion=adhesion,
-            dt_s=_num(params, "dt_s", 1e-5, 0.1),
-            substeps=_int(params, "substeps", 1, 1000),
-            seed=_int(params, "seed", 0, 2**31 - 1),
-            initial_speed_m_s=_num(params, "train.initial_speed_m_s", 0.0, 100.0),
+            dt_s=_num(params, "dt_s"),
+            substeps=_int(params, "substeps"),
+            seed=_int(params, "seed"),
+            initial_speed_m_s=_num(params, "train.initial_speed_m_s"),
         )
     except ParameterError as exc:
         if str(exc).startswith("parameter "):
@@ -271,14 +306,14 @@ def plant_config_from_parameters(
         raise ParameterError(f"parameter mode must be 'lockstep' or 'realtime', got {mode_text!r}") from None
     settings = PlantNodeSettings(
         mode=mode,
-        duration_s=_num(params, "duration_s", 0.0, 1e7),
-        lockstep_timeout_s=_num(params, "lockstep.timeout_s", 1e-3, 3600.0),
-        start_timeout_s=_num(params, "lockstep.start_timeout_s", 0.1, 3600.0),
-        wait_for_state_subscribers=_int(params, "lockstep.wait_for_state_subscribers", 0, 100),
-        start_delay_s=_num(params, "lockstep.start_delay_s", 0.0, 60.0),
-        discovery_settle_s=_num(params, "lockstep.discovery_settle_s", 0.0, 60.0),
+        duration_s=_num(params, "duration_s"),
+        lockstep_timeout_s=_num(params, "lockstep.timeout_s"),
+        start_timeout_s=_num(params, "lockstep.start_timeout_s"),
+        wait_for_state_subscribers=_int(params, "lockstep.wait_for_state_subscribers"),
+        start_delay_s=_num(params, "lockstep.start_delay_s"),
+        discovery_settle_s=_num(params, "lockstep.discovery_settle_s"),
         min_subscribers=_min_subscribers(params),
-        watchdog_timeout_s=_num(params, "watchdog.timeout_s", 1e-4, 10.0),
-        watchdog_ramp_nm_per_s=_num(params, "watchdog.ramp_nm_per_s", 1.0, 1e8),
+        watchdog_timeout_s=_num(params, "watchdog.timeout_s"),
+        watchdog_ramp_nm_per_s=_num(params, "watchdog.ramp_nm_per_s"),
     )
     return cfg, settings

@@ -14,7 +14,12 @@ from traction_msgs.msg import TorqueCommand
 import traction_contract as tc
 from traction_contract import convert
 from traction_plant.authority import Endpoint
-from traction_plant.config import PLANT_PARAMETER_DEFAULTS, PLANT_PARAMETER_DESCRIPTIONS, plant_config_from_parameters
+from traction_plant.config import (
+    PLANT_PARAMETER_DEFAULTS,
+    PLANT_PARAMETER_DESCRIPTIONS,
+    PLANT_PARAMETER_RANGES,
+    plant_config_from_parameters,
+)
 from traction_plant.drive import NO_RUN, DriveSession
 from traction_plant.errors import TractionError
 from traction_plant.managed import ManagedNode, endpoints_of, spin_managed
@@ -31,7 +36,10 @@ class PlantNode(ManagedNode[DriveSession]):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("plant", **kwargs)
-        self.declare_table({n: (d, PLANT_PARAMETER_DESCRIPTIONS[n]) for n, d in PLANT_PARAMETER_DEFAULTS.items()})
+        descriptions = PLANT_PARAMETER_DESCRIPTIONS
+        self.declare_table(
+            {n: (d, descriptions[n]) for n, d in PLANT_PARAMETER_DEFAULTS.items()}, PLANT_PARAMETER_RANGES
+        )
         self._t_node = time.monotonic()
 
     def configure_node(self) -> None:

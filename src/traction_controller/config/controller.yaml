@@ -1,0 +1,42 @@
+# Controller node parameters (python -m traction_controller.node --ros-args --params-file <this file>).
+# Keyed /** so that it applies under any namespace (-r __ns:=/axle1). [run time]: settable while the
+# node runs (ros2 param set, bumpless); the others are read-only. Written by tools/param_files.py.
+/**:
+  ros__parameters:
+    # control scheme: standard_pi (= standard), passive, modal_state, virtual_absorber, virtual_filters [run time]
+    scheme: standard_pi
+    # drive-train series of the design stage (front-end mapping, modal-state tuning)
+    drivetrain: branched
+    # modal_state: time the sliding factor kappa leaves 0 (standard controller before), s [run time]
+    kappa_start_s: 0.0
+    # modal_state: kappa ramp 0 -> 1 (0 = hard switching, Fig. 6.8), s [run time]
+    kappa_ramp_s: 0.0
+    # modal_state, virtual_absorber: passive readhesion beyond the active limit (Fig. 6.9) [run time]
+    passive_coupling: true
+    # passive readhesion: tolerance band of the T67 envelope (T_p* > 0 above it), N*m [run time]
+    max_amplitude_nm: 30000.0
+    # PI gain K_p (Eq. 2.1), N*m*s/rad [run time]
+    kp_nms_per_rad: 2000.0
+    # PI reset time T_N (Eq. 2.1), s [run time]
+    tn_s: 0.05
+    # none | classic | modified (Fig. 6.6) [run time]
+    anti_windup: modified
+    # pole of the modified windup prevention, 1/s [run time]
+    delta1_1_s: 20.0
+    # reference-torque limit, N*m
+    torque_limit_nm: 10000.0
+    # control period, s
+    dt_s: 0.001
+    slip_reference:
+      # breakpoints of the demanded slip, s [run time]
+      times_s: [0.0, 0.4]
+      # demanded slip at the breakpoints, m/s [run time]
+      slips_m_s: [0.0, 0.75]
+    # motor/wheel speed ratio until drive/info arrives (then the drive's)
+    gear_ratio: 4.0
+    # wheel radius until drive/info arrives (then the drive's), m
+    wheel_radius_m: 0.575
+    # period of controller/status, s
+    status_period_s: 0.1
+    # FAULT when drive/feedback stops for this long while active (wall clock, after the first sample), s; 0 = off (traction run: the simulated drive's lockstep owns the timing)
+    feedback_timeout_s: 0.5
