@@ -129,10 +129,10 @@ def test_lost_feedback_latches_fault_after_the_timeout() -> None:
         (a,) = s.on_feedback(k, k * 1e-3, 40.0, torques[-1], speed_publisher=False)
         torques.append(a.torque_nm)
     assert abs(torques[-1]) > 1000.0
-    assert s.check_feedback_timeout(100.599 + 0.5) is None and s.core.state is not State.FAULT
+    assert s.check_feedback_timeout(100.599 + 0.5) is None and s.status().state != int(State.FAULT)
     cause = s.check_feedback_timeout(100.599 + 0.61)
     assert cause is not None and cause.startswith("feedback timeout: no drive/feedback for 0.61 s after step 599")
-    assert s.core.state is State.FAULT and s.status().state == int(State.FAULT)
+    assert s.status().state == int(State.FAULT)
     assert s.check_feedback_timeout(102.0) is None  # reported once
     # the drive comes back: FAULT holds and the command ramps to zero
     after = [s.on_feedback(k, k * 1e-3, 40.0, 0.0, speed_publisher=False)[0].torque_nm for k in range(600, 1600)]
