@@ -92,3 +92,55 @@ def test_lockstep_run_recorded_without_loss(ros_node: Any, ros_env: dict[str, st
             reader.deserialize(raw, conn.msgtype)
             count += 1
     assert count == info["message_count"]
+
+
+def test_a_latched_topic_seen_first_through_its_subscriber_is_recorded_and_the_namespace_is_kept(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """Issue 16, items 2 and 3: ``drive/info`` discovered through the controller's subscription before the
+    plant's latched publisher exists still reaches the bag (0 of 3 hand-started graphs before), recorded as
+    transient local; ``traction record --namespace /axle1`` leaves ``/axle2`` out."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from std_msgs.msg import String
+    from traction_msgs.msg import DriveTrainInfo
+
+    from traction_bringup.processes import NodeProcess, spin_until
+    from traction_contract import CONTROL_QOS, LATCHED_QOS
+
+    counts: dict[str, int] = {}
+    ros_node.create_subscription(
+        DiagnosticStatus,
+        "/axle1/recorder/status",
+        lambda m: counts.update({kv.key: int(kv.value) for kv in m.values}),
+        LATCHED_QOS,
+    )
+    ros_node.create_subscription(DriveTrainInfo, "/axle1/drive/info", lambda _m: None, LATCHED_QOS)
+    bag = tmp_path / "ns.mcap"
+    rec = NodeProcess("traction_bringup.cli", ["record", "--out", str(bag), "--namespace", "/axle1"], env=ros_env)
+    with rec:
+        spin_until(
+            ros_node,
+            lambda: ros_node.count_publishers("/axle1/recorder/status") > 0,
+            30,
+            "the recorder",
+            [rec],
+        )
+        spin_until(ros_node, lambda: True, 1.0, "the recorder's discovery of drive/info (subscriber only)")
+        info_pub = ros_node.create_publisher(DriveTrainInfo, "/axle1/drive/info", LATCHED_QOS)
+        info_pub.publish(DriveTrainInfo(drivetrain="branched", gear_ratio=4.0, wheel_radius_m=0.575))
+        mine = ros_node.create_publisher(String, "/axle1/chatter", CONTROL_QOS)
+        theirs = ros_node.create_publisher(String, "/axle2/chatter", CONTROL_QOS)
+        spin_until(ros_node, lambda: mine.get_subscription_count() >= 1, 30, "the recorder on /axle1/chatter", [rec])
+        mine.publish(String(data="axle1"))
+        theirs.publish(String(data="axle2"))
+        done = lambda: counts.get("/axle1/drive/info", 0) >= 1 and counts.get("/axle1/chatter", 0) >= 1  # noqa: E731
+        spin_until(ros_node, done, 30, "drive/info and chatter written", [rec])
+        assert theirs.get_subscription_count() == 0  # the recorder never subscribed /axle2
+        assert rec.stop() == 130, rec.output()  # traction record: SIGINT -> 130, the bag finished
+    info = inspect_bag(bag)
+    assert "/axle2/chatter" not in info["topics"] and info["topics"]["/axle1/drive/info"]["count"] == 1
+    from mcap.reader import make_reader
+
+    with bag.open("rb") as f:
+        channels = {c.topic: c for c in make_reader(f).get_summary().channels.values()}
+    assert "durability: 1" in channels["/axle1/drive/info"].metadata["offered_qos_profiles"]  # transient local

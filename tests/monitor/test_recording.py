@@ -108,3 +108,35 @@ def test_a_recording_refuses_an_existing_file_and_finishes_a_readable_bag(tmp_pa
     assert inspect_bag(out)["message_count"] == 0 and rec.summary() == {"output": str(out), "counts": {}}
     with pytest.raises(BagError, match="already exists"):
         Recording(RecorderSettings.from_parameters({**PARAMS, "output": str(out)}))
+
+
+def test_a_namespaced_recorder_takes_its_namespace_and_the_global_topics_only() -> None:
+    plan = RecordingPlan(RecorderSettings.from_parameters(PARAMS, namespace="/axle1"))
+    graph = {t: ["std_msgs/msg/String"] for t in ("/axle1/plant/state", "/axle2/plant/state", "/clock", "/diagnostics")}
+    graph["/axle10/plant/state"] = ["std_msgs/msg/String"]  # whole segments: /axle10 is not under /axle1
+    assert [t for t, _, _ in plan.new_topics(graph)] == ["/clock", "/diagnostics", "/axle1/plant/state"]
+    everything = RecordingPlan(RecorderSettings.from_parameters(PARAMS, namespace="/"))
+    assert len(everything.new_topics(graph)) == 5
+    # an explicit list is what the user asked for, namespace or not
+    listed = RecordingPlan(RecorderSettings.from_parameters({**PARAMS, "topics": ["/axle2/plant/state"]}, "/axle1"))
+    assert [t for t, _, _ in listed.new_topics(graph)] == ["/axle2/plant/state"]
+
+
+def test_a_topic_is_taken_once_it_has_a_publisher() -> None:
+    plan = RecordingPlan(RecorderSettings.from_parameters(PARAMS))
+    graph = {"/axle1/drive/info": ["traction_msgs/msg/DriveTrainInfo"]}
+    assert plan.new_topics(graph, lambda _t: False) == []  # only the controller's subscription so far
+    assert plan.new_topics(graph, lambda _t: True) == [("/axle1/drive/info", "traction_msgs/msg/DriveTrainInfo", "")]
+
+
+def test_a_publisher_offering_less_gets_a_reader_that_matches_it() -> None:
+    plan = RecordingPlan(RecorderSettings.from_parameters(PARAMS))
+    latched = Offer(reliable=True, transient_local=True, depth=1)
+    plan.subscribed("/x", reader_profile([latched], 100))
+    assert plan.adapt("/x", [latched, latched]) is None  # a second latched publisher: still matched
+    p = plan.adapt("/x", [latched, Offer(reliable=True, transient_local=False, depth=10)])
+    assert p is not None and p.reliable and not p.transient_local
+    plan.subscribed("/x", p)
+    p = plan.adapt("/x", [latched, Offer(reliable=False, transient_local=False, depth=10)])
+    assert p is not None and not p.reliable
+    assert plan.adapt("/unknown", [latched]) is None

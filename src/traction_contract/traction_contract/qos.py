@@ -12,6 +12,10 @@ step 0. Volatile readers (a controller, a probe) are compatible with it.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 #: writers of the control-rate topics (and ``/diagnostics``)
@@ -35,3 +39,54 @@ STATUS_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 def writer_qos(latched: bool) -> QoSProfile:
     """The profile a node of the graph offers on a contract topic: :data:`LATCHED_QOS` or :data:`CONTROL_QOS`."""
     return LATCHED_QOS if latched else CONTROL_QOS
+
+
+# --- the compatible-reader rule: a reader that matches whatever its writers offer -------------------------
+@dataclass(frozen=True)
+class Offer:
+    """What one publisher offers (from ``get_publishers_info_by_topic``)."""
+
+    reliable: bool
+    transient_local: bool
+    depth: int
+
+
+@dataclass(frozen=True)
+class ReaderProfile:
+    """The recorder's reader on one topic, and the offer as the bag stores it (``offered_qos_profiles``)."""
+
+    reliable: bool
+    transient_local: bool
+    depth: int
+    offered_depth: int
+
+
+def reader_profile(offers: Sequence[Offer], depth: int) -> ReaderProfile:
+    """The reader that matches every offer and loses nothing it can get: reliable unless a publisher is best
+    effort, transient local only when every publisher is (a volatile one would not match), keep-all ``depth``."""
+    reliable = all(o.reliable for o in offers)
+    latched = bool(offers) and all(o.transient_local for o in offers)
+    offered_depth = max((o.depth for o in offers), default=10) or 10
+    return ReaderProfile(reliable, latched, depth, offered_depth)
+
+
+def offers_of(infos: Iterable[Any]) -> list[Offer]:
+    """The offers of ``rclpy`` ``TopicEndpointInfo`` s (``node.get_publishers_info_by_topic(topic)``)."""
+    return [
+        Offer(
+            i.qos_profile.reliability == ReliabilityPolicy.RELIABLE,
+            i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL,
+            int(i.qos_profile.depth),
+        )
+        for i in infos
+    ]
+
+
+def reader_qos(profile: ReaderProfile) -> QoSProfile:
+    """The ``QoSProfile`` of a :class:`ReaderProfile`: keep-all (the queue never drops what is not yet taken)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL,
+        depth=profile.depth,
+        reliability=ReliabilityPolicy.RELIABLE if profile.reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if profile.transient_local else DurabilityPolicy.VOLATILE,
+    )

@@ -15,13 +15,12 @@ from datetime import UTC, datetime
 from typing import Any, ClassVar
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from traction_contract import LATCHED_QOS, RECORDER_STATUS, convert
+from traction_contract.qos import ReaderProfile, offers_of, reader_qos
 from traction_monitor.bag import message_class, qos_yaml, stamp_ns_from_cdr
 from traction_monitor.recording import (
     DEFAULT_EXCLUDE,
-    Offer,
     RecorderSettings,
     Recording,
     header_stamped,
@@ -59,7 +58,8 @@ class RecorderNode(ManagedNode[Recording]):
     def configure_node(self) -> None:
         values = self.values_of(PARAMETERS)
         values["output"] = values["output"] or f"bags/record-{datetime.now(UTC):%Y%m%dT%H%M%SZ}.mcap"
-        self.session = Recording(RecorderSettings.from_parameters(values))
+        self.session = Recording(RecorderSettings.from_parameters(values, self.get_namespace()))
+        self._subs: dict[str, tuple[Any, Any, bool, int]] = {}
         self.get_logger().info(f"recording to {self.s.bag.path}")
         self.pub_status = self.create_publisher(DiagnosticStatus, RECORDER_STATUS.name, LATCHED_QOS)
         self.timer(self.s.settings.discovery_period_s, self._discover)
@@ -90,36 +90,35 @@ class RecorderNode(ManagedNode[Recording]):
             name = f"{self.get_fully_qualified_name()}: {f.name}"
             self.pub_status.publish(convert.diagnostic_status(name, bytes([int(f.level)]), f.message, f.values))
 
+    def _subscribe(self, topic: str, cls: Any, p: ReaderProfile, stamped: bool) -> Any:
+        self.s.plan.subscribed(topic, p)
+        return self.subscription(cls, topic, self._writer_for(topic, stamped), reader_qos(p), raw=True)
+
     def _discover(self) -> None:
         s = self.s
-        for topic, type_name, reason in s.plan.new_topics(dict(self.get_topic_names_and_types())):
+        graph = dict(self.get_topic_names_and_types())
+        for topic, type_name, reason in s.plan.new_topics(graph, lambda t: self.count_publishers(t) > 0):
             try:
                 if type_name is None:
                     raise BagError(reason)
                 cls = message_class(type_name)
-                offers = [
-                    Offer(
-                        i.qos_profile.reliability == ReliabilityPolicy.RELIABLE,
-                        i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL,
-                        int(i.qos_profile.depth),
-                    )
-                    for i in self.get_publishers_info_by_topic(topic)
-                ]
-                p = reader_profile(offers, s.settings.depth)
+                p = reader_profile(offers_of(self.get_publishers_info_by_topic(topic)), s.settings.depth)
                 s.bag.add_topic(topic, type_name, qos_yaml(p.reliable, p.transient_local, p.offered_depth))
             except BagError as exc:
                 self.get_logger().error(f"not recording {topic}: {exc}")
                 s.plan.refuse(topic)
                 continue
-            qos = QoSProfile(
-                history=HistoryPolicy.KEEP_ALL,  # the reader's queue never drops what is not yet written
-                depth=p.depth,
-                reliability=ReliabilityPolicy.RELIABLE if p.reliable else ReliabilityPolicy.BEST_EFFORT,
-                durability=DurabilityPolicy.TRANSIENT_LOCAL if p.transient_local else DurabilityPolicy.VOLATILE,
-            )
             stamped = header_stamped(cls.get_fields_and_field_types().values(), s.settings.time_source)
-            self.subscription(cls, topic, self._writer_for(topic, stamped), qos, raw=True)
+            self._subs[topic] = (self._subscribe(topic, cls, p, stamped), cls, stamped, self.count_publishers(topic))
             self.get_logger().info(f"recording {topic} [{type_name}]")
+        for topic, (sub, cls, stamped, publishers) in list(self._subs.items()):
+            if (n := self.count_publishers(topic)) == publishers:
+                continue
+            self._subs[topic] = (sub, cls, stamped, n)
+            if (q := s.plan.adapt(topic, offers_of(self.get_publishers_info_by_topic(topic)))) is not None:
+                self._subs[topic] = (self._subscribe(topic, cls, q, stamped), cls, stamped, n)  # it offers less
+                self.destroy_subscription(sub)  # after the new reader exists: nothing lost in between
+                self.get_logger().warning(f"{topic}: a publisher offers less; re-subscribed {q}")
 
     def _writer_for(self, topic: str, stamped: bool) -> Callable[[bytes], None]:
         bag = self.s.bag

@@ -5,12 +5,19 @@ parameter and the value). :class:`RecordingPlan` decides, from the graph as disc
 reports it (topic name -> types, and the QoS the publishers offer), which topics to
 subscribe and how:
 
-* every topic (or the configured list), minus ``exclude`` and topics already taken;
-  a topic with several types is refused (named), ``plant/state`` last (the plant starts
-  when it is matched, the others are matched by then);
+* every topic (or the configured list), minus ``exclude`` and topics already taken; a
+  recorder in a namespace (``/axle1``) takes that namespace's topics and the contract's
+  global ones (``/clock``, ``/diagnostics``) only; a topic with several types is refused
+  (named), ``plant/state`` last (the plant starts when it is matched, the others are
+  matched by then);
+* a topic is taken once it has a publisher (a topic seen through its subscribers only,
+  ``drive/info`` before the plant, would get a reader of the wrong durability);
 * the reader's QoS follows the offer (:func:`reader_profile`): reliable unless a
   publisher is best effort (a reliable reader would not match it), transient local when
   every publisher is (a latched topic's last sample reaches the bag), keep-all history;
+  when a later publisher offers less (best effort, volatile), :meth:`RecordingPlan.adapt`
+  gives the reader that matches it and the node re-subscribes (new reader first, so
+  nothing is lost; a sample may be written twice in the changeover, as rosbag2 does);
 * ``log_time`` is the message's header stamp when its type starts with a
   ``std_msgs/Header`` or ``builtin_interfaces/Time`` (simulation time in lockstep runs),
   the receive time otherwise (``time_source: receive`` forces receive time).
@@ -19,16 +26,19 @@ subscribe and how:
 from __future__ import annotations
 
 import enum
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from traction_contract import PLANT_STATE
+from traction_contract import PLANT_STATE, TOPICS
+from traction_contract.qos import Offer, ReaderProfile, reader_profile
 from traction_monitor.bag import BagWriter
 from traction_plant.diagnosis import Finding, Level
 from traction_plant.errors import ParameterError
 
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
+#: the contract's topics outside any namespace (recorded by a namespaced recorder too)
+GLOBAL_TOPICS = frozenset(t.name for t in TOPICS if not t.relative)
 
 
 class TimeSource(enum.Enum):
@@ -44,6 +54,8 @@ class RecorderSettings:
 
     output: str
     topics: tuple[str, ...] = ()
+    #: the recorder's namespace: with no ``topics``, only topics under it and the contract's global ones
+    namespace: str = "/"
     exclude: tuple[str, ...] = DEFAULT_EXCLUDE
     time_source: TimeSource = TimeSource.HEADER
     discovery_period_s: float = 0.1
@@ -63,8 +75,8 @@ class RecorderSettings:
             raise ParameterError(f"parameter depth must be in [1, 1000000], got {self.depth!r}")
 
     @classmethod
-    def from_parameters(cls, values: Mapping[str, Any]) -> RecorderSettings:
-        """From the node's parameter values (``time_source``: ``header`` or ``receive``)."""
+    def from_parameters(cls, values: Mapping[str, Any], namespace: str = "/") -> RecorderSettings:
+        """From the node's parameter values (``time_source``: ``header`` or ``receive``) and its namespace."""
         source = str(values["time_source"])
         try:
             time_source = TimeSource(source)
@@ -80,40 +92,13 @@ class RecorderSettings:
         return cls(
             output=str(values["output"]),
             topics=tuple(str(t) for t in values["topics"] if t),
+            namespace=namespace or "/",
             exclude=tuple(str(t) for t in values["exclude"]),
             time_source=time_source,
             discovery_period_s=numbers[0],
             chunk_size=numbers[1],
             depth=numbers[2],
         )
-
-
-@dataclass(frozen=True)
-class Offer:
-    """What one publisher offers (from ``get_publishers_info_by_topic``)."""
-
-    reliable: bool
-    transient_local: bool
-    depth: int
-
-
-@dataclass(frozen=True)
-class ReaderProfile:
-    """The recorder's reader on one topic, and the offer as the bag stores it (``offered_qos_profiles``)."""
-
-    reliable: bool
-    transient_local: bool
-    depth: int
-    offered_depth: int
-
-
-def reader_profile(offers: Sequence[Offer], depth: int) -> ReaderProfile:
-    """The reader that matches every offer and loses nothing it can get: reliable unless a publisher is best
-    effort, transient local only when every publisher is (a volatile one would not match), keep-all ``depth``."""
-    reliable = all(o.reliable for o in offers)
-    latched = bool(offers) and all(o.transient_local for o in offers)
-    offered_depth = max((o.depth for o in offers), default=10) or 10
-    return ReaderProfile(reliable, latched, depth, offered_depth)
 
 
 def header_stamped(field_types: Iterable[str], time_source: TimeSource) -> bool:
@@ -129,15 +114,26 @@ class RecordingPlan:
         self.settings = settings
         #: topic -> type recorded, or ``None`` if refused
         self.decided: dict[str, str | None] = {}
+        #: topic -> the reader it is recorded with
+        self.readers: dict[str, ReaderProfile] = {}
 
-    def new_topics(self, graph: Mapping[str, Sequence[str]]) -> list[tuple[str, str | None, str]]:
-        """``(topic, type or None, reason)`` for each topic not decided before; ``None`` = refused (the reason
-        names it). Marks each as decided; ``plant/state`` comes last."""
-        wanted = list(self.settings.topics) or sorted(graph)
+    def in_scope(self, topic: str) -> bool:
+        """Recorded without a topic list: under the recorder's namespace, or a global contract topic."""
+        ns = self.settings.namespace.rstrip("/")
+        return not ns or topic.startswith(f"{ns}/") or topic in GLOBAL_TOPICS
+
+    def new_topics(
+        self, graph: Mapping[str, Sequence[str]], has_publisher: Callable[[str], bool] = lambda _t: True
+    ) -> list[tuple[str, str | None, str]]:
+        """``(topic, type or None, reason)`` for each topic not decided before that has a publisher;
+        ``None`` = refused (the reason names it). Marks each as decided; ``plant/state`` comes last."""
+        wanted = list(self.settings.topics) or [t for t in sorted(graph) if self.in_scope(t)]
         out: list[tuple[str, str | None, str]] = []
         for topic in sorted(wanted, key=PLANT_STATE.matches):
             if topic in self.decided or topic in self.settings.exclude or topic not in graph:
                 continue
+            if not has_publisher(topic):
+                continue  # seen through its subscribers only: wait for the offer
             types = list(graph[topic])
             if len(types) != 1:
                 out.append((topic, None, f"several types {types}"))
@@ -145,6 +141,21 @@ class RecordingPlan:
                 out.append((topic, types[0], ""))
             self.decided[topic] = out[-1][1]
         return out
+
+    def subscribed(self, topic: str, profile: ReaderProfile) -> None:
+        """The node subscribed ``topic`` with ``profile``."""
+        self.readers[topic] = profile
+
+    def adapt(self, topic: str, offers: Sequence[Offer]) -> ReaderProfile | None:
+        """The reader to re-subscribe with when ``topic``'s publishers now offer less than its reader needs (a
+        best-effort publisher for a reliable reader, a volatile one for a transient-local reader); else ``None``."""
+        current = self.readers.get(topic)
+        if current is None or not offers:
+            return None
+        needed = reader_profile(offers, self.settings.depth)
+        if (current.reliable and not needed.reliable) or (current.transient_local and not needed.transient_local):
+            return needed
+        return None
 
     def refuse(self, topic: str) -> None:
         """A topic that could not be recorded after all (its type is not installed)."""
