@@ -142,5 +142,7 @@ def test_a_latched_topic_seen_first_through_its_subscriber_is_recorded_and_the_n
     from mcap.reader import make_reader
 
     with bag.open("rb") as f:
-        channels = {c.topic: c for c in make_reader(f).get_summary().channels.values()}
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    channels = {c.topic: c for c in summary.channels.values()}
     assert "durability: 1" in channels["/axle1/drive/info"].metadata["offered_qos_profiles"]  # transient local
