@@ -142,3 +142,29 @@ def test_plant_deactivation_ramps_the_torque_to_zero(ros_node: Any, ros_env: dic
     assert all(b <= a + 1.0 for a, b in zip(torques[-95:], torques[-94:], strict=False))  # falling
     assert torques[-50] == pytest.approx(2500.0, abs=300.0)
     assert abs(torques[-1]) < 300.0
+
+
+class _RacingMember:
+    """A member that leaves ``active`` by itself just before the manager's deactivate arrives (a finished run),
+    or refuses and stays (a real failure)."""
+
+    def __init__(self, name: str, deactivates_itself: bool) -> None:
+        self.name, self.state, self.itself = name, "active", deactivates_itself
+
+    def change_state(self, transition: str) -> tuple[bool, str]:
+        if self.itself:
+            self.state = "inactive"
+        return False, f"{transition} refused in state {self.state}"
+
+    def get_state(self) -> str:
+        return self.state
+
+
+def test_a_node_that_deactivated_itself_first_is_no_failed_transition() -> None:
+    racing, stuck = _RacingMember("plant", True), _RacingMember("controller", False)
+    manager = LifecycleManager({"plant": racing, "controller": stuck})
+    manager.deactivate("plant")
+    manager.deactivate("controller")
+    plant, controller = manager.as_list()
+    assert plant["success"] and plant["reason"].startswith("the node deactivated itself first")
+    assert not controller["success"] and controller["reason"] == "deactivate refused in state active"

@@ -119,7 +119,8 @@ def test_run_records_every_message_and_summarises(tmp_path: Path) -> None:
     order = ["recorder", "monitor", "estimator", "controller", "plant"]
     assert steps[:10] == [(n, "configure") for n in order] + [(n, "activate") for n in order]
     assert [n for n, t in steps if t == "shutdown"] == order[::-1]
-    assert all(r["success"] and r["duration_s"] >= 0.0 and "utc" in r for r in s["lifecycle"])
+    bad = [r for r in s["lifecycle"] if not (r["success"] and r["duration_s"] >= 0.0 and "utc" in r)]
+    assert not bad, bad
     assert s["vibration_events"] >= 1 and 30e3 < s["max_t67_amplitude_nm"] < 200e3
     assert 0.3 < s["mean_mu_utilisation"] <= 1.0
     # the standard scheme only reports: slip-stick on curve (III) ends in STOP, with the front end's cause

@@ -217,14 +217,24 @@ class LifecycleManager:
 
     def deactivate(self, name: str) -> None:
         """Deactivate ``name`` if it is active (recorded; a failure is recorded, not raised)."""
-        if name in self.members and self.state(name) == "active":
-            self.change(name, "deactivate", strict=False)
+        active = name in self.members and self.state(name) == "active"
+        if active and not self.change(name, "deactivate", strict=False):
+            self._reached(name, "inactive", "the node deactivated itself first (a finished run)")
 
     def shutdown_all(self) -> None:
         """Shut every member down, in reverse bring-up order (the recorder last); failures are recorded."""
         for name in reversed([n for n in BRINGUP_ORDER if n in self.members]):
-            if self.state(name) in ("unconfigured", "inactive", "active"):
-                self.change(name, "shutdown", strict=False)
+            up = self.state(name) in ("unconfigured", "inactive", "active")
+            if up and not self.change(name, "shutdown", strict=False):
+                self._reached(name, "finalized", "the node shut down by itself first")
+
+    def _reached(self, name: str, target: str, why: str) -> None:
+        """A refused transition whose target state the node reached by itself (a race, not a failure)."""
+        if self.state(name) == target:
+            last = self.records[-1]
+            self.records[-1] = TransitionRecord(
+                last.node, last.transition, last.utc, last.at_s, last.duration_s, True, f"{why}: {last.reason}"
+            )
 
     def as_list(self) -> list[dict[str, Any]]:
         """The ``lifecycle`` section of the run summary."""

@@ -43,10 +43,10 @@ class ControllerNode(ManagedNode[ControllerSession]):
         self._last_stamp: Any = None
         self.pub_cmd, self.pub_status = self.publisher(tc.TORQUE_COMMAND), self.publisher(tc.CONTROLLER_STATUS)
         self.create_diagnostics()
-        self._feedback_sub = self.subscribe(tc.DRIVE_FEEDBACK, self._on_feedback, tc.COMMAND_SUB_QOS)
-        self._speed_sub = self.subscribe(tc.VEHICLE_SPEED, self._on_speed, tc.COMMAND_SUB_QOS)
-        self.subscribe(tc.DRIVE_INFO, self._on_info, tc.LATCHED_QOS)
-        self.subscribe(tc.REDUCED_MODEL, self._on_model, tc.LATCHED_QOS)
+        self._feedback_sub = self.follow(tc.DRIVE_FEEDBACK, self._on_feedback, 1000, history=False)
+        self._speed_sub = self.follow(tc.VEHICLE_SPEED, self._on_speed, 1000, history=False)
+        self.follow(tc.DRIVE_INFO, self._on_info, 1)
+        self.follow(tc.REDUCED_MODEL, self._on_model, 1)
         self.timer(float(self.s.values["status_period_s"]), self._on_status_timer)
         self.timer(1.0, self._diagnose, active_only=False)
 
@@ -70,7 +70,7 @@ class ControllerNode(ManagedNode[ControllerSession]):
     def _on_feedback(self, m: DriveFeedback) -> None:
         self.s.feedback_seen(time.monotonic())
         t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-        present = self._speed_sub.get_publisher_count() > 0
+        present = self._speed_sub.publisher_count > 0
         speed, torque = m.motor_speed_rad_s, m.electromagnetic_torque_nm
         self._send(self.s.on_feedback(int(m.step), t, speed, torque, present, tag=m.header))
 

@@ -43,12 +43,12 @@ class MonitorNode(ManagedNode[MonitorSession]):
         settings = MonitorSettings(**{**v, **{k: float(v[k]) for k in RANGES}})
         self.session = MonitorSession(settings, time.monotonic())
         if settings.source is Source.PLANT:
-            self.subscribe(tc.PLANT_STATE, self._on_state, tc.INPUT_QOS)
+            self.follow(tc.PLANT_STATE, self._on_state, 5000)
         else:
-            self.subscribe(tc.VIRTUAL_SENSORS, self._on_virtual, tc.INPUT_QOS)
-            self.subscribe(tc.PLANT_STATE, self._on_label, tc.INPUT_QOS)
-        self.subscribe(tc.REDUCED_MODEL, self._on_model, tc.LATCHED_QOS)
-        self.subscribe(tc.CONTROLLER_STATUS, self._on_status, tc.LATCHED_QOS)
+            self.follow(tc.VIRTUAL_SENSORS, self._on_virtual, 5000)
+            self.follow(tc.PLANT_STATE, self._on_label, 5000)
+        self.follow(tc.REDUCED_MODEL, self._on_model, 1)
+        self.follow(tc.CONTROLLER_STATUS, self._on_status, 1)
         self.pubs = {name: self.publisher(topic) for name, topic in HISTOGRAMS.items()}
         self.create_diagnostics(lifecycle=True)
         self.timer(settings.publish_period_s, self.tick)

@@ -47,10 +47,11 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecyclePublisher, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from traction_contract import CONTROL_QOS, DIAGNOSTICS, Topic, convert, message_class, writer_qos
+from traction_contract.qos import ReaderProfile, offers_of, reader_profile
 from traction_plant.authority import Endpoint
 from traction_plant.diagnosis import Finding
 from traction_plant.errors import ParameterError, TractionError
@@ -79,6 +80,62 @@ def endpoints_of(node: Any, topic: str) -> list[Endpoint]:
 
 #: bound on taking the messages already queued after a stop signal (:meth:`ManagedNode.draining`)
 DRAIN_S = 3.0
+
+
+class Follower:
+    """A subscription that follows its publishers' offered QoS (the compatible-reader rule,
+    :func:`traction_contract.qos.reader_profile`), so that a drive written with rclpy's defaults (volatile,
+    best effort or reliable) connects as well as the simulated one (transient local, reliable).
+
+    It subscribes at once as the contract's writers offer (reliable; transient local with ``history``), so the
+    simulated graph connects without delay; :meth:`poll` (every 50 ms, :meth:`ManagedNode.follow`)
+    re-subscribes, the new reader first, when a publisher offers less than the reader requires (best effort,
+    volatile: a reader that asks for more than the writer offers is never matched).
+    """
+
+    def __init__(self, node: Any, topic: Topic, callback: Callable[..., None], depth: int, history: bool) -> None:
+        self.node, self.topic, self.callback, self.depth, self.history = node, topic, callback, depth, history
+        self.topic_name: str = node.resolve_topic_name(topic.name)
+        self.msg_type = message_class(topic.type_name)
+        self.profile = ReaderProfile(True, history, depth, 0)
+        self.sub: Any = self._create(self.profile)
+        self._publishers = -1
+
+    @property
+    def publisher_count(self) -> int:
+        """Publishers matched by the current reader."""
+        return int(self.sub.get_publisher_count())
+
+    def _create(self, p: ReaderProfile) -> Any:
+        qos = QoSProfile(
+            depth=p.depth,
+            reliability=ReliabilityPolicy.RELIABLE if p.reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if p.transient_local else DurabilityPolicy.VOLATILE,
+        )
+        return self.node.create_subscription(self.msg_type, self.topic_name, self.callback, qos)
+
+    def poll(self) -> str | None:
+        """Re-subscribe when the publishers now offer less than the reader requires; returns a note if it did."""
+        n = self.node.count_publishers(self.topic_name)
+        if n == self._publishers:
+            return None
+        self._publishers = n
+        offers = offers_of(self.node.get_publishers_info_by_topic(self.topic_name))
+        if not offers:
+            return None
+        offered = reader_profile(offers, self.depth)
+        current = self.profile
+        if not (
+            (current.reliable and not offered.reliable) or (current.transient_local and not offered.transient_local)
+        ):
+            return None
+        needed = ReaderProfile(offered.reliable, offered.transient_local and self.history, self.depth, 0)
+        old, self.profile = self.sub, needed
+        self.sub = self._create(needed)
+        self.node.destroy_subscription(old)
+        kind = "best effort" if not needed.reliable else "volatile"
+        return f"{self.topic_name}: a {kind} publisher; re-subscribed to match it ({needed})"
+
 
 SUCCESS = TransitionCallbackReturn.SUCCESS
 FAILURE = TransitionCallbackReturn.FAILURE
@@ -132,6 +189,7 @@ class ManagedNode(LifecycleNode, Generic[S]):
         self.last_error = ""
         self.exit_code = 0
         self._error_pending = False
+        self._followers: list[Follower] = []
         self._base = self._entities()
 
     @property
@@ -189,6 +247,7 @@ class ManagedNode(LifecycleNode, Generic[S]):
 
     def _release(self) -> None:
         """Destroy every entity created since construction (the lifecycle services and parameters stay)."""
+        self._followers = []
         keep = self._base
         for t in [t for t in self.timers if id(t) not in keep]:
             self.destroy_timer(t)
@@ -234,6 +293,23 @@ class ManagedNode(LifecycleNode, Generic[S]):
     def subscribe(self, topic: Topic, callback: Callable[..., None], qos: QoSProfile) -> Any:
         """A guarded subscription (:meth:`subscription`) on a contract topic, of its message type."""
         return self.subscription(message_class(topic.type_name), topic.name, callback, qos)
+
+    def follow(self, topic: Topic, callback: Callable[..., None], depth: int, history: bool = True) -> Follower:
+        """A guarded subscription on a contract topic that follows what its publishers offer (:class:`Follower`):
+        created once a publisher exists, re-created when a later one offers less. ``history``: transient local
+        when every publisher is (a late reader still gets the samples it missed, the latched value); else always
+        volatile (a critical-path reader that must not answer old samples)."""
+        follower = Follower(self, topic, self.guard(callback), depth, history)
+        if not self._followers:
+            self.create_timer(0.05, self._poll_followers)
+        self._followers.append(follower)
+        follower.poll()
+        return follower
+
+    def _poll_followers(self) -> None:
+        for f in self._followers:
+            if (note := f.poll()) is not None:
+                self.get_logger().warning(note)
 
     # --- parameters and diagnostics ------------------------------------------------------------
     def declare_table(

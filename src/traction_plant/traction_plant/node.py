@@ -49,7 +49,7 @@ class PlantNode(ManagedNode[DriveSession]):
         self.pub_speed, self.pub_state = self.publisher(tc.VEHICLE_SPEED), self.publisher(tc.PLANT_STATE)
         self.pub_info = self.publisher(tc.DRIVE_INFO)
         self.create_diagnostics()
-        self.sub_command = self.subscribe(tc.TORQUE_COMMAND, self._on_command, tc.COMMAND_SUB_QOS)
+        self.sub_command = self.follow(tc.TORQUE_COMMAND, self._on_command, depth=1000)  # history: step 0's
         self.timer(0.02, self._watch)
         if not self.s.lockstep_mode:
             self.timer(cfg.dt_s, lambda: self.s.on_tick(time.monotonic(), self))
@@ -112,7 +112,7 @@ class PlantNode(ManagedNode[DriveSession]):
             if s.started:
                 return s.check_timeout(now)
             readers = [p.get_subscription_count() for p in (self.pub_clock, self.pub_feedback, self.pub_speed)]
-            readers += [self.pub_state.get_subscription_count(), self.sub_command.get_publisher_count()]
+            readers += [self.pub_state.get_subscription_count(), self.sub_command.publisher_count]
             me, domain = self.get_fully_qualified_name(), self.context.get_domain_id()
             started = s.try_start(now, s.readers_matched(*readers), self._clocks, me, domain)
         except TractionError as exc:
