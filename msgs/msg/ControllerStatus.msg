@@ -7,12 +7,14 @@
 uint8 STATE_GO=0                    # active damping in its normal form
 uint8 STATE_PROCEED_WITH_CAUTION=1  # vibration building up: stronger damping / filters switched
 uint8 STATE_STOP=2                  # beyond the active limit: passive readhesion reduces the torque
+                                    # (SCHEME_STANDARD_PI has none: its cause says the reduction is not applied)
 uint8 STATE_FAULT=3                 # invalid input or lost feedback: torque ramped to zero
 
 uint8 SCHEME_STANDARD_PI=0          # PI speed controller (Eq. 2.1)
 uint8 SCHEME_MODAL_STATE=1          # modal state control (Eq. 6.1-6.21)
 uint8 SCHEME_VIRTUAL_ABSORBER=2     # virtual absorber (Eq. 6.30-6.50)
 uint8 SCHEME_VIRTUAL_FILTERS=3      # virtual filters + looping state machine (Sec. 6.5)
+uint8 SCHEME_PASSIVE=4              # PI speed controller + passive readhesion only (Fig. 6.1, Tab. 6.1)
 
 uint8 RECOMMENDATION_NO_ACTION=0    # Tab. 6.1: envelope decays, no action
 uint8 RECOMMENDATION_ATTENTION=1    # Tab. 6.1: envelope grows slowly, watch it

@@ -63,11 +63,15 @@ def test_standard_scheme_slip_sticks_and_the_state_machine_says_stop(cycle_runs:
     assert _amp(t67, 5.0) > 50e3 and _amp(t67, 8.0) > 50e3  # (II) and (III) beyond the PI's -0.05 s/m
     assert core.state is State.STOP and core.torque_lost_nms == 0.0  # reported, no passive action
     stop = next(t for t in core.transitions if t.target is State.STOP)
-    assert 3.0 < stop.step / 1000 < 4.5 and "T_r reduction" in stop.cause
+    assert 3.0 < stop.step / 1000 < 4.5 and stop.cause.endswith(
+        "T_r reduction recommended, not applied (no passive readhesion)"
+    )
 
 
 def test_passive_readhesion_stops_slip_stick_at_the_cost_of_torque(cycle_runs: dict) -> None:
     core, t67 = cycle_runs[Scheme.PASSIVE]
+    stop = next(t for t in core.transitions if t.target is State.STOP)
+    assert stop.cause.endswith(": T_r reduction")  # applied
     assert _amp(t67, 5.0) < 15e3 and _amp(t67, 8.0) < 15e3
     assert core.torque_lost_nms > 5_000.0
     targets = [t.target for t in core.transitions]

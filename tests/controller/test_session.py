@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from traction_controller.core import State
+from traction_controller.core import Scheme, State
 from traction_controller.session import PARAMETERS, ControllerSession
 from traction_plant.errors import ParameterError
 
@@ -141,3 +141,26 @@ def test_lost_feedback_latches_fault_after_the_timeout() -> None:
     off = ControllerSession(_values(feedback_timeout_s=0.0))
     off.feedback_seen(0.0)
     assert off.check_feedback_timeout(1e6) is None
+
+
+def test_answering_without_drive_info_or_vehicle_speed_is_reported_not_silent() -> None:
+    from traction_plant.diagnosis import Level
+
+    s = ControllerSession(_values())
+    assert s.findings()[0].level is Level.OK  # nothing answered yet
+    s.on_feedback(0, 0.0, 40.0, 0.0, speed_publisher=False)
+    (f,) = s.findings()
+    assert f.level is Level.WARN
+    assert "no drive/info: gear ratio 4 and wheel radius 0.575 m from the parameters" in f.message
+    assert "no vehicle/speed: the ground speed is estimated from the motor speed" in f.message
+    s.on_info(4.2, 0.6)
+    s.on_speed(1, 5.0)
+    s.on_feedback(1, 0.001, 40.0, 0.0)
+    assert s.findings()[0].level is Level.OK
+
+
+def test_the_passive_scheme_has_its_own_code_on_the_wire() -> None:
+    from traction_controller.session import SCHEME_CODES
+
+    assert ControllerSession(_values(scheme="passive")).status().scheme == SCHEME_CODES[Scheme.PASSIVE] == 4
+    assert ControllerSession(_values(scheme="standard_pi")).status().scheme == 0

@@ -75,7 +75,8 @@ def test_the_cores_reports_carry_the_message_field_names_and_codes() -> None:
     for report, msg in ((StatusReport, ControllerStatus), (HistogramData, Histogram)):
         fields = {f.name for f in dataclasses.fields(report)}
         assert fields == set(msg.get_fields_and_field_types()) - {"header"}, report.__name__
-    assert SCHEME_CODES[Scheme.STANDARD] == SCHEME_CODES[Scheme.PASSIVE] == ControllerStatus.SCHEME_STANDARD_PI
+    assert SCHEME_CODES[Scheme.STANDARD] == ControllerStatus.SCHEME_STANDARD_PI
+    assert SCHEME_CODES[Scheme.PASSIVE] == ControllerStatus.SCHEME_PASSIVE  # no longer reported as the bare PI
     assert SCHEME_CODES[Scheme.MODAL_STATE] == ControllerStatus.SCHEME_MODAL_STATE
     assert SCHEME_CODES[Scheme.VIRTUAL_ABSORBER] == ControllerStatus.SCHEME_VIRTUAL_ABSORBER
     assert SCHEME_CODES[Scheme.VIRTUAL_FILTERS] == ControllerStatus.SCHEME_VIRTUAL_FILTERS
@@ -97,3 +98,13 @@ def test_stamps_and_message_classes_are_exact_and_well_errored() -> None:
         message_class("nope_msgs/msg/X")
     with pytest.raises(UnknownMessageTypeError, match="is not pkg/msg/Type"):
         message_class("a/b/c/d")
+
+
+def test_the_watch_names_every_scheme_and_state_the_message_defines() -> None:
+    from traction_msgs.msg import ControllerStatus
+
+    from traction_bringup.watch import RECOMMENDATIONS, SCHEMES, STATES
+
+    for prefix, names in (("SCHEME_", SCHEMES), ("STATE_", STATES), ("RECOMMENDATION_", RECOMMENDATIONS)):
+        codes = {getattr(ControllerStatus, n) for n in dir(ControllerStatus) if n.startswith(prefix)}
+        assert codes == set(names), prefix

@@ -28,7 +28,7 @@ from rich.text import Text
 STATES = {0: "GO", 1: "PROCEED WITH CAUTION", 2: "STOP", 3: "FAULT"}
 STATE_STYLE = {0: "bold green", 1: "bold yellow", 2: "bold red", 3: "bold white on red"}
 RECOMMENDATIONS = {0: "no action", 1: "attention", 2: "T_p evaluation", 3: "T_r reduction"}
-SCHEMES = {0: "standard PI", 1: "modal state", 2: "virtual absorber"}
+SCHEMES = {0: "standard PI", 1: "modal state", 2: "virtual absorber", 3: "virtual filters", 4: "passive"}
 LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 SPARK = "▁▂▃▄▅▆▇█"
 

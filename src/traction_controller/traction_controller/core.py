@@ -143,6 +143,10 @@ class TractionControllerCore:
         filter_tuning: VirtualFilterTuning | None = None,
     ) -> None:
         self.params = p = params
+        #: passive readhesion reduces T* in STOP (Fig. 6.1): the passive scheme, and the active ones coupled to it
+        self._passive = p.scheme is Scheme.PASSIVE or (
+            p.scheme in (Scheme.MODAL_STATE, Scheme.VIRTUAL_ABSORBER, Scheme.VIRTUAL_FILTERS) and p.passive_coupling
+        )
         self.model = model
         dt = p.pi.dt_s
         self.pi = PISpeedController(p.pi)
@@ -322,8 +326,11 @@ class TractionControllerCore:
             rec = Recommendation.NO_ACTION  # the noise floor's slope is no warning
         if rec is Recommendation.TR_REDUCTION:
             self._calm_steps = self._quiet_steps = 0
+            applied = (
+                "T_r reduction" if self._passive else "T_r reduction recommended, not applied (no passive readhesion)"
+            )
             self._go(
-                State.STOP, f"T_p* {front.tp_nm:.0f} N*m and dmu/dDv {front.gradient_s_m:+.3f} s/m: T_r reduction", step
+                State.STOP, f"T_p* {front.tp_nm:.0f} N*m and dmu/dDv {front.gradient_s_m:+.3f} s/m: {applied}", step
             )
         else:
             self._quiet_steps += 1  # steps without T_r reduction
@@ -339,9 +346,7 @@ class TractionControllerCore:
         if self.filters is not None:  # Fig. 6.17: GO green, PROCEED WITH CAUTION yellow, STOP red (+ yellow)
             go = self.state is State.GO
             self.filters.apply(green=1.0 if go else 0.0, yellow=0.0 if go else 1.0)
-        if p.scheme is Scheme.PASSIVE or (
-            p.scheme in (Scheme.MODAL_STATE, Scheme.VIRTUAL_ABSORBER, Scheme.VIRTUAL_FILTERS) and p.passive_coupling
-        ):
+        if self._passive:
             if self.state is State.STOP:
                 self.reduction_nm += p.reduction_rate_nm_per_s * dt
             else:

@@ -152,11 +152,10 @@ def configure(val: dict[str, Any]) -> tuple[PISpeedController, SlipReference, Sc
     return pi, slip_ref, scheme, build_core(scheme, pi.params, str(val["drivetrain"]), **extra)
 
 
-#: ``controller/status`` ``scheme`` codes (``ControllerStatus.SCHEME_*``; the passive scheme is the standard PI
-#: with passive readhesion)
+#: ``controller/status`` ``scheme`` codes (``ControllerStatus.SCHEME_*``)
 SCHEME_CODES = {
     Scheme.STANDARD: 0,
-    Scheme.PASSIVE: 0,
+    Scheme.PASSIVE: 4,
     Scheme.MODAL_STATE: 1,
     Scheme.VIRTUAL_ABSORBER: 2,
     Scheme.VIRTUAL_FILTERS: 3,
@@ -209,6 +208,7 @@ class ControllerSession:
                 f"gear_ratio and wheel_radius_m must be > 0, got {self.gear_ratio}, {self.wheel_radius_m}"
             )
         self.ground_speed_m_s: float | None = None
+        self.info_received = False  # drive/info: the drive's gear ratio and wheel radius
         self.step = 0
         self.answered = 0
         self.saturated_steps = 0
@@ -312,6 +312,7 @@ class ControllerSession:
         """``drive/info``: the drive's gear ratio and wheel radius (ignored unless both are positive)."""
         if gear_ratio > 0 and wheel_radius_m > 0:
             self.gear_ratio, self.wheel_radius_m = float(gear_ratio), float(wheel_radius_m)
+            self.info_received = True
 
     def fault(self, cause: str) -> None:
         """Latch FAULT with ``cause`` (a second drive, an exception at the node's boundary)."""
@@ -374,11 +375,25 @@ class ControllerSession:
         )
 
     def findings(self) -> list[Finding]:
-        """Health: ERROR in FAULT (the cause), the commands published (what a supervisor drains against)."""
+        """Health: ERROR in FAULT (the cause); WARN while answering without ``drive/info`` (the parameters' gear
+        ratio and wheel radius) or without ``vehicle/speed`` (the ground speed estimated from the motor speed:
+        the slip is not seen): never a silent default. Values: the commands published (what a supervisor drains
+        against)."""
         core = self.core
-        level = Level.ERROR if core.state is State.FAULT else Level.OK
+        level, text = (Level.ERROR, core.cause) if core.state is State.FAULT else (Level.OK, core.cause)
+        if level is Level.OK and self.answered:
+            missing = []
+            if not self.info_received:
+                missing.append(
+                    f"no drive/info: gear ratio {self.gear_ratio:g} and wheel radius {self.wheel_radius_m:g} m "
+                    "from the parameters"
+                )
+            if self.ground_speed_m_s is None:
+                missing.append("no vehicle/speed: the ground speed is estimated from the motor speed (slip unseen)")
+            if missing:
+                level, text = Level.WARN, "; ".join(missing)
         values = {"state": core.state.name, "published": self.answered, "saturated_steps": self.saturated_steps}
-        return [Finding("controller", level, core.cause, values, self.scheme.value)]
+        return [Finding("controller", level, text, values, self.scheme.value)]
 
     def summary(self) -> dict[str, Any]:
         """Steps answered, saturation and state transitions (printed at exit)."""
