@@ -18,7 +18,8 @@ from traction_msgs.msg import ControllerStatus, DriveTrainState, ReducedModel, V
 
 import traction_contract as tc
 from traction_contract import convert
-from traction_monitor.session import PARAMETERS, RANGES, MonitorSession, MonitorSettings, Source, axle_of
+from traction_monitor.session import PARAMETERS, RANGES, MonitorSession, MonitorSettings, Source
+from traction_plant.diagnosis import axle_of
 from traction_plant.managed import ManagedNode, spin_managed
 from traction_plant.timebase import join_ns
 
@@ -57,6 +58,11 @@ class MonitorNode(ManagedNode[MonitorSession]):
         """The final analysis and histograms (published while still active), the damage saved, once per run."""
         if self.s.close():
             self._publish()
+
+    @property
+    def axle(self) -> str:
+        """The ``axle`` parameter, else the namespace's (:func:`traction_plant.diagnosis.axle_of`)."""
+        return self.s.settings.axle if self.session is not None else super().axle
 
     def at_exit(self) -> None:
         if self.session is not None:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import enum
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -115,12 +115,6 @@ RANGES: dict[str, tuple[float, float]] = {
     "reference_max_nm": (0.0, 1e8),
     "stale_after_s": (0.0, 1e5),
 }
-
-
-def axle_of(namespace: str, axle: str = "") -> str:
-    """The axle's name: ``axle`` if given, else the namespace's last segment (``/train/axle2`` -> ``axle2``),
-    ``axle1`` at the root."""
-    return axle or namespace.rstrip("/").rsplit("/", 1)[-1] or "axle1"
 
 
 class MonitorSession:
@@ -246,8 +240,7 @@ class MonitorSession:
         else:
             level, text = Level.OK, "receiving"
         values = {"samples": str(self.samples), "events": str(len(self.detector.events))}
-        axle = self.settings.axle
-        return [Finding("monitor", level, text, values, axle), *(replace(f, hardware_id=axle) for f in out)]
+        return [Finding("monitor", level, text, values), *out]
 
     def close(self) -> bool:
         """The final analysis and the run's damage added to the axle's state file, once; False if done before."""

@@ -2,9 +2,15 @@
 
 A core says how it is (:class:`Finding`: a name, a :class:`Level`, a message
 and key/value pairs); the node adapter (:meth:`traction_plant.managed.ManagedNode.publish_findings`)
-turns the findings into one ``diagnostic_msgs/DiagnosticArray``, each status
-named ``<node fully qualified name>: <finding name>`` (the ``diagnostic_aggregator``
-convention) and given the node's lifecycle state as the value ``lifecycle``.
+turns the findings into one ``diagnostic_msgs/DiagnosticArray`` (REP-107), one
+convention for every node:
+
+* ``name``: ``<node fully qualified name>: <finding name>`` (``/axle1/plant: plant``,
+  ``/axle2/monitor: wheels``; the ``diagnostic_aggregator`` groups by the prefix);
+* ``hardware_id``: the axle, from the namespace (:func:`axle_of`: ``/axle2`` -> ``axle2``);
+* values: the finding's, then ``component`` (what the finding's ``hardware_id`` names: the
+  drive ``simulation``, the controller's scheme, the estimator's drive-train series) and
+  ``lifecycle`` (``active`` / ``inactive``).
 """
 
 from __future__ import annotations
@@ -22,6 +28,12 @@ class Level(IntEnum):
     ERROR = 2
 
 
+def axle_of(namespace: str, axle: str = "") -> str:
+    """The axle's name: ``axle`` if given, else the namespace's last segment (``/train/axle2`` -> ``axle2``),
+    ``axle1`` at the root."""
+    return axle or namespace.rstrip("/").rsplit("/", 1)[-1] or "axle1"
+
+
 @dataclass(frozen=True)
 class Finding:
     """One diagnostic entry of a core.
@@ -37,7 +49,8 @@ class Finding:
     values
         Key/value pairs (published as strings, in order).
     hardware_id
-        The ``hardware_id`` of the status (drive-train series, scheme, axle); may be empty.
+        What the finding is about within the axle (drive ``simulation``, the scheme, the drive-train series),
+        published as the value ``component``; may be empty (the status's ``hardware_id`` is the axle).
     """
 
     name: str

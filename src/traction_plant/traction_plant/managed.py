@@ -53,7 +53,7 @@ from rclpy.signals import SignalHandlerOptions
 from traction_contract import CONTROL_QOS, DIAGNOSTICS, Topic, convert, message_class, writer_qos
 from traction_contract.qos import ReaderProfile, offers_of, reader_profile
 from traction_plant.authority import Endpoint
-from traction_plant.diagnosis import Finding
+from traction_plant.diagnosis import Finding, axle_of
 from traction_plant.errors import ParameterError, TractionError
 from traction_plant.jsonout import dumps as json_dumps
 from traction_plant.node_runner import make_executor
@@ -227,6 +227,11 @@ class ManagedNode(LifecycleNode, Generic[S]):
         """The findings of :attr:`session` (none before *configure*)."""
         return [] if self.session is None else list(self.session.findings())
 
+    @property
+    def axle(self) -> str:
+        """The axle this node serves (``hardware_id`` of its diagnostics): its namespace's last segment."""
+        return axle_of(self.get_namespace())
+
     def publish_health(self, stamp: Any) -> None:
         """:meth:`health` on ``/diagnostics`` (:meth:`publish_findings`), stamped ``stamp``."""
         self.publish_findings(self.health(), stamp)
@@ -386,8 +391,8 @@ class ManagedNode(LifecycleNode, Generic[S]):
                 f"{prefix}: {f.name}",
                 bytes([int(f.level)]),
                 f.message,
-                {**f.values, "lifecycle": lifecycle},
-                f.hardware_id,
+                {**f.values, **({"component": f.hardware_id} if f.hardware_id else {}), "lifecycle": lifecycle},
+                self.axle,
             )
             for f in findings
         ]
