@@ -14,6 +14,11 @@
   <exec_depend>traction_contract</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
 
+  <exec_depend>python3-fatpack-pip</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -122,7 +122,9 @@ def test_truncated_bag_is_a_clear_error_and_recoverable(tmp_path: Path) -> None:
     data = path.read_bytes()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: len(data) // 2])
-    with pytest.raises(BagError, match=r"truncated or corrupt .* of \d+; use recover=True"):
+    with pytest.raises(
+        BagError, match=r"truncated or corrupt .* of \d+ \(a bag still being recorded .*; use recover=True"
+    ):
         list(read_messages(cut))
     recovered = list(read_messages(cut, recover=True))
     assert 0 < len(recovered) < 200 * len(all_type_names())

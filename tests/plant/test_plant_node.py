@@ -185,3 +185,31 @@ def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str
     assert abs(te[-1]) < 50.0  # and ramped to zero after they stopped
     errors = [s for d in probe.diags for s in d.status if s.level == DiagnosticStatus.ERROR]
     assert errors and "watchdog" in errors[-1].message
+
+
+@pytest.mark.parametrize("attempt", range(3))
+def test_sigint_mid_run_ramps_down_and_prints_the_summary(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path, attempt: int
+) -> None:
+    """Issue 16, item 8: SIGINT to a plant mid-run once raised an uncaught ``RCLError: Failed to publish:
+    publisher's context is invalid`` and printed no summary. Now the stop deactivates it (the torque ramps to
+    zero, every ramp step published while the context is valid), shuts it down and prints the summary."""
+    import json
+    import signal
+
+    from traction_bringup.processes import NodeProcess, spin_until
+
+    path = _params_file(tmp_path, duration_s=0.0)  # runs until stopped
+    probe = Probe(ros_node, lambda m: (m.step, 6000.0))
+    proc = NodeProcess("traction_plant.node", ["--ros-args", "--params-file", str(path)], env=ros_env)
+    with proc:
+        spin_until(ros_node, lambda: len(probe.feedback) >= 300 + 200 * attempt, 60, "the run under way", [proc])
+        assert proc.popen is not None
+        proc.popen.send_signal(signal.SIGINT)
+        spin_until(ros_node, lambda: proc.returncode is not None, 30, "the plant to stop")
+        out = proc.output()
+    assert proc.returncode == 0, out
+    assert "Traceback" not in out and "RCLError" not in out, out
+    summary = json.loads([line for line in out.splitlines() if line.startswith("{")][-1])
+    assert summary["steps"] >= 300 and summary["error"] == "" and summary["published_steps"] == summary["steps"] + 1
+    assert "torque ramped to zero in" in out  # 6 kN*m at 50 kN*m/s: 120 ramp steps, each published

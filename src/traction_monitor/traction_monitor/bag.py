@@ -329,8 +329,9 @@ def read_messages(path: str | Path, recover: bool = False) -> Iterator[BagMessag
         except (McapError, struct.error, ValueError, EOFError) as exc:
             if not recover:
                 raise BagError(
-                    f"bag {path} is truncated or corrupt ({exc}) at or after byte {f.tell()} of "
-                    f"{path.stat().st_size}; use recover=True (--recover) to read what is before it"
+                    f"bag {path} is unfinished, truncated or corrupt ({exc}) at or after byte {f.tell()} of "
+                    f"{path.stat().st_size} (a bag still being recorded has no summary yet: stop the recorder "
+                    f"first); use recover=True (--recover) to read what is before it"
                 ) from None
     yield from _stream_recover(path)
 

@@ -31,7 +31,8 @@
     substeps: 8
     seed: 0
     mode: lockstep                  # lockstep | realtime
-    duration_s: 0.0                 # 0: run until stopped
+    duration_s: 20.0                # s of simulated time, then the run ends (0: run until stopped; slip-stick on
+                                    # curve III grows a bag by about 0.4 MB/s)
     lockstep:
       timeout_s: 5.0
       start_timeout_s: 30.0
