@@ -93,3 +93,23 @@ def test_bad_settings_name_the_field(kwargs: dict[str, float], message: str) -> 
     assert message in str(exc.value)
     with pytest.raises(ParameterError, match="'bogus'"):
         Source.parse("bogus")
+
+
+def test_an_event_under_way_is_shown_live_and_counted_once_when_it_ends() -> None:
+    """Issue 16, item 6: 200 s of slip-stick showed ``events: 0`` live; the event appeared only at exit."""
+    s = MonitorSession(MonitorSettings(), 0.0)
+    t = np.arange(6000) * 1e-3
+    growing = 40e3 + 60e3 * np.minimum(1.0, t / 2.0) * np.sin(2 * np.pi * 65.3 * t)  # still vibrating at 6 s
+    for k, x in enumerate(growing):
+        s.sample(k, k * 1_000_000, float(x), 0.5 * float(x), 0.75, -0.08, now_s=k * 1e-3)
+    s.analyse()
+    assert s.detector.events == []  # nothing has closed
+    (live,) = s.events()
+    assert live.peak_amplitude_nm > 50e3 and live.end_s == pytest.approx(5.999)
+    assert s.histograms()["load_spectrum"].events == 1 == s.summary(6.0)["events"]
+    health = s.findings(6.0)[0]
+    assert health.values["events"] == "1" and health.values["event_ongoing"] == "true"
+    s.close()  # the end of the data closes it: still one event
+    assert (
+        len(s.detector.events) == 1 and len(s.events()) == 1 and s.findings(6.0)[0].values["event_ongoing"] == "false"
+    )

@@ -188,6 +188,11 @@ class VibrationEventDetector:
             mean_slip_m_s=float(np.mean(slip)) if slip.size else float("nan"),
         )
 
+    def open_event(self) -> VibrationEvent | None:
+        """The event under way, as if it closed at the last sample (``None`` if none, or still shorter than
+        ``min_duration_s``): a growing vibration is an event while it lasts. The detector is not changed."""
+        return self._close(self._n - 1) if self._active else None
+
     def finish(self) -> list[VibrationEvent]:
         """Close an event still open at the end of the data."""
         if not self._active:

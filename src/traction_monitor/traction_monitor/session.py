@@ -24,6 +24,7 @@ from traction_monitor.analysis import (
     DamageState,
     EventDetectorConfig,
     LoadCycleCounter,
+    VibrationEvent,
     VibrationEventDetector,
     amplitude_spectrum,
     gradient_spectrum,
@@ -189,13 +190,18 @@ class MonitorSession:
 
     def spectra(self) -> dict[str, tuple[Any, Any, int]]:
         """``{name: (bin edges, counts, events)}`` of the amplitude and gradient spectra (Fig. 8.5)."""
-        evs = self.detector.events
+        evs = self.events()
         amp = amplitude_spectrum(evs, self.settings.reference_max_nm or None)
         grad = gradient_spectrum(evs)
         return {
             "load_spectrum": (amp.bin_edges, np.round(amp.occurrence_percent * amp.events / 100.0), amp.events),
             "gradient_spectrum": (grad.bin_edges, np.round(grad.occurrence_percent * grad.events / 100.0), grad.events),
         }
+
+    def events(self) -> list[VibrationEvent]:
+        """The vibration events so far, the one under way included (:meth:`VibrationEventDetector.open_event`)."""
+        ongoing = self.detector.open_event()
+        return [*self.detector.events, *([ongoing] if ongoing is not None else [])]
 
     def histograms(self) -> dict[str, HistogramData]:
         """The three histograms of the current state (``monitor/load_spectrum``, ``monitor/gradient_spectrum``:
@@ -239,7 +245,12 @@ class MonitorSession:
             level, text = Level.WARN, f"{self.step_gaps} gaps in the step sequence"
         else:
             level, text = Level.OK, "receiving"
-        values = {"samples": str(self.samples), "events": str(len(self.detector.events))}
+        ongoing = self.detector.open_event() is not None
+        values = {
+            "samples": str(self.samples),
+            "events": str(len(self.events())),
+            "event_ongoing": str(ongoing).lower(),
+        }
         return [Finding("monitor", level, text, values), *out]
 
     def close(self) -> bool:
@@ -258,7 +269,7 @@ class MonitorSession:
     def summary(self, now_s: float | None = None) -> dict[str, Any]:
         """Events, spectra and damage as a JSON-ready dict (printed at exit)."""
         now_s = time.monotonic() if now_s is None else now_s
-        evs = self.detector.events
+        evs = self.events()
         spectra = self.spectra()
         return {
             "samples": self.samples,
