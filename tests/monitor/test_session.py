@@ -113,3 +113,17 @@ def test_an_event_under_way_is_shown_live_and_counted_once_when_it_ends() -> Non
     assert (
         len(s.detector.events) == 1 and len(s.events()) == 1 and s.findings(6.0)[0].values["event_ongoing"] == "false"
     )
+
+
+def test_on_a_vehicle_the_virtual_source_labels_from_the_wheel_speed_ground_speed_and_gradient_estimate() -> None:
+    """Issue 16, item 9: ``source: virtual`` read slip and gradient only from the simulator's ``plant/state``
+    (NaN on a vehicle)."""
+    from traction_monitor.session import vehicle_label
+
+    slip, grad = vehicle_label(20.0, 0.575, 10.75, -0.09)
+    assert slip == pytest.approx(20.0 * 0.575 - 10.75) and grad == -0.09
+    s = MonitorSession(MonitorSettings(source=Source.VIRTUAL), 0.0)
+    s.label(1, 0.5, -0.05)  # a simulation's plant/state label wins for its own step
+    s.virtual(0, 0, 1e3, 5e2, 0.0, vehicle=(0.75, -0.09))
+    s.virtual(1, 1_000_000, 1e3, 5e2, 0.001, vehicle=(0.75, -0.09))
+    assert s._buf["slip"] == [0.75, 0.5] and s._buf["grad"] == [-0.09, -0.05]

@@ -10,15 +10,23 @@ publishes the final histograms and adds the run's Miner damage to ``damage_state
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import Any
 
-from traction_msgs.msg import ControllerStatus, DriveTrainState, ReducedModel, VirtualSensors
+from traction_msgs.msg import (
+    ControllerStatus,
+    DriveTrainInfo,
+    DriveTrainState,
+    ReducedModel,
+    VehicleSpeed,
+    VirtualSensors,
+)
 
 import traction_contract as tc
 from traction_contract import convert
-from traction_monitor.session import PARAMETERS, RANGES, MonitorSession, MonitorSettings, Source
+from traction_monitor.session import PARAMETERS, RANGES, MonitorSession, MonitorSettings, Source, vehicle_label
 from traction_plant.diagnosis import axle_of
 from traction_plant.managed import ManagedNode, spin_managed
 from traction_plant.timebase import join_ns
@@ -47,7 +55,10 @@ class MonitorNode(ManagedNode[MonitorSession]):
             self.follow(tc.PLANT_STATE, self._on_state, 5000)
         else:
             self.follow(tc.VIRTUAL_SENSORS, self._on_virtual, 5000)
-            self.follow(tc.PLANT_STATE, self._on_label, 5000)
+            self.follow(tc.PLANT_STATE, self._on_label, 5000)  # a simulation's labels; none on a vehicle
+            self.follow(tc.VEHICLE_SPEED, self._on_speed, 1000, history=False)
+            self.follow(tc.DRIVE_INFO, self._on_info, 1)
+        self._ground_m_s = self._wheel_radius_m = math.nan
         self.follow(tc.REDUCED_MODEL, self._on_model, 1)
         self.follow(tc.CONTROLLER_STATUS, self._on_status, 1)
         self.pubs = {name: self.publisher(topic) for name, topic in HISTOGRAMS.items()}
@@ -80,7 +91,16 @@ class MonitorNode(ManagedNode[MonitorSession]):
 
     def _on_virtual(self, m: VirtualSensors) -> None:
         stamp_ns = join_ns(m.header.stamp.sec, m.header.stamp.nanosec)
-        self.s.virtual(m.step, stamp_ns, m.wheelset_shaft_torque_nm, m.hollow_shaft_torque_nm, time.monotonic())
+        grad = math.nan if self.status is None else float(self.status.adhesion_gradient_estimate_s_m)
+        vehicle = vehicle_label(m.indirect_wheel_speed_rad_s, self._wheel_radius_m, self._ground_m_s, grad)
+        t67, t45 = m.wheelset_shaft_torque_nm, m.hollow_shaft_torque_nm
+        self.s.virtual(m.step, stamp_ns, t67, t45, time.monotonic(), vehicle)
+
+    def _on_speed(self, m: VehicleSpeed) -> None:
+        self._ground_m_s = float(m.speed_m_s)
+
+    def _on_info(self, m: DriveTrainInfo) -> None:
+        self._wheel_radius_m = float(m.wheel_radius_m)
 
     def _on_model(self, m: ReducedModel) -> None:
         self.s.model(float(m.rubber_stiffness_ratio), float(m.wheel_radius_ratio))

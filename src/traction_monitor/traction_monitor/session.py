@@ -14,6 +14,7 @@ Times are monotonic seconds passed in by the caller.
 from __future__ import annotations
 
 import enum
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -118,6 +119,16 @@ RANGES: dict[str, tuple[float, float]] = {
 }
 
 
+def vehicle_label(
+    indirect_wheel_speed_rad_s: float, wheel_radius_m: float, ground_speed_m_s: float, gradient_s_m: float
+) -> tuple[float, float]:
+    """The slip and gradient of a virtual sample on a vehicle (no ``plant/state``): the slip of the indirectly
+    driven wheel, ``omega_i * r_w - v`` (the virtual sensor's wheel speed, ``drive/info``'s wheel radius and
+    ``vehicle/speed``'s ground speed; Sec. 2.1, Eq. 2.17), and the controller's estimate of dmu/dDv
+    (``controller/status``, Sec. 6.1). NaN where an input is missing."""
+    return indirect_wheel_speed_rad_s * wheel_radius_m - ground_speed_m_s, gradient_s_m
+
+
 class MonitorSession:
     """The state of one axle's monitor (module docstring)."""
 
@@ -164,9 +175,18 @@ class MonitorSession:
         if len(self._labels) > LABELS_KEPT:
             self._labels.pop(next(iter(self._labels)))
 
-    def virtual(self, step: int, stamp_ns: int, t67_nm: float, t45_nm: float, now_s: float) -> None:
-        """A virtual-sensor sample; its labels are those of the same step (NaN if none came)."""
-        slip, grad = self._labels.pop(step, (float("nan"), float("nan")))
+    def virtual(
+        self,
+        step: int,
+        stamp_ns: int,
+        t67_nm: float,
+        t45_nm: float,
+        now_s: float,
+        vehicle: tuple[float, float] = (math.nan, math.nan),
+    ) -> None:
+        """A virtual-sensor sample; its labels are ``plant/state``'s of the same step (a simulation), else
+        ``vehicle`` (:func:`vehicle_label`: on a vehicle there is no ``plant/state``), NaN if neither."""
+        slip, grad = self._labels.pop(step, vehicle)
         self.sample(step, stamp_ns, t67_nm, t45_nm, slip, grad, now_s)
 
     def model(self, rubber_stiffness_ratio: float, wheel_radius_ratio: float) -> None:
