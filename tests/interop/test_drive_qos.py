@@ -1,7 +1,8 @@
-"""A drive written with rclpy's default QoS connects (issue 16, item 9: the compatible-reader rule).
+"""A drive written from the README's "Connecting a real drive", with rclpy's default QoS wherever the section
+allows it, connects to the estimator, controller and monitor (issue 16, item 9: the compatible-reader rule).
 
 ``create_publisher(DriveFeedback, "drive/feedback", 10)`` offers reliable, volatile, depth 10. The estimator's
-reader asks for transient local (it wants the samples a late discovery would miss from the simulated drive);
+reader asked for transient local (it wants the samples a late discovery would miss from the simulated drive);
 before :class:`traction_plant.managed.Follower` it was never matched and the estimator received nothing,
 silently apart from a DDS warning. Now every node's reader re-subscribes to match what the publishers offer.
 """
@@ -15,35 +16,90 @@ import pytest
 pytestmark = pytest.mark.ros
 
 
-def test_a_default_qos_drive_is_heard_by_the_estimator_and_the_controller(
+class MinimalDrive:
+    """Only what the section asks: drive/feedback and vehicle/speed (rclpy defaults), drive/info latched,
+    drive/torque_command taken with rclpy defaults."""
+
+    def __init__(self, node: Any) -> None:
+        from traction_msgs.msg import DriveFeedback, DriveTrainInfo, TorqueCommand, VehicleSpeed
+
+        from traction_contract import LATCHED_QOS
+
+        self.commands: dict[int, float] = {}
+        self.feedback = node.create_publisher(DriveFeedback, "/axle1/drive/feedback", 10)
+        self.speed = node.create_publisher(VehicleSpeed, "/axle1/vehicle/speed", 10)
+        self.info = node.create_publisher(DriveTrainInfo, "/axle1/drive/info", LATCHED_QOS)  # the section: latched
+        node.create_subscription(
+            TorqueCommand, "/axle1/drive/torque_command", lambda m: self.commands.__setitem__(m.step, m), 10
+        )
+        self.info.publish(DriveTrainInfo(drivetrain="branched", gear_ratio=4.0, wheel_radius_m=0.575))
+        self.cls = (DriveFeedback, VehicleSpeed)
+
+    def step(self, k: int) -> None:
+        fb_cls, speed_cls = self.cls
+        fb = fb_cls(step=k, motor_speed_rad_s=80.0, electromagnetic_torque_nm=2000.0)
+        fb.header.stamp.sec, fb.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
+        sp = speed_cls(step=k, speed_m_s=11.0, header=fb.header)
+        self.speed.publish(sp)
+        self.feedback.publish(fb)
+
+
+def test_a_minimal_default_qos_drive_connects_to_the_estimator_controller_and_monitor(
     ros_node: Any, ros_env: dict[str, str]
 ) -> None:
-    from traction_msgs.msg import DriveFeedback, TorqueCommand, VirtualSensors
+    from diagnostic_msgs.msg import DiagnosticArray
+    from traction_msgs.msg import VirtualSensors
 
     from traction_bringup.processes import NodeProcess, spin_until
-    from traction_contract import COMMAND_SUB_QOS
+    from traction_contract import STATUS_QOS
 
     estimates: dict[int, int] = {}
-    commands: dict[int, float] = {}
+    diags: dict[str, Any] = {}
     ros_node.create_subscription(
-        VirtualSensors, "/estimator/virtual_sensors", lambda m: estimates.__setitem__(m.step, m.status), COMMAND_SUB_QOS
+        VirtualSensors, "/axle1/estimator/virtual_sensors", lambda m: estimates.__setitem__(m.step, m.status), 10
     )
-    ros_node.create_subscription(
-        TorqueCommand, "/drive/torque_command", lambda m: commands.__setitem__(m.step, m.torque_reference_nm), 10
+    said: list[str] = []
+
+    def on_diagnostics(m: Any) -> None:
+        diags.update({s.name: s for s in m.status})
+        said.extend(s.message for s in m.status if s.name == "/axle1/controller: controller")
+
+    ros_node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, STATUS_QOS)
+    drive = MinimalDrive(ros_node)
+    ns = ["--ros-args", "-r", "__ns:=/axle1"]
+    est = NodeProcess("traction_estimator.node", ns, env=ros_env, name="estimator")
+    ctrl = NodeProcess("traction_controller.node", ns, env=ros_env, name="controller")
+    mon = NodeProcess(
+        "traction_monitor.node", [*ns, "-p", "source:=virtual", "-p", "publish_period_s:=0.2"], env=ros_env
     )
-    drive = ros_node.create_publisher(DriveFeedback, "/drive/feedback", 10)  # rclpy defaults: reliable, volatile
-    est = NodeProcess("traction_estimator.node", [], env=ros_env, name="estimator")
-    ctrl = NodeProcess("traction_controller.node", ["--ros-args", "-p", "feedback_timeout_s:=0.0"], env=ros_env)
-    with est, ctrl:
-        spin_until(ros_node, lambda: drive.get_subscription_count() >= 2, 60, "both readers matched", [est, ctrl])
-        for k in range(50):
-            fb = DriveFeedback(step=k, motor_speed_rad_s=40.0, electromagnetic_torque_nm=2000.0)
-            fb.header.stamp.sec, fb.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
-            drive.publish(fb)
+    procs = [est, ctrl, mon]
+    with est, ctrl, mon:
+        # feedback: estimator + controller; speed: controller + monitor
+        spin_until(ros_node, lambda: drive.feedback.get_subscription_count() >= 2, 60, "feedback readers", procs)
+        spin_until(ros_node, lambda: drive.speed.get_subscription_count() >= 2, 60, "speed readers", procs)
+        spin_until(ros_node, lambda: drive.info.get_subscription_count() >= 2, 60, "drive/info readers", procs)
+        for k in range(200):
+            drive.step(k)
 
             def answered(k: int = k) -> bool:
-                return k in commands and k in estimates
+                return k in drive.commands and k in estimates
 
-            spin_until(ros_node, answered, 10, f"step {k} answered", [est, ctrl])
-        assert sorted(estimates) == sorted(commands) == list(range(50))
+            spin_until(ros_node, answered, 10, f"step {k} answered", procs)
+        assert sorted(estimates) == sorted(drive.commands) == list(range(200))
+
+        def monitored() -> bool:
+            st = diags.get("/axle1/monitor: monitor")
+            return st is not None and {kv.key: kv.value for kv in st.values}.get("samples") == "200"
+
+        spin_until(ros_node, monitored, 20, "the monitor's 200 virtual samples", procs)
+
+        # the drive has gone silent: the controller's feedback timeout (0.5 s) latches FAULT, said on /diagnostics
+        def faulted() -> bool:
+            st = diags.get("/axle1/controller: controller")
+            return st is not None and st.message.startswith("feedback timeout: no drive/feedback for")
+
+        spin_until(ros_node, faulted, 20, "the controller's lost-feedback FAULT", procs)
+        assert diags["/axle1/controller: controller"].level == b"\x02"  # ERROR
+        # drive/info and vehicle/speed came: never the WARN of a silent default
+        assert not [m for m in said if "no drive/info" in m or "no vehicle/speed" in m], said
         assert "re-subscribed to match it" in est.output()  # it says what it did

@@ -308,7 +308,8 @@ class ManagedNode(LifecycleNode, Generic[S]):
         if not self._followers:
             self.create_timer(0.05, self._poll_followers)
         self._followers.append(follower)
-        follower.poll()
+        if (note := follower.poll()) is not None:
+            self.get_logger().warning(note)
         return follower
 
     def _poll_followers(self) -> None:
