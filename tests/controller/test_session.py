@@ -164,3 +164,16 @@ def test_the_passive_scheme_has_its_own_code_on_the_wire() -> None:
 
     assert ControllerSession(_values(scheme="passive")).status().scheme == SCHEME_CODES[Scheme.PASSIVE] == 4
     assert ControllerSession(_values(scheme="standard_pi")).status().scheme == 0
+
+
+def test_a_latest_speed_join_answers_at_once_for_a_slower_speed_topic() -> None:
+    """Issue 16, item 9: a 100 Hz vehicle/speed made every feedback wait for the next one (0.49 -> 1.53 ms)."""
+    s = ControllerSession(_values(speed_join="latest"))
+    s.on_speed(0, 5.0)
+    answered = [len(s.on_feedback(k, k * 1e-3, 40.0, 0.0)) for k in range(1, 10)]  # no speed for steps 1..9
+    assert answered == [1] * 9 and s.ground_speed_m_s == 5.0
+    waits = ControllerSession(_values())  # same_step: held until its speed or the next feedback
+    waits.on_speed(0, 5.0)
+    assert [len(waits.on_feedback(k, k * 1e-3, 40.0, 0.0)) for k in range(1, 4)] == [0, 1, 1]
+    with pytest.raises(ParameterError, match="parameter speed_join must be 'same_step' or 'latest', got 'soon'"):
+        ControllerSession(_values(speed_join="soon"))

@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -19,7 +20,9 @@ def test_the_axle_comes_from_the_namespace() -> None:
 
 
 @pytest.mark.ros
-def test_every_node_reports_under_its_name_with_the_axle_as_hardware_id(ros_node: Any, ros_env: dict[str, str]) -> None:
+def test_every_node_reports_under_its_name_with_the_axle_as_hardware_id(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
+) -> None:
     from diagnostic_msgs.msg import DiagnosticArray
 
     from traction_bringup.processes import NodeProcess, spin_until
@@ -35,12 +38,16 @@ def test_every_node_reports_under_its_name_with_the_axle_as_hardware_id(ros_node
         NodeProcess("traction_controller.node", [*ns, "-p", "feedback_timeout_s:=0.0"], env=ros_env, name="ctrl"),
         NodeProcess("traction_estimator.node", ns, env=ros_env, name="estimator"),
         NodeProcess("traction_monitor.node", [*ns, "-p", "publish_period_s:=0.2"], env=ros_env, name="monitor"),
+        NodeProcess(
+            "traction_monitor.recorder_node", [*ns, "-p", f"output:={tmp_path / 'r.mcap'}"], env=ros_env, name="rec"
+        ),
     ]
     wanted = {
         "/axle2/plant: plant": "simulation",
         "/axle2/controller: controller": "standard",  # Scheme.STANDARD.value
         "/axle2/estimator: estimator": "branched",
         "/axle2/monitor: monitor": None,
+        "/axle2/recorder: recorder": None,
     }
     for p in procs:
         p.start()

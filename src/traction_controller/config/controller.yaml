@@ -38,5 +38,7 @@
     wheel_radius_m: 0.575
     # period of controller/status, s
     status_period_s: 0.1
+    # same_step: each feedback waits (at most until the next one) for the vehicle/speed of its step (lockstep determinism); latest: answered at once with the latest ground speed (a drive whose vehicle/speed comes at a lower rate or unsynchronised: no added latency)
+    speed_join: same_step
     # FAULT when drive/feedback stops for this long while active (wall clock, after the first sample), s; 0 = off (traction run: the simulated drive's lockstep owns the timing)
     feedback_timeout_s: 0.5

@@ -55,6 +55,12 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "gear_ratio": (4.0, "motor/wheel speed ratio until drive/info arrives (then the drive's)"),
     "wheel_radius_m": (0.575, "wheel radius until drive/info arrives (then the drive's), m"),
     "status_period_s": (0.1, "period of controller/status, s"),
+    "speed_join": (
+        "same_step",
+        "same_step: each feedback waits (at most until the next one) for the vehicle/speed of its step (lockstep "
+        "determinism); latest: answered at once with the latest ground speed (a drive whose vehicle/speed comes "
+        "at a lower rate or unsynchronised: no added latency)",
+    ),
     "feedback_timeout_s": (
         0.5,
         "FAULT when drive/feedback stops for this long while active (wall clock, after the first sample), s; "
@@ -219,6 +225,10 @@ class ControllerSession:
         self._speed_step = -1
         self._pending: tuple[int, float, float, float, Any] | None = None
         self.feedback_timeout_s = float(values["feedback_timeout_s"])
+        join = str(values["speed_join"])
+        if join not in ("same_step", "latest"):
+            raise ParameterError(f"parameter speed_join must be 'same_step' or 'latest', got {join!r}")
+        self._join_latest = join == "latest"
         self.activate()
 
     def activate(self, feedback_topic: str = "drive/feedback") -> None:
@@ -285,7 +295,7 @@ class ControllerSession:
         if self._pending is not None:
             out.append(self.answer(*self._pending))  # its speed never came: the latest one
             self._pending = None
-        if self._speed_step == step or not speed_publisher:
+        if self._speed_step == step or not speed_publisher or self._join_latest:
             out.append(self.answer(step, t_s, motor_speed_rad_s, torque_nm, tag))
         else:
             self._pending = (step, t_s, motor_speed_rad_s, torque_nm, tag)

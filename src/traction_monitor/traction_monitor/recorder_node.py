@@ -64,6 +64,8 @@ class RecorderNode(ManagedNode[Recording]):
         self.pub_status = self.create_publisher(DiagnosticStatus, RECORDER_STATUS.name, LATCHED_QOS)
         self.timer(self.s.settings.discovery_period_s, self._discover)
         self.timer(0.1, self.publish_status)
+        self.create_diagnostics()
+        self.timer(1.0, lambda: self.publish_health(self.get_clock().now().to_msg()), active_only=False)
 
     def activate_node(self) -> None:
         self._discover()
