@@ -1,4 +1,5 @@
-"""The README's hand-started graph starts whatever the discovery order, under CPU load (issue 16, item 5).
+"""The README's hand-started graph starts whatever the discovery order, under CPU load, and its bag is complete
+(issue 16, items 5 and 13).
 
 A plant once stopped with ``lockstep: no drive/torque_command for step 0 within 5 s`` although the bag held
 that step's command: its command reader was volatile, so a command published before the reader's side of
@@ -50,13 +51,33 @@ def test_a_hand_started_namespaced_graph_runs_to_its_end_under_cpu_load(
             "traction_monitor.node", [*ns, str(ROOT / "src/traction_monitor/config/monitor.yaml")], env=ros_env
         ),
     ]
+    bag = tmp_path / "run.mcap"
+    recorder = NodeProcess(
+        "traction_bringup.cli", ["record", "--out", str(bag), "--namespace", "/axle1"], env=ros_env, name="record"
+    )
+    others.append(recorder)
     procs = [plant, *others] if order == "plant_first" else [*others, plant]
+    counts: dict[str, int] = {}
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    from traction_contract import LATCHED_QOS
+
+    ros_node.create_subscription(
+        DiagnosticStatus,
+        "/axle1/recorder/status",
+        lambda m: counts.update({kv.key: int(kv.value) for kv in m.values}),
+        LATCHED_QOS,
+    )
+    control = ["/clock", *(f"/axle1/{t}" for t in ("drive/feedback", "vehicle/speed", "plant/state"))]
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
     try:
         for p in procs:
             p.start()
         spin_until(ros_node, lambda: plant.returncode is not None, 120, "the plant's 2 s run", others)
         out = plant.output()
+        written = lambda: all(counts.get(t, 0) >= 2001 for t in control)  # noqa: E731
+        spin_until(ros_node, written, 60, "the recorder writing every step", [recorder])
+        assert recorder.stop() == 130
     finally:
         for h in hogs:
             h.kill()
@@ -66,3 +87,10 @@ def test_a_hand_started_namespaced_graph_runs_to_its_end_under_cpu_load(
     assert plant.returncode == 0, out
     summary = json.loads([line for line in out.splitlines() if line.startswith("{")][-1])
     assert summary["steps"] == 2000 and summary["error"] == "", summary
+    from traction_monitor.bag import inspect_bag
+
+    info = inspect_bag(bag)["topics"]
+    assert info["/axle1/drive/info"]["count"] == 1  # latched, published before the recorder may have matched
+    for topic in [*control[1:], "/axle1/drive/torque_command"]:
+        assert info[topic]["count"] == 2001 and info[topic]["first_step"] == 0, (topic, info[topic])
+    assert info["/clock"]["count"] == 2001 and not any(t.startswith("/axle2") for t in info)
