@@ -68,8 +68,8 @@ def test_the_reader_matches_every_offer() -> None:
     # a best-effort publisher: a reliable reader would not match it (nothing recorded)
     p = reader_profile([volatile, best_effort], 100)
     assert not p.reliable and not p.transient_local
-    # no publisher known yet: reliable, volatile, rosbag2's default depth
-    assert reader_profile([], 100) == type(p)(True, False, 100, 10)
+    # no publisher known yet: reliable, volatile, the offered depth not reported (0)
+    assert reader_profile([], 100) == type(p)(True, False, 100, 0)
 
 
 def test_header_stamped_types_are_logged_at_their_stamp() -> None:
@@ -140,3 +140,13 @@ def test_a_publisher_offering_less_gets_a_reader_that_matches_it() -> None:
     p = plan.adapt("/x", [latched, Offer(reliable=False, transient_local=False, depth=10)])
     assert p is not None and not p.reliable
     assert plan.adapt("/unknown", [latched]) is None
+
+
+def test_the_bag_records_the_true_offered_depth() -> None:
+    """Issue 17, item 7: every channel said KEEP_LAST 10 (discovery reports depth 0, the fallback won)."""
+    from traction_monitor.recording import offered_depth
+
+    assert offered_depth("/axle1/drive/feedback", 0, True) == 10_000  # CONTROL_QOS
+    assert offered_depth("/axle1/drive/info", 0, True) == 1  # LATCHED_QOS
+    assert offered_depth("/chatter", 0, False) == 10 and offered_depth("/latched_thing", 0, True) == 1
+    assert offered_depth("/axle1/drive/feedback", 50, True) == 50  # discovery's when it knows

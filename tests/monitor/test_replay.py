@@ -166,3 +166,35 @@ def test_replay_of_a_truncated_bag_is_a_clear_error(tmp_path: Path, ros_env: dic
     assert res.returncode == 0, res.stderr
     n = json.loads(res.stdout.splitlines()[-1])["replayed"]["/drive/feedback"]
     assert 0 < n < 3000
+
+
+def test_a_fast_replay_delivers_every_message_of_a_latched_topic(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """Issue 17, item 6: at ``--fast-rate 1000000`` 44 of 48 ``controller/status`` arrived (depth 1)."""
+    from rclpy.serialization import serialize_message
+    from traction_msgs.msg import ControllerStatus
+
+    from traction_bringup.processes import spin_until
+    from traction_contract import LATCHED_QOS
+    from traction_monitor.bag import BagWriter, qos_yaml
+
+    bag = tmp_path / "status.mcap"
+    writer = BagWriter(bag)
+    writer.add_topic("/controller/status", "traction_msgs/msg/ControllerStatus", qos_yaml(True, True, 1))
+    for k in range(48):
+        msg = ControllerStatus(step=k)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 100_000_000, 1_000_000_000)
+        writer.write("/controller/status", serialize_message(msg), k * 100_000_000)
+    writer.close()
+    got: list[int] = []
+    reader_qos = type(LATCHED_QOS)(depth=1000, reliability=LATCHED_QOS.reliability, durability=LATCHED_QOS.durability)
+    ros_node.create_subscription(ControllerStatus, "/controller/status", lambda m: got.append(m.step), reader_qos)
+    cmd = [str(Path(sys.executable).parent / "traction"), "replay", str(bag), "--fast", "--fast-rate", "1000000"]
+    proc = subprocess.Popen(cmd, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    spin_until(ros_node, lambda: proc.poll() is not None, 120, "the replay")
+    out, err = proc.communicate()
+    spin_until(ros_node, lambda: len(got) >= 48, 10, "every status")
+    assert proc.returncode == 0, err
+    assert json.loads(out.splitlines()[-1])["replayed"] == {"/controller/status": 48}
+    assert got == list(range(48))

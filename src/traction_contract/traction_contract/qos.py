@@ -66,7 +66,7 @@ def reader_profile(offers: Sequence[Offer], depth: int) -> ReaderProfile:
     effort, transient local only when every publisher is (a volatile one would not match), keep-all ``depth``."""
     reliable = all(o.reliable for o in offers)
     latched = bool(offers) and all(o.transient_local for o in offers)
-    offered_depth = max((o.depth for o in offers), default=10) or 10
+    offered_depth = max((o.depth for o in offers), default=0)  # 0: not reported (discovery often says 0)
     return ReaderProfile(reliable, latched, depth, offered_depth)
 
 

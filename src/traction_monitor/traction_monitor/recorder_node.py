@@ -24,6 +24,7 @@ from traction_monitor.recording import (
     RecorderSettings,
     Recording,
     header_stamped,
+    offered_depth,
     reader_profile,
 )
 from traction_plant.errors import BagError
@@ -105,7 +106,8 @@ class RecorderNode(ManagedNode[Recording]):
                     raise BagError(reason)
                 cls = message_class(type_name)
                 p = reader_profile(offers_of(self.get_publishers_info_by_topic(topic)), s.settings.depth)
-                s.bag.add_topic(topic, type_name, qos_yaml(p.reliable, p.transient_local, p.offered_depth))
+                depth = offered_depth(topic, p.offered_depth, p.transient_local)
+                s.bag.add_topic(topic, type_name, qos_yaml(p.reliable, p.transient_local, depth))
             except BagError as exc:
                 self.get_logger().error(f"not recording {topic}: {exc}")
                 s.plan.refuse(topic)

@@ -30,7 +30,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from traction_contract import PLANT_STATE, TOPICS
+from traction_contract import CONTROL_QOS, LATCHED_QOS, PLANT_STATE, TOPICS, find
 from traction_contract.qos import Offer, ReaderProfile, reader_profile
 from traction_monitor.bag import BagWriter
 from traction_plant.diagnosis import Finding, Level
@@ -99,6 +99,18 @@ class RecorderSettings:
             chunk_size=numbers[1],
             depth=numbers[2],
         )
+
+
+def offered_depth(topic: str, discovered: int, transient_local: bool) -> int:
+    """The history depth the bag records as offered: discovery's when it knows it, else the contract's for the
+    topic (``LATCHED_QOS`` 1, ``CONTROL_QOS`` 10 000: discovery reports depth 0 for these writers, and a bag
+    that says 10 would be replayed with the wrong history), else rosbag2's default 10."""
+    if discovered > 0:
+        return discovered
+    contract = find(topic)
+    if contract is not None:
+        return int(LATCHED_QOS.depth if contract.latched else CONTROL_QOS.depth)
+    return 1 if transient_local else 10
 
 
 def header_stamped(field_types: Iterable[str], time_source: TimeSource) -> bool:

@@ -21,7 +21,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from traction_contract import TOPICS
 from traction_monitor.bag import message_class, read_messages
 from traction_plant.errors import BagError, ParameterError
 
@@ -76,10 +75,11 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
     for m in messages:
         if m.topic in pubs:
             continue
-        latched = any(t.latched and t.matches(m.topic) for t in TOPICS)
+        # the recording's depth on every topic, latched ones too: with depth 1 a fast replay overwrote status
+        # samples before a reader took them (44 of 48 controller/status arrived at --fast-rate 1e6)
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST,
-            depth=1 if latched else options.depth,
+            depth=options.depth,
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL,  # as the plant's writers: any reader matches
         )
@@ -116,8 +116,9 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
             counts[m.topic] = counts.get(m.topic, 0) + 1
             if i % 200 == 199:
                 executor.spin_once(timeout_sec=0)
-        for p in pubs.values():
-            p.wait_for_all_acked(Duration(seconds=options.match_timeout_s))
+        unacked = [t for t, p in pubs.items() if not p.wait_for_all_acked(Duration(seconds=options.match_timeout_s))]
+        if unacked:
+            node.get_logger().warning(f"not acknowledged by every matched reader: {', '.join(sorted(unacked))}")
         end = time.monotonic() + 0.5
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
