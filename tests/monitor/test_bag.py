@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -184,3 +185,46 @@ def test_full_disk_is_refused_at_start(tmp_path: Path, monkeypatch: pytest.Monke
     with pytest.raises(BagError, match=r"only 10 MiB free at .*; the recorder needs at least 64 MiB"):
         BagWriter(target)
     assert not target.exists()  # nothing half-written is left behind
+
+
+def test_tiny_files_directories_and_recovery_say_what_they_found(tmp_path: Path) -> None:
+    """Issue 17, item 9: a 10-byte file raised a raw OSError; a rosbag2 directory was 'does not exist';
+    --recover on a 100-byte file said '0 messages' and exit 0."""
+    import subprocess
+    import sys
+
+    from traction_monitor.bag import inspect_bag, resolve_bag
+
+    path = tmp_path / "samples.mcap"
+    _write_samples(path, repeats=20)
+    data = path.read_bytes()
+    tiny = tmp_path / "tiny.mcap"
+    tiny.write_bytes(data[:10])
+    with pytest.raises(BagError, match=r"bag .*tiny\.mcap is unfinished, truncated or corrupt"):
+        list(read_messages(tiny))
+    with pytest.raises(BagError, match=r"nothing recoverable \(damaged from byte \d+ of 10\)"):
+        list(read_messages(tiny, recover=True))
+    # what ros2 bag record writes: a directory with metadata.yaml and <name>_0.mcap
+    bagdir = tmp_path / "rosbag2_run"
+    bagdir.mkdir()
+    (bagdir / "rosbag2_run_0.mcap").write_bytes(data)
+    (bagdir / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information:\n  version: 5\n  storage_identifier: mcap\n"
+        "  relative_file_paths:\n  - rosbag2_run_0.mcap\n"
+    )
+    assert resolve_bag(bagdir) == bagdir / "rosbag2_run_0.mcap"
+    assert inspect_bag(bagdir)["message_count"] == inspect_bag(path)["message_count"] > 0
+    with pytest.raises(BagError, match="does not exist"):
+        resolve_bag(tmp_path / "nope")
+    # recovery says where the damage starts and how much is lost
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    info = inspect_bag(cut, recover=True)
+    assert info["recovered"] and 0 < info["damage_at_byte"] <= len(data) // 2
+    assert info["lost_bytes"] == len(data) // 2 - info["damage_at_byte"]
+    # --json errors are JSON too
+    exe = str(Path(sys.executable).parent / "traction")
+    res = subprocess.run([exe, "inspect", str(tiny), "--json"], capture_output=True, text=True, check=False)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    out = json.loads(res.stdout.splitlines()[-1])
+    assert out["status"] == "error" and "tiny.mcap" in out["error"] and out["command"] == "inspect"

@@ -105,7 +105,11 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     if args.json:
         print(json_dumps(info))
         return 0
-    print(f"{info['path']}: {info['message_count']} messages, {info['duration_s']:.3f} s")
+    t0, t1 = info["start_ns"], info["end_ns"]
+    span = "" if t0 is None else f" ({t0 / 1e9:.3f} .. {t1 / 1e9:.3f} s log time)"
+    print(f"{info['path']}: {info['message_count']} messages, {info['duration_s']:.3f} s{span}")
+    if info.get("recovered"):
+        print(f"  recovered: readable up to byte {info['damage_at_byte']}, {info['lost_bytes']} bytes after it lost")
     for topic, t in info["topics"].items():
         steps = ""
         if "first_step" in t:
@@ -676,6 +680,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return stop.exit_code if stop.requested and code == 0 else code
         except TractionError as exc:
             print(f"traction {args.command}: error: {exc}", file=sys.stderr)
+            if getattr(args, "json", False):  # a script reading --json gets the error as JSON too
+                print(json_dumps({"status": "error", "command": args.command, "error": str(exc), "exit_code": 2}))
             return 2
         except KeyboardInterrupt:
             print(f"traction {args.command}: interrupted ({stop.name or 'SIGINT'})", file=sys.stderr)

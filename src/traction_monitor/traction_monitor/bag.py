@@ -307,16 +307,50 @@ class ReadResult:
     error: str = ""
 
 
-def read_messages(path: str | Path, recover: bool = False) -> Iterator[BagMessage]:
-    """Yield every message of a bag in log-time order.
+def resolve_bag(path: str | Path) -> Path:
+    """The ``.mcap`` file of ``path``: the file itself, or the one file of a rosbag2 bag directory
+    (``metadata.yaml`` + ``<name>_0.mcap``, what ``ros2 bag record`` writes).
 
-    A file without a valid summary (truncated, killed recorder) raises
-    :class:`BagError` naming the position, unless ``recover`` is true: then the
-    records before the damage are streamed in file order.
+    Raises
+    ------
+    BagError
+        ``path`` does not exist, or is a directory without exactly one ``.mcap`` (named).
     """
     path = Path(path)
-    if not path.is_file():
+    if path.is_file():
+        return path
+    if not path.is_dir():
         raise BagError(f"bag {path} does not exist")
+    files: list[Path] = []
+    meta = path / "metadata.yaml"
+    if meta.is_file():
+        import yaml
+
+        try:
+            info = (yaml.safe_load(meta.read_text()) or {}).get("rosbag2_bagfile_information", {})
+        except yaml.YAMLError as exc:
+            raise BagError(f"bag directory {path}: metadata.yaml is not YAML ({exc})") from None
+        files = [path / str(f) for f in info.get("relative_file_paths", []) if str(f).endswith(".mcap")]
+    files = files or sorted(path.glob("*.mcap"))
+    if len(files) != 1 or not files[0].is_file():
+        found = ", ".join(f.name for f in files) or "none"
+        raise BagError(
+            f"bag directory {path} must hold exactly one .mcap file (split bags are not read), found {found}"
+        )
+    return files[0]
+
+
+def read_messages(
+    path: str | Path, recover: bool = False, damage: dict[str, int] | None = None
+) -> Iterator[BagMessage]:
+    """Yield every message of a bag (a file or a rosbag2 directory, :func:`resolve_bag`) in log-time order.
+
+    A file without a valid summary (truncated, killed recorder, still being recorded) raises
+    :class:`BagError` naming the position, unless ``recover`` is true: then the
+    records before the damage are streamed in file order, and ``damage`` (if given) receives
+    ``damage_at_byte`` and ``file_bytes``. Nothing recoverable at all is a :class:`BagError` too.
+    """
+    path = resolve_bag(path)
     with open(path, "rb") as f:
         try:
             reader = make_reader(f, validate_crcs=True)
@@ -326,19 +360,21 @@ def read_messages(path: str | Path, recover: bool = False) -> Iterator[BagMessag
             for schema, channel, message in reader.iter_messages(log_time_order=True):
                 yield BagMessage(channel.topic, schema.name if schema else "", message.log_time, message.data)
             return
-        except (McapError, struct.error, ValueError, EOFError) as exc:
+        except (McapError, struct.error, ValueError, EOFError, OSError) as exc:  # OSError: shorter than a footer
             if not recover:
                 raise BagError(
                     f"bag {path} is unfinished, truncated or corrupt ({exc}) at or after byte {f.tell()} of "
                     f"{path.stat().st_size} (a bag still being recorded has no summary yet: stop the recorder "
                     f"first); use recover=True (--recover) to read what is before it"
                 ) from None
-    yield from _stream_recover(path)
+    yield from _stream_recover(path, damage if damage is not None else {})
 
 
-def _stream_recover(path: Path) -> Iterator[BagMessage]:
+def _stream_recover(path: Path, damage: dict[str, int]) -> Iterator[BagMessage]:
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
+    size = path.stat().st_size
+    n = 0
     with open(path, "rb") as f:
         try:
             for record in StreamReader(f, skip_magic=False, emit_chunks=False).records:
@@ -349,9 +385,13 @@ def _stream_recover(path: Path) -> Iterator[BagMessage]:
                 elif isinstance(record, Message):
                     ch = channels[record.channel_id]
                     sc = schemas.get(ch.schema_id)
+                    n += 1
                     yield BagMessage(ch.topic, sc.name if sc else "", record.log_time, record.data)
-        except (McapError, struct.error, ValueError, EOFError, KeyError):
-            return
+        except (McapError, struct.error, ValueError, EOFError, KeyError, OSError):
+            pass
+        damage.update(damage_at_byte=f.tell(), file_bytes=size)
+    if n == 0:
+        raise BagError(f"bag {path}: nothing recoverable (damaged from byte {damage['damage_at_byte']} of {size})")
 
 
 CONTROL_RATE_TYPES = {
@@ -368,7 +408,8 @@ def inspect_bag(path: str | Path, recover: bool = False) -> dict[str, Any]:
     topics: dict[str, dict[str, Any]] = {}
     first = last = None
     t0 = time.perf_counter()
-    for msg in read_messages(path, recover=recover):
+    damage: dict[str, int] = {}
+    for msg in read_messages(path, recover=recover, damage=damage):
         info = topics.setdefault(msg.topic, {"type": msg.type_name, "count": 0, "steps": []})
         info["count"] += 1
         if msg.type_name in CONTROL_RATE_TYPES:
@@ -397,4 +438,14 @@ def inspect_bag(path: str | Path, recover: bool = False) -> dict[str, Any]:
         "duration_s": 0.0 if first is None or last is None else (last - first) / 1e9,
         "read_s": time.perf_counter() - t0,
         "finite": first is not None and math.isfinite(float(first)),
+        # with --recover on a damaged file: where the readable part ends, and how much is lost after it
+        **(
+            {
+                "recovered": True,
+                "damage_at_byte": damage["damage_at_byte"],
+                "lost_bytes": damage["file_bytes"] - damage["damage_at_byte"],
+            }
+            if damage
+            else {}
+        ),
     }
