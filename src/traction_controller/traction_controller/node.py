@@ -82,7 +82,9 @@ class ControllerNode(ManagedNode[ControllerSession]):
             )
             if a.state_changed:
                 core = self.s.core
-                log = self.get_logger().error if core.state is State.FAULT else self.get_logger().warning
+                # FAULT is an error, a vibration building up or STOP a warning, a return to GO news
+                logger = self.get_logger()
+                log = {State.FAULT: logger.error, State.GO: logger.info}.get(core.state, logger.warning)
                 log(f"{core.state.name}: {core.cause}")
                 self._publish_status()
 
