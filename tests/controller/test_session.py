@@ -177,3 +177,26 @@ def test_a_latest_speed_join_answers_at_once_for_a_slower_speed_topic() -> None:
     assert [len(waits.on_feedback(k, k * 1e-3, 40.0, 0.0)) for k in range(1, 4)] == [0, 1, 1]
     with pytest.raises(ParameterError, match="parameter speed_join must be 'same_step' or 'latest', got 'soon'"):
         ControllerSession(_values(speed_join="soon"))
+
+
+def test_a_wear_estimate_within_the_estimators_error_is_adopted_and_says_so() -> None:
+    """Issue 17, item 5: fig8_1 estimated c_r' 0.943 for a new drive and the controller refused it
+    ("must be in [1.0, 4.0]") while the summary listed 0.9432 as if adopted."""
+    from traction_plant.diagnosis import Level
+
+    s = ControllerSession(_values())
+    note = s.on_wear(2, 1.0, 0.943)
+    assert note.startswith("estimate r_w' 1.0000, c_r' 0.943 taken as r_w' 1.000, c_r' 1.00")
+    assert s.wear_log[-1]["adopted"] and s.wear_log[-1]["c_r_adopted"] == 1.0
+    s.on_info(4.0, 0.575)
+    s.on_speed(0, 5.0)
+    s.on_feedback(0, 0.0, 40.0, 0.0)
+    assert s.findings()[0].values["wear"] == "revision 2: r_w' 1.000, c_r' 1.00 adopted"
+    with pytest.raises(ParameterError):
+        s.on_wear(3, 1.0, 0.85)  # beyond the estimator's error: refused, and said
+    (f,) = s.findings()
+    assert str(f.values["wear"]).startswith("revision 3 refused: ") and f.level is Level.WARN
+    assert f.message.startswith("wear estimate refused: ")
+    assert [w["adopted"] for w in s.summary()["wear"]] == [True, False] and s.summary()["reduced_model_revisions"] == [
+        2
+    ]

@@ -408,9 +408,10 @@ def design_stage(scheme: Scheme, pi: PIParameters, drivetrain: str) -> Controlle
 #: Grid of the wear estimates the controller re-derives its design model on (below their estimation accuracy:
 #: r_w' 0.3 %, c_r' 3-6 %), so that repeated estimates hit the design-model cache.
 WEAR_GRID = (1e-3, 1e-2)
-#: An estimate this far outside the valid wear range (e.g. ``r_w'`` 1.004) is taken as the range's end; beyond,
-#: the model is refused.
-WEAR_SLACK = 0.02
+#: How far outside the valid wear range an estimate is still taken as the range's end, per ratio
+#: ``(r_w', c_r')``: the estimator's stated error (``r_w'`` 0.3 %; ``c_r'`` up to 6 % of the new-condition 1.0,
+#: ``tests/estimator``: ``fig8_1`` estimates 0.943 for a new drive); beyond, the model is refused.
+WEAR_SLACK = (0.02, 0.08)
 
 
 def wear_parameters(drivetrain: str, wheel_radius_ratio: float, rubber_stiffness_ratio: float) -> DriveTrainParameters:
@@ -427,14 +428,14 @@ def wear_parameters(drivetrain: str, wheel_radius_ratio: float, rubber_stiffness
     from traction_plant.params_io import load_drivetrain
 
     ratios = []
-    for name, value, step, (lo, hi) in (
-        ("wheel_radius_ratio", wheel_radius_ratio, WEAR_GRID[0], WHEEL_RADIUS_RATIO_RANGE),
-        ("rubber_stiffness_ratio", rubber_stiffness_ratio, WEAR_GRID[1], RUBBER_STIFFNESS_RATIO_RANGE),
+    for name, value, step, (lo, hi), slack in (
+        ("wheel_radius_ratio", wheel_radius_ratio, WEAR_GRID[0], WHEEL_RADIUS_RATIO_RANGE, WEAR_SLACK[0]),
+        ("rubber_stiffness_ratio", rubber_stiffness_ratio, WEAR_GRID[1], RUBBER_STIFFNESS_RATIO_RANGE, WEAR_SLACK[1]),
     ):
         if not math.isfinite(value):
             raise ParameterError(f"{name} = {value!r} is not finite")
         # an estimate just outside the valid range is estimation noise: the range's end
-        v = min(max(value, lo), hi) if lo - WEAR_SLACK <= value <= hi + WEAR_SLACK else value
+        v = min(max(value, lo), hi) if lo - slack <= value <= hi + slack else value
         ratios.append(round(round(v / step) * step, 6))
     return load_drivetrain(drivetrain).with_wear(*ratios)
 

@@ -219,6 +219,8 @@ class ControllerSession:
         self.answered = 0
         self.saturated_steps = 0
         self.reconfigurations: list[str] = []
+        #: every wear estimate received: what was estimated, what was adopted (or why not)
+        self.wear_log: list[dict[str, Any]] = []
         self.model_revisions: list[int] = []
         self.wear: DriveTrainParameters | None = None  # the series at the last wear estimate
         self._state_seen = self.core.state
@@ -336,9 +338,28 @@ class ControllerSession:
         The model is the controller's own reduction of the drive-train series at ``r_w'``, ``c_r'``
         (:func:`traction_controller.core.design_model_at_wear`). Raises :class:`ParameterError` if refused.
         """
-        wear = wear_parameters(str(self.values["drivetrain"]), wheel_radius_ratio, rubber_stiffness_ratio)
+        entry: dict[str, Any] = {
+            "revision": int(revision),
+            "r_w_ratio": wheel_radius_ratio,
+            "c_r_ratio": rubber_stiffness_ratio,
+        }
+        try:
+            wear = wear_parameters(str(self.values["drivetrain"]), wheel_radius_ratio, rubber_stiffness_ratio)
+        except ParameterError as exc:
+            self.wear_log.append({**entry, "adopted": False, "note": str(exc)})
+            raise
         self.wear = wear
         note = self.core.adapt_to_wear(wear)
+        adopted = (wear.wheel_radius_ratio, wear.rubber_stiffness_ratio)
+        if abs(adopted[0] - wheel_radius_ratio) > 1e-3 or abs(adopted[1] - rubber_stiffness_ratio) > 1e-2:
+            note = (
+                f"estimate r_w' {wheel_radius_ratio:.4f}, c_r' {rubber_stiffness_ratio:.3f} taken as "
+                f"r_w' {adopted[0]:.3f}, c_r' {adopted[1]:.2f} (within the estimator's error of the valid range); "
+                + note
+            )
+        self.wear_log.append(
+            {**entry, "adopted": True, "r_w_adopted": adopted[0], "c_r_adopted": adopted[1], "note": note}
+        )
         self.model_revisions.append(int(revision))
         return note
 
@@ -402,7 +423,20 @@ class ControllerSession:
                 missing.append("no vehicle/speed: the ground speed is estimated from the motor speed (slip unseen)")
             if missing:
                 level, text = Level.WARN, "; ".join(missing)
-        values = {"state": core.state.name, "published": self.answered, "saturated_steps": self.saturated_steps}
+        values: dict[str, object] = {
+            "state": core.state.name,
+            "published": self.answered,
+            "saturated_steps": self.saturated_steps,
+        }
+        if self.wear_log:
+            last = self.wear_log[-1]
+            values["wear"] = (
+                f"revision {last['revision']}: r_w' {last['r_w_adopted']:.3f}, c_r' {last['c_r_adopted']:.2f} adopted"
+                if last["adopted"]
+                else f"revision {last['revision']} refused: {last['note']}"
+            )
+            if not last["adopted"] and level is Level.OK:
+                level, text = Level.WARN, f"wear estimate refused: {last['note']}"
         return [Finding("controller", level, text, values, self.scheme.value)]
 
     def summary(self) -> dict[str, Any]:
@@ -416,5 +450,6 @@ class ControllerSession:
             "transitions": [t.as_dict() for t in core.transitions],
             "passive_torque_reduction_nms": core.torque_lost_nms,
             "reduced_model_revisions": self.model_revisions,
+            "wear": self.wear_log,
             "reconfigurations": self.reconfigurations,
         }
