@@ -243,6 +243,13 @@ def test_realtime_run_finishes_its_bag_and_says_so(tmp_path: Path) -> None:
         conns = [c for c in reader.connections if c.topic == "/drive/torque_command"]
         commands = sum(1 for _ in reader.messages(connections=conns))
     assert commands >= 0.9 * round(data["duration_s"] / 1e-3)
+    # issue 17, item 1: one time base. The stamps were wall time beside a simulation-time /clock (inspect said
+    # 1 797 316 173 s), and step 0 was never published (lost: 1 per control topic)
+    from traction_monitor.bag import inspect_bag
+
+    info = inspect_bag(tmp_path / "one.mcap")
+    assert info["duration_s"] == pytest.approx(data["duration_s"], abs=1e-9), info["duration_s"]
+    assert info["topics"]["/plant/state"]["first_step"] == 0 and one["messages_lost"] == {}
 
 
 def _bag_series(bag: Path, topic: str, fields: tuple[str, ...]) -> dict[str, list[float]]:

@@ -160,7 +160,7 @@ def test_a_late_command_times_out_naming_the_step() -> None:
 
 def test_real_time_stale_commands_are_ignored_and_the_watchdog_trips() -> None:
     s = _session(mode="realtime")
-    assert s.stamp_ns is None  # stamped by the wall clock
+    assert s.stamp_ns == 0  # simulation time, as /clock, in real time too
     assert s.command(0, 800.0, T0)[0] is Decision.APPLY
     assert not s.tick(T0 + 0.001) and s.applied_nm == 800.0
     for _ in range(20):

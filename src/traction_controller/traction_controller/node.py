@@ -82,10 +82,15 @@ class ControllerNode(ManagedNode[ControllerSession]):
             )
             if a.state_changed:
                 core = self.s.core
-                # FAULT is an error, a vibration building up or STOP a warning, a return to GO news
-                logger = self.get_logger()
-                log = {State.FAULT: logger.error, State.GO: logger.info}.get(core.state, logger.warning)
-                log(f"{core.state.name}: {core.cause}")
+                # FAULT is an error, a vibration building up or STOP a warning, a return to GO news (one severity
+                # per call site: rclpy refuses a logger call whose severity changes between calls)
+                text = f"{core.state.name}: {core.cause}"
+                if core.state is State.FAULT:
+                    self.get_logger().error(text)
+                elif core.state is State.GO:
+                    self.get_logger().info(text)
+                else:
+                    self.get_logger().warning(text)
                 self._publish_status()
 
     def _on_info(self, m: DriveTrainInfo) -> None:

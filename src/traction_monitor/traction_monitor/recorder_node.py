@@ -66,7 +66,9 @@ class RecorderNode(ManagedNode[Recording]):
         self.timer(self.s.settings.discovery_period_s, self._discover)
         self.timer(0.1, self.publish_status)
         self.create_diagnostics()
-        self.timer(1.0, lambda: self.publish_health(self.get_clock().now().to_msg()), active_only=False)
+        # stamped with the last header stamp written (simulation time in a simulated run): one time base per bag
+        self._last_stamp_ns = 0
+        self.timer(1.0, lambda: self.publish_health(convert.stamp(self._last_stamp_ns)), active_only=False)
 
     def activate_node(self) -> None:
         self._discover()
@@ -129,6 +131,8 @@ class RecorderNode(ManagedNode[Recording]):
 
         def write(data: bytes) -> None:
             t = stamp_ns_from_cdr(data) if stamped else None
+            if t is not None and t > self._last_stamp_ns:
+                self._last_stamp_ns = t
             bag.write(topic, data, time.time_ns() if t is None else t)
 
         return write

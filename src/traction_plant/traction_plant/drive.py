@@ -277,10 +277,11 @@ class DriveSession:
         return steps
 
     @property
-    def stamp_ns(self) -> int | None:
-        """The stamp of the current step's messages: its simulation time in lockstep, ``None`` (the wall clock)
-        in real time (``/clock`` always carries simulation time: :func:`~traction_plant.timebase.step_to_ns`)."""
-        return step_to_ns(self.step, self.cfg.dt_s) if self.lockstep_mode else None
+    def stamp_ns(self) -> int:
+        """The stamp of the current step's messages: its simulation time, in lockstep and in real time alike,
+        the time ``/clock`` carries (:func:`~traction_plant.timebase.step_to_ns`). One time base per bag: a
+        real-time run's stamps once were wall time beside a simulation-time ``/clock`` (a 1.8e9 s bag)."""
+        return step_to_ns(self.step, self.cfg.dt_s)
 
     # --- acting on the decisions (through the node's DriveIO) ---------------------------------------
     def on_command(self, command_step: int, torque_nm: float, now_s: float, io: DriveIO) -> None:

@@ -59,6 +59,8 @@ class PlantNode(ManagedNode[DriveSession]):
         self.s.activate(time.monotonic(), self.sub_command.topic_name)
         cfg, gear_ratio = self.s.cfg, self.s.sim.model.dt.gear_ratio()
         self.pub_info.publish(convert.drive_train_info(cfg.drivetrain, cfg.dt_s, gear_ratio, self._header()))
+        if not self.s.lockstep_mode and not self.s.started:
+            self.publish_step()  # real time: step 0 too (the timer publishes 1, 2, ...), as lockstep does
 
     def deactivate_node(self) -> None:
         """The drive is switched off mid-run: the torque ramps to zero (every step published)."""
@@ -92,8 +94,7 @@ class PlantNode(ManagedNode[DriveSession]):
 
     # --- callbacks ------------------------------------------------------------------------------------
     def _header(self) -> Header:
-        ns = self.s.stamp_ns  # simulation time in lockstep, the wall clock in real time
-        return Header(stamp=self.get_clock().now().to_msg() if ns is None else convert.stamp(ns))
+        return Header(stamp=convert.stamp(self.s.stamp_ns))  # simulation time, as /clock, in both modes
 
     def _on_command(self, msg: TorqueCommand) -> None:
         self.s.on_command(int(msg.step), float(msg.torque_reference_nm), time.monotonic(), self)
