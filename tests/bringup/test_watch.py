@@ -111,3 +111,24 @@ def test_watch_command_against_a_publishing_graph(ros_node: Any, ros_env: dict[s
         check=False,
     )
     assert res.returncode == 2 and "--rate-hz must be >= 5" in res.stderr
+
+
+def test_a_namespaced_watch_shows_only_its_axles_diagnostics() -> None:
+    """Issue 17, item 8: ``--namespace /axle2`` showed ``/axle1`` diagnostics."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    from traction_bringup.watch import WatchModel
+
+    arr = DiagnosticArray(
+        status=[
+            DiagnosticStatus(name="/axle1/plant: plant", message="one"),
+            DiagnosticStatus(name="/axle2/plant: plant", message="two"),
+            DiagnosticStatus(name="/axle20/plant: plant", message="twenty"),
+        ]
+    )
+    model = WatchModel(namespace="/axle2")
+    model.on_diagnostics(arr)
+    assert list(model.diagnostics) == ["/axle2/plant: plant"]
+    every = WatchModel()
+    every.on_diagnostics(arr)
+    assert len(every.diagnostics) == 3

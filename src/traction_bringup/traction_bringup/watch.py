@@ -53,6 +53,8 @@ class WatchModel:
     histograms: dict[str, tuple[list[float], list[float], str]] = field(default_factory=dict)
     diagnostics: dict[str, tuple[int, str]] = field(default_factory=dict)
     messages: int = 0
+    #: the axle watched: only its nodes' diagnostics are shown (names ``<fqn>: <finding>``; '' = every node)
+    namespace: str = ""
 
     def on_feedback(self, m: Any) -> None:
         """``drive/feedback``."""
@@ -88,8 +90,11 @@ class WatchModel:
         self.messages += 1
 
     def on_diagnostics(self, m: Any) -> None:
-        """``/diagnostics``."""
+        """``/diagnostics`` of the watched namespace's nodes."""
+        prefix = f"{self.namespace.rstrip('/')}/" if self.namespace.strip("/") else ""
         for st in m.status:
+            if prefix and not str(st.name).startswith(prefix):
+                continue  # another axle's
             level = st.level if isinstance(st.level, int) else int.from_bytes(bytes(st.level), "little")
             self.diagnostics[str(st.name)] = (level, str(st.message))
         self.messages += 1
@@ -189,7 +194,7 @@ def run_watch(namespace: str = "", rate_hz: float = 5.0, duration_s: float = 0.0
     if not (math.isfinite(rate_hz) and rate_hz >= 5.0):
         raise ValueError(f"rate_hz must be >= 5, got {rate_hz!r}")
     ns = namespace.rstrip("/")
-    model = WatchModel()
+    model = WatchModel(namespace=ns)
     ctx = Context()
     from rclpy.signals import SignalHandlerOptions
 
