@@ -127,3 +127,15 @@ def test_on_a_vehicle_the_virtual_source_labels_from_the_wheel_speed_ground_spee
     s.virtual(0, 0, 1e3, 5e2, 0.0, vehicle=(0.75, -0.09))
     s.virtual(1, 1_000_000, 1e3, 5e2, 0.001, vehicle=(0.75, -0.09))
     assert s._buf["slip"] == [0.75, 0.5] and s._buf["grad"] == [-0.09, -0.05]
+
+
+def test_publications_are_due_every_period_of_the_inputs_time_whatever_the_chunking() -> None:
+    """Issue 17, item 2: histograms came every 2.3-2.6 s of a lockstep bag (the wall-clock timer)."""
+    s = MonitorSession(MonitorSettings(publish_period_s=1.0), 0.0)
+    due = []
+    for k in range(3500):
+        s.sample(k, k * 1_000_000, 4e4, 2e4, 0.75, -0.08, now_s=0.0)  # wall time stands still: a fast replay
+        if s.due():
+            due.append(k)
+    assert due == [1000, 2000, 3000]
+    assert s.stale(2.5) and not s.stale(0.5)

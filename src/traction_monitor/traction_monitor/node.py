@@ -63,7 +63,8 @@ class MonitorNode(ManagedNode[MonitorSession]):
         self.follow(tc.CONTROLLER_STATUS, self._on_status, 1)
         self.pubs = {name: self.publisher(topic) for name, topic in HISTOGRAMS.items()}
         self.create_diagnostics(lifecycle=True)
-        self.timer(settings.publish_period_s, self.tick)
+        # every publish_period_s of the input's (simulation) time; by the wall clock only while no input comes
+        self.timer(settings.publish_period_s, lambda: self.tick() if self.s.stale(time.monotonic()) else None)
 
     def deactivate_node(self) -> None:
         """The final analysis and histograms (published while still active), the damage saved, once per run."""
@@ -85,6 +86,8 @@ class MonitorNode(ManagedNode[MonitorSession]):
         t67, t45 = m.wheelset_shaft_torque_nm, m.hollow_shaft_torque_nm
         slip, grad = m.indirect_wheel_slip_m_s, m.indirect_adhesion_gradient_s_m
         self.s.sample(m.step, stamp_ns, t67, t45, slip, grad, time.monotonic())
+        if self.s.due():
+            self.tick()
 
     def _on_label(self, m: DriveTrainState) -> None:
         self.s.label(m.step, m.indirect_wheel_slip_m_s, m.indirect_adhesion_gradient_s_m)
@@ -95,6 +98,8 @@ class MonitorNode(ManagedNode[MonitorSession]):
         vehicle = vehicle_label(m.indirect_wheel_speed_rad_s, self._wheel_radius_m, self._ground_m_s, grad)
         t67, t45 = m.wheelset_shaft_torque_nm, m.hollow_shaft_torque_nm
         self.s.virtual(m.step, stamp_ns, t67, t45, time.monotonic(), vehicle)
+        if self.s.due():
+            self.tick()
 
     def _on_speed(self, m: VehicleSpeed) -> None:
         self._ground_m_s = float(m.speed_m_s)

@@ -147,6 +147,8 @@ class MonitorSession:
         self.samples = 0
         self.last_sample_s = now_s
         self.stamp_ns = 0
+        self._period_ns = max(1, round(settings.publish_period_s * 1e9))
+        self._next_publish_ns = self._period_ns
         self.rubber_stiffness_ratio: float | None = None
         self.wheel_radius_ratio: float | None = None
         self.closed = False
@@ -217,6 +219,19 @@ class MonitorSession:
             "load_spectrum": (amp.bin_edges, np.round(amp.occurrence_percent * amp.events / 100.0), amp.events),
             "gradient_spectrum": (grad.bin_edges, np.round(grad.occurrence_percent * grad.events / 100.0), grad.events),
         }
+
+    def due(self) -> bool:
+        """A publication is due: the input's stamps passed the next multiple of ``publish_period_s``. The stamps
+        are simulation time in a simulated run (lockstep or real time), so the histograms come every period of
+        *simulation* time, whatever the run's or a replay's speed (they came every 2.3-2.6 s of a lockstep bag)."""
+        if self.stamp_ns < self._next_publish_ns:
+            return False
+        self._next_publish_ns = (self.stamp_ns // self._period_ns + 1) * self._period_ns
+        return True
+
+    def stale(self, now_s: float) -> bool:
+        """No input for a publication period (wall clock): the node then publishes by its timer (health)."""
+        return now_s - self.last_sample_s > self.settings.publish_period_s
 
     def events(self) -> list[VibrationEvent]:
         """The vibration events so far, the one under way included (:meth:`VibrationEventDetector.open_event`)."""
