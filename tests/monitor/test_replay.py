@@ -198,3 +198,28 @@ def test_a_fast_replay_delivers_every_message_of_a_latched_topic(
     assert proc.returncode == 0, err
     assert json.loads(out.splitlines()[-1])["replayed"] == {"/controller/status": 48}
     assert got == list(range(48))
+
+
+def test_replay_re_roots_the_axle_topics_and_refuses_topics_not_in_the_bag(tmp_path: Path) -> None:
+    """Issue 17, item 10: ``--namespace`` had no effect; a remap of a topic not in the bag was accepted."""
+    from traction_monitor.replay import ReplayOptions, replay, target_topic
+    from traction_plant.errors import ParameterError
+
+    opts = ReplayOptions(namespace="/axle2", remap={"/axle1/drive/info": "/info"})
+    assert target_topic("/axle1/plant/state", opts) == "/axle2/plant/state"
+    assert target_topic("/plant/state", opts) == "/axle2/plant/state"
+    assert target_topic("/clock", opts) == "/clock" and target_topic("/diagnostics", opts) == "/diagnostics"
+    assert target_topic("/axle1/drive/info", opts) == "/info" and target_topic("/chatter", opts) == "/chatter"
+    assert target_topic("/axle1/plant/state", ReplayOptions()) == "/axle1/plant/state"
+    from rclpy.serialization import serialize_message
+    from traction_msgs.msg import DriveFeedback
+
+    from traction_monitor.bag import BagWriter
+
+    bag = tmp_path / "b.mcap"
+    w = BagWriter(bag)
+    w.add_topic("/drive/feedback", "traction_msgs/msg/DriveFeedback")
+    w.write("/drive/feedback", serialize_message(DriveFeedback(step=0)), 0)
+    w.close()
+    with pytest.raises(ParameterError, match=r"/drive/feedbak: not a topic of bag .* recorded topics: /drive/feedback"):
+        replay(None, bag, ReplayOptions(remap={"/drive/feedbak": "/x"}))

@@ -146,7 +146,9 @@ def _build_replay(p: argparse.ArgumentParser) -> None:
     p.add_argument("--topics", nargs="*", default=[], help="topics to replay (default: all)")
     p.add_argument("--remap", nargs="*", default=[], metavar="FROM:=TO", help="topic remappings")
     p.add_argument("--recover", action="store_true", help="replay a truncated bag up to the damage")
-    p.add_argument("--namespace", default="", help="ROS namespace of the replay node")
+    p.add_argument(
+        "--namespace", default="", help="replay the contract's per-axle topics under this namespace (e.g. /axle2)"
+    )
     p.add_argument(
         "--wait-for-subscribers",
         type=int,
@@ -171,6 +173,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         recover=args.recover,
         fast_msgs_per_s=args.fast_rate,
         wait_for_subscribers=args.wait_for_subscribers,
+        namespace=args.namespace,
     )
     from rclpy.signals import SignalHandlerOptions
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from traction_contract import find
 from traction_monitor.bag import message_class, read_messages
 from traction_plant.errors import BagError, ParameterError
 
@@ -38,6 +39,9 @@ class ReplayOptions:
     match_timeout_s: float = 20.0
     depth: int = 10_000
     fast_msgs_per_s: float = 10_000.0
+    #: re-root the contract's per-axle topics under this namespace (``/axle1/plant/state`` -> ``/axle2/...``);
+    #: global ones (``/clock``, ``/diagnostics``) and explicit ``remap`` entries keep their names
+    namespace: str = ""
 
     def __post_init__(self) -> None:
         if not self.fast and not (0 < self.rate <= 1000):
@@ -55,6 +59,17 @@ def parse_remaps(items: Sequence[str]) -> dict[str, str]:
     return out
 
 
+def target_topic(recorded: str, options: ReplayOptions) -> str:
+    """Where a recorded topic is published: its ``--remap``, else under ``--namespace`` if it is one of the
+    contract's per-axle topics, else its own name."""
+    if recorded in options.remap:
+        return options.remap[recorded]
+    contract = find(recorded)
+    if options.namespace.strip("/") and contract is not None and contract.relative:
+        return contract.resolve(options.namespace)
+    return recorded
+
+
 def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]:
     """Publish the bag's messages through ``node``; returns the per-topic counts.
 
@@ -67,7 +82,14 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     messages = list(read_messages(bag, recover=options.recover))
+    present = {m.topic for m in messages}
     wanted = set(options.topics)
+    unknown = sorted((wanted | set(options.remap)) - present)
+    if unknown:
+        raise ParameterError(
+            f"{', '.join(unknown)}: not a topic of bag {bag} (--topics / --remap name recorded topics: "
+            f"{', '.join(sorted(present))})"
+        )
     messages = [m for m in messages if not wanted or m.topic in wanted]
     if not messages:
         raise BagError(f"bag {bag} has no messages on the selected topics {sorted(wanted) or 'all'}")
@@ -83,7 +105,7 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL,  # as the plant's writers: any reader matches
         )
-        pubs[m.topic] = node.create_publisher(message_class(m.type_name), options.remap.get(m.topic, m.topic), qos)
+        pubs[m.topic] = node.create_publisher(message_class(m.type_name), target_topic(m.topic, options), qos)
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     try:
