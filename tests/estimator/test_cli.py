@@ -74,3 +74,10 @@ def test_identify_reads_a_recorded_bag(tmp_path: Path) -> None:
     assert res.returncode == 2 and "no DriveFeedback" in res.stderr
     res = _traction("identify", str(tmp_path / "missing.mcap"))
     assert res.returncode == 2 and "does not exist" in res.stderr
+    # issue 17, item 11: windows are validated against the record and the frequency resolution they give
+    res = _traction("identify", str(bag), "--start-s", "50")
+    assert (
+        res.returncode == 2 and "--start-s 50 is outside the record: /axle1/drive/feedback covers 17.00 s" in res.stderr
+    )
+    res = _traction("identify", str(bag), "--start-s", "1", "--duration-s", "0.5")
+    assert res.returncode == 2 and "window of 0.50 s is too short" in res.stderr and "at least 2 s" in res.stderr

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from traction_bringup import __version__
-from traction_plant.errors import TractionError
+from traction_plant.errors import ParameterError, TractionError
 from traction_plant.jsonout import dumps as json_dumps
 from traction_plant.supervision import StopSignals
 
@@ -297,6 +297,10 @@ def _build_identify(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print a JSON object")
 
 
+#: the shortest record ``traction identify`` accepts: 0.5 Hz frequency resolution (about 2 % of omega2 at 22 Hz)
+IDENTIFY_MIN_WINDOW_S = 2.0
+
+
 def _cmd_identify(args: argparse.Namespace) -> int:
     """Natural identification (Sec. 4.5) of omega2, omega3 from a bag's motor speed."""
 
@@ -336,6 +340,16 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     dt = float(np.median(np.diff(t)))
     if not dt > 0:
         raise BagError(f"{args.bag}: feedback stamps do not increase; cannot infer the control period")
+    span = float(t[-1] - t[0])
+    if not 0.0 <= args.start_s < span:
+        raise ParameterError(f"--start-s {args.start_s:g} is outside the record: {topic} covers {span:.2f} s")
+    window = span - args.start_s if args.duration_s <= 0 else min(args.duration_s, span - args.start_s)
+    if window < IDENTIFY_MIN_WINDOW_S:
+        raise ParameterError(
+            f"an identification window of {window:.2f} s is too short: its spectrum resolves 1/T = "
+            f"{1 / window:.2f} Hz (a 0.5 s window put f2 20 % off); give at least {IDENTIFY_MIN_WINDOW_S:g} s "
+            f"(0.5 Hz, about 2 % of omega2)"
+        )
     sel = t - t[0] >= args.start_s
     if args.duration_s > 0:
         sel &= t - t[0] < args.start_s + args.duration_s
