@@ -164,3 +164,40 @@ def test_events_in_a_simulated_slip_stick_run() -> None:
     assert ev.frequency_hz == pytest.approx(65.0, rel=0.05)
     assert ev.sigma_1_s > 0 and ev.peak_amplitude_nm > 30e3
     assert -0.13 < ev.gradient_s_m < 0.0
+
+
+def test_the_tagged_rainflow_equals_fatpacks() -> None:
+    """``rainflow_cycles_with`` is fatpack's 4-point algorithm carrying a tag: the same cycles and residue."""
+    import fatpack
+
+    from traction_monitor.analysis import rainflow_cycles_with
+
+    rng = np.random.default_rng(7)
+    for n in (3, 50, 5000):
+        rev, _ = fatpack.find_reversals(rng.normal(size=n * 4) * 10.0, k=64)
+        want_cycles, want_residue = fatpack.find_rainflow_cycles(rev)
+        cycles, tags, residue, residue_tags = rainflow_cycles_with(rev, np.arange(rev.size, dtype=float))
+        assert np.array_equal(cycles.reshape(-1, 2), np.asarray(want_cycles).reshape(-1, 2))
+        assert np.array_equal(residue, want_residue) and residue_tags.size == residue.size
+        assert tags.size == len(cycles) and np.all(np.diff(residue_tags) > 0)  # residue tags stay in order
+
+
+def test_the_load_cycle_histogram_does_not_depend_on_chunking() -> None:
+    """Issue 17, item 3: each chunk's cycles got that chunk's mean slip (530 cycles all at 0.7 m/s in one
+    chunk, spread over 0.4-0.9 m/s in chunks of 1000). Each cycle now takes the slip of its own reversals."""
+    from traction_monitor.analysis import LoadCycleCounter
+
+    t = np.arange(20_000) * 1e-3
+    torque = 40e3 + 30e3 * np.sin(2 * np.pi * 65.3 * t) * (1 + 0.5 * np.sin(2 * np.pi * 0.3 * t))
+    slip = 0.4 + 0.5 * t / t[-1]  # 0.4 -> 0.9 m/s over the record
+    ref = LoadCycleCounter()
+    ref.feed(torque, slip)
+    ref.finish()
+    assert np.count_nonzero(ref.load_histogram.sum(axis=1)) >= 5  # spread over the slips it happened at
+    for chunk in (1, 7, 333, 1000, 4096):
+        c = LoadCycleCounter()
+        for i in range(0, torque.size, chunk):
+            c.feed(torque[i : i + chunk], slip[i : i + chunk])
+        c.finish()
+        assert c.cycles == ref.cycles and np.array_equal(c.load_histogram, ref.load_histogram), chunk
+        assert c.damage == pytest.approx(ref.damage, rel=1e-12)

@@ -293,6 +293,34 @@ class SNCurve:
 AXLE_SN_CURVE = SNCurve()
 
 
+def rainflow_cycles_with(
+    reversals: FloatArray, tags: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``fatpack.find_rainflow_cycles`` (the 4-point rainflow algorithm, ASTM E1049), carrying a tag per
+    reversal: returns the cycles (N x 2 values), the mean tag of each cycle's two reversals, the residue and
+    its tags. The same comparisons in the same order as fatpack's, so the cycles and residue are the same
+    (``tests/monitor/test_analysis.py`` checks them against fatpack on random series)."""
+    vals: list[float] = []
+    tg: list[float] = []
+    cycles: list[tuple[float, float]] = []
+    cycle_tags: list[float] = []
+    for v, g in zip(np.asarray(reversals, dtype=float).tolist(), np.asarray(tags, dtype=float).tolist(), strict=True):
+        vals.append(v)
+        tg.append(g)
+        while len(vals) >= 4:
+            s0, s1, s2, s3 = vals[-4], vals[-3], vals[-2], vals[-1]
+            d2 = abs(s2 - s1)
+            if d2 <= abs(s1 - s0) and d2 <= abs(s3 - s2):
+                cycles.append((s1, s2))
+                cycle_tags.append(0.5 * (tg[-3] + tg[-2]))
+                del vals[-3:-1]
+                del tg[-3:-1]
+            else:
+                break
+    out = np.asarray(cycles, dtype=float).reshape(-1, 2)
+    return out, np.asarray(cycle_tags, dtype=float), np.asarray(vals, dtype=float), np.asarray(tg, dtype=float)
+
+
 @dataclass
 class LoadCycleCounter:
     """Streaming rainflow counting of one torque signal with Miner damage.
@@ -314,6 +342,8 @@ class LoadCycleCounter:
     max_carry: int = 20_000
     _residue: FloatArray = field(default_factory=lambda: np.zeros(0))
     _carry: FloatArray = field(default_factory=lambda: np.zeros(0))
+    _carry_slip: FloatArray = field(default_factory=lambda: np.zeros(0))
+    _residue_slip: FloatArray = field(default_factory=lambda: np.zeros(0))
     _started: bool = False
     load_histogram: FloatArray = field(init=False)
     range_histogram: FloatArray = field(init=False)
@@ -328,46 +358,53 @@ class LoadCycleCounter:
 
         The raw samples after the last certain reversal are carried to the next
         chunk, so reversal detection sees the same signal whatever the chunking.
+        Each reversal keeps the slip of its own sample, and each cycle is binned at
+        the mean slip of its two reversals (Fig. 8.4): the load-cycle histogram
+        does not depend on the chunking or on the rate a replay feeds it.
         """
         chunk = np.clip(np.asarray(torque_nm, dtype=float), -self.range_nm, self.range_nm)
+        slip = np.zeros(chunk.size) if slip_m_s is None else np.asarray(slip_m_s, dtype=float)
         y = np.concatenate([self._carry, chunk]) if self._carry.size else chunk
+        ys = np.concatenate([self._carry_slip, slip]) if self._carry_slip.size else slip
         if y.size < 8:
-            self._carry = y
+            self._carry, self._carry_slip = y, ys
             return
         try:
             rev, idx = fatpack.find_reversals(y, k=self.levels, ymin=-self.range_nm, ymax=self.range_nm)
         except IndexError:  # fatpack needs two class changes; a flat piece has none
             rev = idx = np.zeros(0)
         if rev.size < 3:
-            self._carry = y[-self.max_carry :]
+            self._carry, self._carry_slip = y[-self.max_carry :], ys[-self.max_carry :]
             return
         # the last reversal may still move: keep from the second-to-last one on
-        final = rev[(1 if self._started else 0) : -1]
-        self._carry = y[int(idx[-2]) :][-self.max_carry :]
+        first = 1 if self._started else 0
+        rev_slip = ys[np.asarray(idx, dtype=int)]
+        self._carry, self._carry_slip = y[int(idx[-2]) :][-self.max_carry :], ys[int(idx[-2]) :][-self.max_carry :]
         self._started = True
-        mean_slip = float(np.mean(slip_m_s)) if slip_m_s is not None and len(slip_m_s) else 0.0
-        self._count(final, mean_slip)
+        self._count(rev[first:-1], rev_slip[first:-1])
 
     def finish(self) -> None:
         """End of the signal: the carried reversals are certain now; count what they close."""
-        y = self._carry
-        self._carry = np.zeros(0)
+        y, ys = self._carry, self._carry_slip
+        self._carry, self._carry_slip = np.zeros(0), np.zeros(0)
         if y.size < 2:
             return
         try:
-            rev, _idx = fatpack.find_reversals(y, k=self.levels, ymin=-self.range_nm, ymax=self.range_nm)
+            rev, idx = fatpack.find_reversals(y, k=self.levels, ymin=-self.range_nm, ymax=self.range_nm)
         except IndexError:
             return
-        self._count(rev[1:] if self._started else rev, 0.0)
+        rev_slip = ys[np.asarray(idx, dtype=int)]
+        first = 1 if self._started else 0
+        self._count(rev[first:], rev_slip[first:])
         self._started = True
 
-    def _count(self, final: FloatArray, mean_slip: float) -> None:
-        seq = np.concatenate([self._residue, final]) if self._residue.size else final
+    def _count(self, final: FloatArray, final_slip: FloatArray) -> None:
+        seq = np.concatenate([self._residue, final]) if self._residue.size else np.asarray(final, dtype=float)
+        seq_slip = np.concatenate([self._residue_slip, final_slip]) if self._residue_slip.size else final_slip
         if seq.size < 3:
-            self._residue = seq
+            self._residue, self._residue_slip = seq, np.asarray(seq_slip, dtype=float)
             return
-        cycles, residue = fatpack.find_rainflow_cycles(seq)
-        self._residue = np.asarray(residue, dtype=float)
+        cycles, cycle_slips, self._residue, self._residue_slip = rainflow_cycles_with(seq, seq_slip)
         if len(cycles) == 0:
             return
         ranges = np.abs(cycles[:, 1] - cycles[:, 0])
@@ -376,14 +413,9 @@ class LoadCycleCounter:
         self.cycles += float(len(ranges))
         self.range_histogram += np.histogram(ranges, self.range_edges_nm)[0]
         amp = np.clip(ranges / 2.0, 0, self.amplitude_edges_nm[-1] - 1e-9)
-        si = int(
-            np.clip(
-                np.searchsorted(self.slip_edges_m_s, mean_slip, side="right") - 1,
-                0,
-                self.slip_edges_m_s.size - 2,
-            )
-        )
-        self.load_histogram[si] += np.histogram(amp, self.amplitude_edges_nm)[0]
+        edges = self.slip_edges_m_s
+        slip_c = np.clip(np.nan_to_num(cycle_slips, nan=edges[0]), edges[0], edges[-1] - 1e-12)
+        self.load_histogram += np.histogram2d(slip_c, amp, [edges, self.amplitude_edges_nm])[0]
 
     def residue_damage(self) -> float:
         """Damage of the residue counted as half cycles (ASTM E1049 end treatment)."""
