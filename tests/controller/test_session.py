@@ -200,3 +200,11 @@ def test_a_wear_estimate_within_the_estimators_error_is_adopted_and_says_so() ->
     assert [w["adopted"] for w in s.summary()["wear"]] == [True, False] and s.summary()["reduced_model_revisions"] == [
         2
     ]
+
+
+def test_every_state_has_the_severity_its_transition_is_logged_at() -> None:
+    from traction_controller.session import STATE_LEVEL
+    from traction_plant.diagnosis import Level
+
+    assert set(STATE_LEVEL) == set(State)
+    assert STATE_LEVEL[State.GO] is Level.OK and STATE_LEVEL[State.FAULT] is Level.ERROR

@@ -21,8 +21,7 @@ from traction_msgs.msg import DriveFeedback, DriveTrainInfo, ReducedModel, Torqu
 
 import traction_contract as tc
 from traction_contract import convert
-from traction_controller.core import State
-from traction_controller.session import PARAMETERS, RANGES, RUNTIME_PARAMETERS, Answer, ControllerSession
+from traction_controller.session import PARAMETERS, RANGES, RUNTIME_PARAMETERS, STATE_LEVEL, Answer, ControllerSession
 from traction_plant.errors import ParameterError
 from traction_plant.managed import ManagedNode, endpoints_of, spin_managed
 
@@ -80,17 +79,9 @@ class ControllerNode(ManagedNode[ControllerSession]):
             self.pub_cmd.publish(
                 TorqueCommand(header=a.tag, step=a.step, torque_reference_nm=a.torque_nm, saturated=a.saturated)
             )
-            if a.state_changed:
+            if a.state_changed:  # FAULT an error, caution or STOP a warning, back to GO news
                 core = self.s.core
-                # FAULT is an error, a vibration building up or STOP a warning, a return to GO news (one severity
-                # per call site: rclpy refuses a logger call whose severity changes between calls)
-                text = f"{core.state.name}: {core.cause}"
-                if core.state is State.FAULT:
-                    self.get_logger().error(text)
-                elif core.state is State.GO:
-                    self.get_logger().info(text)
-                else:
-                    self.get_logger().warning(text)
+                self.log_at(STATE_LEVEL[core.state], f"{core.state.name}: {core.cause}")
                 self._publish_status()
 
     def _on_info(self, m: DriveTrainInfo) -> None:

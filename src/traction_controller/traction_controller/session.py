@@ -158,6 +158,14 @@ def configure(val: dict[str, Any]) -> tuple[PISpeedController, SlipReference, Sc
     return pi, slip_ref, scheme, build_core(scheme, pi.params, str(val["drivetrain"]), **extra)
 
 
+#: the severity a transition into each state is logged at
+STATE_LEVEL = {
+    State.GO: Level.OK,
+    State.PROCEED_WITH_CAUTION: Level.WARN,
+    State.STOP: Level.WARN,
+    State.FAULT: Level.ERROR,
+}
+
 #: ``controller/status`` ``scheme`` codes (``ControllerStatus.SCHEME_*``)
 SCHEME_CODES = {
     Scheme.STANDARD: 0,

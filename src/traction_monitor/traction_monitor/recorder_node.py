@@ -20,7 +20,8 @@ from traction_contract import LATCHED_QOS, RECORDER_STATUS, convert
 from traction_contract.qos import ReaderProfile, offers_of, reader_qos
 from traction_monitor.bag import message_class, qos_yaml, stamp_ns_from_cdr
 from traction_monitor.recording import (
-    DEFAULT_EXCLUDE,
+    PARAMETERS,
+    RANGES,
     RecorderSettings,
     Recording,
     header_stamped,
@@ -29,19 +30,6 @@ from traction_monitor.recording import (
 )
 from traction_plant.errors import BagError
 from traction_plant.managed import ManagedNode, spin_managed
-
-PARAMETERS: dict[str, tuple[Any, str]] = {
-    "output": ("", "the MCAP file to write (refused if it exists; '' = bags/record-<UTC>.mcap)"),
-    "topics": ([""], "topics to record (fully qualified; [''] = every topic of the graph)"),
-    "exclude": (list(DEFAULT_EXCLUDE), "topics never recorded"),
-    "time_source": ("header", "log_time: 'header' (the message's stamp, if it has one) or 'receive'"),
-    "discovery_period_s": (0.1, "how often the graph is searched for new topics, s"),
-    "chunk_size": (256 * 1024, "MCAP chunk size, bytes"),
-    "depth": (10_000, "the reader's queue depth per topic (keep all)"),
-}
-
-
-RANGES = {"discovery_period_s": (0.001, 60.0), "chunk_size": (1024, 1 << 30), "depth": (1, 1_000_000)}
 
 
 class RecorderNode(ManagedNode[Recording]):

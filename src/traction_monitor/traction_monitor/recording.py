@@ -41,6 +41,24 @@ DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
 GLOBAL_TOPICS = frozenset(t.name for t in TOPICS if not t.relative)
 
 
+#: the recorder node's parameters: ``name: (default, description)``
+PARAMETERS: dict[str, tuple[Any, str]] = {
+    "output": ("", "the MCAP file to write (refused if it exists; '' = bags/record-<UTC>.mcap)"),
+    "topics": ([""], "topics to record (fully qualified; [''] = every topic of the graph)"),
+    "exclude": (list(DEFAULT_EXCLUDE), "topics never recorded"),
+    "time_source": ("header", "log_time: 'header' (the message's stamp, if it has one) or 'receive'"),
+    "discovery_period_s": (0.1, "how often the graph is searched for new topics, s"),
+    "chunk_size": (256 * 1024, "MCAP chunk size, bytes"),
+    "depth": (10_000, "the reader's queue depth per topic (keep all)"),
+}
+#: the inclusive range of each numeric parameter (declared as the ROS range; :class:`RecorderSettings` checks)
+RANGES: dict[str, tuple[float, float]] = {
+    "discovery_period_s": (0.001, 60.0),
+    "chunk_size": (1024, 1 << 30),
+    "depth": (1, 1_000_000),
+}
+
+
 class TimeSource(enum.Enum):
     """Where a recorded message's ``log_time`` comes from."""
 

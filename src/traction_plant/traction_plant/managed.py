@@ -53,7 +53,7 @@ from rclpy.signals import SignalHandlerOptions
 from traction_contract import CONTROL_QOS, DIAGNOSTICS, Topic, convert, message_class, writer_qos
 from traction_contract.qos import ReaderProfile, offers_of, reader_profile
 from traction_plant.authority import Endpoint
-from traction_plant.diagnosis import Finding, axle_of
+from traction_plant.diagnosis import Finding, Level, axle_of
 from traction_plant.errors import ParameterError, TractionError
 from traction_plant.jsonout import dumps as json_dumps
 from traction_plant.node_runner import make_executor
@@ -398,6 +398,16 @@ class ManagedNode(LifecycleNode, Generic[S]):
             for f in findings
         ]
         self._pub_diag.publish(convert.diagnostic_array(statuses, stamp))
+
+    def log_at(self, level: Level, text: str) -> None:
+        """Log ``text`` at ``level`` (ERROR, WARN, else INFO), one call site per severity: rclpy refuses a
+        logger call site whose severity changes between calls (a controller once faulted on it)."""
+        if level is Level.ERROR:
+            self.get_logger().error(text)
+        elif level is Level.WARN:
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text)
 
     # --- faults -------------------------------------------------------------------------------
     def fail(self, cause: str, exc: BaseException | None = None) -> None:
