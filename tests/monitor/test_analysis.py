@@ -14,6 +14,7 @@ from traction_monitor.analysis import (
     DamageState,
     EventDetectorConfig,
     LoadCycleCounter,
+    VibrationEvent,
     VibrationEventDetector,
     amplitude_spectrum,
     gradient_spectrum,
@@ -201,3 +202,20 @@ def test_the_load_cycle_histogram_does_not_depend_on_chunking() -> None:
         c.finish()
         assert c.cycles == ref.cycles and np.array_equal(c.load_histogram, ref.load_histogram), chunk
         assert c.damage == pytest.approx(ref.damage, rel=1e-12)
+
+
+def test_out_of_range_gradients_are_counted_not_clipped_and_an_event_takes_the_median() -> None:
+    """Issue 17, item 4: fig3_5's curve-III event was +0.317 s/m (the mean over the rise, whose swing reaches
+    the stick region where dmu/dDv > 0) and the spectrum clipped it silently into its -0.01..0 bin."""
+    evs = [VibrationEvent(0.0, 1.0, 5e4, 1.0, 65.0, g, 0.7) for g in (-0.2, 0.05, -0.055, float("nan"))]
+    s = gradient_spectrum(evs)
+    assert (s.below, s.above, s.events) == (1, 1, 3)
+    assert s.occurrence_percent.sum() == pytest.approx(100.0 / 3)  # only the in-range one is in a bin
+    # an event's gradient: the median over its rise, not the mean a few saturated stick phases drag positive
+    x = _burst()
+    grad = np.full(x.size, -0.10)
+    grad[::5] = 2.0  # a fifth of the samples in the stick region
+    det = VibrationEventDetector()
+    det.feed(x, np.full(x.size, 0.8), grad)
+    det.finish()
+    assert det.events[0].gradient_s_m == pytest.approx(-0.10)

@@ -173,8 +173,9 @@ class VibrationEventDetector:
         nfft = 1 << max(14, int(bp.size - 1).bit_length())
         spec = np.abs(np.fft.rfft(bp * np.hanning(bp.size), n=nfft))
         freq = float(np.fft.rfftfreq(nfft, cfg.dt_s)[int(np.argmax(spec))])
-        # the operating point's gradient: while the vibration arises (the slip still
-        # near its mean), not in the saturated stick-slip cycle
+        # the operating point's gradient: while the vibration arises (the slip still near its mean), not in the
+        # saturated stick-slip cycle; the median, as the growing swing reaches the stick region where
+        # dmu/dDv > 0 (the mean made fig3_5's curve-III event +0.317 s/m, the median -0.100 s/m)
         grad = np.asarray(cur["grad"][: env.size])
         rising = grad[: ipk + 1][rise < 0.8 * env[ipk]]
         slip = np.asarray(cur["slip"][: env.size])
@@ -184,7 +185,7 @@ class VibrationEventDetector:
             peak_amplitude_nm=float(cur["peak"]),
             sigma_1_s=sigma,
             frequency_hz=freq,
-            gradient_s_m=float(np.mean(rising if rising.size else grad)) if grad.size else float("nan"),
+            gradient_s_m=float(np.median(rising if rising.size else grad)) if grad.size else float("nan"),
             mean_slip_m_s=float(np.mean(slip)) if slip.size else float("nan"),
         )
 
@@ -216,6 +217,9 @@ class Spectrum:
     events: int
     expected_value: float
     maximum: float
+    #: events outside the bins, below the first / above the last edge: counted, never clipped into an end bin
+    below: int = 0
+    above: int = 0
 
 
 def amplitude_spectrum(events: list[VibrationEvent], reference_max_nm: float | None = None) -> Spectrum:
@@ -235,11 +239,13 @@ def gradient_spectrum(events: list[VibrationEvent], lowest_s_m: float = -0.15) -
     """Adhesion gradient per event in bins of 0.01 s/m from ``lowest`` to 0."""
     grads = np.array([e.gradient_s_m for e in events if math.isfinite(e.gradient_s_m)], dtype=float)
     edges = np.round(np.arange(lowest_s_m, 0.0 + 1e-9, 0.01), 4)
-    counts, _ = np.histogram(np.clip(grads, lowest_s_m, 0.0), edges)
+    inside = grads[(grads >= edges[0]) & (grads <= edges[-1])]
+    counts, _ = np.histogram(inside, edges)  # out-of-range events are counted in below / above, not clipped
     occ = 100.0 * counts / max(1, grads.size)
     mean = float(grads.mean()) if grads.size else 0.0
     worst = float(grads.min()) if grads.size else 0.0
-    return Spectrum("adhesion_gradient", "s/m", edges, occ, int(grads.size), mean, worst)
+    below, above = int(np.count_nonzero(grads < edges[0])), int(np.count_nonzero(grads > edges[-1]))
+    return Spectrum("adhesion_gradient", "s/m", edges, occ, int(grads.size), mean, worst, below, above)
 
 
 @dataclass(frozen=True)

@@ -281,10 +281,13 @@ class MonitorSession:
         else:
             level, text = Level.OK, "receiving"
         ongoing = self.detector.open_event() is not None
+        g = gradient_spectrum(self.events())
         values = {
             "samples": str(self.samples),
             "events": str(len(self.events())),
             "event_ongoing": str(ongoing).lower(),
+            # events whose gradient lies outside the gradient spectrum's bins (counted, never clipped into one)
+            "gradient_out_of_range": f"{g.below} below {g.bin_edges[0]:g}, {g.above} above {g.bin_edges[-1]:g} s/m",
         }
         return [Finding("monitor", level, text, values), *out]
 
