@@ -50,6 +50,14 @@ def test_one_excited_mode_fails_clearly() -> None:
     with pytest.raises(IdentificationError, match="fewer than two vibration modes") as exc:
         natural_identification(_two_modes(22.77, 65.33, 8000, modes=1), DT)
     assert "22." in str(exc.value)  # it says what it found
+    assert "lower Kp further" in str(exc.value)
+    # issue 17, item 11: a slip-stick record excites the wheelset mode alone; the advice no longer says to
+    # record during slip-stick
+    t = np.arange(8000) * DT
+    only_high = 2.0 + 0.5 * np.sin(2 * np.pi * 65.33 * t) + 0.01 * np.random.default_rng(1).standard_normal(t.size)
+    with pytest.raises(IdentificationError, match="only the wheelset mode is excited") as exc:
+        natural_identification(only_high, DT)
+    assert "record during slip-stick" not in str(exc.value)
 
 
 def test_bad_signals_name_the_problem() -> None:

@@ -201,9 +201,18 @@ def natural_identification(
     peaks, props = peaks[keep], {k: v[keep] for k, v in props.items()}
     if peaks.size < 2:
         found = ", ".join(f"{f[idx[p]]:.1f} Hz (SNR {smooth[idx[p]] / floor:.1f})" for p in peaks) or "none"
+        # the advice follows what was found: slip-stick excites the wheelset mode (omega3) alone, so a record
+        # full of it cannot be the remedy (the old advice said "record during slip-stick" there too)
+        only_high = peaks.size == 1 and f[idx[peaks[0]]] > 40.0
+        advice = (
+            "only the wheelset mode is excited, as slip-stick excites it alone: record with fluctuating adhesion "
+            "and a lower Kp, not only slip-stick, so that omega2 shows too (Sec. 4.5)"
+            if only_high
+            else "lower Kp further, or record on rougher rail / with fluctuating adhesion (Sec. 4.5)"
+        )
         raise IdentificationError(
             f"fewer than two vibration modes excited in {lo:g}-{hi:g} Hz above {st.min_snr:g} x the median "
-            f"spectrum: found {found}; lower Kp further or record during slip-stick"
+            f"spectrum: found {found}; {advice}"
         )
     best = np.sort(peaks[np.argsort(props["prominences"])[-2:]])
     out = [2 * math.pi * _resonance_fit(f, pxx, float(f[idx[p]]), st.fit_half_width_hz) for p in best]
