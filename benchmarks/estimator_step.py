@@ -70,21 +70,15 @@ def main() -> int:
 
     from traction_msgs.msg import VirtualSensors
 
+    from traction_contract import convert
+
     core2 = VirtualSensorCore(stage)
     msg = VirtualSensors()
 
     def step_publish(k: int) -> None:
         status = core2.step(k, w[k], te[k])
-        r = core2.reading
-        msg.step = k
-        msg.status = int(status)
-        msg.model_revision = core2.record.revision
-        msg.motor_speed_rad_s = r.motor_speed_rad_s
-        msg.direct_wheel_speed_rad_s = r.direct_wheel_speed_rad_s
-        msg.indirect_wheel_speed_rad_s = r.indirect_wheel_speed_rad_s
-        msg.hollow_shaft_torque_nm = r.hollow_shaft_torque_nm
-        msg.wheelset_shaft_torque_nm = r.wheelset_shaft_torque_nm
-        msg.adhesion_torque_nm = r.adhesion_torque_nm
+        # what the estimator node does per sample (traction_contract.convert, the reused message)
+        convert.fill_virtual_sensors(msg, msg.header, k, status, core2.record.revision, core2.reading)
 
     pub_us = per_step_us(step_publish, args.steps)
 

@@ -57,17 +57,9 @@ def test_a_hand_started_namespaced_graph_runs_to_its_end_under_cpu_load(
     )
     others.append(recorder)
     procs = [plant, *others] if order == "plant_first" else [*others, plant]
-    counts: dict[str, int] = {}
-    from diagnostic_msgs.msg import DiagnosticStatus
+    from tests.monitor.test_recorder_node import follow_recorder_counts
 
-    from traction_contract import LATCHED_QOS
-
-    ros_node.create_subscription(
-        DiagnosticStatus,
-        "/axle1/recorder/status",
-        lambda m: counts.update({kv.key: int(kv.value) for kv in m.values}),
-        LATCHED_QOS,
-    )
+    counts = follow_recorder_counts(ros_node, "/axle1")
     control = ["/clock", *(f"/axle1/{t}" for t in ("drive/feedback", "vehicle/speed", "plant/state"))]
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
     try:

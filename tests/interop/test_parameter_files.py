@@ -50,11 +50,12 @@ CHANGED = {
 }
 
 
-def _flat(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A ``ros__parameters`` tree as ROS names it: nested groups joined with dots."""
     out: dict[str, Any] = {}
     for k, v in tree.items():
         if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}."))
+            out.update(flatten(v, f"{prefix}{k}."))
         else:
             out[f"{prefix}{k}"] = v
     return out
@@ -65,7 +66,7 @@ def test_every_shipped_file_is_keyed_for_any_namespace_and_lists_every_parameter
     _module, path, defaults = _tables()[name]
     data = yaml.safe_load((ROOT / path).read_text())
     assert list(data) == ["/**"], f"{path} is keyed {list(data)}: it would not apply under -r __ns:=/axle1"
-    values = _flat(data["/**"]["ros__parameters"])
+    values = flatten(data["/**"]["ros__parameters"])
     assert set(values) == set(defaults), path
 
 

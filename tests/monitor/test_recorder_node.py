@@ -23,6 +23,20 @@ CONTROL_TOPICS = [
 ]
 
 
+def follow_recorder_counts(ros_node: Any, namespace: str = "") -> dict[str, int]:
+    """The recorder's ``recorder/status`` counts, kept current in the returned dict while ``ros_node`` spins."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    from traction_contract import LATCHED_QOS, RECORDER_STATUS, convert
+
+    counts: dict[str, int] = {}
+    topic = RECORDER_STATUS.resolve(namespace)
+    ros_node.create_subscription(
+        DiagnosticStatus, topic, lambda m: counts.update(convert.recorded_counts(m)), LATCHED_QOS
+    )
+    return counts
+
+
 def _record_run(
     ros_node: Any, ros_env: dict[str, str], tmp_path: Path, duration_s: float
 ) -> tuple[Path, dict[str, Any], Probe]:
@@ -100,20 +114,13 @@ def test_a_latched_topic_seen_first_through_its_subscriber_is_recorded_and_the_n
     """Issue 16, items 2 and 3: ``drive/info`` discovered through the controller's subscription before the
     plant's latched publisher exists still reaches the bag (0 of 3 hand-started graphs before), recorded as
     transient local; ``traction record --namespace /axle1`` leaves ``/axle2`` out."""
-    from diagnostic_msgs.msg import DiagnosticStatus
     from std_msgs.msg import String
     from traction_msgs.msg import DriveTrainInfo
 
     from traction_bringup.processes import NodeProcess, spin_until
     from traction_contract import CONTROL_QOS, LATCHED_QOS
 
-    counts: dict[str, int] = {}
-    ros_node.create_subscription(
-        DiagnosticStatus,
-        "/axle1/recorder/status",
-        lambda m: counts.update({kv.key: int(kv.value) for kv in m.values}),
-        LATCHED_QOS,
-    )
+    counts = follow_recorder_counts(ros_node, "/axle1")
     ros_node.create_subscription(DriveTrainInfo, "/axle1/drive/info", lambda _m: None, LATCHED_QOS)
     bag = tmp_path / "ns.mcap"
     rec = NodeProcess("traction_bringup.cli", ["record", "--out", str(bag), "--namespace", "/axle1"], env=ros_env)

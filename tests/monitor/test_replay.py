@@ -58,16 +58,9 @@ def test_replay_into_a_fresh_monitor_reproduces_its_histograms(
         env=ros_env,
         name="plant",
     )
-    from diagnostic_msgs.msg import DiagnosticStatus
+    from tests.monitor.test_recorder_node import follow_recorder_counts
 
-    from traction_contract import LATCHED_QOS, RECORDER_STATUS
-
-    counts: dict[str, int] = {}
-
-    def on_status(m: Any) -> None:
-        counts.update({kv.key: int(kv.value) for kv in m.values})
-
-    ros_node.create_subscription(DiagnosticStatus, RECORDER_STATUS.name, on_status, LATCHED_QOS)
+    counts = follow_recorder_counts(ros_node)
     with rec, mon:
         # the recorder also records the probe's answers: matched before the first step
         spin_until(ros_node, lambda: probe.pub.get_subscription_count() >= 1, 60, "the recorder's commands", [rec])

@@ -282,17 +282,9 @@ def test_every_plant_parameter_is_described_and_in_the_shipped_file() -> None:
     assert set(PLANT_PARAMETER_DESCRIPTIONS) == set(PLANT_PARAMETER_DEFAULTS)
     shipped = Path(__file__).resolve().parents[2] / "src/traction_plant/config/plant.yaml"
     tree = yaml.safe_load(shipped.read_text())["/**"]["ros__parameters"]
+    from tests.interop.test_parameter_files import flatten
 
-    def flat(d: dict[str, object], prefix: str = "") -> dict[str, object]:
-        out: dict[str, object] = {}
-        for k, v in d.items():
-            if isinstance(v, dict):
-                out.update(flat(v, f"{prefix}{k}."))
-            else:
-                out[f"{prefix}{k}"] = v
-        return out
-
-    values = flat(tree)
+    values = flatten(tree)
     assert set(values) == set(PLANT_PARAMETER_DEFAULTS)
     from traction_plant.config import plant_config_from_parameters
 

@@ -36,6 +36,7 @@ from traction_contract import (
     STATUS_QOS,
     TORQUE_COMMAND,
     VIRTUAL_SENSORS,
+    convert,
 )
 from traction_plant.config import plant_config_from_parameters
 from traction_plant.diagnosis import Level
@@ -272,12 +273,12 @@ class _ProcessesGraph:
             for st in msg.status:
                 name = names.get(st.name)
                 if name is not None:
-                    values = {kv.key: kv.value for kv in st.values}
+                    values = convert.values_of(st)
                     values["error"] = st.message if st.level == DiagnosticStatus.ERROR else ""
                     self._reports[name] = values
 
         def on_status(msg: DiagnosticStatus) -> None:
-            self._counts = {kv.key: int(kv.value) for kv in msg.values}
+            self._counts = convert.recorded_counts(msg)
 
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS.name, on_diag, STATUS_QOS)
         self.node.create_subscription(DiagnosticStatus, RECORDER_STATUS.name, on_status, LATCHED_QOS)

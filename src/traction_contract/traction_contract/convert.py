@@ -207,3 +207,8 @@ def diagnostic_array(statuses: Sequence[DiagnosticStatus], stamp: Any) -> Diagno
 def values_of(status: DiagnosticStatus) -> dict[str, str]:
     """A status's ``KeyValue`` list as a dict (what a supervisor reads)."""
     return {kv.key: kv.value for kv in status.values}
+
+
+def recorded_counts(status: DiagnosticStatus) -> dict[str, int]:
+    """``recorder/status`` as ``{topic: messages written}`` (what a supervisor drains against)."""
+    return {kv.key: int(kv.value) for kv in status.values}

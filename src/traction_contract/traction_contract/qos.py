@@ -60,6 +60,11 @@ class ReaderProfile:
     depth: int
     offered_depth: int
 
+    def asks_more_than(self, offered: ReaderProfile) -> bool:
+        """This reader requires more than ``offered`` gives (reliable against a best-effort publisher, transient
+        local against a volatile one): DDS never matches it, so it must be re-created to match."""
+        return (self.reliable and not offered.reliable) or (self.transient_local and not offered.transient_local)
+
 
 def reader_profile(offers: Sequence[Offer], depth: int) -> ReaderProfile:
     """The reader that matches every offer and loses nothing it can get: reliable unless a publisher is best
@@ -82,10 +87,11 @@ def offers_of(infos: Iterable[Any]) -> list[Offer]:
     ]
 
 
-def reader_qos(profile: ReaderProfile) -> QoSProfile:
-    """The ``QoSProfile`` of a :class:`ReaderProfile`: keep-all (the queue never drops what is not yet taken)."""
+def reader_qos(profile: ReaderProfile, keep_all: bool = True) -> QoSProfile:
+    """The ``QoSProfile`` of a :class:`ReaderProfile`: keep-all (the recorder: the queue never drops what is not
+    yet written) or keep-last ``depth`` (a node's input)."""
     return QoSProfile(
-        history=HistoryPolicy.KEEP_ALL,
+        history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
         depth=profile.depth,
         reliability=ReliabilityPolicy.RELIABLE if profile.reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if profile.transient_local else DurabilityPolicy.VOLATILE,

@@ -42,10 +42,10 @@ class ControllerNode(ManagedNode[ControllerSession]):
         self._last_stamp: Any = None
         self.pub_cmd, self.pub_status = self.publisher(tc.TORQUE_COMMAND), self.publisher(tc.CONTROLLER_STATUS)
         self.create_diagnostics()
-        self._feedback_sub = self.follow(tc.DRIVE_FEEDBACK, self._on_feedback, 1000, history=False)
-        self._speed_sub = self.follow(tc.VEHICLE_SPEED, self._on_speed, 1000, history=False)
-        self.follow(tc.DRIVE_INFO, self._on_info, 1)
-        self.follow(tc.REDUCED_MODEL, self._on_model, 1)
+        self._feedback_sub = self.follow(tc.DRIVE_FEEDBACK, self._on_feedback, tc.COMMAND_SUB_QOS.depth, history=False)
+        self._speed_sub = self.follow(tc.VEHICLE_SPEED, self._on_speed, tc.COMMAND_SUB_QOS.depth, history=False)
+        self.follow(tc.DRIVE_INFO, self._on_info, tc.LATCHED_QOS.depth)
+        self.follow(tc.REDUCED_MODEL, self._on_model, tc.LATCHED_QOS.depth)
         self.timer(float(self.s.values["status_period_s"]), self._on_status_timer)
         self.timer(1.0, self._diagnose, active_only=False)
 

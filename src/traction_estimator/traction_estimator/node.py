@@ -39,7 +39,7 @@ class EstimatorNode(ManagedNode[EstimatorSession]):
         self.session = EstimatorSession(self.values_of(PARAMETERS))
         self.pub_vs, self.pub_model = self.publisher(tc.VIRTUAL_SENSORS), self.publisher(tc.REDUCED_MODEL)
         self.create_diagnostics()
-        self.follow(tc.DRIVE_FEEDBACK, self._on_feedback, 5000)
+        self.follow(tc.DRIVE_FEEDBACK, self._on_feedback, tc.INPUT_QOS.depth)
         self.create_service(Trigger, "estimator/identify", self._on_identify)
         self.timer(self.s.diagnostics_period_s, self._diagnose, active_only=False)
         self._msg = VirtualSensors()  # reused: no allocation per sample

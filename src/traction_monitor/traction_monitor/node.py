@@ -52,15 +52,15 @@ class MonitorNode(ManagedNode[MonitorSession]):
         settings = MonitorSettings(**{**v, **{k: float(v[k]) for k in RANGES}})
         self.session = MonitorSession(settings, time.monotonic())
         if settings.source is Source.PLANT:
-            self.follow(tc.PLANT_STATE, self._on_state, 5000)
+            self.follow(tc.PLANT_STATE, self._on_state, tc.INPUT_QOS.depth)
         else:
-            self.follow(tc.VIRTUAL_SENSORS, self._on_virtual, 5000)
-            self.follow(tc.PLANT_STATE, self._on_label, 5000)  # a simulation's labels; none on a vehicle
-            self.follow(tc.VEHICLE_SPEED, self._on_speed, 1000, history=False)
-            self.follow(tc.DRIVE_INFO, self._on_info, 1)
+            self.follow(tc.VIRTUAL_SENSORS, self._on_virtual, tc.INPUT_QOS.depth)
+            self.follow(tc.PLANT_STATE, self._on_label, tc.INPUT_QOS.depth)  # a simulation's labels; none on a vehicle
+            self.follow(tc.VEHICLE_SPEED, self._on_speed, tc.COMMAND_SUB_QOS.depth, history=False)
+            self.follow(tc.DRIVE_INFO, self._on_info, tc.LATCHED_QOS.depth)
         self._ground_m_s = self._wheel_radius_m = math.nan
-        self.follow(tc.REDUCED_MODEL, self._on_model, 1)
-        self.follow(tc.CONTROLLER_STATUS, self._on_status, 1)
+        self.follow(tc.REDUCED_MODEL, self._on_model, tc.LATCHED_QOS.depth)
+        self.follow(tc.CONTROLLER_STATUS, self._on_status, tc.LATCHED_QOS.depth)
         self.pubs = {name: self.publisher(topic) for name, topic in HISTOGRAMS.items()}
         self.create_diagnostics(lifecycle=True)
         # every publish_period_s of the input's (simulation) time; by the wall clock only while no input comes

@@ -183,9 +183,7 @@ class RecordingPlan:
         if current is None or not offers:
             return None
         needed = reader_profile(offers, self.settings.depth)
-        if (current.reliable and not needed.reliable) or (current.transient_local and not needed.transient_local):
-            return needed
-        return None
+        return needed if current.asks_more_than(needed) else None
 
     def refuse(self, topic: str) -> None:
         """A topic that could not be recorded after all (its type is not installed)."""

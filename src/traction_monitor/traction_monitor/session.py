@@ -280,11 +280,12 @@ class MonitorSession:
             level, text = Level.WARN, f"{self.step_gaps} gaps in the step sequence"
         else:
             level, text = Level.OK, "receiving"
-        ongoing = self.detector.open_event() is not None
-        g = gradient_spectrum(self.events())
+        evs = self.events()  # once: the event under way is analysed (an FFT) on every call
+        ongoing = len(evs) > len(self.detector.events)
+        g = gradient_spectrum(evs)
         values = {
             "samples": str(self.samples),
-            "events": str(len(self.events())),
+            "events": str(len(evs)),
             "event_ongoing": str(ongoing).lower(),
             # events whose gradient lies outside the gradient spectrum's bins (counted, never clipped into one)
             "gradient_out_of_range": f"{g.below} below {g.bin_edges[0]:g}, {g.above} above {g.bin_edges[-1]:g} s/m",

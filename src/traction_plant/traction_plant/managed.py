@@ -47,11 +47,11 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecyclePublisher, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
 from traction_contract import CONTROL_QOS, DIAGNOSTICS, Topic, convert, message_class, writer_qos
-from traction_contract.qos import ReaderProfile, offers_of, reader_profile
+from traction_contract.qos import ReaderProfile, offers_of, reader_profile, reader_qos
 from traction_plant.authority import Endpoint
 from traction_plant.diagnosis import Finding, Level, axle_of
 from traction_plant.errors import ParameterError, TractionError
@@ -107,11 +107,7 @@ class Follower:
         return int(self.sub.get_publisher_count())
 
     def _create(self, p: ReaderProfile) -> Any:
-        qos = QoSProfile(
-            depth=p.depth,
-            reliability=ReliabilityPolicy.RELIABLE if p.reliable else ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL if p.transient_local else DurabilityPolicy.VOLATILE,
-        )
+        qos = reader_qos(p, keep_all=False)
         return self.node.create_subscription(self.msg_type, self.topic_name, self.callback, qos)
 
     def poll(self) -> str | None:
@@ -124,10 +120,7 @@ class Follower:
         if not offers:
             return None
         offered = reader_profile(offers, self.depth)
-        current = self.profile
-        if not (
-            (current.reliable and not offered.reliable) or (current.transient_local and not offered.transient_local)
-        ):
+        if not self.profile.asks_more_than(offered):
             return None
         needed = ReaderProfile(offered.reliable, offered.transient_local and self.history, self.depth, 0)
         old, self.profile = self.sub, needed
@@ -190,6 +183,7 @@ class ManagedNode(LifecycleNode, Generic[S]):
         self.exit_code = 0
         self._error_pending = False
         self._followers: list[Follower] = []
+        self.add_pre_set_parameters_callback(self._coerce_sets)  # run-time sets: an integer for a float
         self._base = self._entities()
 
     @property
@@ -295,10 +289,6 @@ class ManagedNode(LifecycleNode, Generic[S]):
         cls = message_class(topic.type_name)
         return self.create_lifecycle_publisher(cls, topic.name, qos or writer_qos(topic.latched))
 
-    def subscribe(self, topic: Topic, callback: Callable[..., None], qos: QoSProfile) -> Any:
-        """A guarded subscription (:meth:`subscription`) on a contract topic, of its message type."""
-        return self.subscription(message_class(topic.type_name), topic.name, callback, qos)
-
     def follow(self, topic: Topic, callback: Callable[..., None], depth: int, history: bool = True) -> Follower:
         """A guarded subscription on a contract topic that follows what its publishers offer (:class:`Follower`):
         created once a publisher exists, re-created when a later one offers less. ``history``: transient local
@@ -356,9 +346,6 @@ class ManagedNode(LifecycleNode, Generic[S]):
                 raise ParameterError(
                     f"parameter {name} must be of type {kind.name.lower()} (as its default {default!r}), got {given!r}"
                 ) from None
-        if not getattr(self, "_coercing", False):
-            self.add_pre_set_parameters_callback(self._coerce_sets)
-            self._coercing = True
 
     def _coerce_override(self, name: str, kind: Parameter.Type) -> None:
         given = self._parameter_overrides.get(name)

@@ -49,7 +49,8 @@ class PlantNode(ManagedNode[DriveSession]):
         self.pub_speed, self.pub_state = self.publisher(tc.VEHICLE_SPEED), self.publisher(tc.PLANT_STATE)
         self.pub_info = self.publisher(tc.DRIVE_INFO)
         self.create_diagnostics()
-        self.sub_command = self.follow(tc.TORQUE_COMMAND, self._on_command, depth=1000)  # history: step 0's
+        # with history: a step-0 command sent before this reader's side of discovery completed still arrives
+        self.sub_command = self.follow(tc.TORQUE_COMMAND, self._on_command, tc.COMMAND_SUB_QOS.depth)
         self.timer(0.02, self._watch)
         if not self.s.lockstep_mode:
             self.timer(cfg.dt_s, lambda: self.s.on_tick(time.monotonic(), self))
