@@ -31,3 +31,5 @@ float64 passive_torque_reduction_nm # T_p*, torque taken off T* by passive readh
 float64 adhesion_gradient_estimate_s_m  # estimated dmu/d(dv) from the closed-loop damping, s/m
 float64 closed_loop_damping_1_s     # sigma_cl, exponential rise (+) or decay (-) of the T67 envelope, 1/s
 uint8 recommendation                # one of RECOMMENDATION_*
+float64 vibration_envelope_nm       # the front end's T67 envelope at the mode (|x| low-passed x pi/2), N*m
+float64 tolerance_band_nm           # A_max: the envelope tolerated before passive readhesion acts (Tab. 6.1), N*m

@@ -13,10 +13,20 @@ from rich.console import Console
 from traction_bringup.watch import WatchModel, render
 
 
-def _screen(model: WatchModel) -> str:
-    console = Console(record=True, width=110, color_system=None)
+def _screen(model: WatchModel, width: int = 160) -> str:
+    console = Console(record=True, width=width, height=50, color_system=None)
     console.print(render(model))
     return console.export_text()
+
+
+class _Clock:
+    """A wall clock the test moves."""
+
+    def __init__(self) -> None:
+        self.now_s = 100.0
+
+    def __call__(self) -> float:
+        return self.now_s
 
 
 def _messages() -> tuple[Any, ...]:
@@ -24,11 +34,14 @@ def _messages() -> tuple[Any, ...]:
     from traction_msgs.msg import ControllerStatus, DriveFeedback, Histogram, VirtualSensors
 
     fb = DriveFeedback(step=1234, motor_speed_rad_s=42.5, electromagnetic_torque_nm=6543.0)
+    fb.header.stamp.sec, fb.header.stamp.nanosec = 1, 234_000_000
     st = ControllerStatus(state=ControllerStatus.STATE_STOP, scheme=ControllerStatus.SCHEME_MODAL_STATE)
     st.transition_cause = "T_p* 1200 N*m and dmu/dDv -0.118 s/m: T_r reduction"
     st.adhesion_gradient_estimate_s_m = -0.118
     st.recommendation = ControllerStatus.RECOMMENDATION_TR_REDUCTION
     st.sliding_factor = 1.0
+    st.vibration_envelope_nm, st.tolerance_band_nm = 3_000.0, 30_000.0
+    st.header.stamp.sec, st.header.stamp.nanosec = 12, 345_000_000
     h = Histogram(quantity="wheelset_shaft_torque_amplitude", unit="N*m", bin_edges=[0.0, 5e4, 1e5], counts=[3.0, 1.0])
     d = DiagnosticArray(status=[DiagnosticStatus(name="traction/estimator", message="estimating", level=b"\x00")])
     vs = [VirtualSensors(step=k, wheelset_shaft_torque_nm=90e3 * (1 if k % 2 else -1)) for k in range(50)]
@@ -37,7 +50,7 @@ def _messages() -> tuple[Any, ...]:
 
 def test_render_shows_state_values_histograms_and_diagnostics() -> None:
     fb, st, h, d, vs = _messages()
-    model = WatchModel()
+    model = WatchModel(clock=_Clock())
     model.on_feedback(fb)
     model.on_status(st)
     model.on_histogram("/monitor/load_spectrum", h)
@@ -53,7 +66,9 @@ def test_render_shows_state_values_histograms_and_diagnostics() -> None:
         "42.5 rad/s",
         "6.54 kN·m",
         "-0.118 s/m",
-        "envelope 90.0 kN·m",
+        "3.0 kN·m",  # the controller's envelope, not the T67 swing (90 kN*m here)
+        "tolerance band 30.0 kN·m",
+        "1.234 s",  # simulation time: the feedback's stamp
         "load_spectrum",
         "traction/estimator",
         "estimating",
@@ -132,3 +147,76 @@ def test_a_namespaced_watch_shows_only_its_axles_diagnostics() -> None:
     every = WatchModel()
     every.on_diagnostics(arr)
     assert len(every.diagnostics) == 3
+
+
+def _diagnostics(n: int, namespace: str = "/axle1") -> Any:
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    msg = "a long diagnostic message that an operator reads in full on a wide screen " * 2
+    return DiagnosticArray(
+        status=[DiagnosticStatus(name=f"{namespace}/node{k}: finding{k}", message=msg, level=b"\x00") for k in range(n)]
+    )
+
+
+def test_the_screen_fits_160_by_50_with_every_diagnostic_and_the_three_histograms() -> None:
+    """Issue 17, item 8: the diagnostics panel was cut off at 160x50 and only two rows were visible."""
+    fb, st, h, _, vs = _messages()
+    model = WatchModel(namespace="/axle1", clock=_Clock())
+    model.on_feedback(fb)
+    model.on_status(st)
+    for topic in ("load_spectrum", "gradient_spectrum", "load_cycles"):
+        model.on_histogram(f"/axle1/monitor/{topic}", h)
+    for m in vs:
+        model.on_virtual(m)
+    model.on_diagnostics(_diagnostics(12))
+    lines = _screen(model).rstrip("\n").split("\n")
+    assert len(lines) <= 50, len(lines)
+    text = "\n".join(lines)
+    for k in range(12):
+        assert f"node{k}: finding{k}" in text, k
+    for topic in ("load_spectrum", "gradient_spectrum", "load_cycles"):
+        assert topic in text
+
+
+def test_an_ended_replay_shows_stale_data_and_a_live_one_does_not() -> None:
+    """Issue 17, item 8: after a replay ended the screen froze as if live."""
+    from traction_bringup.watch import STALE_AFTER_S
+
+    clock = _Clock()
+    model = WatchModel(clock=clock)
+    assert "STALE: no data yet" in _screen(model)
+    fb, *_ = _messages()
+    model.on_feedback(fb)
+    assert "LIVE" in _screen(model) and "STALE" not in _screen(model)
+    clock.now_s += STALE_AFTER_S + 11.5
+    text = _screen(model)
+    assert "STALE: no data for 12.5 s" in text and "LIVE" not in text
+
+
+def test_the_alarm_history_keeps_state_changes_and_raised_diagnostics_with_causes() -> None:
+    """Issue 17, item 8: an alarm history with causes, newest first, dated in simulation time."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from traction_msgs.msg import ControllerStatus
+
+    model = WatchModel(clock=_Clock())
+    go = ControllerStatus(state=0, scheme=ControllerStatus.SCHEME_VIRTUAL_FILTERS)
+    model.on_status(go)
+    assert not model.alarms  # the first GO is no alarm
+    for sec, state, cause in (
+        (2, 1, "sigma_cl +3.1 1/s: yellow"),
+        (3, 2, "T_p* 900 N*m: T_r reduction"),
+        (5, 0, "decays"),
+    ):
+        m = ControllerStatus(state=state, scheme=ControllerStatus.SCHEME_VIRTUAL_FILTERS, transition_cause=cause)
+        m.header.stamp.sec = sec
+        model.on_status(m)
+        model.on_status(m)  # a periodic repeat is no new alarm
+    fault = DiagnosticStatus(name="/plant: drive", message="watchdog: torque commands late", level=b"\x02")
+    model.on_diagnostics(DiagnosticArray(status=[fault]))
+    model.on_diagnostics(DiagnosticArray(status=[fault]))
+    whats = [a.what for a in model.alarms]
+    assert whats == ["/plant: drive", "GO", "STOP", "PROCEED WITH CAUTION"]
+    assert [a.sim_time_s for a in model.alarms][1:] == [5.0, 3.0, 2.0]
+    text = _screen(model)
+    assert "watchdog: torque commands late" in text and "T_p* 900 N*m: T_r reduction" in text
+    assert "virtual filters" in text  # the scheme by name, not '3'

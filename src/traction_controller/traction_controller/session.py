@@ -189,6 +189,8 @@ class StatusReport:
     adhesion_gradient_estimate_s_m: float
     closed_loop_damping_1_s: float
     recommendation: int
+    vibration_envelope_nm: float
+    tolerance_band_nm: float
 
 
 @dataclass(frozen=True)
@@ -411,6 +413,8 @@ class ControllerSession:
             adhesion_gradient_estimate_s_m=core.front.gradient_s_m,
             closed_loop_damping_1_s=core.front.sigma_cl_1_s,
             recommendation=int(core.front.recommendation),
+            vibration_envelope_nm=core.front.envelope_nm,
+            tolerance_band_nm=float(self.values["max_amplitude_nm"]),
         )
 
     def findings(self) -> list[Finding]:
