@@ -216,3 +216,141 @@ def test_replay_re_roots_the_axle_topics_and_refuses_topics_not_in_the_bag(tmp_p
     w.close()
     with pytest.raises(ParameterError, match=r"/drive/feedbak: not a topic of bag .* recorded topics: /drive/feedback"):
         replay(None, bag, ReplayOptions(remap={"/drive/feedbak": "/x"}))
+
+
+def _window_bag(path: Path) -> Path:
+    """3 s: ``/drive/info`` once at 0 (latched), ``/clock`` and ``/drive/feedback`` (steps 0..299) every 10 ms."""
+    from builtin_interfaces.msg import Time
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from traction_msgs.msg import DriveFeedback, DriveTrainInfo
+
+    from traction_monitor.bag import BagWriter, qos_yaml
+
+    with BagWriter(path) as w:
+        w.add_topic("/drive/info", "traction_msgs/msg/DriveTrainInfo", qos_yaml(True, True, 1))
+        w.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+        w.add_topic("/drive/feedback", "traction_msgs/msg/DriveFeedback")
+        w.write("/drive/info", serialize_message(DriveTrainInfo(gear_ratio=4.2)), 0)
+        for k in range(300):
+            t = k * 10_000_000
+            sec, nsec = divmod(t, 1_000_000_000)
+            w.write("/clock", serialize_message(Clock(clock=Time(sec=sec, nanosec=nsec))), t)
+            fb = DriveFeedback(step=k)
+            fb.header.stamp.sec, fb.header.stamp.nanosec = sec, nsec
+            w.write("/drive/feedback", serialize_message(fb), t)
+    return path
+
+
+def _replay_into(
+    ros_node: Any, ros_env: dict[str, str], args: list[str], want_steps: int
+) -> tuple[Any, dict[str, list[Any]]]:
+    from rosgraph_msgs.msg import Clock
+    from traction_msgs.msg import DriveFeedback, DriveTrainInfo
+
+    from traction_bringup.processes import spin_until
+    from traction_contract import LATCHED_QOS
+
+    got: dict[str, list[Any]] = {"fb": [], "info": [], "clock": []}
+    deep = type(LATCHED_QOS)(depth=1000, reliability=LATCHED_QOS.reliability, durability=LATCHED_QOS.durability)
+    ros_node.create_subscription(DriveFeedback, "/axle9/fb", lambda m: got["fb"].append(m.step), deep)
+    ros_node.create_subscription(DriveTrainInfo, "/drive/info", lambda m: got["info"].append(m.gear_ratio), deep)
+    ros_node.create_subscription(Clock, "/clock", got["clock"].append, deep)
+    cmd = [str(Path(sys.executable).parent / "traction"), "replay", *args]
+    proc = subprocess.Popen(cmd, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    spin_until(ros_node, lambda: proc.poll() is not None, 120, "the replay")
+    spin_until(ros_node, lambda: len(got["fb"]) >= want_steps, 10, "every feedback")
+    return proc, got
+
+
+def test_a_replay_window_publishes_the_latched_state_first_and_can_leave_out_the_clock(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """Issue 17, item 10: ``--start-s`` / ``--end-s`` / ``--no-clock``, and a remap prints no rcl warning."""
+    bag = _window_bag(tmp_path / "w.mcap")
+    args = [str(bag), "--fast", "--start-s", "1", "--end-s", "2", "--no-clock", "--remap", "/drive/feedback:=/axle9/fb"]
+    proc, got = _replay_into(ros_node, ros_env, args, 101)
+    out, err = proc.communicate()
+    assert proc.returncode == 0, err
+    assert "deprecated" not in err  # rcl read FROM:=TO as a remap rule outside --ros-args
+    assert got["fb"] == list(range(100, 201))  # log times 1.00 .. 2.00 s, both ends included
+    assert got["info"] == [4.2]  # recorded at 0 s, before the window: published first, as a fresh node finds it
+    assert got["clock"] == []
+    assert json.loads(out.splitlines()[-1])["replayed"] == {"/drive/feedback": 101, "/drive/info": 1}
+
+
+def test_a_looped_replay_repeats_its_window_with_the_recorded_clock(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """Issue 17, item 10: ``--loop N`` replays the window N times; each pass republishes ``/clock``."""
+    bag = _window_bag(tmp_path / "w.mcap")
+    args = [str(bag), "--fast", "--start-s", "2.5", "--loop", "2", "--remap", "/drive/feedback:=/axle9/fb"]
+    proc, got = _replay_into(ros_node, ros_env, args, 100)
+    out, err = proc.communicate()
+    assert proc.returncode == 0, err
+    assert got["fb"] == list(range(250, 300)) * 2
+    assert got["info"] == [4.2, 4.2]
+    clocks = [c.clock.sec + 1e-9 * c.clock.nanosec for c in got["clock"]]
+    assert len(clocks) == 100 and clocks[0] == pytest.approx(2.5) and clocks[50] == pytest.approx(2.5)
+    assert json.loads(out.splitlines()[-1])["replayed"] == {"/clock": 100, "/drive/feedback": 100, "/drive/info": 2}
+
+
+def test_replay_streams_the_bag_and_validates_its_window(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Issue 17, item 10: the whole bag was loaded into memory; a window outside the bag names its range."""
+    import traction_monitor.replay as rp
+    from traction_monitor.bag import index_bag, read_messages
+    from traction_plant.errors import ParameterError
+
+    bag = _window_bag(tmp_path / "w.mcap")
+    pulled = [0]
+
+    def counting(*a: Any, **k: Any) -> Any:
+        for m in read_messages(*a, **k):
+            pulled[0] += 1
+            yield m
+
+    monkeypatch.setattr(rp, "read_messages", counting)
+    index = index_bag(bag)  # from the summary: no message read
+    assert index.topics == {
+        "/drive/info": "traction_msgs/msg/DriveTrainInfo",
+        "/clock": "rosgraph_msgs/msg/Clock",
+        "/drive/feedback": "traction_msgs/msg/DriveFeedback",
+    }
+    assert (index.start_ns, index.end_ns, index.message_count) == (0, 2_990_000_000, 601)
+    window = rp._window(bag, rp.ReplayOptions(), set(index.topics), 0, index.end_ns)
+    first = [next(window) for _ in range(5)]
+    assert [m.topic for m in first][:1] == ["/drive/info"] and pulled[0] == 5  # read as published, not ahead
+    with pytest.raises(ParameterError, match=r"--start-s 3 is past the end of bag .*w.mcap: it spans 0 .. 2.990 s"):
+        rp.ReplayOptions(start_s=3.0).window_ns(index, bag)
+    for bad, field in (
+        ({"start_s": -1.0}, "--start-s"),
+        ({"start_s": 2.0, "end_s": 1.0}, "--end-s"),
+        ({"passes": -1}, "--loop"),
+        ({"clock": False, "topics": ["/clock"]}, "--no-clock"),
+    ):
+        with pytest.raises(ParameterError, match=field):
+            rp.ReplayOptions(**bad)
+
+
+def test_sigterm_ends_a_replay_with_143_and_no_traceback(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """Issue 17, item 10: SIGTERM ended a replay in an ``RCLError`` traceback."""
+    import signal
+
+    from traction_msgs.msg import DriveFeedback
+
+    from traction_bringup.processes import spin_until
+    from traction_contract import LATCHED_QOS
+
+    bag = _window_bag(tmp_path / "w.mcap")
+    got: list[int] = []
+    ros_node.create_subscription(DriveFeedback, "/drive/feedback", lambda m: got.append(m.step), LATCHED_QOS)
+    cmd = [str(Path(sys.executable).parent / "traction"), "replay", str(bag), "--rate", "0.5"]
+    proc = subprocess.Popen(cmd, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    spin_until(ros_node, lambda: len(got) >= 10, 60, "feedback from the replay")
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert "Traceback" not in err and "RCLError" not in err, err
+    assert "interrupted (SIGTERM)" in err

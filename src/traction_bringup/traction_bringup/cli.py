@@ -9,6 +9,7 @@ traceback.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -149,6 +150,18 @@ def _build_replay(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--namespace", default="", help="replay the contract's per-axle topics under this namespace (e.g. /axle2)"
     )
+    p.add_argument("--start-s", type=float, default=0.0, help="start of the window, s from the bag's first message")
+    p.add_argument("--end-s", type=float, default=math.nan, help="end of the window, s (default: the bag's end)")
+    p.add_argument(
+        "--loop",
+        type=int,
+        nargs="?",
+        const=0,
+        default=1,
+        metavar="N",
+        help="replay the window N times (no N: until Ctrl-C); each pass republishes the recorded /clock",
+    )
+    p.add_argument("--no-clock", action="store_true", help="leave out the recorded /clock")
     p.add_argument(
         "--wait-for-subscribers",
         type=int,
@@ -174,10 +187,16 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         fast_msgs_per_s=args.fast_rate,
         wait_for_subscribers=args.wait_for_subscribers,
         namespace=args.namespace,
+        start_s=args.start_s,
+        end_s=args.end_s,
+        passes=args.loop,
+        clock=not args.no_clock,
     )
     from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)  # SIGINT / SIGTERM: traction_bringup.cli.main
+    from traction_bringup import CLI_ARGS
+
+    rclpy.init(args=CLI_ARGS, signal_handler_options=SignalHandlerOptions.NO)  # SIGINT / SIGTERM: cli.main
     try:
         node = rclpy.create_node("replay", namespace=args.namespace or None)
         counts = replay(node, args.bag, opts)

@@ -23,6 +23,7 @@ from typing import Any, Protocol
 import numpy as np
 import yaml
 
+from traction_bringup import CLI_ARGS
 from traction_bringup.lifecycle_manager import AFTER_DRAIN, LifecycleManager, LocalMember, Member, RemoteMember
 from traction_bringup.processes import GraphTimeoutError, NodeProcess, ros_isolation_env
 from traction_bringup.scenario import Scenario
@@ -259,7 +260,10 @@ class _ProcessesGraph:
         self.procs = procs
         self.ctx = Context()
         rclpy.init(
-            context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]), signal_handler_options=SignalHandlerOptions.NO
+            args=CLI_ARGS,
+            context=self.ctx,
+            domain_id=int(env["ROS_DOMAIN_ID"]),
+            signal_handler_options=SignalHandlerOptions.NO,
         )
         self.node = rclpy.create_node("traction_run", namespace=namespace or None, context=self.ctx)
         self.executor = SingleThreadedExecutor(context=self.ctx)
@@ -593,7 +597,7 @@ def run_scenario_single_process(
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
     ctx = Context()
-    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=CLI_ARGS, context=ctx, signal_handler_options=SignalHandlerOptions.NO)
     ns = namespace or None
     t0 = time.monotonic()
     nodes: dict[str, Any] = {}

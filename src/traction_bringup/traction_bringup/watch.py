@@ -48,6 +48,7 @@ from rich.segment import Segment
 from rich.table import Table
 from rich.text import Text
 
+from traction_bringup import CLI_ARGS
 from traction_plant.errors import ParameterError
 
 STATES = {0: "GO", 1: "PROCEED WITH CAUTION", 2: "STOP", 3: "FAULT"}
@@ -371,7 +372,7 @@ def run_watch(namespace: str = "", rate_hz: float = 5.0, duration_s: float = 0.0
     ns = namespace.rstrip("/")
     model = WatchModel(namespace=ns)
     ctx = Context()
-    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)  # SIGINT / SIGTERM: cli.main
+    rclpy.init(args=CLI_ARGS, context=ctx, signal_handler_options=SignalHandlerOptions.NO)  # SIGINT / SIGTERM: cli.main
     node = rclpy.create_node("traction_watch", context=ctx)
     # a viewer never holds a writer back: best effort, shallow (volatile)
     fb_qos, vs_qos = (

@@ -370,6 +370,47 @@ def read_messages(
     yield from _stream_recover(path, damage if damage is not None else {})
 
 
+@dataclass(frozen=True)
+class BagIndex:
+    """What a bag holds, without its messages: topic -> type name, the log-time range and the count."""
+
+    topics: dict[str, str]
+    start_ns: int
+    end_ns: int
+    message_count: int
+
+    @property
+    def duration_s(self) -> float:
+        """From the first to the last message, s."""
+        return (self.end_ns - self.start_ns) / 1e9
+
+
+def index_bag(path: str | Path, recover: bool = False) -> BagIndex:
+    """The bag's topics and time range from its summary (no message read); a damaged bag raises
+    :class:`BagError` as :func:`read_messages` does, or with ``recover`` is indexed in one streaming pass."""
+    path = resolve_bag(path)
+    with open(path, "rb") as f:
+        try:
+            summary = make_reader(f, validate_crcs=True).get_summary()
+        except (McapError, struct.error, ValueError, EOFError, OSError):
+            summary = None
+    if summary is not None and summary.statistics is not None:
+        topics = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
+        st = summary.statistics
+        if st.message_count == 0:
+            raise BagError(f"bag {path} has no messages")
+        return BagIndex(topics, st.message_start_time, st.message_end_time, st.message_count)
+    topics, first, last, count = {}, None, None, 0
+    for m in read_messages(path, recover=recover):  # raises BagError unless recover
+        topics.setdefault(m.topic, m.type_name)
+        first = m.log_time_ns if first is None else min(first, m.log_time_ns)
+        last = m.log_time_ns if last is None else max(last, m.log_time_ns)
+        count += 1
+    if first is None or last is None:
+        raise BagError(f"bag {path} has no readable messages")
+    return BagIndex(topics, first, last, count)
+
+
 def _stream_recover(path: Path, damage: dict[str, int]) -> Iterator[BagMessage]:
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
