@@ -66,6 +66,12 @@ def test_identify_reads_a_recorded_bag(tmp_path: Path) -> None:
     assert out["topic"] == "/axle1/drive/feedback" and out["step_gaps"] == 0
     assert out["dt_s"] == pytest.approx(1e-3)
     assert out["rw_ratio"] == pytest.approx(0.898, rel=0.01)
+    # issue 17, item 11: each frequency with its uncertainty, carried into the wear estimate
+    assert out["f2_sigma_hz"] == pytest.approx(want.sigma_rad_s[0] / (2 * np.pi), rel=1e-6)
+    assert 0 < out["f2_sigma_hz"] < 1.0 and 0 < out["f3_sigma_hz"] < 1.0
+    assert 0 < out["cr_ratio_sigma"] < 0.5 and 0 < out["rw_ratio_sigma"] < 0.05
+    text = _traction("identify", str(bag), "--start-s", "1", "--drivetrain", "branched")
+    assert text.returncode == 0 and "rad/s (" in text.stdout and "+- " in text.stdout and "1 sigma" in text.stdout
     # a bag without feedback, and a missing one, are clear errors
     empty = tmp_path / "empty.mcap"
     with BagWriter(empty) as w:

@@ -185,3 +185,17 @@ def test_bad_inputs_name_the_field(tmp_path: Path) -> None:
     again.write_text(stage.to_yaml(), encoding="utf-8")
     assert load_design_stage(again) == stage
     assert isinstance(stage, DesignStage)
+
+
+def test_the_wear_estimate_sigma_matches_a_monte_carlo_of_the_frequency_errors() -> None:
+    """``DesignStage.estimate_sigma`` (first-order, central differences) against the scatter of
+    ``estimate`` over 4000 draws of independent normal errors on omega2 and omega3 (issue 17, item 11)."""
+    stage = load_design_stage("branched")
+    w2, w3, s2, s3 = stage.omega2_new_rad_s * 0.97, stage.omega3_new_rad_s * 1.01, 0.8, 1.5
+    sig = stage.estimate_sigma(w2, w3, s2, s3)
+    rng = np.random.default_rng(1)
+    draws = [stage.estimate(w2 + s2 * a, w3 + s3 * b).as_dict() for a, b in rng.standard_normal((4000, 2))]
+    for key in ("jt_ratio", "cr_ratio", "rw_ratio"):
+        mc = float(np.std([d[key] for d in draws]))
+        assert sig[f"{key}_sigma"] == pytest.approx(mc, rel=0.08), key
+    assert all(math.isnan(v) for v in stage.estimate_sigma(w2, w3, math.nan, s3).values())

@@ -104,3 +104,58 @@ def test_plant_runs_at_new_half_and_fully_worn_condition(
     assert abs(e3) <= 0.02
     assert est.rw_ratio == pytest.approx(rw, rel=0.01)
     assert est.cr_ratio == pytest.approx(cr, rel=0.10)
+
+
+def _resonator(f0_hz: float, zeta: float, n: int, dt_s: float, rng: np.random.Generator) -> np.ndarray:
+    """White noise through a discrete second-order resonance with natural frequency ``f0_hz``."""
+    import scipy.signal
+
+    w = 2 * math.pi * f0_hz
+    r = math.exp(-zeta * w * dt_s)
+    a = [1.0, -2.0 * r * math.cos(w * math.sqrt(1 - zeta**2) * dt_s), r * r]
+    return np.asarray(scipy.signal.lfilter([1.0], a, rng.standard_normal(n)))
+
+
+def test_each_frequency_carries_a_calibrated_uncertainty() -> None:
+    """Issue 17, item 11: an uncertainty for each frequency. Over 30 records of two noise-driven resonances
+    (20 Hz, zeta 0.08 and 65 Hz, zeta 0.03, on a speed ramp) the stated sigma matches the scatter: the
+    root-mean-square error is 0.6-1.6 sigma and >= 85 % of the estimates lie within 2 sigma of the truth."""
+    dt, n = 1e-3, 16_000
+    errors: list[tuple[float, float]] = []
+    sigmas: list[tuple[float, float]] = []
+    for seed in range(30):
+        rng = np.random.default_rng(seed)
+        x = _resonator(20.0, 0.08, n, dt, rng) + 0.6 * _resonator(65.0, 0.03, n, dt, rng) + np.linspace(0, 0.5, n)
+        res = natural_identification(x, dt)
+        errors.append((res.omega2_rad_s / (2 * math.pi) - 20.0, res.omega3_rad_s / (2 * math.pi) - 65.0))
+        sigmas.append((res.sigma_rad_s[0] / (2 * math.pi), res.sigma_rad_s[1] / (2 * math.pi)))
+        assert res.as_dict()["f2_sigma_hz"] == pytest.approx(sigmas[-1][0])
+    e, s = np.abs(np.array(errors)), np.array(sigmas)
+    for mode in (0, 1):
+        rmse = float(np.sqrt(np.mean(e[:, mode] ** 2)))
+        assert 0.6 <= rmse / float(np.median(s[:, mode])) <= 1.6, (mode, rmse, np.median(s[:, mode]))
+        assert np.mean(e[:, mode] <= 2 * s[:, mode]) >= 0.85, mode
+
+
+def test_the_welch_effective_segments_match_the_hann_overlap_correlation() -> None:
+    """``K_eff`` against the continuous Hann window's overlap correlation at 75 % overlap (shifts N/4, N/2,
+    3N/4: 0.659, 0.167, 0.0075), and a single segment's log-bin variance psi'(1) = pi^2/6."""
+    from traction_estimator.identification import IdentificationSettings, SpectrumStatistics
+
+    def c(shift: float) -> float:
+        return (
+            (1 - shift) * (2 + math.cos(2 * math.pi * shift)) + 3 * math.sin(2 * math.pi * shift) / (2 * math.pi)
+        ) / 3
+
+    stats = SpectrumStatistics.of(61_000, 1e-3, IdentificationSettings())  # 4 s segments, 1 s hop: K = 58
+    k = stats.segments
+    assert (stats.nper, k) == (4000, 58)
+    expected = k / (1 + 2 * sum((1 - lag / k) * c(lag / 4) ** 2 for lag in (1, 2, 3)))
+    assert stats.effective_segments() == pytest.approx(expected, rel=1e-3)
+    # bins correlate as the squared DFT of w^2 = 3/8 - cos/2 + cos(2x)/8 (Hann squared), padded 4x:
+    # 1 unpadded bin apart (4 padded) (1/4 / 3/8)^2 = 4/9, 2 bins 1/36, 3 bins 0
+    one = SpectrumStatistics(4000, 1, 4)
+    cov = one.log_bin_covariance(13) / (math.pi**2 / 6)  # psi'(1) = pi^2/6: one segment's log-bin variance
+    assert cov[0, 0] == pytest.approx(1.0, rel=1e-9)
+    assert (cov[0, 4], cov[0, 8], cov[0, 12]) == pytest.approx((4 / 9, 1 / 36, 0.0), abs=1e-9)
+    assert cov[3, 7] == cov[0, 4] and 4 / 9 < cov[0, 1] < 1.0

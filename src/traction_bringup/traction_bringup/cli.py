@@ -379,15 +379,25 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     res = natural_identification(w[sel], dt, settings)
     out: dict[str, object] = {**res.as_dict(), "topic": topic, "dt_s": dt, "step_gaps": gaps}
     if args.drivetrain:
-        out.update(load_design_stage(args.drivetrain).estimate(res.omega2_rad_s, res.omega3_rad_s).as_dict())
+        stage = load_design_stage(args.drivetrain)
+        out.update(stage.estimate(res.omega2_rad_s, res.omega3_rad_s).as_dict())
+        out.update(stage.estimate_sigma(res.omega2_rad_s, res.omega3_rad_s, *res.sigma_rad_s))
     if args.json:
         print(json_dumps(out))
     else:
         print(f"{topic}: {res.samples} samples ({res.duration_s:.2f} s, dt {dt * 1e3:.3f} ms, {gaps} step gaps)")
-        print(f"omega2 = {res.omega2_rad_s:.2f} rad/s ({res.omega2_rad_s / 6.283185307:.2f} Hz), SNR {res.snr[0]:.1f}")
-        print(f"omega3 = {res.omega3_rad_s:.2f} rad/s ({res.omega3_rad_s / 6.283185307:.2f} Hz), SNR {res.snr[1]:.1f}")
+        for name, om, sd, snr in (
+            ("omega2", res.omega2_rad_s, res.sigma_rad_s[0], res.snr[0]),
+            ("omega3", res.omega3_rad_s, res.sigma_rad_s[1], res.snr[1]),
+        ):
+            tau = 2 * math.pi
+            print(f"{name} = {om:.2f} +- {sd:.2f} rad/s ({om / tau:.2f} +- {sd / tau:.2f} Hz, 1 sigma), SNR {snr:.1f}")
         if args.drivetrain:
-            print(f"J_t' = {out['jt_ratio']:.4f}, c_r' = {out['cr_ratio']:.3f}, r_w' = {out['rw_ratio']:.4f}")
+            print(
+                f"J_t' = {out['jt_ratio']:.4f} +- {out['jt_ratio_sigma']:.4f}, "
+                f"c_r' = {out['cr_ratio']:.3f} +- {out['cr_ratio_sigma']:.3f}, "
+                f"r_w' = {out['rw_ratio']:.4f} +- {out['rw_ratio_sigma']:.4f} (1 sigma, from the frequencies')"
+            )
     return 0
 
 

@@ -350,6 +350,25 @@ class DesignStage:
             m, float(self.omega_s_rad_s(omega2_rad_s, omega3_rad_s)), jt, jt / self.total_inertia_new_kgm2, cr, rw
         )
 
+    def estimate_sigma(
+        self, omega2_rad_s: float, omega3_rad_s: float, sigma2_rad_s: float, sigma3_rad_s: float
+    ) -> dict[str, float]:
+        """First-order propagation of independent frequency errors (one standard deviation each) into
+        ``jt_ratio``, ``cr_ratio`` and ``rw_ratio``: ``sigma_q^2 = sum_i (dq/domega_i sigma_i)^2``, the
+        derivatives by central differences of :meth:`estimate` over ``+-sigma_i`` (keys ``<q>_sigma``)."""
+        base = (omega2_rad_s, omega3_rad_s)
+        var = {"jt_ratio": 0.0, "cr_ratio": 0.0, "rw_ratio": 0.0}
+        for i, sigma in enumerate((sigma2_rad_s, sigma3_rad_s)):
+            if not (math.isfinite(sigma) and sigma > 0):
+                return {f"{k}_sigma": math.nan for k in var}
+            up, down = list(base), list(base)
+            up[i] += sigma
+            down[i] -= sigma
+            hi, lo = self.estimate(*up).as_dict(), self.estimate(*down).as_dict()
+            for key in var:
+                var[key] += (0.5 * (hi[key] - lo[key])) ** 2
+        return {f"{k}_sigma": math.sqrt(v) for k, v in var.items()}
+
     # --- files ----------------------------------------------------------------------------
     def to_yaml(self) -> str:
         """The design stage as a YAML document."""

@@ -26,6 +26,28 @@ the open-loop ones and both vibration modes arise from the wheel-rail contact
 
 Fewer than two such peaks raise :class:`IdentificationError` naming what was
 found: the caller keeps its old model.
+
+**Uncertainty of each frequency** (one standard deviation, reported beside it).
+The fit of step 5 is a least-squares fit of ``log P`` with residuals that are
+neither independent nor of unit variance, so its own covariance is not the
+frequency's. Its sandwich form is: with ``J`` the Jacobian of the log-model at
+the solution and ``S`` the covariance of the log-spectrum bins,
+
+    cov(p) = (J^T J)^-1 J^T S J (J^T J)^-1.
+
+``S`` is known from how the spectrum was made. A Welch average of ``K``
+Hann segments of ``N`` samples overlapping by ``N - R`` is, per bin, a scaled
+chi-square with ``2 K_eff`` degrees of freedom, ``K_eff = K / (1 + 2 sum_l
+(1 - l/K) rho(l R))`` with ``rho(s) = (sum_n w_n w_{n+s} / sum_n w_n^2)^2``
+(Welch 1967, Eq. 12), so ``var(log P) = psi'(K_eff)`` (the trigamma function,
+-> 1/K_eff for many segments). Zero padding and the window correlate
+neighbouring bins: bins ``d`` padded steps apart correlate as ``|sum_n w_n^2
+exp(-2 pi i d n / (pad N))|^2 / (sum_n w_n^2)^2``. A Monte-Carlo check over
+records of two noise-driven resonances (``tests/estimator/test_identification.py``)
+finds the root-mean-square error within 0.7-1.5 of this sigma and about 95 %
+of the estimates within 2 sigma. A fit that fails or ends on its bounds
+keeps the maximum's frequency with the conservative sigma of one unpadded
+bin, ``1 / (N dt)``.
 """
 
 from __future__ import annotations
@@ -36,6 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.optimize
 import scipy.signal
+import scipy.special
 from numpy.typing import NDArray
 
 from traction_plant.errors import IdentificationError, ParameterError
@@ -110,6 +133,8 @@ class IdentificationResult:
     snr: tuple[float, float]  # peak amplitude / in-band median
     samples: int
     duration_s: float
+    #: one standard deviation of (omega2, omega3), rad/s (module docstring)
+    sigma_rad_s: tuple[float, float] = (math.nan, math.nan)
 
     def as_dict(self) -> dict[str, float | int]:
         """JSON-ready (``traction identify --json``)."""
@@ -118,6 +143,10 @@ class IdentificationResult:
             "omega3_rad_s": self.omega3_rad_s,
             "f2_hz": self.omega2_rad_s / (2 * math.pi),
             "f3_hz": self.omega3_rad_s / (2 * math.pi),
+            "omega2_sigma_rad_s": self.sigma_rad_s[0],
+            "omega3_sigma_rad_s": self.sigma_rad_s[1],
+            "f2_sigma_hz": self.sigma_rad_s[0] / (2 * math.pi),
+            "f3_sigma_hz": self.sigma_rad_s[1] / (2 * math.pi),
             "snr2": self.snr[0],
             "snr3": self.snr[1],
             "samples": self.samples,
@@ -143,7 +172,7 @@ def power_spectrum(
     resid = x - trend(t)
     if float(np.ptp(resid)) <= 1e-9 * max(1.0, float(np.max(np.abs(x)))):
         raise IdentificationError("speed signal has no spectral content beyond its trend (constant signal?)")
-    nper = min(x.size, max(64, round(st.segment_s / dt_s)))
+    nper = segment_samples(x.size, dt_s, st)
     f, pxx = scipy.signal.welch(
         resid, fs=1.0 / dt_s, window="hann", nperseg=nper, noverlap=(3 * nper) // 4, nfft=st.pad_factor * nper
     )
@@ -154,11 +183,57 @@ def power_spectrum(
     return np.asarray(f, dtype=float), np.asarray(pxx, dtype=float), np.clip(np.asarray(smooth, dtype=float), 0.0, None)
 
 
-def _resonance_fit(f: FloatArray, pxx: FloatArray, f_peak: float, half_width: float) -> float:
-    """Step 5: centre frequency of a second-order resonance fitted around ``f_peak``."""
+def segment_samples(n: int, dt_s: float, settings: IdentificationSettings) -> int:
+    """Samples per Welch segment of a record of ``n`` samples (``segment_s``, at least 64, at most ``n``)."""
+    return min(n, max(64, round(settings.segment_s / dt_s)))
+
+
+@dataclass(frozen=True)
+class SpectrumStatistics:
+    """How the averaged spectrum was made, for the covariance of its log bins (module docstring)."""
+
+    nper: int
+    segments: int
+    pad_factor: int
+
+    @classmethod
+    def of(cls, n: int, dt_s: float, settings: IdentificationSettings) -> SpectrumStatistics:
+        """The Welch layout :func:`power_spectrum` uses for ``n`` samples."""
+        nper = segment_samples(n, dt_s, settings)
+        hop = nper - (3 * nper) // 4
+        return cls(nper, 1 + (n - nper) // hop, settings.pad_factor)
+
+    def effective_segments(self) -> float:
+        """``K_eff`` of overlapping Hann segments (Welch 1967, Eq. 12)."""
+        w = scipy.signal.get_window("hann", self.nper)
+        hop, k, norm = self.nper - (3 * self.nper) // 4, self.segments, float(np.sum(w * w))
+        lags = [
+            (1.0 - lag / k) * (float(np.sum(w[: self.nper - lag * hop] * w[lag * hop :])) / norm) ** 2
+            for lag in range(1, k)
+            if lag * hop < self.nper
+        ]
+        return k / (1.0 + 2.0 * sum(lags))
+
+    def log_bin_covariance(self, m: int) -> FloatArray:
+        """Covariance of ``m`` consecutive bins of ``log P``: ``psi'(K_eff)`` times the bins' window correlation."""
+        w2 = scipy.signal.get_window("hann", self.nper) ** 2
+        n = np.arange(self.nper)
+        d = np.arange(m)
+        kernel = np.abs(np.exp(-2j * np.pi * np.outer(d, n) / (self.pad_factor * self.nper)) @ w2) ** 2
+        corr = kernel / float(np.sum(w2)) ** 2
+        lag = np.abs(np.subtract.outer(d, d))
+        return np.asarray(float(scipy.special.polygamma(1, self.effective_segments())) * corr[lag], dtype=float)
+
+
+def _resonance_fit(
+    f: FloatArray, pxx: FloatArray, f_peak: float, half_width: float, stats: SpectrumStatistics, dt_s: float
+) -> tuple[float, float]:
+    """Step 5: centre frequency of a second-order resonance fitted around ``f_peak`` and its standard
+    deviation, Hz (the sandwich covariance of the module docstring)."""
+    fallback = (f_peak, 1.0 / (stats.nper * dt_s))  # one unpadded bin
     m = (f > f_peak - half_width) & (f < f_peak + half_width) & (pxx > 0)
     if np.count_nonzero(m) < 6:
-        return f_peak
+        return fallback
     fx, py = f[m], pxx[m]
     peak = float(np.max(py))
     zeta0 = 0.05
@@ -174,8 +249,15 @@ def _resonance_fit(f: FloatArray, pxx: FloatArray, f_peak: float, half_width: fl
     try:
         sol = scipy.optimize.least_squares(res, p0, bounds=(lo, hi), x_scale="jac")
     except ValueError:
-        return f_peak
-    return float(sol.x[0]) if sol.success else f_peak
+        return fallback
+    f0 = float(sol.x[0])
+    if not sol.success or not (lo[0] < f0 < hi[0]):
+        return fallback
+    jac = np.asarray(sol.jac, dtype=float)
+    inv = np.linalg.pinv(jac.T @ jac)
+    cov = inv @ jac.T @ stats.log_bin_covariance(fx.size) @ jac @ inv
+    sigma = math.sqrt(max(float(cov[0, 0]), 0.0))
+    return (f0, sigma) if math.isfinite(sigma) and sigma > 0 else fallback
 
 
 def natural_identification(
@@ -215,7 +297,10 @@ def natural_identification(
             f"spectrum: found {found}; {advice}"
         )
     best = np.sort(peaks[np.argsort(props["prominences"])[-2:]])
-    out = [2 * math.pi * _resonance_fit(f, pxx, float(f[idx[p]]), st.fit_half_width_hz) for p in best]
-    snr = [float(smooth[idx[p]] / floor) for p in best]
     x = np.asarray(signal)
-    return IdentificationResult(out[0], out[1], (snr[0], snr[1]), int(x.size), float(x.size * dt_s))
+    stats = SpectrumStatistics.of(int(x.size), dt_s, st)
+    fits = [_resonance_fit(f, pxx, float(f[idx[p]]), st.fit_half_width_hz, stats, dt_s) for p in best]
+    out = [2 * math.pi * f0 for f0, _ in fits]
+    sig = [2 * math.pi * s0 for _, s0 in fits]
+    snr = [float(smooth[idx[p]] / floor) for p in best]
+    return IdentificationResult(out[0], out[1], (snr[0], snr[1]), int(x.size), float(x.size * dt_s), (sig[0], sig[1]))
