@@ -83,3 +83,69 @@ def test_report_on_a_bag_without_plant_state_is_a_clear_error(tmp_path: Path) ->
         check=False,
     )
     assert res.returncode == 2 and "has no plant/state messages" in res.stderr
+
+
+def test_slip_segments_split_at_slip_levels_and_condition_changes_with_their_amplitudes() -> None:
+    """Issue 17, item 12: per-segment amplitudes. Three slip levels (0.6, 0.75, 0.9 m/s, 0.2 s ramps)
+    with 60 Hz T67 vibrations of 50 / 70 / 90 kN*m, the adhesion condition changing at 5 s inside the
+    second level: four segments, each with its level, condition and amplitude."""
+    import numpy as np
+
+    from traction_monitor.analysis import slip_segments
+
+    dt = 1e-3
+    t = np.arange(0, 10.0, dt)
+    knots = [0, 0.4, 3.0, 3.2, 7.0, 7.2, 10.0]
+    slip = np.interp(t, knots, [0, 0.6, 0.6, 0.75, 0.75, 0.9, 0.9])
+    amp = np.interp(t, knots, [0, 50e3, 50e3, 70e3, 70e3, 90e3, 90e3])
+    osc = np.sin(2 * np.pi * 60 * t)
+    t67 = 12e3 + amp * osc
+    dv = slip + 0.4 * osc  # the slip oscillates with the vibration (slip-stick); its level is the mean
+    cond = np.where(t < 5.0, 3, 1)
+    segs = slip_segments(t, dv, t67, cond)
+    assert [s.condition for s in segs] == [3, 3, 1, 1]
+    assert [round(s.mean_slip_m_s, 2) for s in segs] == [0.6, 0.75, 0.75, 0.9]
+    assert [s.amplitude_nm for s in segs] == pytest.approx([50e3, 70e3, 70e3, 90e3], rel=0.02)
+    assert segs[1].end_s == pytest.approx(5.0, abs=0.002) and segs[2].start_s == pytest.approx(5.5, abs=0.01)
+    assert segs[0].mean_t67_nm == pytest.approx(12e3, rel=0.05)
+
+
+def test_the_report_of_fig3_5_has_three_segments_whose_amplitude_grows_with_the_slip(
+    tmp_path: Path, ros_env: dict[str, str]
+) -> None:
+    """Issue 17, item 12 on the seed's Fig. 3.5 (slips 0.6, 0.75, 0.9 m/s on curve III, one vibration
+    event): three segments, the saturated amplitude growing with the slip; the state transitions with
+    their causes from ``controller/status``; no condition change."""
+    exe = str(Path(sys.executable).parent / "traction")
+    bag = tmp_path / "fig3_5.mcap"
+    run = subprocess.run(
+        [exe, "run", "fig3_5_slip_levels", "--single-process", "--out", str(bag)],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert run.returncode == 0, run.stderr
+    res = subprocess.run(
+        [exe, "report", str(bag), "--out", str(tmp_path / "r")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout.splitlines()[-1])
+    assert out["events"] == 1
+    segs = out["segments"]
+    assert [round(s["mean_slip_m_s"], 2) for s in segs] == [0.6, 0.75, 0.9]
+    amps = [s["amplitude_nm"] for s in segs]
+    assert amps[0] < amps[1] < amps[2] and amps[0] > 20e3
+    assert out["condition_changes"] == [] and all(s["condition"] == 3 for s in segs)
+    transitions = out["transitions"]
+    assert [x["state"] for x in transitions][:1] == [0] and transitions[-1]["state"] == 2
+    assert "T_r reduction" in transitions[-1]["cause"]
+    md = Path(out["markdown"]).read_text()
+    assert "## Segments" in md and "| curve III | 0.750 |" in md
+    assert "## State transitions" in md and transitions[-1]["cause"] in md
+    assert "- none: curve III throughout" in md

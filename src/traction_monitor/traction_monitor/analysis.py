@@ -12,6 +12,9 @@ and the result is independent of the chunking (checked in the tests).
 * :func:`amplitude_spectrum`, :func:`gradient_spectrum`: occurrence in % of the
   normalised peak amplitude (Fig. 3.10a, 8.5a) and of the gradient in
   0.01 s/m bins (Fig. 3.10b, 8.5b).
+* :func:`slip_segments`: a run split where the adhesion condition changes or
+  the slip moves to a new level, with each part's saturated vibration
+  amplitude (:func:`torsion_envelope`; Fig. 3.5: it grows with the slip).
 * :class:`LoadCycleCounter`: rainflow counting (ASTM E1049, ``fatpack``) of
   T67 and T45 with the residue carried between chunks, the load-cycle
   histogram of T67 amplitude over wheel slip (Fig. 8.4), and Miner damage on
@@ -28,6 +31,7 @@ from typing import Any
 
 import fatpack
 import numpy as np
+import scipy.ndimage
 import scipy.signal
 from numpy.typing import NDArray
 
@@ -462,3 +466,89 @@ class DamageState:
         tmp = p.with_suffix(p.suffix + ".tmp")
         tmp.write_text(json.dumps(asdict(self), indent=2))
         tmp.replace(p)
+
+
+@dataclass(frozen=True)
+class SlipSegment:
+    """A stretch of one adhesion condition at one slip level, and its vibration (a report row).
+
+    ``amplitude_nm`` is the saturated vibration amplitude: the median of the T67 envelope over the
+    segment's second half (Fig. 3.5: it grows with the slip); ``peak_nm`` the envelope's maximum.
+    """
+
+    start_s: float
+    end_s: float
+    condition: int
+    mean_slip_m_s: float
+    mean_t67_nm: float
+    amplitude_nm: float
+    peak_nm: float
+
+
+def torsion_envelope(t67_nm: FloatArray, config: EventDetectorConfig | None = None) -> FloatArray:
+    """Offline T67 vibration envelope: the detector's band (zero-phase Butterworth) and the modulus of the
+    analytic signal (Hilbert); a whole record at once, for reports (the node's is causal, streaming)."""
+    cfg = config or EventDetectorConfig()
+    x = np.asarray(t67_nm, dtype=float)
+    sos = scipy.signal.butter(2, cfg.band_hz, btype="band", fs=1.0 / cfg.dt_s, output="sos")
+    if x.size < 30:
+        return np.zeros_like(x)
+    return np.asarray(np.abs(scipy.signal.hilbert(scipy.signal.sosfiltfilt(sos, x))), dtype=float)
+
+
+def slip_segments(
+    t_s: FloatArray,
+    slip_m_s: FloatArray,
+    t67_nm: FloatArray,
+    condition: NDArray[np.int64],
+    config: EventDetectorConfig | None = None,
+    window_s: float = 0.5,
+    tolerance_m_s: float = 0.05,
+    min_duration_s: float = 1.0,
+) -> list[SlipSegment]:
+    """Split a run where the adhesion condition changes or the slip moves to a new level, and give each
+    part's vibration amplitude (Fig. 3.5's three slip levels are one vibration event but three segments).
+
+    The slip level is the ``window_s`` moving mean of the slip (it averages the slip-stick oscillation
+    out). A segment starts once the level is steady (it moved less than ``tolerance_m_s / 2`` over the last
+    ``window_s``) and ends when the level leaves the segment's starting level by more than
+    ``tolerance_m_s`` or the condition changes; segments shorter than ``min_duration_s`` are dropped (the
+    ramps between levels).
+    """
+    cfg = config or EventDetectorConfig()
+    t, dv = np.asarray(t_s, dtype=float), np.asarray(slip_m_s, dtype=float)
+    n = max(1, round(window_s / cfg.dt_s))
+    level = scipy.ndimage.uniform_filter1d(dv, n, mode="nearest")
+    env = torsion_envelope(t67_nm, cfg)
+    x67, cond = np.asarray(t67_nm, dtype=float), np.asarray(condition)
+    out: list[SlipSegment] = []
+    min_n = round(min_duration_s / cfg.dt_s)
+
+    def close(a: int, b: int) -> None:
+        if b - a < min_n:
+            return
+        half = env[(a + b) // 2 : b]
+        out.append(
+            SlipSegment(
+                float(t[a]),
+                float(t[b - 1]),
+                int(cond[a]),
+                float(dv[a:b].mean()),
+                float(x67[a:b].mean()),
+                float(np.median(half)),
+                float(env[a:b].max()),
+            )
+        )
+
+    start: int | None = None
+    for i in range(n, t.size):
+        if start is None:
+            if abs(level[i] - level[i - n]) < 0.5 * tolerance_m_s and cond[i] == cond[i - n]:
+                start = i
+            continue
+        if abs(level[i] - level[start]) > tolerance_m_s or cond[i] != cond[start]:
+            close(start, i)
+            start = None
+    if start is not None:
+        close(start, t.size)
+    return out

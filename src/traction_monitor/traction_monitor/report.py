@@ -1,10 +1,17 @@
 """``traction report BAG --out DIR``: PNG plots and a Markdown summary of a recorded run.
 
 * ``timeseries.png``: omega_1, T45, omega_6, T67, omega_7, dv_i, T_e and the
-  state-machine state on a shared time axis (like Fig. 3.5 / 6.19);
+  state-machine state on a shared time axis (like Fig. 3.5 / 6.19); the
+  monitor's vibration events shaded on T67 (with a legend), the adhesion
+  condition's changes marked on every axis and named, the state transitions
+  numbered on the state axis;
 * ``spectra.png``: amplitude and gradient spectra of the vibration events (Fig. 8.5);
 * ``load_cycles.png``: rainflow cycles of T67, amplitude over wheel slip (Fig. 8.4);
-* ``report.md``: the run's figures in words.
+* ``report.md``: the run's figures in words: the events; the **segments**
+  (:func:`~traction_monitor.analysis.slip_segments`: one adhesion condition
+  at one slip level each, with its saturated T67 amplitude - Fig. 3.5's three
+  slip levels are one event but three segments); the adhesion-condition
+  changes; the state transitions with their causes (``controller/status``).
 
 The analysis is the monitor's core run once over the whole bag.
 """
@@ -12,13 +19,20 @@ The analysis is the monitor's core run once over the whole bag.
 from __future__ import annotations
 
 import math
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from traction_contract import CONTROLLER_STATUS, DRIVE_INFO, PLANT_STATE
-from traction_monitor.analysis import LoadCycleCounter, VibrationEventDetector, amplitude_spectrum, gradient_spectrum
+from traction_monitor.analysis import (
+    LoadCycleCounter,
+    VibrationEventDetector,
+    amplitude_spectrum,
+    gradient_spectrum,
+    slip_segments,
+)
 from traction_monitor.bag import inspect_bag, read_messages
 from traction_plant.errors import BagError
 
@@ -28,7 +42,7 @@ def _load(bag: Path, recover: bool) -> dict[str, Any]:
     from traction_msgs.msg import ControllerStatus, DriveTrainInfo, DriveTrainState
 
     rows: list[tuple[float, ...]] = []
-    states: list[tuple[float, int]] = []
+    states: list[tuple[float, int, str]] = []
     info = None
     for m in read_messages(bag, recover=recover):
         if PLANT_STATE.matches(m.topic):
@@ -44,11 +58,13 @@ def _load(bag: Path, recover: bool) -> dict[str, Any]:
                     s.electromagnetic_torque_nm,
                     s.indirect_adhesion_gradient_s_m,
                     s.step,
+                    s.adhesion_condition,
                 )
             )
         elif CONTROLLER_STATUS.matches(m.topic):
             st = deserialize_message(m.data, ControllerStatus)
-            states.append((m.log_time_ns / 1e9, st.state))
+            if not states or states[-1][1] != st.state:  # a transition (status repeats every period)
+                states.append((m.log_time_ns / 1e9, int(st.state), str(st.transition_cause)))
         elif DRIVE_INFO.matches(m.topic):
             info = deserialize_message(m.data, DriveTrainInfo)
     if not rows:
@@ -68,6 +84,18 @@ def _load(bag: Path, recover: bool) -> dict[str, Any]:
             s = deserialize_message(m.data, DriveTrainState)
             speeds.append((s.inertia_speeds_rad_s[wheels["direct"]], s.inertia_speeds_rad_s[wheels["indirect"]]))
     return {"data": arr, "wheels": np.array(speeds), "states": states, "info": info, "wheel_index": wheels}
+
+
+#: DriveTrainState.ADHESION_* by value
+CONDITIONS = {0: "dry", 1: "curve I", 2: "curve II", 3: "curve III", 255: "custom"}
+STATE_NAMES = {0: "GO", 1: "PROCEED WITH CAUTION", 2: "STOP", 3: "FAULT"}
+
+
+def condition_changes(t_s: Any, condition: Any) -> list[tuple[float, int, int]]:
+    """``(time, from, to)`` wherever the recorded adhesion condition changes."""
+    c = np.asarray(condition).astype(int)
+    idx = np.flatnonzero(np.diff(c)) + 1
+    return [(float(t_s[i]), int(c[i - 1]), int(c[i])) for i in idx]
 
 
 def format_measured(value: float | None, spec: str) -> str:
@@ -91,6 +119,7 @@ def write_report(bag: str | Path, out_dir: str | Path, recover: bool = False) ->
     loaded = _load(bag, recover)
     d = loaded["data"]
     t, w1, t45, t67, dv, te, grad = (d[:, i] for i in range(7))
+    cond = d[:, 8].astype(int)
     wd, wi = loaded["wheels"][:, 0], loaded["wheels"][:, 1]
     det = VibrationEventDetector()
     det.feed(t67, dv, grad)
@@ -117,13 +146,42 @@ def write_report(bag: str | Path, out_dir: str | Path, recover: bool = False) ->
         ax.grid(alpha=0.3)
     st = loaded["states"]
     if st:
-        ts, ss = zip(*st, strict=True)
-        axes[7].step(ts, ss, where="post")
+        ts, ss, _ = zip(*st, strict=True)
+        axes[7].step([*ts, t[-1]], [*ss, ss[-1]], where="post")
     axes[7].set_yticks([0, 1, 2, 3], ["GO", "CAUTION", "STOP", "FAULT"])
     axes[7].set_ylabel("state")
     axes[7].set_xlabel("time [s]")
-    for ev in det.events:
-        axes[3].axvspan(ev.start_s + t[0], ev.end_s + t[0], color="orange", alpha=0.15)
+    for k, ev in enumerate(det.events):
+        span = "vibration event (monitor's detector)" if k == 0 else None
+        axes[3].axvspan(ev.start_s + t[0], ev.end_s + t[0], color="orange", alpha=0.15, label=span)
+    changes = condition_changes(t, cond)
+    for k, (tc, _, _to) in enumerate(changes):
+        for ax in axes:
+            ax.axvline(tc, color="purple", ls="--", lw=0.8, label="adhesion condition changes" if k == 0 else None)
+    # each condition named inside the top axis, right of where it starts
+    starts = [(float(t[0]), int(cond[0]))] + [(tc, to) for tc, _, to in changes] if changes else []
+    for tc, to in starts:
+        axes[0].annotate(
+            CONDITIONS.get(to, str(to)),
+            (tc, 0.95),
+            xycoords=("data", "axes fraction"),
+            xytext=(3, 0),
+            textcoords="offset points",
+            fontsize=8,
+            color="purple",
+            va="top",
+        )
+    for k, (ts_k, state_k, _) in enumerate(st):
+        axes[7].annotate(str(k + 1), (ts_k, state_k), fontsize=7, xytext=(2, 2), textcoords="offset points")
+    if det.events or changes:
+        axes[3].legend(loc="upper left", fontsize=8)
+    segments = slip_segments(t, dv, t67, cond)
+    for k, g in enumerate(segments):
+        axes[5].hlines(
+            g.mean_slip_m_s, g.start_s, g.end_s, color="red", lw=2, label="segment: slip level" if k == 0 else None
+        )
+    if segments:
+        axes[5].legend(loc="upper left", fontsize=8)
     fig.suptitle(f"{bag.name}: time series")
     fig.tight_layout()
     ts_path = out / "timeseries.png"
@@ -134,7 +192,7 @@ def write_report(bag: str | Path, out_dir: str | Path, recover: bool = False) ->
     gsp = gradient_spectrum(det.events)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
     a1.bar(amp.bin_edges[:-1], amp.occurrence_percent, width=0.1, align="edge", edgecolor="k")
-    a1.set_xlabel(r"$T_{67}$ amplitude / maximum [1]")
+    a1.set_xlabel(r"$T_{67}$ peak amplitude relative to the largest event's")
     a1.set_ylabel("occurrence [%]")
     a1.set_title(f"amplitude spectrum ({amp.events} events, E = {amp.expected_value:.2f})")
     a2.bar(gsp.bin_edges[:-1], gsp.occurrence_percent, width=0.01, align="edge", edgecolor="k")
@@ -177,6 +235,34 @@ def write_report(bag: str | Path, out_dir: str | Path, recover: bool = False) ->
         )
     lines += [
         "",
+        "## Segments (one adhesion condition at one slip level each)",
+        "",
+        "| start [s] | end [s] | condition | mean slip [m/s] | mean T67 [kN·m] | T67 amplitude [kN·m] | peak [kN·m] |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for g in segments:
+        lines.append(
+            f"| {g.start_s:.2f} | {g.end_s:.2f} | {CONDITIONS.get(g.condition, str(g.condition))} | "
+            f"{g.mean_slip_m_s:.3f} | {g.mean_t67_nm / 1e3:.1f} | {g.amplitude_nm / 1e3:.1f} | {g.peak_nm / 1e3:.1f} |"
+        )
+    lines += ["", "The amplitude is the median of the T67 envelope over the segment's second half (saturated)."]
+    lines += ["", "## Adhesion condition changes", ""]
+    lines += [f"- {tc:.3f} s: {CONDITIONS.get(a, str(a))} -> {CONDITIONS.get(b, str(b))}" for tc, a, b in changes]
+    if not changes:
+        lines.append(f"- none: {CONDITIONS.get(int(cond[0]), str(int(cond[0])))} throughout")
+    lines += [
+        "",
+        "## State transitions (controller/status)",
+        "",
+        "| # | time [s] | state | cause |",
+        "| --- | --- | --- | --- |",
+    ]
+    for k, (ts_k, state_k, cause) in enumerate(st):
+        lines.append(f"| {k + 1} | {ts_k:.3f} | {STATE_NAMES.get(state_k, str(state_k))} | {cause or '-'} |")
+    if not st:
+        lines.append("| - | - | no controller/status in the bag | - |")
+    lines += [
+        "",
         "![time series](timeseries.png)",
         "",
         "![spectra](spectra.png)",
@@ -191,4 +277,7 @@ def write_report(bag: str | Path, out_dir: str | Path, recover: bool = False) ->
         "load_cycles": str(lc_path),
         "markdown": str(md),
         "events": len(det.events),
+        "segments": [asdict(g) for g in segments],
+        "condition_changes": [{"time_s": tc, "from": a, "to": b} for tc, a, b in changes],
+        "transitions": [{"time_s": ts_k, "state": state_k, "cause": c} for ts_k, state_k, c in st],
     }
