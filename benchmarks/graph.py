@@ -20,9 +20,16 @@
   step to its receiving the ``drive/torque_command`` of the same step,
   p50 / p99, and the steps without a command.
 
+* ``graph_<name>`` (issue 18): ``traction run SCENARIO --graph NAME`` for the graph files ``embedded``,
+  ``one_per_node`` and ``onboard``: the lockstep loop's real-time factor and the CPU per control step summed
+  over every process of the run (``wait4``); ``graph_onboard_realtime``: ``onboard`` in real time over
+  ``--realtime-seconds`` (60 by default) with the probe, and ``graph_onboard_slowed_diagnostics_realtime``
+  the same with the monitor sleeping 5 ms in every callback (``test_callback_delay_s``).
+
 Targets (issue 7): real-time factor >= 1.5 multi-process and >= 2 single-process,
 step overhead <= 1.5x the round trip, p99 latency <= 2 ms. Usage:
-``python benchmarks/graph.py [--json] [--scenario NAME] [--round-trips N] [--skeleton-steps N] [--skeleton-repeats N]``.
+``python benchmarks/graph.py [--json] [--scenario NAME] [--round-trips N] [--skeleton-steps N] [--skeleton-repeats N]
+[--realtime-seconds S] [--graphs-only]``. Issue 18's targets are printed as ``graph targets``.
 """
 
 from __future__ import annotations
@@ -122,7 +129,23 @@ def graph_run(scenario: str, mode: str, out: Path, env: dict[str, str]) -> dict[
     return dict(json.loads(res.stdout.splitlines()[-1]))
 
 
-def realtime_latency(scenario: str, mode: str, out: Path, env: dict[str, str]) -> dict[str, Any]:
+def cpu_run(args: list[str], env: dict[str, str]) -> tuple[dict[str, Any], float]:
+    """``traction run ARGS --json``: its summary and the CPU seconds of the run and every process it started
+    (``wait4``'s rusage of the run: its own and its waited-for children's user + system time)."""
+    proc = subprocess.Popen(
+        [TRACTION, "run", *args, "--json"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env
+    )
+    stdout = proc.stdout.read() if proc.stdout else ""
+    _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode not in (0, 2, 130):
+        raise RuntimeError(f"traction run {' '.join(args)} failed with {proc.returncode}")
+    return dict(json.loads(stdout.splitlines()[-1])), usage.ru_utime + usage.ru_stime
+
+
+def realtime_latency(
+    scenario: str, mode: str | list[str], out: Path, env: dict[str, str], namespace: str = ""
+) -> dict[str, Any]:
     """``traction run MODE --realtime`` with a probe node here: arrival of drive/feedback -> drive/torque_command.
 
     The bag's log times are simulation time (the header stamps), so the latency is taken live: this
@@ -149,14 +172,16 @@ def realtime_latency(scenario: str, mode: str, out: Path, env: dict[str, str]) -
     node.create_subscription(
         TorqueCommand, "/drive/torque_command", lambda m: cmd.setdefault(m.step, time.perf_counter_ns()), INPUT_QOS
     )
+    shape = [mode] if isinstance(mode, str) else mode
     proc = subprocess.Popen(
-        [TRACTION, "run", scenario, mode, "--realtime", "--out", str(out), "--json"],
+        [TRACTION, "run", scenario, *shape, "--realtime", "--out", str(out), "--json"],
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         text=True,
         env=env,
     )
     try:
+        stdout = ""
         while proc.poll() is None:
             ex.spin_once(timeout_sec=0.01)
         stdout = proc.stdout.read() if proc.stdout else ""
@@ -165,13 +190,89 @@ def realtime_latency(scenario: str, mode: str, out: Path, env: dict[str, str]) -
         rclpy.try_shutdown()
     summary = json.loads(stdout.splitlines()[-1])
     lat = np.array([(cmd[k] - fb[k]) / 1e6 for k in fb if k in cmd])
+    # in time: the plant's watchdog did not trip on it (the summary says failed with the watchdog's error
+    # otherwise); answered within 2 ms at the probe
+    in_time = int(np.count_nonzero(lat <= 2.0)) if lat.size else 0
     return {
         "p50_ms": float(np.median(lat)) if lat.size else float("nan"),
         "p99_ms": float(np.percentile(lat, 99)) if lat.size else float("nan"),
+        "max_ms": float(lat.max()) if lat.size else float("nan"),
         "matched_steps": int(lat.size),
         "feedback_steps": len(fb),
+        "answered_within_2_ms_percent": 100.0 * in_time / max(1, len(fb)),
+        "status": summary.get("status"),
+        "error": summary.get("error"),
         "realtime_factor": summary["realtime_factor"],
     }
+
+
+#: the graph files measured as rows (issue 18)
+GRAPHS = ("embedded", "one_per_node", "onboard")
+
+
+def _long_scenario(scenario: str, seconds: float, directory: Path) -> Path:
+    """``scenario`` stretched to ``seconds`` of simulated time (its last adhesion and driver values held)."""
+    import yaml
+
+    from traction_bringup.scenario import load_scenario, scenario_dir
+
+    load_scenario(scenario)
+    data = yaml.safe_load((scenario_dir() / f"{scenario}.yaml").read_text())
+    data["duration_s"] = seconds
+    path = directory / f"{scenario}_{seconds:g}s.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def _slowed_onboard(directory: Path, delay_s: float) -> Path:
+    """``onboard.yaml`` with the monitor slowed on purpose: ``test_callback_delay_s`` in every callback."""
+    import yaml
+
+    from traction_bringup.graph import graph_dir
+
+    data = yaml.safe_load((graph_dir() / "onboard.yaml").read_text())
+    data["name"] = "onboard_slowed_diagnostics"
+    for proc in data["processes"]:
+        proc["nodes"] = [
+            {"node": n, "parameters": {"test_callback_delay_s": delay_s}} if n == "monitor" else n
+            for n in proc["nodes"]
+        ]
+    path = directory / "onboard_slowed_diagnostics.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def graph_rows(scenario: str, realtime_s: float, env: dict[str, str], floor_us: float) -> dict[str, Any]:
+    """Each graph file: lockstep loop real-time factor and CPU per control step (all processes); ``onboard``
+    in real time over ``realtime_s`` (plain, and with its diagnostics slowed on purpose)."""
+    out: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        t = Path(tmp)
+        for name in GRAPHS:
+            s, cpu_s = cpu_run([scenario, "--graph", name, "--out", str(t / f"{name}.mcap")], env)
+            steps = round(s["simulated_s"] / 1e-3)
+            out[f"graph_{name}"] = row = {
+                "stepping_realtime_factor": s.get("stepping_realtime_factor"),
+                "realtime_factor": s["realtime_factor"],
+                "cpu_ms_per_step": 1e3 * cpu_s / steps,
+                "messages_lost": s["messages_lost"],
+            }
+            print(
+                f"graph {name:24s} lockstep loop x{row['stepping_realtime_factor']:.2f} real time, "
+                f"CPU {row['cpu_ms_per_step']:.3f} ms per step (all processes, whole run)"
+            )
+        long = _long_scenario(scenario, realtime_s, t)
+        for key, graph in (("onboard", "onboard"), ("onboard_slowed_diagnostics", str(_slowed_onboard(t, 0.005)))):
+            lat = realtime_latency(str(long), ["--graph", graph], t / f"rt_{key}.mcap", env)
+            lat["p50_over_ping_pong_p50"] = 1e3 * lat["p50_ms"] / floor_us
+            out[f"graph_{key}_realtime"] = lat
+            print(
+                f"graph {key:24s} real time {realtime_s:g} s: p50 {lat['p50_ms']:.2f} ms "
+                f"({lat['p50_over_ping_pong_p50']:.1f}x ping-pong), p99 {lat['p99_ms']:.2f} ms, "
+                f"max {lat['max_ms']:.1f} ms, "
+                f"{lat['answered_within_2_ms_percent']:.2f} % within 2 ms, status {lat['status']}"
+            )
+    return out
 
 
 #: ``(key, traction run mode, $TRACTION_EXECUTOR)``: every node runs rclpy's EventsExecutor by default; each shape
@@ -191,6 +292,8 @@ def main() -> int:
     ap.add_argument("--round-trips", type=int, default=3000)
     ap.add_argument("--skeleton-steps", type=int, default=5000)
     ap.add_argument("--skeleton-repeats", type=int, default=3)
+    ap.add_argument("--realtime-seconds", type=float, default=60.0, help="onboard real-time run length, s")
+    ap.add_argument("--graphs-only", action="store_true", help="the ping-pong floor and the graph-file rows only")
     args = ap.parse_args()
     from traction_bringup.processes import ros_isolation_env
     from traction_plant.node_runner import EXECUTOR_ENV
@@ -204,6 +307,24 @@ def main() -> int:
         out[key] = pp = ping_pong(args.round_trips, {**env, EXECUTOR_ENV: ex})
         print(f"{key:30s} (2 processes): p50 {pp['p50_us']:.0f} us, p99 {pp['p99_us']:.0f} us")
     floor_us = out["ping_pong"]["p50_us"]
+    out.update(graph_rows(args.scenario, args.realtime_seconds, env, floor_us))
+    onboard_rt = out["graph_onboard_realtime"]
+    graph_targets = {
+        "onboard_answered_in_time_ge_99_9_percent": onboard_rt["answered_within_2_ms_percent"] >= 99.9
+        and onboard_rt["status"] == "ok",
+        "onboard_p99_le_2_ms": onboard_rt["p99_ms"] <= 2.0,
+        "onboard_p50_le_2x_ping_pong": onboard_rt["p50_over_ping_pong_p50"] <= 2.0,
+        "onboard_slowed_diagnostics_p99_le_2_ms": out["graph_onboard_slowed_diagnostics_realtime"]["p99_ms"] <= 2.0,
+        "onboard_lockstep_loop_ge_2": (out["graph_onboard"]["stepping_realtime_factor"] or 0.0) >= 2.0,
+        "embedded_lockstep_loop_ge_3": (out["graph_embedded"]["stepping_realtime_factor"] or 0.0) >= 3.0,
+        "onboard_cpu_le_0_6_ms_per_step": out["graph_onboard"]["cpu_ms_per_step"] <= 0.6,
+    }
+    out["graph_targets"] = graph_targets
+    print("graph targets: " + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in graph_targets.items()))
+    if args.graphs_only:
+        if args.json:
+            print(json.dumps(out))
+        return 0
     for ex in ("events", "single"):
         key = "skeleton" if ex == "events" else "skeleton_single_executor"
         # the best of a few runs: the floor is what the machine allows at its quietest

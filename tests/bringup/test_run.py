@@ -184,22 +184,41 @@ def test_sixty_second_lockstep_run_loses_nothing(tmp_path: Path) -> None:
     assert all(not t.get("step_gaps") for t in info["topics"].values())
 
 
+def _commands(bag: Path) -> list[tuple[int, int, int, str, bool]]:
+    """``drive/torque_command`` of a bag read by rosbags: step, stamp, T* (exact, as float.hex), saturated."""
+    from rosbags.highlevel import AnyReader
+
+    out = []
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic.endswith("drive/torque_command")]
+        for conn, _, raw in reader.messages(connections=conns):
+            m: Any = reader.deserialize(raw, conn.msgtype)
+            stamp = m.header.stamp
+            out.append((m.step, stamp.sec, stamp.nanosec, float(m.torque_reference_nm).hex(), bool(m.saturated)))
+    return out
+
+
 @pytest.mark.ros
-def test_single_process_and_processes_give_the_same_run(tmp_path: Path) -> None:
-    """Lockstep is deterministic: the same scenario in both shapes gives the same physics."""
+def test_every_graph_file_gives_the_same_lockstep_run(tmp_path: Path) -> None:
+    """Lockstep is deterministic in every shape (issue 18, item 3): the same scenario in the embedded, the
+    one-process-per-node and the onboard graph files gives a bit-identical drive/torque_command stream
+    (rosbags reads each bag; T* compared as float.hex) and the same physics."""
     data = yaml.safe_load((scenario_dir() / "fig3_6_gradients.yaml").read_text())
     data["duration_s"] = 2.0
     scen = tmp_path / "short.yaml"
     scen.write_text(yaml.safe_dump(data))
-    out = {}
-    for mode in ("--single-process", "--processes"):
-        bag = tmp_path / f"run{mode}.mcap"
-        out[mode] = _run_json(str(scen), mode, "--out", str(bag))
-    a, b = out["--single-process"], out["--processes"]
-    assert a["mode"] == "single-process" and b["mode"] == "processes"
-    assert a["messages_lost"] == b["messages_lost"] == {}
+    out, commands = {}, {}
+    for shape in (["--single-process"], ["--processes"], ["--graph", "onboard"]):
+        bag = tmp_path / f"run{'-'.join(shape)}.mcap"
+        out[shape[-1]] = _run_json(str(scen), *shape, "--out", str(bag))
+        commands[shape[-1]] = _commands(bag)
+    a, b, c = out["--single-process"], out["--processes"], out["onboard"]
+    assert (a["mode"], b["mode"], c["mode"]) == ("single-process", "processes", "graph onboard")
+    assert a["messages_lost"] == b["messages_lost"] == c["messages_lost"] == {}
     for key in ("vibration_events", "max_t67_amplitude_nm", "wheelset_shaft_damage", "mean_mu_utilisation"):
-        assert a[key] == b[key], key
+        assert a[key] == b[key] == c[key], key
+    assert len(commands["onboard"]) == 2001
+    assert commands["--single-process"] == commands["--processes"] == commands["onboard"]
 
 
 @pytest.mark.ros

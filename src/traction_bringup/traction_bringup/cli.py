@@ -225,6 +225,37 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def _build_graphs(p: argparse.ArgumentParser) -> None:
+    p.add_argument("check", nargs="*", metavar="NAME|PATH", help="validate these graph files (default: list)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+
+def _cmd_graphs(args: argparse.Namespace) -> int:
+    """List the shipped graph files, or validate the given ones (an error names the file, key and reason)."""
+    from traction_bringup.graph import list_graphs, load_graph
+
+    if args.check:
+        shown = []
+        for item in args.check:
+            g = load_graph(item)
+            shown.append(
+                {
+                    "name": g.name,
+                    "path": str(g.path),
+                    "processes": {p.name: [n.name for n in p.nodes] for p in g.processes},
+                }
+            )
+        print(json_dumps(shown) if args.json else "\n".join(f"{g['path']}: ok {g['processes']}" for g in shown))
+        return 0
+    items = list_graphs()
+    if args.json:
+        print(json_dumps([{"name": n, "description": d} for n, d in items]))
+    else:
+        for n, d in items:
+            print(f"{n:16s} {d}")
+    return 0
+
+
 def _build_run(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario name (traction scenarios) or YAML path")
     p.add_argument("--out", default=None, help="bag path (default bags/<scenario>-<UTC>.mcap)")
@@ -232,6 +263,13 @@ def _build_run(p: argparse.ArgumentParser) -> None:
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--processes", action="store_true", help="one OS process per node (the default)")
     mode.add_argument("--single-process", action="store_true", help="all nodes in this process on one executor")
+    mode.add_argument(
+        "--graph",
+        default="",
+        metavar="NAME|PATH",
+        help="a graph file: the processes and the nodes each hosts (traction graphs; --processes = one_per_node, "
+        "--single-process = embedded, onboard = drive | control unit | diagnostics)",
+    )
     p.add_argument("--realtime", action="store_true", help="wall-clock pacing with the plant's watchdog")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
@@ -240,6 +278,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     """Run a scenario across the nodes, record it, print the summary."""
     from pathlib import Path
 
+    from traction_bringup.graph import load_graph
     from traction_bringup.run import format_summary, run_scenario, run_scenario_single_process
     from traction_bringup.scenario import load_scenario
 
@@ -247,10 +286,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else None
     if scenario.sweep:
         return _run_sweep(args, scenario, out)
-    if args.single_process:
-        summary = run_scenario_single_process(scenario, out=out, namespace=args.namespace, realtime=args.realtime)
+    graph = load_graph(args.graph or ("embedded" if args.single_process else "one_per_node"))
+    graph.single_axle()  # refused before anything starts: the file, the key, the reason
+    if any(p.in_run for p in graph.processes):
+        summary = run_scenario_single_process(
+            scenario, out=out, namespace=args.namespace, realtime=args.realtime, graph=graph
+        )
     else:
-        summary = run_scenario(scenario, out=out, namespace=args.namespace, realtime=args.realtime)
+        summary = run_scenario(scenario, out=out, namespace=args.namespace, realtime=args.realtime, graph=graph)
     print(json_dumps(summary) if args.json else format_summary(summary))
     if summary["error"]:
         print(f"traction run: error: {summary['error']}", file=sys.stderr)
@@ -669,6 +712,7 @@ COMMANDS: dict[str, tuple[str, Builder, Handler]] = {
     "report": ("PNG plots and a Markdown summary of a bag", _build_report, _cmd_report),
     "run": ("run a scenario across the nodes, record a bag, print a summary", _build_run, _cmd_run),
     "scenarios": ("list the scenarios", _build_scenarios, _cmd_scenarios),
+    "graphs": ("list the graph files, or validate some", _build_graphs, _cmd_graphs),
     "replay": ("publish a bag's topics onto the graph", _build_replay, _cmd_replay),
     "inspect": ("topics, counts, duration and step gaps of a bag", _build_inspect, _cmd_inspect),
     "record": ("record the running graph to MCAP until Ctrl-C", _build_record, _cmd_record),

@@ -24,6 +24,8 @@ import numpy as np
 import yaml
 
 from traction_bringup import CLI_ARGS
+from traction_bringup.graph import GraphFileError, GraphSpec, load_graph
+from traction_bringup.host import write_spec
 from traction_bringup.lifecycle_manager import AFTER_DRAIN, LifecycleManager, LocalMember, Member, RemoteMember
 from traction_bringup.processes import GraphTimeoutError, NodeProcess, ros_isolation_env
 from traction_bringup.scenario import Scenario
@@ -58,19 +60,10 @@ def _nest(flat: dict[str, Any]) -> dict[str, Any]:
 
 
 def _params_file(directory: Path, name: str, flat: dict[str, Any]) -> Path:
+    """A ROS parameter file (keyed ``/**``) of the dotted ``flat`` parameters (tests start nodes with it)."""
     path = directory / f"{name}.yaml"
     path.write_text(yaml.safe_dump({"/**": {"ros__parameters": _nest(flat)}}, sort_keys=False))
     return path
-
-
-def _last_json(text: str) -> dict[str, Any]:
-    for line in reversed(text.splitlines()):
-        if line.startswith("{"):
-            try:
-                return dict(json.loads(line))
-            except ValueError:
-                continue
-    return {}
 
 
 def _utilisation(bag: Path, scenario: Scenario) -> dict[str, float]:
@@ -248,9 +241,17 @@ def _supervise(
 
 
 class _ProcessesGraph:
-    """The graph as one OS process per node, managed over the lifecycle services."""
+    """The graph as OS processes each hosting one or more nodes (a graph file's processes), managed over the
+    lifecycle services; ``procs`` by process name, ``host_of`` node -> its process."""
 
-    def __init__(self, procs: dict[str, NodeProcess], namespace: str, env: dict[str, str], t0: float) -> None:
+    def __init__(
+        self,
+        procs: dict[str, NodeProcess],
+        host_of: dict[str, str],
+        namespace: str,
+        env: dict[str, str],
+        t0: float,
+    ) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
         from rclpy.context import Context
@@ -287,8 +288,8 @@ class _ProcessesGraph:
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS.name, on_diag, STATUS_QOS)
         self.node.create_subscription(DiagnosticStatus, RECORDER_STATUS.name, on_status, LATCHED_QOS)
         members: dict[str, Member] = {
-            name: RemoteMember(name, self.node, self.spin, f"{prefix}/{name}", p.check_alive)
-            for name, p in procs.items()
+            name: RemoteMember(name, self.node, self.spin, f"{prefix}/{name}", procs[host].check_alive)
+            for name, host in host_of.items()
         }
         self.manager = LifecycleManager(members, t0)
 
@@ -303,7 +304,7 @@ class _ProcessesGraph:
     def check_alive(self) -> None:
         for name, p in self.procs.items():
             if p.returncode is not None:
-                raise GraphTimeoutError(f"{name} exited with code {p.returncode} during the run:\n{p.output()}")
+                raise GraphTimeoutError(f"process {name} exited with code {p.returncode} during the run:\n{p.output()}")
 
     def report(self, name: str) -> dict[str, str]:
         return self._reports.get(name, {})
@@ -319,6 +320,38 @@ class _ProcessesGraph:
         rclpy.try_shutdown(context=self.ctx)
 
 
+def _run_parameters(
+    scenario: Scenario, bag: Path, plant_params: dict[str, Any], topics: list[str]
+) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, Any]]]:
+    """Per node kind: the scenario's parameters (a graph file's ``parameters`` go over them) and the run's own
+    (over everything: the bag, what is recorded, the lifecycle left to the run)."""
+    run = {
+        "recorder": {},
+        "monitor": {"publish_period_s": 1.0},
+        "estimator": {"drivetrain": _drivetrain_name(scenario), **scenario.estimator_parameters},
+        "controller": dict(scenario.controller_parameters),
+        "plant": dict(plant_params),
+    }
+    fixed: dict[str, dict[str, Any]] = {kind: {"autostart": False} for kind in run}
+    fixed["recorder"].update(output=str(bag.resolve()), topics=list(topics))
+    return run, fixed
+
+
+def _host_summaries(text: str) -> dict[str, dict[str, Any]]:
+    """The ``TRACTION_SUMMARY <node> {json}`` lines of a host process's output, by node name."""
+    from traction_plant.managed import SUMMARY_TAG
+
+    out: dict[str, dict[str, Any]] = {}
+    for line in text.splitlines():
+        if line.startswith(SUMMARY_TAG + " "):
+            _, name, payload = line.split(" ", 2)
+            try:
+                out[name] = dict(json.loads(payload))
+            except ValueError:
+                continue
+    return out
+
+
 def run_scenario(
     scenario: Scenario,
     out: Path | None = None,
@@ -326,13 +359,20 @@ def run_scenario(
     realtime: bool = False,
     domain_id: int | None = None,
     timeout_s: float | None = None,
+    graph: GraphSpec | None = None,
 ) -> dict[str, Any]:
-    """Run ``scenario`` with one process per node; returns the summary (also written next to the bag).
+    """Run ``scenario`` in the processes of ``graph`` (default ``one_per_node``: one process per node); returns
+    the summary (also written next to the bag).
 
-    The nodes start unconfigured (``autostart:=false``) and this process manages their lifecycle over the
-    ``lifecycle_msgs`` services (:mod:`traction_bringup.lifecycle_manager`). SIGINT / SIGTERM stop the run in
-    order (summary ``interrupted``); every child arms ``PR_SET_PDEATHSIG``, so none outlives this process.
+    Every process is a :mod:`traction_bringup.host` composing its nodes on one executor. The nodes start
+    unconfigured (``autostart:=false``) and this process manages their lifecycle over the ``lifecycle_msgs``
+    services (:mod:`traction_bringup.lifecycle_manager`). SIGINT / SIGTERM stop the run in order (summary
+    ``interrupted``); every child arms ``PR_SET_PDEATHSIG``, so none outlives this process.
     """
+    graph = graph or load_graph("one_per_node")
+    kinds = graph.single_axle()
+    if any(p.in_run for p in graph.processes):
+        raise GraphFileError(f"{graph.path}: an in_run process is run by run_scenario_single_process")
     bag, plant_params, topic_list = _prepare(scenario, out, namespace)
     # the plant waits for the subscribers of its own topics; the recorder must also have matched the
     # controller's drive/torque_command, which DDS discovery between those two processes does not promise
@@ -341,77 +381,52 @@ def run_scenario(
     if realtime:  # wall-clock pacing with the watchdog (DESIGN.md section 3)
         plant_params["mode"] = "realtime"
     env = ros_isolation_env(domain_id)
-    ns_args = ["-r", f"__ns:={namespace}"] if namespace else []
-    managed = ["-p", "autostart:=false"]
     work = Path(tempfile.mkdtemp(prefix=f"traction-{scenario.name}-"))
-    plant_file = _params_file(work, "plant", plant_params)
-    ctrl_file = _params_file(work, "controller", scenario.controller_parameters)
-    topics = "[" + ",".join(topic_list) + "]"
-    est_params = {"drivetrain": _drivetrain_name(scenario), **scenario.estimator_parameters}
-    procs = {
-        "recorder": NodeProcess(
-            "traction_monitor.recorder_node",
-            ["--ros-args", "-p", f"output:={bag.resolve()}", "-p", f"topics:={topics}", *managed, *ns_args],
-            env=env,
-            name="recorder",
-        ),
-        "monitor": NodeProcess(
-            "traction_monitor.node",
-            ["--ros-args", "-p", "publish_period_s:=1.0", *managed, *ns_args],
-            env=env,
-            name="monitor",
-        ),
-        "estimator": NodeProcess(
-            "traction_estimator.node",
-            ["--ros-args", *[a for k, v in est_params.items() for a in ("-p", f"{k}:={v}")], *managed, *ns_args],
-            env=env,
-            name="estimator",
-        ),
-        "controller": NodeProcess(
-            "traction_controller.node",
-            ["--ros-args", "--params-file", str(ctrl_file), *managed, *ns_args],
-            env=env,
-            name="controller",
-        ),
-        "plant": NodeProcess(
-            "traction_plant.node",
-            ["--ros-args", "--params-file", str(plant_file), *managed, *ns_args],
-            env=env,
-            name="plant",
-        ),
-    }
+    run_params, fixed = _run_parameters(scenario, bag, plant_params, topic_list)
+    by_name = {n.name: {**run_params[n.kind]} for n in kinds.values()}
+    procs: dict[str, NodeProcess] = {}
+    for proc in graph.processes:
+        spec = write_spec(work / f"{proc.name}.json", proc, by_name, namespace)
+        data = json.loads(spec.read_text())
+        for node in data["nodes"]:  # the run's own parameters over the graph file's
+            node["parameters"].update(fixed[node["kind"]])
+        spec.write_text(json.dumps(data, indent=1))
+        procs[proc.name] = NodeProcess("traction_bringup.host", [str(spec)], env=env, name=proc.name)
+    host_of = {kind: graph.process_of(n.name).name for kind, n in kinds.items()}
     t0 = time.monotonic()
     limit = timeout_s if timeout_s is not None else 60.0 + 20.0 * scenario.duration_s
     summaries: dict[str, dict[str, Any]] = {}
-    graph: _ProcessesGraph | None = None
+    pg: _ProcessesGraph | None = None
     outcome: dict[str, Any] = {"interrupted": False, "signal": "", "error": "", "published_steps": 0, "drained": True}
     lifecycle: list[dict[str, Any]] = []
     with StopSignals() as stop:
         try:
             for p in procs.values():
                 p.start()
-            graph = _ProcessesGraph(procs, namespace, env, t0)
-            graph.wait_for_services(60.0)
-            outcome = _supervise(graph, stop, topic_list, limit, lockstep=not realtime)
-            lifecycle = graph.manager.as_list()
+            pg = _ProcessesGraph(procs, host_of, namespace, env, t0)
+            pg.wait_for_services(60.0)
+            outcome = _supervise(pg, stop, topic_list, limit, lockstep=not realtime)
+            lifecycle = pg.manager.as_list()
         except TractionError as exc:
             outcome["error"] = str(exc)
-            if graph is not None:
-                lifecycle = graph.manager.as_list()
+            if pg is not None:
+                lifecycle = pg.manager.as_list()
         finally:
-            for name in ("plant", "controller", "estimator", "monitor", "recorder"):
-                # a node shut down by its lifecycle exits by itself (after its summary line): wait for that first,
-                # a signal in the middle of its interpreter's exit aborted it and buried the summary
+            # the drive's process first; a host whose nodes are all shut down exits by itself (after their
+            # summary lines): wait for that first, a signal in the middle of its interpreter's exit aborted it
+            for name in sorted(procs, key=lambda n: n != host_of["plant"]):
                 procs[name].wait(10.0)
                 procs[name].stop()
-                summaries[name] = _last_json(procs[name].output(tail_chars=1_000_000))
+                found = _host_summaries(procs[name].output(tail_chars=1_000_000))
+                summaries.update({kind: found[n.name] for kind, n in kinds.items() if n.name in found})
             for p in procs.values():
                 p.close()
-            if graph is not None:
-                graph.close()
+            if pg is not None:
+                pg.close()
         outcome["interrupted"] = stop.requested
         outcome["signal"] = stop.name
-    mode = "processes, realtime" if realtime else "processes"
+    shape = "processes" if graph.name == "one_per_node" else f"graph {graph.name}"
+    mode = f"{shape}, realtime" if realtime else shape
     plant = summaries.get("plant", {})
     if not outcome["published_steps"]:
         outcome["published_steps"] = int(plant.get("published_steps") or 0)
@@ -568,8 +583,10 @@ def run_scenario_single_process(
     namespace: str = "",
     domain_id: int | None = None,
     realtime: bool = False,
+    graph: GraphSpec | None = None,
 ) -> dict[str, Any]:
-    """All nodes in this process on one executor (the embedded default; ``EventsExecutor`` unless
+    """All nodes in this process on one executor (a graph file whose one process is ``in_run``, default
+    ``embedded``; its nodes' ``parameters`` go over the scenario's) (the embedded default; ``EventsExecutor`` unless
     ``$TRACTION_EXECUTOR`` says ``single``, :func:`traction_plant.node_runner.make_executor`), managed through
     the same lifecycle sequence as the processes shape (:func:`_supervise`).
 
@@ -604,31 +621,29 @@ def run_scenario_single_process(
     summaries: dict[str, dict[str, Any]] = {}
     outcome: dict[str, Any] = {"interrupted": False, "signal": "", "error": "", "published_steps": 0, "drained": True}
     lifecycle: list[dict[str, Any]] = []
-    managed = {"autostart": False}
+    graph = graph or load_graph("embedded")
+    kinds = graph.single_axle()
+    run_params, fixed = _run_parameters(scenario, bag, plant_params, topics)
+    classes = {
+        "recorder": RecorderNode,
+        "monitor": MonitorNode,
+        "controller": ControllerNode,
+        "estimator": EstimatorNode,
+        "plant": PlantNode,
+    }
     with StopSignals() as stop:
         try:
-            nodes["recorder"] = RecorderNode(
-                context=ctx,
-                namespace=ns,
-                parameter_overrides=_overrides({"output": str(bag), "topics": topics, **managed}),
-            )
-            nodes["monitor"] = MonitorNode(
-                context=ctx, namespace=ns, parameter_overrides=_overrides({"publish_period_s": 1.0, **managed})
-            )
-            nodes["controller"] = ControllerNode(
-                context=ctx, namespace=ns, parameter_overrides=_overrides({**scenario.controller_parameters, **managed})
-            )
-            est = {"drivetrain": _drivetrain_name(scenario), **scenario.estimator_parameters, **managed}
-            nodes["estimator"] = EstimatorNode(context=ctx, namespace=ns, parameter_overrides=_overrides(est))
-            nodes["plant"] = PlantNode(
-                context=ctx, namespace=ns, parameter_overrides=_overrides({**plant_params, **managed})
-            )
+            for kind, cls in classes.items():  # construction order: the plant (the time owner) last
+                spec = kinds[kind]
+                cli = ["--ros-args", "--params-file", str(spec.parameter_file)] if spec.parameter_file else None
+                flat = {**run_params[kind], **spec.parameters, **fixed[kind]}
+                nodes[kind] = cls(context=ctx, namespace=ns, parameter_overrides=_overrides(flat), cli_args=cli)
             executor = make_executor(context=ctx)
             for n in nodes.values():
                 executor.add_node(n)
-            graph = _EmbeddedGraph(nodes, executor, t0)
-            outcome = _supervise(graph, stop, topics, 60.0 + 20.0 * scenario.duration_s, lockstep=not realtime)
-            lifecycle = graph.manager.as_list()
+            embedded = _EmbeddedGraph(nodes, executor, t0)
+            outcome = _supervise(embedded, stop, topics, 60.0 + 20.0 * scenario.duration_s, lockstep=not realtime)
+            lifecycle = embedded.manager.as_list()
             summaries = {
                 "monitor": nodes["monitor"].summary() if nodes["monitor"].session is not None else {},
                 "controller": nodes["controller"].summary(),

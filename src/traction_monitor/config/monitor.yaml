@@ -16,3 +16,5 @@
     reference_max_nm: 0.0
     # no input for this long is reported (WARN), s
     stale_after_s: 2.0
+    # test option: sleep this long in every input callback (a slowed diagnostics process), s; 0 on a vehicle
+    test_callback_delay_s: 0.0

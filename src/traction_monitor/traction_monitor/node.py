@@ -81,7 +81,14 @@ class MonitorNode(ManagedNode[MonitorSession]):
             self.session.close()
 
     # --- inputs ---------------------------------------------------------------------------------------
+    def _slowed(self) -> None:
+        """The test option ``test_callback_delay_s``: a monitor slowed on purpose (a sleep, never a busy wait)."""
+        delay = self.s.settings.test_callback_delay_s
+        if delay > 0:
+            time.sleep(delay)
+
     def _on_state(self, m: DriveTrainState) -> None:
+        self._slowed()
         stamp_ns = join_ns(m.header.stamp.sec, m.header.stamp.nanosec)
         t67, t45 = m.wheelset_shaft_torque_nm, m.hollow_shaft_torque_nm
         slip, grad = m.indirect_wheel_slip_m_s, m.indirect_adhesion_gradient_s_m
@@ -93,6 +100,7 @@ class MonitorNode(ManagedNode[MonitorSession]):
         self.s.label(m.step, m.indirect_wheel_slip_m_s, m.indirect_adhesion_gradient_s_m)
 
     def _on_virtual(self, m: VirtualSensors) -> None:
+        self._slowed()
         stamp_ns = join_ns(m.header.stamp.sec, m.header.stamp.nanosec)
         grad = math.nan if self.status is None else float(self.status.adhesion_gradient_estimate_s_m)
         vehicle = vehicle_label(m.indirect_wheel_speed_rad_s, self._wheel_radius_m, self._ground_m_s, grad)

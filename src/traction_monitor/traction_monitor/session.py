@@ -81,11 +81,13 @@ class MonitorSettings:
     event_threshold_nm: float = 10_000.0
     reference_max_nm: float = 0.0
     stale_after_s: float = 2.0
+    #: test option: a sleep in every input callback (the slowed diagnostics process of issue 18)
+    test_callback_delay_s: float = 0.0
 
     def __post_init__(self) -> None:
         if not 0.01 <= self.publish_period_s <= 3600:
             raise ParameterError(f"parameter publish_period_s must be in [0.01, 3600], got {self.publish_period_s!r}")
-        for name in ("event_threshold_nm", "reference_max_nm", "stale_after_s"):
+        for name in ("event_threshold_nm", "reference_max_nm", "stale_after_s", "test_callback_delay_s"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ParameterError(f"parameter {name} must be finite and >= 0, got {v!r}")
@@ -109,6 +111,10 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "event_threshold_nm": (10_000.0, "T67 envelope that starts a vibration event, N*m"),
     "reference_max_nm": (0.0, "normalisation of the load spectrum's amplitude axis, N*m (0 = the largest event)"),
     "stale_after_s": (2.0, "no input for this long is reported (WARN), s"),
+    "test_callback_delay_s": (
+        0.0,
+        "test option: sleep this long in every input callback (a slowed diagnostics process), s; 0 on a vehicle",
+    ),
 }
 #: the inclusive range of each numeric parameter
 RANGES: dict[str, tuple[float, float]] = {
@@ -116,6 +122,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "event_threshold_nm": (0.0, 1e8),
     "reference_max_nm": (0.0, 1e8),
     "stale_after_s": (0.0, 1e5),
+    "test_callback_delay_s": (0.0, 0.1),
 }
 
 

@@ -504,49 +504,74 @@ def spin_managed(
     cleanup: a recorder finishes its bag), its JSON summary printed as the last
     stdout line. A configure that fails exits 2 with the reason.
     """
+    return spin_composed([factory], label, args, signal_exit_code)
+
+
+#: prefix of a composed process's per-node summary line: ``TRACTION_SUMMARY <node> {json}``
+SUMMARY_TAG = "TRACTION_SUMMARY"
+
+
+def spin_composed(
+    factories: Sequence[Callable[[], ManagedNode[Any]]],
+    label: str,
+    args: Sequence[str] | None = None,
+    signal_exit_code: bool = False,
+    tagged: bool = False,
+) -> int:
+    """Host several managed nodes in this process on one executor (composition, the onboard shape) with the
+    life of :func:`spin_managed`: the loop ends on SIGINT / SIGTERM, when every node is finalized, or (with
+    ``autostart``) when an autostarted node leaves *active* on its own; then every node still alive is shut
+    down and its summary printed - with ``tagged`` as ``TRACTION_SUMMARY <name> {json}`` lines (one per
+    node, :data:`SUMMARY_TAG`), else the bare JSON of a single node as the last stdout line."""
     die_with_parent()
     rclpy.init(args=list(args) if args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
-    node: N | None = None
+    nodes: list[ManagedNode[Any]] = []
     code = 0
     with StopSignals() as stop:
         try:
-            node = factory()
+            for factory in factories:
+                nodes.append(factory())
             executor = make_executor()
-            executor.add_node(node)
+            for node in nodes:
+                executor.add_node(node)
             was_active = False
-            if node.autostart:
-                if node.trigger_configure() != SUCCESS:
+            for node in nodes:
+                if node.autostart and node.trigger_configure() != SUCCESS:
                     print(f"{label}: error: {node.last_error or 'configure failed'}", file=sys.stderr)
                     return 2
-                node.trigger_activate()
+            for node in nodes:
+                if node.autostart:
+                    node.trigger_activate()
             while not stop.requested and rclpy.ok():
                 executor.spin_once(timeout_sec=0.1)
-                state = node.lifecycle_label
-                if state == "finalized":
+                states = [node.lifecycle_label for node in nodes]
+                if all(s == "finalized" for s in states):
                     break
-                was_active = was_active or state == "active"
-                if node.autostart and was_active and state != "active":
+                was_active = was_active or any(s == "active" for s in states)
+                if any(n.autostart and was_active and s != "active" for n, s in zip(nodes, states, strict=True)):
                     # finished or faulted by itself: linger so that its last messages reach every reader
                     end = time.monotonic() + 0.3
                     while time.monotonic() < end and not stop.requested:
                         executor.spin_once(timeout_sec=0.05)
                     break
             drain_end = time.monotonic() + DRAIN_S
-            while stop.requested and node.active and node.draining() and time.monotonic() < drain_end:
+            while stop.requested and any(n.active and n.draining() for n in nodes) and time.monotonic() < drain_end:
                 for _ in range(20):  # what the reader queues already hold, before the shutdown
                     executor.spin_once(timeout_sec=0.005)
-            if node.lifecycle_label in ("unconfigured", "inactive", "active"):
-                node.trigger_shutdown()
-            code = node.exit_code
+            for node in nodes:
+                if node.lifecycle_label in ("unconfigured", "inactive", "active"):
+                    node.trigger_shutdown()
+            code = max((node.exit_code for node in nodes), default=0)
         except TractionError as exc:
             print(f"{label}: error: {exc}", file=sys.stderr)
             return 2
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:
-            if node is not None:
+            for node in nodes:
                 node.at_exit()
-                print(json_dumps(node.summary()), flush=True)
+                summary = json_dumps(node.summary())
+                print(f"{SUMMARY_TAG} {node.get_name()} {summary}" if tagged else summary, flush=True)
                 node.destroy_node()
             rclpy.try_shutdown()
     # exiting: a late stop signal must not interrupt the interpreter's teardown of rclpy (it aborted a node

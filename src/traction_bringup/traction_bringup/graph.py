@@ -1,0 +1,261 @@
+"""Graph files: which OS processes a run starts and which nodes each one hosts (issue 18).
+
+A graph file (``traction_bringup/graphs/<name>.yaml``, or any path) describes the
+shape of the node graph on a vehicle's computers::
+
+    schema_version: 1
+    name: onboard
+    description: the drive, the traction control unit, diagnostics beside them
+    processes:
+      - name: drive               # one OS process ...
+        nodes:
+          - node: plant           # ... hosting these nodes, composed on one executor
+      - name: control_unit
+        nodes: [estimator, controller]   # a bare kind is {node: <kind>}
+      - name: diagnostics
+        nice: 10                  # scheduling of the whole process (its nodes share one thread)
+        cpu_affinity: [1]         # optional: the CPUs it may run on
+        nodes:
+          - node: monitor
+            parameters: {publish_period_s: 1.0}
+          - node: recorder
+
+Keys. A **process**: ``name`` (unique), ``nodes`` (at least one), ``nice``
+(0..19: a process may only lower its own priority, no privilege needed),
+``cpu_affinity`` (CPU numbers), ``in_run`` (true: hosted in the ``traction
+run`` process itself, managed by direct calls - the ``embedded`` shape; at most
+one such process). A **node**: ``node`` (its kind: ``plant``, ``estimator``,
+``controller``, ``monitor``, ``recorder``), ``name`` (default the kind; unique
+within its namespace), ``namespace`` (default: the run's ``--namespace``),
+``parameters`` (a mapping, applied over what the run's scenario sets) and
+``parameter_file`` (a ROS parameter file, relative to the graph file; its
+values come before ``parameters``). A node's scheduling is its process's: the
+nodes of one process share one executor thread.
+
+Errors (:class:`GraphFileError`) name the file, the key and the reason: an
+unknown key, a node named twice, a process with no node, an unknown kind.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from traction_plant.errors import ParameterError
+
+SCHEMA_VERSION = 1
+#: node kind -> (module, class) of the managed node
+KINDS: dict[str, tuple[str, str]] = {
+    "plant": ("traction_plant.node", "PlantNode"),
+    "estimator": ("traction_estimator.node", "EstimatorNode"),
+    "controller": ("traction_controller.node", "ControllerNode"),
+    "monitor": ("traction_monitor.node", "MonitorNode"),
+    "recorder": ("traction_monitor.recorder_node", "RecorderNode"),
+}
+TOP_KEYS = {"schema_version", "name", "description", "processes"}
+PROCESS_KEYS = {"name", "nodes", "nice", "cpu_affinity", "in_run"}
+NODE_KEYS = {"node", "name", "namespace", "parameters", "parameter_file"}
+
+
+class GraphFileError(ParameterError):
+    """A graph file that cannot be used; the message names the file, the key and the reason."""
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node of a process."""
+
+    kind: str
+    name: str
+    namespace: str | None = None
+    parameters: dict[str, Any] = field(default_factory=dict)
+    parameter_file: Path | None = None
+
+    def node_class(self) -> Any:
+        """The managed node class of this kind (imported on demand: rclpy)."""
+        import importlib
+
+        module, cls = KINDS[self.kind]
+        return getattr(importlib.import_module(module), cls)
+
+
+@dataclass(frozen=True)
+class ProcessSpec:
+    """One OS process and the nodes it hosts."""
+
+    name: str
+    nodes: tuple[NodeSpec, ...]
+    nice: int = 0
+    cpu_affinity: tuple[int, ...] = ()
+    in_run: bool = False
+
+
+@dataclass(frozen=True)
+class GraphSpec:
+    """A validated graph file."""
+
+    name: str
+    description: str
+    processes: tuple[ProcessSpec, ...]
+    path: Path | None = None
+
+    def nodes(self) -> list[tuple[ProcessSpec, NodeSpec]]:
+        """Every node with its process, in file order."""
+        return [(p, n) for p in self.processes for n in p.nodes]
+
+    def process_of(self, node_name: str) -> ProcessSpec:
+        """The process hosting node ``node_name``."""
+        for p, n in self.nodes():
+            if n.name == node_name:
+                return p
+        raise KeyError(node_name)
+
+    def single_axle(self) -> dict[str, NodeSpec]:
+        """kind -> node, for a graph with exactly one node of every kind in the run's namespace (what
+        ``traction run`` drives); otherwise a :class:`GraphFileError` says what is missing or doubled."""
+        where = str(self.path or self.name)
+        out: dict[str, NodeSpec] = {}
+        for _, n in self.nodes():
+            if n.kind in out:
+                raise GraphFileError(
+                    f"{where}: traction run drives one axle with one node of each kind, and this graph has "
+                    f"two {n.kind} nodes ({out[n.kind].name}, {n.name}); a multi-axle graph needs the "
+                    f"locomotive run (not built yet)"
+                )
+            out[n.kind] = n
+        for n in out.values():
+            if n.namespace is not None:
+                raise GraphFileError(
+                    f"{where}: node {n.name}: traction run places every node in its --namespace; "
+                    f"namespace {n.namespace!r} is for a multi-axle run"
+                )
+            if n.name != n.kind:
+                raise GraphFileError(
+                    f"{where}: node {n.name}: traction run names each node of an axle by its kind ({n.kind})"
+                )
+        missing = sorted(set(KINDS) - set(out))
+        if missing:
+            raise GraphFileError(f"{where}: traction run needs every node kind; missing: {', '.join(missing)}")
+        return out
+
+
+def graph_dir() -> Path:
+    """The folder of the shipped graph files."""
+    return Path(str(resources.files("traction_bringup") / "graphs"))
+
+
+def list_graphs() -> list[tuple[str, str]]:
+    """``(name, description)`` of every shipped graph file."""
+    return [
+        (p.stem, str(yaml.safe_load(p.read_text()).get("description", ""))) for p in sorted(graph_dir().glob("*.yaml"))
+    ]
+
+
+def _node(where: str, raw: Any, index: str, base: Path) -> NodeSpec:
+    if isinstance(raw, str):
+        raw = {"node": raw}
+    if not isinstance(raw, dict):
+        raise GraphFileError(f"{where}: {index} must be a node kind or a mapping, got {type(raw).__name__}")
+    unknown = sorted(set(raw) - NODE_KEYS)
+    if unknown:
+        raise GraphFileError(
+            f"{where}: {index}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(NODE_KEYS))}"
+        )
+    kind = raw.get("node")
+    if kind not in KINDS:
+        raise GraphFileError(f"{where}: {index}.node must be one of {', '.join(KINDS)}, got {kind!r}")
+    name = raw.get("name", kind)
+    if not (isinstance(name, str) and name.isidentifier()):
+        raise GraphFileError(f"{where}: {index}.name must be a ROS node name (letters, digits, _), got {name!r}")
+    ns = raw.get("namespace")
+    if ns is not None and not (isinstance(ns, str) and (ns == "" or ns.startswith("/"))):
+        raise GraphFileError(f"{where}: {index}.namespace must be absolute (/axle1) or empty, got {ns!r}")
+    params = raw.get("parameters", {}) or {}
+    if not isinstance(params, dict) or not all(isinstance(k, str) for k in params):
+        raise GraphFileError(f"{where}: {index}.parameters must be a mapping of parameter names, got {params!r}")
+    pfile = raw.get("parameter_file")
+    path = None
+    if pfile is not None:
+        path = (base / str(pfile)).resolve()
+        if not path.is_file():
+            raise GraphFileError(f"{where}: {index}.parameter_file {pfile!r}: no file {path}")
+    return NodeSpec(str(kind), name, ns, dict(params), path)
+
+
+def _process(where: str, raw: Any, index: str, base: Path) -> ProcessSpec:
+    if not isinstance(raw, dict):
+        raise GraphFileError(f"{where}: {index} must be a mapping, got {type(raw).__name__}")
+    unknown = sorted(set(raw) - PROCESS_KEYS)
+    if unknown:
+        raise GraphFileError(
+            f"{where}: {index}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(PROCESS_KEYS))}"
+        )
+    name = raw.get("name")
+    if not (isinstance(name, str) and name.isidentifier()):
+        raise GraphFileError(f"{where}: {index}.name must be a name (letters, digits, _), got {name!r}")
+    nodes_raw = raw.get("nodes")
+    if not isinstance(nodes_raw, list) or not nodes_raw:
+        raise GraphFileError(f"{where}: process {name}: nodes must list at least one node, got {nodes_raw!r}")
+    nodes = tuple(_node(where, n, f"process {name}.nodes[{i}]", base) for i, n in enumerate(nodes_raw))
+    nice = raw.get("nice", 0)
+    if not (isinstance(nice, int) and not isinstance(nice, bool) and 0 <= nice <= 19):
+        raise GraphFileError(f"{where}: process {name}.nice must be an integer in 0..19, got {nice!r}")
+    cpus = raw.get("cpu_affinity", [])
+    if not (isinstance(cpus, list) and all(isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in cpus)):
+        raise GraphFileError(f"{where}: process {name}.cpu_affinity must be a list of CPU numbers, got {cpus!r}")
+    in_run = raw.get("in_run", False)
+    if not isinstance(in_run, bool):
+        raise GraphFileError(f"{where}: process {name}.in_run must be true or false, got {in_run!r}")
+    return ProcessSpec(name, nodes, nice, tuple(cpus), in_run)
+
+
+def load_graph(name_or_path: str | Path) -> GraphSpec:
+    """A shipped graph by name (``onboard``) or a graph file by path, validated (module docstring)."""
+    text = str(name_or_path)
+    path = Path(text)
+    if not (text.endswith((".yaml", ".yml")) or path.is_file()):
+        path = graph_dir() / f"{text}.yaml"
+        if not path.is_file():
+            names = ", ".join(n for n, _ in list_graphs())
+            raise GraphFileError(f"unknown graph {text!r} (no file {path}); shipped: {names}")
+    where = str(path)
+    if not path.is_file():
+        raise GraphFileError(f"{where}: no such graph file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise GraphFileError(f"{where}: not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise GraphFileError(f"{where}: a graph file is a mapping, got {type(data).__name__}")
+    unknown = sorted(set(data) - TOP_KEYS)
+    if unknown:
+        raise GraphFileError(f"{where}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(TOP_KEYS))}")
+    if data.get("schema_version") != SCHEMA_VERSION:
+        raise GraphFileError(f"{where}: schema_version must be {SCHEMA_VERSION}, got {data.get('schema_version')!r}")
+    procs_raw = data.get("processes")
+    if not isinstance(procs_raw, list) or not procs_raw:
+        raise GraphFileError(f"{where}: processes must list at least one process, got {procs_raw!r}")
+    base = path.resolve().parent
+    procs = tuple(_process(where, p, f"processes[{i}]", base) for i, p in enumerate(procs_raw))
+    seen: dict[str, str] = {}
+    for p in procs:
+        if p.name in seen:
+            raise GraphFileError(f"{where}: process {p.name} is named twice")
+        seen[p.name] = p.name
+    placed: dict[tuple[str | None, str], str] = {}
+    for p in procs:
+        for n in p.nodes:
+            key = (n.namespace, n.name)
+            if key in placed:
+                ns = n.namespace if n.namespace is not None else "the run's namespace"
+                raise GraphFileError(
+                    f"{where}: node {n.name} is named twice in {ns} (processes {placed[key]} and {p.name})"
+                )
+            placed[key] = p.name
+    if sum(p.in_run for p in procs) > 1:
+        raise GraphFileError(f"{where}: in_run: at most one process is hosted in the traction run process")
+    return GraphSpec(str(data.get("name", path.stem)), str(data.get("description", "")), procs, path)

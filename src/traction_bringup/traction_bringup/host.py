@@ -1,0 +1,100 @@
+"""One process of a graph file: several managed nodes composed on one executor (issue 18).
+
+``python -m traction_bringup.host SPEC.json`` is what ``traction run --graph``
+starts for every process that is not hosted in the run itself. ``SPEC.json``
+(written by :func:`write_spec`) names the process, its scheduling and its nodes::
+
+    {"process": "control_unit", "nice": 0, "cpu_affinity": [],
+     "nodes": [{"kind": "estimator", "name": "estimator", "namespace": "/axle1",
+                "parameters": {...}, "parameter_file": null}, ...]}
+
+The process lowers its priority by ``nice`` (no privilege needed) and pins
+itself to ``cpu_affinity`` before rclpy starts, then hosts the nodes with
+:func:`traction_plant.managed.spin_composed`: one executor, the lifecycle of
+each node driven from outside over its ``lifecycle_msgs`` services, one
+``TRACTION_SUMMARY <node> {json}`` line per node at exit. A node's parameters:
+its ``parameter_file`` (a ROS parameter file) first, ``parameters`` over it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from traction_bringup.graph import KINDS, GraphFileError, NodeSpec, ProcessSpec
+
+
+def write_spec(path: Path, process: ProcessSpec, parameters: dict[str, dict[str, Any]], namespace: str) -> Path:
+    """The host's spec for ``process``: each node's run parameters (``parameters[node name]``) under the graph
+    file's ``parameters``, in ``namespace`` unless the graph file places the node itself."""
+    nodes = [
+        {
+            "kind": n.kind,
+            "name": n.name,
+            "namespace": n.namespace if n.namespace is not None else namespace,
+            "parameters": {**parameters.get(n.name, {}), **n.parameters},
+            "parameter_file": str(n.parameter_file) if n.parameter_file else None,
+        }
+        for n in process.nodes
+    ]
+    spec = {"process": process.name, "nice": process.nice, "cpu_affinity": list(process.cpu_affinity), "nodes": nodes}
+    path.write_text(json.dumps(spec, indent=1))
+    return path
+
+
+def apply_scheduling(nice: int, cpu_affinity: list[int]) -> None:
+    """Lower this process's priority by ``nice`` and pin it to ``cpu_affinity`` (a CPU this machine lacks is
+    refused by name)."""
+    if cpu_affinity:
+        available = os.sched_getaffinity(0)
+        missing = sorted(set(cpu_affinity) - available)
+        if missing:
+            raise GraphFileError(
+                f"cpu_affinity {cpu_affinity}: CPU(s) {missing} not available here ({sorted(available)})"
+            )
+        os.sched_setaffinity(0, set(cpu_affinity))
+    if nice:
+        os.nice(nice)
+
+
+def node_factory(node: dict[str, Any]) -> Callable[[], Any]:
+    """A factory of one node of the spec (its class by kind, namespace, name, parameters)."""
+    from rclpy.parameter import Parameter
+
+    spec = NodeSpec(node["kind"], node["name"])
+    if spec.kind not in KINDS:
+        raise GraphFileError(f"host spec: unknown node kind {spec.kind!r}")
+    cls = spec.node_class()
+    cli = ["--ros-args", "-r", f"__node:={spec.name}"]
+    if node.get("parameter_file"):
+        cli += ["--params-file", str(node["parameter_file"])]
+    overrides = [Parameter(k, value=v) for k, v in node.get("parameters", {}).items()]
+    ns = node.get("namespace") or None
+    return lambda: cls(namespace=ns, parameter_overrides=overrides, cli_args=cli)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: ``python -m traction_bringup.host SPEC.json``."""
+    from traction_plant.managed import spin_composed
+
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 1:
+        print("usage: python -m traction_bringup.host SPEC.json", file=sys.stderr)
+        return 2
+    spec = json.loads(Path(args[0]).read_text())
+    label = f"host {spec['process']}"
+    try:
+        apply_scheduling(int(spec.get("nice", 0)), list(spec.get("cpu_affinity", [])))
+        factories = [node_factory(n) for n in spec["nodes"]]
+    except GraphFileError as exc:
+        print(f"{label}: error: {exc}", file=sys.stderr)
+        return 2
+    return spin_composed(factories, label, ["traction_host"], tagged=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,125 @@
+"""Graph files (issue 18, item 1): the shipped ones, validation that names the file, key and reason,
+the composed host, and ``traction run --graph`` refusing what it cannot drive."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from traction_bringup.graph import GraphFileError, graph_dir, list_graphs, load_graph
+
+EXE = str(Path(sys.executable).parent / "traction")
+
+
+def test_the_shipped_graph_files_load_and_describe_the_shapes() -> None:
+    names = [n for n, _ in list_graphs()]
+    assert names == ["embedded", "onboard", "onboard_split", "one_per_node"]
+    onboard = load_graph("onboard")
+    shape = {p.name: [n.kind for n in p.nodes] for p in onboard.processes}
+    assert shape == {
+        "drive": ["plant"],
+        "control_unit": ["estimator", "controller"],
+        "diagnostics": ["monitor", "recorder"],
+    }
+    assert onboard.processes[2].nice == 10 and onboard.processes[0].nice == 0
+    assert set(onboard.single_axle()) == {"plant", "estimator", "controller", "monitor", "recorder"}
+    assert [p.in_run for p in load_graph("embedded").processes] == [True]
+    assert len(load_graph("one_per_node").processes) == 5
+    split = load_graph(graph_dir() / "onboard_split.yaml")
+    assert {n.namespace for _, n in split.nodes() if n.kind == "plant"} == {"/axle1", "/axle2"}
+    with pytest.raises(GraphFileError, match=r"onboard_split.yaml: traction run drives one axle .* two plant nodes"):
+        split.single_axle()
+
+
+def _graph(tmp_path: Path, data: object) -> Path:
+    path = tmp_path / "g.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+GOOD = {"schema_version": 1, "name": "g", "processes": [{"name": "a", "nodes": ["plant"]}]}
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"procs": []}, r"g.yaml: unknown key\(s\) procs; allowed: description, name, processes, schema_version"),
+        ({"processes": [{"name": "a", "nodes": []}]}, r"g.yaml: process a: nodes must list at least one node"),
+        ({"processes": [{"name": "a", "nodes": ["plant"], "prio": 1}]}, r"processes\[0\]: unknown key\(s\) prio"),
+        (
+            {"processes": [{"name": "a", "nodes": ["plant"]}, {"name": "b", "nodes": ["estimator", "plant"]}]},
+            r"g.yaml: node plant is named twice in the run's namespace \(processes a and b\)",
+        ),
+        (
+            {"processes": [{"name": "a", "nodes": ["plant"]}, {"name": "a", "nodes": ["estimator"]}]},
+            r"process a is named twice",
+        ),
+        (
+            {"processes": [{"name": "a", "nodes": ["drive"]}]},
+            r"process a.nodes\[0\].node must be one of plant, .*got 'drive'",
+        ),
+        (
+            {"processes": [{"name": "a", "nodes": [{"node": "plant", "colour": 1}]}]},
+            r"nodes\[0\]: unknown key\(s\) colour",
+        ),
+        (
+            {"processes": [{"name": "a", "nice": -5, "nodes": ["plant"]}]},
+            r"process a.nice must be an integer in 0..19, got -5",
+        ),
+        ({"processes": [{"name": "a", "cpu_affinity": "0", "nodes": ["plant"]}]}, r"cpu_affinity must be a list"),
+        ({"schema_version": 2}, r"schema_version must be 1, got 2"),
+        (
+            {"processes": [{"name": "a", "nodes": [{"node": "plant", "parameter_file": "nope.yaml"}]}]},
+            r"parameter_file 'nope.yaml': no file",
+        ),
+    ],
+)
+def test_a_bad_graph_file_is_refused_naming_the_file_key_and_reason(
+    tmp_path: Path, change: dict[str, object], message: str
+) -> None:
+    with pytest.raises(GraphFileError, match=message):
+        load_graph(_graph(tmp_path, {**GOOD, **change}))
+
+
+def test_an_unknown_graph_name_lists_the_shipped_ones() -> None:
+    with pytest.raises(GraphFileError, match=r"unknown graph 'onbaord' .* shipped: embedded, onboard, onboard_split"):
+        load_graph("onbaord")
+
+
+def test_traction_graphs_lists_and_checks_and_run_refuses_a_graph_it_cannot_drive(tmp_path: Path) -> None:
+    listed = subprocess.run([EXE, "graphs"], capture_output=True, text=True, timeout=60, check=False)
+    assert listed.returncode == 0 and "onboard " in listed.stdout and "one_per_node" in listed.stdout
+    ok = subprocess.run([EXE, "graphs", "onboard"], capture_output=True, text=True, timeout=60, check=False)
+    assert ok.returncode == 0 and "ok" in ok.stdout and "control_unit" in ok.stdout
+    bad = _graph(tmp_path, {**GOOD, "processes": [{"name": "a", "nodes": []}]})
+    res = subprocess.run([EXE, "graphs", str(bad)], capture_output=True, text=True, timeout=60, check=False)
+    assert res.returncode == 2 and "process a: nodes must list at least one node" in res.stderr
+    for graph, why in (("onboard_split", "two plant nodes"), (str(_graph(tmp_path, GOOD)), "missing: controller")):
+        res = subprocess.run(
+            [EXE, "run", "fig3_5_slip_levels", "--graph", graph, "--out", str(tmp_path / "x.mcap")],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            check=False,
+        )
+        assert res.returncode == 2 and why in res.stderr, res.stderr
+        assert not (tmp_path / "x.mcap").exists()
+
+
+def test_a_host_applies_its_scheduling_and_refuses_a_missing_cpu() -> None:
+    import os
+
+    from traction_bringup.host import apply_scheduling
+
+    script = (
+        "import os; from traction_bringup.host import apply_scheduling; apply_scheduling(7, [0]); "
+        "print(os.nice(0), sorted(os.sched_getaffinity(0)))"
+    )
+    res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=False)
+    assert res.returncode == 0 and res.stdout.split() == [str(os.nice(0) + 7), "[0]"], res.stderr
+    with pytest.raises(GraphFileError, match=r"cpu_affinity \[4096\]: CPU\(s\) \[4096\] not available here"):
+        apply_scheduling(0, [4096])
