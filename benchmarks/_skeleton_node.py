@@ -16,8 +16,10 @@ The ``echo`` role is the ping-pong partner of ``ping_pong`` (the smallest node
 that does what the controller does on the contract: one command per feedback,
 same ``step``), so the round trip through it is the middleware floor.
 
-Usage: ``python _skeleton_node.py ROLE [STEPS]``; the plant prints
-``{"steps": N, "wall_s": ...}`` (first to last step) and exits; the others run
+Usage: ``python _skeleton_node.py ROLE[+ROLE...] [STEPS]``; roles joined by ``+`` are
+composed in one process on one executor (a graph file's process: ``controller+estimator``
+is the onboard control unit). The plant prints ``{"steps": N, "wall_s": ..., "cpu_s": ...}``
+(first to last step; ``cpu_s`` its own process's CPU over them) and exits; the others run
 until SIGINT. The executor is ``$TRACTION_EXECUTOR`` (``single`` | ``events``).
 """
 
@@ -55,7 +57,7 @@ class Plant(Node):
         super().__init__("skeleton_plant")
         self.steps = steps
         self.k = -1
-        self.t_first = self.t_last = 0.0
+        self.t_first = self.t_last = self.cpu_first = self.cpu_last = 0.0
         self.done = False
         self.pub_clock = self.create_publisher(Clock, "/clock", CONTROL_QOS)
         self.pub_state = self.create_publisher(DriveTrainState, "plant/state", CONTROL_QOS)
@@ -91,9 +93,9 @@ class Plant(Node):
         if m.step != self.k or self.done:
             return
         if self.k == 0:
-            self.t_first = time.perf_counter()
+            self.t_first, self.cpu_first = time.perf_counter(), time.process_time()
         if self.k == self.steps:
-            self.t_last = time.perf_counter()
+            self.t_last, self.cpu_last = time.perf_counter(), time.process_time()
             self.done = True
             return
         self.publish_step()
@@ -198,10 +200,15 @@ def main() -> int:
             plant.publish_step()
             while not plant.done:
                 executor.spin_once(timeout_sec=1.0)
-            print(json.dumps({"steps": plant.steps, "wall_s": plant.t_last - plant.t_first}), flush=True)
+            out = {
+                "steps": plant.steps,
+                "wall_s": plant.t_last - plant.t_first,
+                "cpu_s": plant.cpu_last - plant.cpu_first,
+            }
+            print(json.dumps(out), flush=True)
             return 0
-        node = ROLES[role]()
-        executor.add_node(node)
+        for name in role.split("+"):
+            executor.add_node(ROLES[name]())
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):

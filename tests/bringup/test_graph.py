@@ -26,6 +26,8 @@ def test_the_shipped_graph_files_load_and_describe_the_shapes() -> None:
         "diagnostics": ["monitor", "recorder"],
     }
     assert onboard.processes[2].nice == 10 and onboard.processes[0].nice == 0
+    # a slow monitor must not hold up the lossless recorder (whose full queue would block the writers)
+    assert [p.executor for p in onboard.processes] == ["shared", "shared", "per_node"]
     assert set(onboard.single_axle()) == {"plant", "estimator", "controller", "monitor", "recorder"}
     assert [p.in_run for p in load_graph("embedded").processes] == [True]
     assert len(load_graph("one_per_node").processes) == 5
@@ -72,6 +74,10 @@ GOOD = {"schema_version": 1, "name": "g", "processes": [{"name": "a", "nodes": [
         ),
         ({"processes": [{"name": "a", "cpu_affinity": "0", "nodes": ["plant"]}]}, r"cpu_affinity must be a list"),
         ({"schema_version": 2}, r"schema_version must be 1, got 2"),
+        (
+            {"processes": [{"name": "a", "executor": "pool", "nodes": ["plant"]}]},
+            r"process a.executor must be one of shared, per_node, got 'pool'",
+        ),
         (
             {"processes": [{"name": "a", "nodes": [{"node": "plant", "parameter_file": "nope.yaml"}]}]},
             r"parameter_file 'nope.yaml': no file",
@@ -123,3 +129,47 @@ def test_a_host_applies_its_scheduling_and_refuses_a_missing_cpu() -> None:
     assert res.returncode == 0 and res.stdout.split() == [str(os.nice(0) + 7), "[0]"], res.stderr
     with pytest.raises(GraphFileError, match=r"cpu_affinity \[4096\]: CPU\(s\) \[4096\] not available here"):
         apply_scheduling(0, [4096])
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("per_node", [True, False])
+def test_a_node_blocked_in_a_callback_holds_up_its_neighbour_only_on_a_shared_executor(per_node: bool) -> None:
+    """``executor: per_node`` (the onboard diagnostics process): node A blocks in a timer callback until node B
+    has ticked five times (at most 2 s). On per-node executors B ticks and frees A; on one shared executor B
+    cannot tick while A holds the only thread, and A's wait runs out."""
+    import threading
+    import time
+
+    import rclpy
+    from rclpy.context import Context
+
+    from traction_plant.managed import _Spinner
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    a, b = rclpy.create_node("blocked", context=ctx), rclpy.create_node("neighbour", context=ctx)
+    release, ticks = threading.Event(), [0]
+    freed: list[bool] = []
+
+    def blocked() -> None:
+        if not freed:
+            freed.append(release.wait(timeout=2.0))
+
+    def tick() -> None:
+        ticks[0] += 1
+        if ticks[0] >= 5:
+            release.set()
+
+    a.create_timer(0.01, blocked)
+    b.create_timer(0.01, tick)
+    spinner = _Spinner([a, b], per_node=per_node)  # type: ignore[list-item]
+    try:
+        deadline = time.monotonic() + 30.0
+        while not freed and time.monotonic() < deadline:
+            spinner.spin(0.05)
+        assert freed == [per_node]  # per node: freed by the neighbour; shared: timed out
+    finally:
+        spinner.halt()
+        a.destroy_node()
+        b.destroy_node()
+        rclpy.try_shutdown(context=ctx)

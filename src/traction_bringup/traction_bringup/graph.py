@@ -22,15 +22,17 @@ shape of the node graph on a vehicle's computers::
 
 Keys. A **process**: ``name`` (unique), ``nodes`` (at least one), ``nice``
 (0..19: a process may only lower its own priority, no privilege needed),
-``cpu_affinity`` (CPU numbers), ``in_run`` (true: hosted in the ``traction
-run`` process itself, managed by direct calls - the ``embedded`` shape; at most
-one such process). A **node**: ``node`` (its kind: ``plant``, ``estimator``,
-``controller``, ``monitor``, ``recorder``), ``name`` (default the kind; unique
-within its namespace), ``namespace`` (default: the run's ``--namespace``),
-``parameters`` (a mapping, applied over what the run's scenario sets) and
-``parameter_file`` (a ROS parameter file, relative to the graph file; its
-values come before ``parameters``). A node's scheduling is its process's: the
-nodes of one process share one executor thread.
+``cpu_affinity`` (CPU numbers), ``executor`` (``shared``: one executor for the
+process's nodes, the default; ``per_node``: each node on its own executor and
+thread, so that one blocked in a callback delays none of the others),
+``in_run`` (true: hosted in the ``traction run`` process itself, managed by
+direct calls - the ``embedded`` shape; at most one such process). A **node**:
+``node`` (its kind: ``plant``, ``estimator``, ``controller``, ``monitor``,
+``recorder``), ``name`` (default the kind; unique within its namespace),
+``namespace`` (default: the run's ``--namespace``), ``parameters`` (a
+mapping, applied over what the run's scenario sets) and ``parameter_file`` (a
+ROS parameter file, relative to the graph file; its values come before
+``parameters``). A node's scheduling is its process's.
 
 Errors (:class:`GraphFileError`) name the file, the key and the reason: an
 unknown key, a node named twice, a process with no node, an unknown kind.
@@ -57,7 +59,9 @@ KINDS: dict[str, tuple[str, str]] = {
     "recorder": ("traction_monitor.recorder_node", "RecorderNode"),
 }
 TOP_KEYS = {"schema_version", "name", "description", "processes"}
-PROCESS_KEYS = {"name", "nodes", "nice", "cpu_affinity", "in_run"}
+PROCESS_KEYS = {"name", "nodes", "nice", "cpu_affinity", "in_run", "executor"}
+#: ``executor`` of a process: every node on one (``shared``) or each on its own thread (``per_node``)
+EXECUTOR_MODES = ("shared", "per_node")
 NODE_KEYS = {"node", "name", "namespace", "parameters", "parameter_file"}
 
 
@@ -92,6 +96,7 @@ class ProcessSpec:
     nice: int = 0
     cpu_affinity: tuple[int, ...] = ()
     in_run: bool = False
+    executor: str = "shared"
 
 
 @dataclass(frozen=True)
@@ -210,7 +215,14 @@ def _process(where: str, raw: Any, index: str, base: Path) -> ProcessSpec:
     in_run = raw.get("in_run", False)
     if not isinstance(in_run, bool):
         raise GraphFileError(f"{where}: process {name}.in_run must be true or false, got {in_run!r}")
-    return ProcessSpec(name, nodes, nice, tuple(cpus), in_run)
+    executor = raw.get("executor", "shared")
+    if executor not in EXECUTOR_MODES:
+        raise GraphFileError(
+            f"{where}: process {name}.executor must be one of {', '.join(EXECUTOR_MODES)}, got {executor!r}"
+        )
+    if in_run and executor != "shared":
+        raise GraphFileError(f"{where}: process {name}: an in_run process has one shared executor")
+    return ProcessSpec(name, nodes, nice, tuple(cpus), in_run, executor)
 
 
 def load_graph(name_or_path: str | Path) -> GraphSpec:

@@ -4,7 +4,7 @@
 starts for every process that is not hosted in the run itself. ``SPEC.json``
 (written by :func:`write_spec`) names the process, its scheduling and its nodes::
 
-    {"process": "control_unit", "nice": 0, "cpu_affinity": [],
+    {"process": "control_unit", "nice": 0, "cpu_affinity": [], "executor": "shared",
      "nodes": [{"kind": "estimator", "name": "estimator", "namespace": "/axle1",
                 "parameters": {...}, "parameter_file": null}, ...]}
 
@@ -41,7 +41,13 @@ def write_spec(path: Path, process: ProcessSpec, parameters: dict[str, dict[str,
         }
         for n in process.nodes
     ]
-    spec = {"process": process.name, "nice": process.nice, "cpu_affinity": list(process.cpu_affinity), "nodes": nodes}
+    spec = {
+        "process": process.name,
+        "nice": process.nice,
+        "cpu_affinity": list(process.cpu_affinity),
+        "executor": process.executor,
+        "nodes": nodes,
+    }
     path.write_text(json.dumps(spec, indent=1))
     return path
 
@@ -93,7 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     except GraphFileError as exc:
         print(f"{label}: error: {exc}", file=sys.stderr)
         return 2
-    return spin_composed(factories, label, ["traction_host"], tagged=True)
+    per_node = spec.get("executor", "shared") == "per_node"
+    return spin_composed(factories, label, ["traction_host"], tagged=True, executor_per_node=per_node)
 
 
 if __name__ == "__main__":

@@ -511,29 +511,69 @@ def spin_managed(
 SUMMARY_TAG = "TRACTION_SUMMARY"
 
 
+class _Spinner:
+    """The executors of a composed process: one shared by every node (``spin`` turns it in this thread), or one
+    per node, each turned by its own thread (``spin`` only waits): a node that blocks in a callback - a
+    monitor slowed on purpose - then delays no other node of the process (the lossless recorder beside it)."""
+
+    def __init__(self, nodes: Sequence[ManagedNode[Any]], per_node: bool) -> None:
+        import threading
+
+        self.per_node = per_node
+        self.context = nodes[0].context if nodes else None
+        self.executors = [make_executor(context=self.context) for _ in (nodes if per_node else nodes[:1])]
+        for i, node in enumerate(nodes):
+            self.executors[i if per_node else 0].add_node(node)
+        self._halt = threading.Event()
+        self._threads = [
+            threading.Thread(target=self._turn, args=(ex,), name=f"executor-{n.get_name()}", daemon=True)
+            for ex, n in zip(self.executors, nodes, strict=False)
+            if per_node
+        ]
+        for t in self._threads:
+            t.start()
+
+    def _turn(self, executor: Any) -> None:
+        while not self._halt.is_set() and rclpy.ok(context=self.context):
+            executor.spin_once(timeout_sec=0.05)
+
+    def spin(self, timeout_s: float) -> None:
+        """Let the nodes work for up to ``timeout_s``."""
+        if self.per_node:
+            self._halt.wait(timeout_s)
+        else:
+            self.executors[0].spin_once(timeout_sec=timeout_s)
+
+    def halt(self) -> None:
+        """Stop the executor threads (transitions and exit then run in this thread alone)."""
+        self._halt.set()
+        for t in self._threads:
+            t.join(timeout=5.0)
+
+
 def spin_composed(
     factories: Sequence[Callable[[], ManagedNode[Any]]],
     label: str,
     args: Sequence[str] | None = None,
     signal_exit_code: bool = False,
     tagged: bool = False,
+    executor_per_node: bool = False,
 ) -> int:
-    """Host several managed nodes in this process on one executor (composition, the onboard shape) with the
-    life of :func:`spin_managed`: the loop ends on SIGINT / SIGTERM, when every node is finalized, or (with
+    """Host several managed nodes in this process (composition, the onboard shape) with the life of
+    :func:`spin_managed`: the loop ends on SIGINT / SIGTERM, when every node is finalized, or (with
     ``autostart``) when an autostarted node leaves *active* on its own; then every node still alive is shut
     down and its summary printed - with ``tagged`` as ``TRACTION_SUMMARY <name> {json}`` lines (one per
-    node, :data:`SUMMARY_TAG`), else the bare JSON of a single node as the last stdout line."""
+    node, :data:`SUMMARY_TAG`), else the bare JSON of a single node as the last stdout line. The nodes share
+    one executor, or with ``executor_per_node`` each has its own in its own thread (:class:`_Spinner`)."""
     die_with_parent()
     rclpy.init(args=list(args) if args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[ManagedNode[Any]] = []
+    spinner: _Spinner | None = None
     code = 0
     with StopSignals() as stop:
         try:
             for factory in factories:
                 nodes.append(factory())
-            executor = make_executor()
-            for node in nodes:
-                executor.add_node(node)
             was_active = False
             for node in nodes:
                 if node.autostart and node.trigger_configure() != SUCCESS:
@@ -542,8 +582,9 @@ def spin_composed(
             for node in nodes:
                 if node.autostart:
                     node.trigger_activate()
+            spinner = _Spinner(nodes, executor_per_node)
             while not stop.requested and rclpy.ok():
-                executor.spin_once(timeout_sec=0.1)
+                spinner.spin(0.1)
                 states = [node.lifecycle_label for node in nodes]
                 if all(s == "finalized" for s in states):
                     break
@@ -552,12 +593,13 @@ def spin_composed(
                     # finished or faulted by itself: linger so that its last messages reach every reader
                     end = time.monotonic() + 0.3
                     while time.monotonic() < end and not stop.requested:
-                        executor.spin_once(timeout_sec=0.05)
+                        spinner.spin(0.05)
                     break
             drain_end = time.monotonic() + DRAIN_S
             while stop.requested and any(n.active and n.draining() for n in nodes) and time.monotonic() < drain_end:
                 for _ in range(20):  # what the reader queues already hold, before the shutdown
-                    executor.spin_once(timeout_sec=0.005)
+                    spinner.spin(0.005)
+            spinner.halt()
             for node in nodes:
                 if node.lifecycle_label in ("unconfigured", "inactive", "active"):
                     node.trigger_shutdown()
@@ -568,6 +610,8 @@ def spin_composed(
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:
+            if spinner is not None:
+                spinner.halt()
             for node in nodes:
                 node.at_exit()
                 summary = json_dumps(node.summary())
