@@ -94,26 +94,7 @@ def ping_pong(round_trips: int, env: dict[str, str]) -> dict[str, float]:
 
 def skeleton(steps: int, env: dict[str, str]) -> dict[str, float]:
     """The contract's messages with no work (``_skeleton_node.py``), one process per role: lockstep step time."""
-    passive = [
-        subprocess.Popen([sys.executable, str(HERE / "_skeleton_node.py"), role], env=env)
-        for role in ("controller", "estimator", "monitor", "recorder")
-    ]
-    try:
-        res = subprocess.run(
-            [sys.executable, str(HERE / "_skeleton_node.py"), "plant", str(steps)],
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=600,
-            check=True,
-        )
-    finally:
-        for p in passive:
-            p.send_signal(signal.SIGINT)
-        for p in passive:
-            p.wait(20)
-    wall = float(json.loads(res.stdout.splitlines()[-1])["wall_s"])
-    return {"realtime_factor": steps * 1e-3 / wall, "step_us": 1e6 * wall / steps, "steps": steps}
+    return skeleton_shape(steps, env, "one_per_node")
 
 
 def _cpu_s(pid: int) -> float:

@@ -90,7 +90,13 @@ def node_path(duration_s: float) -> dict[str, object]:
     bag = tmp / "run.mcap"
     s = run_scenario(load_scenario(tmp / "s.yaml"), out=bag)
     steps = round(duration_s * 1000) + 1
+    from traction_monitor.bag import inspect_bag
+
+    gaps = {t: v["step_gaps"] for t, v in inspect_bag(bag)["topics"].items() if v.get("step_gaps")}
     return {
+        "control_messages_per_topic": s["messages_recorded_per_topic"].get("/plant/state"),
+        "expected_per_topic": steps,
+        "step_gaps": gaps,
         "simulated_s": duration_s,
         "wall_s": s["wall_s"],
         "messages_recorded": s["messages_recorded"],
@@ -157,13 +163,19 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument(
+        "--lockstep-seconds",
+        type=float,
+        default=60.0,
+        help="the recorded lockstep run (one process per node), s; issue 6's acceptance: 60 s, zero lost, no gap",
+    )
     args = ap.parse_args()
     w = writer_path(20_000 if args.quick else 200_000)
     print(
         f"writer: {w['msg_per_s']:.0f} msg/s ({w['ratio_to_baseline']:.2f}x the bare uncompressed mcap writer, "
         f"{w['bytes_per_message_on_disk']:.0f} B/message on disk, p99 {w['p99_us_per_1000']:.0f} us per 1000)"
     )
-    n = node_path(2.0 if args.quick else 10.0)
+    n = node_path(2.0 if args.quick else args.lockstep_seconds)
     print(
         f"node in a lockstep run: {n['recorded_msg_per_wall_s']:.0f} msg/s recorded, "
         f"lost {n['messages_lost'] or 'none'}, "

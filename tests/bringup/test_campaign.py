@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests._support.plots import assert_drawn_png
 from traction_bringup.campaign import (
     CampaignScheme,
     EventDistribution,
@@ -134,7 +135,7 @@ def test_summary_is_order_independent_and_scaled_by_the_standard_maximum() -> No
 def test_spectra_plot_is_a_png(tmp_path: Path) -> None:
     rows = [_result("standard", i, -0.05 - 0.01 * i, 10_000.0 * (i + 1), True) for i in range(5)]
     path = plot_spectra(summarise(rows), tmp_path / "spectra.png")
-    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
+    assert_drawn_png(path)
 
 
 # --- resumable results file -----------------------------------------------------------------------------

@@ -57,7 +57,7 @@ def test_a_hand_started_namespaced_graph_runs_to_its_end_under_cpu_load(
     )
     others.append(recorder)
     procs = [plant, *others] if order == "plant_first" else [*others, plant]
-    from tests.monitor.test_recorder_node import follow_recorder_counts
+    from tests._support.nodes import follow_recorder_counts
 
     counts = follow_recorder_counts(ros_node, "/axle1")
     control = ["/clock", *(f"/axle1/{t}" for t in ("drive/feedback", "vehicle/speed", "plant/state"))]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 from pathlib import Path
@@ -11,26 +10,9 @@ from typing import Any
 import pytest
 import yaml
 
+from tests._support.runs import EXE, bag_series, run_json, strict_json
 from traction_bringup.scenario import list_scenarios, load_scenario, scenario_dir
 from traction_plant.errors import ScenarioError
-
-EXE = str(Path(sys.executable).parent / "traction")
-
-
-def strict_json(text: str) -> Any:
-    """``json.loads`` that refuses ``NaN`` / ``Infinity`` (not JSON; jq and browsers reject them)."""
-
-    def refuse(constant: str) -> None:
-        raise AssertionError(f"{constant} in the JSON output")
-
-    return json.loads(text, parse_constant=refuse)
-
-
-def _run_json(*args: str, timeout_s: float = 600.0) -> dict[str, Any]:
-    """``traction run ARGS --json`` in a subprocess; the summary (fails with the tail of stderr)."""
-    res = subprocess.run([EXE, "run", *args, "--json"], capture_output=True, text=True, timeout=timeout_s, check=False)
-    assert res.returncode == 0, res.stderr[-3000:]
-    return dict(strict_json(res.stdout.splitlines()[-1]))
 
 
 def test_shipped_scenarios_load_and_cite_a_figure() -> None:
@@ -104,7 +86,7 @@ def test_run_records_every_message_and_summarises(tmp_path: Path) -> None:
     scen = tmp_path / "short.yaml"
     scen.write_text(yaml.safe_dump(data))
     bag = tmp_path / "run.mcap"
-    s = _run_json(str(scen), "--out", str(bag))
+    s = run_json(str(scen), "--out", str(bag))
     assert s["messages_lost"] == {} and s["status"] == "ok" and s["exit_code"] == 0
     for topic in (
         "/plant/state",
@@ -155,7 +137,7 @@ def test_run_loses_nothing_under_cpu_load(tmp_path: Path, shape: str) -> None:
     scen.write_text(yaml.safe_dump(data))
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
     try:
-        s = _run_json(str(scen), shape, "--out", str(tmp_path / "run.mcap"))
+        s = run_json(str(scen), shape, "--out", str(tmp_path / "run.mcap"))
     finally:
         for h in hogs:
             h.kill()
@@ -163,25 +145,6 @@ def test_run_loses_nothing_under_cpu_load(tmp_path: Path, shape: str) -> None:
     assert s["messages_lost"] == {}, s["messages_recorded_per_topic"]
     for topic in ("/clock", "/drive/feedback", "/drive/torque_command", "/plant/state", "/estimator/virtual_sensors"):
         assert s["messages_recorded_per_topic"][topic] == 2501
-
-
-@pytest.mark.ros
-@pytest.mark.slow
-def test_sixty_second_lockstep_run_loses_nothing(tmp_path: Path) -> None:
-    """Issue 6 acceptance: 60 s at 1 kHz with plant, controller, monitor and recorder, zero lost."""
-    data = yaml.safe_load((scenario_dir() / "fig3_5_slip_levels.yaml").read_text())
-    data["duration_s"] = 60.0
-    scen = tmp_path / "long.yaml"
-    scen.write_text(yaml.safe_dump(data))
-    bag = tmp_path / "long.mcap"
-    s = _run_json(str(scen), "--out", str(bag), timeout_s=1200)
-    assert s["messages_lost"] == {}
-    for topic in ("/plant/state", "/drive/feedback", "/drive/torque_command", "/vehicle/speed", "/clock"):
-        assert s["messages_recorded_per_topic"][topic] == 60_001
-    from traction_monitor.bag import inspect_bag
-
-    info = inspect_bag(bag)
-    assert all(not t.get("step_gaps") for t in info["topics"].values())
 
 
 def _commands(bag: Path) -> list[tuple[int, int, int, str, bool]]:
@@ -210,7 +173,7 @@ def test_every_graph_file_gives_the_same_lockstep_run(tmp_path: Path) -> None:
     out, commands = {}, {}
     for shape in (["--single-process"], ["--processes"], ["--graph", "onboard"]):
         bag = tmp_path / f"run{'-'.join(shape)}.mcap"
-        out[shape[-1]] = _run_json(str(scen), *shape, "--out", str(bag))
+        out[shape[-1]] = run_json(str(scen), *shape, "--out", str(bag))
         commands[shape[-1]] = _commands(bag)
     a, b, c = out["--single-process"], out["--processes"], out["onboard"]
     assert (a["mode"], b["mode"], c["mode"]) == ("single-process", "processes", "graph onboard")
@@ -229,7 +192,7 @@ def test_fig8_1_natural_identification_in_the_graph(tmp_path: Path) -> None:
     from traction_plant.params_io import load_drivetrain
 
     bag = tmp_path / "nid.mcap"
-    s = _run_json("fig8_1_natural_identification", "--single-process", "--out", str(bag))
+    s = run_json("fig8_1_natural_identification", "--single-process", "--out", str(bag))
     ident = s["identified_parameters"]
     assert ident is not None, s
     ref = full_model_reference(DriveTrain(load_drivetrain("branched")))
@@ -263,7 +226,7 @@ def test_realtime_run_finishes_its_bag_and_says_so(tmp_path: Path) -> None:
     with AnyReader([bag]) as reader:
         assert sum(1 for _ in reader.messages()) == s["messages_recorded"]
     # the single-process graph keeps 1 kHz on its EventsExecutor: every step answered, the watchdog quiet
-    one = _run_json(str(scen), "--realtime", "--single-process", "--out", str(tmp_path / "one.mcap"))
+    one = run_json(str(scen), "--realtime", "--single-process", "--out", str(tmp_path / "one.mcap"))
     assert one["mode"] == "single-process, realtime"
     with AnyReader([tmp_path / "one.mcap"]) as reader:
         assert sum(1 for _ in reader.messages()) == one["messages_recorded"]
@@ -279,28 +242,14 @@ def test_realtime_run_finishes_its_bag_and_says_so(tmp_path: Path) -> None:
     assert info["topics"]["/plant/state"]["first_step"] == 0 and one["messages_lost"] == {}
 
 
-def _bag_series(bag: Path, topic: str, fields: tuple[str, ...]) -> dict[str, list[float]]:
-    """Fields of every message on ``topic``, read with rosbags (an independent reader)."""
-    from rosbags.highlevel import AnyReader
-
-    out: dict[str, list[float]] = {f: [] for f in fields}
-    with AnyReader([bag]) as reader:
-        conns = [c for c in reader.connections if c.topic == topic]
-        for conn, _t, raw in reader.messages(connections=conns):
-            msg = reader.deserialize(raw, conn.msgtype)
-            for f in fields:
-                out[f].append(float(getattr(msg, f)))
-    return out
-
-
 @pytest.mark.ros
 def test_fig3_5_bag_shows_slip_stick_growing_with_slip(tmp_path: Path) -> None:
     """Issue 7 acceptance for fig3_5, on the recorded bag: slip-stick at the 2nd mode, amplitude grows with slip."""
     import numpy as np
 
     bag = tmp_path / "fig3_5.mcap"
-    _run_json("fig3_5_slip_levels", "--single-process", "--out", str(bag))
-    data = _bag_series(bag, "/plant/state", ("wheelset_shaft_torque_nm", "indirect_wheel_slip_m_s"))
+    run_json("fig3_5_slip_levels", "--single-process", "--out", str(bag))
+    data = bag_series(bag, "/plant/state", ("wheelset_shaft_torque_nm", "indirect_wheel_slip_m_s"))
     t67 = np.array(data["wheelset_shaft_torque_nm"])
     assert t67.size == 9001
     amps = []

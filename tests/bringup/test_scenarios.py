@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from tests.bringup.test_run import _bag_series, _run_json
+from tests._support.runs import bag_series, run_json
 
 pytestmark = pytest.mark.ros
 FS_HZ = 1000.0
@@ -17,7 +17,7 @@ FS_HZ = 1000.0
 
 def _envelope(bag: Path) -> np.ndarray:
     """Envelope of T67 band-passed around the wheelset mode (40-90 Hz; the branched drive's is 65 Hz)."""
-    t67 = np.array(_bag_series(bag, "/plant/state", ("wheelset_shaft_torque_nm",))["wheelset_shaft_torque_nm"])
+    t67 = np.array(bag_series(bag, "/plant/state", ("wheelset_shaft_torque_nm",))["wheelset_shaft_torque_nm"])
     b, a = scipy.signal.butter(2, (40.0, 90.0), btype="band", fs=FS_HZ)
     return np.abs(scipy.signal.hilbert(scipy.signal.filtfilt(b, a, t67)))
 
@@ -27,14 +27,14 @@ def _window(env: np.ndarray, t0: float, t1: float) -> np.ndarray:
 
 
 def _status(bag: Path) -> dict[str, np.ndarray]:
-    s = _bag_series(bag, "/controller/status", ("step", "state", "passive_torque_reduction_nm"))
+    s = bag_series(bag, "/controller/status", ("step", "state", "passive_torque_reduction_nm"))
     return {k: np.array(v) for k, v in s.items()}
 
 
 @pytest.fixture(scope="module")
 def standard_fig3_6(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
     bag = tmp_path_factory.mktemp("fig3_6") / "fig3_6.mcap"
-    return bag, _run_json("fig3_6_gradients", "--single-process", "--out", str(bag))
+    return bag, run_json("fig3_6_gradients", "--single-process", "--out", str(bag))
 
 
 def test_fig3_6_rises_faster_and_higher_on_curve_iii(standard_fig3_6: tuple[Path, dict[str, Any]]) -> None:
@@ -51,7 +51,7 @@ def test_fig3_6_rises_faster_and_higher_on_curve_iii(standard_fig3_6: tuple[Path
 
 def test_fig6_5_modal_state_damps_minus_0_06_and_not_minus_0_12(tmp_path: Path) -> None:
     bag = tmp_path / "fig6_5.mcap"
-    _run_json("fig6_5_modal_state", "--single-process", "--out", str(bag))
+    run_json("fig6_5_modal_state", "--single-process", "--out", str(bag))
     env = _envelope(bag)
     on_i, on_iii = _window(env, 2.0, 3.0), _window(env, 3.0, 7.0)
     print(f"\nfig6_5: last second on I {on_i.max() / 1e3:.1f} kN*m, on III {on_iii.max() / 1e3:.1f} kN*m")
@@ -63,7 +63,7 @@ def test_fig6_5_modal_state_damps_minus_0_06_and_not_minus_0_12(tmp_path: Path) 
 
 def test_fig6_8_kappa_switch_stops_the_growing_event(tmp_path: Path) -> None:
     bag = tmp_path / "fig6_8.mcap"
-    s = _run_json("fig6_8_kappa_switching", "--single-process", "--out", str(bag))
+    s = run_json("fig6_8_kappa_switching", "--single-process", "--out", str(bag))
     env = _envelope(bag)
     before, after = _window(env, 2.0, 3.0), _window(env, 4.0, 6.0)
     print(f"\nfig6_8: standard before 3 s {before.max() / 1e3:.1f} kN*m, modal state after {after.max() / 1e3:.1f}")
@@ -74,7 +74,7 @@ def test_fig6_8_kappa_switch_stops_the_growing_event(tmp_path: Path) -> None:
 
 def test_fig6_9_passive_intervenes_beyond_the_active_limit_only(tmp_path: Path) -> None:
     bag = tmp_path / "fig6_9.mcap"
-    s = _run_json("fig6_9_active_passive", "--single-process", "--out", str(bag))
+    s = run_json("fig6_9_active_passive", "--single-process", "--out", str(bag))
     st = _status(bag)
     acting = st["step"][st["passive_torque_reduction_nm"] > 0]
     lost = s["torque_lost_to_passive_readhesion_nms"]
@@ -92,7 +92,7 @@ def _run_against_the_standard(
 ) -> tuple[Path, dict[str, Any], np.ndarray]:
     """Run ``scenario`` (a Fig. 3.6 cycle); its peak T67 is at most half the standard PI's. Bag, summary, envelope."""
     bag = tmp_path / f"{scenario}.mcap"
-    s = _run_json(scenario, "--single-process", "--out", str(bag))
+    s = run_json(scenario, "--single-process", "--out", str(bag))
     env_std, env = _envelope(standard[0]), _envelope(bag)
     peak_std, peak = _window(env_std, 0.5, 8.0).max(), _window(env, 0.5, 8.0).max()
     print(f"\n{scenario}: peak T67 standard {peak_std / 1e3:.1f}, this scheme {peak / 1e3:.1f} kN*m")
@@ -145,7 +145,7 @@ def test_wear_sweep_identifies_the_plant_at_every_wear_state(tmp_path: Path) -> 
     import json
     import subprocess
 
-    from tests.bringup.test_run import EXE
+    from tests._support.runs import EXE
 
     res = subprocess.run(
         [EXE, "run", "wear_sweep", "--single-process", "--out", str(tmp_path / "wear.mcap"), "--json"],

@@ -10,7 +10,7 @@ from collections.abc import Callable
 
 import pytest
 
-from tests.controller.limit_targets import NOISE_BUDGET_NM, assert_limits_agree, damping_limit_json
+from tests._support.limit_targets import NOISE_BUDGET_NM, assert_limits_agree, damping_limit_json
 from traction_controller.limits import IDEAL_SENSOR, SMALL_SIGNAL_KICK_NM, event_growth_rate_1_s
 from traction_controller.linear_analysis import damping_limit, noise_torque_rms
 from traction_controller.modal_state import ModalStateController, ModalStateDesign

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.plant.closed_loop import ramp_hold, run_pi
+from tests._support.closed_loop import ramp_hold, run_pi
 from traction_controller.linear_analysis import pi_controller
 from traction_controller.passive import (
     FrontEndParameters,

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.plant.closed_loop import ramp_hold, run_pi
+from tests._support.closed_loop import ramp_hold, run_pi
 from traction_estimator.estimation import load_design_stage
 from traction_estimator.identification import natural_identification
 from traction_monitor.bag import BagWriter

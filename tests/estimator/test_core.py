@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.plant.closed_loop import ramp_hold, run_pi
+from tests._support.closed_loop import ramp_hold, run_pi
 from traction_estimator.core import EstimateStatus, VirtualSensorCore
 from traction_estimator.estimation import load_design_stage
 from traction_estimator.observers import FullOrderObserver

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from tests.plant.closed_loop import ramp_hold, run_pi
+from tests._support.closed_loop import ramp_hold, run_pi
 from traction_estimator.core import VirtualSensorCore
 from traction_estimator.estimation import load_design_stage
 from traction_plant.adhesion import AdhesionCondition

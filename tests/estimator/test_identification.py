@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from tests.plant.closed_loop import ramp_hold, run_pi
+from tests._support.closed_loop import ramp_hold, run_pi
 from traction_estimator.estimation import load_design_stage
 from traction_estimator.identification import IdentificationSettings, natural_identification
 from traction_estimator.reduced_model import full_model_reference

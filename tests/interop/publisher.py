@@ -10,7 +10,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from tests.interop.samples import all_type_names, make_sample
+from tests._support.samples import all_type_names, make_sample
 
 
 def main() -> None:

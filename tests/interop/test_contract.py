@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-from tests.interop.samples import all_type_names, make_sample, to_plain
+from tests._support.contract import assert_plain_equal
+from tests._support.samples import all_type_names, make_sample, to_plain
 
 pytestmark = pytest.mark.ros
 
@@ -82,21 +82,6 @@ def _rosbags_typestore(repo_root: Path) -> Any:
     return store
 
 
-def _assert_plain_equal(a: Any, b: Any, where: str = "") -> None:
-    if isinstance(a, dict):
-        assert isinstance(b, dict) and a.keys() == b.keys(), where
-        for k in a:
-            _assert_plain_equal(a[k], b[k], f"{where}.{k}")
-    elif isinstance(a, list):
-        assert isinstance(b, list) and len(a) == len(b), where
-        for i, (x, y) in enumerate(zip(a, b, strict=True)):
-            _assert_plain_equal(x, y, f"{where}[{i}]")
-    elif isinstance(a, float):
-        assert math.isclose(a, b, rel_tol=0, abs_tol=0) or a == b, f"{where}: {a} != {b}"
-    else:
-        assert a == b, f"{where}: {a!r} != {b!r}"
-
-
 @pytest.mark.parametrize("name", sorted(CONTRACT_TYPES | {"DriveTrainInfo"}))
 def test_cdr_from_rclpy_deserialises_equal_in_rosbags(name: str, repo_root: Path) -> None:
     """The .msg text in the repository is what goes on the wire."""
@@ -107,7 +92,7 @@ def test_cdr_from_rclpy_deserialises_equal_in_rosbags(name: str, repo_root: Path
     cdr = serialize_message(sample)
     store = _rosbags_typestore(repo_root)
     decoded = store.deserialize_cdr(cdr, f"traction_msgs/msg/{name}")
-    _assert_plain_equal(to_plain(sample), to_plain(decoded), name)
+    assert_plain_equal(to_plain(sample), to_plain(decoded), name)
     # and back: rosbags serialises to the same bytes rclpy reads
     again = deserialize_message(bytes(store.serialize_cdr(decoded, f"traction_msgs/msg/{name}")), getattr(m, name))
     assert again == sample

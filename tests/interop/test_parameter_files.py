@@ -14,6 +14,8 @@ from typing import Any
 import pytest
 import yaml
 
+from tests._support.contract import flatten
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -48,17 +50,6 @@ CHANGED = {
     "monitor": ("publish_period_s", 0.7),
     "recorder": ("depth", 777),
 }
-
-
-def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """A ``ros__parameters`` tree as ROS names it: nested groups joined with dots."""
-    out: dict[str, Any] = {}
-    for k, v in tree.items():
-        if isinstance(v, dict):
-            out.update(flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
 
 
 @pytest.mark.parametrize("name", list(CHANGED))

@@ -153,10 +153,10 @@ def test_damage_state_round_trip_and_errors(tmp_path: Path) -> None:
 
 
 def test_events_in_a_simulated_slip_stick_run() -> None:
-    from tests.plant.closed_loop import ramp_hold, run_pi
-    from tests.plant.test_simulation import _cfg
+    from tests._support.closed_loop import ramp_hold, run_pi
+    from tests._support.plant import plant_config
 
-    rec = run_pi(_cfg(), 3.0, ramp_hold(0.9))
+    rec = run_pi(plant_config(), 3.0, ramp_hold(0.9))
     det = VibrationEventDetector()
     det.feed(rec["t67"], rec["dv_i"], rec["grad_i"])
     det.finish()

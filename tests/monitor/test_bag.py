@@ -11,8 +11,8 @@ from typing import Any
 
 import pytest
 
-from tests.interop.samples import all_type_names, make_sample, to_plain
-from tests.interop.test_contract import _assert_plain_equal
+from tests._support.contract import assert_plain_equal
+from tests._support.samples import all_type_names, make_sample, to_plain
 from traction_monitor.bag import (
     SEPARATOR,
     BagWriter,
@@ -66,7 +66,7 @@ def test_every_type_reads_back_equal_with_rosbags(tmp_path: Path) -> None:
     for name, msgs in written.items():
         assert len(got[name]) == len(msgs)
         for a, b in zip(msgs, got[name], strict=True):
-            _assert_plain_equal(to_plain(a), to_plain(b), name)
+            assert_plain_equal(to_plain(a), to_plain(b), name)
 
 
 def test_mcap_reader_validates_every_crc_and_the_ros2_profile(tmp_path: Path) -> None:

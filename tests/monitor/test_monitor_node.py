@@ -9,30 +9,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from tests.plant.closed_loop import KP_NMS_PER_RAD, TN_S
-from tests.plant.test_plant_node import Probe, _params_file
+from tests._support.nodes import PiAnswer, Probe, params_file
 from traction_monitor.analysis import LoadCycleCounter, VibrationEventDetector, amplitude_spectrum
 
 pytestmark = pytest.mark.ros
-
-
-class PiAnswer:
-    """A PI speed loop as the probe's answer (slip reference ramp to 0.9 m/s, Fig. 3.5)."""
-
-    def __init__(self, probe_speeds: list[Any]) -> None:
-        self.speeds = probe_speeds
-        self.integ = 0.0
-
-    def __call__(self, m: Any) -> tuple[int, float]:
-        v = self.speeds[-1].speed_m_s if self.speeds else 5.0
-        w_ref = (v + 0.9 * min(1.0, m.step / 400)) / 0.575 * 4.0
-        err = w_ref - m.motor_speed_rad_s
-        self.integ += KP_NMS_PER_RAD / TN_S * err * 1e-3
-        cmd = KP_NMS_PER_RAD * err + self.integ
-        if abs(cmd) > 1e4:
-            self.integ -= KP_NMS_PER_RAD / TN_S * err * 1e-3
-            cmd = float(np.clip(cmd, -1e4, 1e4))
-        return m.step, cmd
 
 
 def test_monitor_histograms_equal_offline_analysis(ros_node: Any, ros_env: dict[str, str], tmp_path: Path) -> None:
@@ -40,7 +20,7 @@ def test_monitor_histograms_equal_offline_analysis(ros_node: Any, ros_env: dict[
 
     damage_file = tmp_path / "axle1-damage.json"
     # the probe and the monitor are both on plant/state before step 0
-    params = _params_file(tmp_path, **{"duration_s": 3.0, "lockstep.wait_for_state_subscribers": 2})
+    params = params_file(tmp_path, **{"duration_s": 3.0, "lockstep.wait_for_state_subscribers": 2})
     speeds: list[Any] = []
     probe = Probe(ros_node, PiAnswer(speeds))
     probe.speeds = speeds  # the PI reads the ground speed the probe records

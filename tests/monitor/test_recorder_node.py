@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from tests.plant.test_plant_node import Probe, _params_file
+from tests._support.nodes import Probe, follow_recorder_counts, params_file
 from traction_monitor.bag import inspect_bag, read_messages, step_from_cdr
 
 pytestmark = pytest.mark.ros
@@ -23,20 +23,6 @@ CONTROL_TOPICS = [
 ]
 
 
-def follow_recorder_counts(ros_node: Any, namespace: str = "") -> dict[str, int]:
-    """The recorder's ``recorder/status`` counts, kept current in the returned dict while ``ros_node`` spins."""
-    from diagnostic_msgs.msg import DiagnosticStatus
-
-    from traction_contract import LATCHED_QOS, RECORDER_STATUS, convert
-
-    counts: dict[str, int] = {}
-    topic = RECORDER_STATUS.resolve(namespace)
-    ros_node.create_subscription(
-        DiagnosticStatus, topic, lambda m: counts.update(convert.recorded_counts(m)), LATCHED_QOS
-    )
-    return counts
-
-
 def _record_run(
     ros_node: Any, ros_env: dict[str, str], tmp_path: Path, duration_s: float
 ) -> tuple[Path, dict[str, Any], Probe]:
@@ -44,7 +30,7 @@ def _record_run(
 
     bag = tmp_path / "run.mcap"
     # the plant starts once the recorder and the probe match every topic it records (plant/state alone is not enough)
-    params = _params_file(tmp_path, **{"duration_s": duration_s, "lockstep.min_subscribers": [2, 2, 2, 2]})
+    params = params_file(tmp_path, **{"duration_s": duration_s, "lockstep.min_subscribers": [2, 2, 2, 2]})
     probe = Probe(ros_node, lambda m: (m.step, 3000.0 + 1000.0 * math.sin(m.step / 5.0)))
     rec = NodeProcess(
         "traction_monitor.recorder_node",

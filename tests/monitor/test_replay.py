@@ -10,8 +10,7 @@ from typing import Any
 
 import pytest
 
-from tests.monitor.test_monitor_node import PiAnswer
-from tests.plant.test_plant_node import Probe, _params_file
+from tests._support.nodes import PiAnswer, Probe, params_file
 
 pytestmark = pytest.mark.ros
 
@@ -28,7 +27,7 @@ def test_replay_into_a_fresh_monitor_reproduces_its_histograms(
     bag = tmp_path / "run.mcap"
     # the plant starts once the recorder (and the probe) match every topic it records: /clock, feedback,
     # speed; plant/state also has the monitor. Counting plant/state alone once lost 223 clocks in CI.
-    params = _params_file(
+    params = params_file(
         tmp_path,
         **{
             "duration_s": 2.5,
@@ -58,7 +57,7 @@ def test_replay_into_a_fresh_monitor_reproduces_its_histograms(
         env=ros_env,
         name="plant",
     )
-    from tests.monitor.test_recorder_node import follow_recorder_counts
+    from tests._support.nodes import follow_recorder_counts
 
     counts = follow_recorder_counts(ros_node)
     with rec, mon:

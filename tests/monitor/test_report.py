@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from tests._support.plots import assert_drawn_png
 from traction_monitor.bag import BagWriter
 from traction_plant.timebase import split_ns
 
@@ -20,10 +21,10 @@ def _simulated_bag(path: Path) -> None:
     from rclpy.serialization import serialize_message
     from traction_msgs.msg import DriveTrainState
 
-    from tests.plant.closed_loop import ramp_hold, run_pi
-    from tests.plant.test_simulation import _cfg
+    from tests._support.closed_loop import ramp_hold, run_pi
+    from tests._support.plant import plant_config
 
-    rec = run_pi(_cfg(), 2.5, ramp_hold(0.9))
+    rec = run_pi(plant_config(), 2.5, ramp_hold(0.9))
     with BagWriter(path) as bag:
         bag.add_topic("/plant/state", "traction_msgs/msg/DriveTrainState")
         for k in range(rec["t"].size):
@@ -53,8 +54,7 @@ def test_report_writes_readable_plots_and_a_summary(tmp_path: Path) -> None:
     paths = json.loads(res.stdout.splitlines()[-1])
     assert paths["events"] >= 1
     for key in ("timeseries", "spectra", "load_cycles"):
-        data = Path(paths[key]).read_bytes()
-        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, key
+        assert_drawn_png(paths[key])
     md = Path(paths["markdown"]).read_text()
     assert "vibration events: " in md and "![time series](timeseries.png)" in md
     assert md.count("\n| ") >= 2 + paths["events"]  # header, rule, one row per event

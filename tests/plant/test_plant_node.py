@@ -10,54 +10,11 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 
+from tests._support.nodes import Probe, params_file
 from traction_plant.config import plant_config_from_parameters
 from traction_plant.simulation import Simulator
 
 pytestmark = pytest.mark.ros
-
-
-def _params_file(tmp_path: Path, **params: Any) -> Path:
-    """A ROS parameter file for the plant (the same writer ``traction run`` uses)."""
-    from traction_bringup.run import _params_file as write_params
-
-    return write_params(tmp_path, "plant", params)
-
-
-class Probe:
-    """The test's side of the contract: answers feedback, records everything."""
-
-    def __init__(self, node: Any, answer: Any) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rosgraph_msgs.msg import Clock
-        from traction_msgs.msg import DriveFeedback, DriveTrainState, TorqueCommand, VehicleSpeed
-
-        from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS
-
-        self.feedback: list[Any] = []
-        self.states: list[Any] = []
-        self.speeds: list[Any] = []
-        self.clocks: list[Any] = []
-        self.diags: list[Any] = []
-        self.answer = answer
-        self.pub = node.create_publisher(TorqueCommand, "/drive/torque_command", CONTROL_QOS)
-        # volatile like a real controller: a transient-local history would arrive as a burst of
-        # old steps (the plant ignores them as stale), delaying the answers to the current one
-        node.create_subscription(DriveFeedback, "/drive/feedback", self._on_feedback, COMMAND_SUB_QOS)
-        node.create_subscription(DriveTrainState, "/plant/state", self.states.append, CONTROL_QOS)
-        node.create_subscription(VehicleSpeed, "/vehicle/speed", self._on_speed, CONTROL_QOS)
-        node.create_subscription(Clock, "/clock", self.clocks.append, CONTROL_QOS)
-        node.create_subscription(DiagnosticArray, "/diagnostics", self.diags.append, CONTROL_QOS)
-        self.cls = TorqueCommand
-
-    def _on_speed(self, msg: Any) -> None:
-        self.speeds.append(msg)  # late-bound: a test may swap the list
-
-    def _on_feedback(self, msg: Any) -> None:
-        self.feedback.append(msg)
-        reply = self.answer(msg)
-        if reply is not None:
-            step, torque = reply
-            self.pub.publish(self.cls(header=msg.header, step=step, torque_reference_nm=torque))
 
 
 def _command(step: int) -> float:
@@ -77,7 +34,7 @@ def _run(ros_node: Any, ros_env: dict[str, str], params: Path, probe: Probe, tim
 
 def test_lockstep_run_equals_the_core(ros_node: Any, ros_env: dict[str, str], tmp_path: Path) -> None:
     params = {"duration_s": 0.3, "adhesion.conditions": ["I", "III"], "adhesion.starts": [0.0, 0.1]}
-    path = _params_file(tmp_path, **params)
+    path = params_file(tmp_path, **params)
     probe = Probe(ros_node, lambda m: (m.step, _command(m.step)))
     code, out = _run(ros_node, ros_env, path, probe)
     assert code == 0, out
@@ -117,7 +74,7 @@ def test_lockstep_violations_stop_the_run(
 ) -> None:
     # a generous timeout where the probe answers, 0.5 s where the test is the timeout
     timeout = 0.5 if "within" in message else 5.0
-    path = _params_file(tmp_path, **{"duration_s": 1.0, "lockstep.timeout_s": timeout})
+    path = params_file(tmp_path, **{"duration_s": 1.0, "lockstep.timeout_s": timeout})
     probe = Probe(ros_node, answer)
     code, out = _run(ros_node, ros_env, path, probe)
     assert code == 1
@@ -145,7 +102,7 @@ def test_bad_parameter_file_is_refused_by_name(
     import subprocess
     import sys
 
-    path = _params_file(tmp_path, **params)
+    path = params_file(tmp_path, **params)
     res = subprocess.run(
         [sys.executable, "-m", "traction_plant.node", "--ros-args", "--params-file", str(path)],
         env=ros_env,
@@ -160,7 +117,7 @@ def test_bad_parameter_file_is_refused_by_name(
 
 
 def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str, str], tmp_path: Path) -> None:
-    path = _params_file(
+    path = params_file(
         tmp_path,
         **{
             "mode": "realtime",
@@ -199,7 +156,7 @@ def test_sigint_mid_run_ramps_down_and_prints_the_summary(
 
     from traction_bringup.processes import NodeProcess, spin_until
 
-    path = _params_file(tmp_path, duration_s=0.0)  # runs until stopped
+    path = params_file(tmp_path, duration_s=0.0)  # runs until stopped
     probe = Probe(ros_node, lambda m: (m.step, 6000.0))
     proc = NodeProcess("traction_plant.node", ["--ros-args", "--params-file", str(path)], env=ros_env)
     with proc:

@@ -11,7 +11,7 @@ import pytest
 import scipy.linalg
 import scipy.signal
 
-from tests.plant.closed_loop import (
+from tests._support.closed_loop import (
     KP_NMS_PER_RAD,
     TN_S,
     amplitude,
@@ -19,6 +19,7 @@ from tests.plant.closed_loop import (
     ramp_hold,
     run_pi,
 )
+from tests._support.plant import plant_config
 from traction_plant.adhesion import AdhesionCondition
 from traction_plant.components import (
     ActuatorParameters,
@@ -28,18 +29,9 @@ from traction_plant.components import (
 )
 from traction_plant.drivetrain import DriveTrain
 from traction_plant.errors import ParameterError, SimulationError
-from traction_plant.params_io import load_drivetrain
 from traction_plant.simulation import BatchSimulator, PlantConfig, ReferenceSimulator, Simulator
 
 IDEAL_SENSOR = SensorParameters(encoder_counts_per_rev=0, speed_noise_std_rad_s=0.0)
-
-
-def _cfg(
-    condition: AdhesionCondition = AdhesionCondition.CURVE_III,
-    sensor: SensorParameters | None = None,
-) -> PlantConfig:
-    cfg = PlantConfig(load_drivetrain("branched"), adhesion=AdhesionProfile.constant(condition))
-    return cfg if sensor is None else dataclasses.replace(cfg, sensor=sensor)
 
 
 def _operating_point_mode2_hz(cfg: PlantConfig, gradient_s_m: float) -> tuple[float, float]:
@@ -59,7 +51,7 @@ def _envelope(x: np.ndarray) -> np.ndarray:
 
 def test_integrator_matches_solve_ivp_on_a_slip_stick_event() -> None:
     """2 s start-up into slip-stick on curve (III), same discrete PI, DOP853 at rtol 1e-9."""
-    cfg = _cfg(sensor=IDEAL_SENSOR)
+    cfg = plant_config(sensor=IDEAL_SENSOR)
     rec = run_pi(cfg, 2.0, ramp_hold(0.75))
     ref = ReferenceSimulator(cfg, rtol=1e-9, atol=1e-9)
     rw, gear, integ = cfg.drivetrain.wheel_radius_m, 4.0, 0.0
@@ -82,7 +74,7 @@ def test_integrator_matches_solve_ivp_on_a_slip_stick_event() -> None:
 @pytest.mark.parametrize("backlash", [False, True])
 def test_energy_balance_closes(backlash: bool) -> None:
     """Motor work = kinetic + elastic energy + dissipated + work on the rail (within 0.5 %)."""
-    cfg = _cfg(sensor=IDEAL_SENSOR)
+    cfg = plant_config(sensor=IDEAL_SENSOR)
     cfg = _with_backlash(cfg) if backlash else cfg
     sim = BatchSimulator(cfg, 1, track_energy=True)
     sim.set_brake_torques(np.array([50.0, 20.0]))  # brakes dissipate too
@@ -112,7 +104,7 @@ def _with_backlash(cfg: PlantConfig, width_rad: float = 2e-3) -> PlantConfig:
 @pytest.mark.parametrize("backlash", [False, True])
 def test_batch_and_single_simulators_agree(backlash: bool) -> None:
     """Two implementations of the same equations (scalar floats vs stacked arrays)."""
-    cfg = _cfg(sensor=IDEAL_SENSOR)
+    cfg = plant_config(sensor=IDEAL_SENSOR)
     cfg = _with_backlash(cfg) if backlash else cfg
     single = Simulator(cfg)
     batch = BatchSimulator(cfg, 3)
@@ -132,7 +124,7 @@ def test_batch_and_single_simulators_agree(backlash: bool) -> None:
 
 def test_backlash_torque_reversal_matches_solve_ivp() -> None:
     """A slow torque reversal through a 2 mrad gear dead band, against DOP853."""
-    cfg = _with_backlash(_cfg(AdhesionCondition.DRY, sensor=IDEAL_SENSOR), width_rad=2e-3)
+    cfg = _with_backlash(plant_config(AdhesionCondition.DRY, sensor=IDEAL_SENSOR), width_rad=2e-3)
     sim, ref = Simulator(cfg), ReferenceSimulator(cfg, rtol=1e-8, atol=1e-8)
     md = sim.model
     k = cfg.drivetrain.shaft_index("2-3")
@@ -151,7 +143,7 @@ def test_backlash_torque_reversal_matches_solve_ivp() -> None:
 
 def test_backlash_dead_band_transmits_no_torque() -> None:
     """Eq. 2.8-2.9: inside the dead band the gear shaft carries only its damping torque."""
-    cfg = _with_backlash(_cfg(sensor=IDEAL_SENSOR), width_rad=0.02)
+    cfg = _with_backlash(plant_config(sensor=IDEAL_SENSOR), width_rad=0.02)
     sim = Simulator(cfg)
     k = cfg.drivetrain.shaft_index("2-3")
     c = cfg.drivetrain.shafts[k].stiffness_nm_per_rad
@@ -165,14 +157,14 @@ def test_backlash_dead_band_transmits_no_torque() -> None:
 
 @pytest.fixture(scope="module")
 def fig3_5_runs() -> dict[float, dict[str, np.ndarray]]:
-    cfg = _cfg()
+    cfg = plant_config()
     return {dv: run_pi(cfg, 3.0, ramp_hold(dv)) for dv in (0.6, 0.75, 0.9)}
 
 
 def test_fig3_5_slip_stick_at_the_second_mode(
     fig3_5_runs: dict[float, dict[str, np.ndarray]],
 ) -> None:
-    cfg = _cfg()
+    cfg = plant_config()
     for dv, rec in fig3_5_runs.items():
         tail = slice(2000, 3000)
         grad = float(np.median(rec["grad_i"][tail]))
@@ -196,7 +188,7 @@ def test_fig3_5_saturated_amplitude_grows_with_slip(
 def test_fig3_6_faster_rise_and_higher_amplitude_on_curve_iii() -> None:
     rise = {}
     for cond in (AdhesionCondition.CURVE_I, AdhesionCondition.CURVE_III):
-        rec = run_pi(_cfg(cond), 3.0, ramp_hold(0.75))
+        rec = run_pi(plant_config(cond), 3.0, ramp_hold(0.75))
         env = _envelope(rec["t67"])
         sat = float(np.median(env[2500:]))
         # growth rate between 10 % and 60 % of saturation after the start-up transient
@@ -205,13 +197,13 @@ def test_fig3_6_faster_rise_and_higher_amplitude_on_curve_iii() -> None:
         rise[cond] = np.polyfit(t[sel], np.log(env[sel]), 1)[0] if sel.sum() > 20 else math.inf
     assert rise[AdhesionCondition.CURVE_III] > rise[AdhesionCondition.CURVE_I] > 0
     seq = AdhesionProfile.sequence([(0.0, AdhesionCondition.CURVE_I), (3.0, AdhesionCondition.CURVE_III)])
-    rec = run_pi(dataclasses.replace(_cfg(), adhesion=seq), 6.0, ramp_hold(0.75))
+    rec = run_pi(dataclasses.replace(plant_config(), adhesion=seq), 6.0, ramp_hold(0.75))
     env = _envelope(rec["t67"])
     assert np.median(env[5000:6000]) > 1.1 * np.median(env[2000:3000])
 
 
 def test_second_mode_poles_move_right_and_cross_as_gradient_falls() -> None:
-    cfg = _cfg()
+    cfg = plant_config()
     reals = [_operating_point_mode2_hz(cfg, g)[1] for g in np.linspace(0.0, -0.15, 16)]
     assert np.all(np.diff(reals) > 0)
     assert reals[0] < 0 < reals[-1]
@@ -219,7 +211,7 @@ def test_second_mode_poles_move_right_and_cross_as_gradient_falls() -> None:
 
 def test_wheel_rail_damping_eq_3_2_follows_from_the_model() -> None:
     """d_ad = dz/domega = r_w^2 N dmu/d(dv), by finite differences of the simulated torque."""
-    cfg = _cfg()
+    cfg = plant_config()
     sim = BatchSimulator(cfg, 1)
     md = sim.model
     z = sim.z.copy()
@@ -236,7 +228,7 @@ def test_wheel_rail_damping_eq_3_2_follows_from_the_model() -> None:
 
 def test_actuator_is_a_second_order_lag_with_dead_time() -> None:
     act = ActuatorParameters(bandwidth_hz=200, damping=0.7, dead_time_s=0.5e-3)
-    cfg = dataclasses.replace(_cfg(sensor=IDEAL_SENSOR), actuator=act, initial_speed_m_s=0.0)
+    cfg = dataclasses.replace(plant_config(sensor=IDEAL_SENSOR), actuator=act, initial_speed_m_s=0.0)
     sim = Simulator(cfg)
     te = []
     for _ in range(20):
@@ -252,7 +244,7 @@ def test_actuator_is_a_second_order_lag_with_dead_time() -> None:
 
 def test_encoder_quantises_the_speed() -> None:
     sensor = SensorParameters(encoder_counts_per_rev=4096, speed_noise_std_rad_s=0.0)
-    sim = Simulator(_cfg(sensor=sensor))
+    sim = Simulator(plant_config(sensor=sensor))
     q = sensor.angle_quantum_rad / 1e-3
     for _ in range(50):
         sim.advance(3000.0)
@@ -261,11 +253,11 @@ def test_encoder_quantises_the_speed() -> None:
 
 
 def test_bad_inputs_get_clear_errors() -> None:
-    sim = Simulator(_cfg())
+    sim = Simulator(plant_config())
     with pytest.raises(SimulationError, match="torque reference must be finite, got nan"):
         sim.advance(float("nan"))
     with pytest.raises(ParameterError, match=r"PlantConfig\.dt_s .* got 0\.5"):
-        dataclasses.replace(_cfg(), dt_s=0.5)
+        dataclasses.replace(plant_config(), dt_s=0.5)
     with pytest.raises(ParameterError, match=r"TrainParameters\.n_axles .* got 0"):
         TrainParameters(n_axles=0)
     with pytest.raises(ParameterError, match=r"ActuatorParameters\.bandwidth_hz .* got -1"):
@@ -282,7 +274,7 @@ def test_every_plant_parameter_is_described_and_in_the_shipped_file() -> None:
     assert set(PLANT_PARAMETER_DESCRIPTIONS) == set(PLANT_PARAMETER_DEFAULTS)
     shipped = Path(__file__).resolve().parents[2] / "src/traction_plant/config/plant.yaml"
     tree = yaml.safe_load(shipped.read_text())["/**"]["ros__parameters"]
-    from tests.interop.test_parameter_files import flatten
+    from tests._support.contract import flatten
 
     values = flatten(tree)
     assert set(values) == set(PLANT_PARAMETER_DEFAULTS)

@@ -1,10 +1,11 @@
-"""Issue 5 item 7, shared by the scheme tests: the damping limits two ways, through ``traction damping-limit``."""
+"""Issue 5 item 7, shared by the scheme tests: the damping limits two ways, through ``traction damping-limit``
+(in process)."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
-import subprocess
-import sys
 from typing import Any
 
 #: Linearised limit vs the nonlinear plant's small-signal limit (ideal encoder, 500 N*m kick), s/m.
@@ -19,26 +20,15 @@ NOISE_BUDGET_NM = 500.0
 
 
 def damping_limit_json(drivetrain: str, scheme: str, *extra: str) -> dict[str, Any]:
-    """``traction damping-limit --drivetrain D --scheme S --json`` in a fresh interpreter, parsed."""
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "traction_bringup.cli",
-            "damping-limit",
-            "--drivetrain",
-            drivetrain,
-            "--scheme",
-            scheme,
-            "--json",
-            *extra,
-        ],
-        capture_output=True,
-        text=True,
-        timeout=1800,
-        check=True,
-    )
-    out: dict[str, Any] = json.loads(res.stdout)
+    """``traction damping-limit --drivetrain D --scheme S --json``, run in this process (the command's own
+    ``main``; its stdout captured), parsed."""
+    from traction_bringup.cli import main
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(["damping-limit", "--drivetrain", drivetrain, "--scheme", scheme, "--json", *extra])
+    assert code == 0, buf.getvalue()[-2000:]
+    out: dict[str, Any] = json.loads(buf.getvalue().strip().splitlines()[-1])
     print(f"\n{scheme}, {drivetrain}: {out}")
     return out
 

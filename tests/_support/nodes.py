@@ -1,0 +1,88 @@
+"""The test's side of the graph over DDS: a probe that answers feedback, a PI answer, a plant parameter file,
+the recorder's counts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tests._support.closed_loop import KP_NMS_PER_RAD, TN_S
+
+
+def params_file(tmp_path: Path, **params: Any) -> Path:
+    """A ROS parameter file for the plant (the same writer ``traction run`` uses)."""
+    from traction_bringup.run import _params_file as write_params
+
+    return write_params(tmp_path, "plant", params)
+
+
+class Probe:
+    """The test's side of the contract: answers feedback, records everything."""
+
+    def __init__(self, node: Any, answer: Any) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rosgraph_msgs.msg import Clock
+        from traction_msgs.msg import DriveFeedback, DriveTrainState, TorqueCommand, VehicleSpeed
+
+        from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS
+
+        self.feedback: list[Any] = []
+        self.states: list[Any] = []
+        self.speeds: list[Any] = []
+        self.clocks: list[Any] = []
+        self.diags: list[Any] = []
+        self.answer = answer
+        self.pub = node.create_publisher(TorqueCommand, "/drive/torque_command", CONTROL_QOS)
+        # volatile like a real controller: a transient-local history would arrive as a burst of
+        # old steps (the plant ignores them as stale), delaying the answers to the current one
+        node.create_subscription(DriveFeedback, "/drive/feedback", self._on_feedback, COMMAND_SUB_QOS)
+        node.create_subscription(DriveTrainState, "/plant/state", self.states.append, CONTROL_QOS)
+        node.create_subscription(VehicleSpeed, "/vehicle/speed", self._on_speed, CONTROL_QOS)
+        node.create_subscription(Clock, "/clock", self.clocks.append, CONTROL_QOS)
+        node.create_subscription(DiagnosticArray, "/diagnostics", self.diags.append, CONTROL_QOS)
+        self.cls = TorqueCommand
+
+    def _on_speed(self, msg: Any) -> None:
+        self.speeds.append(msg)  # late-bound: a test may swap the list
+
+    def _on_feedback(self, msg: Any) -> None:
+        self.feedback.append(msg)
+        reply = self.answer(msg)
+        if reply is not None:
+            step, torque = reply
+            self.pub.publish(self.cls(header=msg.header, step=step, torque_reference_nm=torque))
+
+
+class PiAnswer:
+    """A PI speed loop as the probe's answer (slip reference ramp to 0.9 m/s, Fig. 3.5)."""
+
+    def __init__(self, probe_speeds: list[Any]) -> None:
+        self.speeds = probe_speeds
+        self.integ = 0.0
+
+    def __call__(self, m: Any) -> tuple[int, float]:
+        v = self.speeds[-1].speed_m_s if self.speeds else 5.0
+        w_ref = (v + 0.9 * min(1.0, m.step / 400)) / 0.575 * 4.0
+        err = w_ref - m.motor_speed_rad_s
+        self.integ += KP_NMS_PER_RAD / TN_S * err * 1e-3
+        cmd = KP_NMS_PER_RAD * err + self.integ
+        if abs(cmd) > 1e4:
+            self.integ -= KP_NMS_PER_RAD / TN_S * err * 1e-3
+            cmd = float(np.clip(cmd, -1e4, 1e4))
+        return m.step, cmd
+
+
+def follow_recorder_counts(ros_node: Any, namespace: str = "") -> dict[str, int]:
+    """The recorder's ``recorder/status`` counts, kept current in the returned dict while ``ros_node`` spins."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    from traction_contract import LATCHED_QOS, RECORDER_STATUS, convert
+
+    counts: dict[str, int] = {}
+    topic = RECORDER_STATUS.resolve(namespace)
+    ros_node.create_subscription(
+        DiagnosticStatus, topic, lambda m: counts.update(convert.recorded_counts(m)), LATCHED_QOS
+    )
+    return counts

@@ -1,0 +1,42 @@
+"""``traction run`` from the tests: the command, its JSON summary (strict: no NaN), a topic's series read back
+with rosbags."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+EXE = str(Path(sys.executable).parent / "traction")
+
+
+def strict_json(text: str) -> Any:
+    """``json.loads`` that refuses ``NaN`` / ``Infinity`` (not JSON; jq and browsers reject them)."""
+
+    def refuse(constant: str) -> None:
+        raise AssertionError(f"{constant} in the JSON output")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def run_json(*args: str, timeout_s: float = 600.0) -> dict[str, Any]:
+    """``traction run ARGS --json`` in a subprocess; the summary (fails with the tail of stderr)."""
+    res = subprocess.run([EXE, "run", *args, "--json"], capture_output=True, text=True, timeout=timeout_s, check=False)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return dict(strict_json(res.stdout.splitlines()[-1]))
+
+
+def bag_series(bag: Path, topic: str, fields: tuple[str, ...]) -> dict[str, list[float]]:
+    """Fields of every message on ``topic``, read with rosbags (an independent reader)."""
+    from rosbags.highlevel import AnyReader
+
+    out: dict[str, list[float]] = {f: [] for f in fields}
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        for conn, _t, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            for f in fields:
+                out[f].append(float(getattr(msg, f)))
+    return out
