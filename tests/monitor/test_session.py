@@ -139,3 +139,31 @@ def test_publications_are_due_every_period_of_the_inputs_time_whatever_the_chunk
             due.append(k)
     assert due == [1000, 2000, 3000]
     assert s.stale(2.5) and not s.stale(0.5)
+
+
+def test_the_event_under_way_is_analysed_once_per_analysis(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A publication (histograms + health) and the summary analysed the open event (an FFT) on every call;
+    now once per analysis, and again after the detector has moved on."""
+    s = MonitorSession(MonitorSettings(), 0.0)
+    t = np.arange(3000) * 1e-3
+    growing = 40e3 + 60e3 * np.minimum(1.0, t / 2.0) * np.sin(2 * np.pi * 65.3 * t)
+    for k, x in enumerate(growing[:2000]):
+        s.sample(k, k * 1_000_000, float(x), 0.5 * float(x), 0.75, -0.08, now_s=k * 1e-3)
+    s.analyse()
+    calls = [0]
+    real = s.detector.open_event
+
+    def counted() -> object:
+        calls[0] += 1
+        return real()
+
+    monkeypatch.setattr(s.detector, "open_event", counted)
+    first = s.histograms()["load_spectrum"], s.findings(2.0), s.summary(2.0)
+    assert calls[0] == 1 and first[0].events == 1
+    for k, x in enumerate(growing[2000:], start=2000):
+        s.sample(k, k * 1_000_000, float(x), 0.5 * float(x), 0.75, -0.08, now_s=k * 1e-3)
+    s.analyse()
+    (later,) = s.events()
+    assert calls[0] == 2 and later.end_s == pytest.approx(2.999)
+    s.events().clear()  # a caller's list is its own
+    assert len(s.events()) == 1

@@ -144,6 +144,8 @@ class MonitorSession:
         s = settings
         self.damage = DamageState.load(s.damage_state_file, s.axle) if s.damage_state_file else None
         self.detector = VibrationEventDetector(EventDetectorConfig(start_threshold_nm=s.event_threshold_nm))
+        #: the events of the last analysis (:meth:`events`), cleared by :meth:`analyse`
+        self._events: list[VibrationEvent] | None = None
         self.t67 = LoadCycleCounter()
         self.t45 = LoadCycleCounter()
         self._buf: dict[str, list[float]] = {"t67": [], "t45": [], "slip": [], "grad": []}
@@ -205,6 +207,7 @@ class MonitorSession:
     # --- analysis -------------------------------------------------------------------------------
     def analyse(self, final: bool = False) -> None:
         """Feed the buffered samples to the detector and the cycle counters (``final``: close open events)."""
+        self._events = None  # the detector moves on: the event under way is analysed again when asked
         buf = {k: np.asarray(v) for k, v in self._buf.items()}
         for v in self._buf.values():
             v.clear()
@@ -241,9 +244,12 @@ class MonitorSession:
         return now_s - self.last_sample_s > self.settings.publish_period_s
 
     def events(self) -> list[VibrationEvent]:
-        """The vibration events so far, the one under way included (:meth:`VibrationEventDetector.open_event`)."""
-        ongoing = self.detector.open_event()
-        return [*self.detector.events, *([ongoing] if ongoing is not None else [])]
+        """The vibration events so far, the one under way included (:meth:`VibrationEventDetector.open_event`,
+        an FFT of it); computed once per analysis, whatever asks (histograms, findings, summary)."""
+        if self._events is None:
+            ongoing = self.detector.open_event()
+            self._events = [*self.detector.events, *([ongoing] if ongoing is not None else [])]
+        return list(self._events)
 
     def histograms(self) -> dict[str, HistogramData]:
         """The three histograms of the current state (``monitor/load_spectrum``, ``monitor/gradient_spectrum``:
@@ -287,7 +293,7 @@ class MonitorSession:
             level, text = Level.WARN, f"{self.step_gaps} gaps in the step sequence"
         else:
             level, text = Level.OK, "receiving"
-        evs = self.events()  # once: the event under way is analysed (an FFT) on every call
+        evs = self.events()
         ongoing = len(evs) > len(self.detector.events)
         g = gradient_spectrum(evs)
         values = {
