@@ -77,3 +77,20 @@ def test_slip_reference() -> None:
         SlipReference.from_points([[1, 0], [0, 1]])
     with pytest.raises(ParameterError, match="pairs"):
         SlipReference.from_points([[1]])
+
+
+def test_the_tuning_notes_inertia_at_the_motor_is_the_drives() -> None:
+    """The PI's tuning note quotes J_total referred to the motor: 51.3 kg*m^2 (branched), 39.8 (curved-tooth),
+    the rigid mode's ``sum J_i (omega_i / omega_1)^2`` (issue 20, item 7: it said about 40 for the branched)."""
+    import numpy as np
+
+    from traction_controller.speed import PIParameters
+    from traction_plant.drivetrain import DriveTrain
+    from traction_plant.params_io import load_drivetrain
+
+    note = " ".join((PIParameters.__doc__ or "").split())
+    for name, quoted in (("branched", 51.3), ("unbranched_curved_tooth", 39.8)):
+        dt = DriveTrain(load_drivetrain(name))
+        rel = np.asarray(dt.rigid_mode) / dt.rigid_mode[0]
+        assert float(np.sum(np.asarray(dt.j_kgm2) * rel**2)) == pytest.approx(quoted, abs=0.05), name
+        assert f"{quoted}" in note, name

@@ -87,3 +87,34 @@ def test_identify_reads_a_recorded_bag(tmp_path: Path) -> None:
     )
     res = _traction("identify", str(bag), "--start-s", "1", "--duration-s", "0.5")
     assert res.returncode == 2 and "window of 0.50 s is too short" in res.stderr and "at least 2 s" in res.stderr
+
+
+def test_an_estimate_outside_the_fitted_wear_range_says_it_is_an_extrapolation() -> None:
+    """Issue 20, item 7: ``traction estimate`` extrapolated silently (curved-tooth at the seed's locomotive
+    frequencies 157.4 / 445.4 rad/s gave r_w' 0.985). A drive the full model puts inside the wear grid is not
+    flagged; one worn past it (r_w' 0.85) is, naming the range."""
+    from traction_estimator.reduced_model import full_model_reference
+    from traction_plant.drivetrain import DriveTrain
+
+    stage = load_design_stage("branched")
+    inside = full_model_reference(DriveTrain(load_drivetrain("branched", 0.95, 1.5)))
+    assert stage.extrapolation(inside.omega2_rad_s, inside.omega3_rad_s) is None
+    worn = full_model_reference(DriveTrain(load_drivetrain("branched", 0.85, 1.0)))
+    why = stage.extrapolation(worn.omega2_rad_s, worn.omega3_rad_s)
+    assert (
+        why is not None
+        and "omega3 = 559.3 rad/s is outside" in why
+        and "fitted over r_w' 0.898..1.0, c_r' 1.0..2.25" in why
+    )
+    res = _traction(
+        "estimate", "--drivetrain", "unbranched_curved_tooth", "--omega2", "157.4", "--omega3", "445.4", "--json"
+    )
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert (
+        out["extrapolated"] is True
+        and "omega2 = 157.4 rad/s is outside the fitted 197.2..220.0 rad/s" in out["warning"]
+    )
+    assert "traction estimate: warning: unbranched_curved_tooth" in res.stderr and "(no rubber joints)" in res.stderr
+    ok = _traction("estimate", "--drivetrain", "branched", "--omega2", "150", "--omega3", "450", "--json")
+    assert ok.returncode == 0 and json.loads(ok.stdout)["extrapolated"] is False and "warning" not in ok.stderr

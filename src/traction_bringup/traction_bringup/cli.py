@@ -425,6 +425,11 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         stage = load_design_stage(args.drivetrain)
         out.update(stage.estimate(res.omega2_rad_s, res.omega3_rad_s).as_dict())
         out.update(stage.estimate_sigma(res.omega2_rad_s, res.omega3_rad_s, *res.sigma_rad_s))
+        warning = stage.extrapolation(res.omega2_rad_s, res.omega3_rad_s)
+        out["extrapolated"] = warning is not None
+        if warning is not None:
+            out["warning"] = warning
+            print(f"traction identify: warning: {warning}", file=sys.stderr)
     if args.json:
         print(json_dumps(out))
     else:
@@ -456,13 +461,20 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
 
     from traction_estimator.estimation import load_design_stage
 
-    est = load_design_stage(args.drivetrain).estimate(args.omega2, args.omega3)
-    d = est.as_dict()
+    stage = load_design_stage(args.drivetrain)
+    est = stage.estimate(args.omega2, args.omega3)
+    d: dict[str, Any] = dict(est.as_dict())
+    warning = stage.extrapolation(args.omega2, args.omega3)
+    d["extrapolated"] = warning is not None
+    if warning is not None:
+        d["warning"] = warning
+        print(f"traction estimate: warning: {warning}", file=sys.stderr)
     if args.json:
         print(json_dumps(d))
     else:
         for k, v in d.items():
-            print(f"{k:20s} {v:.6g}")
+            if isinstance(v, float):
+                print(f"{k:20s} {v:.6g}")
     return 0
 
 

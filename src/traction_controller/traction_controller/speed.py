@@ -73,14 +73,17 @@ class PIParameters:
     Notes
     -----
     Tuning (the way a manufacturer would): the rigid-body loop ``J_total s
-    omega = T`` with ``J_total`` referred to the motor (about 40 kg*m^2 for the
-    branched drive) and the falling adhesion branch's negative damping (about
-    -520 N*m*s/rad at -0.12 s/m referred to the motor) must be stable, so
-    ``K_p`` > 520; ``K_p`` = 2000 N*m*s/rad puts the rigid-body pole at
-    ``-(K_p + d_ad) / J`` = -37 to -60 1/s, well below the 65 Hz mode and the 200 Hz
-    actuator; ``T_N`` = 50 ms places the PI zero at 20 rad/s. The PI damps the
-    2nd (wheelset) mode hardly at all: the drive's stability limit stays at
-    about -0.045 s/m (Tab. 6.5: -0.035 to -0.045 s/m).
+    omega = T`` with ``J_total`` referred to the motor (51.3 kg*m^2 for the
+    branched drive, 39.8 for the curved-tooth one: ``sum J_i (omega_i /
+    omega_1)^2`` over the rigid mode) and the falling adhesion branch's negative
+    damping (about -520 N*m*s/rad at -0.12 s/m referred to the motor) must be
+    stable, so ``K_p`` > 520; ``K_p`` = 2000 N*m*s/rad puts the branched drive's
+    rigid-body pole at ``-(K_p + d_ad) / J`` = -29 to -39 1/s, well below the
+    65 Hz mode and the 200 Hz actuator; ``T_N`` = 50 ms places the PI zero at
+    20 rad/s. The PI damps the 2nd (wheelset) mode hardly at all: the branched
+    drive's stability limit stays at -0.052 s/m (``traction damping-limit
+    --drivetrain branched --scheme standard``; the seed's standard-PI value is
+    -0.035 s/m, Tab. 6.5, and -0.04 for the highly stiff drive, Tab. 8.1).
     """
 
     kp_nms_per_rad: float = 2000.0

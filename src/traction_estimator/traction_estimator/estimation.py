@@ -350,6 +350,45 @@ class DesignStage:
             m, float(self.omega_s_rad_s(omega2_rad_s, omega3_rad_s)), jt, jt / self.total_inertia_new_kgm2, cr, rw
         )
 
+    def fitted_range_rad_s(self) -> tuple[tuple[float, float], tuple[float, float]] | None:
+        """The ``(omega2, omega3)`` box this stage was fitted over: the full model's frequencies at the corners
+        of the wear grid (``r_w'`` over :data:`WHEEL_RADIUS_RATIO_RANGE`, ``c_r'`` over
+        :data:`RUBBER_STIFFNESS_RATIO_RANGE` when the drive has rubber joints); ``None`` when no shipped
+        drive-train carries this stage's name."""
+        from traction_plant.params_io import load_drivetrain
+
+        try:
+            params = load_drivetrain(self.name)
+        except (ParameterError, OSError):
+            return None
+        crs = RUBBER_STIFFNESS_RATIO_RANGE if any(sh.rubber for sh in params.shafts) else (1.0,)
+        pts = [
+            full_model_reference(DriveTrain(params.with_wear(rw, cr))) for rw in WHEEL_RADIUS_RATIO_RANGE for cr in crs
+        ]
+        w2 = [r.omega2_rad_s for r in pts]
+        w3 = [r.omega3_rad_s for r in pts]
+        return (min(w2), max(w2)), (min(w3), max(w3))
+
+    def extrapolation(self, omega2_rad_s: float, omega3_rad_s: float, tolerance: float = 0.01) -> str | None:
+        """Why an estimate at these frequencies is an extrapolation (outside :meth:`fitted_range_rad_s` by more
+        than ``tolerance`` relative), or ``None`` inside it. The surfaces of Eq. 4.55-4.56 are fitted there
+        only: outside it they answer, but nothing vouches for the answer."""
+        box = self.fitted_range_rad_s()
+        if box is None:
+            return f"{self.name}: no shipped drive-train of this name, so the fitted frequency range is unknown"
+        out = []
+        for label, w, (lo, hi) in (("omega2", omega2_rad_s, box[0]), ("omega3", omega3_rad_s, box[1])):
+            if not lo * (1 - tolerance) <= w <= hi * (1 + tolerance):
+                out.append(f"{label} = {w:.1f} rad/s is outside the fitted {lo:.1f}..{hi:.1f} rad/s")
+        if not out:
+            return None
+        from traction_plant.params_io import load_drivetrain
+
+        rw, cr = WHEEL_RADIUS_RATIO_RANGE, RUBBER_STIFFNESS_RATIO_RANGE
+        rubber = any(sh.rubber for sh in load_drivetrain(self.name).shafts)
+        grid = f"r_w' {rw[0]}..{rw[1]}" + (f", c_r' {cr[0]}..{cr[1]}" if rubber else " (no rubber joints)")
+        return f"{self.name}: " + "; ".join(out) + f" (the design stage is fitted over {grid}): an extrapolation"
+
     def estimate_sigma(
         self, omega2_rad_s: float, omega3_rad_s: float, sigma2_rad_s: float, sigma3_rad_s: float
     ) -> dict[str, float]:
