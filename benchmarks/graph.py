@@ -48,6 +48,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _timing import process_cpu_s
 
 HERE = Path(__file__).resolve().parent
 TRACTION = str(Path(sys.executable).parent / "traction")
@@ -97,11 +98,6 @@ def skeleton(steps: int, env: dict[str, str]) -> dict[str, float]:
     return skeleton_shape(steps, env, "one_per_node")
 
 
-def _cpu_s(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 #: the skeleton in a graph file's process layout: the passive processes (roles joined by +) and their nice
 SKELETON_SHAPES = {
     "one_per_node": (("controller", 0), ("estimator", 0), ("monitor", 0), ("recorder", 0)),
@@ -118,7 +114,7 @@ def skeleton_shape(steps: int, env: dict[str, str], shape: str) -> dict[str, flo
     ]
     try:
         time.sleep(3.0)  # their start-up is not the steps' cost
-        before = [_cpu_s(p.pid) for p in passive]
+        before = [process_cpu_s(p.pid) for p in passive]
         res = subprocess.run(
             [sys.executable, str(HERE / "_skeleton_node.py"), "plant", str(steps)],
             env=env,
@@ -127,7 +123,7 @@ def skeleton_shape(steps: int, env: dict[str, str], shape: str) -> dict[str, flo
             timeout=600,
             check=True,
         )
-        after = [_cpu_s(p.pid) for p in passive]
+        after = [process_cpu_s(p.pid) for p in passive]
     finally:
         for p in passive:
             p.send_signal(signal.SIGINT)
@@ -176,7 +172,7 @@ def _tree_cpu_s(root: int) -> float:
     total = 0.0
     for pid in tree:
         try:
-            total += _cpu_s(pid)
+            total += process_cpu_s(pid)
         except (OSError, ValueError, IndexError):
             continue
     return total

@@ -33,16 +33,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _timing import process_cpu_s
 
 HERE = Path(__file__).resolve()
 TRACTION = str(Path(sys.executable).parent / "traction")
 NS = "/axle1"
-TICK_S = os.sysconf("SC_CLK_TCK")
-
-
-def _cpu_s(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / TICK_S  # utime, stime (fields 14, 15 of stat)
 
 
 def feeder(seconds: float) -> None:
@@ -186,10 +181,10 @@ def _measure(proc: subprocess.Popen[Any], warmup_s: float, seconds: float, maste
 
     wait(warmup_s)
     shares: list[float] = []
-    last_cpu, last_t = _cpu_s(proc.pid), time.monotonic()
+    last_cpu, last_t = process_cpu_s(proc.pid), time.monotonic()
     for _ in range(int(seconds)):
         wait(1.0)
-        cpu, t = _cpu_s(proc.pid), time.monotonic()
+        cpu, t = process_cpu_s(proc.pid), time.monotonic()
         shares.append((cpu - last_cpu) / (t - last_t))
         last_cpu, last_t = cpu, t
     return shares

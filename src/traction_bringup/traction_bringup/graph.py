@@ -160,6 +160,14 @@ def list_graphs() -> list[tuple[str, str]]:
     ]
 
 
+def _refuse_unknown(where: str, index: str, raw: dict[str, Any], allowed: set[str]) -> None:
+    unknown = sorted(set(raw) - allowed)
+    if unknown:
+        raise GraphFileError(
+            f"{where}: {index}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}"
+        )
+
+
 def _node(where: str, raw: Any, index: str, base: Path) -> NodeSpec:
     if isinstance(raw, str):
         raw = {"node": raw}
@@ -194,11 +202,7 @@ def _node(where: str, raw: Any, index: str, base: Path) -> NodeSpec:
 def _process(where: str, raw: Any, index: str, base: Path) -> ProcessSpec:
     if not isinstance(raw, dict):
         raise GraphFileError(f"{where}: {index} must be a mapping, got {type(raw).__name__}")
-    unknown = sorted(set(raw) - PROCESS_KEYS)
-    if unknown:
-        raise GraphFileError(
-            f"{where}: {index}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(PROCESS_KEYS))}"
-        )
+    _refuse_unknown(where, index, raw, PROCESS_KEYS)
     name = raw.get("name")
     if not (isinstance(name, str) and name.isidentifier()):
         raise GraphFileError(f"{where}: {index}.name must be a name (letters, digits, _), got {name!r}")

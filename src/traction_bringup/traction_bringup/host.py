@@ -28,15 +28,28 @@ from typing import Any
 from traction_bringup.graph import KINDS, GraphFileError, NodeSpec, ProcessSpec
 
 
-def write_spec(path: Path, process: ProcessSpec, parameters: dict[str, dict[str, Any]], namespace: str) -> Path:
-    """The host's spec for ``process``: each node's run parameters (``parameters[node name]``) under the graph
-    file's ``parameters``, in ``namespace`` unless the graph file places the node itself."""
+def node_parameters(node: NodeSpec, scenario: dict[str, Any], fixed: dict[str, Any]) -> dict[str, Any]:
+    """A node's parameters, lowest precedence first: the scenario's, the graph file's ``parameters``, the
+    run's own (``fixed``: the lifecycle left to the run, the recorder's bag); the ``parameter_file`` lies below
+    all of them (node-local ``--params-file``, overridden by these)."""
+    return {**scenario, **node.parameters, **fixed}
+
+
+def write_spec(
+    path: Path,
+    process: ProcessSpec,
+    scenario: dict[str, dict[str, Any]],
+    fixed: dict[str, dict[str, Any]],
+    namespace: str,
+) -> Path:
+    """The host's spec for ``process``: each node's :func:`node_parameters` (``scenario`` and ``fixed`` by
+    node kind), in ``namespace`` unless the graph file places the node itself."""
     nodes = [
         {
             "kind": n.kind,
             "name": n.name,
             "namespace": n.namespace if n.namespace is not None else namespace,
-            "parameters": {**parameters.get(n.name, {}), **n.parameters},
+            "parameters": node_parameters(n, scenario.get(n.kind, {}), fixed.get(n.kind, {})),
             "parameter_file": str(n.parameter_file) if n.parameter_file else None,
         }
         for n in process.nodes

@@ -25,7 +25,7 @@ import yaml
 
 from traction_bringup import CLI_ARGS
 from traction_bringup.graph import GraphFileError, GraphSpec, load_graph
-from traction_bringup.host import write_spec
+from traction_bringup.host import node_parameters, write_spec
 from traction_bringup.lifecycle_manager import AFTER_DRAIN, LifecycleManager, LocalMember, Member, RemoteMember
 from traction_bringup.processes import GraphTimeoutError, NodeProcess, ros_isolation_env
 from traction_bringup.scenario import Scenario
@@ -383,14 +383,9 @@ def run_scenario(
     env = ros_isolation_env(domain_id)
     work = Path(tempfile.mkdtemp(prefix=f"traction-{scenario.name}-"))
     run_params, fixed = _run_parameters(scenario, bag, plant_params, topic_list)
-    by_name = {n.name: {**run_params[n.kind]} for n in kinds.values()}
     procs: dict[str, NodeProcess] = {}
     for proc in graph.processes:
-        spec = write_spec(work / f"{proc.name}.json", proc, by_name, namespace)
-        data = json.loads(spec.read_text())
-        for node in data["nodes"]:  # the run's own parameters over the graph file's
-            node["parameters"].update(fixed[node["kind"]])
-        spec.write_text(json.dumps(data, indent=1))
+        spec = write_spec(work / f"{proc.name}.json", proc, run_params, fixed, namespace)
         procs[proc.name] = NodeProcess("traction_bringup.host", [str(spec)], env=env, name=proc.name)
     host_of = {kind: graph.process_of(n.name).name for kind, n in kinds.items()}
     t0 = time.monotonic()
@@ -636,7 +631,7 @@ def run_scenario_single_process(
             for kind, cls in classes.items():  # construction order: the plant (the time owner) last
                 spec = kinds[kind]
                 cli = ["--ros-args", "--params-file", str(spec.parameter_file)] if spec.parameter_file else None
-                flat = {**run_params[kind], **spec.parameters, **fixed[kind]}
+                flat = node_parameters(spec, run_params[kind], fixed[kind])
                 nodes[kind] = cls(context=ctx, namespace=ns, parameter_overrides=_overrides(flat), cli_args=cli)
             executor = make_executor(context=ctx)
             for n in nodes.values():

@@ -114,6 +114,11 @@ class WatchModel:
     #: the slow panels as drawn, by content and width (see ``_Frozen``)
     drawn: dict[Any, list[list[Segment]]] = field(default_factory=dict, repr=False)
 
+    @property
+    def prefix(self) -> str:
+        """What the watched axle's node names start with (``/axle1/``; '' when every node is watched)."""
+        return f"{self.namespace.rstrip('/')}/" if self.namespace.strip("/") else ""
+
     def _arrived(self) -> None:
         self.messages += 1
         self.last_arrival_s = self.clock()
@@ -171,7 +176,7 @@ class WatchModel:
 
     def on_diagnostics(self, m: Any) -> None:
         """``/diagnostics`` of the watched namespace's nodes; one that rises to WARN or ERROR is an alarm."""
-        prefix = f"{self.namespace.rstrip('/')}/" if self.namespace.strip("/") else ""
+        prefix = self.prefix
         for st in m.status:
             name = str(st.name)
             if prefix and not name.startswith(prefix):
@@ -314,7 +319,7 @@ def _slow_panels(model: WatchModel) -> Group:
     diag.add_column("level", width=5, no_wrap=True)
     diag.add_column("name", ratio=2, no_wrap=True, overflow="ellipsis")
     diag.add_column("message", ratio=5, no_wrap=True, overflow="ellipsis")
-    prefix = f"{model.namespace.rstrip('/')}/" if model.namespace.strip("/") else ""
+    prefix = model.prefix
     for name, (level, msg) in sorted(model.diagnostics.items()):
         shown = name[len(prefix) :] if prefix else name
         diag.add_row(Text(LEVELS.get(level, str(level)), style=LEVEL_STYLE.get(level, "")), shown, msg)

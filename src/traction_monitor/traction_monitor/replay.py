@@ -115,12 +115,13 @@ def _window(bag: str | Path, options: ReplayOptions, topics: set[str], lo_ns: in
     """One pass: the selected topics' messages in ``[lo_ns, hi_ns]``, each latched topic's last value before
     ``lo_ns`` first (streamed: nothing is held but those last values)."""
     before: dict[str, BagMessage] = {}
+    latched = {t for t in topics if _latched(t)}
     started = False
     for m in read_messages(bag, recover=options.recover):
         if m.topic not in topics:
             continue
         if m.log_time_ns < lo_ns:
-            if _latched(m.topic):
+            if m.topic in latched:
                 before[m.topic] = m
             continue
         if m.log_time_ns > hi_ns:
