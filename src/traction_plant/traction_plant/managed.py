@@ -587,6 +587,11 @@ def spin_composed(
                 spinner.spin(0.1)
                 states = [node.lifecycle_label for node in nodes]
                 if all(s == "finalized" for s in states):
+                    # shut down from outside: linger so that the shutdown's service answer reaches the manager
+                    # before this process goes (a run once recorded the recorder's shutdown as failed)
+                    end = time.monotonic() + 0.3
+                    while time.monotonic() < end and not stop.requested:
+                        spinner.spin(0.05)
                     break
                 was_active = was_active or any(s == "active" for s in states)
                 if any(n.autostart and was_active and s != "active" for n, s in zip(nodes, states, strict=True)):
