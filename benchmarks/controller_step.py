@@ -1,24 +1,24 @@
 """Controller step time in the core, per scheme, against a baseline in the same run.
 
-* ``standard``: :class:`PISpeedController.step` (Eq. 2.1, modified windup form);
+Every scheme of the registry (:data:`traction_controller.schemes.REGISTRY`), its controller in the form that
+faces an event (:meth:`SchemeEntry.controller`; ``passive`` is the standard PI's controller and is timed as
+the whole core instead):
+
+* ``standard``: :class:`StandardController.step` (Eq. 2.1, modified windup form);
 * ``modal_state``: :class:`ModalStateController.step` - input checks, the
   extended observer (Eq. 5.6-5.15), state feedback with the simplified
   feed-forward (Eq. 6.20-6.21), integrator with windup prevention;
+* ``virtual_absorber``: PI + the absorber on the observer's indirect-driven
+  wheel (observer, 2-state absorber, modal gain);
+* ``virtual_filters``: PI + the green resonant filter + the yellow pair, the absorber on the observer;
+* the analysis-only ``virtual_absorber_eq631`` / ``_case3`` (the exact Eq. 6.45 / 6.49 filters) and
+  ``virtual_filters_resonant`` (green and yellow resonant filters);
+* ``passive_core``: the whole core with the passive scheme (PI, observer,
+  front end, state machine, T_r reduction);
 * ``baseline_naive``: the modal state law written the obvious way with a
   per-step allocation (``x = M @ z`` on new arrays, a dot product for ``r x``).
 
-* ``virtual_absorber``: PI + the absorber on the observer's indirect-driven
-  wheel (observer, 2-state absorber, modal gain; the node's scheme);
-* ``virtual_absorber_eq631``: PI + the exact case-I absorber filter of Eq. 6.45;
-* ``virtual_filters``: the scheme's controller: PI + the green resonant filter + the yellow pair, the
-  absorber on the observer (all run);
-* ``virtual_filters_resonant``: PI + green and yellow resonant filters (both run);
-* ``passive_core``: the whole core with the passive scheme (PI, observer,
-  front end, state machine, T_r reduction).
-
-Median and p99 per step in microseconds; the target is a median <= 50 us.
-Case III (the noise-optimal split of the exact Eq. 6.31 solution) is an
-analysis, not a runtime scheme, and is listed as such.
+Median and p99 per step in microseconds; the target is a median <= 50 us for the runtime schemes.
 Usage: ``python benchmarks/controller_step.py [--json] [--steps N]``.
 """
 
@@ -34,17 +34,14 @@ import json
 import numpy as np
 from _timing import per_step_us
 
-from traction_controller.core import Scheme, build_core
+from traction_controller.core import build_core
 from traction_controller.modal_state import ModalStateController
-from traction_controller.observer_absorber import ObserverAbsorberController, load_observer_absorber
-from traction_controller.speed import PIParameters, PISpeedController
+from traction_controller.schemes import REGISTRY, Scheme
+from traction_controller.speed import PIParameters
 from traction_controller.tuning import design_model_for, load_tuning
-from traction_controller.virtual_absorber import AbsorberTuning, VirtualAbsorberController
-from traction_controller.virtual_filters import VirtualFilterController, load_virtual_filters
 from traction_plant.params_io import load_drivetrain
 
 TARGET_MEDIAN_US = 50.0
-NOT_RUNTIME = ("virtual_absorber_case3",)
 
 
 def _stats(us: np.ndarray) -> dict[str, float]:
@@ -62,13 +59,14 @@ def main() -> int:
     params = load_drivetrain("unbranched_curved_tooth")
     design = load_tuning(params.name).design(design_model_for(params))
 
-    pi = PISpeedController(PIParameters())
-    res: dict[str, object] = {"standard": _stats(per_step_us(lambda k: pi.step(101.0 - w[k]), args.steps))}
+    res: dict[str, object] = {}
+    for entry in REGISTRY.values():
+        if entry.scheme is Scheme.PASSIVE:
+            continue  # the standard PI's controller; timed as the whole core below
+        ctrl = entry.controller(params)
+        res[entry.name] = _stats(per_step_us(lambda k, c=ctrl: c.step(101.0, w[k], te[k]), args.steps))
     ms = ModalStateController(design)
-    ms.observer.reset(float(w[0]))
-    res["modal_state"] = _stats(per_step_us(lambda k: ms.step(101.0, w[k], te[k]), args.steps))
-
-    obs = ModalStateController(design).observer
+    obs = ms.observer
     m, r, u_g = obs._m, ms.gains, design.model.gear_ratio
     state = {"x": np.zeros(6), "u": 0.0, "xi": 0.0}
 
@@ -82,42 +80,25 @@ def main() -> int:
         return min(max(v, -1e4), 1e4)
 
     res["baseline_naive"] = _stats(per_step_us(naive, args.steps))
-    oa = ObserverAbsorberController(load_observer_absorber(params.name), design_model_for(params))
-    res["virtual_absorber"] = _stats(per_step_us(lambda k: oa.step(101.0, w[k], te[k]), args.steps))
-    va = VirtualAbsorberController(AbsorberTuning(), design_model_for(params))
-    res["virtual_absorber_eq631"] = _stats(per_step_us(lambda k: va.step(101.0, w[k], te[k]), args.steps))
-    yellow = ObserverAbsorberController(load_observer_absorber(params.name), design_model_for(params))
-    vf = VirtualFilterController(load_virtual_filters(params.name), absorber=yellow)
-    vf.apply(green=0.0, yellow=1.0)
-    res["virtual_filters"] = _stats(per_step_us(lambda k: vf.step(101.0, w[k], te[k]), args.steps))
-    vfr = VirtualFilterController(load_virtual_filters(params.name))
-    vfr.apply(green=0.0, yellow=1.0)
-    res["virtual_filters_resonant"] = _stats(per_step_us(lambda k: vfr.step(101.0, w[k], te[k]), args.steps))
     core = build_core(Scheme.PASSIVE, PIParameters(), params.name)  # PI + observer + front end + state machine
     res["passive_core"] = _stats(per_step_us(lambda k: core.step(k, 101.0, w[k], te[k]), args.steps))
-    keys = (
-        "standard",
-        "modal_state",
-        "virtual_absorber",
-        "virtual_absorber_eq631",
-        "virtual_filters",
-        "virtual_filters_resonant",
-        "passive_core",
-        "baseline_naive",
-    )
+    keys = [k for k in res if k != "baseline_naive"] + ["baseline_naive"]
+    runtime = [e.name for e in REGISTRY.values() if e.runtime and e.name in res] + ["passive_core"]
     base = res["baseline_naive"]["median_us"]  # type: ignore[index]
     for key in keys:
         s = res[key]
         assert isinstance(s, dict)
         s["ratio_to_naive"] = s["median_us"] / base
         print(
-            f"{key:16s} median {s['median_us']:6.2f} us  p99 {s['p99_us']:6.2f} us  ({s['ratio_to_naive']:.2f}x naive)"
+            f"{key:24s} median {s['median_us']:6.2f} us  p99 {s['p99_us']:6.2f} us  ({s['ratio_to_naive']:.2f}x naive)"
         )
-    res["not_runtime"] = list(NOT_RUNTIME)
+    not_runtime = [e.name for e in REGISTRY.values() if not e.runtime]
+    res["not_runtime"] = not_runtime
     res["target_median_us"] = TARGET_MEDIAN_US
-    res["meets_target"] = all(res[k]["median_us"] <= TARGET_MEDIAN_US for k in keys[:-1])  # type: ignore[index]
+    res["meets_target"] = all(res[k]["median_us"] <= TARGET_MEDIAN_US for k in runtime)  # type: ignore[index]
     print(
-        f"target median <= {TARGET_MEDIAN_US} us: {res['meets_target']}; not a runtime scheme: {', '.join(NOT_RUNTIME)}"
+        f"target median <= {TARGET_MEDIAN_US} us (runtime schemes): {res['meets_target']}; "
+        f"analysis only: {', '.join(not_runtime)}"
     )
     if args.json:
         print(json.dumps(res))

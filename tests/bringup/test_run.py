@@ -59,7 +59,7 @@ def test_shipped_scenarios_load_and_cite_a_figure() -> None:
         ({"adhesion": {"conditions": ["gradient:-0.3"], "starts": [0.0]}}, "too steep"),
         (
             {"controller": {"scheme": "virtual_absorber_case3"}},
-            "'virtual_absorber_case3' is not implemented yet",
+            "'virtual_absorber_case3' is an analysis-only scheme",
         ),
     ],
 )

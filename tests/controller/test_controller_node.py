@@ -90,7 +90,7 @@ def test_controller_node_answers_like_the_core(ros_node: Any, ros_env: dict[str,
 @pytest.mark.parametrize(
     ("arg", "message"),
     [
-        ("scheme:=virtual_absorber_case3", "not implemented yet"),
+        ("scheme:=virtual_absorber_case3", "is an analysis-only scheme (traction damping-limit)"),
         ("scheme:=telepathy", "unknown"),
         ("drivetrain:=nope", "nope"),
     ],
@@ -158,7 +158,7 @@ def test_scheme_and_gains_change_at_run_time_bumplessly(ros_node: Any, ros_env: 
         for k in range(200, 260):
             feed(k)
         bad = set_params(scheme="telepathy")
-        assert not bad.successful and "scheme = 'telepathy' is unknown" in bad.reason
+        assert not bad.successful and "parameter scheme 'telepathy' is unknown; available: standard" in bad.reason
         fixed = set_params(dt_s=0.002)
         assert not fixed.successful and "Trying to set a read-only parameter: dt_s" in fixed.reason
         # a wear estimate, then a scheme change: the rebuilt core re-adapts to it (not to the design stage)

@@ -8,6 +8,7 @@ import pytest
 from traction_controller.core import CoreParameters, Scheme, State, TractionControllerCore, standard_mapping
 from traction_controller.modal_state import ModalStateController
 from traction_controller.passive import calibrate_mapping
+from traction_controller.schemes import REGISTRY
 from traction_controller.tuning import design_model_for, load_tuning
 from traction_plant.adhesion import AdhesionCondition
 from traction_plant.components import AdhesionProfile
@@ -40,7 +41,7 @@ def _core(scheme: Scheme) -> TractionControllerCore:
 def cycle_runs() -> dict[Scheme, tuple[TractionControllerCore, np.ndarray]]:
     """Curves (I) -> (II) -> (III) at 0.75 m/s (the cycle of Fig. 6.9), one run per scheme."""
     out = {}
-    for scheme in Scheme:
+    for scheme in (s for s in Scheme if REGISTRY[s].runtime):
         core = _core(scheme)
         sim = Simulator(PlantConfig(BRANCHED, adhesion=CYCLE))
         t67 = np.empty(9000)
@@ -133,7 +134,7 @@ def test_kappa_switching_faster_transitions_stress_the_shaft_less() -> None:
         assert _amp(t67, 5.0) < 20e3, ramp  # the active scheme took it down
         stress[ramp] = float(np.sqrt(np.mean(osc[3000:4500] ** 2)))
         jump[ramp] = abs(cmd[3000] - cmd[2999])
-        assert core.notes and "kappa switching" in core.notes[0][1]
+        assert core.kappa == 1.0  # slid over to modal state control
     assert stress[0.0] < 0.7 * stress[1.0]
     assert jump[1.0] < 200.0  # the soft start continues from the standard controller's torque (tracking)
 

@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from traction_controller.core import Scheme, State
+from traction_controller.core import State
 from traction_controller.session import PARAMETERS, ControllerSession
 from traction_plant.errors import ParameterError
 
@@ -160,9 +160,7 @@ def test_answering_without_drive_info_or_vehicle_speed_is_reported_not_silent() 
 
 
 def test_the_passive_scheme_has_its_own_code_on_the_wire() -> None:
-    from traction_controller.session import SCHEME_CODES
-
-    assert ControllerSession(_values(scheme="passive")).status().scheme == SCHEME_CODES[Scheme.PASSIVE] == 4
+    assert ControllerSession(_values(scheme="passive")).status().scheme == 4  # ControllerStatus.SCHEME_PASSIVE
     assert ControllerSession(_values(scheme="standard_pi")).status().scheme == 0
 
 

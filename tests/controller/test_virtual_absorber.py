@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from traction_controller.linear_analysis import damping_limit, noise_torque_rms, pi_controller
+from traction_controller.linear_analysis import damping_limit, noise_torque_rms
 from traction_controller.speed import PIParameters
 from traction_controller.tuning import design_model_for
 from traction_controller.virtual_absorber import (
@@ -163,7 +163,7 @@ def test_damping_limit_and_noise_on_the_stiff_drive(curved_model: ThreeInertiaMo
     """The documented finding: Eq. 6.31 leaves the wheelset mode where the standard PI has it; noise stays low."""
     params = load_drivetrain("unbranched_curved_tooth")
     pi = PIParameters()
-    std = pi_controller(pi.kp_nms_per_rad, pi.tn_s, pi.delta1_1_s, pi.dt_s)
+    std = pi.linear()
     va = VirtualAbsorberController(AbsorberTuning(), curved_model).linear()
     lim_std, lim_va = damping_limit(params, std), damping_limit(params, va)
     noise_std, noise_va = noise_torque_rms(params, std), noise_torque_rms(params, va)

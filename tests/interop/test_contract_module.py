@@ -68,19 +68,18 @@ def test_the_cores_reports_carry_the_message_field_names_and_codes() -> None:
     from traction_msgs.msg import ControllerStatus, Histogram
 
     from traction_contract import convert
-    from traction_controller.core import Scheme
-    from traction_controller.session import SCHEME_CODES, StatusReport
+    from traction_controller.schemes import REGISTRY
+    from traction_controller.session import StatusReport
     from traction_monitor.session import HistogramData
 
     for report, msg in ((StatusReport, ControllerStatus), (HistogramData, Histogram)):
         fields = {f.name for f in dataclasses.fields(report)}
         assert fields == set(msg.get_fields_and_field_types()) - {"header"}, report.__name__
-    assert SCHEME_CODES[Scheme.STANDARD] == ControllerStatus.SCHEME_STANDARD_PI
-    assert SCHEME_CODES[Scheme.PASSIVE] == ControllerStatus.SCHEME_PASSIVE  # no longer reported as the bare PI
-    assert SCHEME_CODES[Scheme.MODAL_STATE] == ControllerStatus.SCHEME_MODAL_STATE
-    assert SCHEME_CODES[Scheme.VIRTUAL_ABSORBER] == ControllerStatus.SCHEME_VIRTUAL_ABSORBER
-    assert SCHEME_CODES[Scheme.VIRTUAL_FILTERS] == ControllerStatus.SCHEME_VIRTUAL_FILTERS
-    assert set(SCHEME_CODES) == set(Scheme)
+    # every runtime scheme's code is its message constant, and every SCHEME_* constant has its scheme
+    constants = {k: getattr(ControllerStatus, k) for k in dir(ControllerStatus) if k.startswith("SCHEME_")}
+    runtime = {e.status_constant: e.status_code for e in REGISTRY.values() if e.runtime}
+    assert runtime == constants and len(constants) == 5
+    assert len(set(runtime.values())) == len(runtime)  # no code twice
     h = convert.histogram(HistogramData("q", "1", [0.0, 1.0], [3.0], 3), convert.stamp(1_500_000_001))
     assert (h.header.stamp.sec, h.header.stamp.nanosec, h.counts.tolist(), h.events) == (1, 500_000_001, [3.0], 3)
 
@@ -103,8 +102,11 @@ def test_stamps_and_message_classes_are_exact_and_well_errored() -> None:
 def test_the_watch_names_every_scheme_and_state_the_message_defines() -> None:
     from traction_msgs.msg import ControllerStatus
 
-    from traction_bringup.watch import RECOMMENDATIONS, SCHEMES, STATES
+    from traction_bringup.watch import RECOMMENDATIONS, STATES
+    from traction_controller.schemes import by_status_code
 
-    for prefix, names in (("SCHEME_", SCHEMES), ("STATE_", STATES), ("RECOMMENDATION_", RECOMMENDATIONS)):
+    schemes = {getattr(ControllerStatus, n): n for n in dir(ControllerStatus) if n.startswith("SCHEME_")}
+    assert all(by_status_code(code) is not None for code in schemes)  # the watch titles each from the registry
+    for prefix, names in (("STATE_", STATES), ("RECOMMENDATION_", RECOMMENDATIONS)):
         codes = {getattr(ControllerStatus, n) for n in dir(ControllerStatus) if n.startswith(prefix)}
         assert codes == set(names), prefix

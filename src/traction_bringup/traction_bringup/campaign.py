@@ -72,7 +72,11 @@ FloatArray = NDArray[np.float64]
 
 
 class CampaignScheme(enum.Enum):
-    """Control schemes of the campaign (the columns of Tab. 8.1)."""
+    """Control schemes of the campaign (the columns of Tab. 8.1).
+
+    The seed's table fixes the columns; which controller scheme each runs is the registry's
+    (:attr:`traction_controller.schemes.SchemeEntry.campaign_column`; a test holds the two equal).
+    """
 
     STANDARD = "standard"
     STANDARD_PASSIVE = "standard_passive"
@@ -282,6 +286,7 @@ def run_event(
 ) -> EventResult:
     """Simulate one event under one scheme (plant core + controller core at 1 kHz)."""
     from traction_controller.core import State, build_core
+    from traction_controller.schemes import REGISTRY
     from traction_controller.speed import PIParameters
     from traction_plant.adhesion import AdhesionCurve
     from traction_plant.components import AdhesionProfile, AdhesionSegment, SensorParameters
@@ -304,6 +309,7 @@ def run_event(
     cfg = PlantConfig(params, adhesion=profile, sensor=SensorParameters(), seed=spec.noise_seed)
     sim = Simulator(cfg)
     core_scheme = _core_scheme(sch)
+    core_entry = REGISTRY[core_scheme]
     core = build_core(core_scheme, PIParameters(), drivetrain)
     model = DriveTrain(params)
     gear = model.gear_ratio()
@@ -330,7 +336,7 @@ def run_event(
     env = torsion_envelope(t67, f3, dt)
     before = float(np.max(env[round(st.settle_s / dt) : kick_lo]))
     amplitude = max(before, float(np.max(env[kick_hi:])))
-    passive = sch is not CampaignScheme.STANDARD and any(tr.target is State.STOP for tr in core.transitions)
+    passive = core_entry.passive_readhesion and any(tr.target is State.STOP for tr in core.transitions)
     return EventResult(
         scheme=sch.value,
         index=spec.index,
@@ -346,16 +352,13 @@ def run_event(
 
 
 def _core_scheme(scheme: CampaignScheme) -> Any:
-    """The controller core's scheme behind a campaign column (passive coupling is the core's default)."""
-    from traction_controller.core import Scheme
+    """The controller core's scheme behind a campaign column (the registry's ``campaign_column``).
 
-    return {
-        CampaignScheme.STANDARD: Scheme.STANDARD,
-        CampaignScheme.STANDARD_PASSIVE: Scheme.PASSIVE,
-        CampaignScheme.MODAL_STATE_PASSIVE: Scheme.MODAL_STATE,
-        CampaignScheme.VIRTUAL_ABSORBER_PASSIVE: Scheme.VIRTUAL_ABSORBER,
-        CampaignScheme.VIRTUAL_FILTERS_PASSIVE: Scheme.VIRTUAL_FILTERS,
-    }[scheme]
+    Every active scheme of Tab. 8.1 runs coupled with passive readhesion (the core's default).
+    """
+    from traction_controller.schemes import by_campaign_column
+
+    return by_campaign_column(scheme.value).scheme
 
 
 def prepare(drivetrain: str, schemes: Sequence[CampaignScheme | str]) -> None:

@@ -478,115 +478,43 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     return 0
 
 
-SCHEMES = (
-    "standard",
-    "passive",
-    "modal_state",
-    "virtual_absorber",
-    "virtual_absorber_eq631",
-    "virtual_absorber_case3",
-    "virtual_filters",
-    "virtual_filters_resonant",
-)
-
-
 def _build_damping_limit(p: argparse.ArgumentParser) -> None:
+    from traction_controller.schemes import REGISTRY
+
+    names = tuple(e.name for e in REGISTRY.values())
     p.add_argument("--drivetrain", default="unbranched_curved_tooth", metavar="NAME|PATH")
-    p.add_argument("--scheme", default="standard", choices=SCHEMES, help="control scheme (Tab. 6.5)")
+    p.add_argument("--scheme", default="standard", choices=names, help="control scheme (Tab. 6.5)")
     p.add_argument("--no-nonlinear", action="store_true", help="skip the two nonlinear-simulation limits (faster)")
     p.add_argument("--json", action="store_true", help="print a JSON object")
 
 
 def _cmd_damping_limit(args: argparse.Namespace) -> int:
-    """Damping limit of a scheme, linearised and in the nonlinear plant, and its encoder-noise torque."""
+    """Damping limit of a scheme, linearised and in the nonlinear plant, and its encoder-noise torque.
 
+    The scheme's controller is its registry entry's, in the form that faces an event (the virtual filters:
+    the yellow pair); the nonlinear limits build a fresh one per run.
+    """
     from traction_controller.limits import nonlinear_damping_limit, small_signal_damping_limit
-    from traction_controller.linear_analysis import damping_limit, noise_torque_rms, pi_controller
-    from traction_controller.modal_state import ModalStateController
-    from traction_controller.speed import PIParameters, PISpeedController
-    from traction_controller.tuning import design_model_for, load_tuning
+    from traction_controller.linear_analysis import damping_limit, noise_torque_rms
+    from traction_controller.schemes import lookup
+    from traction_controller.speed import PIParameters
+    from traction_controller.tuning import design_model_for
     from traction_plant.errors import ParameterError
     from traction_plant.params_io import load_drivetrain
 
     params = load_drivetrain(args.drivetrain)
-    if args.scheme in ("standard", "passive"):  # passive readhesion adds no active damping (Sec. 6.1, Tab. 6.5)
-        pi = PIParameters()
-        linear = pi_controller(pi.kp_nms_per_rad, pi.tn_s, pi.delta1_1_s, pi.dt_s)
+    entry = lookup(args.scheme)
+    pi = PIParameters()
+    model = design_model_for(params)
+    tunings = entry.tune(params, model, pi)
+    linear = entry.build(tunings, model, pi).linear()
 
-        def factory() -> object:
-            c = PISpeedController(pi)
-            return lambda w_ref, w, te: c.step(w_ref - w)
+    def factory() -> object:
+        return entry.build(tunings, model, pi).step  # an observer starts at the first measured speed
 
-    elif args.scheme == "modal_state":
-        design = load_tuning(params.name).design(design_model_for(params))
-        linear = ModalStateController(design).linear()
-
-        def factory() -> object:
-            return ModalStateController(design).step  # its observer starts at the first measured speed
-
-    elif args.scheme == "virtual_absorber":  # the absorber on the observer's indirect-driven wheel
-        from traction_controller.observer_absorber import ObserverAbsorberController, load_observer_absorber
-
-        model = design_model_for(params)
-        absorber = load_observer_absorber(params.name)
-        linear = ObserverAbsorberController(absorber, model).linear()
-
-        def factory() -> object:
-            return ObserverAbsorberController(absorber, model).step
-
-    elif args.scheme == "virtual_absorber_eq631":  # case I of Eq. 6.31 solved exactly (the documented finding)
-        from traction_controller.virtual_absorber import AbsorberTuning, VirtualAbsorberController
-
-        model = design_model_for(params)
-        linear = VirtualAbsorberController(AbsorberTuning(), model).linear()
-
-        def factory() -> object:
-            return VirtualAbsorberController(AbsorberTuning(), model).step
-
-    elif args.scheme == "virtual_absorber_case3":  # Eq. 6.49: the noise-optimal split, plant's sensor model
-        from traction_controller.virtual_absorber import (
-            AbsorberCase,
-            AbsorberTuning,
-            VirtualAbsorberController,
-            noise_optimal_blend,
-        )
-
-        model = design_model_for(params)
-        blend = noise_optimal_blend(params, model).blend
-        tuning3 = AbsorberTuning(case=AbsorberCase.NOISE_OPTIMAL, blend=blend)
-        linear = VirtualAbsorberController(tuning3, model).linear()
-
-        def factory() -> object:
-            return VirtualAbsorberController(tuning3, model).step
-
-    elif args.scheme in ("virtual_filters", "virtual_filters_resonant"):
-        # the yellow filter pair (PROCEED WITH CAUTION), the one facing the event: the virtual absorber on the
-        # observer (the scheme's), or the resonant speed filter it had before (for comparison)
-        from traction_controller.observer_absorber import ObserverAbsorberController, load_observer_absorber
-        from traction_controller.virtual_filters import VirtualFilterController, load_virtual_filters
-
-        filters = load_virtual_filters(params.name)
-        resonant = args.scheme == "virtual_filters_resonant"
-        model = design_model_for(params)
-        yellow_tuning = None if resonant else load_observer_absorber(params.name)
-
-        def make() -> VirtualFilterController:
-            yellow = None if yellow_tuning is None else ObserverAbsorberController(yellow_tuning, model)
-            ctrl = VirtualFilterController(filters, absorber=yellow)
-            ctrl.weights = [0.0, 1.0]
-            ctrl.apply(green=0.0, yellow=1.0)
-            return ctrl
-
-        linear = make().linear(green=0.0, yellow=1.0)
-
-        def factory() -> object:
-            return make().step
-
-    else:
-        raise ParameterError(f"scheme {args.scheme!r} is unknown; available: {', '.join(SCHEMES)}")
     out: dict[str, object] = {"drivetrain": params.name, "scheme": args.scheme}
-    if args.scheme == "passive":
-        out["note"] = "passive readhesion reduces T* once an event has grown; its active damping is the standard PI's"
+    if entry.note:
+        out["note"] = entry.note
     try:
         out["linear_limit_s_per_m"] = damping_limit(params, linear)
         out["noise_torque_rms_nm"] = noise_torque_rms(params, linear)

@@ -166,14 +166,13 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         ref = SlipReference.from_points(driver.get("slip_reference", []))
     except ParameterError as exc:
         raise ScenarioError(f"{where}: {exc}") from None
+    from traction_controller import schemes  # the registry's names (it imports the controllers)
+
     scheme = ctrl.get("scheme", "standard_pi")
-    available = ("standard_pi", "standard", "passive", "modal_state", "virtual_absorber", "virtual_filters")
-    if scheme in ("virtual_absorber_case3",):
-        raise ScenarioError(
-            f"{where}: controller.scheme {scheme!r} is not implemented yet (available: {', '.join(available)})"
-        )
-    if scheme not in available:
-        raise ScenarioError(f"{where}: controller.scheme {scheme!r} is unknown (available: {', '.join(available)})")
+    try:
+        schemes.lookup(str(scheme), runtime=True)
+    except ParameterError as exc:
+        raise ScenarioError(f"{where}: controller.{exc}") from None
     est = _section(where, data, "estimator", set(ESTIMATOR_KEYS))
     estimator: dict[str, Any] = {}
     for key, value in est.items():

@@ -49,12 +49,12 @@ from rich.table import Table
 from rich.text import Text
 
 from traction_bringup import CLI_ARGS
+from traction_controller import schemes
 from traction_plant.errors import ParameterError
 
 STATES = {0: "GO", 1: "PROCEED WITH CAUTION", 2: "STOP", 3: "FAULT"}
 STATE_STYLE = {0: "bold green", 1: "bold yellow", 2: "bold red", 3: "bold white on red"}
 RECOMMENDATIONS = {0: "no action", 1: "attention", 2: "T_p evaluation", 3: "T_r reduction"}
-SCHEMES = {0: "standard PI", 1: "modal state", 2: "virtual absorber", 3: "virtual filters", 4: "passive"}
 LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 LEVEL_STYLE = {0: "green", 1: "yellow", 2: "bold red", 3: "magenta"}
 SPARK = "▁▂▃▄▅▆▇█"
@@ -253,7 +253,8 @@ def _status_panel(model: WatchModel, title: str) -> Panel:
     state = "-" if model.state is None else STATES.get(model.state, str(model.state))
     row("state", Text(state, style=STATE_STYLE.get(model.state or 0, "")))
     row("cause", model.cause or "-")
-    row("scheme", "-" if model.scheme is None else SCHEMES.get(model.scheme, str(model.scheme)))
+    entry = None if model.scheme is None else schemes.by_status_code(model.scheme)
+    row("scheme", "-" if model.scheme is None else str(model.scheme) if entry is None else entry.title)
     row("sim time", f"{_fmt(model.sim_time_s, 's', 1.0, 3)}   step {model.step if model.step >= 0 else '-'}")
     row(
         "ω1 / T_e",

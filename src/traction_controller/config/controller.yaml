@@ -3,7 +3,7 @@
 # node runs (ros2 param set, bumpless); the others are read-only. Written by tools/param_files.py.
 /**:
   ros__parameters:
-    # control scheme: standard_pi (= standard), passive, modal_state, virtual_absorber, virtual_filters [run time]
+    # control scheme: standard, standard_pi, passive, modal_state, virtual_absorber, virtual_filters (standard_pi = standard) [run time]
     scheme: standard_pi
     # drive-train series of the design stage (front-end mapping, modal-state tuning)
     drivetrain: branched

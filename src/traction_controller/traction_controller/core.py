@@ -35,12 +35,11 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
-from traction_controller.linear_analysis import DiscreteController, pi_controller
+from traction_controller.linear_analysis import DiscreteController
 from traction_controller.modal_state import ModalStateController, ModalStateDesign
 from traction_controller.observer_absorber import (
     ObserverAbsorberController,
     ObserverAbsorberTuning,
-    load_observer_absorber,
 )
 from traction_controller.passive import (
     FrontEndOutput,
@@ -50,22 +49,13 @@ from traction_controller.passive import (
     Recommendation,
     calibrate_mapping,
 )
+from traction_controller.schemes import REGISTRY, Scheme
 from traction_controller.speed import PIParameters, PISpeedController
-from traction_controller.virtual_filters import VirtualFilterController, VirtualFilterTuning, load_virtual_filters
+from traction_controller.virtual_filters import VirtualFilterController, VirtualFilterTuning
 from traction_estimator.observers import FullOrderObserver
 from traction_estimator.reduced_model import ThreeInertiaModel
 from traction_plant.drivetrain import DriveTrainParameters
 from traction_plant.errors import ParameterError
-
-
-class Scheme(enum.Enum):
-    """Control schemes of the core (the others of issue 5 are not implemented yet)."""
-
-    STANDARD = "standard"
-    PASSIVE = "passive"
-    MODAL_STATE = "modal_state"
-    VIRTUAL_ABSORBER = "virtual_absorber"
-    VIRTUAL_FILTERS = "virtual_filters"
 
 
 class State(enum.IntEnum):
@@ -96,6 +86,8 @@ class CoreParameters:
     def __post_init__(self) -> None:
         if not isinstance(self.scheme, Scheme):
             raise ParameterError(f"CoreParameters.scheme must be a Scheme, got {self.scheme!r}")
+        if not REGISTRY[self.scheme].runtime:
+            raise ParameterError(f"CoreParameters.scheme {self.scheme.value!r} is {REGISTRY[self.scheme].note}")
         for key in (
             "reduction_rate_nm_per_s",
             "release_rate_nm_per_s",
@@ -144,9 +136,8 @@ class TractionControllerCore:
     ) -> None:
         self.params = p = params
         #: passive readhesion reduces T* in STOP (Fig. 6.1): the passive scheme, and the active ones coupled to it
-        self._passive = p.scheme is Scheme.PASSIVE or (
-            p.scheme in (Scheme.MODAL_STATE, Scheme.VIRTUAL_ABSORBER, Scheme.VIRTUAL_FILTERS) and p.passive_coupling
-        )
+        entry = REGISTRY[p.scheme]
+        self._passive = entry.passive_readhesion and (p.scheme is Scheme.PASSIVE or p.passive_coupling)
         self.model = model
         dt = p.pi.dt_s
         self.pi = PISpeedController(p.pi)
@@ -191,12 +182,8 @@ class TractionControllerCore:
         self.last_error_rad_s = 0.0
         self.saturated = False
         self.front: FrontEndOutput = self.front_end.out
-        self.kappa = (
-            0.0
-            if (params.scheme in (Scheme.MODAL_STATE, Scheme.VIRTUAL_ABSORBER) and params.kappa_start_s > 0)
-            else (1.0 if params.scheme in (Scheme.MODAL_STATE, Scheme.VIRTUAL_ABSORBER) else 0.0)
-        )
-        self.notes: list[tuple[int, str]] = []
+        #: the sliding factor (Fig. 6.7): 1 for a scheme that slides in from the start, 0 before kappa_start_s
+        self.kappa = 1.0 if entry.sliding_factor and params.kappa_start_s == 0 else 0.0
 
     def _kappa(self, t_s: float) -> float:
         """Sliding factor at ``t_s`` (Fig. 6.7, Tab. 6.4): 0 before ``kappa_start_s``, then a ramp (or a step) to 1."""
@@ -249,9 +236,6 @@ class TractionControllerCore:
 
         return self.adapt(design_model_for(wear))
 
-    def _go_note(self, step: int, text: str) -> None:
-        self.notes.append((step, text))
-
     def _go(self, state: State, cause: str, step: int) -> None:
         if state is not self.state:
             self.transitions.append(Transition(step, self.state, state, cause))
@@ -298,13 +282,7 @@ class TractionControllerCore:
             else:
                 torque = t_ms
                 self.saturated = self.modal.saturated
-            if kappa != self.kappa:
-                if self.kappa == 0.0:
-                    self._go_note(
-                        step,
-                        f"kappa switching {'hard' if p.kappa_ramp_s == 0 else 'soft'} from standard to modal state",
-                    )
-                self.kappa = kappa
+            self.kappa = kappa
         elif self.filters is not None:
             torque = self.filters.step(omega1_ref_rad_s, motor_speed_rad_s, electromagnetic_torque_nm)
             if self.absorber is None:  # else the absorber's observer (the front end's too) was updated in step
@@ -362,7 +340,7 @@ class TractionControllerCore:
 def standard_mapping(drivetrain_params: object, pi: PIParameters | None = None) -> GradientMapping:
     """The front end's mapping for the PI schemes on a full drive-train (design stage)."""
     p = PIParameters() if pi is None else pi
-    ctrl: DiscreteController = pi_controller(p.kp_nms_per_rad, p.tn_s, p.delta1_1_s, p.dt_s)
+    ctrl: DiscreteController = p.linear()
     return calibrate_mapping(drivetrain_params, ctrl)  # type: ignore[arg-type]
 
 
@@ -380,29 +358,21 @@ class ControllerDesignStage(NamedTuple):
 def design_stage(scheme: Scheme, pi: PIParameters, drivetrain: str) -> ControllerDesignStage:
     """The design stage for one drive-train series: reduced model, front-end mapping and the scheme's tuning.
 
-    Cached per process (a campaign builds one core per event from it).
+    The scheme's stored tuning and the form it faces an event in come from its registry entry
+    (:data:`traction_controller.schemes.REGISTRY`); the front end's mapping is calibrated on that form's linear
+    controller (:func:`~traction_controller.passive.calibrate_mapping`). Cached per process (a campaign builds
+    one core per event from it).
     """
     from traction_controller.passive import calibrate_mapping
-    from traction_controller.tuning import design_model_for, load_tuning
+    from traction_controller.tuning import design_model_for
     from traction_plant.params_io import load_drivetrain
 
+    entry = REGISTRY[scheme]
     params = load_drivetrain(drivetrain)
     model = design_model_for(params)
-    if scheme is Scheme.MODAL_STATE:
-        design = load_tuning(params.name).design(model, pi.dt_s)
-        mapping = calibrate_mapping(params, ModalStateController(design).linear())
-        return ControllerDesignStage(model, mapping, modal_design=design)
-    if scheme is Scheme.VIRTUAL_ABSORBER:
-        absorber = load_observer_absorber(params.name)
-        mapping = calibrate_mapping(params, ObserverAbsorberController(absorber, model, pi).linear())
-        return ControllerDesignStage(model, mapping, absorber_tuning=absorber)
-    if scheme is Scheme.VIRTUAL_FILTERS:  # the front end evaluates events with the yellow filter (absorber) on
-        filters = load_virtual_filters(params.name)
-        absorber = load_observer_absorber(params.name)
-        yellow = ObserverAbsorberController(absorber, model, pi)
-        mapping = calibrate_mapping(params, VirtualFilterController(filters, pi, yellow).linear(green=0.0, yellow=1.0))
-        return ControllerDesignStage(model, mapping, absorber_tuning=absorber, filter_tuning=filters)
-    return ControllerDesignStage(model, standard_mapping(params, pi))
+    tunings = entry.tune(params, model, pi)
+    mapping = calibrate_mapping(params, entry.build(tunings, model, pi).linear())
+    return ControllerDesignStage(model, mapping, tunings.modal_design, tunings.absorber_tuning, tunings.filter_tuning)
 
 
 #: Grid of the wear estimates the controller re-derives its design model on (below their estimation accuracy:

@@ -66,7 +66,6 @@ from traction_controller.linear_analysis import (
     damping_limit,
     linear_plant,
     noise_torque_rms,
-    pi_controller,
     spectral_radius,
 )
 from traction_controller.speed import PIParameters, PISpeedController, require_finite_inputs
@@ -208,6 +207,14 @@ class ObserverAbsorberController:
         self._ad, self._bd, self._cd, self._dd = ad, bd[:, 0], cd[0], float(dd[0, 0])
         self.gain = self.tuning.modal_gain_scale * modal_gain(model)  # T_m = -gain T_a (wheelset-referred)
 
+    def reset(self) -> None:
+        """PI, observer and absorber at rest (the observer restarts at the next measured speed)."""
+        self.pi.reset()
+        self.observer.reset()
+        self._xa = np.zeros(2)
+        self._w0 = None
+        self.last_feedback_nm = 0.0
+
     def feedback_nm(self, motor_speed_rad_s: float, electromagnetic_torque_nm: float) -> float:
         """Update the observer and the absorber; the motor-side torque ``T_m / u`` the absorber asks for.
 
@@ -250,7 +257,7 @@ class ObserverAbsorberController:
         in the unsaturated range (tested).
         """
         p = self.pi_params
-        pic = pi_controller(p.kp_nms_per_rad, p.tn_s, p.delta1_1_s, p.dt_s)
+        pic = p.linear()
         u = self.u_g
         m = self.observer._m
         mx, mu, my = m[:, :6], m[:, 6], m[:, 7]
@@ -286,7 +293,7 @@ class ObserverAbsorberController:
         """
         full = self.linear()
         p = self.pi_params
-        pic = pi_controller(p.kp_nms_per_rad, p.tn_s, p.delta1_1_s, p.dt_s)
+        pic = p.linear()
         k = pic.a.shape[0]
         return DiscreteController(full.a[k:, k:].copy(), full.b[k:].copy(), full.c[k:].copy(), full.d - pic.d)
 

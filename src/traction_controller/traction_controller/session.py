@@ -27,8 +27,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from traction_controller import schemes
 from traction_controller.core import Scheme, State, TractionControllerCore, build_core, wear_parameters
-from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
+from traction_controller.speed import AntiWindup, PIParameters, SlipReference
 from traction_plant.authority import CommandAuthority, Endpoint, names_known
 from traction_plant.diagnosis import Finding, Level
 from traction_plant.drivetrain import DriveTrainParameters
@@ -37,7 +38,7 @@ from traction_plant.errors import ParameterError
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "scheme": (
         "standard_pi",
-        "control scheme: standard_pi (= standard), passive, modal_state, virtual_absorber, virtual_filters",
+        "control scheme: " + ", ".join(schemes.names(runtime_only=True)) + " (standard_pi = standard)",
     ),
     "drivetrain": ("branched", "drive-train series of the design stage (front-end mapping, modal-state tuning)"),
     "kappa_start_s": (0.0, "modal_state: time the sliding factor kappa leaves 0 (standard controller before), s"),
@@ -85,17 +86,6 @@ RANGES: dict[str, tuple[float, float]] = {
 }
 
 
-SCHEMES = {
-    "standard_pi": Scheme.STANDARD,
-    "standard": Scheme.STANDARD,
-    "passive": Scheme.PASSIVE,
-    "modal_state": Scheme.MODAL_STATE,
-    "virtual_absorber": Scheme.VIRTUAL_ABSORBER,
-    "virtual_filters": Scheme.VIRTUAL_FILTERS,
-}
-NOT_YET = ("virtual_absorber_case3",)
-
-
 #: parameters the running node accepts through ``set_parameters`` (the others need a restart)
 RUNTIME_PARAMETERS = {
     "scheme",
@@ -112,19 +102,21 @@ RUNTIME_PARAMETERS = {
 }
 
 
-def configure(val: dict[str, Any]) -> tuple[PISpeedController, SlipReference, Scheme, TractionControllerCore]:
-    """PI, slip reference, scheme and core from parameter values; ParameterError names the bad one."""
+def _scheme(name: object) -> schemes.SchemeEntry:
+    """The runtime scheme the ``scheme`` parameter names (ParameterError: unknown, or analysis only)."""
+    try:
+        return schemes.lookup(str(name), runtime=True)
+    except ParameterError as exc:
+        raise ParameterError(f"parameter {exc}") from None
+
+
+def configure(val: dict[str, Any]) -> tuple[SlipReference, Scheme, TractionControllerCore]:
+    """Slip reference, scheme and core from parameter values; ParameterError names the bad one."""
     for name, (lo, hi) in RANGES.items():
         value = val[name]
         if isinstance(value, bool) or not isinstance(value, int | float) or not lo <= value <= hi:  # NaN fails
             raise ParameterError(f"parameter {name} must be a number in [{lo:g}, {hi:g}], got {value!r}")
-    scheme_name = str(val["scheme"])
-    if scheme_name in NOT_YET:
-        raise ParameterError(
-            f"parameter scheme = {scheme_name!r} is not implemented yet; available: {', '.join(SCHEMES)}"
-        )
-    if scheme_name not in SCHEMES:
-        raise ParameterError(f"parameter scheme = {scheme_name!r} is unknown; choose one of {', '.join(SCHEMES)}")
+    scheme = _scheme(val["scheme"]).scheme
     try:
         aw = AntiWindup(str(val["anti_windup"]))
     except ValueError:
@@ -132,15 +124,13 @@ def configure(val: dict[str, Any]) -> tuple[PISpeedController, SlipReference, Sc
             f"parameter anti_windup must be none, classic or modified, got {val['anti_windup']!r}"
         ) from None
     try:
-        pi = PISpeedController(
-            PIParameters(
-                kp_nms_per_rad=float(val["kp_nms_per_rad"]),
-                tn_s=float(val["tn_s"]),
-                torque_limit_nm=float(val["torque_limit_nm"]),
-                anti_windup=aw,
-                delta1_1_s=float(val["delta1_1_s"]),
-                dt_s=float(val["dt_s"]),
-            )
+        pi = PIParameters(
+            kp_nms_per_rad=float(val["kp_nms_per_rad"]),
+            tn_s=float(val["tn_s"]),
+            torque_limit_nm=float(val["torque_limit_nm"]),
+            anti_windup=aw,
+            delta1_1_s=float(val["delta1_1_s"]),
+            dt_s=float(val["dt_s"]),
         )
         slip_ref = SlipReference(
             tuple(float(x) for x in val["slip_reference.times_s"]),
@@ -154,8 +144,7 @@ def configure(val: dict[str, Any]) -> tuple[PISpeedController, SlipReference, Sc
         }
     except (TypeError, ValueError) as exc:
         raise ParameterError(f"controller parameters: {exc}") from None
-    scheme = SCHEMES[scheme_name]
-    return pi, slip_ref, scheme, build_core(scheme, pi.params, str(val["drivetrain"]), **extra)
+    return slip_ref, scheme, build_core(scheme, pi, str(val["drivetrain"]), **extra)
 
 
 #: the severity a transition into each state is logged at
@@ -164,15 +153,6 @@ STATE_LEVEL = {
     State.PROCEED_WITH_CAUTION: Level.WARN,
     State.STOP: Level.WARN,
     State.FAULT: Level.ERROR,
-}
-
-#: ``controller/status`` ``scheme`` codes (``ControllerStatus.SCHEME_*``)
-SCHEME_CODES = {
-    Scheme.STANDARD: 0,
-    Scheme.PASSIVE: 4,
-    Scheme.MODAL_STATE: 1,
-    Scheme.VIRTUAL_ABSORBER: 2,
-    Scheme.VIRTUAL_FILTERS: 3,
 }
 
 
@@ -216,7 +196,7 @@ class ControllerSession:
 
     def __init__(self, values: dict[str, Any]) -> None:
         self.values = dict(values)
-        self.pi, self.slip_ref, self.scheme, self.core = configure(self.values)
+        self.slip_ref, self.scheme, self.core = configure(self.values)
         self.gear_ratio = float(values["gear_ratio"])
         self.wheel_radius_m = float(values["wheel_radius_m"])
         if not (self.gear_ratio > 0 and self.wheel_radius_m > 0):
@@ -385,28 +365,35 @@ class ControllerSession:
             raise ParameterError(f"{', '.join(fixed)} cannot change at run time (restart the node)")
         merged = {**self.values, **changes}
         built = dict(merged)
-        if SCHEMES.get(str(merged["scheme"])) in (Scheme.MODAL_STATE, Scheme.VIRTUAL_ABSORBER):
+        if _scheme(merged["scheme"]).sliding_factor:
             # started by the sliding factor (Fig. 6.7): the PI drives on for 50 ms while the active
             # controller tracks it (joint windup prevention), then kappa ramps it in
             built["kappa_start_s"] = self.step * float(merged["dt_s"]) + 0.05
             built["kappa_ramp_s"] = max(float(merged["kappa_ramp_s"]), 0.2)
-        pi, slip_ref, scheme, core = configure(built)
+        slip_ref, scheme, core = configure(built)
         # a new core starts from the design stage: back to the last wear estimate first, then continue
         adapted = f"; {core.adapt_to_wear(self.wear)}" if self.wear is not None else ""
         core.take_over_from(self.core)
-        self.values, self.pi, self.slip_ref, self.scheme, self.core = merged, pi, slip_ref, scheme, core
+        self.values, self.slip_ref, self.scheme, self.core = merged, slip_ref, scheme, core
         text = ", ".join(f"{k} = {v!r}" for k, v in sorted(changes.items())) + adapted
         self.reconfigurations.append(text)
         return text
 
     # --- what the node publishes ---------------------------------------------------------------------
+    @property
+    def status_code(self) -> int:
+        """``controller/status`` ``scheme``: the running scheme's ``ControllerStatus.SCHEME_*`` (the registry's)."""
+        code = schemes.REGISTRY[self.scheme].status_code
+        assert code is not None  # configure runs runtime schemes only
+        return code
+
     def status(self) -> StatusReport:
         """The state machine's state, the scheme, the sliding factor and the front end's findings."""
         core = self.core
         return StatusReport(
             step=self.step,
             state=int(core.state),
-            scheme=SCHEME_CODES[self.scheme],
+            scheme=self.status_code,
             transition_cause=core.cause,
             sliding_factor=core.kappa,
             passive_torque_reduction_nm=core.reduction_nm,

@@ -29,6 +29,7 @@ from enum import Enum
 
 import numpy as np
 
+from traction_controller.linear_analysis import DiscreteController, pi_controller
 from traction_plant.errors import ParameterError
 
 
@@ -112,6 +113,13 @@ class PIParameters:
         """``k_I = K_p / T_N``, N*m/rad."""
         return self.kp_nms_per_rad / self.tn_s
 
+    def linear(self) -> DiscreteController:
+        """The PI in its linear range (Eq. 2.1, the modified windup form of Fig. 6.6b; zero reference).
+
+        :func:`traction_controller.linear_analysis.pi_controller` at these gains and this period.
+        """
+        return pi_controller(self.kp_nms_per_rad, self.tn_s, self.delta1_1_s, self.dt_s)
+
 
 class PISpeedController:
     """Discrete PI speed controller with saturation and windup prevention."""
@@ -150,6 +158,28 @@ class PISpeedController:
                 self.integral_nm += ki * error_rad_s * p.dt_s
         self.saturated = u != v
         return u
+
+
+class StandardController:
+    """The standard speed controller (Eq. 2.1) as a :class:`traction_controller.schemes.Controller`.
+
+    ``T* = PI(omega1* - omega1)``; the measured ``T~e`` is not used.
+    """
+
+    def __init__(self, params: PIParameters) -> None:
+        self.pi = PISpeedController(params)
+
+    def step(self, omega1_ref_rad_s: float, motor_speed_rad_s: float, electromagnetic_torque_nm: float) -> float:
+        """Motor-side ``T*``, limited."""
+        return self.pi.step(omega1_ref_rad_s - motor_speed_rad_s)
+
+    def linear(self) -> DiscreteController:
+        """:meth:`PIParameters.linear`."""
+        return self.pi.params.linear()
+
+    def reset(self) -> None:
+        """Integrator at zero."""
+        self.pi.reset()
 
 
 @dataclass(frozen=True)

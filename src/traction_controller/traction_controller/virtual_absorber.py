@@ -72,7 +72,7 @@ import scipy.optimize
 import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
-from traction_controller.linear_analysis import DiscreteController, pi_controller
+from traction_controller.linear_analysis import DiscreteController
 from traction_controller.speed import PIParameters, PISpeedController
 from traction_estimator.reduced_model import ThreeInertiaModel
 from traction_plant.components import SensorParameters
@@ -442,6 +442,14 @@ class VirtualAbsorberController:
         self._aw, self._bw, self._cw, self._dw = aw, bw / u2, cw, dw / u2
         self._at, self._bt, self._ct, self._dt = at, bt, ct, dtt
 
+    def reset(self) -> None:
+        """PI and both feedback filters at rest; the speed offset taken again at the next sample."""
+        self.pi.reset()
+        self._xw = np.zeros(self._aw.shape[0])
+        self._xt = np.zeros(self._at.shape[0])
+        self._w0 = None
+        self._last_feedback = 0.0
+
     def feedback_nm(self, motor_speed_rad_s: float, electromagnetic_torque_nm: float) -> float:
         """One step of ``F_Omega omega1 + F_T T~e``, motor side.
 
@@ -476,7 +484,7 @@ class VirtualAbsorberController:
     def linear(self) -> DiscreteController:
         """The linear controller from ``[omega_meas, T~e]`` to ``T*`` for :mod:`linear_analysis`."""
         p = self.pi_params
-        pic = pi_controller(p.kp_nms_per_rad, p.tn_s, p.delta1_1_s, p.dt_s)
+        pic = p.linear()
         nw, nt, npi = self._aw.shape[0], self._at.shape[0], pic.a.shape[0]
         n = npi + nw + nt
         a = np.zeros((n, n))

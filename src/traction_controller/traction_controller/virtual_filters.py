@@ -74,7 +74,6 @@ from traction_controller.linear_analysis import (
     damping_limit,
     linear_plant,
     noise_torque_rms,
-    pi_controller,
     spectral_radius,
 )
 from traction_controller.observer_absorber import ObserverAbsorberController
@@ -205,6 +204,8 @@ class VirtualFilterController:
         tuning: VirtualFilterTuning,
         pi: PIParameters | None = None,
         absorber: ObserverAbsorberController | None = None,
+        green: float = 1.0,
+        yellow: float = 0.0,
     ) -> None:
         self.tuning = tuning
         self.pi_params = PIParameters() if pi is None else pi
@@ -214,9 +215,18 @@ class VirtualFilterController:
         # with an absorber the yellow channel is the absorber, not the tuning's resonant filter
         self._filters = [tuning.green.discrete(dt)] + ([tuning.yellow.discrete(dt)] if absorber is None else [])
         self._x = [np.zeros(f[0].shape[0]) for f in self._filters]
-        self.weights = [1.0, 0.0]  # green, yellow
-        self.targets = [1.0, 0.0]
+        self._start = [float(green), float(yellow)]
+        self.weights = list(self._start)  # green, yellow: the weights it starts with (the core's: green)
+        self.targets = list(self._start)
         self._rate = 1.0 if tuning.blend_s == 0 else dt / tuning.blend_s
+
+    def reset(self) -> None:
+        """PI, filter states and the absorber at rest; the weights at those it was built with."""
+        self.pi.reset()
+        self._x = [np.zeros_like(x) for x in self._x]
+        self.weights, self.targets = list(self._start), list(self._start)
+        if self.absorber is not None:
+            self.absorber.reset()
 
     def apply(self, green: float, yellow: float) -> None:
         """Target weights; reached by blending over ``blend_s`` (at once when it is 0)."""
@@ -244,7 +254,7 @@ class VirtualFilterController:
     def linear(self, green: float = 0.0, yellow: float = 1.0) -> DiscreteController:
         """Linear controller at fixed weights (zero reference, ``y = [omega_meas, T~e]``)."""
         p = self.pi_params
-        pic = pi_controller(p.kp_nms_per_rad, p.tn_s, p.delta1_1_s, p.dt_s)
+        pic = p.linear()
         blocks: list[tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = [(pic.a, pic.b, pic.c, pic.d)]
         for wt, (a, b, c, d) in zip((green, yellow), self._filters, strict=False):
             bb = np.zeros((a.shape[0], 2))
@@ -313,7 +323,7 @@ def tune_filter(
     if role is FilterRole.RED:
         raise ParameterError("the red filter is the passive readhesion: nothing to tune here")
     p = PIParameters() if pi is None else pi
-    pic = pi_controller(p.kp_nms_per_rad, p.tn_s, p.delta1_1_s, p.dt_s)
+    pic = p.linear()
     mode = 2 if role is FilterRole.YELLOW else 1
     w_mode = 2 * math.pi * float(DriveTrain(params).modal_analysis().frequencies_hz[mode])
     plants = {float(g): linear_plant(params, float(g)) for g in np.arange(0.0, -0.1601, -0.01)}
@@ -391,7 +401,7 @@ def design_virtual_filters(
     tun = VirtualFilterTuning(params.name, yellow=yellow, green=green, noise_limit_nm=noise_limit_nm)
     ctrl = VirtualFilterController(tun)
     pi = PIParameters()
-    std = pi_controller(pi.kp_nms_per_rad, pi.tn_s, pi.delta1_1_s, pi.dt_s)
+    std = pi.linear()
     lin = ctrl.linear(0.0, 1.0)
     return VirtualFilterTuning(
         params.name,
