@@ -11,7 +11,7 @@ import sys
 
 import numpy as np
 
-from traction_estimator.estimation import DESIGN_DIR, design_stage, estimation_errors, information_bound
+from traction_estimator.estimation import DESIGN_DIR, compute_design_stage, estimation_errors, information_bound
 from traction_plant.params_io import DRIVETRAIN_NAMES, load_drivetrain
 
 
@@ -21,7 +21,7 @@ def main(argv: list[str]) -> int:
     DESIGN_DIR.mkdir(parents=True, exist_ok=True)
     for name in names:
         params = load_drivetrain(name)
-        stage = design_stage(params)
+        stage = compute_design_stage(params)
         rubber = any(s.rubber for s in params.shafts)
         rw = np.linspace(0.898, 1.0, 13)
         cr = np.linspace(1.0, 2.25, 7) if rubber else np.array([1.0])

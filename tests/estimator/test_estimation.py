@@ -10,7 +10,7 @@ import pytest
 
 from traction_estimator.estimation import (
     DesignStage,
-    design_stage,
+    compute_design_stage,
     estimate_arrays,
     estimation_errors,
     estimation_shapes,
@@ -48,7 +48,7 @@ def test_vectorised_algorithm_equals_modal_algorithm_and_keeps_the_frequencies()
 def test_stored_design_stage_is_current(name: str) -> None:
     """data/design/<name>.yaml equals a fresh design stage of the drive-train file (tools/design_stage.py)."""
     stored = load_design_stage(name)
-    fresh = design_stage(load_drivetrain(name))
+    fresh = compute_design_stage(load_drivetrain(name))
     assert stored.phi33 == pytest.approx(fresh.phi33, rel=1e-9)
     assert stored.calibration == fresh.calibration
     np.testing.assert_allclose(stored.js_kgm2, fresh.js_kgm2, rtol=1e-6)

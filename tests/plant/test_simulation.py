@@ -20,7 +20,7 @@ from tests._support.closed_loop import (
     run_pi,
 )
 from tests._support.plant import plant_config
-from traction_plant.adhesion import AdhesionCondition
+from traction_plant.adhesion import AdhesionCondition, AdhesionCurve
 from traction_plant.components import (
     ActuatorParameters,
     AdhesionProfile,
@@ -222,8 +222,8 @@ def test_wheel_rail_damping_eq_3_2_follows_from_the_model() -> None:
     z[0, md.ii] += eps
     _, f1 = sim._nonlinear(z, u)
     d_num = md.rw * (f1[0] - f0[0]) / eps  # z = F r_w (Eq. 2.17)
-    _, grad = sim._mu(1, np.array([0.75]))
-    assert d_num == pytest.approx(md.rw**2 * cfg.train.wheel_load_n * grad[0], rel=1e-4)
+    grad = float(AdhesionCurve.for_condition(AdhesionCondition.CURVE_III).gradient(0.75))  # the curve's own law
+    assert d_num == pytest.approx(md.rw**2 * cfg.train.wheel_load_n * grad, rel=1e-4)
 
 
 def test_actuator_is_a_second_order_lag_with_dead_time() -> None:

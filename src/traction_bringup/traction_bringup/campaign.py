@@ -67,6 +67,7 @@ import scipy.signal
 from numpy.typing import NDArray
 
 from traction_plant.errors import ParameterError
+from traction_plant.validation import require_fields_positive
 
 FloatArray = NDArray[np.float64]
 
@@ -156,10 +157,7 @@ class EventDistribution:
                 "EventDistribution.gradient_worst_s_m must be in [-0.2, gradient_onset_s_m), "
                 f"got {self.gradient_worst_s_m!r}"
             )
-        for key in ("gradient_shape", "gradient_scale_s_m"):
-            v = getattr(self, key)
-            if not (math.isfinite(v) and v > 0):
-                raise ParameterError(f"EventDistribution.{key} must be finite and > 0, got {v!r}")
+        require_fields_positive(self, "gradient_shape", "gradient_scale_s_m")
         _interval("slip_m_s", *self.slip_m_s, 0.05, 3.0)
         _interval("fluctuation_std", *self.fluctuation_std, 0.0, 0.2)
         _interval("kick_nm", *self.kick_nm, 0.0, 20_000.0)
@@ -234,10 +232,7 @@ class EventSettings:
     vibration_threshold_nm: float = 15_000.0
 
     def __post_init__(self) -> None:
-        for key in ("kick_at_s", "observe_s", "settle_s", "vibration_threshold_nm"):
-            v = getattr(self, key)
-            if not (math.isfinite(v) and v > 0):
-                raise ParameterError(f"EventSettings.{key} must be finite and > 0, got {v!r}")
+        require_fields_positive(self, "kick_at_s", "observe_s", "settle_s", "vibration_threshold_nm")
         if self.kick_at_s < 0.5 or self.observe_s < 0.5:
             raise ParameterError("EventSettings: kick_at_s and observe_s must be >= 0.5 s (start-up, envelope)")
         if self.settle_s >= self.kick_at_s:
@@ -363,11 +358,11 @@ def _core_scheme(scheme: CampaignScheme) -> Any:
 
 def prepare(drivetrain: str, schemes: Sequence[CampaignScheme | str]) -> None:
     """Run the design stage of every scheme in this process (cached; a worker does it once, not per event)."""
-    from traction_controller.core import design_stage
+    from traction_controller.core import controller_design
     from traction_controller.speed import PIParameters
 
     for sch in schemes:
-        design_stage(_core_scheme(CampaignScheme(sch)), PIParameters(), drivetrain)
+        controller_design(_core_scheme(CampaignScheme(sch)), PIParameters(), drivetrain)
 
 
 def torsion_envelope(t67_nm: FloatArray, frequency_hz: float, dt_s: float) -> FloatArray:

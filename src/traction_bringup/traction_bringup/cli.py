@@ -19,6 +19,7 @@ from traction_bringup import __version__
 from traction_plant.errors import ParameterError, TractionError
 from traction_plant.jsonout import dumps as json_dumps
 from traction_plant.supervision import StopSignals
+from traction_plant.timebase import ns_to_seconds
 
 Handler = Callable[[argparse.Namespace], int]
 Builder = Callable[[argparse.ArgumentParser], None]
@@ -107,7 +108,7 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
         print(json_dumps(info))
         return 0
     t0, t1 = info["start_ns"], info["end_ns"]
-    span = "" if t0 is None else f" ({t0 / 1e9:.3f} .. {t1 / 1e9:.3f} s log time)"
+    span = "" if t0 is None else f" ({ns_to_seconds(t0):.3f} .. {ns_to_seconds(t1):.3f} s log time)"
     print(f"{info['path']}: {info['message_count']} messages, {info['duration_s']:.3f} s{span}")
     if info.get("recovered"):
         print(f"  recovered: readable up to byte {info['damage_at_byte']}, {info['lost_bytes']} bytes after it lost")
@@ -367,41 +368,14 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     """Natural identification (Sec. 4.5) of omega2, omega3 from a bag's motor speed."""
 
     import numpy as np
-    from rclpy.serialization import deserialize_message
-    from traction_msgs.msg import DriveFeedback
 
-    from traction_contract import DRIVE_FEEDBACK
     from traction_estimator.estimation import load_design_stage
     from traction_estimator.identification import IdentificationSettings, natural_identification
-    from traction_monitor.bag import read_messages
-    from traction_plant.errors import BagError
+    from traction_monitor.records import feedback_record
 
-    steps: list[int] = []
-    speed: list[float] = []
-    stamps: list[float] = []
-    topic = args.topic
-    for m in read_messages(args.bag, recover=args.recover):
-        if m.type_name != "traction_msgs/msg/DriveFeedback":
-            continue
-        if not topic:
-            if not DRIVE_FEEDBACK.matches(m.topic):
-                continue
-            topic = m.topic
-        if m.topic != topic:
-            continue
-        fb = deserialize_message(m.data, DriveFeedback)
-        steps.append(int(fb.step))
-        speed.append(float(fb.motor_speed_rad_s))
-        stamps.append(fb.header.stamp.sec + 1e-9 * fb.header.stamp.nanosec)
-    if len(steps) < 2:
-        raise BagError(f"{args.bag}: no DriveFeedback on {topic or 'a topic ending in drive/feedback'}")
-    order = np.argsort(steps)
-    st = np.asarray(steps)[order]
-    w = np.asarray(speed)[order]
-    t = np.asarray(stamps)[order]
-    dt = float(np.median(np.diff(t)))
-    if not dt > 0:
-        raise BagError(f"{args.bag}: feedback stamps do not increase; cannot infer the control period")
+    rec = feedback_record(args.bag, args.topic, recover=args.recover)
+    topic, st, w, dt = rec.topic, rec.steps, rec.motor_speed_rad_s, rec.dt_s
+    t = rec.stamps_s
     span = float(t[-1] - t[0])
     if not 0.0 <= args.start_s < span:
         raise ParameterError(f"--start-s {args.start_s:g} is outside the record: {topic} covers {span:.2f} s")

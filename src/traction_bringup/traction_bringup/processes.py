@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
-from traction_plant.errors import TractionError
+from traction_plant.errors import ParameterError, TractionError
 from traction_plant.supervision import child_environment
 
 
@@ -41,7 +41,7 @@ def ros_isolation_env(domain_id: int | None = None) -> dict[str, str]:
     if domain_id is None:
         domain_id = int(env.get("ROS_DOMAIN_ID", 1 + os.getpid() % 100))
     if not 0 <= domain_id <= 101:
-        raise ValueError(f"ROS_DOMAIN_ID must be in 0..101 for localhost graphs, got {domain_id}")
+        raise ParameterError(f"ROS_DOMAIN_ID must be in 0..101 for localhost graphs, got {domain_id}")
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy, conflicts with the range

@@ -68,19 +68,13 @@ def _params_file(directory: Path, name: str, flat: dict[str, Any]) -> Path:
 
 def _utilisation(bag: Path, scenario: Scenario) -> dict[str, float]:
     """Tractive effort used against the adhesion available: mean mu / mu_max of the active curve."""
-    from rclpy.serialization import deserialize_message
-    from traction_msgs.msg import DriveTrainState
-
-    from traction_monitor.bag import read_messages
+    from traction_monitor.bag import decoded
 
     cfg, _ = plant_config_from_parameters(scenario.plant_parameters)
     peaks = [seg.indirect.peak()[1] for seg in cfg.adhesion.segments]
     starts = [seg.start for seg in cfg.adhesion.segments]
     util, slips = [], []
-    for m in read_messages(bag):
-        if not PLANT_STATE.matches(m.topic):
-            continue
-        s = deserialize_message(m.data, DriveTrainState)
+    for _, _, s in decoded(bag, PLANT_STATE):
         t = s.step * cfg.dt_s
         idx = max(i for i, st in enumerate(starts) if st <= t) if cfg.adhesion.trigger.value == "time" else 0
         mu = 0.5 * (s.direct_adhesion_coefficient + s.indirect_adhesion_coefficient)

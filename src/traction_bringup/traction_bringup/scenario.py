@@ -8,7 +8,6 @@ Unknown keys and bad values are refused with the file, the key and the reason.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -19,6 +18,7 @@ import yaml
 from traction_controller.speed import SlipReference
 from traction_plant.config import plant_config_from_parameters
 from traction_plant.errors import ParameterError, ScenarioError
+from traction_plant.validation import require_positive
 
 TOP_KEYS = {
     "name",
@@ -176,9 +176,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     est = _section(where, data, "estimator", set(ESTIMATOR_KEYS))
     estimator: dict[str, Any] = {}
     for key, value in est.items():
-        if isinstance(value, bool) or not isinstance(value, int | float) or not (math.isfinite(value) and value >= 0):
-            raise ScenarioError(f"{where}: estimator.{key} must be a number >= 0, got {value!r}")
-        estimator[ESTIMATOR_KEYS[key]] = float(value)
+        try:
+            estimator[ESTIMATOR_KEYS[key]] = require_positive(f"estimator.{key}", value, allow_zero=True)
+        except ParameterError as exc:
+            raise ScenarioError(f"{where}: {exc}") from None
     sweep: list[tuple[str, float]] = []
     if "sweep" in data:
         sw = data["sweep"]

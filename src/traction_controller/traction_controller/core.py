@@ -56,6 +56,7 @@ from traction_estimator.observers import FullOrderObserver
 from traction_estimator.reduced_model import ThreeInertiaModel
 from traction_plant.drivetrain import DriveTrainParameters
 from traction_plant.errors import ParameterError
+from traction_plant.validation import require_fields_positive
 
 
 class State(enum.IntEnum):
@@ -88,20 +89,15 @@ class CoreParameters:
             raise ParameterError(f"CoreParameters.scheme must be a Scheme, got {self.scheme!r}")
         if not REGISTRY[self.scheme].runtime:
             raise ParameterError(f"CoreParameters.scheme {self.scheme.value!r} is {REGISTRY[self.scheme].note}")
-        for key in (
+        require_fields_positive(
+            self,
             "reduction_rate_nm_per_s",
             "release_rate_nm_per_s",
             "hold_s",
             "fault_ramp_nm_per_s",
             "max_amplitude_nm",
-        ):
-            v = getattr(self, key)
-            if not (math.isfinite(v) and v > 0):
-                raise ParameterError(f"CoreParameters.{key} must be finite and > 0, got {v!r}")
-        for key in ("kappa_start_s", "kappa_ramp_s"):
-            v = getattr(self, key)
-            if not (math.isfinite(v) and v >= 0):
-                raise ParameterError(f"CoreParameters.{key} must be finite and >= 0, got {v!r}")
+        )
+        require_fields_positive(self, "kappa_start_s", "kappa_ramp_s", allow_zero=True)
         if not (math.isfinite(self.attention_gradient_s_m) and -0.2 < self.attention_gradient_s_m <= 0.0):
             raise ParameterError(
                 f"CoreParameters.attention_gradient_s_m must be in (-0.2, 0], got {self.attention_gradient_s_m!r}"
@@ -152,7 +148,7 @@ class TractionControllerCore:
         if p.scheme is Scheme.VIRTUAL_FILTERS:  # green / yellow on the standard PI, red = passive (Sec. 6.5)
             if filter_tuning is None:
                 raise ParameterError("scheme virtual_filters needs a VirtualFilterTuning")
-            # yellow = the virtual absorber on the observer when its tuning is given (design_stage gives it)
+            # yellow = the virtual absorber on the observer when its tuning is given (controller_design gives it)
             if absorber_tuning is not None:
                 self.absorber = ObserverAbsorberController(absorber_tuning, model, p.pi)
             self.filters = VirtualFilterController(filter_tuning, p.pi, self.absorber)
@@ -344,8 +340,8 @@ def standard_mapping(drivetrain_params: object, pi: PIParameters | None = None) 
     return calibrate_mapping(drivetrain_params, ctrl)  # type: ignore[arg-type]
 
 
-class ControllerDesignStage(NamedTuple):
-    """What :func:`design_stage` returns: the arguments of :class:`TractionControllerCore` after its parameters."""
+class ControllerDesign(NamedTuple):
+    """What :func:`controller_design` returns: the arguments of :class:`TractionControllerCore` after its parameters."""
 
     model: ThreeInertiaModel
     mapping: GradientMapping
@@ -355,7 +351,7 @@ class ControllerDesignStage(NamedTuple):
 
 
 @functools.lru_cache(maxsize=16)
-def design_stage(scheme: Scheme, pi: PIParameters, drivetrain: str) -> ControllerDesignStage:
+def controller_design(scheme: Scheme, pi: PIParameters, drivetrain: str) -> ControllerDesign:
     """The design stage for one drive-train series: reduced model, front-end mapping and the scheme's tuning.
 
     The scheme's stored tuning and the form it faces an event in come from its registry entry
@@ -372,7 +368,7 @@ def design_stage(scheme: Scheme, pi: PIParameters, drivetrain: str) -> Controlle
     model = design_model_for(params)
     tunings = entry.tune(params, model, pi)
     mapping = calibrate_mapping(params, entry.build(tunings, model, pi).linear())
-    return ControllerDesignStage(model, mapping, tunings.modal_design, tunings.absorber_tuning, tunings.filter_tuning)
+    return ControllerDesign(model, mapping, tunings.modal_design, tunings.absorber_tuning, tunings.filter_tuning)
 
 
 #: Grid of the wear estimates the controller re-derives its design model on (below their estimation accuracy:
@@ -437,4 +433,4 @@ def design_model_at_wear(
 
 def build_core(scheme: Scheme, pi: PIParameters, drivetrain: str, **extra: Any) -> TractionControllerCore:
     """A fresh :class:`TractionControllerCore` for ``scheme`` on ``drivetrain`` (``extra``: CoreParameters fields)."""
-    return TractionControllerCore(CoreParameters(scheme, pi, **extra), *design_stage(scheme, pi, drivetrain))
+    return TractionControllerCore(CoreParameters(scheme, pi, **extra), *controller_design(scheme, pi, drivetrain))

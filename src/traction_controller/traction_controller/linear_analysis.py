@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 from traction_plant.components import ActuatorParameters, SensorParameters, TrainParameters
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
 from traction_plant.errors import ParameterError
+from traction_plant.validation import require_positive
 
 FloatArray = NDArray[np.float64]
 
@@ -173,8 +174,7 @@ def damping_limit(
     large slip amplitudes, saturation). Returns ``lowest_s_m`` when the loop is
     stable all the way down, and raises when it is unstable already at ``g = 0``.
     """
-    if not (math.isfinite(margin_1_s) and margin_1_s >= 0):
-        raise ParameterError(f"margin_1_s must be finite and >= 0, got {margin_1_s!r}")
+    require_positive("margin_1_s", margin_1_s, allow_zero=True)
     radius = math.exp(-margin_1_s * dt_s)
 
     def stable(g: float) -> bool:

@@ -62,6 +62,7 @@ from traction_estimator.observers import (
 )
 from traction_estimator.reduced_model import ThreeInertiaModel
 from traction_plant.errors import ParameterError
+from traction_plant.validation import require_fields_positive, require_positive
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -97,14 +98,8 @@ class ModalStatePoles:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.zeta) and 0.0 < self.zeta < 1.0):
             raise ParameterError(f"ModalStatePoles.zeta must be in (0, 1), got {self.zeta!r}")
-        for key in ("frequency_scale", "rigid_pole_rad_s", "integral_pole_rad_s"):
-            v = getattr(self, key)
-            if not (math.isfinite(v) and v > 0):
-                raise ParameterError(f"ModalStatePoles.{key} must be finite and > 0, got {v!r}")
-        for key in ("decay_1_s", "decay3_1_s", "frequency_scale3"):
-            v = getattr(self, key)
-            if not (math.isfinite(v) and v >= 0):
-                raise ParameterError(f"ModalStatePoles.{key} must be finite and >= 0, got {v!r}")
+        require_fields_positive(self, "frequency_scale", "rigid_pole_rad_s", "integral_pole_rad_s")
+        require_fields_positive(self, "decay_1_s", "decay3_1_s", "frequency_scale3", allow_zero=True)
         if self.rigid_pole_rad_s == self.integral_pole_rad_s:
             raise ParameterError("ModalStatePoles.rigid_pole_rad_s and integral_pole_rad_s must differ")
 
@@ -126,8 +121,7 @@ class ModalStatePoles:
 
 def design_model(model: ThreeInertiaModel, tau_s: float) -> tuple[FloatArray, FloatArray, FloatArray]:
     """``(A_c, b_c, c_c)`` of Eq. 6.3-6.5 (wheelset-referred)."""
-    if not (math.isfinite(tau_s) and tau_s > 0):
-        raise ParameterError(f"tau_s must be finite and > 0, got {tau_s!r}")
+    require_positive("tau_s", tau_s)
     a5, _b5, _c5 = model.state_space()
     a = np.zeros((6, 6))
     a[:5, :5] = a5
@@ -264,10 +258,8 @@ class ModalStateController:
     """
 
     def __init__(self, design: ModalStateDesign, torque_limit_nm: float = 10_000.0) -> None:
-        if not (math.isfinite(torque_limit_nm) and torque_limit_nm > 0):
-            raise ParameterError(f"torque_limit_nm must be finite and > 0, got {torque_limit_nm!r}")
         self.design = design
-        self.limit = float(torque_limit_nm)
+        self.limit = require_positive("torque_limit_nm", torque_limit_nm)
         self.gains, self.discrete_poles = design.discrete_gains()
         self.observer = FullOrderObserver(design.model, design.dt_s, design.observer)
         self.u_g = design.model.gear_ratio

@@ -75,6 +75,7 @@ from traction_estimator.observers import FullOrderObserver, ObserverPoles
 from traction_estimator.reduced_model import ThreeInertiaModel
 from traction_plant.drivetrain import DriveTrainParameters
 from traction_plant.errors import ParameterError
+from traction_plant.validation import require_positive
 
 FloatArray = NDArray[np.float64]
 ABSORBER_DIR = Path(__file__).resolve().parent / "data" / "virtual_absorber"
@@ -117,8 +118,7 @@ class ObserverAbsorberTuning:
             v = getattr(self, key)
             if not (isinstance(v, (int, float)) and math.isfinite(v)):
                 raise ParameterError(f"ObserverAbsorberTuning.{key} must be a finite number, got {v!r}")
-        if not (math.isfinite(self.noise_limit_nm) and self.noise_limit_nm > 0):
-            raise ParameterError(f"ObserverAbsorberTuning.noise_limit_nm must be > 0, got {self.noise_limit_nm!r}")
+        require_positive("ObserverAbsorberTuning.noise_limit_nm", self.noise_limit_nm)
 
     def observer_poles(self) -> ObserverPoles:
         """Poles of the extended observer (disturbance pole at 0.6 x the rigid pole, as the modal state tuning)."""

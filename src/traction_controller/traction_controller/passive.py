@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 from traction_controller.linear_analysis import DiscreteController, closed_loop, linear_plant
 from traction_plant.drivetrain import DriveTrainParameters
 from traction_plant.errors import ParameterError
+from traction_plant.validation import require_fields_positive
 
 FloatArray = NDArray[np.float64]
 
@@ -156,7 +157,8 @@ class FrontEndParameters:
     dt_s: float = 1e-3
 
     def __post_init__(self) -> None:
-        for key in (
+        require_fields_positive(
+            self,
             "mode_frequency_hz",
             "envelope_time_constant_s",
             "max_amplitude_nm",
@@ -165,10 +167,7 @@ class FrontEndParameters:
             "fast_growth_1_s",
             "min_envelope_nm",
             "dt_s",
-        ):
-            v = getattr(self, key)
-            if not (math.isfinite(v) and v > 0):
-                raise ParameterError(f"FrontEndParameters.{key} must be finite and > 0, got {v!r}")
+        )
         if not 0.05 <= self.bandwidth <= 0.6:
             raise ParameterError(f"FrontEndParameters.bandwidth must be in [0.05, 0.6], got {self.bandwidth!r}")
         if self.mode_frequency_hz * (1 + self.bandwidth) >= 0.5 / self.dt_s:
@@ -256,17 +255,15 @@ class PassiveParameters:
     dt_s: float = 1e-3
 
     def __post_init__(self) -> None:
-        for key in (
+        require_fields_positive(
+            self,
             "mode_frequency_hz",
             "threshold_rad_s",
             "reduction_rate_nm_per_s",
             "release_rate_nm_per_s",
             "envelope_time_constant_s",
             "dt_s",
-        ):
-            v = getattr(self, key)
-            if not (math.isfinite(v) and v > 0):
-                raise ParameterError(f"PassiveParameters.{key} must be finite and > 0, got {v!r}")
+        )
 
 
 class PassiveReadhesion:

@@ -78,6 +78,7 @@ from traction_estimator.reduced_model import ThreeInertiaModel
 from traction_plant.components import SensorParameters
 from traction_plant.drivetrain import DriveTrainParameters
 from traction_plant.errors import ParameterError
+from traction_plant.validation import require_fields_positive, require_positive
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -117,8 +118,7 @@ class ChainModel:
             ("dampings_nms_per_rad", self.dampings_nms_per_rad, True),
         ):
             for k, v in enumerate(vals):
-                if not (math.isfinite(v) and (v > 0 or (allow_zero and v == 0))):
-                    raise ParameterError(f"ChainModel.{name}[{k}] must be finite and > 0, got {v!r}")
+                require_positive(f"ChainModel.{name}[{k}]", v, allow_zero=allow_zero)
 
     @staticmethod
     def from_reduced(model: ThreeInertiaModel, damping_ratio: float = 0.0) -> ChainModel:
@@ -216,10 +216,7 @@ class MechanicalAbsorber:
     damping_nms_per_rad: float
 
     def __post_init__(self) -> None:
-        for key in ("inertia_kgm2", "stiffness_nm_per_rad", "damping_nms_per_rad"):
-            v = getattr(self, key)
-            if not (math.isfinite(v) and v > 0):
-                raise ParameterError(f"MechanicalAbsorber.{key} must be finite and > 0, got {v!r}")
+        require_fields_positive(self, "inertia_kgm2", "stiffness_nm_per_rad", "damping_nms_per_rad")
 
     @property
     def frequency_rad_s(self) -> float:

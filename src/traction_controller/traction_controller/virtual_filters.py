@@ -81,6 +81,7 @@ from traction_controller.speed import PIParameters, PISpeedController
 from traction_controller.tuning import read_design_file
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
 from traction_plant.errors import ParameterError
+from traction_plant.validation import require_positive
 
 FloatArray = NDArray[np.float64]
 #: Corner of the washout that makes every filter zero at DC (rad/s, module docstring).
@@ -108,10 +109,7 @@ class ResonantFilter:
     damping_ratio: float
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.gain_nms_per_rad) and self.gain_nms_per_rad >= 0):
-            raise ParameterError(
-                f"ResonantFilter.gain_nms_per_rad must be finite and >= 0, got {self.gain_nms_per_rad!r}"
-            )
+        require_positive("ResonantFilter.gain_nms_per_rad", self.gain_nms_per_rad, allow_zero=True)
         if not (math.isfinite(self.phase_rad) and -math.pi <= self.phase_rad <= math.pi):
             raise ParameterError(f"ResonantFilter.phase_rad must be in [-pi, pi], got {self.phase_rad!r}")
         if not (math.isfinite(self.frequency_rad_s) and 1.0 <= self.frequency_rad_s <= 2000.0):
@@ -168,8 +166,7 @@ class VirtualFilterTuning:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.blend_s) and 0 <= self.blend_s <= 2.0):
             raise ParameterError(f"VirtualFilterTuning.blend_s must be in [0, 2] s, got {self.blend_s!r}")
-        if not (math.isfinite(self.margin_1_s) and self.margin_1_s >= 0):
-            raise ParameterError(f"VirtualFilterTuning.margin_1_s must be finite and >= 0, got {self.margin_1_s!r}")
+        require_positive("VirtualFilterTuning.margin_1_s", self.margin_1_s, allow_zero=True)
 
     def to_yaml(self) -> str:
         """YAML text (``schema_version: 1``)."""

@@ -2,7 +2,7 @@
 
 Split as Fig. 4.16 does:
 
-* **design stage** (:func:`design_stage`, once per drive-train series, from
+* **design stage** (:func:`compute_design_stage`, once per drive-train series, from
   the full model; stored in ``data/design/<name>.yaml`` by
   ``tools/design_stage.py``): the decoupling-plane inertia ``J_s``, the
   standstill frequency ``omega_s`` (constant, or a surface over ``omega2``,
@@ -98,12 +98,17 @@ from traction_estimator.reduced_model import (
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
 from traction_plant.errors import IdentificationError, ParameterError
 from traction_plant.params_io import read_named_yaml
+from traction_plant.validation import require_positive
 
 FloatArray = NDArray[np.float64]
 
-#: Wear / ageing ranges of the design stage: wheel wear 0-100 % (Eq. 4.37) and rubber ageing (Eq. 4.36).
-WHEEL_RADIUS_RATIO_RANGE = (0.898, 1.0)
-RUBBER_STIFFNESS_RATIO_RANGE = (1.0, 2.25)
+#: The wear / ageing range the design stage is *fitted* over: wheel wear 0-100 % (Eq. 4.37: the wheel disc
+#: worn to its limit, r_w' 0.898) and rubber ageing (Eq. 4.36: c_r' up to 2.25). Narrower than the range a
+#: drive-train model accepts (``traction_plant.drivetrain.WHEEL_RADIUS_RATIO_RANGE`` (0.8, 1.0) and
+#: ``RUBBER_STIFFNESS_RATIO_RANGE`` (1.0, 4.0)); an estimate outside it is an extrapolation
+#: (:meth:`DesignStage.extrapolation`).
+FITTED_WHEEL_RADIUS_RATIO_RANGE = (0.898, 1.0)
+FITTED_RUBBER_STIFFNESS_RATIO_RANGE = (1.0, 2.25)
 DESIGN_DIR = Path(__file__).resolve().parent / "data" / "design"
 SCHEMA_VERSION = 1
 
@@ -260,10 +265,7 @@ class DesignStage:
             "total_inertia_new_kgm2",
             "gear_ratio",
         ):
-            v = getattr(self, key)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ParameterError(f"DesignStage.{key} must be finite and > 0, got {v!r}")
-            object.__setattr__(self, key, float(v))
+            object.__setattr__(self, key, require_positive(f"DesignStage.{key}", getattr(self, key)))
         if not (math.isfinite(self.phi33) and 0.0 < self.phi33 < 2.0):
             raise ParameterError(f"DesignStage.phi33 must be in (0, 2), got {self.phi33!r}")
         if len(self.omega_s_coefficients) != 6 or not all(math.isfinite(c) for c in self.omega_s_coefficients):
@@ -299,8 +301,7 @@ class DesignStage:
 
     def _check(self, omega2_rad_s: float, omega3_rad_s: float) -> None:
         for label, w in (("omega2_rad_s", omega2_rad_s), ("omega3_rad_s", omega3_rad_s)):
-            if not (isinstance(w, (int, float)) and math.isfinite(w) and w > 0):
-                raise ParameterError(f"{label} must be finite and > 0, got {w!r}")
+            require_positive(label, w)
         if not omega2_rad_s < omega3_rad_s:
             raise ParameterError(f"omega2 = {omega2_rad_s} rad/s must be below omega3 = {omega3_rad_s} rad/s")
 
@@ -352,8 +353,8 @@ class DesignStage:
 
     def fitted_range_rad_s(self) -> tuple[tuple[float, float], tuple[float, float]] | None:
         """The ``(omega2, omega3)`` box this stage was fitted over: the full model's frequencies at the corners
-        of the wear grid (``r_w'`` over :data:`WHEEL_RADIUS_RATIO_RANGE`, ``c_r'`` over
-        :data:`RUBBER_STIFFNESS_RATIO_RANGE` when the drive has rubber joints); ``None`` when no shipped
+        of the wear grid (``r_w'`` over :data:`FITTED_WHEEL_RADIUS_RATIO_RANGE`, ``c_r'`` over
+        :data:`FITTED_RUBBER_STIFFNESS_RATIO_RANGE` when the drive has rubber joints); ``None`` when no shipped
         drive-train carries this stage's name."""
         from traction_plant.params_io import load_drivetrain
 
@@ -361,9 +362,11 @@ class DesignStage:
             params = load_drivetrain(self.name)
         except (ParameterError, OSError):
             return None
-        crs = RUBBER_STIFFNESS_RATIO_RANGE if any(sh.rubber for sh in params.shafts) else (1.0,)
+        crs = FITTED_RUBBER_STIFFNESS_RATIO_RANGE if any(sh.rubber for sh in params.shafts) else (1.0,)
         pts = [
-            full_model_reference(DriveTrain(params.with_wear(rw, cr))) for rw in WHEEL_RADIUS_RATIO_RANGE for cr in crs
+            full_model_reference(DriveTrain(params.with_wear(rw, cr)))
+            for rw in FITTED_WHEEL_RADIUS_RATIO_RANGE
+            for cr in crs
         ]
         w2 = [r.omega2_rad_s for r in pts]
         w3 = [r.omega3_rad_s for r in pts]
@@ -384,7 +387,7 @@ class DesignStage:
             return None
         from traction_plant.params_io import load_drivetrain
 
-        rw, cr = WHEEL_RADIUS_RATIO_RANGE, RUBBER_STIFFNESS_RATIO_RANGE
+        rw, cr = FITTED_WHEEL_RADIUS_RATIO_RANGE, FITTED_RUBBER_STIFFNESS_RATIO_RANGE
         rubber = any(sh.rubber for sh in load_drivetrain(self.name).shafts)
         grid = f"r_w' {rw[0]}..{rw[1]}" + (f", c_r' {cr[0]}..{cr[1]}" if rubber else " (no rubber joints)")
         return f"{self.name}: " + "; ".join(out) + f" (the design stage is fitted over {grid}): an extrapolation"
@@ -507,7 +510,7 @@ def _jt_errors(
     return np.where(np.isfinite(err), err, 1.0)
 
 
-def design_stage(
+def compute_design_stage(
     params: DriveTrainParameters,
     phi33: float | None = None,
     frequency_error: float = 0.005,
@@ -529,8 +532,8 @@ def design_stage(
     new = params.with_wear(1.0, 1.0)
     dt_new = DriveTrain(new)
     has_rubber = any(s.rubber for s in params.shafts)
-    rws = np.linspace(*WHEEL_RADIUS_RATIO_RANGE, n_grid)
-    crs = np.linspace(*RUBBER_STIFFNESS_RATIO_RANGE, n_grid) if has_rubber else np.array([1.0])
+    rws = np.linspace(*FITTED_WHEEL_RADIUS_RATIO_RANGE, n_grid)
+    crs = np.linspace(*FITTED_RUBBER_STIFFNESS_RATIO_RANGE, n_grid) if has_rubber else np.array([1.0])
     sweep = wear_sweep(params, rws, crs)
     ref = full_model_reference(dt_new)
     w2n, w3n, jtn = ref.omega2_rad_s, ref.omega3_rad_s, ref.total_inertia_kgm2

@@ -62,6 +62,7 @@ import scipy.special
 from numpy.typing import NDArray
 
 from traction_plant.errors import IdentificationError, ParameterError
+from traction_plant.validation import require_fields_positive, require_positive
 
 FloatArray = NDArray[np.float64]
 
@@ -118,10 +119,7 @@ class IdentificationSettings:
             raise ParameterError(
                 f"IdentificationSettings.min_prominence must be in (0, 1], got {self.min_prominence!r}"
             )
-        for key in ("segment_s", "smoothing_hz", "min_snr", "min_separation_hz", "fit_half_width_hz"):
-            v = getattr(self, key)
-            if not (math.isfinite(v) and v > 0):
-                raise ParameterError(f"IdentificationSettings.{key} must be finite and > 0, got {v!r}")
+        require_fields_positive(self, "segment_s", "smoothing_hz", "min_snr", "min_separation_hz", "fit_half_width_hz")
 
 
 @dataclass(frozen=True)
@@ -165,8 +163,7 @@ def power_spectrum(
     if not np.all(np.isfinite(x)):
         bad = int(np.flatnonzero(~np.isfinite(x))[0])
         raise IdentificationError(f"speed signal is not finite at sample {bad} (value {x[bad]!r})")
-    if not (math.isfinite(dt_s) and dt_s > 0):
-        raise ParameterError(f"dt_s must be finite and > 0, got {dt_s!r}")
+    require_positive("dt_s", dt_s)
     t = np.arange(x.size) * dt_s
     trend = np.polynomial.Polynomial.fit(t, x, st.detrend_degree)
     resid = x - trend(t)

@@ -53,6 +53,7 @@ from numpy.typing import NDArray
 
 from traction_estimator.reduced_model import ThreeInertiaModel
 from traction_plant.errors import ModelError, ParameterError
+from traction_plant.validation import require_fields_positive
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -110,10 +111,7 @@ class ObserverPoles:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.zeta) and 0.0 < self.zeta < 1.0):
             raise ParameterError(f"ObserverPoles.zeta must be in (0, 1), got {self.zeta!r}")
-        for key in ("frequency_scale", "rigid_pole_rad_s", "disturbance_pole_rad_s"):
-            v = getattr(self, key)
-            if not (math.isfinite(v) and v > 0):
-                raise ParameterError(f"ObserverPoles.{key} must be finite and > 0, got {v!r}")
+        require_fields_positive(self, "frequency_scale", "rigid_pole_rad_s", "disturbance_pole_rad_s")
         if self.rigid_pole_rad_s == self.disturbance_pole_rad_s:
             raise ParameterError("ObserverPoles.rigid_pole_rad_s and disturbance_pole_rad_s must differ")
 

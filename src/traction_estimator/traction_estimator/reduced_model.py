@@ -48,6 +48,7 @@ from numpy.typing import NDArray
 
 from traction_plant.drivetrain import DriveTrain
 from traction_plant.errors import IdentificationError, ModelError, ParameterError
+from traction_plant.validation import require_positive
 
 FloatArray = NDArray[np.float64]
 
@@ -67,13 +68,6 @@ class SpeedSensor(enum.Enum):
     MOTOR = "motor"  # omega_r, Eq. 4.23
     DIRECT_WHEEL = "direct_wheel"  # omega_d, Eq. 4.38
     INDIRECT_WHEEL = "indirect_wheel"  # omega_i, Eq. 4.40
-
-
-def _positive(name: str, value: float) -> float:
-    v = float(value)
-    if not math.isfinite(v) or v <= 0.0:
-        raise ParameterError(f"{name} must be finite and > 0, got {value!r}")
-    return v
 
 
 @dataclass(frozen=True)
@@ -102,7 +96,7 @@ class ThreeInertiaModel:
 
     def __post_init__(self) -> None:
         for name in ("j1_kgm2", "c1_nm_per_rad", "j2_kgm2", "c2_nm_per_rad", "j3_kgm2", "gear_ratio"):
-            object.__setattr__(self, name, _positive(f"ThreeInertiaModel.{name}", getattr(self, name)))
+            object.__setattr__(self, name, require_positive(f"ThreeInertiaModel.{name}", getattr(self, name)))
         if not isinstance(self.method, ReductionMethod):
             raise ParameterError(f"ThreeInertiaModel.method must be a ReductionMethod, got {self.method!r}")
 
@@ -187,7 +181,7 @@ class ThreeInertiaModel:
 
     def scaled(self, factor: float) -> ThreeInertiaModel:
         """All inertias and stiffnesses times ``factor`` (same frequencies and mode shapes)."""
-        f = _positive("factor", factor)
+        f = require_positive("factor", factor)
         return ThreeInertiaModel(
             self.j1_kgm2 * f,
             self.c1_nm_per_rad * f,
@@ -308,9 +302,9 @@ def frequency_response_model(
 
     See the module docstring for the derivation of Eq. 4.9-4.15.
     """
-    w2, w3 = _positive("omega2_rad_s", omega2_rad_s), _positive("omega3_rad_s", omega3_rad_s)
-    z2, z3 = _positive("zero2_rad_s", zero2_rad_s), _positive("zero3_rad_s", zero3_rad_s)
-    jt = _positive("total_inertia_kgm2", total_inertia_kgm2)
+    w2, w3 = require_positive("omega2_rad_s", omega2_rad_s), require_positive("omega3_rad_s", omega3_rad_s)
+    z2, z3 = require_positive("zero2_rad_s", zero2_rad_s), require_positive("zero3_rad_s", zero3_rad_s)
+    jt = require_positive("total_inertia_kgm2", total_inertia_kgm2)
     if not z2 < w2 < z3 < w3:
         raise ModelError(f"poles and zeros must interlace: zero2 {z2} < omega2 {w2} < zero3 {z3} < omega3 {w3}")
     a0, a2 = w2**2 * w3**2, w2**2 + w3**2  # Eq. 4.3-4.4
@@ -350,7 +344,7 @@ def modal_algorithm(
     j1_kgm2
         ... or ``J1 = J_s`` does (Eq. 4.48, parameter estimation).
     """
-    w2, w3 = _positive("omega2_rad_s", omega2_rad_s), _positive("omega3_rad_s", omega3_rad_s)
+    w2, w3 = require_positive("omega2_rad_s", omega2_rad_s), require_positive("omega3_rad_s", omega3_rad_s)
     phi = np.asarray(mode_shapes, dtype=float)
     if phi.shape != (3, 2) or not np.all(np.isfinite(phi)):
         raise ParameterError(f"mode_shapes must be a finite 3x2 array, got shape {phi.shape}")
@@ -373,9 +367,9 @@ def modal_algorithm(
     if (total_inertia_kgm2 is None) == (j1_kgm2 is None):
         raise ParameterError("give exactly one of total_inertia_kgm2 (Eq. 4.35) and j1_kgm2 (Eq. 4.48)")
     if total_inertia_kgm2 is not None:
-        scale = _positive("total_inertia_kgm2", total_inertia_kgm2) / (1.0 + j2 + j3)
+        scale = require_positive("total_inertia_kgm2", total_inertia_kgm2) / (1.0 + j2 + j3)
     else:
-        scale = _positive("j1_kgm2", float(j1_kgm2))  # type: ignore[arg-type]
+        scale = require_positive("j1_kgm2", float(j1_kgm2))  # type: ignore[arg-type]
     return ThreeInertiaModel(scale, c1 * scale, j2 * scale, c2 * scale, j3 * scale, method=method)
 
 

@@ -36,6 +36,7 @@ import scipy.signal
 from numpy.typing import NDArray
 
 from traction_plant.errors import ParameterError
+from traction_plant.validation import require_positive
 
 FloatArray = NDArray[np.float64]
 
@@ -91,8 +92,7 @@ class EventDetectorConfig:
         nyq = 0.5 / self.dt_s
         if not (0 < lo < hi < nyq):
             raise ParameterError(f"band_hz must satisfy 0 < lo < hi < {nyq:g} Hz, got {self.band_hz!r}")
-        if not (math.isfinite(self.start_threshold_nm) and self.start_threshold_nm > 0):
-            raise ParameterError(f"start_threshold_nm must be > 0, got {self.start_threshold_nm!r}")
+        require_positive("start_threshold_nm", self.start_threshold_nm)
         if not 0 < self.release_ratio <= 1:
             raise ParameterError(f"release_ratio must be in (0, 1], got {self.release_ratio!r}")
 

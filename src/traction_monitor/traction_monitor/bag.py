@@ -33,9 +33,9 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
@@ -45,6 +45,10 @@ from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
 from traction_plant.errors import BagError
+from traction_plant.timebase import join_ns, ns_to_seconds
+
+if TYPE_CHECKING:
+    from traction_contract import Topic
 
 PRIMITIVES = {
     "bool",
@@ -158,7 +162,7 @@ def stamp_ns_from_cdr(data: bytes | memoryview) -> int | None:
         return None
     little = data[1] == 1
     sec, nsec = struct.unpack_from("<iI" if little else ">iI", data, 4)
-    return int(sec) * 1_000_000_000 + int(nsec)
+    return join_ns(int(sec), int(nsec))
 
 
 def step_from_cdr(data: bytes | memoryview) -> int:
@@ -298,15 +302,6 @@ class BagMessage:
     data: bytes
 
 
-@dataclass
-class ReadResult:
-    """What :func:`read_messages` found: complete, or truncated at ``error_offset``."""
-
-    messages: list[BagMessage] = field(default_factory=list)
-    truncated: bool = False
-    error: str = ""
-
-
 def resolve_bag(path: str | Path) -> Path:
     """The ``.mcap`` file of ``path``: the file itself, or the one file of a rosbag2 bag directory
     (``metadata.yaml`` + ``<name>_0.mcap``, what ``ros2 bag record`` writes).
@@ -370,6 +365,24 @@ def read_messages(
     yield from _stream_recover(path, damage if damage is not None else {})
 
 
+def decoded(path: str | Path, *topics: Topic, recover: bool = False) -> Iterator[tuple[Topic, BagMessage, Any]]:
+    """``(topic, raw, message)`` for each recorded message of one of ``topics`` (any namespace), deserialised.
+
+    The one way the tools read typed messages from a bag: :func:`read_messages` (its errors and
+    ``recover``), the topic matched by :meth:`traction_contract.Topic.matches` on the contract's name *and*
+    type (a foreign topic of the same name with another type is skipped), the class from
+    :func:`message_class`.
+    """
+    from rclpy.serialization import deserialize_message
+
+    classes = {t.type_name: message_class(t.type_name) for t in topics}
+    for m in read_messages(path, recover=recover):
+        for t in topics:
+            if m.type_name == t.type_name and t.matches(m.topic):
+                yield t, m, deserialize_message(m.data, classes[t.type_name])
+                break
+
+
 @dataclass(frozen=True)
 class BagIndex:
     """What a bag holds, without its messages: topic -> type name, the log-time range and the count."""
@@ -382,7 +395,7 @@ class BagIndex:
     @property
     def duration_s(self) -> float:
         """From the first to the last message, s."""
-        return (self.end_ns - self.start_ns) / 1e9
+        return ns_to_seconds(self.end_ns - self.start_ns)
 
 
 def index_bag(path: str | Path, recover: bool = False) -> BagIndex:
@@ -476,7 +489,7 @@ def inspect_bag(path: str | Path, recover: bool = False) -> dict[str, Any]:
         "message_count": sum(t["count"] for t in out_topics.values()),
         "start_ns": first,
         "end_ns": last,
-        "duration_s": 0.0 if first is None or last is None else (last - first) / 1e9,
+        "duration_s": 0.0 if first is None or last is None else ns_to_seconds(last - first),
         "read_s": time.perf_counter() - t0,
         "finite": first is not None and math.isfinite(float(first)),
         # with --recover on a damaged file: where the readable part ends, and how much is lost after it

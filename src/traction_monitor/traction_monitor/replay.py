@@ -36,6 +36,8 @@ from typing import Any
 from traction_contract import find
 from traction_monitor.bag import BagIndex, BagMessage, index_bag, message_class, read_messages
 from traction_plant.errors import BagError, ParameterError
+from traction_plant.timebase import ns_to_seconds, seconds_to_ns
+from traction_plant.validation import require_positive
 
 
 @dataclass
@@ -65,8 +67,7 @@ class ReplayOptions:
     def __post_init__(self) -> None:
         if not self.fast and not (0 < self.rate <= 1000):
             raise ParameterError(f"--rate must be in (0, 1000], got {self.rate!r}")
-        if not (math.isfinite(self.start_s) and self.start_s >= 0):
-            raise ParameterError(f"--start-s must be a finite number >= 0, got {self.start_s!r}")
+        require_positive("--start-s", self.start_s, allow_zero=True)
         if not math.isnan(self.end_s) and not (math.isfinite(self.end_s) and self.end_s > self.start_s):
             raise ParameterError(f"--end-s must be finite and > --start-s ({self.start_s!r}), got {self.end_s!r}")
         if self.passes < 0:
@@ -80,8 +81,8 @@ class ReplayOptions:
             raise ParameterError(
                 f"--start-s {self.start_s:g} is past the end of bag {bag}: it spans 0 .. {index.duration_s:.3f} s"
             )
-        end = index.end_ns if math.isnan(self.end_s) else min(index.end_ns, index.start_ns + round(self.end_s * 1e9))
-        return index.start_ns + round(self.start_s * 1e9), end
+        end = index.end_ns if math.isnan(self.end_s) else min(index.end_ns, index.start_ns + seconds_to_ns(self.end_s))
+        return index.start_ns + seconds_to_ns(self.start_s), end
 
 
 def parse_remaps(items: Sequence[str]) -> dict[str, str]:
@@ -196,7 +197,7 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
                     # heartbeats (seconds apart), so they cannot pace a fast replay
                     due = t0_wall + i / options.fast_msgs_per_s
                 else:
-                    due = t0_wall + max(0, m.log_time_ns - lo_ns) / 1e9 / options.rate
+                    due = t0_wall + ns_to_seconds(max(0, m.log_time_ns - lo_ns)) / options.rate
                 delay = due - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)

@@ -33,40 +33,39 @@ from traction_monitor.analysis import (
     gradient_spectrum,
     slip_segments,
 )
-from traction_monitor.bag import inspect_bag, read_messages
+from traction_monitor.bag import decoded, inspect_bag
 from traction_plant.errors import BagError
+from traction_plant.timebase import ns_to_seconds
 
 
 def _load(bag: Path, recover: bool) -> dict[str, Any]:
-    from rclpy.serialization import deserialize_message
-    from traction_msgs.msg import ControllerStatus, DriveTrainInfo, DriveTrainState
-
+    """The plant's state, the controller's transitions and the drive's info, in one pass over the bag."""
     rows: list[tuple[float, ...]] = []
+    inertia_speeds: list[Any] = []
     states: list[tuple[float, int, str]] = []
     info = None
-    for m in read_messages(bag, recover=recover):
-        if PLANT_STATE.matches(m.topic):
-            s = deserialize_message(m.data, DriveTrainState)
-            w = s.inertia_speeds_rad_s
+    for topic, m, msg in decoded(bag, PLANT_STATE, CONTROLLER_STATUS, DRIVE_INFO, recover=recover):
+        if topic is PLANT_STATE:
+            w = msg.inertia_speeds_rad_s
+            inertia_speeds.append(w)
             rows.append(
                 (
-                    m.log_time_ns / 1e9,
+                    ns_to_seconds(m.log_time_ns),
                     w[0],
-                    s.hollow_shaft_torque_nm,
-                    s.wheelset_shaft_torque_nm,
-                    s.indirect_wheel_slip_m_s,
-                    s.electromagnetic_torque_nm,
-                    s.indirect_adhesion_gradient_s_m,
-                    s.step,
-                    s.adhesion_condition,
+                    msg.hollow_shaft_torque_nm,
+                    msg.wheelset_shaft_torque_nm,
+                    msg.indirect_wheel_slip_m_s,
+                    msg.electromagnetic_torque_nm,
+                    msg.indirect_adhesion_gradient_s_m,
+                    msg.step,
+                    msg.adhesion_condition,
                 )
             )
-        elif CONTROLLER_STATUS.matches(m.topic):
-            st = deserialize_message(m.data, ControllerStatus)
-            if not states or states[-1][1] != st.state:  # a transition (status repeats every period)
-                states.append((m.log_time_ns / 1e9, int(st.state), str(st.transition_cause)))
-        elif DRIVE_INFO.matches(m.topic):
-            info = deserialize_message(m.data, DriveTrainInfo)
+        elif topic is CONTROLLER_STATUS:
+            if not states or states[-1][1] != msg.state:  # a transition (status repeats every period)
+                states.append((ns_to_seconds(m.log_time_ns), int(msg.state), str(msg.transition_cause)))
+        else:
+            info = msg
     if not rows:
         raise BagError(f"bag {bag} has no plant/state messages to report on")
     arr = np.array(rows)
@@ -78,11 +77,7 @@ def _load(bag: Path, recover: bool) -> dict[str, Any]:
                 wheels["direct"] = i
             elif "indirect-driven" in name:
                 wheels["indirect"] = i
-    speeds = []
-    for m in read_messages(bag, recover=recover):
-        if PLANT_STATE.matches(m.topic):
-            s = deserialize_message(m.data, DriveTrainState)
-            speeds.append((s.inertia_speeds_rad_s[wheels["direct"]], s.inertia_speeds_rad_s[wheels["indirect"]]))
+    speeds = [(w[wheels["direct"]], w[wheels["indirect"]]) for w in inertia_speeds]
     return {"data": arr, "wheels": np.array(speeds), "states": states, "info": info, "wheel_index": wheels}
 
 

@@ -32,6 +32,8 @@ from traction_monitor.analysis import (
 )
 from traction_monitor.maintenance import Finding, Level, assess
 from traction_plant.errors import ParameterError
+from traction_plant.timebase import seconds_to_ns
+from traction_plant.validation import require_positive
 
 #: labels kept for virtual samples not yet received (10 s at 1 kHz)
 LABELS_KEPT = 10_000
@@ -88,9 +90,7 @@ class MonitorSettings:
         if not 0.01 <= self.publish_period_s <= 3600:
             raise ParameterError(f"parameter publish_period_s must be in [0.01, 3600], got {self.publish_period_s!r}")
         for name in ("event_threshold_nm", "reference_max_nm", "stale_after_s", "test_callback_delay_s"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v >= 0):
-                raise ParameterError(f"parameter {name} must be finite and >= 0, got {v!r}")
+            require_positive(f"parameter {name}", getattr(self, name), allow_zero=True)
 
     @property
     def input_topic(self) -> str:
@@ -156,7 +156,7 @@ class MonitorSession:
         self.samples = 0
         self.last_sample_s = now_s
         self.stamp_ns = 0
-        self._period_ns = max(1, round(settings.publish_period_s * 1e9))
+        self._period_ns = max(1, seconds_to_ns(settings.publish_period_s))
         self._next_publish_ns = self._period_ns
         self.rubber_stiffness_ratio: float | None = None
         self.wheel_radius_ratio: float | None = None

@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from traction_plant.errors import ParameterError
+from traction_plant.validation import require_fields_positive
 
 FloatArray = NDArray[np.float64]
 
@@ -94,10 +95,7 @@ class AdhesionCurve:
     fall_scale_m_s: float = 1.6
 
     def __post_init__(self) -> None:
-        for name in ("mu_rise", "rise_s_per_m", "fall_scale_m_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ParameterError(f"AdhesionCurve.{name} must be finite and > 0, got {v!r}")
+        require_fields_positive(self, "mu_rise", "rise_s_per_m", "fall_scale_m_s")
         if not (math.isfinite(self.mu_fall) and 0 <= self.mu_fall < self.mu_rise):
             raise ParameterError(f"AdhesionCurve.mu_fall must be in [0, mu_rise={self.mu_rise}), got {self.mu_fall!r}")
 

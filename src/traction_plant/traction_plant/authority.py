@@ -16,6 +16,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from traction_plant.errors import ParameterError
+
 
 @dataclass(frozen=True)
 class Endpoint:
@@ -26,7 +28,7 @@ class Endpoint:
 
     def __post_init__(self) -> None:
         if not self.node:
-            raise ValueError("Endpoint.node must be a node name, got ''")
+            raise ParameterError("Endpoint.node must be a node name, got ''")
 
 
 #: how long a fault report waits for DDS discovery to name a new publisher's node (the fault itself does not wait)

@@ -12,6 +12,7 @@ from enum import Enum
 
 from traction_plant.adhesion import AdhesionCondition, AdhesionCurve
 from traction_plant.errors import ParameterError
+from traction_plant.validation import require_positive
 
 G_M_S2 = 9.81
 
@@ -155,8 +156,7 @@ class AdhesionSegment:
     condition: AdhesionCondition = AdhesionCondition.CUSTOM
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.start) and self.start >= 0):
-            raise ParameterError(f"AdhesionSegment.start must be finite and >= 0, got {self.start!r}")
+        require_positive("AdhesionSegment.start", self.start, allow_zero=True)
 
 
 @dataclass(frozen=True)

@@ -31,14 +31,9 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from traction_plant.errors import ModelError, ParameterError
+from traction_plant.validation import require_positive
 
 FloatArray = NDArray[np.float64]
-
-
-def _finite_positive(name: str, value: float, allow_zero: bool = False) -> None:
-    if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ParameterError(f"{name} must be finite and {bound}, got {value!r}")
 
 
 #: Valid wear state: wheel radius ratio ``r_w'`` (worn to 80 % of new) ...
@@ -79,10 +74,10 @@ class Shaft:
     def __post_init__(self) -> None:
         if self.a < 1 or self.b < 1 or self.a == self.b:
             raise ParameterError(f"shaft {self.a}-{self.b}: inertia numbers must be distinct and >= 1")
-        _finite_positive(f"shaft {self.name}.stiffness_nm_per_rad", self.stiffness_nm_per_rad)
-        _finite_positive(f"shaft {self.name}.damping_nms_per_rad", self.damping_nms_per_rad, allow_zero=True)
-        _finite_positive(f"shaft {self.name}.ratio", self.ratio)
-        _finite_positive(f"shaft {self.name}.backlash_rad", self.backlash_rad, allow_zero=True)
+        require_positive(f"shaft {self.name}.stiffness_nm_per_rad", self.stiffness_nm_per_rad)
+        require_positive(f"shaft {self.name}.damping_nms_per_rad", self.damping_nms_per_rad, allow_zero=True)
+        require_positive(f"shaft {self.name}.ratio", self.ratio)
+        require_positive(f"shaft {self.name}.backlash_rad", self.backlash_rad, allow_zero=True)
 
     @property
     def name(self) -> str:
@@ -148,7 +143,7 @@ class DriveTrainParameters:
                 f"{self.name}: inertia_names has {len(self.inertia_names)} entries, inertias_kgm2 has {n}"
             )
         for i, j in enumerate(self.inertias_kgm2, start=1):
-            _finite_positive(f"{self.name}.inertias_kgm2[{i}]", j)
+            require_positive(f"{self.name}.inertias_kgm2[{i}]", j)
         for label, num in (
             ("motor", self.motor),
             ("direct_wheel", self.direct_wheel),
@@ -181,7 +176,7 @@ class DriveTrainParameters:
             if ra == rb:
                 raise ModelError(f"{self.name}: shaft {s.name} closes a loop; topology must be a tree")
             parent[ra] = rb
-        _finite_positive(f"{self.name}.wheel_radius_new_m", self.wheel_radius_new_m)
+        require_positive(f"{self.name}.wheel_radius_new_m", self.wheel_radius_new_m)
         if not 0.0 <= self.wheel_disc_inertia_fraction <= 1.0:
             raise ParameterError(
                 f"{self.name}.wheel_disc_inertia_fraction must be in [0, 1], got {self.wheel_disc_inertia_fraction!r}"

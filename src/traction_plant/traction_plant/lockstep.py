@@ -24,6 +24,7 @@ import math
 from dataclasses import dataclass
 
 from traction_plant.authority import conflicting_command
+from traction_plant.validation import require_fields_positive
 
 
 class Decision(enum.Enum):
@@ -127,10 +128,7 @@ class Watchdog:
     tripped: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("timeout_s", "ramp_nm_per_s", "dt_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"Watchdog.{name} must be finite and > 0, got {v!r}")
+        require_fields_positive(self, "timeout_s", "ramp_nm_per_s", "dt_s")
 
     def command(self, torque_nm: float, now_s: float) -> None:
         """A fresh, finite command at ``now_s`` (monotonic seconds)."""

@@ -359,16 +359,6 @@ class BatchSimulator:
             raise SimulationError(f"brake torques must be finite, got {torques_nm!r}")
         self.brake_torques_nm[:] = t
 
-    def _mu(self, w: int, dv: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """``mu`` and ``dmu/d(dv)`` of wheel ``w`` (0 direct, 1 indirect) at slips ``dv``."""
-        mr, b, mf, lam = self.curves[w]
-        a = np.abs(dv)
-        e1 = np.exp(-b * a)
-        e2 = np.exp(-a / lam)
-        mu = np.sign(dv) * (mr * (1 - e1) - mf * (1 - e2))
-        grad = mr * b * e1 - mf / lam * e2
-        return mu, grad
-
     def _views(self, sel_out: FloatArray, u: FloatArray) -> tuple[Any, ...]:
         """Row views used by :meth:`_forces` (built once per buffer)."""
         brakes = [u[c] for c in self.model.brake_cols]

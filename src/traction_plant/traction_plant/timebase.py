@@ -8,6 +8,8 @@ directly avoids accumulating float error over long runs.
 
 from __future__ import annotations
 
+from traction_plant.errors import ParameterError
+
 NS_PER_S = 1_000_000_000
 
 
@@ -28,14 +30,14 @@ def step_to_ns(step: int, dt_s: float) -> int:
     step_to_ns(k)`` is the same integer for every ``k``.
     """
     if step < 0:
-        raise ValueError(f"step must be >= 0, got {step}")
+        raise ParameterError(f"step must be >= 0, got {step}")
     return step * seconds_to_ns(dt_s)
 
 
 def split_ns(t_ns: int) -> tuple[int, int]:
     """Split nanoseconds into the ``(sec, nanosec)`` pair of ``builtin_interfaces/Time``."""
     if t_ns < 0:
-        raise ValueError(f"time must be >= 0 ns, got {t_ns}")
+        raise ParameterError(f"time must be >= 0 ns, got {t_ns}")
     return t_ns // NS_PER_S, t_ns % NS_PER_S
 
 
