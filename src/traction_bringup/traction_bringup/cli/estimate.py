@@ -1,0 +1,40 @@
+"""``traction estimate``: wear/ageing and reduced model from omega2, omega3 (Sec. 4.4)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from traction_plant.jsonout import dumps as json_dumps
+
+HELP = "wear/ageing and reduced model from omega2, omega3 (Sec. 4.4)"
+
+
+def build(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--drivetrain", default="branched", metavar="NAME|PATH", help="design stage (name or YAML)")
+    p.add_argument("--omega2", type=float, required=True, help="identified omega2, rad/s")
+    p.add_argument("--omega3", type=float, required=True, help="identified omega3, rad/s")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Parameter estimation (Sec. 4.4): J_t, c_r', r_w' and the reduced model from omega2, omega3."""
+
+    from traction_estimator.estimation import load_design_stage
+
+    stage = load_design_stage(args.drivetrain)
+    est = stage.estimate(args.omega2, args.omega3)
+    d: dict[str, Any] = dict(est.as_dict())
+    warning = stage.extrapolation(args.omega2, args.omega3)
+    d["extrapolated"] = warning is not None
+    if warning is not None:
+        d["warning"] = warning
+        print(f"traction estimate: warning: {warning}", file=sys.stderr)
+    if args.json:
+        print(json_dumps(d))
+    else:
+        for k, v in d.items():
+            if isinstance(v, float):
+                print(f"{k:20s} {v:.6g}")
+    return 0

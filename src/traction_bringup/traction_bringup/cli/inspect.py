@@ -1,0 +1,39 @@
+"""``traction inspect``: topics, counts, duration and step gaps of a bag."""
+
+from __future__ import annotations
+
+import argparse
+
+from traction_plant.jsonout import dumps as json_dumps
+from traction_plant.timebase import ns_to_seconds
+
+HELP = "topics, counts, duration and step gaps of a bag"
+
+
+def build(p: argparse.ArgumentParser) -> None:
+    p.add_argument("bag", help="an .mcap file")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+    p.add_argument("--recover", action="store_true", help="read a truncated bag up to the damage")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Topics, types, counts, duration, time range and step gaps of a bag."""
+
+    from traction_monitor.bag import inspect_bag
+
+    info = inspect_bag(args.bag, recover=args.recover)
+    if args.json:
+        print(json_dumps(info))
+        return 0
+    t0, t1 = info["start_ns"], info["end_ns"]
+    span = "" if t0 is None else f" ({ns_to_seconds(t0):.3f} .. {ns_to_seconds(t1):.3f} s log time)"
+    print(f"{info['path']}: {info['message_count']} messages, {info['duration_s']:.3f} s{span}")
+    if info.get("recovered"):
+        print(f"  recovered: readable up to byte {info['damage_at_byte']}, {info['lost_bytes']} bytes after it lost")
+    for topic, t in info["topics"].items():
+        steps = ""
+        if "first_step" in t:
+            gaps = t["step_gaps"]
+            steps = f"  steps {t['first_step']}..{t['last_step']}" + (f", gaps {gaps}" if gaps else "")
+        print(f"  {topic:32s} {t['type']:40s} {t['count']:8d}{steps}")
+    return 0

@@ -1,0 +1,87 @@
+"""``traction run``: run a scenario across the nodes, record a bag, print a summary."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from traction_plant.jsonout import dumps as json_dumps
+
+HELP = "run a scenario across the nodes, record a bag, print a summary"
+
+
+def build(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="scenario name (traction scenarios) or YAML path")
+    p.add_argument("--out", default=None, help="bag path (default bags/<scenario>-<UTC>.mcap)")
+    p.add_argument("--namespace", default="", help="ROS namespace of the axle, e.g. /axle1")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--processes", action="store_true", help="one OS process per node (the default)")
+    mode.add_argument("--single-process", action="store_true", help="all nodes in this process on one executor")
+    mode.add_argument(
+        "--graph",
+        default="",
+        metavar="NAME|PATH",
+        help="a graph file: the processes and the nodes each hosts (traction graphs; --processes = one_per_node, "
+        "--single-process = embedded, onboard = drive | control unit | diagnostics)",
+    )
+    p.add_argument("--realtime", action="store_true", help="wall-clock pacing with the plant's watchdog")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run a scenario across the nodes, record it, print the summary."""
+    from pathlib import Path
+
+    from traction_bringup.graph import load_graph
+    from traction_bringup.run import format_summary, run_scenario, run_scenario_single_process
+    from traction_bringup.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out) if args.out else None
+    if scenario.sweep:
+        return _run_sweep(args, scenario, out)
+    graph = load_graph(args.graph or ("embedded" if args.single_process else "one_per_node"))
+    graph.single_axle()  # refused before anything starts: the file, the key, the reason
+    if any(p.in_run for p in graph.processes):
+        summary = run_scenario_single_process(
+            scenario, out=out, namespace=args.namespace, realtime=args.realtime, graph=graph
+        )
+    else:
+        summary = run_scenario(scenario, out=out, namespace=args.namespace, realtime=args.realtime, graph=graph)
+    print(json_dumps(summary) if args.json else format_summary(summary))
+    if summary["error"]:
+        print(f"traction run: error: {summary['error']}", file=sys.stderr)
+    return int(summary["exit_code"])
+
+
+def _run_sweep(args: argparse.Namespace, scenario: Any, out: Path | None) -> int:
+    """A ``sweep:`` scenario: one run (and bag) per value, then identified vs. plant per run."""
+
+    from traction_bringup.run import format_summary, run_scenario, run_scenario_single_process, sweep_row
+
+    rows = []
+    summaries = []
+    for variant in scenario.variants():
+        bag = (
+            None if out is None else out.with_name(f"{out.stem}-{variant.name.removeprefix(scenario.name + '-')}.mcap")
+        )
+        if args.single_process:
+            s = run_scenario_single_process(variant, out=bag, namespace=args.namespace, realtime=args.realtime)
+        else:
+            s = run_scenario(variant, out=bag, namespace=args.namespace, realtime=args.realtime)
+        summaries.append(s)
+        rows.append(sweep_row(variant, s))
+        if not args.json:
+            print(format_summary(s))
+        if s["interrupted"]:
+            break
+    result = {"scenario": scenario.name, "sweep": rows, "runs": summaries}
+    if args.json:
+        print(json_dumps(result))
+    else:
+        print("sweep: identified vs. plant (natural identification, Sec. 4.5; estimation, Sec. 4.4)")
+        for r in rows:
+            print("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in r.items()))
+    return max((int(s["exit_code"]) for s in summaries), default=0)
