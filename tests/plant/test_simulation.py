@@ -108,7 +108,7 @@ def test_batch_and_single_simulators_agree(backlash: bool) -> None:
     cfg = _with_backlash(cfg) if backlash else cfg
     single = Simulator(cfg)
     batch = BatchSimulator(cfg, 3)
-    single.batch.set_brake_torques(np.array([2000.0, 1000.0]))
+    single.set_brake_torques(np.array([2000.0, 1000.0]))
     batch.set_brake_torques(np.array([2000.0, 1000.0]))
     for step in range(300):
         # smooth commands keep the gears in contact: rattling through the dead band is an

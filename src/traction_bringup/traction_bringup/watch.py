@@ -51,7 +51,7 @@ from rich.text import Text
 from traction_bringup import CLI_ARGS
 from traction_controller import schemes
 from traction_plant.errors import ParameterError
-from traction_plant.timebase import join_ns, ns_to_seconds
+from traction_plant.timebase import stamp_seconds
 
 STATES = {0: "GO", 1: "PROCEED WITH CAUTION", 2: "STOP", 3: "FAULT"}
 STATE_STYLE = {0: "bold green", 1: "bold yellow", 2: "bold red", 3: "bold white on red"}
@@ -127,7 +127,7 @@ class WatchModel:
     @staticmethod
     def _stamp_s(m: Any) -> float:
         s = m.header.stamp
-        return ns_to_seconds(join_ns(s.sec, s.nanosec))
+        return stamp_seconds(s.sec, s.nanosec)
 
     def on_feedback(self, m: Any) -> None:
         """``drive/feedback``: the step, its simulation time (the stamp), ω1 and T_e."""

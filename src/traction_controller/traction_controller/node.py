@@ -24,7 +24,7 @@ from traction_contract import convert
 from traction_controller.session import PARAMETERS, RANGES, RUNTIME_PARAMETERS, STATE_LEVEL, Answer, ControllerSession
 from traction_plant.errors import ParameterError
 from traction_plant.managed import ManagedNode, endpoints_of, spin_managed
-from traction_plant.timebase import join_ns, ns_to_seconds
+from traction_plant.timebase import stamp_seconds
 
 
 class ControllerNode(ManagedNode[ControllerSession]):
@@ -69,7 +69,7 @@ class ControllerNode(ManagedNode[ControllerSession]):
 
     def _on_feedback(self, m: DriveFeedback) -> None:
         self.s.feedback_seen(time.monotonic())
-        t = ns_to_seconds(join_ns(m.header.stamp.sec, m.header.stamp.nanosec))
+        t = stamp_seconds(m.header.stamp.sec, m.header.stamp.nanosec)
         present = self._speed_sub.publisher_count > 0
         speed, torque = m.motor_speed_rad_s, m.electromagnetic_torque_nm
         self._send(self.s.on_feedback(int(m.step), t, speed, torque, present, tag=m.header))

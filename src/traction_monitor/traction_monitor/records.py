@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from traction_monitor.bag import decoded
 from traction_plant.errors import BagError
-from traction_plant.timebase import join_ns, ns_to_seconds
+from traction_plant.timebase import stamp_seconds
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,7 @@ def feedback_record(path: str | Path, topic: str = "", recover: bool = False) ->
             continue
         steps.append(int(fb.step))
         speed.append(float(fb.motor_speed_rad_s))
-        stamps.append(ns_to_seconds(join_ns(fb.header.stamp.sec, fb.header.stamp.nanosec)))
+        stamps.append(stamp_seconds(fb.header.stamp.sec, fb.header.stamp.nanosec))
     if len(steps) < 2:
         raise BagError(f"{path}: no DriveFeedback on {topic or 'a topic ending in drive/feedback'}")
     order = np.argsort(steps, kind="stable")

@@ -44,3 +44,14 @@ def split_ns(t_ns: int) -> tuple[int, int]:
 def join_ns(sec: int, nanosec: int) -> int:
     """Inverse of :func:`split_ns`."""
     return sec * NS_PER_S + nanosec
+
+
+def stamp_seconds(sec: int, nanosec: int) -> float:
+    """A ROS ``builtin_interfaces/Time`` as float seconds: ``sec + nanosec * 1e-9``.
+
+    Within one ulp of ``ns_to_seconds(join_ns(sec, nanosec))``, and the form every node and tool uses, so
+    that a stamp means the same float everywhere. Not to be "improved" in isolation: the controller
+    evaluates its slip reference at this time, and a slip-stick run beyond the damping limit amplifies a
+    one-ulp change of it (``fig6_5_modal_state`` on curve III: 48.2 against 21.2 kN*m of envelope).
+    """
+    return sec + nanosec * 1e-9
