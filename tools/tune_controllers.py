@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 import time
 
-from traction_controller.tuning import TUNING_DIR, tune_modal_state
+from traction_controller.tuning import TUNING_DIR, ModalStateTuning, tune_modal_state
 from traction_plant.params_io import load_drivetrain
 
 #: Random-search seed per drive: the one whose design's linearised and nonlinear limits agree within 0.01 s/m
@@ -18,12 +18,17 @@ from traction_plant.params_io import load_drivetrain
 SEEDS = {"branched": 0, "unbranched_curved_tooth": 2}
 
 
+def tune(name: str) -> ModalStateTuning:
+    """The tuning of one drive-train, as the stored file holds it (``tests/controller/test_stored_tunings``)."""
+    return tune_modal_state(load_drivetrain(name), seed=SEEDS.get(name, 0))
+
+
 def main(argv: list[str]) -> int:
     """Tune and write one file per drive-train."""
     TUNING_DIR.mkdir(parents=True, exist_ok=True)
     for name in argv or ["branched", "unbranched_curved_tooth"]:
         t0 = time.perf_counter()
-        tuning = tune_modal_state(load_drivetrain(name), seed=SEEDS.get(name, 0))
+        tuning = tune(name)
         header = (
             f"# Modal state controller tuning of the {name} drive-train, written by tools/tune_controllers.py.\n"
             f"# Linearised damping limit {tuning.linear_limit_s_per_m:+.4f} s/m, encoder-noise T_e RMS "

@@ -12,7 +12,7 @@ from __future__ import annotations
 import sys
 import time
 
-from traction_controller.observer_absorber import ABSORBER_DIR, tune_observer_absorber
+from traction_controller.observer_absorber import ABSORBER_DIR, ObserverAbsorberTuning, tune_observer_absorber
 from traction_controller.tuning import design_model_for, load_tuning
 from traction_plant.params_io import load_drivetrain
 
@@ -23,18 +23,23 @@ NOISE_SHARE = 0.97
 SEEDS = (1, 2, 3)
 
 
+def tune(name: str) -> ObserverAbsorberTuning:
+    """The tuning of one drive-train, as the stored file holds it (``tests/controller/test_stored_tunings``)."""
+    params = load_drivetrain(name)
+    model = design_model_for(params)
+    noise_limit = NOISE_SHARE * load_tuning(name).noise_torque_rms_nm
+    return min(
+        (tune_observer_absorber(params, model, noise_limit_nm=noise_limit, seed=s) for s in SEEDS),
+        key=lambda c: c.margin_limit_s_per_m + max(0.0, c.noise_torque_rms_nm - noise_limit) / 1000.0,
+    )
+
+
 def main(argv: list[str]) -> int:
     """Tune and write one file per drive-train."""
     ABSORBER_DIR.mkdir(parents=True, exist_ok=True)
     for name in argv or ["branched", "unbranched_curved_tooth"]:
         t0 = time.perf_counter()
-        params = load_drivetrain(name)
-        model = design_model_for(params)
-        noise_limit = NOISE_SHARE * load_tuning(name).noise_torque_rms_nm
-        t = min(
-            (tune_observer_absorber(params, model, noise_limit_nm=noise_limit, seed=s) for s in SEEDS),
-            key=lambda c: c.margin_limit_s_per_m + max(0.0, c.noise_torque_rms_nm - noise_limit) / 1000.0,
-        )
+        t = tune(name)
         header = (
             f"# Virtual absorber (on the observer's indirect-driven wheel) of the {name} drive-train,\n"
             f"# written by tools/tune_virtual_absorber.py. Linearised damping limit "

@@ -11,7 +11,12 @@ from __future__ import annotations
 import sys
 import time
 
-from traction_controller.virtual_filters import FILTER_DIR, YELLOW_MARGIN_1_S, design_virtual_filters
+from traction_controller.virtual_filters import (
+    FILTER_DIR,
+    YELLOW_MARGIN_1_S,
+    VirtualFilterTuning,
+    design_virtual_filters,
+)
 from traction_plant.params_io import load_drivetrain
 
 #: Decay margin (1/s) of the yellow filter per drive. The curved-tooth drive needs one: its margin-free optimum
@@ -21,12 +26,17 @@ from traction_plant.params_io import load_drivetrain
 MARGINS_1_S = {"branched": 0.0, "unbranched_curved_tooth": 2.0}
 
 
+def tune(name: str) -> VirtualFilterTuning:
+    """The tuning of one drive-train, as the stored file holds it (``tests/controller/test_stored_tunings``)."""
+    return design_virtual_filters(load_drivetrain(name), margin_1_s=MARGINS_1_S.get(name, YELLOW_MARGIN_1_S))
+
+
 def main(argv: list[str]) -> int:
     """Tune and write one file per drive-train."""
     FILTER_DIR.mkdir(parents=True, exist_ok=True)
     for name in argv or ["branched", "unbranched_curved_tooth"]:
         t0 = time.perf_counter()
-        tun = design_virtual_filters(load_drivetrain(name), margin_1_s=MARGINS_1_S.get(name, YELLOW_MARGIN_1_S))
+        tun = tune(name)
         header = (
             f"# Virtual filters of the {name} drive-train, written by tools/tune_virtual_filters.py.\n"
             f"# Yellow: linearised damping limit {tun.linear_limit_s_per_m:+.4f} s/m, encoder-noise T_e RMS "

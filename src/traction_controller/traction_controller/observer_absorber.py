@@ -351,19 +351,14 @@ def tune_observer_absorber(
     # log mass ratio, frequency ratio, modal gain scale, log observer zeta, observer f-scale, log observer pole
     lo = np.array([math.log(0.02), 0.85, 0.3, math.log(0.01), 0.85, math.log(20.0)])
     hi = np.array([math.log(1.0), 1.3, 3.0, math.log(0.5), 1.15, math.log(300.0)])
-    rng = np.random.default_rng(seed)
-    cands = [(objective(x), x) for x in (lo + (hi - lo) * rng.random(lo.size) for _ in range(samples))]
-    cands.sort(key=lambda c: c[0])
-    best_f, best_x = cands[0]
-    for f0, x0 in cands[:restarts]:
-        if f0 >= 1.0:
-            break
-        res = scipy.optimize.minimize(objective, x0, method="Nelder-Mead", options={"maxfev": 400, "xatol": 1e-4})
-        if res.fun < best_f:
-            best_f, best_x = float(res.fun), np.asarray(res.x, dtype=float)
-    if best_f >= 1.0:
+    from traction_controller.design import random_search_nelder_mead
+
+    found = random_search_nelder_mead(
+        objective, lo, hi, samples=samples, restarts=restarts, seed=seed, options={"maxfev": 400, "xatol": 1e-4}
+    )
+    if found.fun >= 1.0:
         raise ParameterError(f"{params.name}: no stable virtual absorber found in {samples} samples")
-    t = _tuning_of(params.name, best_x, noise_limit_nm, margin_1_s)
+    t = _tuning_of(params.name, found.x, noise_limit_nm, margin_1_s)
     lim, lim_m, noise = evaluate(params, t, model, margin_1_s)
     data: dict[str, Any] = {**asdict(t), "linear_limit_s_per_m": lim, "margin_limit_s_per_m": lim_m}
     data["noise_torque_rms_nm"] = noise

@@ -31,7 +31,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.optimize
 import yaml
 from numpy.typing import NDArray
 
@@ -229,7 +228,6 @@ def tune_modal_state(
 ) -> ModalStateTuning:
     """Random search plus Nelder-Mead (module docstring); deterministic for a seed."""
     model = design_model_for(params)
-    rng = np.random.default_rng(seed)
 
     def objective(x: FloatArray) -> float:
         try:
@@ -244,18 +242,14 @@ def tune_modal_state(
     logs = np.array([True, True, False, False, True, True, False, True, True])
     lo = np.where(logs, np.log(lo), lo)
     hi = np.where(logs, np.log(hi), hi)
-    cands = [(objective(x), x) for x in (lo + (hi - lo) * rng.random(lo.size) for _ in range(samples))]
-    cands.sort(key=lambda c: c[0])
-    best_f, best_x = cands[0]
-    for f0, x0 in cands[:3]:
-        if f0 >= 1.0:
-            break
-        res = scipy.optimize.minimize(objective, x0, method="Nelder-Mead", options={"maxfev": 300, "xatol": 1e-3})
-        if res.fun < best_f:
-            best_f, best_x = float(res.fun), np.asarray(res.x)
-    if best_f >= 1.0:
+    from traction_controller.design import random_search_nelder_mead
+
+    found = random_search_nelder_mead(
+        objective, lo, hi, samples=samples, restarts=3, seed=seed, options={"maxfev": 300, "xatol": 1e-3}
+    )
+    if found.fun >= 1.0:
         raise ParameterError(f"{params.name}: no stable modal state design found in {samples} samples")
-    t = _theta_to_tuning(params, best_x, noise_limit_nm)
+    t = _theta_to_tuning(params, found.x, noise_limit_nm)
     lim, noise = evaluate(params, t, model)
     return ModalStateTuning(**{**asdict(t), "linear_limit_s_per_m": lim, "noise_torque_rms_nm": noise})
 

@@ -347,25 +347,22 @@ def tune_filter(
         except (ParameterError, ValueError, np.linalg.LinAlgError):
             return 1.0
 
-    rng = np.random.default_rng(seed)
-    found: list[tuple[float, FloatArray]] = []
-    for _ in range(samples):
-        x = np.array(
-            [
-                rng.uniform(math.log(100.0), math.log(20_000.0)),
-                rng.uniform(-math.pi, math.pi),
-                rng.uniform(0.8, 1.2),
-                rng.uniform(math.log(0.03), math.log(1.0)),
-            ]
-        )
-        found.append((objective(x), x))
-    found.sort(key=lambda t: t[0])
-    best_v, best_x = found[0]
-    for _v0, x0 in found[:restarts]:  # Nelder-Mead from the best few samples (the objective has plateaus)
-        res = scipy.optimize.minimize(objective, x0, method="Nelder-Mead", options={"maxiter": 300, "xatol": 1e-3})
-        if res.fun < best_v:
-            best_v, best_x = float(res.fun), np.asarray(res.x, dtype=float)
-    return _filter_of(best_x, w_mode)
+    from traction_controller.design import random_search_nelder_mead
+
+    lo = np.array([math.log(100.0), -math.pi, 0.8, math.log(0.03)])
+    hi = np.array([math.log(20_000.0), math.pi, 1.2, math.log(1.0)])
+    # Nelder-Mead from every one of the best few samples, failed or not (the objective has plateaus)
+    found = random_search_nelder_mead(
+        objective,
+        lo,
+        hi,
+        samples=samples,
+        restarts=restarts,
+        seed=seed,
+        options={"maxiter": 300, "xatol": 1e-3},
+        failed=None,
+    )
+    return _filter_of(found.x, w_mode)
 
 
 def _grid_limit(plants: dict[float, Any], ctrl: DiscreteController) -> float:

@@ -1,0 +1,89 @@
+"""The stored tunings are what their tools make today (issue 19, item 2: one optimiser for the three tuners).
+
+Each of ``tools/tune_controllers.py``, ``tune_virtual_absorber.py`` and ``tune_virtual_filters.py`` now runs
+:func:`traction_controller.design.random_search_nelder_mead`. Re-tuned here with the shipped seeds, every
+design parameter of every stored file comes out bit for bit; the figures the file records beside them (the
+damping limits, noise torques and decay rates the design reaches on the linearised plant) within 1e-5
+relative (the noise torque's discrete Lyapunov solution moves in its seventh digit with the BLAS build).
+
+One exception, measured: the curved-tooth modal state tuning. Its stored design still reaches its recorded
+figures today (limit -0.14375 s/m exactly, noise 446.7341 against the recorded 446.7336 N*m), but that
+1e-6 change of the objective since the file was written sends Nelder-Mead elsewhere: today's tool makes
+another design (-0.1478 s/m at 446.2 N*m). The file is kept (the README's curved-tooth figures, the
+campaign of Tab. 8.1 and the scenarios were measured with it); the test holds its figures and that the
+tool's design is no worse.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import math
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import pytest
+
+from traction_controller.observer_absorber import load_observer_absorber
+from traction_controller.tuning import load_tuning
+from traction_controller.virtual_filters import load_virtual_filters
+
+TOOLS = Path(__file__).resolve().parents[2] / "tools"
+DRIVES = ("branched", "unbranched_curved_tooth")
+#: what a design reaches, recomputed, not chosen: compared within FIGURE_RTOL
+FIGURES = {
+    "linear_limit_s_per_m",
+    "margin_limit_s_per_m",
+    "noise_torque_rms_nm",
+    "green_decay_1_s",
+    "standard_green_decay_1_s",
+}
+FIGURE_RTOL = 1e-5
+
+
+def _tool(name: str) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(name, TOOLS / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _compare(stored: Any, fresh: Any, where: str = "") -> None:
+    for f in dataclasses.fields(stored):
+        a, b = getattr(stored, f.name), getattr(fresh, f.name)
+        key = f"{where}{f.name}"
+        if dataclasses.is_dataclass(a):
+            _compare(a, b, f"{key}.")
+        elif f.name in FIGURES and isinstance(a, float):
+            assert math.isclose(a, b, rel_tol=FIGURE_RTOL), f"{key}: stored {a!r}, re-tuned {b!r}"
+        else:
+            assert a == b, f"{key}: stored {a!r}, re-tuned {b!r}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("drive", DRIVES)
+@pytest.mark.parametrize(
+    ("tool", "load"),
+    [
+        ("tune_controllers", load_tuning),
+        ("tune_virtual_filters", load_virtual_filters),
+        ("tune_virtual_absorber", load_observer_absorber),
+    ],
+    ids=["modal_state", "virtual_filters", "virtual_absorber"],
+)
+def test_the_stored_tuning_is_what_its_tool_makes(tool: str, load: Any, drive: str) -> None:
+    stored, fresh = load(drive), _tool(tool).tune(drive)
+    if (tool, drive) != ("tune_controllers", "unbranched_curved_tooth"):
+        _compare(stored, fresh)
+        return
+    from traction_controller.tuning import design_model_for, evaluate
+    from traction_plant.params_io import load_drivetrain
+
+    params = load_drivetrain(drive)
+    limit, noise = evaluate(params, stored, design_model_for(params))
+    assert limit == stored.linear_limit_s_per_m  # the stored design reaches what its file says ...
+    assert math.isclose(noise, stored.noise_torque_rms_nm, rel_tol=FIGURE_RTOL)
+    assert fresh.linear_limit_s_per_m <= stored.linear_limit_s_per_m  # ... and today's is no worse
+    assert fresh.noise_torque_rms_nm <= fresh.noise_limit_nm == stored.noise_limit_nm
