@@ -12,8 +12,8 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from traction_plant.drivetrain import DriveTrain
-from traction_plant.simulation import PlantConfig, Simulator
+from traction_controller.design import SlipLoop
+from traction_plant.simulation import PlantConfig
 
 KP_NMS_PER_RAD = 2000.0
 TN_S = 0.05
@@ -27,25 +27,27 @@ def run_pi(
     tn_s: float = TN_S,
 ) -> dict[str, NDArray[np.float64]]:
     """Closed-loop run; returns time series of the main signals (one per control step)."""
-    sim = Simulator(cfg)
-    gear = DriveTrain(cfg.drivetrain).gear_ratio()
-    rw = cfg.drivetrain.wheel_radius_m
+    loop = SlipLoop(cfg, slip_reference)  # the product's harness; the controller here is the tests' own
     lim = cfg.actuator.torque_limit_nm
     steps = round(duration_s / cfg.dt_s)
     keys = ("t", "t67", "t45", "te", "dv_i", "dv_d", "v", "grad_i", "w1", "cmd", "w1_meas", "te_est", "w6", "w7", "z")
-    r_load = cfg.train.wheel_load_n * rw
+    r_load = cfg.train.wheel_load_n * cfg.drivetrain.wheel_radius_m
     rec = {k: np.zeros(steps) for k in keys}
     integ = 0.0
-    for k in range(steps):
-        o = sim.outputs()
-        w_ref = (o.train_speed_m_s + slip_reference(o.time_s)) / rw * gear
-        err = w_ref - o.measured_motor_speed_rad_s
+
+    def pi(w_ref: float, w_meas: float, _te: float) -> float:
+        nonlocal integ
+        err = w_ref - w_meas
         integ += kp / tn_s * err * cfg.dt_s
         cmd = kp * err + integ
         if abs(cmd) > lim:  # classic anti-windup: stop integrating while saturated
             integ -= kp / tn_s * err * cfg.dt_s
             cmd = float(np.clip(cmd, -lim, lim))
-        sim.advance(cmd)
+        return cmd
+
+    for k in range(steps):
+        o = loop.step(k, pi)
+        cmd = loop.command_nm
         values = (
             o.time_s,
             o.wheelset_shaft_torque_nm,

@@ -281,13 +281,13 @@ def run_event(
 ) -> EventResult:
     """Simulate one event under one scheme (plant core + controller core at 1 kHz)."""
     from traction_controller.core import State, build_core
+    from traction_controller.design import SlipLoop, ramp
     from traction_controller.schemes import REGISTRY
     from traction_controller.speed import PIParameters
     from traction_plant.adhesion import AdhesionCurve
     from traction_plant.components import AdhesionProfile, AdhesionSegment, SensorParameters
-    from traction_plant.drivetrain import DriveTrain
     from traction_plant.params_io import load_drivetrain
-    from traction_plant.simulation import PlantConfig, Simulator
+    from traction_plant.simulation import PlantConfig
 
     sch = CampaignScheme(scheme)
     st = EventSettings() if settings is None else settings
@@ -302,30 +302,20 @@ def run_event(
     )
     profile = AdhesionProfile(segments=segments, fluctuation_std=spec.fluctuation_std)
     cfg = PlantConfig(params, adhesion=profile, sensor=SensorParameters(), seed=spec.noise_seed)
-    sim = Simulator(cfg)
     core_scheme = _core_scheme(sch)
     core_entry = REGISTRY[core_scheme]
     core = build_core(core_scheme, PIParameters(), drivetrain)
-    model = DriveTrain(params)
-    gear = model.gear_ratio()
-    f3 = float(model.modal_analysis().frequencies_hz[2])
-    rw = params.wheel_radius_m
+    loop = SlipLoop(cfg, ramp(spec.slip_m_s, 0.3))
+    f3 = loop.wheelset_mode_hz
     dt = cfg.dt_s
     burst_s = st.kick_cycles / f3
     steps = round((end_s + st.observe_s) / dt)
     kick_lo, kick_hi = round(st.kick_at_s / dt), round((st.kick_at_s + burst_s) / dt)
     t67 = np.empty(steps)
     te = np.empty(steps)
-    ramp_s = 0.3
-    w_kick = 2 * math.pi * f3
     for k in range(steps):
-        o = sim.outputs()
-        t = k * dt
-        w_ref = (o.train_speed_m_s + spec.slip_m_s * min(1.0, t / ramp_s)) / rw * gear
-        cmd = core.step(k, w_ref, o.measured_motor_speed_rad_s, o.estimated_torque_nm)
-        if kick_lo <= k < kick_hi:
-            cmd += spec.kick_nm * math.sin(w_kick * (t - st.kick_at_s))
-        sim.advance(cmd)
+        burst = loop.burst_nm(k * dt, st.kick_at_s, spec.kick_nm) if kick_lo <= k < kick_hi else 0.0
+        o = loop.step(k, functools.partial(core.step, k), burst)
         t67[k] = o.wheelset_shaft_torque_nm
         te[k] = o.electromagnetic_torque_nm
     env = torsion_envelope(t67, f3, dt)

@@ -66,9 +66,9 @@ import scipy.signal
 
 from traction_plant.adhesion import AdhesionCurve
 from traction_plant.components import AdhesionProfile, AdhesionSegment, SensorParameters
-from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
+from traction_plant.drivetrain import DriveTrainParameters
 from traction_plant.errors import ParameterError
-from traction_plant.simulation import PlantConfig, Simulator
+from traction_plant.simulation import PlantConfig
 
 #: ``controller(omega1_ref_motor, measured_speed, measured_torque) -> T*``, built fresh per run.
 #: The growth fit stops where the envelope falls below this multiple of the background before the kick ...
@@ -122,13 +122,12 @@ def event_growth_rate_1_s(
         raise ParameterError(f"gradient_s_m must be a finite falling-branch gradient < 0, got {gradient_s_m!r}")
     curve = AdhesionCurve.from_falling_gradient(gradient_s_m, at_slip_m_s=slip_m_s)
     profile = AdhesionProfile(segments=(AdhesionSegment(0.0, curve, curve),))
+    from traction_controller.design import SlipLoop, ramp
+
     cfg = PlantConfig(drivetrain, adhesion=profile, sensor=SensorParameters() if sensor is None else sensor, seed=seed)
-    sim = Simulator(cfg)
+    loop = SlipLoop(cfg, ramp(slip_m_s, 0.3))
     ctrl = controller()
-    dt_model = DriveTrain(drivetrain)
-    gear = dt_model.gear_ratio()
-    f3 = float(dt_model.modal_analysis().frequencies_hz[2])
-    rw = drivetrain.wheel_radius_m
+    f3 = loop.wheelset_mode_hz
     dt = cfg.dt_s
     burst_s = kick_cycles / f3
     block = round(0.05 / dt)  # 50 ms means: the wheelset mode's slip oscillation averages out
@@ -138,7 +137,6 @@ def event_growth_rate_1_s(
     capacity = round(max(settle_max_s, kick_at_s) / dt) + tail + 1
     t67 = np.empty(capacity)
     slip = np.empty(capacity)
-    ramp_s = 0.3
     kick_k = -1
     k = 0
     while kick_k < 0 or k < kick_k + tail:
@@ -148,13 +146,9 @@ def event_growth_rate_1_s(
                 kick_k = k
             elif k * dt >= settle_max_s:
                 return math.inf
-        o = sim.outputs()
         t = k * dt
-        w_ref = (o.train_speed_m_s + slip_m_s * min(1.0, t / ramp_s)) / rw * gear
-        cmd = ctrl(w_ref, o.measured_motor_speed_rad_s, o.estimated_torque_nm)
-        if kick_k >= 0 and t < (kick_k * dt) + burst_s:
-            cmd += kick_nm * math.sin(2 * math.pi * f3 * (t - kick_k * dt))
-        sim.advance(cmd)
+        burst = loop.burst_nm(t, kick_k * dt, kick_nm) if kick_k >= 0 and t < (kick_k * dt) + burst_s else 0.0
+        o = loop.step(k, ctrl, burst)
         t67[k] = o.wheelset_shaft_torque_nm
         slip[k] = o.indirect_wheel_slip_m_s
         k += 1
