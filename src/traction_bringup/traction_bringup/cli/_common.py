@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Callable
+from typing import Any
 
 Handler = Callable[[argparse.Namespace], int]
 Builder = Callable[[argparse.ArgumentParser], None]
@@ -18,3 +20,21 @@ def add_drivetrain_args(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--rw-ratio", type=float, default=1.0, help="wheel radius ratio r_w' (1 = new)")
     p.add_argument("--cr-ratio", type=float, default=1.0, help="rubber stiffness ratio c_r' (1 = new)")
+
+
+def wear_estimate(command: str, drivetrain: str, omega2_rad_s: float, omega3_rad_s: float) -> dict[str, Any]:
+    """The design stage's estimate from the two frequencies (Sec. 4.4), flagged when it extrapolates.
+
+    The warning (outside the wear range the design stage is fitted over) goes to stderr as
+    ``traction COMMAND: warning: ...`` and into the result as ``warning``; ``extrapolated`` says either way.
+    """
+    from traction_estimator.estimation import load_design_stage
+
+    stage = load_design_stage(drivetrain)
+    out: dict[str, Any] = dict(stage.estimate(omega2_rad_s, omega3_rad_s).as_dict())
+    warning = stage.extrapolation(omega2_rad_s, omega3_rad_s)
+    out["extrapolated"] = warning is not None
+    if warning is not None:
+        out["warning"] = warning
+        print(f"traction {command}: warning: {warning}", file=sys.stderr)
+    return out

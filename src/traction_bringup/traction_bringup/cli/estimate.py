@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import sys
-from typing import Any
 
+from traction_bringup.cli._common import wear_estimate
 from traction_plant.jsonout import dumps as json_dumps
 
 HELP = "wear/ageing and reduced model from omega2, omega3 (Sec. 4.4)"
@@ -21,16 +20,7 @@ def build(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Parameter estimation (Sec. 4.4): J_t, c_r', r_w' and the reduced model from omega2, omega3."""
 
-    from traction_estimator.estimation import load_design_stage
-
-    stage = load_design_stage(args.drivetrain)
-    est = stage.estimate(args.omega2, args.omega3)
-    d: dict[str, Any] = dict(est.as_dict())
-    warning = stage.extrapolation(args.omega2, args.omega3)
-    d["extrapolated"] = warning is not None
-    if warning is not None:
-        d["warning"] = warning
-        print(f"traction estimate: warning: {warning}", file=sys.stderr)
+    d = wear_estimate("estimate", args.drivetrain, args.omega2, args.omega3)
     if args.json:
         print(json_dumps(d))
     else:

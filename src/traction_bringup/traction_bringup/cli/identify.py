@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 
+from traction_bringup.cli._common import wear_estimate
 from traction_plant.errors import ParameterError
 from traction_plant.jsonout import dumps as json_dumps
 
@@ -62,13 +62,10 @@ def run(args: argparse.Namespace) -> int:
     out: dict[str, object] = {**res.as_dict(), "topic": topic, "dt_s": dt, "step_gaps": gaps}
     if args.drivetrain:
         stage = load_design_stage(args.drivetrain)
-        out.update(stage.estimate(res.omega2_rad_s, res.omega3_rad_s).as_dict())
+        estimate = wear_estimate("identify", args.drivetrain, res.omega2_rad_s, res.omega3_rad_s)
+        out.update({k: v for k, v in estimate.items() if k not in ("extrapolated", "warning")})
         out.update(stage.estimate_sigma(res.omega2_rad_s, res.omega3_rad_s, *res.sigma_rad_s))
-        warning = stage.extrapolation(res.omega2_rad_s, res.omega3_rad_s)
-        out["extrapolated"] = warning is not None
-        if warning is not None:
-            out["warning"] = warning
-            print(f"traction identify: warning: {warning}", file=sys.stderr)
+        out.update({k: v for k, v in estimate.items() if k in ("extrapolated", "warning")})
     if args.json:
         print(json_dumps(out))
     else:
