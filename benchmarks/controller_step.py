@@ -34,7 +34,7 @@ import json
 import numpy as np
 from _timing import per_step_us
 
-from traction_controller.core import build_core
+from traction_controller.controller_design import build_core
 from traction_controller.modal_state import ModalStateController
 from traction_controller.schemes import REGISTRY, Scheme
 from traction_controller.speed import PIParameters

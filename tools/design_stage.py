@@ -11,7 +11,8 @@ import sys
 
 import numpy as np
 
-from traction_estimator.estimation import DESIGN_DIR, compute_design_stage, estimation_errors, information_bound
+from traction_estimator.estimation import DESIGN_DIR
+from traction_estimator.estimation_fit import compute_design_stage, estimation_errors, information_bound
 from traction_plant.params_io import DRIVETRAIN_NAMES, load_drivetrain
 
 

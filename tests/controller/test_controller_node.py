@@ -9,7 +9,8 @@ from typing import Any
 
 import pytest
 
-from traction_controller.core import Scheme, State, build_core
+from traction_controller.controller_design import build_core
+from traction_controller.core import Scheme, State
 from traction_controller.speed import PIParameters, SlipReference
 
 pytestmark = pytest.mark.ros

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from traction_controller.core import CoreParameters, Scheme, State, TractionControllerCore, standard_mapping
+from traction_controller.controller_design import standard_mapping
+from traction_controller.core import CoreParameters, Scheme, State, TractionControllerCore
 from traction_controller.modal_state import ModalStateController
 from traction_controller.passive import calibrate_mapping
 from traction_controller.schemes import REGISTRY
@@ -30,7 +31,7 @@ def _core(scheme: Scheme) -> TractionControllerCore:
             CoreParameters(scheme), model, calibrate_mapping(BRANCHED, ModalStateController(design).linear()), design
         )
     if scheme in (Scheme.VIRTUAL_ABSORBER, Scheme.VIRTUAL_FILTERS):
-        from traction_controller.core import build_core
+        from traction_controller.controller_design import build_core
         from traction_controller.speed import PIParameters
 
         return build_core(scheme, PIParameters(), "branched")
@@ -141,7 +142,7 @@ def test_kappa_switching_faster_transitions_stress_the_shaft_less() -> None:
 
 def test_take_over_is_bumpless_even_in_a_chain() -> None:
     """Standard -> modal state (started by kappa) -> new K_p: the command continues without a step."""
-    from traction_controller.core import build_core
+    from traction_controller.controller_design import build_core
     from traction_controller.speed import PIParameters
 
     old = build_core(Scheme.STANDARD, PIParameters(), "branched")

@@ -53,13 +53,14 @@ def test_a_bad_box_or_budget_is_refused(lo: list[float], hi: list[float], sample
 
 
 def test_no_node_imports_the_design_tools() -> None:
-    """The nodes import their runtime modules only: the optimiser stays with the tools that tune."""
+    """The nodes import their runtime modules only: the optimiser and the offline fits stay with the tools."""
     import subprocess
     import sys
 
     code = (
         "import sys, traction_controller.node, traction_estimator.node, traction_plant.node, traction_monitor.node; "
-        "print(sorted(m for m in sys.modules if m.startswith('traction_controller.design')))"
+        "print(sorted(m for m in sys.modules if m.startswith(('traction_controller.design', "
+        "'traction_estimator.estimation_fit'))))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
     assert out.stdout.strip() == "[]", out.stdout

@@ -13,7 +13,8 @@ import pytest
 import scipy.linalg
 
 from tests._support.limit_targets import assert_limits_agree, damping_limit_json
-from traction_controller.core import Scheme, build_core, design_model_at_wear
+from traction_controller.controller_design import build_core, design_model_at_wear
+from traction_controller.core import Scheme
 from traction_controller.linear_analysis import damping_limit, linear_plant, noise_torque_rms, spectral_radius
 from traction_controller.observer_absorber import (
     ObserverAbsorberController,

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from tests._support.limit_targets import assert_limits_agree, damping_limit_json
-from traction_controller.core import Scheme, State, build_core
+from traction_controller.controller_design import build_core
+from traction_controller.core import Scheme, State
 from traction_controller.linear_analysis import damping_limit, linear_plant, noise_torque_rms, spectral_radius
 from traction_controller.observer_absorber import ObserverAbsorberController, load_observer_absorber
 from traction_controller.speed import PIParameters

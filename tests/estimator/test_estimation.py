@@ -10,14 +10,12 @@ import pytest
 
 from traction_estimator.estimation import (
     DesignStage,
-    compute_design_stage,
     estimate_arrays,
-    estimation_errors,
     estimation_shapes,
     held_wheelset_frequency_rad_s,
-    information_bound,
     load_design_stage,
 )
+from traction_estimator.estimation_fit import compute_design_stage, estimation_errors, information_bound
 from traction_estimator.reduced_model import full_model_reference, modal_algorithm
 from traction_plant.drivetrain import DriveTrain
 from traction_plant.errors import IdentificationError, ParameterError
@@ -125,7 +123,7 @@ def test_information_bound_by_finite_differences_of_a_perturbed_estimate() -> No
 
 def test_fitted_decoupling_values_beat_the_literal_ones() -> None:
     """Why J_s and omega_s are fitted (module docstring): the literal values leave twice the band error on J_t."""
-    from traction_estimator.estimation import wear_sweep
+    from traction_estimator.estimation_fit import wear_sweep
 
     params = load_drivetrain("unbranched_curved_tooth")
     dt = DriveTrain(params)

@@ -280,7 +280,8 @@ def run_event(
     recovered_gradient_s_m: float = EventDistribution.recovered_gradient_s_m,
 ) -> EventResult:
     """Simulate one event under one scheme (plant core + controller core at 1 kHz)."""
-    from traction_controller.core import State, build_core
+    from traction_controller.controller_design import build_core
+    from traction_controller.core import State
     from traction_controller.design import SlipLoop, ramp
     from traction_controller.schemes import REGISTRY
     from traction_controller.speed import PIParameters
@@ -348,7 +349,7 @@ def _core_scheme(scheme: CampaignScheme) -> Any:
 
 def prepare(drivetrain: str, schemes: Sequence[CampaignScheme | str]) -> None:
     """Run the design stage of every scheme in this process (cached; a worker does it once, not per event)."""
-    from traction_controller.core import controller_design
+    from traction_controller.controller_design import controller_design
     from traction_controller.speed import PIParameters
 
     for sch in schemes:

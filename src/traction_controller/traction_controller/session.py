@@ -28,7 +28,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from traction_controller import schemes
-from traction_controller.core import Scheme, State, TractionControllerCore, build_core, wear_parameters
+from traction_controller.controller_design import build_core, wear_parameters
+from traction_controller.core import Scheme, State, TractionControllerCore
 from traction_controller.speed import AntiWindup, PIParameters, SlipReference
 from traction_plant.authority import CommandAuthority, Endpoint, names_known
 from traction_plant.diagnosis import Finding, Level
@@ -326,7 +327,7 @@ class ControllerSession:
         """A wear estimate (``estimator/reduced_model``): the core re-adapts (bumplessly) or says why not.
 
         The model is the controller's own reduction of the drive-train series at ``r_w'``, ``c_r'``
-        (:func:`traction_controller.core.design_model_at_wear`). Raises :class:`ParameterError` if refused.
+        (:func:`traction_controller.controller_design.design_model_at_wear`). Raises :class:`ParameterError` if refused.
         """
         entry: dict[str, Any] = {
             "revision": int(revision),

@@ -1,0 +1,250 @@
+"""The design stage's offline fit and the estimation's error bounds (seed Sec. 4.4.4, Fig. 4.16, left half).
+
+What ``tools/design_stage.py`` runs once per drive-train series, from the full model: the wear (and ageing)
+sweep, the fit of ``J_s``, the ``omega_s`` surface, ``phi33`` and the calibrations
+(:func:`compute_design_stage` -> :class:`~traction_estimator.estimation.DesignStage`), the estimate's error
+over the sweep with the identification band (:func:`estimation_errors`) and the information bound no
+estimator from ``(omega2, omega3)`` can beat (:func:`information_bound`). The method is the
+:mod:`traction_estimator.estimation` docstring's; the nodes import only that module.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+
+from traction_estimator.estimation import (
+    FITTED_RUBBER_STIFFNESS_RATIO_RANGE,
+    FITTED_WHEEL_RADIUS_RATIO_RANGE,
+    DesignStage,
+    FloatArray,
+    _surface,
+    _surface_basis,
+    estimate_arrays,
+    wheelset_inertia_kgm2,
+)
+from traction_estimator.reduced_model import (
+    full_model_reference,
+    modal_approximation,
+)
+from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
+
+
+@dataclass(frozen=True)
+class WearSweep:
+    """Full-model truth over a wear/ageing grid (one row per state)."""
+
+    wheel_radius_ratio: FloatArray
+    rubber_stiffness_ratio: FloatArray
+    omega2_rad_s: FloatArray
+    omega3_rad_s: FloatArray
+    total_inertia_kgm2: FloatArray
+    wheelset_torque_per_motor_angle: FloatArray
+
+
+def wear_sweep(params: DriveTrainParameters, wheel_radius_ratios: Any, rubber_stiffness_ratios: Any) -> WearSweep:
+    """Frequencies and ``J_t`` of the full model on the grid ``r_w' x c_r'``."""
+    rws, crs, w2, w3, jt, t67 = [], [], [], [], [], []
+    for rw in np.atleast_1d(wheel_radius_ratios):
+        for cr in np.atleast_1d(rubber_stiffness_ratios):
+            ref = full_model_reference(DriveTrain(params.with_wear(float(rw), float(cr))))
+            rws.append(float(rw))
+            crs.append(float(cr))
+            w2.append(ref.omega2_rad_s)
+            w3.append(ref.omega3_rad_s)
+            jt.append(ref.total_inertia_kgm2)
+            t67.append(ref.wheelset_torque_per_motor_angle)
+    return WearSweep(*(np.array(v) for v in (rws, crs, w2, w3, jt, t67)))
+
+
+_BAND = np.array([(e2, e3) for e2 in (-1.0, 0.0, 1.0) for e3 in (-1.0, 0.0, 1.0)])
+
+
+def _jt_errors(
+    sweep: WearSweep, js: float, phi33: float, coef: FloatArray, w2n: float, w3n: float, band: float
+) -> FloatArray:
+    e = _BAND * band if band > 0 else np.zeros((1, 2))
+    w2 = (sweep.omega2_rad_s[:, None] * (1.0 + e[None, :, 0])).ravel()
+    w3 = (sweep.omega3_rad_s[:, None] * (1.0 + e[None, :, 1])).ravel()
+    ws = _surface(w2 / w2n - 1.0, w3 / w3n - 1.0, coef)
+    j1, _c1, j2, _c2, j3 = estimate_arrays(w2, w3, ws, phi33, js)
+    jt_true = np.repeat(sweep.total_inertia_kgm2, e.shape[0])
+    err = (j1 + j2 + j3) / jt_true - 1.0
+    return np.where(np.isfinite(err), err, 1.0)
+
+
+def compute_design_stage(
+    params: DriveTrainParameters,
+    phi33: float | None = None,
+    frequency_error: float = 0.005,
+    n_grid: int = 7,
+) -> DesignStage:
+    """Compute the design-stage data from the full model (Fig. 4.16; method in the module docstring).
+
+    Parameters
+    ----------
+    params
+        The full drive-train (its wear fields are ignored: new condition is the reference).
+    phi33
+        Fine-tuning value; ``None`` chooses it on a grid.
+    frequency_error
+        Half-width of the identification error band on both frequencies (relative).
+    n_grid
+        Grid points per swept parameter.
+    """
+    new = params.with_wear(1.0, 1.0)
+    dt_new = DriveTrain(new)
+    has_rubber = any(s.rubber for s in params.shafts)
+    rws = np.linspace(*FITTED_WHEEL_RADIUS_RATIO_RANGE, n_grid)
+    crs = np.linspace(*FITTED_RUBBER_STIFFNESS_RATIO_RANGE, n_grid) if has_rubber else np.array([1.0])
+    sweep = wear_sweep(params, rws, crs)
+    ref = full_model_reference(dt_new)
+    w2n, w3n, jtn = ref.omega2_rad_s, ref.omega3_rad_s, ref.total_inertia_kgm2
+    start = modal_approximation(ref).model
+    x0 = np.array([start.j1_kgm2, math.sqrt(start.c1_nm_per_rad / start.j1_kgm2), 0, 0, 0, 0, 0])
+
+    def calibrate(p33: float, mode: str) -> tuple[FloatArray, float]:
+        surface = has_rubber or mode == "band"
+        n_free = 7 if surface else 2
+        fit_band = frequency_error if mode == "band" else 0.0
+
+        def unpack(t: FloatArray) -> tuple[float, FloatArray]:
+            coef = np.zeros(6)
+            coef[: n_free - 1] = t[1:]
+            return float(t[0]), coef
+
+        def res(t: FloatArray) -> FloatArray:
+            js, coef = unpack(t)
+            return _jt_errors(sweep, js, p33, coef, w2n, w3n, fit_band)
+
+        sol = scipy.optimize.least_squares(res, x0[:n_free], x_scale=np.abs(x0[:n_free]) + 1.0)
+        js, coef = unpack(sol.x)
+        worst = float(np.max(np.abs(_jt_errors(sweep, js, p33, coef, w2n, w3n, frequency_error))))
+        return np.concatenate([[js], coef]), worst
+
+    candidates = [float(phi33)] if phi33 is not None else [float(p) for p in np.arange(0.4, 1.5001, 0.1)]
+    best: tuple[float, float, str, FloatArray] | None = None
+    for p33 in candidates:
+        for mode in ("exact", "band"):
+            theta, worst = calibrate(p33, mode)
+            if best is None or worst < best[0]:
+                best = (worst, p33, mode, theta)
+    assert best is not None
+    _, p33, mode, theta = best
+    js, coef = float(theta[0]), theta[1:]
+
+    def stage(
+        c1_new: float, wheels_new: float, cr_coef: tuple[float, ...], vs_coef: tuple[float, ...] = (1.0,) + (0.0,) * 5
+    ) -> DesignStage:
+        return DesignStage(
+            name=params.name,
+            js_kgm2=js,
+            phi33=p33,
+            omega_s_coefficients=tuple(float(c) for c in coef),
+            omega2_new_rad_s=w2n,
+            omega3_new_rad_s=w3n,
+            cr_coefficients=cr_coef,
+            c1_new_nm_per_rad=c1_new,
+            wheels_new_kgm2=wheels_new,
+            wheelset_inertia_new_kgm2=wheelset_inertia_kgm2(dt_new),
+            total_inertia_new_kgm2=jtn,
+            wheel_disc_inertia_fraction=params.wheel_disc_inertia_fraction,
+            gear_ratio=dt_new.gear_ratio(),
+            calibration=mode,
+            virtual_sensor_coefficients=vs_coef,
+        )
+
+    cr_coef: tuple[float, ...] = (1.0,) + (0.0,) * 9
+    m_new = stage(1.0, 1.0, cr_coef).model(w2n, w3n)
+    if has_rubber:
+        x, y = sweep.omega2_rad_s / w2n - 1.0, sweep.omega3_rad_s / w3n - 1.0
+        basis = _surface_basis(x, y, 10)
+        a, *_ = np.linalg.lstsq(basis, sweep.rubber_stiffness_ratio, rcond=None)
+        cr_coef = tuple(float(v) for v in a)
+    provisional = stage(m_new.c1_nm_per_rad, m_new.j2_kgm2 + m_new.j3_kgm2, cr_coef)
+    scale = np.array(
+        [
+            sweep.wheelset_torque_per_motor_angle[i]
+            / provisional.model(
+                float(sweep.omega2_rad_s[i]), float(sweep.omega3_rad_s[i])
+            ).wheelset_torque_per_motor_angle()
+            for i in range(sweep.omega2_rad_s.size)
+        ]
+    )
+    xv, yv = sweep.omega2_rad_s / w2n - 1.0, sweep.omega3_rad_s / w3n - 1.0
+    if has_rubber:
+        vs, *_ = np.linalg.lstsq(_surface_basis(xv, yv, 6), scale, rcond=None)
+    else:  # one free parameter (wear): a quadratic in y alone
+        sub = _surface_basis(xv, yv, 6)[:, [0, 2, 5]]
+        k, *_ = np.linalg.lstsq(sub, scale, rcond=None)
+        vs = np.array([k[0], 0.0, k[1], 0.0, 0.0, k[2]])
+    return stage(m_new.c1_nm_per_rad, m_new.j2_kgm2 + m_new.j3_kgm2, cr_coef, tuple(float(v) for v in vs))
+
+
+def estimation_errors(
+    stage: DesignStage,
+    params: DriveTrainParameters,
+    wheel_radius_ratios: Any,
+    rubber_stiffness_ratios: Any,
+    frequency_error: float = 0.005,
+) -> dict[str, float]:
+    """Worst relative errors of ``J_t``, ``r_w'`` and ``c_r'`` over a sweep (Fig. 4.15).
+
+    Each state is estimated at the true frequencies and at the eight corners of
+    the band ``omega (1 +- frequency_error)``. Returns signed worst errors
+    (keys ``jt``, ``rw``, ``cr``) and the states where they occur.
+    """
+    sweep = wear_sweep(params, wheel_radius_ratios, rubber_stiffness_ratios)
+    band = _BAND * frequency_error if frequency_error > 0 else np.zeros((1, 2))
+    worst: dict[str, float] = {"jt": 0.0, "rw": 0.0, "cr": 0.0}
+    where: dict[str, float] = {}
+    for i in range(sweep.omega2_rad_s.size):
+        for e2, e3 in band:
+            est = stage.estimate(float(sweep.omega2_rad_s[i] * (1 + e2)), float(sweep.omega3_rad_s[i] * (1 + e3)))
+            errs = {
+                "jt": est.total_inertia_kgm2 / sweep.total_inertia_kgm2[i] - 1.0,
+                "rw": est.rw_ratio / sweep.wheel_radius_ratio[i] - 1.0,
+                "cr": est.cr_ratio / sweep.rubber_stiffness_ratio[i] - 1.0,
+            }
+            for k, v in errs.items():
+                if abs(v) > abs(worst[k]):
+                    worst[k] = v
+                    where[f"{k}_at_rw"] = float(sweep.wheel_radius_ratio[i])
+                    where[f"{k}_at_cr"] = float(sweep.rubber_stiffness_ratio[i])
+    return {**worst, **where}
+
+
+def information_bound(params: DriveTrainParameters, frequency_error: float = 0.005) -> dict[str, float]:
+    """Smallest worst-case error any estimator can reach with independent frequency errors.
+
+    Linearised at new condition: ``d ln(omega2, omega3) = S d ln(J_w, c_r)``
+    (finite differences of the full model). For the wheelset inertia alone
+    (``c_r`` known), the worst case of the best linear estimator over the box
+    ``|d ln omega| <= e`` is ``e / max|S[:, 0]|``; for both unknowns it is the
+    row sums of ``|S^-1|`` times ``e``. Returned as relative errors of ``J_t``,
+    ``r_w'`` and ``c_r'``.
+    """
+    h = 1e-4
+    base = wear_sweep(params, [1.0], [1.0])
+    ln_w = np.log([base.omega2_rad_s[0], base.omega3_rad_s[0]])
+    dt = DriveTrain(params)
+    jw = wheelset_inertia_kgm2(dt)
+    f = params.wheel_disc_inertia_fraction
+    rw_h = (1.0 - h / f) ** 0.25  # J_w -> J_w (1 - h)
+    s_w = wear_sweep(params, [rw_h], [1.0])
+    col_w = (np.log([s_w.omega2_rad_s[0], s_w.omega3_rad_s[0]]) - ln_w) / math.log(1.0 - h)
+    share = jw / base.total_inertia_kgm2[0]
+    has_rubber = any(s.rubber for s in params.shafts)
+    if not has_rubber:
+        ln_jw = frequency_error / float(np.max(np.abs(col_w)))
+        return {"jt": share * ln_jw, "rw": ln_jw / 4.0, "cr": 0.0}
+    s_c = wear_sweep(params, [1.0], [1.0 + h])
+    col_c = (np.log([s_c.omega2_rad_s[0], s_c.omega3_rad_s[0]]) - ln_w) / math.log(1.0 + h)
+    inv = np.linalg.inv(np.column_stack([col_w, col_c]))
+    ln_jw, ln_cr = frequency_error * np.abs(inv).sum(axis=1)
+    return {"jt": share * float(ln_jw), "rw": float(ln_jw) / 4.0, "cr": float(ln_cr)}
