@@ -10,7 +10,8 @@ from __future__ import annotations
 import sys
 import time
 
-from traction_controller.tuning import TUNING_DIR, ModalStateTuning, tune_modal_state
+from traction_controller.design.modal_state import tune_modal_state
+from traction_controller.tuning import TUNING_DIR, ModalStateTuning
 from traction_plant.params_io import load_drivetrain
 
 #: Random-search seed per drive: the one whose design's linearised and nonlinear limits agree within 0.01 s/m

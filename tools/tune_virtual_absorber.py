@@ -12,7 +12,8 @@ from __future__ import annotations
 import sys
 import time
 
-from traction_controller.observer_absorber import ABSORBER_DIR, ObserverAbsorberTuning, tune_observer_absorber
+from traction_controller.design.virtual_absorber import tune_observer_absorber
+from traction_controller.observer_absorber import ABSORBER_DIR, ObserverAbsorberTuning
 from traction_controller.tuning import design_model_for, load_tuning
 from traction_plant.params_io import load_drivetrain
 

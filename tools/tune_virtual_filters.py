@@ -11,12 +11,8 @@ from __future__ import annotations
 import sys
 import time
 
-from traction_controller.virtual_filters import (
-    FILTER_DIR,
-    YELLOW_MARGIN_1_S,
-    VirtualFilterTuning,
-    design_virtual_filters,
-)
+from traction_controller.design.virtual_filters import design_virtual_filters
+from traction_controller.virtual_filters import FILTER_DIR, YELLOW_MARGIN_1_S, VirtualFilterTuning
 from traction_plant.params_io import load_drivetrain
 
 #: Decay margin (1/s) of the yellow filter per drive. The curved-tooth drive needs one: its margin-free optimum

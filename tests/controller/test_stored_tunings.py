@@ -78,7 +78,8 @@ def test_the_stored_tuning_is_what_its_tool_makes(tool: str, load: Any, drive: s
     if (tool, drive) != ("tune_controllers", "unbranched_curved_tooth"):
         _compare(stored, fresh)
         return
-    from traction_controller.tuning import design_model_for, evaluate
+    from traction_controller.design.modal_state import evaluate
+    from traction_controller.tuning import design_model_for
     from traction_plant.params_io import load_drivetrain
 
     params = load_drivetrain(drive)

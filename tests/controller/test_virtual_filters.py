@@ -12,6 +12,7 @@ import pytest
 from tests._support.limit_targets import assert_limits_agree, damping_limit_json
 from traction_controller.controller_design import build_core
 from traction_controller.core import Scheme, State
+from traction_controller.design.virtual_filters import mode_decay_1_s
 from traction_controller.linear_analysis import damping_limit, linear_plant, noise_torque_rms, spectral_radius
 from traction_controller.observer_absorber import ObserverAbsorberController, load_observer_absorber
 from traction_controller.speed import PIParameters
@@ -24,7 +25,6 @@ from traction_controller.virtual_filters import (
     VirtualFilterController,
     VirtualFilterTuning,
     load_virtual_filters,
-    mode_decay_1_s,
 )
 from traction_plant.adhesion import AdhesionCurve
 from traction_plant.components import AdhesionProfile, AdhesionSegment

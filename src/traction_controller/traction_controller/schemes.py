@@ -40,7 +40,6 @@ from traction_controller.virtual_absorber import (
     AbsorberCase,
     AbsorberTuning,
     VirtualAbsorberController,
-    noise_optimal_blend,
 )
 from traction_controller.virtual_filters import VirtualFilterController, VirtualFilterTuning, load_virtual_filters
 from traction_estimator.reduced_model import ThreeInertiaModel
@@ -188,6 +187,8 @@ def _tune_eq631(params: DriveTrainParameters, model: ThreeInertiaModel, pi: PIPa
 
 
 def _tune_case3(params: DriveTrainParameters, model: ThreeInertiaModel, pi: PIParameters) -> Tunings:
+    from traction_controller.design.case3 import noise_optimal_blend  # analysis: only this scheme's tuning
+
     blend = noise_optimal_blend(params, model).blend
     return Tunings(eq631_tuning=AbsorberTuning(case=AbsorberCase.NOISE_OPTIMAL, blend=blend))
 
