@@ -16,6 +16,7 @@ from traction_controller.virtual_absorber import (
     VirtualAbsorberController,
     VirtualAbsorberDesign,
     chain_base_impedance,
+    response,
     tuned_absorber,
 )
 from traction_estimator.reduced_model import SpeedSensor, ThreeInertiaModel
@@ -78,12 +79,12 @@ def test_design_equation_6_31_holds_on_a_frequency_grid(
     assert residual < 1e-6
     if case is AbsorberCase.TORQUE:  # F_T(0) = J_a / J_t (module docstring): the integrator of G_na cancelled
         ft = design.f_t()
-        assert ft.response(np.array([1e-6j]))[0].real == pytest.approx(
+        assert response(ft, np.array([1e-6j]))[0].real == pytest.approx(
             absorber.inertia_kgm2 / chain.total_inertia_kgm2, rel=1e-4
         )
-        assert np.all(ft.poles().real < 0)  # realisable: stable and proper
+        assert np.all(ft.poles().real < 0)  # realisable: stable and proper (python-control's poles)
     else:
-        assert abs(design.f_omega().response(np.array([1e-9j]))[0]) < 1e-3
+        assert abs(response(design.f_omega(), np.array([1e-9j]))[0]) < 1e-3
 
 
 def test_case_i_closed_loop_keeps_the_motor_clamped_modes_twice(curved_model: ThreeInertiaModel) -> None:
@@ -91,19 +92,20 @@ def test_case_i_closed_loop_keeps_the_motor_clamped_modes_twice(curved_model: Th
     chain = ChainModel.from_reduced(curved_model, 0.05)
     absorber = tuned_absorber(curved_model, 0.1)
     tau = 1.36e-3
-    f = VirtualAbsorberDesign(chain, absorber, tau, AbsorberCase.SPEED).f_omega()
+    fs = VirtualAbsorberDesign(chain, absorber, tau, AbsorberCase.SPEED).f_omega()
+    f_a, f_b, f_c, f_d = fs.A, fs.B[:, 0], fs.C[0], float(fs.D[0, 0])
     ap, bp, cp = chain.state_space()
-    n_p, n_f = ap.shape[0], f.a.shape[0]
+    n_p, n_f = ap.shape[0], f_a.shape[0]
     n = n_p + 1 + n_f  # plant, T_e, filter
     a = np.zeros((n, n))
     a[:n_p, :n_p] = ap
     a[:n_p, n_p] = bp  # T_e drives the motor
     # T_e' = (T* - T_e) / tau, T* = -(c_f x_f + d_f omega1)
-    a[n_p, :n_p] = -f.d * cp / tau
+    a[n_p, :n_p] = -f_d * cp / tau
     a[n_p, n_p] = -1.0 / tau
-    a[n_p, n_p + 1 :] = -f.c / tau
-    a[n_p + 1 :, :n_p] = np.outer(f.b, cp)
-    a[n_p + 1 :, n_p + 1 :] = f.a
+    a[n_p, n_p + 1 :] = -f_c / tau
+    a[n_p + 1 :, :n_p] = np.outer(f_b, cp)
+    a[n_p + 1 :, n_p + 1 :] = f_a
     remaining = list(np.linalg.eigvals(a))
     wa = np.linalg.eigvals(chain.with_absorber(absorber).state_space()[0])
     clamped = np.linalg.eigvals(chain_base_impedance(chain)[0])
@@ -218,3 +220,20 @@ def test_torque_estimate_noise_channel_equals_a_monte_carlo_run(curved_model: Th
         x = a @ x + gy * noise[k]
     assert rms > 0.0
     assert float(np.std(te[1000:])) == pytest.approx(rms, rel=0.05)
+
+
+def test_removing_the_unobservable_origin_mode_keeps_the_transfer_function() -> None:
+    """One state fewer, the same response (python-control evaluates both), and no pole left at s = 0."""
+    from traction_controller.virtual_absorber import _remove_unobservable_origin_mode, siso
+
+    # a rigid body (s = 0) the output does not see, beside a damped oscillator it does
+    a = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -400.0, -4.0]])
+    b, c = np.array([1.0, 0.0, 1.0]), np.array([0.0, 3.0, 0.5])
+    full = siso(a, b, c, 0.0)
+    reduced = _remove_unobservable_origin_mode(full)
+    s = 1j * np.logspace(-1, 3, 40)
+    assert reduced.nstates == 2
+    np.testing.assert_allclose(response(reduced, s), response(full, s), rtol=1e-12)
+    assert np.min(np.abs(reduced.poles())) > 1.0
+    with pytest.raises(ParameterError, match="observable"):
+        _remove_unobservable_origin_mode(siso(a, b, np.array([1.0, 3.0, 0.5]), 0.0))

@@ -42,7 +42,8 @@ are re-derived with the stored ratios (:meth:`ObserverAbsorberController.retune`
 bumpless: observer and absorber states carried over).
 
 Design stage: the six ratios are tuned per drive-train against the linearised
-*full* plant (:func:`traction_controller.design.virtual_absorber.tune_observer_absorber`, ``tools/tune_virtual_absorber.py``,
+*full* plant (:func:`~traction_controller.design.virtual_absorber.tune_observer_absorber`,
+``tools/tune_virtual_absorber.py``,
 ``data/virtual_absorber/<name>.yaml``): the most negative damping limit with
 every pole decaying at ``margin_1_s`` or faster, the encoder-noise ``T_e`` RMS
 at most ``noise_limit_nm`` (below modal state control's, Sec. 6.6.1).

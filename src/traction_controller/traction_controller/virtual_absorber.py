@@ -66,6 +66,7 @@ import enum
 import math
 from dataclasses import dataclass
 
+import control
 import numpy as np
 import scipy.linalg
 import scipy.optimize
@@ -164,7 +165,7 @@ class ChainModel:
     def motor_speed_response(self, s: ArrayLike) -> ComplexArray:
         """``G(s) = omega1 / T_e`` on the points ``s``."""
         a, b, c = self.state_space()
-        return StateSpace(a, b, c, 0.0).response(s)
+        return response(siso(a, b, c, 0.0), s)
 
 
 def chain_base_impedance(chain: ChainModel) -> tuple[FloatArray, FloatArray, FloatArray, float]:
@@ -237,62 +238,63 @@ def tuned_absorber(
     return MechanicalAbsorber(ja, ja * wa**2, 2 * zeta * ja * wa)
 
 
-@dataclass(frozen=True)
-class StateSpace:
-    """Continuous SISO ``x' = A x + b u``, ``y = c x + d u``."""
-
-    a: FloatArray
-    b: FloatArray
-    c: FloatArray
-    d: float
-
-    def response(self, s: ArrayLike) -> ComplexArray:
-        """Frequency response on the points ``s``."""
-        eye = np.eye(self.a.shape[0])
-        pts = np.atleast_1d(np.asarray(s, dtype=complex))
-        return np.array([self.c @ np.linalg.solve(si * eye - self.a, self.b) + self.d for si in pts], dtype=complex)
-
-    def poles(self) -> ComplexArray:
-        """Eigenvalues of ``A``."""
-        return np.linalg.eigvals(self.a).astype(complex)
-
-    def discrete(self, dt_s: float) -> tuple[FloatArray, FloatArray, FloatArray, float]:
-        """Tustin (bilinear) discretisation at ``dt_s``."""
-        ad, bd, cd, dd, _ = scipy.signal.cont2discrete(
-            (self.a, self.b[:, None], self.c[None, :], np.array([[self.d]])), dt_s, method="bilinear"
-        )
-        return ad, bd[:, 0], cd[0], float(dd[0, 0])
+def siso(a: FloatArray, b: FloatArray, c: FloatArray, d: float) -> control.StateSpace:
+    """A continuous SISO ``x' = A x + b u``, ``y = c x + d u`` as python-control's ``StateSpace``."""
+    n = np.asarray(a).shape[0]
+    return control.ss(
+        np.asarray(a, dtype=float).reshape(n, n),
+        np.asarray(b, dtype=float).reshape(n, 1),
+        np.asarray(c, dtype=float).reshape(1, n),
+        [[float(d)]],
+    )
 
 
-def _times_lead(sys_: StateSpace, tau_s: float) -> StateSpace:
+def response(sys_: control.StateSpace, s: ArrayLike) -> ComplexArray:
+    """The frequency response of a SISO system on the points ``s`` (python-control's evaluation)."""
+    pts = np.atleast_1d(np.asarray(s, dtype=complex))
+    return np.atleast_1d(np.asarray(sys_(pts), dtype=complex))
+
+
+def tustin(sys_: control.StateSpace, dt_s: float) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+    """Tustin (bilinear) discretisation at ``dt_s`` (python-control's ``sample``): ``(A, b, c, d)``, 1-D b and c."""
+    dsys = sys_.sample(dt_s, method="bilinear")
+    return np.asarray(dsys.A), np.asarray(dsys.B)[:, 0], np.asarray(dsys.C)[0], float(dsys.D[0, 0])
+
+
+def _times_lead(sys_: control.StateSpace, tau_s: float) -> control.StateSpace:
     """``(tau s + 1) H`` for a strictly proper ``H`` (``d = 0``): ``y + tau y'``."""
-    if sys_.d != 0.0:
+    a, b, c, d = sys_.A, sys_.B[:, 0], sys_.C[0], float(sys_.D[0, 0])
+    if d != 0.0:
         raise ParameterError("(tau s + 1) H needs a strictly proper H")
-    return StateSpace(sys_.a, sys_.b, sys_.c + tau_s * sys_.c @ sys_.a, float(tau_s * sys_.c @ sys_.b))
+    return siso(a, b, c + tau_s * c @ a, float(tau_s * c @ b))
 
 
-def _remove_unobservable_origin_mode(sys_: StateSpace) -> StateSpace:
+def _remove_unobservable_origin_mode(sys_: control.StateSpace) -> control.StateSpace:
     """Drop the eigenvalue at ``s = 0`` that the output does not see (the rigid body of ``G_na`` behind ``J_a s``).
 
     With the right and left eigenvectors ``v0``, ``w0`` of that eigenvalue, the
     basis ``Q = [v0, N]`` (``N`` spanning the vectors orthogonal to ``w0``)
     block-diagonalises ``A``; ``c v0 = 0`` makes the ``v0`` coordinate
-    unobservable and it is removed. The transfer function is unchanged.
+    unobservable and it is removed. The transfer function is unchanged (tested).
+
+    Not ``control.minreal``: for a state space it needs SLICOT (``slycot``'s ``tb01pd``), and it removes
+    whatever its tolerance finds near-cancelling; here exactly the one mode the derivation names goes.
     """
-    lam, left, right = scipy.linalg.eig(sys_.a, left=True, right=True)
+    a, b, c, d = sys_.A, sys_.B[:, 0], sys_.C[0], float(sys_.D[0, 0])
+    lam, left, right = scipy.linalg.eig(a, left=True, right=True)
     k = int(np.argmin(np.abs(lam)))
     scale = float(np.max(np.abs(lam)))
     v0 = np.real_if_close(right[:, k]).real
     w0 = np.real_if_close(left[:, k]).real
     if abs(lam[k]) > 1e-9 * scale:
         raise ParameterError(f"no eigenvalue at s = 0 to remove (nearest {lam[k]!r})")
-    seen = abs(float(sys_.c @ v0)) / (np.linalg.norm(sys_.c) * np.linalg.norm(v0))
+    seen = abs(float(c @ v0)) / (np.linalg.norm(c) * np.linalg.norm(v0))
     if seen > 1e-9:
         raise ParameterError(f"the s = 0 mode is observable (relative {seen:.1e}): F_T would hold an integrator")
     q = np.column_stack([v0, scipy.linalg.null_space(w0[None, :])])
     qi = np.linalg.inv(q)
-    a2, b2, c2 = qi @ sys_.a @ q, qi @ sys_.b, sys_.c @ q
-    return StateSpace(a2[1:, 1:].copy(), b2[1:].copy(), c2[1:].copy(), sys_.d)
+    a2, b2, c2 = qi @ a @ q, qi @ b, c @ q
+    return siso(a2[1:, 1:], b2[1:], c2[1:], d)
 
 
 @dataclass(frozen=True)
@@ -325,41 +327,42 @@ class VirtualAbsorberDesign:
         if not isinstance(self.case, AbsorberCase):
             raise ParameterError(f"VirtualAbsorberDesign.case must be an AbsorberCase, got {self.case!r}")
 
-    def impedance_difference(self) -> StateSpace:
+    def impedance_difference(self) -> control.StateSpace:
         """``H_wa - H_na`` (= ``Z_wa - Z_na``), parallel connection, strictly proper."""
         a1, b1, c1, d1 = chain_base_impedance(self.chain.with_absorber(self.absorber))
         a2, b2, c2, d2 = chain_base_impedance(self.chain)
         a = np.zeros((a1.shape[0] + a2.shape[0],) * 2)
         a[: a1.shape[0], : a1.shape[0]] = a1
         a[a1.shape[0] :, a1.shape[0] :] = a2
-        return StateSpace(a, np.concatenate([b1, b2]), np.concatenate([c1, -c2]), d1 - d2)
+        return siso(a, np.concatenate([b1, b2]), np.concatenate([c1, -c2]), d1 - d2)
 
-    def f_omega(self) -> StateSpace:
+    def f_omega(self) -> control.StateSpace:
         """``F_Omega(s)``: case I (Eq. 6.45); zero in case II; ``blend`` times case I's in case III."""
         if self.case is AbsorberCase.TORQUE or (self.case is AbsorberCase.NOISE_OPTIMAL and self.blend == 0.0):
-            return StateSpace(np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0)
+            return siso(np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0)
         f = _times_lead(self.impedance_difference(), self.tau_s)
         w = self.blend if self.case is AbsorberCase.NOISE_OPTIMAL else 1.0
-        return StateSpace(f.a, f.b, w * f.c, w * f.d)
+        return siso(f.A, f.B, w * f.C, w * float(f.D[0, 0]))
 
-    def f_t(self) -> StateSpace:
+    def f_t(self) -> control.StateSpace:
         """``F_T(s)``: case II (Eq. 6.47); zero in case I; ``1 - blend`` times case II's in case III."""
         if self.case is AbsorberCase.SPEED or (self.case is AbsorberCase.NOISE_OPTIMAL and self.blend == 1.0):
-            return StateSpace(np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0)
+            return siso(np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0)
         diff = self.impedance_difference()
+        d_a, d_b, d_c, d_d = diff.A, diff.B[:, 0], diff.C[0], float(diff.D[0, 0])
         a, b, c = self.chain.state_space()
-        n, m = a.shape[0], diff.a.shape[0]
+        n, m = a.shape[0], d_a.shape[0]
         # series: T_e -> G_na -> omega1 -> (H_wa - H_na)
         a_s = np.zeros((n + m, n + m))
         a_s[:n, :n] = a
-        a_s[n:, :n] = np.outer(diff.b, c)
-        a_s[n:, n:] = diff.a
+        a_s[n:, :n] = np.outer(d_b, c)
+        a_s[n:, n:] = d_a
         b_s = np.concatenate([b, np.zeros(m)])
-        c_s = np.concatenate([diff.d * c, diff.c])
-        sys_ = _remove_unobservable_origin_mode(StateSpace(a_s, b_s, c_s, 0.0))
+        c_s = np.concatenate([d_d * c, d_c])
+        sys_ = _remove_unobservable_origin_mode(siso(a_s, b_s, c_s, 0.0))
         f = _times_lead(sys_, self.tau_s)
         w = 1.0 - self.blend if self.case is AbsorberCase.NOISE_OPTIMAL else 1.0
-        return StateSpace(f.a, f.b, w * f.c, w * f.d)
+        return siso(f.A, f.B, w * f.C, w * float(f.D[0, 0]))
 
     def design_identity_residual(self, omega_rad_s: FloatArray) -> float:
         """Largest relative error of Eq. 6.31 on ``s = j omega``."""
@@ -367,7 +370,7 @@ class VirtualAbsorberDesign:
         g_na = self.chain.motor_speed_response(s)
         g_wa = self.chain.with_absorber(self.absorber).motor_speed_response(s)
         ga = 1.0 / (self.tau_s * s + 1.0)
-        lhs = self.f_t().response(s) + self.f_omega().response(s) * g_na
+        lhs = response(self.f_t(), s) + response(self.f_omega(), s) * g_na
         rhs = (g_na - g_wa) / (ga * g_wa)
         return float(np.max(np.abs(lhs - rhs) / np.maximum(np.abs(rhs), 1e-300)))
 
@@ -426,12 +429,12 @@ class VirtualAbsorberController:
         u2 = model.gear_ratio**2
         self.design = d
         fw, ft = d.f_omega(), d.f_t()
-        if fw.a.shape[0]:
-            aw, bw, cw, dw = fw.discrete(dt)
+        if fw.nstates:
+            aw, bw, cw, dw = tustin(fw, dt)
         else:
             aw, bw, cw, dw = np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0
-        if ft.a.shape[0]:
-            at, bt, ct, dtt = ft.discrete(dt)
+        if ft.nstates:
+            at, bt, ct, dtt = tustin(ft, dt)
         else:
             at, bt, ct, dtt = np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0
         self._aw, self._bw, self._cw, self._dw = aw, bw / u2, cw, dw / u2

@@ -82,7 +82,8 @@ FloatArray = NDArray[np.float64]
 #: Corner of the washout that makes every filter zero at DC (rad/s, module docstring).
 WASHOUT_RAD_S = 10.0
 FILTER_DIR = Path(__file__).resolve().parent / "data" / "virtual_filters"
-#: Decay margin (1/s) the yellow filter keeps down to its damping limit (:func:`traction_controller.design.virtual_filters.design_virtual_filters`).
+#: Decay margin (1/s) the yellow filter keeps down to its damping limit
+#: (:func:`~traction_controller.design.virtual_filters.design_virtual_filters`).
 YELLOW_MARGIN_1_S = 2.0
 
 
