@@ -11,6 +11,7 @@
   <exec_depend>traction_estimator</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-control-pip</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>traction_msgs</exec_depend>
   <exec_depend>traction_contract</exec_depend>
