@@ -76,7 +76,7 @@ def test_bad_scenarios_name_file_key_and_reason(tmp_path: Path, edit: dict[str, 
 def test_unknown_scenario_lists_the_known_ones() -> None:
     res = subprocess.run([EXE, "run", "fig9_9_teleport"], capture_output=True, text=True, check=False)
     assert res.returncode == 2
-    assert "unknown scenario 'fig9_9_teleport'" in res.stderr and "fig3_5_slip_levels" in res.stderr
+    assert "no scenario 'fig9_9_teleport'" in res.stderr and "fig3_5_slip_levels" in res.stderr
 
 
 @pytest.mark.ros

@@ -48,6 +48,7 @@ from typing import Any
 import yaml
 
 from traction_plant.errors import ParameterError
+from traction_plant.params_io import read_named_yaml
 
 SCHEMA_VERSION = 1
 #: node kind -> (module, class) of the managed node
@@ -231,20 +232,8 @@ def _process(where: str, raw: Any, index: str, base: Path) -> ProcessSpec:
 
 def load_graph(name_or_path: str | Path) -> GraphSpec:
     """A shipped graph by name (``onboard``) or a graph file by path, validated (module docstring)."""
-    text = str(name_or_path)
-    path = Path(text)
-    if not (text.endswith((".yaml", ".yml")) or path.is_file()):
-        path = graph_dir() / f"{text}.yaml"
-        if not path.is_file():
-            names = ", ".join(n for n, _ in list_graphs())
-            raise GraphFileError(f"unknown graph {text!r} (no file {path}); shipped: {names}")
+    path, data = read_named_yaml(name_or_path, graph_dir(), "graph file", GraphFileError)
     where = str(path)
-    if not path.is_file():
-        raise GraphFileError(f"{where}: no such graph file")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise GraphFileError(f"{where}: not valid YAML: {exc}") from None
     if not isinstance(data, dict):
         raise GraphFileError(f"{where}: a graph file is a mapping, got {type(data).__name__}")
     unknown = sorted(set(data) - TOP_KEYS)

@@ -18,6 +18,7 @@ import yaml
 from traction_controller.speed import SlipReference
 from traction_plant.config import plant_config_from_parameters
 from traction_plant.errors import ParameterError, ScenarioError
+from traction_plant.params_io import read_named_yaml
 from traction_plant.validation import require_positive
 
 TOP_KEYS = {
@@ -121,16 +122,8 @@ def _section(where: str, data: dict[str, Any], key: str, allowed: set[str]) -> d
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load and validate a scenario by name or path."""
-    text = str(name_or_path)
-    path = Path(text) if text.endswith((".yaml", ".yml")) or "/" in text else scenario_dir() / f"{text}.yaml"
-    if not path.is_file():
-        names = ", ".join(n for n, _f, _d in list_scenarios())
-        raise ScenarioError(f"unknown scenario {text!r} (no file {path}); known: {names}")
+    path, data = read_named_yaml(name_or_path, scenario_dir(), "scenario", ScenarioError)
     where = str(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{where}: not valid YAML: {exc}") from None
     if not isinstance(data, dict):
         raise ScenarioError(f"{where}: a scenario is a mapping, got {type(data).__name__}")
     unknown = sorted(set(data) - TOP_KEYS)

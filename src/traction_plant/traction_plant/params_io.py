@@ -52,11 +52,14 @@ def is_path(name_or_path: str | Path) -> bool:
     return text.endswith((".yaml", ".yml")) or "/" in text
 
 
-def read_named_yaml(name_or_path: str | Path, directory: Path, what: str) -> tuple[Path, Any]:
+def read_named_yaml(
+    name_or_path: str | Path, directory: Path, what: str, error: type[ParameterError] = ParameterError
+) -> tuple[Path, Any]:
     """A YAML file by built-in name (``directory/<name>.yaml``) or by path, parsed with ``yaml.safe_load``.
 
-    Shared by the drive-train parameters, the estimator's design stage and the controller's tunings, so that
-    all of them resolve names and report a missing or malformed file in the same words.
+    Shared by the drive-train parameters, the estimator's design stage, the controller's tunings, the
+    scenarios and the graph files, so that all of them resolve names and report a missing or malformed file
+    in the same words.
 
     Parameters
     ----------
@@ -66,6 +69,8 @@ def read_named_yaml(name_or_path: str | Path, directory: Path, what: str) -> tup
         Where the built-in files are.
     what
         What the file is, for the error messages (``"modal state tuning"``).
+    error
+        The :class:`ParameterError` subclass to raise (``ScenarioError``, ``GraphFileError``).
 
     Returns
     -------
@@ -81,11 +86,11 @@ def read_named_yaml(name_or_path: str | Path, directory: Path, what: str) -> tup
     path = Path(text) if is_path(text) else directory / f"{text}.yaml"
     if not path.is_file():
         known = ", ".join(sorted(p.stem for p in directory.glob("*.yaml")))
-        raise ParameterError(f"no {what} {text!r}: no file {path} (built-in: {known})")
+        raise error(f"no {what} {text!r}: no file {path} (built-in: {known})")
     try:
         return path, yaml.safe_load(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML: {exc}") from exc
+        raise error(f"{path}: not valid YAML: {exc}") from exc
 
 
 def builtin_path(name: str) -> Path:
