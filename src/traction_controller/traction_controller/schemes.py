@@ -26,25 +26,19 @@ from __future__ import annotations
 import enum
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple, Protocol
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
-from traction_controller.linear_analysis import DiscreteController
-from traction_controller.modal_state import ModalStateController, ModalStateDesign
-from traction_controller.observer_absorber import (
-    ObserverAbsorberController,
-    ObserverAbsorberTuning,
-    load_observer_absorber,
-)
-from traction_controller.speed import PIParameters, StandardController
-from traction_controller.virtual_absorber import (
-    AbsorberCase,
-    AbsorberTuning,
-    VirtualAbsorberController,
-)
-from traction_controller.virtual_filters import VirtualFilterController, VirtualFilterTuning, load_virtual_filters
-from traction_estimator.reduced_model import ThreeInertiaModel
-from traction_plant.drivetrain import DriveTrainParameters
 from traction_plant.errors import ParameterError
+
+if TYPE_CHECKING:  # the factories import the controllers when called: naming a scheme costs no scipy import
+    from traction_controller.linear_analysis import DiscreteController
+    from traction_controller.modal_state import ModalStateDesign
+    from traction_controller.observer_absorber import ObserverAbsorberTuning
+    from traction_controller.speed import PIParameters
+    from traction_controller.virtual_absorber import AbsorberTuning
+    from traction_controller.virtual_filters import VirtualFilterTuning
+    from traction_estimator.reduced_model import ThreeInertiaModel
+    from traction_plant.drivetrain import DriveTrainParameters
 
 
 class Controller(Protocol):
@@ -86,9 +80,9 @@ class Tunings(NamedTuple):
 
 
 #: ``tune(drive-train, its design model, PI) -> Tunings``
-Tune = Callable[[DriveTrainParameters, ThreeInertiaModel, PIParameters], Tunings]
+Tune = Callable[["DriveTrainParameters", "ThreeInertiaModel", "PIParameters"], Tunings]
 #: ``build(tunings, design model, PI) -> Controller``
-Build = Callable[[Tunings, ThreeInertiaModel, PIParameters], Controller]
+Build = Callable[[Tunings, "ThreeInertiaModel", "PIParameters"], Controller]
 
 
 @dataclass(frozen=True)
@@ -132,6 +126,7 @@ class SchemeEntry:
 
     def controller(self, params: DriveTrainParameters, pi: PIParameters | None = None) -> Controller:
         """A fresh controller of this scheme for ``params`` at its stored tuning (design model cached on disk)."""
+        from traction_controller.speed import PIParameters
         from traction_controller.tuning import design_model_for
 
         p = PIParameters() if pi is None else pi
@@ -144,6 +139,8 @@ def _no_tuning(params: DriveTrainParameters, model: ThreeInertiaModel, pi: PIPar
 
 
 def _standard(t: Tunings, model: ThreeInertiaModel, pi: PIParameters) -> Controller:
+    from traction_controller.speed import StandardController
+
     return StandardController(pi)
 
 
@@ -154,46 +151,65 @@ def _tune_modal(params: DriveTrainParameters, model: ThreeInertiaModel, pi: PIPa
 
 
 def _modal(t: Tunings, model: ThreeInertiaModel, pi: PIParameters) -> Controller:
+    from traction_controller.modal_state import ModalStateController
+
     assert t.modal_design is not None
     return ModalStateController(t.modal_design, pi.torque_limit_nm)
 
 
 def _tune_absorber(params: DriveTrainParameters, model: ThreeInertiaModel, pi: PIParameters) -> Tunings:
+    from traction_controller.observer_absorber import load_observer_absorber
+
     return Tunings(absorber_tuning=load_observer_absorber(params.name))
 
 
 def _absorber(t: Tunings, model: ThreeInertiaModel, pi: PIParameters) -> Controller:
+    from traction_controller.observer_absorber import ObserverAbsorberController
+
     assert t.absorber_tuning is not None
     return ObserverAbsorberController(t.absorber_tuning, model, pi)
 
 
 def _tune_filters(params: DriveTrainParameters, model: ThreeInertiaModel, pi: PIParameters) -> Tunings:
+    from traction_controller.observer_absorber import load_observer_absorber
+    from traction_controller.virtual_filters import load_virtual_filters
+
     return Tunings(absorber_tuning=load_observer_absorber(params.name), filter_tuning=load_virtual_filters(params.name))
 
 
 def _yellow_filters(t: Tunings, model: ThreeInertiaModel, pi: PIParameters) -> Controller:
     """The yellow filter pair (PROCEED WITH CAUTION), the one that faces an event (Fig. 6.17)."""
+    from traction_controller.observer_absorber import ObserverAbsorberController
+    from traction_controller.virtual_filters import VirtualFilterController
+
     assert t.filter_tuning is not None
     yellow = None if t.absorber_tuning is None else ObserverAbsorberController(t.absorber_tuning, model, pi)
     return VirtualFilterController(t.filter_tuning, pi, yellow, green=0.0, yellow=1.0)
 
 
 def _tune_resonant(params: DriveTrainParameters, model: ThreeInertiaModel, pi: PIParameters) -> Tunings:
+    from traction_controller.virtual_filters import load_virtual_filters
+
     return Tunings(filter_tuning=load_virtual_filters(params.name))
 
 
 def _tune_eq631(params: DriveTrainParameters, model: ThreeInertiaModel, pi: PIParameters) -> Tunings:
+    from traction_controller.virtual_absorber import AbsorberTuning
+
     return Tunings(eq631_tuning=AbsorberTuning())
 
 
 def _tune_case3(params: DriveTrainParameters, model: ThreeInertiaModel, pi: PIParameters) -> Tunings:
     from traction_controller.design.case3 import noise_optimal_blend  # analysis: only this scheme's tuning
+    from traction_controller.virtual_absorber import AbsorberCase, AbsorberTuning
 
     blend = noise_optimal_blend(params, model).blend
     return Tunings(eq631_tuning=AbsorberTuning(case=AbsorberCase.NOISE_OPTIMAL, blend=blend))
 
 
 def _eq631(t: Tunings, model: ThreeInertiaModel, pi: PIParameters) -> Controller:
+    from traction_controller.virtual_absorber import VirtualAbsorberController
+
     assert t.eq631_tuning is not None
     return VirtualAbsorberController(t.eq631_tuning, model, pi)
 

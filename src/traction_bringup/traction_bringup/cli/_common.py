@@ -22,16 +22,25 @@ def add_drivetrain_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cr-ratio", type=float, default=1.0, help="rubber stiffness ratio c_r' (1 = new)")
 
 
-def wear_estimate(command: str, drivetrain: str, omega2_rad_s: float, omega3_rad_s: float) -> dict[str, Any]:
+def wear_estimate(
+    command: str,
+    drivetrain: str,
+    omega2_rad_s: float,
+    omega3_rad_s: float,
+    sigma_rad_s: tuple[float, float] | None = None,
+) -> dict[str, Any]:
     """The design stage's estimate from the two frequencies (Sec. 4.4), flagged when it extrapolates.
 
-    The warning (outside the wear range the design stage is fitted over) goes to stderr as
+    With ``sigma_rad_s`` (the frequencies' 1-sigma) the estimate's 1-sigma follows the estimate. The warning
+    (outside the wear range the design stage is fitted over) goes to stderr as
     ``traction COMMAND: warning: ...`` and into the result as ``warning``; ``extrapolated`` says either way.
     """
     from traction_estimator.estimation import load_design_stage
 
     stage = load_design_stage(drivetrain)
     out: dict[str, Any] = dict(stage.estimate(omega2_rad_s, omega3_rad_s).as_dict())
+    if sigma_rad_s is not None:
+        out.update(stage.estimate_sigma(omega2_rad_s, omega3_rad_s, *sigma_rad_s))
     warning = stage.extrapolation(omega2_rad_s, omega3_rad_s)
     out["extrapolated"] = warning is not None
     if warning is not None:

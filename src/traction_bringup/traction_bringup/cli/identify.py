@@ -34,7 +34,6 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from traction_estimator.estimation import load_design_stage
     from traction_estimator.identification import IdentificationSettings, natural_identification
     from traction_monitor.records import feedback_record
 
@@ -61,11 +60,7 @@ def run(args: argparse.Namespace) -> int:
     res = natural_identification(w[sel], dt, settings)
     out: dict[str, object] = {**res.as_dict(), "topic": topic, "dt_s": dt, "step_gaps": gaps}
     if args.drivetrain:
-        stage = load_design_stage(args.drivetrain)
-        estimate = wear_estimate("identify", args.drivetrain, res.omega2_rad_s, res.omega3_rad_s)
-        out.update({k: v for k, v in estimate.items() if k not in ("extrapolated", "warning")})
-        out.update(stage.estimate_sigma(res.omega2_rad_s, res.omega3_rad_s, *res.sigma_rad_s))
-        out.update({k: v for k, v in estimate.items() if k in ("extrapolated", "warning")})
+        out.update(wear_estimate("identify", args.drivetrain, res.omega2_rad_s, res.omega3_rad_s, res.sigma_rad_s))
     if args.json:
         print(json_dumps(out))
     else:
