@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_a_hand_started_namespaced_graph_runs_to_its_end_under_cpu_load(
     ros_node: Any, ros_env: dict[str, str], tmp_path: Path, order: str
 ) -> None:
-    from traction_bringup.processes import NodeProcess, spin_until
+    from traction_bringup.processes import GraphTimeoutError, NodeProcess, spin_until
 
     plant_file = yaml.safe_load((ROOT / "src/traction_plant/config/plant.yaml").read_text())
     plant_file["/**"]["ros__parameters"]["duration_s"] = 2.0
@@ -68,7 +68,10 @@ def test_a_hand_started_namespaced_graph_runs_to_its_end_under_cpu_load(
         spin_until(ros_node, lambda: plant.returncode is not None, 120, "the plant's 2 s run", others)
         out = plant.output()
         written = lambda: all(counts.get(t, 0) >= 2001 for t in control)  # noqa: E731
-        spin_until(ros_node, written, 60, "the recorder writing every step", [recorder])
+        try:
+            spin_until(ros_node, written, 60, "the recorder writing every step", [recorder])
+        except GraphTimeoutError as exc:
+            raise GraphTimeoutError(f"{exc}; the recorder's counts: {counts}; the plant said:\n{out}") from None
         assert recorder.stop() == 130
     finally:
         for h in hogs:

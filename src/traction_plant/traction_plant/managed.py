@@ -43,6 +43,7 @@ from typing import Any, ClassVar, Generic, Protocol, TypeVar
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecyclePublisher, LifecycleState, TransitionCallbackReturn
@@ -80,6 +81,8 @@ def endpoints_of(node: Any, topic: str) -> list[Endpoint]:
 
 #: bound on taking the messages already queued after a stop signal (:meth:`ManagedNode.draining`)
 DRAIN_S = 3.0
+#: how long a node that finished by itself waits for its readers to acknowledge its last messages, s
+DELIVER_S = 10.0
 
 
 class Follower:
@@ -551,6 +554,33 @@ class _Spinner:
             t.join(timeout=5.0)
 
 
+def unacknowledged(nodes: Iterable[ManagedNode[Any]]) -> dict[str, list[str]]:
+    """Per node, the topics of its publishers whose messages some matched reliable reader has not acknowledged
+    yet (``wait_for_all_acked`` with a zero timeout: a check, not a wait; best-effort writers count as done)."""
+    zero = Duration(seconds=0)
+    found: dict[str, list[str]] = {}
+    for node in nodes:
+        if topics := sorted(p.topic_name for p in node.publishers if not p.wait_for_all_acked(zero)):
+            found[node.get_name()] = topics
+    return found
+
+
+def deliver(
+    nodes: Sequence[ManagedNode[Any]], spinner: _Spinner, timeout_s: float, stop: Callable[[], bool]
+) -> dict[str, list[str]]:
+    """Spin ``nodes`` for at least 0.3 s (a service answer on its way out) and on until every message they
+    published is acknowledged by every matched reader, at most ``timeout_s`` or until ``stop()``; returns what
+    is still unacknowledged then (:func:`unacknowledged`)."""
+    start = time.monotonic()
+    while True:
+        spinner.spin(0.02)
+        elapsed = time.monotonic() - start
+        if stop() or elapsed >= timeout_s:
+            return unacknowledged(nodes)
+        if elapsed >= 0.3 and not (unacked := unacknowledged(nodes)):
+            return unacked
+
+
 def spin_composed(
     factories: Sequence[Callable[[], ManagedNode[Any]]],
     label: str,
@@ -595,10 +625,15 @@ def spin_composed(
                     break
                 was_active = was_active or any(s == "active" for s in states)
                 if any(n.autostart and was_active and s != "active" for n, s in zip(nodes, states, strict=True)):
-                    # finished or faulted by itself: linger so that its last messages reach every reader
-                    end = time.monotonic() + 0.3
-                    while time.monotonic() < end and not stop.requested:
-                        spinner.spin(0.05)
+                    # finished or faulted by itself: stay until every matched reader has acknowledged its last
+                    # messages (a plant that went after a fixed 0.3 s lost the last ~80 steps of a run to a
+                    # recorder slowed by CPU load: a reliable writer's history goes with its process)
+                    unacked = deliver(nodes, spinner, DELIVER_S, lambda: stop.requested)
+                    for node in nodes:
+                        if topics := unacked.get(node.get_name()):
+                            node.get_logger().warning(
+                                f"exiting with messages not acknowledged after {DELIVER_S:.0f} s on {topics}"
+                            )
                     break
             drain_end = time.monotonic() + DRAIN_S
             while stop.requested and any(n.active and n.draining() for n in nodes) and time.monotonic() < drain_end:
