@@ -12,7 +12,13 @@ import sys
 import numpy as np
 
 from traction_estimator.estimation import DESIGN_DIR
-from traction_estimator.estimation_fit import compute_design_stage, estimation_errors, information_bound
+from traction_estimator.estimation_fit import (
+    PHI33_GRID,
+    compute_design_stage,
+    estimation_errors,
+    information_bound,
+    phi33_criterion,
+)
 from traction_plant.params_io import DRIVETRAIN_NAMES, load_drivetrain
 
 
@@ -35,6 +41,20 @@ def main(argv: list[str]) -> int:
             f"J_t {exact['jt']:+.4%}, r_w' {exact['rw']:+.4%}, c_r' {exact['cr']:+.4%};\n"
             f"# with +-0.5 % on omega2/omega3: J_t {band['jt']:+.3%}, r_w' {band['rw']:+.3%}, c_r' {band['cr']:+.3%} "
             f"(information bound {bound['jt']:.3%}, {bound['rw']:.3%}, {bound['cr']:.3%}).\n"
+        )
+        lo, hi, beyond, far = PHI33_GRID[0], PHI33_GRID[-1], 1.9, 1000.0
+        crit = phi33_criterion(params, [lo, hi, beyond, far])
+        flat = abs(crit[1] - crit[3]) < 1e-4  # 0.01 percentage points from the limit phi33 -> inf
+        header += (
+            f"# phi33 {stage.phi33:.1f} (grid {lo:.1f}-{hi:.1f}); the criterion, the worst J_t error with the band, "
+            f"at {lo:.1f} / {hi:.1f} / {beyond:.1f} / {far:.0f}: "
+            + " / ".join(f"{c:.4%}" for c in crit)
+            + "\n# "
+            + (
+                "flat at the grid's upper edge, within 0.01 percentage points of its limit phi33 -> inf: a wider grid buys nothing.\n"
+                if flat
+                else "NOT flat at the grid's upper edge: widen PHI33_GRID.\n"
+            )
         )
         path = DESIGN_DIR / f"{name}.yaml"
         path.write_text(header + stage.to_yaml(), encoding="utf-8")

@@ -15,7 +15,13 @@ from traction_estimator.estimation import (
     held_wheelset_frequency_rad_s,
     load_design_stage,
 )
-from traction_estimator.estimation_fit import compute_design_stage, estimation_errors, information_bound
+from traction_estimator.estimation_fit import (
+    PHI33_GRID,
+    compute_design_stage,
+    estimation_errors,
+    information_bound,
+    phi33_criterion,
+)
 from traction_estimator.reduced_model import full_model_reference, modal_algorithm
 from traction_plant.drivetrain import DriveTrain
 from traction_plant.errors import IdentificationError, ParameterError
@@ -55,6 +61,23 @@ def test_stored_design_stage_is_current(name: str) -> None:
     np.testing.assert_allclose(
         stored.virtual_sensor_coefficients, fresh.virtual_sensor_coefficients, rtol=1e-5, atol=1e-7
     )
+
+
+@pytest.mark.parametrize("name", ["branched", "unbranched_rubber"])
+def test_phi33_at_the_grid_edge_is_where_the_criterion_is_flat(name: str) -> None:
+    """Issue 20, item 4: both rubber-jointed drives choose phi33 = 1.5, the upper edge of PHI33_GRID. The
+    criterion (worst J_t error with the +-0.5 % band) falls monotonically along and beyond the grid towards a
+    limit as phi33 -> inf, and 1.5 is within 0.01 percentage points of it: a wider grid buys nothing. The
+    chosen value is the criterion's minimum over the grid, and the criterion is the J_t error the stage makes.
+    """
+    beyond = [1.9, 3.0, 10.0, 1000.0]  # 1000: 1 / phi33 -> 0, Eq. 4.46 / 4.52 at their limit
+    crit = phi33_criterion(load_drivetrain(name), [*PHI33_GRID, *beyond])
+    stage = load_design_stage(name)
+    assert stage.phi33 == pytest.approx(PHI33_GRID[-1])
+    assert all(b < a for a, b in zip(crit, crit[1:], strict=False))  # monotone: the edge is not an interior optimum
+    assert 0.0 < crit[len(PHI33_GRID) - 1] - crit[-1] < 1e-4  # 1.5 is within 0.01 pp of the limit
+    errors = estimation_errors(stage, load_drivetrain(name), np.linspace(0.898, 1.0, 13), AGEING, BAND)
+    assert abs(errors["jt"]) == pytest.approx(crit[len(PHI33_GRID) - 1], rel=1e-6)
 
 
 @pytest.mark.parametrize(

@@ -78,35 +78,31 @@ def _jt_errors(
     return np.where(np.isfinite(err), err, 1.0)
 
 
-def compute_design_stage(
-    params: DriveTrainParameters,
-    phi33: float | None = None,
-    frequency_error: float = 0.005,
-    n_grid: int = 7,
-) -> DesignStage:
-    """Compute the design-stage data from the full model (Fig. 4.16; method in the module docstring).
+#: The ``phi33`` values the design stage chooses from (its fine tuning, Fig. 4.16). The branched and rubber
+#: drives choose the upper edge, 1.5; the criterion (the worst ``J_t`` error over the wear sweep with the
+#: identification band) falls monotonically along the grid and beyond it tends to a limit as ``phi33`` -> inf:
+#: 0.5720 % at 1.5, 0.5709 % at 1.9, 0.5675 % at 1000 (branched; rubber 0.5929 / 0.5916 / 0.5880 %;
+#: curved-tooth, which chooses 0.5, 0.4951 % at both 1.5 and 1000). A wider grid would buy at most 0.005
+#: percentage points of ``J_t`` (and nothing of ``c_r'``, fitted from the frequencies directly): the criterion
+#: is flat there (``phi33_criterion``; the design files' comments, ``tests/estimator/test_estimation.py``).
+PHI33_GRID = tuple(float(p) for p in np.arange(0.4, 1.5001, 0.1))
 
-    Parameters
-    ----------
-    params
-        The full drive-train (its wear fields are ignored: new condition is the reference).
-    phi33
-        Fine-tuning value; ``None`` chooses it on a grid.
-    frequency_error
-        Half-width of the identification error band on both frequencies (relative).
-    n_grid
-        Grid points per swept parameter.
-    """
-    new = params.with_wear(1.0, 1.0)
-    dt_new = DriveTrain(new)
+
+def _setup(params: DriveTrainParameters, n_grid: int) -> tuple[WearSweep, float, float, float, FloatArray, bool]:
     has_rubber = any(s.rubber for s in params.shafts)
     rws = np.linspace(*FITTED_WHEEL_RADIUS_RATIO_RANGE, n_grid)
     crs = np.linspace(*FITTED_RUBBER_STIFFNESS_RATIO_RANGE, n_grid) if has_rubber else np.array([1.0])
     sweep = wear_sweep(params, rws, crs)
-    ref = full_model_reference(dt_new)
-    w2n, w3n, jtn = ref.omega2_rad_s, ref.omega3_rad_s, ref.total_inertia_kgm2
+    ref = full_model_reference(DriveTrain(params.with_wear(1.0, 1.0)))
     start = modal_approximation(ref).model
     x0 = np.array([start.j1_kgm2, math.sqrt(start.c1_nm_per_rad / start.j1_kgm2), 0, 0, 0, 0, 0])
+    return sweep, ref.omega2_rad_s, ref.omega3_rad_s, ref.total_inertia_kgm2, x0, has_rubber
+
+
+def _phi33_fits(
+    sweep: WearSweep, w2n: float, w3n: float, x0: FloatArray, has_rubber: bool, candidates: Any, frequency_error: float
+) -> list[tuple[float, float, str, FloatArray]]:
+    """``(worst J_t error, phi33, calibration, [J_s, omega_s coefficients])`` per candidate and calibration."""
 
     def calibrate(p33: float, mode: str) -> tuple[FloatArray, float]:
         surface = has_rubber or mode == "band"
@@ -127,13 +123,52 @@ def compute_design_stage(
         worst = float(np.max(np.abs(_jt_errors(sweep, js, p33, coef, w2n, w3n, frequency_error))))
         return np.concatenate([[js], coef]), worst
 
-    candidates = [float(phi33)] if phi33 is not None else [float(p) for p in np.arange(0.4, 1.5001, 0.1)]
-    best: tuple[float, float, str, FloatArray] | None = None
+    fits = []
     for p33 in candidates:
         for mode in ("exact", "band"):
-            theta, worst = calibrate(p33, mode)
-            if best is None or worst < best[0]:
-                best = (worst, p33, mode, theta)
+            theta, worst = calibrate(float(p33), mode)
+            fits.append((worst, float(p33), mode, theta))
+    return fits
+
+
+def phi33_criterion(
+    params: DriveTrainParameters, candidates: Any, frequency_error: float = 0.005, n_grid: int = 7
+) -> list[float]:
+    """The design stage's criterion at each ``phi33`` of ``candidates``: the worst relative ``J_t`` error over
+    the wear sweep with the band ``omega (1 +- frequency_error)``, of the better calibration (what
+    :func:`compute_design_stage` minimises over :data:`PHI33_GRID`)."""
+    sweep, w2n, w3n, _jtn, x0, has_rubber = _setup(params, n_grid)
+    fits = _phi33_fits(sweep, w2n, w3n, x0, has_rubber, candidates, frequency_error)
+    return [min(fits[2 * i][0], fits[2 * i + 1][0]) for i in range(len(fits) // 2)]
+
+
+def compute_design_stage(
+    params: DriveTrainParameters,
+    phi33: float | None = None,
+    frequency_error: float = 0.005,
+    n_grid: int = 7,
+) -> DesignStage:
+    """Compute the design-stage data from the full model (Fig. 4.16; method in the module docstring).
+
+    Parameters
+    ----------
+    params
+        The full drive-train (its wear fields are ignored: new condition is the reference).
+    phi33
+        Fine-tuning value; ``None`` chooses it on :data:`PHI33_GRID`.
+    frequency_error
+        Half-width of the identification error band on both frequencies (relative).
+    n_grid
+        Grid points per swept parameter.
+    """
+    new = params.with_wear(1.0, 1.0)
+    dt_new = DriveTrain(new)
+    sweep, w2n, w3n, jtn, x0, has_rubber = _setup(params, n_grid)
+    candidates = [float(phi33)] if phi33 is not None else list(PHI33_GRID)
+    best: tuple[float, float, str, FloatArray] | None = None
+    for fit in _phi33_fits(sweep, w2n, w3n, x0, has_rubber, candidates, frequency_error):
+        if best is None or fit[0] < best[0]:
+            best = fit
     assert best is not None
     _, p33, mode, theta = best
     js, coef = float(theta[0]), theta[1:]

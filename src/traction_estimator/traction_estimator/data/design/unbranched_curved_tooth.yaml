@@ -1,6 +1,8 @@
 # Design stage of the unbranched_curved_tooth drive-train, written by tools/design_stage.py (do not edit).
 # Worst errors over r_w' 0.898-1: exact frequencies J_t -0.0540%, r_w' +0.1149%, c_r' +0.0000%;
 # with +-0.5 % on omega2/omega3: J_t -0.493%, r_w' +0.494%, c_r' +0.000% (information bound 0.399%, 0.256%, 0.000%).
+# phi33 0.5 (grid 0.4-1.5); the criterion, the worst J_t error with the band, at 0.4 / 1.5 / 1.9 / 1000: 0.4967% / 0.4951% / 0.4952% / 0.4951%
+# flat at the grid's upper edge, within 0.01 percentage points of its limit phi33 -> inf: a wider grid buys nothing.
 schema_version: 1
 name: unbranched_curved_tooth
 js_kgm2: 536.0974414905078
