@@ -51,7 +51,8 @@ def main(argv: list[str]) -> int:
             + " / ".join(f"{c:.4%}" for c in crit)
             + "\n# "
             + (
-                "flat at the grid's upper edge, within 0.01 percentage points of its limit phi33 -> inf: a wider grid buys nothing.\n"
+                "flat at the grid's upper edge, within 0.01 percentage points of its limit phi33 -> inf: "
+                "a wider grid buys nothing.\n"
                 if flat
                 else "NOT flat at the grid's upper edge: widen PHI33_GRID.\n"
             )

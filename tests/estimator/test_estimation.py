@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -74,7 +75,7 @@ def test_phi33_at_the_grid_edge_is_where_the_criterion_is_flat(name: str) -> Non
     crit = phi33_criterion(load_drivetrain(name), [*PHI33_GRID, *beyond])
     stage = load_design_stage(name)
     assert stage.phi33 == pytest.approx(PHI33_GRID[-1])
-    assert all(b < a for a, b in zip(crit, crit[1:], strict=False))  # monotone: the edge is not an interior optimum
+    assert all(b < a for a, b in itertools.pairwise(crit))  # monotone: the edge is not an interior optimum
     assert 0.0 < crit[len(PHI33_GRID) - 1] - crit[-1] < 1e-4  # 1.5 is within 0.01 pp of the limit
     errors = estimation_errors(stage, load_drivetrain(name), np.linspace(0.898, 1.0, 13), AGEING, BAND)
     assert abs(errors["jt"]) == pytest.approx(crit[len(PHI33_GRID) - 1], rel=1e-6)
