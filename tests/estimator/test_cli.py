@@ -37,8 +37,24 @@ def test_estimate_prints_the_documented_keys() -> None:
     want = load_design_stage("branched").estimate(194.23, 512.56)
     assert out["rw_ratio"] == pytest.approx(want.rw_ratio, rel=1e-12)
     assert out["rw_ratio"] == pytest.approx(0.898, rel=0.003)  # fully worn (Eq. 4.37)
+    assert out["law"] == "calibrated"
     bad = _traction("estimate", "--omega2", "500", "--omega3", "400")
     assert bad.returncode == 2 and "omega2 = 500.0 rad/s must be below omega3" in bad.stderr
+
+
+def test_estimate_by_the_literal_law() -> None:
+    """``--law literal``: Eq. 4.55-4.56 as written (issue 20, item 3), the same J_t and model."""
+    from traction_estimator.estimation import EstimationLaw
+
+    args = ("estimate", "--drivetrain", "branched", "--omega2", "194.23", "--omega3", "512.56", "--json")
+    res = _traction(*args, "--law", "literal")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    want = load_design_stage("branched").estimate(194.23, 512.56, EstimationLaw.LITERAL)
+    assert out["law"] == "literal" and out["cr_ratio"] == pytest.approx(want.cr_ratio, rel=1e-12)
+    assert out["rw_ratio"] == pytest.approx(want.rw_ratio, rel=1e-12) and out["rw_ratio"] < 0.86
+    bad = _traction(*args, "--law", "seed")
+    assert bad.returncode == 2 and "invalid choice: 'seed'" in bad.stderr
 
 
 def test_identify_reads_a_recorded_bag(tmp_path: Path) -> None:

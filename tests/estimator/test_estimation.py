@@ -221,3 +221,74 @@ def test_the_wear_estimate_sigma_matches_a_monte_carlo_of_the_frequency_errors()
         mc = float(np.std([d[key] for d in draws]))
         assert sig[f"{key}_sigma"] == pytest.approx(mc, rel=0.08), key
     assert all(math.isnan(v) for v in stage.estimate_sigma(w2, w3, math.nan, s3).values())
+
+
+def test_the_literal_law_misses_wear_and_ageing_where_the_calibrated_one_holds() -> None:
+    """Issue 20, item 3: Eq. 4.55-4.56 as written (``EstimationLaw.LITERAL``) beside the calibration.
+
+    On the worn-and-aged branched drive (r_w' 0.898, c_r' 2.25) the literal law reads c_r' = c1 / c1,new = 1.14
+    and r_w' = ((J2 + J3) / (J2 + J3)_new)^(1/4) = 0.845, the calibrated one 2.251 and 0.898: the reduced
+    model's J2 + J3 (262 kg*m^2 new) is not the physical wheelset (370), and its c1 is not the rubber joint.
+    """
+    from traction_estimator.estimation import EstimationLaw
+
+    params = load_drivetrain("branched")
+    stage = load_design_stage("branched")
+    ref = full_model_reference(DriveTrain(params.with_wear(0.898, 2.25)))
+    w2, w3 = ref.omega2_rad_s, ref.omega3_rad_s
+    cal = stage.estimate(w2, w3)
+    lit = stage.estimate(w2, w3, EstimationLaw.LITERAL)
+    m, new = stage.model(w2, w3), stage.model(stage.omega2_new_rad_s, stage.omega3_new_rad_s)
+    assert lit.cr_ratio == pytest.approx(m.c1_nm_per_rad / new.c1_nm_per_rad, rel=1e-12)  # Eq. 4.55 literally
+    assert lit.rw_ratio == pytest.approx(((m.j2_kgm2 + m.j3_kgm2) / (new.j2_kgm2 + new.j3_kgm2)) ** 0.25, rel=1e-12)
+    assert lit.total_inertia_kgm2 == cal.total_inertia_kgm2  # Eq. 4.54 is the same either way
+    assert cal.cr_ratio == pytest.approx(2.25, rel=0.005) and cal.rw_ratio == pytest.approx(0.898, rel=0.001)
+    assert lit.cr_ratio == pytest.approx(1.14, abs=0.01) and lit.rw_ratio == pytest.approx(0.845, abs=0.002)
+    assert new.j2_kgm2 + new.j3_kgm2 == pytest.approx(262.1, abs=0.1)
+    assert stage.wheelset_inertia_new_kgm2 == pytest.approx(369.85)
+
+
+def test_the_literal_decoupling_values_estimate_the_indirect_driven_wheel() -> None:
+    """Issue 20, item 3: the seed's "J7 = 110.7 kg*m^2 is estimated in the worst case as 110.2" (Sec. 4.4.4).
+
+    With the literal decoupling values (J_s the sum of the non-wheel inertias, omega_s the held-wheelset
+    frequency) and phi33 = 0.8, the estimation model's J3 is the curved-tooth drive's indirect-driven wheel
+    (110.7 kg*m^2 new) within 0.6 kg*m^2 over the whole wheel wear; the calibrated design stage, whose fitted
+    J_s makes J_t better, gives J3 = 46.8 kg*m^2: its J2 and J3 are not the wheels.
+    """
+    params = load_drivetrain("unbranched_curved_tooth")
+    dt = DriveTrain(params)
+    rel = dt.rigid_mode / dt.rigid_mode[params.indirect_wheel - 1]
+    wheels = [params.direct_wheel - 1, params.indirect_wheel - 1]
+    js = float(np.sum(np.delete(dt.j_kgm2 * rel**2, wheels)))
+    ws = held_wheelset_frequency_rad_s(dt)
+    assert dt.j_kgm2[params.indirect_wheel - 1] == pytest.approx(110.7)  # the seed's J7
+    j7, j3 = [], []
+    for rw in WEAR:
+        worn = DriveTrain(params.with_wear(float(rw), 1.0))
+        ref = full_model_reference(worn)
+        r = worn.rigid_mode / worn.rigid_mode[params.indirect_wheel - 1]
+        j7.append(float(worn.j_kgm2[params.indirect_wheel - 1] * r[params.indirect_wheel - 1] ** 2))
+        out = estimate_arrays(np.array([ref.omega2_rad_s]), np.array([ref.omega3_rad_s]), np.array([ws]), 0.8, js)
+        j3.append(float(out[4][0]))
+    worst = max(abs(a - b) for a, b in zip(j3, j7, strict=True))
+    print(f"\nJ3 literal at phi33 0.8: new {j3[-1]:.1f} (J7 {j7[-1]:.1f}), worst |J3 - J7| {worst:.2f} kg*m^2")
+    assert worst < 0.6
+    stage = load_design_stage("unbranched_curved_tooth")
+    assert stage.model(stage.omega2_new_rad_s, stage.omega3_new_rad_s).j3_kgm2 == pytest.approx(46.8, abs=0.1)
+
+
+def test_the_readme_table_of_the_two_laws_is_what_the_tool_prints(capsys: pytest.CaptureFixture[str]) -> None:
+    """The estimator README's calibrated-vs-literal table is ``tools/estimation_laws.py``'s output, line for line."""
+    import importlib.util
+
+    root = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location("estimation_laws", root / "tools" / "estimation_laws.py")
+    assert spec is not None and spec.loader is not None
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    assert tool.main() == 0
+    printed = capsys.readouterr().out.strip().splitlines()
+    readme = [line.strip() for line in (root / "src/traction_estimator/README.md").read_text().splitlines()]
+    start = readme.index(printed[0])
+    assert readme[start : start + len(printed)] == printed

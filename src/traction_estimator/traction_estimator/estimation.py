@@ -78,6 +78,7 @@ the estimator against it.
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -170,6 +171,23 @@ def wheelset_inertia_kgm2(drivetrain: DriveTrain) -> float:
     p = drivetrain.params
     rel = drivetrain.rigid_mode / drivetrain.rigid_mode[p.indirect_wheel - 1]
     return float(sum(drivetrain.j_kgm2[w - 1] * rel[w - 1] ** 2 for w in (p.direct_wheel, p.indirect_wheel)))
+
+
+class EstimationLaw(enum.Enum):
+    """How :meth:`DesignStage.estimate` turns the reduced model into ``c_r'`` and ``r_w'`` (Eq. 4.55-4.56).
+
+    ``CALIBRATED`` (the default, what the nodes use): ``c_r'`` a cubic surface over the two frequencies fitted
+    to the full model, ``r_w'`` from the change of ``J2 + J3`` read as a change of the physical wheelset's
+    inertia (module docstring). ``LITERAL``: the seed's proportionalities as written, ``c_r' = c1 / c1,new``
+    and ``r_w' = ((J2 + J3) / (J2 + J3)_new)^(1/4)``. The literal law fails because the reduced model is not
+    the physical drive: its ``J2 + J3`` (262 kg*m^2 on the branched drive) is not the wheelset's inertia
+    (370), so a wheel-wear change of the wheelset's inertia is a larger relative change of ``J2 + J3``, and
+    its ``c1`` lumps the rubber joint with the stiff shafts in series, so ``c1`` moves far less than ``c_r``
+    (the estimator README's table).
+    """
+
+    CALIBRATED = "calibrated"
+    LITERAL = "literal"
 
 
 @dataclass(frozen=True)
@@ -334,17 +352,27 @@ class DesignStage:
         """The model the virtual sensors run on: the estimation model scaled by ``s``."""
         return self.model(omega2_rad_s, omega3_rad_s).scaled(self.virtual_sensor_scale(omega2_rad_s, omega3_rad_s))
 
-    def estimate(self, omega2_rad_s: float, omega3_rad_s: float) -> ParameterEstimate:
-        """Real-time parameter estimation (Eq. 4.54-4.56)."""
+    def estimate(
+        self, omega2_rad_s: float, omega3_rad_s: float, law: EstimationLaw = EstimationLaw.CALIBRATED
+    ) -> ParameterEstimate:
+        """Real-time parameter estimation (Eq. 4.54-4.56), by the calibrated law or the seed's literal one
+        (:class:`EstimationLaw`; ``J_t`` and the model are the same either way)."""
         m = self.model(omega2_rad_s, omega3_rad_s)
-        x, y = omega2_rad_s / self.omega2_new_rad_s - 1.0, omega3_rad_s / self.omega3_new_rad_s - 1.0
-        cr = float(_surface(x, y, self.cr_coefficients))  # Eq. 4.55
-        q = 1.0 + (m.j2_kgm2 + m.j3_kgm2 - self.wheels_new_kgm2) / self.wheelset_inertia_new_kgm2
-        f = self.wheel_disc_inertia_fraction
-        base = (q - (1.0 - f)) / f if f > 0 else 1.0
-        if base <= 0:
-            raise IdentificationError(f"{self.name}: wheelset inertia ratio {q:.4f} is below any wheel radius's")
-        rw = base**0.25  # Eq. 4.56
+        if law is EstimationLaw.LITERAL:
+            cr = m.c1_nm_per_rad / self.c1_new_nm_per_rad  # Eq. 4.55 as written: c_r proportional to c1
+            ratio = (m.j2_kgm2 + m.j3_kgm2) / self.wheels_new_kgm2
+            if ratio <= 0:
+                raise IdentificationError(f"{self.name}: J2 + J3 ratio {ratio:.4f} is not positive")
+            rw = ratio**0.25  # Eq. 4.56 as written: r_w proportional to ((J2 + J3) / 2)^(1/4)
+        else:
+            x, y = omega2_rad_s / self.omega2_new_rad_s - 1.0, omega3_rad_s / self.omega3_new_rad_s - 1.0
+            cr = float(_surface(x, y, self.cr_coefficients))  # Eq. 4.55
+            q = 1.0 + (m.j2_kgm2 + m.j3_kgm2 - self.wheels_new_kgm2) / self.wheelset_inertia_new_kgm2
+            f = self.wheel_disc_inertia_fraction
+            base = (q - (1.0 - f)) / f if f > 0 else 1.0
+            if base <= 0:
+                raise IdentificationError(f"{self.name}: wheelset inertia ratio {q:.4f} is below any wheel radius's")
+            rw = base**0.25  # Eq. 4.56
         jt = m.total_inertia_kgm2  # Eq. 4.54
         return ParameterEstimate(
             m, float(self.omega_s_rad_s(omega2_rad_s, omega3_rad_s)), jt, jt / self.total_inertia_new_kgm2, cr, rw
@@ -405,7 +433,7 @@ class DesignStage:
             up, down = list(base), list(base)
             up[i] += sigma
             down[i] -= sigma
-            hi, lo = self.estimate(*up).as_dict(), self.estimate(*down).as_dict()
+            hi, lo = self.estimate(up[0], up[1]).as_dict(), self.estimate(down[0], down[1]).as_dict()
             for key in var:
                 var[key] += (0.5 * (hi[key] - lo[key])) ** 2
         return {f"{k}_sigma": math.sqrt(v) for k, v in var.items()}

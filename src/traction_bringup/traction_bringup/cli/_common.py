@@ -5,7 +5,10 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from traction_estimator.estimation import EstimationLaw
 
 Handler = Callable[[argparse.Namespace], int]
 Builder = Callable[[argparse.ArgumentParser], None]
@@ -28,17 +31,21 @@ def wear_estimate(
     omega2_rad_s: float,
     omega3_rad_s: float,
     sigma_rad_s: tuple[float, float] | None = None,
+    law: EstimationLaw | None = None,
 ) -> dict[str, Any]:
     """The design stage's estimate from the two frequencies (Sec. 4.4), flagged when it extrapolates.
 
     With ``sigma_rad_s`` (the frequencies' 1-sigma) the estimate's 1-sigma follows the estimate. The warning
     (outside the wear range the design stage is fitted over) goes to stderr as
     ``traction COMMAND: warning: ...`` and into the result as ``warning``; ``extrapolated`` says either way.
+    ``law`` (default calibrated) is :class:`~traction_estimator.estimation.EstimationLaw`; the result names it.
     """
-    from traction_estimator.estimation import load_design_stage
+    from traction_estimator.estimation import EstimationLaw, load_design_stage
 
+    law = EstimationLaw.CALIBRATED if law is None else law
     stage = load_design_stage(drivetrain)
-    out: dict[str, Any] = dict(stage.estimate(omega2_rad_s, omega3_rad_s).as_dict())
+    out: dict[str, Any] = dict(stage.estimate(omega2_rad_s, omega3_rad_s, law).as_dict())
+    out["law"] = law.value
     if sigma_rad_s is not None:
         out.update(stage.estimate_sigma(omega2_rad_s, omega3_rad_s, *sigma_rad_s))
     warning = stage.extrapolation(omega2_rad_s, omega3_rad_s)
