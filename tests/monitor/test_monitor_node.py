@@ -30,6 +30,10 @@ def test_monitor_histograms_equal_offline_analysis(ros_node: Any, ros_env: dict[
         f"damage_state_file:={damage_file}",
         "-p",
         "publish_period_s:=0.2",
+        "-p",
+        # the summary comes after the run's end: on a loaded machine more than the default 2 s of no input
+        # once made it WARN "no plant/state for 2.x s" (staleness is tested in test_session)
+        "stale_after_s:=60.0",
     ]
     mon = NodeProcess("traction_monitor.node", mon_args, env=ros_env, name="monitor")
     plant = NodeProcess(
@@ -71,4 +75,4 @@ def test_monitor_histograms_equal_offline_analysis(ros_node: Any, ros_env: dict[
     assert saved["runs"] == 1 and saved["wheelset_shaft_damage"] == pytest.approx(cyc.damage, rel=1e-12)
     names = {f["name"]: f for f in summary["findings"]}
     assert names["wheels"]["level"] == "WARN" and "no estimate" in names["wheels"]["message"]
-    assert names["monitor"]["level"] == "OK"
+    assert names["monitor"]["level"] == "OK", names["monitor"]

@@ -225,11 +225,38 @@ def test_a_conflicting_command_stops_the_run_ramping_every_step_published() -> N
     assert io.events[-1][0] == "warning" and "step 0" in str(io.events[-1][1])
     io.events.clear()
     s.on_command(1, 10.0, T0 + 10, io)
+    # two commanders, though discovery may not show the second yet: nothing more is applied, and the
+    # authority check reports it naming both publishers as soon as it sees them
+    assert s.fault and not io.events
+    s.on_command(2, 5000.0, T0 + 10, io)
+    assert not io.events  # held
+    ctrl, rogue = Endpoint("/axle1/controller", "aa01"), Endpoint("/intruder", "bb02")
+    assert s.doubt([ctrl], T0 + 10.1) is None  # the first check authorises the controller; the second not seen
+    message = s.doubt([ctrl, rogue], T0 + 10.2)
+    assert message is not None and message.startswith("command authority: /axle1/drive/torque_command has 2")
+    assert "/axle1/controller, /intruder" in message and "two different drive/torque_command for step 1" in message
+    s.on_fault(message, io)
     errors = [m for kind, m in io.events if kind == "error"]
-    assert len(errors) == 1 and "two different drive/torque_command for step 1" in errors[0]
+    assert errors == [message]
     ramp = [k for kind, k in io.events if kind == "step"]
     assert len(ramp) == ramp_steps(5000.0, s.settings.watchdog_ramp_nm_per_s, s.cfg.dt_s) and s.applied_nm == 0.0
     assert io.events[-2:] == [("health", Level.ERROR), ("end", 1)]
+
+
+def test_a_conflict_from_one_publisher_alone_is_reported_after_the_name_wait() -> None:
+    """Two different commands for one step while discovery shows a single publisher (a controller that sent
+    two): reported once :data:`NAME_WAIT_S` has passed, with the publisher seen."""
+    s = _started()
+    io = FakeIO(s)
+    s.on_command(0, 5000.0, T0 + 10, io)
+    s.on_command(0, 10.0, T0 + 10, io)
+    ctrl = Endpoint("/axle1/controller", "aa01")
+    assert s.doubt([ctrl], T0 + 10 + NAME_WAIT_S - 0.1) is None
+    message = s.doubt([ctrl], T0 + 10 + NAME_WAIT_S)
+    assert message == (
+        "command authority: two different drive/torque_command for step 0: 5000.0 N*m applied, then 10.0 N*m "
+        "(publishers seen: /axle1/controller)"
+    )
 
 
 def test_a_fault_before_the_start_publishes_the_step_it_stopped_at() -> None:

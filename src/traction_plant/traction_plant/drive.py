@@ -84,6 +84,7 @@ class DriveSession:
         self.exit_code = 0
         self.applied_nm = 0.0
         self.doubt_since_s: float | None = None
+        self.conflict: str | None = None  # the first conflicting command: a doubt about the command authority
         self.authority = CommandAuthority("drive/torque_command")
         self._t_node = now_s
         self._t_activated = now_s
@@ -245,13 +246,16 @@ class DriveSession:
         its report waits up to :data:`~traction_plant.authority.NAME_WAIT_S` for discovery to name the nodes.
         """
         problem = self.authority.check(commanders)
-        if problem is None:
+        if problem is None and self.conflict is None:
             return None
         if self.doubt_since_s is None:
             self.doubt_since_s, self.fault = now_s, True
-        if not names_known(commanders) and now_s - self.doubt_since_s < NAME_WAIT_S:
+        waited = now_s - self.doubt_since_s >= NAME_WAIT_S
+        if problem is None:  # a conflicting command whose second publisher discovery has not shown yet
+            return f"command authority: {self.conflict} (publishers seen: {describe(commanders)})" if waited else None
+        if not names_known(commanders) and not waited:
             return None
-        return f"command authority: {problem}"
+        return f"command authority: {problem}" + (f"; {self.conflict}" if self.conflict else "")
 
     def fail(self, message: str) -> bool:
         """A fault that ends a lockstep run (real time: the watchdog ramps the torque, the run goes on); False if
@@ -288,7 +292,15 @@ class DriveSession:
         """A ``drive/torque_command``: a fault stops the run, an applied lockstep command publishes the next
         step, a duplicate is logged (:meth:`command` decides)."""
         decision, reason = self.command(command_step, torque_nm, now_s)
-        if decision.is_fault:
+        if decision is Decision.CONFLICT:
+            # two different commands for one step: two commanders, although discovery may not show the second
+            # publisher yet (under load a command of the intruder's came before). No command is applied from
+            # now on; the authority check (:meth:`doubt`, every 20 ms) reports it with the publishers named.
+            self.conflict = self.conflict or reason
+            self.fault = True
+            if self.doubt_since_s is None:
+                self.doubt_since_s = now_s
+        elif decision.is_fault:
             self.on_fault(reason, io)
         elif decision is Decision.APPLY and self.lockstep_mode:
             self.advanced(io)
