@@ -16,8 +16,8 @@ from traction_estimator.estimation_fit import (
     PHI33_GRID,
     compute_design_stage,
     estimation_errors,
-    information_bound,
     phi33_criterion,
+    worst_information_bound,
 )
 from traction_plant.params_io import DRIVETRAIN_NAMES, load_drivetrain
 
@@ -34,13 +34,15 @@ def main(argv: list[str]) -> int:
         cr = np.linspace(1.0, 2.25, 7) if rubber else np.array([1.0])
         exact = estimation_errors(stage, params, rw, cr, 0.0)
         band = estimation_errors(stage, params, rw, cr, 0.005)
-        bound = information_bound(params, 0.005)
+        bound = worst_information_bound(params, rw, cr, 0.005)
+        ratio = {k: abs(band[k]) / bound[k] for k in ("jt", "rw", "cr") if bound[k] > 0}
         header = (
             f"# Design stage of the {name} drive-train, written by tools/design_stage.py (do not edit).\n"
             f"# Worst errors over r_w' 0.898-1{', c_r 1-2.25' if rubber else ''}: exact frequencies "
             f"J_t {exact['jt']:+.4%}, r_w' {exact['rw']:+.4%}, c_r' {exact['cr']:+.4%};\n"
-            f"# with +-0.5 % on omega2/omega3: J_t {band['jt']:+.3%}, r_w' {band['rw']:+.3%}, c_r' {band['cr']:+.3%} "
-            f"(information bound {bound['jt']:.3%}, {bound['rw']:.3%}, {bound['cr']:.3%}).\n"
+            f"# with +-0.5 % on omega2/omega3: J_t {band['jt']:+.3%}, r_w' {band['rw']:+.3%}, c_r' {band['cr']:+.3%};\n"
+            f"# information bound over the same range {bound['jt']:.3%}, {bound['rw']:.3%}, {bound['cr']:.3%} "
+            f"(worst / bound: " + ", ".join(f"{k} {v:.2f}" for k, v in ratio.items()) + ").\n"
         )
         lo, hi, beyond, far = PHI33_GRID[0], PHI33_GRID[-1], 1.9, 1000.0
         crit = phi33_criterion(params, [lo, hi, beyond, far])

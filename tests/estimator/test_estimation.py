@@ -22,6 +22,7 @@ from traction_estimator.estimation_fit import (
     estimation_errors,
     information_bound,
     phi33_criterion,
+    worst_information_bound,
 )
 from traction_estimator.reduced_model import full_model_reference, modal_algorithm
 from traction_plant.drivetrain import DriveTrain
@@ -105,26 +106,25 @@ def test_estimation_at_exact_frequencies_is_in_the_per_mil_range(
 def test_estimation_with_the_error_band_against_the_information_bound(
     name: str, ageing: np.ndarray, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """+-0.5 % on both frequencies (Fig. 4.15): r_w' within 0.5 %; J_t and c_r' near what any estimator can do.
+    """+-0.5 % on both frequencies (Fig. 4.15): J_t, r_w' and c_r' within 1.2x what any estimator can do.
 
-    The issue asks J_t within 0.5 % and c_r' within 2 %. The information bound
-    (``information_bound``) shows that for the drives with rubber joints no
-    estimator can guarantee that with independent +-0.5 % errors; the test
-    holds the estimator to 1.3 x the bound for J_t and 2 x for c_r'.
+    Issue 20, item 1: the worst case over the wear (and ageing) range against the information bound over the
+    same range (``worst_information_bound``: at each state no estimator beats that state's bound). Measured:
+    branched 1.01 / 1.07 / 1.04, rubber 1.01 / 1.07 / 1.04, curved-tooth 1.00 / 1.01 (it reads omega3 alone,
+    on the wear curve: 1.24 / 1.40 with both frequencies).
     """
     params = load_drivetrain(name)
     err = estimation_errors(load_design_stage(name), params, WEAR, ageing, BAND)
-    bound = information_bound(params, BAND)
+    bound = worst_information_bound(params, WEAR, ageing, BAND)
     with capsys.disabled():
         print(
             f"\n{name} band: J_t {err['jt']:+.3%} (bound {bound['jt']:.3%}), r_w' {err['rw']:+.3%} "
             f"(bound {bound['rw']:.3%}), c_r' {err['cr']:+.3%} (bound {bound['cr']:.3%})"
         )
+    for key in ("jt", "rw", "cr"):
+        assert abs(err[key]) <= 1.2 * bound[key] + 1e-9, key
+        assert abs(err[key]) >= 0.95 * bound[key], key  # the bound holds: nothing beats it (first order)
     assert abs(err["rw"]) <= 0.005
-    assert abs(err["jt"]) <= 1.3 * bound["jt"]
-    assert abs(err["cr"]) <= max(2.0 * bound["cr"], 1e-9)
-    if name == "unbranched_curved_tooth":
-        assert abs(err["jt"]) <= 0.005
 
 
 def test_information_bound_by_finite_differences_of_a_perturbed_estimate() -> None:
@@ -142,6 +142,7 @@ def test_information_bound_by_finite_differences_of_a_perturbed_estimate() -> No
     rw = 0.5 * (lo + hi)
     jt = full_model_reference(DriveTrain(params.with_wear(rw, 1.0))).total_inertia_kgm2
     assert abs(jt / ref.total_inertia_kgm2 - 1.0) == pytest.approx(bound["jt"], rel=0.05)
+    assert abs(math.log(rw)) == pytest.approx(bound["rw"], rel=0.05)  # the wheel law's hub part included
     assert bound["jt"] > 0.0035  # J_t within 0.35 % is out of reach with +-0.5 % frequency errors
 
 
@@ -253,8 +254,8 @@ def test_the_literal_decoupling_values_estimate_the_indirect_driven_wheel() -> N
 
     With the literal decoupling values (J_s the sum of the non-wheel inertias, omega_s the held-wheelset
     frequency) and phi33 = 0.8, the estimation model's J3 is the curved-tooth drive's indirect-driven wheel
-    (110.7 kg*m^2 new) within 0.6 kg*m^2 over the whole wheel wear; the calibrated design stage, whose fitted
-    J_s makes J_t better, gives J3 = 46.8 kg*m^2: its J2 and J3 are not the wheels.
+    (110.7 kg*m^2 new) within 0.6 kg*m^2 over the whole wheel wear; the calibrated design stage, fitted for
+    J_t, gives J3 = 126.2 kg*m^2 (J2 + J3 is the wheelset, the split is not the wheels').
     """
     params = load_drivetrain("unbranched_curved_tooth")
     dt = DriveTrain(params)
@@ -275,7 +276,11 @@ def test_the_literal_decoupling_values_estimate_the_indirect_driven_wheel() -> N
     print(f"\nJ3 literal at phi33 0.8: new {j3[-1]:.1f} (J7 {j7[-1]:.1f}), worst |J3 - J7| {worst:.2f} kg*m^2")
     assert worst < 0.6
     stage = load_design_stage("unbranched_curved_tooth")
-    assert stage.model(stage.omega2_new_rad_s, stage.omega3_new_rad_s).j3_kgm2 == pytest.approx(46.8, abs=0.1)
+    new = stage.model(stage.omega2_new_rad_s, stage.omega3_new_rad_s)
+    # the calibrated stage (omega3 on the wear curve, issue 20 item 1) keeps the wheelset's inertia in J2 + J3
+    # (249.5 against 248.7 kg*m^2) but splits it 123 / 126 against the wheels' 138 / 111
+    assert new.j2_kgm2 + new.j3_kgm2 == pytest.approx(stage.wheelset_inertia_new_kgm2, rel=0.01)
+    assert new.j3_kgm2 == pytest.approx(126.2, abs=0.1)
 
 
 def test_the_readme_table_of_the_two_laws_is_what_the_tool_prints(capsys: pytest.CaptureFixture[str]) -> None:

@@ -71,9 +71,15 @@ and ``omega2`` by ``-0.29 ... -0.33`` (full models). With independent errors
 of +-0.5 % on both frequencies no estimator can know ``ln J_w`` better than
 ``0.005 / 0.49 = 1.0 %``, i.e. ``J_t`` (``J_w / J_t = 0.39 ... 0.45``) better
 than 0.40 % (curved-tooth) to 0.54 % (branched) in the worst case, and with
-rubber ageing unknown too, ``c_r'`` not better than about 3 %.
-:func:`~traction_estimator.estimation_fit.information_bound` computes this from the full model; the tests check
-the estimator against it.
+rubber ageing unknown too, ``c_r'`` not better than about 3 % at new condition and 5.2 % worn and aged
+(the aged joint moves the frequencies less).
+:func:`~traction_estimator.estimation_fit.information_bound` computes this from the full model at one wear
+state, :func:`~traction_estimator.estimation_fit.worst_information_bound` the largest over a range; the tests
+hold the estimator's worst case within 1.2 times the latter (measured 1.00-1.07). With one unknown (no rubber
+joints) the best estimator puts all its weight on the more sensitive frequency, ``omega3``: the design stage
+of such a drive carries the full model's wear curve ``omega2(omega3)`` (``wear_curve_coefficients``) and the
+estimate reads ``omega2`` off it; with both frequencies the curved-tooth drive was 1.24 (``J_t``) and 1.40
+(``r_w'``) times the bound.
 """
 
 from __future__ import annotations
@@ -253,6 +259,11 @@ class DesignStage:
         ``"exact"`` or ``"band"`` (module docstring).
     virtual_sensor_coefficients
         Quadratic surface ``s(x, y)`` of the virtual-sensor scale (module docstring).
+    wear_curve_coefficients
+        Drives without rubber joints (one unknown, the wheel wear): the cubic ``x = a . [1, y, y^2, y^3]`` on
+        which the full model's frequencies lie as the wheels wear. The estimate then reads ``omega3`` alone,
+        the more sensitive frequency, and puts ``omega2`` on that curve (module docstring, "Information
+        bound"); empty (the default) for drives with rubber joints, which need both frequencies.
     """
 
     name: str
@@ -270,6 +281,7 @@ class DesignStage:
     gear_ratio: float
     calibration: str = "exact"
     virtual_sensor_coefficients: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    wear_curve_coefficients: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         for key in (
@@ -309,6 +321,19 @@ class DesignStage:
         object.__setattr__(
             self, "virtual_sensor_coefficients", tuple(float(c) for c in self.virtual_sensor_coefficients)
         )
+        curve = self.wear_curve_coefficients
+        if len(curve) not in (0, 4) or not all(math.isfinite(c) for c in curve):
+            raise ParameterError(f"DesignStage.wear_curve_coefficients needs 0 or 4 finite values, got {curve!r}")
+        object.__setattr__(self, "wear_curve_coefficients", tuple(float(c) for c in curve))
+
+    def on_wear_curve(self, omega2_rad_s: Any, omega3_rad_s: Any) -> Any:
+        """The ``omega2`` the estimate uses: the identified one, or (with :attr:`wear_curve_coefficients`) the
+        one the wear curve gives for ``omega3``; arrays allowed."""
+        if not self.wear_curve_coefficients:
+            return omega2_rad_s
+        y = np.asarray(omega3_rad_s, dtype=float) / self.omega3_new_rad_s - 1.0
+        a0, a1, a2, a3 = self.wear_curve_coefficients
+        return self.omega2_new_rad_s * (1.0 + a0 + y * (a1 + y * (a2 + y * a3)))
 
     def omega_s_rad_s(self, omega2_rad_s: Any, omega3_rad_s: Any) -> Any:
         """``omega_s`` adapted against ``omega2`` and ``omega3`` (Fig. 4.12); arrays allowed."""
@@ -325,6 +350,7 @@ class DesignStage:
     def model(self, omega2_rad_s: float, omega3_rad_s: float) -> ThreeInertiaModel:
         """Reduced model from ``omega2``, ``omega3`` (Eq. 4.43-4.53)."""
         self._check(omega2_rad_s, omega3_rad_s)
+        omega2_rad_s = float(self.on_wear_curve(omega2_rad_s, omega3_rad_s))
         ws = self.omega_s_rad_s(omega2_rad_s, omega3_rad_s)
         j1, c1, j2, c2, j3 = (
             float(a[0])
@@ -342,6 +368,7 @@ class DesignStage:
 
     def virtual_sensor_scale(self, omega2_rad_s: float, omega3_rad_s: float) -> float:
         """``s(omega2, omega3)`` of the virtual-sensor model (module docstring)."""
+        omega2_rad_s = float(self.on_wear_curve(omega2_rad_s, omega3_rad_s))
         x, y = omega2_rad_s / self.omega2_new_rad_s - 1.0, omega3_rad_s / self.omega3_new_rad_s - 1.0
         s = float(_surface(x, y, self.virtual_sensor_coefficients))
         if not s > 0:
@@ -358,6 +385,7 @@ class DesignStage:
         """Real-time parameter estimation (Eq. 4.54-4.56), by the calibrated law or the seed's literal one
         (:class:`EstimationLaw`; ``J_t`` and the model are the same either way)."""
         m = self.model(omega2_rad_s, omega3_rad_s)
+        omega2_rad_s = float(self.on_wear_curve(omega2_rad_s, omega3_rad_s))
         if law is EstimationLaw.LITERAL:
             cr = m.c1_nm_per_rad / self.c1_new_nm_per_rad  # Eq. 4.55 as written: c_r proportional to c1
             ratio = (m.j2_kgm2 + m.j3_kgm2) / self.wheels_new_kgm2
@@ -459,7 +487,7 @@ class DesignStage:
         unknown = set(data) - fields - {"schema_version"}
         if unknown:
             raise ParameterError(f"{where}: unknown field(s) {', '.join(sorted(unknown))}")
-        missing = fields - set(data) - {"calibration", "virtual_sensor_coefficients"}
+        missing = fields - set(data) - {"calibration", "virtual_sensor_coefficients", "wear_curve_coefficients"}
         if missing:
             raise ParameterError(f"{where}: missing field(s) {', '.join(sorted(missing))}")
         kwargs: dict[str, Any] = {

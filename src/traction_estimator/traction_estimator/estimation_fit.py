@@ -65,12 +65,31 @@ def wear_sweep(params: DriveTrainParameters, wheel_radius_ratios: Any, rubber_st
 _BAND = np.array([(e2, e3) for e2 in (-1.0, 0.0, 1.0) for e3 in (-1.0, 0.0, 1.0)])
 
 
+def wear_curve(sweep: WearSweep) -> tuple[float, ...]:
+    """The cubic ``x = a . [1, y, y^2, y^3]`` (``x = omega2/omega2,new - 1``, ``y = omega3/omega3,new - 1``)
+    through a wheel-wear sweep of a drive without rubber joints (:attr:`DesignStage.wear_curve_coefficients`;
+    the last row of the sweep is the new condition)."""
+    x = sweep.omega2_rad_s / sweep.omega2_rad_s[-1] - 1.0
+    y = sweep.omega3_rad_s / sweep.omega3_rad_s[-1] - 1.0
+    return tuple(float(c) for c in np.polyfit(y, x, 3)[::-1])
+
+
 def _jt_errors(
-    sweep: WearSweep, js: float, phi33: float, coef: FloatArray, w2n: float, w3n: float, band: float
+    sweep: WearSweep,
+    js: float,
+    phi33: float,
+    coef: FloatArray,
+    w2n: float,
+    w3n: float,
+    band: float,
+    curve: tuple[float, ...] = (),
 ) -> FloatArray:
     e = _BAND * band if band > 0 else np.zeros((1, 2))
     w2 = (sweep.omega2_rad_s[:, None] * (1.0 + e[None, :, 0])).ravel()
     w3 = (sweep.omega3_rad_s[:, None] * (1.0 + e[None, :, 1])).ravel()
+    if curve:  # omega2 read off the wear curve (DesignStage.on_wear_curve)
+        y = w3 / w3n - 1.0
+        w2 = w2n * (1.0 + curve[0] + y * (curve[1] + y * (curve[2] + y * curve[3])))
     ws = _surface(w2 / w2n - 1.0, w3 / w3n - 1.0, coef)
     j1, _c1, j2, _c2, j3 = estimate_arrays(w2, w3, ws, phi33, js)
     jt_true = np.repeat(sweep.total_inertia_kgm2, e.shape[0])
@@ -82,13 +101,15 @@ def _jt_errors(
 #: drives choose the upper edge, 1.5; the criterion (the worst ``J_t`` error over the wear sweep with the
 #: identification band) falls monotonically along the grid and beyond it tends to a limit as ``phi33`` -> inf:
 #: 0.5720 % at 1.5, 0.5709 % at 1.9, 0.5675 % at 1000 (branched; rubber 0.5929 / 0.5916 / 0.5880 %;
-#: curved-tooth, which chooses 0.5, 0.4951 % at both 1.5 and 1000). A wider grid would buy at most 0.005
+#: the curved-tooth drive chooses 0.6, inside the grid). A wider grid would buy at most 0.005
 #: percentage points of ``J_t`` (and nothing of ``c_r'``, fitted from the frequencies directly): the criterion
 #: is flat there (``phi33_criterion``; the design files' comments, ``tests/estimator/test_estimation.py``).
 PHI33_GRID = tuple(float(p) for p in np.arange(0.4, 1.5001, 0.1))
 
 
-def _setup(params: DriveTrainParameters, n_grid: int) -> tuple[WearSweep, float, float, float, FloatArray, bool]:
+def _setup(
+    params: DriveTrainParameters, n_grid: int
+) -> tuple[WearSweep, float, float, float, FloatArray, bool, tuple[float, ...]]:
     has_rubber = any(s.rubber for s in params.shafts)
     rws = np.linspace(*FITTED_WHEEL_RADIUS_RATIO_RANGE, n_grid)
     crs = np.linspace(*FITTED_RUBBER_STIFFNESS_RATIO_RANGE, n_grid) if has_rubber else np.array([1.0])
@@ -96,11 +117,19 @@ def _setup(params: DriveTrainParameters, n_grid: int) -> tuple[WearSweep, float,
     ref = full_model_reference(DriveTrain(params.with_wear(1.0, 1.0)))
     start = modal_approximation(ref).model
     x0 = np.array([start.j1_kgm2, math.sqrt(start.c1_nm_per_rad / start.j1_kgm2), 0, 0, 0, 0, 0])
-    return sweep, ref.omega2_rad_s, ref.omega3_rad_s, ref.total_inertia_kgm2, x0, has_rubber
+    curve = () if has_rubber else wear_curve(sweep)
+    return sweep, ref.omega2_rad_s, ref.omega3_rad_s, ref.total_inertia_kgm2, x0, has_rubber, curve
 
 
 def _phi33_fits(
-    sweep: WearSweep, w2n: float, w3n: float, x0: FloatArray, has_rubber: bool, candidates: Any, frequency_error: float
+    sweep: WearSweep,
+    w2n: float,
+    w3n: float,
+    x0: FloatArray,
+    has_rubber: bool,
+    curve: tuple[float, ...],
+    candidates: Any,
+    frequency_error: float,
 ) -> list[tuple[float, float, str, FloatArray]]:
     """``(worst J_t error, phi33, calibration, [J_s, omega_s coefficients])`` per candidate and calibration."""
 
@@ -116,11 +145,11 @@ def _phi33_fits(
 
         def res(t: FloatArray) -> FloatArray:
             js, coef = unpack(t)
-            return _jt_errors(sweep, js, p33, coef, w2n, w3n, fit_band)
+            return _jt_errors(sweep, js, p33, coef, w2n, w3n, fit_band, curve)
 
         sol = scipy.optimize.least_squares(res, x0[:n_free], x_scale=np.abs(x0[:n_free]) + 1.0)
         js, coef = unpack(sol.x)
-        worst = float(np.max(np.abs(_jt_errors(sweep, js, p33, coef, w2n, w3n, frequency_error))))
+        worst = float(np.max(np.abs(_jt_errors(sweep, js, p33, coef, w2n, w3n, frequency_error, curve))))
         return np.concatenate([[js], coef]), worst
 
     fits = []
@@ -137,8 +166,8 @@ def phi33_criterion(
     """The design stage's criterion at each ``phi33`` of ``candidates``: the worst relative ``J_t`` error over
     the wear sweep with the band ``omega (1 +- frequency_error)``, of the better calibration (what
     :func:`compute_design_stage` minimises over :data:`PHI33_GRID`)."""
-    sweep, w2n, w3n, _jtn, x0, has_rubber = _setup(params, n_grid)
-    fits = _phi33_fits(sweep, w2n, w3n, x0, has_rubber, candidates, frequency_error)
+    sweep, w2n, w3n, _jtn, x0, has_rubber, curve = _setup(params, n_grid)
+    fits = _phi33_fits(sweep, w2n, w3n, x0, has_rubber, curve, candidates, frequency_error)
     return [min(fits[2 * i][0], fits[2 * i + 1][0]) for i in range(len(fits) // 2)]
 
 
@@ -163,10 +192,10 @@ def compute_design_stage(
     """
     new = params.with_wear(1.0, 1.0)
     dt_new = DriveTrain(new)
-    sweep, w2n, w3n, jtn, x0, has_rubber = _setup(params, n_grid)
+    sweep, w2n, w3n, jtn, x0, has_rubber, curve = _setup(params, n_grid)
     candidates = [float(phi33)] if phi33 is not None else list(PHI33_GRID)
     best: tuple[float, float, str, FloatArray] | None = None
-    for fit in _phi33_fits(sweep, w2n, w3n, x0, has_rubber, candidates, frequency_error):
+    for fit in _phi33_fits(sweep, w2n, w3n, x0, has_rubber, curve, candidates, frequency_error):
         if best is None or fit[0] < best[0]:
             best = fit
     assert best is not None
@@ -192,6 +221,7 @@ def compute_design_stage(
             gear_ratio=dt_new.gear_ratio(),
             calibration=mode,
             virtual_sensor_coefficients=vs_coef,
+            wear_curve_coefficients=curve,
         )
 
     cr_coef: tuple[float, ...] = (1.0,) + (0.0,) * 9
@@ -254,32 +284,56 @@ def estimation_errors(
     return {**worst, **where}
 
 
-def information_bound(params: DriveTrainParameters, frequency_error: float = 0.005) -> dict[str, float]:
-    """Smallest worst-case error any estimator can reach with independent frequency errors.
+def information_bound(
+    params: DriveTrainParameters,
+    frequency_error: float = 0.005,
+    wheel_radius_ratio: float = 1.0,
+    rubber_stiffness_ratio: float = 1.0,
+) -> dict[str, float]:
+    """Smallest worst-case error any estimator can reach at one wear state with independent frequency errors.
 
-    Linearised at new condition: ``d ln(omega2, omega3) = S d ln(J_w, c_r)``
-    (finite differences of the full model). For the wheelset inertia alone
-    (``c_r`` known), the worst case of the best linear estimator over the box
-    ``|d ln omega| <= e`` is ``e / max|S[:, 0]|``; for both unknowns it is the
-    row sums of ``|S^-1|`` times ``e``. Returned as relative errors of ``J_t``,
-    ``r_w'`` and ``c_r'``.
+    Linearised at ``(r_w', c_r')`` (default: new): ``d ln(omega2, omega3) = S d ln(r_w', c_r')`` by finite
+    differences of the full model. For the wheel radius alone (no rubber joints, ``c_r`` known) the worst
+    case of the best estimator over the box ``|d ln omega| <= e`` is ``e / max|S[:, 0]|`` (all weight on the
+    more sensitive frequency); for both unknowns it is the row sums of ``|S^-1|`` times ``e``. ``J_t``
+    follows ``r_w'`` by its own sensitivity ``d ln J_t / d ln r_w'`` (the wheel law's hub part ``1 - f``
+    included; an earlier version took ``J_w ~ r_w^4`` and so understated the curved-tooth drive's ``r_w'``
+    bound by its ``f`` = 0.8). Returned as relative errors of ``J_t``, ``r_w'`` and ``c_r'``.
     """
     h = 1e-4
-    base = wear_sweep(params, [1.0], [1.0])
+    rw, cr = float(wheel_radius_ratio), float(rubber_stiffness_ratio)
+    base = wear_sweep(params, [rw], [cr])
     ln_w = np.log([base.omega2_rad_s[0], base.omega3_rad_s[0]])
-    dt = DriveTrain(params)
-    jw = wheelset_inertia_kgm2(dt)
-    f = params.wheel_disc_inertia_fraction
-    rw_h = (1.0 - h / f) ** 0.25  # J_w -> J_w (1 - h)
-    s_w = wear_sweep(params, [rw_h], [1.0])
-    col_w = (np.log([s_w.omega2_rad_s[0], s_w.omega3_rad_s[0]]) - ln_w) / math.log(1.0 - h)
-    share = jw / base.total_inertia_kgm2[0]
+    s_r = wear_sweep(params, [rw * (1.0 - h)], [cr])  # downwards: r_w' = 1 is the range's edge
+    col_r = (np.log([s_r.omega2_rad_s[0], s_r.omega3_rad_s[0]]) - ln_w) / math.log(1.0 - h)
+    jt_per_rw = (math.log(s_r.total_inertia_kgm2[0]) - math.log(base.total_inertia_kgm2[0])) / math.log(1.0 - h)
     has_rubber = any(s.rubber for s in params.shafts)
     if not has_rubber:
-        ln_jw = frequency_error / float(np.max(np.abs(col_w)))
-        return {"jt": share * ln_jw, "rw": ln_jw / 4.0, "cr": 0.0}
-    s_c = wear_sweep(params, [1.0], [1.0 + h])
+        ln_rw = frequency_error / float(np.max(np.abs(col_r)))
+        return {"jt": abs(jt_per_rw) * ln_rw, "rw": ln_rw, "cr": 0.0}
+    s_c = wear_sweep(params, [rw], [cr * (1.0 + h)])
     col_c = (np.log([s_c.omega2_rad_s[0], s_c.omega3_rad_s[0]]) - ln_w) / math.log(1.0 + h)
-    inv = np.linalg.inv(np.column_stack([col_w, col_c]))
-    ln_jw, ln_cr = frequency_error * np.abs(inv).sum(axis=1)
-    return {"jt": share * float(ln_jw), "rw": float(ln_jw) / 4.0, "cr": float(ln_cr)}
+    inv = np.linalg.inv(np.column_stack([col_r, col_c]))
+    ln_rw, ln_cr = frequency_error * np.abs(inv).sum(axis=1)
+    return {"jt": abs(jt_per_rw) * float(ln_rw), "rw": float(ln_rw), "cr": float(ln_cr)}
+
+
+def worst_information_bound(
+    params: DriveTrainParameters, wheel_radius_ratios: Any, rubber_stiffness_ratios: Any, frequency_error: float = 0.005
+) -> dict[str, float]:
+    """The largest :func:`information_bound` over a wear (and ageing) grid, per quantity (keys ``jt``, ``rw``,
+    ``cr``, and ``<q>_at_rw`` / ``<q>_at_cr`` where it occurs).
+
+    What a worst case over the whole wear range is to be held against: at each state no estimator does
+    better than that state's bound, so none has a worst case below the largest of them (to first order).
+    The bound at new condition alone is not it: the branched drive's ``c_r'`` bound grows from 2.97 % new to
+    5.24 % worn and aged, because ageing stiffens the rubber joint and the frequencies then move less."""
+    worst: dict[str, float] = {"jt": 0.0, "rw": 0.0, "cr": 0.0}
+    where: dict[str, float] = {}
+    for rw in np.atleast_1d(wheel_radius_ratios):
+        for cr in np.atleast_1d(rubber_stiffness_ratios):
+            for key, value in information_bound(params, frequency_error, float(rw), float(cr)).items():
+                if value > worst[key]:
+                    worst[key] = value
+                    where[f"{key}_at_rw"], where[f"{key}_at_cr"] = float(rw), float(cr)
+    return {**worst, **where}

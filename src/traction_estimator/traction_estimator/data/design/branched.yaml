@@ -1,6 +1,7 @@
 # Design stage of the branched drive-train, written by tools/design_stage.py (do not edit).
 # Worst errors over r_w' 0.898-1, c_r 1-2.25: exact frequencies J_t +0.0271%, r_w' +0.0297%, c_r' +0.3806%;
-# with +-0.5 % on omega2/omega3: J_t -0.572%, r_w' +0.336%, c_r' +5.437% (information bound 0.524%, 0.291%, 2.974%).
+# with +-0.5 % on omega2/omega3: J_t -0.572%, r_w' +0.336%, c_r' +5.437%;
+# information bound over the same range 0.564%, 0.314%, 5.238% (worst / bound: jt 1.01, rw 1.07, cr 1.04).
 # phi33 1.5 (grid 0.4-1.5); the criterion, the worst J_t error with the band, at 0.4 / 1.5 / 1.9 / 1000: 0.6054% / 0.5720% / 0.5709% / 0.5675%
 # flat at the grid's upper edge, within 0.01 percentage points of its limit phi33 -> inf: a wider grid buys nothing.
 schema_version: 1
@@ -41,3 +42,4 @@ virtual_sensor_coefficients:
 - -0.6480173827714292
 - 1.6453253998489896
 - -0.9348147685494103
+wear_curve_coefficients: []

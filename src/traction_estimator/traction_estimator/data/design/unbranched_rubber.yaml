@@ -1,6 +1,7 @@
 # Design stage of the unbranched_rubber drive-train, written by tools/design_stage.py (do not edit).
 # Worst errors over r_w' 0.898-1, c_r 1-2.25: exact frequencies J_t +0.0274%, r_w' +0.0299%, c_r' +0.3777%;
-# with +-0.5 % on omega2/omega3: J_t -0.593%, r_w' +0.337%, c_r' +5.395% (information bound 0.542%, 0.291%, 2.946%).
+# with +-0.5 % on omega2/omega3: J_t -0.593%, r_w' +0.337%, c_r' +5.395%;
+# information bound over the same range 0.585%, 0.315%, 5.201% (worst / bound: jt 1.01, rw 1.07, cr 1.04).
 # phi33 1.5 (grid 0.4-1.5); the criterion, the worst J_t error with the band, at 0.4 / 1.5 / 1.9 / 1000: 0.6310% / 0.5929% / 0.5916% / 0.5880%
 # flat at the grid's upper edge, within 0.01 percentage points of its limit phi33 -> inf: a wider grid buys nothing.
 schema_version: 1
@@ -41,3 +42,4 @@ virtual_sensor_coefficients:
 - -0.6456352526113599
 - 1.6104526533336794
 - -0.9177285912112341
+wear_curve_coefficients: []
