@@ -25,6 +25,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "src" / "traction_bringup" / "README.md"
 MARKER = "Result (`traction campaign --events 300`, seed 0, curved-tooth drive"
+#: a cell that starts with this states no figure: the campaign has none (no vibration, so no amplitude)
+NONE = "—"
 #: the table's columns, in order: the campaign's schemes
 COLUMNS = ("standard", "standard_passive", "modal_state_passive", "virtual_absorber_passive", "virtual_filters_passive")
 #: a row's label -> (the table.json key, the digits the README prints)
@@ -38,20 +40,23 @@ ROWS = {
 }
 
 
-def readme_table(text: str) -> dict[str, dict[str, float]]:
+def readme_table(text: str) -> dict[str, dict[str, float | None]]:
     """``{row label: {scheme: our figure}}`` of the README's campaign table."""
     lines = text.splitlines()
     start = next(i for i, line in enumerate(lines) if line.startswith(MARKER))
     head = next(i for i in range(start, len(lines)) if lines[i].startswith("| |"))
-    out: dict[str, dict[str, float]] = {}
+    out: dict[str, dict[str, float | None]] = {}
     for line in lines[head + 2 :]:
         if not line.startswith("|"):
             break
         label, *cells = (c.strip() for c in line.strip("|").split("|"))
         if label not in ROWS:
             raise SystemExit(f"{README}: unknown campaign row {label!r}; known: {', '.join(ROWS)}")
-        figures = {}
+        figures: dict[str, float | None] = {}
         for scheme, cell in zip(COLUMNS, cells, strict=True):
+            if cell.startswith(NONE):  # no event of the kind the row counts (no vibration: no amplitude)
+                figures[scheme] = None
+                continue
             ours = re.match(r"\s*([−-]?[0-9.]+)", cell)
             if ours is None:
                 raise SystemExit(f"{README}: row {label!r}, column {scheme}: no figure in {cell!r}")
@@ -74,14 +79,17 @@ def run_campaign(directory: Path) -> dict[str, Any]:
     return dict(json.loads(res.stdout.splitlines()[-1]))
 
 
-def compare(shown: dict[str, dict[str, float]], table: dict[str, Any]) -> list[str]:
+def compare(shown: dict[str, dict[str, float | None]], table: dict[str, Any]) -> list[str]:
     """Every figure that does not round to what the README shows."""
     wrong = []
     for label, figures in shown.items():
         key, digits = ROWS[label]
         for scheme, want in figures.items():
             got = table[scheme][key]
-            if got is None or abs(round(float(got), digits) - want) > 0.5 * 10**-digits + 1e-12:
+            if want is None or got is None:
+                if want is not got:
+                    wrong.append(f"{label}, {scheme}: README {want}, command {got}")
+            elif abs(round(float(got), digits) - want) > 0.5 * 10**-digits + 1e-12:
                 wrong.append(f"{label}, {scheme}: README {want}, command {got}")
     return wrong
 

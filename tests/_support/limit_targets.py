@@ -12,8 +12,8 @@ from typing import Any
 AGREEMENT_S_M = 0.01
 #: A large started event (4 kN*m kick) with the plant's encoder can only lose damping: T* clips at the torque
 #: limit and the encoder holds a background in the wheelset mode (traction_controller/limits.py). It may fall
-#: short of the small-signal limit by this much (measured, modal state: 0.013 s/m on the curved-tooth drive,
-#: 0.019 on the branched one, whose slow slip mode settles slowly; virtual absorber 0.006 / 0.004).
+#: short of the small-signal limit by this much (measured, modal state: 0.011 s/m on the curved-tooth drive,
+#: 0.019 on the branched one, whose slow slip mode settles slowly; virtual absorber 0.004 on both).
 ENCODER_SHORTFALL_S_M = 0.025
 #: 5 % of the 10 kN*m torque limit: the encoder-noise T_e RMS a damping limit counts under.
 NOISE_BUDGET_NM = 500.0

@@ -44,7 +44,7 @@ def test_modal_state_damping_limit_two_ways(name: str) -> None:
 def test_a_large_event_clips_the_torque_and_grows_where_a_small_one_decays() -> None:
     """Why the encoder/large-event limit falls short of the small-signal one (limits.py), on the stiff drive.
 
-    Ideal encoder at -0.14 s/m (beyond the large-event limit, inside the linear one): a 500 N*m kick decays,
+    Ideal encoder at -0.144 s/m (beyond the large-event limit, inside the linear one): a 500 N*m kick decays,
     a 4 kN*m kick drives T* into the 10 kN*m torque limit and the clipped event keeps growing.
     """
     params = load_drivetrain("unbranched_curved_tooth")
@@ -60,12 +60,12 @@ def test_a_large_event_clips_the_torque_and_grows_where_a_small_one_decays() -> 
 
         return run
 
-    small = event_growth_rate_1_s(params, -0.14, recording, sensor=IDEAL_SENSOR, kick_nm=SMALL_SIGNAL_KICK_NM)
+    small = event_growth_rate_1_s(params, -0.144, recording, sensor=IDEAL_SENSOR, kick_nm=SMALL_SIGNAL_KICK_NM)
     small_peak = max(torques[2000:])
     torques.clear()
-    large = event_growth_rate_1_s(params, -0.14, recording, sensor=IDEAL_SENSOR, kick_nm=4000.0)
+    large = event_growth_rate_1_s(params, -0.144, recording, sensor=IDEAL_SENSOR, kick_nm=4000.0)
     large_peak = max(torques[2000:])
-    print(f"\n-0.14 s/m: small event {small:+.2f} 1/s (T* <= {small_peak:.0f}), large {large:+.2f} ({large_peak:.0f})")
+    print(f"\n-0.144 s/m: small event {small:+.2f} 1/s (T* <= {small_peak:.0f}), large {large:+.2f} ({large_peak:.0f})")
     assert small < -0.5 and large > 0.0
     limit = PIParameters().torque_limit_nm
     assert small_peak < 0.95 * limit and large_peak == pytest.approx(limit)

@@ -6,12 +6,10 @@ design parameter of every stored file comes out bit for bit; the figures the fil
 damping limits, noise torques and decay rates the design reaches on the linearised plant) within 1e-5
 relative (the noise torque's discrete Lyapunov solution moves in its seventh digit with the BLAS build).
 
-One exception, measured: the curved-tooth modal state tuning. Its stored design still reaches its recorded
-figures today (limit -0.14375 s/m exactly, noise 446.7341 against the recorded 446.7336 N*m), but that
-1e-6 change of the objective since the file was written sends Nelder-Mead elsewhere: today's tool makes
-another design (-0.1478 s/m at 446.2 N*m). The file is kept (the README's curved-tooth figures, the
-campaign of Tab. 8.1 and the scenarios were measured with it); the test holds its figures and that the
-tool's design is no worse.
+The curved-tooth modal state file was re-made with today's tool (it once held a design from before the
+shared optimiser: the same objective moved in its seventh digit since sends Nelder-Mead elsewhere) and the
+curved-tooth virtual absorber with it, whose noise budget is a share of that design's noise torque. Their
+README rows (Tab. 6.5) and the campaign (Tab. 8.1) were re-measured with them.
 """
 
 from __future__ import annotations
@@ -74,17 +72,4 @@ def _compare(stored: Any, fresh: Any, where: str = "") -> None:
     ids=["modal_state", "virtual_filters", "virtual_absorber"],
 )
 def test_the_stored_tuning_is_what_its_tool_makes(tool: str, load: Any, drive: str) -> None:
-    stored, fresh = load(drive), _tool(tool).tune(drive)
-    if (tool, drive) != ("tune_controllers", "unbranched_curved_tooth"):
-        _compare(stored, fresh)
-        return
-    from traction_controller.design.modal_state import evaluate
-    from traction_controller.tuning import design_model_for
-    from traction_plant.params_io import load_drivetrain
-
-    params = load_drivetrain(drive)
-    limit, noise = evaluate(params, stored, design_model_for(params))
-    assert limit == stored.linear_limit_s_per_m  # the stored design reaches what its file says ...
-    assert math.isclose(noise, stored.noise_torque_rms_nm, rel_tol=FIGURE_RTOL)
-    assert fresh.linear_limit_s_per_m <= stored.linear_limit_s_per_m  # ... and today's is no worse
-    assert fresh.noise_torque_rms_nm <= fresh.noise_limit_nm == stored.noise_limit_nm
+    _compare(load(drive), _tool(tool).tune(drive))

@@ -191,19 +191,24 @@ def nonlinear_damping_limit(
     low_s_m: float = -0.145,
     high_s_m: float = -0.01,
     tolerance_s_m: float = 0.0025,
+    floor_s_m: float = -0.155,
     **kwargs: Any,
 ) -> float:
     """Gradient (s/m) where the mean event growth rate crosses zero, by bisection in ``[low, high]``.
 
-    Raises when the event grows already at ``high``; returns ``low`` when it
-    still decays there (``AdhesionCurve.from_falling_gradient`` cannot make
-    much steeper curves).
+    Raises when the event grows already at ``high``. When it still decays at ``low``, the bisection runs
+    in ``[floor, low]`` instead (a design that damps beyond ``low``: the curved-tooth modal state tuning;
+    -0.155 s/m is about the steepest branch ``AdhesionCurve.from_falling_gradient`` makes) and returns
+    ``floor`` when it decays even there. The usual bracket stays ``[low, high]``, so that every limit
+    found inside it keeps its bisection path.
     """
     if mean_growth_rate_1_s(drivetrain, high_s_m, controller, **kwargs) > 0:
         raise ParameterError(f"the event grows already at {high_s_m} s/m")
-    if mean_growth_rate_1_s(drivetrain, low_s_m, controller, **kwargs) < 0:
-        return low_s_m
     lo, hi = low_s_m, high_s_m  # grows at lo, decays at hi
+    if mean_growth_rate_1_s(drivetrain, low_s_m, controller, **kwargs) < 0:
+        if mean_growth_rate_1_s(drivetrain, floor_s_m, controller, **kwargs) < 0:
+            return floor_s_m
+        lo, hi = floor_s_m, low_s_m
     while hi - lo > tolerance_s_m:
         mid = 0.5 * (lo + hi)
         if mean_growth_rate_1_s(drivetrain, mid, controller, **kwargs) > 0:
