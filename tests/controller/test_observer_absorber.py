@@ -182,7 +182,11 @@ def test_the_estimator_start_up_message_gives_the_design_model(name: str) -> Non
         design.j1_kgm2 + design.j2_kgm2 + design.j3_kgm2,
         rel=2e-3,  # J_t estimated: 0.05 % off
     )
-    assert abs(est.j3_kgm2 / design.j3_kgm2 - 1.0) > 0.2
+    # another reduction: the parameters differ by more than 10 % (branched J3 95 against 199 kg*m^2; curved-tooth,
+    # whose estimate reads omega3 on the wear curve, J2 123 against 139 and c2 8.7 against 9.9 MN*m/rad)
+    pairs = [(est.j1_kgm2, design.j1_kgm2), (est.j2_kgm2, design.j2_kgm2), (est.j3_kgm2, design.j3_kgm2)]
+    pairs += [(est.c1_nm_per_rad, design.c1_nm_per_rad), (est.c2_nm_per_rad, design.c2_nm_per_rad)]
+    assert max(abs(a / b - 1.0) for a, b in pairs) > 0.1
 
 
 def test_wear_estimates_are_rounded_clipped_or_refused() -> None:
