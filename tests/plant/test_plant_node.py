@@ -22,11 +22,17 @@ def _command(step: int) -> float:
 
 
 def _run(ros_node: Any, ros_env: dict[str, str], params: Path, probe: Probe, timeout_s: float = 60.0) -> Any:
-    from traction_bringup.processes import NodeProcess, spin_until
+    from traction_bringup.processes import GraphTimeoutError, NodeProcess, spin_until
 
     proc = NodeProcess("traction_plant.node", ["--ros-args", "--params-file", str(params)], env=ros_env)
     with proc:
-        proc.wait_for_topics(ros_node, publishers={"/plant/state": 1}, subscribers={"/drive/torque_command": 1})
+        try:
+            proc.wait_for_topics(ros_node, publishers={"/plant/state": 1}, subscribers={"/drive/torque_command": 1})
+        except GraphTimeoutError:
+            # a 2 s real-time run once finished (exit 0) before this node's graph showed its topics, under
+            # load: that is no failure; anything else is
+            if proc.returncode != 0:
+                raise
         spin_until(ros_node, lambda: proc.returncode is not None, timeout_s, "the plant to finish")
         spin_until(ros_node, lambda: True, 0.5, "late messages")
         return proc.returncode, proc.output()
