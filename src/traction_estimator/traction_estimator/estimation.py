@@ -331,9 +331,9 @@ class DesignStage:
         one the wear curve gives for ``omega3``; arrays allowed."""
         if not self.wear_curve_coefficients:
             return omega2_rad_s
-        y = np.asarray(omega3_rad_s, dtype=float) / self.omega3_new_rad_s - 1.0
-        a0, a1, a2, a3 = self.wear_curve_coefficients
-        return self.omega2_new_rad_s * (1.0 + a0 + y * (a1 + y * (a2 + y * a3)))
+        return omega2_on_wear_curve(
+            omega3_rad_s, self.omega2_new_rad_s, self.omega3_new_rad_s, self.wear_curve_coefficients
+        )
 
     def omega_s_rad_s(self, omega2_rad_s: Any, omega3_rad_s: Any) -> Any:
         """``omega_s`` adapted against ``omega2`` and ``omega3`` (Fig. 4.12); arrays allowed."""
@@ -508,6 +508,14 @@ def load_design_stage(name_or_path: str | Path) -> DesignStage:
 
 
 # --- design stage -------------------------------------------------------------------------------
+
+
+def omega2_on_wear_curve(omega3_rad_s: Any, omega2_new_rad_s: float, omega3_new_rad_s: float, curve: Any) -> Any:
+    """``omega2`` on the wear curve ``x = a . [1, y, y^2, y^3]`` at ``omega3`` (``x``, ``y`` the frequencies
+    relative to new, minus 1; :attr:`DesignStage.wear_curve_coefficients`); arrays allowed."""
+    y = np.asarray(omega3_rad_s, dtype=float) / omega3_new_rad_s - 1.0
+    a0, a1, a2, a3 = curve
+    return omega2_new_rad_s * (1.0 + a0 + y * (a1 + y * (a2 + y * a3)))
 
 
 def _surface_basis(x: Any, y: Any, n: int) -> FloatArray:

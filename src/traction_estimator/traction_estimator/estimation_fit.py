@@ -26,6 +26,7 @@ from traction_estimator.estimation import (
     _surface,
     _surface_basis,
     estimate_arrays,
+    omega2_on_wear_curve,
     wheelset_inertia_kgm2,
 )
 from traction_estimator.reduced_model import (
@@ -87,9 +88,8 @@ def _jt_errors(
     e = _BAND * band if band > 0 else np.zeros((1, 2))
     w2 = (sweep.omega2_rad_s[:, None] * (1.0 + e[None, :, 0])).ravel()
     w3 = (sweep.omega3_rad_s[:, None] * (1.0 + e[None, :, 1])).ravel()
-    if curve:  # omega2 read off the wear curve (DesignStage.on_wear_curve)
-        y = w3 / w3n - 1.0
-        w2 = w2n * (1.0 + curve[0] + y * (curve[1] + y * (curve[2] + y * curve[3])))
+    if curve:  # omega2 read off the wear curve, as DesignStage.on_wear_curve does
+        w2 = omega2_on_wear_curve(w3, w2n, w3n, curve)
     ws = _surface(w2 / w2n - 1.0, w3 / w3n - 1.0, coef)
     j1, _c1, j2, _c2, j3 = estimate_arrays(w2, w3, ws, phi33, js)
     jt_true = np.repeat(sweep.total_inertia_kgm2, e.shape[0])
