@@ -16,6 +16,9 @@ The ``echo`` role is the ping-pong partner of ``ping_pong`` (the smallest node
 that does what the controller does on the contract: one command per feedback,
 same ``step``), so the round trip through it is the middleware floor.
 
+``plant_rt`` is the plant in real time (a 1 ms wall-clock timer, as ``--realtime``): it also prints the
+latency from publishing a step's feedback to receiving its command (p50, p99, the share within 2 ms).
+
 Usage: ``python _skeleton_node.py ROLE[+ROLE...] [STEPS]``; roles joined by ``+`` are
 composed in one process on one executor (a graph file's process: ``controller+estimator``
 is the onboard control unit). The plant prints ``{"steps": N, "wall_s": ..., "cpu_s": ...}``
@@ -30,6 +33,7 @@ import sys
 import time
 from typing import Any
 
+import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -99,6 +103,47 @@ class Plant(Node):
             self.done = True
             return
         self.publish_step()
+
+
+class RealTimePlant(Plant):
+    """The plant on a wall-clock timer (``--realtime``): step k's four topics every period, whatever came back;
+    the latency from publishing step k's feedback to receiving step k's command, at the plant."""
+
+    def __init__(self, steps: int) -> None:
+        super().__init__(steps)
+        self.sent_ns = np.zeros(steps + 1, dtype=np.int64)
+        self.answered_ns = np.zeros(steps + 1, dtype=np.int64)
+        self.timer = None
+
+    def start(self) -> None:
+        """First step now, then one per millisecond."""
+        self.t_first, self.cpu_first = time.perf_counter(), time.process_time()
+        self._tick()
+        self.timer = self.create_timer(1e-3, self._tick)
+
+    def _tick(self) -> None:
+        if self.k >= self.steps:
+            if not self.done:
+                self.t_last, self.cpu_last = time.perf_counter(), time.process_time()
+                self.done = True
+            return
+        self.publish_step()
+        self.sent_ns[self.k] = time.perf_counter_ns()
+
+    def _on_command(self, m: TorqueCommand) -> None:
+        if 0 <= m.step <= self.steps and self.answered_ns[m.step] == 0:
+            self.answered_ns[m.step] = time.perf_counter_ns()
+
+    def latency(self) -> dict[str, float]:
+        """Feedback published -> command received, ms: p50, p99, and the share of steps within 2 ms."""
+        sent, got = self.sent_ns[: self.steps], self.answered_ns[: self.steps]
+        lat = (got[got > 0] - sent[got > 0]) / 1e6
+        return {
+            "p50_ms": float(np.median(lat)),
+            "p99_ms": float(np.percentile(lat, 99)),
+            "answered": int(lat.size),
+            "within_2_ms_percent": 100.0 * float(np.count_nonzero(lat <= 2.0)) / self.steps,
+        }
 
 
 class Controller(Node):
@@ -186,8 +231,8 @@ def main() -> int:
     rclpy.init()
     executor = make_executor()
     try:
-        if role == "plant":
-            plant = Plant(int(sys.argv[2]))
+        if role in ("plant", "plant_rt"):
+            plant = Plant(int(sys.argv[2])) if role == "plant" else RealTimePlant(int(sys.argv[2]))
             executor.add_node(plant)
             deadline = time.monotonic() + 60
             while not plant.ready():
@@ -197,14 +242,19 @@ def main() -> int:
             end = time.monotonic() + 1.0  # as the plant node: the readers' readers match too
             while time.monotonic() < end:
                 executor.spin_once(timeout_sec=0.05)
-            plant.publish_step()
+            if isinstance(plant, RealTimePlant):
+                plant.start()
+            else:
+                plant.publish_step()
             while not plant.done:
                 executor.spin_once(timeout_sec=1.0)
-            out = {
+            out: dict[str, float] = {
                 "steps": plant.steps,
                 "wall_s": plant.t_last - plant.t_first,
                 "cpu_s": plant.cpu_last - plant.cpu_first,
             }
+            if isinstance(plant, RealTimePlant):
+                out.update(plant.latency())
             print(json.dumps(out), flush=True)
             return 0
         for name in role.split("+"):

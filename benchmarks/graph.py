@@ -24,6 +24,8 @@
   ``one_per_node`` and ``onboard``: the lockstep loop's real-time factor and the CPU per control step summed
   over every process of the run (``/proc``, between its 1000th step and 1000 steps before its end);
   ``skeleton_<shape>``: the skeleton in that shape's process layout (the floor of its CPU per step);
+  ``skeleton_onboard_realtime``: that skeleton with its plant on a 1 kHz wall-clock timer for
+  ``--realtime-seconds`` (the real-time floor of the shape: latency at the plant, CPU per step);
   ``graph_onboard_realtime``: ``onboard`` in real time over
   ``--realtime-seconds`` (60 by default) with the probe, and ``graph_onboard_slowed_diagnostics_realtime``
   the same with the monitor sleeping 5 ms in every callback (``test_callback_delay_s``).
@@ -105,9 +107,12 @@ SKELETON_SHAPES = {
 }
 
 
-def skeleton_shape(steps: int, env: dict[str, str], shape: str) -> dict[str, float]:
+def skeleton_shape(steps: int, env: dict[str, str], shape: str, realtime: bool = False) -> dict[str, float]:
     """The skeleton (no work) in the process layout of graph file ``shape``: lockstep step time and the CPU
-    per step summed over its processes (each passive process's ``/proc`` CPU over the plant's stepping)."""
+    per step summed over its processes (each passive process's ``/proc`` CPU over the plant's stepping).
+
+    ``realtime``: the plant on a 1 kHz wall-clock timer (``plant_rt``), and its feedback -> command latency
+    (p50, p99, the share of steps within 2 ms): the real-time floor of the shape."""
     passive = [
         subprocess.Popen(["nice", "-n", str(nice), sys.executable, str(HERE / "_skeleton_node.py"), roles], env=env)
         for roles, nice in SKELETON_SHAPES[shape]
@@ -116,7 +121,7 @@ def skeleton_shape(steps: int, env: dict[str, str], shape: str) -> dict[str, flo
         time.sleep(3.0)  # their start-up is not the steps' cost
         before = [process_cpu_s(p.pid) for p in passive]
         res = subprocess.run(
-            [sys.executable, str(HERE / "_skeleton_node.py"), "plant", str(steps)],
+            [sys.executable, str(HERE / "_skeleton_node.py"), "plant_rt" if realtime else "plant", str(steps)],
             env=env,
             capture_output=True,
             text=True,
@@ -132,12 +137,14 @@ def skeleton_shape(steps: int, env: dict[str, str], shape: str) -> dict[str, flo
     got = json.loads(res.stdout.splitlines()[-1])
     cpu = float(got["cpu_s"]) + sum(a - b for a, b in zip(after, before, strict=True))
     wall = float(got["wall_s"])
-    return {
+    row = {
         "realtime_factor": steps * 1e-3 / wall,
         "step_us": 1e6 * wall / steps,
         "cpu_ms_per_step": 1e3 * cpu / steps,
         "steps": steps,
     }
+    row.update({k: float(got[k]) for k in ("p50_ms", "p99_ms", "answered", "within_2_ms_percent") if k in got})
+    return row
 
 
 def graph_run(scenario: str, mode: str, out: Path, env: dict[str, str]) -> dict[str, Any]:
@@ -179,21 +186,30 @@ def _tree_cpu_s(root: int) -> float:
 
 
 def realtime_latency(
-    scenario: str, mode: str | list[str], out: Path, env: dict[str, str], realtime: bool = True
+    scenario: str,
+    mode: str | list[str],
+    out: Path,
+    env: dict[str, str],
+    realtime: bool = True,
+    probe: bool = True,
 ) -> dict[str, Any]:
-    """``traction run MODE [--realtime]`` with a probe node here: arrival of drive/feedback -> drive/torque_command,
-    and the CPU per step of every process of the run, sampled between its 1000th step and 1000 steps before its
-    end (start-up and shut-down excluded; the probe's own CPU is not counted).
+    """``traction run MODE [--realtime]``: feedback -> command latency, and the CPU per step of every process of
+    the run, sampled between its 1000th step and 1000 steps before its end (start-up and shut-down excluded;
+    this process's own CPU is not counted).
 
-    The bag's log times are simulation time (the header stamps), so the latency is taken live: this
-    process subscribes to both topics (the passive readers' QoS) and stamps each arrival with its own
-    clock; latency = command arrival - feedback arrival of the same ``step``.
+    With ``probe`` this process subscribes to both topics (the passive readers' QoS) and stamps each arrival
+    with its own clock (latency = command arrival - feedback arrival of the same ``step``; the bag's log times
+    are simulation time); it is two more readers of the control loop's topics, in a process of its own that
+    competes for the cores. Without it the latency is the drive's own (the run summary's
+    ``command_latency_ms``: its publish of a step -> the arrival of that step's command), and the CPU is
+    sampled at the plant's 1 Hz ``/diagnostics`` (its ``step``), which adds no per-step reader.
     """
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
     from traction_msgs.msg import DriveFeedback, TorqueCommand
 
     from traction_bringup.scenario import load_scenario
-    from traction_contract import INPUT_QOS
+    from traction_contract import DIAGNOSTICS, INPUT_QOS, STATUS_QOS
     from traction_plant.node_runner import make_executor
 
     steps = round(load_scenario(scenario).duration_s / 1e-3)
@@ -221,10 +237,21 @@ def realtime_latency(
         if m.step in marks and m.step not in cpu:
             cpu[m.step] = _tree_cpu_s(proc.pid)
 
-    node.create_subscription(DriveFeedback, "/drive/feedback", on_feedback, INPUT_QOS)
-    node.create_subscription(
-        TorqueCommand, "/drive/torque_command", lambda m: cmd.setdefault(m.step, time.perf_counter_ns()), INPUT_QOS
-    )
+    seen: list[tuple[int, float]] = []  # (plant step, tree CPU) at each plant health report
+
+    def on_diagnostics(m: Any) -> None:
+        for status in m.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if "published_steps" in values and "step" in values:
+                seen.append((int(values["step"]), _tree_cpu_s(proc.pid)))
+
+    if probe:
+        node.create_subscription(DriveFeedback, "/drive/feedback", on_feedback, INPUT_QOS)
+        node.create_subscription(
+            TorqueCommand, "/drive/torque_command", lambda m: cmd.setdefault(m.step, time.perf_counter_ns()), INPUT_QOS
+        )
+    else:
+        node.create_subscription(DiagnosticArray, DIAGNOSTICS.name, on_diagnostics, STATUS_QOS)
     try:
         stdout = ""
         while proc.poll() is None:
@@ -234,24 +261,44 @@ def realtime_latency(
         node.destroy_node()
         rclpy.try_shutdown()
     summary = json.loads(stdout.splitlines()[-1])
-    lat = np.array([(cmd[k] - fb[k]) / 1e6 for k in fb if k in cmd])
-    # in time: answered within 2 ms at the probe (the plant's watchdog trips at 10 ms: the summary then says
-    # failed, with the watchdog's error)
-    in_time = int(np.count_nonzero(lat <= 2.0)) if lat.size else 0
-    per_step = (cpu[marks[1]] - cpu[marks[0]]) / (marks[1] - marks[0]) if len(cpu) == 2 else float("nan")
-    return {
-        "p50_ms": float(np.median(lat)) if lat.size else float("nan"),
-        "p99_ms": float(np.percentile(lat, 99)) if lat.size else float("nan"),
-        "max_ms": float(lat.max()) if lat.size else float("nan"),
-        "matched_steps": int(lat.size),
-        "feedback_steps": len(fb),
-        "answered_within_2_ms_percent": 100.0 * in_time / max(1, len(fb)),
-        "cpu_ms_per_step": 1e3 * per_step,
-        "status": summary.get("status"),
-        "error": summary.get("error"),
-        "realtime_factor": summary["realtime_factor"],
-        "stepping_realtime_factor": summary.get("stepping_realtime_factor"),
-    }
+    if probe:
+        lat = np.array([(cmd[k] - fb[k]) / 1e6 for k in fb if k in cmd])
+        # in time: answered within 2 ms at the probe (the plant's watchdog trips at 10 ms: the summary then says
+        # failed, with the watchdog's error)
+        in_time = int(np.count_nonzero(lat <= 2.0)) if lat.size else 0
+        per_step = (cpu[marks[1]] - cpu[marks[0]]) / (marks[1] - marks[0]) if len(cpu) == 2 else float("nan")
+        row = {
+            "p50_ms": float(np.median(lat)) if lat.size else float("nan"),
+            "p99_ms": float(np.percentile(lat, 99)) if lat.size else float("nan"),
+            "max_ms": float(lat.max()) if lat.size else float("nan"),
+            "matched_steps": int(lat.size),
+            "feedback_steps": len(fb),
+            "answered_within_2_ms_percent": 100.0 * in_time / max(1, len(fb)),
+        }
+    else:
+        window = [(k, c) for k, c in seen if marks[0] <= k <= marks[1]]
+        (k0, c0), (k1, c1) = (window[0], window[-1]) if len(window) >= 2 else ((0, 0.0), (0, float("nan")))
+        per_step = (c1 - c0) / (k1 - k0) if k1 > k0 else float("nan")
+        drive = summary.get("command_latency_ms") or {}
+        row = {
+            "p50_ms": float(drive.get("p50_ms", float("nan"))),
+            "p99_ms": float(drive.get("p99_ms", float("nan"))),
+            "max_ms": float(drive.get("max_ms", float("nan"))),
+            "matched_steps": int(drive.get("steps_answered", 0)),
+            "feedback_steps": int(drive.get("steps_sent", 0)),
+            "answered_within_2_ms_percent": float(drive.get("within_limit_percent", float("nan"))),
+        }
+    row.update(
+        {
+            "latency_at": "probe" if probe else "drive",
+            "cpu_ms_per_step": 1e3 * per_step,
+            "status": summary.get("status"),
+            "error": summary.get("error"),
+            "realtime_factor": summary["realtime_factor"],
+            "stepping_realtime_factor": summary.get("stepping_realtime_factor"),
+        }
+    )
+    return row
 
 
 #: the graph files measured as rows (issue 18)
@@ -363,6 +410,13 @@ def main() -> int:
             f"skeleton {shape:22s} (no work): lockstep x{sk['realtime_factor']:.2f} real time, "
             f"{sk['step_us']:.0f} us per step, CPU {sk['cpu_ms_per_step']:.3f} ms per step (all processes)"
         )
+    rt_steps = round(args.realtime_seconds / 1e-3)
+    out["skeleton_onboard_realtime"] = skr = skeleton_shape(rt_steps, env, "onboard", realtime=True)
+    print(
+        f"skeleton onboard real time      (no work, {args.realtime_seconds:g} s at 1 kHz): feedback -> command "
+        f"p50 {skr['p50_ms']:.2f} ms, p99 {skr['p99_ms']:.2f} ms, {skr['within_2_ms_percent']:.2f} % within 2 ms, "
+        f"CPU {skr['cpu_ms_per_step']:.3f} ms per step (all processes)"
+    )
     out.update(graph_rows(args.scenario, args.realtime_seconds, env, floor_us))
     onboard_rt = out["graph_onboard_realtime"]
     graph_targets = {

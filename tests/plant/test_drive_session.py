@@ -174,8 +174,28 @@ def test_real_time_stale_commands_are_ignored_and_the_watchdog_trips() -> None:
 
 
 def test_the_summary_of_no_run() -> None:
-    assert NO_RUN == {"steps": 0, "published_steps": 0, "stepping_wall_s": None, "error": ""}
+    assert NO_RUN == {"steps": 0, "published_steps": 0, "stepping_wall_s": None, "error": "", "command_latency": None}
     assert _session().summary() == {**NO_RUN}
+
+
+def test_real_time_measures_each_steps_command_latency_at_the_drive() -> None:
+    s = _session(mode="realtime")
+    t = T0
+    for k in range(4):
+        s.published(t)  # step k out at t
+        assert s.command(k, 100.0, t + 0.0004 * (k + 1))[0] is Decision.APPLY  # its command 0.4, 0.8, ... ms later
+        t += 1e-3
+        s.tick(t)
+    s.published(t)  # step 4 out, never answered
+    lat = s.summary()["command_latency"]
+    assert isinstance(lat, dict)
+    assert (lat["steps_sent"], lat["steps_answered"]) == (5, 4)
+    assert lat["max_ms"] == pytest.approx(1.6) and 0.8 <= lat["p50_ms"] <= 0.81
+    assert lat["within_limit_percent"] == pytest.approx(80.0)  # 4 of the 5 steps sent
+    assert s.findings()[0].values["command_latency_max_ms"] == "1.60"
+    lockstep = _started()
+    lockstep.published(T0)
+    assert lockstep.summary()["command_latency"] is None and lockstep.latency.steps_sent == 0
 
 
 class FakeIO:

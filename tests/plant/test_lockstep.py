@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
-from traction_plant.lockstep import Decision, Lockstep, Watchdog, ramp_steps, ramp_toward_zero
+from traction_plant.errors import ParameterError
+from traction_plant.lockstep import CommandLatency, Decision, Lockstep, Watchdog, ramp_steps, ramp_toward_zero
 
 
 def test_the_current_step_is_applied_and_recorded() -> None:
@@ -81,3 +83,36 @@ def test_watchdog_stale_steps_and_validation() -> None:
         Watchdog(timeout_s=-1.0, ramp_nm_per_s=1.0, dt_s=1e-3)
     with pytest.raises(ValueError, match="dt_s"):
         Watchdog(timeout_s=1.0, ramp_nm_per_s=1.0, dt_s=math.nan)
+
+
+def test_command_latency_percentiles_match_numpy_to_the_bin() -> None:
+    rng = np.random.default_rng(3)
+    latencies = rng.lognormal(np.log(4e-4), 0.6, 5000)  # 0.4 ms typical, a long tail
+    latencies[::997] = 0.25  # a few beyond the histogram's 100 ms range: the overflow bin, max kept exactly
+    cl = CommandLatency(ring=64)
+    for k, lat in enumerate(latencies):
+        cl.sent(k, 10.0 + 1e-3 * k)
+        assert cl.answered(k, 10.0 + 1e-3 * k + lat) == pytest.approx(lat)
+    for q in (50, 90, 99):
+        exact = float(np.percentile(latencies, q, method="inverted_cdf"))
+        assert exact <= cl.percentile_s(q) <= exact + cl.resolution_s + 1e-12
+    assert cl.percentile_s(100) == pytest.approx(0.25) and cl.max_s == pytest.approx(0.25)
+    assert cl.within(2e-3) == int(np.count_nonzero(np.floor(latencies / 1e-5) < 200))
+    s = cl.summary()
+    assert s["steps_sent"] == s["steps_answered"] == 5000 and s["limit_ms"] == 2.0
+    assert s["within_limit_percent"] == pytest.approx(100 * cl.within(2e-3) / 5000)
+
+
+def test_command_latency_counts_the_first_command_of_a_step_it_sent() -> None:
+    cl = CommandLatency(ring=4)
+    assert math.isnan(cl.percentile_s(50)) and math.isnan(cl.summary()["within_limit_percent"])
+    for k in range(6):
+        cl.sent(k, float(k))
+    assert cl.answered(5, 5.5) == pytest.approx(0.5)
+    assert cl.answered(5, 5.9) is None  # a repeat of a step answered
+    assert cl.answered(1, 6.0) is None  # fell out of the ring (a ring of 4): unanswered
+    assert cl.answered(9, 6.0) is None  # a step never sent
+    assert (cl.steps_sent, cl.steps_answered) == (6, 1)
+    assert cl.summary()["within_limit_percent"] == 0.0  # 500 ms is not within 2 ms
+    with pytest.raises(ParameterError, match=r"resolution_s 0\.0"):
+        CommandLatency(resolution_s=0.0)

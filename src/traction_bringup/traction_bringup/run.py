@@ -507,6 +507,8 @@ def _summarise(
         # the lockstep loop alone (the plant's first to last step, no start-up or design stage)
         "stepping_wall_s": stepping_wall_s,
         "stepping_realtime_factor": None if not stepping_wall_s else simulated_s / stepping_wall_s,
+        # real time: the drive's own measure, its publish of a step -> the arrival of that step's command
+        "command_latency_ms": plant.get("command_latency"),
         "vibration_events": mon.get("events", 0),
         "max_t67_amplitude_nm": mon.get("max_t67_amplitude_nm", 0.0),
         "mean_t67_amplitude_nm": mon.get("mean_t67_amplitude_nm", 0.0),
@@ -544,7 +546,12 @@ class _EmbeddedGraph:
         self.manager = LifecycleManager({n: LocalMember(n, node) for n, node in nodes.items()}, t0)
 
     def spin(self, timeout_s: float) -> None:
-        self.executor.spin_once(timeout_sec=timeout_s)
+        # the whole timeout: every callback due in it runs; the supervisor's checks come between two spins,
+        # not between two callbacks (one spin_once per callback had them read the plant's health ten
+        # times a step, a fifth of the embedded loop)
+        from traction_plant.managed import spin_for
+
+        spin_for(self.executor, timeout_s)
 
     def check_alive(self) -> None:
         return None
@@ -698,6 +705,15 @@ def format_summary(s: dict[str, Any]) -> str:
         f"{s['scenario']} ({s['figure']}): {s['simulated_s']:.1f} s simulated in {s['wall_s']:.1f} s "
         f"({s['realtime_factor']:.2f}x real time); {status}",
         f"  bag: {s['bag']}  ({s['messages_recorded']} messages, lost: {s['messages_lost'] or 'none'})",
+    ]
+    lat = s.get("command_latency_ms")
+    if lat and lat.get("steps_answered"):
+        lines.append(
+            f"  command latency at the drive (step published -> its command): p50 {lat['p50_ms']:.2f} ms, "
+            f"p99 {lat['p99_ms']:.2f} ms, max {lat['max_ms']:.1f} ms; {lat['within_limit_percent']:.2f} % of "
+            f"{lat['steps_sent']} steps answered within {lat['limit_ms']:g} ms"
+        )
+    lines += [
         f"  vibration events: {s['vibration_events']}, T67 amplitude max {s['max_t67_amplitude_nm'] / 1e3:.1f} kN*m, "
         f"mean {s['mean_t67_amplitude_nm'] / 1e3:.1f} kN*m",
     ]

@@ -22,12 +22,18 @@ from traction_plant.authority import NAME_WAIT_S, CommandAuthority, Endpoint, de
 from traction_plant.config import PlantMode, PlantNodeSettings
 from traction_plant.diagnosis import Finding, Level
 from traction_plant.errors import LockstepError
-from traction_plant.lockstep import Decision, Lockstep, Watchdog, ramp_toward_zero
+from traction_plant.lockstep import CommandLatency, Decision, Lockstep, Watchdog, ramp_toward_zero
 from traction_plant.simulation import PlantConfig, Simulator
 from traction_plant.timebase import step_to_ns
 
 #: :meth:`DriveSession.summary` of a node never configured
-NO_RUN: dict[str, object] = {"steps": 0, "published_steps": 0, "stepping_wall_s": None, "error": ""}
+NO_RUN: dict[str, object] = {
+    "steps": 0,
+    "published_steps": 0,
+    "stepping_wall_s": None,
+    "error": "",
+    "command_latency": None,
+}
 
 
 class Start(enum.Enum):
@@ -76,6 +82,8 @@ class DriveSession:
         self.sim = Simulator(cfg)
         self.lockstep = Lockstep()
         self.watchdog = Watchdog(settings.watchdog_timeout_s, settings.watchdog_ramp_nm_per_s, cfg.dt_s)
+        #: real time: publish of a step -> arrival of its command, as the drive sees it
+        self.latency = CommandLatency()
         self.steps_total = round(settings.duration_s / cfg.dt_s) if settings.duration_s > 0 else None
         self.started = False
         self.done = False
@@ -114,6 +122,8 @@ class DriveSession:
         self.last_published_s = now_s
         self.stepping_first_s = self.stepping_first_s if self.stepping_first_s is not None else now_s
         self.published_steps += 1
+        if not self.lockstep_mode:
+            self.latency.sent(self.step, now_s)
 
     @property
     def stepping_wall_s(self) -> float | None:
@@ -212,6 +222,7 @@ class DriveSession:
             if not math.isfinite(torque_nm):
                 return Decision.NON_FINITE, f"torque_reference_nm = {torque_nm!r} (step {command_step}) is not finite"
             self.watchdog.command(torque_nm, now_s)
+            self.latency.answered(command_step, now_s)
             return Decision.APPLY, ""
         if not self.started:
             return Decision.IGNORED, "lockstep not started"
@@ -363,13 +374,18 @@ class DriveSession:
             "published_steps": self.published_steps,
             "done": str(self.done).lower(),
         }
+        if not self.lockstep_mode:
+            values["command_latency_p99_ms"] = f"{1e3 * self.latency.percentile_s(99):.2f}"
+            values["command_latency_max_ms"] = f"{1e3 * self.latency.max_s:.2f}"
         return [Finding("plant", Level.OK if ok else Level.ERROR, text, values, "simulation")]
 
     def summary(self) -> dict[str, object]:
-        """Steps, steps published, the stepping wall time and the error ("" if none; :data:`NO_RUN` before a run)."""
+        """Steps, steps published, the stepping wall time, the error ("" if none; :data:`NO_RUN` before a run) and,
+        in real time, the command latency (:meth:`CommandLatency.summary`, limit 2 ms)."""
         return {
             "steps": self.step,
             "published_steps": self.published_steps,
             "stepping_wall_s": self.stepping_wall_s,
             "error": self.error,
+            "command_latency": None if self.lockstep_mode else self.latency.summary(),
         }

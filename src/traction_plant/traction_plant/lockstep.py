@@ -23,7 +23,10 @@ import enum
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from traction_plant.authority import conflicting_command
+from traction_plant.errors import ParameterError
 from traction_plant.validation import require_fields_positive
 
 
@@ -148,3 +151,83 @@ class Watchdog:
         else:
             self.applied_nm = self.latest_nm
         return self.applied_nm, just_tripped
+
+
+class CommandLatency:
+    """The real-time drive's own measure of its controller: publish of step ``k`` -> arrival of step ``k``'s command.
+
+    The drive stamps each step when it has published it (:meth:`sent`) and each command of a step it has
+    sent when it arrives (:meth:`answered`, the first command of a step only). The latencies go into a
+    histogram of fixed bins (``resolution_s`` wide up to ``range_s``, one overflow bin, its maximum kept
+    exactly), so a run of any length costs no allocation per step; the percentiles are the bins' upper edges
+    (an over-estimate by at most ``resolution_s``). The sent times live in a ring of ``ring`` steps: a command
+    more than ``ring`` steps late counts as unanswered (the watchdog has tripped long before).
+
+    Parameters
+    ----------
+    resolution_s, range_s
+        Bin width and the histogram's range, s (defaults: 10 us up to 100 ms).
+    ring
+        Steps whose sent time is kept.
+    """
+
+    def __init__(self, resolution_s: float = 1e-5, range_s: float = 0.1, ring: int = 4096) -> None:
+        if not (resolution_s > 0 and range_s > resolution_s and ring > 0):
+            raise ParameterError(
+                f"CommandLatency: resolution_s {resolution_s!r}, range_s {range_s!r}, ring {ring!r} "
+                "must be positive, range_s > resolution_s"
+            )
+        self.resolution_s = float(resolution_s)
+        self.bins = math.ceil(range_s / resolution_s)
+        self.counts = np.zeros(self.bins + 1, dtype=np.int64)  # the last bin: at or beyond range_s
+        self.ring = int(ring)
+        self._sent_s = np.full(self.ring, math.nan)
+        self._sent_step = np.full(self.ring, -1, dtype=np.int64)
+        self.steps_sent = 0
+        self.steps_answered = 0
+        self.max_s = 0.0
+
+    def sent(self, step: int, now_s: float) -> None:
+        """Step ``step`` was published at ``now_s`` (monotonic seconds)."""
+        i = step % self.ring
+        self._sent_s[i], self._sent_step[i] = now_s, step
+        self.steps_sent += 1
+
+    def answered(self, step: int, now_s: float) -> float | None:
+        """The command of ``step`` arrived at ``now_s``: its latency, s (``None`` if the step is not in the ring,
+        or already answered)."""
+        i = step % self.ring
+        if self._sent_step[i] != step:
+            return None
+        latency = now_s - float(self._sent_s[i])
+        self._sent_step[i] = -1  # the first command of a step counts
+        self.counts[min(self.bins, max(0, int(latency / self.resolution_s)))] += 1
+        self.steps_answered += 1
+        self.max_s = max(self.max_s, latency)
+        return latency
+
+    def percentile_s(self, q: float) -> float:
+        """The ``q``-th percentile (0..100) of the answered steps' latency, s (the bin's upper edge; the maximum
+        for the overflow bin; NaN before any)."""
+        if self.steps_answered == 0:
+            return math.nan
+        rank = q / 100.0 * self.steps_answered
+        i = int(np.searchsorted(np.cumsum(self.counts), max(1.0, math.ceil(rank))))
+        return self.max_s if i >= self.bins else min(self.max_s, (i + 1) * self.resolution_s)
+
+    def within(self, limit_s: float) -> int:
+        """Steps answered within ``limit_s`` (to the bin: a bin counts when its upper edge is within)."""
+        return int(self.counts[: min(self.bins, round(limit_s / self.resolution_s))].sum())
+
+    def summary(self, limit_s: float = 2e-3) -> dict[str, float | int]:
+        """p50, p99, maximum (ms), the steps sent and answered, and the share of the sent steps answered within
+        ``limit_s`` (percent)."""
+        return {
+            "p50_ms": 1e3 * self.percentile_s(50),
+            "p99_ms": 1e3 * self.percentile_s(99),
+            "max_ms": 1e3 * self.max_s,
+            "steps_sent": self.steps_sent,
+            "steps_answered": self.steps_answered,
+            "limit_ms": 1e3 * limit_s,
+            "within_limit_percent": 100.0 * self.within(limit_s) / self.steps_sent if self.steps_sent else math.nan,
+        }

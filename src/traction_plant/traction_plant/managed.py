@@ -514,6 +514,19 @@ def spin_managed(
 SUMMARY_TAG = "TRACTION_SUMMARY"
 
 
+def spin_for(executor: Any, timeout_s: float) -> None:
+    """Turn ``executor`` for ``timeout_s``: every callback due in that time runs, one ``spin_once`` each, with
+    nothing but the clock read between two. A caller that checked its conditions after every ``spin_once``
+    (the lifecycle states of every node, the plant's health) once spent as much per step on them as a node's
+    work; now it checks once per ``timeout_s``. (``spin_until_future_complete`` with a timeout is no
+    replacement: the EventsExecutor's keeps going while events come, a lockstep run never gives it a pause.)"""
+    end = time.monotonic() + timeout_s
+    remaining = timeout_s
+    while remaining > 0.0:
+        executor.spin_once(timeout_sec=remaining)
+        remaining = end - time.monotonic()
+
+
 class _Spinner:
     """The executors of a composed process: one shared by every node (``spin`` turns it in this thread), or one
     per node, each turned by its own thread (``spin`` only waits): a node that blocks in a callback - a
@@ -538,14 +551,14 @@ class _Spinner:
 
     def _turn(self, executor: Any) -> None:
         while not self._halt.is_set() and rclpy.ok(context=self.context):
-            executor.spin_once(timeout_sec=0.05)
+            spin_for(executor, 0.05)
 
     def spin(self, timeout_s: float) -> None:
-        """Let the nodes work for up to ``timeout_s``."""
+        """Let the nodes work for ``timeout_s`` (every callback due in that time runs)."""
         if self.per_node:
             self._halt.wait(timeout_s)
         else:
-            self.executors[0].spin_once(timeout_sec=timeout_s)
+            spin_for(self.executors[0], timeout_s)
 
     def halt(self) -> None:
         """Stop the executor threads (transitions and exit then run in this thread alone)."""
@@ -637,8 +650,7 @@ def spin_composed(
                     break
             drain_end = time.monotonic() + DRAIN_S
             while stop.requested and any(n.active and n.draining() for n in nodes) and time.monotonic() < drain_end:
-                for _ in range(20):  # what the reader queues already hold, before the shutdown
-                    spinner.spin(0.005)
+                spinner.spin(0.02)  # what the reader queues already hold, before the shutdown
             spinner.halt()
             for node in nodes:
                 if node.lifecycle_label in ("unconfigured", "inactive", "active"):
