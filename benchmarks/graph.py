@@ -26,9 +26,10 @@
   ``skeleton_<shape>``: the skeleton in that shape's process layout (the floor of its CPU per step);
   ``skeleton_onboard_realtime``: that skeleton with its plant on a 1 kHz wall-clock timer for
   ``--realtime-seconds`` (the real-time floor of the shape: latency at the plant, CPU per step);
-  ``graph_onboard_realtime``: ``onboard`` in real time over
-  ``--realtime-seconds`` (60 by default) with the probe, and ``graph_onboard_slowed_diagnostics_realtime``
-  the same with the monitor sleeping 5 ms in every callback (``test_callback_delay_s``).
+  ``graph_onboard_realtime``: ``onboard`` in real time over ``--realtime-seconds`` (60 by default), the
+  latency the drive's own (its publish of a step -> that step's command; no probe, which would add two
+  readers), ``graph_onboard_slowed_diagnostics_realtime`` the same with the monitor sleeping 5 ms in every
+  callback (``test_callback_delay_s``).
 
 Targets (issue 7): real-time factor >= 1.5 multi-process and >= 2 single-process,
 step overhead <= 1.5x the round trip, p99 latency <= 2 ms. Usage:
@@ -356,15 +357,17 @@ def graph_rows(scenario: str, realtime_s: float, env: dict[str, str], floor_us: 
                 f"CPU {row['cpu_ms_per_step']:.3f} ms per step (all processes, steady state)"
             )
         long = _long_scenario(scenario, realtime_s, t)
-        for key, graph in (("onboard", "onboard"), ("onboard_slowed_diagnostics", str(_slowed_onboard(t, 0.005)))):
-            lat = realtime_latency(str(long), ["--graph", graph], t / f"rt_{key}.mcap", env)
+        slowed = str(_slowed_onboard(t, 0.005))
+        for key, graph in (("onboard", "onboard"), ("onboard_slowed_diagnostics", slowed)):
+            # the drive's own latency (no probe: two more readers of the loop's topics would load it)
+            lat = realtime_latency(str(long), ["--graph", graph], t / f"rt_{key}.mcap", env, probe=False)
             lat["p50_over_ping_pong_p50"] = 1e3 * lat["p50_ms"] / floor_us
             out[f"graph_{key}_realtime"] = lat
             print(
-                f"graph {key:24s} real time {realtime_s:g} s: p50 {lat['p50_ms']:.2f} ms "
+                f"graph {key:32s} real time {realtime_s:g} s: p50 {lat['p50_ms']:.2f} ms "
                 f"({lat['p50_over_ping_pong_p50']:.1f}x ping-pong), p99 {lat['p99_ms']:.2f} ms, "
                 f"max {lat['max_ms']:.1f} ms, "
-                f"{lat['answered_within_2_ms_percent']:.2f} % within 2 ms, "
+                f"{lat['answered_within_2_ms_percent']:.2f} % of {lat['feedback_steps']} steps answered within 2 ms, "
                 f"CPU {lat['cpu_ms_per_step']:.3f} ms per step, "
                 f"status {lat['status']}"
             )
@@ -418,17 +421,16 @@ def main() -> int:
         f"CPU {skr['cpu_ms_per_step']:.3f} ms per step (all processes)"
     )
     out.update(graph_rows(args.scenario, args.realtime_seconds, env, floor_us))
-    onboard_rt = out["graph_onboard_realtime"]
+    rt, slow = out["graph_onboard_realtime"], out["graph_onboard_slowed_diagnostics_realtime"]
     graph_targets = {
-        "onboard_answered_in_time_ge_99_9_percent": onboard_rt["answered_within_2_ms_percent"] >= 99.9
-        and onboard_rt["status"] == "ok",
-        "onboard_p99_le_2_ms": onboard_rt["p99_ms"] <= 2.0,
-        "onboard_p50_le_2x_ping_pong": onboard_rt["p50_over_ping_pong_p50"] <= 2.0,
-        "onboard_slowed_diagnostics_p99_le_2_ms": out["graph_onboard_slowed_diagnostics_realtime"]["p99_ms"] <= 2.0,
-        "onboard_lockstep_loop_ge_2": (out["graph_onboard"]["stepping_realtime_factor"] or 0.0) >= 2.0,
-        "embedded_lockstep_loop_ge_3": (out["graph_embedded"]["stepping_realtime_factor"] or 0.0) >= 3.0,
-        "onboard_cpu_le_0_6_ms_per_step": out["graph_onboard_realtime"]["cpu_ms_per_step"] <= 0.6,
+        "onboard_answered_in_time_ge_99_9_percent": rt["answered_within_2_ms_percent"] >= 99.9 and rt["status"] == "ok",
+        "onboard_p99_le_2_ms": rt["p99_ms"] <= 2.0,
+        "onboard_p50_le_2x_ping_pong": rt["p50_over_ping_pong_p50"] <= 2.0,
+        "onboard_slowed_diagnostics_p99_le_2_ms": slow["p99_ms"] <= 2.0,
+        "onboard_cpu_le_0_6_ms_per_step": rt["cpu_ms_per_step"] <= 0.6,
     }
+    graph_targets["onboard_lockstep_loop_ge_2"] = (out["graph_onboard"]["stepping_realtime_factor"] or 0.0) >= 2.0
+    graph_targets["embedded_lockstep_loop_ge_3"] = (out["graph_embedded"]["stepping_realtime_factor"] or 0.0) >= 3.0
     out["graph_targets"] = graph_targets
     print("graph targets: " + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in graph_targets.items()))
     if args.graphs_only:

@@ -22,7 +22,7 @@ def test_the_shipped_graph_files_load_and_describe_the_shapes() -> None:
     shape = {p.name: [n.kind for n in p.nodes] for p in onboard.processes}
     assert shape == {
         "drive": ["plant"],
-        "control_unit": ["estimator", "controller"],
+        "control_unit": ["controller", "estimator"],  # the controller's feedback reader served first
         "diagnostics": ["monitor", "recorder"],
     }
     assert onboard.processes[2].nice == 10 and onboard.processes[0].nice == 0

@@ -10,15 +10,15 @@ processes:
       - {node: plant, namespace: /axle1}
   - name: control_unit_axle1
     nodes:
-      - {node: estimator, namespace: /axle1}
       - {node: controller, namespace: /axle1}
+      - {node: estimator, namespace: /axle1}
   - name: drive_axle2
     nodes:
       - {node: plant, namespace: /axle2}
   - name: control_unit_axle2
     nodes:
-      - {node: estimator, namespace: /axle2}
       - {node: controller, namespace: /axle2}
+      - {node: estimator, namespace: /axle2}
   - name: diagnostics
     nice: 10
     nodes:
