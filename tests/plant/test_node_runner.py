@@ -39,3 +39,36 @@ def test_an_unknown_executor_is_refused(monkeypatch: pytest.MonkeyPatch) -> None
     monkeypatch.setenv(EXECUTOR_ENV, "multi")
     with pytest.raises(TractionError, match=r"TRACTION_EXECUTOR = 'multi' is unknown; choose one of single, events"):
         make_executor()
+
+
+@pytest.mark.parametrize("name", ["single", "events"])
+def test_spin_for_runs_every_callback_due_in_its_time(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``spin_for`` turns the executor for its whole timeout (``spin_once`` returns after one callback: a caller
+    that checked its conditions after each once did so ten times a control step)."""
+    from traction_plant.managed import spin_for
+
+    monkeypatch.setenv(EXECUTOR_ENV, name)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=102)
+    try:
+        node = rclpy.create_node("spin_for_probe", context=ctx)
+        got: list[str] = []
+        node.create_subscription(String, "probe", lambda m: got.append(str(m.data)), 100)  # type: ignore[attr-defined]
+        pub = node.create_publisher(String, "probe", 100)
+        executor = make_executor(context=ctx)
+        executor.add_node(node)
+        for _ in range(200):  # until the subscription is matched and a first message came through
+            pub.publish(String(data="warm-up"))
+            executor.spin_once(timeout_sec=0.02)
+            if got:
+                break
+        assert got, "the probe's subscription never matched"
+        got.clear()
+        for k in range(20):
+            pub.publish(String(data=str(k)))
+        spin_for(executor, 0.5)  # one call: all twenty messages, in order
+        assert got[-20:] == [str(k) for k in range(20)]
+        executor.shutdown()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
