@@ -14,7 +14,9 @@ PI with ``K_p`` lowered to 700 N*m*s/rad, curve I with a 10 % / 2 ms fluctuating
 
 It prints, per state and method, the mean and standard deviation of the relative ``omega2`` and ``omega3``
 errors against the full model's eigenfrequencies, and the 95th percentile of the ``c_r'`` error of the
-design stage's estimate from them. Usage: ``python tools/identification_study.py [--seeds 20] [--json]``
+design stage's estimate from them; then, per state, where the record's own closed loop (the PI, the contact's
+gradient) puts the two modes (:func:`closed_loop_shift`), the part of the bias no estimator of the record's
+frequencies removes. Usage: ``python tools/identification_study.py [--seeds 20] [--json]``
 (about 4 minutes).
 """
 
@@ -69,6 +71,31 @@ def record(rw: float, cr: float, seed: int) -> np.ndarray:
     return out[1000:]
 
 
+def closed_loop_shift(rw: float, cr: float) -> tuple[float, float]:
+    """Where the identification run's own loop puts the two modes: the relative shift of the natural frequency
+    ``|s|`` of the closed-loop poles nearest ``omega2`` and ``omega3`` against the full model's (the linearised
+    drive-train with actuator and encoder, :func:`~traction_controller.linear_analysis.linear_plant`, at curve
+    I's gradient at the held slip, under this study's PI; ``x+ = x + g e``, ``T* = (K_p + g) e + x``,
+    ``g = K_p dt / T_n``, ``e = -omega_meas``)."""
+    from traction_controller.linear_analysis import DiscreteController, closed_loop, linear_plant
+    from traction_plant.adhesion import AdhesionCurve
+
+    params = load_drivetrain("branched", rw, cr)
+    ref = full_model_reference(DriveTrain(params))
+    dt = 1e-3
+    gradient = float(AdhesionCurve.for_condition(AdhesionCondition.CURVE_I).gradient(SLIP_M_S))
+    g = KP_NMS_PER_RAD * dt / TN_S
+    pi = DiscreteController(
+        np.array([[1.0]]), np.array([[-g, 0.0]]), np.array([1.0]), np.array([-(KP_NMS_PER_RAD + g), 0.0])
+    )
+    z = np.linalg.eigvals(closed_loop(linear_plant(params, gradient, dt), pi))
+    s = np.log(z[np.abs(z) > 1e-9].astype(complex)) / dt
+    w = np.abs(s[(s.imag > 2 * np.pi * 5) & (s.imag < 2 * np.pi * 150)])
+    w2 = float(w[np.argmin(np.abs(w - ref.omega2_rad_s))])
+    w3 = float(w[np.argmin(np.abs(w - ref.omega3_rad_s))])
+    return w2 / ref.omega2_rad_s - 1, w3 / ref.omega3_rad_s - 1
+
+
 def pencil_modes(x: np.ndarray, dt_s: float, order: int = 8, decimate: int = 4) -> list[float]:
     """Natural frequencies (rad/s, ascending) of the damped poles the matrix pencil finds in the record's
     autocovariance, between 10 and 120 Hz."""
@@ -110,6 +137,7 @@ def study(seeds: int) -> list[dict[str, Any]]:
                 f"# r_w' {rw}, c_r' {cr}, seed {seed}: fft {errors['fft'][-1]}, pencil {errors['pencil'][-1]}",
                 file=sys.stderr,
             )
+        shift2, shift3 = closed_loop_shift(rw, cr)
         for method, e in errors.items():
             arr = np.array(e)
             cr_err = []
@@ -130,6 +158,8 @@ def study(seeds: int) -> list[dict[str, Any]]:
                     "omega3_error_std": float(np.nanstd(arr[:, 1])),
                     "cr_error_p95": float(np.percentile(cr_err, 95)),
                     "seeds": seeds,
+                    "omega2_closed_loop_shift": shift2,
+                    "omega3_closed_loop_shift": shift3,
                 }
             )
     return rows
@@ -152,6 +182,12 @@ def main(argv: list[str]) -> int:
             f"| {r['wheel_radius_ratio']}, {r['rubber_stiffness_ratio']} | {r['method']} | "
             f"{r['omega2_error_mean']:+.2%} ± {r['omega2_error_std']:.2%} | "
             f"{r['omega3_error_mean']:+.3%} ± {r['omega3_error_std']:.3%} | {r['cr_error_p95']:.1%} |"
+        )
+    print("\nthe identification loop's own shift of the modes (linear closed loop, |s| against the full model):")
+    for r in rows[::2]:
+        print(
+            f"  r_w' {r['wheel_radius_ratio']}, c_r' {r['rubber_stiffness_ratio']}: "
+            f"omega2 {r['omega2_closed_loop_shift']:+.2%}, omega3 {r['omega3_closed_loop_shift']:+.3%}"
         )
     return 0
 
