@@ -15,6 +15,12 @@ AGREEMENT_S_M = 0.01
 #: short of the small-signal limit by this much (measured, modal state: 0.011 s/m on the curved-tooth drive,
 #: 0.019 on the branched one, whose slow slip mode settles slowly; virtual absorber 0.004 on both).
 ENCODER_SHORTFALL_S_M = 0.025
+#: The large-event limit with the encoder comes from noisy nonlinear runs at the edge of stability, bisected:
+#: the last bits of the arithmetic move it. Measured on one AMD EPYC machine under three OpenBLAS kernels
+#: (``OPENBLAS_CORETYPE``), branched modal state: -0.110 (Haswell, Zen: its default), -0.119 (Nehalem),
+#: -0.125 s/m (Sandybridge); the README's -0.114 was made on another machine; curved-tooth virtual absorber
+#: -0.138 here against the README's -0.127. The other columns (eigenvalues, small-signal runs) do not move.
+NUMERICS_SPREAD_S_M = 0.015
 #: 5 % of the 10 kN*m torque limit: the encoder-noise T_e RMS a damping limit counts under.
 NOISE_BUDGET_NM = 500.0
 
@@ -45,7 +51,8 @@ def assert_limits_agree(out: dict[str, Any], target_s_m: float, encoder_target: 
     encoder = out["nonlinear_limit_with_encoder_s_per_m"]
     assert lin <= target_s_m and small <= target_s_m
     assert abs(lin - small) <= AGREEMENT_S_M
-    assert encoder is not None and encoder >= small - 0.005  # bisection resolution 0.0025
+    # never better than the small-signal limit but for the numerics' spread of the encoder runs
+    assert encoder is not None and encoder >= small - NUMERICS_SPREAD_S_M
     if encoder_target:
         assert encoder <= target_s_m
         assert encoder - small <= ENCODER_SHORTFALL_S_M

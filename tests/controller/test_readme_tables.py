@@ -2,7 +2,9 @@
 
 Every row of ``src/traction_controller/README.md``'s table of Tab. 6.5 is read, its drive and scheme mapped
 to ``traction damping-limit`` arguments, the command run (in process) and each printed figure compared at the
-precision the table shows: the docs cannot drift from the code again.
+precision the table shows: the docs cannot drift from the code again. The encoder column is held to
+``NUMERICS_SPREAD_S_M`` instead: noisy nonlinear runs at the edge of stability, whose bisected limit the
+machine's floating-point kernels move by up to that much (``tests/_support/limit_targets.py``).
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from tests._support.limit_targets import damping_limit_json
+from tests._support.limit_targets import NUMERICS_SPREAD_S_M, damping_limit_json
 
 README = Path(__file__).resolve().parents[2] / "src" / "traction_controller" / "README.md"
 HEADER = "| drive | scheme | linear | nonlinear, small signal | nonlinear, encoder + 4 kN·m | T_e noise RMS |"
@@ -63,6 +65,6 @@ def test_each_row_is_what_the_command_prints(drive: str, scheme: str, shown: tup
         out["noise_torque_rms_nm"],
     )
     for name, want, value, half_digit in zip(
-        ("linear", "small signal", "encoder", "noise"), shown, got, (5e-4, 5e-4, 5e-4, 0.5), strict=True
+        ("linear", "small signal", "encoder", "noise"), shown, got, (5e-4, 5e-4, NUMERICS_SPREAD_S_M, 0.5), strict=True
     ):
         assert abs(value - want) <= half_digit + 1e-9, f"{drive} {scheme} {name}: README {want}, command {value}"

@@ -141,9 +141,18 @@ def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str
         return m.step, 4000.0
 
     probe = Probe(ros_node, answer)
-    code, out = _run(ros_node, ros_env, path, probe)
-    assert code == 0, out
+    for _attempt in range(3):
+        # a real-time drive does not wait for its readers: under load a 2 s run once ended before discovery
+        # had matched this probe (it saw nothing); then run it again
+        sent["n"] = 0
+        for seen in (probe.feedback, probe.states, probe.speeds, probe.clocks, probe.diags):
+            seen.clear()
+        code, out = _run(ros_node, ros_env, path, probe)
+        assert code == 0, out
+        if probe.states:
+            break
     te = np.array([s.electromagnetic_torque_nm for s in probe.states])
+    assert te.size > 0, "the probe saw no plant/state in three runs"
     assert te.max() > 3000.0  # commands were applied while they came
     assert abs(te[-1]) < 50.0  # and ramped to zero after they stopped
     errors = [s for d in probe.diags for s in d.status if s.level == DiagnosticStatus.ERROR]
