@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import random
 import signal
@@ -11,6 +12,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -171,12 +173,38 @@ def _run(tmp: Path, name: str, **kw: object) -> list[EventResult]:
 
 
 @pytest.mark.slow
+def _assert_close(a: Any, b: Any, where: str = "") -> None:
+    """``a == b`` but for floats, which agree to 1e-9 relative (dataclasses, mappings and sequences recursively)."""
+    if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        assert type(a) is type(b), where
+        for f in dataclasses.fields(a):
+            _assert_close(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}")
+    elif isinstance(a, dict):
+        assert isinstance(b, dict) and a.keys() == b.keys(), where
+        for k in a:
+            _assert_close(a[k], b[k], f"{where}[{k!r}]")
+    elif isinstance(a, list | tuple):
+        assert isinstance(b, list | tuple) and len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _assert_close(x, y, f"{where}[{i}]")
+    elif isinstance(a, float) and not isinstance(a, bool):
+        assert isinstance(b, float) and (a == b or math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)), (
+            f"{where}: {a!r} != {b!r}"
+        )
+    else:
+        assert a == b, f"{where}: {a!r} != {b!r}"
+
+
 def test_local_pool_in_process_and_dask_local_cluster_give_identical_results(tmp_path: Path) -> None:
     serial = _run(tmp_path, "serial", workers=1)
     pool = _run(tmp_path, "pool", workers=2)
     dask = _run(tmp_path, "dask", engine="dask", workers=2)
-    assert serial == pool == dask
-    assert summarise(serial) == summarise(dask)
+    # the same events, flags and figures; the floats to 1e-9: OpenBLAS splits a product across its threads by
+    # the machine and the process (this one's and a worker's differ), and the split moves the last digits
+    # (an AMD EPYC machine: 54907.346469 against 54907.346465 N*m; bit for bit with OPENBLAS_NUM_THREADS=1)
+    _assert_close(serial, pool)
+    _assert_close(serial, dask)
+    _assert_close(summarise(serial), summarise(dask))
     with pytest.raises(ParameterError, match="unknown engine 'spark'"):
         _run(tmp_path, "spark", engine="spark")
 
