@@ -114,7 +114,7 @@ def test_scheme_and_gains_change_at_run_time_bumplessly(ros_node: Any, ros_env: 
     from rcl_interfaces.srv import SetParameters
     from traction_msgs.msg import DriveFeedback, ReducedModel, TorqueCommand
 
-    from traction_bringup.processes import NodeProcess, spin_until
+    from traction_bringup.processes import GraphTimeoutError, NodeProcess, spin_until
     from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS, LATCHED_QOS
 
     got: dict[int, float] = {}
@@ -131,6 +131,14 @@ def test_scheme_and_gains_change_at_run_time_bumplessly(ros_node: Any, ros_env: 
         fb = DriveFeedback(step=k, motor_speed_rad_s=40.0 + 0.002 * k, electromagnetic_torque_nm=4000.0)
         fb.header.stamp.sec, fb.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
         pub_fb.publish(fb)
+        if k == 0:
+            # the node's publisher shows before it is active (its configure builds the scheme: slow on a loaded
+            # machine), and an inactive node drops what comes: offer step 0 again until it is answered
+            for _ in range(30):
+                try:
+                    return spin_until(ros_node, _answered(got, 0), 2, "the command of step 0", [proc])
+                except GraphTimeoutError:
+                    pub_fb.publish(fb)
         spin_until(ros_node, _answered(got, k), 10, f"the command of step {k}", [proc])
 
     def set_params(**values: object) -> Any:

@@ -101,7 +101,8 @@ def test_a_namespaced_node_reads_its_shipped_file_and_refuses_run_time_sets_of_s
         spin_until(ros_node, client.services_are_ready, 30, f"/axle1/{name} parameter services", [proc])
 
         def call(future: Any) -> Any:
-            spin_until(ros_node, future.done, 20, f"/axle1/{name} parameter service", [proc])
+            # 60 s: a node coming up on a loaded 2-core machine once needed more than 20
+            spin_until(ros_node, future.done, 60, f"/axle1/{name} parameter service", [proc])
             return future.result()
 
         (got,) = call(client.get_parameters([key])).values
