@@ -33,7 +33,6 @@ import sys
 import time
 from typing import Any
 
-import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -41,6 +40,7 @@ from rosgraph_msgs.msg import Clock
 from traction_msgs.msg import DriveFeedback, DriveTrainState, TorqueCommand, VehicleSpeed, VirtualSensors
 
 from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS, INPUT_QOS
+from traction_plant.lockstep import CommandLatency
 from traction_plant.node_runner import make_executor
 
 #: The recorder's control-rate topics (the latched ones carry no per-step load).
@@ -107,12 +107,13 @@ class Plant(Node):
 
 class RealTimePlant(Plant):
     """The plant on a wall-clock timer (``--realtime``): step k's four topics every period, whatever came back;
-    the latency from publishing step k's feedback to receiving step k's command, at the plant."""
+    the latency from publishing step k's feedback to receiving step k's command, at the plant, measured as the
+    plant node measures it (:class:`traction_plant.lockstep.CommandLatency`), so the floor and the graph's
+    rows compare like with like."""
 
     def __init__(self, steps: int) -> None:
         super().__init__(steps)
-        self.sent_ns = np.zeros(steps + 1, dtype=np.int64)
-        self.answered_ns = np.zeros(steps + 1, dtype=np.int64)
+        self.latency_meter = CommandLatency()
         self.timer = None
 
     def start(self) -> None:
@@ -128,21 +129,20 @@ class RealTimePlant(Plant):
                 self.done = True
             return
         self.publish_step()
-        self.sent_ns[self.k] = time.perf_counter_ns()
+        self.latency_meter.sent(self.k, time.monotonic())
 
     def _on_command(self, m: TorqueCommand) -> None:
-        if 0 <= m.step <= self.steps and self.answered_ns[m.step] == 0:
-            self.answered_ns[m.step] = time.perf_counter_ns()
+        self.latency_meter.answered(m.step, time.monotonic())
 
     def latency(self) -> dict[str, float]:
-        """Feedback published -> command received, ms: p50, p99, and the share of steps within 2 ms."""
-        sent, got = self.sent_ns[: self.steps], self.answered_ns[: self.steps]
-        lat = (got[got > 0] - sent[got > 0]) / 1e6
+        """Feedback published -> command received, ms: p50, p99, the steps answered and the share of the steps
+        sent answered within 2 ms."""
+        got = self.latency_meter.summary()
         return {
-            "p50_ms": float(np.median(lat)),
-            "p99_ms": float(np.percentile(lat, 99)),
-            "answered": int(lat.size),
-            "within_2_ms_percent": 100.0 * float(np.count_nonzero(lat <= 2.0)) / self.steps,
+            "p50_ms": float(got["p50_ms"]),
+            "p99_ms": float(got["p99_ms"]),
+            "answered": float(got["steps_answered"]),
+            "within_2_ms_percent": float(got["within_limit_percent"]),
         }
 
 

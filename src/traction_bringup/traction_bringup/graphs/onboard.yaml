@@ -3,8 +3,9 @@
 # boundary each way; the controller first, so that its reader of drive/feedback is served before the
 # estimator's and the command goes out first - 71-81 % of the steps answered within 2 ms against 66-70 %
 # the other way round, two 20 s real-time runs each), and diagnostics beside them at a lower priority
-# (nice 10), which must never stall the loop: the recorder and the monitor catch up from their deep reader queues, each on its own executor
-# thread (a slow monitor must not hold up the lossless recorder, whose full queue would block the writers).
+# (nice 10), which must never stall the loop: the recorder and the monitor catch up from their deep reader
+# queues, each on its own executor thread (a slow monitor must not hold up the lossless recorder, whose full
+# queue would block the writers).
 schema_version: 1
 name: onboard
 description: drive | control unit (controller + estimator) | diagnostics (monitor + recorder, niced)
