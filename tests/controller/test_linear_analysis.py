@@ -160,3 +160,31 @@ def test_curved_tooth_calibration_two_ways() -> None:
         sim.advance(ctl.step((o.train_speed_m_s + 0.3) / bare.wheel_radius_m * 4.0 - o.measured_motor_speed_rad_s))
         te[i] = o.electromagnetic_torque_nm
     assert np.ptp(te[-500:]) > 10_000.0
+
+
+def test_the_wheel_torque_columns_are_the_zero_order_hold_integral() -> None:
+    """``wheel_inputs``: the ZOH columns of a torque at the two wheels equal ``int_0^T e^(A s) ds b_w``
+    (quadrature on the continuous drive-train, independent of the block exponential), and they leave the plant
+    the limits were made with bit for bit."""
+    import scipy.integrate
+    import scipy.linalg
+
+    gradient, dt = -0.03, 1e-3
+    plain = linear_plant(BRANCHED, gradient, dt)
+    with_w = linear_plant(BRANCHED, gradient, dt, wheel_inputs=True)
+    assert plain.gamma_wheels is None and with_w.gamma_wheels is not None
+    np.testing.assert_array_equal(plain.phi, with_w.phi)
+    np.testing.assert_array_equal(plain.gamma, with_w.gamma)
+    from traction_controller.linear_analysis import adhesion_damping_nms_per_rad
+    from traction_plant.components import TrainParameters
+
+    d_ad = adhesion_damping_nms_per_rad(gradient, BRANCHED.wheel_radius_m, TrainParameters())
+    a_m, b_m = DriveTrain(BRANCHED).state_space((d_ad, d_ad))
+    nm = a_m.shape[0]
+    for col, wheel in enumerate((BRANCHED.direct_wheel, BRANCHED.indirect_wheel)):
+        b_w = b_m[:, wheel - 1]
+        want, _err = scipy.integrate.quad_vec(lambda s, b_w=b_w: scipy.linalg.expm(a_m * s) @ b_w, 0.0, dt)
+        np.testing.assert_allclose(with_w.gamma_wheels[:nm, col], want, rtol=1e-7, atol=1e-14)
+        # the encoder's angle state integrates the motor speed the wheel torque moves (nonzero, second order)
+        assert with_w.gamma_wheels[nm + 3, col] != 0.0
+    assert np.all(with_w.gamma_wheels[nm : nm + 3] == 0.0)  # the actuator does not see a wheel torque

@@ -57,22 +57,27 @@ def test_estimate_by_the_literal_law() -> None:
     assert bad.returncode == 2 and "invalid choice: 'seed'" in bad.stderr
 
 
-def test_identify_reads_a_recorded_bag(tmp_path: Path) -> None:
+def _feedback_bag(bag: Path, run: dict[str, np.ndarray]) -> None:
+    """A bag of ``/axle1/drive/feedback`` from a closed-loop run."""
     from rclpy.serialization import serialize_message
     from traction_msgs.msg import DriveFeedback
 
-    segs = AdhesionProfile.constant(AdhesionCondition.CURVE_I).segments
-    profile = AdhesionProfile(segs, fluctuation_std=0.1, fluctuation_time_constant_s=0.002)
-    run = run_pi(
-        PlantConfig(load_drivetrain("branched", 0.898, 2.25), adhesion=profile), 17.0, ramp_hold(0.75), kp=700.0
-    )
-    bag = tmp_path / "nid.mcap"
     with BagWriter(bag) as w:
         w.add_topic("/axle1/drive/feedback", "traction_msgs/msg/DriveFeedback")
         for k, (speed, te) in enumerate(zip(run["w1_meas"], run["te_est"], strict=True)):
             msg = DriveFeedback(step=k, motor_speed_rad_s=float(speed), electromagnetic_torque_nm=float(te))
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
             w.write("/axle1/drive/feedback", serialize_message(msg), k * 1_000_000)
+
+
+def test_identify_reads_a_recorded_bag(tmp_path: Path) -> None:
+    segs = AdhesionProfile.constant(AdhesionCondition.CURVE_I).segments
+    profile = AdhesionProfile(segs, fluctuation_std=0.1, fluctuation_time_constant_s=0.002)
+    run = run_pi(
+        PlantConfig(load_drivetrain("branched", 0.898, 2.25), adhesion=profile), 17.0, ramp_hold(0.75), kp=700.0
+    )
+    bag = tmp_path / "nid.mcap"
+    _feedback_bag(bag, run)
     res = _traction("identify", str(bag), "--start-s", "1", "--drivetrain", "branched", "--json")
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
@@ -103,6 +108,47 @@ def test_identify_reads_a_recorded_bag(tmp_path: Path) -> None:
     )
     res = _traction("identify", str(bag), "--start-s", "1", "--duration-s", "0.5")
     assert res.returncode == 2 and "window of 0.50 s is too short" in res.stderr and "at least 2 s" in res.stderr
+
+
+def test_identify_averages_several_events_and_removes_the_calibrated_bias(tmp_path: Path) -> None:
+    """Issue 20, item 2: several bags are several vibration events, one identification over their averaged
+    spectra; ``--calibration`` removes the identification run's bias before the estimate."""
+    from traction_estimator.identification_calibration import load_identification_calibration
+
+    cal = load_identification_calibration("branched")
+    segs = AdhesionProfile.constant(AdhesionCondition.CURVE_I).segments
+    profile = AdhesionProfile(segs, fluctuation_std=0.1, fluctuation_time_constant_s=0.002)
+    params = load_drivetrain("branched", 0.949, 1.625)
+    bags, speeds = [], []
+    for seed in (0, 1):
+        run = run_pi(PlantConfig(params, adhesion=profile, seed=seed), 9.0, ramp_hold(0.75), kp=cal.run.kp_nms_per_rad)
+        bags.append(tmp_path / f"event{seed}.mcap")
+        _feedback_bag(bags[-1], run)
+        speeds.append(np.asarray(run["w1_meas"][1000:]))
+    args = ("identify", *map(str, bags), "--start-s", "1", "--drivetrain", "branched")
+    res = _traction(*args, "--calibration", "branched", "--json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    # the bag's own period (1e-3 to the last bits of the stamps): a period 1e-15 off moves the resonance
+    # fit's window edge by a bin
+    want = natural_identification(speeds, out["dt_s"])
+    assert out["records"] == 2 and out["samples"] == 16000
+    assert out["omega2_rad_s"] == pytest.approx(want.omega2_rad_s, rel=1e-9)
+    stage = load_design_stage("branched")
+    w2, w3 = cal.correct(want.omega2_rad_s, want.omega3_rad_s, stage)
+    assert out["omega2_corrected_rad_s"] == pytest.approx(w2, rel=1e-9)
+    assert out["omega3_corrected_rad_s"] == pytest.approx(w3, rel=1e-9)
+    assert out["cr_ratio"] == pytest.approx(stage.estimate(w2, w3).cr_ratio, rel=1e-9)
+    assert out["calibration"] == "branched" and out["calibration_kp_nms_per_rad"] == cal.run.kp_nms_per_rad
+    plain = json.loads(_traction(*args, "--json").stdout)
+    assert plain["omega2_rad_s"] == out["omega2_rad_s"] and "omega2_corrected_rad_s" not in plain
+    text = _traction(*args, "--calibration", "branched")
+    assert text.returncode == 0 and "in 2 records of 8000 each" in text.stdout
+    assert "corrected for the identification run's bias" in text.stdout
+    bad = _traction("identify", str(bags[0]), "--calibration", "branched")
+    assert bad.returncode == 2 and "--calibration branched needs --drivetrain" in bad.stderr
+    bad = _traction(*args, "--calibration", "nosuch")
+    assert bad.returncode == 2 and "nosuch" in bad.stderr
 
 
 def test_an_estimate_outside_the_fitted_wear_range_says_it_is_an_extrapolation() -> None:

@@ -91,3 +91,35 @@ def test_identification_swaps_the_model_bumplessly(slip_stick_run: dict[str, np.
     assert rec.estimate.rw_ratio == pytest.approx(0.949, rel=0.01)
     assert rec.estimate.cr_ratio == pytest.approx(1.625, rel=0.10)
     assert core.log.successes == 1 and core.log.last_error == ""
+
+
+def test_identification_averages_the_windows_of_earlier_events_and_removes_the_calibrated_bias(
+    slip_stick_run: dict[str, np.ndarray],
+) -> None:
+    """Issue 20, item 2: with ``events`` 2 the second identification averages its window's spectrum with the
+    first's (the same as ``natural_identification`` of both windows), and with a calibration the model is the
+    one of the corrected frequencies; the log carries both."""
+    from traction_estimator.identification import natural_identification
+    from traction_estimator.identification_calibration import load_identification_calibration
+
+    run, stage, cal = slip_stick_run, load_design_stage("branched"), load_identification_calibration("branched")
+    core = VirtualSensorCore(stage, window_s=8.0, events=2, calibration=cal)
+    _feed(core, run, 0, 9000)
+    first_window = core.speed_history()
+    first = core.identify()
+    one = natural_identification(first_window, 1e-3)
+    assert first.identification is not None and first.identification.records == 1
+    assert first.omega2_rad_s == cal.correct(one.omega2_rad_s, one.omega3_rad_s, stage)[0]
+    _feed(core, run, 9000, 17000)
+    second_window = core.speed_history()
+    second = core.identify()
+    both = natural_identification([first_window, second_window], 1e-3)
+    assert second.identification == both and both.records == 2
+    w2, w3 = cal.correct(both.omega2_rad_s, both.omega3_rad_s, stage)
+    assert (second.omega2_rad_s, second.omega3_rad_s) == (w2, w3)
+    assert second.estimate == stage.estimate(w2, w3)
+    assert core.log.history[-1]["omega2_corrected_rad_s"] == w2 and core.log.history[-1]["records"] == 2
+    with pytest.raises(ValueError, match="events must be an int in"):
+        VirtualSensorCore(stage, events=0)
+    with pytest.raises(ValueError, match="does not hold for the design stage 'unbranched_rubber'"):
+        VirtualSensorCore(load_design_stage("unbranched_rubber"), calibration=cal)

@@ -159,3 +159,42 @@ def test_the_welch_effective_segments_match_the_hann_overlap_correlation() -> No
     assert cov[0, 0] == pytest.approx(1.0, rel=1e-9)
     assert (cov[0, 4], cov[0, 8], cov[0, 12]) == pytest.approx((4 / 9, 1 / 36, 0.0), abs=1e-9)
     assert cov[3, 7] == cov[0, 4] and 4 / 9 < cov[0, 1] < 1.0
+
+
+def test_the_spectra_of_several_vibration_events_average_down_the_scatter() -> None:
+    """Issue 20, item 2: one identification over the records of several vibration events averages their
+    Welch spectra. One record given as a list is the single-record result bit for bit; over 12 trials of
+    eight 8 s records of the two resonances (20 Hz at zeta 0.08, 65 Hz at zeta 0.03) the RMS error of the
+    low mode falls to 0.2-0.6 of a single record's (1/sqrt(8) = 0.35; here 0.50), and the stated sigma with
+    it (``K_eff`` summed over the records: 0.30-0.42 of one record's; here 0.37), still calibrated (RMS error
+    0.6-1.6 sigma; here 0.94)."""
+    dt, n, events = 1e-3, 8_000, 8
+    single, many, sig_single, sig_many = [], [], [], []
+    for trial in range(12):
+        rng = np.random.default_rng(100 + trial)
+        recs = [
+            _resonator(20.0, 0.08, n, dt, rng) + 0.6 * _resonator(65.0, 0.03, n, dt, rng) + np.linspace(0, 0.5, n)
+            for _ in range(events)
+        ]
+        one = natural_identification(recs[0], dt)
+        assert natural_identification([recs[0]], dt) == one
+        res = natural_identification(recs, dt)
+        assert res.records == events and res.samples == events * n and res.as_dict()["records"] == events
+        single.append(one.omega2_rad_s / (2 * math.pi) - 20.0)
+        many.append(res.omega2_rad_s / (2 * math.pi) - 20.0)
+        sig_single.append(one.sigma_rad_s[0])
+        sig_many.append(res.sigma_rad_s[0])
+    ratio = math.sqrt(np.mean(np.square(many)) / np.mean(np.square(single)))
+    assert 0.2 <= ratio <= 0.6, ratio
+    assert 0.30 <= float(np.median(sig_many) / np.median(sig_single)) <= 0.42
+    rms_many = math.sqrt(float(np.mean(np.square(many)))) * 2 * math.pi
+    assert 0.6 <= rms_many / float(np.median(sig_many)) <= 1.6
+
+
+def test_records_of_several_events_are_checked_one_by_one() -> None:
+    recs = [_two_modes(22.77, 65.33, 4000, seed=s) for s in range(3)]
+    recs[2][17] = float("inf")
+    with pytest.raises(IdentificationError, match="in record 2 is not finite at sample 17"):
+        natural_identification(recs, DT)
+    with pytest.raises(IdentificationError, match=r"one length, got lengths \[3000, 4000\]"):
+        natural_identification([recs[0], recs[1][:3000]], DT)

@@ -70,6 +70,9 @@ class LinearPlant:
     c: FloatArray
     c_te: FloatArray
     i_eps: int  # index of the state holding the previous quantisation error (noise model only)
+    #: ZOH input columns of a torque at the direct and the indirect wheel, shape (n, 2): the contact's
+    #: fluctuation enters here (:func:`motor_speed_autocovariance`)
+    gamma_wheels: FloatArray | None = None
 
 
 def adhesion_damping_nms_per_rad(gradient_s_m: float, wheel_radius_m: float, train: TrainParameters) -> float:
@@ -83,8 +86,10 @@ def linear_plant(
     dt_s: float = 1e-3,
     actuator: ActuatorParameters | None = None,
     train: TrainParameters | None = None,
+    wheel_inputs: bool = False,
 ) -> LinearPlant:
-    """The full drive-train with actuator and encoder, linearised at ``gradient_s_m``, ZOH at ``dt_s``."""
+    """The full drive-train with actuator and encoder, linearised at ``gradient_s_m``, ZOH at ``dt_s``
+    (with ``wheel_inputs``, also the ZOH columns of torques at the two wheels, ``gamma_wheels``)."""
     if not math.isfinite(gradient_s_m):
         raise ParameterError(f"gradient_s_m must be finite, got {gradient_s_m!r}")
     act = ActuatorParameters() if actuator is None else actuator
@@ -139,7 +144,16 @@ def linear_plant(
     c[1, i_te] = 1.0
     c_te = np.zeros(nd)
     c_te[i_te] = 1.0
-    return LinearPlant(phi, gam, c, c_te, i_eps)
+    if not wheel_inputs:
+        return LinearPlant(phi, gam, c, c_te, i_eps)
+    # a second exponential for the wheel-torque columns: the first stays the one every limit was made with
+    mw = np.zeros((n + 2, n + 2))
+    mw[:n, :n] = a
+    mw[:nm, n] = b_m[:, drivetrain.direct_wheel - 1]
+    mw[:nm, n + 1] = b_m[:, drivetrain.indirect_wheel - 1]
+    gam_w = np.zeros((nd, 2))
+    gam_w[:n] = scipy.linalg.expm(mw * dt_s)[:n, n:]
+    return LinearPlant(phi, gam, c, c_te, i_eps, gam_w)
 
 
 def closed_loop(plant: LinearPlant, ctrl: DiscreteController) -> FloatArray:

@@ -17,4 +17,6 @@
     identification.band_hz: [8.0, 150.0]
     identification.min_snr: 3.0
     identification.smoothing_hz: 2.0
+    identification.events: 1
+    identification.calibration: ""
     diagnostics_period_s: 1.0

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,6 +32,7 @@ from numpy.typing import NDArray
 
 from traction_estimator.estimation import DesignStage, ParameterEstimate
 from traction_estimator.identification import IdentificationResult, IdentificationSettings, natural_identification
+from traction_estimator.identification_calibration import IdentificationCalibration
 from traction_estimator.observers import FullOrderObserver, ObserverPoles, VirtualSensorReading
 from traction_estimator.reduced_model import ReductionMethod, ThreeInertiaModel
 from traction_plant.errors import IdentificationError, ParameterError
@@ -99,6 +101,15 @@ class VirtualSensorCore:
     initial_frequencies_rad_s
         ``(omega2, omega3)`` of the start-up model; default the design stage's
         new-condition values.
+    events
+        Vibration events one identification averages: the full windows of the
+        last ``events - 1`` successful identifications are kept, and their
+        spectra are averaged with the current window's (issue 20, item 2; a
+        window shorter than full is identified alone).
+    calibration
+        The identification run's bias (:mod:`~traction_estimator.identification_calibration`),
+        removed from the identified frequencies before the estimate and the
+        model; ``None`` takes them as identified (the seed's "to a sufficient extent").
     """
 
     def __init__(
@@ -108,9 +119,19 @@ class VirtualSensorCore:
         poles: ObserverPoles | None = None,
         window_s: float = 8.0,
         initial_frequencies_rad_s: tuple[float, float] | None = None,
+        events: int = 1,
+        calibration: IdentificationCalibration | None = None,
     ) -> None:
         if not (math.isfinite(window_s) and 0.1 <= window_s <= 120.0):
             raise ParameterError(f"identification window_s must be in [0.1, 120] s, got {window_s!r}")
+        if isinstance(events, bool) or not isinstance(events, int) or not 1 <= events <= 64:
+            raise ParameterError(f"identification events must be an int in [1, 64], got {events!r}")
+        if calibration is not None and calibration.name != stage.name:
+            raise ParameterError(
+                f"identification calibration {calibration.name!r} does not hold for the design stage {stage.name!r}"
+            )
+        self.calibration = calibration
+        self._events: deque[FloatArray] = deque(maxlen=events - 1)
         self.stage = stage
         self.dt_s = float(dt_s)
         self.poles = ObserverPoles() if poles is None else poles
@@ -211,8 +232,13 @@ class VirtualSensorCore:
                     f"only {history.size * self.dt_s:.2f} s of continuous feedback buffered; "
                     f"need {self._n // 2 * self.dt_s:.2f} s"
                 )
-            ident = natural_identification(history, self.dt_s, settings)
-            est = self.stage.estimate(ident.omega2_rad_s, ident.omega3_rad_s)
+            full = history.size == self._n
+            records = [*self._events, history] if full and self._events else [history]
+            ident = natural_identification(records, self.dt_s, settings)
+            w2, w3 = ident.omega2_rad_s, ident.omega3_rad_s
+            if self.calibration is not None:
+                w2, w3 = self.calibration.correct(w2, w3, self.stage)
+            est = self.stage.estimate(w2, w3)
         except (IdentificationError, ParameterError) as exc:
             self.log.last_error = str(exc)
             self.log.history.append({"result": "failed", "reason": str(exc)})
@@ -226,13 +252,14 @@ class VirtualSensorCore:
             est.model.gear_ratio,
             ReductionMethod.NATURAL_IDENTIFICATION,
         )
-        self.swap_model(self.stage.observer_model(ident.omega2_rad_s, ident.omega3_rad_s))
-        self.record = ModelRecord(
-            model, ident.omega2_rad_s, ident.omega3_rad_s, est, self.record.revision + 1, identification=ident
-        )
+        self.swap_model(self.stage.observer_model(w2, w3))
+        self.record = ModelRecord(model, w2, w3, est, self.record.revision + 1, identification=ident)
+        if full and self._events.maxlen:
+            self._events.append(history)
         self.log.successes += 1
         self.log.last_error = ""
-        self.log.history.append({"result": "ok", **ident.as_dict(), **est.as_dict()})
+        corrected = {"omega2_corrected_rad_s": w2, "omega3_corrected_rad_s": w3} if self.calibration else {}
+        self.log.history.append({"result": "ok", **ident.as_dict(), **corrected, **est.as_dict()})
         return self.record
 
     def swap_model(self, model: ThreeInertiaModel) -> None:

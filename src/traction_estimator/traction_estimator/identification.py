@@ -24,6 +24,13 @@ the open-loop ones and both vibration modes arise from the wheel-rail contact
    broad, noisy peak of a well-damped mode (the 1st mode under slip-stick of
    the 2nd) is located by its whole shape, not by its noisiest bin.
 
+Several records of separate vibration events (equal length) are identified
+together: each is detrended on its own (step 1), their Welch spectra (step 2)
+are averaged, and steps 3-5 run on the average; the frequencies' scatter
+falls as one over the square root of the records (issue 20, item 2: the
+estimate of ``c_r'`` needs ``omega2`` within a few tenths of a percent, more
+than one 16 s record holds), and the sigma below sums ``K_eff`` over them.
+
 Fewer than two such peaks raise :class:`IdentificationError` naming what was
 found: the caller keeps its old model.
 
@@ -53,6 +60,7 @@ bin, ``1 / (N dt)``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -133,6 +141,8 @@ class IdentificationResult:
     duration_s: float
     #: one standard deviation of (omega2, omega3), rad/s (module docstring)
     sigma_rad_s: tuple[float, float] = (math.nan, math.nan)
+    #: records of separate vibration events whose spectra were averaged (``samples`` counts them all)
+    records: int = 1
 
     def as_dict(self) -> dict[str, float | int]:
         """JSON-ready (``traction identify --json``)."""
@@ -149,35 +159,69 @@ class IdentificationResult:
             "snr3": self.snr[1],
             "samples": self.samples,
             "duration_s": self.duration_s,
+            "records": self.records,
         }
 
 
 def power_spectrum(
-    signal: FloatArray, dt_s: float, settings: IdentificationSettings | None = None
+    signal: FloatArray | Sequence[FloatArray], dt_s: float, settings: IdentificationSettings | None = None
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Steps 1-3: ``(f_hz, averaged power spectrum, smoothed amplitude spectrum)``."""
+    """Steps 1-3: ``(f_hz, averaged power spectrum, smoothed amplitude spectrum)``.
+
+    ``signal`` is one record, or several equal-length records of separate vibration events: each is
+    detrended on its own (step 1), and their Welch spectra (step 2) are averaged before the smoothing.
+    """
     st = IdentificationSettings() if settings is None else settings
-    x = np.asarray(signal, dtype=float)
-    if x.ndim != 1 or x.size < 64:
-        raise IdentificationError(f"natural identification needs >= 64 samples of one signal, got shape {x.shape}")
-    if not np.all(np.isfinite(x)):
-        bad = int(np.flatnonzero(~np.isfinite(x))[0])
-        raise IdentificationError(f"speed signal is not finite at sample {bad} (value {x[bad]!r})")
-    require_positive("dt_s", dt_s)
-    t = np.arange(x.size) * dt_s
-    trend = np.polynomial.Polynomial.fit(t, x, st.detrend_degree)
-    resid = x - trend(t)
-    if float(np.ptp(resid)) <= 1e-9 * max(1.0, float(np.max(np.abs(x)))):
-        raise IdentificationError("speed signal has no spectral content beyond its trend (constant signal?)")
-    nper = segment_samples(x.size, dt_s, st)
-    f, pxx = scipy.signal.welch(
-        resid, fs=1.0 / dt_s, window="hann", nperseg=nper, noverlap=(3 * nper) // 4, nfft=st.pad_factor * nper
-    )
+    records = _records(signal)
+    f, pxx = _welch(records[0], dt_s, st, 0, len(records))
+    for i, x in enumerate(records[1:], start=1):
+        pxx = pxx + _welch(x, dt_s, st, i, len(records))[1]
+    if len(records) > 1:
+        pxx = pxx / len(records)
     amp = np.sqrt(pxx)
     df = f[1] - f[0]
     win = max(5, round(st.smoothing_hz / df) | 1)
     smooth = scipy.signal.savgol_filter(amp, win, 2, mode="interp") if win < amp.size else amp.copy()
     return np.asarray(f, dtype=float), np.asarray(pxx, dtype=float), np.clip(np.asarray(smooth, dtype=float), 0.0, None)
+
+
+def _records(signal: FloatArray | Sequence[FloatArray]) -> list[FloatArray]:
+    """One record (1-D) or several of one length (a sequence of them, or the rows of a 2-D array)."""
+    try:
+        arr = np.asarray(signal, dtype=float)
+    except ValueError as exc:  # a ragged sequence
+        lengths = sorted({len(x) for x in signal})
+        raise IdentificationError(
+            f"the records of several vibration events must have one length, got lengths {lengths}"
+        ) from exc
+    if arr.ndim == 2 and arr.shape[0] >= 1:
+        return list(arr)
+    return [arr]
+
+
+def _welch(
+    x: FloatArray, dt_s: float, st: IdentificationSettings, index: int, count: int
+) -> tuple[FloatArray, FloatArray]:
+    """Steps 1-2 of one record: the polynomial detrend and the averaged, zero-padded Welch spectrum."""
+    where = f" in record {index}" if count > 1 else ""
+    if x.ndim != 1 or x.size < 64:
+        raise IdentificationError(
+            f"natural identification needs >= 64 samples of one signal{where}, got shape {x.shape}"
+        )
+    if not np.all(np.isfinite(x)):
+        bad = int(np.flatnonzero(~np.isfinite(x))[0])
+        raise IdentificationError(f"speed signal{where} is not finite at sample {bad} (value {x[bad]!r})")
+    require_positive("dt_s", dt_s)
+    t = np.arange(x.size) * dt_s
+    trend = np.polynomial.Polynomial.fit(t, x, st.detrend_degree)
+    resid = x - trend(t)
+    if float(np.ptp(resid)) <= 1e-9 * max(1.0, float(np.max(np.abs(x)))):
+        raise IdentificationError(f"speed signal{where} has no spectral content beyond its trend (constant signal?)")
+    nper = segment_samples(x.size, dt_s, st)
+    f, pxx = scipy.signal.welch(
+        resid, fs=1.0 / dt_s, window="hann", nperseg=nper, noverlap=(3 * nper) // 4, nfft=st.pad_factor * nper
+    )
+    return np.asarray(f, dtype=float), np.asarray(pxx, dtype=float)
 
 
 def segment_samples(n: int, dt_s: float, settings: IdentificationSettings) -> int:
@@ -190,18 +234,19 @@ class SpectrumStatistics:
     """How the averaged spectrum was made, for the covariance of its log bins (module docstring)."""
 
     nper: int
-    segments: int
+    segments: int  # per record
     pad_factor: int
+    records: int = 1  # independent records averaged (separate vibration events)
 
     @classmethod
-    def of(cls, n: int, dt_s: float, settings: IdentificationSettings) -> SpectrumStatistics:
-        """The Welch layout :func:`power_spectrum` uses for ``n`` samples."""
+    def of(cls, n: int, dt_s: float, settings: IdentificationSettings, records: int = 1) -> SpectrumStatistics:
+        """The Welch layout :func:`power_spectrum` uses for ``records`` records of ``n`` samples each."""
         nper = segment_samples(n, dt_s, settings)
         hop = nper - (3 * nper) // 4
-        return cls(nper, 1 + (n - nper) // hop, settings.pad_factor)
+        return cls(nper, 1 + (n - nper) // hop, settings.pad_factor, records)
 
     def effective_segments(self) -> float:
-        """``K_eff`` of overlapping Hann segments (Welch 1967, Eq. 12)."""
+        """``K_eff`` of overlapping Hann segments (Welch 1967, Eq. 12), summed over independent records."""
         w = scipy.signal.get_window("hann", self.nper)
         hop, k, norm = self.nper - (3 * self.nper) // 4, self.segments, float(np.sum(w * w))
         lags = [
@@ -209,7 +254,7 @@ class SpectrumStatistics:
             for lag in range(1, k)
             if lag * hop < self.nper
         ]
-        return k / (1.0 + 2.0 * sum(lags))
+        return self.records * k / (1.0 + 2.0 * sum(lags))
 
     def log_bin_covariance(self, m: int) -> FloatArray:
         """Covariance of ``m`` consecutive bins of ``log P``: ``psi'(K_eff)`` times the bins' window correlation."""
@@ -258,9 +303,14 @@ def _resonance_fit(
 
 
 def natural_identification(
-    signal: FloatArray, dt_s: float, settings: IdentificationSettings | None = None
+    signal: FloatArray | Sequence[FloatArray], dt_s: float, settings: IdentificationSettings | None = None
 ) -> IdentificationResult:
-    """Identify ``omega2`` and ``omega3`` from a speed signal (Sec. 4.5); see the module docstring."""
+    """Identify ``omega2`` and ``omega3`` from a speed signal (Sec. 4.5); see the module docstring.
+
+    ``signal`` is one record, or several equal-length records of separate vibration events (a sequence,
+    or the rows of a 2-D array), whose spectra are averaged (:func:`power_spectrum`): the frequency's
+    scatter falls as one over the square root of the records, and its sigma says so (``K_eff`` summed).
+    """
     st = IdentificationSettings() if settings is None else settings
     f, pxx, smooth = power_spectrum(signal, dt_s, st)
     lo, hi = st.band_hz
@@ -294,10 +344,14 @@ def natural_identification(
             f"spectrum: found {found}; {advice}"
         )
     best = np.sort(peaks[np.argsort(props["prominences"])[-2:]])
-    x = np.asarray(signal)
-    stats = SpectrumStatistics.of(int(x.size), dt_s, st)
+    records = _records(signal)
+    n = int(records[0].size)
+    stats = SpectrumStatistics.of(n, dt_s, st, len(records))
     fits = [_resonance_fit(f, pxx, float(f[idx[p]]), st.fit_half_width_hz, stats, dt_s) for p in best]
     out = [2 * math.pi * f0 for f0, _ in fits]
     sig = [2 * math.pi * s0 for _, s0 in fits]
     snr = [float(smooth[idx[p]] / floor) for p in best]
-    return IdentificationResult(out[0], out[1], (snr[0], snr[1]), int(x.size), float(x.size * dt_s), (sig[0], sig[1]))
+    total = n * len(records)
+    return IdentificationResult(
+        out[0], out[1], (snr[0], snr[1]), total, float(total * dt_s), (sig[0], sig[1]), len(records)
+    )

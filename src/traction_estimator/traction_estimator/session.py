@@ -23,6 +23,7 @@ from typing import Any
 from traction_estimator.core import EstimateStatus, ModelRecord, VirtualSensorCore
 from traction_estimator.estimation import load_design_stage
 from traction_estimator.identification import IdentificationSettings
+from traction_estimator.identification_calibration import load_identification_calibration
 from traction_estimator.observers import ObserverPoles
 from traction_plant.diagnosis import Finding, Level
 from traction_plant.errors import IdentificationError, ParameterError
@@ -43,6 +44,12 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "identification.band_hz": ([8.0, 150.0], "search band of the maxima search, Hz"),
     "identification.min_snr": (3.0, "peak / median spectrum a mode must exceed"),
     "identification.smoothing_hz": (2.0, "Savitzky-Golay width on the spectrum, Hz"),
+    "identification.events": (1, "vibration events (windows of successful identifications) one averages, 1-64"),
+    "identification.calibration": (
+        "",
+        "identification-bias calibration removed before the estimate (data/identification/<name>.yaml or a "
+        "path; '' = none); it holds for its own identification run (K_p, slip, contact)",
+    ),
     "diagnostics_period_s": (1.0, "period of /diagnostics, s"),
 }
 
@@ -116,12 +123,20 @@ class EstimatorSession:
             min_snr=number(values, "identification.min_snr"),
             smoothing_hz=number(values, "identification.smoothing_hz"),
         )
+        events = values["identification.events"]
+        if isinstance(events, bool) or not isinstance(events, int) or not 1 <= events <= 64:
+            raise ParameterError(f"parameter identification.events must be an int in [1, 64], got {events!r}")
+        cal_name = values["identification.calibration"]
+        if not isinstance(cal_name, str):
+            raise ParameterError(f"parameter identification.calibration must be a string, got {cal_name!r}")
         self.core = VirtualSensorCore(
             stage,
             dt_s=number(values, "dt_s"),
             poles=poles,
             window_s=number(values, "identification.window_s"),
             initial_frequencies_rad_s=(w2, w3) if w2 > 0 else None,
+            events=events,
+            calibration=load_identification_calibration(cal_name) if cal_name else None,
         )
         self.interval_s = number(values, "identification.interval_s")
         self.vibration_threshold_nm = number(values, "identification.vibration_threshold_nm")
