@@ -27,6 +27,9 @@ def _values(**over: Any) -> dict[str, Any]:
         ({"identification.band_hz": [8.0]}, "parameter identification.band_hz must be [f_min, f_max], got [8.0]"),
         ({"initial_omega2_rad_s": 140.0}, "give both initial_omega2_rad_s and initial_omega3_rad_s, or neither"),
         ({"identification.interval_s": True}, "parameter identification.interval_s must be in [0, 100000], got True"),
+        ({"identification.events": 2.0}, "parameter identification.events must be an int in [1, 64], got 2.0"),
+        ({"identification.events": 0}, "parameter identification.events must be an int in [1, 64], got 0"),
+        ({"identification.calibration": 3}, "parameter identification.calibration must be a string, got 3"),
     ],
 )
 def test_a_bad_parameter_is_refused_naming_it_and_its_value(over: dict[str, Any], text: str) -> None:
@@ -97,3 +100,13 @@ def test_a_failed_identification_keeps_the_model_and_says_why() -> None:
     summary = s.summary()
     assert summary["identification_attempts"] == 1 and summary["identification_successes"] == 0
     assert summary["samples_published"] == 50 and summary["model_revision"] == before.revision
+
+
+def test_an_unknown_or_foreign_calibration_is_refused_naming_the_parameter() -> None:
+    """Issue 20, item 2: ``identification.calibration`` names a calibration of the design stage's drive."""
+    with pytest.raises(ParameterError, match=r"^parameter identification.calibration 'nosuch': .*nosuch"):
+        EstimatorSession(_values(**{"identification.calibration": "nosuch"}))
+    with pytest.raises(ParameterError, match="does not hold for the design stage 'unbranched_rubber'"):
+        EstimatorSession(_values(drivetrain="unbranched_rubber", **{"identification.calibration": "branched"}))
+    session = EstimatorSession(_values(**{"identification.calibration": "branched", "identification.events": 8}))
+    assert session.core.calibration is not None and session.core.calibration.run.records == 8

@@ -23,7 +23,7 @@ from typing import Any
 from traction_estimator.core import EstimateStatus, ModelRecord, VirtualSensorCore
 from traction_estimator.estimation import load_design_stage
 from traction_estimator.identification import IdentificationSettings
-from traction_estimator.identification_calibration import load_identification_calibration
+from traction_estimator.identification_calibration import IdentificationCalibration, load_identification_calibration
 from traction_estimator.observers import ObserverPoles
 from traction_plant.diagnosis import Finding, Level
 from traction_plant.errors import IdentificationError, ParameterError
@@ -83,6 +83,16 @@ def number(values: Mapping[str, Any], name: str) -> float:
     return v
 
 
+def _calibration(name: str) -> IdentificationCalibration | None:
+    """The ``identification.calibration`` parameter's calibration (``''`` = none); an error names the parameter."""
+    if not name:
+        return None
+    try:
+        return load_identification_calibration(name)
+    except ParameterError as exc:
+        raise ParameterError(f"parameter identification.calibration {name!r}: {exc}") from exc
+
+
 @dataclass(frozen=True)
 class Identified:
     """The outcome of one identification: ``ok``, the log line, the new model (``None`` if it failed)."""
@@ -136,7 +146,7 @@ class EstimatorSession:
             window_s=number(values, "identification.window_s"),
             initial_frequencies_rad_s=(w2, w3) if w2 > 0 else None,
             events=events,
-            calibration=load_identification_calibration(cal_name) if cal_name else None,
+            calibration=_calibration(cal_name),
         )
         self.interval_s = number(values, "identification.interval_s")
         self.vibration_threshold_nm = number(values, "identification.vibration_threshold_nm")
