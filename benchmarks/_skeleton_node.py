@@ -82,10 +82,14 @@ class Plant(Node):
             and self.count_subscribers("estimator/virtual_sensors") >= 2
         )
 
+    #: ``/clock`` paces lockstep only; the real-time drive publishes none (as the plant node)
+    publishes_clock = True
+
     def publish_step(self) -> None:
         self.k += 1
         k = self.k
-        self.pub_clock.publish(Clock())
+        if self.publishes_clock:
+            self.pub_clock.publish(Clock())
         state = DriveTrainState(step=k)
         state.inertia_speeds_rad_s = self.inertias
         state.shaft_torques_nm = self.shafts
@@ -106,10 +110,12 @@ class Plant(Node):
 
 
 class RealTimePlant(Plant):
-    """The plant on a wall-clock timer (``--realtime``): step k's four topics every period, whatever came back;
+    """The plant on a wall-clock timer (``--realtime``): step k's three topics every period, whatever came back;
     the latency from publishing step k's feedback to receiving step k's command, at the plant, measured as the
     plant node measures it (:class:`traction_plant.lockstep.CommandLatency`), so the floor and the graph's
     rows compare like with like."""
+
+    publishes_clock = False
 
     def __init__(self, steps: int) -> None:
         super().__init__(steps)

@@ -153,6 +153,8 @@ def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str
             break
     te = np.array([s.electromagnetic_torque_nm for s in probe.states])
     assert te.size > 0, "the probe saw no plant/state in three runs"
+    # issue 18: /clock paces lockstep only; a real-time drive publishes none (its headers keep the step's time)
+    assert probe.clocks == [] and probe.states[-1].header.stamp.nanosec == (probe.states[-1].step % 1000) * 1_000_000
     assert te.max() > 3000.0  # commands were applied while they came
     assert abs(te[-1]) < 50.0  # and ramped to zero after they stopped
     errors = [s for d in probe.diags for s in d.status if s.level == DiagnosticStatus.ERROR]

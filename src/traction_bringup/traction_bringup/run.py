@@ -30,6 +30,7 @@ from traction_bringup.lifecycle_manager import AFTER_DRAIN, LifecycleManager, Lo
 from traction_bringup.processes import GraphTimeoutError, NodeProcess, ros_isolation_env
 from traction_bringup.scenario import Scenario
 from traction_contract import (
+    CLOCK,
     DIAGNOSTICS,
     LATCHED_QOS,
     PLANT_STATE,
@@ -132,14 +133,20 @@ def _wait(graph: _Graph, until: Callable[[], bool], timeout_s: float, stop: Stop
 
 
 def _expected_counts(
-    published_steps: int, topics: list[str], commands: int | None = None, virtual_sensors: int | None = None
+    published_steps: int,
+    topics: list[str],
+    commands: int | None = None,
+    virtual_sensors: int | None = None,
+    lockstep: bool = True,
 ) -> dict[str, int]:
-    """Messages published per control topic: the plant's steps on its own topics; on ``drive/torque_command``
-    and ``estimator/virtual_sensors`` the controller's and estimator's own counts when given (real time: a
-    backlog left at deactivation is never answered), else one per plant step (lockstep: every feedback is
-    answered before the next step)."""
+    """Messages published per control topic: the plant's steps on its own topics (``/clock`` in lockstep
+    only: a real-time drive publishes none); on ``drive/torque_command`` and ``estimator/virtual_sensors`` the
+    controller's and estimator's own counts when given (real time: a backlog left at deactivation is never
+    answered), else one per plant step (lockstep: every feedback is answered before the next step)."""
     out: dict[str, int] = {}
     for t in topics:
+        if CLOCK.matches(t) and not lockstep:
+            continue
         if any(p.matches(t) for p in PLANT_TOPICS):
             out[t] = published_steps
         elif TORQUE_COMMAND.matches(t):
@@ -179,7 +186,7 @@ def _supervise(
             report = graph.report("plant")
             published = int(report.get("published_steps", "0"))
             error = error or (report.get("error") or "")
-            expected = _expected_counts(published, topics)
+            expected = _expected_counts(published, topics, lockstep=lockstep)
             if not lockstep:  # the answers are counted by their publishers (see _expected_counts)
                 expected = {t: n for t, n in expected.items() if any(p.matches(t) for p in PLANT_TOPICS)}
             bound = DRAIN_TIMEOUT_INTERRUPTED_S if stop.requested or error else DRAIN_TIMEOUT_S
@@ -486,6 +493,7 @@ def _summarise(
         topics,
         commands=ctrl.get("steps"),
         virtual_sensors=est.get("samples_published"),
+        lockstep=plant_params.get("mode") != "realtime",
     )
     lost = {t: n - recorded.get(t, 0) for t, n in expected.items() if n > recorded.get(t, 0)}
     code = _exit_code(outcome, lost)

@@ -12,13 +12,14 @@ states and identifying each (``python tools/identification_study.py --calibrate`
 it holds for (``data/identification/<drive>.yaml``). In operation :meth:`IdentificationCalibration.correct`
 divides the identified frequencies by ``1 + bias``, the bias interpolated (linearly in ``c_r'``, held at
 the ends) at the wear state estimated from them, iterated to a fixed point (the bias varies slowly with the
-state: three passes move the result by less than 1e-9).
+state: three passes come within 1e-7 of it, five within 1e-10).
 
-Why the bias is simulated and not computed from a linear model: the linear closed loop's poles lie
-+0.5 to +1.7 % above ``omega2`` where the spectrum's fitted peak lies -0.4 to +1.1 %, and the expected
-Welch spectrum of the linear closed loop driven by the contact's fluctuation (a Lyapunov autocovariance
-through the same resonance fit) still misses the nonlinear runs by up to 0.4 %: under slip-stick the
-wheelset mode runs in a limit cycle that no linearisation at one gradient holds (estimator README).
+Why the bias is simulated and not computed from a linear model (``tools/identification_study.py``'s last
+lines, K_p 250): the linear closed loop's pole nearest ``omega2`` lies +0.8 % above it, where the runs'
+fitted peak lies -0.36 to +0.24 %; the expected Welch spectrum of the linear closed loop driven by the
+contact's fluctuation (a Lyapunov autocovariance through the same resonance fit) still misses the runs by
+0.2-0.5 %: under slip-stick the wheelset mode runs in a limit cycle that no linearisation at one gradient
+holds (estimator README).
 """
 
 from __future__ import annotations

@@ -82,7 +82,8 @@ class PlantNode(ManagedNode[DriveSession]):
         self.pub_speed.publish(convert.vehicle_speed(out, header))
         self.pub_feedback.publish(convert.drive_feedback(out, header))
         self.s.published(time.monotonic())
-        self.pub_clock.publish(convert.clock(convert.stamp(step_to_ns(out.step, self.s.cfg.dt_s))))
+        if self.s.lockstep_mode:  # /clock paces a lockstep graph; in real time every node runs on wall time
+            self.pub_clock.publish(convert.clock(convert.stamp(step_to_ns(out.step, self.s.cfg.dt_s))))
         self.pub_state.publish(convert.drive_train_state(out, header))
 
     def report_health(self) -> None:
