@@ -149,7 +149,9 @@ def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str
             seen.clear()
         code, out = _run(ros_node, ros_env, path, probe)
         assert code == 0, out
-        if probe.states:
+        # ... or one whose first 300 steps' answers all came before the drive had matched the probe's
+        # publisher (seen once under load: every command dropped, nothing applied)
+        if probe.states and max(s.electromagnetic_torque_nm for s in probe.states) > 3000.0:
             break
     te = np.array([s.electromagnetic_torque_nm for s in probe.states])
     assert te.size > 0, "the probe saw no plant/state in three runs"
