@@ -82,7 +82,10 @@ def test_a_calibration_for_another_drive_is_refused() -> None:
         (lambda d: d.update(extra=1), "unknown field(s) extra"),
         (lambda d: d["run"].update(kp=1.0), "run: unknown field(s) kp"),
         (lambda d: d["run"].pop("tn_s"), "run: missing field(s) tn_s"),
-        (lambda d: d["run"].update(kp_nms_per_rad=float("nan")), "kp_nms_per_rad must be a finite number > 0, got nan"),
+        (
+            lambda d: d["run"].update(kp_nms_per_rad=float("nan")),
+            "kp_nms_per_rad must be finite and > 0, got nan",
+        ),
         (lambda d: d["run"].update(adhesion_condition="IV"), "adhesion_condition must be one of I, II, III, got 'IV'"),
         (lambda d: d["run"].update(records=0), "records must be an int in [1, 64], got 0"),
         (lambda d: d["points"][1].update(omega2_bias=0.5), "points[1]: CalibrationPoint.omega2_bias must be"),

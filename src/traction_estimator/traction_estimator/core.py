@@ -36,6 +36,7 @@ from traction_estimator.identification_calibration import IdentificationCalibrat
 from traction_estimator.observers import FullOrderObserver, ObserverPoles, VirtualSensorReading
 from traction_estimator.reduced_model import ReductionMethod, ThreeInertiaModel
 from traction_plant.errors import IdentificationError, ParameterError
+from traction_plant.validation import require_int_in
 
 FloatArray = NDArray[np.float64]
 
@@ -124,8 +125,7 @@ class VirtualSensorCore:
     ) -> None:
         if not (math.isfinite(window_s) and 0.1 <= window_s <= 120.0):
             raise ParameterError(f"identification window_s must be in [0.1, 120] s, got {window_s!r}")
-        if isinstance(events, bool) or not isinstance(events, int) or not 1 <= events <= 64:
-            raise ParameterError(f"identification events must be an int in [1, 64], got {events!r}")
+        require_int_in("identification events", events, 1, 64)
         if calibration is not None and calibration.name != stage.name:
             raise ParameterError(
                 f"identification calibration {calibration.name!r} does not hold for the design stage {stage.name!r}"

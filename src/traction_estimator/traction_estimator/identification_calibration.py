@@ -34,6 +34,7 @@ import numpy as np
 from traction_estimator.estimation import DesignStage
 from traction_plant.errors import ParameterError
 from traction_plant.params_io import read_named_yaml
+from traction_plant.validation import require_fields_positive, require_int_in
 
 CALIBRATION_DIR = Path(__file__).parent / "data" / "identification"
 SCHEMA_VERSION = 1
@@ -69,21 +70,14 @@ class IdentificationRun:
     records: int
 
     def __post_init__(self) -> None:
-        positive = ("kp_nms_per_rad", "tn_s", "slip_m_s", "fluctuation_std", "fluctuation_time_constant_s", "record_s")
-        for name in positive:
-            value = getattr(self, name)
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, (int, float))
-                or not (math.isfinite(value) and value > 0)
-            ):
-                raise ParameterError(f"IdentificationRun.{name} must be a finite number > 0, got {value!r}")
+        require_fields_positive(
+            self, "kp_nms_per_rad", "tn_s", "slip_m_s", "fluctuation_std", "fluctuation_time_constant_s", "record_s"
+        )
         if self.adhesion_condition not in ("I", "II", "III"):
             raise ParameterError(
                 f"IdentificationRun.adhesion_condition must be one of I, II, III, got {self.adhesion_condition!r}"
             )
-        if isinstance(self.records, bool) or not isinstance(self.records, int) or not 1 <= self.records <= 64:
-            raise ParameterError(f"IdentificationRun.records must be an int in [1, 64], got {self.records!r}")
+        require_int_in("IdentificationRun.records", self.records, 1, 64)
 
 
 @dataclass(frozen=True)
@@ -99,17 +93,12 @@ class CalibrationPoint:
     omega2_bias_standard_error: float
 
     def __post_init__(self) -> None:
-        for name in ("wheel_radius_ratio", "rubber_stiffness_ratio"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ParameterError(f"CalibrationPoint.{name} must be a finite number > 0, got {value!r}")
+        require_fields_positive(self, "wheel_radius_ratio", "rubber_stiffness_ratio")
         for name in ("omega2_bias", "omega3_bias", "omega2_bias_standard_error"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and abs(value) < 0.1):
                 raise ParameterError(f"CalibrationPoint.{name} must be finite and within +-0.1, got {value!r}")
-        count = self.identifications
-        if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-            raise ParameterError(f"CalibrationPoint.identifications must be an int >= 1, got {self.identifications!r}")
+        require_int_in("CalibrationPoint.identifications", self.identifications, 1, 100_000)
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ from traction_estimator.identification_calibration import IdentificationCalibrat
 from traction_estimator.observers import ObserverPoles
 from traction_plant.diagnosis import Finding, Level
 from traction_plant.errors import IdentificationError, ParameterError
+from traction_plant.validation import require_int_in
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "drivetrain": ("branched", "drive-train series whose design stage is used (data/design/<name>.yaml)"),
@@ -133,9 +134,7 @@ class EstimatorSession:
             min_snr=number(values, "identification.min_snr"),
             smoothing_hz=number(values, "identification.smoothing_hz"),
         )
-        events = values["identification.events"]
-        if isinstance(events, bool) or not isinstance(events, int) or not 1 <= events <= 64:
-            raise ParameterError(f"parameter identification.events must be an int in [1, 64], got {events!r}")
+        events = require_int_in("parameter identification.events", values["identification.events"], 1, 64)
         cal_name = values["identification.calibration"]
         if not isinstance(cal_name, str):
             raise ParameterError(f"parameter identification.calibration must be a string, got {cal_name!r}")

@@ -3,7 +3,7 @@
 ``require_positive("Watchdog.timeout_s", -1.0)`` raises
 :class:`~traction_plant.errors.ParameterError` ``Watchdog.timeout_s must be finite and > 0, got -1.0``;
 :func:`require_fields_positive` does it for fields of a frozen dataclass in ``__post_init__``, named
-``Class.field``.
+``Class.field``; :func:`require_int_in` checks a count.
 """
 
 from __future__ import annotations
@@ -36,3 +36,11 @@ def require_fields_positive(obj: object, *fields: str, allow_zero: bool = False)
     owner = type(obj).__name__
     for f in fields:
         require_positive(f"{owner}.{f}", getattr(obj, f), allow_zero=allow_zero)
+
+
+def require_int_in(name: str, value: object, lo: int, hi: int) -> int:
+    """``value`` if it is an int (not a bool, not a float) in ``[lo, hi]``; else
+    :class:`~traction_plant.errors.ParameterError` ``NAME must be an int in [lo, hi], got VALUE``."""
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise ParameterError(f"{name} must be an int in [{lo}, {hi}], got {value!r}")
+    return value
