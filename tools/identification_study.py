@@ -26,8 +26,9 @@ contact's gradient) puts the two modes (:func:`closed_loop_shift`).
 ``--identifications`` identifications of ``N`` records each (seeds from 1000, apart from the study's),
 and writes each state's mean bias and its standard error to ``data/identification/branched.yaml``.
 
-Usage: ``python tools/identification_study.py [--groups 20] [--json]`` (about 8 minutes on two cores);
-``python tools/identification_study.py --calibrate [--identifications 8]`` (about 6 minutes).
+Usage: ``python tools/identification_study.py [--groups 20] [--json]`` (about 11 minutes on two cores);
+``python tools/identification_study.py --calibrate [--identifications 12]`` (about 9 minutes; the stored
+file was made so).
 """
 
 from __future__ import annotations
@@ -351,7 +352,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--workers", type=int, default=2, help="simulating processes (default 2)")
     parser.add_argument("--calibrate", action="store_true", help="make data/identification/branched.yaml")
-    parser.add_argument("--identifications", type=int, default=8, help="per calibration state (default 8)")
+    parser.add_argument("--identifications", type=int, default=12, help="per calibration state (default 12)")
     args = parser.parse_args(argv)
     if args.calibrate:
         cal = calibrate(RUN, args.identifications, args.workers)
