@@ -110,3 +110,9 @@ def test_an_unknown_or_foreign_calibration_is_refused_naming_the_parameter() -> 
         EstimatorSession(_values(drivetrain="unbranched_rubber", **{"identification.calibration": "branched"}))
     session = EstimatorSession(_values(**{"identification.calibration": "branched", "identification.events": 8}))
     assert session.core.calibration is not None and session.core.calibration.run.records == 8
+    assert session.notices == []  # the calibration's own run: 8 events of 16 s
+    # another run than the calibration's: the node says so at start-up (its log), and still corrects
+    other = EstimatorSession(_values(**{"identification.calibration": "branched", "identification.window_s": 8.0}))
+    assert len(other.notices) == 1 and "holds for identifications of 8 events of 16 s" in other.notices[0]
+    assert "this node averages 1 of 8 s" in other.notices[0]
+    assert EstimatorSession(_values()).notices == []

@@ -37,6 +37,8 @@ class EstimatorNode(ManagedNode[EstimatorSession]):
 
     def configure_node(self) -> None:
         self.session = EstimatorSession(self.values_of(PARAMETERS))
+        for notice in self.s.notices:
+            self.get_logger().warning(notice)
         self.pub_vs, self.pub_model = self.publisher(tc.VIRTUAL_SENSORS), self.publisher(tc.REDUCED_MODEL)
         self.create_diagnostics()
         self.follow(tc.DRIVE_FEEDBACK, self._on_feedback, tc.INPUT_QOS.depth)

@@ -147,6 +147,16 @@ class EstimatorSession:
             events=events,
             calibration=_calibration(cal_name),
         )
+        #: start-up warnings for the node's log (a calibration made for another identification run)
+        self.notices: list[str] = []
+        cal, window_s = self.core.calibration, number(values, "identification.window_s")
+        if cal is not None and (events != cal.run.records or not math.isclose(window_s, cal.run.record_s)):
+            self.notices.append(
+                f"identification.calibration {cal_name!r} holds for identifications of {cal.run.records} events "
+                f"of {cal.run.record_s:g} s (K_p {cal.run.kp_nms_per_rad:g} N*m*s/rad, slip {cal.run.slip_m_s:g} m/s, "
+                f"curve {cal.run.adhesion_condition}); this node averages {events} of {window_s:g} s: its bias "
+                "correction is approximate"
+            )
         self.interval_s = number(values, "identification.interval_s")
         self.vibration_threshold_nm = number(values, "identification.vibration_threshold_nm")
         self.diagnostics_period_s = number(values, "diagnostics_period_s")
