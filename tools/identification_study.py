@@ -131,10 +131,24 @@ def records(run: IdentificationRun, jobs: list[tuple[float, float, int]], worker
         return pool.map(_record_job, full)
 
 
-def relative_errors(rw: float, cr: float, omega2: float, omega3: float) -> tuple[float, float]:
-    """``omega2``, ``omega3`` against the full model's eigenfrequencies at a wear state (identified / true - 1)."""
-    ref = full_model_reference(DriveTrain(load_drivetrain(DRIVE, rw, cr)))
+def reference(rw: float, cr: float) -> Any:
+    """The full model's eigenfrequencies at a wear state (:func:`full_model_reference`)."""
+    return full_model_reference(DriveTrain(load_drivetrain(DRIVE, rw, cr)))
+
+
+def relative_errors(ref: Any, omega2: float, omega3: float) -> tuple[float, float]:
+    """``omega2``, ``omega3`` against the full model's eigenfrequencies ``ref`` (identified / true - 1)."""
     return omega2 / ref.omega2_rad_s - 1, omega3 / ref.omega3_rad_s - 1
+
+
+def study_pi(run: IdentificationRun, dt_s: float) -> Any:
+    """The run's PI as a linear discrete controller for the linear closed loop (``x+ = x + g e``,
+    ``T* = (K_p + g) e + x``, ``g = K_p dt / T_n``, ``e = -omega_meas``)."""
+    from traction_controller.linear_analysis import DiscreteController
+
+    kp = run.kp_nms_per_rad
+    g = kp * dt_s / run.tn_s
+    return DiscreteController(np.array([[1.0]]), np.array([[-g, 0.0]]), np.array([1.0]), np.array([-(kp + g), 0.0]))
 
 
 def calibrate(run: IdentificationRun, identifications: int, workers: int) -> IdentificationCalibration:
@@ -145,11 +159,11 @@ def calibrate(run: IdentificationRun, identifications: int, workers: int) -> Ide
     recs = records(run, jobs, workers)
     points = []
     for i, (rw, cr) in enumerate(CALIBRATION_STATES):
-        mine = recs[i * n : (i + 1) * n]
+        mine, ref = recs[i * n : (i + 1) * n], reference(rw, cr)
         errs = []
         for g in range(identifications):
             ident = natural_identification(mine[g * run.records : (g + 1) * run.records], 1e-3)
-            errs.append(relative_errors(rw, cr, ident.omega2_rad_s, ident.omega3_rad_s))
+            errs.append(relative_errors(ref, ident.omega2_rad_s, ident.omega3_rad_s))
         arr = np.array(errs)
         points.append(
             CalibrationPoint(
@@ -179,9 +193,8 @@ def closed_loop_shift(run: IdentificationRun, rw: float, cr: float) -> tuple[flo
     """Where the identification run's own loop puts the two modes: the relative shift of the natural frequency
     ``|s|`` of the closed-loop poles nearest ``omega2`` and ``omega3`` against the full model's (the linearised
     drive-train with actuator and encoder, :func:`~traction_controller.linear_analysis.linear_plant`, at curve
-    I's gradient at the held slip, under this study's PI; ``x+ = x + g e``, ``T* = (K_p + g) e + x``,
-    ``g = K_p dt / T_n``, ``e = -omega_meas``)."""
-    from traction_controller.linear_analysis import DiscreteController, closed_loop, linear_plant
+    I's gradient at the held slip, under this study's PI, :func:`study_pi`)."""
+    from traction_controller.linear_analysis import closed_loop, linear_plant
     from traction_plant.adhesion import AdhesionCurve
 
     params = load_drivetrain(DRIVE, rw, cr)
@@ -189,10 +202,7 @@ def closed_loop_shift(run: IdentificationRun, rw: float, cr: float) -> tuple[flo
     dt = 1e-3
     curve = AdhesionCurve.for_condition(condition(run))
     gradient = float(curve.gradient(run.slip_m_s))
-    kp = run.kp_nms_per_rad
-    g = kp * dt / run.tn_s
-    pi = DiscreteController(np.array([[1.0]]), np.array([[-g, 0.0]]), np.array([1.0]), np.array([-(kp + g), 0.0]))
-    z = np.linalg.eigvals(closed_loop(linear_plant(params, gradient, dt), pi))
+    z = np.linalg.eigvals(closed_loop(linear_plant(params, gradient, dt), study_pi(run, dt)))
     s = np.log(z[np.abs(z) > 1e-9].astype(complex)) / dt
     w = np.abs(s[(s.imag > 2 * np.pi * 5) & (s.imag < 2 * np.pi * 150)])
     w2 = float(w[np.argmin(np.abs(w - ref.omega2_rad_s))])
@@ -210,16 +220,14 @@ def linear_fft_shift(run: IdentificationRun, rw: float, cr: float) -> tuple[floa
     times the Hann window's autocorrelation. At the held slip the linear loop is unstable (the wheelset
     mode runs a limit cycle there), so the gradient is the steepest stable one of -0.06, -0.05, ... 0 s/m.
     """
-    from traction_controller.linear_analysis import DiscreteController, closed_loop, linear_plant
+    from traction_controller.linear_analysis import closed_loop, linear_plant
     from traction_estimator.identification import IdentificationSettings, SpectrumStatistics, _resonance_fit
 
     params = load_drivetrain(DRIVE, rw, cr)
     ref = full_model_reference(DriveTrain(params))
-    dt, nper = 1e-3, 4000
-    g = run.kp_nms_per_rad * dt / run.tn_s
-    pi = DiscreteController(
-        np.array([[1.0]]), np.array([[-g, 0.0]]), np.array([1.0]), np.array([-(run.kp_nms_per_rad + g), 0.0])
-    )
+    dt, settings = 1e-3, IdentificationSettings()
+    stats = SpectrumStatistics.of(round(run.record_s / dt), dt, settings)
+    nper, pi = stats.nper, study_pi(run, dt)
     a_n = float(np.exp(-dt / run.fluctuation_time_constant_s))
     for gradient in (-0.06, -0.05, -0.04, -0.03, -0.02, -0.01, 0.0):
         plant = linear_plant(params, gradient, dt, wheel_inputs=True)
@@ -245,15 +253,15 @@ def linear_fft_shift(run: IdentificationRun, rw: float, cr: float) -> tuple[floa
         v = a @ v
     w = scipy.signal.get_window("hann", nper)
     rr = r * np.correlate(w, w, "full")[nper - 1 :] / float(np.sum(w * w))
-    nfft = 4 * nper
+    nfft = settings.pad_factor * nper
     seq = np.zeros(nfft)
     seq[:nper], seq[nfft - nper + 1 :] = rr, rr[1:][::-1]
     pxx = np.asarray(np.real(np.fft.rfft(seq)), dtype=np.float64)
     f = np.asarray(np.fft.rfftfreq(nfft, dt), dtype=np.float64)
     f2 = ref.omega2_rad_s / (2 * np.pi)
     near = (f > 0.8 * f2) & (f < 1.2 * f2)
-    stats = SpectrumStatistics.of(round(run.record_s / dt), dt, IdentificationSettings())
-    fit, _sigma = _resonance_fit(f, pxx, float(f[near][np.argmax(pxx[near])]), 4.0, stats, dt)
+    peak = float(f[near][np.argmax(pxx[near])])
+    fit, _sigma = _resonance_fit(f, pxx, peak, settings.fit_half_width_hz, stats, dt)
     return fit / f2 - 1, gradient
 
 
@@ -294,7 +302,7 @@ def study(groups: int, cal: IdentificationCalibration, workers: int) -> list[dic
     events = f"fft, {n} events"
     rows = []
     for rw, cr in STATES:
-        ref = full_model_reference(DriveTrain(load_drivetrain(DRIVE, rw, cr)))
+        ref = reference(rw, cr)
         recs = records(run, [(rw, cr, k) for k in range(groups * n)], workers)
         freqs: dict[str, list[tuple[float, float]]] = {
             "fft": [],
@@ -320,7 +328,7 @@ def study(groups: int, cal: IdentificationCalibration, workers: int) -> list[dic
         shift2, shift3 = closed_loop_shift(run, rw, cr)
         linear2, linear_gradient = linear_fft_shift(run, rw, cr)
         for method, f in freqs.items():
-            arr = np.array([relative_errors(rw, cr, w2, w3) for w2, w3 in f])
+            arr = np.array([relative_errors(ref, w2, w3) for w2, w3 in f])
             est = np.array([_estimate_errors(stage, rw, cr, w2, w3) for w2, w3 in f])
             rows.append(
                 {

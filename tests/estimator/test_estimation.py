@@ -303,3 +303,29 @@ def test_the_readme_table_of_the_two_laws_is_what_the_tool_prints(capsys: pytest
     readme = [line.strip() for line in (root / "src/traction_estimator/README.md").read_text().splitlines()]
     start = readme.index(printed[0])
     assert readme[start : start + len(printed)] == printed
+
+
+def test_a_malformed_design_stage_file_names_the_file_and_the_field(tmp_path: Path) -> None:
+    """The design stage's YAML is read field by field (``params_io.dataclass_from_mapping``): an unknown or a
+    missing field, or a bad value, is refused naming the file and the field; the optional fields may go."""
+    import yaml
+
+    from traction_estimator.estimation import DESIGN_DIR
+
+    good = yaml.safe_load((DESIGN_DIR / "branched.yaml").read_text())
+    path = tmp_path / "stage.yaml"
+    for edit, message in (
+        (lambda d: d.update(extra=1), "unknown field(s) extra"),
+        (lambda d: d.pop("js_kgm2"), "missing field(s) js_kgm2"),
+        (lambda d: d.update(schema_version=9), "schema_version must be 1, got 9"),
+    ):
+        data = dict(good)
+        edit(data)
+        path.write_text(yaml.safe_dump(data))
+        with pytest.raises(ParameterError) as exc:
+            load_design_stage(path)
+        assert str(path) in str(exc.value) and message in str(exc.value), str(exc.value)
+    data = dict(good)
+    data.pop("wear_curve_coefficients", None)
+    path.write_text(yaml.safe_dump(data))
+    assert load_design_stage(path).js_kgm2 == good["js_kgm2"]

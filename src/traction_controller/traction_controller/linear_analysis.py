@@ -70,8 +70,9 @@ class LinearPlant:
     c: FloatArray
     c_te: FloatArray
     i_eps: int  # index of the state holding the previous quantisation error (noise model only)
-    #: ZOH input columns of a torque at the direct and the indirect wheel, shape (n, 2): the contact's
-    #: fluctuation enters here (:func:`motor_speed_autocovariance`)
+    #: ZOH input columns of a torque at the direct and the indirect wheel, shape (n, 2), with
+    #: ``linear_plant(..., wheel_inputs=True)``: the contact's fluctuation enters here
+    #: (``tools/identification_study.py``'s ``linear_fft_shift``)
     gamma_wheels: FloatArray | None = None
 
 

@@ -126,10 +126,8 @@ class VirtualSensorCore:
         if not (math.isfinite(window_s) and 0.1 <= window_s <= 120.0):
             raise ParameterError(f"identification window_s must be in [0.1, 120] s, got {window_s!r}")
         require_int_in("identification events", events, 1, 64)
-        if calibration is not None and calibration.name != stage.name:
-            raise ParameterError(
-                f"identification calibration {calibration.name!r} does not hold for the design stage {stage.name!r}"
-            )
+        if calibration is not None:
+            calibration.require_stage(stage)
         self.calibration = calibration
         self._events: deque[FloatArray] = deque(maxlen=events - 1)
         self.stage = stage

@@ -103,7 +103,7 @@ from traction_estimator.reduced_model import (
 )
 from traction_plant.drivetrain import DriveTrain
 from traction_plant.errors import IdentificationError, ParameterError
-from traction_plant.params_io import read_named_yaml
+from traction_plant.params_io import dataclass_from_mapping, read_named_yaml
 from traction_plant.validation import require_positive
 
 FloatArray = NDArray[np.float64]
@@ -483,22 +483,9 @@ class DesignStage:
             raise ParameterError(
                 f"{where}: schema_version must be {SCHEMA_VERSION}, got {data.get('schema_version')!r}"
             )
-        fields = {k for k in cls.__dataclass_fields__}
-        unknown = set(data) - fields - {"schema_version"}
-        if unknown:
-            raise ParameterError(f"{where}: unknown field(s) {', '.join(sorted(unknown))}")
-        missing = fields - set(data) - {"calibration", "virtual_sensor_coefficients", "wear_curve_coefficients"}
-        if missing:
-            raise ParameterError(f"{where}: missing field(s) {', '.join(sorted(missing))}")
-        kwargs: dict[str, Any] = {
-            k: (tuple(v) if isinstance(v, list) else v) for k, v in data.items() if k != "schema_version"
-        }
-        try:
-            return cls(**kwargs)
-        except ParameterError as exc:
-            raise ParameterError(f"{where}: {exc}") from exc
-        except TypeError as exc:
-            raise ParameterError(f"{where}: {exc}") from exc
+        optional = ("calibration", "virtual_sensor_coefficients", "wear_curve_coefficients")
+        stage: DesignStage = dataclass_from_mapping(cls, data, where, optional=optional, ignore=("schema_version",))
+        return stage
 
 
 def load_design_stage(name_or_path: str | Path) -> DesignStage:

@@ -172,7 +172,13 @@ def power_spectrum(
     detrended on its own (step 1), and their Welch spectra (step 2) are averaged before the smoothing.
     """
     st = IdentificationSettings() if settings is None else settings
-    records = _records(signal)
+    return _spectra(_records(signal), dt_s, st)
+
+
+def _spectra(
+    records: list[FloatArray], dt_s: float, st: IdentificationSettings
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`power_spectrum` of records already made one list by :func:`_records`."""
     f, pxx = _welch(records[0], dt_s, st, 0, len(records))
     for i, x in enumerate(records[1:], start=1):
         pxx = pxx + _welch(x, dt_s, st, i, len(records))[1]
@@ -312,7 +318,8 @@ def natural_identification(
     scatter falls as one over the square root of the records, and its sigma says so (``K_eff`` summed).
     """
     st = IdentificationSettings() if settings is None else settings
-    f, pxx, smooth = power_spectrum(signal, dt_s, st)
+    records = _records(signal)
+    f, pxx, smooth = _spectra(records, dt_s, st)
     lo, hi = st.band_hz
     nyq = 0.5 / dt_s
     if hi >= nyq:
@@ -344,7 +351,6 @@ def natural_identification(
             f"spectrum: found {found}; {advice}"
         )
     best = np.sort(peaks[np.argsort(props["prominences"])[-2:]])
-    records = _records(signal)
     n = int(records[0].size)
     stats = SpectrumStatistics.of(n, dt_s, st, len(records))
     fits = [_resonance_fit(f, pxx, float(f[idx[p]]), st.fit_half_width_hz, stats, dt_s) for p in best]

@@ -33,7 +33,7 @@ import numpy as np
 
 from traction_estimator.estimation import DesignStage
 from traction_plant.errors import ParameterError
-from traction_plant.params_io import read_named_yaml
+from traction_plant.params_io import dataclass_from_mapping, read_named_yaml
 from traction_plant.validation import require_fields_positive, require_int_in
 
 CALIBRATION_DIR = Path(__file__).parent / "data" / "identification"
@@ -127,15 +127,19 @@ class IdentificationCalibration:
         b3 = float(np.interp(cr_ratio, self._cr, [p.omega3_bias for p in self.points]))
         return b2, b3
 
+    def require_stage(self, stage: DesignStage) -> None:
+        """Refuse a design stage of another drive series than the one this calibration was made for."""
+        if stage.name != self.name:
+            raise ParameterError(
+                f"identification calibration {self.name!r} does not hold for the design stage {stage.name!r}"
+            )
+
     def correct(
         self, omega2_rad_s: float, omega3_rad_s: float, stage: DesignStage, iterations: int = 3
     ) -> tuple[float, float]:
         """The drive-train's frequencies behind identified ones: ``omega / (1 + bias(c_r'))``, with ``c_r'``
         estimated from the corrected frequencies (fixed point, ``iterations`` passes)."""
-        if stage.name != self.name:
-            raise ParameterError(
-                f"identification calibration {self.name!r} does not hold for the design stage {stage.name!r}"
-            )
+        self.require_stage(stage)
         w2, w3 = omega2_rad_s, omega3_rad_s
         for _ in range(iterations):
             b2, b3 = self.bias(stage.estimate(w2, w3).cr_ratio)
@@ -164,36 +168,20 @@ class IdentificationCalibration:
         unknown = set(data) - {"schema_version", "name", "run", "points"}
         if unknown:
             raise ParameterError(f"{where}: unknown field(s) {', '.join(sorted(unknown))}")
+        run = dataclass_from_mapping(IdentificationRun, data.get("run"), f"{where}: run")
+        raw_points = data.get("points")
+        if not isinstance(raw_points, list):
+            raise ParameterError(f"{where}: points must be a list, got {type(raw_points).__name__}")
+        points = tuple(
+            dataclass_from_mapping(CalibrationPoint, p, f"{where}: points[{i}]") for i, p in enumerate(raw_points)
+        )
+        name = data.get("name")
+        if not isinstance(name, str) or not name:
+            raise ParameterError(f"{where}: name must be a non-empty string, got {name!r}")
         try:
-            run = _build(IdentificationRun, data.get("run"), f"{where}: run")
-            raw_points = data.get("points")
-            if not isinstance(raw_points, list):
-                raise ParameterError(f"{where}: points must be a list, got {type(raw_points).__name__}")
-            points = tuple(_build(CalibrationPoint, p, f"{where}: points[{i}]") for i, p in enumerate(raw_points))
-            name = data.get("name")
-            if not isinstance(name, str) or not name:
-                raise ParameterError(f"{where}: name must be a non-empty string, got {name!r}")
             return cls(name, run, points)
         except ParameterError as exc:
-            if str(exc).startswith(where):
-                raise
             raise ParameterError(f"{where}: {exc}") from exc
-
-
-def _build(kind: Any, data: Any, where: str) -> Any:
-    """``kind(**data)`` with unknown / missing keys named."""
-    if not isinstance(data, dict):
-        raise ParameterError(f"{where} must be a mapping, got {type(data).__name__}")
-    names = {f.name for f in fields(kind)}
-    unknown, missing = set(data) - names, names - set(data)
-    if unknown:
-        raise ParameterError(f"{where}: unknown field(s) {', '.join(sorted(unknown))}")
-    if missing:
-        raise ParameterError(f"{where}: missing field(s) {', '.join(sorted(missing))}")
-    try:
-        return kind(**data)
-    except ParameterError as exc:
-        raise ParameterError(f"{where}: {exc}") from exc
 
 
 def load_identification_calibration(name_or_path: str | Path) -> IdentificationCalibration:

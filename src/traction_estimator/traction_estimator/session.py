@@ -135,6 +135,7 @@ class EstimatorSession:
             smoothing_hz=number(values, "identification.smoothing_hz"),
         )
         events = require_int_in("parameter identification.events", values["identification.events"], 1, 64)
+        window_s = number(values, "identification.window_s")
         cal_name = values["identification.calibration"]
         if not isinstance(cal_name, str):
             raise ParameterError(f"parameter identification.calibration must be a string, got {cal_name!r}")
@@ -142,14 +143,14 @@ class EstimatorSession:
             stage,
             dt_s=number(values, "dt_s"),
             poles=poles,
-            window_s=number(values, "identification.window_s"),
+            window_s=window_s,
             initial_frequencies_rad_s=(w2, w3) if w2 > 0 else None,
             events=events,
             calibration=_calibration(cal_name),
         )
         #: start-up warnings for the node's log (a calibration made for another identification run)
         self.notices: list[str] = []
-        cal, window_s = self.core.calibration, number(values, "identification.window_s")
+        cal = self.core.calibration
         if cal is not None and (events != cal.run.records or not math.isclose(window_s, cal.run.record_s)):
             self.notices.append(
                 f"identification.calibration {cal_name!r} holds for identifications of {cal.run.records} events "

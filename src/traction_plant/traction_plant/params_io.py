@@ -9,6 +9,8 @@ naming the file, the key and the value.
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Iterable
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -110,6 +112,32 @@ def _check_keys(where: str, data: Any, allowed: set[str]) -> dict[str, Any]:
     if unknown:
         raise ParameterError(f"{where}: unknown key(s) {', '.join(unknown)}")
     return data
+
+
+def dataclass_from_mapping(
+    kind: Any, data: Any, where: str, *, optional: Iterable[str] = (), ignore: Iterable[str] = ()
+) -> Any:
+    """``kind(**data)`` for a (frozen) dataclass read from a YAML mapping, every error naming ``where``.
+
+    An unknown key (not a field, not in ``ignore``) or a missing field (without a default the caller names
+    in ``optional``) is refused naming them; lists become tuples; the dataclass's own validation errors
+    (and a ``TypeError``) are prefixed with ``where``.
+    """
+    if not isinstance(data, dict):
+        raise ParameterError(f"{where} must be a mapping, got {type(data).__name__}")
+    names = {f.name for f in dataclasses.fields(kind) if f.init}
+    skip = set(ignore)
+    unknown = set(data) - names - skip
+    if unknown:
+        raise ParameterError(f"{where}: unknown field(s) {', '.join(sorted(unknown))}")
+    missing = names - set(data) - set(optional)
+    if missing:
+        raise ParameterError(f"{where}: missing field(s) {', '.join(sorted(missing))}")
+    kwargs = {k: (tuple(v) if isinstance(v, list) else v) for k, v in data.items() if k not in skip}
+    try:
+        return kind(**kwargs)
+    except (ParameterError, TypeError) as exc:
+        raise ParameterError(f"{where}: {exc}") from exc
 
 
 def load_drivetrain(

@@ -111,6 +111,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _window(bag: str, args: argparse.Namespace) -> tuple[NDArray[np.float64], str, float, int]:
     """One bag's motor speed in the ``--start-s`` / ``--duration-s`` window: ``(speed, topic, dt_s, step gaps)``."""
+    import numpy as np
+
     from traction_monitor.records import feedback_record
 
     rec = feedback_record(bag, args.topic, recover=args.recover)
@@ -129,7 +131,5 @@ def _window(bag: str, args: argparse.Namespace) -> tuple[NDArray[np.float64], st
     sel = t - t[0] >= args.start_s
     if args.duration_s > 0:
         sel &= t - t[0] < args.start_s + args.duration_s
-    import numpy as np
-
     gaps = int(np.count_nonzero(np.diff(st[sel]) != 1))
     return np.asarray(w[sel], dtype=float), topic, dt, gaps
