@@ -242,6 +242,85 @@ def test_realtime_run_finishes_its_bag_and_says_so(tmp_path: Path) -> None:
     assert info["topics"]["/plant/state"]["first_step"] == 0 and one["messages_lost"] == {}
 
 
+def test_a_run_that_named_no_error_still_says_what_went_wrong() -> None:
+    """A watchdog trip that recovered (the final health is OK again) and a drive that stopped short of the
+    scenario (another run's drive said 'done' on the same domain) each fail the run, named."""
+    from traction_bringup.run import _unfinished
+
+    complete = {"steps": 3000, "watchdog": {"trips": 0, "late_steps": 0, "first_trip_step": None}}
+    assert _unfinished(complete, 1e-3, 3.0) == ""
+    assert _unfinished({"steps": 3000, "watchdog": None}, 1e-3, 3.0) == ""  # lockstep: no watchdog
+    tripped = {"steps": 3000, "watchdog": {"trips": 2, "late_steps": 171, "first_trip_step": 1200}}
+    assert _unfinished(tripped, 1e-3, 3.0) == (
+        "watchdog: torque commands late, torque ramped to zero: 2 trips (first at step 1200 (1.200 s)), "
+        "171 steps ramped toward zero"
+    )
+    short = _unfinished({"steps": 1, "watchdog": complete["watchdog"]}, 1e-3, 30.0)
+    assert short.startswith("the drive stopped at step 1 (0.001 s) of the scenario's 30000 (30 s)"), short
+
+
+def _host_of(run_pid: int, process: str) -> int | None:
+    """The pid of ``traction run``'s host process ``process`` (its graph file's process name), if it runs."""
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmdline = (entry / "cmdline").read_bytes().split(b"\0")
+            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError, ValueError):
+            continue
+        if (
+            ppid == run_pid
+            and b"traction_bringup.host" in cmdline
+            and cmdline[-2].endswith(f"/{process}.json".encode())
+        ):
+            return int(entry.name)
+    return None
+
+
+@pytest.mark.ros
+def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Path) -> None:
+    """The control unit stopped for 0.3 s mid-run (SIGSTOP, as a stall would): the drive's watchdog trips and
+    ramps the torque, the commands come back and the run goes on to its end. The final health is OK again,
+    but the run says it failed, with the trips counted (it said "ok" before)."""
+    import os
+    import signal
+    import time
+
+    data = yaml.safe_load((scenario_dir() / "fig3_5_slip_levels.yaml").read_text())
+    data["duration_s"] = 4.0
+    scen = tmp_path / "rt.yaml"
+    scen.write_text(yaml.safe_dump(data))
+    bag = tmp_path / "rt.mcap"
+    cmd = [EXE, "run", str(scen), "--graph", "onboard", "--realtime", "--out", str(bag), "--json"]
+    run = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (bag.exists() and bag.stat().st_size > 200_000):  # the drive steps
+            assert run.poll() is None and time.monotonic() < deadline, run.communicate()[1][-3000:]
+            time.sleep(0.02)
+        unit = _host_of(run.pid, "control_unit")
+        assert unit is not None
+        os.kill(unit, signal.SIGSTOP)
+        time.sleep(0.3)
+        os.kill(unit, signal.SIGCONT)
+        out, err = run.communicate(timeout=300)
+    finally:
+        if run.poll() is None:
+            run.kill()
+    s = dict(strict_json(out.splitlines()[-1]))
+    assert run.returncode == 2 and s["status"] == "failed", err[-3000:]
+    assert s["error"].startswith("watchdog: torque commands late, torque ramped to zero: "), s["error"]
+    dog = s["watchdog"]
+    # 0.3 s without a command: at least 0.3 s - 10 ms timeout of ramping (the drive's 1 kHz timer may lag)
+    assert dog["trips"] >= 1 and dog["late_steps"] >= 250 and dog["first_trip_step"] is not None, dog
+    assert s["simulated_s"] == pytest.approx(4.0)  # the run went on to its end
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:
+        assert sum(1 for _ in reader.messages()) == s["messages_recorded"]
+
+
 @pytest.mark.ros
 def test_fig3_5_bag_shows_slip_stick_growing_with_slip(tmp_path: Path) -> None:
     """Issue 7 acceptance for fig3_5, on the recorded bag: slip-stick at the 2nd mode, amplitude grows with slip."""

@@ -168,13 +168,26 @@ def test_real_time_stale_commands_are_ignored_and_the_watchdog_trips() -> None:
     # a command for a step older than the watchdog timeout (10 ms) is stale: counted, not applied
     assert s.command(0, 900.0, T0 + 0.002)[0] is Decision.IGNORED and s.lockstep.duplicates == 1
     assert s.command(s.step, math.inf, T0 + 0.002)[0] is Decision.NON_FINITE
+    trip_step = s.step
     assert s.tick(T0 + 0.05)  # no fresh command for 10 ms: tripped, ramping
     assert s.watchdog_tripped
     assert s.applied_nm < 800.0 and s.findings()[0].level is Level.ERROR
+    # a fresh command recovers it; the summary still tells of the trip, with its step
+    assert s.command(s.step, 700.0, T0 + 0.051)[0] is Decision.APPLY
+    assert not s.tick(T0 + 0.052) and not s.watchdog_tripped and s.findings()[0].level is Level.OK
+    assert s.summary()["watchdog"] == {"trips": 1, "late_steps": 1, "first_trip_step": trip_step}
+    assert s.findings()[0].values["watchdog_trips"] == 1
 
 
 def test_the_summary_of_no_run() -> None:
-    assert NO_RUN == {"steps": 0, "published_steps": 0, "stepping_wall_s": None, "error": "", "command_latency": None}
+    assert NO_RUN == {
+        "steps": 0,
+        "published_steps": 0,
+        "stepping_wall_s": None,
+        "error": "",
+        "command_latency": None,
+        "watchdog": None,
+    }
     assert _session().summary() == {**NO_RUN}
 
 

@@ -66,6 +66,9 @@ def test_watchdog_applies_fresh_commands_and_ramps_late_ones() -> None:
     assert not tripped and torque == pytest.approx(1900.0)  # still ramping, tripped once
     wd.command(500.0, 0.013)  # a fresh command takes over again
     assert wd.tick(0.014) == (500.0, False) and not wd.tripped
+    # the trip that recovered is still counted: one trip, two periods ramped; a second lapse is a second trip
+    assert (wd.trips, wd.late_periods) == (1, 2)
+    assert wd.tick(0.0241)[1] and (wd.trips, wd.late_periods) == (2, 3)
 
 
 def test_watchdog_ramps_in_a_fault_even_with_fresh_commands() -> None:

@@ -454,6 +454,26 @@ def _identified(est: dict[str, Any]) -> dict[str, Any] | None:
     return {k.removeprefix("estimate_"): est[k] for k in keys if k in est}
 
 
+def _unfinished(plant: dict[str, Any], dt_s: float, duration_s: float) -> str:
+    """What a run that named no error still did wrong ("" if nothing): the real-time drive's watchdog tripped
+    (a late command; one that recovered counts too), or the drive stopped short of the scenario's end."""
+    watchdog = plant.get("watchdog") or {}
+    if watchdog.get("trips"):
+        first = watchdog.get("first_trip_step")
+        at = f"first at step {first} ({first * dt_s:.3f} s)" if first is not None else "first step unknown"
+        return (
+            f"watchdog: torque commands late, torque ramped to zero: {watchdog['trips']} trips ({at}), "
+            f"{watchdog.get('late_steps', 0)} steps ramped toward zero"
+        )
+    steps, total = int(plant.get("steps") or 0), round(duration_s / dt_s)
+    if steps < total:
+        return (
+            f"the drive stopped at step {steps} ({steps * dt_s:.3f} s) of the scenario's {total} "
+            f"({duration_s:g} s) and named no error (another run on this ROS domain? its diagnostics say 'done')"
+        )
+    return ""
+
+
 def _exit_code(outcome: dict[str, Any], lost: dict[str, int]) -> int:
     """0 complete, 1 messages lost, 2 the run failed, 130 / 143 interrupted by SIGINT / SIGTERM."""
     if outcome.get("interrupted"):
@@ -488,6 +508,8 @@ def _summarise(
         outcome["error"] = outcome.get("error") or f"bag {bag}: {exc}"
         info = inspect_bag(bag, recover=True)
     recorded = {t: v["count"] for t, v in info["topics"].items()}
+    if not outcome.get("error") and not interrupted:
+        outcome["error"] = _unfinished(plant, dt_s, scenario.duration_s)
     expected = _expected_counts(
         int(outcome.get("published_steps") or 0),
         topics,
@@ -517,6 +539,8 @@ def _summarise(
         "stepping_realtime_factor": None if not stepping_wall_s else simulated_s / stepping_wall_s,
         # real time: the drive's own measure, its publish of a step -> the arrival of that step's command
         "command_latency_ms": plant.get("command_latency"),
+        # real time: the drive's watchdog (trips, steps ramped toward zero, the step of the first trip)
+        "watchdog": plant.get("watchdog"),
         "vibration_events": mon.get("events", 0),
         "max_t67_amplitude_nm": mon.get("max_t67_amplitude_nm", 0.0),
         "mean_t67_amplitude_nm": mon.get("mean_t67_amplitude_nm", 0.0),
@@ -721,6 +745,9 @@ def format_summary(s: dict[str, Any]) -> str:
             f"p99 {lat['p99_ms']:.2f} ms, max {lat['max_ms']:.1f} ms; {lat['within_limit_percent']:.2f} % of "
             f"{lat['steps_sent']} steps answered within {lat['limit_ms']:g} ms"
         )
+    dog = s.get("watchdog")
+    if dog:
+        lines.append(f"  watchdog: {dog['trips']} trips, {dog['late_steps']} steps ramped toward zero")
     lines += [
         f"  vibration events: {s['vibration_events']}, T67 amplitude max {s['max_t67_amplitude_nm'] / 1e3:.1f} kN*m, "
         f"mean {s['mean_t67_amplitude_nm'] / 1e3:.1f} kN*m",

@@ -33,6 +33,7 @@ NO_RUN: dict[str, object] = {
     "stepping_wall_s": None,
     "error": "",
     "command_latency": None,
+    "watchdog": None,
 }
 
 
@@ -100,6 +101,7 @@ class DriveSession:
         self.last_published_s = math.inf
         self.published_steps = 0  # what a supervisor drains the recorder against
         self.stepping_first_s: float | None = None
+        self.first_trip_step: int | None = None  # real time: the step at which the watchdog first tripped
 
     @property
     def lockstep_mode(self) -> bool:
@@ -236,6 +238,8 @@ class DriveSession:
         """One real-time period: advance with the watchdog's torque; True if the watchdog just tripped."""
         self.started = True
         self.applied_nm, tripped = self.watchdog.tick(now_s, fault=self.fault)
+        if tripped and self.first_trip_step is None:
+            self.first_trip_step = self.step
         self.sim.advance(self.applied_nm)
         return tripped
 
@@ -377,15 +381,27 @@ class DriveSession:
         if not self.lockstep_mode:
             values["command_latency_p99_ms"] = f"{1e3 * self.latency.percentile_s(99):.2f}"
             values["command_latency_max_ms"] = f"{1e3 * self.latency.max_s:.2f}"
+            values["watchdog_trips"] = self.watchdog.trips
         return [Finding("plant", Level.OK if ok else Level.ERROR, text, values, "simulation")]
 
     def summary(self) -> dict[str, object]:
         """Steps, steps published, the stepping wall time, the error ("" if none; :data:`NO_RUN` before a run) and,
-        in real time, the command latency (:meth:`CommandLatency.summary`, limit 2 ms)."""
+        in real time, the command latency (:meth:`CommandLatency.summary`, limit 2 ms) and the watchdog's trips
+        (:meth:`watchdog_summary`)."""
         return {
             "steps": self.step,
             "published_steps": self.published_steps,
             "stepping_wall_s": self.stepping_wall_s,
             "error": self.error,
             "command_latency": None if self.lockstep_mode else self.latency.summary(),
+            "watchdog": None if self.lockstep_mode else self.watchdog_summary(),
+        }
+
+    def watchdog_summary(self) -> dict[str, int | None]:
+        """Real time: how often the watchdog tripped (``trips``; one that recovered on the next fresh command
+        counts too), the periods it ramped the torque (``late_steps``) and the step of its first trip."""
+        return {
+            "trips": self.watchdog.trips,
+            "late_steps": self.watchdog.late_periods,
+            "first_trip_step": self.first_trip_step,
         }

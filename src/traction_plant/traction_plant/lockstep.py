@@ -120,6 +120,13 @@ class Watchdog:
         Ramp rate to zero when late, before the first command, or in a fault.
     dt_s
         Control period.
+
+    Attributes
+    ----------
+    trips
+        How often a command became late (a trip that recovers on the next fresh command still counts).
+    late_periods
+        Periods applied under a tripped watchdog (the torque ramping toward zero).
     """
 
     timeout_s: float
@@ -129,6 +136,8 @@ class Watchdog:
     latest_time_s: float = -math.inf
     applied_nm: float = 0.0
     tripped: bool = False
+    trips: int = 0
+    late_periods: int = 0
 
     def __post_init__(self) -> None:
         require_fields_positive(self, "timeout_s", "ramp_nm_per_s", "dt_s")
@@ -146,6 +155,8 @@ class Watchdog:
         late = self.latest_nm is not None and now_s - self.latest_time_s > self.timeout_s
         just_tripped = late and not self.tripped
         self.tripped = late
+        self.trips += just_tripped
+        self.late_periods += late
         if late or fault or self.latest_nm is None:
             self.applied_nm = ramp_toward_zero(self.applied_nm, self.ramp_nm_per_s, self.dt_s)
         else:
