@@ -295,6 +295,8 @@ def realtime_latency(
             "cpu_ms_per_step": 1e3 * per_step,
             "status": summary.get("status"),
             "error": summary.get("error"),
+            # real time: the drive's watchdog trips (a trip that recovered fails the run too)
+            "watchdog_trips": (summary.get("watchdog") or {}).get("trips"),
             "realtime_factor": summary["realtime_factor"],
             "stepping_realtime_factor": summary.get("stepping_realtime_factor"),
         }
@@ -369,7 +371,7 @@ def graph_rows(scenario: str, realtime_s: float, env: dict[str, str], floor_us: 
                 f"max {lat['max_ms']:.1f} ms, "
                 f"{lat['answered_within_2_ms_percent']:.2f} % of {lat['feedback_steps']} steps answered within 2 ms, "
                 f"CPU {lat['cpu_ms_per_step']:.3f} ms per step, "
-                f"status {lat['status']}"
+                f"watchdog trips {lat['watchdog_trips']}, status {lat['status']}"
             )
     return out
 
