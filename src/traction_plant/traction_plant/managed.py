@@ -46,6 +46,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.lifecycle import LifecycleNode, LifecyclePublisher, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -57,6 +58,7 @@ from traction_plant.authority import Endpoint
 from traction_plant.diagnosis import Finding, Level, axle_of
 from traction_plant.errors import ParameterError, TractionError
 from traction_plant.jsonout import dumps as json_dumps
+from traction_plant.node_logger import NodeLogger
 from traction_plant.node_runner import make_executor
 from traction_plant.supervision import StopSignals, die_with_parent
 
@@ -169,6 +171,7 @@ class ManagedNode(LifecycleNode, Generic[S]):
 
     def __init__(self, node_name: str, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
+        self._node_logger = NodeLogger(super().get_logger().name)
         self.declare_parameter(
             "autostart",
             True,
@@ -188,6 +191,12 @@ class ManagedNode(LifecycleNode, Generic[S]):
         self._followers: list[Follower] = []
         self.add_pre_set_parameters_callback(self._coerce_sets)  # run-time sets: an integer for a float
         self._base = self._entities()
+
+    def get_logger(self) -> RcutilsLogger:
+        """The node's logger: rclpy's, without its per-message source lookup (:class:`NodeLogger`: a log call
+        in a control callback costs microseconds, not the 0.4-55 ms that stalled the loop)."""
+        logger = self.__dict__.get("_node_logger")
+        return logger if logger is not None else super().get_logger()
 
     @property
     def s(self) -> S:
