@@ -33,6 +33,7 @@ manager can.
 
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 import time
@@ -79,6 +80,15 @@ def endpoints_of(node: Any, topic: str) -> list[Endpoint]:
         Endpoint(f"{i.node_namespace.rstrip('/')}/{i.node_name}", bytes(i.endpoint_gid).hex())
         for i in node.get_publishers_info_by_topic(topic)
     ]
+
+
+def settle_heap() -> None:
+    """Collect the garbage of the start-up once, then freeze what survives (:func:`gc.freeze`): a node is
+    activated before its run, and the full (generation 2) collections of its run then scan only what the run
+    allocated, not the drive train, the designs and the modules loaded at start-up (one of 13.8 ms stalled
+    the real-time drive and tripped its watchdog; issue 18)."""
+    gc.collect()
+    gc.freeze()
 
 
 #: bound on taking the messages already queued after a stop signal (:meth:`ManagedNode.draining`)
@@ -454,6 +464,7 @@ class ManagedNode(LifecycleNode, Generic[S]):
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         ret = super().on_activate(state)  # enables the lifecycle publishers
         self.active = True
+        settle_heap()
         try:
             self.activate_node()
         except TractionError as exc:

@@ -1,6 +1,7 @@
-"""``NodeLogger``: a managed node's log reaches the console and ``/rosout`` as rclpy's did, with the caller's
-function, file and line, without rclpy's per-message source lookup (``inspect``), which stalled the control
-loop (issue 18). In a subprocess: the console format and the logger's level are process-wide."""
+"""A managed node's run-time hygiene (issue 18: what stalled the real-time loop). ``NodeLogger``: its log
+reaches the console and ``/rosout`` as rclpy's did, with the caller's function, file and line, without rclpy's
+per-message source lookup (``inspect``); activation freezes the start-up heap (``settle_heap``). In a
+subprocess: the console format, the logger's level and the collector are process-wide."""
 
 from __future__ import annotations
 
@@ -54,7 +55,11 @@ SCRIPT = textwrap.dedent(
     while len(got) < 3 and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
     mine = [m for m in got if m.name == "axle1.probe"]
-    print(json.dumps({"lines": lines, "rosout": [
+    import gc
+    frozen_before = gc.get_freeze_count()
+    node.trigger_configure()
+    node.trigger_activate()
+    print(json.dumps({"frozen": [frozen_before, gc.get_freeze_count()], "lines": lines, "rosout": [
         {"level": int(m.level), "msg": m.msg, "function": m.function, "file": m.file, "line": int(m.line)}
         for m in mine
     ]}))
@@ -87,3 +92,6 @@ def test_a_managed_nodes_log_reaches_console_and_rosout_with_its_call_site(
         (20, "news", "<module>", lines["info"]),
     ]
     assert all(m["file"] == str(script) for m in rosout)
+    # activation settled the heap: what start-up left is frozen, out of the run's full collections' scans
+    before, after = out["frozen"]
+    assert before == 0 and after > 10_000, out["frozen"]
