@@ -73,6 +73,14 @@ GOOD = {"schema_version": 1, "name": "g", "processes": [{"name": "a", "nodes": [
             r"process a.nice must be an integer in 0..19, got -5",
         ),
         ({"processes": [{"name": "a", "cpu_affinity": "0", "nodes": ["plant"]}]}, r"cpu_affinity must be a list"),
+        (
+            {"processes": [{"name": "a", "policy": "fifo", "nodes": ["plant"]}]},
+            r"process a.policy must be one of normal, idle, got 'fifo'",
+        ),
+        (
+            {"processes": [{"name": "a", "in_run": True, "policy": "idle", "nodes": ["plant"]}]},
+            r"process a: an in_run process keeps the run's scheduling \(policy\)",
+        ),
         ({"schema_version": 2}, r"schema_version must be 1, got 2"),
         (
             {"processes": [{"name": "a", "executor": "pool", "nodes": ["plant"]}]},
@@ -131,6 +139,14 @@ def test_a_host_applies_its_scheduling_and_refuses_a_missing_cpu() -> None:
     assert res.returncode == 0 and res.stdout.split() == [str(os.nice(0) + 7), "[0]"], res.stderr
     with pytest.raises(GraphFileError, match=r"cpu_affinity \[4096\]: CPU\(s\) \[4096\] not available here"):
         apply_scheduling(0, [4096])
+    # SCHED_IDLE (no privilege needed), inherited by the threads started after it (the middleware's)
+    script = (
+        "import os, threading; from traction_bringup.host import apply_scheduling; apply_scheduling(0, [], 'idle'); "
+        "t = threading.Thread(target=lambda: print(os.sched_getscheduler(0) == os.SCHED_IDLE, "
+        "os.sched_getscheduler(threading.get_native_id()) == os.SCHED_IDLE)); t.start(); t.join()"
+    )
+    res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=False)
+    assert res.returncode == 0 and res.stdout.split() == ["True", "True"], res.stderr
 
 
 @pytest.mark.ros

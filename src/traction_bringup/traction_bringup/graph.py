@@ -14,6 +14,7 @@ shape of the node graph on a vehicle's computers::
         nodes: [estimator, controller]   # a bare kind is {node: <kind>}
       - name: diagnostics
         nice: 10                  # scheduling of the whole process (its nodes share one thread)
+        policy: idle              # optional: SCHED_IDLE, the CPU only when no other process wants it
         cpu_affinity: [1]         # optional: the CPUs it may run on
         nodes:
           - node: monitor
@@ -22,7 +23,9 @@ shape of the node graph on a vehicle's computers::
 
 Keys. A **process**: ``name`` (unique), ``nodes`` (at least one), ``nice``
 (0..19: a process may only lower its own priority, no privilege needed),
-``cpu_affinity`` (CPU numbers), ``executor`` (``shared``: one executor for the
+``policy`` (``normal``, the default, or ``idle``: Linux's ``SCHED_IDLE``, which runs
+the process only on CPU time no other process wants and lets any of them preempt it at once; the opposite
+of a real-time priority, no privilege needed), ``cpu_affinity`` (CPU numbers), ``executor`` (``shared``: one executor for the
 process's nodes, the default; ``per_node``: each node on its own executor and
 thread, so that one blocked in a callback delays none of the others),
 ``in_run`` (true: hosted in the ``traction run`` process itself, managed by
@@ -60,7 +63,9 @@ KINDS: dict[str, tuple[str, str]] = {
     "recorder": ("traction_monitor.recorder_node", "RecorderNode"),
 }
 TOP_KEYS = {"schema_version", "name", "description", "processes"}
-PROCESS_KEYS = {"name", "nodes", "nice", "cpu_affinity", "in_run", "executor"}
+PROCESS_KEYS = {"name", "nodes", "nice", "policy", "cpu_affinity", "in_run", "executor"}
+#: a process's scheduling policy: ``normal`` (SCHED_OTHER) or ``idle`` (SCHED_IDLE)
+POLICIES = ("normal", "idle")
 #: ``executor`` of a process: every node on one (``shared``) or each on its own thread (``per_node``)
 EXECUTOR_MODES = ("shared", "per_node")
 NODE_KEYS = {"node", "name", "namespace", "parameters", "parameter_file"}
@@ -98,6 +103,7 @@ class ProcessSpec:
     cpu_affinity: tuple[int, ...] = ()
     in_run: bool = False
     executor: str = "shared"
+    policy: str = "normal"
 
 
 @dataclass(frozen=True)
@@ -214,6 +220,9 @@ def _process(where: str, raw: Any, index: str, base: Path) -> ProcessSpec:
     nice = raw.get("nice", 0)
     if not (isinstance(nice, int) and not isinstance(nice, bool) and 0 <= nice <= 19):
         raise GraphFileError(f"{where}: process {name}.nice must be an integer in 0..19, got {nice!r}")
+    policy = raw.get("policy", "normal")
+    if policy not in POLICIES:
+        raise GraphFileError(f"{where}: process {name}.policy must be one of {', '.join(POLICIES)}, got {policy!r}")
     cpus = raw.get("cpu_affinity", [])
     if not (isinstance(cpus, list) and all(isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in cpus)):
         raise GraphFileError(f"{where}: process {name}.cpu_affinity must be a list of CPU numbers, got {cpus!r}")
@@ -227,7 +236,9 @@ def _process(where: str, raw: Any, index: str, base: Path) -> ProcessSpec:
         )
     if in_run and executor != "shared":
         raise GraphFileError(f"{where}: process {name}: an in_run process has one shared executor")
-    return ProcessSpec(name, nodes, nice, tuple(cpus), in_run, executor)
+    if in_run and policy != "normal":
+        raise GraphFileError(f"{where}: process {name}: an in_run process keeps the run's scheduling (policy)")
+    return ProcessSpec(name, nodes, nice, tuple(cpus), in_run, executor, policy)
 
 
 def load_graph(name_or_path: str | Path) -> GraphSpec:

@@ -4,7 +4,7 @@
 starts for every process that is not hosted in the run itself. ``SPEC.json``
 (written by :func:`write_spec`) names the process, its scheduling and its nodes::
 
-    {"process": "control_unit", "nice": 0, "cpu_affinity": [], "executor": "shared",
+    {"process": "control_unit", "nice": 0, "policy": "normal", "cpu_affinity": [], "executor": "shared",
      "nodes": [{"kind": "estimator", "name": "estimator", "namespace": "/axle1",
                 "parameters": {...}, "parameter_file": null}, ...]}
 
@@ -57,6 +57,7 @@ def write_spec(
     spec = {
         "process": process.name,
         "nice": process.nice,
+        "policy": process.policy,
         "cpu_affinity": list(process.cpu_affinity),
         "executor": process.executor,
         "nodes": nodes,
@@ -65,9 +66,10 @@ def write_spec(
     return path
 
 
-def apply_scheduling(nice: int, cpu_affinity: list[int]) -> None:
-    """Lower this process's priority by ``nice`` and pin it to ``cpu_affinity`` (a CPU this machine lacks is
-    refused by name)."""
+def apply_scheduling(nice: int, cpu_affinity: list[int], policy: str = "normal") -> None:
+    """Lower this process's priority by ``nice`` (with ``policy`` ``idle``: to ``SCHED_IDLE``) and pin it to
+    ``cpu_affinity`` (a CPU this machine lacks is refused by name). Before rclpy starts: the threads it
+    creates (the middleware's) inherit all three."""
     if cpu_affinity:
         available = os.sched_getaffinity(0)
         missing = sorted(set(cpu_affinity) - available)
@@ -78,6 +80,10 @@ def apply_scheduling(nice: int, cpu_affinity: list[int]) -> None:
         os.sched_setaffinity(0, set(cpu_affinity))
     if nice:
         os.nice(nice)
+    if policy == "idle":
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    elif policy != "normal":
+        raise GraphFileError(f"policy {policy!r}: not one of normal, idle")
 
 
 def node_factory(node: dict[str, Any]) -> Callable[[], Any]:
@@ -107,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     spec = json.loads(Path(args[0]).read_text())
     label = f"host {spec['process']}"
     try:
-        apply_scheduling(int(spec.get("nice", 0)), list(spec.get("cpu_affinity", [])))
+        apply_scheduling(int(spec.get("nice", 0)), list(spec.get("cpu_affinity", [])), spec.get("policy", "normal"))
         factories = [node_factory(n) for n in spec["nodes"]]
     except GraphFileError as exc:
         print(f"{label}: error: {exc}", file=sys.stderr)
