@@ -26,8 +26,8 @@ Keys. A **process**: ``name`` (unique), ``nodes`` (at least one), ``nice``
 ``policy`` (``normal``, the default, or ``idle``: Linux's ``SCHED_IDLE``, which runs
 the process only on CPU time no other process wants and lets any of them preempt it at once; the opposite
 of a real-time priority, no privilege needed), ``cpu_affinity`` (CPU numbers),
-``executor`` (``shared``: one executor for the process's nodes, the default; ``per_node``: each node on its own executor and
-thread, so that one blocked in a callback delays none of the others),
+``executor`` (``shared``: one executor for the process's nodes, the default;
+``per_node``: each node on its own executor and thread, so that one blocked in a callback delays none of the others),
 ``in_run`` (true: hosted in the ``traction run`` process itself, managed by
 direct calls - the ``embedded`` shape; at most one such process). A **node**:
 ``node`` (its kind: ``plant``, ``estimator``, ``controller``, ``monitor``,
