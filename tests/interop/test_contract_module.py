@@ -110,3 +110,36 @@ def test_the_watch_names_every_scheme_and_state_the_message_defines() -> None:
     for prefix, names in (("STATE_", STATES), ("RECOMMENDATION_", RECOMMENDATIONS)):
         codes = {getattr(ControllerStatus, n) for n in dir(ControllerStatus) if n.startswith(prefix)}
         assert codes == set(names), prefix
+
+
+def test_the_drives_reused_messages_equal_freshly_built_ones_every_step() -> None:
+    """``DriveMessages`` (filled in place each step) against the one-message converters, field by field (the
+    generated ``__eq__``), over steps of a real simulation: a field left unfilled, stale or misordered fails."""
+    import numpy as np
+    from std_msgs.msg import Header
+
+    from tests._support.plant import plant_config
+    from traction_contract import convert
+    from traction_plant.simulation import Simulator
+    from traction_plant.timebase import step_to_ns
+
+    cfg = plant_config()
+    sim = Simulator(cfg)
+    msgs = convert.DriveMessages(len(cfg.drivetrain.inertia_names), len(cfg.drivetrain.shaft_names))
+    held = (msgs.speed, msgs.feedback, msgs.state, msgs.clock)
+    for k in range(300):
+        sim.advance(2000.0 + 300.0 * np.sin(0.05 * k))
+        out, ns = sim.outputs(), step_to_ns(sim.step_index, cfg.dt_s)
+        msgs.fill(out, ns)
+        header = Header(stamp=convert.stamp(ns))
+        assert msgs.speed == convert.vehicle_speed(out, header)
+        assert msgs.feedback == convert.drive_feedback(out, header)
+        assert msgs.state == convert.drive_train_state(out, header)
+        assert msgs.clock == convert.clock(convert.stamp(ns))
+    assert (msgs.speed, msgs.feedback, msgs.state, msgs.clock) == held and msgs.state.step == 300
+    assert list(msgs.state.inertia_speeds_rad_s) == out.inertia_speeds_rad_s.tolist()  # the last step's, exactly
+    with pytest.raises(ValueError, match=r"a stamp must be >= 0 ns, got -1"):
+        msgs.fill(out, -1)
+    n, m = len(out.inertia_speeds_rad_s), len(out.shaft_torques_nm)
+    with pytest.raises(ValueError, match=rf"plant/state: \({n},\) inertia speeds and \({m},\) shaft torques, the"):
+        convert.DriveMessages(n - 1, m).fill(out, 0)

@@ -8,6 +8,7 @@ field. Each converter takes the core's object by its attributes (a
 
 from __future__ import annotations
 
+import array
 import dataclasses
 from collections.abc import Mapping, Sequence
 from typing import Any, Protocol
@@ -64,6 +65,63 @@ def vehicle_speed(out: DriveOutputs, header: Any) -> VehicleSpeed:
     return VehicleSpeed(
         header=header, step=out.step, speed_m_s=out.train_speed_m_s, acceleration_m_s2=out.train_acceleration_m_s2
     )
+
+
+class DriveMessages:
+    """The drive's per-step messages (``vehicle/speed``, ``drive/feedback``, ``plant/state`` and, in lockstep,
+    ``/clock``), built once and filled in place every step (:meth:`fill`): no message, header, stamp or array
+    is allocated per step (constructing the three cost 33 us a step, filling them 6 us; rclpy serialises at
+    ``publish``, so one object serves every step). Their fields equal those of :func:`vehicle_speed`,
+    :func:`drive_feedback`, :func:`drive_train_state` and :func:`clock` of the same sample and stamp.
+
+    Parameters
+    ----------
+    inertias, shafts
+        Lengths of ``plant/state``'s ``inertia_speeds_rad_s`` and ``shaft_torques_nm``.
+    """
+
+    def __init__(self, inertias: int, shafts: int) -> None:
+        self.speed, self.feedback, self.state = VehicleSpeed(), DriveFeedback(), DriveTrainState()
+        self.clock = Clock()
+        self._all = (self.speed, self.feedback, self.state)
+        # the state's arrays are array.array('d') the message keeps (no copy); each step's values are copied
+        # into them through memoryviews (from the simulator's float64 arrays: no Python float per element)
+        self.state.inertia_speeds_rad_s = array.array("d", bytes(8 * inertias))
+        self.state.shaft_torques_nm = array.array("d", bytes(8 * shafts))
+        self._speeds = memoryview(self.state.inertia_speeds_rad_s)
+        self._torques = memoryview(self.state.shaft_torques_nm)
+
+    def fill(self, out: DriveOutputs, stamp_ns: int) -> None:
+        """All three from the sample ``out`` of one step, stamped ``stamp_ns`` (integer nanoseconds >= 0)."""
+        if stamp_ns < 0:
+            raise ValueError(f"a stamp must be >= 0 ns, got {stamp_ns}")
+        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        step = out.step
+        for msg in self._all:
+            msg.header.stamp.sec, msg.header.stamp.nanosec, msg.step = sec, nanosec, step
+        self.clock.clock.sec, self.clock.clock.nanosec = sec, nanosec
+        self.speed.speed_m_s, self.speed.acceleration_m_s2 = out.train_speed_m_s, out.train_acceleration_m_s2
+        self.feedback.motor_speed_rad_s = out.measured_motor_speed_rad_s
+        self.feedback.electromagnetic_torque_nm = out.estimated_torque_nm
+        st = self.state
+        speeds, torques = memoryview(out.inertia_speeds_rad_s), memoryview(out.shaft_torques_nm)
+        if speeds.shape != self._speeds.shape or torques.shape != self._torques.shape:
+            raise ValueError(
+                f"plant/state: {speeds.shape} inertia speeds and {torques.shape} shaft torques, "
+                f"the messages hold {self._speeds.shape} and {self._torques.shape}"
+            )
+        self._speeds[:], self._torques[:] = speeds, torques
+        st.electromagnetic_torque_nm = out.electromagnetic_torque_nm
+        st.hollow_shaft_torque_nm = out.hollow_shaft_torque_nm
+        st.wheelset_shaft_torque_nm = out.wheelset_shaft_torque_nm
+        st.direct_wheel_slip_m_s = out.direct_wheel_slip_m_s
+        st.indirect_wheel_slip_m_s = out.indirect_wheel_slip_m_s
+        st.direct_adhesion_coefficient = out.direct_adhesion_coefficient
+        st.indirect_adhesion_coefficient = out.indirect_adhesion_coefficient
+        st.direct_adhesion_gradient_s_m = out.direct_adhesion_gradient_s_m
+        st.indirect_adhesion_gradient_s_m = out.indirect_adhesion_gradient_s_m
+        st.train_speed_m_s = out.train_speed_m_s
+        st.adhesion_condition = out.adhesion_condition
 
 
 def stamp(ns: int) -> Time:

@@ -41,6 +41,7 @@ class ControllerNode(ManagedNode[ControllerSession]):
     def configure_node(self) -> None:
         self.session = ControllerSession(self.values_of(PARAMETERS))
         self._last_stamp: Any = None
+        self._cmd = TorqueCommand()  # reused: filled in place, nothing allocated per step
         self.pub_cmd, self.pub_status = self.publisher(tc.TORQUE_COMMAND), self.publisher(tc.CONTROLLER_STATUS)
         self.create_diagnostics()
         self._feedback_sub = self.follow(tc.DRIVE_FEEDBACK, self._on_feedback, tc.COMMAND_SUB_QOS.depth, history=False)
@@ -77,9 +78,9 @@ class ControllerNode(ManagedNode[ControllerSession]):
     def _send(self, answers: list[Answer]) -> None:
         for a in answers:  # each answer carries the header of the feedback it answers
             self._last_stamp = a.tag.stamp
-            self.pub_cmd.publish(
-                TorqueCommand(header=a.tag, step=a.step, torque_reference_nm=a.torque_nm, saturated=a.saturated)
-            )
+            cmd = self._cmd
+            cmd.header, cmd.step, cmd.torque_reference_nm, cmd.saturated = a.tag, a.step, a.torque_nm, a.saturated
+            self.pub_cmd.publish(cmd)
             if a.state_changed:  # FAULT an error, caution or STOP a warning, back to GO news
                 core = self.s.core
                 self.log_at(STATE_LEVEL[core.state], f"{core.state.name}: {core.cause}")

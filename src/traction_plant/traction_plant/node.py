@@ -23,7 +23,6 @@ from traction_plant.config import (
 from traction_plant.drive import NO_RUN, DriveSession
 from traction_plant.errors import TractionError
 from traction_plant.managed import ManagedNode, endpoints_of, spin_managed
-from traction_plant.timebase import step_to_ns
 
 
 class PlantNode(ManagedNode[DriveSession]):
@@ -45,6 +44,7 @@ class PlantNode(ManagedNode[DriveSession]):
     def configure_node(self) -> None:
         cfg, settings = plant_config_from_parameters(self.values_of(PLANT_PARAMETER_DEFAULTS))
         self.session = DriveSession(cfg, settings, self._t_node)
+        self._msgs = convert.DriveMessages(len(cfg.drivetrain.inertia_names), len(cfg.drivetrain.shaft_names))
         self.pub_clock, self.pub_feedback = self.publisher(tc.CLOCK), self.publisher(tc.DRIVE_FEEDBACK)
         self.pub_speed, self.pub_state = self.publisher(tc.VEHICLE_SPEED), self.publisher(tc.PLANT_STATE)
         self.pub_info = self.publisher(tc.DRIVE_INFO)
@@ -78,13 +78,14 @@ class PlantNode(ManagedNode[DriveSession]):
 
     def publish_step(self) -> None:
         # the controller's inputs first (speed, then feedback: it answers at once), then the passive readers'
-        out, header = self.s.sim.outputs(), self._header()
-        self.pub_speed.publish(convert.vehicle_speed(out, header))
-        self.pub_feedback.publish(convert.drive_feedback(out, header))
+        msgs = self._msgs  # reused: filled in place, nothing allocated per step
+        msgs.fill(self.s.sim.outputs(), self.s.stamp_ns)
+        self.pub_speed.publish(msgs.speed)
+        self.pub_feedback.publish(msgs.feedback)
         self.s.published(time.monotonic())
         if self.s.lockstep_mode:  # /clock paces a lockstep graph; in real time every node runs on wall time
-            self.pub_clock.publish(convert.clock(convert.stamp(step_to_ns(out.step, self.s.cfg.dt_s))))
-        self.pub_state.publish(convert.drive_train_state(out, header))
+            self.pub_clock.publish(msgs.clock)
+        self.pub_state.publish(msgs.state)
 
     def report_health(self) -> None:
         self.publish_health(self._header().stamp)
