@@ -102,6 +102,79 @@ def test_raw_header_parsers_match_deserialisation() -> None:
         assert stamp_ns_from_cdr(data) == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
 
 
+@pytest.mark.parametrize("big_endian", [False, True])
+def test_the_monitors_state_reader_matches_rclpy_over_layouts(big_endian: bool) -> None:
+    """``drive_train_state_from_cdr`` against rclpy's own serialisation: every frame_id length 0-8 (each
+    alignment of the step), arrays of 0, 1, 7 and 10 elements (the alignment of the doubles after them),
+    random values; big-endian CDR by swapping the body's fields (the encapsulation's byte order flag)."""
+    import numpy as np
+    from rclpy.serialization import serialize_message
+    from traction_msgs.msg import DriveTrainState
+
+    from traction_monitor.bag import drive_train_state_from_cdr
+
+    rng = np.random.default_rng(7)
+    for frame in range(9):
+        for n, m in ((0, 0), (1, 0), (0, 1), (7, 1), (10, 9)):
+            v = rng.normal(size=10) * 1e3
+            msg = DriveTrainState(
+                step=int(rng.integers(0, 2**63)),
+                inertia_speeds_rad_s=rng.normal(size=n).tolist(),
+                shaft_torques_nm=rng.normal(size=m).tolist(),
+                electromagnetic_torque_nm=v[0],
+                hollow_shaft_torque_nm=v[1],
+                wheelset_shaft_torque_nm=v[2],
+                direct_wheel_slip_m_s=v[3],
+                indirect_wheel_slip_m_s=v[4],
+                direct_adhesion_coefficient=v[5],
+                indirect_adhesion_coefficient=v[6],
+                direct_adhesion_gradient_s_m=v[7],
+                indirect_adhesion_gradient_s_m=v[8],
+                train_speed_m_s=v[9],
+                adhesion_condition=3,
+            )
+            msg.header.stamp.sec, msg.header.stamp.nanosec = int(rng.integers(0, 2**31)), 999_999_999
+            msg.header.frame_id = "f" * frame
+            data = bytes(serialize_message(msg))
+            if big_endian:
+                data = _to_big_endian_state(data, frame, n, m)
+            got = drive_train_state_from_cdr(data)
+            assert got.step == msg.step and got.stamp_ns == msg.header.stamp.sec * 10**9 + 999_999_999
+            assert (got.hollow_shaft_torque_nm, got.wheelset_shaft_torque_nm) == (v[1], v[2])
+            assert (got.indirect_wheel_slip_m_s, got.indirect_adhesion_gradient_s_m) == (v[4], v[8])
+    with pytest.raises(BagError, match=r"plant/state: 30 bytes of CDR do not hold a DriveTrainState"):
+        drive_train_state_from_cdr(data[:30])
+
+
+def _to_big_endian_state(data: bytes, frame: int, n: int, m: int) -> bytes:
+    """A little-endian DriveTrainState's CDR in big-endian order (the same offsets: alignment is per size)."""
+    import struct
+
+    out = bytearray(data)
+    out[1] = 0  # CDR_BE
+
+    def swap(fmt: str, pos: int) -> int:
+        (value,) = struct.unpack_from("<" + fmt, data, pos)
+        struct.pack_into(">" + fmt, out, pos, value)
+        return pos + struct.calcsize(fmt)
+
+    def align(pos: int, k: int) -> int:
+        return 4 + ((pos - 4 + k - 1) // k) * k
+
+    pos = swap("I", swap("I", swap("i", 4)))  # sec, nanosec, frame_id length
+    pos = swap("Q", align(pos + frame + 1, 8))  # step
+    for count in (n, m):
+        pos = swap("I", pos)
+        if count:
+            pos = align(pos, 8)
+            for _ in range(count):
+                pos = swap("d", pos)
+    pos = align(pos, 8)
+    for _ in range(10):
+        pos = swap("d", pos)
+    return bytes(out)
+
+
 def test_inspect_counts_and_finds_step_gaps(tmp_path: Path) -> None:
     from rclpy.serialization import serialize_message
     from traction_msgs.msg import DriveFeedback

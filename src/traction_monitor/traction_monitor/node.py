@@ -18,7 +18,6 @@ from typing import Any
 from traction_msgs.msg import (
     ControllerStatus,
     DriveTrainInfo,
-    DriveTrainState,
     ReducedModel,
     VehicleSpeed,
     VirtualSensors,
@@ -26,6 +25,7 @@ from traction_msgs.msg import (
 
 import traction_contract as tc
 from traction_contract import convert
+from traction_monitor.bag import drive_train_state_from_cdr
 from traction_monitor.session import PARAMETERS, RANGES, MonitorSession, MonitorSettings, Source, vehicle_label
 from traction_plant.diagnosis import axle_of
 from traction_plant.managed import ManagedNode, spin_managed
@@ -52,10 +52,12 @@ class MonitorNode(ManagedNode[MonitorSession]):
         settings = MonitorSettings(**{**v, **{k: float(v[k]) for k in RANGES}})
         self.session = MonitorSession(settings, time.monotonic())
         if settings.source is Source.PLANT:
-            self.follow(tc.PLANT_STATE, self._on_state, tc.INPUT_QOS.depth)
+            # raw: the six fields it reads, taken from the CDR (rclpy would build the whole message)
+            self.follow(tc.PLANT_STATE, self._on_state, tc.INPUT_QOS.depth, raw=True)
         else:
             self.follow(tc.VIRTUAL_SENSORS, self._on_virtual, tc.INPUT_QOS.depth)
-            self.follow(tc.PLANT_STATE, self._on_label, tc.INPUT_QOS.depth)  # a simulation's labels; none on a vehicle
+            # a simulation's labels; none on a vehicle
+            self.follow(tc.PLANT_STATE, self._on_label, tc.INPUT_QOS.depth, raw=True)
             self.follow(tc.VEHICLE_SPEED, self._on_speed, tc.COMMAND_SUB_QOS.depth, history=False)
             self.follow(tc.DRIVE_INFO, self._on_info, tc.LATCHED_QOS.depth)
         self._ground_m_s = self._wheel_radius_m = math.nan
@@ -87,16 +89,17 @@ class MonitorNode(ManagedNode[MonitorSession]):
         if delay > 0:
             time.sleep(delay)
 
-    def _on_state(self, m: DriveTrainState) -> None:
+    def _on_state(self, data: bytes) -> None:
         self._slowed()
-        stamp_ns = join_ns(m.header.stamp.sec, m.header.stamp.nanosec)
+        m = drive_train_state_from_cdr(data)
         t67, t45 = m.wheelset_shaft_torque_nm, m.hollow_shaft_torque_nm
         slip, grad = m.indirect_wheel_slip_m_s, m.indirect_adhesion_gradient_s_m
-        self.s.sample(m.step, stamp_ns, t67, t45, slip, grad, time.monotonic())
+        self.s.sample(m.step, m.stamp_ns, t67, t45, slip, grad, time.monotonic())
         if self.s.due():
             self.tick()
 
-    def _on_label(self, m: DriveTrainState) -> None:
+    def _on_label(self, data: bytes) -> None:
+        m = drive_train_state_from_cdr(data)
         self.s.label(m.step, m.indirect_wheel_slip_m_s, m.indirect_adhesion_gradient_s_m)
 
     def _on_virtual(self, m: VirtualSensors) -> None:

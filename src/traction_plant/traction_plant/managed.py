@@ -108,8 +108,11 @@ class Follower:
     volatile: a reader that asks for more than the writer offers is never matched).
     """
 
-    def __init__(self, node: Any, topic: Topic, callback: Callable[..., None], depth: int, history: bool) -> None:
+    def __init__(
+        self, node: Any, topic: Topic, callback: Callable[..., None], depth: int, history: bool, raw: bool = False
+    ) -> None:
         self.node, self.topic, self.callback, self.depth, self.history = node, topic, callback, depth, history
+        self.raw = raw  # the callback takes the serialised bytes (no message built)
         self.topic_name: str = node.resolve_topic_name(topic.name)
         self.msg_type = message_class(topic.type_name)
         self.profile = ReaderProfile(True, history, depth, 0)
@@ -123,7 +126,7 @@ class Follower:
 
     def _create(self, p: ReaderProfile) -> Any:
         qos = reader_qos(p, keep_all=False)
-        return self.node.create_subscription(self.msg_type, self.topic_name, self.callback, qos)
+        return self.node.create_subscription(self.msg_type, self.topic_name, self.callback, qos, raw=self.raw)
 
     def poll(self) -> str | None:
         """Re-subscribe when the publishers now offer less than the reader requires; returns a note if it did."""
@@ -311,12 +314,15 @@ class ManagedNode(LifecycleNode, Generic[S]):
         cls = message_class(topic.type_name)
         return self.create_lifecycle_publisher(cls, topic.name, qos or writer_qos(topic.latched))
 
-    def follow(self, topic: Topic, callback: Callable[..., None], depth: int, history: bool = True) -> Follower:
+    def follow(
+        self, topic: Topic, callback: Callable[..., None], depth: int, history: bool = True, raw: bool = False
+    ) -> Follower:
         """A guarded subscription on a contract topic that follows what its publishers offer (:class:`Follower`):
         created once a publisher exists, re-created when a later one offers less. ``history``: transient local
         when every publisher is (a late reader still gets the samples it missed, the latched value); else always
-        volatile (a critical-path reader that must not answer old samples)."""
-        follower = Follower(self, topic, self.guard(callback), depth, history)
+        volatile (a critical-path reader that must not answer old samples). ``raw``: the callback takes the
+        serialised CDR bytes."""
+        follower = Follower(self, topic, self.guard(callback), depth, history, raw)
         if not self._followers:
             self.create_timer(0.05, self._poll_followers)
         self._followers.append(follower)
