@@ -103,3 +103,36 @@ def test_a_minimal_default_qos_drive_connects_to_the_estimator_controller_and_mo
         # drive/info and vehicle/speed came: never the WARN of a silent default
         assert not [m for m in said if "no drive/info" in m or "no vehicle/speed" in m], said
         assert "re-subscribed to match it" in est.output()  # it says what it did
+
+
+@pytest.mark.ros
+def test_a_followers_readers_carry_no_qos_event_handlers_through_a_resubscription(ros_node: Any) -> None:
+    """``Follower`` re-creates its reader from a timer callback when a volatile publisher appears; the old
+    reader's incompatible-QoS event fires at that moment. With the default event handlers both could be
+    ready in one executor turn and the executor took the destroyed reader's event (an estimator died of
+    ``InvalidHandle``). Its readers, before and after the re-subscription, have none to take."""
+    from traction_msgs.msg import DriveFeedback
+
+    from traction_bringup.processes import spin_until
+    from traction_contract import DRIVE_FEEDBACK
+    from traction_plant.managed import Follower
+
+    got: list[Any] = []
+    follower = Follower(ros_node, DRIVE_FEEDBACK, got.append, 10, history=True)
+    first = follower.sub
+    assert first.event_handlers == [] and follower.profile.transient_local
+    pub = ros_node.create_publisher(DriveFeedback, "drive/feedback", 10)  # rclpy's defaults: volatile
+    notes: list[str] = []
+
+    def resubscribed() -> bool:
+        if (note := follower.poll()) is not None:
+            notes.append(note)
+        return follower.sub is not first
+
+    spin_until(ros_node, resubscribed, 30, "the follower's re-subscription")
+    assert "a volatile publisher; re-subscribed" in notes[0] and not follower.profile.transient_local
+    assert follower.sub.event_handlers == [] and first not in ros_node.subscriptions
+    spin_until(ros_node, lambda: follower.publisher_count >= 1, 30, "the new reader matched")
+    pub.publish(DriveFeedback(step=7))
+    spin_until(ros_node, lambda: bool(got), 30, "a message through the new reader")
+    assert got[0].step == 7

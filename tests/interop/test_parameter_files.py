@@ -8,6 +8,8 @@ that float) and carry their description and range.
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -80,7 +82,7 @@ def test_a_namespaced_node_reads_its_shipped_file_and_refuses_run_time_sets_of_s
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
 
-    from traction_bringup.processes import NodeProcess, spin_until
+    from traction_bringup.processes import GraphTimeoutError, NodeProcess, spin_until
 
     module, path, _defaults = _tables()[name]
     key, value = CHANGED[name]
@@ -100,27 +102,38 @@ def test_a_namespaced_node_reads_its_shipped_file_and_refuses_run_time_sets_of_s
         client = AsyncParameterClient(ros_node, f"/axle1/{name}")
         spin_until(ros_node, client.services_are_ready, 30, f"/axle1/{name} parameter services", [proc])
 
-        def call(future: Any) -> Any:
-            # 60 s: a node coming up on a loaded 2-core machine once needed more than 20
-            spin_until(ros_node, future.done, 60, f"/axle1/{name} parameter service", [proc])
-            return future.result()
+        def call(request: Callable[[], Any]) -> Any:
+            # a request sent before the server's response writer has matched this client is answered into the
+            # void (discovery is asymmetric; CI once waited 60 s for one answer): re-sent every 5 s for 60 s
+            # (a node coming up on a loaded 2-core machine once needed more than 20). The requests are
+            # idempotent: gets, describes, and sets of the same value
+            deadline = time.monotonic() + 60.0
+            while True:
+                future = request()
+                try:
+                    spin_until(ros_node, future.done, 5, f"/axle1/{name} parameter service", [proc])
+                    return future.result()
+                except GraphTimeoutError:
+                    proc.check_alive()  # a dead node is the failure, not a lost answer
+                    if time.monotonic() > deadline:
+                        raise
 
-        (got,) = call(client.get_parameters([key])).values
+        (got,) = call(lambda: client.get_parameters([key])).values
         read = got.double_value if got.type == ParameterType.PARAMETER_DOUBLE else got.integer_value
         assert read == value, f"{key} read {read!r} under /axle1, the file says {value!r}"
-        (described,) = call(client.describe_parameters([key])).descriptors
+        (described,) = call(lambda: client.describe_parameters([key])).descriptors
         assert described.description and described.read_only == (name != "controller")
         assert described.floating_point_range or described.integer_range, f"{key} has no range"
         if name == "controller":  # a run-time parameter: an integer is taken as the float, a bad value refused
-            (ok,) = call(client.set_parameters([Parameter(key, value=2000)])).results
+            (ok,) = call(lambda: client.set_parameters([Parameter(key, value=2000)])).results
             assert ok.successful, ok.reason
-            (got,) = call(client.get_parameters([key])).values
+            (got,) = call(lambda: client.get_parameters([key])).values
             assert got.type == ParameterType.PARAMETER_DOUBLE and got.double_value == 2000.0
-            (bad,) = call(client.set_parameters([Parameter(key, value=-5.0)])).results
+            (bad,) = call(lambda: client.set_parameters([Parameter(key, value=-5.0)])).results
             assert (not bad.successful and key in bad.reason) or "range" in bad.reason, bad.reason
             startup = "dt_s"
         else:
             startup = key
-        (refused,) = call(client.set_parameters([Parameter(startup, value=value)])).results
+        (refused,) = call(lambda: client.set_parameters([Parameter(startup, value=value)])).results
         assert not refused.successful and "read-only" in refused.reason, refused.reason
         proc.check_alive()

@@ -29,7 +29,7 @@ from traction_monitor.recording import (
     reader_profile,
 )
 from traction_plant.errors import BagError
-from traction_plant.managed import ManagedNode, spin_managed
+from traction_plant.managed import NO_EVENT_HANDLERS, ManagedNode, spin_managed
 
 
 class RecorderNode(ManagedNode[Recording]):
@@ -85,7 +85,8 @@ class RecorderNode(ManagedNode[Recording]):
 
     def _subscribe(self, topic: str, cls: Any, p: ReaderProfile, stamped: bool) -> Any:
         self.s.plan.subscribed(topic, p)
-        return self.subscription(cls, topic, self._writer_for(topic, stamped), reader_qos(p), raw=True)
+        writer = self._writer_for(topic, stamped)  # re-subscribed from a callback: no QoS event handlers
+        return self.subscription(cls, topic, writer, reader_qos(p), raw=True, event_callbacks=NO_EVENT_HANDLERS)
 
     def _discover(self) -> None:
         s = self.s

@@ -45,6 +45,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.rcutils_logger import RcutilsLogger
@@ -97,6 +98,14 @@ DRAIN_S = 3.0
 DELIVER_S = 10.0
 
 
+#: a reader that is re-created from a callback carries no QoS event handlers: the incompatible-QoS event of the
+#: reader being replaced fires as the publisher that makes :meth:`Follower.poll` replace it appears, and when
+#: both were ready in one executor turn, the executor took the event of the reader just destroyed
+#: (``InvalidHandle: cannot use Destroyable``: an estimator died so beside a volatile drive, CI 2026-12-18).
+#: The replacement itself is logged (:meth:`ManagedNode.follow`), which is what the default handler said.
+NO_EVENT_HANDLERS = SubscriptionEventCallbacks(use_default_callbacks=False)
+
+
 class Follower:
     """A subscription that follows its publishers' offered QoS (the compatible-reader rule,
     :func:`traction_contract.qos.reader_profile`), so that a drive written with rclpy's defaults (volatile,
@@ -126,7 +135,9 @@ class Follower:
 
     def _create(self, p: ReaderProfile) -> Any:
         qos = reader_qos(p, keep_all=False)
-        return self.node.create_subscription(self.msg_type, self.topic_name, self.callback, qos, raw=self.raw)
+        return self.node.create_subscription(
+            self.msg_type, self.topic_name, self.callback, qos, raw=self.raw, event_callbacks=NO_EVENT_HANDLERS
+        )
 
     def poll(self) -> str | None:
         """Re-subscribe when the publishers now offer less than the reader requires; returns a note if it did."""
