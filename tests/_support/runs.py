@@ -9,7 +9,38 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from traction_plant.supervision import PARENT_PID_ENV
+
 EXE = str(Path(sys.executable).parent / "traction")
+
+
+def children_of(pid: int) -> list[int]:
+    """PIDs of the live processes started by the supervisor ``pid`` (their environment names it)."""
+    needle = f"{PARENT_PID_ENV}={pid}".encode()
+    out = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            env = (entry / "environ").read_bytes()
+            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if needle in env.split(b"\0") and state != "Z":
+            out.append(int(entry.name))
+    return out
+
+
+def host_of(run_pid: int, process: str) -> int | None:
+    """The pid of ``traction run``'s host process ``process`` (its graph file's process name), if it runs."""
+    for pid in children_of(run_pid):
+        try:
+            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"traction_bringup.host" in cmdline and cmdline[-2].endswith(f"/{process}.json".encode()):
+            return pid
+    return None
 
 
 def strict_json(text: str) -> Any:

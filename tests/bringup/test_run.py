@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 import yaml
 
-from tests._support.runs import EXE, bag_series, run_json, strict_json
+from tests._support.runs import EXE, bag_series, host_of, run_json, strict_json
 from traction_bringup.scenario import list_scenarios, load_scenario, scenario_dir
 from traction_plant.errors import ScenarioError
 
@@ -259,25 +259,6 @@ def test_a_run_that_named_no_error_still_says_what_went_wrong() -> None:
     assert short.startswith("the drive stopped at step 1 (0.001 s) of the scenario's 30000 (30 s)"), short
 
 
-def _host_of(run_pid: int, process: str) -> int | None:
-    """The pid of ``traction run``'s host process ``process`` (its graph file's process name), if it runs."""
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            cmdline = (entry / "cmdline").read_bytes().split(b"\0")
-            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
-        except (OSError, IndexError, ValueError):
-            continue
-        if (
-            ppid == run_pid
-            and b"traction_bringup.host" in cmdline
-            and cmdline[-2].endswith(f"/{process}.json".encode())
-        ):
-            return int(entry.name)
-    return None
-
-
 @pytest.mark.ros
 def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Path) -> None:
     """The control unit stopped for 0.3 s mid-run (SIGSTOP, as a stall would): the drive's watchdog trips and
@@ -299,7 +280,7 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
         while not (bag.exists() and bag.stat().st_size > 200_000):  # the drive steps
             assert run.poll() is None and time.monotonic() < deadline, run.communicate()[1][-3000:]
             time.sleep(0.02)
-        unit = _host_of(run.pid, "control_unit")
+        unit = host_of(run.pid, "control_unit")
         assert unit is not None
         os.kill(unit, signal.SIGSTOP)
         time.sleep(0.3)

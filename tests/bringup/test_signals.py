@@ -20,26 +20,9 @@ from typing import Any
 
 import pytest
 
-from traction_plant.supervision import PARENT_PID_ENV
+from tests._support.runs import children_of
 
 EXE = str(Path(sys.executable).parent / "traction")
-
-
-def children_of(pid: int) -> list[int]:
-    """PIDs of the live processes started by the supervisor ``pid`` (their environment names it)."""
-    needle = f"{PARENT_PID_ENV}={pid}".encode()
-    out = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            env = (entry / "environ").read_bytes()
-            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
-        except OSError:
-            continue
-        if needle in env.split(b"\0") and state != "Z":
-            out.append(int(entry.name))
-    return out
 
 
 def _start(shape: str, bag: Path) -> subprocess.Popen[str]:

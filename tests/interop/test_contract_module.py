@@ -136,6 +136,10 @@ def test_the_drives_reused_messages_equal_freshly_built_ones_every_step() -> Non
         assert msgs.feedback == convert.drive_feedback(out, header)
         assert msgs.state == convert.drive_train_state(out, header)
         assert msgs.clock == convert.clock(convert.stamp(ns))
+    # the field table against the message's own definition: every scalar after the arrays, none left out
+    fields = list(msgs.state.get_fields_and_field_types())
+    assert list(convert.STATE_SCALARS) == fields[fields.index("shaft_torques_nm") + 1 :]
+    assert all(getattr(msgs.state, f) == getattr(out, f) for f in convert.STATE_SCALARS)
     assert (msgs.speed, msgs.feedback, msgs.state, msgs.clock) == held and msgs.state.step == 300
     assert list(msgs.state.inertia_speeds_rad_s) == out.inertia_speeds_rad_s.tolist()  # the last step's, exactly
     with pytest.raises(ValueError, match=r"a stamp must be >= 0 ns, got -1"):

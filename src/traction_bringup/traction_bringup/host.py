@@ -25,7 +25,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from traction_bringup.graph import KINDS, GraphFileError, NodeSpec, ProcessSpec
+from traction_bringup.graph import KINDS, POLICIES, GraphFileError, NodeSpec, ProcessSpec
 
 
 def node_parameters(node: NodeSpec, scenario: dict[str, Any], fixed: dict[str, Any]) -> dict[str, Any]:
@@ -82,8 +82,8 @@ def apply_scheduling(nice: int, cpu_affinity: list[int], policy: str = "normal")
         os.nice(nice)
     if policy == "idle":
         os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-    elif policy != "normal":
-        raise GraphFileError(f"policy {policy!r}: not one of normal, idle")
+    elif policy not in POLICIES:
+        raise GraphFileError(f"policy {policy!r}: not one of {', '.join(POLICIES)}")
 
 
 def node_factory(node: dict[str, Any]) -> Callable[[], Any]:

@@ -67,10 +67,27 @@ def vehicle_speed(out: DriveOutputs, header: Any) -> VehicleSpeed:
     )
 
 
+#: ``plant/state``'s scalar fields after its arrays, each named as the plant's sample names it
+#: (:func:`drive_train_state` and :class:`DriveMessages` both copy exactly these)
+STATE_SCALARS = (
+    "electromagnetic_torque_nm",
+    "hollow_shaft_torque_nm",
+    "wheelset_shaft_torque_nm",
+    "direct_wheel_slip_m_s",
+    "indirect_wheel_slip_m_s",
+    "direct_adhesion_coefficient",
+    "indirect_adhesion_coefficient",
+    "direct_adhesion_gradient_s_m",
+    "indirect_adhesion_gradient_s_m",
+    "train_speed_m_s",
+    "adhesion_condition",
+)
+
+
 class DriveMessages:
     """The drive's per-step messages (``vehicle/speed``, ``drive/feedback``, ``plant/state`` and, in lockstep,
     ``/clock``), built once and filled in place every step (:meth:`fill`): no message, header, stamp or array
-    is allocated per step (constructing the three cost 33 us a step, filling them 6 us; rclpy serialises at
+    is allocated per step (constructing the three cost 33 us a step, filling them 7 us; rclpy serialises at
     ``publish``, so one object serves every step). Their fields equal those of :func:`vehicle_speed`,
     :func:`drive_feedback`, :func:`drive_train_state` and :func:`clock` of the same sample and stamp.
 
@@ -93,9 +110,7 @@ class DriveMessages:
 
     def fill(self, out: DriveOutputs, stamp_ns: int) -> None:
         """All three from the sample ``out`` of one step, stamped ``stamp_ns`` (integer nanoseconds >= 0)."""
-        if stamp_ns < 0:
-            raise ValueError(f"a stamp must be >= 0 ns, got {stamp_ns}")
-        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        sec, nanosec = _sec_nanosec(stamp_ns)
         step = out.step
         for msg in self._all:
             msg.header.stamp.sec, msg.header.stamp.nanosec, msg.step = sec, nanosec, step
@@ -103,7 +118,6 @@ class DriveMessages:
         self.speed.speed_m_s, self.speed.acceleration_m_s2 = out.train_speed_m_s, out.train_acceleration_m_s2
         self.feedback.motor_speed_rad_s = out.measured_motor_speed_rad_s
         self.feedback.electromagnetic_torque_nm = out.estimated_torque_nm
-        st = self.state
         speeds, torques = memoryview(out.inertia_speeds_rad_s), memoryview(out.shaft_torques_nm)
         if speeds.shape != self._speeds.shape or torques.shape != self._torques.shape:
             raise ValueError(
@@ -111,24 +125,21 @@ class DriveMessages:
                 f"the messages hold {self._speeds.shape} and {self._torques.shape}"
             )
         self._speeds[:], self._torques[:] = speeds, torques
-        st.electromagnetic_torque_nm = out.electromagnetic_torque_nm
-        st.hollow_shaft_torque_nm = out.hollow_shaft_torque_nm
-        st.wheelset_shaft_torque_nm = out.wheelset_shaft_torque_nm
-        st.direct_wheel_slip_m_s = out.direct_wheel_slip_m_s
-        st.indirect_wheel_slip_m_s = out.indirect_wheel_slip_m_s
-        st.direct_adhesion_coefficient = out.direct_adhesion_coefficient
-        st.indirect_adhesion_coefficient = out.indirect_adhesion_coefficient
-        st.direct_adhesion_gradient_s_m = out.direct_adhesion_gradient_s_m
-        st.indirect_adhesion_gradient_s_m = out.indirect_adhesion_gradient_s_m
-        st.train_speed_m_s = out.train_speed_m_s
-        st.adhesion_condition = out.adhesion_condition
+        state = self.state
+        for name in STATE_SCALARS:
+            setattr(state, name, getattr(out, name))
+
+
+def _sec_nanosec(ns: int) -> tuple[int, int]:
+    """Integer nanoseconds >= 0 as a stamp's ``(sec, nanosec)`` (exact: no float on the way)."""
+    if ns < 0:
+        raise ValueError(f"a stamp must be >= 0 ns, got {ns}")
+    return divmod(int(ns), 1_000_000_000)
 
 
 def stamp(ns: int) -> Time:
     """A ``builtin_interfaces/Time`` of integer nanoseconds >= 0 (exact: no float on the way)."""
-    if ns < 0:
-        raise ValueError(f"a stamp must be >= 0 ns, got {ns}")
-    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    sec, nanosec = _sec_nanosec(ns)
     return Time(sec=sec, nanosec=nanosec)
 
 
@@ -144,17 +155,7 @@ def drive_train_state(out: DriveOutputs, header: Any) -> DriveTrainState:
         step=out.step,
         inertia_speeds_rad_s=out.inertia_speeds_rad_s.tolist(),
         shaft_torques_nm=out.shaft_torques_nm.tolist(),
-        electromagnetic_torque_nm=out.electromagnetic_torque_nm,
-        hollow_shaft_torque_nm=out.hollow_shaft_torque_nm,
-        wheelset_shaft_torque_nm=out.wheelset_shaft_torque_nm,
-        direct_wheel_slip_m_s=out.direct_wheel_slip_m_s,
-        indirect_wheel_slip_m_s=out.indirect_wheel_slip_m_s,
-        direct_adhesion_coefficient=out.direct_adhesion_coefficient,
-        indirect_adhesion_coefficient=out.indirect_adhesion_coefficient,
-        direct_adhesion_gradient_s_m=out.direct_adhesion_gradient_s_m,
-        indirect_adhesion_gradient_s_m=out.indirect_adhesion_gradient_s_m,
-        train_speed_m_s=out.train_speed_m_s,
-        adhesion_condition=out.adhesion_condition,
+        **{name: getattr(out, name) for name in STATE_SCALARS},
     )
 
 

@@ -165,15 +165,22 @@ def stamp_ns_from_cdr(data: bytes | memoryview) -> int | None:
     return join_ns(int(sec), int(nsec))
 
 
+def _aligned8(pos: int) -> int:
+    """``pos`` moved up to the next 8-byte boundary of the CDR body (which starts after the 4-byte encapsulation)."""
+    return 4 + ((pos - 4 + 7) // 8) * 8
+
+
+def _header_and_step(data: bytes | memoryview, end: str) -> tuple[int, int, int, int]:
+    """``(sec, nanosec, step, offset after step)`` of a CDR message that starts ``std_msgs/Header``, ``uint64 step``."""
+    sec, nsec, n = struct.unpack_from(f"{end}iII", data, 4)  # n: frame_id length incl. NUL
+    pos = _aligned8(16 + n)  # 4 (encapsulation) + 8 (stamp) + 4 (length) + n, then the uint64's alignment
+    (step,) = struct.unpack_from(f"{end}Q", data, pos)
+    return int(sec), int(nsec), int(step), pos + 8
+
+
 def step_from_cdr(data: bytes | memoryview) -> int:
     """The ``step`` field that follows ``std_msgs/Header`` in the control-rate types."""
-    little = data[1] == 1
-    end = "<" if little else ">"
-    (n,) = struct.unpack_from(f"{end}I", data, 12)  # frame_id length incl. NUL
-    pos = 16 + n  # 4 (encapsulation) + 8 (stamp) + 4 (length) + n
-    pos = 4 + ((pos - 4 + 7) // 8) * 8  # uint64 aligned to 8 relative to the CDR body
-    (step,) = struct.unpack_from(f"{end}Q", data, pos)
-    return int(step)
+    return _header_and_step(data, "<" if data[1] == 1 else ">")[2]
 
 
 class StateSample(NamedTuple):
@@ -202,20 +209,16 @@ def drive_train_state_from_cdr(data: bytes | memoryview) -> StateSample:
     """
     end = "<" if data[1] == 1 else ">"
     try:
-        sec, nsec, n = struct.unpack_from(f"{end}iII", data, 4)
-        pos = 4 + ((16 + n - 4 + 7) // 8) * 8  # step: uint64 aligned to 8
-        (step,) = struct.unpack_from(f"{end}Q", data, pos)
-        pos += 8
+        sec, nsec, step, pos = _header_and_step(data, end)
         for _ in range(2):  # inertia_speeds_rad_s, shaft_torques_nm
             (count,) = struct.unpack_from(f"{end}I", data, pos)
             pos += 4
             if count:
-                pos = 4 + ((pos - 4 + 7) // 8) * 8 + 8 * count
-        pos = 4 + ((pos - 4 + 7) // 8) * 8
-        tail = _STATE_TAIL[end].unpack_from(data, pos)
+                pos = _aligned8(pos) + 8 * count
+        tail = _STATE_TAIL[end].unpack_from(data, _aligned8(pos))
     except struct.error as exc:
         raise BagError(f"plant/state: {len(data)} bytes of CDR do not hold a DriveTrainState ({exc})") from exc
-    return StateSample(int(step), join_ns(int(sec), int(nsec)), tail[1], tail[2], tail[4], tail[8])
+    return StateSample(step, join_ns(sec, nsec), tail[1], tail[2], tail[4], tail[8])
 
 
 class BagWriter:
