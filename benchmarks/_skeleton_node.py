@@ -8,9 +8,12 @@ and waits for ``drive/torque_command`` of step k; the controller answers a
 feedback once it has the speed of the same step; the estimator answers every
 feedback with ``estimator/virtual_sensors``; the monitor takes ``plant/state``
 and the virtual sensors; the recorder takes every control-rate topic raw (as
-the recorder node does), without writing. Whatever a real node computes comes
-on top, so the skeleton's real-time factor bounds what any implementation of
-the contract in rclpy reaches with this process layout on this machine.
+the recorder node does), without writing. Every reader takes the raw bytes and
+reads only the ``step`` from them (the cheapest read rclpy offers: the nodes
+themselves read raw or through ``traction_contract.cdr.FlatDecoder``, issue 18).
+Whatever a real node computes comes on top, so the skeleton's real-time factor
+bounds what any implementation of the contract in rclpy reaches with this
+process layout on this machine.
 
 The ``echo`` role is the ping-pong partner of ``ping_pong`` (the smallest node
 that does what the controller does on the contract: one command per feedback,
@@ -21,7 +24,8 @@ latency from publishing a step's feedback to receiving its command (p50, p99, th
 
 Usage: ``python _skeleton_node.py ROLE[+ROLE...] [STEPS]``; roles joined by ``+`` are
 composed in one process on one executor (a graph file's process: ``controller+estimator``
-is the onboard control unit). The plant prints ``{"steps": N, "wall_s": ..., "cpu_s": ...}``
+is the onboard control unit; ``plant+controller+estimator+monitor+recorder`` the embedded graph).
+The plant prints ``{"steps": N, "wall_s": ..., "cpu_s": ...}``
 (first to last step; ``cpu_s`` its own process's CPU over them) and exits; the others run
 until SIGINT. The executor is ``$TRACTION_EXECUTOR`` (``single`` | ``events``).
 """
@@ -31,7 +35,6 @@ from __future__ import annotations
 import json
 import sys
 import time
-from typing import Any
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -40,6 +43,7 @@ from rosgraph_msgs.msg import Clock
 from traction_msgs.msg import DriveFeedback, DriveTrainState, TorqueCommand, VehicleSpeed, VirtualSensors
 
 from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS, INPUT_QOS
+from traction_monitor.bag import step_from_cdr
 from traction_plant.lockstep import CommandLatency
 from traction_plant.node_runner import make_executor
 
@@ -67,7 +71,7 @@ class Plant(Node):
         self.pub_state = self.create_publisher(DriveTrainState, "plant/state", CONTROL_QOS)
         self.pub_speed = self.create_publisher(VehicleSpeed, "vehicle/speed", CONTROL_QOS)
         self.pub_feedback = self.create_publisher(DriveFeedback, "drive/feedback", CONTROL_QOS)
-        self.create_subscription(TorqueCommand, "drive/torque_command", self._on_command, COMMAND_SUB_QOS)
+        self.create_subscription(TorqueCommand, "drive/torque_command", self._on_command, COMMAND_SUB_QOS, raw=True)
         self.inertias = [0.0] * 10  # the branched drive's ten inertias, nine shafts
         self.shafts = [0.0] * 9
 
@@ -97,8 +101,8 @@ class Plant(Node):
         self.pub_speed.publish(VehicleSpeed(header=state.header, step=k, speed_m_s=10.0))
         self.pub_feedback.publish(DriveFeedback(header=state.header, step=k, motor_speed_rad_s=100.0))
 
-    def _on_command(self, m: TorqueCommand) -> None:
-        if m.step != self.k or self.done:
+    def _on_command(self, data: bytes) -> None:
+        if step_from_cdr(data) != self.k or self.done:
             return
         if self.k == 0:
             self.t_first, self.cpu_first = time.perf_counter(), time.process_time()
@@ -137,8 +141,8 @@ class RealTimePlant(Plant):
         self.publish_step()
         self.latency_meter.sent(self.k, time.monotonic())
 
-    def _on_command(self, m: TorqueCommand) -> None:
-        self.latency_meter.answered(m.step, time.monotonic())
+    def _on_command(self, data: bytes) -> None:
+        self.latency_meter.answered(step_from_cdr(data), time.monotonic())
 
     def latency(self) -> dict[str, float]:
         """Feedback published -> command received, ms: p50, p99, the steps answered and the share of the steps
@@ -158,25 +162,28 @@ class Controller(Node):
     def __init__(self) -> None:
         super().__init__("skeleton_controller")
         self.pub = self.create_publisher(TorqueCommand, "drive/torque_command", CONTROL_QOS)
-        self.create_subscription(DriveFeedback, "drive/feedback", self._on_feedback, COMMAND_SUB_QOS)
-        self.create_subscription(VehicleSpeed, "vehicle/speed", self._on_speed, COMMAND_SUB_QOS)
+        self.create_subscription(DriveFeedback, "drive/feedback", self._on_feedback, COMMAND_SUB_QOS, raw=True)
+        self.create_subscription(VehicleSpeed, "vehicle/speed", self._on_speed, COMMAND_SUB_QOS, raw=True)
         self.speed_step = -1
-        self.pending: DriveFeedback | None = None
+        self.pending = -1
+        self.command = TorqueCommand(torque_reference_nm=1.0)
 
-    def _on_speed(self, m: VehicleSpeed) -> None:
-        self.speed_step = m.step
-        if self.pending is not None and self.pending.step == m.step:
+    def _on_speed(self, data: bytes) -> None:
+        self.speed_step = step_from_cdr(data)
+        if self.pending == self.speed_step:
             self._answer(self.pending)
 
-    def _on_feedback(self, m: DriveFeedback) -> None:
-        if self.speed_step == m.step:
-            self._answer(m)
+    def _on_feedback(self, data: bytes) -> None:
+        step = step_from_cdr(data)
+        if self.speed_step == step:
+            self._answer(step)
         else:
-            self.pending = m
+            self.pending = step
 
-    def _answer(self, m: DriveFeedback) -> None:
-        self.pending = None
-        self.pub.publish(TorqueCommand(header=m.header, step=m.step, torque_reference_nm=1.0))
+    def _answer(self, step: int) -> None:
+        self.pending = -1
+        self.command.step = step
+        self.pub.publish(self.command)
 
 
 class Estimator(Node):
@@ -185,10 +192,12 @@ class Estimator(Node):
     def __init__(self) -> None:
         super().__init__("skeleton_estimator")
         self.pub = self.create_publisher(VirtualSensors, "estimator/virtual_sensors", CONTROL_QOS)
-        self.create_subscription(DriveFeedback, "drive/feedback", self._on_feedback, INPUT_QOS)
+        self.create_subscription(DriveFeedback, "drive/feedback", self._on_feedback, INPUT_QOS, raw=True)
+        self.sensors = VirtualSensors()
 
-    def _on_feedback(self, m: DriveFeedback) -> None:
-        self.pub.publish(VirtualSensors(header=m.header, step=m.step))
+    def _on_feedback(self, data: bytes) -> None:
+        self.sensors.step = step_from_cdr(data)
+        self.pub.publish(self.sensors)
 
 
 class Monitor(Node):
@@ -197,11 +206,11 @@ class Monitor(Node):
     def __init__(self) -> None:
         super().__init__("skeleton_monitor")
         self.count = 0
-        self.create_subscription(DriveTrainState, "plant/state", self._on_any, INPUT_QOS)
-        self.create_subscription(VirtualSensors, "estimator/virtual_sensors", self._on_any, INPUT_QOS)
+        self.create_subscription(DriveTrainState, "plant/state", self._on_any, INPUT_QOS, raw=True)
+        self.create_subscription(VirtualSensors, "estimator/virtual_sensors", self._on_any, INPUT_QOS, raw=True)
 
-    def _on_any(self, _: Any) -> None:
-        self.count += 1
+    def _on_any(self, data: bytes) -> None:
+        self.count += step_from_cdr(data) >= 0
 
 
 class Recorder(Node):
@@ -233,13 +242,15 @@ ROLES = {"controller": Controller, "estimator": Estimator, "monitor": Monitor, "
 
 
 def main() -> int:
-    role = sys.argv[1]
+    first, *others = sys.argv[1].split("+")
     rclpy.init()
     executor = make_executor()
     try:
-        if role in ("plant", "plant_rt"):
-            plant = Plant(int(sys.argv[2])) if role == "plant" else RealTimePlant(int(sys.argv[2]))
+        if first in ("plant", "plant_rt"):
+            plant = Plant(int(sys.argv[2])) if first == "plant" else RealTimePlant(int(sys.argv[2]))
             executor.add_node(plant)
+            for name in others:  # the embedded graph: the readers on the plant's executor
+                executor.add_node(ROLES[name]())
             deadline = time.monotonic() + 60
             while not plant.ready():
                 executor.spin_once(timeout_sec=0.05)
@@ -263,7 +274,7 @@ def main() -> int:
                 out.update(plant.latency())
             print(json.dumps(out), flush=True)
             return 0
-        for name in role.split("+"):
+        for name in (first, *others):
             executor.add_node(ROLES[name]())
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)

@@ -102,10 +102,13 @@ def skeleton(steps: int, env: dict[str, str]) -> dict[str, float]:
 
 
 #: the skeleton in a graph file's process layout: the passive processes (roles joined by +) and their nice
-SKELETON_SHAPES = {
+SKELETON_SHAPES: dict[str, tuple[tuple[str, int], ...]] = {
     "one_per_node": (("controller", 0), ("estimator", 0), ("monitor", 0), ("recorder", 0)),
     "onboard": (("controller+estimator", 0), ("monitor+recorder", 10)),
+    "embedded": (),
 }
+#: the roles composed with the plant in its own process
+SKELETON_WITH_PLANT = {"embedded": "+controller+estimator+monitor+recorder"}
 
 
 def skeleton_shape(steps: int, env: dict[str, str], shape: str, realtime: bool = False) -> dict[str, float]:
@@ -119,10 +122,15 @@ def skeleton_shape(steps: int, env: dict[str, str], shape: str, realtime: bool =
         for roles, nice in SKELETON_SHAPES[shape]
     ]
     try:
-        time.sleep(3.0)  # their start-up is not the steps' cost
+        time.sleep(3.0 if passive else 0.0)  # their start-up is not the steps' cost
         before = [process_cpu_s(p.pid) for p in passive]
         res = subprocess.run(
-            [sys.executable, str(HERE / "_skeleton_node.py"), "plant_rt" if realtime else "plant", str(steps)],
+            [
+                sys.executable,
+                str(HERE / "_skeleton_node.py"),
+                ("plant_rt" if realtime else "plant") + SKELETON_WITH_PLANT.get(shape, ""),
+                str(steps),
+            ],
             env=env,
             capture_output=True,
             text=True,

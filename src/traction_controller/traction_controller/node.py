@@ -23,7 +23,7 @@ import traction_contract as tc
 from traction_contract import convert
 from traction_controller.session import PARAMETERS, RANGES, RUNTIME_PARAMETERS, STATE_LEVEL, Answer, ControllerSession
 from traction_plant.errors import ParameterError
-from traction_plant.managed import ManagedNode, endpoints_of, spin_managed
+from traction_plant.managed import Decode, ManagedNode, endpoints_of, spin_managed
 from traction_plant.timebase import stamp_seconds
 
 
@@ -44,8 +44,12 @@ class ControllerNode(ManagedNode[ControllerSession]):
         self._cmd = TorqueCommand()  # reused: filled in place, nothing allocated per step
         self.pub_cmd, self.pub_status = self.publisher(tc.TORQUE_COMMAND), self.publisher(tc.CONTROLLER_STATUS)
         self.create_diagnostics()
-        self._feedback_sub = self.follow(tc.DRIVE_FEEDBACK, self._on_feedback, tc.COMMAND_SUB_QOS.depth, history=False)
-        self._speed_sub = self.follow(tc.VEHICLE_SPEED, self._on_speed, tc.COMMAND_SUB_QOS.depth, history=False)
+        self._feedback_sub = self.follow(
+            tc.DRIVE_FEEDBACK, self._on_feedback, tc.COMMAND_SUB_QOS.depth, history=False, decode=Decode.CDR
+        )
+        self._speed_sub = self.follow(
+            tc.VEHICLE_SPEED, self._on_speed, tc.COMMAND_SUB_QOS.depth, history=False, decode=Decode.SCALARS
+        )
         self.follow(tc.DRIVE_INFO, self._on_info, tc.LATCHED_QOS.depth)
         self.follow(tc.REDUCED_MODEL, self._on_model, tc.LATCHED_QOS.depth)
         self.timer(float(self.s.values["status_period_s"]), self._on_status_timer)

@@ -22,7 +22,7 @@ import traction_contract as tc
 from traction_contract import convert
 from traction_estimator.core import EstimateStatus
 from traction_estimator.session import PARAMETERS, RANGES, EstimatorSession
-from traction_plant.managed import ManagedNode, spin_managed
+from traction_plant.managed import Decode, ManagedNode, spin_managed
 
 
 class EstimatorNode(ManagedNode[EstimatorSession]):
@@ -41,7 +41,7 @@ class EstimatorNode(ManagedNode[EstimatorSession]):
             self.get_logger().warning(notice)
         self.pub_vs, self.pub_model = self.publisher(tc.VIRTUAL_SENSORS), self.publisher(tc.REDUCED_MODEL)
         self.create_diagnostics()
-        self.follow(tc.DRIVE_FEEDBACK, self._on_feedback, tc.INPUT_QOS.depth)
+        self.follow(tc.DRIVE_FEEDBACK, self._on_feedback, tc.INPUT_QOS.depth, decode=Decode.CDR)
         self.create_service(Trigger, "estimator/identify", self._on_identify)
         self.timer(self.s.diagnostics_period_s, self._diagnose, active_only=False)
         self._msg = VirtualSensors()  # reused: no allocation per sample

@@ -28,7 +28,7 @@ from traction_contract import convert
 from traction_monitor.bag import drive_train_state_from_cdr
 from traction_monitor.session import PARAMETERS, RANGES, MonitorSession, MonitorSettings, Source, vehicle_label
 from traction_plant.diagnosis import axle_of
-from traction_plant.managed import ManagedNode, spin_managed
+from traction_plant.managed import Decode, ManagedNode, spin_managed
 from traction_plant.timebase import join_ns
 
 HISTOGRAMS = {
@@ -55,10 +55,12 @@ class MonitorNode(ManagedNode[MonitorSession]):
             # raw: the six fields it reads, taken from the CDR (rclpy would build the whole message)
             self.follow(tc.PLANT_STATE, self._on_state, tc.INPUT_QOS.depth, raw=True)
         else:
-            self.follow(tc.VIRTUAL_SENSORS, self._on_virtual, tc.INPUT_QOS.depth)
+            self.follow(tc.VIRTUAL_SENSORS, self._on_virtual, tc.INPUT_QOS.depth, decode=Decode.CDR)
             # a simulation's labels; none on a vehicle
             self.follow(tc.PLANT_STATE, self._on_label, tc.INPUT_QOS.depth, raw=True)
-            self.follow(tc.VEHICLE_SPEED, self._on_speed, tc.COMMAND_SUB_QOS.depth, history=False)
+            self.follow(
+                tc.VEHICLE_SPEED, self._on_speed, tc.COMMAND_SUB_QOS.depth, history=False, decode=Decode.SCALARS
+            )
             self.follow(tc.DRIVE_INFO, self._on_info, tc.LATCHED_QOS.depth)
         self._ground_m_s = self._wheel_radius_m = math.nan
         self.follow(tc.REDUCED_MODEL, self._on_model, tc.LATCHED_QOS.depth)

@@ -42,3 +42,7 @@ class BagError(TractionError, OSError):
 
 class ScenarioError(ParameterError):
     """A scenario file is unknown or malformed."""
+
+
+class MessageError(TractionError, ValueError):
+    """A message that does not hold its type (CDR bytes too short for it); names the topic and the length."""

@@ -39,6 +39,7 @@ import sys
 import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from enum import Enum
 from typing import Any, ClassVar, Generic, Protocol, TypeVar
 
 import rclpy
@@ -55,10 +56,11 @@ from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
 from traction_contract import CONTROL_QOS, DIAGNOSTICS, Topic, convert, message_class, writer_qos
+from traction_contract.cdr import FlatDecoder, MalformedMessageError
 from traction_contract.qos import ReaderProfile, offers_of, reader_profile, reader_qos
 from traction_plant.authority import Endpoint
 from traction_plant.diagnosis import Finding, Level, axle_of
-from traction_plant.errors import ParameterError, TractionError
+from traction_plant.errors import MessageError, ParameterError, TractionError
 from traction_plant.jsonout import dumps as json_dumps
 from traction_plant.node_logger import NodeLogger
 from traction_plant.node_runner import make_executor
@@ -104,6 +106,15 @@ DELIVER_S = 10.0
 #: (``InvalidHandle: cannot use Destroyable``: an estimator died so beside a volatile drive, CI 2026-12-18).
 #: The replacement itself is logged (:meth:`ManagedNode.follow`), which is what the default handler said.
 NO_EVENT_HANDLERS = SubscriptionEventCallbacks(use_default_callbacks=False)
+
+
+class Decode(Enum):
+    """Who builds a :class:`Follower`'s messages (issue 18: rclpy's conversion of a control-rate message costs a
+    reader about 30 us in the executor, :class:`~traction_contract.cdr.FlatDecoder` 2-7 us)."""
+
+    RCLPY = "rclpy"  #: rclpy, a new message per sample
+    CDR = "cdr"  #: FlatDecoder from the raw bytes: one reused message, its header fresh each sample
+    SCALARS = "scalars"  #: FlatDecoder without the header (a reader of the scalar fields only)
 
 
 class Follower:
@@ -326,13 +337,24 @@ class ManagedNode(LifecycleNode, Generic[S]):
         return self.create_lifecycle_publisher(cls, topic.name, qos or writer_qos(topic.latched))
 
     def follow(
-        self, topic: Topic, callback: Callable[..., None], depth: int, history: bool = True, raw: bool = False
+        self,
+        topic: Topic,
+        callback: Callable[..., None],
+        depth: int,
+        history: bool = True,
+        raw: bool = False,
+        decode: Decode = Decode.RCLPY,
     ) -> Follower:
         """A guarded subscription on a contract topic that follows what its publishers offer (:class:`Follower`):
         created once a publisher exists, re-created when a later one offers less. ``history``: transient local
         when every publisher is (a late reader still gets the samples it missed, the latched value); else always
         volatile (a critical-path reader that must not answer old samples). ``raw``: the callback takes the
-        serialised CDR bytes."""
+        serialised CDR bytes. ``decode`` (a flat control-rate type): :attr:`Decode.CDR` the callback takes a
+        message filled from the bytes by :class:`~traction_contract.cdr.FlatDecoder` (the same instance each
+        time, its header fresh: keep ``m.header``, not ``m``), :attr:`Decode.SCALARS` the same without the
+        header read; a malformed sample faults the node like any error of the callback."""
+        if decode is not Decode.RCLPY:
+            callback, raw = self._decoding(topic, callback, header=decode is Decode.CDR), True
         follower = Follower(self, topic, self.guard(callback), depth, history, raw)
         if not self._followers:
             self.create_timer(0.05, self._poll_followers)
@@ -340,6 +362,20 @@ class ManagedNode(LifecycleNode, Generic[S]):
         if (note := follower.poll()) is not None:
             self.get_logger().warning(note)
         return follower
+
+    def _decoding(self, topic: Topic, callback: Callable[[Any], None], header: bool) -> Callable[[bytes], None]:
+        """``callback`` fed from the CDR bytes through a :class:`~traction_contract.cdr.FlatDecoder`."""
+        decoder = FlatDecoder(message_class(topic.type_name), self.resolve_topic_name(topic.name), header)
+
+        def decoded(data: bytes) -> None:
+            try:
+                message = decoder(data)
+            except MalformedMessageError as exc:
+                raise MessageError(str(exc)) from None
+            callback(message)
+
+        decoded.__name__ = getattr(callback, "__name__", "callback")  # what a fault names
+        return decoded
 
     def _poll_followers(self) -> None:
         for f in self._followers:

@@ -22,7 +22,7 @@ from traction_plant.config import (
 )
 from traction_plant.drive import NO_RUN, DriveSession
 from traction_plant.errors import TractionError
-from traction_plant.managed import ManagedNode, endpoints_of, spin_managed
+from traction_plant.managed import Decode, ManagedNode, endpoints_of, spin_managed
 
 
 class PlantNode(ManagedNode[DriveSession]):
@@ -50,7 +50,9 @@ class PlantNode(ManagedNode[DriveSession]):
         self.pub_info = self.publisher(tc.DRIVE_INFO)
         self.create_diagnostics()
         # with history: a step-0 command sent before this reader's side of discovery completed still arrives
-        self.sub_command = self.follow(tc.TORQUE_COMMAND, self._on_command, tc.COMMAND_SUB_QOS.depth)
+        self.sub_command = self.follow(
+            tc.TORQUE_COMMAND, self._on_command, tc.COMMAND_SUB_QOS.depth, decode=Decode.SCALARS
+        )
         self.timer(0.02, self._watch)
         if not self.s.lockstep_mode:
             self.timer(cfg.dt_s, lambda: self.s.on_tick(time.monotonic(), self))

@@ -1,0 +1,136 @@
+"""The control-rate messages read straight from their CDR bytes (issue 18).
+
+A reader that lets rclpy build its messages pays for it in the executor: a typed ``drive/feedback`` reader
+costs about 35 us a message more than a raw one in the same process (``benchmarks/publish.py`` measures the
+writer's side; ``python benchmarks/decode.py`` this one), most of it rclpy's C-to-Python conversion. The
+control-rate types are flat - a ``std_msgs/Header``, then fixed-size scalars - so :class:`FlatDecoder` fills
+a message of the type from the bytes in a few microseconds.
+
+Layout (XCDR1, what rmw_fastrtps writes; alignment relative to the body after the 4-byte encapsulation
+header, whose second byte is 1 for little endian): ``header`` (int32 sec, uint32 nanosec, string frame_id:
+uint32 length including the NUL, then the bytes), then the scalars, each aligned to its own size. Every
+control-rate type starts its scalars with ``uint64 step``, aligned 8, so the scalars' layout after the
+header does not depend on the frame_id's length: it is compiled once into a :class:`struct.Struct` with
+its padding.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Callable
+from typing import Any
+
+from builtin_interfaces.msg import Time
+from std_msgs.msg import Header
+
+#: rosidl's scalar type names -> (struct code, size = CDR alignment)
+SCALARS: dict[str, tuple[str, int]] = {
+    "boolean": ("?", 1),
+    "octet": ("B", 1),
+    "uint8": ("B", 1),
+    "int8": ("b", 1),
+    "uint16": ("H", 2),
+    "int16": ("h", 2),
+    "uint32": ("I", 4),
+    "int32": ("i", 4),
+    "uint64": ("Q", 8),
+    "int64": ("q", 8),
+    "float": ("f", 4),
+    "double": ("d", 8),
+}
+
+
+class MalformedMessageError(ValueError):
+    """CDR bytes that do not hold a message of the type (too short for it, or its strings)."""
+
+
+def _aligned8(pos: int) -> int:
+    """``pos`` moved up to the next 8-byte boundary of the CDR body (which starts after the 4-byte encapsulation)."""
+    return 4 + ((pos - 4 + 7) // 8) * 8
+
+
+def scalar_layout(msg_class: Any) -> tuple[tuple[str, ...], str]:
+    """The scalar fields after the header of a flat message type, and their struct format (no byte order)
+    from an 8-aligned start, padding included.
+
+    Raises
+    ------
+    TypeError
+        ``msg_class`` does not start with a ``std_msgs/Header``, has a field that is not a fixed-size
+        scalar, or its first scalar is not aligned 8 (the layout would depend on the frame_id).
+    """
+    fields = dict(msg_class.get_fields_and_field_types())
+    name = getattr(msg_class, "__name__", repr(msg_class))
+    items = list(fields.items())
+    if not items or items[0] != ("header", "std_msgs/Header"):
+        raise TypeError(f"{name}: a flat message starts with 'header' (std_msgs/Header), not {items[:1]}")
+    names: list[str] = []
+    fmt, pos = "", 0
+    for field, kind in items[1:]:
+        if kind not in SCALARS:
+            raise TypeError(f"{name}.{field}: {kind!r} is not a fixed-size scalar; FlatDecoder reads only those")
+        code, size = SCALARS[kind]
+        if not names and size != 8:
+            raise TypeError(f"{name}.{field}: the first field after the header must be 8 bytes (uint64 step)")
+        pad = -pos % size
+        fmt += "x" * pad + code
+        pos += pad + size
+        names.append(field)
+    if not names:
+        raise TypeError(f"{name}: no field after the header")
+    return tuple(names), fmt
+
+
+class FlatDecoder:
+    """Fills a message of a flat type (a ``std_msgs/Header``, then fixed-size scalars) from its CDR bytes.
+
+    :meth:`__call__` returns the same message instance every time (no message is built per sample), with
+    its scalar fields set and a *fresh* ``header`` (its own ``Header`` and ``Time``): a callback may keep
+    ``m.header`` (the controller answers a feedback with its header, sometimes a callback later), not ``m``.
+
+    Parameters
+    ----------
+    msg_class
+        The rosidl message class (``traction_msgs.msg.DriveFeedback``, ...); see :func:`scalar_layout`.
+    topic
+        Named in the errors.
+    header
+        False: the header is not read (the message keeps its default one; 4 us less a sample), for a reader
+        that takes only the scalars.
+    """
+
+    def __init__(self, msg_class: Any, topic: str = "", header: bool = True) -> None:
+        self.names, fmt = scalar_layout(msg_class)
+        self.topic = topic or msg_class.__name__
+        self.header = header
+        self.message = msg_class()
+        self._tail = {"<": struct.Struct("<" + fmt), ">": struct.Struct(">" + fmt)}
+        self._head = {"<": struct.Struct("<iII"), ">": struct.Struct(">iII")}
+        self._setters: tuple[Callable[[Any, Any], None], ...] = tuple(getattr(msg_class, n).fset for n in self.names)
+
+    def __call__(self, data: bytes | memoryview) -> Any:
+        """The message held in ``data``.
+
+        Raises
+        ------
+        MalformedMessageError
+            ``data`` is too short for the type, or its frame_id is not NUL-terminated UTF-8; names the topic
+            and the length.
+        """
+        try:
+            end = "<" if data[1] == 1 else ">"
+            sec, nsec, n = self._head[end].unpack_from(data, 4)
+            values = self._tail[end].unpack_from(data, _aligned8(16 + n))
+            frame = bytes(data[16 : 15 + n]).decode() if n > 1 else ""
+            if n < 1 or data[15 + n] != 0:
+                raise ValueError("frame_id is not NUL-terminated")
+        except (struct.error, IndexError, ValueError) as exc:
+            raise MalformedMessageError(
+                f"{self.topic}: {len(data)} bytes of CDR do not hold a {type(self.message).__name__} ({exc})"
+            ) from exc
+        m = self.message
+        if self.header:
+            m.header = Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=frame)
+        for setter, value in zip(self._setters, values):  # noqa: B905 (one setter per value, by construction)
+            setter(m, value)
+        return m
