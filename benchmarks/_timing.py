@@ -25,3 +25,17 @@ def process_cpu_s(pid: int) -> float:
     """CPU seconds (user + system) process ``pid`` has used so far (``/proc/<pid>/stat`` fields 14 and 15)."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def machine_times_s() -> tuple[float, float]:
+    """``(all CPU time, stolen time)`` of the machine so far, seconds summed over its CPUs (``/proc/stat``'s
+    ``cpu`` line; steal is the time the hypervisor ran something else while a virtual CPU wanted to run)."""
+    values = [int(v) for v in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
+    tick = os.sysconf("SC_CLK_TCK")
+    return sum(values[:8]) / tick, values[7] / tick
+
+
+def steal_percent(before: tuple[float, float], after: tuple[float, float]) -> float:
+    """The share of the machine's CPU time stolen by the hypervisor between two :func:`machine_times_s`, %."""
+    total = after[0] - before[0]
+    return 100.0 * (after[1] - before[1]) / total if total > 0 else float("nan")

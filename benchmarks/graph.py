@@ -51,7 +51,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _timing import process_cpu_s
+from _timing import machine_times_s, process_cpu_s, steal_percent
 
 HERE = Path(__file__).resolve().parent
 TRACTION = str(Path(sys.executable).parent / "traction")
@@ -124,6 +124,7 @@ def skeleton_shape(steps: int, env: dict[str, str], shape: str, realtime: bool =
     try:
         time.sleep(3.0 if passive else 0.0)  # their start-up is not the steps' cost
         before = [process_cpu_s(p.pid) for p in passive]
+        machine_before = machine_times_s()
         res = subprocess.run(
             [
                 sys.executable,
@@ -138,6 +139,7 @@ def skeleton_shape(steps: int, env: dict[str, str], shape: str, realtime: bool =
             check=True,
         )
         after = [process_cpu_s(p.pid) for p in passive]
+        stolen = steal_percent(machine_before, machine_times_s())
     finally:
         for p in passive:
             p.send_signal(signal.SIGINT)
@@ -151,6 +153,7 @@ def skeleton_shape(steps: int, env: dict[str, str], shape: str, realtime: bool =
         "step_us": 1e6 * wall / steps,
         "cpu_ms_per_step": 1e3 * cpu / steps,
         "steps": steps,
+        "steal_percent": stolen,
     }
     row.update({k: float(got[k]) for k in ("p50_ms", "p99_ms", "answered", "within_2_ms_percent") if k in got})
     return row
@@ -261,10 +264,12 @@ def realtime_latency(
         )
     else:
         node.create_subscription(DiagnosticArray, DIAGNOSTICS.name, on_diagnostics, STATUS_QOS)
+    machine_before = machine_times_s()
     try:
         stdout = ""
         while proc.poll() is None:
             ex.spin_once(timeout_sec=0.01)
+        stolen = steal_percent(machine_before, machine_times_s())
         stdout = proc.stdout.read() if proc.stdout else ""
     finally:
         node.destroy_node()
@@ -300,6 +305,8 @@ def realtime_latency(
     row.update(
         {
             "latency_at": "probe" if probe else "drive",
+            # the machine's CPU time the hypervisor took over the run (a stolen virtual CPU stalls whatever ran)
+            "steal_percent": stolen,
             "cpu_ms_per_step": 1e3 * per_step,
             "status": summary.get("status"),
             "error": summary.get("error"),
@@ -379,7 +386,8 @@ def graph_rows(scenario: str, realtime_s: float, env: dict[str, str], floor_us: 
                 f"max {lat['max_ms']:.1f} ms, "
                 f"{lat['answered_within_2_ms_percent']:.2f} % of {lat['feedback_steps']} steps answered within 2 ms, "
                 f"CPU {lat['cpu_ms_per_step']:.3f} ms per step, "
-                f"watchdog trips {lat['watchdog_trips']}, status {lat['status']}"
+                f"watchdog trips {lat['watchdog_trips']}, status {lat['status']}, "
+                f"{lat['steal_percent']:.1f} % of the machine's CPU time stolen by the hypervisor"
             )
     return out
 
@@ -428,7 +436,7 @@ def main() -> int:
     print(
         f"skeleton onboard real time      (no work, {args.realtime_seconds:g} s at 1 kHz): feedback -> command "
         f"p50 {skr['p50_ms']:.2f} ms, p99 {skr['p99_ms']:.2f} ms, {skr['within_2_ms_percent']:.2f} % within 2 ms, "
-        f"CPU {skr['cpu_ms_per_step']:.3f} ms per step (all processes)"
+        f"CPU {skr['cpu_ms_per_step']:.3f} ms per step (all processes), {skr['steal_percent']:.1f} % stolen"
     )
     out.update(graph_rows(args.scenario, args.realtime_seconds, env, floor_us))
     rt, slow = out["graph_onboard_realtime"], out["graph_onboard_slowed_diagnostics_realtime"]
