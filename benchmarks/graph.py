@@ -23,13 +23,16 @@
 * ``graph_<name>`` (issue 18): ``traction run SCENARIO --graph NAME`` for the graph files ``embedded``,
   ``one_per_node`` and ``onboard``: the lockstep loop's real-time factor and the CPU per control step summed
   over every process of the run (``/proc``, between its 1000th step and 1000 steps before its end);
-  ``skeleton_<shape>``: the skeleton in that shape's process layout (the floor of its CPU per step);
+  ``skeleton_<shape>``: the skeleton in that shape's process layout (the floor of its CPU per step;
+  ``skeleton_embedded``: every role on the plant's executor in one process, the floor of the ``embedded`` rows);
   ``skeleton_onboard_realtime``: that skeleton with its plant on a 1 kHz wall-clock timer for
   ``--realtime-seconds`` (the real-time floor of the shape: latency at the plant, CPU per step);
   ``graph_onboard_realtime``: ``onboard`` in real time over ``--realtime-seconds`` (60 by default), the
   latency the drive's own (its publish of a step -> that step's command; no probe, which would add two
   readers), ``graph_onboard_slowed_diagnostics_realtime`` the same with the monitor sleeping 5 ms in every
-  callback (``test_callback_delay_s``).
+  callback (``test_callback_delay_s``). Each real-time row also reports the share of the machine's CPU time
+  the hypervisor stole during it (``steal_percent``, ``/proc/stat``): on a virtual machine a stolen CPU stalls
+  whatever ran on it, a floor no node can move.
 
 Targets (issue 7): real-time factor >= 1.5 multi-process and >= 2 single-process,
 step overhead <= 1.5x the round trip, p99 latency <= 2 ms. Usage:
