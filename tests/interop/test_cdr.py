@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.ros
+
 #: the flat control-rate types a node reads at 1 kHz
 FLAT = ("DriveFeedback", "VehicleSpeed", "TorqueCommand", "VirtualSensors")
 
@@ -125,7 +127,6 @@ def test_malformed_bytes_and_types_that_are_not_flat_are_refused_by_name() -> No
         scalar_layout(Clock)
 
 
-@pytest.mark.ros
 def test_a_managed_node_reads_decoded_feedback_over_dds_and_faults_on_a_malformed_sample(ros_node: Any) -> None:
     """A managed node following ``drive/feedback`` with ``Decode.CDR``: what an rclpy publisher in another
     node sends arrives field for field; a sample that does not hold a DriveFeedback (raw bytes published on
