@@ -121,6 +121,10 @@ def test_malformed_bytes_and_types_that_are_not_flat_are_refused_by_name() -> No
     unterminated[19] = ord("x")  # the frame_id's NUL
     with pytest.raises(MalformedMessageError, match="NUL"):
         decode(bytes(unterminated))
+    xcdr2 = bytearray(data)
+    xcdr2[1] = 0x07  # CDR2_LE (XCDR2): its 8-byte fields are aligned 4, read as XCDR1 they would be garbage
+    with pytest.raises(MalformedMessageError, match=r"44 bytes .*encapsulation 0x0007 is not plain CDR"):
+        decode(bytes(xcdr2))
     with pytest.raises(TypeError, match=r"DriveTrainState\.inertia_speeds_rad_s: 'sequence<double>'"):
         scalar_layout(DriveTrainState)
     with pytest.raises(TypeError, match="Clock: a flat message starts with 'header'"):

@@ -40,6 +40,11 @@ SCALARS: dict[str, tuple[str, int]] = {
 }
 
 
+#: the encapsulation identifiers read (the first two bytes): plain CDR (XCDR1) big and little endian. XCDR2
+#: (0x0006-0x000b: 8-byte scalars aligned 4) and parameter lists lay the same fields out elsewhere and are refused
+ENCAPSULATIONS = {0x0000: ">", 0x0001: "<"}
+
+
 class MalformedMessageError(ValueError):
     """CDR bytes that do not hold a message of the type (too short for it, or its strings)."""
 
@@ -114,11 +119,14 @@ class FlatDecoder:
         Raises
         ------
         MalformedMessageError
-            ``data`` is too short for the type, or its frame_id is not NUL-terminated UTF-8; names the topic
-            and the length.
+            ``data`` is too short for the type, is not plain CDR (its encapsulation), or its frame_id is not
+            NUL-terminated UTF-8; names the topic and the length.
         """
         try:
-            end = "<" if data[1] == 1 else ">"
+            kind = data[0] << 8 | data[1]
+            end = ENCAPSULATIONS.get(kind)
+            if end is None:
+                raise ValueError(f"encapsulation 0x{kind:04x} is not plain CDR (0x0000, 0x0001)")
             sec, nsec, n = self._head[end].unpack_from(data, 4)
             values = self._tail[end].unpack_from(data, _aligned8(16 + n))
             frame = bytes(data[16 : 15 + n]).decode() if n > 1 else ""
