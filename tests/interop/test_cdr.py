@@ -162,6 +162,8 @@ def test_a_managed_node_reads_decoded_feedback_over_dds_and_faults_on_a_malforme
             executor.spin_once(timeout_sec=0.01)
 
     try:
+        with pytest.raises(TypeError, match=r"drive/feedback: raw=True \(the bytes\) and decode=CDR"):
+            node.follow(DRIVE_FEEDBACK, got.append, 10, raw=True, decode=Decode.CDR)
         node.trigger_configure()
         node.trigger_activate()
         pub = ros_node.create_publisher(DriveFeedback, "/axle1/drive/feedback", CONTROL_QOS)

@@ -354,6 +354,10 @@ class ManagedNode(LifecycleNode, Generic[S]):
         time, its header fresh: keep ``m.header``, not ``m``), :attr:`Decode.SCALARS` the same without the
         header read; a malformed sample faults the node like any error of the callback."""
         if decode is not Decode.RCLPY:
+            if raw:
+                raise TypeError(
+                    f"{topic.name}: raw=True (the bytes) and decode={decode.name} (a message) exclude each other"
+                )
             callback, raw = self._decoding(topic, callback, header=decode is Decode.CDR), True
         follower = Follower(self, topic, self.guard(callback), depth, history, raw)
         if not self._followers:
