@@ -122,6 +122,27 @@ def test_batch_and_single_simulators_agree(backlash: bool) -> None:
     np.testing.assert_allclose(batch.z, np.tile(single.state, (3, 1)), rtol=tol, atol=tol)
 
 
+def test_both_simulators_check_brake_torques_alike() -> None:
+    """One drive takes any array of one torque per brake; a batch one per brake, or one per brake and drive;
+    both refuse the wrong count (naming the brakes and the shape) and a non-finite torque, keeping theirs."""
+    cfg = plant_config(sensor=IDEAL_SENSOR)
+    single, batch = Simulator(cfg), BatchSimulator(cfg, 3)
+    single.set_brake_torques(np.array([[2000.0], [1000.0]]))
+    np.testing.assert_array_equal(single.brake_torques_nm, [2000.0, 1000.0])
+    batch.set_brake_torques(np.array([2000.0, 1000.0]))
+    np.testing.assert_array_equal(batch.brake_torques_nm, [[2000.0] * 3, [1000.0] * 3])
+    per_drive = np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]])
+    batch.set_brake_torques(per_drive)
+    np.testing.assert_array_equal(batch.brake_torques_nm, per_drive)
+    for sim in (single, batch):
+        held = sim.brake_torques_nm.copy()
+        with pytest.raises(SimulationError, match=r"need 2 brake torques \(brakes .*\), got shape \(3,\)"):
+            sim.set_brake_torques(np.array([1.0, 2.0, 3.0]))
+        with pytest.raises(SimulationError, match="brake torques must be finite"):
+            sim.set_brake_torques(np.array([1.0, math.nan]))
+        np.testing.assert_array_equal(sim.brake_torques_nm, held)
+
+
 def test_backlash_torque_reversal_matches_solve_ivp() -> None:
     """A slow torque reversal through a 2 mrad gear dead band, against DOP853."""
     cfg = _with_backlash(plant_config(AdhesionCondition.DRY, sensor=IDEAL_SENSOR), width_rad=2e-3)

@@ -573,17 +573,18 @@ class _EmbeddedGraph:
     """The graph's nodes on one executor in this process, managed by direct transitions."""
 
     def __init__(self, nodes: dict[str, Any], executor: Any, t0: float) -> None:
+        from traction_plant.managed import spin_for  # rclpy: imported with the graph, not with the CLI
+
         self.nodes = nodes
         self.executor = executor
         self.manager = LifecycleManager({n: LocalMember(n, node) for n, node in nodes.items()}, t0)
+        self._spin_for = spin_for
 
     def spin(self, timeout_s: float) -> None:
         # the whole timeout: every callback due in it runs; the supervisor's checks come between two spins,
         # not between two callbacks (one spin_once per callback had them read the plant's health ten
         # times a step, a fifth of the embedded loop)
-        from traction_plant.managed import spin_for
-
-        spin_for(self.executor, timeout_s)
+        self._spin_for(self.executor, timeout_s)
 
     def check_alive(self) -> None:
         return None

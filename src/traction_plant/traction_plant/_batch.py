@@ -6,7 +6,14 @@ from typing import Any
 
 import numpy as np
 
-from traction_plant._plant import AdhesionState, FloatArray, PlantConfig, PlantModel, deadband
+from traction_plant._plant import (
+    AdhesionState,
+    FloatArray,
+    PlantConfig,
+    PlantModel,
+    checked_brake_torques,
+    deadband,
+)
 from traction_plant.adhesion import AdhesionCurve
 from traction_plant.errors import ParameterError, SimulationError
 
@@ -103,16 +110,7 @@ class BatchSimulator:
 
         A positive torque opposes forward rotation; held until changed.
         """
-        arr = np.asarray(torques_nm, dtype=float)
-        if arr.shape[:1] != (self.brake_torques_nm.shape[0],):
-            raise SimulationError(
-                f"need {self.brake_torques_nm.shape[0]} brake torques (brakes "
-                f"{self.cfg.drivetrain.brakes}), got shape {arr.shape}"
-            )
-        t = np.broadcast_to(arr.reshape(arr.shape[0], -1), self.brake_torques_nm.shape)
-        if not np.all(np.isfinite(t)):
-            raise SimulationError(f"brake torques must be finite, got {torques_nm!r}")
-        self.brake_torques_nm[:] = t
+        self.brake_torques_nm[:] = checked_brake_torques(torques_nm, self.brake_torques_nm, self.cfg.drivetrain.brakes)
 
     def _views(self, sel_out: FloatArray, u: FloatArray) -> tuple[Any, ...]:
         """Row views used by :meth:`_forces` (built once per buffer)."""

@@ -18,7 +18,7 @@ from traction_plant.components import (
     TrainParameters,
 )
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
-from traction_plant.errors import ParameterError
+from traction_plant.errors import ParameterError, SimulationError
 
 FloatArray = NDArray[np.float64]
 
@@ -90,6 +90,27 @@ class PlantOutputs:
     train_acceleration_m_s2: float
     distance_m: float
     adhesion_condition: int
+
+
+def checked_brake_torques(torques_nm: Any, held: FloatArray, brakes: Any) -> FloatArray:
+    """``torques_nm`` for a simulator whose brake torques are ``held``: ``(n_brakes,)`` (one drive: any array of
+    ``n_brakes`` values) or ``(n_brakes, N)`` (a batch: one torque per brake, or one per brake and drive), N*m.
+
+    Raises
+    ------
+    SimulationError
+        The wrong number of torques (naming the drive's ``brakes`` and the shape given), or one not finite.
+    """
+    arr = np.asarray(torques_nm, dtype=float)
+    n = held.shape[0]
+    if held.ndim == 1:
+        arr = arr.reshape(-1)
+    if arr.shape[:1] != (n,) or (held.ndim == 1 and arr.shape != (n,)):
+        raise SimulationError(f"need {n} brake torques (brakes {brakes}), got shape {np.shape(torques_nm)}")
+    out = arr if held.ndim == 1 else np.broadcast_to(arr.reshape(n, -1), held.shape)
+    if not np.all(np.isfinite(out)):
+        raise SimulationError(f"brake torques must be finite, got {torques_nm!r}")
+    return out
 
 
 def mu_scalar(curve: tuple[float, ...], dv: float) -> tuple[float, float]:

@@ -6,7 +6,16 @@ import math
 
 import numpy as np
 
-from traction_plant._plant import AdhesionState, FloatArray, PlantConfig, PlantModel, PlantOutputs, deadband, mu_scalar
+from traction_plant._plant import (
+    AdhesionState,
+    FloatArray,
+    PlantConfig,
+    PlantModel,
+    PlantOutputs,
+    checked_brake_torques,
+    deadband,
+    mu_scalar,
+)
 from traction_plant.components import SensorParameters
 from traction_plant.errors import SimulationError
 
@@ -109,15 +118,7 @@ class Simulator:
         SimulationError
             The wrong number of torques, or one not finite.
         """
-        arr = np.asarray(torques_nm, dtype=float).reshape(-1)
-        if arr.shape != self.brake_torques_nm.shape:
-            raise SimulationError(
-                f"need {self.brake_torques_nm.size} brake torques (brakes {self.cfg.drivetrain.brakes}), "
-                f"got shape {np.shape(torques_nm)}"
-            )
-        if not np.all(np.isfinite(arr)):
-            raise SimulationError(f"brake torques must be finite, got {torques_nm!r}")
-        self.brake_torques_nm[:] = arr
+        self.brake_torques_nm[:] = checked_brake_torques(torques_nm, self.brake_torques_nm, self.cfg.drivetrain.brakes)
 
     def _node_torques(self, z: FloatArray, out: FloatArray) -> int:
         """Backlash offsets and brake torques (Eq. 2.8-2.9) into ``out``; returns the backlash contact mode."""
