@@ -213,21 +213,19 @@ def test_realtime_run_finishes_its_bag_and_says_so(tmp_path: Path) -> None:
     # the processes shape does not hold 1 kHz in real time on this 2-core machine (issue 18): a late command
     # trips the drive's watchdog, which ramps the torque to zero and fails the run, as it must. Either way the
     # run says so and its bag is finished
-    cmd = [EXE, "run", str(scen), "--realtime", "--out", str(bag), "--json"]
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
-    s = dict(strict_json(res.stdout.splitlines()[-1]))
-    watchdog = str(s["error"] or "").startswith("watchdog: torque commands late")
-    tripped = res.returncode == 2 and s["status"] == "failed" and watchdog
-    assert res.returncode == 0 or tripped, res.stderr[-3000:]
+    s = _realtime_run(scen, bag)
     assert s["mode"] == "processes, realtime"
     # what reaches the recorder in real time depends on the machine's load (discovery, a late start): no count here
     from rosbags.highlevel import AnyReader
 
     with AnyReader([bag]) as reader:
         assert sum(1 for _ in reader.messages()) == s["messages_recorded"]
-    # the single-process graph keeps 1 kHz on its EventsExecutor: every step answered, the watchdog quiet
-    one = run_json(str(scen), "--realtime", "--single-process", "--out", str(tmp_path / "one.mcap"))
+    # the single-process graph keeps 1 kHz on its EventsExecutor on a quiet machine; on a loaded one a stall of
+    # 10 ms trips the watchdog there too (CI 2026-12-21: 1 trip at step 766, the VM 2.5x slow that day), and
+    # the run fails, named - whether it holds is the benchmark's figure (benchmarks/graph.py), not a test's
+    one = _realtime_run(scen, tmp_path / "one.mcap", "--single-process")
     assert one["mode"] == "single-process, realtime"
+    assert one["simulated_s"] == pytest.approx(data["duration_s"])  # a trip ramps the torque; the run goes on
     with AnyReader([tmp_path / "one.mcap"]) as reader:
         assert sum(1 for _ in reader.messages()) == one["messages_recorded"]
         conns = [c for c in reader.connections if c.topic == "/drive/torque_command"]
@@ -240,6 +238,20 @@ def test_realtime_run_finishes_its_bag_and_says_so(tmp_path: Path) -> None:
     info = inspect_bag(tmp_path / "one.mcap")
     assert info["duration_s"] == pytest.approx(data["duration_s"], abs=1e-9), info["duration_s"]
     assert info["topics"]["/plant/state"]["first_step"] == 0 and one["messages_lost"] == {}
+
+
+def _realtime_run(scenario: Path, bag: Path, *shape: str) -> dict[str, Any]:
+    """``traction run SCENARIO --realtime [SHAPE]``: its summary, once it ended ok or failed for the one reason
+    a real-time run may fail on a loaded machine - the drive's watchdog, named with its trips and the steps
+    ramped (anything else fails the test, with the run's stderr)."""
+    cmd = [EXE, "run", str(scenario), "--realtime", *shape, "--out", str(bag), "--json"]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
+    s = dict(strict_json(res.stdout.splitlines()[-1]))
+    error = str(s["error"] or "")
+    tripped = res.returncode == 2 and s["status"] == "failed" and error.startswith("watchdog: torque commands late")
+    assert (res.returncode == 0 and s["status"] == "ok") or tripped, res.stderr[-3000:]
+    assert not tripped or (s.get("watchdog") or {}).get("trips", 0) >= 1, s
+    return s
 
 
 def test_a_run_that_named_no_error_still_says_what_went_wrong() -> None:
