@@ -1,8 +1,8 @@
 """The control-rate messages read straight from their CDR bytes (issue 18).
 
 A reader that lets rclpy build its messages pays for it in the executor: a typed ``drive/feedback`` reader
-costs about 35 us a message more than a raw one in the same process (``benchmarks/publish.py`` measures the
-writer's side; ``python benchmarks/decode.py`` this one), most of it rclpy's C-to-Python conversion. The
+costs 33.6 us a message against a raw one's 12.9 in the same process (``python benchmarks/decode.py``;
+``benchmarks/publish.py`` measures the writer's side), the difference rclpy's conversion to Python. The
 control-rate types are flat - a ``std_msgs/Header``, then fixed-size scalars - so :class:`FlatDecoder` fills
 a message of the type from the bytes in a few microseconds.
 

@@ -109,8 +109,9 @@ NO_EVENT_HANDLERS = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
 class Decode(Enum):
-    """Who builds a :class:`Follower`'s messages (issue 18: rclpy's conversion of a control-rate message costs a
-    reader about 30 us in the executor, :class:`~traction_contract.cdr.FlatDecoder` 2-7 us)."""
+    """Who builds a :class:`Follower`'s messages (issue 18; ``benchmarks/decode.py``, per reader and message in
+    the executor: rclpy 33.6 us, :class:`~traction_contract.cdr.FlatDecoder` 23.4, without the header 16.2,
+    the raw bytes alone 12.9)."""
 
     RCLPY = "rclpy"  #: rclpy, a new message per sample
     CDR = "cdr"  #: FlatDecoder from the raw bytes: one reused message, its header fresh each sample
