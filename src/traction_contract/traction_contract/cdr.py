@@ -64,9 +64,8 @@ def scalar_layout(msg_class: Any) -> tuple[tuple[str, ...], str]:
         ``msg_class`` does not start with a ``std_msgs/Header``, has a field that is not a fixed-size
         scalar, or its first scalar is not aligned 8 (the layout would depend on the frame_id).
     """
-    fields = dict(msg_class.get_fields_and_field_types())
     name = getattr(msg_class, "__name__", repr(msg_class))
-    items = list(fields.items())
+    items = list(msg_class.get_fields_and_field_types().items())
     if not items or items[0] != ("header", "std_msgs/Header"):
         raise TypeError(f"{name}: a flat message starts with 'header' (std_msgs/Header), not {items[:1]}")
     names: list[str] = []

@@ -105,7 +105,7 @@ def checked_brake_torques(torques_nm: Any, held: FloatArray, brakes: Any) -> Flo
     n = held.shape[0]
     if held.ndim == 1:
         arr = arr.reshape(-1)
-    if arr.shape[:1] != (n,) or (held.ndim == 1 and arr.shape != (n,)):
+    if arr.shape[:1] != (n,):  # one drive: arr is flat by now, so this is its whole shape
         raise SimulationError(f"need {n} brake torques (brakes {brakes}), got shape {np.shape(torques_nm)}")
     out = arr if held.ndim == 1 else np.broadcast_to(arr.reshape(n, -1), held.shape)
     if not np.all(np.isfinite(out)):
