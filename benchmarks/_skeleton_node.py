@@ -43,7 +43,7 @@ from rosgraph_msgs.msg import Clock
 from traction_msgs.msg import DriveFeedback, DriveTrainState, TorqueCommand, VehicleSpeed, VirtualSensors
 
 from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS, INPUT_QOS
-from traction_monitor.bag import step_from_cdr
+from traction_contract.cdr import step_from_cdr
 from traction_plant.lockstep import CommandLatency
 from traction_plant.node_runner import make_executor
 

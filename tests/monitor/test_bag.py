@@ -13,14 +13,13 @@ import pytest
 
 from tests._support.contract import assert_plain_equal
 from tests._support.samples import all_type_names, make_sample, to_plain
+from traction_contract.cdr import MalformedMessageError, drive_train_state_from_cdr, stamp_ns_from_cdr, step_from_cdr
 from traction_monitor.bag import (
     SEPARATOR,
     BagWriter,
     inspect_bag,
     message_definition,
     read_messages,
-    stamp_ns_from_cdr,
-    step_from_cdr,
 )
 from traction_plant.errors import BagError
 
@@ -100,6 +99,13 @@ def test_raw_header_parsers_match_deserialisation() -> None:
         data = serialize_message(msg)
         assert step_from_cdr(data) == 987654321
         assert stamp_ns_from_cdr(data) == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        # what the readers refuse: the layout of XCDR2 (0x0007) and parameter lists (0x0003) is another one
+        for kind in (b"\x00\x07", b"\x00\x03"):
+            other = kind + bytes(data)[2:]
+            assert stamp_ns_from_cdr(other) is None  # the recorder logs it at its receive time
+            with pytest.raises(MalformedMessageError, match=rf"/x: {len(data)} bytes .*encapsulation 0x{kind.hex()}"):
+                step_from_cdr(other, "/x")
+        assert stamp_ns_from_cdr(bytes(data)[:11]) is None
 
 
 @pytest.mark.parametrize("big_endian", [False, True])
@@ -110,8 +116,6 @@ def test_the_monitors_state_reader_matches_rclpy_over_layouts(big_endian: bool) 
     import numpy as np
     from rclpy.serialization import serialize_message
     from traction_msgs.msg import DriveTrainState
-
-    from traction_monitor.bag import drive_train_state_from_cdr
 
     rng = np.random.default_rng(7)
     for frame in range(9):
@@ -142,7 +146,7 @@ def test_the_monitors_state_reader_matches_rclpy_over_layouts(big_endian: bool) 
             assert got.step == msg.step and got.stamp_ns == msg.header.stamp.sec * 10**9 + 999_999_999
             assert (got.hollow_shaft_torque_nm, got.wheelset_shaft_torque_nm) == (v[1], v[2])
             assert (got.indirect_wheel_slip_m_s, got.indirect_adhesion_gradient_s_m) == (v[4], v[8])
-    with pytest.raises(BagError, match=r"plant/state: 30 bytes of CDR do not hold a DriveTrainState"):
+    with pytest.raises(MalformedMessageError, match=r"plant/state: 30 bytes of CDR do not hold a DriveTrainState"):
         drive_train_state_from_cdr(data[:30])
 
 
@@ -188,6 +192,23 @@ def test_inspect_counts_and_finds_step_gaps(tmp_path: Path) -> None:
     fb = info["topics"]["/drive/feedback"]
     assert fb["count"] == 7 and fb["step_gaps"] == [[2, 5]] and fb["duplicate_steps"] == 1
     assert info["duration_s"] == pytest.approx(0.007)
+
+
+def test_inspect_names_a_control_message_it_cannot_read(tmp_path: Path) -> None:
+    """A recorded control-rate message too short for its step (or not plain CDR) is a BagError naming the bag,
+    the message's place in its topic, the topic and the reason - not a struct.error from deep inside."""
+    from rclpy.serialization import serialize_message
+    from traction_msgs.msg import DriveFeedback
+
+    good = bytes(serialize_message(DriveFeedback(step=4)))
+    for bad, reason in ((good[:20], r"20 bytes of CDR"), (b"\x00\x07" + good[2:], r"encapsulation 0x0007")):
+        path = tmp_path / f"bad{len(bad)}.mcap"
+        with BagWriter(path) as bag:
+            bag.add_topic("/drive/feedback", "traction_msgs/msg/DriveFeedback")
+            bag.write("/drive/feedback", good, 10**6)
+            bag.write("/drive/feedback", bad, 2 * 10**6)
+        with pytest.raises(BagError, match=rf"{path}: message 2 of /drive/feedback at 2000000 ns: .*{reason}"):
+            inspect_bag(path)
 
 
 def test_truncated_bag_is_a_clear_error_and_recoverable(tmp_path: Path) -> None:

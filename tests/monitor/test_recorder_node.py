@@ -10,7 +10,8 @@ from typing import Any
 import pytest
 
 from tests._support.nodes import Probe, follow_recorder_counts, params_file
-from traction_monitor.bag import inspect_bag, read_messages, step_from_cdr
+from traction_contract.cdr import step_from_cdr
+from traction_monitor.bag import inspect_bag, read_messages
 
 pytestmark = pytest.mark.ros
 

@@ -12,13 +12,18 @@ uint32 length including the NUL, then the bytes), then the scalars, each aligned
 control-rate type starts its scalars with ``uint64 step``, aligned 8, so the scalars' layout after the
 header does not depend on the frame_id's length: it is compiled once into a :class:`struct.Struct` with
 its padding.
+
+The raw readers of the other nodes and tools share this module's parse of the same layout:
+:func:`stamp_ns_from_cdr` (the recorder's log time), :func:`step_from_cdr` (``traction inspect``'s step gaps)
+and :func:`drive_train_state_from_cdr` (the monitor's fields of ``plant/state``, whose two arrays make it
+not flat). Each reads plain CDR only and names what it refuses.
 """
 
 from __future__ import annotations
 
 import struct
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 from builtin_interfaces.msg import Time
 from std_msgs.msg import Header
@@ -52,6 +57,111 @@ class MalformedMessageError(ValueError):
 def _aligned8(pos: int) -> int:
     """``pos`` moved up to the next 8-byte boundary of the CDR body (which starts after the 4-byte encapsulation)."""
     return 4 + ((pos - 4 + 7) // 8) * 8
+
+
+def byte_order(data: bytes | memoryview) -> str:
+    """``"<"`` or ``">"``: the byte order of plain CDR ``data`` (:data:`ENCAPSULATIONS`).
+
+    Raises
+    ------
+    ValueError
+        Fewer than the encapsulation's 4 bytes, or an encapsulation other than plain CDR (named).
+    """
+    if len(data) < 4:
+        raise ValueError(f"{len(data)} bytes hold no encapsulation header (4 bytes)")
+    kind = data[0] << 8 | data[1]
+    end = ENCAPSULATIONS.get(kind)
+    if end is None:
+        raise ValueError(f"encapsulation 0x{kind:04x} is not plain CDR (0x0000, 0x0001)")
+    return end
+
+
+#: ``std_msgs/Header`` at the body's start: int32 sec, uint32 nanosec, uint32 frame_id length (NUL included)
+_HEAD = {"<": struct.Struct("<iII"), ">": struct.Struct(">iII")}
+_STAMP = {"<": struct.Struct("<iI"), ">": struct.Struct(">iI")}
+_STEP = {"<": struct.Struct("<Q"), ">": struct.Struct(">Q")}
+_NS_PER_S = 1_000_000_000  # traction_plant.timebase.NS_PER_S (the contract does not depend on the plant)
+
+
+def _header_and_step(data: bytes | memoryview, topic: str, type_name: str) -> tuple[str, int, int, int, int]:
+    """``(byte order, sec, nanosec, step, offset after step)`` of a message that starts with a
+    ``std_msgs/Header`` and ``uint64 step`` (every control-rate type); :class:`MalformedMessageError` else."""
+    try:
+        end = byte_order(data)
+        sec, nsec, n = _HEAD[end].unpack_from(data, 4)
+        pos = _aligned8(16 + n)  # 4 (encapsulation) + 8 (stamp) + 4 (length) + n, then the uint64's alignment
+        (step,) = _STEP[end].unpack_from(data, pos)
+    except (struct.error, ValueError) as exc:
+        raise MalformedMessageError(f"{topic}: {len(data)} bytes of CDR do not hold a {type_name} ({exc})") from exc
+    return end, sec, nsec, step, pos + 8
+
+
+def stamp_ns_from_cdr(data: bytes | memoryview) -> int | None:
+    """``header.stamp`` (or a leading ``builtin_interfaces/Time``) of a CDR message, ns.
+
+    Valid for every type whose first field is a ``std_msgs/Header`` or a ``builtin_interfaces/Time`` (all
+    control-rate contract types, ``/clock``, ``/diagnostics``). ``None`` for data too short to hold one or
+    not plain CDR (the recorder then logs the message at its receive time).
+    """
+    if len(data) < 12:
+        return None
+    end = ENCAPSULATIONS.get(data[0] << 8 | data[1])
+    if end is None:
+        return None
+    sec, nsec = _STAMP[end].unpack_from(data, 4)
+    return sec * _NS_PER_S + nsec
+
+
+def step_from_cdr(data: bytes | memoryview, topic: str = "message") -> int:
+    """The ``step`` field that follows ``std_msgs/Header`` in the control-rate types.
+
+    Raises
+    ------
+    MalformedMessageError
+        ``data`` too short for it, or not plain CDR; names ``topic`` and the length.
+    """
+    return _header_and_step(data, topic, "control-rate message")[3]
+
+
+class StateSample(NamedTuple):
+    """The fields of one ``plant/state`` (``traction_msgs/DriveTrainState``) the monitor reads."""
+
+    step: int
+    stamp_ns: int
+    hollow_shaft_torque_nm: float
+    wheelset_shaft_torque_nm: float
+    indirect_wheel_slip_m_s: float
+    indirect_adhesion_gradient_s_m: float
+
+
+#: DriveTrainState after its two arrays: T_e, T45, T67, dv_d, dv_i, mu_d, mu_i, dmu_d, dmu_i, v_t (float64)
+_STATE_TAIL = {"<": struct.Struct("<10d"), ">": struct.Struct(">10d")}
+_COUNT = {"<": struct.Struct("<I"), ">": struct.Struct(">I")}
+
+
+def drive_train_state_from_cdr(data: bytes | memoryview, topic: str = "plant/state") -> StateSample:
+    """The monitor's fields of a raw ``plant/state`` message (plain CDR, either byte order), without building
+    the message: rclpy's deserialisation of a ``DriveTrainState`` costs 24 us, this about 2 us.
+
+    Layout: ``header``, uint64 ``step`` (aligned 8), two ``float64[]`` (uint32 count aligned 4, elements
+    aligned 8), then ten float64 and a uint8.
+
+    Raises
+    ------
+    MalformedMessageError
+        ``data`` too short for its own counts, or not plain CDR; names ``topic`` and the length.
+    """
+    end, sec, nsec, step, pos = _header_and_step(data, topic, "DriveTrainState")
+    try:
+        for _ in range(2):  # inertia_speeds_rad_s, shaft_torques_nm
+            (count,) = _COUNT[end].unpack_from(data, pos)
+            pos += 4
+            if count:
+                pos = _aligned8(pos) + 8 * count
+        tail = _STATE_TAIL[end].unpack_from(data, _aligned8(pos))
+    except struct.error as exc:
+        raise MalformedMessageError(f"{topic}: {len(data)} bytes of CDR do not hold a DriveTrainState ({exc})") from exc
+    return StateSample(step, sec * _NS_PER_S + nsec, tail[1], tail[2], tail[4], tail[8])
 
 
 def scalar_layout(msg_class: Any) -> tuple[tuple[str, ...], str]:
@@ -109,7 +219,6 @@ class FlatDecoder:
         self.header = header
         self.message = msg_class()
         self._tail = {"<": struct.Struct("<" + fmt), ">": struct.Struct(">" + fmt)}
-        self._head = {"<": struct.Struct("<iII"), ">": struct.Struct(">iII")}
         self._setters: tuple[Callable[[Any, Any], None], ...] = tuple(getattr(msg_class, n).fset for n in self.names)
 
     def __call__(self, data: bytes | memoryview) -> Any:
@@ -122,11 +231,8 @@ class FlatDecoder:
             NUL-terminated UTF-8; names the topic and the length.
         """
         try:
-            kind = data[0] << 8 | data[1]
-            end = ENCAPSULATIONS.get(kind)
-            if end is None:
-                raise ValueError(f"encapsulation 0x{kind:04x} is not plain CDR (0x0000, 0x0001)")
-            sec, nsec, n = self._head[end].unpack_from(data, 4)
+            end = byte_order(data)
+            sec, nsec, n = _HEAD[end].unpack_from(data, 4)
             values = self._tail[end].unpack_from(data, _aligned8(16 + n))
             frame = bytes(data[16 : 15 + n]).decode() if n > 1 else ""
             if n < 1 or data[15 + n] != 0:

@@ -35,7 +35,7 @@ from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any, NamedTuple
+from typing import IO, TYPE_CHECKING, Any
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
@@ -44,8 +44,9 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
+from traction_contract.cdr import MalformedMessageError, step_from_cdr
 from traction_plant.errors import BagError
-from traction_plant.timebase import join_ns, ns_to_seconds
+from traction_plant.timebase import ns_to_seconds
 
 if TYPE_CHECKING:
     from traction_contract import Topic
@@ -149,76 +150,6 @@ def message_definition(type_name: str, locate: Callable[[str], Path] = _default_
     for name in seen[1:]:
         out += [SEPARATOR, f"MSG: {name}", texts[name].rstrip("\n")]
     return "\n".join(out) + "\n"
-
-
-def stamp_ns_from_cdr(data: bytes | memoryview) -> int | None:
-    """``header.stamp`` (or a leading ``builtin_interfaces/Time``) of a CDR message, ns.
-
-    Valid for every type whose first field is a ``std_msgs/Header`` or a
-    ``builtin_interfaces/Time`` (all control-rate contract types, ``/clock``,
-    ``/diagnostics``). Returns ``None`` for data too short to hold one.
-    """
-    if len(data) < 12:
-        return None
-    little = data[1] == 1
-    sec, nsec = struct.unpack_from("<iI" if little else ">iI", data, 4)
-    return join_ns(int(sec), int(nsec))
-
-
-def _aligned8(pos: int) -> int:
-    """``pos`` moved up to the next 8-byte boundary of the CDR body (which starts after the 4-byte encapsulation)."""
-    return 4 + ((pos - 4 + 7) // 8) * 8
-
-
-def _header_and_step(data: bytes | memoryview, end: str) -> tuple[int, int, int, int]:
-    """``(sec, nanosec, step, offset after step)`` of a CDR message that starts ``std_msgs/Header``, ``uint64 step``."""
-    sec, nsec, n = struct.unpack_from(f"{end}iII", data, 4)  # n: frame_id length incl. NUL
-    pos = _aligned8(16 + n)  # 4 (encapsulation) + 8 (stamp) + 4 (length) + n, then the uint64's alignment
-    (step,) = struct.unpack_from(f"{end}Q", data, pos)
-    return int(sec), int(nsec), int(step), pos + 8
-
-
-def step_from_cdr(data: bytes | memoryview) -> int:
-    """The ``step`` field that follows ``std_msgs/Header`` in the control-rate types."""
-    return _header_and_step(data, "<" if data[1] == 1 else ">")[2]
-
-
-class StateSample(NamedTuple):
-    """The fields of one ``plant/state`` (``traction_msgs/DriveTrainState``) the monitor reads."""
-
-    step: int
-    stamp_ns: int
-    hollow_shaft_torque_nm: float
-    wheelset_shaft_torque_nm: float
-    indirect_wheel_slip_m_s: float
-    indirect_adhesion_gradient_s_m: float
-
-
-#: DriveTrainState after its two arrays: T_e, T45, T67, dv_d, dv_i, mu_d, mu_i, dmu_d, dmu_i, v_t (float64)
-_STATE_TAIL = {"<": struct.Struct("<10d"), ">": struct.Struct(">10d")}
-
-
-def drive_train_state_from_cdr(data: bytes | memoryview) -> StateSample:
-    """The monitor's fields of a raw ``plant/state`` message (CDR, either byte order), without building the
-    message: rclpy's deserialisation of a ``DriveTrainState`` costs 24 us, this about 2 us.
-
-    Layout (XCDR1, alignment relative to the body after the 4-byte encapsulation): ``header`` (int32 sec,
-    uint32 nanosec, string frame_id: uint32 length with NUL + bytes), uint64 ``step`` (aligned 8), two
-    ``float64[]`` (uint32 count aligned 4, elements aligned 8), then ten float64 and a uint8.
-    Raises :class:`BagError` naming the length for data too short for its own counts.
-    """
-    end = "<" if data[1] == 1 else ">"
-    try:
-        sec, nsec, step, pos = _header_and_step(data, end)
-        for _ in range(2):  # inertia_speeds_rad_s, shaft_torques_nm
-            (count,) = struct.unpack_from(f"{end}I", data, pos)
-            pos += 4
-            if count:
-                pos = _aligned8(pos) + 8 * count
-        tail = _STATE_TAIL[end].unpack_from(data, _aligned8(pos))
-    except struct.error as exc:
-        raise BagError(f"plant/state: {len(data)} bytes of CDR do not hold a DriveTrainState ({exc})") from exc
-    return StateSample(step, join_ns(sec, nsec), tail[1], tail[2], tail[4], tail[8])
 
 
 class BagWriter:
@@ -512,7 +443,12 @@ def inspect_bag(path: str | Path, recover: bool = False) -> dict[str, Any]:
         info = topics.setdefault(msg.topic, {"type": msg.type_name, "count": 0, "steps": []})
         info["count"] += 1
         if msg.type_name in CONTROL_RATE_TYPES:
-            info["steps"].append(step_from_cdr(msg.data))
+            try:
+                info["steps"].append(step_from_cdr(msg.data, msg.topic))
+            except MalformedMessageError as exc:
+                raise BagError(
+                    f"{path}: message {info['count']} of {msg.topic} at {msg.log_time_ns} ns: {exc}"
+                ) from None
         first = msg.log_time_ns if first is None else min(first, msg.log_time_ns)
         last = msg.log_time_ns if last is None else max(last, msg.log_time_ns)
     out_topics = {}

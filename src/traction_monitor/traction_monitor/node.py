@@ -25,7 +25,7 @@ from traction_msgs.msg import (
 
 import traction_contract as tc
 from traction_contract import convert
-from traction_monitor.bag import drive_train_state_from_cdr
+from traction_contract.cdr import drive_train_state_from_cdr
 from traction_monitor.session import PARAMETERS, RANGES, MonitorSession, MonitorSettings, Source, vehicle_label
 from traction_plant.diagnosis import axle_of
 from traction_plant.managed import Decode, ManagedNode, spin_managed

@@ -17,8 +17,9 @@ from typing import Any, ClassVar
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from traction_contract import LATCHED_QOS, RECORDER_STATUS, convert
+from traction_contract.cdr import stamp_ns_from_cdr
 from traction_contract.qos import ReaderProfile, offers_of, reader_qos
-from traction_monitor.bag import message_class, qos_yaml, stamp_ns_from_cdr
+from traction_monitor.bag import message_class, qos_yaml
 from traction_monitor.recording import (
     PARAMETERS,
     RANGES,
