@@ -314,9 +314,15 @@ def run_event(
     kick_lo, kick_hi = round(st.kick_at_s / dt), round((st.kick_at_s + burst_s) / dt)
     t67 = np.empty(steps)
     te = np.empty(steps)
+    k = 0
+
+    def control(omega1_ref_rad_s: float, motor_speed_rad_s: float, torque_nm: float) -> float:
+        # the core at the loop's current step k (read from the loop below: no callable built per step)
+        return core.step(k, omega1_ref_rad_s, motor_speed_rad_s, torque_nm)
+
     for k in range(steps):
         burst = loop.burst_nm(k * dt, st.kick_at_s, spec.kick_nm) if kick_lo <= k < kick_hi else 0.0
-        o = loop.step(k, functools.partial(core.step, k), burst)
+        o = loop.step(k, control, burst)
         t67[k] = o.wheelset_shaft_torque_nm
         te[k] = o.electromagnetic_torque_nm
     env = torsion_envelope(t67, f3, dt)
