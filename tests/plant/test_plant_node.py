@@ -132,25 +132,24 @@ def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str
             "watchdog.ramp_nm_per_s": 20000.0,
         },
     )
-    sent = {"n": 0}
+    # the controller "dies" at step 800 of 2000: answering by step, not by a count of answers - under load the
+    # probe once took the whole 2 s run to send 300 answers, and the run ended with the torque still held
+    # (CI 2026-12-21); the ramp (50 ms timeout + 4000 N*m at 20000 N*m/s) ends by step 1050
+    last_answered, ramp_end = 800, 1050
 
     def answer(m: Any) -> tuple[int, float] | None:
-        if sent["n"] >= 300:  # then the controller "dies"
-            return None
-        sent["n"] += 1
-        return m.step, 4000.0
+        return None if m.step >= last_answered else (m.step, 4000.0)
 
     probe = Probe(ros_node, answer)
     for _attempt in range(3):
         # a real-time drive does not wait for its readers: under load a 2 s run once ended before discovery
         # had matched this probe (it saw nothing); then run it again
-        sent["n"] = 0
         for seen in (probe.feedback, probe.states, probe.speeds, probe.clocks, probe.diags):
             seen.clear()
         code, out = _run(ros_node, ros_env, path, probe)
         assert code == 0, out
-        # ... or one whose first 300 steps' answers all came before the drive had matched the probe's
-        # publisher (seen once under load: every command dropped, nothing applied)
+        # ... or one in which every answer came before the drive had matched the probe's publisher (nothing
+        # applied)
         if probe.states and max(s.electromagnetic_torque_nm for s in probe.states) > 3000.0:
             break
     te = np.array([s.electromagnetic_torque_nm for s in probe.states])
@@ -158,7 +157,9 @@ def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str
     # issue 18: /clock paces lockstep only; a real-time drive publishes none (its headers keep the step's time)
     assert probe.clocks == [] and probe.states[-1].header.stamp.nanosec == (probe.states[-1].step % 1000) * 1_000_000
     assert te.max() > 3000.0  # commands were applied while they came
-    assert abs(te[-1]) < 50.0  # and ramped to zero after they stopped
+    last = max(probe.states, key=lambda s: s.step)
+    assert last.step > ramp_end, f"the probe saw the run only to step {last.step}"
+    assert abs(last.electromagnetic_torque_nm) < 50.0  # and ramped to zero after they stopped
     errors = [s for d in probe.diags for s in d.status if s.level == DiagnosticStatus.ERROR]
     assert errors and "watchdog" in errors[-1].message
 
