@@ -83,13 +83,22 @@ _STEP = {"<": struct.Struct("<Q"), ">": struct.Struct(">Q")}
 _NS_PER_S = 1_000_000_000  # traction_plant.timebase.NS_PER_S (the contract does not depend on the plant)
 
 
+def _header(data: bytes | memoryview) -> tuple[str, int, int, int]:
+    """``(byte order, sec, nanosec, frame_id length with its NUL)`` of a message that starts with a
+    ``std_msgs/Header``; its scalars after it start at ``_aligned8(16 + length)`` (4 bytes of encapsulation,
+    8 of stamp, 4 of length, then the frame_id). Raises ``ValueError`` / ``struct.error`` (the callers name
+    the topic and the type)."""
+    end = byte_order(data)
+    sec, nsec, n = _HEAD[end].unpack_from(data, 4)
+    return end, sec, nsec, n
+
+
 def _header_and_step(data: bytes | memoryview, topic: str, type_name: str) -> tuple[str, int, int, int, int]:
     """``(byte order, sec, nanosec, step, offset after step)`` of a message that starts with a
     ``std_msgs/Header`` and ``uint64 step`` (every control-rate type); :class:`MalformedMessageError` else."""
     try:
-        end = byte_order(data)
-        sec, nsec, n = _HEAD[end].unpack_from(data, 4)
-        pos = _aligned8(16 + n)  # 4 (encapsulation) + 8 (stamp) + 4 (length) + n, then the uint64's alignment
+        end, sec, nsec, n = _header(data)
+        pos = _aligned8(16 + n)
         (step,) = _STEP[end].unpack_from(data, pos)
     except (struct.error, ValueError) as exc:
         raise MalformedMessageError(f"{topic}: {len(data)} bytes of CDR do not hold a {type_name} ({exc})") from exc
@@ -105,8 +114,9 @@ def stamp_ns_from_cdr(data: bytes | memoryview) -> int | None:
     """
     if len(data) < 12:
         return None
-    end = ENCAPSULATIONS.get(data[0] << 8 | data[1])
-    if end is None:
+    try:
+        end = byte_order(data)
+    except ValueError:
         return None
     sec, nsec = _STAMP[end].unpack_from(data, 4)
     return sec * _NS_PER_S + nsec
@@ -231,8 +241,7 @@ class FlatDecoder:
             NUL-terminated UTF-8; names the topic and the length.
         """
         try:
-            end = byte_order(data)
-            sec, nsec, n = _HEAD[end].unpack_from(data, 4)
+            end, sec, nsec, n = _header(data)
             values = self._tail[end].unpack_from(data, _aligned8(16 + n))
             frame = bytes(data[16 : 15 + n]).decode() if n > 1 else ""
             if n < 1 or data[15 + n] != 0:
