@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import resource
+import subprocess
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -39,3 +41,14 @@ def steal_percent(before: tuple[float, float], after: tuple[float, float]) -> fl
     """The share of the machine's CPU time stolen by the hypervisor between two :func:`machine_times_s`, %."""
     total = after[0] - before[0]
     return 100.0 * (after[1] - before[1]) / total if total > 0 else float("nan")
+
+
+def run_with_cpu(
+    cmd: list[str], env: dict[str, str], timeout_s: float = 1800.0
+) -> tuple[subprocess.CompletedProcess[str], float]:
+    """Run ``cmd`` to its end (output captured, exit code not checked): the result and the CPU seconds (user +
+    system) of it and every process it waited for (``RUSAGE_CHILDREN``: a ``traction run``'s graph hosts)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout_s, check=False)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return res, (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)

@@ -18,13 +18,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import statistics
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 from typing import Any
+
+from _timing import run_with_cpu
 
 HERE = Path(__file__).resolve().parent
 
@@ -34,17 +34,8 @@ CONFIGS = {"full": "", "no_plant_integration": "plant", "no_recorder_writes": "r
 
 def ablated_run(scenario: str, ablate: str, out: Path, env: dict[str, str]) -> dict[str, Any]:
     """One lockstep embedded run with ``ablate`` removed: loop real-time factor, loop wall s, CPU s, status."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     command = [sys.executable, str(HERE / "_ablated_run.py"), "run", scenario, "--graph", "embedded"]
-    res = subprocess.run(
-        [*command, "--out", str(out), "--json"],
-        env={**env, "TRACTION_ABLATE": ablate},
-        capture_output=True,
-        text=True,
-        timeout=1800,
-        check=False,
-    )
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    res, cpu = run_with_cpu([*command, "--out", str(out), "--json"], {**env, "TRACTION_ABLATE": ablate})
     try:
         summary = json.loads(res.stdout.splitlines()[-1])
     except (IndexError, json.JSONDecodeError):
@@ -53,7 +44,6 @@ def ablated_run(scenario: str, ablate: str, out: Path, env: dict[str, str]) -> d
     allowed = {0, 1} if "recorder" in ablate else {0}
     if res.returncode not in allowed or summary.get("stepping_realtime_factor") is None:
         raise RuntimeError(f"run with TRACTION_ABLATE={ablate!r} failed ({res.returncode}):\n{res.stderr[-2000:]}")
-    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
     return {
         "loop_x": summary["stepping_realtime_factor"],
         "loop_wall_s": summary["stepping_wall_s"],

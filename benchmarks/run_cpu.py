@@ -15,12 +15,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 from typing import Any
+
+from _timing import run_with_cpu
 
 HERE = Path(__file__).resolve().parent
 TRACTION = str(Path(sys.executable).parent / "traction")
@@ -30,20 +30,10 @@ def run_cpu_s(scenario: str, graph: str, source: Path, env: dict[str, str], out:
     """One lockstep run with ``source``'s packages first on the path: its CPU (all processes) and summary."""
     paths = [str(source), *sorted(str(p) for p in (source / "src").iterdir() if p.is_dir())]
     run_env = {**env, "PYTHONPATH": os.pathsep.join(paths)}
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    res = subprocess.run(
-        [TRACTION, "run", scenario, "--graph", graph, "--out", str(out), "--json"],
-        env=run_env,
-        capture_output=True,
-        text=True,
-        timeout=1800,
-        check=False,
-    )
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    res, cpu = run_with_cpu([TRACTION, "run", scenario, "--graph", graph, "--out", str(out), "--json"], run_env)
     if res.returncode != 0:
         raise RuntimeError(f"traction run with {source} failed ({res.returncode}):\n{res.stderr[-2000:]}")
     summary = json.loads(res.stdout.splitlines()[-1])
-    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
     return {"cpu_s": cpu, "loop_x": summary.get("stepping_realtime_factor"), "status": summary["status"]}
 
 
