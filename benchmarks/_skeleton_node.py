@@ -45,7 +45,7 @@ from traction_msgs.msg import DriveFeedback, DriveTrainState, TorqueCommand, Veh
 from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS, INPUT_QOS
 from traction_contract.cdr import step_from_cdr
 from traction_plant.lockstep import CommandLatency
-from traction_plant.node_runner import make_executor
+from traction_runtime.executor import make_executor
 
 #: The recorder's control-rate topics (the latched ones carry no per-step load).
 RECORDED = (

@@ -66,7 +66,7 @@ def ping_pong(round_trips: int, env: dict[str, str]) -> dict[str, float]:
     from traction_msgs.msg import DriveFeedback, TorqueCommand
 
     from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS
-    from traction_plant.node_runner import EXECUTOR_ENV, make_executor
+    from traction_runtime.executor import EXECUTOR_ENV, make_executor
 
     echo = subprocess.Popen([sys.executable, str(HERE / "_skeleton_node.py"), "echo"], env=env)
     rclpy.init()
@@ -225,7 +225,7 @@ def realtime_latency(
 
     from traction_bringup.scenario import load_scenario
     from traction_contract import DIAGNOSTICS, INPUT_QOS, STATUS_QOS
-    from traction_plant.node_runner import make_executor
+    from traction_runtime.executor import make_executor
 
     steps = round(load_scenario(scenario).duration_s / 1e-3)
     marks = (1000, max(1001, steps - 1000))
@@ -416,7 +416,7 @@ def main() -> int:
     ap.add_argument("--graphs-only", action="store_true", help="the ping-pong floor and the graph-file rows only")
     args = ap.parse_args()
     from traction_bringup.processes import ros_isolation_env
-    from traction_plant.node_runner import EXECUTOR_ENV
+    from traction_runtime.executor import EXECUTOR_ENV
 
     env = ros_isolation_env()
     os.environ.update(env)  # this process talks on the same isolated graph as the echo node

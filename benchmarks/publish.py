@@ -41,7 +41,7 @@ def reader(seconds: float) -> None:
     import rclpy
     from traction_msgs.msg import TorqueCommand
 
-    from traction_plant.node_runner import make_executor
+    from traction_runtime.executor import make_executor
 
     rclpy.init()
     node = rclpy.create_node(f"bench_publish_reader_{os.getpid()}")

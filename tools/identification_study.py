@@ -45,6 +45,7 @@ import scipy.linalg
 import scipy.signal
 import yaml
 
+from traction_contract.errors import TractionError
 from traction_controller.design import SlipLoop
 from traction_estimator.estimation import load_design_stage
 from traction_estimator.identification import natural_identification
@@ -59,7 +60,6 @@ from traction_estimator.reduced_model import full_model_reference
 from traction_plant.adhesion import AdhesionCondition
 from traction_plant.components import AdhesionProfile
 from traction_plant.drivetrain import DriveTrain
-from traction_plant.errors import TractionError
 from traction_plant.params_io import load_drivetrain
 from traction_plant.simulation import PlantConfig
 

@@ -73,7 +73,7 @@ def band_rms(bag: Path, modes_rad_s: tuple[float, float]) -> dict[str, float]:
     """RMS of T67 in each mode's band over each window, N*m (keys ``mode2_I``, ``mode3_III``, ...)."""
     from traction_contract import PLANT_STATE
     from traction_monitor.bag import decoded
-    from traction_plant.timebase import stamp_seconds
+    from traction_runtime.timebase import stamp_seconds
 
     t, torque = [], []
     for _topic, _raw, msg in decoded(bag, PLANT_STATE):

@@ -14,6 +14,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>traction_msgs</exec_depend>
   <exec_depend>traction_contract</exec_depend>
+  <exec_depend>traction_runtime</exec_depend>
 
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>

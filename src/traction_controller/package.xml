@@ -15,6 +15,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>traction_msgs</exec_depend>
   <exec_depend>traction_contract</exec_depend>
+  <exec_depend>traction_runtime</exec_depend>
 
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

@@ -12,6 +12,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>traction_msgs</exec_depend>
   <exec_depend>traction_contract</exec_depend>
+  <exec_depend>traction_runtime</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
 
   <exec_depend>python3-fatpack-pip</exec_depend>

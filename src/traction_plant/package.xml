@@ -16,6 +16,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>traction_msgs</exec_depend>
   <exec_depend>traction_contract</exec_depend>
+  <exec_depend>traction_runtime</exec_depend>
 
   <exec_depend>rcl_interfaces</exec_depend>
 

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from traction_plant.supervision import PARENT_PID_ENV
+from traction_runtime.supervision import PARENT_PID_ENV
 
 EXE = str(Path(sys.executable).parent / "traction")
 

@@ -29,7 +29,7 @@ from traction_bringup.campaign import (
     summarise,
 )
 from traction_bringup.campaign_runner import CampaignSpec, ResultsFile, plot_spectra, run_campaign, table_text
-from traction_plant.errors import ParameterError
+from traction_contract.errors import ParameterError
 
 CURVED = "unbranched_curved_tooth"
 TRACTION = [sys.executable, "-m", "traction_bringup.cli"]

@@ -161,7 +161,7 @@ def test_a_node_blocked_in_a_callback_holds_up_its_neighbour_only_on_a_shared_ex
     import rclpy
     from rclpy.context import Context
 
-    from traction_plant.managed import _Spinner
+    from traction_runtime.spin import _Spinner
 
     ctx = Context()
     rclpy.init(context=ctx)

@@ -12,7 +12,7 @@ import yaml
 
 from tests._support.runs import EXE, bag_series, host_of, run_json, strict_json
 from traction_bringup.scenario import list_scenarios, load_scenario, scenario_dir
-from traction_plant.errors import ScenarioError
+from traction_contract.errors import ScenarioError
 
 
 def test_shipped_scenarios_load_and_cite_a_figure() -> None:

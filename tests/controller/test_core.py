@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from traction_contract.errors import ParameterError
 from traction_controller.controller_design import standard_mapping
 from traction_controller.core import CoreParameters, Scheme, State, TractionControllerCore
 from traction_controller.modal_state import ModalStateController
@@ -13,7 +14,6 @@ from traction_controller.schemes import REGISTRY
 from traction_controller.tuning import design_model_for, load_tuning
 from traction_plant.adhesion import AdhesionCondition
 from traction_plant.components import AdhesionProfile
-from traction_plant.errors import ParameterError
 from traction_plant.params_io import load_drivetrain
 from traction_plant.simulation import PlantConfig, Simulator
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from traction_contract.errors import ParameterError
 from traction_controller.design import random_search_nelder_mead
-from traction_plant.errors import ParameterError
 
 OPTIONS = {"maxfev": 400, "xatol": 1e-8, "fatol": 1e-12}
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from traction_contract.errors import ParameterError
 from traction_controller.linear_analysis import LinearPlant, closed_loop
 from traction_controller.modal_state import (
     ModalStateController,
@@ -14,7 +15,6 @@ from traction_controller.modal_state import (
 )
 from traction_estimator.observers import ObserverPoles
 from traction_estimator.reduced_model import ThreeInertiaModel
-from traction_plant.errors import ParameterError
 
 MODEL = ThreeInertiaModel(422.0, 4.55e6, 200.0, 1.55e7, 199.0, gear_ratio=4.0)
 DESIGN = ModalStateDesign(

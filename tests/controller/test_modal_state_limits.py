@@ -11,12 +11,12 @@ from collections.abc import Callable
 import pytest
 
 from tests._support.limit_targets import NOISE_BUDGET_NM, assert_limits_agree, damping_limit_json
+from traction_contract.errors import ParameterError
 from traction_controller.limits import IDEAL_SENSOR, SMALL_SIGNAL_KICK_NM, event_growth_rate_1_s
 from traction_controller.linear_analysis import damping_limit, noise_torque_rms
 from traction_controller.modal_state import ModalStateController, ModalStateDesign
 from traction_controller.speed import PIParameters
 from traction_controller.tuning import design_model_for, load_tuning
-from traction_plant.errors import ParameterError
 from traction_plant.params_io import load_drivetrain
 
 

@@ -13,6 +13,7 @@ import pytest
 import scipy.linalg
 
 from tests._support.limit_targets import assert_limits_agree, damping_limit_json
+from traction_contract.errors import ParameterError
 from traction_controller.controller_design import build_core, design_model_at_wear
 from traction_controller.core import Scheme
 from traction_controller.linear_analysis import damping_limit, linear_plant, noise_torque_rms, spectral_radius
@@ -24,7 +25,6 @@ from traction_controller.observer_absorber import (
 from traction_controller.speed import PIParameters
 from traction_controller.tuning import design_model_for, load_tuning
 from traction_estimator.reduced_model import ThreeInertiaModel
-from traction_plant.errors import ParameterError
 from traction_plant.params_io import load_drivetrain
 
 DRIVES = ("branched", "unbranched_curved_tooth")

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from tests._support.closed_loop import ramp_hold, run_pi
+from traction_contract.errors import ParameterError
 from traction_controller.linear_analysis import pi_controller
 from traction_controller.passive import (
     FrontEndParameters,
@@ -26,7 +27,6 @@ from traction_estimator.reduced_model import full_model_reference
 from traction_plant.adhesion import AdhesionCurve
 from traction_plant.components import AdhesionProfile, AdhesionSegment
 from traction_plant.drivetrain import DriveTrain
-from traction_plant.errors import ParameterError
 from traction_plant.params_io import load_drivetrain
 from traction_plant.simulation import PlantConfig
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from traction_contract.errors import ParameterError
 from traction_controller.schemes import REGISTRY, Scheme, by_campaign_column, by_status_code, lookup, names
-from traction_plant.errors import ParameterError
 from traction_plant.params_io import load_drivetrain
 
 BRANCHED = load_drivetrain("branched")

@@ -9,9 +9,9 @@ from typing import Any
 
 import pytest
 
+from traction_contract.errors import ParameterError
 from traction_controller.core import State
 from traction_controller.session import PARAMETERS, ControllerSession
-from traction_plant.errors import ParameterError
 
 
 def _values(**over: Any) -> dict[str, Any]:
@@ -144,7 +144,7 @@ def test_lost_feedback_latches_fault_after_the_timeout() -> None:
 
 
 def test_answering_without_drive_info_or_vehicle_speed_is_reported_not_silent() -> None:
-    from traction_plant.diagnosis import Level
+    from traction_runtime.findings import Level
 
     s = ControllerSession(_values())
     assert s.findings()[0].level is Level.OK  # nothing answered yet
@@ -180,7 +180,7 @@ def test_a_latest_speed_join_answers_at_once_for_a_slower_speed_topic() -> None:
 def test_a_wear_estimate_within_the_estimators_error_is_adopted_and_says_so() -> None:
     """Issue 17, item 5: fig8_1 estimated c_r' 0.943 for a new drive and the controller refused it
     ("must be in [1.0, 4.0]") while the summary listed 0.9432 as if adopted."""
-    from traction_plant.diagnosis import Level
+    from traction_runtime.findings import Level
 
     s = ControllerSession(_values())
     note = s.on_wear(2, 1.0, 0.943)
@@ -202,7 +202,7 @@ def test_a_wear_estimate_within_the_estimators_error_is_adopted_and_says_so() ->
 
 def test_every_state_has_the_severity_its_transition_is_logged_at() -> None:
     from traction_controller.session import STATE_LEVEL
-    from traction_plant.diagnosis import Level
+    from traction_runtime.findings import Level
 
     assert set(STATE_LEVEL) == set(State)
     assert STATE_LEVEL[State.GO] is Level.OK and STATE_LEVEL[State.FAULT] is Level.ERROR

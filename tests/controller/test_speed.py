@@ -6,8 +6,8 @@ import control
 import numpy as np
 import pytest
 
+from traction_contract.errors import ParameterError
 from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
-from traction_plant.errors import ParameterError
 
 J = 40.0  # rigid drive referred to the motor, kg*m^2
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from traction_contract.errors import ParameterError
 from traction_controller.linear_analysis import damping_limit, noise_torque_rms
 from traction_controller.speed import PIParameters
 from traction_controller.tuning import design_model_for
@@ -20,7 +21,6 @@ from traction_controller.virtual_absorber import (
     tuned_absorber,
 )
 from traction_estimator.reduced_model import SpeedSensor, ThreeInertiaModel
-from traction_plant.errors import ParameterError
 from traction_plant.params_io import load_drivetrain
 
 GRID = np.logspace(0, 4, 400)  # 1 .. 10^4 rad/s

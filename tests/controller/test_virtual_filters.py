@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from tests._support.limit_targets import assert_limits_agree, damping_limit_json
+from traction_contract.errors import ParameterError
 from traction_controller.controller_design import build_core
 from traction_controller.core import Scheme, State
 from traction_controller.design.virtual_filters import mode_decay_1_s
@@ -29,7 +30,6 @@ from traction_controller.virtual_filters import (
 from traction_plant.adhesion import AdhesionCurve
 from traction_plant.components import AdhesionProfile, AdhesionSegment
 from traction_plant.drivetrain import DriveTrain
-from traction_plant.errors import ParameterError
 from traction_plant.params_io import load_drivetrain
 from traction_plant.simulation import PlantConfig, Simulator
 

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from tests._support.closed_loop import ramp_hold, run_pi
+from traction_contract.errors import IdentificationError
 from traction_estimator.core import EstimateStatus, VirtualSensorCore
 from traction_estimator.estimation import load_design_stage
 from traction_estimator.observers import FullOrderObserver
 from traction_estimator.reduced_model import ReductionMethod
 from traction_plant.adhesion import AdhesionCondition
 from traction_plant.components import AdhesionProfile
-from traction_plant.errors import IdentificationError
 from traction_plant.params_io import load_drivetrain
 from traction_plant.simulation import PlantConfig
 

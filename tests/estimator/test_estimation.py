@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from traction_contract.errors import IdentificationError, ParameterError
 from traction_estimator.estimation import (
     DesignStage,
     estimate_arrays,
@@ -26,7 +27,6 @@ from traction_estimator.estimation_fit import (
 )
 from traction_estimator.reduced_model import full_model_reference, modal_algorithm
 from traction_plant.drivetrain import DriveTrain
-from traction_plant.errors import IdentificationError, ParameterError
 from traction_plant.params_io import load_drivetrain
 
 WEAR = np.linspace(0.898, 1.0, 13)  # wheel wear 0-100 % (Eq. 4.37)

@@ -7,6 +7,7 @@ import pytest
 import scipy.signal
 
 from tests._support.closed_loop import ramp_hold, run_pi
+from traction_contract.errors import ParameterError
 from traction_estimator.estimation import load_design_stage
 from traction_estimator.observers import (
     FULL_STATE,
@@ -23,7 +24,6 @@ from traction_estimator.reduced_model import ThreeInertiaModel, full_model_refer
 from traction_plant.adhesion import AdhesionCondition
 from traction_plant.components import AdhesionProfile
 from traction_plant.drivetrain import DriveTrain
-from traction_plant.errors import ParameterError
 from traction_plant.params_io import load_drivetrain
 from traction_plant.simulation import PlantConfig
 

@@ -7,6 +7,7 @@ import pytest
 import scipy.linalg
 import scipy.signal
 
+from traction_contract.errors import IdentificationError, ModelError, ParameterError
 from traction_estimator.reduced_model import (
     FullModelReference,
     ReductionMethod,
@@ -20,7 +21,6 @@ from traction_estimator.reduced_model import (
     modal_assurance_criterion,
 )
 from traction_plant.drivetrain import DriveTrain
-from traction_plant.errors import IdentificationError, ModelError, ParameterError
 from traction_plant.params_io import load_drivetrain
 
 MODEL = ThreeInertiaModel(280.0, 3.2e6, 140.0, 1.06e7, 130.0)

@@ -8,10 +8,10 @@ from typing import Any
 
 import pytest
 
+from traction_contract.errors import ParameterError
 from traction_estimator.core import EstimateStatus
 from traction_estimator.session import PARAMETERS, EstimatorSession
-from traction_plant.diagnosis import Level
-from traction_plant.errors import ParameterError
+from traction_runtime.findings import Level
 
 
 def _values(**over: Any) -> dict[str, Any]:

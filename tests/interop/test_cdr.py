@@ -108,22 +108,23 @@ def test_malformed_bytes_and_types_that_are_not_flat_are_refused_by_name() -> No
     from rosgraph_msgs.msg import Clock
     from traction_msgs.msg import DriveFeedback, DriveTrainState
 
-    from traction_contract.cdr import FlatDecoder, MalformedMessageError, scalar_layout
+    from traction_contract.cdr import FlatDecoder, scalar_layout
+    from traction_contract.errors import MessageError
 
     decode = FlatDecoder(DriveFeedback, "/axle1/drive/feedback")
     data = bytes(serialize_message(DriveFeedback(step=3)))
     for cut in (0, 3, 12, 20, len(data) - 1):
-        with pytest.raises(MalformedMessageError, match=rf"/axle1/drive/feedback: {cut} bytes of CDR do not hold"):
+        with pytest.raises(MessageError, match=rf"/axle1/drive/feedback: {cut} bytes of CDR do not hold"):
             decode(data[:cut])
     labelled = DriveFeedback(step=3)
     labelled.header.frame_id = "abc"
     unterminated = bytearray(serialize_message(labelled))
     unterminated[19] = ord("x")  # the frame_id's NUL
-    with pytest.raises(MalformedMessageError, match="NUL"):
+    with pytest.raises(MessageError, match="NUL"):
         decode(bytes(unterminated))
     xcdr2 = bytearray(data)
     xcdr2[1] = 0x07  # CDR2_LE (XCDR2): its 8-byte fields are aligned 4, read as XCDR1 they would be garbage
-    with pytest.raises(MalformedMessageError, match=r"44 bytes .*encapsulation 0x0007 is not plain CDR"):
+    with pytest.raises(MessageError, match=r"44 bytes .*encapsulation 0x0007 is not plain CDR"):
         decode(bytes(xcdr2))
     with pytest.raises(TypeError, match=r"DriveTrainState\.inertia_speeds_rad_s: 'sequence<double>'"):
         scalar_layout(DriveTrainState)
@@ -139,7 +140,8 @@ def test_a_managed_node_reads_decoded_feedback_over_dds_and_faults_on_a_malforme
     from traction_msgs.msg import DriveFeedback
 
     from traction_contract import CONTROL_QOS, DRIVE_FEEDBACK
-    from traction_plant.managed import Decode, ManagedNode
+    from traction_runtime.follow import Decode
+    from traction_runtime.lifecycle import ManagedNode
 
     got: list[tuple[int, float, float, int]] = []
 

@@ -121,7 +121,7 @@ def test_the_drives_reused_messages_equal_freshly_built_ones_every_step() -> Non
     from tests._support.plant import plant_config
     from traction_contract import convert
     from traction_plant.simulation import Simulator
-    from traction_plant.timebase import step_to_ns
+    from traction_runtime.timebase import step_to_ns
 
     cfg = plant_config()
     sim = Simulator(cfg)

@@ -1,7 +1,7 @@
 """``/diagnostics`` by one convention from every node (issue 16, item 10; REP-107).
 
 ``name`` = ``<node fully qualified name>: <finding>``, ``hardware_id`` = the axle from the namespace,
-``component`` and ``lifecycle`` among the values (:mod:`traction_plant.diagnosis`).
+``component`` and ``lifecycle`` among the values (:mod:`traction_runtime.findings`).
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from typing import Any
 
 import pytest
 
-from traction_plant.diagnosis import axle_of
+from traction_runtime.findings import axle_of
 
 
 def test_the_axle_comes_from_the_namespace() -> None:

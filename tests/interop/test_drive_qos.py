@@ -3,7 +3,7 @@ allows it, connects to the estimator, controller and monitor (issue 16, item 9: 
 
 ``create_publisher(DriveFeedback, "drive/feedback", 10)`` offers reliable, volatile, depth 10. The estimator's
 reader asked for transient local (it wants the samples a late discovery would miss from the simulated drive);
-before :class:`traction_plant.managed.Follower` it was never matched and the estimator received nothing,
+before :class:`traction_runtime.follow.Follower` it was never matched and the estimator received nothing,
 silently apart from a DDS warning. Now every node's reader re-subscribes to match what the publishers offer.
 """
 
@@ -115,7 +115,7 @@ def test_a_followers_readers_carry_no_qos_event_handlers_through_a_resubscriptio
 
     from traction_bringup.processes import spin_until
     from traction_contract import DRIVE_FEEDBACK
-    from traction_plant.managed import Follower
+    from traction_runtime.follow import Follower
 
     got: list[Any] = []
     follower = Follower(ros_node, DRIVE_FEEDBACK, got.append, 10, history=True)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import rainflow
 
+from traction_contract.errors import ParameterError
 from traction_monitor.analysis import (
     AXLE_SN_CURVE,
     DamageState,
@@ -19,7 +20,6 @@ from traction_monitor.analysis import (
     amplitude_spectrum,
     gradient_spectrum,
 )
-from traction_plant.errors import ParameterError
 
 DT = 1e-3
 

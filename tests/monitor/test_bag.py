@@ -13,7 +13,8 @@ import pytest
 
 from tests._support.contract import assert_plain_equal
 from tests._support.samples import all_type_names, make_sample, to_plain
-from traction_contract.cdr import MalformedMessageError, drive_train_state_from_cdr, stamp_ns_from_cdr, step_from_cdr
+from traction_contract.cdr import drive_train_state_from_cdr, stamp_ns_from_cdr, step_from_cdr
+from traction_contract.errors import BagError, MessageError
 from traction_monitor.bag import (
     SEPARATOR,
     BagWriter,
@@ -21,7 +22,6 @@ from traction_monitor.bag import (
     message_definition,
     read_messages,
 )
-from traction_plant.errors import BagError
 
 pytestmark = pytest.mark.ros
 
@@ -103,7 +103,7 @@ def test_raw_header_parsers_match_deserialisation() -> None:
         for kind in (b"\x00\x07", b"\x00\x03"):
             other = kind + bytes(data)[2:]
             assert stamp_ns_from_cdr(other) is None  # the recorder logs it at its receive time
-            with pytest.raises(MalformedMessageError, match=rf"/x: {len(data)} bytes .*encapsulation 0x{kind.hex()}"):
+            with pytest.raises(MessageError, match=rf"/x: {len(data)} bytes .*encapsulation 0x{kind.hex()}"):
                 step_from_cdr(other, "/x")
         assert stamp_ns_from_cdr(bytes(data)[:11]) is None
 
@@ -146,7 +146,7 @@ def test_the_monitors_state_reader_matches_rclpy_over_layouts(big_endian: bool) 
             assert got.step == msg.step and got.stamp_ns == msg.header.stamp.sec * 10**9 + 999_999_999
             assert (got.hollow_shaft_torque_nm, got.wheelset_shaft_torque_nm) == (v[1], v[2])
             assert (got.indirect_wheel_slip_m_s, got.indirect_adhesion_gradient_s_m) == (v[4], v[8])
-    with pytest.raises(MalformedMessageError, match=r"plant/state: 30 bytes of CDR do not hold a DriveTrainState"):
+    with pytest.raises(MessageError, match=r"plant/state: 30 bytes of CDR do not hold a DriveTrainState"):
         drive_train_state_from_cdr(data[:30])
 
 

@@ -7,6 +7,7 @@ from typing import Any
 
 import pytest
 
+from traction_contract.errors import BagError, ParameterError
 from traction_monitor.bag import inspect_bag
 from traction_monitor.recording import (
     DEFAULT_EXCLUDE,
@@ -18,8 +19,7 @@ from traction_monitor.recording import (
     header_stamped,
     reader_profile,
 )
-from traction_plant.diagnosis import Level
-from traction_plant.errors import BagError, ParameterError
+from traction_runtime.findings import Level
 
 PARAMS: dict[str, Any] = {
     "output": "bags/x.mcap",

@@ -10,9 +10,9 @@ from rclpy.serialization import serialize_message
 from traction_msgs.msg import DriveFeedback, TorqueCommand
 
 from traction_contract import DRIVE_FEEDBACK, TORQUE_COMMAND
+from traction_contract.errors import BagError
 from traction_monitor.bag import BagWriter, decoded
 from traction_monitor.records import feedback_record
-from traction_plant.errors import BagError
 
 
 def _feedback(step: int, speed: float) -> bytes:

@@ -194,8 +194,8 @@ def test_a_fast_replay_delivers_every_message_of_a_latched_topic(
 
 def test_replay_re_roots_the_axle_topics_and_refuses_topics_not_in_the_bag(tmp_path: Path) -> None:
     """Issue 17, item 10: ``--namespace`` had no effect; a remap of a topic not in the bag was accepted."""
+    from traction_contract.errors import ParameterError
     from traction_monitor.replay import ReplayOptions, replay, target_topic
-    from traction_plant.errors import ParameterError
 
     opts = ReplayOptions(namespace="/axle2", remap={"/axle1/drive/info": "/info"})
     assert target_topic("/axle1/plant/state", opts) == "/axle2/plant/state"
@@ -297,8 +297,8 @@ def test_a_looped_replay_repeats_its_window_with_the_recorded_clock(
 def test_replay_streams_the_bag_and_validates_its_window(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Issue 17, item 10: the whole bag was loaded into memory; a window outside the bag names its range."""
     import traction_monitor.replay as rp
+    from traction_contract.errors import ParameterError
     from traction_monitor.bag import index_bag, read_messages
-    from traction_plant.errors import ParameterError
 
     bag = _window_bag(tmp_path / "w.mcap")
     pulled = [0]

@@ -11,7 +11,7 @@ import pytest
 
 from tests._support.plots import assert_drawn_png
 from traction_monitor.bag import BagWriter
-from traction_plant.timebase import split_ns
+from traction_runtime.timebase import split_ns
 
 pytestmark = pytest.mark.ros
 

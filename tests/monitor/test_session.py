@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from traction_contract.errors import ParameterError
 from traction_monitor.maintenance import Level
 from traction_monitor.session import MonitorSession, MonitorSettings, Source
-from traction_plant.errors import ParameterError
 
 
 def _burst(n: int = 4000, dt: float = 1e-3) -> np.ndarray:

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from traction_contract.errors import ParameterError
 from traction_plant.adhesion import SEED_GRADIENTS_S_M, AdhesionCondition, AdhesionCurve
 from traction_plant.components import AdhesionProfile, SegmentTrigger, TrainParameters
 from traction_plant.drivetrain import DriveTrain, with_mechanical_absorber
-from traction_plant.errors import ParameterError
 from traction_plant.params_io import load_drivetrain
 
 

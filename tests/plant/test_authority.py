@@ -1,4 +1,4 @@
-"""Command authority (traction_plant.authority) and process supervision (traction_plant.supervision), no ROS."""
+"""Command authority (traction_runtime.authority) and process supervision (traction_runtime.supervision), no ROS."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import time
 
 import pytest
 
-from traction_plant.authority import CommandAuthority, Endpoint, conflicting_command, describe
-from traction_plant.supervision import PARENT_PID_ENV, StopSignals, child_environment, exit_code_for
+from traction_runtime.authority import CommandAuthority, Endpoint, conflicting_command, describe
+from traction_runtime.supervision import PARENT_PID_ENV, StopSignals, child_environment, exit_code_for
 
 CTRL = Endpoint("/axle1/controller", "aa01")
 INTRUDER = Endpoint("/intruder", "bb02")
@@ -84,7 +84,7 @@ def test_sigint_is_heard_even_when_inherited_ignored() -> None:
         """
         import os, signal, sys, time
         assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
-        from traction_plant.supervision import StopSignals
+        from traction_runtime.supervision import StopSignals
         with StopSignals() as stop:
             os.kill(os.getpid(), signal.SIGINT)
             t = time.monotonic() + 5
@@ -107,7 +107,7 @@ def test_a_child_dies_with_its_parent_even_on_sigkill(tmp_path: object) -> None:
     child = textwrap.dedent(
         """
         import os, signal, sys, time
-        from traction_plant.supervision import die_with_parent
+        from traction_runtime.supervision import die_with_parent
         assert die_with_parent()
         print(os.getpid(), flush=True)
         time.sleep(120)
@@ -116,7 +116,7 @@ def test_a_child_dies_with_its_parent_even_on_sigkill(tmp_path: object) -> None:
     parent = textwrap.dedent(
         f"""
         import subprocess, sys, time
-        from traction_plant.supervision import child_environment
+        from traction_runtime.supervision import child_environment
         import os
         p = subprocess.Popen([sys.executable, "-c", {child!r}], env=child_environment(os.environ),
                              stdout=sys.stdout)

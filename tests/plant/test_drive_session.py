@@ -8,14 +8,14 @@ from typing import Any
 
 import pytest
 
-from traction_plant.authority import NAME_WAIT_S, Endpoint
+from traction_contract.errors import LockstepError
 from traction_plant.config import PLANT_PARAMETER_DEFAULTS, plant_config_from_parameters
-from traction_plant.diagnosis import Level
 from traction_plant.drive import NO_RUN, DriveSession, Start
-from traction_plant.errors import LockstepError
 from traction_plant.lockstep import Decision, ramp_steps
 from traction_plant.simulation import Simulator
-from traction_plant.timebase import step_to_ns
+from traction_runtime.authority import NAME_WAIT_S, Endpoint
+from traction_runtime.findings import Level
+from traction_runtime.timebase import step_to_ns
 
 CTRL = Endpoint("/axle1/controller", "aa01")
 INTRUDER = Endpoint("/intruder", "bb02")
@@ -215,7 +215,7 @@ class FakeIO:
     """The node side of the session (DriveIO), recording what the session asked for."""
 
     def __init__(self, session: DriveSession) -> None:
-        self.s = session
+        self.configured_session = session
         self.events: list[tuple[str, Any]] = []
         self.logger = self
 
@@ -229,13 +229,13 @@ class FakeIO:
         self.events.append(("error", message))
 
     def publish_step(self) -> None:
-        self.events.append(("step", self.s.step))
+        self.events.append(("step", self.configured_session.step))
 
     def report_health(self) -> None:
-        self.events.append(("health", self.s.findings()[0].level))
+        self.events.append(("health", self.configured_session.findings()[0].level))
 
     def end_run(self) -> None:
-        self.events.append(("end", self.s.exit_code))
+        self.events.append(("end", self.configured_session.exit_code))
 
 
 def test_a_lockstep_run_publishes_every_step_and_ends_at_its_duration() -> None:

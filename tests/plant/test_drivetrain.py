@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from traction_contract.errors import ModelError, ParameterError
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters, Shaft
-from traction_plant.errors import ModelError, ParameterError
 from traction_plant.params_io import DRIVETRAIN_NAMES, load_drivetrain
 
 TAB_3_1_HZ = [22.78, 65.31, 117.5, 138.4, 204.5, 241.3, 391.6, 1045.0, 1130.0]

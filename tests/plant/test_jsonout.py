@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from traction_plant.jsonout import dumps, finite_or_none
+from traction_runtime.strict_json import dumps, finite_or_none
 
 
 def test_non_finite_floats_become_null_at_any_depth() -> None:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from traction_plant.errors import ParameterError
+from traction_contract.errors import ParameterError
 from traction_plant.lockstep import CommandLatency, Decision, Lockstep, Watchdog, ramp_steps, ramp_toward_zero
 
 

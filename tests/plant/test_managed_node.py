@@ -20,7 +20,7 @@ SCRIPT = textwrap.dedent(
     import rclpy
     from rcl_interfaces.msg import Log
     from rclpy.logging import LoggingSeverity
-    from traction_plant.managed import ManagedNode
+    from traction_runtime.lifecycle import ManagedNode
 
     rclpy.init()
 

@@ -11,8 +11,8 @@ import rclpy
 from rclpy.context import Context
 from std_msgs.msg import String
 
-from traction_plant.errors import TractionError
-from traction_plant.node_runner import EXECUTOR_ENV, make_executor
+from traction_contract.errors import TractionError
+from traction_runtime.executor import EXECUTOR_ENV, make_executor
 
 
 @contextmanager
@@ -51,7 +51,7 @@ def test_both_executors_deliver_a_message(name: str, monkeypatch: pytest.MonkeyP
 def test_spin_for_runs_every_callback_due_in_its_time(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """``spin_for`` turns the executor for its whole timeout (``spin_once`` returns after one callback: a caller
     that checked its conditions after each once did so ten times a control step)."""
-    from traction_plant.managed import spin_for
+    from traction_runtime.spin import spin_for
 
     with _probe(name, 102, monkeypatch) as (executor, pub, got):
         for _ in range(200):  # until the subscription is matched and a first message came through

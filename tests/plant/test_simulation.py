@@ -20,6 +20,7 @@ from tests._support.closed_loop import (
     run_pi,
 )
 from tests._support.plant import plant_config
+from traction_contract.errors import ParameterError, SimulationError
 from traction_plant.adhesion import AdhesionCondition, AdhesionCurve
 from traction_plant.components import (
     ActuatorParameters,
@@ -28,7 +29,6 @@ from traction_plant.components import (
     TrainParameters,
 )
 from traction_plant.drivetrain import DriveTrain
-from traction_plant.errors import ParameterError, SimulationError
 from traction_plant.simulation import BatchSimulator, PlantConfig, ReferenceSimulator, Simulator
 
 IDEAL_SENSOR = SensorParameters(encoder_counts_per_rev=0, speed_noise_std_rad_s=0.0)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from traction_plant.timebase import join_ns, ns_to_seconds, split_ns, stamp_seconds
+from traction_runtime.timebase import join_ns, ns_to_seconds, split_ns, stamp_seconds
 
 
 def test_a_stamp_is_one_float_everywhere_within_an_ulp_of_the_exact_one() -> None:

@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from traction_plant.errors import ParameterError
-from traction_plant.validation import require_fields_positive, require_positive
+from traction_contract.errors import ParameterError
+from traction_runtime.validation import require_fields_positive, require_positive
 
 
 @pytest.mark.parametrize(

@@ -66,8 +66,8 @@ import numpy as np
 import scipy.signal
 from numpy.typing import NDArray
 
-from traction_plant.errors import ParameterError
-from traction_plant.validation import require_fields_positive
+from traction_contract.errors import ParameterError
+from traction_runtime.validation import require_fields_positive
 
 FloatArray = NDArray[np.float64]
 

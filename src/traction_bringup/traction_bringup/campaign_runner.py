@@ -41,8 +41,8 @@ from traction_bringup.campaign import (
     prepare,
     run_event,
 )
-from traction_plant.errors import ParameterError
-from traction_plant.supervision import arm_parent_death
+from traction_contract.errors import ParameterError
+from traction_runtime.supervision import arm_parent_death
 
 #: ``progress(done, total, elapsed_s)``, called after every finished event.
 Progress = Callable[[int, int, float], None]

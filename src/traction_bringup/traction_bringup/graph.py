@@ -50,7 +50,7 @@ from typing import Any
 
 import yaml
 
-from traction_plant.errors import ParameterError
+from traction_contract.errors import ParameterError
 from traction_plant.params_io import read_named_yaml
 
 SCHEMA_VERSION = 1

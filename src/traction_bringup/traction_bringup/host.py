@@ -10,7 +10,7 @@ starts for every process that is not hosted in the run itself. ``SPEC.json``
 
 The process lowers its priority by ``nice`` (no privilege needed) and pins
 itself to ``cpu_affinity`` before rclpy starts, then hosts the nodes with
-:func:`traction_plant.managed.spin_composed`: one executor, the lifecycle of
+:func:`traction_runtime.spin.spin_composed`: one executor, the lifecycle of
 each node driven from outside over its ``lifecycle_msgs`` services, one
 ``TRACTION_SUMMARY <node> {json}`` line per node at exit. A node's parameters:
 its ``parameter_file`` (a ROS parameter file) first, ``parameters`` over it.
@@ -104,7 +104,7 @@ def node_factory(node: dict[str, Any]) -> Callable[[], Any]:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point: ``python -m traction_bringup.host SPEC.json``."""
-    from traction_plant.managed import spin_composed
+    from traction_runtime.spin import spin_composed
 
     args = sys.argv[1:] if argv is None else argv
     if len(args) != 1:

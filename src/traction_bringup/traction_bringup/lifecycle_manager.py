@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any, Protocol
 
-from traction_plant.errors import TractionError
+from traction_contract.errors import TractionError
 
 #: bring-up order (configure, then activate); teardown runs it backwards
 BRINGUP_ORDER = ("recorder", "monitor", "estimator", "controller", "plant")
@@ -53,13 +53,13 @@ class Member(Protocol):
 
 @dataclass
 class LocalMember:
-    """A :class:`traction_plant.managed.ManagedNode` in this process."""
+    """A :class:`traction_runtime.lifecycle.ManagedNode` in this process."""
 
     name: str
     node: Any
 
     def change_state(self, transition: str) -> tuple[bool, str]:
-        from traction_plant.managed import SUCCESS
+        from traction_runtime.lifecycle import SUCCESS
 
         ok = getattr(self.node, f"trigger_{transition}")() == SUCCESS
         return ok, "" if ok else (self.node.last_error or f"{transition} failed")

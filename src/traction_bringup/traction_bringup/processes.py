@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
-from traction_plant.errors import ParameterError, TractionError
-from traction_plant.supervision import child_environment
+from traction_contract.errors import ParameterError, TractionError
+from traction_runtime.supervision import child_environment
 
 
 class GraphTimeoutError(TractionError, TimeoutError):
@@ -79,7 +79,7 @@ class NodeProcess:
         self._log = tempfile.TemporaryFile()  # noqa: SIM115 - closed in stop()
         self.popen = subprocess.Popen(
             [sys.executable, "-m", self.module, *self.args],
-            # the parent's PID: the child arms PR_SET_PDEATHSIG (traction_plant.supervision.die_with_parent)
+            # the parent's PID: the child arms PR_SET_PDEATHSIG (traction_runtime.supervision.die_with_parent)
             env=child_environment(self.env if self.env is not None else ros_isolation_env()),
             stdout=self._log,
             stderr=subprocess.STDOUT,

@@ -42,11 +42,11 @@ from traction_contract import (
     VIRTUAL_SENSORS,
     convert,
 )
+from traction_contract.errors import ScenarioError, TractionError
 from traction_plant.config import plant_config_from_parameters
-from traction_plant.diagnosis import Level
-from traction_plant.errors import ScenarioError, TractionError
-from traction_plant.jsonout import dumps as json_dumps
-from traction_plant.supervision import StopSignals, exit_code_for
+from traction_runtime.findings import Level
+from traction_runtime.strict_json import dumps as json_dumps
+from traction_runtime.supervision import StopSignals, exit_code_for
 
 
 def _nest(flat: dict[str, Any]) -> dict[str, Any]:
@@ -340,7 +340,7 @@ def _run_parameters(
 
 def _host_summaries(text: str) -> dict[str, dict[str, Any]]:
     """The ``TRACTION_SUMMARY <node> {json}`` lines of a host process's output, by node name."""
-    from traction_plant.managed import SUMMARY_TAG
+    from traction_runtime.spin import SUMMARY_TAG
 
     out: dict[str, dict[str, Any]] = {}
     for line in text.splitlines():
@@ -573,7 +573,7 @@ class _EmbeddedGraph:
     """The graph's nodes on one executor in this process, managed by direct transitions."""
 
     def __init__(self, nodes: dict[str, Any], executor: Any, t0: float) -> None:
-        from traction_plant.managed import spin_for  # rclpy: imported with the graph, not with the CLI
+        from traction_runtime.spin import spin_for  # rclpy: imported with the graph, not with the CLI
 
         self.nodes = nodes
         self.executor = executor
@@ -616,7 +616,7 @@ def run_scenario_single_process(
 ) -> dict[str, Any]:
     """All nodes in this process on one executor (a graph file whose one process is ``in_run``, default
     ``embedded``; its nodes' ``parameters`` go over the scenario's) (the embedded default; ``EventsExecutor`` unless
-    ``$TRACTION_EXECUTOR`` says ``single``, :func:`traction_plant.node_runner.make_executor`), managed through
+    ``$TRACTION_EXECUTOR`` says ``single``, :func:`traction_runtime.executor.make_executor`), managed through
     the same lifecycle sequence as the processes shape (:func:`_supervise`).
 
     With ``realtime`` the plant paces the run on its 1 kHz wall-clock timer with the watchdog, as in the
@@ -633,7 +633,7 @@ def run_scenario_single_process(
     from traction_monitor.node import MonitorNode
     from traction_monitor.recorder_node import RecorderNode
     from traction_plant.node import PlantNode
-    from traction_plant.node_runner import make_executor
+    from traction_runtime.executor import make_executor
 
     bag, plant_params, topics = _prepare(scenario, out, namespace)
     plant_params["lockstep.start_delay_s"] = 0.1

@@ -15,11 +15,11 @@ from typing import Any
 
 import yaml
 
+from traction_contract.errors import ParameterError, ScenarioError
 from traction_controller.speed import SlipReference
 from traction_plant.config import plant_config_from_parameters
-from traction_plant.errors import ParameterError, ScenarioError
 from traction_plant.params_io import read_named_yaml
-from traction_plant.validation import require_positive
+from traction_runtime.validation import require_positive
 
 TOP_KEYS = {
     "name",
@@ -158,21 +158,21 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         plant_config_from_parameters(plant)  # validates every value, names the parameter
         ref = SlipReference.from_points(driver.get("slip_reference", []))
     except ParameterError as exc:
-        raise ScenarioError(f"{where}: {exc}") from None
+        raise ScenarioError(f"{where}: {exc}") from exc
     from traction_controller import schemes  # the registry's names (it imports the controllers)
 
     scheme = ctrl.get("scheme", "standard_pi")
     try:
         schemes.lookup(str(scheme), runtime=True)
     except ParameterError as exc:
-        raise ScenarioError(f"{where}: controller.{exc}") from None
+        raise ScenarioError(f"{where}: controller.{exc}") from exc
     est = _section(where, data, "estimator", set(ESTIMATOR_KEYS))
     estimator: dict[str, Any] = {}
     for key, value in est.items():
         try:
             estimator[ESTIMATOR_KEYS[key]] = require_positive(f"estimator.{key}", value, allow_zero=True)
         except ParameterError as exc:
-            raise ScenarioError(f"{where}: {exc}") from None
+            raise ScenarioError(f"{where}: {exc}") from exc
     sweep: list[tuple[str, float]] = []
     if "sweep" in data:
         sw = data["sweep"]
@@ -187,7 +187,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             try:
                 plant_config_from_parameters({**plant, key: v})
             except ParameterError as exc:
-                raise ScenarioError(f"{where}: sweep.{key} value {v!r}: {exc}") from None
+                raise ScenarioError(f"{where}: sweep.{key} value {v!r}: {exc}") from exc
             sweep.append((key, float(v)))
     controller = {k: v for k, v in ctrl.items()}
     controller["drivetrain"] = str(plant.get("drivetrain", "branched"))

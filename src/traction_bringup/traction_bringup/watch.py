@@ -49,9 +49,9 @@ from rich.table import Table
 from rich.text import Text
 
 from traction_bringup import CLI_ARGS
+from traction_contract.errors import ParameterError
 from traction_controller import schemes
-from traction_plant.errors import ParameterError
-from traction_plant.timebase import stamp_seconds
+from traction_runtime.timebase import stamp_seconds
 
 STATES = {0: "GO", 1: "PROCEED WITH CAUTION", 2: "STOP", 3: "FAULT"}
 STATE_STYLE = {0: "bold green", 1: "bold yellow", 2: "bold red", 3: "bold white on red"}

@@ -28,6 +28,8 @@ from typing import Any, NamedTuple
 from builtin_interfaces.msg import Time
 from std_msgs.msg import Header
 
+from traction_contract.errors import MessageError
+
 #: rosidl's scalar type names -> (struct code, size = CDR alignment)
 SCALARS: dict[str, tuple[str, int]] = {
     "boolean": ("?", 1),
@@ -48,10 +50,6 @@ SCALARS: dict[str, tuple[str, int]] = {
 #: the encapsulation identifiers read (the first two bytes): plain CDR (XCDR1) big and little endian. XCDR2
 #: (0x0006-0x000b: 8-byte scalars aligned 4) and parameter lists lay the same fields out elsewhere and are refused
 ENCAPSULATIONS = {0x0000: ">", 0x0001: "<"}
-
-
-class MalformedMessageError(ValueError):
-    """CDR bytes that do not hold a message of the type (too short for it, or its strings)."""
 
 
 def _aligned8(pos: int) -> int:
@@ -80,7 +78,7 @@ def byte_order(data: bytes | memoryview) -> str:
 _HEAD = {"<": struct.Struct("<iII"), ">": struct.Struct(">iII")}
 _STAMP = {"<": struct.Struct("<iI"), ">": struct.Struct(">iI")}
 _STEP = {"<": struct.Struct("<Q"), ">": struct.Struct(">Q")}
-_NS_PER_S = 1_000_000_000  # traction_plant.timebase.NS_PER_S (the contract does not depend on the plant)
+_NS_PER_S = 1_000_000_000  # traction_runtime.timebase.NS_PER_S (the contract does not depend on the plant)
 
 
 def _header(data: bytes | memoryview) -> tuple[str, int, int, int]:
@@ -95,13 +93,13 @@ def _header(data: bytes | memoryview) -> tuple[str, int, int, int]:
 
 def _header_and_step(data: bytes | memoryview, topic: str, type_name: str) -> tuple[str, int, int, int, int]:
     """``(byte order, sec, nanosec, step, offset after step)`` of a message that starts with a
-    ``std_msgs/Header`` and ``uint64 step`` (every control-rate type); :class:`MalformedMessageError` else."""
+    ``std_msgs/Header`` and ``uint64 step`` (every control-rate type); :class:`MessageError` else."""
     try:
         end, sec, nsec, n = _header(data)
         pos = _aligned8(16 + n)
         (step,) = _STEP[end].unpack_from(data, pos)
     except (struct.error, ValueError) as exc:
-        raise MalformedMessageError(f"{topic}: {len(data)} bytes of CDR do not hold a {type_name} ({exc})") from exc
+        raise MessageError(f"{topic}: {len(data)} bytes of CDR do not hold a {type_name} ({exc})") from exc
     return end, sec, nsec, step, pos + 8
 
 
@@ -127,7 +125,7 @@ def step_from_cdr(data: bytes | memoryview, topic: str = "message") -> int:
 
     Raises
     ------
-    MalformedMessageError
+    MessageError
         ``data`` too short for it, or not plain CDR; names ``topic`` and the length.
     """
     return _header_and_step(data, topic, "control-rate message")[3]
@@ -158,7 +156,7 @@ def drive_train_state_from_cdr(data: bytes | memoryview, topic: str = "plant/sta
 
     Raises
     ------
-    MalformedMessageError
+    MessageError
         ``data`` too short for its own counts, or not plain CDR; names ``topic`` and the length.
     """
     end, sec, nsec, step, pos = _header_and_step(data, topic, "DriveTrainState")
@@ -170,7 +168,7 @@ def drive_train_state_from_cdr(data: bytes | memoryview, topic: str = "plant/sta
                 pos = _aligned8(pos) + 8 * count
         tail = _STATE_TAIL[end].unpack_from(data, _aligned8(pos))
     except struct.error as exc:
-        raise MalformedMessageError(f"{topic}: {len(data)} bytes of CDR do not hold a DriveTrainState ({exc})") from exc
+        raise MessageError(f"{topic}: {len(data)} bytes of CDR do not hold a DriveTrainState ({exc})") from exc
     return StateSample(step, sec * _NS_PER_S + nsec, tail[1], tail[2], tail[4], tail[8])
 
 
@@ -236,7 +234,7 @@ class FlatDecoder:
 
         Raises
         ------
-        MalformedMessageError
+        MessageError
             ``data`` is too short for the type, is not plain CDR (its encapsulation), or its frame_id is not
             NUL-terminated UTF-8; names the topic and the length.
         """
@@ -247,7 +245,7 @@ class FlatDecoder:
             if n < 1 or data[15 + n] != 0:
                 raise ValueError("frame_id is not NUL-terminated")
         except (struct.error, IndexError, ValueError) as exc:
-            raise MalformedMessageError(
+            raise MessageError(
                 f"{self.topic}: {len(data)} bytes of CDR do not hold a {type(self.message).__name__} ({exc})"
             ) from exc
         m = self.message

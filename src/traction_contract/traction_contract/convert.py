@@ -3,7 +3,7 @@
 The cores never import ROS; the nodes never assemble a message field by
 field. Each converter takes the core's object by its attributes (a
 ``Protocol``, so this package depends on no core) and a ready ``std_msgs/Header``
-(stamped by the caller from integer nanoseconds, ``traction_plant.timebase``).
+(stamped by the caller from integer nanoseconds, ``traction_runtime.timebase``).
 """
 
 from __future__ import annotations

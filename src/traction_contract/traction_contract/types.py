@@ -6,9 +6,7 @@ import importlib
 from functools import cache
 from typing import Any
 
-
-class UnknownMessageTypeError(LookupError):
-    """A ``pkg/msg/Type`` whose Python class is not installed (its message names it)."""
+from traction_contract.errors import UnknownMessageTypeError
 
 
 @cache

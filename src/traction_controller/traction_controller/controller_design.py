@@ -13,6 +13,7 @@ import functools
 import math
 from typing import Any, NamedTuple
 
+from traction_contract.errors import ParameterError
 from traction_controller.core import CoreParameters, TractionControllerCore
 from traction_controller.linear_analysis import DiscreteController
 from traction_controller.modal_state import ModalStateDesign
@@ -28,7 +29,6 @@ from traction_controller.speed import PIParameters
 from traction_controller.virtual_filters import VirtualFilterTuning
 from traction_estimator.reduced_model import ThreeInertiaModel
 from traction_plant.drivetrain import DriveTrainParameters
-from traction_plant.errors import ParameterError
 
 
 def standard_mapping(drivetrain_params: object, pi: PIParameters | None = None) -> GradientMapping:

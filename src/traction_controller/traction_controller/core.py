@@ -33,6 +33,7 @@ import enum
 import math
 from dataclasses import dataclass, field
 
+from traction_contract.errors import ParameterError
 from traction_controller.modal_state import ModalStateController, ModalStateDesign
 from traction_controller.observer_absorber import (
     ObserverAbsorberController,
@@ -51,8 +52,7 @@ from traction_controller.virtual_filters import VirtualFilterController, Virtual
 from traction_estimator.observers import FullOrderObserver
 from traction_estimator.reduced_model import ThreeInertiaModel
 from traction_plant.drivetrain import DriveTrainParameters
-from traction_plant.errors import ParameterError
-from traction_plant.validation import require_fields_positive
+from traction_runtime.validation import require_fields_positive
 
 
 class State(enum.IntEnum):

@@ -64,10 +64,10 @@ from typing import Any
 import numpy as np
 import scipy.signal
 
+from traction_contract.errors import ParameterError
 from traction_plant.adhesion import AdhesionCurve
 from traction_plant.components import AdhesionProfile, AdhesionSegment, SensorParameters
 from traction_plant.drivetrain import DriveTrainParameters
-from traction_plant.errors import ParameterError
 from traction_plant.simulation import PlantConfig
 
 #: ``controller(omega1_ref_motor, measured_speed, measured_torque) -> T*``, built fresh per run.

@@ -35,10 +35,10 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from traction_contract.errors import ParameterError
 from traction_plant.components import ActuatorParameters, SensorParameters, TrainParameters
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
-from traction_plant.errors import ParameterError
-from traction_plant.validation import require_positive
+from traction_runtime.validation import require_positive
 
 FloatArray = NDArray[np.float64]
 

@@ -50,6 +50,7 @@ import numpy as np
 import scipy.signal
 from numpy.typing import NDArray
 
+from traction_contract.errors import ParameterError
 from traction_controller.linear_analysis import DiscreteController
 from traction_controller.speed import require_finite_inputs
 from traction_estimator.observers import (
@@ -61,8 +62,7 @@ from traction_estimator.observers import (
     zoh,
 )
 from traction_estimator.reduced_model import ThreeInertiaModel
-from traction_plant.errors import ParameterError
-from traction_plant.validation import require_fields_positive, require_positive
+from traction_runtime.validation import require_fields_positive, require_positive
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]

@@ -21,10 +21,12 @@ from traction_msgs.msg import DriveFeedback, DriveTrainInfo, ReducedModel, Torqu
 
 import traction_contract as tc
 from traction_contract import convert
+from traction_contract.errors import ParameterError
 from traction_controller.session import PARAMETERS, RANGES, RUNTIME_PARAMETERS, STATE_LEVEL, Answer, ControllerSession
-from traction_plant.errors import ParameterError
-from traction_plant.managed import Decode, ManagedNode, endpoints_of, spin_managed
-from traction_plant.timebase import stamp_seconds
+from traction_runtime.follow import Decode, endpoints_of
+from traction_runtime.lifecycle import ManagedNode
+from traction_runtime.spin import spin_managed
+from traction_runtime.timebase import stamp_seconds
 
 
 class ControllerNode(ManagedNode[ControllerSession]):
@@ -52,11 +54,11 @@ class ControllerNode(ManagedNode[ControllerSession]):
         )
         self.follow(tc.DRIVE_INFO, self._on_info, tc.LATCHED_QOS.depth)
         self.follow(tc.REDUCED_MODEL, self._on_model, tc.LATCHED_QOS.depth)
-        self.timer(float(self.s.values["status_period_s"]), self._on_status_timer)
+        self.timer(float(self.configured_session.values["status_period_s"]), self._on_status_timer)
         self.timer(1.0, self._diagnose, active_only=False)
 
     def activate_node(self) -> None:
-        self.s.activate(self._feedback_sub.topic_name)
+        self.configured_session.activate(self._feedback_sub.topic_name)
         self._publish_status()
 
     def deactivate_node(self) -> None:
@@ -65,19 +67,19 @@ class ControllerNode(ManagedNode[ControllerSession]):
 
     def on_fault(self, cause: str) -> None:
         """FAULT and its cause on ``controller/status`` before the error transition."""
-        self.s.fault(cause)
+        self.configured_session.fault(cause)
         self._publish_status()
 
     # --- inputs ---------------------------------------------------------------------------------------
     def _on_speed(self, m: VehicleSpeed) -> None:
-        self._send(self.s.on_speed(int(m.step), float(m.speed_m_s)))
+        self._send(self.configured_session.on_speed(int(m.step), float(m.speed_m_s)))
 
     def _on_feedback(self, m: DriveFeedback) -> None:
-        self.s.feedback_seen(time.monotonic())
+        self.configured_session.feedback_seen(time.monotonic())
         t = stamp_seconds(m.header.stamp.sec, m.header.stamp.nanosec)
         present = self._speed_sub.publisher_count > 0
         speed, torque = m.motor_speed_rad_s, m.electromagnetic_torque_nm
-        self._send(self.s.on_feedback(int(m.step), t, speed, torque, present, tag=m.header))
+        self._send(self.configured_session.on_feedback(int(m.step), t, speed, torque, present, tag=m.header))
 
     def _send(self, answers: list[Answer]) -> None:
         for a in answers:  # each answer carries the header of the feedback it answers
@@ -86,17 +88,17 @@ class ControllerNode(ManagedNode[ControllerSession]):
             cmd.header, cmd.step, cmd.torque_reference_nm, cmd.saturated = a.tag, a.step, a.torque_nm, a.saturated
             self.pub_cmd.publish(cmd)
             if a.state_changed:  # FAULT an error, caution or STOP a warning, back to GO news
-                core = self.s.core
+                core = self.configured_session.core
                 self.log_at(STATE_LEVEL[core.state], f"{core.state.name}: {core.cause}")
                 self._publish_status()
 
     def _on_info(self, m: DriveTrainInfo) -> None:
-        self.s.on_info(float(m.gear_ratio), float(m.wheel_radius_m))
+        self.configured_session.on_info(float(m.gear_ratio), float(m.wheel_radius_m))
 
     def _on_model(self, m: ReducedModel) -> None:
         rw, cr = float(m.wheel_radius_ratio), float(m.rubber_stiffness_ratio)
         try:
-            note = self.s.on_wear(int(m.revision), rw, cr)
+            note = self.configured_session.on_wear(int(m.revision), rw, cr)
         except ParameterError as exc:
             self.get_logger().error(f"estimator/reduced_model revision {m.revision} refused: {exc}")
             return
@@ -106,26 +108,28 @@ class ControllerNode(ManagedNode[ControllerSession]):
         """Scheme and gains at run time, bumpless (:meth:`ControllerSession.reconfigure`); refused with the reason."""
         if self.session is None or not self.configured:
             return SetParametersResult(successful=True)  # read and validated by the configure transition
-        last = self.s.core._last
+        last = self.configured_session.core._last
         try:
-            text = self.s.reconfigure({p.name: p.value for p in params})
+            text = self.configured_session.reconfigure({p.name: p.value for p in params})
         except ParameterError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
-        self.get_logger().info(f"reconfigured at step {self.s.step}: {text} (continuing from {last:.0f} N*m)")
+        self.get_logger().info(
+            f"reconfigured at step {self.configured_session.step}: {text} (continuing from {last:.0f} N*m)"
+        )
         return SetParametersResult(successful=True)
 
     # --- outputs --------------------------------------------------------------------------------------
     def _on_status_timer(self) -> None:
         """Periodic status; a second drive on ``drive/feedback`` (named once discovered) or lost feedback latch
         FAULT first."""
-        cause = self.s.check_feedback(endpoints_of(self, self._feedback_sub.topic_name))
-        cause = cause or self.s.check_feedback_timeout(time.monotonic())
+        cause = self.configured_session.check_feedback(endpoints_of(self, self._feedback_sub.topic_name))
+        cause = cause or self.configured_session.check_feedback_timeout(time.monotonic())
         if cause is not None:
             self.get_logger().error(f"FAULT: {cause}")
         self._publish_status()
 
     def _publish_status(self) -> None:
-        self.pub_status.publish(convert.controller_status(self.s.status(), self._last_stamp))
+        self.pub_status.publish(convert.controller_status(self.configured_session.status(), self._last_stamp))
 
     def _diagnose(self) -> None:
         self.publish_health(self._last_stamp or convert.stamp(0))

@@ -61,6 +61,7 @@ import scipy.signal
 import yaml
 from numpy.typing import NDArray
 
+from traction_contract.errors import ParameterError
 from traction_controller.linear_analysis import (
     DiscreteController,
 )
@@ -69,8 +70,7 @@ from traction_controller.tuning import read_design_file
 from traction_controller.virtual_absorber import MechanicalAbsorber, tuned_absorber
 from traction_estimator.observers import FullOrderObserver, ObserverPoles
 from traction_estimator.reduced_model import ThreeInertiaModel
-from traction_plant.errors import ParameterError
-from traction_plant.validation import require_positive
+from traction_runtime.validation import require_positive
 
 FloatArray = NDArray[np.float64]
 ABSORBER_DIR = Path(__file__).resolve().parent / "data" / "virtual_absorber"
@@ -145,7 +145,7 @@ def load_observer_absorber(name_or_path: str | Path) -> ObserverAbsorberTuning:
     try:
         return ObserverAbsorberTuning(**data)
     except ParameterError as exc:
-        raise ParameterError(f"{path}: {exc}") from None
+        raise ParameterError(f"{path}: {exc}") from exc
 
 
 def modal_gain(model: ThreeInertiaModel) -> float:

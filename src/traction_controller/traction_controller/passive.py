@@ -38,10 +38,10 @@ import numpy as np
 import scipy.signal
 from numpy.typing import NDArray
 
+from traction_contract.errors import ParameterError
 from traction_controller.linear_analysis import DiscreteController, closed_loop, linear_plant
 from traction_plant.drivetrain import DriveTrainParameters
-from traction_plant.errors import ParameterError
-from traction_plant.validation import require_fields_positive
+from traction_runtime.validation import require_fields_positive
 
 FloatArray = NDArray[np.float64]
 

@@ -28,7 +28,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple, Protocol
 
-from traction_plant.errors import ParameterError
+from traction_contract.errors import ParameterError
 
 if TYPE_CHECKING:  # the factories import the controllers when called: naming a scheme costs no scipy import
     from traction_controller.linear_analysis import DiscreteController

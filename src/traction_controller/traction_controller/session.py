@@ -27,14 +27,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from traction_contract.errors import ParameterError
 from traction_controller import schemes
 from traction_controller.controller_design import build_core, wear_parameters
 from traction_controller.core import Scheme, State, TractionControllerCore
 from traction_controller.speed import AntiWindup, PIParameters, SlipReference
-from traction_plant.authority import CommandAuthority, Endpoint, names_known
-from traction_plant.diagnosis import Finding, Level
 from traction_plant.drivetrain import DriveTrainParameters
-from traction_plant.errors import ParameterError
+from traction_runtime.authority import CommandAuthority, Endpoint, names_known
+from traction_runtime.findings import Finding, Level
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "scheme": (
@@ -108,7 +108,7 @@ def _scheme(name: object) -> schemes.SchemeEntry:
     try:
         return schemes.lookup(str(name), runtime=True)
     except ParameterError as exc:
-        raise ParameterError(f"parameter {exc}") from None
+        raise ParameterError(f"parameter {exc}") from exc
 
 
 def configure(val: dict[str, Any]) -> tuple[SlipReference, Scheme, TractionControllerCore]:
@@ -144,7 +144,7 @@ def configure(val: dict[str, Any]) -> tuple[SlipReference, Scheme, TractionContr
             "max_amplitude_nm": float(val["max_amplitude_nm"]),
         }
     except (TypeError, ValueError) as exc:
-        raise ParameterError(f"controller parameters: {exc}") from None
+        raise ParameterError(f"controller parameters: {exc}") from exc
     return slip_ref, scheme, build_core(scheme, pi, str(val["drivetrain"]), **extra)
 
 

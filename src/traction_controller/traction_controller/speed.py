@@ -29,8 +29,8 @@ from enum import Enum
 
 import numpy as np
 
+from traction_contract.errors import ParameterError
 from traction_controller.linear_analysis import DiscreteController, pi_controller
-from traction_plant.errors import ParameterError
 
 
 class AntiWindup(Enum):

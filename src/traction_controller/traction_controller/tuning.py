@@ -34,6 +34,7 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
+from traction_contract.errors import ParameterError
 from traction_controller.modal_state import ModalStateDesign, ModalStatePoles
 from traction_estimator import reduced_model as _reduced_model_module
 from traction_estimator.observers import ObserverPoles
@@ -45,7 +46,6 @@ from traction_estimator.reduced_model import (
 )
 from traction_plant import drivetrain as _drivetrain_module
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
-from traction_plant.errors import ParameterError
 from traction_plant.params_io import read_named_yaml
 
 FloatArray = NDArray[np.float64]

@@ -73,11 +73,11 @@ import scipy.optimize
 import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
+from traction_contract.errors import ParameterError
 from traction_controller.linear_analysis import DiscreteController
 from traction_controller.speed import PIParameters, PISpeedController
 from traction_estimator.reduced_model import ThreeInertiaModel
-from traction_plant.errors import ParameterError
-from traction_plant.validation import require_fields_positive, require_positive
+from traction_runtime.validation import require_fields_positive, require_positive
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]

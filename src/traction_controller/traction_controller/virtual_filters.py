@@ -69,14 +69,14 @@ import scipy.signal
 import yaml
 from numpy.typing import NDArray
 
+from traction_contract.errors import ParameterError
 from traction_controller.linear_analysis import (
     DiscreteController,
 )
 from traction_controller.observer_absorber import ObserverAbsorberController
 from traction_controller.speed import PIParameters, PISpeedController
 from traction_controller.tuning import read_design_file
-from traction_plant.errors import ParameterError
-from traction_plant.validation import require_positive
+from traction_runtime.validation import require_positive
 
 FloatArray = NDArray[np.float64]
 #: Corner of the washout that makes every filter zero at DC (rad/s, module docstring).
@@ -178,9 +178,9 @@ def load_virtual_filters(name_or_path: str | Path) -> VirtualFilterTuning:
         green = ResonantFilter(**data.pop("green"))
         return VirtualFilterTuning(yellow=yellow, green=green, **data)
     except (TypeError, KeyError) as exc:
-        raise ParameterError(f"{path}: {exc}") from None
+        raise ParameterError(f"{path}: {exc}") from exc
     except ParameterError as exc:
-        raise ParameterError(f"{path}: {exc}") from None
+        raise ParameterError(f"{path}: {exc}") from exc
 
 
 class VirtualFilterController:

@@ -30,13 +30,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from traction_contract.errors import IdentificationError, ParameterError
 from traction_estimator.estimation import DesignStage, ParameterEstimate
 from traction_estimator.identification import IdentificationResult, IdentificationSettings, natural_identification
 from traction_estimator.identification_calibration import IdentificationCalibration
 from traction_estimator.observers import FullOrderObserver, ObserverPoles, VirtualSensorReading
 from traction_estimator.reduced_model import ReductionMethod, ThreeInertiaModel
-from traction_plant.errors import IdentificationError, ParameterError
-from traction_plant.validation import require_int_in
+from traction_runtime.validation import require_int_in
 
 FloatArray = NDArray[np.float64]
 

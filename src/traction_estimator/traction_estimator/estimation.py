@@ -96,15 +96,15 @@ import scipy.optimize
 import yaml
 from numpy.typing import NDArray
 
+from traction_contract.errors import IdentificationError, ParameterError
 from traction_estimator.reduced_model import (
     ReductionMethod,
     ThreeInertiaModel,
     full_model_reference,
 )
 from traction_plant.drivetrain import DriveTrain
-from traction_plant.errors import IdentificationError, ParameterError
 from traction_plant.params_io import dataclass_from_mapping, read_named_yaml
-from traction_plant.validation import require_positive
+from traction_runtime.validation import require_positive
 
 FloatArray = NDArray[np.float64]
 

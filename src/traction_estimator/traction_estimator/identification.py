@@ -69,8 +69,8 @@ import scipy.signal
 import scipy.special
 from numpy.typing import NDArray
 
-from traction_plant.errors import IdentificationError, ParameterError
-from traction_plant.validation import require_fields_positive, require_positive
+from traction_contract.errors import IdentificationError, ParameterError
+from traction_runtime.validation import require_fields_positive, require_positive
 
 FloatArray = NDArray[np.float64]
 

@@ -31,10 +31,10 @@ from typing import Any
 
 import numpy as np
 
+from traction_contract.errors import ParameterError
 from traction_estimator.estimation import DesignStage
-from traction_plant.errors import ParameterError
 from traction_plant.params_io import dataclass_from_mapping, read_named_yaml
-from traction_plant.validation import require_fields_positive, require_int_in
+from traction_runtime.validation import require_fields_positive, require_int_in
 
 CALIBRATION_DIR = Path(__file__).parent / "data" / "identification"
 SCHEMA_VERSION = 1

@@ -22,7 +22,9 @@ import traction_contract as tc
 from traction_contract import convert
 from traction_estimator.core import EstimateStatus
 from traction_estimator.session import PARAMETERS, RANGES, EstimatorSession
-from traction_plant.managed import Decode, ManagedNode, spin_managed
+from traction_runtime.follow import Decode
+from traction_runtime.lifecycle import ManagedNode
+from traction_runtime.spin import spin_managed
 
 
 class EstimatorNode(ManagedNode[EstimatorSession]):
@@ -37,13 +39,13 @@ class EstimatorNode(ManagedNode[EstimatorSession]):
 
     def configure_node(self) -> None:
         self.session = EstimatorSession(self.values_of(PARAMETERS))
-        for notice in self.s.notices:
+        for notice in self.configured_session.notices:
             self.get_logger().warning(notice)
         self.pub_vs, self.pub_model = self.publisher(tc.VIRTUAL_SENSORS), self.publisher(tc.REDUCED_MODEL)
         self.create_diagnostics()
         self.follow(tc.DRIVE_FEEDBACK, self._on_feedback, tc.INPUT_QOS.depth, decode=Decode.CDR)
         self.create_service(Trigger, "estimator/identify", self._on_identify)
-        self.timer(self.s.diagnostics_period_s, self._diagnose, active_only=False)
+        self.timer(self.configured_session.diagnostics_period_s, self._diagnose, active_only=False)
         self._msg = VirtualSensors()  # reused: no allocation per sample
 
     def activate_node(self) -> None:
@@ -53,7 +55,7 @@ class EstimatorNode(ManagedNode[EstimatorSession]):
         self._diagnose()  # the final count, "inactive"
 
     def _on_feedback(self, m: DriveFeedback) -> None:
-        s = self.s
+        s = self.configured_session
         status, due = s.on_feedback(int(m.step), float(m.motor_speed_rad_s), float(m.electromagnetic_torque_nm))
         convert.fill_virtual_sensors(self._msg, m.header, m.step, status, s.core.record.revision, s.core.reading)
         self.pub_vs.publish(self._msg)
@@ -67,7 +69,7 @@ class EstimatorNode(ManagedNode[EstimatorSession]):
             self._identify("automatic")
 
     def _identify(self, cause: str) -> tuple[bool, str]:
-        outcome = self.s.identify(cause)
+        outcome = self.configured_session.identify(cause)
         if outcome.ok:
             self._publish_model()
             self.get_logger().info(outcome.message)
@@ -86,7 +88,9 @@ class EstimatorNode(ManagedNode[EstimatorSession]):
         # stamped like its input (the last feedback: simulation time in lockstep runs), as the controller and
         # monitor stamp theirs; zero for the start-up model, before any feedback
         self.pub_model.publish(
-            convert.reduced_model(self.s.core.record, self.s.core.stage.phi33, self._msg.header.stamp)
+            convert.reduced_model(
+                self.configured_session.core.record, self.configured_session.core.stage.phi33, self._msg.header.stamp
+            )
         )
 
     def _diagnose(self) -> None:

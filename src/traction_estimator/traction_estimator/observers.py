@@ -51,9 +51,9 @@ import scipy.linalg
 import scipy.signal
 from numpy.typing import NDArray
 
+from traction_contract.errors import ModelError, ParameterError
 from traction_estimator.reduced_model import ThreeInertiaModel
-from traction_plant.errors import ModelError, ParameterError
-from traction_plant.validation import require_fields_positive
+from traction_runtime.validation import require_fields_positive
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]

@@ -46,9 +46,9 @@ import scipy.linalg
 import scipy.optimize
 from numpy.typing import NDArray
 
+from traction_contract.errors import IdentificationError, ModelError, ParameterError
 from traction_plant.drivetrain import DriveTrain
-from traction_plant.errors import IdentificationError, ModelError, ParameterError
-from traction_plant.validation import require_positive
+from traction_runtime.validation import require_positive
 
 FloatArray = NDArray[np.float64]
 

@@ -4,7 +4,7 @@
 testable without DDS:
 
 * :data:`PARAMETERS` and their validation (a bad value raises
-  :class:`~traction_plant.errors.ParameterError` naming the parameter and the value);
+  :class:`~traction_contract.errors.ParameterError` naming the parameter and the value);
 * one :class:`~traction_estimator.core.VirtualSensorCore` step per feedback sample
   (Sec. 5: virtual sensors for the wheel speeds, shaft torques and adhesion torque);
 * natural identification (Sec. 4.5, Fig. 4.16) on request or automatically every
@@ -20,14 +20,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from traction_contract.errors import IdentificationError, ParameterError
 from traction_estimator.core import EstimateStatus, ModelRecord, VirtualSensorCore
 from traction_estimator.estimation import load_design_stage
 from traction_estimator.identification import IdentificationSettings
 from traction_estimator.identification_calibration import IdentificationCalibration, load_identification_calibration
 from traction_estimator.observers import ObserverPoles
-from traction_plant.diagnosis import Finding, Level
-from traction_plant.errors import IdentificationError, ParameterError
-from traction_plant.validation import require_int_in
+from traction_runtime.findings import Finding, Level
+from traction_runtime.validation import require_int_in
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "drivetrain": ("branched", "drive-train series whose design stage is used (data/design/<name>.yaml)"),

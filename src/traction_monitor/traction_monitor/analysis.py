@@ -35,8 +35,8 @@ import scipy.ndimage
 import scipy.signal
 from numpy.typing import NDArray
 
-from traction_plant.errors import ParameterError
-from traction_plant.validation import require_positive
+from traction_contract.errors import ParameterError
+from traction_runtime.validation import require_positive
 
 FloatArray = NDArray[np.float64]
 
@@ -454,7 +454,7 @@ class DamageState:
             data = json.loads(p.read_text())
             state = cls(**data)
         except (ValueError, TypeError) as exc:
-            raise ParameterError(f"damage state file {p} is malformed: {exc}") from None
+            raise ParameterError(f"damage state file {p} is malformed: {exc}") from exc
         if state.axle != axle:
             raise ParameterError(f"damage state file {p} belongs to axle {state.axle!r}, not {axle!r}")
         return state

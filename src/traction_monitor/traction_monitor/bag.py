@@ -44,9 +44,9 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
-from traction_contract.cdr import MalformedMessageError, step_from_cdr
-from traction_plant.errors import BagError
-from traction_plant.timebase import ns_to_seconds
+from traction_contract.cdr import step_from_cdr
+from traction_contract.errors import BagError, MessageError
+from traction_runtime.timebase import ns_to_seconds
 
 if TYPE_CHECKING:
     from traction_contract import Topic
@@ -82,7 +82,7 @@ def message_class(type_name: str) -> Any:
     try:
         return lookup(type_name)
     except UnknownMessageTypeError as exc:
-        raise BagError(str(exc)) from None
+        raise BagError(str(exc)) from exc
 
 
 def qos_yaml(reliable: bool = True, transient_local: bool = False, depth: int = 10) -> str:
@@ -183,7 +183,7 @@ class BagWriter:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed in close()
         except OSError as exc:
-            raise BagError(f"cannot write bag {self.path}: {exc.strerror or exc}") from None
+            raise BagError(f"cannot write bag {self.path}: {exc.strerror or exc}") from exc
         free = shutil.disk_usage(self.path.parent).free
         if free < MIN_FREE_BYTES:
             self._file.close()
@@ -300,7 +300,7 @@ def resolve_bag(path: str | Path) -> Path:
         try:
             info = (yaml.safe_load(meta.read_text()) or {}).get("rosbag2_bagfile_information", {})
         except yaml.YAMLError as exc:
-            raise BagError(f"bag directory {path}: metadata.yaml is not YAML ({exc})") from None
+            raise BagError(f"bag directory {path}: metadata.yaml is not YAML ({exc})") from exc
         files = [path / str(f) for f in info.get("relative_file_paths", []) if str(f).endswith(".mcap")]
     files = files or sorted(path.glob("*.mcap"))
     if len(files) != 1 or not files[0].is_file():
@@ -337,7 +337,7 @@ def read_messages(
                     f"bag {path} is unfinished, truncated or corrupt ({exc}) at or after byte {f.tell()} of "
                     f"{path.stat().st_size} (a bag still being recorded has no summary yet: stop the recorder "
                     f"first); use recover=True (--recover) to read what is before it"
-                ) from None
+                ) from exc
     yield from _stream_recover(path, damage if damage is not None else {})
 
 
@@ -445,10 +445,10 @@ def inspect_bag(path: str | Path, recover: bool = False) -> dict[str, Any]:
         if msg.type_name in CONTROL_RATE_TYPES:
             try:
                 info["steps"].append(step_from_cdr(msg.data, msg.topic))
-            except MalformedMessageError as exc:
+            except MessageError as exc:
                 raise BagError(
                     f"{path}: message {info['count']} of {msg.topic} at {msg.log_time_ns} ns: {exc}"
-                ) from None
+                ) from exc
         first = msg.log_time_ns if first is None else min(first, msg.log_time_ns)
         last = msg.log_time_ns if last is None else max(last, msg.log_time_ns)
     out_topics = {}

@@ -22,8 +22,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from traction_plant.diagnosis import Finding, Level
-from traction_plant.errors import ParameterError
+from traction_contract.errors import ParameterError
+from traction_runtime.findings import Finding, Level
 
 __all__ = ["Finding", "Level", "MaintenanceLimits", "assess"]
 

@@ -27,9 +27,11 @@ import traction_contract as tc
 from traction_contract import convert
 from traction_contract.cdr import drive_train_state_from_cdr
 from traction_monitor.session import PARAMETERS, RANGES, MonitorSession, MonitorSettings, Source, vehicle_label
-from traction_plant.diagnosis import axle_of
-from traction_plant.managed import Decode, ManagedNode, spin_managed
-from traction_plant.timebase import join_ns
+from traction_runtime.findings import axle_of
+from traction_runtime.follow import Decode
+from traction_runtime.lifecycle import ManagedNode
+from traction_runtime.spin import spin_managed
+from traction_runtime.timebase import join_ns
 
 HISTOGRAMS = {
     "load_spectrum": tc.LOAD_SPECTRUM,
@@ -68,17 +70,19 @@ class MonitorNode(ManagedNode[MonitorSession]):
         self.pubs = {name: self.publisher(topic) for name, topic in HISTOGRAMS.items()}
         self.create_diagnostics(lifecycle=True)
         # every publish_period_s of the input's (simulation) time; by the wall clock only while no input comes
-        self.timer(settings.publish_period_s, lambda: self.tick() if self.s.stale(time.monotonic()) else None)
+        self.timer(
+            settings.publish_period_s, lambda: self.tick() if self.configured_session.stale(time.monotonic()) else None
+        )
 
     def deactivate_node(self) -> None:
         """The final analysis and histograms (published while still active), the damage saved, once per run."""
-        if self.s.close():
+        if self.configured_session.close():
             self._publish()
 
     @property
     def axle(self) -> str:
-        """The ``axle`` parameter, else the namespace's (:func:`traction_plant.diagnosis.axle_of`)."""
-        return self.s.settings.axle if self.session is not None else super().axle
+        """The ``axle`` parameter, else the namespace's (:func:`traction_runtime.findings.axle_of`)."""
+        return self.configured_session.settings.axle if self.session is not None else super().axle
 
     def at_exit(self) -> None:
         if self.session is not None:
@@ -87,7 +91,7 @@ class MonitorNode(ManagedNode[MonitorSession]):
     # --- inputs ---------------------------------------------------------------------------------------
     def _slowed(self) -> None:
         """The test option ``test_callback_delay_s``: a monitor slowed on purpose (a sleep, never a busy wait)."""
-        delay = self.s.settings.test_callback_delay_s
+        delay = self.configured_session.settings.test_callback_delay_s
         if delay > 0:
             time.sleep(delay)
 
@@ -96,13 +100,13 @@ class MonitorNode(ManagedNode[MonitorSession]):
         m = drive_train_state_from_cdr(data)
         t67, t45 = m.wheelset_shaft_torque_nm, m.hollow_shaft_torque_nm
         slip, grad = m.indirect_wheel_slip_m_s, m.indirect_adhesion_gradient_s_m
-        self.s.sample(m.step, m.stamp_ns, t67, t45, slip, grad, time.monotonic())
-        if self.s.due():
+        self.configured_session.sample(m.step, m.stamp_ns, t67, t45, slip, grad, time.monotonic())
+        if self.configured_session.due():
             self.tick()
 
     def _on_label(self, data: bytes) -> None:
         m = drive_train_state_from_cdr(data)
-        self.s.label(m.step, m.indirect_wheel_slip_m_s, m.indirect_adhesion_gradient_s_m)
+        self.configured_session.label(m.step, m.indirect_wheel_slip_m_s, m.indirect_adhesion_gradient_s_m)
 
     def _on_virtual(self, m: VirtualSensors) -> None:
         self._slowed()
@@ -110,8 +114,8 @@ class MonitorNode(ManagedNode[MonitorSession]):
         grad = math.nan if self.status is None else float(self.status.adhesion_gradient_estimate_s_m)
         vehicle = vehicle_label(m.indirect_wheel_speed_rad_s, self._wheel_radius_m, self._ground_m_s, grad)
         t67, t45 = m.wheelset_shaft_torque_nm, m.hollow_shaft_torque_nm
-        self.s.virtual(m.step, stamp_ns, t67, t45, time.monotonic(), vehicle)
-        if self.s.due():
+        self.configured_session.virtual(m.step, stamp_ns, t67, t45, time.monotonic(), vehicle)
+        if self.configured_session.due():
             self.tick()
 
     def _on_speed(self, m: VehicleSpeed) -> None:
@@ -121,21 +125,21 @@ class MonitorNode(ManagedNode[MonitorSession]):
         self._wheel_radius_m = float(m.wheel_radius_m)
 
     def _on_model(self, m: ReducedModel) -> None:
-        self.s.model(float(m.rubber_stiffness_ratio), float(m.wheel_radius_ratio))
+        self.configured_session.model(float(m.rubber_stiffness_ratio), float(m.wheel_radius_ratio))
 
     def _on_status(self, m: ControllerStatus) -> None:
         self.status = m
 
     # --- outputs --------------------------------------------------------------------------------------
     def _publish(self) -> None:
-        stamp = convert.stamp(self.s.stamp_ns)  # like its input: simulation time in lockstep runs
-        for name, data in self.s.histograms().items():
+        stamp = convert.stamp(self.configured_session.stamp_ns)  # like its input: simulation time in lockstep runs
+        for name, data in self.configured_session.histograms().items():
             self.pubs[name].publish(convert.histogram(data, stamp))
         self.publish_health(stamp)
 
     def tick(self) -> None:
         """Periodic analysis and publication."""
-        self.s.analyse()
+        self.configured_session.analyse()
         self._publish()
 
 

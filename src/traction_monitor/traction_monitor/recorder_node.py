@@ -18,6 +18,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 
 from traction_contract import LATCHED_QOS, RECORDER_STATUS, convert
 from traction_contract.cdr import stamp_ns_from_cdr
+from traction_contract.errors import BagError
 from traction_contract.qos import ReaderProfile, offers_of, reader_qos
 from traction_monitor.bag import message_class, qos_yaml
 from traction_monitor.recording import (
@@ -29,8 +30,9 @@ from traction_monitor.recording import (
     offered_depth,
     reader_profile,
 )
-from traction_plant.errors import BagError
-from traction_plant.managed import NO_EVENT_HANDLERS, ManagedNode, spin_managed
+from traction_runtime.follow import NO_EVENT_HANDLERS
+from traction_runtime.lifecycle import ManagedNode
+from traction_runtime.spin import spin_managed
 
 
 class RecorderNode(ManagedNode[Recording]):
@@ -50,9 +52,9 @@ class RecorderNode(ManagedNode[Recording]):
         values["output"] = values["output"] or f"bags/record-{datetime.now(UTC):%Y%m%dT%H%M%SZ}.mcap"
         self.session = Recording(RecorderSettings.from_parameters(values, self.get_namespace()))
         self._subs: dict[str, tuple[Any, Any, bool, int]] = {}
-        self.get_logger().info(f"recording to {self.s.bag.path}")
+        self.get_logger().info(f"recording to {self.configured_session.bag.path}")
         self.pub_status = self.create_publisher(DiagnosticStatus, RECORDER_STATUS.name, LATCHED_QOS)
-        self.timer(self.s.settings.discovery_period_s, self._discover)
+        self.timer(self.configured_session.settings.discovery_period_s, self._discover)
         self.timer(0.1, self.publish_status)
         self.create_diagnostics()
         # stamped with the last header stamp written (simulation time in a simulated run): one time base per bag
@@ -85,12 +87,12 @@ class RecorderNode(ManagedNode[Recording]):
             self.pub_status.publish(convert.diagnostic_status(name, bytes([int(f.level)]), f.message, f.values))
 
     def _subscribe(self, topic: str, cls: Any, p: ReaderProfile, stamped: bool) -> Any:
-        self.s.plan.subscribed(topic, p)
+        self.configured_session.plan.subscribed(topic, p)
         writer = self._writer_for(topic, stamped)  # re-subscribed from a callback: no QoS event handlers
         return self.subscription(cls, topic, writer, reader_qos(p), raw=True, event_callbacks=NO_EVENT_HANDLERS)
 
     def _discover(self) -> None:
-        s = self.s
+        s = self.configured_session
         graph = dict(self.get_topic_names_and_types())
         for topic, type_name, reason in s.plan.new_topics(graph, lambda t: self.count_publishers(t) > 0):
             try:
@@ -117,7 +119,7 @@ class RecorderNode(ManagedNode[Recording]):
                 self.get_logger().warning(f"{topic}: a publisher offers less; re-subscribed {q}")
 
     def _writer_for(self, topic: str, stamped: bool) -> Callable[[bytes], None]:
-        bag = self.s.bag
+        bag = self.configured_session.bag
 
         def write(data: bytes) -> None:
             t = stamp_ns_from_cdr(data) if stamped else None

@@ -31,10 +31,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from traction_contract import CONTROL_QOS, LATCHED_QOS, PLANT_STATE, TOPICS, find
+from traction_contract.errors import ParameterError
 from traction_contract.qos import Offer, ReaderProfile, reader_profile
 from traction_monitor.bag import BagWriter
-from traction_plant.diagnosis import Finding, Level
-from traction_plant.errors import ParameterError
+from traction_runtime.findings import Finding, Level
 
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
 #: the contract's topics outside any namespace (recorded by a namespaced recorder too)
@@ -193,7 +193,7 @@ class RecordingPlan:
 class Recording:
     """One bag being recorded: the file (:class:`~traction_monitor.bag.BagWriter`), the plan, the counts.
 
-    Opening it creates the file (an existing or unwritable path raises :class:`~traction_plant.errors.BagError`
+    Opening it creates the file (an existing or unwritable path raises :class:`~traction_contract.errors.BagError`
     naming it); :meth:`close` finishes it (idempotent).
     """
 

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from traction_contract.errors import BagError
 from traction_monitor.bag import decoded
-from traction_plant.errors import BagError
-from traction_plant.timebase import stamp_seconds
+from traction_runtime.timebase import stamp_seconds
 
 
 @dataclass(frozen=True)

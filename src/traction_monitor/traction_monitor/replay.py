@@ -34,10 +34,10 @@ from pathlib import Path
 from typing import Any
 
 from traction_contract import find
+from traction_contract.errors import BagError, ParameterError
 from traction_monitor.bag import BagIndex, BagMessage, index_bag, message_class, read_messages
-from traction_plant.errors import BagError, ParameterError
-from traction_plant.timebase import ns_to_seconds, seconds_to_ns
-from traction_plant.validation import require_positive
+from traction_runtime.timebase import ns_to_seconds, seconds_to_ns
+from traction_runtime.validation import require_positive
 
 
 @dataclass

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from traction_contract import CONTROLLER_STATUS, DRIVE_INFO, PLANT_STATE
+from traction_contract.errors import BagError
 from traction_monitor.analysis import (
     LoadCycleCounter,
     VibrationEventDetector,
@@ -34,8 +35,7 @@ from traction_monitor.analysis import (
     slip_segments,
 )
 from traction_monitor.bag import decoded, inspect_bag
-from traction_plant.errors import BagError
-from traction_plant.timebase import ns_to_seconds
+from traction_runtime.timebase import ns_to_seconds
 
 
 def _load(bag: Path, recover: bool) -> dict[str, Any]:

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from traction_contract.errors import ParameterError
 from traction_monitor.analysis import (
     DamageState,
     EventDetectorConfig,
@@ -31,9 +32,8 @@ from traction_monitor.analysis import (
     gradient_spectrum,
 )
 from traction_monitor.maintenance import Finding, Level, assess
-from traction_plant.errors import ParameterError
-from traction_plant.timebase import seconds_to_ns
-from traction_plant.validation import require_positive
+from traction_runtime.timebase import seconds_to_ns
+from traction_runtime.validation import require_positive
 
 #: labels kept for virtual samples not yet received (10 s at 1 kHz)
 LABELS_KEPT = 10_000

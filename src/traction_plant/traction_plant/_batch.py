@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from traction_contract.errors import ParameterError, SimulationError
 from traction_plant._plant import (
     AdhesionState,
     FloatArray,
@@ -15,7 +16,6 @@ from traction_plant._plant import (
     deadband,
 )
 from traction_plant.adhesion import AdhesionCurve
-from traction_plant.errors import ParameterError, SimulationError
 
 
 class BatchSimulator:

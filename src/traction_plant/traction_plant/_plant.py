@@ -10,6 +10,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from traction_contract.errors import ParameterError, SimulationError
 from traction_plant.adhesion import AdhesionCurve
 from traction_plant.components import (
     ActuatorParameters,
@@ -18,7 +19,6 @@ from traction_plant.components import (
     TrainParameters,
 )
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
-from traction_plant.errors import ParameterError, SimulationError
 
 FloatArray = NDArray[np.float64]
 

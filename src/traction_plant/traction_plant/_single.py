@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from traction_contract.errors import SimulationError
 from traction_plant._plant import (
     AdhesionState,
     FloatArray,
@@ -17,7 +18,6 @@ from traction_plant._plant import (
     mu_scalar,
 )
 from traction_plant.components import SensorParameters
-from traction_plant.errors import SimulationError
 
 
 class Encoder:

@@ -36,8 +36,8 @@ from enum import Enum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from traction_plant.errors import ParameterError
-from traction_plant.validation import require_fields_positive
+from traction_contract.errors import ParameterError
+from traction_runtime.validation import require_fields_positive
 
 FloatArray = NDArray[np.float64]
 

@@ -10,9 +10,9 @@ import math
 from dataclasses import dataclass, field
 from enum import Enum
 
+from traction_contract.errors import ParameterError
 from traction_plant.adhesion import AdhesionCondition, AdhesionCurve
-from traction_plant.errors import ParameterError
-from traction_plant.validation import require_positive
+from traction_runtime.validation import require_positive
 
 G_M_S2 = 9.81
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Any
 
+from traction_contract.errors import ParameterError
 from traction_plant.adhesion import AdhesionCondition, AdhesionCurve
 from traction_plant.components import (
     ActuatorParameters,
@@ -24,7 +25,6 @@ from traction_plant.components import (
     TrainParameters,
 )
 from traction_plant.drivetrain import with_mechanical_absorber
-from traction_plant.errors import ParameterError
 from traction_plant.params_io import load_drivetrain
 from traction_plant.simulation import PlantConfig
 
@@ -224,7 +224,7 @@ def plant_config_from_parameters(
             _num(params, "rubber_stiffness_ratio"),
         )
     except ParameterError as exc:
-        raise _wrap("drivetrain", exc) from None
+        raise _wrap("drivetrain", exc) from exc
     absorber = _num(params, "mechanical_absorber_ratio")
     if absorber > 0:
         drive = with_mechanical_absorber(drive, absorber)
@@ -260,7 +260,7 @@ def plant_config_from_parameters(
                 direct = AdhesionCurve.from_falling_gradient(SEED_GRADIENTS_S_M[cond] + offset)
             segments.append(AdhesionSegment(float(start), direct, curve, cond))
         except (ParameterError, TypeError, ValueError) as exc:
-            raise ParameterError(f"parameter adhesion.conditions[{i}] = {text!r}: {exc}") from None
+            raise ParameterError(f"parameter adhesion.conditions[{i}] = {text!r}: {exc}") from exc
     try:
         adhesion = AdhesionProfile(
             tuple(segments),
@@ -298,7 +298,7 @@ def plant_config_from_parameters(
     except ParameterError as exc:
         if str(exc).startswith("parameter "):
             raise
-        raise ParameterError(f"plant parameters: {exc}") from None
+        raise ParameterError(f"plant parameters: {exc}") from exc
     mode_text = str(_get(params, "mode"))
     try:
         mode = PlantMode(mode_text)

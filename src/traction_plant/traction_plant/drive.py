@@ -5,7 +5,7 @@ run may start (readers matched, ``lockstep.start_delay_s``, the discovery
 settle time, the start timeout), what a command means
 (:class:`traction_plant.lockstep.Lockstep`), the real-time dead-man
 (:class:`traction_plant.lockstep.Watchdog`), the command-authority doubt
-(:mod:`traction_plant.authority`), the ramp to zero on a fault or a
+(:mod:`traction_runtime.authority`), the ramp to zero on a fault or a
 deactivation, and when the run is over. The node (:mod:`traction_plant.node`)
 converts messages, asks the graph, publishes and logs. Times are monotonic
 seconds passed in by the caller, so every decision is testable without a clock.
@@ -18,13 +18,13 @@ import math
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
-from traction_plant.authority import NAME_WAIT_S, CommandAuthority, Endpoint, describe, foreign_clocks, names_known
+from traction_contract.errors import LockstepError
 from traction_plant.config import PlantMode, PlantNodeSettings
-from traction_plant.diagnosis import Finding, Level
-from traction_plant.errors import LockstepError
 from traction_plant.lockstep import CommandLatency, Decision, Lockstep, Watchdog, ramp_toward_zero
 from traction_plant.simulation import PlantConfig, Simulator
-from traction_plant.timebase import step_to_ns
+from traction_runtime.authority import NAME_WAIT_S, CommandAuthority, Endpoint, describe, foreign_clocks, names_known
+from traction_runtime.findings import Finding, Level
+from traction_runtime.timebase import step_to_ns
 
 #: :meth:`DriveSession.summary` of a node never configured
 NO_RUN: dict[str, object] = {
@@ -115,7 +115,7 @@ class DriveSession:
 
     def activate(self, now_s: float, command_topic: str = "drive/torque_command") -> None:
         """The node was activated: the start timeout counts from here, and the command authority
-        (:class:`~traction_plant.authority.CommandAuthority`) takes the next sole publisher of ``command_topic``."""
+        (:class:`~traction_runtime.authority.CommandAuthority`) takes the next sole publisher of ``command_topic``."""
         self._t_activated, self._ready_since, self.last_published_s = now_s, None, math.inf
         self.authority = CommandAuthority(command_topic)
 
@@ -258,7 +258,7 @@ class DriveSession:
         """Check the publishers of the command topic; returns the fault message once it is due.
 
         A problem acts at once (:attr:`fault`: no command applied in lockstep, the torque ramps in real time);
-        its report waits up to :data:`~traction_plant.authority.NAME_WAIT_S` for discovery to name the nodes.
+        its report waits up to :data:`~traction_runtime.authority.NAME_WAIT_S` for discovery to name the nodes.
         """
         problem = self.authority.check(commanders)
         if problem is None and self.conflict is None:
@@ -298,7 +298,7 @@ class DriveSession:
     @property
     def stamp_ns(self) -> int:
         """The stamp of the current step's messages: its simulation time, in lockstep and in real time alike,
-        the time ``/clock`` carries (:func:`~traction_plant.timebase.step_to_ns`). One time base per bag: a
+        the time ``/clock`` carries (:func:`~traction_runtime.timebase.step_to_ns`). One time base per bag: a
         real-time run's stamps once were wall time beside a simulation-time ``/clock`` (a 1.8e9 s bag)."""
         return step_to_ns(self.step, self.cfg.dt_s)
 

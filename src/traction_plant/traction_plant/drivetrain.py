@@ -30,8 +30,8 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from traction_plant.errors import ModelError, ParameterError
-from traction_plant.validation import require_positive
+from traction_contract.errors import ModelError, ParameterError
+from traction_runtime.validation import require_positive
 
 FloatArray = NDArray[np.float64]
 

@@ -25,9 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from traction_plant.authority import conflicting_command
-from traction_plant.errors import ParameterError
-from traction_plant.validation import require_fields_positive
+from traction_contract.errors import ParameterError
+from traction_runtime.authority import conflicting_command
+from traction_runtime.validation import require_fields_positive
 
 
 class Decision(enum.Enum):

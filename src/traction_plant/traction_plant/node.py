@@ -13,7 +13,7 @@ from traction_msgs.msg import TorqueCommand
 
 import traction_contract as tc
 from traction_contract import convert
-from traction_plant.authority import Endpoint
+from traction_contract.errors import TractionError
 from traction_plant.config import (
     PLANT_PARAMETER_DEFAULTS,
     PLANT_PARAMETER_DESCRIPTIONS,
@@ -21,8 +21,10 @@ from traction_plant.config import (
     plant_config_from_parameters,
 )
 from traction_plant.drive import NO_RUN, DriveSession
-from traction_plant.errors import TractionError
-from traction_plant.managed import Decode, ManagedNode, endpoints_of, spin_managed
+from traction_runtime.authority import Endpoint
+from traction_runtime.follow import Decode, endpoints_of
+from traction_runtime.lifecycle import ManagedNode
+from traction_runtime.spin import spin_managed
 
 
 class PlantNode(ManagedNode[DriveSession]):
@@ -54,23 +56,25 @@ class PlantNode(ManagedNode[DriveSession]):
             tc.TORQUE_COMMAND, self._on_command, tc.COMMAND_SUB_QOS.depth, decode=Decode.SCALARS
         )
         self.timer(0.02, self._watch)
-        if not self.s.lockstep_mode:
-            self.timer(cfg.dt_s, lambda: self.s.on_tick(time.monotonic(), self))
+        if not self.configured_session.lockstep_mode:
+            self.timer(cfg.dt_s, lambda: self.configured_session.on_tick(time.monotonic(), self))
         self.timer(1.0, self.report_health, active_only=False)
 
     def activate_node(self) -> None:
-        self.s.activate(time.monotonic(), self.sub_command.topic_name)
-        cfg, gear_ratio = self.s.cfg, self.s.sim.model.dt.gear_ratio()
+        self.configured_session.activate(time.monotonic(), self.sub_command.topic_name)
+        cfg, gear_ratio = self.configured_session.cfg, self.configured_session.sim.model.dt.gear_ratio()
         self.pub_info.publish(convert.drive_train_info(cfg.drivetrain, cfg.dt_s, gear_ratio, self._header()))
-        if not self.s.lockstep_mode and not self.s.started:
+        if not self.configured_session.lockstep_mode and not self.configured_session.started:
             self.publish_step()  # real time: step 0 too (the timer publishes 1, 2, ...), as lockstep does
 
     def deactivate_node(self) -> None:
         """The drive is switched off mid-run: the torque ramps to zero (every step published)."""
-        if not self.s.done and self.s.started:
-            steps = self.s.ramp(self.publish_step)
-            self.get_logger().info(f"deactivated at step {self.s.step}: torque ramped to zero in {steps} steps")
-        self.s.done = True
+        if not self.configured_session.done and self.configured_session.started:
+            steps = self.configured_session.ramp(self.publish_step)
+            self.get_logger().info(
+                f"deactivated at step {self.configured_session.step}: torque ramped to zero in {steps} steps"
+            )
+        self.configured_session.done = True
         self.report_health()
 
     # --- the session's DriveIO ------------------------------------------------------------------------
@@ -81,11 +85,13 @@ class PlantNode(ManagedNode[DriveSession]):
     def publish_step(self) -> None:
         # the controller's inputs first (speed, then feedback: it answers at once), then the passive readers'
         msgs = self._msgs  # reused: filled in place, nothing allocated per step
-        msgs.fill(self.s.sim.outputs(), self.s.stamp_ns)
+        msgs.fill(self.configured_session.sim.outputs(), self.configured_session.stamp_ns)
         self.pub_speed.publish(msgs.speed)
         self.pub_feedback.publish(msgs.feedback)
-        self.s.published(time.monotonic())
-        if self.s.lockstep_mode:  # /clock paces a lockstep graph; in real time every node runs on wall time
+        self.configured_session.published(time.monotonic())
+        if (
+            self.configured_session.lockstep_mode
+        ):  # /clock paces a lockstep graph; in real time every node runs on wall time
             self.pub_clock.publish(msgs.clock)
         self.pub_state.publish(msgs.state)
 
@@ -93,23 +99,25 @@ class PlantNode(ManagedNode[DriveSession]):
         self.publish_health(self._header().stamp)
 
     def end_run(self) -> None:
-        self.exit_code = max(self.exit_code, self.s.exit_code)
+        self.exit_code = max(self.exit_code, self.configured_session.exit_code)
         if self.lifecycle_label == "active":
             self.trigger_deactivate()
 
     # --- callbacks ------------------------------------------------------------------------------------
     def _header(self) -> Header:
-        return Header(stamp=convert.stamp(self.s.stamp_ns))  # simulation time, as /clock, in both modes
+        return Header(
+            stamp=convert.stamp(self.configured_session.stamp_ns)
+        )  # simulation time, as /clock, in both modes
 
     def _on_command(self, msg: TorqueCommand) -> None:
-        self.s.on_command(int(msg.step), float(msg.torque_reference_nm), time.monotonic(), self)
+        self.configured_session.on_command(int(msg.step), float(msg.torque_reference_nm), time.monotonic(), self)
 
     def _clocks(self) -> list[Endpoint]:
         return endpoints_of(self, self.pub_clock.topic_name)
 
     def _watch(self) -> None:
         """Every 20 ms: the authority rule, then (lockstep) the start handshake or the command timeout."""
-        s, now = self.s, time.monotonic()
+        s, now = self.configured_session, time.monotonic()
         if (message := s.doubt(endpoints_of(self, self.sub_command.topic_name), now)) is not None:
             s.on_fault(message, self)
         if s.done or s.doubt_since_s is not None or not s.lockstep_mode:

@@ -17,8 +17,8 @@ from typing import Any
 
 import yaml
 
+from traction_contract.errors import ParameterError
 from traction_plant.drivetrain import DriveTrainParameters, Shaft
-from traction_plant.errors import ParameterError
 
 SCHEMA_VERSION = 1
 DRIVETRAIN_NAMES = ("branched", "unbranched_rubber", "unbranched_curved_tooth", "axle_hung")
@@ -196,11 +196,11 @@ def load_drivetrain(
             description=str(data.get("description", "")),
         )
     except KeyError as exc:
-        raise ParameterError(f"{where}: missing key {exc.args[0]!r}") from None
+        raise ParameterError(f"{where}: missing key {exc.args[0]!r}") from exc
     except (TypeError, ValueError) as exc:
         if isinstance(exc, ParameterError):
-            raise ParameterError(f"{where}: {exc}") from None
-        raise ParameterError(f"{where}: bad value: {exc}") from None
+            raise ParameterError(f"{where}: {exc}") from exc
+        raise ParameterError(f"{where}: bad value: {exc}") from exc
 
 
 def dump_drivetrain(params: DriveTrainParameters, description: str, derivation: str, reference: dict[str, Any]) -> str:

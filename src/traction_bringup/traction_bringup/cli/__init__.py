@@ -30,9 +30,9 @@ from traction_bringup.cli import (
     watch,
 )
 from traction_bringup.cli._common import Handler
-from traction_plant.errors import TractionError
-from traction_plant.jsonout import dumps as json_dumps
-from traction_plant.supervision import StopSignals
+from traction_contract.errors import TractionError
+from traction_runtime.strict_json import dumps as json_dumps
+from traction_runtime.supervision import StopSignals
 
 #: subcommand name -> its module
 COMMANDS: dict[str, ModuleType] = {

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from traction_plant.errors import ParameterError
-from traction_plant.jsonout import dumps as json_dumps
+from traction_contract.errors import ParameterError
+from traction_runtime.strict_json import dumps as json_dumps
 
 HELP = "damping limit of a control scheme, two ways, and its noise torque"
 

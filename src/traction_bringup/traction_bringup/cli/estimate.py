@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from traction_bringup.cli._common import wear_estimate
-from traction_plant.jsonout import dumps as json_dumps
+from traction_runtime.strict_json import dumps as json_dumps
 
 HELP = "wear/ageing and reduced model from omega2, omega3 (Sec. 4.4)"
 

@@ -7,8 +7,8 @@ import math
 from typing import TYPE_CHECKING
 
 from traction_bringup.cli._common import wear_estimate
-from traction_plant.errors import ParameterError
-from traction_plant.jsonout import dumps as json_dumps
+from traction_contract.errors import ParameterError
+from traction_runtime.strict_json import dumps as json_dumps
 
 if TYPE_CHECKING:
     import numpy as np

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from traction_plant.jsonout import dumps as json_dumps
-from traction_plant.timebase import ns_to_seconds
+from traction_runtime.strict_json import dumps as json_dumps
+from traction_runtime.timebase import ns_to_seconds
 
 HELP = "topics, counts, duration and step gaps of a bag"
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from traction_bringup.cli._common import add_drivetrain_args
-from traction_plant.jsonout import dumps as json_dumps
+from traction_runtime.strict_json import dumps as json_dumps
 
 HELP = "modal analysis of a drive-train (Tab. 3.1)"
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from traction_plant.jsonout import dumps as json_dumps
+from traction_runtime.strict_json import dumps as json_dumps
 
 HELP = "publish a bag's topics onto the graph"
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from traction_plant.jsonout import dumps as json_dumps
+from traction_runtime.strict_json import dumps as json_dumps
 
 HELP = "PNG plots and a Markdown summary of a bag"
 

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from traction_plant.jsonout import dumps as json_dumps
+from traction_runtime.strict_json import dumps as json_dumps
 
 HELP = "run a scenario across the nodes, record a bag, print a summary"
 

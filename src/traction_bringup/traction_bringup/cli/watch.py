@@ -19,7 +19,7 @@ def run(args: argparse.Namespace) -> int:
     from traction_bringup.watch import run_watch
 
     if args.rate_hz < 5.0:
-        from traction_plant.errors import ParameterError
+        from traction_contract.errors import ParameterError
 
         raise ParameterError(f"--rate-hz must be >= 5, got {args.rate_hz}")
     run_watch(args.namespace, args.rate_hz, args.duration_s, live=not args.plain)

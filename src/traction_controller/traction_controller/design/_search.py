@@ -10,7 +10,7 @@ import numpy as np
 import scipy.optimize
 from numpy.typing import NDArray
 
-from traction_plant.errors import ParameterError
+from traction_contract.errors import ParameterError
 
 FloatArray = NDArray[np.float64]
 

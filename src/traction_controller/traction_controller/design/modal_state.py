@@ -11,6 +11,7 @@ from dataclasses import asdict
 
 import numpy as np
 
+from traction_contract.errors import ParameterError
 from traction_controller.linear_analysis import damping_limit, linear_plant, noise_torque_rms, spectral_radius
 from traction_controller.modal_state import ModalStateController
 from traction_controller.tuning import (
@@ -23,7 +24,6 @@ from traction_estimator.reduced_model import (
     ThreeInertiaModel,
 )
 from traction_plant.drivetrain import DriveTrainParameters
-from traction_plant.errors import ParameterError
 
 
 def _theta_to_tuning(params: DriveTrainParameters, x: FloatArray, noise_limit_nm: float) -> ModalStateTuning:

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from traction_contract.errors import ParameterError
 from traction_controller.linear_analysis import (
     damping_limit,
     linear_plant,
@@ -26,7 +27,6 @@ from traction_controller.observer_absorber import (
 )
 from traction_estimator.reduced_model import ThreeInertiaModel
 from traction_plant.drivetrain import DriveTrainParameters
-from traction_plant.errors import ParameterError
 
 
 def evaluate(

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from traction_contract.errors import ParameterError
 from traction_controller.linear_analysis import (
     DiscreteController,
     damping_limit,
@@ -28,7 +29,6 @@ from traction_controller.virtual_filters import (
     VirtualFilterTuning,
 )
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
-from traction_plant.errors import ParameterError
 
 
 # --- design stage -----------------------------------------------------------------------------------

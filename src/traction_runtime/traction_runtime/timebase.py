@@ -8,7 +8,7 @@ directly avoids accumulating float error over long runs.
 
 from __future__ import annotations
 
-from traction_plant.errors import ParameterError
+from traction_contract.errors import ParameterError
 
 NS_PER_S = 1_000_000_000
 

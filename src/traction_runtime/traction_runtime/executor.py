@@ -1,6 +1,6 @@
 """The executor every traction node spins (``make_executor``, ``$TRACTION_EXECUTOR``).
 
-Every node's ``main()`` is :func:`traction_plant.managed.spin_managed`.
+Every node's ``main()`` is :func:`traction_runtime.spin.spin_managed`.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import os
 from rclpy.context import Context
 from rclpy.executors import Executor, SingleThreadedExecutor
 
-from traction_plant.errors import TractionError
+from traction_contract.errors import TractionError
 
 #: Environment variable choosing the executor of every node, in the single-process graph and in the node
 #: processes: ``events`` (rclpy's C++ ``EventsExecutor``, experimental in Jazzy; the default: single process

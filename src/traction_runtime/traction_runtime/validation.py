@@ -1,7 +1,7 @@
 """The one check of a number that must be finite and positive, with the message every package gives.
 
 ``require_positive("Watchdog.timeout_s", -1.0)`` raises
-:class:`~traction_plant.errors.ParameterError` ``Watchdog.timeout_s must be finite and > 0, got -1.0``;
+:class:`~traction_contract.errors.ParameterError` ``Watchdog.timeout_s must be finite and > 0, got -1.0``;
 :func:`require_fields_positive` does it for fields of a frozen dataclass in ``__post_init__``, named
 ``Class.field``; :func:`require_int_in` checks a count.
 """
@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import numbers
 
-from traction_plant.errors import ParameterError
+from traction_contract.errors import ParameterError
 
 
 def require_positive(name: str, value: float, *, allow_zero: bool = False) -> float:
@@ -40,7 +40,7 @@ def require_fields_positive(obj: object, *fields: str, allow_zero: bool = False)
 
 def require_int_in(name: str, value: object, lo: int, hi: int) -> int:
     """``value`` if it is an int (not a bool, not a float) in ``[lo, hi]``; else
-    :class:`~traction_plant.errors.ParameterError` ``NAME must be an int in [lo, hi], got VALUE``."""
+    :class:`~traction_contract.errors.ParameterError` ``NAME must be an int in [lo, hi], got VALUE``."""
     if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
         raise ParameterError(f"{name} must be an int in [{lo}, {hi}], got {value!r}")
     return value

@@ -1,7 +1,7 @@
 """Health reports of the cores, without ROS: what each node publishes on ``/diagnostics``.
 
 A core says how it is (:class:`Finding`: a name, a :class:`Level`, a message
-and key/value pairs); the node adapter (:meth:`traction_plant.managed.ManagedNode.publish_findings`)
+and key/value pairs); the node adapter (:meth:`traction_runtime.lifecycle.ManagedNode.publish_findings`)
 turns the findings into one ``diagnostic_msgs/DiagnosticArray`` (REP-107), one
 convention for every node:
 

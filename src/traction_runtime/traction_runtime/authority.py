@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from traction_plant.errors import ParameterError
+from traction_contract.errors import ParameterError
 
 
 @dataclass(frozen=True)
