@@ -179,7 +179,7 @@ def test_damping_limit_and_noise_on_the_stiff_drive(curved_model: ThreeInertiaMo
 
 def test_case_iii_blend_solves_eq_6_31_and_lowers_the_noise(curved_model: ThreeInertiaModel) -> None:
     """Case III (Eq. 6.49): every blend solves Eq. 6.31; the optimal one has less noise than cases I and II."""
-    from traction_controller.design.case3 import noise_optimal_blend
+    from traction_controller.design.absorber_noise_split import noise_optimal_blend
     from traction_plant.components import SensorParameters
 
     chain = ChainModel.from_reduced(curved_model, 0.05)

@@ -125,16 +125,16 @@ def test_a_fault_ramps_the_applied_torque_to_zero_at_the_watchdog_rate() -> None
 
 def test_a_second_publisher_faults_at_once_and_is_reported_once_named() -> None:
     s = _started()
-    assert s.doubt([CTRL], T0 + 10) is None and s.authority.authorised == CTRL
+    assert s.check_authority([CTRL], T0 + 10) is None and s.authority.authorised == CTRL
     # an unnamed second publisher: the fault acts at once, the report waits for discovery to name it
-    assert s.doubt([CTRL, UNNAMED], T0 + 11) is None and s.fault
+    assert s.check_authority([CTRL, UNNAMED], T0 + 11) is None and s.fault
     assert s.command(3, 0.0, T0 + 11)[0] is Decision.IGNORED
-    message = s.doubt([CTRL, UNNAMED], T0 + 11 + NAME_WAIT_S)
+    message = s.check_authority([CTRL, UNNAMED], T0 + 11 + NAME_WAIT_S)
     assert message is not None and message.startswith("command authority: /axle1/drive/torque_command has 2")
     # named at once: reported at once
     s = _started()
-    s.doubt([CTRL], T0 + 10)
-    message = s.doubt([CTRL, INTRUDER], T0 + 10)
+    s.check_authority([CTRL], T0 + 10)
+    message = s.check_authority([CTRL, INTRUDER], T0 + 10)
     assert message is not None and "/axle1/controller, /intruder" in message
 
 
@@ -264,8 +264,10 @@ def test_a_conflicting_command_stops_the_run_ramping_every_step_published() -> N
     s.on_command(2, 5000.0, T0 + 10, io)
     assert not io.events  # held
     ctrl, rogue = Endpoint("/axle1/controller", "aa01"), Endpoint("/intruder", "bb02")
-    assert s.doubt([ctrl], T0 + 10.1) is None  # the first check authorises the controller; the second not seen
-    message = s.doubt([ctrl, rogue], T0 + 10.2)
+    assert (
+        s.check_authority([ctrl], T0 + 10.1) is None
+    )  # the first check authorises the controller; the second not seen
+    message = s.check_authority([ctrl, rogue], T0 + 10.2)
     assert message is not None and message.startswith("command authority: /axle1/drive/torque_command has 2")
     assert "/axle1/controller, /intruder" in message and "two different drive/torque_command for step 1" in message
     s.on_fault(message, io)
@@ -284,8 +286,8 @@ def test_a_conflict_from_one_publisher_alone_is_reported_after_the_name_wait() -
     s.on_command(0, 5000.0, T0 + 10, io)
     s.on_command(0, 10.0, T0 + 10, io)
     ctrl = Endpoint("/axle1/controller", "aa01")
-    assert s.doubt([ctrl], T0 + 10 + NAME_WAIT_S - 0.1) is None
-    message = s.doubt([ctrl], T0 + 10 + NAME_WAIT_S)
+    assert s.check_authority([ctrl], T0 + 10 + NAME_WAIT_S - 0.1) is None
+    message = s.check_authority([ctrl], T0 + 10 + NAME_WAIT_S)
     assert message == (
         "command authority: two different drive/torque_command for step 0: 5000.0 N*m applied, then 10.0 N*m "
         "(publishers seen: /axle1/controller)"

@@ -1,4 +1,4 @@
-"""Graph files: which OS processes a run starts and which nodes each one hosts (issue 18).
+"""Graph files: which OS processes a run starts and which nodes each one hosts.
 
 A graph file (``traction_bringup/graphs/<name>.yaml``, or any path) describes the
 shape of the node graph on a vehicle's computers::

@@ -1,4 +1,4 @@
-"""One process of a graph file: several managed nodes composed on one executor (issue 18).
+"""One process of a graph file: several managed nodes composed on one executor.
 
 ``python -m traction_bringup.host SPEC.json`` is what ``traction run --graph``
 starts for every process that is not hosted in the run itself. ``SPEC.json``

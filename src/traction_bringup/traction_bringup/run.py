@@ -377,7 +377,7 @@ def run_scenario(
     bag, plant_params, topic_list = _prepare(scenario, out, namespace)
     # the plant waits for the subscribers of its own topics; the recorder must also have matched the
     # controller's drive/torque_command, which DDS discovery between those two processes does not promise
-    # within the default 0.3 s on a loaded machine (a run once lost its first 294 commands that way)
+    # within the default 0.3 s on a loaded machine (the recorder would miss the first commands)
     plant_params.setdefault("lockstep.start_delay_s", 1.0)
     if realtime:  # wall-clock pacing with the watchdog (DESIGN.md section 3)
         plant_params["mode"] = "realtime"

@@ -1,7 +1,7 @@
-"""The control-rate messages read straight from their CDR bytes (issue 18).
+"""The control-rate messages read straight from their CDR bytes.
 
 A reader that lets rclpy build its messages pays for it in the executor: a typed ``drive/feedback`` reader
-costs 33.6 us a message against a raw one's 12.9 in the same process (``python benchmarks/decode.py``;
+costs several times a raw one in the same process (``python benchmarks/decode.py`` measures both;
 ``benchmarks/publish.py`` measures the writer's side), the difference rclpy's conversion to Python. The
 control-rate types are flat - a ``std_msgs/Header``, then fixed-size scalars - so :class:`FlatDecoder` fills
 a message of the type from the bytes in a few microseconds.
@@ -149,7 +149,7 @@ _COUNT = {"<": struct.Struct("<I"), ">": struct.Struct(">I")}
 
 def drive_train_state_from_cdr(data: bytes | memoryview, topic: str = "plant/state") -> StateSample:
     """The monitor's fields of a raw ``plant/state`` message (plain CDR, either byte order), without building
-    the message: rclpy's deserialisation of a ``DriveTrainState`` costs 24 us, this about 2 us.
+    the message: an order of magnitude cheaper than rclpy's deserialisation (``benchmarks/decode.py``).
 
     Layout: ``header``, uint64 ``step`` (aligned 8), two ``float64[]`` (uint32 count aligned 4, elements
     aligned 8), then ten float64 and a uint8.
@@ -217,7 +217,7 @@ class FlatDecoder:
     topic
         Named in the errors.
     header
-        False: the header is not read (the message keeps its default one; 4 us less a sample), for a reader
+        False: the header is not read (the message keeps its default one; cheaper a sample), for a reader
         that takes only the scalars.
     """
 

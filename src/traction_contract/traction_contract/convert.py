@@ -87,7 +87,7 @@ STATE_SCALARS = (
 class DriveMessages:
     """The drive's per-step messages (``vehicle/speed``, ``drive/feedback``, ``plant/state`` and, in lockstep,
     ``/clock``), built once and filled in place every step (:meth:`fill`): no message, header, stamp or array
-    is allocated per step (constructing the three cost 33 us a step, filling them 7 us; rclpy serialises at
+    is allocated per step (filling costs a fraction of constructing; rclpy serialises at
     ``publish``, so one object serves every step). Their fields equal those of :func:`vehicle_speed`,
     :func:`drive_feedback`, :func:`drive_train_state` and :func:`clock` of the same sample and stamp.
 

@@ -4,8 +4,8 @@ Control-rate writers are reliable, transient-local and keep the last 10 000
 samples (10 s at 1 kHz). The deep *writer* history matters: a reader that
 falls behind (a recorder starved of CPU on a 2-core machine while the
 lockstep loop runs) gets the samples retransmitted; with keep-last 10 they
-were gone after 10 ms, with 1000 after 1 s (both seen in test runs).
-Transient-local: a reader whose side of discovery completes late (seen under
+would be gone after 10 ms, with 1000 after 1 s.
+Transient-local: a reader whose side of discovery completes late (under
 CPU load, after the writer already counted it) still gets the samples from
 step 0. Volatile readers (a controller, a probe) are compatible with it.
 """

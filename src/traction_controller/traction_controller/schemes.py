@@ -200,7 +200,9 @@ def _tune_eq631(params: DriveTrainParameters, model: ThreeInertiaModel, pi: PIPa
 
 
 def _tune_case3(params: DriveTrainParameters, model: ThreeInertiaModel, pi: PIParameters) -> Tunings:
-    from traction_controller.design.case3 import noise_optimal_blend  # analysis: only this scheme's tuning
+    from traction_controller.design.absorber_noise_split import (
+        noise_optimal_blend,  # analysis: only this scheme's tuning
+    )
     from traction_controller.virtual_absorber import AbsorberCase, AbsorberTuning
 
     blend = noise_optimal_blend(params, model).blend

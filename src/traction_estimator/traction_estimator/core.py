@@ -105,7 +105,7 @@ class VirtualSensorCore:
     events
         Vibration events one identification averages: the full windows of the
         last ``events - 1`` successful identifications are kept, and their
-        spectra are averaged with the current window's (issue 20, item 2; a
+        spectra are averaged with the current window's (a
         window shorter than full is identified alone).
     calibration
         The identification run's bias (:mod:`~traction_estimator.identification_calibration`),

@@ -27,7 +27,7 @@ the open-loop ones and both vibration modes arise from the wheel-rail contact
 Several records of separate vibration events (equal length) are identified
 together: each is detrended on its own (step 1), their Welch spectra (step 2)
 are averaged, and steps 3-5 run on the average; the frequencies' scatter
-falls as one over the square root of the records (issue 20, item 2: the
+falls as one over the square root of the records (the
 estimate of ``c_r'`` needs ``omega2`` within a few tenths of a percent, more
 than one 16 s record holds), and the sigma below sums ``K_eff`` over them.
 

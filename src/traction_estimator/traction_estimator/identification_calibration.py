@@ -1,4 +1,4 @@
-"""The natural identification's own bias, calibrated at the design stage and removed (Sec. 4.5, issue 20).
+"""The natural identification's own bias, calibrated at the design stage and removed (Sec. 4.5).
 
 The identification record is taken under the identification run's own loop (Fig. 4.17: the PI speed
 controller with ``K_p`` lowered, the contact on the falling branch), and the frequencies it reads are the

@@ -83,7 +83,7 @@ class MonitorSettings:
     event_threshold_nm: float = 10_000.0
     reference_max_nm: float = 0.0
     stale_after_s: float = 2.0
-    #: test option: a sleep in every input callback (the slowed diagnostics process of issue 18)
+    #: test option: a sleep in every input callback (a slowed diagnostics process: it must delay no other node)
     test_callback_delay_s: float = 0.0
 
     def __post_init__(self) -> None:

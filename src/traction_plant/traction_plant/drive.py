@@ -92,7 +92,7 @@ class DriveSession:
         self.error = ""
         self.exit_code = 0
         self.applied_nm = 0.0
-        self.doubt_since_s: float | None = None
+        self.authority_fault_since_s: float | None = None
         self.conflict: str | None = None  # the first conflicting command: a doubt about the command authority
         self.authority = CommandAuthority("drive/torque_command")
         self._t_node = now_s
@@ -254,7 +254,7 @@ class DriveSession:
         return self.steps_total is not None and self.step >= self.steps_total
 
     # --- faults, authority and the end -----------------------------------------------------------
-    def doubt(self, commanders: Sequence[Endpoint], now_s: float) -> str | None:
+    def check_authority(self, commanders: Sequence[Endpoint], now_s: float) -> str | None:
         """Check the publishers of the command topic; returns the fault message once it is due.
 
         A problem acts at once (:attr:`fault`: no command applied in lockstep, the torque ramps in real time);
@@ -263,9 +263,9 @@ class DriveSession:
         problem = self.authority.check(commanders)
         if problem is None and self.conflict is None:
             return None
-        if self.doubt_since_s is None:
-            self.doubt_since_s, self.fault = now_s, True
-        waited = now_s - self.doubt_since_s >= NAME_WAIT_S
+        if self.authority_fault_since_s is None:
+            self.authority_fault_since_s, self.fault = now_s, True
+        waited = now_s - self.authority_fault_since_s >= NAME_WAIT_S
         if problem is None:  # a conflicting command whose second publisher discovery has not shown yet
             return f"command authority: {self.conflict} (publishers seen: {describe(commanders)})" if waited else None
         if not names_known(commanders) and not waited:
@@ -298,8 +298,7 @@ class DriveSession:
     @property
     def stamp_ns(self) -> int:
         """The stamp of the current step's messages: its simulation time, in lockstep and in real time alike,
-        the time ``/clock`` carries (:func:`~traction_runtime.timebase.step_to_ns`). One time base per bag: a
-        real-time run's stamps once were wall time beside a simulation-time ``/clock`` (a 1.8e9 s bag)."""
+        the time ``/clock`` carries (:func:`~traction_runtime.timebase.step_to_ns`): one time base per bag."""
         return step_to_ns(self.step, self.cfg.dt_s)
 
     # --- acting on the decisions (through the node's DriveIO) ---------------------------------------
@@ -310,11 +309,11 @@ class DriveSession:
         if decision is Decision.CONFLICT:
             # two different commands for one step: two commanders, although discovery may not show the second
             # publisher yet (under load a command of the intruder's came before). No command is applied from
-            # now on; the authority check (:meth:`doubt`, every 20 ms) reports it with the publishers named.
+            # now on; the authority check (:meth:`check_authority`, every 20 ms) reports it with the publishers named.
             self.conflict = self.conflict or reason
             self.fault = True
-            if self.doubt_since_s is None:
-                self.doubt_since_s = now_s
+            if self.authority_fault_since_s is None:
+                self.authority_fault_since_s = now_s
         elif decision.is_fault:
             self.on_fault(reason, io)
         elif decision is Decision.APPLY and self.lockstep_mode:
@@ -366,7 +365,7 @@ class DriveSession:
             text = "running" if self.started or not self.lockstep_mode else "waiting"
         elif self.error:
             text = self.error
-        elif self.doubt_since_s is not None:
+        elif self.authority_fault_since_s is not None:
             text = "command authority: a second publisher on drive/torque_command (being named), torque ramped to zero"
         else:
             text = "watchdog: torque commands late, torque ramped to zero"

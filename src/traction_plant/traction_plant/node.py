@@ -118,9 +118,9 @@ class PlantNode(ManagedNode[DriveSession]):
     def _watch(self) -> None:
         """Every 20 ms: the authority rule, then (lockstep) the start handshake or the command timeout."""
         s, now = self.configured_session, time.monotonic()
-        if (message := s.doubt(endpoints_of(self, self.sub_command.topic_name), now)) is not None:
+        if (message := s.check_authority(endpoints_of(self, self.sub_command.topic_name), now)) is not None:
             s.on_fault(message, self)
-        if s.done or s.doubt_since_s is not None or not s.lockstep_mode:
+        if s.done or s.authority_fault_since_s is not None or not s.lockstep_mode:
             return
         try:
             if s.started:

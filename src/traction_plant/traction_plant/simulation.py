@@ -46,8 +46,8 @@ Modules: ``_plant`` (configuration, outputs, model, adhesion state),
 
 from __future__ import annotations
 
-from traction_plant._batch import BatchSimulator
-from traction_plant._plant import (
+from traction_plant.batch_stepper import BatchSimulator
+from traction_plant.plant_model import (
     AdhesionState,
     FloatArray,
     PlantConfig,
@@ -56,8 +56,8 @@ from traction_plant._plant import (
     deadband,
     mu_scalar,
 )
-from traction_plant._reference import ReferenceSimulator
-from traction_plant._single import Encoder, Simulator
+from traction_plant.reference_integrator import ReferenceSimulator
+from traction_plant.single_stepper import Encoder, Simulator
 
 __all__ = [
     "AdhesionState",

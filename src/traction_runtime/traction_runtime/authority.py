@@ -32,7 +32,7 @@ class Endpoint:
 
 
 #: how long a fault report waits for DDS discovery to name a new publisher's node (the fault itself does not wait)
-NAME_WAIT_S = 3.0  # 0.5 s was too short on a loaded 2-core machine (a name still unknown)
+NAME_WAIT_S = 3.0  # discovery of a node's name can take seconds on a loaded 2-core machine
 
 
 def names_known(endpoints: Sequence[Endpoint]) -> bool:

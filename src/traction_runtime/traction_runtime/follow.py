@@ -26,16 +26,16 @@ def endpoints_of(node: Any, topic: str) -> list[Endpoint]:
 
 #: a reader that is re-created from a callback carries no QoS event handlers: the incompatible-QoS event of the
 #: reader being replaced fires as the publisher that makes :meth:`Follower.poll` replace it appears, and when
-#: both were ready in one executor turn, the executor took the event of the reader just destroyed
-#: (``InvalidHandle: cannot use Destroyable``: an estimator died so beside a volatile drive, CI 2026-12-18).
+#: both were ready in one executor turn, the executor would take the event of the reader just destroyed
+#: (``InvalidHandle: cannot use Destroyable``, fatal to the node).
 #: The replacement itself is logged (:meth:`ManagedNode.follow`), which is what the default handler said.
 NO_EVENT_HANDLERS = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
 class Decode(Enum):
-    """Who builds a :class:`Follower`'s messages (issue 18; ``benchmarks/decode.py``, per reader and message in
-    the executor: rclpy 33.6 us, :class:`~traction_contract.cdr.FlatDecoder` 23.4, without the header 16.2,
-    the raw bytes alone 12.9)."""
+    """Who builds a :class:`Follower`'s messages: rclpy (a new message per sample, the most costly per message),
+    or :class:`~traction_contract.cdr.FlatDecoder` from the raw bytes (``benchmarks/decode.py`` measures
+    the three against the raw bytes alone)."""
 
     RCLPY = "rclpy"  #: rclpy, a new message per sample
     CDR = "cdr"  #: FlatDecoder from the raw bytes: one reused message, its header fresh each sample

@@ -56,8 +56,8 @@ from traction_runtime.parameters import ParameterTable
 def settle_heap() -> None:
     """Collect the garbage of the start-up once, then freeze what survives (:func:`gc.freeze`): a node is
     activated before its run, and the full (generation 2) collections of its run then scan only what the run
-    allocated, not the drive train, the designs and the modules loaded at start-up (one of 13.8 ms stalled
-    the real-time drive and tripped its watchdog; issue 18)."""
+    allocated, not the drive train, the designs and the modules loaded at start-up: a full collection over
+    all of that takes longer than the real-time drive's watchdog allows."""
     gc.collect()
     gc.freeze()
 
@@ -121,7 +121,7 @@ class ManagedNode(LifecycleNode, ParameterTable, Generic[S]):
 
     def get_logger(self) -> RcutilsLogger:
         """The node's logger: rclpy's, without its per-message source lookup (:class:`NodeLogger`: a log call
-        in a control callback costs microseconds, not the 0.4-55 ms that stalled the loop)."""
+        in a control callback costs microseconds, not milliseconds)."""
         logger = self.__dict__.get("_node_logger")
         return logger if logger is not None else super().get_logger()
 

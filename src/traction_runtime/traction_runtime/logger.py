@@ -1,11 +1,11 @@
-"""A node logger that costs microseconds, not milliseconds, per message (issue 18).
+"""A node logger that costs microseconds, not milliseconds, per message.
 
 rclpy's :class:`~rclpy.impl.rcutils_logger.RcutilsLogger` finds every message's call site with
 ``inspect.getframeinfo``, which reads the caller's source and, through ``inspect.getmodule``, walks every
-loaded module resolving its path: 0.4 ms a message in the control unit (1 351 modules), 55 ms the first
-time. The controller logs each state transition from its feedback callback, so the first transition of a
-real-time run stalled the control loop for 40 ms and tripped the drive's watchdog (`python
-benchmarks/graph.py`: the onboard graph's one trip, always at the first transition).
+loaded module resolving its path: milliseconds per message in a process that has loaded the control unit,
+tens of milliseconds the first time. The controller logs each state transition from its feedback callback,
+so with rclpy's logger the first transition of a real-time run would stall the control loop past the
+drive's watchdog.
 
 :class:`NodeLogger` takes the call site from the frame itself (``sys._getframe``: function, file, line) and
 hands the message to the same rcutils entry point, so the console, ``/rosout`` and the log files receive

@@ -53,9 +53,9 @@ SUMMARY_TAG = "TRACTION_SUMMARY"
 
 def spin_for(executor: Any, timeout_s: float) -> None:
     """Turn ``executor`` for ``timeout_s``: every callback due in that time runs, one ``spin_once`` each, with
-    nothing but the clock read between two. A caller that checked its conditions after every ``spin_once``
-    (the lifecycle states of every node, the plant's health) once spent as much per step on them as a node's
-    work; now it checks once per ``timeout_s``. (``spin_until_future_complete`` with a timeout is no
+    nothing but the clock read between two: a caller checks its own conditions (the lifecycle states of
+    every node, the plant's health) once per ``timeout_s``, not after every ``spin_once``, where they would
+    cost as much per step as a node's work. (``spin_until_future_complete`` with a timeout is no
     replacement: the EventsExecutor's keeps going while events come, a lockstep run never gives it a pause.)"""
     end = time.monotonic() + timeout_s
     remaining = timeout_s
@@ -168,7 +168,7 @@ def spin_composed(
                 states = [node.lifecycle_label for node in nodes]
                 if all(s == "finalized" for s in states):
                     # shut down from outside: linger so that the shutdown's service answer reaches the manager
-                    # before this process goes (a run once recorded the recorder's shutdown as failed)
+                    # before this process goes (else the manager sees the shutdown as failed)
                     end = time.monotonic() + 0.3
                     while time.monotonic() < end and not stop.requested:
                         spinner.spin(0.05)

@@ -30,7 +30,7 @@ def build(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Tab. 8.1: N slip-stick events per scheme, resumable, table + spectra (issue 8)."""
+    """Tab. 8.1: N slip-stick events per scheme, resumable, table + spectra."""
 
     from traction_bringup.campaign import schemes_from, summarise
     from traction_bringup.campaign_runner import CampaignSpec, ResultsFile, plot_spectra, run_campaign, table_text

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from traction_plant._batch import BatchSimulator
-from traction_plant._plant import FloatArray, PlantConfig
+from traction_plant.batch_stepper import BatchSimulator
+from traction_plant.plant_model import FloatArray, PlantConfig
 
 
 class ReferenceSimulator:

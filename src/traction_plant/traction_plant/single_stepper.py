@@ -7,7 +7,8 @@ import math
 import numpy as np
 
 from traction_contract.errors import SimulationError
-from traction_plant._plant import (
+from traction_plant.components import SensorParameters
+from traction_plant.plant_model import (
     AdhesionState,
     FloatArray,
     PlantConfig,
@@ -17,7 +18,6 @@ from traction_plant._plant import (
     deadband,
     mu_scalar,
 )
-from traction_plant.components import SensorParameters
 
 
 class Encoder:

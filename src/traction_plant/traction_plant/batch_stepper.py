@@ -7,7 +7,8 @@ from typing import Any
 import numpy as np
 
 from traction_contract.errors import ParameterError, SimulationError
-from traction_plant._plant import (
+from traction_plant.adhesion import AdhesionCurve
+from traction_plant.plant_model import (
     AdhesionState,
     FloatArray,
     PlantConfig,
@@ -15,7 +16,6 @@ from traction_plant._plant import (
     checked_brake_torques,
     deadband,
 )
-from traction_plant.adhesion import AdhesionCurve
 
 
 class BatchSimulator:
