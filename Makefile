@@ -10,7 +10,7 @@ SCENARIO ?= fig6_9_active_passive
 RUN_ARGS ?= --single-process
 PYTEST_ARGS ?=
 
-.PHONY: setup test test-fast check pytest run lock clean distclean
+.PHONY: setup test test-fast check pytest run picture lock clean distclean
 
 setup:
 	@bash tools/bootstrap.sh
@@ -30,6 +30,9 @@ test-fast: check
 
 run: setup
 	$(VENV)/bin/traction run $(SCENARIO) $(RUN_ARGS)
+
+picture: setup
+	bash tools/make_picture.sh docs
 
 lock: setup
 	$(PY) tools/lock.py

@@ -1,7 +1,7 @@
 """The graph's message skeleton, with no work in it: one role per process (benchmarks/graph.py, ``skeleton``).
 
 Each role has exactly the publishers, subscriptions, message types and QoS of
-the node it stands for on the lockstep contract (DESIGN.md section 3.3) and
+the node it stands for on the lockstep contract (docs/design.md, *The contract*) and
 does nothing else: the plant publishes ``/clock``, ``plant/state``,
 ``vehicle/speed`` and ``drive/feedback`` of step k (in the plant node's order)
 and waits for ``drive/torque_command`` of step k; the controller answers a
@@ -10,7 +10,7 @@ feedback with ``estimator/virtual_sensors``; the monitor takes ``plant/state``
 and the virtual sensors; the recorder takes every control-rate topic raw (as
 the recorder node does), without writing. Every reader takes the raw bytes and
 reads only the ``step`` from them (the cheapest read rclpy offers: the nodes
-themselves read raw or through ``traction_contract.cdr.FlatDecoder``, issue 18).
+themselves read raw or through ``traction_contract.cdr.FlatDecoder``).
 Whatever a real node computes comes on top, so the skeleton's real-time factor
 bounds what any implementation of the contract in rclpy reaches with this
 process layout on this machine.

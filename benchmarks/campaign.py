@@ -1,4 +1,4 @@
-"""Campaign throughput (issue 8): events per minute per engine, against a one-process baseline in the same run.
+"""Campaign throughput: events per minute per engine, against a one-process baseline in the same run.
 
 Every engine runs the same events (``--events`` per scheme, every scheme of
 :class:`traction_bringup.campaign.CampaignScheme`, seed 0, highly-stiff drive)

@@ -1,4 +1,4 @@
-"""A control-rate reader's cost in the executor, by who builds its messages (issue 18).
+"""A control-rate reader's cost in the executor, by who builds its messages.
 
 One process, rclpy's EventsExecutor (the nodes' default): a publisher of ``drive/feedback`` messages and
 ``--readers`` subscriptions on it, all of one kind; each round publishes one message and spins until every

@@ -1,4 +1,4 @@
-"""What the ``embedded`` lockstep loop runs at with parts of the nodes' work taken out (issue 18).
+"""What the ``embedded`` lockstep loop runs at with parts of the nodes' work taken out.
 
 The ``embedded`` graph file (every node on one executor in one process) is asked to run its lockstep loop at
 x3 real time; its message skeleton (the contract's topics, types and QoS, no work: ``benchmarks/graph.py``'s

@@ -1,4 +1,4 @@
-"""The node graph against the middleware floor, in one run on this machine (issue 7).
+"""The node graph against the middleware floor, in one run on this machine.
 
 * ``ping_pong``: the raw rclpy round trip between two processes - this
   process publishes a ``DriveFeedback`` on ``bench/ping``, ``_skeleton_node.py echo``
@@ -20,7 +20,7 @@
   step to its receiving the ``drive/torque_command`` of the same step,
   p50 / p99, and the steps without a command.
 
-* ``graph_<name>`` (issue 18): ``traction run SCENARIO --graph NAME`` for the graph files ``embedded``,
+* ``graph_<name>``: ``traction run SCENARIO --graph NAME`` for the graph files ``embedded``,
   ``one_per_node`` and ``onboard``: the lockstep loop's real-time factor and the CPU per control step summed
   over every process of the run (``/proc``, between its 1000th step and 1000 steps before its end);
   ``skeleton_<shape>``: the skeleton in that shape's process layout (the floor of its CPU per step;
@@ -34,10 +34,10 @@
   the hypervisor stole during it (``steal_percent``, ``/proc/stat``): on a virtual machine a stolen CPU stalls
   whatever ran on it, a floor no node can move.
 
-Targets (issue 7): real-time factor >= 1.5 multi-process and >= 2 single-process,
+Targets: real-time factor >= 1.5 multi-process and >= 2 single-process,
 step overhead <= 1.5x the round trip, p99 latency <= 2 ms. Usage:
 ``python benchmarks/graph.py [--json] [--scenario NAME] [--round-trips N] [--skeleton-steps N] [--skeleton-repeats N]
-[--realtime-seconds S] [--graphs-only]``. Issue 18's targets are printed as ``graph targets``.
+[--realtime-seconds S] [--graphs-only]``. The graph targets are printed as ``graph targets``.
 """
 
 from __future__ import annotations
@@ -322,7 +322,7 @@ def realtime_latency(
     return row
 
 
-#: the graph files measured as rows (issue 18)
+#: the graph files measured as rows
 GRAPHS = ("embedded", "one_per_node", "onboard")
 
 

@@ -1,4 +1,4 @@
-"""The writer's cost of one ``publish`` to readers in other processes, per QoS (issue 18's CPU floor).
+"""The writer's cost of one ``publish`` to readers in other processes, per QoS (the contract's CPU floor).
 
 Three reader processes subscribe to three topics; this process publishes ``TorqueCommand`` on each, one
 message every 0.5 ms, and times every ``publish`` call (the caller's thread: rclpy's conversion, the CDR

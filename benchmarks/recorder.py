@@ -167,7 +167,7 @@ def main() -> int:
         "--lockstep-seconds",
         type=float,
         default=60.0,
-        help="the recorded lockstep run (one process per node), s; issue 6's acceptance: 60 s, zero lost, no gap",
+        help="the recorded lockstep run (one process per node), s: 60 s, zero lost, no gap",
     )
     args = ap.parse_args()
     w = writer_path(20_000 if args.quick else 200_000)

@@ -1,4 +1,4 @@
-"""The CPU a lockstep ``traction run`` costs, this checkout against a baseline checkout, interleaved (issue 18).
+"""The CPU a lockstep ``traction run`` costs, this checkout against a baseline checkout, interleaved.
 
 On this virtual machine the wall-clock figures drift by a factor of two within an hour, so a change's effect on
 the graph is measured as CPU, in pairs: ``traction run SCENARIO --graph GRAPH`` (lockstep) once with the

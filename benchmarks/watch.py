@@ -1,4 +1,4 @@
-"""CPU of ``traction watch`` against a feeder at the graph's rates, in one run on this machine (issue 17, item 8).
+"""CPU of ``traction watch`` against a feeder at the graph's rates, in one run on this machine.
 
 A viewer must not disturb the control loop: target <= 10 % of a core at the 5 Hz redraw. One feeder
 process publishes what a real-time axle publishes (``/axle1/drive/feedback`` and
@@ -8,7 +8,7 @@ process publishes what a real-time axle publishes (``/axle1/drive/feedback`` and
 * ``floor``: a process with the watch's subscriptions (same types and QoS) that never takes a message -
   the DDS receive cost no viewer with these queues can go below;
 * ``executor``: every message taken, a callback per message on rclpy's SingleThreadedExecutor, the same
-  screen rendered at 5 Hz (the watch before issue 17: 41-57 % of a core);
+  screen rendered at 5 Hz (a watch that takes every message: 41-57 % of a core);
 * ``watch``: ``traction watch --namespace /axle1`` itself, on a 160x50 pseudo-terminal (its real redraw).
 
 Each viewer's CPU (user + system, ``/proc/<pid>/stat``) is sampled every second after a warm-up; printed:
@@ -131,7 +131,7 @@ def viewer(kind: str, seconds: float, rate_hz: float) -> None:
     rclpy.init()
     node = rclpy.create_node(f"bench_watch_{kind}")
     model = WatchModel(namespace=NS)
-    # floor: the watch's own queues; executor: the watch before issue 17 (a callback for every message)
+    # floor: the watch's own queues; executor: a watch that takes every message (a callback for every message)
     depths = (FEEDBACK_DEPTH, VIRTUAL_SENSORS_DEPTH) if kind == "floor" else (1000, 1000)
     fb_qos, feed = (
         QoSProfile(depth=d, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT) for d in depths

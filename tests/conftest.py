@@ -1,6 +1,6 @@
 """Shared pytest fixtures.
 
-Isolation (DESIGN.md section 5, rule 11): this test process, and every node
+Isolation (docs/design.md, *Conventions*): this test process, and every node
 process it starts, uses its own ``ROS_DOMAIN_ID`` and localhost-only
 discovery, set here before anything imports rclpy.
 """
@@ -17,7 +17,21 @@ from typing import Any
 
 import pytest
 
-os.environ["ROS_DOMAIN_ID"] = os.environ.get("TRACTION_TEST_DOMAIN_ID", str(1 + os.getpid() % 100))
+
+def _domain_id() -> int:
+    """This test process's own DDS domain: ``$TRACTION_TEST_DOMAIN_ID``, else one derived from the pytest run
+    (the parent of the pytest-xdist workers) and the worker's number, so that the workers of one run never
+    share a domain (up to four workers) and two runs on one machine rarely do. A localhost graph's domain
+    is at most 101 (:func:`traction_bringup.processes.ros_isolation_env`)."""
+    if given := os.environ.get("TRACTION_TEST_DOMAIN_ID"):
+        return int(given)
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    if worker.startswith("gw"):
+        return 1 + (os.getppid() % 25) * 4 + int(worker[2:]) % 4
+    return 1 + (os.getpid() % 25) * 4
+
+
+os.environ["ROS_DOMAIN_ID"] = str(_domain_id())
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
 # the design-model cache (traction_controller.tuning.design_model_for) of this session only: the suite never

@@ -74,7 +74,7 @@ if ! is_current deps "$DEPS_HASH"; then
     mark deps "$DEPS_HASH"
 fi
 
-# --- 3. include paths in the wheels' exported CMake targets (DESIGN.md section 2) --
+# --- 3. include paths in the wheels' exported CMake targets (docs/design.md, *The environment*) --
 if ! is_current cmakefix "$DEPS_HASH"; then
     say "rewriting build-machine include paths in .venv/share/**/*.cmake"
     "$PY" "$ROOT/tools/fix_cmake_paths.py" "$VENV" || die "could not rewrite the CMake include paths in .venv/share"

@@ -1,4 +1,4 @@
-"""Check the campaign figures a README states against the command that prints them (issue 20, item 7).
+"""Check the figures the READMEs state: the campaign table against its command, the benchmark table's form.
 
 ``src/traction_bringup/README.md`` states the Tab. 8.1 campaign (``traction campaign --events 300``, seed 0,
 curved-tooth drive) as a table. This script runs that campaign (or reads a finished one's ``table.json``),
@@ -7,8 +7,16 @@ the precision the table prints. The campaign takes minutes, so this stays outsid
 campaign figures. The controller README's damping-limit table is checked in the test suite
 (``tests/controller/test_readme_tables.py``).
 
-Usage: ``python tools/check_docs.py [--table DIR/table.json]``. Exit 0 when every figure holds, 1 listing each
-that does not (README value, command value).
+The root ``README.md`` states today's benchmark figures as one table (``<!-- benchmarks -->``). Its figures
+come from benchmarks that take minutes and depend on the day's machine, so ``--benchmarks`` checks what
+can be checked at once, and the test suite runs it (``tests/setup/test_docs.py``): every script of
+``benchmarks/`` (not a ``_helper``) has a row, every row's command names a script that exists, every row
+states a floor measured in the same run and an ISO date no later than today, and *met* is what its
+figure and target say (the first number of each, compared as the target's ``>=`` / ``<=`` asks, in the
+target's unit; a row with no target, ``—``, has no *met* either).
+
+Usage: ``python tools/check_docs.py [--table DIR/table.json]`` (the campaign), ``python tools/check_docs.py
+--benchmarks`` (the benchmark table). Exit 0 when every figure holds, 1 listing each that does not.
 """
 
 from __future__ import annotations
@@ -24,6 +32,9 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "src" / "traction_bringup" / "README.md"
+ROOT_README = ROOT / "README.md"
+BENCHMARKS_MARKER = "<!-- benchmarks -->"
+BENCHMARK_COLUMNS = ("benchmark", "command", "figure", "floor, same run", "target", "met", "date")
 MARKER = "Result (`traction campaign --events 300`, seed 0, curved-tooth drive"
 #: a cell that starts with this states no figure: the campaign has none (no vibration, so no amplitude)
 NONE = "—"
@@ -94,10 +105,94 @@ def compare(shown: dict[str, dict[str, float | None]], table: dict[str, Any]) ->
     return wrong
 
 
+def benchmark_rows(text: str) -> list[dict[str, str]]:
+    """The rows of the benchmark table after :data:`BENCHMARKS_MARKER`, each ``{column: cell}``."""
+    lines = text.splitlines()
+    if BENCHMARKS_MARKER not in lines:
+        raise SystemExit(f"{ROOT_README.name}: no {BENCHMARKS_MARKER} table")
+    start = lines.index(BENCHMARKS_MARKER) + 1
+    head = tuple(c.strip() for c in lines[start].strip().strip("|").split("|"))
+    if head != BENCHMARK_COLUMNS:
+        raise SystemExit(f"{ROOT_README.name}: benchmark table columns {head}, expected {BENCHMARK_COLUMNS}")
+    rows = []
+    for line in lines[start + 2 :]:
+        if not line.startswith("|"):
+            break
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        rows.append(dict(zip(BENCHMARK_COLUMNS, cells, strict=True)))
+    return rows
+
+
+_NUMBER = r"([−-]?[0-9]+(?:\.[0-9]+)?)"
+
+
+def _number_in(cell: str, unit: str) -> float | None:
+    """The first number of ``cell`` followed by ``unit`` (or the first number at all, with no unit)."""
+    pattern = _NUMBER + (r"\s*" + re.escape(unit) if unit else "")
+    m = re.search(pattern, cell.replace("\u2009", " "))
+    return None if m is None else float(m.group(1).replace("−", "-"))
+
+
+def benchmark_problems(text: str, today: str, scripts: set[str]) -> list[str]:
+    """What is wrong with the README's benchmark table (empty when nothing): ``scripts`` are the benchmark
+    scripts that must each have a row, ``today`` the ISO date no row may be later than."""
+    problems = []
+    rows = benchmark_rows(text)
+    named: set[str] = set()
+    for i, row in enumerate(rows, 1):
+        where = f"row {i} ({row['benchmark']})"
+        script = re.search(r"benchmarks/([a-z_]+\.py)", row["command"])
+        if script is None or script.group(1) not in scripts:
+            problems.append(f"{where}: command {row['command']!r} names no script of benchmarks/")
+        else:
+            named.add(script.group(1))
+        if not row["floor, same run"] or row["floor, same run"] in ("-", "—"):
+            problems.append(f"{where}: no floor measured in the same run")
+        if not re.fullmatch(r"20[0-9]{2}-[01][0-9]-[0-3][0-9]", row["date"]) or row["date"] > today:
+            problems.append(f"{where}: date {row['date']!r} is not an ISO date up to {today}")
+        if row["target"] in ("—", "-"):  # a figure with no target: nothing to meet
+            if row["met"] not in ("—", "-"):
+                problems.append(f"{where}: met {row['met']!r} without a target")
+            continue
+        target = re.match(r"\s*(≥|≤|>=|<=)\s*" + _NUMBER + r"\s*(\S*)", row["target"])
+        if target is None:
+            problems.append(f"{where}: target {row['target']!r} is not '>= N unit' or '<= N unit'")
+            continue
+        op, bound, unit = target.group(1), float(target.group(2).replace("−", "-")), target.group(3)
+        figure = _number_in(row["figure"], unit)
+        if figure is None:
+            problems.append(f"{where}: no figure in {unit or 'the target unit'} in {row['figure']!r}")
+            continue
+        holds = figure >= bound if op in ("≥", ">=") else figure <= bound
+        if row["met"] not in ("yes", "no"):
+            problems.append(f"{where}: met {row['met']!r} is neither yes nor no")
+        elif (row["met"] == "yes") != holds:
+            problems.append(f"{where}: met {row['met']!r}, but {figure:g} {op} {bound:g} {unit} is {holds}")
+    for missing in sorted(scripts - named):
+        problems.append(f"benchmarks/{missing} has no row")
+    return problems
+
+
+def check_benchmarks() -> int:
+    """``--benchmarks``: print the benchmark table's problems; 0 when none."""
+    import datetime
+
+    scripts = {p.name for p in (ROOT / "benchmarks").glob("[a-z]*.py")}
+    problems = benchmark_problems(ROOT_README.read_text(), datetime.date.today().isoformat(), scripts)
+    for line in problems:
+        print(f"  {line}")
+    n = len(benchmark_rows(ROOT_README.read_text()))
+    print(f"{len(problems)} problems in the {n} rows of the benchmark table in {ROOT_README.name}")
+    return 1 if problems else 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     ap.add_argument("--table", type=Path, default=None, help="a finished campaign's table.json (else it is run)")
+    ap.add_argument("--benchmarks", action="store_true", help="check the root README's benchmark table instead")
     args = ap.parse_args()
+    if args.benchmarks:
+        return check_benchmarks()
     shown = readme_table(README.read_text())
     if args.table is not None:
         table = json.loads(args.table.read_text())

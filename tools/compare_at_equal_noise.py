@@ -1,4 +1,4 @@
-"""Modal state control against the virtual absorber at equal encoder noise (issue 20, item 5; Tab. 6.5).
+"""Modal state control against the virtual absorber at equal encoder noise (Tab. 6.5).
 
 The seed ranks the virtual absorber above modal state control (Tab. 6.5: -0.12 against -0.10 s/m). The stored
 designs rank them the other way, but they are not tuned alike: modal state control (``tools/tune_controllers.py``)

@@ -1,4 +1,4 @@
-"""The calibrated and the literal wear / ageing law side by side (issue 20, item 3; Eq. 4.55-4.56).
+"""The calibrated and the literal wear / ageing law side by side (Eq. 4.55-4.56).
 
 Usage: ``python tools/estimation_laws.py`` prints the estimator README's table: for each drive and wear state,
 the true ``r_w'``, ``c_r'``, and what :meth:`DesignStage.estimate` reads from the full model's exact

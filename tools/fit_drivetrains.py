@@ -12,7 +12,7 @@ least-squares problem over log-parameters (scipy.optimize.least_squares):
 * a hinge penalty for the inertia order of Fig. 4.3a: referred to one speed,
   motor rotor > direct-driven wheel > indirect-driven wheel;
 * weak priors ``w log(p / p_prior)`` keeping every value near the
-  plausibility frame of DESIGN.md section 4 (class 1016/1116 locomotive:
+  plausibility frame of docs/design.md (class 1016/1116 locomotive:
   1150 mm wheels, gear ratio 4, rotor the largest inertia referred to the
   wheelset, J7 = 110.7 kg*m^2 for the curved-tooth drive).
 
@@ -42,7 +42,7 @@ from traction_plant.drivetrain import DriveTrain, DriveTrainParameters, Shaft
 from traction_plant.params_io import dump_drivetrain
 
 OUT = Path(__file__).resolve().parent.parent / "src/traction_plant/traction_plant/data/drivetrains"
-GEAR_U1 = 0.25  # motor -> wheelset: gear ratio 4 (DESIGN.md section 4)
+GEAR_U1 = 0.25  # motor -> wheelset: gear ratio 4 (docs/design.md)
 GEAR_U2 = 1.6  # gear wheel -> brake shaft (speed-up of the separate brake shaft)
 ZETA_STEEL, ZETA_RUBBER = 0.0055, 0.08
 WORN = {"wheel_radius_ratio": 0.898, "rubber_stiffness_ratio": 2.25}
@@ -251,7 +251,7 @@ def main() -> int:
     common = (
         "Fitted by tools/fit_drivetrains.py: least squares over log-parameters on the seed's "
         "eigenfrequencies of the free undamped drive-train, with weak priors from the class "
-        "1016/1116 plausibility frame (DESIGN.md section 4). Damping d = 2 zeta c / omega at the "
+        "1016/1116 plausibility frame (docs/design.md). Damping d = 2 zeta c / omega at the "
         "mode where the shaft is most stressed (zeta 0.0055 steel, 0.08 rubber, calibrated to a 2nd-mode stability limit of about -0.048 s/m). Inertias and "
         "stiffnesses are on their own shafts (gear ratios in the shaft entries)."
     )

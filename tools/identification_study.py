@@ -1,4 +1,4 @@
-"""How well natural identification feeds the wear estimate: scatter over seeds (issue 20, item 2; Sec. 4.5).
+"""How well natural identification feeds the wear estimate: scatter over seeds (Sec. 4.5).
 
 For each of three wear states of the branched drive (new; half worn and aged; fully worn and aged), records
 of the identification run are simulated as the estimator's tests do: the standard PI with ``K_p`` lowered

@@ -1,4 +1,4 @@
-"""The wheelset-shaft torque left under active damping, and what drives it (issue 20, item 6; Fig. 6.21).
+"""The wheelset-shaft torque left under active damping, and what drives it (Fig. 6.21).
 
 In ``fig6_21_virtual_absorber`` the wheelset-shaft torque T67 keeps an oscillation after each event is damped.
 This tool measures it, per active scheme, as the RMS of T67 band-passed around each flexible mode (a

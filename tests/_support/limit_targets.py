@@ -1,4 +1,4 @@
-"""Issue 5 item 7, shared by the scheme tests: the damping limits two ways, through ``traction damping-limit``
+"""Shared by the scheme tests: the damping limits two ways, through ``traction damping-limit``
 (in process)."""
 
 from __future__ import annotations

@@ -247,7 +247,7 @@ def test_campaign_command_refuses_an_unknown_scheme(tmp_path: Path) -> None:
     assert not (tmp_path / "results.jsonl").exists()
 
 
-# --- acceptance (issue 8): the ordering and magnitudes of Tab. 8.1 on a shortened campaign -------------------
+# --- acceptance: the ordering and magnitudes of Tab. 8.1 on a shortened campaign -------------------
 @pytest.mark.slow
 def test_shortened_campaign_shows_the_ordering_of_tab_8_1(tmp_path: Path) -> None:
     spec = CampaignSpec(CURVED, tuple(CampaignScheme), events=40, seed=0)

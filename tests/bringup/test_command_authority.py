@@ -1,4 +1,4 @@
-"""One authorised command source (issue 15, part 2), over DDS with real processes.
+"""One authorised command source, over DDS with real processes.
 
 The drive accepts ``drive/torque_command`` from one publisher only: a second commander stops a
 lockstep run with an error that names both publishers (summary, exit code, ``/diagnostics`` in the

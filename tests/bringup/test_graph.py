@@ -1,4 +1,4 @@
-"""Graph files (issue 18, item 1): the shipped ones, validation that names the file, key and reason,
+"""Graph files: the shipped ones, validation that names the file, key and reason,
 the composed host, and ``traction run --graph`` refusing what it cannot drive."""
 
 from __future__ import annotations

@@ -1,9 +1,8 @@
-"""The README's hand-started graph starts whatever the discovery order, under CPU load, and its bag is complete
-(issue 16, items 5 and 13).
+"""The README's hand-started graph starts whatever the discovery order, under CPU load, and its bag is complete.
 
-A plant once stopped with ``lockstep: no drive/torque_command for step 0 within 5 s`` although the bag held
+A plant could stop with ``lockstep: no drive/torque_command for step 0 within 5 s`` although the bag held
 that step's command: its command reader was volatile, so a command published before the reader's side of
-discovery completed was never delivered, and step 0 is never resent. The plant's command reader now keeps
+discovery completed was never delivered, and step 0 is never resent. The plant's command reader keeps
 history (transient local, as the controller's writer offers): a late-matched reader still gets it.
 """
 

@@ -1,4 +1,4 @@
-"""Managed nodes over the standard lifecycle_msgs services, from another process (issue 15, part 1)."""
+"""Managed nodes over the standard lifecycle_msgs services, from another process."""
 
 from __future__ import annotations
 

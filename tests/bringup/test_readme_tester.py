@@ -1,4 +1,4 @@
-"""The README's tester's session runs as written (issue 17 acceptance): record, inspect, replay into a fresh
+"""The README's tester's session runs as written: record, inspect, replay into a fresh
 monitor, identify, report; every command exits 0, and the replayed monitor finds the run's events again."""
 
 from __future__ import annotations

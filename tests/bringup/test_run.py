@@ -17,7 +17,7 @@ from traction_contract.errors import ScenarioError
 
 def test_shipped_scenarios_load_and_cite_a_figure() -> None:
     names = [n for n, _f, _d in list_scenarios()]
-    assert {  # the list of issue 7
+    assert {  # the scenarios the project reproduces
         "fig3_5_slip_levels",
         "fig3_6_gradients",
         "fig6_5_modal_state",
@@ -129,7 +129,7 @@ def test_run_records_every_message_and_summarises(tmp_path: Path) -> None:
 @pytest.mark.ros
 @pytest.mark.parametrize("shape", ["--processes", "--single-process"])
 def test_run_loses_nothing_under_cpu_load(tmp_path: Path, shape: str) -> None:
-    """Issue 15, part 4: two busy-looping processes at the same priority on the 2-core machine; the run's
+    """Two busy-looping processes at the same priority on the 2-core machine; the run's
     bag still holds every message the plant published (the manager drains the recorder before stopping it)."""
     data = yaml.safe_load((scenario_dir() / "fig3_5_slip_levels.yaml").read_text())
     data["duration_s"] = 2.5
@@ -163,7 +163,7 @@ def _commands(bag: Path) -> list[tuple[int, int, int, str, bool]]:
 
 @pytest.mark.ros
 def test_every_graph_file_gives_the_same_lockstep_run(tmp_path: Path) -> None:
-    """Lockstep is deterministic in every shape (issue 18, item 3): the same scenario in the embedded, the
+    """Lockstep is deterministic in every shape: the same scenario in the embedded, the
     one-process-per-node and the onboard graph files gives a bit-identical drive/torque_command stream
     (rosbags reads each bag; T* compared as float.hex) and the same physics."""
     data = yaml.safe_load((scenario_dir() / "fig3_6_gradients.yaml").read_text())
@@ -186,7 +186,7 @@ def test_every_graph_file_gives_the_same_lockstep_run(tmp_path: Path) -> None:
 
 @pytest.mark.ros
 def test_fig8_1_natural_identification_in_the_graph(tmp_path: Path) -> None:
-    """Issue 7 acceptance for fig8_1: the estimator node identifies omega2, omega3 within 2 % of the plant's."""
+    """For fig8_1: the estimator node identifies omega2, omega3 within 2 % of the plant's."""
     from traction_estimator.reduced_model import full_model_reference
     from traction_plant.drivetrain import DriveTrain
     from traction_plant.params_io import load_drivetrain
@@ -210,7 +210,7 @@ def test_realtime_run_finishes_its_bag_and_says_so(tmp_path: Path) -> None:
     scen = tmp_path / "rt.yaml"
     scen.write_text(yaml.safe_dump(data))
     bag = tmp_path / "rt.mcap"
-    # the processes shape does not hold 1 kHz in real time on this 2-core machine (issue 18): a late command
+    # the processes shape does not hold 1 kHz in real time on this 2-core machine: a late command
     # trips the drive's watchdog, which ramps the torque to zero and fails the run, as it must. Either way the
     # run says so and its bag is finished
     s = _realtime_run(scen, bag)
@@ -231,7 +231,7 @@ def test_realtime_run_finishes_its_bag_and_says_so(tmp_path: Path) -> None:
         conns = [c for c in reader.connections if c.topic == "/drive/torque_command"]
         commands = sum(1 for _ in reader.messages(connections=conns))
     assert commands >= 0.9 * round(data["duration_s"] / 1e-3)
-    # issue 17, item 1: one time base. The stamps were wall time beside a simulation-time /clock (inspect said
+    # one time base. The stamps were wall time beside a simulation-time /clock (inspect said
     # 1 797 316 173 s), and step 0 was never published (lost: 1 per control topic)
     from traction_monitor.bag import inspect_bag
 
@@ -257,7 +257,7 @@ def _realtime_run(scenario: Path, bag: Path, *shape: str) -> dict[str, Any]:
 def test_a_run_that_named_no_error_still_says_what_went_wrong() -> None:
     """A watchdog trip that recovered (the final health is OK again) and a drive that stopped short of the
     scenario (another run's drive said 'done' on the same domain) each fail the run, named."""
-    from traction_bringup.run import _unfinished
+    from traction_bringup.summary import _unfinished
 
     complete = {"steps": 3000, "watchdog": {"trips": 0, "late_steps": 0, "first_trip_step": None}}
     assert _unfinished(complete, 1e-3, 3.0) == ""
@@ -316,7 +316,7 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
 
 @pytest.mark.ros
 def test_fig3_5_bag_shows_slip_stick_growing_with_slip(tmp_path: Path) -> None:
-    """Issue 7 acceptance for fig3_5, on the recorded bag: slip-stick at the 2nd mode, amplitude grows with slip."""
+    """For fig3_5, on the recorded bag: slip-stick at the 2nd mode, amplitude grows with slip."""
     import numpy as np
 
     bag = tmp_path / "fig3_5.mcap"

@@ -1,4 +1,4 @@
-"""Issue 7 acceptance: each scenario shows the seed's result, checked on the recorded bag (rosbags reads it)."""
+"""Each scenario shows the seed's result, checked on the recorded bag (rosbags reads it)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Clean stop of ``traction run`` on every signal, in both shapes (issue 15, part 3).
+"""Clean stop of ``traction run`` on every signal, in both shapes.
 
 SIGINT to the parent or to its whole process group (what a terminal's Ctrl-C sends) and SIGTERM to
 the parent (what systemd sends) stop the run in order: the bag is finished (opens without recovery,

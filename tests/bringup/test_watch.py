@@ -129,7 +129,7 @@ def test_watch_command_against_a_publishing_graph(ros_node: Any, ros_env: dict[s
 
 
 def test_a_namespaced_watch_shows_only_its_axles_diagnostics() -> None:
-    """Issue 17, item 8: ``--namespace /axle2`` showed ``/axle1`` diagnostics."""
+    """``--namespace /axle2`` showed ``/axle1`` diagnostics."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
     from traction_bringup.watch import WatchModel
@@ -159,7 +159,7 @@ def _diagnostics(n: int, namespace: str = "/axle1") -> Any:
 
 
 def test_the_screen_fits_160_by_50_with_every_diagnostic_and_the_three_histograms() -> None:
-    """Issue 17, item 8: the diagnostics panel was cut off at 160x50 and only two rows were visible."""
+    """The diagnostics panel was cut off at 160x50 and only two rows were visible."""
     fb, st, h, _, vs = _messages()
     model = WatchModel(namespace="/axle1", clock=_Clock())
     model.on_feedback(fb)
@@ -179,7 +179,7 @@ def test_the_screen_fits_160_by_50_with_every_diagnostic_and_the_three_histogram
 
 
 def test_an_ended_replay_shows_stale_data_and_a_live_one_does_not() -> None:
-    """Issue 17, item 8: after a replay ended the screen froze as if live."""
+    """After a replay ended the screen froze as if live."""
     from traction_bringup.watch import STALE_AFTER_S
 
     clock = _Clock()
@@ -194,7 +194,7 @@ def test_an_ended_replay_shows_stale_data_and_a_live_one_does_not() -> None:
 
 
 def test_the_alarm_history_keeps_state_changes_and_raised_diagnostics_with_causes() -> None:
-    """Issue 17, item 8: an alarm history with causes, newest first, dated in simulation time."""
+    """An alarm history with causes, newest first, dated in simulation time."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from traction_msgs.msg import ControllerStatus
 

@@ -1,4 +1,4 @@
-"""The shared optimiser of the tuners (issue 19, item 2), on objectives whose minimum is known."""
+"""The shared optimiser of the tuners, on objectives whose minimum is known."""
 
 from __future__ import annotations
 

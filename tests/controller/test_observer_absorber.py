@@ -241,7 +241,7 @@ def test_adapting_to_the_estimator_parameters_would_undo_the_absorber() -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", DRIVES)
 def test_damping_limit_two_ways(name: str) -> None:
-    """Issue 5 item 7: <= -0.12 s/m linearised and nonlinear, within the agreement, less noise than modal state."""
+    """<= -0.12 s/m linearised and nonlinear, within the agreement, less noise than modal state."""
     out = damping_limit_json(name, "virtual_absorber")
     assert_limits_agree(out, -0.12)
     assert out["noise_torque_rms_nm"] < load_tuning(name).noise_torque_rms_nm

@@ -1,4 +1,4 @@
-"""The controller README's damping-limit table against the command that prints it (issue 20, item 7).
+"""The controller README's damping-limit table against the command that prints it.
 
 Every row of ``src/traction_controller/README.md``'s table of Tab. 6.5 is read, its drive and scheme mapped
 to ``traction damping-limit`` arguments, the command run (in process) and each printed figure compared at the

@@ -1,4 +1,4 @@
-"""The scheme registry (issue 19, item 1): one entry per scheme, read by everything that names one.
+"""The scheme registry: one entry per scheme, read by everything that names one.
 
 Each entry's runtime controller is checked against its own linear form (the state space
 :mod:`traction_controller.linear_analysis` analyses), simulated independently in the linear range; its

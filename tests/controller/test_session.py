@@ -165,7 +165,7 @@ def test_the_passive_scheme_has_its_own_code_on_the_wire() -> None:
 
 
 def test_a_latest_speed_join_answers_at_once_for_a_slower_speed_topic() -> None:
-    """Issue 16, item 9: a 100 Hz vehicle/speed made every feedback wait for the next one (0.49 -> 1.53 ms)."""
+    """A 100 Hz vehicle/speed made every feedback wait for the next one (0.49 -> 1.53 ms)."""
     s = ControllerSession(_values(speed_join="latest"))
     s.on_speed(0, 5.0)
     answered = [len(s.on_feedback(k, k * 1e-3, 40.0, 0.0)) for k in range(1, 10)]  # no speed for steps 1..9
@@ -178,7 +178,7 @@ def test_a_latest_speed_join_answers_at_once_for_a_slower_speed_topic() -> None:
 
 
 def test_a_wear_estimate_within_the_estimators_error_is_adopted_and_says_so() -> None:
-    """Issue 17, item 5: fig8_1 estimated c_r' 0.943 for a new drive and the controller refused it
+    """Fig8_1 estimated c_r' 0.943 for a new drive and the controller refused it
     ("must be in [1.0, 4.0]") while the summary listed 0.9432 as if adopted."""
     from traction_runtime.findings import Level
 

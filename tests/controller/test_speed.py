@@ -81,7 +81,7 @@ def test_slip_reference() -> None:
 
 def test_the_tuning_notes_inertia_at_the_motor_is_the_drives() -> None:
     """The PI's tuning note quotes J_total referred to the motor: 51.3 kg*m^2 (branched), 39.8 (curved-tooth),
-    the rigid mode's ``sum J_i (omega_i / omega_1)^2`` (issue 20, item 7: it said about 40 for the branched)."""
+    the rigid mode's ``sum J_i (omega_i / omega_1)^2`` (it said about 40 for the branched)."""
     import numpy as np
 
     from traction_controller.speed import PIParameters

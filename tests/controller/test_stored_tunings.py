@@ -1,4 +1,4 @@
-"""The stored tunings are what their tools make today (issue 19, item 2: one optimiser for the three tuners).
+"""The stored tunings are what their tools make today (one optimiser for the three tuners).
 
 Each of ``tools/tune_controllers.py``, ``tune_virtual_absorber.py`` and ``tune_virtual_filters.py`` now runs
 :func:`traction_controller.design.random_search_nelder_mead`. Re-tuned here with the shipped seeds, every

@@ -189,7 +189,7 @@ def test_shipped_tunings_reproduce_their_figures(name: str) -> None:
 
 
 def test_yellow_filter_beats_the_targets_on_the_stiff_drive() -> None:
-    """Issue 5 item 7: <= -0.12 s/m on the highly-stiff drive, with less noise than modal state control."""
+    """<= -0.12 s/m on the highly-stiff drive, with less noise than modal state control."""
     t = load_virtual_filters("unbranched_curved_tooth")
     modal = load_tuning("unbranched_curved_tooth")
     assert t.linear_limit_s_per_m <= -0.12

@@ -43,7 +43,7 @@ def test_estimate_prints_the_documented_keys() -> None:
 
 
 def test_estimate_by_the_literal_law() -> None:
-    """``--law literal``: Eq. 4.55-4.56 as written (issue 20, item 3), the same J_t and model."""
+    """``--law literal``: Eq. 4.55-4.56 as written, the same J_t and model."""
     from traction_estimator.estimation import EstimationLaw
 
     args = ("estimate", "--drivetrain", "branched", "--omega2", "194.23", "--omega3", "512.56", "--json")
@@ -87,7 +87,7 @@ def test_identify_reads_a_recorded_bag(tmp_path: Path) -> None:
     assert out["topic"] == "/axle1/drive/feedback" and out["step_gaps"] == 0
     assert out["dt_s"] == pytest.approx(1e-3)
     assert out["rw_ratio"] == pytest.approx(0.898, rel=0.01)
-    # issue 17, item 11: each frequency with its uncertainty, carried into the wear estimate
+    # each frequency with its uncertainty, carried into the wear estimate
     assert out["f2_sigma_hz"] == pytest.approx(want.sigma_rad_s[0] / (2 * np.pi), rel=1e-6)
     assert 0 < out["f2_sigma_hz"] < 1.0 and 0 < out["f3_sigma_hz"] < 1.0
     assert 0 < out["cr_ratio_sigma"] < 0.5 and 0 < out["rw_ratio_sigma"] < 0.05
@@ -101,7 +101,7 @@ def test_identify_reads_a_recorded_bag(tmp_path: Path) -> None:
     assert res.returncode == 2 and "no DriveFeedback" in res.stderr
     res = _traction("identify", str(tmp_path / "missing.mcap"))
     assert res.returncode == 2 and "does not exist" in res.stderr
-    # issue 17, item 11: windows are validated against the record and the frequency resolution they give
+    # windows are validated against the record and the frequency resolution they give
     res = _traction("identify", str(bag), "--start-s", "50")
     assert (
         res.returncode == 2 and "--start-s 50 is outside the record: /axle1/drive/feedback covers 17.00 s" in res.stderr
@@ -111,7 +111,7 @@ def test_identify_reads_a_recorded_bag(tmp_path: Path) -> None:
 
 
 def test_identify_averages_several_events_and_removes_the_calibrated_bias(tmp_path: Path) -> None:
-    """Issue 20, item 2: several bags are several vibration events, one identification over their averaged
+    """Several bags are several vibration events, one identification over their averaged
     spectra; ``--calibration`` removes the identification run's bias before the estimate."""
     from traction_estimator.identification_calibration import load_identification_calibration
 
@@ -152,7 +152,7 @@ def test_identify_averages_several_events_and_removes_the_calibrated_bias(tmp_pa
 
 
 def test_an_estimate_outside_the_fitted_wear_range_says_it_is_an_extrapolation() -> None:
-    """Issue 20, item 7: ``traction estimate`` extrapolated silently (curved-tooth at the seed's locomotive
+    """``traction estimate`` extrapolated silently (curved-tooth at the seed's locomotive
     frequencies 157.4 / 445.4 rad/s gave r_w' 0.985). A drive the full model puts inside the wear grid is not
     flagged; one worn past it (r_w' 0.85) is, naming the range."""
     from traction_estimator.reduced_model import full_model_reference

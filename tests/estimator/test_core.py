@@ -96,7 +96,7 @@ def test_identification_swaps_the_model_bumplessly(slip_stick_run: dict[str, np.
 def test_identification_averages_the_windows_of_earlier_events_and_removes_the_calibrated_bias(
     slip_stick_run: dict[str, np.ndarray],
 ) -> None:
-    """Issue 20, item 2: with ``events`` 2 the second identification averages its window's spectrum with the
+    """With ``events`` 2 the second identification averages its window's spectrum with the
     first's (the same as ``natural_identification`` of both windows), and with a calibration the model is the
     one of the corrected frequencies; the log carries both."""
     from traction_estimator.identification import natural_identification

@@ -73,7 +73,7 @@ def test_stored_design_stage_is_current(name: str) -> None:
 
 @pytest.mark.parametrize("name", ["branched", "unbranched_rubber"])
 def test_phi33_at_the_grid_edge_is_where_the_criterion_is_flat(name: str) -> None:
-    """Issue 20, item 4: both rubber-jointed drives choose phi33 = 1.5, the upper edge of PHI33_GRID. The
+    """Both rubber-jointed drives choose phi33 = 1.5, the upper edge of PHI33_GRID. The
     criterion (worst J_t error with the +-0.5 % band) falls monotonically along and beyond the grid towards a
     limit as phi33 -> inf, and 1.5 is within 0.01 percentage points of it: a wider grid buys nothing. The
     chosen value is the criterion's minimum over the grid, and the criterion is the J_t error the stage makes.
@@ -114,7 +114,7 @@ def test_estimation_with_the_error_band_against_the_information_bound(
 ) -> None:
     """+-0.5 % on both frequencies (Fig. 4.15): J_t, r_w' and c_r' within 1.2x what any estimator can do.
 
-    Issue 20, item 1: the worst case over the wear (and ageing) range against the information bound over the
+    The worst case over the wear (and ageing) range against the information bound over the
     same range (``worst_information_bound``: at each state no estimator beats that state's bound). Measured:
     branched 1.01 / 1.07 / 1.04, rubber 1.01 / 1.07 / 1.04, curved-tooth 1.00 / 1.01 (it reads omega3 alone,
     on the wear curve: 1.24 / 1.40 with both frequencies).
@@ -218,7 +218,7 @@ def test_bad_inputs_name_the_field(tmp_path: Path) -> None:
 
 def test_the_wear_estimate_sigma_matches_a_monte_carlo_of_the_frequency_errors() -> None:
     """``DesignStage.estimate_sigma`` (first-order, central differences) against the scatter of
-    ``estimate`` over 4000 draws of independent normal errors on omega2 and omega3 (issue 17, item 11)."""
+    ``estimate`` over 4000 draws of independent normal errors on omega2 and omega3."""
     stage = load_design_stage("branched")
     w2, w3, s2, s3 = stage.omega2_new_rad_s * 0.97, stage.omega3_new_rad_s * 1.01, 0.8, 1.5
     sig = stage.estimate_sigma(w2, w3, s2, s3)
@@ -231,7 +231,7 @@ def test_the_wear_estimate_sigma_matches_a_monte_carlo_of_the_frequency_errors()
 
 
 def test_the_literal_law_misses_wear_and_ageing_where_the_calibrated_one_holds() -> None:
-    """Issue 20, item 3: Eq. 4.55-4.56 as written (``EstimationLaw.LITERAL``) beside the calibration.
+    """Eq. 4.55-4.56 as written (``EstimationLaw.LITERAL``) beside the calibration.
 
     On the worn-and-aged branched drive (r_w' 0.898, c_r' 2.25) the literal law reads c_r' = c1 / c1,new = 1.14
     and r_w' = ((J2 + J3) / (J2 + J3)_new)^(1/4) = 0.845, the calibrated one 2.251 and 0.898: the reduced
@@ -256,7 +256,7 @@ def test_the_literal_law_misses_wear_and_ageing_where_the_calibrated_one_holds()
 
 
 def test_the_literal_decoupling_values_estimate_the_indirect_driven_wheel() -> None:
-    """Issue 20, item 3: the seed's "J7 = 110.7 kg*m^2 is estimated in the worst case as 110.2" (Sec. 4.4.4).
+    """The seed's "J7 = 110.7 kg*m^2 is estimated in the worst case as 110.2" (Sec. 4.4.4).
 
     With the literal decoupling values (J_s the sum of the non-wheel inertias, omega_s the held-wheelset
     frequency) and phi33 = 0.8, the estimation model's J3 is the curved-tooth drive's indirect-driven wheel
@@ -283,7 +283,7 @@ def test_the_literal_decoupling_values_estimate_the_indirect_driven_wheel() -> N
     assert worst < 0.6
     stage = load_design_stage("unbranched_curved_tooth")
     new = stage.model(stage.omega2_new_rad_s, stage.omega3_new_rad_s)
-    # the calibrated stage (omega3 on the wear curve, issue 20 item 1) keeps the wheelset's inertia in J2 + J3
+    # the calibrated stage (omega3 on the wear curve) keeps the wheelset's inertia in J2 + J3
     # (249.5 against 248.7 kg*m^2) but splits it 123 / 126 against the wheels' 138 / 111
     assert new.j2_kgm2 + new.j3_kgm2 == pytest.approx(stage.wheelset_inertia_new_kgm2, rel=0.01)
     assert new.j3_kgm2 == pytest.approx(126.2, abs=0.1)

@@ -51,7 +51,7 @@ def test_one_excited_mode_fails_clearly() -> None:
         natural_identification(_two_modes(22.77, 65.33, 8000, modes=1), DT)
     assert "22." in str(exc.value)  # it says what it found
     assert "lower Kp further" in str(exc.value)
-    # issue 17, item 11: a slip-stick record excites the wheelset mode alone; the advice no longer says to
+    # a slip-stick record excites the wheelset mode alone; the advice no longer says to
     # record during slip-stick
     t = np.arange(8000) * DT
     only_high = 2.0 + 0.5 * np.sin(2 * np.pi * 65.33 * t) + 0.01 * np.random.default_rng(1).standard_normal(t.size)
@@ -117,7 +117,7 @@ def _resonator(f0_hz: float, zeta: float, n: int, dt_s: float, rng: np.random.Ge
 
 
 def test_each_frequency_carries_a_calibrated_uncertainty() -> None:
-    """Issue 17, item 11: an uncertainty for each frequency. Over 30 records of two noise-driven resonances
+    """An uncertainty for each frequency. Over 30 records of two noise-driven resonances
     (20 Hz, zeta 0.08 and 65 Hz, zeta 0.03, on a speed ramp) the stated sigma matches the scatter: the
     root-mean-square error is 0.6-1.6 sigma and >= 85 % of the estimates lie within 2 sigma of the truth."""
     dt, n = 1e-3, 16_000
@@ -162,7 +162,7 @@ def test_the_welch_effective_segments_match_the_hann_overlap_correlation() -> No
 
 
 def test_the_spectra_of_several_vibration_events_average_down_the_scatter() -> None:
-    """Issue 20, item 2: one identification over the records of several vibration events averages their
+    """One identification over the records of several vibration events averages their
     Welch spectra. One record given as a list is the single-record result bit for bit; over 12 trials of
     eight 8 s records of the two resonances (20 Hz at zeta 0.08, 65 Hz at zeta 0.03) the RMS error of the
     low mode falls to 0.2-0.6 of a single record's (1/sqrt(8) = 0.35; here 0.50), and the stated sigma with

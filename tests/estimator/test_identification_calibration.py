@@ -1,4 +1,4 @@
-"""The identification run's own bias, calibrated at the design stage and removed (issue 20, item 2)."""
+"""The identification run's own bias, calibrated at the design stage and removed."""
 
 from __future__ import annotations
 

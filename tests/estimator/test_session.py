@@ -103,7 +103,7 @@ def test_a_failed_identification_keeps_the_model_and_says_why() -> None:
 
 
 def test_an_unknown_or_foreign_calibration_is_refused_naming_the_parameter() -> None:
-    """Issue 20, item 2: ``identification.calibration`` names a calibration of the design stage's drive."""
+    """``identification.calibration`` names a calibration of the design stage's drive."""
     with pytest.raises(ParameterError, match=r"^parameter identification.calibration 'nosuch': .*nosuch"):
         EstimatorSession(_values(**{"identification.calibration": "nosuch"}))
     with pytest.raises(ParameterError, match="does not hold for the design stage 'unbranched_rubber'"):

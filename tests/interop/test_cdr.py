@@ -1,4 +1,4 @@
-"""The control-rate messages read from their CDR bytes (``traction_contract.cdr.FlatDecoder``, issue 18)
+"""The control-rate messages read from their CDR bytes (``traction_contract.cdr.FlatDecoder``)
 against two independent serialisers: rclpy's (the middleware's own typesupport, little endian) and rosbags'
 (its CDR serialiser from the ``.msg`` files, both byte orders); and the node path: a managed node's
 ``follow(..., decode=Decode.CDR)`` over DDS, and a malformed sample that faults the node naming the topic."""

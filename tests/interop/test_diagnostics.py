@@ -1,4 +1,4 @@
-"""``/diagnostics`` by one convention from every node (issue 16, item 10; REP-107).
+"""``/diagnostics`` by one convention from every node (REP-107).
 
 ``name`` = ``<node fully qualified name>: <finding>``, ``hardware_id`` = the axle from the namespace,
 ``component`` and ``lifecycle`` among the values (:mod:`traction_runtime.findings`).

@@ -1,5 +1,5 @@
 """A drive written from the README's "Connecting a real drive", with rclpy's default QoS wherever the section
-allows it, connects to the estimator, controller and monitor (issue 16, item 9: the compatible-reader rule).
+allows it, connects to the estimator, controller and monitor (the compatible-reader rule).
 
 ``create_publisher(DriveFeedback, "drive/feedback", 10)`` offers reliable, volatile, depth 10. The estimator's
 reader asked for transient local (it wants the samples a late discovery would miss from the simulated drive);

@@ -1,4 +1,4 @@
-"""Shipped parameter files and parameter declarations (issue 16, items 1 and 4).
+"""Shipped parameter files and parameter declarations.
 
 Every shipped file is keyed ``/**`` (it applies under any namespace) and lists every parameter; every node
 started in a namespace with a non-default file reads it; start-up parameters are read-only at run time (a set is

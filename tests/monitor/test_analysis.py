@@ -184,7 +184,7 @@ def test_the_tagged_rainflow_equals_fatpacks() -> None:
 
 
 def test_the_load_cycle_histogram_does_not_depend_on_chunking() -> None:
-    """Issue 17, item 3: each chunk's cycles got that chunk's mean slip (530 cycles all at 0.7 m/s in one
+    """Each chunk's cycles got that chunk's mean slip (530 cycles all at 0.7 m/s in one
     chunk, spread over 0.4-0.9 m/s in chunks of 1000). Each cycle now takes the slip of its own reversals."""
     from traction_monitor.analysis import LoadCycleCounter
 
@@ -205,7 +205,7 @@ def test_the_load_cycle_histogram_does_not_depend_on_chunking() -> None:
 
 
 def test_out_of_range_gradients_are_counted_not_clipped_and_an_event_takes_the_median() -> None:
-    """Issue 17, item 4: fig3_5's curve-III event was +0.317 s/m (the mean over the rise, whose swing reaches
+    """Fig3_5's curve-III event was +0.317 s/m (the mean over the rise, whose swing reaches
     the stick region where dmu/dDv > 0) and the spectrum clipped it silently into its -0.01..0 bin."""
     evs = [VibrationEvent(0.0, 1.0, 5e4, 1.0, 65.0, g, 0.7) for g in (-0.2, 0.05, -0.055, float("nan"))]
     s = gradient_spectrum(evs)

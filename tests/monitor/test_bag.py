@@ -282,7 +282,7 @@ def test_full_disk_is_refused_at_start(tmp_path: Path, monkeypatch: pytest.Monke
 
 
 def test_tiny_files_directories_and_recovery_say_what_they_found(tmp_path: Path) -> None:
-    """Issue 17, item 9: a 10-byte file raised a raw OSError; a rosbag2 directory was 'does not exist';
+    """A 10-byte file raised a raw OSError; a rosbag2 directory was 'does not exist';
     --recover on a 100-byte file said '0 messages' and exit 0."""
     import subprocess
     import sys

@@ -98,7 +98,7 @@ def test_lockstep_run_recorded_without_loss(ros_node: Any, ros_env: dict[str, st
 def test_a_latched_topic_seen_first_through_its_subscriber_is_recorded_and_the_namespace_is_kept(
     ros_node: Any, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """Issue 16, items 2 and 3: ``drive/info`` discovered through the controller's subscription before the
+    """``drive/info`` discovered through the controller's subscription before the
     plant's latched publisher exists still reaches the bag (0 of 3 hand-started graphs before), recorded as
     transient local; ``traction record --namespace /axle1`` leaves ``/axle2`` out."""
     from std_msgs.msg import String

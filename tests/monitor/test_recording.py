@@ -143,7 +143,7 @@ def test_a_publisher_offering_less_gets_a_reader_that_matches_it() -> None:
 
 
 def test_the_bag_records_the_true_offered_depth() -> None:
-    """Issue 17, item 7: every channel said KEEP_LAST 10 (discovery reports depth 0, the fallback won)."""
+    """Every channel said KEEP_LAST 10 (discovery reports depth 0, the fallback won)."""
     from traction_monitor.recording import offered_depth
 
     assert offered_depth("/axle1/drive/feedback", 0, True) == 10_000  # CONTROL_QOS

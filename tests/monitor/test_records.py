@@ -1,4 +1,4 @@
-"""Typed reading of a bag (issue 19, item 4): one decoder for the tools, matched by name *and* type."""
+"""Typed reading of a bag: one decoder for the tools, matched by name *and* type."""
 
 from __future__ import annotations
 

@@ -163,7 +163,7 @@ def test_replay_of_a_truncated_bag_is_a_clear_error(tmp_path: Path, ros_env: dic
 def test_a_fast_replay_delivers_every_message_of_a_latched_topic(
     ros_node: Any, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """Issue 17, item 6: at ``--fast-rate 1000000`` 44 of 48 ``controller/status`` arrived (depth 1)."""
+    """At ``--fast-rate 1000000`` 44 of 48 ``controller/status`` arrived (depth 1)."""
     from rclpy.serialization import serialize_message
     from traction_msgs.msg import ControllerStatus
 
@@ -193,7 +193,7 @@ def test_a_fast_replay_delivers_every_message_of_a_latched_topic(
 
 
 def test_replay_re_roots_the_axle_topics_and_refuses_topics_not_in_the_bag(tmp_path: Path) -> None:
-    """Issue 17, item 10: ``--namespace`` had no effect; a remap of a topic not in the bag was accepted."""
+    """``--namespace`` had no effect; a remap of a topic not in the bag was accepted."""
     from traction_contract.errors import ParameterError
     from traction_monitor.replay import ReplayOptions, replay, target_topic
 
@@ -265,7 +265,7 @@ def _replay_into(
 def test_a_replay_window_publishes_the_latched_state_first_and_can_leave_out_the_clock(
     ros_node: Any, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """Issue 17, item 10: ``--start-s`` / ``--end-s`` / ``--no-clock``, and a remap prints no rcl warning."""
+    """``--start-s`` / ``--end-s`` / ``--no-clock``, and a remap prints no rcl warning."""
     bag = _window_bag(tmp_path / "w.mcap")
     args = [str(bag), "--fast", "--start-s", "1", "--end-s", "2", "--no-clock", "--remap", "/drive/feedback:=/axle9/fb"]
     proc, got = _replay_into(ros_node, ros_env, args, 101)
@@ -281,7 +281,7 @@ def test_a_replay_window_publishes_the_latched_state_first_and_can_leave_out_the
 def test_a_looped_replay_repeats_its_window_with_the_recorded_clock(
     ros_node: Any, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """Issue 17, item 10: ``--loop N`` replays the window N times; each pass republishes ``/clock``."""
+    """``--loop N`` replays the window N times; each pass republishes ``/clock``."""
     bag = _window_bag(tmp_path / "w.mcap")
     args = [str(bag), "--fast", "--start-s", "2.5", "--loop", "2", "--remap", "/drive/feedback:=/axle9/fb"]
     proc, got = _replay_into(ros_node, ros_env, args, 100)
@@ -295,7 +295,7 @@ def test_a_looped_replay_repeats_its_window_with_the_recorded_clock(
 
 
 def test_replay_streams_the_bag_and_validates_its_window(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Issue 17, item 10: the whole bag was loaded into memory; a window outside the bag names its range."""
+    """The whole bag was loaded into memory; a window outside the bag names its range."""
     import traction_monitor.replay as rp
     from traction_contract.errors import ParameterError
     from traction_monitor.bag import index_bag, read_messages
@@ -334,7 +334,7 @@ def test_replay_streams_the_bag_and_validates_its_window(tmp_path: Path, monkeyp
 def test_sigterm_ends_a_replay_with_143_and_no_traceback(
     ros_node: Any, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
-    """Issue 17, item 10: SIGTERM ended a replay in an ``RCLError`` traceback."""
+    """SIGTERM ended a replay in an ``RCLError`` traceback."""
     import signal
 
     from traction_msgs.msg import DriveFeedback

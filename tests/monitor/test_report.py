@@ -86,7 +86,7 @@ def test_report_on_a_bag_without_plant_state_is_a_clear_error(tmp_path: Path) ->
 
 
 def test_slip_segments_split_at_slip_levels_and_condition_changes_with_their_amplitudes() -> None:
-    """Issue 17, item 12: per-segment amplitudes. Three slip levels (0.6, 0.75, 0.9 m/s, 0.2 s ramps)
+    """Per-segment amplitudes. Three slip levels (0.6, 0.75, 0.9 m/s, 0.2 s ramps)
     with 60 Hz T67 vibrations of 50 / 70 / 90 kN*m, the adhesion condition changing at 5 s inside the
     second level: four segments, each with its level, condition and amplitude."""
     import numpy as np
@@ -113,7 +113,7 @@ def test_slip_segments_split_at_slip_levels_and_condition_changes_with_their_amp
 def test_the_report_of_fig3_5_has_three_segments_whose_amplitude_grows_with_the_slip(
     tmp_path: Path, ros_env: dict[str, str]
 ) -> None:
-    """Issue 17, item 12 on the seed's Fig. 3.5 (slips 0.6, 0.75, 0.9 m/s on curve III, one vibration
+    """On the seed's Fig. 3.5 (slips 0.6, 0.75, 0.9 m/s on curve III, one vibration
     event): three segments, the saturated amplitude growing with the slip; the state transitions with
     their causes from ``controller/status``; no condition change."""
     exe = str(Path(sys.executable).parent / "traction")

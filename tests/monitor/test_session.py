@@ -96,7 +96,7 @@ def test_bad_settings_name_the_field(kwargs: dict[str, float], message: str) -> 
 
 
 def test_an_event_under_way_is_shown_live_and_counted_once_when_it_ends() -> None:
-    """Issue 16, item 6: 200 s of slip-stick showed ``events: 0`` live; the event appeared only at exit."""
+    """200 s of slip-stick showed ``events: 0`` live; the event appeared only at exit."""
     s = MonitorSession(MonitorSettings(), 0.0)
     t = np.arange(6000) * 1e-3
     growing = 40e3 + 60e3 * np.minimum(1.0, t / 2.0) * np.sin(2 * np.pi * 65.3 * t)  # still vibrating at 6 s
@@ -116,7 +116,7 @@ def test_an_event_under_way_is_shown_live_and_counted_once_when_it_ends() -> Non
 
 
 def test_on_a_vehicle_the_virtual_source_labels_from_the_wheel_speed_ground_speed_and_gradient_estimate() -> None:
-    """Issue 16, item 9: ``source: virtual`` read slip and gradient only from the simulator's ``plant/state``
+    """``source: virtual`` read slip and gradient only from the simulator's ``plant/state``
     (NaN on a vehicle)."""
     from traction_monitor.session import vehicle_label
 
@@ -130,7 +130,7 @@ def test_on_a_vehicle_the_virtual_source_labels_from_the_wheel_speed_ground_spee
 
 
 def test_publications_are_due_every_period_of_the_inputs_time_whatever_the_chunking() -> None:
-    """Issue 17, item 2: histograms came every 2.3-2.6 s of a lockstep bag (the wall-clock timer)."""
+    """Histograms came every 2.3-2.6 s of a lockstep bag (the wall-clock timer)."""
     s = MonitorSession(MonitorSettings(publish_period_s=1.0), 0.0)
     due = []
     for k in range(3500):

@@ -1,4 +1,4 @@
-"""A managed node's run-time hygiene (issue 18: what stalled the real-time loop). ``NodeLogger``: its log
+"""A managed node's run-time hygiene (what stalled the real-time loop). ``NodeLogger``: its log
 reaches the console and ``/rosout`` as rclpy's did, with the caller's function, file and line, without rclpy's
 per-message source lookup (``inspect``); activation freezes the start-up heap (``settle_heap``). In a
 subprocess: the console format, the logger's level and the collector are process-wide."""

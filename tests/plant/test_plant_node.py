@@ -154,7 +154,7 @@ def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str
             break
     te = np.array([s.electromagnetic_torque_nm for s in probe.states])
     assert te.size > 0, "the probe saw no plant/state in three runs"
-    # issue 18: /clock paces lockstep only; a real-time drive publishes none (its headers keep the step's time)
+    # /clock paces lockstep only; a real-time drive publishes none (its headers keep the step's time)
     assert probe.clocks == [] and probe.states[-1].header.stamp.nanosec == (probe.states[-1].step % 1000) * 1_000_000
     assert te.max() > 3000.0  # commands were applied while they came
     last = max(probe.states, key=lambda s: s.step)
@@ -168,7 +168,7 @@ def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str
 def test_sigint_mid_run_ramps_down_and_prints_the_summary(
     ros_node: Any, ros_env: dict[str, str], tmp_path: Path, attempt: int
 ) -> None:
-    """Issue 16, item 8: SIGINT to a plant mid-run once raised an uncaught ``RCLError: Failed to publish:
+    """SIGINT to a plant mid-run once raised an uncaught ``RCLError: Failed to publish:
     publisher's context is invalid`` and printed no summary. Now the stop deactivates it (the torque ramps to
     zero, every ramp step published while the context is valid), shuts it down and prints the summary."""
     import json

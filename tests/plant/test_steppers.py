@@ -1,4 +1,4 @@
-"""One model, two steppers (issue 19, item 3): the shared pieces checked against what they stand for."""
+"""One model, two steppers: the shared pieces checked against what they stand for."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Stamps and seconds (issue 19, item 4: one conversion of a ROS stamp for every node and tool)."""
+"""Stamps and seconds (one conversion of a ROS stamp for every node and tool)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The one positive-number check every package uses (issue 19, item 4)."""
+"""The one positive-number check every package uses."""
 
 from __future__ import annotations
 

@@ -29,7 +29,7 @@ class GraphTimeoutError(TractionError, TimeoutError):
 
 
 def ros_isolation_env(domain_id: int | None = None) -> dict[str, str]:
-    """Environment for an isolated local ROS graph (DESIGN.md section 5, rule 11).
+    """Environment for an isolated local ROS graph (docs/design.md, *Conventions*).
 
     Parameters
     ----------

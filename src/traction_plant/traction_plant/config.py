@@ -30,7 +30,7 @@ from traction_plant.simulation import PlantConfig
 
 
 class PlantMode(Enum):
-    """How the plant node paces itself (DESIGN.md section 3.4)."""
+    """How the plant node paces itself (docs/design.md, *Lockstep and real time*)."""
 
     LOCKSTEP = "lockstep"
     REALTIME = "realtime"

@@ -3,7 +3,7 @@
 The plant node (:mod:`traction_plant.node`) only converts messages; what a
 command *means* is decided here, deterministically and testable without DDS.
 
-Lockstep (DESIGN.md section 3.4): at step ``k`` the drive applies exactly the
+Lockstep (docs/design.md, *Lockstep and real time*): at step ``k`` the drive applies exactly the
 command with ``step == k``. :meth:`Lockstep.decide` classifies each command:
 
 * ``APPLY``: the command of the current step, finite;

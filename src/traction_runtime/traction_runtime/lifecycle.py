@@ -1,7 +1,7 @@
 """Managed (lifecycle) nodes: the base class of every traction node and its ``main()``.
 
 Every node of the graph is an ``rclpy.lifecycle`` node (ROS 2 managed node,
-DESIGN.md section 3.5; ros2/demos ``lifecycle_py/talker.py`` is the model):
+docs/design.md, *Onboard behaviour*; ros2/demos ``lifecycle_py/talker.py`` is the model):
 
 =============  ===================================================================================
 transition     what a traction node does

@@ -1,6 +1,6 @@
 """Process supervision without ROS: stop signals, exit codes and parent-death for child processes.
 
-Onboard behaviour (DESIGN.md section 3.5) needs three things from the OS:
+Onboard behaviour (docs/design.md) needs three things from the OS:
 
 * **Stop signals are always heard.** A process started in the background of a
   non-interactive shell inherits ``SIGINT`` as *ignored*, and Python then never

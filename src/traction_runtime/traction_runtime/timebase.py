@@ -2,7 +2,7 @@
 
 Inside the numerical cores time is ``float`` seconds; at every I/O boundary
 (ROS stamps, ``/clock``, MCAP ``log_time``) it is integer nanoseconds
-(DESIGN.md section 5, convention 3). Converting the integer step index
+(docs/design.md, *The contract*). Converting the integer step index
 directly avoids accumulating float error over long runs.
 """
 

@@ -35,31 +35,29 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from traction_bringup.graph import load_graph
-    from traction_bringup.run import format_summary, run_scenario, run_scenario_single_process
+    from traction_bringup.run import run_scenario
     from traction_bringup.scenario import load_scenario
+    from traction_bringup.summary import format_summary
 
     scenario = load_scenario(args.scenario)
     out = Path(args.out) if args.out else None
-    if scenario.sweep:
-        return _run_sweep(args, scenario, out)
     graph = load_graph(args.graph or ("embedded" if args.single_process else "one_per_node"))
     graph.single_axle()  # refused before anything starts: the file, the key, the reason
-    if any(p.in_run for p in graph.processes):
-        summary = run_scenario_single_process(
-            scenario, out=out, namespace=args.namespace, realtime=args.realtime, graph=graph
-        )
-    else:
-        summary = run_scenario(scenario, out=out, namespace=args.namespace, realtime=args.realtime, graph=graph)
+    if scenario.sweep:
+        return _run_sweep(args, scenario, out, graph)
+    summary = run_scenario(scenario, out=out, namespace=args.namespace, realtime=args.realtime, graph=graph)
     print(json_dumps(summary) if args.json else format_summary(summary))
     if summary["error"]:
         print(f"traction run: error: {summary['error']}", file=sys.stderr)
     return int(summary["exit_code"])
 
 
-def _run_sweep(args: argparse.Namespace, scenario: Any, out: Path | None) -> int:
-    """A ``sweep:`` scenario: one run (and bag) per value, then identified vs. plant per run."""
+def _run_sweep(args: argparse.Namespace, scenario: Any, out: Path | None, graph: Any) -> int:
+    """A ``sweep:`` scenario: one run (and bag) per value in the shape of ``graph``, then identified vs. plant
+    per run."""
 
-    from traction_bringup.run import format_summary, run_scenario, run_scenario_single_process, sweep_row
+    from traction_bringup.run import run_scenario
+    from traction_bringup.summary import format_summary, sweep_row
 
     rows = []
     summaries = []
@@ -67,10 +65,7 @@ def _run_sweep(args: argparse.Namespace, scenario: Any, out: Path | None) -> int
         bag = (
             None if out is None else out.with_name(f"{out.stem}-{variant.name.removeprefix(scenario.name + '-')}.mcap")
         )
-        if args.single_process:
-            s = run_scenario_single_process(variant, out=bag, namespace=args.namespace, realtime=args.realtime)
-        else:
-            s = run_scenario(variant, out=bag, namespace=args.namespace, realtime=args.realtime)
+        s = run_scenario(variant, out=bag, namespace=args.namespace, realtime=args.realtime, graph=graph)
         summaries.append(s)
         rows.append(sweep_row(variant, s))
         if not args.json:

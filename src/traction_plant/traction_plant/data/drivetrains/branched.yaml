@@ -3,8 +3,7 @@ name: branched
 description: Branched ten-inertia cardan hollow-shaft drive with separate brake shaft (seed Fig. 2.11/2.12,
   4.1b; Tab. 3.1).
 derivation: 'Fitted by tools/fit_drivetrains.py: least squares over log-parameters on the seed''s eigenfrequencies
-  of the free undamped drive-train, with weak priors from the class 1016/1116 plausibility frame (DESIGN.md
-  section 4). Damping d = 2 zeta c / omega at the mode where the shaft is most stressed (zeta 0.0055 steel,
+  of the free undamped drive-train, with weak priors from the class 1016/1116 plausibility frame (docs/design.md). Damping d = 2 zeta c / omega at the mode where the shaft is most stressed (zeta 0.0055 steel,
   0.08 rubber, calibrated to a 2nd-mode stability limit of about -0.048 s/m). Inertias and stiffnesses
   are on their own shafts (gear ratios in the shaft entries). Targets: Tab. 3.1 frequencies and most-stressed
   stiffnesses; worn and aged (c_r'' = 2.25, r_w'' = 0.898) 30.9 and 81.6 Hz (Sec. 4.3.4); the wheel-disc

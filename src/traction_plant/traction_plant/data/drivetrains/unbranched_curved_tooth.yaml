@@ -3,8 +3,7 @@ name: unbranched_curved_tooth
 description: Unbranched seven-inertia drive with highly stiff curved-tooth couplings (seed Fig. 4.1c,
   A.3, A.4; Sec. 4.4.4).
 derivation: 'Fitted by tools/fit_drivetrains.py: least squares over log-parameters on the seed''s eigenfrequencies
-  of the free undamped drive-train, with weak priors from the class 1016/1116 plausibility frame (DESIGN.md
-  section 4). Damping d = 2 zeta c / omega at the mode where the shaft is most stressed (zeta 0.0055 steel,
+  of the free undamped drive-train, with weak priors from the class 1016/1116 plausibility frame (docs/design.md). Damping d = 2 zeta c / omega at the mode where the shaft is most stressed (zeta 0.0055 steel,
   0.08 rubber, calibrated to a 2nd-mode stability limit of about -0.048 s/m). Inertias and stiffnesses
   are on their own shafts (gear ratios in the shaft entries). Targets: Fig. A.4 frequencies with J7 =
   110.7 kg*m^2 held fixed. Damping of the curved-tooth couplings: motor side (2-3) zeta 0.05 (with steel

@@ -29,7 +29,7 @@ def test_python_json_would_have_written_invalid_json() -> None:
 
 
 def test_summary_prints_n_a_for_an_unmeasured_rise_coefficient() -> None:
-    from traction_bringup.run import _number
+    from traction_bringup.summary import _number
 
     assert _number(math.nan, "6.2f") == "   n/a"
     assert _number(None, "+.3f") == "   n/a"

@@ -1,0 +1,275 @@
+"""The summary of a ``traction run``: what the run did, what it recorded and lost, and its exit code.
+
+:func:`summarise` builds it from the nodes' own summaries and the bag (read back, the lossless check's
+other half), writes it next to the bag as ``<bag>.summary.json``, and :func:`format_summary` prints it;
+:func:`sweep_row` is one row of a ``sweep:`` scenario's table (identified against the plant).
+"""
+
+from __future__ import annotations
+
+import signal
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from traction_bringup.scenario import Scenario
+from traction_contract import CLOCK, PLANT_STATE, PLANT_TOPICS, TORQUE_COMMAND, VIRTUAL_SENSORS
+from traction_contract.errors import TractionError
+from traction_plant.config import plant_config_from_parameters
+from traction_runtime.strict_json import dumps as json_dumps
+from traction_runtime.supervision import exit_code_for
+
+
+def expected_counts(
+    published_steps: int,
+    topics: list[str],
+    commands: int | None = None,
+    virtual_sensors: int | None = None,
+    lockstep: bool = True,
+) -> dict[str, int]:
+    """Messages published per control topic: the plant's steps on its own topics (``/clock`` in lockstep
+    only: a real-time drive publishes none); on ``drive/torque_command`` and ``estimator/virtual_sensors`` the
+    controller's and estimator's own counts when given (real time: a backlog left at deactivation is never
+    answered), else one per plant step (lockstep: every feedback is answered before the next step)."""
+    out: dict[str, int] = {}
+    for t in topics:
+        if CLOCK.matches(t) and not lockstep:
+            continue
+        if any(p.matches(t) for p in PLANT_TOPICS):
+            out[t] = published_steps
+        elif TORQUE_COMMAND.matches(t):
+            out[t] = published_steps if commands is None else commands
+        elif VIRTUAL_SENSORS.matches(t):
+            out[t] = published_steps if virtual_sensors is None else virtual_sensors
+    return out
+
+
+def _utilisation(bag: Path, scenario: Scenario) -> dict[str, float]:
+    """Tractive effort used against the adhesion available: mean mu / mu_max of the active curve."""
+    from traction_monitor.bag import decoded
+
+    cfg, _ = plant_config_from_parameters(scenario.plant_parameters)
+    peaks = [seg.indirect.peak()[1] for seg in cfg.adhesion.segments]
+    starts = [seg.start for seg in cfg.adhesion.segments]
+    util, slips = [], []
+    for _, _, s in decoded(bag, PLANT_STATE):
+        t = s.step * cfg.dt_s
+        idx = max(i for i, st in enumerate(starts) if st <= t) if cfg.adhesion.trigger.value == "time" else 0
+        mu = 0.5 * (s.direct_adhesion_coefficient + s.indirect_adhesion_coefficient)
+        util.append(mu / peaks[idx])
+        slips.append(s.indirect_wheel_slip_m_s)
+    u = np.asarray(util)
+    return {
+        "mean_mu_utilisation": float(u.mean()) if u.size else 0.0,
+        "mean_indirect_slip_m_s": float(np.mean(slips)) if slips else 0.0,
+    }
+
+
+def _identified(est: dict[str, Any]) -> dict[str, Any] | None:
+    """The estimator's current model when an identification succeeded during the run."""
+    if not est.get("identification_successes"):
+        return None
+    keys = ("omega2_rad_s", "omega3_rad_s", "estimate_jt_ratio", "estimate_cr_ratio", "estimate_rw_ratio")
+    return {k.removeprefix("estimate_"): est[k] for k in keys if k in est}
+
+
+def _unfinished(plant: dict[str, Any], dt_s: float, duration_s: float) -> str:
+    """What a run that named no error still did wrong ("" if nothing): the real-time drive's watchdog tripped
+    (a late command; one that recovered counts too), or the drive stopped short of the scenario's end."""
+    watchdog = plant.get("watchdog") or {}
+    if watchdog.get("trips"):
+        first = watchdog.get("first_trip_step")
+        at = f"first at step {first} ({first * dt_s:.3f} s)" if first is not None else "first step unknown"
+        return (
+            f"watchdog: torque commands late, torque ramped to zero: {watchdog['trips']} trips ({at}), "
+            f"{watchdog.get('late_steps', 0)} steps ramped toward zero"
+        )
+    steps, total = int(plant.get("steps") or 0), round(duration_s / dt_s)
+    if steps < total:
+        return (
+            f"the drive stopped at step {steps} ({steps * dt_s:.3f} s) of the scenario's {total} "
+            f"({duration_s:g} s) and named no error (another run on this ROS domain? its diagnostics say 'done')"
+        )
+    return ""
+
+
+def _exit_code(outcome: dict[str, Any], lost: dict[str, int]) -> int:
+    """0 complete, 1 messages lost, 2 the run failed, 130 / 143 interrupted by SIGINT / SIGTERM."""
+    if outcome.get("interrupted"):
+        return exit_code_for(getattr(signal, str(outcome.get("signal") or "SIGINT")))
+    if outcome.get("error"):
+        return 2
+    return 1 if lost else 0
+
+
+def summarise(
+    scenario: Scenario,
+    bag: Path,
+    plant_params: dict[str, Any],
+    wall: float,
+    outcome: dict[str, Any],
+    summaries: dict[str, dict[str, Any]],
+    mode: str,
+    lifecycle: list[dict[str, Any]],
+    topics: list[str],
+) -> dict[str, Any]:
+    from traction_monitor.bag import inspect_bag
+
+    mon, ctrl = summaries.get("monitor", {}), summaries.get("controller", {})
+    est, plant = summaries.get("estimator", {}), summaries.get("plant", {})
+    interrupted = bool(outcome.get("interrupted"))
+    dt_s = float(plant_params.get("dt_s", 1e-3))
+    simulated_s = int(plant.get("steps") or 0) * dt_s
+    stepping_wall_s = plant.get("stepping_wall_s")
+    try:
+        info = inspect_bag(bag)
+    except TractionError as exc:  # a node died mid-write: say so, and read what is there
+        outcome["error"] = outcome.get("error") or f"bag {bag}: {exc}"
+        info = inspect_bag(bag, recover=True)
+    recorded = {t: v["count"] for t, v in info["topics"].items()}
+    if not outcome.get("error") and not interrupted:
+        outcome["error"] = _unfinished(plant, dt_s, scenario.duration_s)
+    expected = expected_counts(
+        int(outcome.get("published_steps") or 0),
+        topics,
+        commands=ctrl.get("steps"),
+        virtual_sensors=est.get("samples_published"),
+        lockstep=plant_params.get("mode") != "realtime",
+    )
+    lost = {t: n - recorded.get(t, 0) for t, n in expected.items() if n > recorded.get(t, 0)}
+    code = _exit_code(outcome, lost)
+    status = "interrupted" if interrupted else "failed" if outcome.get("error") else "messages lost" if lost else "ok"
+    summary: dict[str, Any] = {
+        "scenario": scenario.name,
+        "figure": scenario.figure,
+        "mode": mode,
+        "bag": str(bag),
+        "status": status,
+        "exit_code": code,
+        "error": outcome.get("error") or None,
+        "interrupted": interrupted,
+        "signal": outcome.get("signal") or None,
+        "simulated_s": simulated_s,
+        "scenario_duration_s": scenario.duration_s,
+        "wall_s": wall,
+        "realtime_factor": simulated_s / wall if wall > 0 else 0.0,
+        # the lockstep loop alone (the plant's first to last step, no start-up or design stage)
+        "stepping_wall_s": stepping_wall_s,
+        "stepping_realtime_factor": None if not stepping_wall_s else simulated_s / stepping_wall_s,
+        # real time: the drive's own measure, its publish of a step -> the arrival of that step's command
+        "command_latency_ms": plant.get("command_latency"),
+        # real time: the drive's watchdog (trips, steps ramped toward zero, the step of the first trip)
+        "watchdog": plant.get("watchdog"),
+        "vibration_events": mon.get("events", 0),
+        "max_t67_amplitude_nm": mon.get("max_t67_amplitude_nm", 0.0),
+        "mean_t67_amplitude_nm": mon.get("mean_t67_amplitude_nm", 0.0),
+        "events": mon.get("event_list", []),
+        "state_transitions": ctrl.get("transitions", []),
+        "torque_lost_to_passive_readhesion_nms": ctrl.get("passive_torque_reduction_nms", 0.0),
+        "identified_parameters": _identified(est),
+        "virtual_sensors": {k: est.get(k, 0) for k in ("samples_published", "non_finite", "step_gaps", "resets")},
+        "wheelset_shaft_damage": mon.get("t67_damage", 0.0),
+        "messages_published_per_topic": expected,
+        "messages_recorded": info["message_count"],
+        "messages_recorded_per_topic": recorded,
+        "messages_lost": lost,
+        "maintenance": mon.get("findings", []),
+        "lifecycle": lifecycle,
+    }
+    if status == "ok":
+        summary.update(_utilisation(bag, scenario))
+    bag.with_suffix(".summary.json").write_text(json_dumps(summary, indent=2))
+    return summary
+
+
+def sweep_row(scenario: Scenario, summary: dict[str, Any]) -> dict[str, Any]:
+    """One run of a sweep: the plant's condition and eigenfrequencies beside what the estimator found."""
+    from traction_estimator.reduced_model import full_model_reference
+    from traction_plant.drivetrain import DriveTrain
+
+    cfg, _ = plant_config_from_parameters(scenario.plant_parameters)
+    ref = full_model_reference(DriveTrain(cfg.drivetrain))
+    p = scenario.plant_parameters
+    row: dict[str, Any] = {
+        "run": scenario.name,
+        "wheel_radius_ratio": float(p.get("wheel_radius_ratio", 1.0)),
+        "rubber_stiffness_ratio": float(p.get("rubber_stiffness_ratio", 1.0)),
+        "plant_omega2_rad_s": ref.omega2_rad_s,
+        "plant_omega3_rad_s": ref.omega3_rad_s,
+    }
+    ident = summary.get("identified_parameters")
+    if ident:
+        row.update(
+            identified_omega2_rad_s=float(ident["omega2_rad_s"]),
+            identified_omega3_rad_s=float(ident["omega3_rad_s"]),
+            omega2_error_pct=100.0 * (float(ident["omega2_rad_s"]) / ref.omega2_rad_s - 1.0),
+            omega3_error_pct=100.0 * (float(ident["omega3_rad_s"]) / ref.omega3_rad_s - 1.0),
+        )
+        for key in ("rw_ratio", "cr_ratio", "jt_ratio"):
+            if key in ident:
+                row[f"estimated_{key}"] = float(ident[key])
+    else:
+        row["identified"] = "no identification succeeded"
+    return row
+
+
+def _number(value: float | None, spec: str) -> str:
+    """:func:`traction_monitor.report.format_measured`, ``n/a`` padded to the width of a number (summary columns)."""
+    from traction_monitor.report import format_measured
+
+    return format_measured(value, spec).rjust(len(format(0.0, spec)))
+
+
+def format_summary(s: dict[str, Any]) -> str:
+    """Human-readable form of :func:`run_scenario`'s summary."""
+    status = s["status"]
+    if s["interrupted"]:
+        status = f"interrupted by {s['signal']} at {s['simulated_s']:.3f} s of {s['scenario_duration_s']:g} s"
+    lines = [
+        f"{s['scenario']} ({s['figure']}): {s['simulated_s']:.1f} s simulated in {s['wall_s']:.1f} s "
+        f"({s['realtime_factor']:.2f}x real time); {status}",
+        f"  bag: {s['bag']}  ({s['messages_recorded']} messages, lost: {s['messages_lost'] or 'none'})",
+    ]
+    lat = s.get("command_latency_ms")
+    if lat and lat.get("steps_answered"):
+        lines.append(
+            f"  command latency at the drive (step published -> its command): p50 {lat['p50_ms']:.2f} ms, "
+            f"p99 {lat['p99_ms']:.2f} ms, max {lat['max_ms']:.1f} ms; {lat['within_limit_percent']:.2f} % of "
+            f"{lat['steps_sent']} steps answered within {lat['limit_ms']:g} ms"
+        )
+    dog = s.get("watchdog")
+    if dog:
+        lines.append(f"  watchdog: {dog['trips']} trips, {dog['late_steps']} steps ramped toward zero")
+    lines += [
+        f"  vibration events: {s['vibration_events']}, T67 amplitude max {s['max_t67_amplitude_nm'] / 1e3:.1f} kN*m, "
+        f"mean {s['mean_t67_amplitude_nm'] / 1e3:.1f} kN*m",
+    ]
+    for e in s["events"]:
+        lines.append(
+            f"    {e['start_s']:6.2f}-{e['end_s']:6.2f} s  {e['peak_amplitude_nm'] / 1e3:6.1f} kN*m  "
+            f"{e['frequency_hz']:5.1f} Hz  sigma {_number(e['sigma_1_s'], '6.2f')} 1/s  "
+            f"gradient {_number(e['gradient_s_m'], '+.3f')} s/m"
+        )
+    if "mean_mu_utilisation" in s:
+        lines.append(
+            f"  adhesion utilisation (mean mu / mu_max): {s['mean_mu_utilisation']:.1%}, "
+            f"mean slip {s['mean_indirect_slip_m_s']:.2f} m/s"
+        )
+    lines.append(
+        f"  state transitions: {len(s['state_transitions'])}; torque lost to passive readhesion: "
+        f"{s['torque_lost_to_passive_readhesion_nms']:.0f} N*m*s; identified parameters: "
+        + (
+            ", ".join(f"{k} {v:.4g}" for k, v in s["identified_parameters"].items())
+            if s.get("identified_parameters")
+            else "none"
+        )
+    )
+    vs = s.get("virtual_sensors") or {}
+    if vs:
+        lines.append(
+            f"  virtual sensors: {vs.get('samples_published', 0)} samples, {vs.get('non_finite', 0)} rejected, "
+            f"{vs.get('step_gaps', 0)} gaps"
+        )
+    lines.append(f"  wheelset-shaft fatigue damage (Miner): {s['wheelset_shaft_damage']:.3e}")
+    return "\n".join(lines)
