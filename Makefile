@@ -2,6 +2,7 @@
 #   make run    the main job: a scenario run that records a bag and prints a summary
 #   make test   static checks + the whole test suite
 # For development: make test-fast (the static checks and the cores' tests, no DDS: under 2 minutes).
+# make picture redraws the README's picture (docs/fig6_9_active_passive.png).
 # Both first run tools/bootstrap.sh, which is idempotent and skips what is current.
 
 VENV := .venv
@@ -9,6 +10,9 @@ PY := $(VENV)/bin/python
 SCENARIO ?= fig6_9_active_passive
 RUN_ARGS ?= --single-process
 PYTEST_ARGS ?=
+# pytest-xdist workers for the suite (each its own ROS domain, tests/conftest.py); 1 runs it in this process
+PYTEST_WORKERS ?= 3
+XDIST = $(if $(filter 1,$(PYTEST_WORKERS)),-p no:xdist,-n $(PYTEST_WORKERS))
 
 .PHONY: setup test test-fast check pytest run picture lock clean distclean
 
@@ -20,13 +24,16 @@ check: setup
 	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/mypy
 
+# the suite on the workers, then alone the tests that load the CPU on purpose or run on the wall clock
+# (marker serial); exit 5 (nothing selected, e.g. PYTEST_ARGS=-k that picks none in a phase) counts as passed
 pytest: setup
-	$(PY) -m pytest $(PYTEST_ARGS)
+	$(PY) -m pytest $(XDIST) -m "not serial" $(PYTEST_ARGS) || [ $$? -eq 5 ]
+	$(PY) -m pytest -p no:xdist -m serial $(PYTEST_ARGS) || [ $$? -eq 5 ]
 
 test: check pytest
 
 test-fast: check
-	$(PY) -m pytest -m "not ros and not slow" $(PYTEST_ARGS)
+	$(PY) -m pytest $(XDIST) -m "not ros and not slow" $(PYTEST_ARGS)
 
 run: setup
 	$(VENV)/bin/traction run $(SCENARIO) $(RUN_ARGS)

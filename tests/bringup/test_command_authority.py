@@ -66,6 +66,7 @@ def test_a_second_commander_stops_the_lockstep_run(tmp_path: Path, ros_env: dict
     assert s["simulated_s"] < 9.0
 
 
+@pytest.mark.serial
 def test_a_second_lockstep_plant_on_the_domain_refuses_to_start(tmp_path: Path, ros_env: dict[str, str]) -> None:
     a = tmp_path / "a.mcap"
     # paced by the wall clock: 13 s, so that it still runs while the second one starts

@@ -21,6 +21,7 @@ pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[2]
 
 
+@pytest.mark.serial
 @pytest.mark.parametrize("order", ["plant_first", "controller_first"])
 def test_a_hand_started_namespaced_graph_runs_to_its_end_under_cpu_load(
     ros_node: Any, ros_env: dict[str, str], tmp_path: Path, order: str

@@ -126,6 +126,7 @@ def test_run_records_every_message_and_summarises(tmp_path: Path) -> None:
         }
 
 
+@pytest.mark.serial
 @pytest.mark.ros
 @pytest.mark.parametrize("shape", ["--processes", "--single-process"])
 def test_run_loses_nothing_under_cpu_load(tmp_path: Path, shape: str) -> None:
@@ -202,6 +203,7 @@ def test_fig8_1_natural_identification_in_the_graph(tmp_path: Path) -> None:
     assert s["messages_lost"] == {}
 
 
+@pytest.mark.serial
 @pytest.mark.ros
 def test_realtime_run_finishes_its_bag_and_says_so(tmp_path: Path) -> None:
     """``--realtime``: wall-clock pacing; whatever the machine keeps up with, the bag is finished and readable."""
@@ -271,6 +273,7 @@ def test_a_run_that_named_no_error_still_says_what_went_wrong() -> None:
     assert short.startswith("the drive stopped at step 1 (0.001 s) of the scenario's 30000 (30 s)"), short
 
 
+@pytest.mark.serial
 @pytest.mark.ros
 def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Path) -> None:
     """The control unit stopped for 0.3 s mid-run (SIGSTOP, as a stall would): the drive's watchdog trips and

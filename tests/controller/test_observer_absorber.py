@@ -202,8 +202,8 @@ def test_wear_estimates_are_rounded_clipped_or_refused() -> None:
 
 def _fig3_6_peak_on_iii(core: Any) -> float:
     """Peak T67 envelope on curve III of the Fig. 3.6 cycle (I, then III from 4 s), curved-tooth drive."""
-    from traction_bringup.campaign import torsion_envelope
     from traction_controller.speed import SlipReference
+    from traction_monitor.analysis import torsion_envelope
     from traction_plant.config import plant_config_from_parameters
     from traction_plant.drivetrain import DriveTrain
     from traction_plant.simulation import Simulator
@@ -221,7 +221,8 @@ def _fig3_6_peak_on_iii(core: Any) -> float:
         w_ref = ref.motor_speed_reference(k * cfg.dt_s, o.train_speed_m_s, rw, gear)
         sim.advance(core.step(k, w_ref, o.measured_motor_speed_rad_s, o.estimated_torque_nm))
         t67[k] = o.wheelset_shaft_torque_nm
-    env = torsion_envelope(t67, float(dt.modal_analysis().frequencies_hz[2]), cfg.dt_s)
+    f3 = float(dt.modal_analysis().frequencies_hz[2])
+    env = torsion_envelope(t67, (0.75 * f3, 1.25 * f3), cfg.dt_s)
     return float(env[4000:].max())
 
 

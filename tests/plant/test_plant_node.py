@@ -122,6 +122,7 @@ def test_bad_parameter_file_is_refused_by_name(
     assert "Traceback" not in res.stderr
 
 
+@pytest.mark.serial
 def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str, str], tmp_path: Path) -> None:
     path = params_file(
         tmp_path,

@@ -63,10 +63,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.signal
 from numpy.typing import NDArray
 
 from traction_contract.errors import ParameterError
+from traction_monitor.analysis import torsion_envelope
 from traction_runtime.validation import require_fields_positive
 
 FloatArray = NDArray[np.float64]
@@ -325,7 +325,7 @@ def run_event(
         o = loop.step(k, control, burst)
         t67[k] = o.wheelset_shaft_torque_nm
         te[k] = o.electromagnetic_torque_nm
-    env = torsion_envelope(t67, f3, dt)
+    env = torsion_envelope(t67, (0.75 * f3, 1.25 * f3), dt)  # the wheelset mode's band
     before = float(np.max(env[round(st.settle_s / dt) : kick_lo]))
     amplitude = max(before, float(np.max(env[kick_hi:])))
     passive = core_entry.passive_readhesion and any(tr.target is State.STOP for tr in core.transitions)
@@ -360,12 +360,6 @@ def prepare(drivetrain: str, schemes: Sequence[CampaignScheme | str]) -> None:
 
     for sch in schemes:
         controller_design(_core_scheme(CampaignScheme(sch)), PIParameters(), drivetrain)
-
-
-def torsion_envelope(t67_nm: FloatArray, frequency_hz: float, dt_s: float) -> FloatArray:
-    """Envelope of ``T67`` band-passed at 0.75-1.25 ``frequency_hz`` (Butterworth, zero phase, Hilbert)."""
-    b, a = scipy.signal.butter(2, (0.75 * frequency_hz, 1.25 * frequency_hz), btype="band", fs=1.0 / dt_s)
-    return np.abs(scipy.signal.hilbert(scipy.signal.filtfilt(b, a, t67_nm)))
 
 
 # --- the table ------------------------------------------------------------------------------------------
@@ -423,8 +417,9 @@ def summarise(results: Iterable[EventResult]) -> dict[str, dict[str, Any]]:
     return out
 
 
-#: The packages whose code and data decide an event's outcome (the plant and every controller design file).
-DECIDING_PACKAGES = ("traction_plant", "traction_estimator", "traction_controller")
+#: The packages whose code and data decide an event's outcome (the plant, every controller design file, and
+#: the monitor's offline envelope, :func:`traction_monitor.analysis.torsion_envelope`).
+DECIDING_PACKAGES = ("traction_plant", "traction_estimator", "traction_controller", "traction_monitor")
 
 
 @functools.lru_cache(maxsize=1)

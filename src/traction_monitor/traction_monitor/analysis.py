@@ -485,15 +485,31 @@ class SlipSegment:
     peak_nm: float
 
 
-def torsion_envelope(t67_nm: FloatArray, config: EventDetectorConfig | None = None) -> FloatArray:
-    """Offline T67 vibration envelope: the detector's band (zero-phase Butterworth) and the modulus of the
-    analytic signal (Hilbert); a whole record at once, for reports (the node's is causal, streaming)."""
-    cfg = config or EventDetectorConfig()
+def torsion_envelope(t67_nm: FloatArray, band_hz: tuple[float, float], dt_s: float) -> FloatArray:
+    """Offline vibration envelope of a whole ``T67`` record (for reports and the campaign; the node's is
+    causal, streaming).
+
+    Parameters
+    ----------
+    t67_nm
+        Wheelset-shaft torque, N·m, sampled every ``dt_s``.
+    band_hz
+        Pass band, Hz: the detector's (:attr:`EventDetectorConfig.band_hz`), or one around the mode.
+    dt_s
+        Sample period, s.
+
+    Returns
+    -------
+    FloatArray
+        The modulus of the analytic signal (Hilbert) of ``t67_nm`` band-passed by a 2nd-order Butterworth
+        run forwards and backwards (zero phase; odd extension of 15 samples at each end); zeros for a record
+        shorter than 30 samples.
+    """
     x = np.asarray(t67_nm, dtype=float)
-    sos = scipy.signal.butter(2, cfg.band_hz, btype="band", fs=1.0 / cfg.dt_s, output="sos")
+    sos = scipy.signal.butter(2, band_hz, btype="band", fs=1.0 / dt_s, output="sos")
     if x.size < 30:
         return np.zeros_like(x)
-    return np.asarray(np.abs(scipy.signal.hilbert(scipy.signal.sosfiltfilt(sos, x))), dtype=float)
+    return np.asarray(np.abs(scipy.signal.hilbert(scipy.signal.sosfiltfilt(sos, x, padlen=15))), dtype=float)
 
 
 def slip_segments(
@@ -519,7 +535,7 @@ def slip_segments(
     t, dv = np.asarray(t_s, dtype=float), np.asarray(slip_m_s, dtype=float)
     n = max(1, round(window_s / cfg.dt_s))
     level = scipy.ndimage.uniform_filter1d(dv, n, mode="nearest")
-    env = torsion_envelope(t67_nm, cfg)
+    env = torsion_envelope(t67_nm, cfg.band_hz, cfg.dt_s)
     x67, cond = np.asarray(t67_nm, dtype=float), np.asarray(condition)
     out: list[SlipSegment] = []
     min_n = round(min_duration_s / cfg.dt_s)
