@@ -77,7 +77,22 @@ class LinearPlant:
 
 
 def adhesion_damping_nms_per_rad(gradient_s_m: float, wheel_radius_m: float, train: TrainParameters) -> float:
-    """``d_ad = N r_w^2 dmu/dDv`` of one wheel (Eq. 3.2), N*m*s/rad."""
+    """The damping the wheel-rail contact adds to one wheel (Eq. 3.2).
+
+    Parameters
+    ----------
+    gradient_s_m
+        The adhesion gradient ``dmu/dDv`` at the operating point, s/m (negative on the falling branch).
+    wheel_radius_m
+        Wheel radius, m.
+    train
+        The train: its wheel load is the normal force ``N``.
+
+    Returns
+    -------
+    float
+        ``d_ad = N r_w^2 dmu/dDv``, N·m·s/rad (negative damping on the falling branch).
+    """
     return train.wheel_load_n * wheel_radius_m**2 * gradient_s_m
 
 
@@ -181,13 +196,38 @@ def damping_limit(
     tolerance_s_m: float = 1e-4,
     margin_1_s: float = 0.0,
 ) -> float:
-    """Most negative ``dmu/dDv`` (s/m) with a stable linearised closed loop.
+    """The damping limit (Tab. 6.5): the most negative ``dmu/dDv`` with a stable linearised closed loop.
 
-    With ``margin_1_s`` > 0 "stable" means every pole decays at least that fast
-    (``|z| < exp(-margin T)``): the limit a design keeps with a margin for what
-    the linearisation leaves out (curvature of the adhesion characteristic at
-    large slip amplitudes, saturation). Returns ``lowest_s_m`` when the loop is
-    stable all the way down, and raises when it is unstable already at ``g = 0``.
+    The drive-train, actuator and encoder are linearised at each gradient (:func:`linear_plant`, the
+    adhesion damping of Eq. 3.2 on both wheels) and closed with ``ctrl``; the limit is bracketed on a grid
+    of 31 gradients from 0 to ``lowest_s_m`` and bisected to ``tolerance_s_m``.
+
+    Parameters
+    ----------
+    drivetrain
+        The full drive-train.
+    ctrl
+        The discrete controller (:func:`pi_controller`, or a scheme's ``linear()`` form).
+    dt_s
+        Control period, s.
+    lowest_s_m
+        The steepest gradient searched, s/m.
+    tolerance_s_m
+        The bisection's tolerance, s/m.
+    margin_1_s
+        With a margin > 0, "stable" means every pole decays at least that fast (``|z| < exp(-margin T)``),
+        1/s: the limit a design keeps for what the linearisation leaves out (the curvature of the adhesion
+        characteristic at large slip amplitudes, saturation).
+
+    Returns
+    -------
+    float
+        The limit, s/m (``lowest_s_m`` when the loop is stable all the way down).
+
+    Raises
+    ------
+    ParameterError
+        A negative margin, or a closed loop unstable already at ``dmu/dDv = 0``.
     """
     require_positive("margin_1_s", margin_1_s, allow_zero=True)
     radius = math.exp(-margin_1_s * dt_s)
@@ -280,9 +320,26 @@ def noise_torque_rms(
 def pi_controller(
     kp_nms_per_rad: float, tn_s: float, delta1_1_s: float = 20.0, dt_s: float = 1e-3
 ) -> DiscreteController:
-    """The standard PI (Eq. 2.1) in the modified windup form of Fig. 6.6b, linear range, zero reference.
+    """The standard PI speed controller (Eq. 2.1) in the modified windup form of Fig. 6.6b, as a discrete
+    linear controller: its linear range, zero reference; the discretisation of
+    :class:`traction_controller.speed.PISpeedController`.
 
-    Same discretisation as :class:`traction_controller.speed.PISpeedController`.
+    Parameters
+    ----------
+    kp_nms_per_rad
+        Proportional gain ``K_p``, N·m·s/rad.
+    tn_s
+        Integral time ``T_N``, s.
+    delta1_1_s
+        The modified anti-windup's feedback ``delta_1``, 1/s (Fig. 6.6b).
+    dt_s
+        Control period, s.
+
+    Returns
+    -------
+    DiscreteController
+        The controller's state-space form from ``y = [omega_meas, T~e]`` (the PI reads the speed only) to
+        ``T*``.
     """
     a = math.exp(-delta1_1_s * dt_s)
     ki = kp_nms_per_rad / tn_s

@@ -120,7 +120,27 @@ class ModalStatePoles:
 
 
 def design_model(model: ThreeInertiaModel, tau_s: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """``(A_c, b_c, c_c)`` of Eq. 6.3-6.5 (wheelset-referred)."""
+    """The design model of modal state control (Eq. 6.3-6.5): the reduced three-inertia model with the
+    actuator as a first-order lag (Eq. 6.1), referred to the wheelset.
+
+    Parameters
+    ----------
+    model
+        The reduced three-inertia model (:class:`~traction_estimator.reduced_model.ThreeInertiaModel`).
+    tau_s
+        The actuator's time constant ``tau_s``, s.
+
+    Returns
+    -------
+    tuple of FloatArray
+        ``(A_c, b_c, c_c)``: system matrix, input column (``T*``) and the measured output row (the motor
+        speed).
+
+    Raises
+    ------
+    ParameterError
+        ``tau_s`` not finite and positive.
+    """
     require_positive("tau_s", tau_s)
     a5, _b5, _c5 = model.state_space()
     a = np.zeros((6, 6))

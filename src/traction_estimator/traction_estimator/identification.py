@@ -311,11 +311,37 @@ def _resonance_fit(
 def natural_identification(
     signal: FloatArray | Sequence[FloatArray], dt_s: float, settings: IdentificationSettings | None = None
 ) -> IdentificationResult:
-    """Identify ``omega2`` and ``omega3`` from a speed signal (Sec. 4.5); see the module docstring.
+    """Natural identification (Sec. 4.5, Sec. 8.1): ``omega2`` and ``omega3`` from a speed signal.
 
-    ``signal`` is one record, or several equal-length records of separate vibration events (a sequence,
-    or the rows of a 2-D array), whose spectra are averaged (:func:`power_spectrum`): the frequency's
-    scatter falls as one over the square root of the records, and its sigma says so (``K_eff`` summed).
+    Steps 1-5 of the module docstring: detrend, Welch spectrum, polynomial smoothing, the two most prominent
+    maxima in the search band above the noise floor, and a resonance fit around each for the frequency
+    and its uncertainty.
+
+    Parameters
+    ----------
+    signal
+        The motor speed, rad/s: one record, or several equal-length records of separate vibration events (a
+        sequence, or the rows of a 2-D array), whose spectra are averaged (:func:`power_spectrum`): the
+        frequency's scatter falls as one over the square root of the records.
+    dt_s
+        Sample period, s.
+    settings
+        The search band, noise-floor and prominence thresholds, smoothing and fit widths (default
+        :class:`IdentificationSettings`).
+
+    Returns
+    -------
+    IdentificationResult
+        ``omega2``, ``omega3`` (rad/s), their signal-to-noise ratios and 1-sigma uncertainties (``K_eff``
+        summed over the records), the samples and seconds used, the records averaged.
+
+    Raises
+    ------
+    ParameterError
+        A search band reaching the Nyquist frequency.
+    IdentificationError
+        No spectral content in the band, or fewer than two modes above the thresholds (what was found is
+        named, with the advice that fits it).
     """
     st = IdentificationSettings() if settings is None else settings
     records = _records(signal)

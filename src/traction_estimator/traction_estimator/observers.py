@@ -132,7 +132,21 @@ class ObserverPoles:
 
 
 def zoh(a: FloatArray, b: FloatArray, dt_s: float) -> tuple[FloatArray, FloatArray]:
-    """Zero-order-hold discretisation ``(Phi, Gamma)`` via the matrix exponential."""
+    """Zero-order-hold discretisation of ``dx/dt = A x + B u``.
+
+    Parameters
+    ----------
+    a, b
+        The continuous system and input matrices, shapes ``(n, n)`` and ``(n,)`` or ``(n, m)``.
+    dt_s
+        Sample period, s.
+
+    Returns
+    -------
+    tuple of FloatArray
+        ``(Phi, Gamma)`` with ``x[k+1] = Phi x[k] + Gamma u[k]``, from the matrix exponential of the
+        augmented matrix ``[[A, B], [0, 0]] dt``.
+    """
     n = a.shape[0]
     b2 = b.reshape(n, -1)
     m = np.zeros((n + b2.shape[1], n + b2.shape[1]))
@@ -143,7 +157,23 @@ def zoh(a: FloatArray, b: FloatArray, dt_s: float) -> tuple[FloatArray, FloatArr
 
 
 def observer_gain(a: FloatArray, c: FloatArray, poles: ComplexArray) -> FloatArray:
-    """``l`` with ``eig(A - l c) = poles`` (``scipy.signal.place_poles`` on the dual)."""
+    """The observer gain that places the error poles (Eq. 5.11).
+
+    Parameters
+    ----------
+    a
+        System matrix, shape ``(n, n)``.
+    c
+        Output row, shape ``(n,)``.
+    poles
+        The ``n`` wanted eigenvalues of ``A - l c`` (complex ones in conjugate pairs).
+
+    Returns
+    -------
+    FloatArray
+        ``l``, shape ``(n,)``, with ``eig(A - l c) = poles``: ``scipy.signal.place_poles`` on the dual pair
+        ``(A^T, c^T)``.
+    """
     c2 = np.atleast_2d(c)
     res = scipy.signal.place_poles(a.T, c2.T, poles, method="YT")
     return np.asarray(res.gain_matrix, dtype=float).T.reshape(a.shape[0], c2.shape[0]).squeeze(-1)

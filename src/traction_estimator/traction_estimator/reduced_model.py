@@ -298,9 +298,29 @@ def modal_assurance_criterion(reference: FloatArray, other: FloatArray) -> Float
 def frequency_response_model(
     omega2_rad_s: float, omega3_rad_s: float, zero2_rad_s: float, zero3_rad_s: float, total_inertia_kgm2: float
 ) -> ThreeInertiaModel:
-    """Fit the three-inertia model to poles and zeros of ``omega_r / T_e`` (Eq. 4.1-4.15).
+    """The frequency-response-based three-inertia model (Eq. 4.1-4.15): the model whose ``omega_r / T_e``
+    has the given poles and zeros and the given total inertia (the derivation of Eq. 4.9-4.15 is in the
+    module docstring).
 
-    See the module docstring for the derivation of Eq. 4.9-4.15.
+    Parameters
+    ----------
+    omega2_rad_s, omega3_rad_s
+        The two natural frequencies (the poles), rad/s.
+    zero2_rad_s, zero3_rad_s
+        The two anti-resonances (the zeros), rad/s.
+    total_inertia_kgm2
+        ``J_t``, the total inertia referred to the wheelset, kg·m².
+
+    Returns
+    -------
+    ThreeInertiaModel
+        ``J1 c1 J2 c2 J3``.
+
+    Raises
+    ------
+    ModelError
+        Poles and zeros that do not interlace (``zero2 < omega2 < zero3 < omega3``), or no physical (real,
+        positive) solution.
     """
     w2, w3 = require_positive("omega2_rad_s", omega2_rad_s), require_positive("omega3_rad_s", omega3_rad_s)
     z2, z3 = require_positive("zero2_rad_s", zero2_rad_s), require_positive("zero3_rad_s", zero3_rad_s)

@@ -227,7 +227,22 @@ class Spectrum:
 
 
 def amplitude_spectrum(events: list[VibrationEvent], reference_max_nm: float | None = None) -> Spectrum:
-    """Peak amplitude per event normalised to the maximum (or a reference), in 10 % bins."""
+    """The amplitude spectrum of Fig. 8.5a: each event's peak ``T67`` amplitude, normalised, in 10 % bins.
+
+    Parameters
+    ----------
+    events
+        The vibration events.
+    reference_max_nm
+        The amplitude normalised to 1, N·m (a campaign's standard-scheme maximum); default the largest of
+        ``events``. Amplitudes above it count in the last bin.
+
+    Returns
+    -------
+    Spectrum
+        Ten bins from 0 to 1 with the share of events in each, %, the events, the expected value and the
+        maximum of the normalised amplitude (Tab. 8.1's "expected value / maximum").
+    """
     amps = np.array([e.peak_amplitude_nm for e in events], dtype=float)
     ref = float(amps.max()) if reference_max_nm is None and amps.size else (reference_max_nm or 1.0)
     norm = amps / ref if amps.size else amps
@@ -240,7 +255,21 @@ def amplitude_spectrum(events: list[VibrationEvent], reference_max_nm: float | N
 
 
 def gradient_spectrum(events: list[VibrationEvent], lowest_s_m: float = -0.15) -> Spectrum:
-    """Adhesion gradient per event in bins of 0.01 s/m from ``lowest`` to 0."""
+    """The gradient spectrum of Fig. 8.5b: each event's adhesion gradient in bins of 0.01 s/m.
+
+    Parameters
+    ----------
+    events
+        The vibration events; one whose gradient could not be fitted (non-finite) is left out.
+    lowest_s_m
+        The lowest bin edge, s/m; the bins run from it to 0.
+
+    Returns
+    -------
+    Spectrum
+        The share of events in each bin, %, the events, the mean and the steepest gradient, and the events
+        below and above the bins (counted there, never clipped into the edge bins).
+    """
     grads = np.array([e.gradient_s_m for e in events if math.isfinite(e.gradient_s_m)], dtype=float)
     edges = np.round(np.arange(lowest_s_m, 0.0 + 1e-9, 0.01), 4)
     inside = grads[(grads >= edges[0]) & (grads <= edges[-1])]

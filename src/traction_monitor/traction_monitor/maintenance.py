@@ -55,7 +55,27 @@ def assess(
     hollow_shaft_damage: float,
     limits: MaintenanceLimits | None = None,
 ) -> list[Finding]:
-    """Recommendations for the rubber joints, the wheels and the shafts."""
+    """The maintenance diagnosis (Sec. 4.3.4, Sec. 8.2): recommendations for the rubber joints, the wheels
+    and the two shafts.
+
+    Parameters
+    ----------
+    rubber_stiffness_ratio
+        ``c_r'`` estimated from the reduced model (``None`` or NaN: no estimate yet).
+    wheel_radius_ratio
+        ``r_w'`` estimated from the reduced model (``None`` or NaN: no estimate yet).
+    wheelset_shaft_damage, hollow_shaft_damage
+        The accumulated Miner damage of each shaft (rainflow counting on its torque).
+    limits
+        The warning and error limits (default :class:`MaintenanceLimits`).
+
+    Returns
+    -------
+    list of Finding
+        One finding each for the rubber joints, the wheels, the wheelset shaft and the hollow shaft: OK,
+        WARN (no estimate yet, or plan the work) or ERROR (replace, or take the axle out of service), with
+        the value that decided it.
+    """
     lim = limits or MaintenanceLimits()
     out: list[Finding] = []
     if rubber_stiffness_ratio is None or not math.isfinite(rubber_stiffness_ratio):

@@ -49,7 +49,22 @@ class Decision(enum.Enum):
 
 
 def ramp_toward_zero(applied_nm: float, ramp_nm_per_s: float, dt_s: float) -> float:
-    """One period of the torque ramp to zero: ``|T|`` falls by ``ramp_nm_per_s * dt_s``, never past zero."""
+    """One period of the torque ramp to zero.
+
+    Parameters
+    ----------
+    applied_nm
+        The torque applied in the last period, N·m.
+    ramp_nm_per_s
+        The ramp's rate, N·m/s (``watchdog.ramp_nm_per_s``).
+    dt_s
+        The control period, s.
+
+    Returns
+    -------
+    float
+        ``applied_nm`` with ``|T|`` reduced by ``ramp_nm_per_s * dt_s``, its sign kept, never past zero.
+    """
     return math.copysign(max(0.0, abs(applied_nm) - ramp_nm_per_s * dt_s), applied_nm)
 
 

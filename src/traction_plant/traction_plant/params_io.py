@@ -145,7 +145,30 @@ def load_drivetrain(
     wheel_radius_ratio: float = 1.0,
     rubber_stiffness_ratio: float = 1.0,
 ) -> DriveTrainParameters:
-    """Load a drive-train by name or from a YAML path, at a wear/ageing state."""
+    """Load a drive-train by name or from a YAML path, at a wear and ageing state.
+
+    Parameters
+    ----------
+    name_or_path
+        A shipped drive-train (``branched``, ``unbranched_rubber``, ``unbranched_curved_tooth``,
+        ``axle_hung``: ``data/drivetrains/<name>.yaml``) or the path of a parameter file.
+    wheel_radius_ratio
+        ``r_w'``, the worn wheel radius over the new one (Eq. 4.36): the wheel inertias follow the wear law.
+    rubber_stiffness_ratio
+        ``c_r'``, the aged rubber-joint stiffness over the new one (Eq. 4.37).
+
+    Returns
+    -------
+    DriveTrainParameters
+        The validated parameters at that state.
+
+    Raises
+    ------
+    ParameterError
+        An unknown name (the known ones named), a file that is not YAML, an unknown or missing key, a wrong
+        ``schema_version``, inertias out of order, or a value the dataclasses refuse; the message names the
+        file and the field.
+    """
     if not is_path(name_or_path):
         builtin_path(str(name_or_path))  # an unknown name fails here, naming the known ones
     path, raw = read_named_yaml(name_or_path, DRIVETRAIN_DIR, "drive-train parameter file")

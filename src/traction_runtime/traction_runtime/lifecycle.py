@@ -1,4 +1,4 @@
-"""Managed (lifecycle) nodes: the base class of every traction node and its ``main()``.
+"""Managed (lifecycle) nodes: the base class of every traction node (its ``main()``: :mod:`traction_runtime.spin`).
 
 Every node of the graph is an ``rclpy.lifecycle`` node (ROS 2 managed node,
 docs/design.md, *Onboard behaviour*; ros2/demos ``lifecycle_py/talker.py`` is the model):
