@@ -65,8 +65,8 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 import scipy.linalg
 import scipy.optimize
@@ -78,6 +78,9 @@ from traction_controller.linear_analysis import DiscreteController
 from traction_controller.speed import PIParameters, PISpeedController
 from traction_estimator.reduced_model import ThreeInertiaModel
 from traction_runtime.validation import require_fields_positive, require_positive
+
+if TYPE_CHECKING:  # python-control (and the matplotlib it loads) only where a transfer function is built
+    import control
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -240,6 +243,8 @@ def tuned_absorber(
 
 def siso(a: FloatArray, b: FloatArray, c: FloatArray, d: float) -> control.StateSpace:
     """A continuous SISO ``x' = A x + b u``, ``y = c x + d u`` as python-control's ``StateSpace``."""
+    import control
+
     n = np.asarray(a).shape[0]
     return control.ss(
         np.asarray(a, dtype=float).reshape(n, n),
