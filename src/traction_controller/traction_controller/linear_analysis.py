@@ -28,6 +28,7 @@ discrete controller given as a state space ``(A_k, B_k, C_k, D_k)`` from
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -105,11 +106,48 @@ def linear_plant(
     wheel_inputs: bool = False,
 ) -> LinearPlant:
     """The full drive-train with actuator and encoder, linearised at ``gradient_s_m``, ZOH at ``dt_s``
-    (with ``wheel_inputs``, also the ZOH columns of torques at the two wheels, ``gamma_wheels``)."""
+    (with ``wheel_inputs``, also the ZOH columns of torques at the two wheels, ``gamma_wheels``).
+
+    A pure function of its arguments, kept in a bounded cache (:data:`LINEAR_PLANT_CACHE` entries): a damping
+    limit asks for the same gradients of one drive-train for every controller a tuner tries (its grid and
+    the bisection's midpoints between two grid points), and the matrix exponential is most of a limit's
+    cost. The returned arrays are read-only, so that no caller can change what another one is given.
+    """
     if not math.isfinite(gradient_s_m):
         raise ParameterError(f"gradient_s_m must be finite, got {gradient_s_m!r}")
     act = ActuatorParameters() if actuator is None else actuator
     tr = TrainParameters() if train is None else train
+    return _linear_plant(drivetrain, float(gradient_s_m), float(dt_s), act, tr, bool(wheel_inputs))
+
+
+#: linearised plants kept by :func:`linear_plant` (each some kB: a tuner's whole grid fits many times over)
+LINEAR_PLANT_CACHE = 4096
+
+
+@functools.lru_cache(maxsize=LINEAR_PLANT_CACHE)
+def _linear_plant(
+    drivetrain: DriveTrainParameters,
+    gradient_s_m: float,
+    dt_s: float,
+    act: ActuatorParameters,
+    tr: TrainParameters,
+    wheel_inputs: bool,
+) -> LinearPlant:
+    plant = _build_linear_plant(drivetrain, gradient_s_m, dt_s, act, tr, wheel_inputs)
+    for arr in (plant.phi, plant.gamma, plant.c, plant.c_te, plant.gamma_wheels):
+        if arr is not None:
+            arr.setflags(write=False)
+    return plant
+
+
+def _build_linear_plant(
+    drivetrain: DriveTrainParameters,
+    gradient_s_m: float,
+    dt_s: float,
+    act: ActuatorParameters,
+    tr: TrainParameters,
+    wheel_inputs: bool,
+) -> LinearPlant:
     dt = DriveTrain(drivetrain)
     d_ad = adhesion_damping_nms_per_rad(gradient_s_m, drivetrain.wheel_radius_m, tr)
     a_m, b_m = dt.state_space((d_ad, d_ad))
