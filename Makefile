@@ -12,7 +12,10 @@ RUN_ARGS ?= --single-process
 PYTEST_ARGS ?=
 # pytest-xdist workers for the suite (each its own ROS domain, tests/conftest.py); 1 runs it in this process
 PYTEST_WORKERS ?= 3
-XDIST = $(if $(filter 1,$(PYTEST_WORKERS)),-p no:xdist,-n $(PYTEST_WORKERS))
+XDIST = $(if $(filter 1,$(PYTEST_WORKERS)),-p no:xdist,-n $(PYTEST_WORKERS) --dist loadscope)
+# one BLAS thread per process: the suite's processes already fill both cores, and OpenBLAS's spinning
+# threads in each of them made the linear-algebra tests several times slower
+BLAS1 = OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 
 .PHONY: setup test test-fast check pytest run picture lock clean distclean
 
@@ -27,13 +30,13 @@ check: setup
 # the suite on the workers, then alone the tests that load the CPU on purpose or run on the wall clock
 # (marker serial); exit 5 (nothing selected, e.g. PYTEST_ARGS=-k that picks none in a phase) counts as passed
 pytest: setup
-	$(PY) -m pytest $(XDIST) -m "not serial" $(PYTEST_ARGS) || [ $$? -eq 5 ]
-	$(PY) -m pytest -p no:xdist -m serial $(PYTEST_ARGS) || [ $$? -eq 5 ]
+	$(BLAS1) $(PY) -m pytest $(XDIST) -m "not serial" $(PYTEST_ARGS) || [ $$? -eq 5 ]
+	$(BLAS1) $(PY) -m pytest -p no:xdist -m serial $(PYTEST_ARGS) || [ $$? -eq 5 ]
 
 test: check pytest
 
 test-fast: check
-	$(PY) -m pytest $(XDIST) -m "not ros and not slow" $(PYTEST_ARGS)
+	$(BLAS1) $(PY) -m pytest $(XDIST) -m "not ros and not slow" $(PYTEST_ARGS)
 
 run: setup
 	$(VENV)/bin/traction run $(SCENARIO) $(RUN_ARGS)

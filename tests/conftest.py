@@ -33,6 +33,10 @@ def _domain_id() -> int:
 
 os.environ["ROS_DOMAIN_ID"] = str(_domain_id())
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+# one BLAS thread per test process and per node process it starts (make test sets the same): the parallel
+# workers and their node processes already fill the cores, and OpenBLAS's spinning threads would fight them
+for _blas in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_blas, "1")
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
 # the design-model cache (traction_controller.tuning.design_model_for) of this session only: the suite never
 # reads what an earlier checkout wrote, and every node process it starts shares the session's entries
