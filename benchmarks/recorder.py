@@ -22,6 +22,7 @@ import json
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -106,12 +107,22 @@ def node_path(duration_s: float) -> dict[str, object]:
     }
 
 
+def _last_json(text: str) -> dict[str, Any]:
+    """The last line of ``text`` that is a JSON object (a node process's summary), ``{}`` if none."""
+    for line in reversed(text.splitlines()):
+        if line.startswith("{"):
+            try:
+                return dict(json.loads(line))
+            except ValueError:
+                continue
+    return {}
+
+
 def realtime_node_path(duration_s: float) -> dict[str, object]:
     """Plant in real time at 1 kHz (wall clock) + controller + recorder: five topics at 1 kHz."""
     import yaml
 
     from traction_bringup.processes import NodeProcess, ros_isolation_env
-    from traction_bringup.run import _last_json
 
     tmp = Path(tempfile.mkdtemp())
     env = ros_isolation_env()
@@ -136,7 +147,7 @@ def realtime_node_path(duration_s: float) -> dict[str, object]:
     time.sleep(1.0)
     ctrl.stop()
     rec.stop()
-    counts = _last_json(rec.output()).get("counts", {})
+    counts = _last_json(rec.output()).get("counts", {})  # the recorder's summary: its last stdout line
     for p in (plant, ctrl, rec):
         p.close()
     from traction_monitor.bag import inspect_bag

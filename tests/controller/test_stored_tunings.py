@@ -77,7 +77,7 @@ def test_the_stored_tuning_is_what_its_tool_makes(tool: str, load: Any, drive: s
         _compare(stored, fresh)
     except AssertionError as exact:
         # Bit for bit on the machine the files were made on. On another the objective moves in its seventh
-        # digit with the floating-point kernels and Nelder-Mead may end elsewhere (2026-12-18, an AMD EPYC
+        # digit with the floating-point kernels and Nelder-Mead may end elsewhere (an AMD EPYC
         # machine without AVX-512): there the tool's design must be as good - its damping limits no worse by
         # more than LIMIT_SLACK_S_M, its noise torque within NOISE_SLACK of the stored design's.
         mine, theirs = _figures(stored), _figures(fresh)
