@@ -77,3 +77,11 @@ def ros_node() -> Iterator[Any]:
     finally:
         node.destroy_node()
         rclpy.shutdown(context=ctx)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Modules holding a ``slow`` test first, each module's tests in their own order: ``make test`` hands whole
+    modules to its workers (``--dist loadscope``), so the long ones start at once and the short ones fill in
+    around them, instead of a long module starting last and leaving the other workers idle."""
+    slow_modules = {item.nodeid.split("::")[0] for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: 0 if item.nodeid.split("::")[0] in slow_modules else 1)

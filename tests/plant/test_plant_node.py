@@ -128,29 +128,32 @@ def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str
         tmp_path,
         **{
             "mode": "realtime",
-            "duration_s": 2.0,
+            "duration_s": 4.0,
             "watchdog.timeout_s": 0.05,
             "watchdog.ramp_nm_per_s": 20000.0,
         },
     )
-    # the controller "dies" at step 800 of 2000: answering by step, not by a count of answers - under load the
-    # probe once took the whole 2 s run to send 300 answers, and the run ended with the torque still held
-    # (CI 2026-12-21); the ramp (50 ms timeout + 4000 N*m at 20000 N*m/s) ends by step 1050
-    last_answered, ramp_end = 800, 1050
+    # the controller "dies" 800 steps after the first feedback it sees, of a 4000-step run: answering by step,
+    # not by a count of answers (under load the probe can take seconds to send 300 answers), and counted from
+    # the probe's first feedback (a real-time drive does not wait for its readers: discovery can take a few
+    # seconds under load); the ramp (50 ms timeout + 4000 N*m at 20000 N*m/s) ends 250 steps after the last
+    # answer
+    answered, ramp_steps = 800, 250
+    first_seen: list[int] = []
 
     def answer(m: Any) -> tuple[int, float] | None:
-        return None if m.step >= last_answered else (m.step, 4000.0)
+        if not first_seen:
+            first_seen.append(m.step)
+        return None if m.step >= first_seen[0] + answered else (m.step, 4000.0)
 
     probe = Probe(ros_node, answer)
     for _attempt in range(3):
-        # a real-time drive does not wait for its readers: under load a 2 s run once ended before discovery
-        # had matched this probe (it saw nothing); then run it again
-        for seen in (probe.feedback, probe.states, probe.speeds, probe.clocks, probe.diags):
+        # a run in which discovery never matched the probe, or matched its publisher only after its last answer
+        # (nothing applied), is run again
+        for seen in (probe.feedback, probe.states, probe.speeds, probe.clocks, probe.diags, first_seen):
             seen.clear()
         code, out = _run(ros_node, ros_env, path, probe)
         assert code == 0, out
-        # ... or one in which every answer came before the drive had matched the probe's publisher (nothing
-        # applied)
         if probe.states and max(s.electromagnetic_torque_nm for s in probe.states) > 3000.0:
             break
     te = np.array([s.electromagnetic_torque_nm for s in probe.states])
@@ -158,6 +161,7 @@ def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str
     # /clock paces lockstep only; a real-time drive publishes none (its headers keep the step's time)
     assert probe.clocks == [] and probe.states[-1].header.stamp.nanosec == (probe.states[-1].step % 1000) * 1_000_000
     assert te.max() > 3000.0  # commands were applied while they came
+    ramp_end = first_seen[0] + answered + ramp_steps
     last = max(probe.states, key=lambda s: s.step)
     assert last.step > ramp_end, f"the probe saw the run only to step {last.step}"
     assert abs(last.electromagnetic_torque_nm) < 50.0  # and ramped to zero after they stopped
