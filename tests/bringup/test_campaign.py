@@ -195,6 +195,7 @@ def _assert_close(a: Any, b: Any, where: str = "") -> None:
         assert a == b, f"{where}: {a!r} != {b!r}"
 
 
+@pytest.mark.slow
 def test_local_pool_in_process_and_dask_local_cluster_give_identical_results(tmp_path: Path) -> None:
     serial = _run(tmp_path, "serial", workers=1)
     pool = _run(tmp_path, "pool", workers=2)

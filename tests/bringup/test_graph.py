@@ -126,6 +126,7 @@ def test_traction_graphs_lists_and_checks_and_run_refuses_a_graph_it_cannot_driv
         assert not (tmp_path / "x.mcap").exists()
 
 
+@pytest.mark.slow
 def test_a_host_applies_its_scheduling_and_refuses_a_missing_cpu() -> None:
     import os
 

@@ -50,6 +50,7 @@ def test_open_loop_plant_has_the_drive_train_modes() -> None:
     assert np.max(np.abs(z)) <= 1.0 + 1e-12
 
 
+@pytest.mark.slow
 def test_standard_pi_damping_limit_two_ways() -> None:
     """Issue item 7: linearised closed loop (a) and nonlinear events (b) agree within 0.01 s/m (Tab. 6.5)."""
     lin = damping_limit(BRANCHED, pi_controller(2000.0, 0.05))
@@ -126,6 +127,7 @@ def test_noise_rms_matches_the_nonlinear_plant() -> None:
     assert measured == pytest.approx(predicted, rel=0.2)
 
 
+@pytest.mark.slow
 def test_curved_tooth_calibration_two_ways() -> None:
     """The stiff drive's coupling damping (tools/fit_drivetrains.py) puts the standard limit at -0.04 s/m (Tab. 6.5).
 

@@ -35,6 +35,7 @@ def test_stored_tuning_reaches_its_recorded_figures(name: str) -> None:
     assert tuning.noise_torque_rms_nm <= NOISE_BUDGET_NM
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["unbranched_curved_tooth", "branched"])
 def test_modal_state_damping_limit_two_ways(name: str) -> None:
     """Tab. 6.5 / Tab. 8.1: modal state control damps the drive to <= -0.10 s/m within the noise budget."""

@@ -104,6 +104,7 @@ def test_a_malformed_calibration_file_names_the_file_and_the_field(tmp_path: Pat
     assert str(path) in str(exc.value) and message in str(exc.value), str(exc.value)
 
 
+@pytest.mark.slow
 def test_the_calibrated_identification_of_several_events_finds_the_worn_rubber() -> None:
     """End to end on the plant, at the fully worn and aged state (r_w' 0.898, c_r' 2.25): the calibration's
     own run (K_p lowered, curve I with a fluctuating contact), as many records as one identification averages
