@@ -117,7 +117,11 @@ def linear_plant(
         raise ParameterError(f"gradient_s_m must be finite, got {gradient_s_m!r}")
     act = ActuatorParameters() if actuator is None else actuator
     tr = TrainParameters() if train is None else train
-    return _linear_plant(drivetrain, float(gradient_s_m), float(dt_s), act, tr, bool(wheel_inputs))
+    plant = _linear_plant(drivetrain, float(gradient_s_m), float(dt_s), act, tr, bool(wheel_inputs))
+    for arr in (plant.phi, plant.gamma, plant.c, plant.c_te, plant.gamma_wheels):
+        if arr is not None:
+            arr.setflags(write=False)  # shared with every later caller of the same arguments
+    return plant
 
 
 #: linearised plants kept by :func:`linear_plant` (each some kB: a tuner's whole grid fits many times over)
@@ -126,21 +130,6 @@ LINEAR_PLANT_CACHE = 4096
 
 @functools.lru_cache(maxsize=LINEAR_PLANT_CACHE)
 def _linear_plant(
-    drivetrain: DriveTrainParameters,
-    gradient_s_m: float,
-    dt_s: float,
-    act: ActuatorParameters,
-    tr: TrainParameters,
-    wheel_inputs: bool,
-) -> LinearPlant:
-    plant = _build_linear_plant(drivetrain, gradient_s_m, dt_s, act, tr, wheel_inputs)
-    for arr in (plant.phi, plant.gamma, plant.c, plant.c_te, plant.gamma_wheels):
-        if arr is not None:
-            arr.setflags(write=False)
-    return plant
-
-
-def _build_linear_plant(
     drivetrain: DriveTrainParameters,
     gradient_s_m: float,
     dt_s: float,
