@@ -17,13 +17,13 @@ import time
 from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import yaml
 
 from traction_bringup.graph import GraphSpec, load_graph
 from traction_bringup.host import node_parameters, write_spec
-from traction_bringup.lifecycle_manager import AFTER_DRAIN, LifecycleManager
+from traction_bringup.lifecycle_manager import AFTER_DRAIN
 from traction_bringup.processes import NodeProcess, ros_isolation_env
 from traction_bringup.run_graph import RunGraph
 from traction_bringup.scenario import Scenario
@@ -69,27 +69,12 @@ def _prepare(scenario: Scenario, out: Path | None, namespace: str) -> tuple[Path
     return bag, plant_params, topics
 
 
-class _Graph(Protocol):
-    """What the supervision loop needs of a running graph, in either shape."""
-
-    manager: LifecycleManager
-
-    def spin(self, timeout_s: float) -> None: ...
-    def check_alive(self) -> None: ...
-    def report(self, name: str) -> dict[str, str]:
-        """The last ``/diagnostics`` values of node ``name`` (plant: ``done``, ``published_steps``, ``error``;
-        controller and estimator: ``published``, ``lifecycle``); empty before the first."""
-        ...
-
-    def recorder_counts(self) -> dict[str, int]: ...
-
-
 #: bound on waiting for the recorder to write every message the plant published (after the run / on a signal)
 DRAIN_TIMEOUT_S = 30.0
 DRAIN_TIMEOUT_INTERRUPTED_S = 5.0
 
 
-def _wait(graph: _Graph, until: Callable[[], bool], timeout_s: float, stop: StopSignals | None = None) -> bool:
+def _wait(graph: RunGraph, until: Callable[[], bool], timeout_s: float, stop: StopSignals | None = None) -> bool:
     """Spin ``graph`` until ``until()`` (True) or ``timeout_s`` / a stop signal (False)."""
     deadline = time.monotonic() + timeout_s
     while not until():
@@ -101,7 +86,7 @@ def _wait(graph: _Graph, until: Callable[[], bool], timeout_s: float, stop: Stop
 
 
 def _supervise(
-    graph: _Graph, stop: StopSignals, topics: list[str], limit_s: float, lockstep: bool = True
+    graph: RunGraph, stop: StopSignals, topics: list[str], limit_s: float, lockstep: bool = True
 ) -> dict[str, Any]:
     """Bring the graph up, run it until the plant is done or a signal comes, take it down in order.
 

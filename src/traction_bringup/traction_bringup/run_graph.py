@@ -134,8 +134,9 @@ class RunGraph:
                 raise GraphTimeoutError(f"process {name} exited with code {p.returncode} during the run:\n{p.output()}")
 
     def report(self, name: str) -> dict[str, str]:
-        """What node ``name``'s ``/diagnostics`` status says: read from the node itself when it is the run's
-        own, else as the last status that reached this process."""
+        """What node ``name``'s ``/diagnostics`` status says (plant: ``done``, ``published_steps``, ``error``;
+        controller and estimator: ``published``, ``lifecycle``; empty before the first): read from the node
+        itself when it is the run's own, else as the last status that reached this process."""
         node = self.nodes.get(name)
         if node is None:
             return self._reports.get(name, {})
