@@ -308,13 +308,22 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
     assert run.returncode == 2 and s["status"] == "failed", err[-3000:]
     assert s["error"].startswith("watchdog: torque commands late, torque ramped to zero: "), s["error"]
     dog = s["watchdog"]
-    # 0.3 s without a command: at least 0.3 s - 10 ms timeout of ramping (the drive's 1 kHz timer may lag)
-    assert dog["trips"] >= 1 and dog["late_steps"] >= 250 and dog["first_trip_step"] is not None, dog
+    # how many drive periods a 0.3 s stall spans depends on the machine's scheduling of the drive's timer
+    # (fresh-clone runs saw 143 to 1169): the count is only required to be there, the ramp is read in the bag
+    assert dog["trips"] >= 1 and dog["late_steps"] >= 1 and dog["first_trip_step"] is not None, dog
     assert s["simulated_s"] == pytest.approx(4.0)  # the run went on to its end
     from rosbags.highlevel import AnyReader
 
     with AnyReader([bag]) as reader:
         assert sum(1 for _ in reader.messages()) == s["messages_recorded"]
+    # the plant's air-gap torque falls once the watchdog trips: five ramp periods at least (50 N*m each at
+    # 50 kN*m/s and 1 ms), or half of the torque, within the late periods counted (+ the actuator's lag)
+    te = bag_series(bag, "/plant/state", ("electromagnetic_torque_nm",))["electromagnetic_torque_nm"]
+    k0 = int(dog["first_trip_step"])
+    before = te[k0 - 1]
+    drop = min(abs(before) / 2.0, 5 * 50.0)
+    window = te[k0 : k0 + int(dog["late_steps"]) + 20]
+    assert min(abs(v) for v in window) <= abs(before) - drop, (before, window[:50])
 
 
 @pytest.mark.ros
