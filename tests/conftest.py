@@ -44,6 +44,12 @@ if "TRACTION_CACHE_DIR" not in os.environ:
     os.environ["TRACTION_CACHE_DIR"] = tempfile.mkdtemp(prefix="traction-test-cache-")
     atexit.register(shutil.rmtree, os.environ["TRACTION_CACHE_DIR"], True)
 
+# results several tests read (tests/_support/shared.py): one directory per pytest run, made by the process
+# that starts the workers (they inherit it) and removed at its exit
+if "TRACTION_TEST_SHARED_DIR" not in os.environ:
+    os.environ["TRACTION_TEST_SHARED_DIR"] = tempfile.mkdtemp(prefix="traction-test-shared-")
+    atexit.register(shutil.rmtree, os.environ["TRACTION_TEST_SHARED_DIR"], True)
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
 

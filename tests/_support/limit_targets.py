@@ -6,7 +6,10 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+from pathlib import Path
 from typing import Any
+
+from tests._support.shared import once
 
 #: Linearised limit vs the nonlinear plant's small-signal limit (ideal encoder, 500 N*m kick), s/m.
 AGREEMENT_S_M = 0.01
@@ -26,15 +29,22 @@ NOISE_BUDGET_NM = 500.0
 
 
 def damping_limit_json(drivetrain: str, scheme: str, *extra: str) -> dict[str, Any]:
-    """``traction damping-limit --drivetrain D --scheme S --json``, run in this process (the command's own
-    ``main``; its stdout captured), parsed."""
-    from traction_bringup.cli import main
+    """``traction damping-limit --drivetrain D --scheme S --json``, run in a test process (the command's own
+    ``main``; its stdout captured), parsed. Run once per test run: the README's table and the schemes' limit
+    tests read the same command's output (:func:`tests._support.shared.once`)."""
+    args = ["damping-limit", "--drivetrain", drivetrain, "--scheme", scheme, "--json", *extra]
 
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
-        code = main(["damping-limit", "--drivetrain", drivetrain, "--scheme", scheme, "--json", *extra])
-    assert code == 0, buf.getvalue()[-2000:]
-    out: dict[str, Any] = json.loads(buf.getvalue().strip().splitlines()[-1])
+    def make(directory: Path) -> None:
+        from traction_bringup.cli import main
+
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):
+            code = main(args)
+        assert code == 0, buf.getvalue()[-2000:]
+        (directory / "stdout.txt").write_text(buf.getvalue())
+
+    stdout = (once(" ".join(args), make) / "stdout.txt").read_text()
+    out: dict[str, Any] = json.loads(stdout.strip().splitlines()[-1])
     print(f"\n{scheme}, {drivetrain}: {out}")
     return out
 

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from tests._support.shared import once
 from traction_runtime.supervision import PARENT_PID_ENV
 
 EXE = str(Path(sys.executable).parent / "traction")
@@ -57,6 +58,18 @@ def run_json(*args: str, timeout_s: float = 600.0) -> dict[str, Any]:
     res = subprocess.run([EXE, "run", *args, "--json"], capture_output=True, text=True, timeout=timeout_s, check=False)
     assert res.returncode == 0, res.stderr[-3000:]
     return dict(strict_json(res.stdout.splitlines()[-1]))
+
+
+def shared_run(*args: str) -> tuple[Path, dict[str, Any]]:
+    """``traction run ARGS --out BAG --json`` once per test run (:func:`tests._support.shared.once`): the bag,
+    which its readers must not change, and the summary."""
+
+    def make(directory: Path) -> None:
+        summary = run_json(*args, "--out", str(directory / "run.mcap"))
+        (directory / "summary.json").write_text(json.dumps(summary))
+
+    directory = once("traction run " + " ".join(args), make)
+    return directory / "run.mcap", dict(strict_json((directory / "summary.json").read_text()))
 
 
 def bag_series(bag: Path, topic: str, fields: tuple[str, ...]) -> dict[str, list[float]]:

@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 import yaml
 
-from tests._support.runs import EXE, bag_series, host_of, run_json, strict_json
+from tests._support.runs import EXE, bag_series, host_of, run_json, shared_run, strict_json
 from traction_bringup.scenario import list_scenarios, load_scenario, scenario_dir
 from traction_contract.errors import ScenarioError
 
@@ -327,12 +327,11 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
 
 
 @pytest.mark.ros
-def test_fig3_5_bag_shows_slip_stick_growing_with_slip(tmp_path: Path) -> None:
+def test_fig3_5_bag_shows_slip_stick_growing_with_slip() -> None:
     """For fig3_5, on the recorded bag: slip-stick at the 2nd mode, amplitude grows with slip."""
     import numpy as np
 
-    bag = tmp_path / "fig3_5.mcap"
-    run_json("fig3_5_slip_levels", "--single-process", "--out", str(bag))
+    bag, _ = shared_run("fig3_5_slip_levels", "--single-process")
     data = bag_series(bag, "/plant/state", ("wheelset_shaft_torque_nm", "indirect_wheel_slip_m_s"))
     t67 = np.array(data["wheelset_shaft_torque_nm"])
     assert t67.size == 9001

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from tests._support.runs import bag_series, run_json
+from tests._support.runs import bag_series, run_json, shared_run
 
 pytestmark = pytest.mark.ros
 FS_HZ = 1000.0
@@ -73,9 +73,8 @@ def test_fig6_8_kappa_switch_stops_the_growing_event(tmp_path: Path) -> None:
     assert s["torque_lost_to_passive_readhesion_nms"] == 0.0
 
 
-def test_fig6_9_passive_intervenes_beyond_the_active_limit_only(tmp_path: Path) -> None:
-    bag = tmp_path / "fig6_9.mcap"
-    s = run_json("fig6_9_active_passive", "--single-process", "--out", str(bag))
+def test_fig6_9_passive_intervenes_beyond_the_active_limit_only() -> None:
+    bag, s = shared_run("fig6_9_active_passive", "--single-process")
     st = _status(bag)
     acting = st["step"][st["passive_torque_reduction_nm"] > 0]
     lost = s["torque_lost_to_passive_readhesion_nms"]

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from tests._support.plots import assert_drawn_png
+from tests._support.runs import shared_run
 from traction_monitor.bag import BagWriter
 from traction_runtime.timebase import split_ns
 
@@ -110,23 +111,12 @@ def test_slip_segments_split_at_slip_levels_and_condition_changes_with_their_amp
     assert segs[0].mean_t67_nm == pytest.approx(12e3, rel=0.05)
 
 
-def test_the_report_of_fig3_5_has_three_segments_whose_amplitude_grows_with_the_slip(
-    tmp_path: Path, ros_env: dict[str, str]
-) -> None:
+def test_the_report_of_fig3_5_has_three_segments_whose_amplitude_grows_with_the_slip(tmp_path: Path) -> None:
     """On the seed's Fig. 3.5 (slips 0.6, 0.75, 0.9 m/s on curve III, one vibration
     event): three segments, the saturated amplitude growing with the slip; the state transitions with
     their causes from ``controller/status``; no condition change."""
     exe = str(Path(sys.executable).parent / "traction")
-    bag = tmp_path / "fig3_5.mcap"
-    run = subprocess.run(
-        [exe, "run", "fig3_5_slip_levels", "--single-process", "--out", str(bag)],
-        env=ros_env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
-    assert run.returncode == 0, run.stderr
+    bag, _ = shared_run("fig3_5_slip_levels", "--single-process")
     res = subprocess.run(
         [exe, "report", str(bag), "--out", str(tmp_path / "r")],
         capture_output=True,

@@ -13,6 +13,7 @@ from types import ModuleType
 import pytest
 
 from tests._support.plots import assert_drawn_png
+from tests._support.runs import shared_run
 
 ROOT = Path(__file__).resolve().parents[2]
 README = ROOT / "README.md"
@@ -89,9 +90,13 @@ def test_the_benchmark_check_finds_what_is_wrong() -> None:
 @pytest.mark.ros
 @pytest.mark.slow
 def test_the_picture_command_draws_the_main_job(tmp_path: Path, ros_env: dict[str, str]) -> None:
-    """``tools/make_picture.sh`` (``make picture``) runs the main job and draws it; the bytes are not pinned."""
+    """``tools/make_picture.sh`` (``make picture``) runs the main job and draws it; the bytes are not pinned.
+    The run is the one ``test_scenarios`` checks (the same command line, asserted here), drawn from its bag."""
+    script = (ROOT / "tools" / "make_picture.sh").read_text()
+    assert '"$TRACTION" run fig6_9_active_passive --single-process --out "$BAG"' in script
+    bag, _ = shared_run("fig6_9_active_passive", "--single-process")
     res = subprocess.run(
-        ["bash", "tools/make_picture.sh", str(tmp_path)],
+        ["bash", "tools/make_picture.sh", str(tmp_path), str(bag)],
         cwd=ROOT,
         env=ros_env,
         capture_output=True,
