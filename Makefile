@@ -17,23 +17,35 @@ XDIST = $(if $(filter 1,$(PYTEST_WORKERS)),-p no:xdist,-n $(PYTEST_WORKERS) --di
 # threads in each of them made the linear-algebra tests several times slower
 BLAS1 = OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 
-.PHONY: setup test test-fast check pytest run picture lock clean distclean
+.PHONY: setup test test-fast lint mypy check pytest pytest-parallel pytest-serial run picture lock clean distclean
 
 setup:
 	@bash tools/bootstrap.sh
 
-check: setup
+lint: setup
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+
+mypy: setup
 	$(VENV)/bin/mypy
+
+check: lint mypy
 
 # the suite on the workers, then alone the tests that load the CPU on purpose or run on the wall clock
 # (marker serial); exit 5 (nothing selected, e.g. PYTEST_ARGS=-k that picks none in a phase) counts as passed
-pytest: setup
+pytest-parallel: setup
 	$(BLAS1) $(PY) -m pytest $(XDIST) -m "not serial" $(PYTEST_ARGS) || [ $$? -eq 5 ]
+
+pytest-serial: setup
 	$(BLAS1) $(PY) -m pytest -p no:xdist -m serial $(PYTEST_ARGS) || [ $$? -eq 5 ]
 
-test: check pytest
+pytest: pytest-parallel
+	@$(MAKE) --no-print-directory pytest-serial
+
+# mypy (one core's half minute) beside the parallel phase, the serial phase on a quiet machine after both
+test: lint
+	@$(MAKE) --no-print-directory -j2 mypy pytest-parallel
+	@$(MAKE) --no-print-directory pytest-serial
 
 test-fast: check
 	$(BLAS1) $(PY) -m pytest $(XDIST) -m "not ros and not slow" $(PYTEST_ARGS)
