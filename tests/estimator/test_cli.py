@@ -180,3 +180,61 @@ def test_an_estimate_outside_the_fitted_wear_range_says_it_is_an_extrapolation()
     assert "traction estimate: warning: unbranched_curved_tooth" in res.stderr and "(no rubber joints)" in res.stderr
     ok = _traction("estimate", "--drivetrain", "branched", "--omega2", "150", "--omega3", "450", "--json")
     assert ok.returncode == 0 and json.loads(ok.stdout)["extrapolated"] is False and "warning" not in ok.stderr
+
+
+def _sine_bag(bag: Path, modes_rad_s: tuple[float, ...], seconds: float = 8.0) -> Path:
+    """A feedback bag whose motor speed rings at the given frequencies over white noise (seed 0)."""
+    t = np.arange(round(seconds * 1000)) * 1e-3
+    rng = np.random.default_rng(0)
+    speed = 40.0 + rng.normal(0.0, 0.02, t.size) + sum(0.5 * np.sin(w * t) for w in modes_rad_s)
+    _feedback_bag(bag, {"w1_meas": speed, "te_est": np.zeros(t.size)})
+    return bag
+
+
+@pytest.mark.parametrize("value", ["0", "-5", "inf", "nan"])
+def test_identify_refuses_a_window_that_is_not_positive_and_finite(tmp_path: Path, value: str) -> None:
+    """``--duration-s 0``, ``-5`` and ``inf`` analysed the whole record in silence."""
+    bag = _sine_bag(tmp_path / "s.mcap", (138.0, 515.0))
+    res = _traction("identify", str(bag), "--duration-s", value)
+    assert res.returncode == 2, res.stdout
+    assert f"--duration-s {float(value):g} must be a positive, finite number of seconds" in res.stderr
+
+
+def test_identify_refuses_a_mode_that_no_wear_explains(tmp_path: Path) -> None:
+    """A record ringing at 410 and 600 rad/s (the wheelset mode taken for omega2) gave c_r' 108.7 and r_w'
+    0.776 with exit 0; it is refused with exit 2 and why. Without --drivetrain it is only an identification."""
+    bag = _sine_bag(tmp_path / "s.mcap", (410.0, 600.0))
+    res = _traction("identify", str(bag), "--drivetrain", "branched")
+    assert res.returncode == 2, res.stdout
+    line = res.stderr.strip().splitlines()[-1]
+    assert line.startswith("traction identify: error: branched: identified omega2 = 41"), line
+    assert "another mode, not wear" in line
+    assert _traction("identify", str(bag)).returncode == 0
+
+
+def test_an_impossible_stiffness_or_wheel_is_refused_and_a_plausible_one_passes() -> None:
+    """c_r' <= 0 and r_w' outside what a wheel can be are refused even with both modes in range; the design
+    stage's own frequencies at a worn state pass."""
+    from traction_bringup.cli._common import impossible_estimate
+    from traction_estimator.estimation import EstimationLaw
+    from traction_estimator.reduced_model import full_model_reference
+    from traction_plant.drivetrain import DriveTrain
+
+    stage = load_design_stage("branched")
+    ref = full_model_reference(DriveTrain(load_drivetrain("branched", 0.949, 1.5)))
+    assert impossible_estimate(stage, ref.omega2_rad_s, ref.omega3_rad_s, EstimationLaw.CALIBRATED) is None
+    (lo2, hi2), (lo3, hi3) = stage.fitted_range_rad_s()
+    found = {"c_r'": False, "r_w'": False}
+    for w2 in np.linspace(0.8 * lo2, 1.2 * hi2, 41):
+        for w3 in np.linspace(0.8 * lo3, 1.2 * hi3, 41):
+            est = stage.estimate(w2, w3, EstimationLaw.CALIBRATED)
+            why = impossible_estimate(stage, w2, w3, EstimationLaw.CALIBRATED)
+            if est.cr_ratio <= 0:
+                assert why is not None and "is not a stiffness ratio" in why, (w2, w3, why)
+                found["c_r'"] = True
+            elif not 0.85 <= est.rw_ratio <= 1.02:
+                assert why is not None and "is no wheel of this drive" in why, (w2, w3, why)
+                found["r_w'"] = True
+            else:
+                assert why is None, (w2, w3, why)
+    assert all(found.values()), found

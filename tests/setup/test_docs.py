@@ -106,3 +106,15 @@ def test_the_picture_command_draws_the_main_job(tmp_path: Path, ros_env: dict[st
     )
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
     assert_drawn_png(tmp_path / "fig6_9_active_passive.png", min_width_px=600, min_height_px=600)
+
+
+def test_the_readme_states_the_domain_limit_in_the_words_of_the_error() -> None:
+    """``traction run`` refuses ROS_DOMAIN_ID above 101; the README says so, and why, in the same words."""
+    from traction_bringup.processes import DOMAIN_ID_RULE, ros_isolation_env
+    from traction_contract.errors import ParameterError
+
+    text = " ".join((ROOT / "README.md").read_text().split())
+    assert DOMAIN_ID_RULE in text
+    with pytest.raises(ParameterError) as err:
+        ros_isolation_env(102)
+    assert str(err.value) == f"{DOMAIN_ID_RULE}, got 102"

@@ -28,6 +28,13 @@ class GraphTimeoutError(TractionError, TimeoutError):
     """A node process did not come up (or died) within the timeout."""
 
 
+#: the domains a graph may use, and why (the README states it in these words)
+DOMAIN_ID_RULE = (
+    "ROS_DOMAIN_ID must be in 0..101 for localhost graphs: above 101 the DDS ports of a domain fall into "
+    "Linux's ephemeral port range (32768-60999), where the system hands them to other sockets"
+)
+
+
 def ros_isolation_env(domain_id: int | None = None) -> dict[str, str]:
     """Environment for an isolated local ROS graph (docs/design.md, *Conventions*).
 
@@ -41,7 +48,7 @@ def ros_isolation_env(domain_id: int | None = None) -> dict[str, str]:
     if domain_id is None:
         domain_id = int(env.get("ROS_DOMAIN_ID", 1 + os.getpid() % 100))
     if not 0 <= domain_id <= 101:
-        raise ParameterError(f"ROS_DOMAIN_ID must be in 0..101 for localhost graphs, got {domain_id}")
+        raise ParameterError(f"{DOMAIN_ID_RULE}, got {domain_id}")
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy, conflicts with the range

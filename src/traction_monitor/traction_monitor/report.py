@@ -19,6 +19,7 @@ The analysis is the monitor's core run once over the whole bag.
 from __future__ import annotations
 
 import math
+import shutil
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -26,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from traction_contract import CONTROLLER_STATUS, DRIVE_INFO, PLANT_STATE
-from traction_contract.errors import BagError
+from traction_contract.errors import BagError, ParameterError
 from traction_monitor.analysis import (
     LoadCycleCounter,
     VibrationEventDetector,
@@ -104,14 +105,28 @@ def format_measured(value: float | None, spec: str) -> str:
 
 def write_report(bag: str | Path, out_dir: str | Path, recover: bool = False) -> dict[str, Any]:
     """Write the plots and ``report.md``; returns the paths and the figures."""
+    bag, out = Path(bag), Path(out_dir)
+    loaded = _load(bag, recover)  # a bag that cannot be read leaves no output directory behind
+    made = not out.is_dir()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ParameterError(f"cannot make the report directory {out}: {exc.strerror or exc}") from exc
+    try:
+        return _write(bag, loaded, out, recover)
+    except BaseException:
+        if made:
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+
+
+def _write(bag: Path, loaded: dict[str, Any], out: Path, recover: bool) -> dict[str, Any]:
+    """The plots and ``report.md`` of a loaded bag (:func:`_load`) into the existing directory ``out``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    bag, out = Path(bag), Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    loaded = _load(bag, recover)
     d = loaded["data"]
     t, w1, t45, t67, dv, te, grad = (d[:, i] for i in range(7))
     cond = d[:, 8].astype(int)

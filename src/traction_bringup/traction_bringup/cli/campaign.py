@@ -8,6 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from traction_bringup.cli._common import make_output_directory, output_directory
 from traction_runtime.strict_json import dumps as json_dumps
 
 HELP = "test-run campaign of Tab. 8.1: N slip-stick events per control scheme, table and spectra"
@@ -41,7 +42,10 @@ def run(args: argparse.Namespace) -> int:
         events=args.events,
         seed=args.seed,
     )
-    out = args.out if args.out is not None else Path("bags") / f"campaign-{spec.drivetrain}-seed{spec.seed}"
+    out = output_directory(
+        args.out if args.out is not None else Path("bags") / f"campaign-{spec.drivetrain}-seed{spec.seed}"
+    )
+    make_output_directory(out)
     results = ResultsFile(out / "results.jsonl", spec.digest, spec.header())
     resumed = len(results.done)
     progress = _campaign_progress(quiet=args.json)

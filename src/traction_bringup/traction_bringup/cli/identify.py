@@ -26,7 +26,9 @@ def build(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--topic", default="", help="feedback topic (default: the one ending in drive/feedback)")
     p.add_argument("--start-s", type=float, default=0.0, help="skip this much of the record first, s")
-    p.add_argument("--duration-s", type=float, default=0.0, help="use at most this much after --start-s (0 = all)")
+    p.add_argument(
+        "--duration-s", type=float, default=None, help="use at most this much after --start-s, s (default: all)"
+    )
     p.add_argument("--band-hz", type=float, nargs=2, default=(8.0, 150.0), metavar=("F_MIN", "F_MAX"))
     p.add_argument("--min-snr", type=float, default=3.0, help="peak / median spectrum a mode must exceed")
     p.add_argument("--smoothing-hz", type=float, default=2.0, help="Savitzky-Golay width on the spectrum, Hz")
@@ -50,6 +52,13 @@ def run(args: argparse.Namespace) -> int:
 
     from traction_estimator.identification import IdentificationSettings, natural_identification
 
+    if not (math.isfinite(args.start_s) and args.start_s >= 0.0):
+        raise ParameterError(f"--start-s {args.start_s:g} must be a finite number of seconds >= 0")
+    if args.duration_s is not None and not (math.isfinite(args.duration_s) and args.duration_s > 0.0):
+        raise ParameterError(
+            f"--duration-s {args.duration_s:g} must be a positive, finite number of seconds "
+            "(leave it out to analyse the whole record)"
+        )
     if args.calibration and not args.drivetrain:
         raise ParameterError(f"--calibration {args.calibration} needs --drivetrain (the design stage it corrects for)")
     windows = [_window(bag, args) for bag in args.bag]
@@ -81,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
             }
         )
     if args.drivetrain:
-        out.update(wear_estimate("identify", args.drivetrain, w2, w3, res.sigma_rad_s))
+        out.update(wear_estimate("identify", args.drivetrain, w2, w3, res.sigma_rad_s, refuse_impossible=True))
     if args.json:
         print(json_dumps(out))
     else:
@@ -121,7 +130,7 @@ def _window(bag: str, args: argparse.Namespace) -> tuple[NDArray[np.float64], st
     span = float(t[-1] - t[0])
     if not 0.0 <= args.start_s < span:
         raise ParameterError(f"--start-s {args.start_s:g} is outside the record: {topic} covers {span:.2f} s")
-    window = span - args.start_s if args.duration_s <= 0 else min(args.duration_s, span - args.start_s)
+    window = span - args.start_s if args.duration_s is None else min(args.duration_s, span - args.start_s)
     if window < IDENTIFY_MIN_WINDOW_S:
         raise ParameterError(
             f"an identification window of {window:.2f} s is too short: its spectrum resolves 1/T = "
@@ -129,7 +138,7 @@ def _window(bag: str, args: argparse.Namespace) -> tuple[NDArray[np.float64], st
             f"(0.5 Hz, about 2 % of omega2)"
         )
     sel = t - t[0] >= args.start_s
-    if args.duration_s > 0:
+    if args.duration_s is not None:
         sel &= t - t[0] < args.start_s + args.duration_s
     gaps = int(np.count_nonzero(np.diff(st[sel]) != 1))
     return np.asarray(w[sel], dtype=float), topic, dt, gaps

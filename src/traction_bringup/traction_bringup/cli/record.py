@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from traction_bringup.cli._common import output_file
+
 HELP = "record the running graph to MCAP until Ctrl-C"
 
 
@@ -17,6 +19,7 @@ def run(args: argparse.Namespace) -> int:
     """Record the running graph until Ctrl-C (the recorder node in this process)."""
     from traction_monitor.recorder_node import main as recorder_main
 
+    output_file(args.out)
     ros_args = ["--ros-args", "-p", f"output:={args.out}"]
     if args.topics:
         ros_args += ["-p", f"topics:=[{','.join(args.topics)}]"]

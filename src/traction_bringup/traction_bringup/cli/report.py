@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from traction_bringup.cli._common import output_directory
 from traction_runtime.strict_json import dumps as json_dumps
 
 HELP = "PNG plots and a Markdown summary of a bag"
@@ -20,5 +21,6 @@ def run(args: argparse.Namespace) -> int:
 
     from traction_monitor.report import write_report
 
-    print(json_dumps(write_report(args.bag, args.out, recover=args.recover)))
+    out = output_directory(args.out)
+    print(json_dumps(write_report(args.bag, out, recover=args.recover)))
     return 0

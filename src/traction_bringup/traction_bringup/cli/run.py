@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from traction_bringup.cli._common import output_file
 from traction_runtime.strict_json import dumps as json_dumps
 
 HELP = "run a scenario across the nodes, record a bag, print a summary"
@@ -32,7 +33,6 @@ def build(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run a scenario across the nodes, record it, print the summary."""
-    from pathlib import Path
 
     from traction_bringup.graph import load_graph
     from traction_bringup.run import run_scenario
@@ -40,9 +40,9 @@ def run(args: argparse.Namespace) -> int:
     from traction_bringup.summary import format_summary
 
     scenario = load_scenario(args.scenario)
-    out = Path(args.out) if args.out else None
     graph = load_graph(args.graph or ("embedded" if args.single_process else "one_per_node"))
     graph.single_axle()  # refused before anything starts: the file, the key, the reason
+    out = output_file(args.out) if args.out else None
     if scenario.sweep:
         return _run_sweep(args, scenario, out, graph)
     summary = run_scenario(scenario, out=out, namespace=args.namespace, realtime=args.realtime, graph=graph)
