@@ -251,7 +251,10 @@ def test_campaign_command_refuses_an_unknown_scheme(tmp_path: Path) -> None:
 # --- acceptance: the ordering and magnitudes of Tab. 8.1 on a shortened campaign -------------------
 @pytest.mark.slow
 def test_shortened_campaign_shows_the_ordering_of_tab_8_1(tmp_path: Path) -> None:
-    spec = CampaignSpec(CURVED, tuple(CampaignScheme), events=40, seed=0)
+    """Tab. 8.1's ordering on 40 events of the schemes it compares here: the standard PI, with passive
+    readhesion, and modal state control with it (the campaign's other schemes: the benchmark's full run)."""
+    schemes = (CampaignScheme.STANDARD, CampaignScheme.STANDARD_PASSIVE, CampaignScheme.MODAL_STATE_PASSIVE)
+    spec = CampaignSpec(CURVED, schemes, events=40, seed=0)
     f = ResultsFile(tmp_path / "results.jsonl", spec.digest, spec.header())
     try:
         table = summarise(run_campaign(spec, f, workers=2))

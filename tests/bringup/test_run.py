@@ -185,24 +185,6 @@ def test_every_graph_file_gives_the_same_lockstep_run(tmp_path: Path) -> None:
     assert commands["--single-process"] == commands["--processes"] == commands["onboard"]
 
 
-@pytest.mark.ros
-def test_fig8_1_natural_identification_in_the_graph(tmp_path: Path) -> None:
-    """For fig8_1: the estimator node identifies omega2, omega3 within 2 % of the plant's."""
-    from traction_estimator.reduced_model import full_model_reference
-    from traction_plant.drivetrain import DriveTrain
-    from traction_plant.params_io import load_drivetrain
-
-    bag = tmp_path / "nid.mcap"
-    s = run_json("fig8_1_natural_identification", "--single-process", "--out", str(bag))
-    ident = s["identified_parameters"]
-    assert ident is not None, s
-    ref = full_model_reference(DriveTrain(load_drivetrain("branched")))
-    assert ident["omega2_rad_s"] == pytest.approx(ref.omega2_rad_s, rel=0.02)
-    assert ident["omega3_rad_s"] == pytest.approx(ref.omega3_rad_s, rel=0.02)
-    assert ident["rw_ratio"] == pytest.approx(1.0, abs=0.01)
-    assert s["messages_lost"] == {}
-
-
 @pytest.mark.serial
 @pytest.mark.ros
 def test_realtime_run_finishes_its_bag_and_says_so(tmp_path: Path) -> None:

@@ -31,6 +31,14 @@ def _status(bag: Path) -> dict[str, np.ndarray]:
     return {k: np.array(v) for k, v in s.items()}
 
 
+def _share_of_steps(st: dict[str, np.ndarray], state: int, first_step: int, end_step: int) -> float:
+    """The share of the steps ``first_step .. end_step`` in ``state``: each status holds from its step to the
+    next status (the last to ``end_step``)."""
+    steps = np.clip(np.append(st["step"], end_step), first_step, end_step)
+    held = np.diff(steps)
+    return float(held[st["state"] == state].sum() / max(1, end_step - first_step))
+
+
 @pytest.fixture(scope="module")
 def standard_fig3_6(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
     bag = tmp_path_factory.mktemp("fig3_6") / "fig3_6.mcap"
@@ -141,9 +149,11 @@ def test_fig6_17_virtual_filters_damp_iii_on_yellow_and_publish_every_transition
     bag, s, _env = _run_against_the_standard(standard_fig3_6, "fig6_17_virtual_filters", tmp_path)
     assert s["torque_lost_to_passive_readhesion_nms"] < PASSIVE_SHORT_NMS and _stops(s) <= 2  # as fig6_21
     st = _status(bag)
-    on_iii = st["state"][st["step"] >= 4500]
-    # PROCEED WITH CAUTION, the yellow pair: throughout, or but for that one short intervention
-    assert on_iii.size > 0 and np.mean(on_iii == 1) >= 0.8 and on_iii[-1] == 1
+    # PROCEED WITH CAUTION, the yellow pair: throughout, or but for that one short intervention. Weighted by
+    # the steps each state held, not by the status messages: those also come on a wall-clock timer
+    # (status_period_s), so their count in a state follows the machine's speed during it
+    end_step = round(s["simulated_s"] * FS_HZ)
+    assert _share_of_steps(st, 1, 4500, end_step) >= 0.8 and st["state"][-1] == 1
     causes: list[tuple[int, str]] = []
     with AnyReader([bag]) as reader:
         conns = [c for c in reader.connections if c.topic == "/controller/status"]
@@ -157,11 +167,22 @@ def test_fig6_17_virtual_filters_damp_iii_on_yellow_and_publish_every_transition
 
 @pytest.mark.slow
 def test_wear_sweep_identifies_the_plant_at_every_wear_state(tmp_path: Path) -> None:
-    """Natural identification within 2 % of the plant's eigenfrequencies, wear estimate within 1 %."""
+    """Natural identification in the graph (the estimator node) within 2 % of the plant's eigenfrequencies,
+    wear estimate within 1 %, nothing lost, at new, half-worn and worn wheels. The new-wheel run is the
+    fig8_1_natural_identification scenario's set-up (Sec. 8.1; checked equal here), so this holds for fig8_1."""
     import json
     import subprocess
 
+    import yaml
+
     from tests._support.runs import EXE
+    from traction_bringup.scenario import scenario_dir
+
+    def setup(name: str) -> dict[str, Any]:
+        data = yaml.safe_load((scenario_dir() / f"{name}.yaml").read_text())
+        return {k: v for k, v in data.items() if k not in ("name", "figure", "description", "sweep")}
+
+    assert setup("fig8_1_natural_identification") == setup("wear_sweep")
 
     res = subprocess.run(
         [EXE, "run", "wear_sweep", "--single-process", "--out", str(tmp_path / "wear.mcap"), "--json"],
@@ -181,6 +202,7 @@ def test_wear_sweep_identifies_the_plant_at_every_wear_state(tmp_path: Path) -> 
         )
         assert abs(r["omega2_error_pct"]) < 2.0 and abs(r["omega3_error_pct"]) < 2.0
         assert r["estimated_rw_ratio"] == pytest.approx(r["wheel_radius_ratio"], abs=0.01)
+    assert [run["messages_lost"] for run in out["runs"]] == [{}, {}, {}]
     assert sorted(p.name for p in tmp_path.glob("wear-*.mcap")) == [
         "wear-wheel_radius_ratio-0.898.mcap",
         "wear-wheel_radius_ratio-0.949.mcap",

@@ -223,7 +223,9 @@ def test_an_impossible_stiffness_or_wheel_is_refused_and_a_plausible_one_passes(
     stage = load_design_stage("branched")
     ref = full_model_reference(DriveTrain(load_drivetrain("branched", 0.949, 1.5)))
     assert impossible_estimate(stage, ref.omega2_rad_s, ref.omega3_rad_s, EstimationLaw.CALIBRATED) is None
-    (lo2, hi2), (lo3, hi3) = stage.fitted_range_rad_s()
+    box = stage.fitted_range_rad_s()
+    assert box is not None
+    (lo2, hi2), (lo3, hi3) = box
     found = {"c_r'": False, "r_w'": False}
     for w2 in np.linspace(0.8 * lo2, 1.2 * hi2, 41):
         for w3 in np.linspace(0.8 * lo3, 1.2 * hi3, 41):

@@ -4,6 +4,7 @@ commands, the authority doubt, faults, the ramp to zero and the health, all at t
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 import pytest
@@ -331,9 +332,9 @@ def test_a_real_time_drive_that_no_command_reaches_reports_no_command_source() -
         s.on_tick(t, io)
         t += 1e-3
     finding = s.findings()[0]
-    assert finding.level is Level.ERROR and finding.text.startswith("no command source: no drive/torque_command")
-    assert f"0 of {s.latency.steps_sent} steps answered" in finding.text
-    assert [e for e in io.events if e[0] == "error"] == [("error", finding.text)]  # reported once
+    assert finding.level is Level.ERROR and finding.message.startswith("no command source: no drive/torque_command")
+    assert re.search(r"\(0 of 10\d\d steps answered\)$", finding.message), finding.message  # at the fault
+    assert [e for e in io.events if e[0] == "error"] == [("error", finding.message)]  # reported once
     assert s.summary()["command_latency"]["steps_answered"] == 0  # type: ignore[index]
     # a command that comes now does not resume the run: the fault holds the torque at zero
     s.on_command(s.step, 800.0, t, io)

@@ -310,13 +310,14 @@ class _VehicleBatch(BatchSimulator):
     def __init__(self, cfg: PlantConfig, n_axles: int, rail: RailConditions) -> None:
         super().__init__(cfg, n_axles)
         self.adhesion = self.vehicle_adhesion = ad = _VehicleAdhesion(self.model, n_axles, rail)
+        self._inverse_axles = 1.0 / n_axles
         self._exp_coef, self._exp_amp, self._c0 = ad.exp_coef, ad.exp_amp, ad.c0
 
     def _forces(self, views: tuple[Any, ...]) -> None:
         super()._forces(views)
         u_acc = views[5]
         # each column holds n_a z / (r_w m_t) - F_res / m_t: their mean is (sum_i z_i / r_w - F_res) / m_t
-        u_acc[:] = u_acc.mean()
+        u_acc.fill(u_acc.sum() * self._inverse_axles)
 
 
 @dataclass
@@ -429,7 +430,7 @@ class VehicleSimulator:
             self.batch.vehicle_adhesion.set_wheel_loads(0.5 * self.axle_loads_n)
         self.batch.advance(torque_reference_nm)
         z = self.batch.z  # a view: the columns' train speeds, equal up to the rounding of the operators
-        z[:, self.model.i_v] = z[:, self.model.i_v].mean()
+        z[:, self.model.i_v] = z[:, self.model.i_v].sum() / self.n_axles
         self._forces_n[:] = self.tractive_forces_n()
 
 
