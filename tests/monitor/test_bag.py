@@ -322,3 +322,30 @@ def test_tiny_files_directories_and_recovery_say_what_they_found(tmp_path: Path)
     assert res.returncode == 2 and "Traceback" not in res.stderr
     out = json.loads(res.stdout.splitlines()[-1])
     assert out["status"] == "error" and "tiny.mcap" in out["error"] and out["command"] == "inspect"
+
+
+def test_recovery_reports_the_bytes_and_the_time_span_it_lost(tmp_path: Path) -> None:
+    """``head -c 60% bag > trunc; inspect --recover`` said "0 bytes after it lost" although the cut chunk was
+    gone: the loss is counted from the end of the last complete record, and the cut chunk's header gives the
+    log-time span of what went with it."""
+    path = tmp_path / "samples.mcap"
+    _write_samples(path, repeats=200)  # 4 KiB chunks
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.6)])
+    info = inspect_bag(cut, recover=True)
+    assert info["lost_bytes"] > 0 and info["damage_at_byte"] + info["lost_bytes"] == cut.stat().st_size
+    everything = [m.log_time_ns for m in read_messages(path)]
+    kept = [m.log_time_ns for m in read_messages(cut, recover=True)]
+    start, end = info["lost_start_ns"], info["lost_end_ns"]
+    assert max(kept) < start <= end
+    in_chunk = [t for t in everything if start <= t <= end]
+    assert len(kept) + len(in_chunk) == len([t for t in everything if t <= end])  # exactly the chunk went
+    res = subprocess.run(
+        [str(Path(sys.executable).parent / "traction"), "inspect", str(cut), "--recover"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr
+    assert f"{info['lost_bytes']} bytes after it lost, with the messages of " in res.stdout

@@ -353,3 +353,31 @@ def test_sigterm_ends_a_replay_with_143_and_no_traceback(
     assert proc.returncode == 143, err
     assert "Traceback" not in err and "RCLError" not in err, err
     assert "interrupted (SIGTERM)" in err
+
+
+def test_a_replay_without_readers_says_what_it_waits_for_and_warns(tmp_path: Path, ros_env: dict[str, str]) -> None:
+    """``replay --fast --end-s 0.1`` waited 20 s in silence, published to nobody and exited 0: it says what it
+    waits for, for ``--wait-readers`` seconds, then warns and replays anyway (a refused value is one line)."""
+    from rclpy.serialization import serialize_message
+    from traction_msgs.msg import DriveFeedback
+
+    from traction_monitor.bag import BagWriter
+
+    bag = tmp_path / "t.mcap"
+    with BagWriter(bag) as w:
+        w.add_topic("/drive/feedback", "traction_msgs/msg/DriveFeedback")
+        for k in range(300):
+            w.write("/drive/feedback", serialize_message(DriveFeedback(step=k)), k * 10**6)
+    exe = str(Path(sys.executable).parent / "traction")
+    cmd = [exe, "replay", str(bag), "--fast", "--end-s", "0.1", "--namespace", "/nobody_reads_this"]
+    res = subprocess.run(
+        [*cmd, "--wait-readers", "0.5"], env=ros_env, capture_output=True, text=True, timeout=120, check=False
+    )
+    assert res.returncode == 0, res.stderr
+    assert "waiting up to 0.5 s for 1 reader(s) of any of /nobody_reads_this/drive/feedback" in res.stderr
+    assert "no reader matched any replayed topic within 0.5 s (--wait-readers): replaying to nobody" in res.stderr
+    assert json.loads(res.stdout.splitlines()[-1])["replayed"] == {"/drive/feedback": 101}
+    res = subprocess.run(
+        [*cmd, "--wait-readers", "-1"], env=ros_env, capture_output=True, text=True, timeout=120, check=False
+    )
+    assert res.returncode == 2 and "--wait-readers" in res.stderr and "-1" in res.stderr

@@ -406,6 +406,7 @@ def _stream_recover(path: Path, damage: dict[str, int]) -> Iterator[BagMessage]:
     size = path.stat().st_size
     n = 0
     with open(path, "rb") as f:
+        good = 0  # the end of the last complete record (a chunk's messages come once the whole chunk is read)
         try:
             for record in StreamReader(f, skip_magic=False, emit_chunks=False).records:
                 if isinstance(record, Schema):
@@ -417,11 +418,27 @@ def _stream_recover(path: Path, damage: dict[str, int]) -> Iterator[BagMessage]:
                     sc = schemas.get(ch.schema_id)
                     n += 1
                     yield BagMessage(ch.topic, sc.name if sc else "", record.log_time, record.data)
+                good = f.tell()
         except (McapError, struct.error, ValueError, EOFError, KeyError, OSError):
             pass
-        damage.update(damage_at_byte=f.tell(), file_bytes=size)
+        damage.update(damage_at_byte=good, file_bytes=size, **_lost_chunk_span(f, good))
     if n == 0:
         raise BagError(f"bag {path}: nothing recoverable (damaged from byte {damage['damage_at_byte']} of {size})")
+
+
+_CHUNK_OPCODE = 0x06
+
+
+def _lost_chunk_span(f: IO[bytes], at: int) -> dict[str, int]:
+    """The log-time span of the chunk that starts at byte ``at`` and could not be read (its header's
+    ``message_start_time`` / ``message_end_time``, MCAP spec: opcode, record length, then the two times),
+    as ``lost_start_ns`` / ``lost_end_ns``; empty when no chunk header starts there."""
+    f.seek(at)
+    head = f.read(1 + 8 + 16)
+    if len(head) < 25 or head[0] != _CHUNK_OPCODE:
+        return {}
+    start_ns, end_ns = struct.unpack_from("<QQ", head, 9)
+    return {"lost_start_ns": start_ns, "lost_end_ns": end_ns}
 
 
 CONTROL_RATE_TYPES = {
@@ -479,6 +496,7 @@ def inspect_bag(path: str | Path, recover: bool = False) -> dict[str, Any]:
                 "recovered": True,
                 "damage_at_byte": damage["damage_at_byte"],
                 "lost_bytes": damage["file_bytes"] - damage["damage_at_byte"],
+                **{k: damage[k] for k in ("lost_start_ns", "lost_end_ns") if k in damage},
             }
             if damage
             else {}

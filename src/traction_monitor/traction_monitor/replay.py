@@ -50,6 +50,9 @@ class ReplayOptions:
     remap: dict[str, str] = field(default_factory=dict)
     recover: bool = False
     wait_for_subscribers: int = 1
+    #: how long to wait for the first reader (``--wait-readers``), s; then a warning, and the replay goes on
+    wait_readers_s: float = 5.0
+    #: how long the end waits for the matched readers' acknowledgements, s
     match_timeout_s: float = 20.0
     depth: int = 10_000
     fast_msgs_per_s: float = 10_000.0
@@ -70,6 +73,7 @@ class ReplayOptions:
         require_positive("--start-s", self.start_s, allow_zero=True)
         if not math.isnan(self.end_s) and not (math.isfinite(self.end_s) and self.end_s > self.start_s):
             raise ParameterError(f"--end-s must be finite and > --start-s ({self.start_s!r}), got {self.end_s!r}")
+        require_positive("--wait-readers", self.wait_readers_s, allow_zero=True)
         if self.passes < 0:
             raise ParameterError(f"--loop must be >= 0 passes (0 = until Ctrl-C), got {self.passes!r}")
         if not self.clock and "/clock" in self.topics:
@@ -178,12 +182,22 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
         # wait (bounded) until some replayed topic has a matched reader, then let discovery
         # settle for the others; the writers are transient-local, so a reader matched a little
         # late still gets everything as long as this process is alive (see the final acks)
-        deadline = time.monotonic() + options.match_timeout_s
         need = options.wait_for_subscribers
-        while need and not any(p.get_subscription_count() >= need for p in pubs.values()):
-            if time.monotonic() > deadline:
-                break
-            executor.spin_once(timeout_sec=0.02)
+        log = node.get_logger()
+        if need and not any(p.get_subscription_count() >= need for p in pubs.values()):
+            log.info(
+                f"waiting up to {options.wait_readers_s:g} s for {need} reader(s) of any of "
+                f"{', '.join(target_topic(t, options) for t in sorted(selected))}"
+            )
+            deadline = time.monotonic() + options.wait_readers_s
+            while not any(p.get_subscription_count() >= need for p in pubs.values()):
+                if time.monotonic() > deadline:
+                    log.warning(
+                        f"no reader matched any replayed topic within {options.wait_readers_s:g} s "
+                        "(--wait-readers): replaying to nobody"
+                    )
+                    break
+                executor.spin_once(timeout_sec=0.02)
         settle = time.monotonic() + 0.5
         while time.monotonic() < settle:
             executor.spin_once(timeout_sec=0.02)

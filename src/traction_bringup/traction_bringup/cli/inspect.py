@@ -29,7 +29,13 @@ def run(args: argparse.Namespace) -> int:
     span = "" if t0 is None else f" ({ns_to_seconds(t0):.3f} .. {ns_to_seconds(t1):.3f} s log time)"
     print(f"{info['path']}: {info['message_count']} messages, {info['duration_s']:.3f} s{span}")
     if info.get("recovered"):
-        print(f"  recovered: readable up to byte {info['damage_at_byte']}, {info['lost_bytes']} bytes after it lost")
+        lost = f"  recovered: readable up to byte {info['damage_at_byte']}, {info['lost_bytes']} bytes after it lost"
+        if "lost_start_ns" in info:
+            lost += (
+                f", with the messages of {ns_to_seconds(info['lost_start_ns']):.3f} .. "
+                f"{ns_to_seconds(info['lost_end_ns']):.3f} s log time (the cut chunk)"
+            )
+        print(lost)
     for topic, t in info["topics"].items():
         steps = ""
         if "first_step" in t:

@@ -39,7 +39,14 @@ def build(p: argparse.ArgumentParser) -> None:
         type=int,
         default=1,
         metavar="N",
-        help="wait (up to 20 s) until a topic has N matched readers (0: do not wait)",
+        help="wait (up to --wait-readers) until a topic has N matched readers (0: do not wait)",
+    )
+    p.add_argument(
+        "--wait-readers",
+        type=float,
+        default=5.0,
+        metavar="S",
+        help="how long to wait for those readers, s (default 5); then a warning, and the replay goes on",
     )
 
 
@@ -58,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
         recover=args.recover,
         fast_msgs_per_s=args.fast_rate,
         wait_for_subscribers=args.wait_for_subscribers,
+        wait_readers_s=args.wait_readers,
         namespace=args.namespace,
         start_s=args.start_s,
         end_s=args.end_s,
