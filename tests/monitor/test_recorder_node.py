@@ -140,3 +140,44 @@ def test_a_latched_topic_seen_first_through_its_subscriber_is_recorded_and_the_n
     assert summary is not None
     channels = {c.topic: c for c in summary.channels.values()}
     assert "durability: 1" in channels["/axle1/drive/info"].metadata["offered_qos_profiles"]  # transient local
+
+
+def test_a_recording_of_a_replayed_lockstep_bag_keeps_its_time_base(ros_env: dict[str, str], tmp_path: Path) -> None:
+    """``traction record`` of ``replay --fast --end-s 3`` of a lockstep bag said "1797896370.710 s": the
+    recorder's own status went in at the wall clock. Now the bag lasts the 3 s replayed, on the bag's time."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from tests._support.runs import shared_run
+
+    source, _ = shared_run("fig3_5_slip_levels", "--single-process")
+    exe = str(Path(sys.executable).parent / "traction")
+    out = tmp_path / "rec.mcap"
+    rec = subprocess.Popen(
+        [exe, "record", "--out", str(out)], env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while not out.exists():  # configured: the bag is open
+            assert rec.poll() is None and time.monotonic() < deadline
+            time.sleep(0.1)
+        res = subprocess.run(
+            [exe, "replay", str(source), "--fast", "--end-s", "3"],
+            env=ros_env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+            check=False,
+        )
+        assert res.returncode == 0, res.stderr[-2000:]
+        time.sleep(1.5)  # the recorder's own status keeps coming after the replay
+    finally:
+        rec.send_signal(signal.SIGINT)
+        rec.communicate(timeout=60)
+    assert rec.returncode == 130
+    info = inspect_bag(out)
+    assert "/recorder/status" in info["topics"] and "/plant/state" in info["topics"]
+    assert info["start_ns"] >= 0 and info["end_ns"] <= 3_000_000_000
+    assert 2.9 <= info["duration_s"] <= 3.0, info["duration_s"]

@@ -11,6 +11,7 @@ from traction_contract.errors import BagError, ParameterError
 from traction_monitor.bag import inspect_bag
 from traction_monitor.recording import (
     DEFAULT_EXCLUDE,
+    LogClock,
     Offer,
     RecorderSettings,
     Recording,
@@ -150,3 +151,17 @@ def test_the_bag_records_the_true_offered_depth() -> None:
     assert offered_depth("/axle1/drive/info", 0, True) == 1  # LATCHED_QOS
     assert offered_depth("/chatter", 0, False) == 10 and offered_depth("/latched_thing", 0, True) == 1
     assert offered_depth("/axle1/drive/feedback", 50, True) == 50  # discovery's when it knows
+
+
+def test_the_log_clock_keeps_one_time_base_per_bag() -> None:
+    """The recorder's own status and transition events (no header) were logged at the wall clock among
+    simulation-time messages ("18196 messages, 1797896370.710 s"): they go at the latest stamp written."""
+    wall = 1_797_896_370_000_000_000
+    clock = LogClock(TimeSource.HEADER)
+    assert clock.log_time_ns(None, wall) == 0  # before any stamped message
+    assert clock.log_time_ns(2_000_000, wall + 1) == 2_000_000
+    assert clock.log_time_ns(None, wall + 2) == 2_000_000
+    assert clock.log_time_ns(1_000_000, wall + 3) == 1_000_000  # a late stamp keeps its own time
+    assert clock.log_time_ns(None, wall + 4) == 2_000_000  # the latest, not the last
+    receive = LogClock(TimeSource.RECEIVE)
+    assert [receive.log_time_ns(s, wall + i) for i, s in enumerate((None, 5))] == [wall, wall + 1]

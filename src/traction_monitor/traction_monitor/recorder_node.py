@@ -24,6 +24,7 @@ from traction_monitor.bag import message_class, qos_yaml
 from traction_monitor.recording import (
     PARAMETERS,
     RANGES,
+    LogClock,
     RecorderSettings,
     Recording,
     header_stamped,
@@ -57,9 +58,9 @@ class RecorderNode(ManagedNode[Recording]):
         self.timer(self.configured_session.settings.discovery_period_s, self._discover)
         self.timer(0.1, self.publish_status)
         self.create_diagnostics()
-        # stamped with the last header stamp written (simulation time in a simulated run): one time base per bag
-        self._last_stamp_ns = 0
-        self.timer(1.0, lambda: self.publish_health(convert.stamp(self._last_stamp_ns)), active_only=False)
+        # every log time, and the health's stamp, on the bag's one time base (simulation time in a simulated run)
+        self._clock = LogClock(self.configured_session.settings.time_source)
+        self.timer(1.0, lambda: self.publish_health(convert.stamp(self._clock.latest_stamp_ns)), active_only=False)
 
     def activate_node(self) -> None:
         self._discover()
@@ -119,13 +120,10 @@ class RecorderNode(ManagedNode[Recording]):
                 self.get_logger().warning(f"{topic}: a publisher offers less; re-subscribed {q}")
 
     def _writer_for(self, topic: str, stamped: bool) -> Callable[[bytes], None]:
-        bag = self.configured_session.bag
+        bag, clock = self.configured_session.bag, self._clock
 
         def write(data: bytes) -> None:
-            t = stamp_ns_from_cdr(data) if stamped else None
-            if t is not None and t > self._last_stamp_ns:
-                self._last_stamp_ns = t
-            bag.write(topic, data, time.time_ns() if t is None else t)
+            bag.write(topic, data, clock.log_time_ns(stamp_ns_from_cdr(data) if stamped else None, time.time_ns()))
 
         return write
 

@@ -18,9 +18,11 @@ subscribe and how:
   when a later publisher offers less (best effort, volatile), :meth:`RecordingPlan.adapt`
   gives the reader that matches it and the node re-subscribes (new reader first, so
   nothing is lost; a sample may be written twice in the changeover, as rosbag2 does);
-* ``log_time`` is the message's header stamp when its type starts with a
-  ``std_msgs/Header`` or ``builtin_interfaces/Time`` (simulation time in lockstep runs),
-  the receive time otherwise (``time_source: receive`` forces receive time).
+* ``log_time`` (:class:`LogClock`) is the message's header stamp when its type starts with a
+  ``std_msgs/Header`` or ``builtin_interfaces/Time`` (simulation time in simulated runs); a
+  message without one (the recorder's own ``recorder/status``, a lifecycle transition event)
+  is logged at the latest stamp written so far, so that a bag has one time base whatever
+  it holds; ``time_source: receive`` logs every message at its receive time.
 """
 
 from __future__ import annotations
@@ -129,6 +131,32 @@ def offered_depth(topic: str, discovered: int, transient_local: bool) -> int:
     if contract is not None:
         return int(LATCHED_QOS.depth if contract.latched else CONTROL_QOS.depth)
     return 1 if transient_local else 10
+
+
+class LogClock:
+    """The log time of each recorded message: one time base per bag (module docstring).
+
+    Parameters
+    ----------
+    source
+        ``HEADER``: a stamped message at its stamp, one without a header at the latest stamp written so far
+        (0 before the first); ``RECEIVE``: every message at its receive time.
+    """
+
+    def __init__(self, source: TimeSource) -> None:
+        self.source = source
+        #: the latest header stamp written, ns
+        self.latest_stamp_ns = 0
+
+    def log_time_ns(self, stamp_ns: int | None, receive_ns: int) -> int:
+        """The log time of a message with header stamp ``stamp_ns`` (``None``: it has none) received at
+        ``receive_ns``."""
+        if self.source is TimeSource.RECEIVE:
+            return receive_ns
+        if stamp_ns is None:
+            return self.latest_stamp_ns
+        self.latest_stamp_ns = max(self.latest_stamp_ns, stamp_ns)
+        return stamp_ns
 
 
 def header_stamped(field_types: Iterable[str], time_source: TimeSource) -> bool:
