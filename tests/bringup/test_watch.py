@@ -220,3 +220,48 @@ def test_the_alarm_history_keeps_state_changes_and_raised_diagnostics_with_cause
     text = _screen(model)
     assert "watchdog: torque commands late" in text and "T_p* 900 N*m: T_r reduction" in text
     assert "virtual filters" in text  # the scheme by name, not '3'
+
+
+def test_a_source_that_stops_is_stale_on_its_own_while_the_axle_stays_live() -> None:
+    """After the controller was SIGKILLed its STOP stayed on screen under LIVE and its diagnostic said OK:
+    the controller's status and each node's diagnostics age on their own."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    from traction_bringup.watch import DIAGNOSTICS_STALE_AFTER_S, STALE_AFTER_S
+
+    clock = _Clock()
+    model = WatchModel(clock=clock)
+    fb, st, *_ = _messages()
+    ctrl = DiagnosticStatus(name="/controller: controller", message="modal state", level=b"\x00")
+    plant = DiagnosticStatus(name="/plant: plant", message="running", level=b"\x00")
+    model.on_status(st)
+    model.on_diagnostics(DiagnosticArray(status=[ctrl, plant]))
+    assert "STOP" in _screen(model) and "stale" not in _screen(model)
+    for _ in range(4):  # the plant goes on; the controller is gone
+        clock.now_s += 1.0
+        model.on_feedback(fb)
+        model.on_diagnostics(DiagnosticArray(status=[plant]))
+    assert clock.now_s - 100.0 > max(STALE_AFTER_S, DIAGNOSTICS_STALE_AFTER_S)
+    text = _screen(model)
+    assert "LIVE" in text  # the axle still publishes
+    assert "STOP (stale: no controller/status for 4.0 s)" in text
+    shown = model.shown_diagnostics()
+    assert shown["/controller: controller"] == (3, "no diagnostics for 4 s (last: modal state)")
+    assert shown["/plant: plant"] == (0, "running")
+    assert "STALE" in text and "no diagnostics for 4 s" in text
+
+
+def test_the_alarm_history_shows_a_long_cause_in_full() -> None:
+    """The alarm text was cut off ("/axle4/plant: pla... watchdog: torque commands ..."): the cause has its
+    own line and wraps."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    model = WatchModel(clock=_Clock())
+    cause = "watchdog: torque commands late, torque ramped to zero: 2 trips (first at step 1200 (1.200 s))"
+    model.on_diagnostics(
+        DiagnosticArray(status=[DiagnosticStatus(name="/axle4/plant: plant", message=cause, level=b"\x02")])
+    )
+    text = " ".join(_screen(model, width=120).split())
+    assert "/axle4/plant: plant" in text
+    for word in cause.split():
+        assert word in text, word

@@ -61,6 +61,8 @@ LEVEL_STYLE = {0: "green", 1: "yellow", 2: "bold red", 3: "magenta"}
 SPARK = "▁▂▃▄▅▆▇█"
 #: no message for this long (wall time) and the screen says STALE
 STALE_AFTER_S = 1.0
+#: a node's diagnostics (published every second) not renewed for this long are shown STALE, s
+DIAGNOSTICS_STALE_AFTER_S = 3.0
 #: alarm history entries kept (the newest shown first)
 ALARMS_KEPT = 8
 #: ``drive/feedback`` samples queued between two frames: the newest is shown
@@ -112,6 +114,10 @@ class WatchModel:
     clock: Callable[[], float] = time.monotonic
     #: wall time of the last message (``clock``); NaN before the first
     last_arrival_s: float = math.nan
+    #: wall time of the last ``controller/status`` (a controller that stops is stale on its own)
+    last_status_s: float = math.nan
+    #: wall time each node's diagnostic was last renewed, by name
+    diagnostics_seen_s: dict[str, float] = field(default_factory=dict)
     #: the slow panels as drawn, by content and width (see ``_Frozen``)
     drawn: dict[Any, list[list[Segment]]] = field(default_factory=dict, repr=False)
 
@@ -163,6 +169,7 @@ class WatchModel:
         self.vibration_envelope_nm = float(m.vibration_envelope_nm)
         self.tolerance_band_nm = float(m.tolerance_band_nm)
         self._arrived()
+        self.last_status_s = self.last_arrival_s
 
     def on_histogram(self, topic: str, m: Any) -> None:
         """``monitor/*`` histograms (1-D view: summed over y for 2-D)."""
@@ -187,7 +194,30 @@ class WatchModel:
             if level in (1, 2) and level > before:
                 self.alarms.appendleft(Alarm(self.sim_time_s, level, name, str(st.message)))
             self.diagnostics[name] = (level, str(st.message))
+            self.diagnostics_seen_s[name] = self.clock()
         self._arrived()
+
+    def status_age_s(self) -> float:
+        """Wall time since the last ``controller/status`` (``inf`` before the first)."""
+        return math.inf if math.isnan(self.last_status_s) else self.clock() - self.last_status_s
+
+    def status_stale(self) -> bool:
+        """The controller's status stopped coming (the controller stopped, the rest may go on)."""
+        return self.state is not None and self.status_age_s() > STALE_AFTER_S
+
+    def shown_diagnostics(self) -> dict[str, tuple[int, str]]:
+        """The diagnostics as shown: one not renewed for :data:`DIAGNOSTICS_STALE_AFTER_S` is STALE (level 3)
+        with its age, whatever it last said."""
+        now = self.clock()
+        out = {}
+        for name, (level, msg) in self.diagnostics.items():
+            age = now - self.diagnostics_seen_s.get(name, now)
+            out[name] = (
+                (3, f"no diagnostics for {age:.0f} s (last: {msg})")
+                if age > DIAGNOSTICS_STALE_AFTER_S
+                else (level, msg)
+            )
+        return out
 
     def age_s(self) -> float:
         """Wall time since the last message (``inf`` before the first)."""
@@ -252,7 +282,10 @@ def _status_panel(model: WatchModel, title: str) -> Panel:
         body.append("\n")
 
     state = "-" if model.state is None else STATES.get(model.state, str(model.state))
-    row("state", Text(state, style=STATE_STYLE.get(model.state or 0, "")))
+    if model.status_stale():
+        row("state", Text(f"{state} (stale: no controller/status for {model.status_age_s():.1f} s)", style="magenta"))
+    else:
+        row("state", Text(state, style=STATE_STYLE.get(model.state or 0, "")))
     row("cause", model.cause or "-")
     entry = None if model.scheme is None else schemes.by_status_code(model.scheme)
     row("scheme", "-" if model.scheme is None else str(model.scheme) if entry is None else entry.title)
@@ -275,12 +308,14 @@ def _status_panel(model: WatchModel, title: str) -> Panel:
 
 
 def _alarm_panel(model: WatchModel) -> Panel:
-    table = Table(box=None, padding=(0, 1), expand=True)
+    """Each alarm: its time and what on one line, its cause in full below (wrapped, never cut)."""
+    table = Table(box=None, padding=(0, 1), expand=True, show_header=False)
     table.add_column("sim time", width=9, no_wrap=True, justify="right")
-    table.add_column("", ratio=2, no_wrap=True, overflow="ellipsis")
-    table.add_column("cause", ratio=3, no_wrap=True, overflow="ellipsis")
+    table.add_column("alarm", ratio=1, overflow="fold")
     for a in model.alarms:
-        table.add_row(_fmt(a.sim_time_s, "s", 1.0, 2), Text(a.what, style=LEVEL_STYLE.get(a.level, "")), a.cause)
+        text = Text(a.what, style=LEVEL_STYLE.get(a.level, ""))
+        text.append(f"\n{a.cause}", style="")
+        table.add_row(_fmt(a.sim_time_s, "s", 1.0, 2), text)
     return Panel(table, title=f"alarm history (newest first, {ALARMS_KEPT} kept)")
 
 
@@ -305,7 +340,7 @@ class _Frozen:
 
 def _slow_key(model: WatchModel) -> Hashable:
     hists = tuple((n, tuple(e), tuple(c), u) for n, (e, c, u) in sorted(model.histograms.items()))
-    return hists, tuple(sorted(model.diagnostics.items())), model.namespace
+    return hists, tuple(sorted(model.shown_diagnostics().items())), model.namespace
 
 
 def _slow_panels(model: WatchModel) -> Group:
@@ -322,7 +357,7 @@ def _slow_panels(model: WatchModel) -> Group:
     diag.add_column("name", ratio=2, no_wrap=True, overflow="ellipsis")
     diag.add_column("message", ratio=5, no_wrap=True, overflow="ellipsis")
     prefix = model.prefix
-    for name, (level, msg) in sorted(model.diagnostics.items()):
+    for name, (level, msg) in sorted(model.shown_diagnostics().items()):
         shown = name[len(prefix) :] if prefix else name
         diag.add_row(Text(LEVELS.get(level, str(level)), style=LEVEL_STYLE.get(level, "")), shown, msg)
     panels.append(Panel(diag, title=f"diagnostics {model.namespace or '(every node)'}"))
