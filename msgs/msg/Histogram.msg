@@ -14,3 +14,5 @@ string y_unit                       # 2-D only: unit of the y bin edges
 float64[] y_bin_edges               # 2-D only: y bin edges, length ny + 1 (empty for 1-D)
 float64[] counts                    # counts per bin (row-major nx*ny for 2-D); cycles may be half (0.5)
 uint32 events                       # number of vibration events (or samples) the histogram holds
+float64 underflow                   # 1-D: events below the first bin edge (counts + underflow + overflow sum to events)
+float64 overflow                    # 1-D: events above the last bin edge

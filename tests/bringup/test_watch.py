@@ -265,3 +265,14 @@ def test_the_alarm_history_shows_a_long_cause_in_full() -> None:
     assert "/axle4/plant: plant" in text
     for word in cause.split():
         assert word in text, word
+
+
+def test_a_histogram_shows_what_lies_outside_its_bins() -> None:
+    """The watch showed 2 of the gradient spectrum's 6 events and nothing of the other four."""
+    from traction_msgs.msg import Histogram
+
+    model = WatchModel(clock=_Clock())
+    h = Histogram(quantity="adhesion_gradient", unit="s/m", bin_edges=[-0.25, -0.1, 0.0], counts=[1.0, 1.0])
+    h.events, h.underflow, h.overflow = 6, 3.0, 1.0
+    model.on_histogram("/monitor/gradient_spectrum", h)
+    assert "outside: 3 below -0.25, 1 above 0 s/m" in _screen(model)

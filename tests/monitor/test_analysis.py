@@ -81,7 +81,7 @@ def test_spectra_are_occurrence_percentages() -> None:
     ref = amplitude_spectrum(evs, reference_max_nm=200e3)
     assert ref.maximum == pytest.approx(0.5)
     grad = gradient_spectrum(evs)
-    assert grad.bin_edges[0] == pytest.approx(-0.15) and np.diff(grad.bin_edges) == pytest.approx(0.01)
+    assert grad.bin_edges[0] == pytest.approx(-0.25) and np.diff(grad.bin_edges) == pytest.approx(0.01)
     i = int(np.searchsorted(grad.bin_edges, -0.065, side="right") - 1)
     assert grad.occurrence_percent[i] == pytest.approx(75.0)
     assert grad.maximum == pytest.approx(-0.121)

@@ -58,8 +58,23 @@ def test_report_writes_readable_plots_and_a_summary(tmp_path: Path) -> None:
         assert_drawn_png(paths[key])
     md = Path(paths["markdown"]).read_text()
     assert "vibration events: " in md and "![time series](timeseries.png)" in md
+    g = paths["gradient_spectrum"]
+    assert g["events"] == paths["events"] and f"- gradient spectrum: {g['events']} events, " in md
+    assert f"{g['underflow']} below, {g['overflow']} above" in md
     assert md.count("\n| ") >= 2 + paths["events"]  # header, rule, one row per event
     assert "- duration: 2.499 s, 2500 messages" in md and "nan" not in md  # steps 0..2499
+
+
+def test_a_curve_from_a_parameter_file_is_named_by_its_gradient() -> None:
+    """The -0.15 s/m segment of Fig. 6.9 was labelled "custom": it is named by the gradient the plant reported."""
+    import numpy as np
+
+    from traction_monitor.report import _condition_label
+
+    t = np.arange(1000) * 1e-3
+    grad = np.where(t < 0.5, -0.06, -0.15)
+    assert _condition_label(255, t, grad, 0.6, 0.99) == "dμ/dΔv -0.150 s/m"
+    assert _condition_label(3, t, grad, 0.6, 0.99) == "curve III"
 
 
 def test_an_unmeasured_value_is_n_a_in_the_table() -> None:

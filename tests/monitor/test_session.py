@@ -167,3 +167,25 @@ def test_the_event_under_way_is_analysed_once_per_analysis(monkeypatch: pytest.M
     assert calls[0] == 2 and later.end_s == pytest.approx(2.999)
     s.events().clear()  # a caller's list is its own
     assert len(s.events()) == 1
+
+
+def test_the_gradient_spectrum_counts_every_event_and_its_range_covers_the_shipped_branches(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Fig. 6.9's bag said "events 6" but its gradient counts summed to 2: four events (-0.232, -0.229, -0.167
+    and +0.833 s/m) appeared nowhere. Under- and overflow are explicit and the bins reach -0.25 s/m."""
+    from traction_monitor.analysis import VibrationEvent
+
+    s = MonitorSession(MonitorSettings(), 0.0)
+    grads = (-0.232, -0.229, -0.167, 0.833, -0.09, -0.31)
+    events = [VibrationEvent(0.0, 1.0, 5e4, 1.0, 65.0, g, 0.7) for g in grads]
+    monkeypatch.setattr(s, "events", lambda: list(events))
+    h = s.histograms()["gradient_spectrum"]
+    assert h.bin_edges[0] == pytest.approx(-0.25) and h.bin_edges[-1] == pytest.approx(0.0)
+    assert (h.underflow, h.overflow, h.events) == (1.0, 1.0, 6)
+    assert sum(h.counts) + h.underflow + h.overflow == h.events
+    summary = s.summary(1.0)
+    assert (summary["gradient_spectrum_underflow"], summary["gradient_spectrum_overflow"]) == (1, 1)
+    assert sum(summary["gradient_spectrum"]) == 4
+    load = s.histograms()["load_spectrum"]
+    assert sum(load.counts) + load.underflow + load.overflow == load.events == 6

@@ -106,6 +106,8 @@ class WatchModel:
     vibration_envelope_nm: float = math.nan
     tolerance_band_nm: float = math.nan
     histograms: dict[str, tuple[list[float], list[float], str]] = field(default_factory=dict)
+    #: each histogram's (underflow, overflow): what lies outside its bins
+    outside: dict[str, tuple[float, float]] = field(default_factory=dict)
     diagnostics: dict[str, tuple[int, str]] = field(default_factory=dict)
     alarms: deque[Alarm] = field(default_factory=lambda: deque(maxlen=ALARMS_KEPT))
     messages: int = 0
@@ -179,7 +181,9 @@ class WatchModel:
         if nx and len(counts) > nx:
             ny = len(counts) // nx
             counts = [sum(counts[i * ny : (i + 1) * ny]) for i in range(nx)]
-        self.histograms[topic.rsplit("/", 1)[-1]] = (edges, counts, str(m.unit))
+        name = topic.rsplit("/", 1)[-1]
+        self.histograms[name] = (edges, counts, str(m.unit))
+        self.outside[name] = (float(m.underflow), float(m.overflow))
         self._arrived()
 
     def on_diagnostics(self, m: Any) -> None:
@@ -255,7 +259,15 @@ def _gauge(value: float, band: float, width: int = 30) -> Text:
     return text
 
 
-def _bars(edges: list[float], counts: list[float], unit: str, width: int = 20, rows: int = 8) -> Text:
+def _bars(
+    edges: list[float],
+    counts: list[float],
+    unit: str,
+    width: int = 20,
+    rows: int = 8,
+    outside: tuple[float, float] = (0.0, 0.0),
+) -> Text:
+    """A histogram as bars (bins grouped to ``rows``), and what lies ``outside`` (below, above) its edges."""
     text = Text(no_wrap=True, overflow="ellipsis")
     if not counts:
         return Text("(empty)")
@@ -269,6 +281,9 @@ def _bars(edges: list[float], counts: list[float], unit: str, width: int = 20, r
         text.append(f"{lo:>9.3g} {unit:4s} ")
         text.append("█" * round(c / top * width), style="cyan")
         text.append(f" {c:g}\n")
+    below, above = outside
+    if below or above:
+        text.append(f"outside: {below:g} below {edges[0]:g}, {above:g} above {edges[-1]:g} {unit}", style="yellow")
     return text
 
 
@@ -339,7 +354,7 @@ class _Frozen:
 
 
 def _slow_key(model: WatchModel) -> Hashable:
-    hists = tuple((n, tuple(e), tuple(c), u) for n, (e, c, u) in sorted(model.histograms.items()))
+    hists = tuple((n, tuple(e), tuple(c), u, model.outside.get(n)) for n, (e, c, u) in sorted(model.histograms.items()))
     return hists, tuple(sorted(model.shown_diagnostics().items())), model.namespace
 
 
@@ -350,7 +365,12 @@ def _slow_panels(model: WatchModel) -> Group:
         items = sorted(model.histograms.items())
         for _ in items:
             hist.add_column(ratio=1)
-        hist.add_row(*(Panel(_bars(e, c, u), title=name) for name, (e, c, u) in items))
+        hist.add_row(
+            *(
+                Panel(_bars(e, c, u, outside=model.outside.get(name, (0.0, 0.0))), title=name)
+                for name, (e, c, u) in items
+            )
+        )
         panels.append(hist)
     diag = Table(box=None, padding=(0, 1), expand=True)
     diag.add_column("level", width=5, no_wrap=True)

@@ -226,6 +226,10 @@ class Spectrum:
     above: int = 0
 
 
+#: the gradient spectrum's lowest bin edge: the steepest falling branch a shipped scenario uses (-0.25 s/m)
+GRADIENT_SPECTRUM_LOWEST_S_M = -0.25
+
+
 def amplitude_spectrum(events: list[VibrationEvent], reference_max_nm: float | None = None) -> Spectrum:
     """The amplitude spectrum of Fig. 8.5a: each event's peak ``T67`` amplitude, normalised, in 10 % bins.
 
@@ -254,7 +258,7 @@ def amplitude_spectrum(events: list[VibrationEvent], reference_max_nm: float | N
     return Spectrum("wheelset_shaft_torque_amplitude", "1", edges, occ, int(amps.size), mean, peak)
 
 
-def gradient_spectrum(events: list[VibrationEvent], lowest_s_m: float = -0.15) -> Spectrum:
+def gradient_spectrum(events: list[VibrationEvent], lowest_s_m: float = GRADIENT_SPECTRUM_LOWEST_S_M) -> Spectrum:
     """The gradient spectrum of Fig. 8.5b: each event's adhesion gradient in bins of 0.01 s/m.
 
     Parameters

@@ -59,8 +59,8 @@ class RecorderNode(ManagedNode[Recording]):
         self.timer(0.1, self.publish_status)
         self.create_diagnostics()
         # every log time, and the health's stamp, on the bag's one time base (simulation time in a simulated run)
-        self._clock = LogClock(self.configured_session.settings.time_source)
-        self.timer(1.0, lambda: self.publish_health(convert.stamp(self._clock.latest_stamp_ns)), active_only=False)
+        self._log_clock = LogClock(self.configured_session.settings.time_source)
+        self.timer(1.0, lambda: self.publish_health(convert.stamp(self._log_clock.latest_stamp_ns)), active_only=False)
 
     def activate_node(self) -> None:
         self._discover()
@@ -120,7 +120,7 @@ class RecorderNode(ManagedNode[Recording]):
                 self.get_logger().warning(f"{topic}: a publisher offers less; re-subscribed {q}")
 
     def _writer_for(self, topic: str, stamped: bool) -> Callable[[bytes], None]:
-        bag, clock = self.configured_session.bag, self._clock
+        bag, clock = self.configured_session.bag, self._log_clock
 
         def write(data: bytes) -> None:
             bag.write(topic, data, clock.log_time_ns(stamp_ns_from_cdr(data) if stamped else None, time.time_ns()))

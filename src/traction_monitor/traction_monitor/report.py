@@ -87,6 +87,15 @@ CONDITIONS = {0: "dry", 1: "curve I", 2: "curve II", 3: "curve III", 255: "custo
 STATE_NAMES = {0: "GO", 1: "PROCEED WITH CAUTION", 2: "STOP", 3: "FAULT"}
 
 
+def _condition_label(condition: int, t_s: Any, gradient_s_m: Any, start_s: float, end_s: float) -> str:
+    """A segment's rail: the named curve, or for a curve from a parameter file (CUSTOM) the median adhesion
+    gradient the plant reported over the segment (``dmu/dDv -0.150 s/m``)."""
+    if condition in CONDITIONS and condition != 255:
+        return CONDITIONS[condition]
+    grad = np.asarray(gradient_s_m)[(np.asarray(t_s) >= start_s) & (np.asarray(t_s) <= end_s)]
+    return f"dμ/dΔv {float(np.median(grad)):+.3f} s/m" if grad.size else CONDITIONS.get(condition, str(condition))
+
+
 def condition_changes(t_s: Any, condition: Any) -> list[tuple[float, int, int]]:
     """``(time, from, to)`` wherever the recorded adhesion condition changes."""
     c = np.asarray(condition).astype(int)
@@ -208,7 +217,10 @@ def _write(bag: Path, loaded: dict[str, Any], out: Path, recover: bool) -> dict[
     a2.bar(gsp.bin_edges[:-1], gsp.occurrence_percent, width=0.01, align="edge", edgecolor="k")
     a2.set_xlabel(r"adhesion gradient $\delta\mu/\delta(\Delta v)$ [s/m]")
     a2.set_ylabel("occurrence [%]")
-    a2.set_title("gradient spectrum")
+    a2.set_title(
+        f"gradient spectrum ({gsp.events} events; outside: {gsp.below} below {gsp.bin_edges[0]:g}, "
+        f"{gsp.above} above {gsp.bin_edges[-1]:g} s/m)"
+    )
     fig.tight_layout()
     sp_path = out / "spectra.png"
     fig.savefig(sp_path, dpi=90)
@@ -234,6 +246,8 @@ def _write(bag: Path, loaded: dict[str, Any], out: Path, recover: bool) -> dict[
         f"- vibration events: {len(det.events)}; T67 amplitude max "
         f"{max((e.peak_amplitude_nm for e in det.events), default=0) / 1e3:.1f} kN·m",
         f"- rainflow cycles of T67: {int(cyc.cycles)}, Miner damage {cyc.damage:.3e}",
+        f"- gradient spectrum: {gsp.events} events, {gsp.events - gsp.below - gsp.above} in its bins "
+        f"({gsp.bin_edges[0]:g}..{gsp.bin_edges[-1]:g} s/m), {gsp.below} below, {gsp.above} above",
         "",
         "| start [s] | end [s] | peak T67 [kN·m] | f [Hz] | σ [1/s] | gradient [s/m] |",
         "| --- | --- | --- | --- | --- | --- |",
@@ -252,7 +266,7 @@ def _write(bag: Path, loaded: dict[str, Any], out: Path, recover: bool) -> dict[
     ]
     for g in segments:
         lines.append(
-            f"| {g.start_s:.2f} | {g.end_s:.2f} | {CONDITIONS.get(g.condition, str(g.condition))} | "
+            f"| {g.start_s:.2f} | {g.end_s:.2f} | {_condition_label(g.condition, t, grad, g.start_s, g.end_s)} | "
             f"{g.mean_slip_m_s:.3f} | {g.mean_t67_nm / 1e3:.1f} | {g.amplitude_nm / 1e3:.1f} | {g.peak_nm / 1e3:.1f} |"
         )
     lines += ["", "The amplitude is the median of the T67 envelope over the segment's second half (saturated)."]
@@ -287,6 +301,7 @@ def _write(bag: Path, loaded: dict[str, Any], out: Path, recover: bool) -> dict[
         "load_cycles": str(lc_path),
         "markdown": str(md),
         "events": len(det.events),
+        "gradient_spectrum": {"events": gsp.events, "underflow": gsp.below, "overflow": gsp.above},
         "segments": [asdict(g) for g in segments],
         "condition_changes": [{"time_s": tc, "from": a, "to": b} for tc, a, b in changes],
         "transitions": [{"time_s": ts_k, "state": state_k, "cause": c} for ts_k, state_k, c in st],

@@ -70,6 +70,9 @@ class HistogramData:
     y_quantity: str = ""
     y_unit: str = ""
     y_bin_edges: list[float] = field(default_factory=list)
+    #: 1-D: what lies below the first / above the last edge (the counts, underflow and overflow sum to events)
+    underflow: float = 0.0
+    overflow: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -220,14 +223,22 @@ class MonitorSession:
             self.t67.finish()
             self.t45.finish()
 
-    def spectra(self) -> dict[str, tuple[Any, Any, int]]:
-        """``{name: (bin edges, counts, events)}`` of the amplitude and gradient spectra (Fig. 8.5)."""
+    def spectra(self) -> dict[str, tuple[Any, Any, int, int, int]]:
+        """``{name: (bin edges, counts, events, underflow, overflow)}`` of the amplitude and gradient spectra
+        (Fig. 8.5); the counts, underflow and overflow sum to the events (an amplitude above the reference
+        counts in the last bin, a gradient outside the bins below or above them)."""
         evs = self.events()
         amp = amplitude_spectrum(evs, self.settings.reference_max_nm or None)
         grad = gradient_spectrum(evs)
         return {
-            "load_spectrum": (amp.bin_edges, np.round(amp.occurrence_percent * amp.events / 100.0), amp.events),
-            "gradient_spectrum": (grad.bin_edges, np.round(grad.occurrence_percent * grad.events / 100.0), grad.events),
+            "load_spectrum": (amp.bin_edges, np.round(amp.occurrence_percent * amp.events / 100.0), amp.events, 0, 0),
+            "gradient_spectrum": (
+                grad.bin_edges,
+                np.round(grad.occurrence_percent * grad.events / 100.0),
+                grad.events,
+                grad.below,
+                grad.above,
+            ),
         }
 
     def due(self) -> bool:
@@ -259,8 +270,16 @@ class MonitorSession:
             "gradient_spectrum": ("adhesion_gradient", "s/m"),
         }
         out = {
-            name: HistogramData(units[name][0], units[name][1], _floats(edges), _floats(counts), int(events))
-            for name, (edges, counts, events) in self.spectra().items()
+            name: HistogramData(
+                units[name][0],
+                units[name][1],
+                _floats(edges),
+                _floats(counts),
+                int(events),
+                underflow=float(below),
+                overflow=float(above),
+            )
+            for name, (edges, counts, events, below, above) in self.spectra().items()
         }
         t67 = self.t67
         out["load_cycles"] = HistogramData(
@@ -344,6 +363,9 @@ class MonitorSession:
             ],
             "load_spectrum": [float(x) for x in np.ravel(spectra["load_spectrum"][1])],
             "gradient_spectrum": [float(x) for x in np.ravel(spectra["gradient_spectrum"][1])],
+            "gradient_spectrum_bin_edges_s_m": [float(x) for x in spectra["gradient_spectrum"][0]],
+            "gradient_spectrum_underflow": int(spectra["gradient_spectrum"][3]),
+            "gradient_spectrum_overflow": int(spectra["gradient_spectrum"][4]),
             "t67_cycles": self.t67.cycles,
             "t67_damage": self.t67.damage,
             "t45_damage": self.t45.damage,
