@@ -91,3 +91,13 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     around them, instead of a long module starting last and leaving the other workers idle."""
     slow_modules = {item.nodeid.split("::")[0] for item in items if item.get_closest_marker("slow")}
     items.sort(key=lambda item: 0 if item.nodeid.split("::")[0] in slow_modules else 1)
+
+
+def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool | None:
+    """The serial phase (``-m serial``) collects only the modules that hold a serial test (the word is in
+    their text: ``pytest.mark.serial``), not all ~90: the marker expression would deselect the rest anyway."""
+    if config.getoption("markexpr", "") != "serial" or collection_path.suffix != ".py":
+        return None
+    if not collection_path.name.startswith("test_"):
+        return None
+    return "serial" not in collection_path.read_text(encoding="utf-8")

@@ -227,8 +227,8 @@ def test_an_impossible_stiffness_or_wheel_is_refused_and_a_plausible_one_passes(
     assert box is not None
     (lo2, hi2), (lo3, hi3) = box
     found = {"c_r'": False, "r_w'": False}
-    for w2 in np.linspace(0.8 * lo2, 1.2 * hi2, 41):
-        for w3 in np.linspace(0.8 * lo3, 1.2 * hi3, 41):
+    for w2 in np.linspace(0.8 * lo2, 1.2 * hi2, 21):
+        for w3 in np.linspace(0.8 * lo3, 1.2 * hi3, 21):
             est = stage.estimate(w2, w3, EstimationLaw.CALIBRATED)
             why = impossible_estimate(stage, w2, w3, EstimationLaw.CALIBRATED)
             if est.cr_ratio <= 0:

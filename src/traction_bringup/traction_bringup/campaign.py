@@ -66,7 +66,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from traction_contract.errors import ParameterError
-from traction_monitor.analysis import torsion_envelope
 from traction_runtime.validation import require_fields_positive
 
 FloatArray = NDArray[np.float64]
@@ -285,6 +284,7 @@ def run_event(
     from traction_controller.design import SlipLoop, ramp
     from traction_controller.schemes import REGISTRY
     from traction_controller.speed import PIParameters
+    from traction_monitor.analysis import torsion_envelope  # scipy.signal: imported here, not by the CLI's parser
     from traction_plant.adhesion import AdhesionCurve
     from traction_plant.components import AdhesionProfile, AdhesionSegment, SensorParameters
     from traction_plant.params_io import load_drivetrain

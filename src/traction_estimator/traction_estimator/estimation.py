@@ -85,6 +85,7 @@ estimate reads ``omega2`` off it; with both frequencies the curved-tooth drive w
 from __future__ import annotations
 
 import enum
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -410,22 +411,8 @@ class DesignStage:
         """The ``(omega2, omega3)`` box this stage was fitted over: the full model's frequencies at the corners
         of the wear grid (``r_w'`` over :data:`FITTED_WHEEL_RADIUS_RATIO_RANGE`, ``c_r'`` over
         :data:`FITTED_RUBBER_STIFFNESS_RATIO_RANGE` when the drive has rubber joints); ``None`` when no shipped
-        drive-train carries this stage's name."""
-        from traction_plant.params_io import load_drivetrain
-
-        try:
-            params = load_drivetrain(self.name)
-        except (ParameterError, OSError):
-            return None
-        crs = FITTED_RUBBER_STIFFNESS_RATIO_RANGE if any(sh.rubber for sh in params.shafts) else (1.0,)
-        pts = [
-            full_model_reference(DriveTrain(params.with_wear(rw, cr)))
-            for rw in FITTED_WHEEL_RADIUS_RATIO_RANGE
-            for cr in crs
-        ]
-        w2 = [r.omega2_rad_s for r in pts]
-        w3 = [r.omega3_rad_s for r in pts]
-        return (min(w2), max(w2)), (min(w3), max(w3))
+        drive-train carries this stage's name. Computed once per name (four modal analyses)."""
+        return _fitted_range_rad_s(self.name)
 
     def extrapolation(self, omega2_rad_s: float, omega3_rad_s: float, tolerance: float = 0.01) -> str | None:
         """Why an estimate at these frequencies is an extrapolation (outside :meth:`fitted_range_rad_s` by more
@@ -517,3 +504,23 @@ def _surface_basis(x: Any, y: Any, n: int) -> FloatArray:
 def _surface(x: Any, y: Any, coef: Any) -> Any:
     """Polynomial surface with the coefficients of :func:`_surface_basis`."""
     return _surface_basis(x, y, len(coef)) @ np.asarray(coef, dtype=float)
+
+
+@functools.lru_cache(maxsize=32)
+def _fitted_range_rad_s(name: str) -> tuple[tuple[float, float], tuple[float, float]] | None:
+    """:meth:`DesignStage.fitted_range_rad_s` of the stage named ``name`` (the shipped drive-train's files)."""
+    from traction_plant.params_io import load_drivetrain
+
+    try:
+        params = load_drivetrain(name)
+    except (ParameterError, OSError):
+        return None
+    crs = FITTED_RUBBER_STIFFNESS_RATIO_RANGE if any(sh.rubber for sh in params.shafts) else (1.0,)
+    pts = [
+        full_model_reference(DriveTrain(params.with_wear(rw, cr)))
+        for rw in FITTED_WHEEL_RADIUS_RATIO_RANGE
+        for cr in crs
+    ]
+    w2 = [r.omega2_rad_s for r in pts]
+    w3 = [r.omega3_rad_s for r in pts]
+    return (min(w2), max(w2)), (min(w3), max(w3))
