@@ -207,7 +207,7 @@ def test_the_load_cycle_histogram_does_not_depend_on_chunking() -> None:
 def test_out_of_range_gradients_are_counted_not_clipped_and_an_event_takes_the_median() -> None:
     """Fig3_5's curve-III event was +0.317 s/m (the mean over the rise, whose swing reaches
     the stick region where dmu/dDv > 0) and the spectrum clipped it silently into its -0.01..0 bin."""
-    evs = [VibrationEvent(0.0, 1.0, 5e4, 1.0, 65.0, g, 0.7) for g in (-0.2, 0.05, -0.055, float("nan"))]
+    evs = [VibrationEvent(0.0, 1.0, 5e4, 1.0, 65.0, g, 0.7) for g in (-0.3, 0.05, -0.055, float("nan"))]
     s = gradient_spectrum(evs)
     assert (s.below, s.above, s.events) == (1, 1, 3)
     assert s.occurrence_percent.sum() == pytest.approx(100.0 / 3)  # only the in-range one is in a bin

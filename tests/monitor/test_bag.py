@@ -327,20 +327,26 @@ def test_tiny_files_directories_and_recovery_say_what_they_found(tmp_path: Path)
 def test_recovery_reports_the_bytes_and_the_time_span_it_lost(tmp_path: Path) -> None:
     """``head -c 60% bag > trunc; inspect --recover`` said "0 bytes after it lost" although the cut chunk was
     gone: the loss is counted from the end of the last complete record, and the cut chunk's header gives the
-    log-time span of what went with it."""
+    log-time span of what went with it (checked against the intact file's chunk index)."""
+    from mcap.reader import make_reader
+
     path = tmp_path / "samples.mcap"
     _write_samples(path, repeats=200)  # 4 KiB chunks
     data = path.read_bytes()
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    chunk = next(c for c in chunks if c.chunk_start_offset > len(data) * 0.6)  # cut in the middle of this one
     cut = tmp_path / "cut.mcap"
-    cut.write_bytes(data[: int(len(data) * 0.6)])
+    cut.write_bytes(data[: chunk.chunk_start_offset + chunk.chunk_length // 2])
     info = inspect_bag(cut, recover=True)
-    assert info["lost_bytes"] > 0 and info["damage_at_byte"] + info["lost_bytes"] == cut.stat().st_size
+    assert info["damage_at_byte"] == chunk.chunk_start_offset
+    assert info["lost_bytes"] == cut.stat().st_size - chunk.chunk_start_offset > 0
+    assert (info["lost_start_ns"], info["lost_end_ns"]) == (chunk.message_start_time, chunk.message_end_time)
     everything = [m.log_time_ns for m in read_messages(path)]
     kept = [m.log_time_ns for m in read_messages(cut, recover=True)]
-    start, end = info["lost_start_ns"], info["lost_end_ns"]
-    assert max(kept) < start <= end
-    in_chunk = [t for t in everything if start <= t <= end]
-    assert len(kept) + len(in_chunk) == len([t for t in everything if t <= end])  # exactly the chunk went
+    assert len(kept) == sum(1 for t in everything if t < chunk.message_start_time)  # exactly the cut chunk went
     res = subprocess.run(
         [str(Path(sys.executable).parent / "traction"), "inspect", str(cut), "--recover"],
         capture_output=True,
