@@ -137,8 +137,9 @@ def test_the_cores_import_no_ros() -> None:
     import subprocess
 
     code = (
-        "import sys, traction_plant.simulation, traction_estimator.core, traction_controller.core, "
-        "traction_controller.schemes, traction_monitor.analysis, traction_runtime.validation, "
+        "import sys, traction_plant.simulation, traction_plant.vehicle, traction_estimator.core, "
+        "traction_controller.core, traction_controller.schemes, traction_monitor.analysis, "
+        "traction_monitor.fatigue, traction_runtime.validation, "
         "traction_runtime.findings, traction_runtime.authority, traction_contract.errors; "
         "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'traction_msgs')))"
     )

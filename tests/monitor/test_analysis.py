@@ -11,15 +11,13 @@ import rainflow
 
 from traction_contract.errors import ParameterError
 from traction_monitor.analysis import (
-    AXLE_SN_CURVE,
-    DamageState,
     EventDetectorConfig,
-    LoadCycleCounter,
     VibrationEvent,
     VibrationEventDetector,
     amplitude_spectrum,
     gradient_spectrum,
 )
+from traction_monitor.fatigue import AXLE_SN_CURVE, DamageState, LoadCycleCounter
 
 DT = 1e-3
 
@@ -171,7 +169,7 @@ def test_the_tagged_rainflow_equals_fatpacks() -> None:
     """``rainflow_cycles_with`` is fatpack's 4-point algorithm carrying a tag: the same cycles and residue."""
     import fatpack
 
-    from traction_monitor.analysis import rainflow_cycles_with
+    from traction_monitor.fatigue import rainflow_cycles_with
 
     rng = np.random.default_rng(7)
     for n in (3, 50, 5000):
@@ -186,7 +184,7 @@ def test_the_tagged_rainflow_equals_fatpacks() -> None:
 def test_the_load_cycle_histogram_does_not_depend_on_chunking() -> None:
     """Each chunk's cycles got that chunk's mean slip (530 cycles all at 0.7 m/s in one
     chunk, spread over 0.4-0.9 m/s in chunks of 1000). Each cycle now takes the slip of its own reversals."""
-    from traction_monitor.analysis import LoadCycleCounter
+    from traction_monitor.fatigue import LoadCycleCounter
 
     t = np.arange(20_000) * 1e-3
     torque = 40e3 + 30e3 * np.sin(2 * np.pi * 65.3 * t) * (1 + 0.5 * np.sin(2 * np.pi * 0.3 * t))

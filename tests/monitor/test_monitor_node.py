@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from tests._support.nodes import PiAnswer, Probe, params_file
-from traction_monitor.analysis import LoadCycleCounter, VibrationEventDetector, amplitude_spectrum
+from traction_monitor.analysis import VibrationEventDetector, amplitude_spectrum
+from traction_monitor.fatigue import LoadCycleCounter
 
 pytestmark = pytest.mark.ros
 

@@ -29,13 +29,13 @@ import numpy as np
 from traction_contract import CONTROLLER_STATUS, DRIVE_INFO, PLANT_STATE
 from traction_contract.errors import BagError, ParameterError
 from traction_monitor.analysis import (
-    LoadCycleCounter,
     VibrationEventDetector,
     amplitude_spectrum,
     gradient_spectrum,
     slip_segments,
 )
 from traction_monitor.bag import decoded, inspect_bag
+from traction_monitor.fatigue import LoadCycleCounter
 from traction_runtime.timebase import ns_to_seconds
 
 

@@ -23,14 +23,13 @@ import numpy as np
 
 from traction_contract.errors import ParameterError
 from traction_monitor.analysis import (
-    DamageState,
     EventDetectorConfig,
-    LoadCycleCounter,
     VibrationEvent,
     VibrationEventDetector,
     amplitude_spectrum,
     gradient_spectrum,
 )
+from traction_monitor.fatigue import DamageState, LoadCycleCounter
 from traction_monitor.maintenance import Finding, Level, assess
 from traction_runtime.timebase import seconds_to_ns
 from traction_runtime.validation import require_positive
