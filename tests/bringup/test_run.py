@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import subprocess
 import sys
 from pathlib import Path
@@ -298,14 +299,16 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
 
     with AnyReader([bag]) as reader:
         assert sum(1 for _ in reader.messages()) == s["messages_recorded"]
-    # the plant's air-gap torque falls once the watchdog trips: five ramp periods at least (50 N*m each at
-    # 50 kN*m/s and 1 ms), or half of the torque, within the late periods counted (+ the actuator's lag)
+    # the ramp in the plant's air-gap torque after the first trip (another, shorter trip may come before the
+    # stall's): at least 10 steps in a row falling by the watchdog's 50 kN*m/s x 1 ms = 50 N*m, within
+    # 30-70 N*m (the actuator's 200 Hz lag takes a few steps to follow a ramp; T_e is no mechanical state)
     te = bag_series(bag, "/plant/state", ("electromagnetic_torque_nm",))["electromagnetic_torque_nm"]
     k0 = int(dog["first_trip_step"])
-    before = te[k0 - 1]
-    drop = min(abs(before) / 2.0, 5 * 50.0)
-    window = te[k0 : k0 + int(dog["late_steps"]) + 20]
-    assert min(abs(v) for v in window) <= abs(before) - drop, (before, window[:50])
+    longest = streak = 0
+    for a, b in itertools.pairwise(te[k0:]):
+        streak = streak + 1 if 30.0 <= a - b <= 70.0 else 0
+        longest = max(longest, streak)
+    assert longest >= 10, (longest, te[k0 : k0 + 60])
 
 
 @pytest.mark.ros
