@@ -273,7 +273,9 @@ class AdhesionState:
         cfg = model.cfg
         self.cfg = cfg
         self.n = n = n_scenarios
-        self.rw, self.wheel_load_n = model.rw, model.wheel_load_n
+        self.rw = model.rw
+        #: the wheel load ``N`` in the lever, N: one for all scenarios, or one per scenario (a vehicle's axles)
+        self.wheel_load_n: float | FloatArray = model.wheel_load_n
         self.curves = np.zeros((2, 4, n))  # wheel, (mu_r, B, mu_f, lambda), scenario
         self.fluct = np.zeros((2, n))
         self.lever = np.full((2, n), model.rw * model.wheel_load_n)  # z = lever * mu

@@ -275,7 +275,7 @@ class _VehicleAdhesion(AdhesionState):
     def __init__(self, model: PlantModel, n_axles: int, rail: RailConditions) -> None:
         self.rail = rail
         super().__init__(model, n_axles)
-        self.wheel_loads_n = np.full(n_axles, model.wheel_load_n)
+        self.wheel_load_n = np.full(n_axles, model.wheel_load_n)  # per axle: the base update's lever follows
 
     def set_curves(
         self,
@@ -291,17 +291,9 @@ class _VehicleAdhesion(AdhesionState):
 
     def set_wheel_loads(self, wheel_loads_n: FloatArray) -> None:
         """Each axle's wheel load ``N_i / 2`` (both wheels alike), N; the lever ``r_w N (1 + n_w)`` follows."""
-        self.wheel_loads_n[:] = wheel_loads_n
-        np.multiply(self.fluct + 1.0, self.wheel_loads_n, out=self.lever)
-        self.lever *= self.rw
+        self.wheel_load_n = np.array(wheel_loads_n, dtype=float)
+        self.lever[:] = self.rw * self.wheel_load_n * (1.0 + self.fluct)
         self._scale()
-
-    def update(self, step_index: int, distance_m: float) -> bool:
-        """The base update, with each axle's own wheel load in the lever."""
-        changed = super().update(step_index, distance_m)
-        if self.cfg.adhesion.fluctuation_std > 0:
-            self.set_wheel_loads(self.wheel_loads_n)
-        return changed
 
 
 class _VehicleBatch(BatchSimulator):
