@@ -4,7 +4,6 @@ commands, the authority doubt, faults, the ramp to zero and the health, all at t
 from __future__ import annotations
 
 import math
-import re
 from typing import Any
 
 import pytest
@@ -312,46 +311,3 @@ def test_a_real_time_fault_is_reported_and_the_run_goes_on() -> None:
         s.on_tick(T0 + 0.001 * (k + 1), io)
     assert [k for kind, k in io.events if kind == "step"] == [1, 2, 3] and io.events[-1] == ("end", 0)
     assert s.applied_nm < 800.0  # the fault ramps the torque although the command is fresh
-
-
-def test_a_real_time_drive_that_no_command_reaches_reports_no_command_source() -> None:
-    """A hand-started real-time plant without a controller answered 0 of 12001 steps, said OK and exited 0.
-    After the start-up grace (NO_COMMAND_GRACE_S of periods without any command) it is a fault, named."""
-    from traction_plant.drive import NO_COMMAND_GRACE_S
-
-    s = _session(mode="realtime", duration_s=3.0)
-    io = FakeIO(s)
-    t = T0
-    while t - T0 <= NO_COMMAND_GRACE_S - 0.01:
-        s.published(t)
-        s.on_tick(t, io)
-        t += 1e-3
-    assert s.findings()[0].level is Level.OK and not s.error  # within the grace: waiting is normal
-    for _ in range(20):
-        s.published(t)
-        s.on_tick(t, io)
-        t += 1e-3
-    finding = s.findings()[0]
-    assert finding.level is Level.ERROR and finding.message.startswith("no command source: no drive/torque_command")
-    assert re.search(r"\(0 of 10\d\d steps answered\)$", finding.message), finding.message  # at the fault
-    assert [e for e in io.events if e[0] == "error"] == [("error", finding.message)]  # reported once
-    assert s.summary()["command_latency"]["steps_answered"] == 0  # type: ignore[index]
-    # a command that comes now does not resume the run: the fault holds the torque at zero
-    s.on_command(s.step, 800.0, t, io)
-    s.on_tick(t + 1e-3, io)
-    assert s.applied_nm == 0.0 and s.fault
-
-
-def test_a_real_time_drive_commanded_in_time_is_not_a_missing_source() -> None:
-    s = _session(mode="realtime", duration_s=3.0)
-    io = FakeIO(s)
-    t = T0
-    for k in range(1500):
-        s.published(t)
-        if k == 900:  # the controller came up 0.9 s into the run
-            s.on_command(s.step, 500.0, t, io)
-        if k > 900:
-            s.on_command(s.step, 500.0, t, io)
-        s.on_tick(t + 1e-4, io)
-        t += 1e-3
-    assert not s.error and s.findings()[0].level is Level.OK and s.applied_nm == 500.0

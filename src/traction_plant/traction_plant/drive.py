@@ -26,10 +26,6 @@ from traction_runtime.authority import NAME_WAIT_S, CommandAuthority, Endpoint, 
 from traction_runtime.findings import Finding, Level
 from traction_runtime.timebase import step_to_ns
 
-#: real time: a drive that no ``drive/torque_command`` has reached this long after its first period has no
-#: command source (a fault, reported as ERROR; the torque stays at zero), s
-NO_COMMAND_GRACE_S = 1.0
-
 #: :meth:`DriveSession.summary` of a node never configured
 NO_RUN: dict[str, object] = {
     "steps": 0,
@@ -106,7 +102,6 @@ class DriveSession:
         self.published_steps = 0  # what a supervisor drains the recorder against
         self.stepping_first_s: float | None = None
         self.first_trip_step: int | None = None  # real time: the step at which the watchdog first tripped
-        self._first_tick_s: float | None = None  # real time: when the first period was stepped
 
     @property
     def lockstep_mode(self) -> bool:
@@ -327,19 +322,9 @@ class DriveSession:
             io.logger.warning(f"ignoring {reason}")
 
     def on_tick(self, now_s: float, io: DriveIO) -> None:
-        """One real-time period (:meth:`tick`); the watchdog's trip is logged and reported, and so is a drive
-        that no command has reached within :data:`NO_COMMAND_GRACE_S` of its first period (a fault: the
-        torque stays at zero for the rest of the run)."""
+        """One real-time period (:meth:`tick`); the watchdog's trip is logged and reported."""
         if self.done:
             return
-        if self._first_tick_s is None:
-            self._first_tick_s = now_s
-        elif self.watchdog.latest_nm is None and now_s - self._first_tick_s > NO_COMMAND_GRACE_S:
-            self.on_fault(
-                f"no command source: no drive/torque_command in the first {NO_COMMAND_GRACE_S:g} s of the "
-                f"real-time run ({self.latency.steps_answered} of {self.latency.steps_sent} steps answered)",
-                io,
-            )
         if self.tick(now_s):
             io.logger.error("watchdog: torque commands late, torque ramped to zero")
             io.report_health()
