@@ -267,7 +267,7 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
     import time
 
     data = yaml.safe_load((scenario_dir() / "fig3_5_slip_levels.yaml").read_text())
-    data["duration_s"] = 4.0
+    data["duration_s"] = 8.0
     scen = tmp_path / "rt.yaml"
     scen.write_text(yaml.safe_dump(data))
     bag = tmp_path / "rt.mcap"
@@ -275,7 +275,10 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
     run = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
-        while not (bag.exists() and bag.stat().st_size > 200_000):  # the drive steps
+        # the drive steps once the recorder has written its first chunk (some 1.2 s of the run; a loaded
+        # machine's recorder writes later: CI 2026-12-22 stopped a 4 s run's control unit after the drive's
+        # end, at 200 kB, and saw no trip). The scenario's 8 s leave the stall well inside the drive's run
+        while not (bag.exists() and bag.stat().st_size > 0):
             assert run.poll() is None and time.monotonic() < deadline, run.communicate()[1][-3000:]
             time.sleep(0.02)
         unit = host_of(run.pid, "control_unit")
@@ -283,6 +286,8 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
         os.kill(unit, signal.SIGSTOP)
         time.sleep(0.3)
         os.kill(unit, signal.SIGCONT)
+        before = bag.stat().st_size
+        assert run.poll() is None, "the run ended before the control unit's stall"
         out, err = run.communicate(timeout=300)
     finally:
         if run.poll() is None:
@@ -294,7 +299,8 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
     # how many drive periods a 0.3 s stall spans depends on the machine's scheduling of the drive's timer
     # (fresh-clone runs saw 143 to 1169): the count is only required to be there, the ramp is read in the bag
     assert dog["trips"] >= 1 and dog["late_steps"] >= 1 and dog["first_trip_step"] is not None, dog
-    assert s["simulated_s"] == pytest.approx(4.0)  # the run went on to its end
+    assert s["simulated_s"] == pytest.approx(8.0)  # the run went on to its end
+    assert bag.stat().st_size > before
     from rosbags.highlevel import AnyReader
 
     with AnyReader([bag]) as reader:
