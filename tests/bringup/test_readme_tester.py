@@ -1,6 +1,6 @@
-"""The README's tester's session runs as written: record, inspect, replay into a fresh
-monitor, identify, report, recover a cut bag; every command exits 0, and the replayed monitor finds the run's
-events again."""
+"""The README's tester's session runs as written: record, inspect, replay into a fresh monitor and a fresh
+controller, identify, report, recover a cut bag; every command exits 0, the replayed monitor finds the run's
+events again and the controller answers every step."""
 
 from __future__ import annotations
 
@@ -35,5 +35,10 @@ def test_the_readme_tester_session_runs_as_written(tmp_path: Path, ros_env: dict
     # the fresh monitor driven by the replay printed its summary (the JSON line after the interrupt)
     monitor = [json.loads(x) for x in res.stdout.splitlines() if x.startswith('{"samples"')]
     assert monitor and monitor[-1]["samples"] == summary["simulated_s"] * 1000 + 1
+    # the fresh controller answered every feedback step of the fast replay (paced by its reply)
+    paced = [json.loads(x) for x in res.stdout.splitlines() if x.startswith('{"replayed"') and "answered_by" in x]
+    assert paced, res.stdout[-3000:]
+    answers = paced[-1]["answered_by_controller"]["/drive/torque_command"]
+    assert answers["answered"] == 2001 and answers["unanswered_count"] == 0, answers
     # the cut bag: readable up to the damage, the loss in bytes and, for a cut chunk, its time span
     assert "recovered: readable up to byte " in res.stdout and " bytes after it lost" in res.stdout

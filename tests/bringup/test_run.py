@@ -256,6 +256,19 @@ def test_a_run_that_named_no_error_still_says_what_went_wrong() -> None:
     assert short.startswith("the drive stopped at step 1 (0.001 s) of the scenario's 30000 (30 s)"), short
 
 
+def _commands_recorded(bag: Path) -> int:
+    """The ``/drive/torque_command`` messages in the finished chunks of a bag still being written."""
+    from traction_contract.errors import TractionError
+    from traction_monitor.bag import read_messages
+
+    if not bag.exists() or bag.stat().st_size == 0:
+        return 0
+    try:
+        return sum(1 for m in read_messages(bag, recover=True) if m.topic == "/drive/torque_command")
+    except TractionError:  # nothing complete yet
+        return 0
+
+
 @pytest.mark.serial
 @pytest.mark.ros
 def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Path) -> None:
@@ -275,12 +288,13 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
     run = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
-        # the drive steps once the recorder has written its first chunk (some 1.2 s of the run; a loaded
-        # machine's recorder writes later: CI 2026-12-22 stopped a 4 s run's control unit after the drive's
-        # end, at 200 kB, and saw no trip). The scenario's 8 s leave the stall well inside the drive's run
-        while not (bag.exists() and bag.stat().st_size > 0):
+        # the stall must come once the controller answers: a watchdog arms on the first command (the start
+        # is the no-command-source grace's), and a loaded machine's controller can answer its first step
+        # more than a second after the drive's first period. So the recorded part of the bag must hold 200
+        # commands (read as a bag still being written, --recover); the scenario's 8 s leave the stall inside
+        while _commands_recorded(bag) < 200:
             assert run.poll() is None and time.monotonic() < deadline, run.communicate()[1][-3000:]
-            time.sleep(0.02)
+            time.sleep(0.05)
         unit = host_of(run.pid, "control_unit")
         assert unit is not None
         os.kill(unit, signal.SIGSTOP)
@@ -293,7 +307,7 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
         if run.poll() is None:
             run.kill()
     s = dict(strict_json(out.splitlines()[-1]))
-    assert run.returncode == 2 and s["status"] == "failed", err[-3000:]
+    assert run.returncode == 2 and s["status"] == "failed", (s.get("watchdog"), err[-3000:])
     assert s["error"].startswith("watchdog: torque commands late, torque ramped to zero: "), s["error"]
     dog = s["watchdog"]
     # how many drive periods a 0.3 s stall spans depends on the machine's scheduling of the drive's timer

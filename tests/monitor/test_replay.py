@@ -381,3 +381,116 @@ def test_a_replay_without_readers_says_what_it_waits_for_and_warns(tmp_path: Pat
         [*cmd, "--wait-readers", "-1"], env=ros_env, capture_output=True, text=True, timeout=120, check=False
     )
     assert res.returncode == 2 and "--wait-readers" in res.stderr and "-1" in res.stderr
+
+
+def test_a_fast_replay_into_a_hand_started_controller_is_answered_step_by_step_bit_identical(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """``replay --fast`` into a hand-started controller answered 7177 of 9001 feedbacks (its input queue
+    overflowed) and neither tool warned. Paced by the controller's reply, every step is answered, the bag's
+    own commands are left out, and the commands equal the recording's bit for bit."""
+    from traction_msgs.msg import TorqueCommand
+
+    from tests._support.runs import bag_series, shared_run
+    from traction_bringup.processes import NodeProcess, spin_until
+    from traction_bringup.run import _params_file
+    from traction_bringup.scenario import load_scenario
+    from traction_contract import LATCHED_QOS
+
+    bag, _ = shared_run("fig6_9_active_passive", "--single-process")
+    steps = 8001  # --end-s 8: within the controller's command history (depth 10 000)
+    params = _params_file(tmp_path, "controller", dict(load_scenario("fig6_9_active_passive").controller_parameters))
+    answers: list[tuple[int, float]] = []
+    controller = NodeProcess(
+        "traction_controller.node", ["--ros-args", "--params-file", str(params)], env=ros_env, name="controller"
+    )
+    with controller:
+        controller.wait_for_topics(
+            ros_node, publishers={"/drive/torque_command": 1}, subscribers={"/drive/feedback": 1}
+        )
+        cmd = [str(Path(sys.executable).parent / "traction"), "replay", str(bag), "--fast", "--end-s", "8"]
+        proc = subprocess.Popen(cmd, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        spin_until(ros_node, lambda: proc.poll() is not None, 300, "the replay", [controller])
+        out, err = proc.communicate()
+        # read afterwards from the controller's command history (transient local, depth 10 000): the only
+        # readers during the replay are the controller's
+        deep = type(LATCHED_QOS)(depth=20_000, reliability=LATCHED_QOS.reliability, durability=LATCHED_QOS.durability)
+        ros_node.create_subscription(
+            TorqueCommand, "/drive/torque_command", lambda m: answers.append((m.step, m.torque_reference_nm)), deep
+        )
+        try:
+            spin_until(ros_node, lambda: len(answers) >= steps, 30, "every command")
+        except Exception as exc:
+            raise AssertionError((len(answers), out[-2000:], err[-2000:])) from exc
+        assert controller.stop() == 0, controller.output()
+    assert proc.returncode == 0, err
+    result = json.loads(out.splitlines()[-1])
+    assert "/drive/torque_command" not in result["replayed"] and result["replayed"]["/drive/feedback"] == steps, err
+    paced = result["answered_by_controller"]["/drive/torque_command"]
+    assert paced == {
+        "feedback_topic": "/drive/feedback",
+        "answered": steps,
+        "unanswered_count": 0,
+        "unanswered": [],
+        "gave_up": "",
+    }
+    recorded = bag_series(bag, "/drive/torque_command", ("step", "torque_reference_nm"))
+    want = list(zip((int(k) for k in recorded["step"][:steps]), recorded["torque_reference_nm"][:steps], strict=True))
+    assert [k for k, _ in answers] == list(range(steps))  # every step, once, in order
+    assert answers == want  # bit-identical to the recording
+
+
+def test_a_controller_that_stops_answering_is_named_and_no_longer_waited_for() -> None:
+    """Paced by a controller's reply: a step it does not answer within the reply timeout is booked (by step),
+    and after REPLY_GIVE_UP misses in a row (or once it left the graph) the replay stops waiting for it."""
+    from types import SimpleNamespace
+
+    from rclpy.serialization import serialize_message
+    from traction_msgs.msg import TorqueCommand
+
+    from traction_monitor.replay import REPLY_GIVE_UP, ReplayResult, Replies, _await_reply
+
+    warnings: list[str] = []
+    present = [SimpleNamespace(node_namespace="/", node_name="controller")]
+    node = SimpleNamespace(
+        get_logger=lambda: SimpleNamespace(warning=warnings.append),
+        get_namespace=lambda: "/",
+        get_name=lambda: "replay",
+        get_publishers_info_by_topic=lambda topic: present,
+    )
+    r = Replies("/drive/feedback", "/drive/torque_command")
+    answer: list[bytes] = []
+
+    def deliver(timeout_sec: float) -> None:
+        for b in answer:
+            r.on_command(b)
+        answer.clear()
+
+    executor = SimpleNamespace(spin_once=deliver)
+
+    def command(step: int) -> bytes:
+        return bytes(serialize_message(TorqueCommand(step=step, torque_reference_nm=1.0)))
+
+    r.sent(0, 0)
+    answer.append(command(0))
+    _await_reply(r, executor, 0.05, node)
+    r.sent(1, 1_000_000)
+    answer.append(command(0))  # an answer to another step is no answer to this one
+    _await_reply(r, executor, 0.05, node)
+    assert (r.answered, r.unanswered, r.gave_up) == (1, [1], "")
+    for k in range(2, 1 + REPLY_GIVE_UP):
+        r.sent(k, k * 1_000_000)
+        _await_reply(r, executor, 0.01, node)
+    assert r.unanswered == list(range(1, 1 + REPLY_GIVE_UP))
+    assert r.gave_up == f"{REPLY_GIVE_UP} steps in a row unanswered, the last {REPLY_GIVE_UP}"
+    assert warnings[0] == "/drive/torque_command: no answer to step 1 of /drive/feedback within 0.05 s"
+    assert warnings[-1].endswith(f"no longer paced by its reply: {r.gave_up}")
+    result = ReplayResult({"/drive/feedback": 4}, {"/drive/torque_command": r})
+    assert not result.lossless
+    assert result.summary()["answered_by_controller"]["/drive/torque_command"]["unanswered_count"] == REPLY_GIVE_UP
+    # a controller that left the graph is given up at its first miss
+    gone = Replies("/drive/feedback", "/drive/torque_command")
+    present.clear()
+    gone.sent(7, 0)
+    _await_reply(gone, executor, 0.01, node)
+    assert gone.gave_up == "the controller left at step 7"

@@ -4,6 +4,7 @@ commands, the authority doubt, faults, the ramp to zero and the health, all at t
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 import pytest
@@ -311,3 +312,72 @@ def test_a_real_time_fault_is_reported_and_the_run_goes_on() -> None:
         s.on_tick(T0 + 0.001 * (k + 1), io)
     assert [k for kind, k in io.events if kind == "step"] == [1, 2, 3] and io.events[-1] == ("end", 0)
     assert s.applied_nm < 800.0  # the fault ramps the torque although the command is fresh
+
+
+def _no_source_run(s: DriveSession, io: FakeIO, until_s: float, publishers: int, t: float) -> float:
+    """Real-time periods of 1 ms from ``t`` to ``until_s``, the authority's 20 ms check of the command source
+    with ``publishers`` matched, as the node's watch timer does; returns the time reached."""
+    k = 0
+    while t < until_s:
+        s.published(t)
+        s.on_tick(t, io)
+        if k % 20 == 0 and (message := s.check_command_source(publishers, t)) is not None:
+            s.on_fault(message, io)
+        t, k = t + 1e-3, k + 1
+    return t
+
+
+def test_a_real_time_drive_that_no_command_reaches_reports_no_command_source() -> None:
+    """A hand-started real-time plant without a controller answered 0 of 12001 steps, said OK and exited 0.
+    After the start-up grace (watchdog.start_grace_s of periods, no publisher matched) it is a fault, named."""
+    s = _session(mode="realtime", duration_s=10.0)
+    io = FakeIO(s)
+    grace = s.settings.watchdog_start_grace_s
+    t = _no_source_run(s, io, T0 + grace - 0.01, 0, T0)
+    assert s.findings()[0].level is Level.OK and not s.error  # within the grace: waiting is normal
+    t = _no_source_run(s, io, t + 0.05, 0, t)
+    finding = s.findings()[0]
+    assert finding.level is Level.ERROR, finding
+    assert finding.message.startswith(f"no command source: no drive/torque_command {grace:g} s into the real-time")
+    assert re.search(r"\(no publisher of it matched; 0 of \d+ steps answered\)", finding.message), finding.message
+    assert [e for e in io.events if e[0] == "error"] == [("error", finding.message)]  # reported once
+    t = _no_source_run(s, io, t + 0.5, 0, t)
+    assert [e for e in io.events if e[0] == "error"] == [("error", finding.message)]  # and not again
+    assert s.summary()["command_latency"]["steps_answered"] == 0  # type: ignore[index]
+    # a command that comes now does not resume the run: the fault holds the torque at zero
+    s.on_command(s.step, 800.0, t, io)
+    s.on_tick(t + 1e-3, io)
+    assert s.applied_nm == 0.0 and s.fault
+
+
+def test_a_command_source_matched_late_gets_its_own_grace() -> None:
+    """A controller started by hand after the drive: the grace counts from its publisher's match. One that is
+    matched and never sends a command is a missing source too, named as such."""
+    s = _session(mode="realtime", duration_s=10.0)
+    io = FakeIO(s)
+    grace = s.settings.watchdog_start_grace_s
+    t = _no_source_run(s, io, T0 + 0.8 * grace, 0, T0)
+    t = _no_source_run(s, io, T0 + 1.5 * grace, 1, t)  # matched at 0.8 grace: its grace runs to 1.8 grace
+    assert not s.error and s.findings()[0].level is Level.OK
+    _no_source_run(s, io, T0 + 1.9 * grace, 1, t)
+    assert s.error.startswith("no command source") and "(its publisher sent none;" in s.error, s.error
+
+
+def test_a_real_time_drive_commanded_in_time_is_not_a_missing_source() -> None:
+    s = _session(mode="realtime", duration_s=6.0)
+    io = FakeIO(s)
+    t, grace = T0, s.settings.watchdog_start_grace_s
+    for k in range(round(2.5 * grace / 1e-3)):
+        s.published(t)
+        if k >= round(0.9 * grace / 1e-3):  # the controller answered 0.9 grace into the run
+            s.on_command(s.step, 500.0, t, io)
+        s.on_tick(t + 1e-4, io)
+        if k % 20 == 0 and (message := s.check_command_source(1, t)) is not None:
+            s.on_fault(message, io)
+        t += 1e-3
+    assert not s.error and s.findings()[0].level is Level.OK and s.applied_nm == 500.0
+
+
+def test_a_lockstep_drive_has_no_start_grace() -> None:
+    s = _started()
+    assert s.check_command_source(0, T0 + 3600.0) is None  # lockstep has its own start and command timeouts

@@ -195,3 +195,22 @@ def test_sigint_mid_run_ramps_down_and_prints_the_summary(
     summary = json.loads([line for line in out.splitlines() if line.startswith("{")][-1])
     assert summary["steps"] >= 300 and summary["error"] == "" and summary["published_steps"] == summary["steps"] + 1
     assert "torque ramped to zero in" in out  # 6 kN*m at 50 kN*m/s: 120 ramp steps, each published
+
+
+def test_a_real_time_drive_whose_command_source_stays_silent_faults(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """A hand-started real-time plant that no controller commands (here: a matched publisher that never sends)
+    answered 0 of 12001 steps, said OK and exited 0. After its start-up grace it reports ERROR "no command
+    source" and its summary says 0 answered."""
+    import json
+
+    path = params_file(tmp_path, **{"mode": "realtime", "duration_s": 4.0, "watchdog.start_grace_s": 0.5})
+    probe = Probe(ros_node, lambda m: None)
+    code, out = _run(ros_node, ros_env, path, probe)
+    summary = json.loads([line for line in out.splitlines() if line.startswith("{")][-1])
+    assert code == 0 and summary["error"].startswith("no command source: no drive/torque_command 0.5 s"), out
+    assert summary["command_latency"]["steps_answered"] == 0
+    errors = [s for d in probe.diags for s in d.status if s.level == DiagnosticStatus.ERROR]
+    assert errors and errors[-1].message == summary["error"]
+    assert max(abs(s.electromagnetic_torque_nm) for s in probe.states) == 0.0

@@ -9,6 +9,18 @@ exact, deterministic re-run of the passive nodes. The replay ends once every
 reader has acknowledged every message. Publishers are reliable with a queue
 of ``depth`` messages, transient-local like the graph's writers.
 
+A controller is no passive reader: it answers each ``drive/feedback`` step with
+a ``drive/torque_command``, and one that takes longer per step than the replay
+gives it lets its input queue overflow (reliable KEEP_LAST readers drop the
+oldest samples). So when another node publishes the command topic of a replayed
+``drive/feedback`` topic, a fast replay is **paced by its reply**, as the
+lockstep plant is: the messages of the next step wait until the controller has
+answered the last feedback published (bounded by ``reply_timeout_s``). The
+bag's own commands on that topic are left out (two command sources), and the
+result counts the steps answered and names the unanswered ones
+(:class:`ReplayResult`); after ``REPLY_GIVE_UP`` timeouts in a row, or when
+the controller leaves, the replay stops waiting for it and says so.
+
 The bag is **streamed** (its summary gives the topics and the time range; the
 messages are read as they are published, one pass per loop), so a bag larger
 than memory replays. ``start_s`` / ``end_s`` select a window in seconds from
@@ -34,7 +46,9 @@ from pathlib import Path
 from typing import Any
 
 from traction_contract import find
+from traction_contract.cdr import step_from_cdr
 from traction_contract.errors import BagError, ParameterError
+from traction_contract.topics import DRIVE_FEEDBACK, TORQUE_COMMAND
 from traction_monitor.bag import BagIndex, BagMessage, index_bag, message_class, read_messages
 from traction_runtime.timebase import ns_to_seconds, seconds_to_ns
 from traction_runtime.validation import require_positive
@@ -66,6 +80,8 @@ class ReplayOptions:
     passes: int = 1
     #: publish the recorded ``/clock`` (``--no-clock``: leave it out)
     clock: bool = True
+    #: ``fast``: the longest wait for a controller's answer to one feedback step (``--reply-timeout``), s
+    reply_timeout_s: float = 2.0
 
     def __post_init__(self) -> None:
         if not self.fast and not (0 < self.rate <= 1000):
@@ -74,6 +90,7 @@ class ReplayOptions:
         if not math.isnan(self.end_s) and not (math.isfinite(self.end_s) and self.end_s > self.start_s):
             raise ParameterError(f"--end-s must be finite and > --start-s ({self.start_s!r}), got {self.end_s!r}")
         require_positive("--wait-readers", self.wait_readers_s, allow_zero=True)
+        require_positive("--reply-timeout", self.reply_timeout_s)
         if self.passes < 0:
             raise ParameterError(f"--loop must be >= 0 passes (0 = until Ctrl-C), got {self.passes!r}")
         if not self.clock and "/clock" in self.topics:
@@ -141,8 +158,139 @@ def _window(bag: str | Path, options: ReplayOptions, topics: set[str], lo_ns: in
         yield from before.values()
 
 
-def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]:
-    """Publish the bag's messages through ``node``; returns the per-topic counts (over every pass).
+#: a fast replay stops waiting for a controller that has not answered this many feedback steps in a row
+REPLY_GIVE_UP = 3
+
+
+@dataclass
+class Replies:
+    """A controller's answers to one replayed ``drive/feedback`` topic (a fast replay paced by them)."""
+
+    feedback_topic: str
+    command_topic: str
+    answered: int = 0
+    unanswered: list[int] = field(default_factory=list)
+    #: why the replay stopped waiting for this controller ("" while it paces)
+    gave_up: str = ""
+    pending_step: int | None = None
+    pending_log_ns: int = 0
+    reply_seen: bool = False
+    misses_in_a_row: int = 0
+
+    def sent(self, step: int, log_time_ns: int) -> None:
+        """Feedback ``step`` (recorded at ``log_time_ns``) was published: its answer is awaited."""
+        self.pending_step, self.pending_log_ns, self.reply_seen = step, log_time_ns, False
+
+    def on_command(self, data: bytes) -> None:
+        """A ``drive/torque_command`` (raw CDR): the answer to the pending step, if it is that step's."""
+        if self.pending_step is not None and step_from_cdr(data, self.command_topic) == self.pending_step:
+            self.reply_seen = True
+
+    def summary(self) -> dict[str, Any]:
+        """``{"feedback_topic", "answered", "unanswered" (the first 100 steps), "unanswered_count", "gave_up"}``."""
+        return {
+            "feedback_topic": self.feedback_topic,
+            "answered": self.answered,
+            "unanswered_count": len(self.unanswered),
+            "unanswered": self.unanswered[:100],
+            "gave_up": self.gave_up,
+        }
+
+
+@dataclass
+class ReplayResult:
+    """What a replay published, and, paced by a controller's reply, what it answered."""
+
+    counts: dict[str, int]
+    #: command topic -> its controller's answers (``fast`` with a controller on the graph only)
+    replies: dict[str, Replies] = field(default_factory=dict)
+
+    @property
+    def lossless(self) -> bool:
+        """Every paced feedback step was answered."""
+        return all(not r.unanswered for r in self.replies.values())
+
+    def summary(self) -> dict[str, Any]:
+        """``{"replayed": counts}``, and ``"answered_by_controller"`` by command topic when paced."""
+        out: dict[str, Any] = {"replayed": self.counts}
+        if self.replies:
+            out["answered_by_controller"] = {t: r.summary() for t, r in sorted(self.replies.items())}
+        return out
+
+
+def _command_topic(feedback_target: str) -> str:
+    """The command topic that answers a (resolved) ``drive/feedback`` topic: the same namespace."""
+    return feedback_target[: -len(DRIVE_FEEDBACK.name)] + TORQUE_COMMAND.name
+
+
+def _foreign_publishers(node: Any, topic: str) -> list[str]:
+    """The publishers of ``topic`` other than ``node`` itself, as ``namespace/name``."""
+    me = (node.get_namespace().rstrip("/"), node.get_name())
+    out = []
+    for info in node.get_publishers_info_by_topic(topic):
+        if (info.node_namespace.rstrip("/"), info.node_name) != me:
+            out.append(f"{info.node_namespace.rstrip('/')}/{info.node_name}")
+    return out
+
+
+#: how long a fast replay waits for a feedback reader to show a command publisher (discovery announces a
+#: node's writers apart from its readers) before it takes it for a passive reader, s
+CONTROLLER_DISCOVERY_S = 2.0
+
+
+def _readers_known(
+    node: Any, replies: dict[str, Replies], pubs: dict[str, Any], first_seen: dict[tuple[str, str], float]
+) -> bool:
+    """Whether the controllers among the readers can be told. A node is announced piecemeal (its readers of
+    ``/clock`` or ``drive/info`` may be matched before its feedback reader, its writers later): every node
+    reading a replayed topic must either publish a command topic and read that feedback (a controller), or
+    have been seen for :data:`CONTROLLER_DISCOVERY_S` (``first_seen``: monotonic s, by node)."""
+    me = (node.get_namespace().rstrip("/") or "/", node.get_name())
+    now = time.monotonic()
+    readers = set()
+    for pub in pubs.values():
+        for info in node.get_subscriptions_info_by_topic(pub.topic_name):
+            readers.add((info.node_namespace.rstrip("/") or "/", info.node_name))
+    readers.discard(me)
+    controllers = {command: set(_foreign_publishers(node, command)) for command in replies}
+    for namespace, name in readers:
+        label = f"{namespace.rstrip('/')}/{name}"
+        answering = [c for c, who in controllers.items() if label in who]
+        if answering and all(pubs[replies[c].feedback_topic].get_subscription_count() > 0 for c in answering):
+            continue
+        if now - first_seen.setdefault((namespace, name), now) < CONTROLLER_DISCOVERY_S:
+            return False
+    return True
+
+
+def _await_reply(replies: Replies, executor: Any, timeout_s: float, node: Any) -> None:
+    """Spin until the controller answered ``replies.pending_step`` or ``timeout_s`` passed; book the outcome."""
+    step = replies.pending_step
+    if step is None:
+        return
+    deadline = time.monotonic() + timeout_s
+    while not replies.reply_seen and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=min(0.01, max(0.0, deadline - time.monotonic())))
+    replies.pending_step = None
+    if replies.reply_seen:
+        replies.answered += 1
+        replies.misses_in_a_row = 0
+        return
+    replies.unanswered.append(step)
+    replies.misses_in_a_row += 1
+    log = node.get_logger()
+    log.warning(f"{replies.command_topic}: no answer to step {step} of {replies.feedback_topic} within {timeout_s:g} s")
+    if not _foreign_publishers(node, replies.command_topic):
+        replies.gave_up = f"the controller left at step {step}"
+    elif replies.misses_in_a_row >= REPLY_GIVE_UP:
+        replies.gave_up = f"{REPLY_GIVE_UP} steps in a row unanswered, the last {step}"
+    if replies.gave_up:
+        log.warning(f"{replies.command_topic}: no longer paced by its reply: {replies.gave_up}")
+
+
+def replay(node: Any, bag: str | Path, options: ReplayOptions) -> ReplayResult:
+    """Publish the bag's messages through ``node``; returns the per-topic counts (over every pass) and, for a
+    fast replay paced by a controller (module docstring), its answers.
 
     Waits (bounded) until every replayed topic that has a subscriber in the
     graph is matched, then publishes. A truncated bag raises :class:`BagError`
@@ -176,6 +324,20 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
             durability=DurabilityPolicy.TRANSIENT_LOCAL,  # as the plant's writers: any reader matches
         )
         pubs[topic] = node.create_publisher(message_class(index.topics[topic]), target_topic(topic, options), qos)
+    # a fast replay's controllers: a command reader per replayed feedback topic (matched while readers are
+    # awaited; whether a controller publishes there is decided once discovery has settled)
+    replies: dict[str, Replies] = {}
+    reply_subs: list[Any] = []
+    if options.fast:
+        from traction_msgs.msg import TorqueCommand
+
+        reply_qos = QoSProfile(depth=options.depth, reliability=ReliabilityPolicy.RELIABLE)
+        for topic in sorted(selected):
+            if find(topic) is DRIVE_FEEDBACK:
+                command = _command_topic(target_topic(topic, options))
+                r = Replies(topic, command)
+                replies[command] = r
+                reply_subs.append(node.create_subscription(TorqueCommand, command, r.on_command, reply_qos, raw=True))
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     try:
@@ -184,13 +346,18 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
         # late still gets everything as long as this process is alive (see the final acks)
         need = options.wait_for_subscribers
         log = node.get_logger()
-        if need and not any(p.get_subscription_count() >= need for p in pubs.values()):
+
+        def others(pub: Any) -> int:
+            """The readers matched on ``pub`` but the replay's own command reader."""
+            return int(pub.get_subscription_count()) - (pub.topic_name in replies)
+
+        if need and not any(others(p) >= need for p in pubs.values()):
             log.info(
                 f"waiting up to {options.wait_readers_s:g} s for {need} reader(s) of any of "
                 f"{', '.join(target_topic(t, options) for t in sorted(selected))}"
             )
             deadline = time.monotonic() + options.wait_readers_s
-            while not any(p.get_subscription_count() >= need for p in pubs.values()):
+            while not any(others(p) >= need for p in pubs.values()):
                 if time.monotonic() > deadline:
                     log.warning(
                         f"no reader matched any replayed topic within {options.wait_readers_s:g} s "
@@ -201,11 +368,24 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
         settle = time.monotonic() + 0.5
         while time.monotonic() < settle:
             executor.spin_once(timeout_sec=0.02)
+        # a node is announced piecemeal: a reader that does not show itself as a controller (command publisher
+        # and feedback reader) is given CONTROLLER_DISCOVERY_S before it is taken for a passive reader
+        deadline = time.monotonic() + options.wait_readers_s + CONTROLLER_DISCOVERY_S
+        first_seen: dict[tuple[str, str], float] = {}
+        while replies and not _readers_known(node, replies, pubs, first_seen) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+        paced = _pacing(node, replies, pubs, selected, options)
+        by_feedback = {r.feedback_topic: r for r in paced.values()}
         counts: dict[str, int] = {}
         done = 0
         while options.passes == 0 or done < options.passes:
             t0_wall = time.monotonic()
             for i, m in enumerate(_window(bag, options, selected, lo_ns, hi_ns)):
+                if m.topic not in pubs:
+                    continue  # a paced controller's command topic: the controller answers, not the bag
+                for r in paced.values():  # a later step waits for the controller's answer to the last feedback
+                    if r.pending_step is not None and m.log_time_ns > r.pending_log_ns and not r.gave_up:
+                        _await_reply(r, executor, options.reply_timeout_s, node)
                 if options.fast:
                     # paced at fast_msgs_per_s: acknowledgements arrive only with the DDS
                     # heartbeats (seconds apart), so they cannot pace a fast replay
@@ -215,10 +395,16 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
                 delay = due - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)
+                answered_by = by_feedback.get(m.topic)
+                if answered_by is not None and not answered_by.gave_up:
+                    answered_by.sent(step_from_cdr(m.data, m.topic), m.log_time_ns)
                 pubs[m.topic].publish(m.data)
                 counts[m.topic] = counts.get(m.topic, 0) + 1
                 if i % 200 == 199:
                     executor.spin_once(timeout_sec=0)
+            for r in paced.values():
+                if not r.gave_up:
+                    _await_reply(r, executor, options.reply_timeout_s, node)
             done += 1
         unacked = [t for t, p in pubs.items() if not p.wait_for_all_acked(Duration(seconds=options.match_timeout_s))]
         if unacked:
@@ -226,7 +412,34 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> dict[str, int]
         end = time.monotonic() + 0.5
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
-        return counts
+        for r in paced.values():
+            if r.unanswered:
+                log.warning(
+                    f"{r.command_topic}: {len(r.unanswered)} of {r.answered + len(r.unanswered)} feedback steps "
+                    f"unanswered (first {r.unanswered[0]})"
+                )
+        return ReplayResult(counts, paced)
     finally:
+        for sub in reply_subs:
+            node.destroy_subscription(sub)
         executor.remove_node(node)
         executor.shutdown()
+
+
+def _pacing(
+    node: Any, replies: dict[str, Replies], pubs: dict[str, Any], selected: set[str], options: ReplayOptions
+) -> dict[str, Replies]:
+    """The command topics a fast replay is paced on: those another node publishes. The bag's own messages on
+    them are left out (their publisher destroyed): the controller is the command source."""
+    paced = {}
+    for command, r in replies.items():
+        controllers = _foreign_publishers(node, command)
+        if not controllers:
+            continue
+        paced[command] = r
+        for topic in sorted(selected):
+            if topic in pubs and target_topic(topic, options) == command:
+                node.destroy_publisher(pubs.pop(topic))
+                node.get_logger().info(f"{topic}: not replayed, {', '.join(controllers)} answers on {command}")
+        node.get_logger().info(f"--fast paced by the reply of {', '.join(controllers)} on {command}")
+    return paced

@@ -43,3 +43,4 @@
     watchdog:
       timeout_s: 0.01
       ramp_nm_per_s: 50000.0
+      start_grace_s: 3.0          # no command this long after the first period (or a publisher match): a fault

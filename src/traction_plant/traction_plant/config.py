@@ -72,6 +72,7 @@ PLANT_PARAMETER_DEFAULTS: dict[str, Any] = {
     "lockstep.min_subscribers": [0, 1, 0, 0],
     "watchdog.timeout_s": 0.01,
     "watchdog.ramp_nm_per_s": 50_000.0,
+    "watchdog.start_grace_s": 3.0,
 }
 
 
@@ -117,6 +118,8 @@ PLANT_PARAMETER_DESCRIPTIONS: dict[str, str] = {
     "lockstep.min_subscribers": "matched subscribers to wait for on /clock, drive/feedback, vehicle/speed, plant/state",
     "watchdog.timeout_s": "real time: commands older than this trip the watchdog",
     "watchdog.ramp_nm_per_s": "real time: torque ramp to zero after a watchdog trip",
+    "watchdog.start_grace_s": "real time: no command this long after the first period, or after a command "
+    "publisher matched if later, is a fault (no command source)",
 }
 
 
@@ -134,6 +137,7 @@ class PlantNodeSettings:
     min_subscribers: tuple[int, int, int, int]
     watchdog_timeout_s: float
     watchdog_ramp_nm_per_s: float
+    watchdog_start_grace_s: float = 3.0
 
 
 #: the inclusive range of every numeric plant parameter (validated here, declared as the ROS parameter range)
@@ -166,6 +170,7 @@ PLANT_PARAMETER_RANGES: dict[str, tuple[float, float]] = {
     "lockstep.discovery_settle_s": (0.0, 60.0),
     "watchdog.timeout_s": (1e-4, 10.0),
     "watchdog.ramp_nm_per_s": (1.0, 1e8),
+    "watchdog.start_grace_s": (0.1, 3600.0),
 }
 
 
@@ -315,5 +320,6 @@ def plant_config_from_parameters(
         min_subscribers=_min_subscribers(params),
         watchdog_timeout_s=_num(params, "watchdog.timeout_s"),
         watchdog_ramp_nm_per_s=_num(params, "watchdog.ramp_nm_per_s"),
+        watchdog_start_grace_s=_num(params, "watchdog.start_grace_s"),
     )
     return cfg, settings

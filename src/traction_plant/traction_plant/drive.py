@@ -102,6 +102,7 @@ class DriveSession:
         self.published_steps = 0  # what a supervisor drains the recorder against
         self.stepping_first_s: float | None = None
         self.first_trip_step: int | None = None  # real time: the step at which the watchdog first tripped
+        self.source_matched_s: float | None = None  # real time: when a command publisher was first matched
 
     @property
     def lockstep_mode(self) -> bool:
@@ -271,6 +272,36 @@ class DriveSession:
         if not names_known(commanders) and not waited:
             return None
         return f"command authority: {problem}" + (f"; {self.conflict}" if self.conflict else "")
+
+    def check_command_source(self, publishers: int, now_s: float) -> str | None:
+        """Real time: the fault message of a drive that no command has reached, once it is due; ``None`` before.
+
+        The start-up grace (``watchdog.start_grace_s``) counts from the first period, or from the moment a
+        publisher of the command topic was first matched if that is later (discovery of a controller started
+        after the drive): a drive never commanded by then has no command source. The fault holds the torque at
+        zero for the rest of the run, as any fault does; the summary's ``command_latency`` counts 0 answered.
+
+        Parameters
+        ----------
+        publishers
+            The matched publishers of ``drive/torque_command`` now.
+        now_s
+            Monotonic time, s.
+        """
+        first = self.stepping_first_s
+        if self.lockstep_mode or self.done or self.error or first is None or self.watchdog.latest_nm is not None:
+            return None
+        if publishers > 0 and self.source_matched_s is None:
+            self.source_matched_s = now_s
+        since = max(first, self.source_matched_s if self.source_matched_s is not None else first)
+        grace = self.settings.watchdog_start_grace_s
+        if now_s - since <= grace:
+            return None
+        seen = "no publisher of it matched" if self.source_matched_s is None else "its publisher sent none"
+        return (
+            f"no command source: no drive/torque_command {grace:g} s into the real-time run ({seen}; "
+            f"{self.latency.steps_answered} of {self.latency.steps_sent} steps answered), torque held at zero"
+        )
 
     def fail(self, message: str) -> bool:
         """A fault that ends a lockstep run (real time: the watchdog ramps the torque, the run goes on); False if

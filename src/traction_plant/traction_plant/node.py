@@ -120,6 +120,8 @@ class PlantNode(ManagedNode[DriveSession]):
         s, now = self.configured_session, time.monotonic()
         if (message := s.check_authority(endpoints_of(self, self.sub_command.topic_name), now)) is not None:
             s.on_fault(message, self)
+        if (message := s.check_command_source(self.sub_command.publisher_count, now)) is not None:
+            s.on_fault(message, self)
         if s.done or s.authority_fault_since_s is not None or not s.lockstep_mode:
             return
         try:

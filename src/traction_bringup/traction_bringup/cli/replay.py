@@ -42,6 +42,13 @@ def build(p: argparse.ArgumentParser) -> None:
         help="wait (up to --wait-readers) until a topic has N matched readers (0: do not wait)",
     )
     p.add_argument(
+        "--reply-timeout",
+        type=float,
+        default=2.0,
+        metavar="S",
+        help="--fast into a controller: the longest wait for its answer to one feedback step, s (default 2)",
+    )
+    p.add_argument(
         "--wait-readers",
         type=float,
         default=5.0,
@@ -51,7 +58,7 @@ def build(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Publish a bag's topics (raw CDR), /clock included."""
+    """Publish a bag's topics (raw CDR), /clock included; exit 1 if a controller left feedback steps unanswered."""
 
     import rclpy
 
@@ -66,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
         fast_msgs_per_s=args.fast_rate,
         wait_for_subscribers=args.wait_for_subscribers,
         wait_readers_s=args.wait_readers,
+        reply_timeout_s=args.reply_timeout,
         namespace=args.namespace,
         start_s=args.start_s,
         end_s=args.end_s,
@@ -79,9 +87,9 @@ def run(args: argparse.Namespace) -> int:
     rclpy.init(args=CLI_ARGS, signal_handler_options=SignalHandlerOptions.NO)  # SIGINT / SIGTERM: cli.main
     try:
         node = rclpy.create_node("replay", namespace=args.namespace or None)
-        counts = replay(node, args.bag, opts)
-        print(json_dumps({"replayed": counts}))
+        result = replay(node, args.bag, opts)
+        print(json_dumps(result.summary()))
         node.destroy_node()
     finally:
         rclpy.try_shutdown()
-    return 0
+    return 0 if result.lossless else 1
