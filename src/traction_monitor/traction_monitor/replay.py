@@ -33,7 +33,7 @@ so simulated time jumps back at a pass's start - ``clock=False``
 (``--no-clock``) leaves ``/clock`` to another source.
 
 Run: ``traction replay BAG [--fast | --rate R] [--start-s S] [--end-s S] [--loop [N]] [--no-clock]
-[--topics T ...] [--remap FROM:=TO ...] [--namespace NS]``.
+[--topics T ...] [--remap FROM:=TO ...] [--namespace NS] [--wait-readers S] [--reply-timeout S]``.
 """
 
 from __future__ import annotations
