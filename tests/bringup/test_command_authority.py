@@ -8,6 +8,7 @@ bag); a second lockstep plant on the domain refuses to start and names the first
 
 from __future__ import annotations
 
+import itertools
 import json
 import subprocess
 import sys
@@ -69,8 +70,8 @@ def test_a_second_commander_stops_the_lockstep_run(tmp_path: Path, ros_env: dict
 @pytest.mark.serial
 def test_a_second_lockstep_plant_on_the_domain_refuses_to_start(tmp_path: Path, ros_env: dict[str, str]) -> None:
     a = tmp_path / "a.mcap"
-    # paced by the wall clock: 13 s, so that it still runs while the second one starts
-    args = ["run", "fig6_9_active_passive", "--single-process", "--realtime", "--namespace", "/axle1", "--out", str(a)]
+    # a lockstep run of 13 001 steps (some 15 s here), so that it still runs while the second one starts
+    args = ["run", "fig6_9_active_passive", "--single-process", "--namespace", "/axle1", "--out", str(a)]
     first = subprocess.Popen(
         [EXE, *args, "--json"],
         stdout=subprocess.PIPE,
@@ -98,10 +99,20 @@ def test_a_second_lockstep_plant_on_the_domain_refuses_to_start(tmp_path: Path, 
     assert res.returncode == 2, res.stderr[-3000:] + "\n--- the first run ---\n" + first_err[-3000:]
     s = json.loads(res.stdout.splitlines()[-1])
     assert "refusing to start: another /clock publisher" in s["error"] and "/axle1/plant" in s["error"]
-    # it never stepped (its one final state only); the bag's /clock is the first run's, the domain's one clock
-    assert s["messages_recorded_per_topic"].get("/axle2/plant/state", 0) <= 1
-    assert s["messages_published_per_topic"]["/clock"] <= 1
-    assert first.returncode == 130  # the first run went on until interrupted
+    # it published nothing: its step 0 carried a /clock at t = 0 into the first run's graph, a jump back in
+    # time (the first run's bag held one /clock more than its steps)
+    assert s["messages_recorded_per_topic"].get("/axle2/plant/state", 0) == 0
+    assert s["messages_published_per_topic"].get("/clock", 0) == 0
+    assert first.returncode == 130, first_err[-3000:]  # the first run went on until interrupted
+    first_summary = json.loads(_out.splitlines()[-1])
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([a]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/clock"]
+        clocks: list[Any] = [reader.deserialize(raw, c.msgtype) for c, _t, raw in reader.messages(connections=conns)]
+    times = [m.clock.sec * 10**9 + m.clock.nanosec for m in clocks]
+    assert len(times) == first_summary["messages_published_per_topic"]["/clock"]  # exactly its own steps
+    assert all(later > earlier for earlier, later in itertools.pairwise(times)), "the first run's time went back"
 
 
 def test_a_second_drive_on_feedback_latches_controller_fault(ros_node: Any, ros_env: dict[str, str]) -> None:

@@ -181,3 +181,43 @@ def test_a_recording_of_a_replayed_lockstep_bag_keeps_its_time_base(ros_env: dic
     assert "/recorder/status" in info["topics"] and "/plant/state" in info["topics"]
     assert info["start_ns"] >= 0 and info["end_ns"] <= 3_000_000_000
     assert 2.9 <= info["duration_s"] <= 3.0, info["duration_s"]
+
+
+@pytest.mark.parametrize("time_source", ["header", "receive"])
+def test_a_wall_clock_drive_gives_a_bag_within_the_runs_wall_time(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path, time_source: str
+) -> None:
+    """An external drive stamps its feedback with its wall clock; the estimator's start-up reduced_model has a
+    zero stamp (no step yet). The bag said "1797894494.192 s (0.000 .. 1797894494.192 s log time)". Recorded
+    with ``--time-source header`` (the default) or ``receive``, its range lies within the run's wall time."""
+    import time
+
+    from traction_msgs.msg import DriveFeedback, ReducedModel
+
+    from traction_bringup.processes import NodeProcess, spin_until
+    from traction_contract import CONTROL_QOS, LATCHED_QOS
+
+    counts = follow_recorder_counts(ros_node)
+    bag = tmp_path / "wall.mcap"
+    begin_ns = time.time_ns()
+    rec = NodeProcess("traction_bringup.cli", ["record", "--out", str(bag), "--time-source", time_source], env=ros_env)
+    with rec:
+        spin_until(ros_node, lambda: ros_node.count_publishers("/recorder/status") > 0, 30, "the recorder", [rec])
+        model = ros_node.create_publisher(ReducedModel, "/estimator/reduced_model", LATCHED_QOS)
+        model.publish(ReducedModel())  # header stamp 0
+        feedback = ros_node.create_publisher(DriveFeedback, "/drive/feedback", CONTROL_QOS)
+        spin_until(ros_node, lambda: counts.get("/estimator/reduced_model", 0) >= 1, 30, "the model counted", [rec])
+        spin_until(ros_node, lambda: feedback.get_subscription_count() >= 1, 30, "the recorder on feedback", [rec])
+        for k in range(50):
+            msg = DriveFeedback(step=k)
+            now = time.time_ns()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, 10**9)
+            feedback.publish(msg)
+        spin_until(ros_node, lambda: counts.get("/drive/feedback", 0) >= 50, 30, "every feedback written", [rec])
+        assert rec.stop() == 130, rec.output()
+    end_ns = time.time_ns()
+    info = inspect_bag(bag)
+    assert info["topics"]["/estimator/reduced_model"]["count"] == 1 and info["topics"]["/drive/feedback"]["count"] == 50
+    times = [m.log_time_ns for m in read_messages(bag)]
+    assert begin_ns <= min(times) and max(times) <= end_ns, (begin_ns, min(times), max(times), end_ns)
+    assert info["duration_s"] < (end_ns - begin_ns) * 1e-9

@@ -158,10 +158,60 @@ def test_the_log_clock_keeps_one_time_base_per_bag() -> None:
     simulation-time messages ("18196 messages, 1797896370.710 s"): they go at the latest stamp written."""
     wall = 1_797_896_370_000_000_000
     clock = LogClock(TimeSource.HEADER)
-    assert clock.log_time_ns(None, wall) == 0  # before any stamped message
+    assert clock.log_time_ns(None, wall) is None  # before any stamped message: held
     assert clock.log_time_ns(2_000_000, wall + 1) == 2_000_000
+    assert clock.held_log_time_ns == 0  # simulation time: the held ones go to the graph's start
     assert clock.log_time_ns(None, wall + 2) == 2_000_000
     assert clock.log_time_ns(1_000_000, wall + 3) == 1_000_000  # a late stamp keeps its own time
     assert clock.log_time_ns(None, wall + 4) == 2_000_000  # the latest, not the last
     receive = LogClock(TimeSource.RECEIVE)
     assert [receive.log_time_ns(s, wall + i) for i, s in enumerate((None, 5))] == [wall, wall + 1]
+
+
+def test_a_message_stamped_before_the_first_step_is_never_logged_at_0_beside_wall_clock_stamps(
+    tmp_path: Path,
+) -> None:
+    """A real-time bag of an external drive stamping with its wall clock said "1797894494.192 s (0.000 ..
+    1797894494.192 s log time)": the estimator's start-up reduced_model, the first controller/status and
+    diagnostics carry a zero stamp (no step yet) and were logged at 0. They are held until the time base is
+    known: then logged at the first stamp on wall time, at 0 (the graph's start) on simulation time."""
+    from rclpy.serialization import serialize_message
+    from traction_msgs.msg import DriveFeedback, ReducedModel
+
+    from traction_monitor.bag import BagWriter, read_messages
+
+    wall = 1_797_894_494_192_000_000
+    for first_stamp, held_at in ((wall, wall), (1_000_000, 0)):
+        clock = LogClock(TimeSource.HEADER)
+        bag_path = tmp_path / f"b{first_stamp}.mcap"
+        bag = BagWriter(bag_path)
+        bag.add_topic("/estimator/reduced_model", "traction_msgs/msg/ReducedModel")
+        bag.add_topic("/drive/feedback", "traction_msgs/msg/DriveFeedback")
+
+        def record(topic: str, msg: object, stamp_ns: int, bag: BagWriter = bag, clock: LogClock = clock) -> None:
+            t = clock.log_time_ns(stamp_ns, wall)
+            if t is None:
+                bag.hold(topic, bytes(serialize_message(msg)))
+                return
+            if bag.held:
+                bag.release(clock.held_log_time_ns)
+            bag.write(topic, bytes(serialize_message(msg)), t)
+
+        record("/estimator/reduced_model", ReducedModel(), 0)
+        assert bag.counts["/estimator/reduced_model"] == 1 and bag.held  # counted (a supervisor drains on it)
+        for k in range(3):
+            fb = DriveFeedback(step=k)
+            record("/drive/feedback", fb, first_stamp + k * 1_000_000)
+        record("/estimator/reduced_model", ReducedModel(), 0)  # a zero stamp later: the latest on wall time
+        bag.close()
+        info = inspect_bag(bag_path)
+        assert info["message_count"] == 5
+        got = sorted(m.log_time_ns for m in read_messages(bag_path))
+        later = first_stamp + 2_000_000 if first_stamp == wall else 0
+        assert got == sorted([held_at, first_stamp, first_stamp + 1_000_000, first_stamp + 2_000_000, later])
+    # nothing stamped after 0 ever came: the held messages are written at close, at 0
+    only = BagWriter(tmp_path / "only.mcap")
+    only.add_topic("/estimator/reduced_model", "traction_msgs/msg/ReducedModel")
+    only.hold("/estimator/reduced_model", bytes(serialize_message(ReducedModel())))
+    only.close()
+    assert inspect_bag(tmp_path / "only.mcap")["message_count"] == 1

@@ -73,6 +73,26 @@ def test_another_clock_publisher_refuses_the_start_and_is_named() -> None:
     assert not s.started
 
 
+def test_a_start_refused_for_another_time_owner_publishes_no_step() -> None:
+    """The plant that lost the race for a domain's /clock published its step 0 - a /clock at t = 0 in the
+    middle of the winner's run (9002 /clock for 9001 steps in its bag). A refused drive publishes nothing; a
+    drive that stops before its start for another reason still publishes the step it stopped at."""
+    s = _session()
+    io = FakeIO(s)
+    t = T0 + 5.0
+    s.readiness(True, t)
+    clocks = [Endpoint("/axle1/plant", "p1"), Endpoint("/axle2/plant", "p2")]
+    with pytest.raises(LockstepError) as refused:
+        s.try_start(t + 1.0, True, lambda: clocks, "/axle1/plant", 7)
+    s.on_fault(str(refused.value), io)
+    assert [e for e in io.events if e[0] == "step"] == [] and s.published_steps == 0
+    assert ("end", 1) in io.events and s.error.startswith("lockstep: refusing to start: another /clock publisher")
+    timed_out = _session()
+    io = FakeIO(timed_out)
+    timed_out.on_fault("lockstep: no controller", io)
+    assert [e for e in io.events if e[0] == "step"] == [("step", 0)]
+
+
 def test_commands_advance_the_simulation_like_a_bare_simulator() -> None:
     s = _started()
     ref = Simulator(s.cfg)

@@ -203,6 +203,8 @@ class BagWriter:
         self._closed = False
         self.first_ns: int | None = None
         self.last_ns: int | None = None
+        #: messages counted but not yet written: their log time is not known yet (:meth:`hold`)
+        self.held: list[tuple[str, bytes]] = []
 
     def add_topic(self, topic: str, type_name: str, qos: str | None = None) -> None:
         """Register ``topic`` with ``pkg/msg/Type`` (idempotent)."""
@@ -226,10 +228,28 @@ class BagWriter:
         )
         self._types[topic] = type_name
 
+    def hold(self, topic: str, data: bytes) -> None:
+        """Count one raw CDR message now and write it at :meth:`release` (or at :meth:`close`, at log time 0):
+        its log time waits for the graph's time base (:class:`traction_monitor.recording.LogClock`)."""
+        if self._closed:
+            raise BagError(f"bag {self.path} is closed")
+        self.held.append((topic, data))
+        self.counts[topic] += 1
+
+    def release(self, log_time_ns: int) -> None:
+        """Write the held messages, in the order they came, at ``log_time_ns``."""
+        held, self.held = self.held, []
+        for topic, data in held:
+            self._add(topic, data, log_time_ns, None)
+
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         """Append one raw CDR message."""
         if self._closed:
             raise BagError(f"bag {self.path} is closed")
+        self._add(topic, data, log_time_ns, publish_time_ns)
+        self.counts[topic] += 1
+
+    def _add(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None) -> None:
         self._writer.add_message(
             channel_id=self._channels[topic],
             log_time=log_time_ns,
@@ -238,7 +258,6 @@ class BagWriter:
             sequence=self._sequence,
         )
         self._sequence += 1
-        self.counts[topic] += 1
         if self.first_ns is None:
             self.first_ns = log_time_ns
         self.last_ns = log_time_ns
@@ -247,7 +266,10 @@ class BagWriter:
         """Write the summary (statistics, indexes, rosbag2 metadata) and close. Idempotent."""
         if self._closed:
             return
-        self._closed = True
+        try:
+            self.release(0)  # no time base came (nothing stamped after t = 0): their stamps, 0
+        finally:
+            self._closed = True
         try:
             self._writer.add_metadata(
                 "rosbag2",

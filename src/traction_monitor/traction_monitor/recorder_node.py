@@ -123,7 +123,13 @@ class RecorderNode(ManagedNode[Recording]):
         bag, clock = self.configured_session.bag, self._log_clock
 
         def write(data: bytes) -> None:
-            bag.write(topic, data, clock.log_time_ns(stamp_ns_from_cdr(data) if stamped else None, time.time_ns()))
+            log_time_ns = clock.log_time_ns(stamp_ns_from_cdr(data) if stamped else None, time.time_ns())
+            if log_time_ns is None:
+                bag.hold(topic, data)  # counted now, written once the time base is known
+                return
+            if bag.held:
+                bag.release(clock.held_log_time_ns)
+            bag.write(topic, data, log_time_ns)
 
         return write
 

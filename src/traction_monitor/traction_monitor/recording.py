@@ -133,14 +133,25 @@ def offered_depth(topic: str, discovered: int, transient_local: bool) -> int:
     return 1 if transient_local else 10
 
 
+#: header stamps from here on are wall-clock time (2001-09-09 in ns since the epoch): a graph on wall time
+#: (an external drive stamping with its clock); below it, simulation time, which starts at 0
+WALL_CLOCK_NS = 10**18
+
+
 class LogClock:
     """The log time of each recorded message: one time base per bag (module docstring).
+
+    A message stamped 0 (published before the graph's first step: the estimator's start-up
+    ``reduced_model``, the first ``controller/status``) or without a header, before any message stamped
+    later than 0, waits (:meth:`log_time_ns` returns ``None``: the caller holds it): once the first later
+    stamp comes, it is logged at 0 if that stamp is simulation time (the graph's start) and at that first
+    stamp if it is wall-clock time (:data:`WALL_CLOCK_NS`) - never at 0 beside wall-clock stamps.
 
     Parameters
     ----------
     source
-        ``HEADER``: a stamped message at its stamp, one without a header at the latest stamp written so far
-        (0 before the first); ``RECEIVE``: every message at its receive time.
+        ``HEADER``: a stamped message at its stamp, one without a header at the latest stamp written so far;
+        ``RECEIVE``: every message at its receive time.
     """
 
     def __init__(self, source: TimeSource) -> None:
@@ -148,13 +159,25 @@ class LogClock:
         #: the latest header stamp written, ns
         self.latest_stamp_ns = 0
 
-    def log_time_ns(self, stamp_ns: int | None, receive_ns: int) -> int:
+    @property
+    def wall_clock(self) -> bool:
+        """The graph's stamps are wall-clock time."""
+        return self.latest_stamp_ns >= WALL_CLOCK_NS
+
+    @property
+    def held_log_time_ns(self) -> int:
+        """Where the held messages go once the time base is known: 0 (simulation time), else the first stamp."""
+        return self.latest_stamp_ns if self.wall_clock else 0
+
+    def log_time_ns(self, stamp_ns: int | None, receive_ns: int) -> int | None:
         """The log time of a message with header stamp ``stamp_ns`` (``None``: it has none) received at
-        ``receive_ns``."""
+        ``receive_ns``; ``None`` while the time base is not known (the message is to be held)."""
         if self.source is TimeSource.RECEIVE:
             return receive_ns
-        if stamp_ns is None:
-            return self.latest_stamp_ns
+        if not stamp_ns:  # no header, or a stamp of 0: no step yet
+            if self.latest_stamp_ns == 0:
+                return None
+            return self.latest_stamp_ns if stamp_ns is None or self.wall_clock else 0
         self.latest_stamp_ns = max(self.latest_stamp_ns, stamp_ns)
         return stamp_ns
 

@@ -103,6 +103,7 @@ class DriveSession:
         self.stepping_first_s: float | None = None
         self.first_trip_step: int | None = None  # real time: the step at which the watchdog first tripped
         self.source_matched_s: float | None = None  # real time: when a command publisher was first matched
+        self.refused_start = False  # lockstep: another /clock publisher was found at the start
 
     @property
     def lockstep_mode(self) -> bool:
@@ -195,6 +196,7 @@ class DriveSession:
             return None
         refusal = foreign_clocks(clock_publishers(), me, domain_id)
         if refusal is not None:
+            self.refused_start = True  # another node owns the domain's time: this drive publishes nothing
             raise LockstepError(refusal)
         self.started = True
         matched_s, first_s = self.waited_s(now_s)
@@ -370,14 +372,16 @@ class DriveSession:
 
     def on_fault(self, message: str, io: DriveIO) -> None:
         """A fault (:meth:`fail`): lockstep stops the run with the torque ramped to zero, every step published
-        (before the start: the step it stopped at); real time reports it and ramps on under the watchdog."""
+        (before the start: the step it stopped at, unless the start was refused for another time owner, whose
+        graph a ``/clock`` at t = 0 would send back in time); real time reports it and ramps on under the
+        watchdog."""
         if not self.fail(message):
             return
         io.logger.error(message)
         if not self.lockstep_mode:
             io.report_health()
             return
-        if not self.started:
+        if not self.started and not self.refused_start:
             io.publish_step()
         self.ramp(io.publish_step)
         self.finish(io)

@@ -13,6 +13,13 @@ def build(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, help="output .mcap file")
     p.add_argument("--topics", nargs="*", default=[], help="topics to record (default: all)")
     p.add_argument("--namespace", default="", help="ROS namespace of the graph")
+    p.add_argument(
+        "--time-source",
+        choices=("header", "receive"),
+        default="header",
+        help="log time: the message's header stamp (default; one without a step yet waits for the graph's "
+        "time base) or its receive time",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -20,7 +27,7 @@ def run(args: argparse.Namespace) -> int:
     from traction_monitor.recorder_node import main as recorder_main
 
     output_file(args.out)
-    ros_args = ["--ros-args", "-p", f"output:={args.out}"]
+    ros_args = ["--ros-args", "-p", f"output:={args.out}", "-p", f"time_source:={args.time_source}"]
     if args.topics:
         ros_args += ["-p", f"topics:=[{','.join(args.topics)}]"]
     if args.namespace:
