@@ -92,6 +92,13 @@ def test_a_minimal_default_qos_drive_connects_to_the_estimator_controller_and_mo
             return st is not None and {kv.key: kv.value for kv in st.values}.get("samples") == "200"
 
         spin_until(ros_node, monitored, 20, "the monitor's 200 virtual samples", procs)
+        # it reads what its source needs: a real drive never publishes plant/state (it was subscribed)
+        readers = {
+            (i.node_namespace, i.node_name) for i in ros_node.get_subscriptions_info_by_topic("/axle1/plant/state")
+        }
+        assert ("/axle1", "monitor") not in readers, readers
+        inputs = ros_node.get_subscriptions_info_by_topic("/axle1/estimator/virtual_sensors")
+        assert ("/axle1", "monitor") in {(i.node_namespace, i.node_name) for i in inputs}  # its readers are known
 
         # the drive has gone silent: the controller's feedback timeout (0.5 s) latches FAULT, said on /diagnostics
         def faulted() -> bool:

@@ -4,6 +4,8 @@
   ros__parameters:
     # where the shaft torques come from: plant (plant/state) or virtual (estimator/virtual_sensors)
     source: plant
+    # source virtual: also read plant/state for a simulation's slip and gradient labels (false on a vehicle)
+    simulation_labels: false
     # the axle's name in the damage state file and hardware_id ('' = from the namespace: /axle2 -> axle2)
     axle: ''
     # JSON file the run's Miner damage is added to, per axle, across runs ('' = none)

@@ -1,6 +1,7 @@
 """Monitor node: the rclpy adapter of :class:`traction_monitor.session.MonitorSession`.
 
-Subscribes ``plant/state`` (or ``estimator/virtual_sensors`` with ``source: virtual``), ``estimator/reduced_model``
+Subscribes ``plant/state`` (or ``estimator/virtual_sensors`` with ``source: virtual``, and ``plant/state`` for
+labels only with ``simulation_labels: true``), ``estimator/reduced_model``
 and ``controller/status``; publishes once per ``publish_period_s`` (latched) ``monitor/load_spectrum`` (Fig. 8.5a),
 ``monitor/gradient_spectrum`` (Fig. 8.5b), ``monitor/load_cycles`` (rainflow cycles of T67 over wheel slip,
 Fig. 8.4) and ``/diagnostics`` (maintenance findings and the monitor's health). Samples are buffered in the
@@ -58,8 +59,8 @@ class MonitorNode(ManagedNode[MonitorSession]):
             self.follow(tc.PLANT_STATE, self._on_state, tc.INPUT_QOS.depth, raw=True)
         else:
             self.follow(tc.VIRTUAL_SENSORS, self._on_virtual, tc.INPUT_QOS.depth, decode=Decode.CDR)
-            # a simulation's labels; none on a vehicle
-            self.follow(tc.PLANT_STATE, self._on_label, tc.INPUT_QOS.depth, raw=True)
+            if settings.simulation_labels:  # a vehicle has no plant/state: nothing subscribed it does not need
+                self.follow(tc.PLANT_STATE, self._on_label, tc.INPUT_QOS.depth, raw=True)
             self.follow(
                 tc.VEHICLE_SPEED, self._on_speed, tc.COMMAND_SUB_QOS.depth, history=False, decode=Decode.SCALARS
             )

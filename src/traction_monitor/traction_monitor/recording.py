@@ -22,7 +22,8 @@ subscribe and how:
   ``std_msgs/Header`` or ``builtin_interfaces/Time`` (simulation time in simulated runs); a
   message without one (the recorder's own ``recorder/status``, a lifecycle transition event)
   is logged at the latest stamp written so far, so that a bag has one time base whatever
-  it holds; ``time_source: receive`` logs every message at its receive time.
+  it holds (one stamped 0 or unstamped before the first later stamp waits for the time base:
+  :class:`LogClock`); ``time_source: receive`` logs every message at its receive time.
 """
 
 from __future__ import annotations

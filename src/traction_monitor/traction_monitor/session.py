@@ -79,6 +79,9 @@ class MonitorSettings:
     """Validated monitor parameters."""
 
     source: Source = Source.PLANT
+    #: ``source: virtual`` in a simulation: the slip and gradient labels from ``plant/state`` too (a vehicle has
+    #: no ``plant/state``: its labels come from ``vehicle/speed`` and ``drive/info``)
+    simulation_labels: bool = False
     axle: str = "axle1"
     damage_state_file: str = ""
     publish_period_s: float = 1.0
@@ -106,6 +109,10 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "source": (
         "plant",
         "where the shaft torques come from: plant (plant/state) or virtual (estimator/virtual_sensors)",
+    ),
+    "simulation_labels": (
+        False,
+        "source virtual: also read plant/state for a simulation's slip and gradient labels (false on a vehicle)",
     ),
     "axle": ("", "the axle's name in the damage state file and hardware_id ('' = from the namespace: /axle2 -> axle2)"),
     "damage_state_file": ("", "JSON file the run's Miner damage is added to, per axle, across runs ('' = none)"),
