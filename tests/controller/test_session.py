@@ -206,3 +206,43 @@ def test_every_state_has_the_severity_its_transition_is_logged_at() -> None:
 
     assert set(STATE_LEVEL) == set(State)
     assert STATE_LEVEL[State.GO] is Level.OK and STATE_LEVEL[State.FAULT] is Level.ERROR
+
+
+def test_a_drive_info_of_another_period_or_drivetrain_is_a_fault_naming_both() -> None:
+    """A republished drive/info with control_period_s 0.002 (against dt_s 0.001), another drivetrain name and
+    r_w' 0.95 gave no log, no diagnostic and no state change."""
+    from traction_runtime.findings import Level
+
+    s = ControllerSession(_values())
+    assert s.on_info(4.0, 0.575, "branched", 1e-3) is None  # the drive the controller is designed for
+    s.on_speed(0, 5.0)
+    s.on_feedback(0, 0.0, 40.0, 0.0)
+    line = s.on_info(4.0, 0.575, "branched", 2e-3)
+    assert line == "drive/info: control_period_s 0.002 s, but the controller's dt_s is 0.001 s"
+    assert s.core.state is State.FAULT and s.core.cause == line
+    assert s.findings()[0].level is Level.ERROR and line in s.findings()[0].message
+    torques = []
+    for k in range(1, 1000):  # FAULT ramps the command to zero
+        s.on_speed(k, 5.0)
+        torques.append(abs(s.on_feedback(k, k * 1e-3, 40.0, 0.0)[-1].torque_nm))
+    assert torques[-1] == 0.0 and all(b <= a for a, b in itertools.pairwise(torques))
+    other = ControllerSession(_values())
+    line = other.on_info(4.0, 0.575, "my_locomotive", 1e-3)
+    assert line == "drive/info: drivetrain 'my_locomotive', but the controller is designed for 'branched' (drivetrain)"
+    assert other.core.state is State.FAULT
+
+
+def test_a_wear_change_in_drive_info_is_taken_and_said() -> None:
+    s = ControllerSession(_values())
+    assert s.on_info(4.0, 0.575, "branched", 1e-3) is None
+    s.on_speed(0, 5.0)
+    s.on_feedback(0, 0.0, 40.0, 0.0)
+    line = s.on_info(4.0, 0.95 * 0.575, "branched", 1e-3)
+    assert line == (
+        f"drive/info changed at step {s.step}: wheel radius 0.5750 -> {0.95 * 0.575:.4f} m, gear ratio 4 -> 4 "
+        "(the slip reference uses them from now on)"
+    )
+    assert s.wheel_radius_m == pytest.approx(0.54625) and s.core.state is not State.FAULT
+    assert s.on_info(4.0, 0.95 * 0.575, "", 0.0) is None  # unchanged, and an unstated series or period is no fault
+    assert s.on_info(4.0, 0.95 * 0.575, "branched+absorber", 1e-3) is None  # a variant of the series (Fig. 6.20)
+    assert s.findings()[0].level.name != "ERROR"

@@ -143,3 +143,50 @@ def test_a_followers_readers_carry_no_qos_event_handlers_through_a_resubscriptio
     pub.publish(DriveFeedback(step=7))
     spin_until(ros_node, lambda: bool(got), 30, "a message through the new reader")
     assert got[0].step == 7
+
+
+def test_a_drive_info_with_another_period_mid_run_is_a_controller_fault_naming_both(
+    ros_node: Any, ros_env: dict[str, str]
+) -> None:
+    """A republished drive/info with control_period_s 0.002 against the controller's dt_s 0.001 was accepted
+    silently. Now the controller latches FAULT naming both values: /diagnostics ERROR, controller/status FAULT."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from traction_msgs.msg import ControllerStatus, DriveTrainInfo
+
+    from traction_bringup.processes import NodeProcess, spin_until
+    from traction_contract import LATCHED_QOS, STATUS_QOS
+
+    diags: dict[str, Any] = {}
+    ros_node.create_subscription(
+        DiagnosticArray, "/diagnostics", lambda m: diags.update({s.name: s for s in m.status}), STATUS_QOS
+    )
+    states: list[int] = []
+    ros_node.create_subscription(
+        ControllerStatus, "/axle1/controller/status", lambda m: states.append(m.state), LATCHED_QOS
+    )
+    drive = MinimalDrive(ros_node)
+    ns = ["--ros-args", "-r", "__ns:=/axle1", "-p", "feedback_timeout_s:=0.0"]
+    with NodeProcess("traction_controller.node", ns, env=ros_env, name="controller") as ctrl:
+        spin_until(ros_node, lambda: drive.feedback.get_subscription_count() >= 1, 60, "the controller", [ctrl])
+        spin_until(ros_node, lambda: drive.info.get_subscription_count() >= 1, 60, "its drive/info reader", [ctrl])
+        for k in range(50):
+            drive.step(k)
+
+            def answered(k: int = k) -> bool:
+                return k in drive.commands
+
+            spin_until(ros_node, answered, 10, f"step {k} answered", [ctrl])
+        drive.info.publish(
+            DriveTrainInfo(drivetrain="branched", gear_ratio=4.0, wheel_radius_m=0.575, control_period_s=0.002)
+        )
+        want = "drive/info: control_period_s 0.002 s, but the controller's dt_s is 0.001 s"
+
+        def faulted() -> bool:
+            st = diags.get("/axle1/controller: controller")
+            return st is not None and st.level == b"\x02" and want in st.message
+
+        spin_until(ros_node, faulted, 20, "the controller's FAULT naming both periods", [ctrl])
+        fault = ControllerStatus.STATE_FAULT
+        spin_until(ros_node, lambda: bool(states) and states[-1] == fault, 10, "controller/status FAULT", [ctrl])
+        ctrl.stop()
+        assert f"FAULT: {want}" in ctrl.output()

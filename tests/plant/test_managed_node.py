@@ -95,3 +95,48 @@ def test_a_managed_nodes_log_reaches_console_and_rosout_with_its_call_site(
     # activation settled the heap: what start-up left is frozen, out of the run's full collections' scans
     before, after = out["frozen"]
     assert before == 0 and after > 10_000, out["frozen"]
+
+
+def test_a_node_configured_again_keeps_the_earlier_sessions_in_its_summary() -> None:
+    """After cleanup and configure, the controller's exit summary counted only the steps since then. The
+    summary is the current session's, and the earlier ones are kept beside it (``earlier_configurations``)."""
+    import rclpy
+    from rclpy.context import Context
+
+    from traction_runtime.lifecycle import ManagedNode
+
+    class Counted:
+        def __init__(self, steps: int) -> None:
+            self.steps = steps
+
+        def findings(self) -> list[Any]:
+            return []
+
+        def summary(self) -> dict[str, Any]:
+            return {"steps": self.steps}
+
+    class Probe(ManagedNode[Any]):
+        built = 0
+
+        def configure_node(self) -> None:
+            Probe.built += 1
+            self.session = Counted(100 * Probe.built)
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = Probe("probe", context=ctx, parameter_overrides=[])
+        assert node.summary() == {"error": "", "exit_code": 0}  # never configured
+        node.trigger_configure()
+        assert node.summary() == {"steps": 100, "error": "", "exit_code": 0}
+        node.trigger_cleanup()
+        node.trigger_configure()
+        assert node.summary() == {
+            "steps": 200,
+            "earlier_configurations": [{"steps": 100}],
+            "error": "",
+            "exit_code": 0,
+        }
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)

@@ -22,6 +22,7 @@ from traction_msgs.msg import DriveFeedback, DriveTrainInfo, ReducedModel, Torqu
 import traction_contract as tc
 from traction_contract import convert
 from traction_contract.errors import ParameterError
+from traction_controller.core import State
 from traction_controller.session import PARAMETERS, RANGES, RUNTIME_PARAMETERS, STATE_LEVEL, Answer, ControllerSession
 from traction_runtime.follow import Decode, endpoints_of
 from traction_runtime.lifecycle import ManagedNode
@@ -93,7 +94,17 @@ class ControllerNode(ManagedNode[ControllerSession]):
                 self._publish_status()
 
     def _on_info(self, m: DriveTrainInfo) -> None:
-        self.configured_session.on_info(float(m.gear_ratio), float(m.wheel_radius_m))
+        s = self.configured_session
+        was = s.core.state
+        line = s.on_info(float(m.gear_ratio), float(m.wheel_radius_m), str(m.drivetrain), float(m.control_period_s))
+        if line is None:
+            return
+        if s.core.state is State.FAULT and was is not State.FAULT:
+            self.get_logger().error(f"FAULT: {line}")
+            self._publish_status()
+            self._diagnose()
+        elif s.core.state is not State.FAULT:
+            self.get_logger().info(line)
 
     def _on_model(self, m: ReducedModel) -> None:
         rw, cr = float(m.wheel_radius_ratio), float(m.rubber_stiffness_ratio)

@@ -311,11 +311,49 @@ class ControllerSession:
         self._state_seen = core.state
         return Answer(step, torque, bool(core.saturated) and core.state is not State.FAULT, changed, tag)
 
-    def on_info(self, gear_ratio: float, wheel_radius_m: float) -> None:
-        """``drive/info``: the drive's gear ratio and wheel radius (ignored unless both are positive)."""
-        if gear_ratio > 0 and wheel_radius_m > 0:
-            self.gear_ratio, self.wheel_radius_m = float(gear_ratio), float(wheel_radius_m)
-            self.info_received = True
+    def on_info(
+        self, gear_ratio: float, wheel_radius_m: float, drivetrain: str = "", control_period_s: float = 0.0
+    ) -> str | None:
+        """``drive/info``, at the start or republished mid-run.
+
+        Parameters
+        ----------
+        gear_ratio, wheel_radius_m
+            The drive's gear ratio and wheel radius (taken when both are positive): a change (wear, a wheel
+            reprofiled) is taken and said.
+        drivetrain, control_period_s
+            The drive-train series (``SERIES+VARIANT`` for a variant of it, as ``branched+absorber``) and the
+            drive's control period (``""`` / 0: not stated). Another series than
+            the controller's design stage (parameter ``drivetrain``) or another period than its ``dt_s`` latches
+            FAULT naming both values: the modal state design and the discrete filters hold for those only.
+
+        Returns
+        -------
+        str or None
+            The line to log: the FAULT's cause, or the change taken; ``None`` if nothing changed.
+        """
+        mine, period = str(self.values["drivetrain"]), float(self.values["dt_s"])
+        cause = None
+        if drivetrain and drivetrain.split("+", 1)[0] != mine:  # SERIES+VARIANT: e.g. a mechanical absorber added
+            cause = f"drive/info: drivetrain {drivetrain!r}, but the controller is designed for {mine!r} (drivetrain)"
+        elif control_period_s > 0 and not math.isclose(control_period_s, period, rel_tol=1e-9):
+            cause = f"drive/info: control_period_s {control_period_s:g} s, but the controller's dt_s is {period:g} s"
+        if cause is not None:
+            if self.core.state is not State.FAULT:
+                self.fault(cause)
+            return cause
+        if not (gear_ratio > 0 and wheel_radius_m > 0):
+            return None
+        before = (self.gear_ratio, self.wheel_radius_m)
+        changed = self.info_received and before != (gear_ratio, wheel_radius_m)
+        self.gear_ratio, self.wheel_radius_m = float(gear_ratio), float(wheel_radius_m)
+        self.info_received = True
+        if not changed:
+            return None
+        return (
+            f"drive/info changed at step {self.step}: wheel radius {before[1]:.4f} -> {wheel_radius_m:.4f} m, "
+            f"gear ratio {before[0]:g} -> {gear_ratio:g} (the slip reference uses them from now on)"
+        )
 
     def fault(self, cause: str) -> None:
         """Latch FAULT with ``cause`` (a second drive, an exception at the node's boundary)."""

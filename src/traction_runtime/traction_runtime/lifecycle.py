@@ -86,9 +86,8 @@ S = TypeVar("S", bound=Session)
 class ManagedNode(LifecycleNode, ParameterTable, Generic[S]):
     """Lifecycle node with the project's transition semantics (module docstring).
 
-    Subclasses implement :meth:`configure_node` and, where needed, the other
-    ``*_node`` hooks; they never override the ``on_*`` callbacks themselves.
-    ``S`` is the type of the node's ROS-free core, :attr:`session` (built by *configure*).
+    Subclasses implement :meth:`configure_node` and, where needed, the other ``*_node`` hooks, never the
+    ``on_*`` callbacks. ``S`` is the type of the node's ROS-free core, :attr:`session` (built by *configure*).
     """
 
     #: the node's core, built by :meth:`configure_node` (``None`` before)
@@ -114,6 +113,7 @@ class ManagedNode(LifecycleNode, ParameterTable, Generic[S]):
         #: the reason of the last failed transition or fault ("" if none)
         self.last_error = ""
         self.exit_code = 0
+        self.earlier_configurations: list[dict[str, Any]] = []  # summaries of the sessions configured before
         self._error_pending = False
         self._followers: list[Follower] = []
         self.add_pre_set_parameters_callback(self._coerce_sets)  # run-time sets: an integer for a float
@@ -171,9 +171,10 @@ class ManagedNode(LifecycleNode, ParameterTable, Generic[S]):
         self.publish_findings(self.health(), stamp)
 
     def summary(self) -> dict[str, Any]:
-        """The session's summary (or :attr:`UNCONFIGURED_SUMMARY`), its ``error`` or the last failed
-        transition's, and the exit code."""
+        """The current session's summary (or :attr:`UNCONFIGURED_SUMMARY`), its ``error`` or the last failed
+        transition's, the exit code, and the earlier sessions' summaries (``earlier_configurations``, if any)."""
         out = dict(self.session.summary() if self.session is not None else self.UNCONFIGURED_SUMMARY)
+        out.update({"earlier_configurations": self.earlier_configurations} if self.earlier_configurations else {})
         return {**out, "error": out.get("error") or self.last_error, "exit_code": self.exit_code}
 
     # --- entities -----------------------------------------------------------------------------
@@ -332,6 +333,8 @@ class ManagedNode(LifecycleNode, ParameterTable, Generic[S]):
 
     # --- the rclpy lifecycle callbacks --------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self.session is not None:  # configured again: the summary keeps what the earlier session did
+            self.earlier_configurations.append(dict(self.session.summary()))
         self._release()
         self._error_pending = False
         try:
