@@ -21,12 +21,15 @@ from traction_bringup.cli import (
     identify,
     inspect,
     interfaces,
+    lifecycle,
     modes,
+    param,
     record,
     replay,
     report,
     run,
     scenarios,
+    trigger,
     watch,
 )
 from traction_bringup.cli._common import Handler
@@ -50,6 +53,9 @@ COMMANDS: dict[str, ModuleType] = {
     "damping-limit": damping_limit,
     "estimate": estimate,
     "campaign": campaign,
+    "lifecycle": lifecycle,
+    "param": param,
+    "trigger": trigger,
 }
 
 
