@@ -134,7 +134,7 @@ def offered_depth(topic: str, discovered: int, transient_local: bool) -> int:
     return 1 if transient_local else 10
 
 
-#: header stamps from here on are wall-clock time (2001-09-09 in ns since the epoch): a graph on wall time
+#: header stamps from here on are wall-clock time (10**18 ns after the epoch: September 2001): a graph on wall time
 #: (an external drive stamping with its clock); below it, simulation time, which starts at 0
 WALL_CLOCK_NS = 10**18
 
