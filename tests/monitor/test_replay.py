@@ -451,11 +451,10 @@ def test_a_controller_that_stops_answering_is_named_and_no_longer_waited_for() -
     from traction_monitor.replay import REPLY_GIVE_UP, ReplayResult, Replies, _await_reply
 
     warnings: list[str] = []
-    present = [SimpleNamespace(node_namespace="/", node_name="controller")]
+    present = [SimpleNamespace(node_namespace="/", node_name="controller", endpoint_gid=bytes(16))]
     node = SimpleNamespace(
         get_logger=lambda: SimpleNamespace(warning=warnings.append),
-        get_namespace=lambda: "/",
-        get_name=lambda: "replay",
+        get_fully_qualified_name=lambda: "/replay",
         get_publishers_info_by_topic=lambda topic: present,
     )
     r = Replies("/drive/feedback", "/drive/torque_command")

@@ -224,13 +224,12 @@ def _command_topic(feedback_target: str) -> str:
 
 
 def _foreign_publishers(node: Any, topic: str) -> list[str]:
-    """The publishers of ``topic`` other than ``node`` itself, as ``namespace/name``."""
-    me = (node.get_namespace().rstrip("/"), node.get_name())
-    out = []
-    for info in node.get_publishers_info_by_topic(topic):
-        if (info.node_namespace.rstrip("/"), info.node_name) != me:
-            out.append(f"{info.node_namespace.rstrip('/')}/{info.node_name}")
-    return out
+    """The fully-qualified names of the nodes other than ``node`` that publish ``topic``
+    (:func:`traction_runtime.follow.endpoints_of`)."""
+    from traction_runtime.follow import endpoints_of
+
+    me = node.get_fully_qualified_name()
+    return [e.node for e in endpoints_of(node, topic) if e.node != me]
 
 
 #: how long a fast replay waits for a feedback reader to show a command publisher (discovery announces a
@@ -238,27 +237,24 @@ def _foreign_publishers(node: Any, topic: str) -> list[str]:
 CONTROLLER_DISCOVERY_S = 2.0
 
 
-def _readers_known(
-    node: Any, replies: dict[str, Replies], pubs: dict[str, Any], first_seen: dict[tuple[str, str], float]
-) -> bool:
+def _readers_known(node: Any, replies: dict[str, Replies], pubs: dict[str, Any], first_seen: dict[str, float]) -> bool:
     """Whether the controllers among the readers can be told. A node is announced piecemeal (its readers of
     ``/clock`` or ``drive/info`` may be matched before its feedback reader, its writers later): every node
     reading a replayed topic must either publish a command topic and read that feedback (a controller), or
     have been seen for :data:`CONTROLLER_DISCOVERY_S` (``first_seen``: monotonic s, by node)."""
-    me = (node.get_namespace().rstrip("/") or "/", node.get_name())
     now = time.monotonic()
-    readers = set()
-    for pub in pubs.values():
-        for info in node.get_subscriptions_info_by_topic(pub.topic_name):
-            readers.add((info.node_namespace.rstrip("/") or "/", info.node_name))
-    readers.discard(me)
+    readers = {
+        f"{info.node_namespace.rstrip('/')}/{info.node_name}"  # fully qualified, as endpoints_of names publishers
+        for pub in pubs.values()
+        for info in node.get_subscriptions_info_by_topic(pub.topic_name)
+    }
+    readers.discard(node.get_fully_qualified_name())
     controllers = {command: set(_foreign_publishers(node, command)) for command in replies}
-    for namespace, name in readers:
-        label = f"{namespace.rstrip('/')}/{name}"
-        answering = [c for c, who in controllers.items() if label in who]
+    for reader in readers:
+        answering = [c for c, who in controllers.items() if reader in who]
         if answering and all(pubs[replies[c].feedback_topic].get_subscription_count() > 0 for c in answering):
             continue
-        if now - first_seen.setdefault((namespace, name), now) < CONTROLLER_DISCOVERY_S:
+        if now - first_seen.setdefault(reader, now) < CONTROLLER_DISCOVERY_S:
             return False
     return True
 
@@ -371,7 +367,7 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> ReplayResult:
         # a node is announced piecemeal: a reader that does not show itself as a controller (command publisher
         # and feedback reader) is given CONTROLLER_DISCOVERY_S before it is taken for a passive reader
         deadline = time.monotonic() + options.wait_readers_s + CONTROLLER_DISCOVERY_S
-        first_seen: dict[tuple[str, str], float] = {}
+        first_seen: dict[str, float] = {}
         while replies and not _readers_known(node, replies, pubs, first_seen) and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.02)
         paced = _pacing(node, replies, pubs, selected, options)
