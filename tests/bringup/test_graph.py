@@ -17,7 +17,15 @@ EXE = str(Path(sys.executable).parent / "traction")
 
 def test_the_shipped_graph_files_load_and_describe_the_shapes() -> None:
     names = [n for n, _ in list_graphs()]
-    assert names == ["embedded", "onboard", "onboard_split", "one_per_node"]
+    assert names == ["control_unit", "embedded", "onboard", "onboard_split", "one_per_node"]
+    # the onboard shape without its drive: an external drive's control unit, the monitor on the virtual sensors
+    unit = load_graph("control_unit")
+    assert {p.name: [n.kind for n in p.nodes] for p in unit.processes} == {
+        "control_unit": ["controller", "estimator"],
+        "diagnostics": ["monitor", "recorder"],
+    }
+    assert unit.external_drive and not load_graph("onboard").external_drive
+    assert set(unit.single_axle()) == {"estimator", "controller", "monitor", "recorder"}
     onboard = load_graph("onboard")
     shape = {p.name: [n.kind for n in p.nodes] for p in onboard.processes}
     assert shape == {
@@ -101,7 +109,7 @@ def test_a_bad_graph_file_is_refused_naming_the_file_key_and_reason(
 
 def test_an_unknown_graph_name_lists_the_shipped_ones() -> None:
     with pytest.raises(
-        GraphFileError, match=r"no graph file 'onbaord': no file .* \(built-in: embedded, onboard, onboard_split"
+        GraphFileError, match=r"no graph file 'onbaord': no file .* \(built-in: control_unit, embedded, onboard, onboard_split"
     ):
         load_graph("onbaord")
 
@@ -124,6 +132,24 @@ def test_traction_graphs_lists_and_checks_and_run_refuses_a_graph_it_cannot_driv
         )
         assert res.returncode == 2 and why in res.stderr, res.stderr
         assert not (tmp_path / "x.mcap").exists()
+    # --duration is an external drive's: a simulated run lasts its scenario
+    res = subprocess.run(
+        [EXE, "run", "fig3_5_slip_levels", "--duration", "5", "--out", str(tmp_path / "x.mcap")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert res.returncode == 2 and "--duration 5: for a graph without a plant" in res.stderr, res.stderr
+    res = subprocess.run(
+        [EXE, "run", "fig3_5_slip_levels", "--graph", "control_unit", "--duration", "-1"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert res.returncode == 2 and "--duration must be > 0 s, got -1" in res.stderr, res.stderr
+    assert not (tmp_path / "x.mcap").exists()
 
 
 @pytest.mark.slow

@@ -11,7 +11,8 @@ import pytest
 
 from traction_contract.errors import ParameterError
 from traction_controller.core import State
-from traction_controller.session import PARAMETERS, ControllerSession
+from traction_controller.session import PARAMETERS, ControllerSession, FaultResetError
+from traction_runtime.authority import Endpoint
 
 
 def _values(**over: Any) -> dict[str, Any]:
@@ -246,3 +247,76 @@ def test_a_wear_change_in_drive_info_is_taken_and_said() -> None:
     assert s.on_info(4.0, 0.95 * 0.575, "", 0.0) is None  # unchanged, and an unstated series or period is no fault
     assert s.on_info(4.0, 0.95 * 0.575, "branched+absorber", 1e-3) is None  # a variant of the series (Fig. 6.20)
     assert s.findings()[0].level.name != "ERROR"
+
+
+def _faulted_by_timeout(**over: Any) -> tuple[ControllerSession, list[float]]:
+    """A session that answered 600 steps, then lost its feedback for 0.61 s (FAULT), with its torques."""
+    s = ControllerSession(_values(feedback_timeout_s=0.5, **over))
+    torques = [0.0]
+    for k in range(600):
+        s.feedback_seen(100.0 + k * 1e-3)
+        (a,) = s.on_feedback(k, k * 1e-3, 40.0, torques[-1], speed_publisher=False)
+        torques.append(a.torque_nm)
+    assert s.check_feedback_timeout(100.599 + 0.61) is not None
+    return s, torques
+
+
+DRIVE = [Endpoint("/axle1/drive", "aa")]
+
+
+def test_reset_fault_is_refused_until_the_cause_has_cleared_and_keeps_the_fault() -> None:
+    fresh = ControllerSession(_values())
+    with pytest.raises(FaultResetError, match="not in FAULT \\(state GO\\)"):
+        fresh.reset_fault(0.0, DRIVE)
+    s, _ = _faulted_by_timeout()
+    with pytest.raises(FaultResetError, match=r"drive/feedback is not flowing \(last sample 0.61 s ago\); FAULT kept"):
+        s.reset_fault(100.599 + 0.61, DRIVE)
+    s.feedback_seen(200.0)  # the drive is back ...
+    with pytest.raises(FaultResetError, match="has 2 publishers"):  # ... beside another one
+        s.reset_fault(200.0, [*DRIVE, Endpoint("/intruder", "bb")])
+    with pytest.raises(FaultResetError, match="has no publisher"):
+        s.reset_fault(200.0, [])
+    assert s.on_info(4.0, 0.575, "branched", 0.002) is not None  # a wrong period on drive/info, still stated
+    with pytest.raises(FaultResetError, match=r"control_period_s 0\.002 s, but the controller's dt_s is 0\.001 s"):
+        s.reset_fault(200.0, DRIVE)
+    assert s.status().state == int(State.FAULT) and s.core.cause.startswith("feedback timeout")
+
+
+def test_reset_fault_returns_to_go_from_the_torque_commanded_now_bumplessly() -> None:
+    from traction_controller.speed import PISpeedController
+
+    s, torques = _faulted_by_timeout()
+    ramp = [s.on_feedback(k, k * 1e-3, 40.0, 0.0, speed_publisher=False)[0].torque_nm for k in range(600, 650)]
+    held = ramp[-1]
+    assert 0.0 < abs(held) < abs(torques[-1])  # mid-ramp: the torque the drive is getting now
+    s.feedback_seen(200.0)
+    cause = s.reset_fault(200.0, DRIVE)
+    assert cause.startswith(f"fault reset at step 649, from {held:.0f} N*m (was: feedback timeout")
+    assert s.status().state == int(State.GO)
+    last = s.summary()["transitions"][-1]
+    assert (last["from"], last["to"], last["step"]) == ("FAULT", "GO", 649)
+    assert s.summary()["fault_resets"][0]["step"] == 649
+    # the first command after the reset is the PI's, its integrator preset to the held torque (computed apart)
+    ref = s.slip_ref.motor_speed_reference(0.65, 40.0 * 0.575 / 4.0, 0.575, 4.0)
+    pi = PISpeedController(s.core.pi.params)
+    pi.reset(held)
+    (first,) = s.on_feedback(650, 0.65, 40.0, held, speed_publisher=False)
+    assert first.torque_nm == pytest.approx(pi.step(ref - 40.0), rel=1e-12)
+    after = [first.torque_nm]
+    for k in range(651, 1251):  # commands come back: the demand is met again
+        after.append(s.on_feedback(k, k * 1e-3, 40.0, after[-1], speed_publisher=False)[0].torque_nm)
+    assert abs(after[-1]) > 1000.0 and s.status().state == int(State.GO)
+    # a second drive now is a new fault: the reset re-armed the feedback authority on the drive it saw
+    assert s.check_feedback([Endpoint("/axle1/drive_restarted", "cc")]) is not None
+
+
+def test_reset_fault_of_the_modal_state_scheme_slides_the_active_controller_in_again() -> None:
+    s, _ = _faulted_by_timeout(scheme="modal_state")
+    s.feedback_seen(200.0)
+    s.reset_fault(200.0, DRIVE)
+    assert s.core.params.kappa_start_s == pytest.approx(0.599 + 0.05)  # the PI for 50 ms, then kappa
+    kappas = []
+    for k in range(600, 1000):
+        s.on_feedback(k, k * 1e-3, 40.0, 1000.0, speed_publisher=False)
+        kappas.append(s.core.kappa)
+    assert kappas[0] == 0.0 and kappas[-1] == 1.0 and all(b >= a for a, b in itertools.pairwise(kappas))

@@ -4,7 +4,8 @@ allows it, connects to the estimator, controller and monitor (the compatible-rea
 ``create_publisher(DriveFeedback, "drive/feedback", 10)`` offers reliable, volatile, depth 10. The estimator's
 reader asked for transient local (it wants the samples a late discovery would miss from the simulated drive);
 before :class:`traction_runtime.follow.Follower` it was never matched and the estimator received nothing,
-silently apart from a DDS warning. Now every node's reader re-subscribes to match what the publishers offer.
+silently apart from a DDS warning. Every node's reader follows what the publishers offer; the estimator's
+feedback reader waits for the offer and matches it at once (``wait_for_offer``: no warning, no re-subscription).
 """
 
 from __future__ import annotations
@@ -109,7 +110,10 @@ def test_a_minimal_default_qos_drive_connects_to_the_estimator_controller_and_mo
         assert diags["/axle1/controller: controller"].level == b"\x02"  # ERROR
         # drive/info and vehicle/speed came: never the WARN of a silent default
         assert not [m for m in said if "no drive/info" in m or "no vehicle/speed" in m], said
-        assert "re-subscribed to match it" in est.output()  # it says what it did
+        # the estimator's feedback reader waited for the drive's offer and matched it at once: no incompatible
+        # reader ever existed (before, it re-subscribed and lost its first second to the DDS warning)
+        out = est.output()
+        assert "re-subscribed" not in out and "incompatible" not in out.lower(), out[-2000:]
 
 
 @pytest.mark.ros
@@ -143,6 +147,37 @@ def test_a_followers_readers_carry_no_qos_event_handlers_through_a_resubscriptio
     pub.publish(DriveFeedback(step=7))
     spin_until(ros_node, lambda: bool(got), 30, "a message through the new reader")
     assert got[0].step == 7
+
+
+@pytest.mark.ros
+def test_a_follower_that_waits_for_the_offer_subscribes_once_as_offered(ros_node: Any) -> None:
+    """``wait_for_offer``: no reader while no publisher is known, then one reader matching the offer (volatile
+    here) created once, with nothing to say: a default-QoS drive meets no incompatible reader."""
+    from rclpy.qos import DurabilityPolicy
+    from traction_msgs.msg import DriveFeedback
+
+    from traction_bringup.processes import spin_until
+    from traction_contract import DRIVE_FEEDBACK
+    from traction_runtime.follow import Follower
+
+    got: list[Any] = []
+    follower = Follower(ros_node, DRIVE_FEEDBACK, got.append, 10, history=True, wait_for_offer=True)
+    assert follower.sub is None and follower.poll() is None and follower.publisher_count == 0
+    pub = ros_node.create_publisher(DriveFeedback, "drive/feedback", 10)  # rclpy's defaults: volatile
+    notes: list[str | None] = []
+
+    def subscribed() -> bool:
+        notes.append(follower.poll())
+        return follower.sub is not None
+
+    spin_until(ros_node, subscribed, 30, "the follower's reader")
+    assert notes == [None] * len(notes) and not follower.profile.transient_local
+    assert follower.sub is not None and follower.sub.qos_profile.durability == DurabilityPolicy.VOLATILE
+    spin_until(ros_node, lambda: follower.publisher_count >= 1, 30, "the reader matched")
+    first = follower.sub
+    pub.publish(DriveFeedback(step=3))
+    spin_until(ros_node, lambda: bool(got), 30, "a message")
+    assert got[0].step == 3 and follower.poll() is None and follower.sub is first  # never re-subscribed
 
 
 def test_a_drive_info_with_another_period_mid_run_is_a_controller_fault_naming_both(

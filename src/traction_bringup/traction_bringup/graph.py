@@ -128,7 +128,8 @@ class GraphSpec:
 
     def single_axle(self) -> dict[str, NodeSpec]:
         """kind -> node, for a graph with exactly one node of every kind in the run's namespace (what
-        ``traction run`` drives); otherwise a :class:`GraphFileError` says what is missing or doubled."""
+        ``traction run`` drives; the plant may be missing: an external drive, :attr:`external_drive`); otherwise a
+        :class:`GraphFileError` says what is missing or doubled."""
         where = str(self.path or self.name)
         out: dict[str, NodeSpec] = {}
         for _, n in self.nodes():
@@ -149,10 +150,18 @@ class GraphSpec:
                 raise GraphFileError(
                     f"{where}: node {n.name}: traction run names each node of an axle by its kind ({n.kind})"
                 )
-        missing = sorted(set(KINDS) - set(out))
+        missing = sorted(set(KINDS) - set(out) - {"plant"})
         if missing:
-            raise GraphFileError(f"{where}: traction run needs every node kind; missing: {', '.join(missing)}")
+            raise GraphFileError(
+                f"{where}: traction run needs every node kind (the plant may be left to an external drive); "
+                f"missing: {', '.join(missing)}"
+            )
         return out
+
+    @property
+    def external_drive(self) -> bool:
+        """No plant node: the graph is the control unit of an external drive (``control_unit``), not lockstep."""
+        return all(n.kind != "plant" for _, n in self.nodes())
 
 
 def graph_dir() -> Path:

@@ -12,6 +12,8 @@ stops the run with its output; no child outlives the run. The summary is
 from __future__ import annotations
 
 import json
+import math
+import os
 import tempfile
 import time
 from collections.abc import Callable
@@ -27,8 +29,11 @@ from traction_bringup.lifecycle_manager import AFTER_DRAIN
 from traction_bringup.processes import NodeProcess, ros_isolation_env
 from traction_bringup.run_graph import RunGraph
 from traction_bringup.scenario import Scenario
-from traction_bringup.summary import expected_counts, summarise
+from traction_bringup.summary import expected_counts, summarise, summarise_external
 from traction_contract import (
+    CLOCK,
+    DRIVE_FEEDBACK,
+    PLANT_STATE,
     PLANT_TOPICS,
     RECORDED_TOPICS,
     TORQUE_COMMAND,
@@ -170,6 +175,66 @@ def _supervise(
     }
 
 
+def _supervise_external(
+    graph: RunGraph, stop: StopSignals, topics: list[str], duration_s: float | None
+) -> dict[str, Any]:
+    """The control unit of an external drive: bring it up, follow the drive until ``duration_s`` (from the end
+    of the bring-up; ``None``: until a signal) or a signal, take it down in order.
+
+    Nothing here paces or counts the drive's steps: the controller stops commanding first (the drive's
+    watchdog then ramps its torque to zero, the contract's rule), and the recorder is drained against what the
+    controller and estimator answered (every feedback the controller took was recorded, every command and
+    estimate it published too). Same return as :func:`_supervise`.
+    """
+    mgr = graph.manager
+    t0 = time.monotonic()
+    error = ""
+    fatal = False
+    try:
+        if mgr.bring_up(lambda: stop.requested):
+            end = math.inf if duration_s is None else time.monotonic() + duration_s
+            _wait(graph, lambda: time.monotonic() >= end, math.inf, stop)
+    except TractionError as exc:
+        error, fatal = str(exc), True
+    drained = True
+    expected: dict[str, int] = {}
+    try:
+        for name in AFTER_DRAIN:
+            mgr.deactivate(name)
+        if not fatal:
+            answers = {TORQUE_COMMAND: "controller", VIRTUAL_SENSORS: "estimator", DRIVE_FEEDBACK: "controller"}
+
+            def final(name: str) -> bool:
+                return graph.report(name).get("lifecycle") == "inactive"
+
+            _wait(graph, lambda: all(final(n) for n in answers.values()), 5.0)
+            expected = {
+                t: int(graph.report(n).get("published", "0"))
+                for t in topics
+                for suffix, n in answers.items()
+                if suffix.matches(t) and final(n)
+            }
+
+            def complete() -> bool:
+                counts = graph.recorder_counts()
+                return all(counts.get(t, 0) >= n for t, n in expected.items())
+
+            drained = _wait(graph, complete, DRAIN_TIMEOUT_INTERRUPTED_S if stop.requested else DRAIN_TIMEOUT_S)
+    except TractionError as exc:
+        error, fatal = error or str(exc), True
+    finally:
+        mgr.shutdown_all()
+    return {
+        "interrupted": stop.requested,
+        "signal": stop.name,
+        "error": error,
+        "published_steps": 0,
+        "expected": expected,
+        "drained": drained,
+        "wall_s": time.monotonic() - t0,
+    }
+
+
 def _run_parameters(
     scenario: Scenario, bag: Path, plant_params: dict[str, Any], topics: list[str]
 ) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, Any]]]:
@@ -210,6 +275,7 @@ def run_scenario(
     domain_id: int | None = None,
     timeout_s: float | None = None,
     graph: GraphSpec | None = None,
+    duration_s: float | None = None,
 ) -> dict[str, Any]:
     """Run ``scenario`` in the processes of ``graph`` (default ``one_per_node``: one process per node); returns
     the summary (also written next to the bag).
@@ -222,12 +288,28 @@ def run_scenario(
     SIGINT / SIGTERM stop the run in order (summary ``interrupted``); every child arms ``PR_SET_PDEATHSIG``,
     so none outlives this process. With ``realtime`` the plant paces the run on its wall-clock timer with
     the watchdog.
+
+    A graph without a plant (``control_unit``) is the control unit of an **external drive**: in real time on
+    the caller's ROS domain (``ROS_DOMAIN_ID``, else 0, ROS's default; ``domain_id`` over it), the monitor on
+    the virtual sensors, nothing of the simulator recorded (``plant/state``, ``/clock``), for ``duration_s``
+    or until a signal (:func:`_supervise_external`).
     """
     from rclpy.parameter import Parameter
 
     graph = graph or load_graph("one_per_node")
     kinds = graph.single_axle()
+    external = graph.external_drive
+    if duration_s is not None and not (external and math.isfinite(duration_s) and duration_s > 0):
+        raise ScenarioError(
+            f"duration {duration_s!r}: a positive duration is for a graph without a plant (an external drive); "
+            f"a simulated run lasts its scenario's duration_s ({scenario.duration_s:g} s)"
+        )
     bag, plant_params, topic_list = _prepare(scenario, out, namespace)
+    if external:
+        topic_list = [t for t in topic_list if not (PLANT_STATE.matches(t) or CLOCK.matches(t))]
+        plant_params["mode"], realtime = "realtime", True
+        if domain_id is None:
+            domain_id = int(os.environ.get("ROS_DOMAIN_ID") or 0)
     here = {kind for kind, n in kinds.items() if graph.process_of(n.name).in_run}
     if here == set(kinds):
         plant_params["lockstep.start_delay_s"] = 0.1  # one process: every reader matched as it is created
@@ -239,8 +321,17 @@ def run_scenario(
     if realtime:  # wall-clock pacing with the watchdog (docs/design.md, *Lockstep and real time*)
         plant_params["mode"] = "realtime"
     env = ros_isolation_env(domain_id)
+    if external and os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):  # a drive on another computer: SUBNET
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]
     work = Path(tempfile.mkdtemp(prefix=f"traction-{scenario.name}-"))
     run_params, fixed = _run_parameters(scenario, bag, plant_params, topic_list)
+    if external:
+        from traction_controller.session import PARAMETERS as CONTROLLER_PARAMETERS
+
+        fixed["monitor"]["source"] = "virtual"
+        # a lockstep scenario turns the feedback timeout off (the plant owns the timing); a real drive that
+        # goes silent must latch FAULT: the controller's default (a graph file's parameters may still set it)
+        run_params["controller"]["feedback_timeout_s"] = CONTROLLER_PARAMETERS["feedback_timeout_s"][0]
     local = {
         kind: (n, [Parameter(k, value=v) for k, v in node_parameters(n, run_params[kind], fixed[kind]).items()])
         for kind, n in kinds.items()
@@ -258,13 +349,17 @@ def run_scenario(
     run: RunGraph | None = None
     outcome: dict[str, Any] = {"interrupted": False, "signal": "", "error": "", "published_steps": 0, "drained": True}
     lifecycle: list[dict[str, Any]] = []
+    warnings: list[str] = []  # the host processes' WARN and ERROR log lines
     with StopSignals() as stop:
         try:
             for p in procs.values():
                 p.start()
             run = RunGraph(local, procs, host_of, namespace, env, t0)
             run.wait_for_services(60.0)
-            outcome = _supervise(run, stop, topic_list, limit, lockstep=not realtime)
+            if external:
+                outcome = _supervise_external(run, stop, topic_list, duration_s)
+            else:
+                outcome = _supervise(run, stop, topic_list, limit, lockstep=not realtime)
             lifecycle = run.manager.as_list()
             summaries = run.local_summaries()
         except TractionError as exc:
@@ -277,7 +372,9 @@ def run_scenario(
             for name in sorted(procs, key=lambda n: n != host_of.get("plant")):
                 procs[name].wait(10.0)
                 procs[name].stop()
-                found = _host_summaries(procs[name].output(tail_chars=1_000_000))
+                text = procs[name].output(tail_chars=1_000_000)
+                found = _host_summaries(text)
+                warnings += [f"{name}: {line}" for line in text.splitlines() if "[WARN]" in line or "[ERROR]" in line]
                 summaries.update({kind: found[n.name] for kind, n in kinds.items() if n.name in found})
             for p in procs.values():
                 p.close()
@@ -291,15 +388,25 @@ def run_scenario(
     outcome["error"] = outcome["error"] or str(plant.get("error") or "")
     wall_s = time.monotonic() - t0
     mode = _mode(graph, bool(here) and not procs, realtime)
+    if external:
+        where = {
+            "ros_domain_id": int(env["ROS_DOMAIN_ID"]),
+            "namespace": namespace or "/",
+            "log_warnings": warnings[:100],  # what an integrator looks at first (a QoS mismatch, a FAULT)
+        }
+        return summarise_external(scenario, bag, wall_s, outcome, summaries, mode, lifecycle, topic_list, where)
     return summarise(scenario, bag, plant_params, wall_s, outcome, summaries, mode, lifecycle, topic_list)
 
 
 def _mode(graph: GraphSpec, single_process: bool, realtime: bool) -> str:
     """The summary's name of the run's shape: ``single-process`` (every node in the run), ``processes``
-    (``one_per_node``), else ``graph NAME``; ``, realtime`` when paced by the wall clock."""
+    (``one_per_node``), else ``graph NAME``; ``, realtime`` when paced by the wall clock, ``, external
+    drive`` for a graph without a plant."""
     shape = (
         "single-process" if single_process else "processes" if graph.name == "one_per_node" else f"graph {graph.name}"
     )
+    if graph.external_drive:
+        return f"{shape}, external drive"
     return f"{shape}, realtime" if realtime else shape
 
 

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from traction_bringup.scenario import Scenario
-from traction_contract import CLOCK, PLANT_STATE, PLANT_TOPICS, TORQUE_COMMAND, VIRTUAL_SENSORS
+from traction_contract import CLOCK, DRIVE_FEEDBACK, PLANT_STATE, PLANT_TOPICS, TORQUE_COMMAND, VIRTUAL_SENSORS
 from traction_contract.errors import TractionError
 from traction_plant.config import plant_config_from_parameters
 from traction_runtime.strict_json import dumps as json_dumps
@@ -183,6 +183,155 @@ def summarise(
     return summary
 
 
+def drive_steps(bag: Path, recover: bool = False) -> dict[str, Any]:
+    """An external drive's steps as the bag holds them: the feedback steps (first, last, how many, the steps
+    missing from the drive's sequence) and which of them no ``drive/torque_command`` answered."""
+    from traction_contract.cdr import step_from_cdr
+    from traction_monitor.bag import read_messages
+
+    feedback: set[int] = set()
+    commands: set[int] = set()
+    for m in read_messages(bag, recover=recover):
+        if DRIVE_FEEDBACK.matches(m.topic):
+            feedback.add(step_from_cdr(m.data, m.topic))
+        elif TORQUE_COMMAND.matches(m.topic):
+            commands.add(step_from_cdr(m.data, m.topic))
+    if not feedback:
+        return {"feedback_steps": 0, "answered_steps": 0, "unanswered_steps": 0, "unanswered_while_commanding": 0}
+    first, last = min(feedback), max(feedback)
+    answered = feedback & commands
+    unanswered = sorted(feedback - commands)
+    lo, hi = (min(answered), max(answered)) if answered else (last + 1, last)
+    commanding = [k for k in unanswered if lo <= k <= hi]
+    return {
+        "feedback_steps": len(feedback),
+        "first_step": first,
+        "last_step": last,
+        # steps the drive's sequence skipped (never published, or lost before the recorder)
+        "missing_steps": last - first + 1 - len(feedback),
+        "answered_steps": len(answered),
+        # before the controller's activation and after its deactivation the recorder still takes the feedback
+        "unanswered_steps": len(unanswered),
+        # between the controller's first and last answer: the steps it missed while commanding
+        "unanswered_while_commanding": len(commanding),
+        "unanswered": commanding[:100],
+    }
+
+
+def summarise_external(
+    scenario: Scenario,
+    bag: Path,
+    wall: float,
+    outcome: dict[str, Any],
+    summaries: dict[str, dict[str, Any]],
+    mode: str,
+    lifecycle: list[dict[str, Any]],
+    topics: list[str],
+    extra: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The summary of the control unit's run against an external drive (``traction run --graph
+    control_unit``): :func:`summarise`'s sections that hold without a simulator, the drive's steps as recorded
+    (:func:`drive_steps`: every step answered or counted) and the controller's final state; a run in which
+    no feedback came, or that ends in FAULT, failed (exit 2). Written next to the bag as :func:`summarise`'s."""
+    from traction_monitor.bag import inspect_bag
+
+    mon, ctrl, est = summaries.get("monitor", {}), summaries.get("controller", {}), summaries.get("estimator", {})
+    interrupted = bool(outcome.get("interrupted"))
+    recover = False
+    try:
+        info = inspect_bag(bag)
+    except TractionError as exc:
+        outcome["error"] = outcome.get("error") or f"bag {bag}: {exc}"
+        info, recover = inspect_bag(bag, recover=True), True
+    recorded = {t: v["count"] for t, v in info["topics"].items()}
+    steps = drive_steps(bag, recover=recover)
+    state = str(ctrl.get("state") or "UNCONFIGURED")
+    transitions = ctrl.get("transitions", [])
+    if not outcome.get("error"):
+        if not steps["feedback_steps"]:
+            where = extra or {}
+            outcome["error"] = (
+                f"no drive/feedback arrived in {wall:.1f} s: is the drive running, in namespace "
+                f"{where.get('namespace', '/')} on ROS_DOMAIN_ID {where.get('ros_domain_id', '?')}?"
+            )
+        elif state == "FAULT":
+            cause = transitions[-1]["cause"] if transitions else "unknown"
+            outcome["error"] = f"the controller ended in FAULT: {cause}"
+    # what the controller took and answered and the estimator published (the supervisor's drain, else their
+    # exit summaries): the recorder must hold at least that
+    answered, estimated = int(ctrl.get("steps") or 0), int(est.get("samples_published") or 0)
+    expected = dict(outcome.get("expected") or {}) or {
+        t: answered if (DRIVE_FEEDBACK.matches(t) or TORQUE_COMMAND.matches(t)) else estimated
+        for t in topics
+        if DRIVE_FEEDBACK.matches(t) or TORQUE_COMMAND.matches(t) or VIRTUAL_SENSORS.matches(t)
+    }
+    lost = {t: n - recorded.get(t, 0) for t, n in expected.items() if n > recorded.get(t, 0)}
+    code = _exit_code(outcome, lost)
+    status = "interrupted" if interrupted else "failed" if outcome.get("error") else "messages lost" if lost else "ok"
+    start, end = info.get("start_ns"), info.get("end_ns")
+    summary: dict[str, Any] = {
+        "scenario": scenario.name,
+        "mode": mode,
+        "bag": str(bag),
+        "status": status,
+        "exit_code": code,
+        "error": outcome.get("error") or None,
+        "interrupted": interrupted,
+        "signal": outcome.get("signal") or None,
+        "wall_s": wall,
+        "bag_time_range_s": None if start is None or end is None else [start / 1e9, end / 1e9],
+        "drive_steps": steps,
+        "controller_state": state,
+        "state_transitions": transitions,
+        "fault_resets": ctrl.get("fault_resets", []),
+        "vibration_events": mon.get("events", 0),
+        "max_t67_amplitude_nm": mon.get("max_t67_amplitude_nm", 0.0),
+        "events": mon.get("event_list", []),
+        "torque_lost_to_passive_readhesion_nms": ctrl.get("passive_torque_reduction_nms", 0.0),
+        "virtual_sensors": {k: est.get(k, 0) for k in ("samples_published", "non_finite", "step_gaps", "resets")},
+        "wheelset_shaft_damage": mon.get("t67_damage", 0.0),
+        "messages_published_per_topic": expected,
+        "messages_recorded": info["message_count"],
+        "messages_recorded_per_topic": recorded,
+        "messages_lost": lost,
+        "maintenance": mon.get("findings", []),
+        "lifecycle": lifecycle,
+        **(extra or {}),
+    }
+    bag.with_suffix(".summary.json").write_text(json_dumps(summary, indent=2))
+    return summary
+
+
+def _format_external(s: dict[str, Any]) -> list[str]:
+    """The first lines of :func:`format_summary` for a run against an external drive."""
+    d = s["drive_steps"]
+    status = f"interrupted by {s['signal']}" if s["interrupted"] else s["status"]
+    lines = [
+        f"{s['scenario']} against an external drive ({s['mode']}): {d['feedback_steps']} drive steps in "
+        f"{s['wall_s']:.1f} s; {status}",
+        f"  bag: {s['bag']}  ({s['messages_recorded']} messages, lost: {s['messages_lost'] or 'none'})",
+    ]
+    if d["feedback_steps"]:
+        lines.append(
+            f"  drive steps {d['first_step']}..{d['last_step']}: {d['answered_steps']} answered, "
+            f"{d['unanswered_while_commanding']} unanswered while commanding ({d['unanswered_steps']} in all, "
+            f"before activation and after), {d['missing_steps']} missing from the drive's sequence"
+        )
+    lines.append(
+        f"  controller: {s['controller_state']}, {len(s['state_transitions'])} transitions, "
+        f"{len(s['fault_resets'])} fault resets; vibration events: {s['vibration_events']}, T67 amplitude max "
+        f"{s['max_t67_amplitude_nm'] / 1e3:.1f} kN*m"
+    )
+    vs = s.get("virtual_sensors") or {}
+    lines.append(
+        f"  virtual sensors: {vs.get('samples_published', 0)} samples, {vs.get('non_finite', 0)} rejected, "
+        f"{vs.get('step_gaps', 0)} gaps; wheelset-shaft fatigue damage (Miner): {s['wheelset_shaft_damage']:.3e}"
+    )
+    warned = s.get("log_warnings") or []
+    lines += [f"  log: {len(warned)} WARN / ERROR lines" + (":" if warned else "")] + [f"    {w}" for w in warned[:5]]
+    return lines
+
+
 def sweep_row(scenario: Scenario, summary: dict[str, Any]) -> dict[str, Any]:
     """One run of a sweep: the plant's condition and eigenfrequencies beside what the estimator found."""
     from traction_estimator.reduced_model import full_model_reference
@@ -223,6 +372,8 @@ def _number(value: float | None, spec: str) -> str:
 
 def format_summary(s: dict[str, Any]) -> str:
     """Human-readable form of :func:`run_scenario`'s summary."""
+    if "drive_steps" in s:
+        return "\n".join(_format_external(s))
     status = s["status"]
     if s["interrupted"]:
         status = f"interrupted by {s['signal']} at {s['simulated_s']:.3f} s of {s['scenario_duration_s']:g} s"

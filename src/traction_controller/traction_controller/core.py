@@ -199,6 +199,21 @@ class TractionControllerCore:
         self.torque_lost_nms, self.reduction_nm, self._last = old.torque_lost_nms, old.reduction_nm, old._last
         self.last_controller_nm, self.last_error_rad_s = old.last_controller_nm, old.last_error_rad_s  # chains too
 
+    def resume_after_fault(self, old: TractionControllerCore, step: int, cause: str) -> None:
+        """Take over from ``old``, in FAULT, at ``step``: back to GO from the torque ``old`` commands now.
+
+        The PI's integrator is preset so that it outputs that torque at zero error (no step in the
+        command); the observer and the front end start afresh (``old``'s stopped at the fault); the history of
+        transitions and the torque lost to passive readhesion are kept, with FAULT -> GO added.
+        """
+        if old.state is not State.FAULT:
+            raise ParameterError(f"resume_after_fault: the old core is in {old.state.name}, not FAULT")
+        self.pi.reset(old._last)  # an active scheme: kappa 0 first, the active controller tracks the PI
+        self._last = self.last_controller_nm = old._last
+        self.state, self.cause, self.transitions = State.FAULT, old.cause, list(old.transitions)
+        self.torque_lost_nms = old.torque_lost_nms
+        self._go(State.GO, cause, step)
+
     def adapt(self, model: ThreeInertiaModel) -> str:
         """A new reduced model (``estimator/reduced_model``): the virtual absorber re-tunes bumplessly.
 

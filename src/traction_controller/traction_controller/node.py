@@ -5,6 +5,8 @@ the slip reference, the ground speed of ``vehicle/speed`` and the wheel radius a
 publishes ``controller/status`` (latched) on every state change and every ``status_period_s``, and
 ``/diagnostics``. The scheme, the speed join, NaN handling, the bumpless switch and the feedback authority (a
 second drive on ``drive/feedback`` latches FAULT) are the session's; its parameters: ``PARAMETERS`` there.
+A FAULT stays latched (also across *deactivate* / *activate*) until ``controller/reset_fault``
+(``std_srvs/srv/Trigger``) clears it once its cause has cleared, on the same command publisher.
 Run: ``python -m traction_controller.node --ros-args --params-file controller.yaml``.
 """
 
@@ -17,13 +19,22 @@ from typing import Any, ClassVar
 
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
+from std_srvs.srv import Trigger
 from traction_msgs.msg import DriveFeedback, DriveTrainInfo, ReducedModel, TorqueCommand, VehicleSpeed
 
 import traction_contract as tc
 from traction_contract import convert
 from traction_contract.errors import ParameterError
 from traction_controller.core import State
-from traction_controller.session import PARAMETERS, RANGES, RUNTIME_PARAMETERS, STATE_LEVEL, Answer, ControllerSession
+from traction_controller.session import (
+    PARAMETERS,
+    RANGES,
+    RUNTIME_PARAMETERS,
+    STATE_LEVEL,
+    Answer,
+    ControllerSession,
+    FaultResetError,
+)
 from traction_runtime.follow import Decode, endpoints_of
 from traction_runtime.lifecycle import ManagedNode
 from traction_runtime.spin import spin_managed
@@ -55,6 +66,7 @@ class ControllerNode(ManagedNode[ControllerSession]):
         )
         self.follow(tc.DRIVE_INFO, self._on_info, tc.LATCHED_QOS.depth)
         self.follow(tc.REDUCED_MODEL, self._on_model, tc.LATCHED_QOS.depth)
+        self.create_service(Trigger, "controller/reset_fault", self._on_reset_fault)
         self.timer(float(self.configured_session.values["status_period_s"]), self._on_status_timer)
         self.timer(1.0, self._diagnose, active_only=False)
 
@@ -114,6 +126,26 @@ class ControllerNode(ManagedNode[ControllerSession]):
             self.get_logger().error(f"estimator/reduced_model revision {m.revision} refused: {exc}")
             return
         self.get_logger().info(f"estimator/reduced_model revision {m.revision} (r_w' {rw:.4f}, c_r' {cr:.3f}): {note}")
+
+    def _on_reset_fault(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """``controller/reset_fault``: back to GO from a FAULT whose cause has cleared
+        (:meth:`ControllerSession.reset_fault`), on the same command publisher; refused with the reason."""
+        if not self.active:
+            response.success, response.message = False, f"controller is {self.lifecycle_label}, not active"
+            return response
+        s = self.configured_session
+        publishers = endpoints_of(self, self._feedback_sub.topic_name)
+        try:
+            response.message = s.reset_fault(time.monotonic(), publishers)
+        except FaultResetError as exc:
+            response.success, response.message = False, str(exc)
+            self.get_logger().warning(str(exc))
+            return response
+        response.success = True
+        self.get_logger().info(f"GO: {response.message}")
+        self._publish_status()
+        self._diagnose()
+        return response
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Scheme and gains at run time, bumpless (:meth:`ControllerSession.reconfigure`); refused with the reason."""

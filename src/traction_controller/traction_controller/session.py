@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from traction_contract.errors import ParameterError
+from traction_contract.errors import ParameterError, TractionError
 from traction_controller import schemes
 from traction_controller.controller_design import build_core, wear_parameters
 from traction_controller.core import Scheme, State, TractionControllerCore
@@ -35,6 +35,11 @@ from traction_controller.speed import AntiWindup, PIParameters, SlipReference
 from traction_plant.drivetrain import DriveTrainParameters
 from traction_runtime.authority import CommandAuthority, Endpoint, names_known
 from traction_runtime.findings import Finding, Level
+
+
+class FaultResetError(TractionError, RuntimeError):
+    """A ``reset_fault`` that is refused: the FAULT's cause has not cleared (the message says which)."""
+
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "scheme": (
@@ -222,6 +227,8 @@ class ControllerSession:
         if join not in ("same_step", "latest"):
             raise ParameterError(f"parameter speed_join must be 'same_step' or 'latest', got {join!r}")
         self._join_latest = join == "latest"
+        self.info_problem: str | None = None  # the last drive/info's mismatch (drivetrain, period), if any
+        self.fault_resets: list[dict[str, Any]] = []
         self.activate()
 
     def activate(self, feedback_topic: str = "drive/feedback") -> None:
@@ -338,6 +345,7 @@ class ControllerSession:
             cause = f"drive/info: drivetrain {drivetrain!r}, but the controller is designed for {mine!r} (drivetrain)"
         elif control_period_s > 0 and not math.isclose(control_period_s, period, rel_tol=1e-9):
             cause = f"drive/info: control_period_s {control_period_s:g} s, but the controller's dt_s is {period:g} s"
+        self.info_problem = cause
         if cause is not None:
             if self.core.state is not State.FAULT:
                 self.fault(cause)
@@ -359,6 +367,51 @@ class ControllerSession:
         """Latch FAULT with ``cause`` (a second drive, an exception at the node's boundary)."""
         self.core.fault(self.step, cause)
         self._state_seen = self.core.state
+
+    def reset_fault(self, now_s: float, publishers: Sequence[Endpoint]) -> str:
+        """Clear a FAULT whose cause has cleared (the ``controller/reset_fault`` service): back to GO.
+
+        Refused (:class:`FaultResetError`, the reason named, the FAULT kept) unless the controller is in FAULT,
+        ``drive/feedback`` is flowing again (a sample within ``feedback_timeout_s`` of monotonic ``now_s``),
+        exactly one drive publishes it (``publishers``: it becomes the authorised one; a drive restarted in the
+        meantime is a new publisher, taken only by this explicit reset) and the last ``drive/info`` matched the
+        design stage and ``dt_s``. A new core takes over, as :meth:`reconfigure`'s does, from the torque being
+        commanded now (the FAULT ramp's, 0 N*m once it ended): the PI's integrator preset to it, a fresh
+        observer and front end (the old ones stopped at the fault), an active scheme started again by its
+        sliding factor; the state machine's history is kept, with the FAULT -> GO transition added. The
+        command publisher is the node's own and stays the same, so the drive sees one publisher throughout.
+
+        Returns the transition's cause, for the log.
+        """
+        old = self.core
+        if old.state is not State.FAULT:
+            raise FaultResetError(f"reset_fault refused: the controller is not in FAULT (state {old.state.name})")
+        last = self.last_feedback_s
+        if last is None or (self.feedback_timeout_s > 0 and now_s - last > self.feedback_timeout_s):
+            since = "never" if last is None else f"{now_s - last:.2f} s ago"
+            raise FaultResetError(
+                f"reset_fault refused: drive/feedback is not flowing (last sample {since}); FAULT kept: {old.cause}"
+            )
+        authority = CommandAuthority(self.authority.topic)
+        problem = authority.check(publishers) if publishers else f"{authority.topic} has no publisher"
+        if problem is not None:
+            raise FaultResetError(f"reset_fault refused: {problem}; FAULT kept: {old.cause}")
+        if self.info_problem is not None:
+            raise FaultResetError(f"reset_fault refused: {self.info_problem}; FAULT kept: {old.cause}")
+        built = dict(self.values)
+        if _scheme(built["scheme"]).sliding_factor:  # the PI first, then kappa slides the active scheme in
+            built["kappa_start_s"] = self.step * float(built["dt_s"]) + 0.05
+            built["kappa_ramp_s"] = max(float(built["kappa_ramp_s"]), 0.2)
+        self.slip_ref, self.scheme, core = configure(built)
+        if self.wear is not None:
+            core.adapt_to_wear(self.wear)
+        cause = f"fault reset at step {self.step}, from {old._last:.0f} N*m (was: {old.cause})"
+        core.resume_after_fault(old, self.step, cause)
+        self.core, self.authority, self._named = core, authority, False
+        self._pending = None
+        self._state_seen = core.state
+        self.fault_resets.append({"step": self.step, "cleared": old.cause, "from_nm": old._last})
+        return cause
 
     # --- design time at run time --------------------------------------------------------------------
     def on_wear(self, revision: int, wheel_radius_ratio: float, rubber_stiffness_ratio: float) -> str:
@@ -490,4 +543,5 @@ class ControllerSession:
             "reduced_model_revisions": self.model_revisions,
             "wear": self.wear_log,
             "reconfigurations": self.reconfigurations,
+            "fault_resets": self.fault_resets,
         }

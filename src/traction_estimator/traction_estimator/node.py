@@ -43,7 +43,8 @@ class EstimatorNode(ManagedNode[EstimatorSession]):
             self.get_logger().warning(notice)
         self.pub_vs, self.pub_model = self.publisher(tc.VIRTUAL_SENSORS), self.publisher(tc.REDUCED_MODEL)
         self.create_diagnostics()
-        self.follow(tc.DRIVE_FEEDBACK, self._on_feedback, tc.INPUT_QOS.depth, decode=Decode.CDR)
+        # a real drive may offer volatile (rclpy's default): the reader waits for the offer and matches it
+        self.follow(tc.DRIVE_FEEDBACK, self._on_feedback, tc.INPUT_QOS.depth, decode=Decode.CDR, wait_for_offer=True)
         self.create_service(Trigger, "estimator/identify", self._on_identify)
         self.timer(self.configured_session.diagnostics_period_s, self._diagnose, active_only=False)
         self._msg = VirtualSensors()  # reused: no allocation per sample

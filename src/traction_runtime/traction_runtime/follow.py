@@ -48,26 +48,36 @@ class Follower:
     best effort or reliable) connects as well as the simulated one (transient local, reliable).
 
     It subscribes at once as the contract's writers offer (reliable; transient local with ``history``), so the
-    simulated graph connects without delay; :meth:`poll` (every 50 ms, :meth:`ManagedNode.follow`)
+    simulated graph connects without delay (or, ``wait_for_offer``, once a publisher is known, as it offers);
+    :meth:`poll` (every 50 ms, :meth:`ManagedNode.follow`)
     re-subscribes, the new reader first, when a publisher offers less than the reader requires (best effort,
     volatile: a reader that asks for more than the writer offers is never matched).
     """
 
     def __init__(
-        self, node: Any, topic: Topic, callback: Callable[..., None], depth: int, history: bool, raw: bool = False
+        self,
+        node: Any,
+        topic: Topic,
+        callback: Callable[..., None],
+        depth: int,
+        history: bool,
+        raw: bool = False,
+        wait_for_offer: bool = False,
     ) -> None:
         self.node, self.topic, self.callback, self.depth, self.history = node, topic, callback, depth, history
         self.raw = raw  # the callback takes the serialised bytes (no message built)
         self.topic_name: str = node.resolve_topic_name(topic.name)
         self.msg_type = message_class(topic.type_name)
         self.profile = ReaderProfile(True, history, depth, 0)
-        self.sub: Any = self._create(self.profile)
+        # wait_for_offer: no reader until a publisher is known, then one that matches its offer at once (no
+        # "incompatible QoS" on either side, nothing lost to a re-subscription: a real drive's feedback)
+        self.sub: Any = None if wait_for_offer else self._create(self.profile)
         self._publishers = -1
 
     @property
     def publisher_count(self) -> int:
-        """Publishers matched by the current reader."""
-        return int(self.sub.get_publisher_count())
+        """Publishers matched by the current reader (0 while it waits for an offer)."""
+        return 0 if self.sub is None else int(self.sub.get_publisher_count())
 
     def _create(self, p: ReaderProfile) -> Any:
         qos = reader_qos(p, keep_all=False)
@@ -85,9 +95,12 @@ class Follower:
         if not offers:
             return None
         offered = reader_profile(offers, self.depth)
+        needed = ReaderProfile(offered.reliable, offered.transient_local and self.history, self.depth, 0)
+        if self.sub is None:  # waited for the offer: matched as offered, nothing to say
+            self.profile, self.sub = needed, self._create(needed)
+            return None
         if not self.profile.asks_more_than(offered):
             return None
-        needed = ReaderProfile(offered.reliable, offered.transient_local and self.history, self.depth, 0)
         old, self.profile = self.sub, needed
         self.sub = self._create(needed)
         self.node.destroy_subscription(old)

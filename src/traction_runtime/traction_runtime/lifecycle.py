@@ -23,12 +23,10 @@ Data publishers are ``rclpy.lifecycle`` publishers (silent unless active), and
 every timer and subscription callback made with :meth:`ManagedNode.timer` /
 :meth:`ManagedNode.subscription` runs only while the node is active.
 
-A node started by itself (``autostart`` true, the default of ``python -m traction_*.node``)
-configures and activates itself and exits when it leaves *active* on its own (a
-finished lockstep run, a fault). ``traction run`` starts the nodes with
-``autostart:=false`` and drives them through the standard ``lifecycle_msgs``
-services (``<node>/change_state``, ``<node>/get_state``), as any external
-manager can.
+A node started by itself (``autostart`` true, the default of ``python -m traction_*.node``) configures and
+activates itself and exits when it leaves *active* (a finished lockstep run, a fault). ``traction run``
+starts the nodes with ``autostart:=false`` and drives them through the standard ``lifecycle_msgs`` services
+(``<node>/change_state``, ``<node>/get_state``), as any external manager can.
 """
 
 from __future__ import annotations
@@ -238,6 +236,7 @@ class ManagedNode(LifecycleNode, ParameterTable, Generic[S]):
         history: bool = True,
         raw: bool = False,
         decode: Decode = Decode.RCLPY,
+        wait_for_offer: bool = False,
     ) -> Follower:
         """A guarded subscription on a contract topic that follows what its publishers offer (:class:`Follower`):
         created once a publisher exists, re-created when a later one offers less. ``history``: transient local
@@ -246,14 +245,15 @@ class ManagedNode(LifecycleNode, ParameterTable, Generic[S]):
         serialised CDR bytes. ``decode`` (a flat control-rate type): :attr:`Decode.CDR` the callback takes a
         message filled from the bytes by :class:`~traction_contract.cdr.FlatDecoder` (the same instance each
         time, its header fresh: keep ``m.header``, not ``m``), :attr:`Decode.SCALARS` the same without the
-        header read; a malformed sample faults the node like any error of the callback."""
+        header read; a malformed sample faults the node like any error of the callback. ``wait_for_offer``: no
+        reader before a publisher is known, then one matching its offer (:class:`Follower`)."""
         if decode is not Decode.RCLPY:
             if raw:
                 raise TypeError(
                     f"{topic.name}: raw=True (the bytes) and decode={decode.name} (a message) exclude each other"
                 )
             callback, raw = self._decoding(topic, callback, header=decode is Decode.CDR), True
-        follower = Follower(self, topic, self.guard(callback), depth, history, raw)
+        follower = Follower(self, topic, self.guard(callback), depth, history, raw, wait_for_offer)
         if not self._followers:
             self.create_timer(0.05, self._poll_followers)
         self._followers.append(follower)

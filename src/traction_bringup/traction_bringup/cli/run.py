@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from traction_bringup.cli._common import output_file
+from traction_contract.errors import ParameterError
 from traction_runtime.strict_json import dumps as json_dumps
 
 HELP = "run a scenario across the nodes, record a bag, print a summary"
@@ -25,7 +26,15 @@ def build(p: argparse.ArgumentParser) -> None:
         default="",
         metavar="NAME|PATH",
         help="a graph file: the processes and the nodes each hosts (traction graphs; --processes = one_per_node, "
-        "--single-process = embedded, onboard = drive | control unit | diagnostics)",
+        "--single-process = embedded, onboard = drive | control unit | diagnostics; control_unit = onboard "
+        "without the drive: against an external drive)",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="a graph without a plant (an external drive): follow the drive this long, s (default: until Ctrl-C)",
     )
     p.add_argument("--realtime", action="store_true", help="wall-clock pacing with the plant's watchdog")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -42,10 +51,19 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     graph = load_graph(args.graph or ("embedded" if args.single_process else "one_per_node"))
     graph.single_axle()  # refused before anything starts: the file, the key, the reason
+    if args.duration is not None and not graph.external_drive:
+        raise ParameterError(
+            f"--duration {args.duration:g}: for a graph without a plant (an external drive, e.g. --graph "
+            f"control_unit); a simulated run lasts its scenario's duration_s ({scenario.duration_s:g} s)"
+        )
+    if args.duration is not None and not args.duration > 0:
+        raise ParameterError(f"--duration must be > 0 s, got {args.duration:g}")
     out = output_file(args.out) if args.out else None
     if scenario.sweep:
         return _run_sweep(args, scenario, out, graph)
-    summary = run_scenario(scenario, out=out, namespace=args.namespace, realtime=args.realtime, graph=graph)
+    summary = run_scenario(
+        scenario, out=out, namespace=args.namespace, realtime=args.realtime, graph=graph, duration_s=args.duration
+    )
     print(json_dumps(summary) if args.json else format_summary(summary))
     if summary["error"]:
         print(f"traction run: error: {summary['error']}", file=sys.stderr)
