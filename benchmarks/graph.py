@@ -37,7 +37,13 @@
 Targets: real-time factor >= 1.5 multi-process and >= 2 single-process,
 step overhead <= 1.5x the round trip, p99 latency <= 2 ms. Usage:
 ``python benchmarks/graph.py [--json] [--scenario NAME] [--round-trips N] [--skeleton-steps N] [--skeleton-repeats N]
-[--realtime-seconds S] [--graphs-only]``. The graph targets are printed as ``graph targets``.
+[--realtime-seconds S] [--graphs-only] [--external-drive-only]``. The graph targets are printed as ``graph targets``.
+
+``external_drive`` (``--external-drive-only``: with the ping-pong and ``skeleton_onboard_realtime``, the floor
+of the same three processes): the control unit and diagnostics as shipped (``--graph control_unit``) against
+``examples/minimal_drive.py`` for ``--realtime-seconds``; targets ``external drive targets``: >= 99.5 % of
+the steps answered within 2 ms, p99 <= 2 ms, no watchdog trip while commanded, in a run whose skeleton holds
+>= 99.9 %.
 """
 
 from __future__ import annotations
@@ -395,6 +401,94 @@ def graph_rows(scenario: str, realtime_s: float, env: dict[str, str], floor_us: 
     return out
 
 
+def _children(root: int) -> dict[int, str]:
+    """pid -> command line of ``root``'s live descendants (``/proc``)."""
+    out: dict[int, str] = {}
+    frontier = [root]
+    while frontier:
+        kids = []
+        for d in Path("/proc").iterdir():
+            if not d.name.isdigit():
+                continue
+            try:
+                if int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) in frontier:
+                    kids.append(int(d.name))
+                    out[int(d.name)] = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            except (OSError, ValueError, IndexError):
+                continue
+        frontier = kids
+    return out
+
+
+DRIVE_ARGS = ("--until-controller-leaves",)
+
+
+def external_drive_row(
+    scenario: str, seconds: float, env: dict[str, str], graph: str = "control_unit"
+) -> dict[str, Any]:
+    """``traction run SCENARIO --graph control_unit --duration SECONDS`` against ``examples/minimal_drive.py``
+    (plain rclpy, 1 kHz on the wall clock, a process of its own): the drive's own latency (its publish of a
+    step -> that step's command, over the commanded window), its watchdog trips while commanded, and the CPU
+    per 1 ms step of each process: the control unit's host, the diagnostics' host, the run's supervisor and
+    the drive, from ``/proc`` samples once a second, the slope between 15 s after the run's start and 5 s
+    before its end (bring-up and teardown excluded)."""
+    drive_cmd = [sys.executable, str(HERE.parent / "examples" / "minimal_drive.py"), "--namespace", "/axle1"]
+    drive = subprocess.Popen(
+        [*drive_cmd, *DRIVE_ARGS, "--duration", str(seconds + 120)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+        env=env,
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        run_cmd = [TRACTION, "run", scenario, "--graph", graph, "--namespace", "/axle1", "--json"]
+        run = subprocess.Popen(
+            [*run_cmd, "--duration", str(seconds), "--out", str(Path(tmp) / "external.mcap")],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+            env=env,
+        )
+        samples: list[tuple[float, dict[str, float]]] = []
+        t0 = time.monotonic()
+        machine_before = machine_times_s()
+        while run.poll() is None:
+            cpu: dict[str, float] = {"supervisor": process_cpu_s(run.pid)}
+            for pid, cmdline in _children(run.pid).items():
+                name = next((n for n in ("control_unit", "diagnostics") if f"/{n}.json" in cmdline), None)
+                if name is not None:
+                    try:
+                        cpu[name] = process_cpu_s(pid)
+                    except (OSError, ValueError, IndexError):
+                        continue
+            samples.append((time.monotonic() - t0, cpu))
+            time.sleep(1.0)
+        stolen = steal_percent(machine_before, machine_times_s())
+        summary = json.loads((run.stdout.read() if run.stdout else "").splitlines()[-1])
+    out_text, _ = drive.communicate(timeout=120)
+    report = json.loads(next(x for x in out_text.splitlines() if x.startswith("MINIMAL_DRIVE ")).split(" ", 1)[1])
+    end = samples[-1][0]
+    window = [(t, c) for t, c in samples if 15.0 <= t <= end - 5.0 and {"control_unit", "diagnostics"} <= set(c)]
+    (ta, ca), (tb, cb) = window[0], window[-1]
+    per_step = {k: (cb[k] - ca[k]) / ((tb - ta) * 1e3) * 1e3 for k in ("control_unit", "diagnostics", "supervisor")}
+    return {
+        "p50_ms": report.get("p50_ms"),
+        "p99_ms": report.get("p99_ms"),
+        "max_ms": report.get("max_ms"),
+        "answered_within_2_ms_percent": report.get("within_2ms_percent"),
+        "window_steps": report.get("window_steps"),
+        "unanswered_in_window": report.get("unanswered_in_window"),
+        "watchdog_trips_while_commanded": report.get("watchdog_trips_recovered"),
+        "cpu_ms_per_step": per_step,
+        "drive_cpu_ms_per_step": report.get("cpu_ms_per_step"),
+        "cpu_window_s": [ta, tb],
+        "steal_percent": stolen,
+        "status": summary.get("status"),
+        "unanswered_while_commanding": (summary.get("drive_steps") or {}).get("unanswered_while_commanding"),
+        "messages_lost": summary.get("messages_lost"),
+    }
+
+
 #: ``(key, traction run mode, $TRACTION_EXECUTOR)``: every node runs rclpy's EventsExecutor by default; each shape
 #: is measured with the SingleThreadedExecutor too, as the baseline.
 RUNS = (
@@ -403,6 +497,38 @@ RUNS = (
     ("single_process", "--single-process", "events"),
     ("single_process_single_executor", "--single-process", "single"),
 )
+
+
+def _external_drive_rows(args: argparse.Namespace, env: dict[str, str], out: dict[str, Any], rt_steps: int) -> int:
+    """``--external-drive-only``: the floor (the onboard skeleton in real time: a no-work drive process, control
+    unit and diagnostics, the same processes) and the ``external drive`` row beside it, in one run."""
+    out["skeleton_onboard_realtime"] = skr = skeleton_shape(rt_steps, env, "onboard", realtime=True)
+    print(
+        f"skeleton onboard real time      (no work, {args.realtime_seconds:g} s at 1 kHz): feedback -> command "
+        f"p50 {skr['p50_ms']:.2f} ms, p99 {skr['p99_ms']:.2f} ms, {skr['within_2_ms_percent']:.2f} % within 2 ms, "
+        f"CPU {skr['cpu_ms_per_step']:.3f} ms per step (all processes), {skr['steal_percent']:.1f} % stolen"
+    )
+    out["external_drive"] = ext = external_drive_row(args.scenario, args.realtime_seconds, env)
+    cpu = ext["cpu_ms_per_step"]
+    print(
+        f"external drive (control_unit graph + examples/minimal_drive.py, {args.realtime_seconds:g} s at 1 kHz): "
+        f"p50 {ext['p50_ms']:.2f} ms, p99 {ext['p99_ms']:.2f} ms, max {ext['max_ms']:.1f} ms, "
+        f"{ext['answered_within_2_ms_percent']:.2f} % of {ext['window_steps']} steps answered within 2 ms, "
+        f"watchdog trips while commanded {ext['watchdog_trips_while_commanded']}; CPU per step: control unit "
+        f"{cpu['control_unit']:.3f} ms, diagnostics {cpu['diagnostics']:.3f} ms, supervisor "
+        f"{cpu['supervisor']:.3f} ms, drive {ext['drive_cpu_ms_per_step']:.3f} ms; status {ext['status']}, "
+        f"{ext['steal_percent']:.1f} % stolen"
+    )
+    out["external_drive_targets"] = targets = {
+        "floor_holds_99_9_percent": skr["within_2_ms_percent"] >= 99.9,
+        "answered_in_time_ge_99_5_percent": (ext["answered_within_2_ms_percent"] or 0.0) >= 99.5,
+        "p99_le_2_ms": (ext["p99_ms"] or float("inf")) <= 2.0,
+        "no_watchdog_trip": ext["watchdog_trips_while_commanded"] == 0,
+    }
+    print("external drive targets: " + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in targets.items()))
+    if args.json:
+        print(json.dumps(out))
+    return 0
 
 
 def main() -> int:
@@ -414,6 +540,11 @@ def main() -> int:
     ap.add_argument("--skeleton-repeats", type=int, default=3)
     ap.add_argument("--realtime-seconds", type=float, default=60.0, help="onboard real-time run length, s")
     ap.add_argument("--graphs-only", action="store_true", help="the ping-pong floor and the graph-file rows only")
+    ap.add_argument(
+        "--external-drive-only",
+        action="store_true",
+        help="the onboard real-time skeleton and the control unit against examples/minimal_drive.py only",
+    )
     args = ap.parse_args()
     from traction_bringup.processes import ros_isolation_env
     from traction_runtime.executor import EXECUTOR_ENV
@@ -427,6 +558,9 @@ def main() -> int:
         out[key] = pp = ping_pong(args.round_trips, {**env, EXECUTOR_ENV: ex})
         print(f"{key:30s} (2 processes): p50 {pp['p50_us']:.0f} us, p99 {pp['p99_us']:.0f} us")
     floor_us = out["ping_pong"]["p50_us"]
+    rt_steps = round(args.realtime_seconds / 1e-3)
+    if args.external_drive_only:
+        return _external_drive_rows(args, env, out, rt_steps)
     for shape in SKELETON_SHAPES:
         runs = [skeleton_shape(args.skeleton_steps, env, shape) for _ in range(args.skeleton_repeats)]
         out[f"skeleton_{shape}"] = sk = min(runs, key=lambda r: r["step_us"])
@@ -434,7 +568,6 @@ def main() -> int:
             f"skeleton {shape:22s} (no work): lockstep x{sk['realtime_factor']:.2f} real time, "
             f"{sk['step_us']:.0f} us per step, CPU {sk['cpu_ms_per_step']:.3f} ms per step (all processes)"
         )
-    rt_steps = round(args.realtime_seconds / 1e-3)
     out["skeleton_onboard_realtime"] = skr = skeleton_shape(rt_steps, env, "onboard", realtime=True)
     print(
         f"skeleton onboard real time      (no work, {args.realtime_seconds:g} s at 1 kHz): feedback -> command "

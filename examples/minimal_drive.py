@@ -233,6 +233,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--silence", default="", metavar="AT:FOR", help="publish nothing from AT for FOR s")
     p.add_argument("--change-period", default="", metavar="AT:PERIOD", help="republish drive/info at AT")
     p.add_argument("--until-controller-leaves", action="store_true", help="exit once the commander has gone")
+    p.add_argument("--latency-file", default="", help="write every step's latency, s (NaN: unanswered), as .npy")
     args = p.parse_args(argv)
     rclpy.init(args=["--ros-args", "-r", f"__ns:={args.namespace}"], signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("drive")
@@ -248,6 +249,8 @@ def main(argv: list[str] | None = None) -> int:
     while not (drive.done or stop):
         executor.spin_once(timeout_sec=0.1)
     report = drive.report(time.process_time() - cpu0)
+    if args.latency_file:
+        np.save(args.latency_file, drive.latency_s[: drive.k + 1])
     print("MINIMAL_DRIVE " + json.dumps(report), flush=True)
     executor.shutdown()
     node.destroy_node()

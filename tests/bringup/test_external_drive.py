@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import re
 import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -121,3 +122,25 @@ def test_a_fault_is_recovered_on_the_same_publisher_and_a_changed_period_faults_
     assert drive["watchdog_trips_recovered"] >= 1  # the silence: no command, the ramp; then commands again
     assert summary["drive_steps"]["missing_steps"] >= 700  # the 0.8 s the drive was silent, counted
     assert "incompatible" not in out.lower()
+
+
+def test_a_control_unit_that_no_drive_reaches_fails_naming_the_namespace_and_domain(
+    tmp_path: Path, ros_env: dict[str, str]
+) -> None:
+    exe = str(Path(sys.executable).parent / "traction")
+    bag = tmp_path / "nodrive.mcap"
+    unit = ["--graph", "control_unit", "--namespace", "/axle9", "--duration", "1"]
+    res = subprocess.run(
+        [exe, "run", "fig6_21_virtual_absorber", *unit, "--out", str(bag), "--json"],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert res.returncode == 2, res.stderr[-3000:]
+    summary = json.loads(res.stdout.splitlines()[-1])
+    domain = ros_env["ROS_DOMAIN_ID"]
+    assert summary["error"].startswith("no drive/feedback arrived in ")
+    assert f"in namespace /axle9 on ROS_DOMAIN_ID {domain}?" in summary["error"]
+    assert summary["drive_steps"]["feedback_steps"] == 0 and bag.is_file()  # the bag is finished, empty of steps

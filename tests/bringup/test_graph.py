@@ -109,7 +109,8 @@ def test_a_bad_graph_file_is_refused_naming_the_file_key_and_reason(
 
 def test_an_unknown_graph_name_lists_the_shipped_ones() -> None:
     with pytest.raises(
-        GraphFileError, match=r"no graph file 'onbaord': no file .* \(built-in: control_unit, embedded, onboard, onboard_split"
+        GraphFileError,
+        match=r"no graph file 'onbaord': no file .* \(built-in: control_unit, embedded, onboard, onboard_split",
     ):
         load_graph("onbaord")
 
