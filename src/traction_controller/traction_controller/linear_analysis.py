@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -222,6 +223,7 @@ def damping_limit(
     lowest_s_m: float = -0.3,
     tolerance_s_m: float = 1e-4,
     margin_1_s: float = 0.0,
+    train: TrainParameters | None = None,
 ) -> float:
     """The damping limit (Tab. 6.5): the most negative ``dmu/dDv`` with a stable linearised closed loop.
 
@@ -245,6 +247,8 @@ def damping_limit(
         With a margin > 0, "stable" means every pole decays at least that fast (``|z| < exp(-margin T)``),
         1/s: the limit a design keeps for what the linearisation leaves out (the curvature of the adhesion
         characteristic at large slip amplitudes, saturation).
+    train
+        The train whose wheel load sets the contact's damping (default: :class:`TrainParameters`).
 
     Returns
     -------
@@ -260,10 +264,19 @@ def damping_limit(
     radius = math.exp(-margin_1_s * dt_s)
 
     def stable(g: float) -> bool:
-        return spectral_radius(linear_plant(drivetrain, g, dt_s), ctrl) < radius
+        return spectral_radius(linear_plant(drivetrain, g, dt_s, train=train), ctrl) < radius
 
     if not stable(0.0):
         raise ParameterError(f"the closed loop is unstable already at dmu/dDv = 0 (decay margin {margin_1_s} 1/s)")
+    return most_negative_stable(stable, lowest_s_m, tolerance_s_m)
+
+
+def most_negative_stable(stable: Callable[[float], bool], lowest_s_m: float, tolerance_s_m: float) -> float:
+    """The most negative gradient of ``[lowest_s_m, 0]`` at which ``stable`` holds, stable at 0 assumed.
+
+    Bracketed on a grid of 31 gradients from 0 to ``lowest_s_m`` (the first unstable one) and bisected to
+    ``tolerance_s_m``; ``lowest_s_m`` when stable all the way down.
+    """
     grid = np.linspace(0.0, lowest_s_m, 31)
     last_ok = 0.0
     for g in grid[1:]:
