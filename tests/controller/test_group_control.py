@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,7 @@ from traction_bringup.cli import main as traction_main
 from traction_contract.errors import ParameterError
 from traction_controller.group_control import (
     MachinePair,
+    difference_event_growth_rate_1_s,
     difference_limit,
     difference_mode,
     group_limits,
@@ -27,6 +29,9 @@ from traction_controller.group_control import (
     with_damping_factor,
 )
 from traction_controller.linear_analysis import adhesion_damping_nms_per_rad, damping_limit, linear_plant, pi_controller
+from traction_controller.schemes import lookup
+from traction_controller.speed import PIParameters
+from traction_controller.tuning import design_model_for
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
 from traction_plant.params_io import load_drivetrain
 from traction_plant.vehicle import load_vehicle
@@ -170,3 +175,35 @@ def test_readme_table_is_what_the_command_prints(capsys: pytest.CaptureFixture[s
         assert _limit_and_hz(cells[3])[0] == out["difference_mode_limit_torque_sources_s_per_m"]
         factors = [float(x) for x in cells[4].split("/")]
         assert factors == [out["damping_factor_difference_mode"], out["damping_factor_group"]]
+
+
+def _factory(drivetrain: DriveTrainParameters, scheme: str) -> Callable[[], Callable[[float, float, float], float]]:
+    entry = lookup(scheme)
+    pi = PIParameters()
+    model = design_model_for(drivetrain)
+    tunings = entry.tune(drivetrain, model, pi)
+    return lambda: entry.build(tunings, model, pi).step
+
+
+def test_nonlinear_difference_event_grows_where_the_linearised_mode_says() -> None:
+    """Two nonlinear plants, one controller on their mean: a difference-mode event decays inside the
+    difference limit and grows beyond it, at the linearised rate (a second integrator), whatever the
+    controller (the mode never reaches it)."""
+    params = load_drivetrain("branched")
+    machines = MachinePair(2000.0)
+    limit, _ = difference_limit(params, machines, train=TRAIN)
+    assert -0.075 < limit < -0.06
+    absorber = _factory(params, "virtual_absorber")  # holds the sum mode far beyond (-0.16 s/m)
+    rates = {g: difference_event_growth_rate_1_s(params, g, machines, absorber, train=TRAIN) for g in (-0.06, -0.075)}
+    assert rates[-0.06][0] < -0.2 and rates[-0.075][0] > 0.2
+    for nonlinear, linear in rates.values():
+        assert nonlinear == pytest.approx(linear, abs=0.02)
+    standard = difference_event_growth_rate_1_s(params, -0.06, machines, _factory(params, "standard"), train=TRAIN)
+    assert standard[0] == pytest.approx(rates[-0.06][0], abs=0.01)
+    # the axle-hung drive's wheelset mode on two torque sources, where the standard PI still holds the sum
+    hung = load_drivetrain("axle_hung")
+    nonlinear, linear = difference_event_growth_rate_1_s(
+        hung, -0.0175, MachinePair(0.0), _factory(hung, "standard"), train=TRAIN
+    )
+    assert linear > 0.05
+    assert nonlinear == pytest.approx(linear, abs=0.02)

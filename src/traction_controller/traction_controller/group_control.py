@@ -323,3 +323,95 @@ def required_damping_factor(
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if holds(math.exp(mid)) else (mid, hi)
     return math.exp(hi)
+
+
+def difference_event_growth_rate_1_s(
+    drivetrain: DriveTrainParameters,
+    gradient_s_m: float,
+    machines: MachinePair,
+    controller: Callable[[], Callable[[float, float, float], float]],
+    train: TrainParameters | None = None,
+    slip_m_s: float = 0.75,
+    kick_at_s: float = 2.5,
+    kick_nm: float = 500.0,
+    kick_cycles: int = 4,
+    observe_s: float = 0.8,
+) -> tuple[float, float]:
+    """A difference-mode event's growth rate in the nonlinear plant, and the linearised prediction, 1/s.
+
+    The nonlinear counterpart of :func:`difference_limit` (a second integrator: the project's plant,
+    :class:`~traction_plant.simulation.Simulator`, twice). Two equal drives on a curve whose falling branch
+    has exactly ``gradient_s_m`` at ``slip_m_s``, an ideal encoder, the same adhesion noise on both; one
+    ``controller()`` reads their mean measured speed and torque on the slip demand of Fig. 2.10 and its
+    ``T*_c`` is shared by the machines' slope (module docstring). At ``kick_at_s`` a burst of
+    ``kick_cycles`` periods at the difference mode's frequency goes to the two drives with opposite signs,
+    so that it starts the difference mode only; the rate is the least-squares slope of the log envelope of
+    ``(T67_1 - T67_2) / 2``, band-passed around that frequency, over ``observe_s`` after the burst.
+
+    Returns
+    -------
+    tuple
+        ``(nonlinear_rate, linear_rate)``: ``linear_rate = ln|z| / T`` of the difference mode's least damped
+        oscillatory pole at ``gradient_s_m``, whose frequency the burst and the band use. ``inf`` for the
+        nonlinear rate when the mean slip is not within 0.05 m/s of the demand at the kick (the sum mode does
+        not hold the operating point).
+    """
+    import scipy.signal
+
+    from traction_controller.design import SlipLoop, ramp
+    from traction_controller.limits import IDEAL_SENSOR
+    from traction_plant.adhesion import AdhesionCurve
+    from traction_plant.components import AdhesionProfile, AdhesionSegment
+    from traction_plant.simulation import PlantConfig
+
+    tr = TrainParameters() if train is None else train
+    curve = AdhesionCurve.from_falling_gradient(gradient_s_m, at_slip_m_s=slip_m_s)
+    cfg = PlantConfig(
+        drivetrain,
+        adhesion=AdhesionProfile(segments=(AdhesionSegment(0.0, curve, curve),)),
+        sensor=IDEAL_SENSOR,
+        train=tr,
+    )
+    dt = cfg.dt_s
+    lam = scipy.linalg.eigvals(
+        difference_mode(linear_plant(drivetrain, gradient_s_m, dt, train=tr), drivetrain, machines)
+    )
+    lam = lam[lam.imag > 1e-9]
+    z = complex(lam[int(np.argmax(np.abs(lam)))])
+    mode_hz = math.atan2(z.imag, z.real) / (2 * math.pi * dt)
+    linear_rate = math.log(abs(z)) / dt
+    loops = [SlipLoop(cfg, ramp(slip_m_s, 0.3)) for _ in range(2)]
+    ctrl = controller()
+    motor = drivetrain.motor - 1
+    k_s = machines.torque_slip_slope_nms_per_rad
+    burst_s = kick_cycles / mode_hz
+    kick_k = round(kick_at_s / dt)
+    n = kick_k + round((burst_s + observe_s + 0.2) / dt)
+    d67 = np.empty(n)
+    slip_at_kick = math.nan
+    for k in range(n):
+        o1, o2 = loops[0].sim.outputs(), loops[1].sim.outputs()
+        w_ref = loops[0].motor_speed_reference_rad_s(k, 0.5 * (o1.train_speed_m_s + o2.train_speed_m_s))
+        t_c = ctrl(
+            w_ref,
+            0.5 * (o1.measured_motor_speed_rad_s + o2.measured_motor_speed_rad_s),
+            0.5 * (o1.estimated_torque_nm + o2.estimated_torque_nm),
+        )
+        t_d = -k_s * 0.5 * (o1.inertia_speeds_rad_s[motor] - o2.inertia_speeds_rad_s[motor])
+        t = k * dt
+        if kick_k <= k and t < kick_k * dt + burst_s:
+            t_d += kick_nm * math.sin(2 * math.pi * mode_hz * (t - kick_k * dt))
+        if k == kick_k:
+            slip_at_kick = 0.5 * (o1.indirect_wheel_slip_m_s + o2.indirect_wheel_slip_m_s)
+        loops[0].sim.advance(t_c + t_d)
+        loops[1].sim.advance(t_c - t_d)
+        d67[k] = 0.5 * (o1.wheelset_shaft_torque_nm - o2.wheelset_shaft_torque_nm)
+    if not abs(slip_at_kick - slip_m_s) <= 0.05:
+        return math.inf, linear_rate
+    b, a = scipy.signal.butter(2, (0.75 * mode_hz, 1.25 * mode_hz), btype="band", fs=1.0 / dt)
+    env = np.abs(scipy.signal.hilbert(scipy.signal.filtfilt(b, a, d67)))
+    time_s = np.arange(n) * dt
+    t0 = kick_k * dt + burst_s + 0.05
+    window = (time_s >= t0) & (time_s < t0 + observe_s)
+    slope = np.polyfit(time_s[window] - t0, np.log(np.maximum(env[window], 1e-9)), 1)[0]
+    return float(slope), linear_rate
