@@ -269,12 +269,9 @@ def _commands_recorded(bag: Path) -> int:
         return 0
 
 
-@pytest.mark.serial
-@pytest.mark.ros
-def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Path) -> None:
-    """The control unit stopped for 0.3 s mid-run (SIGSTOP, as a stall would): the drive's watchdog trips and
-    ramps the torque, the commands come back and the run goes on to its end. The final health is OK again,
-    but the run says it failed, with the trips counted (it said "ok" before)."""
+def _stalled_run(tmp_path: Path, attempt: int) -> tuple[subprocess.Popen[str], str, str, Path, int]:
+    """One real-time onboard run whose control unit is stopped for 0.2 s (SIGSTOP, as a stall would) once the
+    bag holds 200 commands; returns the finished process, its output, the bag and its size after the stall."""
     import os
     import signal
     import time
@@ -283,7 +280,7 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
     data["duration_s"] = 8.0
     scen = tmp_path / "rt.yaml"
     scen.write_text(yaml.safe_dump(data))
-    bag = tmp_path / "rt.mcap"
+    bag = tmp_path / f"rt-{attempt}.mcap"
     cmd = [EXE, "run", str(scen), "--graph", "onboard", "--realtime", "--out", str(bag), "--json"]
     run = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -298,7 +295,7 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
         unit = host_of(run.pid, "control_unit")
         assert unit is not None
         os.kill(unit, signal.SIGSTOP)
-        time.sleep(0.3)
+        time.sleep(0.2)
         os.kill(unit, signal.SIGCONT)
         before = bag.stat().st_size
         assert run.poll() is None, "the run ended before the control unit's stall"
@@ -306,12 +303,41 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
     finally:
         if run.poll() is None:
             run.kill()
+    return run, out, err, bag, before
+
+
+#: stalled runs tried before the test gives up on one whose drive stepped through the stall (below)
+STALL_ATTEMPTS = 4
+
+
+@pytest.mark.serial
+@pytest.mark.ros
+def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Path) -> None:
+    """The control unit stopped for 0.2 s mid-run: the drive's watchdog trips and ramps the torque, the
+    commands come back and the run goes on to its end. The final health is OK again, but the run says it
+    failed, with the trips counted (it said "ok" before).
+
+    A stopped reader can stop the drive with it: when the control unit's backlog fills the transport's queue
+    of its process (seen here in about one run of seven on an idle machine, three of seven with one core
+    busy), the drive's publish waits, the drive takes no period during the stall and its watchdog sees no
+    late command. Such a run tests nothing of the watchdog; it is recognised by its few late periods and run
+    again, up to ``STALL_ATTEMPTS`` times."""
+    for attempt in range(STALL_ATTEMPTS):
+        run, out, err, bag, before = _stalled_run(tmp_path, attempt)
+        summary = dict(strict_json(out.splitlines()[-1]))
+        if int(summary.get("watchdog", {}).get("late_steps") or 0) >= 100:
+            break
+    else:
+        pytest.fail(
+            f"in {STALL_ATTEMPTS} runs the drive never stepped through the control unit's stall (the last: "
+            f"{summary.get('watchdog')}): a stopped control unit stops the drive's publishing"
+        )
     s = dict(strict_json(out.splitlines()[-1]))
     assert run.returncode == 2 and s["status"] == "failed", (s.get("watchdog"), err[-3000:])
     assert s["error"].startswith("watchdog: torque commands late, torque ramped to zero: "), s["error"]
     dog = s["watchdog"]
-    # how many drive periods a 0.3 s stall spans depends on the machine's scheduling of the drive's timer
-    # (fresh-clone runs saw 143 to 1169): the count is only required to be there, the ramp is read in the bag
+    # how many drive periods the stall spans depends on the machine's scheduling of the drive's timer (a
+    # control unit's backlog is answered late after it): the ramp itself is read in the bag
     assert dog["trips"] >= 1 and dog["late_steps"] >= 1 and dog["first_trip_step"] is not None, dog
     assert s["simulated_s"] == pytest.approx(8.0)  # the run went on to its end
     assert bag.stat().st_size > before

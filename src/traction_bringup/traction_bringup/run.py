@@ -332,6 +332,7 @@ def run_scenario(
         # a lockstep scenario turns the feedback timeout off (the plant owns the timing); a real drive that
         # goes silent must latch FAULT: the controller's default (a graph file's parameters may still set it)
         run_params["controller"]["feedback_timeout_s"] = CONTROLLER_PARAMETERS["feedback_timeout_s"][0]
+    fixed["recorder"]["provenance_file"] = str(_provenance(scenario, graph, run_params, fixed, work))
     local = {
         kind: (n, [Parameter(k, value=v) for k, v in node_parameters(n, run_params[kind], fixed[kind]).items()])
         for kind, n in kinds.items()
@@ -396,6 +397,46 @@ def run_scenario(
         }
         return summarise_external(scenario, bag, wall_s, outcome, summaries, mode, lifecycle, topic_list, where)
     return summarise(scenario, bag, plant_params, wall_s, outcome, summaries, mode, lifecycle, topic_list)
+
+
+def _provenance(
+    scenario: Scenario,
+    graph: GraphSpec,
+    run_params: dict[str, dict[str, Any]],
+    fixed: dict[str, dict[str, Any]],
+    work: Path,
+) -> Path:
+    """The recorder's ``provenance_file`` (:mod:`traction_monitor.provenance`): the scenario, graph and
+    drive-train files, every node's parameters as this run sets them (the rest are the nodes' defaults of
+    ``version``), the version and the digest of the deciding sources."""
+    from traction_bringup import __version__
+    from traction_bringup.campaign import code_digest
+    from traction_monitor.provenance import SCENARIO, Provenance, write_provenance_file
+    from traction_plant.params_io import builtin_path, is_path
+
+    drivetrain = str(scenario.plant_parameters.get("drivetrain", "branched"))
+    params = {
+        n.name: {"ros__parameters": node_parameters(n, run_params[n.kind], fixed[n.kind])} for _, n in graph.nodes()
+    }
+    attachments = {
+        SCENARIO: scenario.path.read_text(),
+        "parameters.yaml": yaml.safe_dump(params, sort_keys=False),
+        "drivetrain.yaml": (Path(drivetrain) if is_path(drivetrain) else builtin_path(drivetrain)).read_text(),
+    }
+    if graph.path is not None:
+        attachments["graph.yaml"] = graph.path.read_text()
+    for _, n in graph.nodes():
+        if n.parameter_file is not None:
+            attachments[f"parameter_file.{n.name}.yaml"] = n.parameter_file.read_text()
+    metadata = {
+        "scenario": scenario.name,
+        "graph": graph.name,
+        "drivetrain": drivetrain,
+        "version": __version__,
+        "source_digest": code_digest(),
+        "created_utc": f"{datetime.now(UTC):%Y-%m-%dT%H:%M:%SZ}",
+    }
+    return write_provenance_file(work / "provenance.yaml", Provenance(metadata, attachments))
 
 
 def _mode(graph: GraphSpec, single_process: bool, realtime: bool) -> str:

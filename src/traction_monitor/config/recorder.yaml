@@ -16,3 +16,5 @@
     chunk_size: 262144
     # the reader's queue depth per topic (keep all)
     depth: 10000
+    # a YAML file of what produced the run (traction run writes it): written into the bag as its 'traction' metadata record and attachments ('' = none)
+    provenance_file: ''

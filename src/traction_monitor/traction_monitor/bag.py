@@ -50,6 +50,7 @@ from traction_runtime.timebase import ns_to_seconds
 
 if TYPE_CHECKING:
     from traction_contract import Topic
+    from traction_monitor.provenance import Provenance
 
 PRIMITIVES = {
     "bool",
@@ -227,6 +228,16 @@ class BagWriter:
             metadata={"offered_qos_profiles": qos if qos is not None else qos_yaml()},
         )
         self._types[topic] = type_name
+
+    def add_provenance(self, provenance: Provenance) -> None:
+        """What produced the bag: the metadata record ``traction`` and one attachment per text
+        (:mod:`traction_monitor.provenance`)."""
+        from traction_monitor.provenance import MEDIA_TYPE, RECORD
+
+        now_ns = time.time_ns()
+        for name, text in provenance.attachments.items():
+            self._writer.add_attachment(now_ns, 0, name, MEDIA_TYPE, text.encode())
+        self._writer.add_metadata(RECORD, dict(provenance.metadata))
 
     def hold(self, topic: str, data: bytes) -> None:
         """Count one raw CDR message now and write it at :meth:`release` (or at :meth:`close`, at log time 0):

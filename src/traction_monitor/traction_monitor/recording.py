@@ -53,6 +53,11 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "discovery_period_s": (0.1, "how often the graph is searched for new topics, s"),
     "chunk_size": (256 * 1024, "MCAP chunk size, bytes"),
     "depth": (10_000, "the reader's queue depth per topic (keep all)"),
+    "provenance_file": (
+        "",
+        "a YAML file of what produced the run (traction run writes it): written into the bag "
+        "as its 'traction' metadata record and attachments ('' = none)",
+    ),
 }
 #: the inclusive range of each numeric parameter (declared as the ROS range; :class:`RecorderSettings` checks)
 RANGES: dict[str, tuple[float, float]] = {
@@ -82,6 +87,8 @@ class RecorderSettings:
     discovery_period_s: float = 0.1
     chunk_size: int = 256 * 1024
     depth: int = 10_000
+    #: what produced the run (:mod:`traction_monitor.provenance`), '' for none
+    provenance_file: str = ""
 
     def __post_init__(self) -> None:
         if not self.output:
@@ -119,6 +126,7 @@ class RecorderSettings:
             discovery_period_s=numbers[0],
             chunk_size=numbers[1],
             depth=numbers[2],
+            provenance_file=str(values.get("provenance_file", "")),
         )
 
 
@@ -250,9 +258,15 @@ class Recording:
     """
 
     def __init__(self, settings: RecorderSettings) -> None:
+        from traction_monitor.provenance import load_provenance_file
+
         self.settings = settings
         self.plan = RecordingPlan(settings)
+        # read before the file is created: a bad provenance file leaves no bag behind
+        provenance = load_provenance_file(settings.provenance_file) if settings.provenance_file else None
         self.bag = BagWriter(settings.output, chunk_size=settings.chunk_size)
+        if provenance is not None:
+            self.bag.add_provenance(provenance)
 
     def findings(self) -> list[Finding]:
         """``recorder/status``: the bag's path and the messages written per topic (what a supervisor drains

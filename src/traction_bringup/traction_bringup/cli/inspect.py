@@ -1,4 +1,4 @@
-"""``traction inspect``: topics, counts, duration and step gaps of a bag."""
+"""``traction inspect``: topics, counts, duration and step gaps of a bag, and what produced it."""
 
 from __future__ import annotations
 
@@ -7,21 +7,40 @@ import argparse
 from traction_runtime.strict_json import dumps as json_dumps
 from traction_runtime.timebase import ns_to_seconds
 
-HELP = "topics, counts, duration and step gaps of a bag"
+HELP = "topics, counts, duration and step gaps of a bag, and what produced it"
 
 
 def build(p: argparse.ArgumentParser) -> None:
     p.add_argument("bag", help="an .mcap file")
     p.add_argument("--json", action="store_true", help="print a JSON object")
     p.add_argument("--recover", action="store_true", help="read a truncated bag up to the damage")
+    p.add_argument(
+        "--scenario", action="store_true", help="print the scenario the bag was recorded from (for traction run)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     """Topics, types, counts, duration, time range and step gaps of a bag."""
 
-    from traction_monitor.bag import inspect_bag
+    from traction_contract.errors import BagError
+    from traction_monitor.bag import inspect_bag, resolve_bag
+    from traction_monitor.provenance import SCENARIO, read_provenance
 
+    provenance = read_provenance(resolve_bag(args.bag))
+    if args.scenario:
+        if provenance is None or SCENARIO not in provenance.attachments:
+            raise BagError(f"bag {args.bag} carries no scenario: recorded by traction record, or before bags did")
+        print(provenance.attachments[SCENARIO], end="")
+        return 0
     info = inspect_bag(args.bag, recover=args.recover)
+    info["provenance"] = (
+        None
+        if provenance is None
+        else {
+            "metadata": dict(provenance.metadata),
+            "attachments": {name: len(text.encode()) for name, text in provenance.attachments.items()},
+        }
+    )
     if args.json:
         print(json_dumps(info))
         return 0
@@ -36,6 +55,9 @@ def run(args: argparse.Namespace) -> int:
                 f"{ns_to_seconds(info['lost_end_ns']):.3f} s log time (the cut chunk)"
             )
         print(lost)
+    if provenance is not None:
+        print("  produced by: " + ", ".join(f"{k} {v}" for k, v in provenance.metadata.items()))
+        print("  attachments: " + ", ".join(f"{n} ({b} B)" for n, b in info["provenance"]["attachments"].items()))
     for topic, t in info["topics"].items():
         steps = ""
         if "first_step" in t:
