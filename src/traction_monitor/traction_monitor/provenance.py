@@ -8,7 +8,7 @@
       drivetrain: branched
       version: 0.9.0
       source_digest: 3f2a...   # the campaign's digest of the deciding packages' sources and data files
-      created_utc: 2026-12-22T10:00:00Z
+      created_utc: ...         # when the run started, UTC (ISO 8601)
     attachments:   # texts: one MCAP attachment each (media type application/yaml)
       scenario.yaml: ...
       parameters.yaml: ...     # every node's parameters as the run set them, in ROS parameter-file form
