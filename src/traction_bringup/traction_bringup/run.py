@@ -38,6 +38,7 @@ from traction_contract import (
     RECORDED_TOPICS,
     TORQUE_COMMAND,
     VIRTUAL_SENSORS,
+    Topic,
 )
 from traction_contract.errors import ScenarioError, TractionError
 from traction_runtime.supervision import StopSignals
@@ -135,19 +136,9 @@ def _supervise(
         if not fatal and not lockstep:
             # real time: the controller's and estimator's answers are counted by their publishers; their final
             # diagnostics (no longer active) give the counts, the recorder is drained against them too
-            answers = {TORQUE_COMMAND: "controller", VIRTUAL_SENSORS: "estimator"}
-
-            def final(name: str) -> bool:
-                return graph.report(name).get("lifecycle") == "inactive"
-
-            _wait(graph, lambda: all(final(n) for n in answers.values()), 5.0)
-            more = {
-                t: int(graph.report(n).get("published", "0"))
-                for t in topics
-                for suffix, n in answers.items()
-                if suffix.matches(t) and final(n)
-            }
-            expected.update(more)
+            expected.update(
+                _published_counts(graph, topics, {TORQUE_COMMAND: "controller", VIRTUAL_SENSORS: "estimator"})
+            )
             drained = _wait(graph, complete, bound) and drained
         if not fatal:
             # the monitor's final histograms reach the bag: wait until the recorder's counts stop growing
@@ -203,17 +194,7 @@ def _supervise_external(
             mgr.deactivate(name)
         if not fatal:
             answers = {TORQUE_COMMAND: "controller", VIRTUAL_SENSORS: "estimator", DRIVE_FEEDBACK: "controller"}
-
-            def final(name: str) -> bool:
-                return graph.report(name).get("lifecycle") == "inactive"
-
-            _wait(graph, lambda: all(final(n) for n in answers.values()), 5.0)
-            expected = {
-                t: int(graph.report(n).get("published", "0"))
-                for t in topics
-                for suffix, n in answers.items()
-                if suffix.matches(t) and final(n)
-            }
+            expected = _published_counts(graph, topics, answers)
 
             def complete() -> bool:
                 counts = graph.recorder_counts()
@@ -232,6 +213,22 @@ def _supervise_external(
         "expected": expected,
         "drained": drained,
         "wall_s": time.monotonic() - t0,
+    }
+
+
+def _published_counts(graph: RunGraph, topics: list[str], answers: dict[Topic, str]) -> dict[str, int]:
+    """What the nodes of ``answers`` (topic -> node) say they published on each of ``topics``, from their final
+    diagnostics (waited for until they report ``inactive``, at most 5 s; a node that never does is left out)."""
+
+    def final(name: str) -> bool:
+        return graph.report(name).get("lifecycle") == "inactive"
+
+    _wait(graph, lambda: all(final(n) for n in answers.values()), 5.0)
+    return {
+        t: int(graph.report(n).get("published", "0"))
+        for t in topics
+        for suffix, n in answers.items()
+        if suffix.matches(t) and final(n)
     }
 
 
