@@ -1,0 +1,72 @@
+"""``traction resim``: a bag's controller inputs through the current controller, compared with the recording."""
+
+from __future__ import annotations
+
+import argparse
+
+from traction_runtime.strict_json import dumps as json_dumps
+
+HELP = "feed a bag's controller inputs to the current controller and compare its answers with the recording"
+
+
+def _pair(text: str) -> tuple[str, str]:
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"--set wants KEY=VALUE, got {text!r}")
+    return key, value
+
+
+def build(p: argparse.ArgumentParser) -> None:
+    from traction_bringup.resim import DEFAULT_TOLERANCE_NM
+
+    p.add_argument("bag", help="an .mcap file (or a rosbag2 directory)")
+    p.add_argument(
+        "--set",
+        action="append",
+        type=_pair,
+        default=[],
+        metavar="KEY=VALUE",
+        help="a controller parameter over the bag's",
+    )
+    p.add_argument(
+        "--tolerance",
+        type=float,
+        default=DEFAULT_TOLERANCE_NM,
+        metavar="NM",
+        help=f"largest difference of T* counted as equal, N*m (default {DEFAULT_TOLERANCE_NM:g})",
+    )
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Exit 0 within tolerance, 1 when different, 2 on bad input (a domain error)."""
+    from traction_bringup.resim import resim
+
+    result = resim(args.bag, dict(args.set), args.tolerance)
+    out = result.as_dict()
+    if args.json:
+        print(json_dumps(out))
+        return 0 if result.within else 1
+    t = out["torque_command"]
+    print(f"{out['bag']}: {out['verdict']} (parameters: {out['parameters_from']})")
+    for note in out["assumed"]:
+        print(f"  assumed: {note}")
+    if out["overrides"]:
+        print("  overrides: " + ", ".join(f"{k}={v!r}" for k, v in out["overrides"].items()))
+    print(
+        f"  drive/torque_command  {t['steps_compared']} steps, max |dT*| {t['max_abs_nm']:.6g} N*m, "
+        f"RMS {t['rms_nm']:.6g} N*m, first step beyond {t['tolerance_nm']:g} N*m: {t['first_step_beyond']}"
+        + (f", {t['missing_steps']} recorded steps not answered" if t["missing_steps"] else "")
+        + (f", {t['extra_steps']} answered steps not recorded" if t["extra_steps"] else "")
+    )
+    rec, sim = out["transitions_recorded"], out["transitions_resimulated"]
+    print(
+        f"  transitions           {len(rec)} recorded, {len(sim)} resimulated"
+        + (", differ:" if out["transitions_differ"] else ", the same")
+    )
+    if out["transitions_differ"]:
+        for i in range(max(len(rec), len(sim))):
+            a, b = (rec[i] if i < len(rec) else None), (sim[i] if i < len(sim) else None)
+            if a != b:
+                print(f"    recorded {a}\n    resim    {b}")
+    return 0 if result.within else 1

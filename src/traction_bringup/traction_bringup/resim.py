@@ -1,0 +1,242 @@
+"""Re-simulating a bag through the current controller, open loop (``traction resim BAG``).
+
+The recorded inputs of the controller, ``vehicle/speed``, ``drive/feedback``, ``drive/info`` and
+``estimator/reduced_model``, are fed in the bag's order into a fresh
+:class:`~traction_controller.session.ControllerSession` (the code the controller node runs). It is configured
+from the parameters the run recorded (the bag's provenance, :mod:`traction_monitor.provenance`), with
+``--set key=value`` overrides over them. Its answers are compared step by step with the recorded
+``drive/torque_command``, and its state transitions (step, target state, cause) with the changes of state on
+the recorded ``controller/status``.
+
+The first ``drive/info`` is taken before the first feedback, as a lockstep plant publishes it at its
+activation, before step 0. A wear estimate (``estimator/reduced_model``) is taken where the bag logged it,
+which in a real-time run need not be where the controller received it: a difference that starts there says so.
+A bag without provenance is resimulated with the controller's defaults, and the result names that assumption.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from traction_contract.errors import BagError, ParameterError
+
+#: the default tolerance on ``T*``, N·m: the current code reproduces its own bags bit for bit
+DEFAULT_TOLERANCE_NM = 1e-6
+
+
+@dataclass(frozen=True)
+class SignalDiff:
+    """The difference of one resimulated signal from the recording, over the steps both hold."""
+
+    name: str
+    steps_compared: int
+    max_abs: float
+    rms: float
+    tolerance: float
+    first_step_beyond: int | None
+    #: steps recorded but not resimulated, and the other way round
+    missing_steps: int = 0
+    extra_steps: int = 0
+
+    @property
+    def within(self) -> bool:
+        """No step beyond the tolerance and none missing on either side."""
+        return self.first_step_beyond is None and not self.missing_steps and not self.extra_steps
+
+
+@dataclass(frozen=True)
+class ResimResult:
+    """What ``traction resim`` prints (``as_dict``) and decides (``within``)."""
+
+    bag: str
+    parameters_from: str
+    overrides: Mapping[str, Any]
+    torque: SignalDiff
+    transitions_recorded: list[dict[str, Any]]
+    transitions_resimulated: list[dict[str, Any]]
+    assumed: list[str] = field(default_factory=list)
+
+    @property
+    def transitions_differ(self) -> bool:
+        """The two transition lists differ in any step, target state or cause."""
+        return self.transitions_recorded != self.transitions_resimulated
+
+    @property
+    def within(self) -> bool:
+        """The verdict: ``T*`` within tolerance on every step and the same transitions."""
+        return self.torque.within and not self.transitions_differ
+
+    def as_dict(self) -> dict[str, Any]:
+        """For ``--json``."""
+        return {
+            "bag": self.bag,
+            "parameters_from": self.parameters_from,
+            "overrides": dict(self.overrides),
+            "assumed": list(self.assumed),
+            "torque_command": {
+                "steps_compared": self.torque.steps_compared,
+                "max_abs_nm": self.torque.max_abs,
+                "rms_nm": self.torque.rms,
+                "tolerance_nm": self.torque.tolerance,
+                "first_step_beyond": self.torque.first_step_beyond,
+                "missing_steps": self.torque.missing_steps,
+                "extra_steps": self.torque.extra_steps,
+            },
+            "transitions_differ": self.transitions_differ,
+            "transitions_recorded": self.transitions_recorded,
+            "transitions_resimulated": self.transitions_resimulated,
+            "verdict": "within tolerance" if self.within else "different",
+        }
+
+
+def controller_values(
+    provenance_parameters: str | None, overrides: Mapping[str, str]
+) -> tuple[dict[str, Any], list[str], dict[str, Any]]:
+    """The controller's parameter values for a resimulation: its defaults, the recorded ones over them, the
+    overrides over both (each text read as YAML: ``0.5``, ``true``, ``[0.0, 0.4]``, ``modal_state``).
+
+    Returns ``(values, assumed, overrides)``; an override naming no controller parameter raises, listing them.
+    """
+    from traction_controller.session import PARAMETERS
+
+    values = {k: default for k, (default, _) in PARAMETERS.items()}
+    assumed = []
+    if provenance_parameters is None:
+        assumed.append("the bag records no parameters: the controller's defaults")
+    else:
+        recorded = (yaml.safe_load(provenance_parameters) or {}).get("controller", {}).get("ros__parameters", {})
+        values.update({k: v for k, v in recorded.items() if k in PARAMETERS})
+    parsed = {}
+    for key, text in overrides.items():
+        if key not in PARAMETERS:
+            raise ParameterError(f"--set {key}: no such controller parameter; known: {', '.join(sorted(PARAMETERS))}")
+        try:
+            parsed[key] = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ParameterError(f"--set {key}={text}: not a value ({exc})") from None
+    values.update(parsed)
+    return values, assumed, parsed
+
+
+def resim(
+    bag: str | Path, overrides: Mapping[str, str] | None = None, tolerance_nm: float = DEFAULT_TOLERANCE_NM
+) -> ResimResult:
+    """Resimulate the controller of ``bag`` open loop and compare it with the recording (module docstring).
+
+    Raises
+    ------
+    BagError
+        The bag holds no ``drive/feedback`` or no ``drive/torque_command`` (named).
+    ParameterError
+        An unknown override, a tolerance that is not a finite non-negative number, or parameters the
+        controller refuses.
+    """
+    from traction_contract import (
+        CONTROLLER_STATUS,
+        DRIVE_FEEDBACK,
+        DRIVE_INFO,
+        REDUCED_MODEL,
+        TORQUE_COMMAND,
+        VEHICLE_SPEED,
+    )
+    from traction_controller.session import ControllerSession
+    from traction_monitor.bag import decoded, resolve_bag
+    from traction_monitor.provenance import read_provenance
+    from traction_runtime.timebase import stamp_seconds
+
+    if not (math.isfinite(tolerance_nm) and tolerance_nm >= 0):
+        raise ParameterError(f"--tolerance must be a finite number >= 0 N*m, got {tolerance_nm!r}")
+    path = resolve_bag(bag)
+    provenance = read_provenance(path)
+    text = None if provenance is None else provenance.attachments.get("parameters.yaml")
+    values, assumed, parsed = controller_values(text, overrides or {})
+    messages = list(
+        decoded(path, DRIVE_FEEDBACK, VEHICLE_SPEED, DRIVE_INFO, REDUCED_MODEL, TORQUE_COMMAND, CONTROLLER_STATUS)
+    )
+    topics = {t for t, _, _ in messages}
+    for needed in (DRIVE_FEEDBACK, TORQUE_COMMAND):
+        if needed not in topics:
+            raise BagError(f"bag {path} holds no {needed.name}: nothing to resimulate against")
+    session = ControllerSession(values)
+    infos = [m for t, _, m in messages if t is DRIVE_INFO]
+    if infos:  # a lockstep plant publishes it at its activation, before step 0
+        _info(session, infos[0])
+    else:
+        assumed.append("the bag holds no drive/info: the parameters' gear ratio and wheel radius")
+    recorded: dict[int, float] = {}
+    resimulated: dict[int, float] = {}
+    statuses: list[tuple[int, int, str]] = []
+    first_info = True
+    for topic, _, m in messages:
+        answers = []
+        if topic is VEHICLE_SPEED:
+            answers = session.on_speed(int(m.step), float(m.speed_m_s))
+        elif topic is DRIVE_FEEDBACK:
+            t = stamp_seconds(m.header.stamp.sec, m.header.stamp.nanosec)
+            answers = session.on_feedback(int(m.step), t, m.motor_speed_rad_s, m.electromagnetic_torque_nm)
+        elif topic is DRIVE_INFO:
+            if not first_info:
+                session.on_info(
+                    float(m.gear_ratio), float(m.wheel_radius_m), str(m.drivetrain), float(m.control_period_s)
+                )
+            first_info = False
+        elif topic is REDUCED_MODEL:
+            session.on_wear(int(m.revision), float(m.wheel_radius_ratio), float(m.rubber_stiffness_ratio))
+        elif topic is TORQUE_COMMAND:
+            recorded.setdefault(int(m.step), float(m.torque_reference_nm))
+        elif topic is CONTROLLER_STATUS:
+            statuses.append((int(m.step), int(m.state), str(m.transition_cause)))
+        for a in answers:
+            resimulated.setdefault(a.step, a.torque_nm)
+    torque = _compare("drive/torque_command", recorded, resimulated, tolerance_nm)
+    return ResimResult(
+        bag=str(path),
+        parameters_from="the bag's provenance" if text is not None else "the controller's defaults",
+        overrides=parsed,
+        torque=torque,
+        transitions_recorded=_status_changes(statuses),
+        transitions_resimulated=[
+            {"step": tr.step, "to": tr.target.name, "cause": tr.cause} for tr in session.core.transitions
+        ],
+        assumed=assumed,
+    )
+
+
+def _info(session: Any, m: Any) -> None:
+    session.on_info(float(m.gear_ratio), float(m.wheel_radius_m), str(m.drivetrain), float(m.control_period_s))
+
+
+def _compare(name: str, recorded: dict[int, float], resimulated: dict[int, float], tolerance: float) -> SignalDiff:
+    steps = sorted(set(recorded) & set(resimulated))
+    a = np.array([resimulated[k] for k in steps]) - np.array([recorded[k] for k in steps])
+    beyond = np.flatnonzero(~(np.abs(a) <= tolerance))  # NaN on one side counts as beyond
+    return SignalDiff(
+        name=name,
+        steps_compared=len(steps),
+        max_abs=float(np.max(np.abs(a))) if steps else 0.0,
+        rms=float(np.sqrt(np.mean(a**2))) if steps else 0.0,
+        tolerance=tolerance,
+        first_step_beyond=int(steps[beyond[0]]) if beyond.size else None,
+        missing_steps=len(set(recorded) - set(resimulated)),
+        extra_steps=len(set(resimulated) - set(recorded)),
+    )
+
+
+def _status_changes(statuses: list[tuple[int, int, str]]) -> list[dict[str, Any]]:
+    """The recorded transitions: each ``controller/status`` whose state differs from the one before (the first
+    status is the start state, no transition)."""
+    from traction_controller.core import State
+
+    out = []
+    for (_, before, _), (step, state, cause) in itertools.pairwise(statuses):
+        if state != before:
+            out.append({"step": step, "to": State(state).name, "cause": cause})
+    return out

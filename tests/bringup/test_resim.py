@@ -1,0 +1,116 @@
+"""``traction resim``: a bag of the current code resimulates bit for bit under every runtime scheme, a changed
+parameter is found from the step it acts, and bad input gets one line and exit 2."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+from tests._support.runs import run_json, shared_run
+from traction_bringup.cli import main as traction_main
+from traction_bringup.scenario import scenario_dir
+
+pytestmark = pytest.mark.ros
+
+
+def _resim(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, dict[str, object]]:
+    code = traction_main(["resim", *args, "--json"])
+    out = capsys.readouterr().out
+    return code, json.loads(out) if out.strip() else {}
+
+
+def _short_bag(tmp_path: Path, scenario: str, duration_s: float = 3.0) -> Path:
+    """A shortened run of a shipped scenario, single process."""
+    data = yaml.safe_load((scenario_dir() / f"{scenario}.yaml").read_text())
+    data["duration_s"] = duration_s
+    path = tmp_path / f"{scenario}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    bag = tmp_path / f"{scenario}.mcap"
+    run_json(str(path), "--single-process", "--out", str(bag))
+    return bag
+
+
+@pytest.mark.parametrize(
+    "scenario",
+    [
+        "fig3_5_slip_levels",  # standard PI
+        "fig6_9_active_passive",  # modal state + passive readhesion
+        "fig6_9_passive_only",  # passive readhesion only
+        "fig6_21_virtual_absorber",
+        "fig6_17_virtual_filters",
+    ],
+)
+def test_a_bag_of_the_current_code_resimulates_bit_for_bit(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], scenario: str
+) -> None:
+    if scenario in ("fig3_5_slip_levels", "fig6_9_active_passive"):
+        bag, _ = shared_run(scenario, "--single-process")
+    else:
+        bag = _short_bag(tmp_path, scenario)
+    code, out = _resim(capsys, str(bag))
+    torque = out["torque_command"]
+    assert isinstance(torque, dict)
+    assert code == 0, out
+    assert torque["max_abs_nm"] == 0.0 and torque["first_step_beyond"] is None
+    assert torque["missing_steps"] == 0 and torque["extra_steps"] == 0 and torque["steps_compared"] > 2000
+    assert out["transitions_recorded"] == out["transitions_resimulated"] and out["assumed"] == []
+    assert out["parameters_from"] == "the bag's provenance"
+
+
+def test_a_changed_parameter_is_found_from_the_step_it_acts(capsys: pytest.CaptureFixture[str]) -> None:
+    """fig6_9 runs modal state control from the start (kappa_start_s 0): starting it at 3 s instead makes the
+    resimulated T* differ from the first step after step 0 on; the recorded value itself changes nothing."""
+    bag, _ = shared_run("fig6_9_active_passive", "--single-process")
+    code, out = _resim(capsys, str(bag), "--set", "kappa_start_s=3.0")
+    torque = out["torque_command"]
+    assert isinstance(torque, dict)
+    assert code == 1 and out["verdict"] == "different" and out["overrides"] == {"kappa_start_s": 3.0}
+    assert torque["first_step_beyond"] == 1 and torque["max_abs_nm"] > 1000.0
+    code, out = _resim(capsys, str(bag), "--set", "kappa_start_s=0.0")
+    assert code == 0 and out["verdict"] == "within tolerance"
+    # a looser tolerance than the difference makes it pass: the verdict follows --tolerance
+    code, out = _resim(capsys, str(bag), "--set", "kappa_start_s=3.0", "--tolerance", "1e9")
+    assert code == 0
+
+
+def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from rclpy.serialization import serialize_message
+
+    from tests._support.samples import make_sample
+    from traction_monitor.bag import BagWriter
+
+    bag, _ = shared_run("fig3_5_slip_levels", "--single-process")
+    assert traction_main(["resim", str(bag), "--set", "no_such_key=1"]) == 2
+    assert "no_such_key: no such controller parameter" in capsys.readouterr().err
+    assert traction_main(["resim", str(bag), "--tolerance", "-1"]) == 2
+    assert "--tolerance" in capsys.readouterr().err
+    only_feedback = tmp_path / "feedback.mcap"
+    with BagWriter(only_feedback) as w:  # no provenance, no commands
+        w.add_topic("/drive/feedback", "traction_msgs/msg/DriveFeedback")
+        for k in range(3):
+            msg = make_sample("DriveFeedback")
+            msg.step = k
+            w.write("/drive/feedback", serialize_message(msg), k * 1_000_000)
+    assert traction_main(["resim", str(only_feedback)]) == 2
+    assert "holds no drive/torque_command" in capsys.readouterr().err
+    # a bag without provenance (traction record's, or one from before) is resimulated with the defaults, and
+    # says so
+    old = tmp_path / "old.mcap"
+    with BagWriter(old) as w:
+        w.add_topic("/drive/feedback", "traction_msgs/msg/DriveFeedback")
+        w.add_topic("/drive/torque_command", "traction_msgs/msg/TorqueCommand")
+        for k in range(3):
+            fb, cmd = make_sample("DriveFeedback"), make_sample("TorqueCommand")
+            fb.step = cmd.step = k
+            w.write("/drive/feedback", serialize_message(fb), k * 1_000_000)
+            w.write("/drive/torque_command", serialize_message(cmd), k * 1_000_000)
+    code, out = _resim(capsys, str(old))
+    assert code in (0, 1) and out["parameters_from"] == "the controller's defaults"
+    assumed = out["assumed"]
+    assert isinstance(assumed, list)
+    assert any("records no parameters" in a for a in assumed) and any("no drive/info" in a for a in assumed)
+    assert traction_main(["resim", str(tmp_path / "missing.mcap")]) == 2
+    assert "missing.mcap" in capsys.readouterr().err
