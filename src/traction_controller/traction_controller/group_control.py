@@ -17,7 +17,9 @@ region, at the motor shaft)::
     T*_i = T*_c - k_s (omega_m,i - (omega_m,1 + omega_m,2) / 2),    i = 1, 2
 
 taken, like every torque reference of the plant, at the sampling instant and held over the period through
-each axle's actuator (Eq. 2.2), so that the nonlinear plant can be driven the same way. ``k_s = 0`` is an
+each axle's actuator (Eq. 2.2), so that the nonlinear plant can be driven the same way. This is an
+approximation on the safe side: the machines' slope acts continuously, and sampled and held it lags about
+half a period more (21 degrees at 117 Hz), which damps a mode a little less. ``k_s = 0`` is an
 ideal torque source per machine (the torque controller of Fig. 2.7 acting on each machine, which a shared
 stator voltage cannot do); a rated slope is :meth:`MachinePair.from_rating`.
 
@@ -35,9 +37,10 @@ two-axle closed loop splits exactly (both plants equal, the combination the mean
 With ``k_s = 0`` the difference mode's rigid-body motion (the two wheelsets creeping apart) has the
 eigenvalue ``-2 d_ad / J_tot > 0`` for every ``g < 0`` (``J_tot`` the drive's inertia referred to the
 wheel): without the machines' slope no drive-train, however rugged, keeps two axles of one inverter
-together on the falling branch. The checks: the union of the two
-modes' eigenvalues equals the full two-axle closed loop's (:func:`two_axle_closed_loop`,
-``scipy.linalg.eigvals``), and the rigid creep eigenvalue above.
+together on the falling branch. The checks (``tests/controller/test_group_control.py``): the union of the
+two modes' eigenvalues equals the full two-axle closed loop's (:func:`two_axle_closed_loop`,
+``scipy.linalg.eigvals``), the rigid creep eigenvalue above, and a difference-mode event in the nonlinear
+plant (:func:`difference_event_growth_rate_1_s`).
 """
 
 from __future__ import annotations
