@@ -189,7 +189,10 @@ def resim(
                 )
             first_info = False
         elif topic is REDUCED_MODEL:
-            session.on_wear(int(m.revision), float(m.wheel_radius_ratio), float(m.rubber_stiffness_ratio))
+            try:  # refused as the node refuses it: logged, the run goes on with the model it had
+                session.on_wear(int(m.revision), float(m.wheel_radius_ratio), float(m.rubber_stiffness_ratio))
+            except ParameterError as exc:
+                assumed.append(f"estimator/reduced_model revision {m.revision} refused, as the node would: {exc}")
         elif topic is TORQUE_COMMAND:
             recorded.setdefault(int(m.step), float(m.torque_reference_nm))
         elif topic is CONTROLLER_STATUS:
