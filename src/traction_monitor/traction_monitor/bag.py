@@ -345,9 +345,13 @@ def resolve_bag(path: str | Path) -> Path:
 
 
 def read_messages(
-    path: str | Path, recover: bool = False, damage: dict[str, int] | None = None
+    path: str | Path,
+    recover: bool = False,
+    damage: dict[str, int] | None = None,
+    topics: Callable[[str], bool] | None = None,
 ) -> Iterator[BagMessage]:
-    """Yield every message of a bag (a file or a rosbag2 directory, :func:`resolve_bag`) in log-time order.
+    """Yield every message of a bag (a file or a rosbag2 directory, :func:`resolve_bag`) in log-time order;
+    with ``topics``, only those of the channels whose topic it accepts (the others are not decoded).
 
     A file without a valid summary (truncated, killed recorder, still being recorded) raises
     :class:`BagError` naming the position, unless ``recover`` is true: then the
@@ -361,7 +365,8 @@ def read_messages(
             summary = reader.get_summary()
             if summary is None:
                 raise McapError("no summary section")
-            for schema, channel, message in reader.iter_messages(log_time_order=True):
+            names = None if topics is None else [c.topic for c in summary.channels.values() if topics(c.topic)]
+            for schema, channel, message in reader.iter_messages(topics=names, log_time_order=True):
                 yield BagMessage(channel.topic, schema.name if schema else "", message.log_time, message.data)
             return
         except (McapError, struct.error, ValueError, EOFError, OSError) as exc:  # OSError: shorter than a footer
@@ -371,7 +376,9 @@ def read_messages(
                     f"{path.stat().st_size} (a bag still being recorded has no summary yet: stop the recorder "
                     f"first); use recover=True (--recover) to read what is before it"
                 ) from exc
-    yield from _stream_recover(path, damage if damage is not None else {})
+    for m in _stream_recover(path, damage if damage is not None else {}):
+        if topics is None or topics(m.topic):
+            yield m
 
 
 def decoded(path: str | Path, *topics: Topic, recover: bool = False) -> Iterator[tuple[Topic, BagMessage, Any]]:
@@ -385,7 +392,7 @@ def decoded(path: str | Path, *topics: Topic, recover: bool = False) -> Iterator
     from rclpy.serialization import deserialize_message
 
     classes = {t.type_name: message_class(t.type_name) for t in topics}
-    for m in read_messages(path, recover=recover):
+    for m in read_messages(path, recover=recover, topics=lambda name: any(t.matches(name) for t in topics)):
         for t in topics:
             if m.type_name == t.type_name and t.matches(m.topic):
                 yield t, m, deserialize_message(m.data, classes[t.type_name])
