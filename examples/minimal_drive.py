@@ -138,8 +138,10 @@ class MinimalDrive:
         """The command-authority rule: the one publisher seen first; another or a replaced one is a fault."""
         infos = self.node.get_publishers_info_by_topic(self.cmd_topic)
         names = [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos]
-        self.publishers_seen.update(names)
-        if len(infos) == 1 and self.authorised is None:
+        # discovery can list an endpoint before its node: _NODE_NAME_UNKNOWN_ until the name arrives
+        known = all("_UNKNOWN_" not in n for n in names)
+        self.publishers_seen.update(n for n in names if "_UNKNOWN_" not in n)
+        if len(infos) == 1 and self.authorised is None and known:
             self.authorised = (names[0], bytes(infos[0].endpoint_gid))
         elif self.authorised is not None and not self.fault and self._foreign(infos):
             self.fault = f"{self.cmd_topic}: publishers {sorted(names)}, authorised {self.authorised[0]} only"
