@@ -44,18 +44,10 @@ def _record(out: Path) -> float:
 
 
 def _read_only(bag: Path) -> int:
-    from traction_contract import (
-        CONTROLLER_STATUS,
-        DRIVE_FEEDBACK,
-        DRIVE_INFO,
-        REDUCED_MODEL,
-        TORQUE_COMMAND,
-        VEHICLE_SPEED,
-    )
+    from traction_bringup.resim import TOPICS
     from traction_monitor.bag import decoded
 
-    topics = (DRIVE_FEEDBACK, VEHICLE_SPEED, DRIVE_INFO, REDUCED_MODEL, TORQUE_COMMAND, CONTROLLER_STATUS)
-    return sum(1 for _ in decoded(bag, *topics))
+    return sum(1 for _ in decoded(bag, *TOPICS))
 
 
 def main() -> int:

@@ -26,10 +26,20 @@ from typing import Any
 import numpy as np
 import yaml
 
+from traction_contract import (
+    CONTROLLER_STATUS,
+    DRIVE_FEEDBACK,
+    DRIVE_INFO,
+    REDUCED_MODEL,
+    TORQUE_COMMAND,
+    VEHICLE_SPEED,
+)
 from traction_contract.errors import BagError, ParameterError
 
 #: the default tolerance on ``T*``, N·m: the current code reproduces its own bags bit for bit
 DEFAULT_TOLERANCE_NM = 1e-6
+#: what a resimulation reads of a bag: the controller's inputs and its recorded outputs
+TOPICS = (DRIVE_FEEDBACK, VEHICLE_SPEED, DRIVE_INFO, REDUCED_MODEL, TORQUE_COMMAND, CONTROLLER_STATUS)
 
 
 @dataclass(frozen=True)
@@ -139,14 +149,6 @@ def resim(
         An unknown override, a tolerance that is not a finite non-negative number, or parameters the
         controller refuses.
     """
-    from traction_contract import (
-        CONTROLLER_STATUS,
-        DRIVE_FEEDBACK,
-        DRIVE_INFO,
-        REDUCED_MODEL,
-        TORQUE_COMMAND,
-        VEHICLE_SPEED,
-    )
     from traction_controller.session import ControllerSession
     from traction_monitor.bag import decoded, resolve_bag
     from traction_monitor.provenance import read_provenance
@@ -158,9 +160,7 @@ def resim(
     provenance = read_provenance(path)
     text = None if provenance is None else provenance.attachments.get("parameters.yaml")
     values, assumed, parsed = controller_values(text, overrides or {})
-    messages = list(
-        decoded(path, DRIVE_FEEDBACK, VEHICLE_SPEED, DRIVE_INFO, REDUCED_MODEL, TORQUE_COMMAND, CONTROLLER_STATUS)
-    )
+    messages = list(decoded(path, *TOPICS))
     topics = {t for t, _, _ in messages}
     for needed in (DRIVE_FEEDBACK, TORQUE_COMMAND):
         if needed not in topics:
