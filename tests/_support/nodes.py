@@ -3,6 +3,10 @@ the recorder's counts."""
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +20,26 @@ def params_file(tmp_path: Path, **params: Any) -> Path:
     from traction_bringup.run import _params_file as write_params
 
     return write_params(tmp_path, "plant", params)
+
+
+def run_to_exit(cmd: Sequence[str], env: dict[str, str], timeout_s: float = 60.0) -> subprocess.CompletedProcess[str]:
+    """Run a node process that must exit by itself (a refused configure); a process still alive after
+    ``timeout_s`` is sent SIGABRT with ``PYTHONFAULTHANDLER`` set, so that the failure shows where each of its
+    threads was waiting (a once-seen hang after "configure failed" left nothing to read)."""
+    proc = subprocess.Popen(
+        list(cmd),
+        env={**env, "PYTHONFAULTHANDLER": "1"},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        out, err = proc.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        os.kill(proc.pid, signal.SIGABRT)
+        out, err = proc.communicate(timeout=30)
+        raise AssertionError(f"{cmd} did not exit within {timeout_s:.0f} s; its stacks:\n{err}\n{out}") from None
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 
 class Probe:

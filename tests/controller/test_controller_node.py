@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import subprocess
 import sys
 from collections.abc import Callable
 from typing import Any
 
 import pytest
 
+from tests._support.nodes import run_to_exit
 from traction_controller.controller_design import build_core
 from traction_controller.core import Scheme, State
 from traction_controller.speed import PIParameters, SlipReference
@@ -97,14 +97,7 @@ def test_controller_node_answers_like_the_core(ros_node: Any, ros_env: dict[str,
     ],
 )
 def test_bad_parameters_stop_the_node_with_a_message(ros_env: dict[str, str], arg: str, message: str) -> None:
-    res = subprocess.run(
-        [sys.executable, "-m", "traction_controller.node", "--ros-args", "-p", arg],
-        env=ros_env,
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
+    res = run_to_exit([sys.executable, "-m", "traction_controller.node", "--ros-args", "-p", arg], ros_env)
     assert res.returncode == 2 and message in res.stderr, res.stderr
 
 

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from tests._support.closed_loop import ramp_hold, run_pi
+from tests._support.nodes import run_to_exit
 from traction_estimator.core import VirtualSensorCore
 from traction_estimator.estimation import load_design_stage
 from traction_plant.adhesion import AdhesionCondition
@@ -117,17 +118,9 @@ def test_estimator_node_over_dds(ros_node: Any, ros_env: dict[str, str]) -> None
 
 
 def test_estimator_node_rejects_bad_parameters(ros_env: dict[str, str]) -> None:
-    import subprocess
     import sys
 
     for arg, field in (("observer.zeta:=2.0", "observer.zeta"), ("drivetrain:=nope", "nope")):
-        res = subprocess.run(
-            [sys.executable, "-m", "traction_estimator.node", "--ros-args", "-p", arg],
-            env=ros_env,
-            capture_output=True,
-            text=True,
-            timeout=60,
-            check=False,
-        )
+        res = run_to_exit([sys.executable, "-m", "traction_estimator.node", "--ros-args", "-p", arg], ros_env)
         assert res.returncode == 2, res.stderr
         assert field in res.stderr

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from tests._support.nodes import Probe, params_file
+from tests._support.nodes import Probe, params_file, run_to_exit
 from traction_plant.config import plant_config_from_parameters
 from traction_plant.simulation import Simulator
 
@@ -105,18 +105,10 @@ def test_lockstep_violations_stop_the_run(
 def test_bad_parameter_file_is_refused_by_name(
     ros_env: dict[str, str], tmp_path: Path, params: dict[str, Any], message: str
 ) -> None:
-    import subprocess
     import sys
 
     path = params_file(tmp_path, **params)
-    res = subprocess.run(
-        [sys.executable, "-m", "traction_plant.node", "--ros-args", "--params-file", str(path)],
-        env=ros_env,
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
+    res = run_to_exit([sys.executable, "-m", "traction_plant.node", "--ros-args", "--params-file", str(path)], ros_env)
     assert res.returncode == 2
     assert message in res.stderr
     assert "Traceback" not in res.stderr
