@@ -17,7 +17,7 @@ from traction_contract.errors import ParameterError, SimulationError
 from traction_plant.adhesion import REFERENCE_SLIP_M_S, AdhesionCondition, AdhesionCurve
 from traction_plant.components import AdhesionProfile, SensorParameters, TrainParameters
 from traction_plant.params_io import load_drivetrain
-from traction_plant.simulation import BatchSimulator, PlantConfig
+from traction_plant.simulation import BatchSimulator, PlantConfig, Simulator
 from traction_plant.vehicle import (
     VEHICLE_DIR,
     AxleControl,
@@ -162,6 +162,51 @@ def test_equal_axles_on_one_rail_are_the_one_axle_model_of_n_equal_axles() -> No
         vehicle.advance(np.full(4, torque))
         one.advance(np.array([torque]))
     np.testing.assert_allclose(vehicle.z, np.repeat(one.z, 4, axis=0), rtol=1e-11, atol=1e-9)
+
+
+def test_each_axles_outputs_are_the_one_axle_simulators_with_its_own_sensor() -> None:
+    """Four equal axles on one rail, without load shift, with a quantising, noisy encoder and torque estimate:
+    axle 1's outputs are the one-axle Simulator's of the same seed (n_a = 4; its sensors draw what one drive
+    draws), every axle's ground truth equals axle 1's, and the other axles' sensors draw their own noise."""
+    v = load_vehicle("bobo_eurosprinter")
+    sensor = SensorParameters(encoder_counts_per_rev=1024, speed_noise_std_rad_s=0.05, torque_noise_std_nm=40.0)
+    cfg = PlantConfig(
+        load_drivetrain("branched"),
+        sensor=sensor,
+        adhesion=AdhesionProfile.constant(AdhesionCondition.CURVE_II),
+        train=TrainParameters(train_mass_kg=1.5e6),
+        seed=3,
+    )
+    vehicle = VehicleSimulator(v, cfg, RailConditions(0.0), load_shift=False)
+    one = Simulator(vehicle.cfg)
+    for k in range(800):
+        a, b = vehicle.outputs(1), one.outputs()  # every step, as a node publishes (each draws a torque estimate)
+        if k % 50 == 0 or k == 799:
+            for name in ("inertia_speeds_rad_s", "shaft_torques_nm"):
+                np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-9, atol=1e-6)
+            for name in (
+                "measured_motor_speed_rad_s",
+                "estimated_torque_nm",
+                "direct_wheel_slip_m_s",
+                "indirect_adhesion_coefficient",
+                "wheelset_shaft_torque_nm",
+                "train_speed_m_s",
+                "train_acceleration_m_s2",
+                "distance_m",
+                "direct_adhesion_gradient_s_m",
+            ):
+                assert getattr(a, name) == pytest.approx(getattr(b, name), rel=1e-9, abs=1e-7), (k, name)
+            assert (a.step, a.adhesion_condition) == (b.step, b.adhesion_condition)
+            four = vehicle.outputs(4)
+            np.testing.assert_allclose(four.shaft_torques_nm, a.shaft_torques_nm, rtol=1e-9, atol=1e-6)
+            if k > 0:
+                assert four.measured_motor_speed_rad_s != a.measured_motor_speed_rad_s
+                assert four.estimated_torque_nm != a.estimated_torque_nm
+        torque = 8000.0 * min(1.0, k / 300)
+        vehicle.advance(np.full(4, torque))
+        one.advance(torque)
+    with pytest.raises(SimulationError, match="axle must be 1..4, got 5"):
+        vehicle.outputs(5)
 
 
 def test_the_train_speed_follows_the_sum_of_the_axles_forces() -> None:

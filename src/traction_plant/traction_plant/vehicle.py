@@ -45,7 +45,8 @@ from traction_plant.adhesion import REFERENCE_SLIP_M_S, AdhesionCondition, Adhes
 from traction_plant.batch_stepper import BatchSimulator
 from traction_plant.components import G_M_S2, TrainParameters
 from traction_plant.params_io import DRIVETRAIN_NAMES, dataclass_from_mapping, is_path, read_named_yaml
-from traction_plant.plant_model import AdhesionState, PlantConfig, PlantModel
+from traction_plant.plant_model import AdhesionState, PlantConfig, PlantModel, PlantOutputs, deadband, mu_scalar
+from traction_plant.single_stepper import Encoder
 
 FloatArray = NDArray[np.float64]
 
@@ -359,6 +360,16 @@ class VehicleSimulator:
         self.model = self.batch.model
         self.axle_loads_n = np.full(v.n_axles, v.static_axle_load_n)
         self._forces_n = np.zeros(v.n_axles)
+        md, z = self.model, self.batch.z
+        # each axle's encoder and torque estimate, on its own generator (axle 1 draws what one drive of this
+        # seed draws: Simulator's seed + 1_000_003)
+        self._noise = [np.random.default_rng(self.cfg.seed + 1_000_003 + 7919 * i) for i in range(v.n_axles)]
+        self.encoders = [
+            Encoder(self.cfg.sensor, self.cfg.dt_s, float(z[i, md.i_phi]), float(z[i, self.cfg.drivetrain.motor - 1]), rng)
+            for i, rng in enumerate(self._noise)
+        ]
+        self._estimated_nm = np.zeros(v.n_axles)
+        self._measure_torques()
 
     @property
     def n_axles(self) -> int:
@@ -424,6 +435,60 @@ class VehicleSimulator:
         z = self.batch.z  # a view: the columns' train speeds, equal up to the rounding of the operators
         z[:, self.model.i_v] = z[:, self.model.i_v].sum() / self.n_axles
         self._forces_n[:] = self.tractive_forces_n()
+        i_phi = self.model.i_phi
+        for i, encoder in enumerate(self.encoders):
+            encoder.measure(float(z[i, i_phi]))
+        self._measure_torques()
+
+    def _measure_torques(self) -> None:
+        std = self.cfg.sensor.torque_noise_std_nm
+        te = self.batch.z[:, self.model.i_te]
+        for i, rng in enumerate(self._noise):
+            self._estimated_nm[i] = float(te[i]) + (std * float(rng.standard_normal()) if std > 0 else 0.0)
+
+    def outputs(self, axle: int) -> PlantOutputs:
+        """The sample of axle ``axle`` (1-based) at the current step: what :meth:`Simulator.outputs
+        <traction_plant.single_stepper.Simulator.outputs>` gives for one drive, its wheels on their own rail
+        and load, the train's speed and acceleration shared (Eq. 2.16 with all axles)."""
+        if not (isinstance(axle, int) and 1 <= axle <= self.n_axles):
+            raise SimulationError(f"axle must be 1..{self.n_axles}, got {axle!r}")
+        i = axle - 1
+        md, cfg, ad = self.model, self.cfg, self.batch.adhesion
+        z = self.batch.z[i]
+        n, m = md.n, md.m
+        th = z[n : n + m].copy()
+        for k in md.backlash:
+            th[k] = deadband(float(th[k]), cfg.drivetrain.shafts[k].backlash_rad)
+        torques = md.dt.c * th + md.dt.d * (md.dt.G.T @ z[:n])
+        v = float(z[md.i_v])
+        dvd, dvi = md.rw * float(z[md.id]) - v, md.rw * float(z[md.ii]) - v
+        (mu_d, g_d), (mu_i, g_i) = mu_scalar(ad.curve(0, i), dvd), mu_scalar(ad.curve(1, i), dvi)
+        fl_d, fl_i = float(ad.fluct[0, i]), float(ad.fluct[1, i])
+        forces = self._forces_n
+        acc = (float(forces.sum()) - cfg.train.resistance(v)) / cfg.train.train_mass_kg
+        segs = cfg.adhesion.segments
+        seg = ad.segment if len(segs) > 1 else 0
+        return PlantOutputs(
+            step=self.step_index,
+            time_s=self.step_index * cfg.dt_s,
+            inertia_speeds_rad_s=z[:n].copy(),
+            shaft_torques_nm=torques,
+            electromagnetic_torque_nm=float(z[md.i_te]),
+            estimated_torque_nm=float(self._estimated_nm[i]),
+            measured_motor_speed_rad_s=self.encoders[i].measured_rad_s,
+            hollow_shaft_torque_nm=float(torques[md.k_hollow]),
+            wheelset_shaft_torque_nm=float(torques[md.k_wheelset]),
+            direct_wheel_slip_m_s=dvd,
+            indirect_wheel_slip_m_s=dvi,
+            direct_adhesion_coefficient=mu_d * (1 + fl_d),
+            indirect_adhesion_coefficient=mu_i * (1 + fl_i),
+            direct_adhesion_gradient_s_m=g_d,
+            indirect_adhesion_gradient_s_m=g_i,
+            train_speed_m_s=v,
+            train_acceleration_m_s2=acc,
+            distance_m=float(self.batch.distance_m[i]),
+            adhesion_condition=segs[seg].condition.value,
+        )
 
 
 def load_vehicle(name_or_path: str | Path) -> VehicleParameters:
