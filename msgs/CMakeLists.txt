@@ -16,6 +16,7 @@ set(msg_files
   "msg/ReducedModel.msg"
   "msg/ControllerStatus.msg"
   "msg/Histogram.msg"
+  "msg/VehicleTraction.msg"
 )
 
 rosidl_generate_interfaces(${PROJECT_NAME}

@@ -43,9 +43,10 @@ def run_to_exit(cmd: Sequence[str], env: dict[str, str], timeout_s: float = 60.0
 
 
 class Probe:
-    """The test's side of the contract: answers feedback, records everything."""
+    """The test's side of the contract: answers feedback, records everything (of one axle: ``namespace``
+    ``/axle2``; with the default root namespace also ``/clock`` and ``/diagnostics``)."""
 
-    def __init__(self, node: Any, answer: Any) -> None:
+    def __init__(self, node: Any, answer: Any, namespace: str = "") -> None:
         from diagnostic_msgs.msg import DiagnosticArray
         from rosgraph_msgs.msg import Clock
         from traction_msgs.msg import DriveFeedback, DriveTrainState, TorqueCommand, VehicleSpeed
@@ -58,14 +59,15 @@ class Probe:
         self.clocks: list[Any] = []
         self.diags: list[Any] = []
         self.answer = answer
-        self.pub = node.create_publisher(TorqueCommand, "/drive/torque_command", CONTROL_QOS)
+        self.pub = node.create_publisher(TorqueCommand, f"{namespace}/drive/torque_command", CONTROL_QOS)
         # volatile like a real controller: a transient-local history would arrive as a burst of
         # old steps (the plant ignores them as stale), delaying the answers to the current one
-        node.create_subscription(DriveFeedback, "/drive/feedback", self._on_feedback, COMMAND_SUB_QOS)
-        node.create_subscription(DriveTrainState, "/plant/state", self.states.append, CONTROL_QOS)
-        node.create_subscription(VehicleSpeed, "/vehicle/speed", self._on_speed, CONTROL_QOS)
-        node.create_subscription(Clock, "/clock", self.clocks.append, CONTROL_QOS)
-        node.create_subscription(DiagnosticArray, "/diagnostics", self.diags.append, CONTROL_QOS)
+        node.create_subscription(DriveFeedback, f"{namespace}/drive/feedback", self._on_feedback, COMMAND_SUB_QOS)
+        node.create_subscription(DriveTrainState, f"{namespace}/plant/state", self.states.append, CONTROL_QOS)
+        node.create_subscription(VehicleSpeed, f"{namespace}/vehicle/speed", self._on_speed, CONTROL_QOS)
+        if not namespace:  # the graph's own: one reader each (a vehicle's axles share them)
+            node.create_subscription(Clock, "/clock", self.clocks.append, CONTROL_QOS)
+            node.create_subscription(DiagnosticArray, "/diagnostics", self.diags.append, CONTROL_QOS)
         self.cls = TorqueCommand
 
     def _on_speed(self, msg: Any) -> None:

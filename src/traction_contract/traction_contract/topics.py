@@ -65,6 +65,8 @@ GRADIENT_SPECTRUM = Topic("monitor/gradient_spectrum", "traction_msgs/msg/Histog
 LOAD_CYCLES = Topic("monitor/load_cycles", "traction_msgs/msg/Histogram", latched=True)
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
 RECORDER_STATUS = Topic("recorder/status", "diagnostic_msgs/msg/DiagnosticStatus", latched=True)
+#: a vehicle's (traction_plant.vehicle_node): one per vehicle, beside each axle's topics under /axle<i>/
+VEHICLE_TRACTION = Topic("vehicle/traction", "traction_msgs/msg/VehicleTraction", control_rate=True)
 
 #: every topic of the contract
 TOPICS = (
@@ -83,6 +85,8 @@ TOPICS = (
     DIAGNOSTICS,
     RECORDER_STATUS,
 )
+#: the topics of a vehicle as a whole (one axle's graph has none of them)
+VEHICLE_TOPICS = (VEHICLE_TRACTION,)
 #: what ``traction run`` records (everything but the recorder's own status)
 RECORDED_TOPICS = tuple(t for t in TOPICS if t is not RECORDER_STATUS)
 #: one message per control step
@@ -93,7 +97,7 @@ PLANT_TOPICS = (CLOCK, DRIVE_FEEDBACK, VEHICLE_SPEED, PLANT_STATE)
 
 def find(resolved: str) -> Topic | None:
     """The contract topic a fully-qualified name is (under any namespace), or ``None``."""
-    for t in TOPICS:
+    for t in TOPICS + VEHICLE_TOPICS:
         if t.matches(resolved):
             return t
     return None

@@ -487,6 +487,7 @@ CONTROL_RATE_TYPES = {
     "traction_msgs/msg/VehicleSpeed",
     "traction_msgs/msg/DriveTrainState",
     "traction_msgs/msg/VirtualSensors",
+    "traction_msgs/msg/VehicleTraction",
 }
 
 

@@ -360,15 +360,17 @@ class VehicleSimulator:
         self.model = self.batch.model
         self.axle_loads_n = np.full(v.n_axles, v.static_axle_load_n)
         self._forces_n = np.zeros(v.n_axles)
-        md, z = self.model, self.batch.z
+        md, z, motor = self.model, self.batch.z, self.cfg.drivetrain.motor - 1
         # each axle's encoder and torque estimate, on its own generator (axle 1 draws what one drive of this
         # seed draws: Simulator's seed + 1_000_003)
         self._noise = [np.random.default_rng(self.cfg.seed + 1_000_003 + 7919 * i) for i in range(v.n_axles)]
         self.encoders = [
-            Encoder(self.cfg.sensor, self.cfg.dt_s, float(z[i, md.i_phi]), float(z[i, self.cfg.drivetrain.motor - 1]), rng)
+            Encoder(self.cfg.sensor, self.cfg.dt_s, float(z[i, md.i_phi]), float(z[i, motor]), rng)
             for i, rng in enumerate(self._noise)
         ]
         self._estimated_nm = np.zeros(v.n_axles)
+        self._mu_max = np.zeros((2, v.n_axles))
+        self._peaks_of: FloatArray | None = None
         self._measure_torques()
 
     @property
@@ -405,11 +407,13 @@ class VehicleSimulator:
     def available_forces_n(self) -> FloatArray:
         """Each axle's ``mu_max N_i`` on its own rail and load, N."""
         ad = self.batch.adhesion
-        out = np.zeros(self.n_axles)
-        for i in range(self.n_axles):
-            for w in (0, 1):
-                out[i] += AdhesionCurve(*ad.curve(w, i)).peak()[1] * 0.5 * self.axle_loads_n[i]
-        return out
+        if self._peaks_of is None or not np.array_equal(self._peaks_of, ad.curves):
+            # the peaks of the curves, found again only when the rail changes (a search per wheel)
+            self._peaks_of = ad.curves.copy()
+            for i in range(self.n_axles):
+                for w in (0, 1):
+                    self._mu_max[w, i] = AdhesionCurve(*ad.curve(w, i)).peak()[1]
+        return np.asarray(self._mu_max.sum(axis=0) * 0.5 * self.axle_loads_n)
 
     def shaft_torques_nm(self, shaft: int) -> FloatArray:
         """The torque of shaft ``shaft`` (0-based, the drive-train's order) of every axle, N*m."""
