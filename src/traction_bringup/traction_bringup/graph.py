@@ -29,9 +29,13 @@ of a real-time priority, no privilege needed), ``cpu_affinity`` (CPU numbers),
 ``executor`` (``shared``: one executor for the process's nodes, the default;
 ``per_node``: each node on its own executor and thread, so that one blocked in a callback delays none of the others),
 ``in_run`` (true: hosted in the ``traction run`` process itself, managed by
-direct calls - the ``embedded`` shape; at most one such process). A **node**:
+direct calls - the ``embedded`` shape; at most one such process), ``per_axle``
+(a vehicle graph: the process once per axle, ``<name>_axle<i>``, its nodes in
+``/axle<i>``). A **node**:
 ``node`` (its kind: ``plant``, ``estimator``, ``controller``, ``monitor``,
-``recorder``), ``name`` (default the kind; unique within its namespace),
+``recorder``, or ``vehicle``: a locomotive's drives, :mod:`traction_plant.vehicle_node`),
+``name`` (default the kind, ``plant`` for a vehicle; unique within its namespace),
+``per_axle`` (a vehicle graph: the node once per axle in ``/axle<i>``),
 ``namespace`` (default: the run's ``--namespace``), ``parameters`` (a
 mapping, applied over what the run's scenario sets) and ``parameter_file`` (a
 ROS parameter file, relative to the graph file; its values come before
@@ -61,14 +65,17 @@ KINDS: dict[str, tuple[str, str]] = {
     "controller": ("traction_controller.node", "ControllerNode"),
     "monitor": ("traction_monitor.node", "MonitorNode"),
     "recorder": ("traction_monitor.recorder_node", "RecorderNode"),
+    "vehicle": ("traction_plant.vehicle_node", "VehiclePlantNode"),
 }
+#: the kinds of a vehicle graph's axle: one node of each per axle (``per_axle``)
+AXLE_KINDS = ("estimator", "controller", "monitor")
 TOP_KEYS = {"schema_version", "name", "description", "processes"}
-PROCESS_KEYS = {"name", "nodes", "nice", "policy", "cpu_affinity", "in_run", "executor"}
+PROCESS_KEYS = {"name", "nodes", "nice", "policy", "cpu_affinity", "in_run", "executor", "per_axle"}
 #: a process's scheduling policy: ``normal`` (SCHED_OTHER) or ``idle`` (SCHED_IDLE)
 POLICIES = ("normal", "idle")
 #: ``executor`` of a process: every node on one (``shared``) or each on its own thread (``per_node``)
 EXECUTOR_MODES = ("shared", "per_node")
-NODE_KEYS = {"node", "name", "namespace", "parameters", "parameter_file"}
+NODE_KEYS = {"node", "name", "namespace", "parameters", "parameter_file", "per_axle"}
 
 
 class GraphFileError(ParameterError):
@@ -84,6 +91,13 @@ class NodeSpec:
     namespace: str | None = None
     parameters: dict[str, Any] = field(default_factory=dict)
     parameter_file: Path | None = None
+    per_axle: bool = False
+
+    @property
+    def label(self) -> str:
+        """The node's name in a run: ``controller``, or ``axle2/controller`` for a node placed in ``/axle2``."""
+        ns = (self.namespace or "").strip("/")
+        return f"{ns}/{self.name}" if ns else self.name
 
     def node_class(self) -> Any:
         """The managed node class of this kind (imported on demand: rclpy)."""
@@ -104,6 +118,7 @@ class ProcessSpec:
     in_run: bool = False
     executor: str = "shared"
     policy: str = "normal"
+    per_axle: bool = False
 
 
 @dataclass(frozen=True)
@@ -132,12 +147,16 @@ class GraphSpec:
         :class:`GraphFileError` says what is missing or doubled."""
         where = str(self.path or self.name)
         out: dict[str, NodeSpec] = {}
+        if self.is_vehicle:
+            raise GraphFileError(
+                f"{where}: a vehicle graph (a vehicle node, per_axle nodes) runs a scenario with a vehicle: key"
+            )
         for _, n in self.nodes():
             if n.kind in out:
                 raise GraphFileError(
                     f"{where}: traction run drives one axle with one node of each kind, and this graph has "
-                    f"two {n.kind} nodes ({out[n.kind].name}, {n.name}); a multi-axle graph needs the "
-                    f"locomotive run (not built yet)"
+                    f"two {n.kind} nodes ({out[n.kind].name}, {n.name}); a locomotive is a vehicle graph "
+                    f"(vehicle_embedded, vehicle_onboard) with per_axle nodes"
                 )
             out[n.kind] = n
         for n in out.values():
@@ -161,7 +180,48 @@ class GraphSpec:
     @property
     def external_drive(self) -> bool:
         """No plant node: the graph is the control unit of an external drive (``control_unit``), not lockstep."""
-        return all(n.kind != "plant" for _, n in self.nodes())
+        return all(n.kind not in ("plant", "vehicle") for _, n in self.nodes())
+
+    @property
+    def is_vehicle(self) -> bool:
+        """A locomotive's graph: a ``vehicle`` node, or nodes and processes repeated ``per_axle``."""
+        return any(n.kind == "vehicle" or n.per_axle or p.per_axle for p, n in self.nodes())
+
+    def for_vehicle(self, n_axles: int) -> GraphSpec:
+        """The graph of a vehicle of ``n_axles`` axles: every ``per_axle`` process once per axle (named
+        ``<name>_axle<i>``, its nodes in ``/axle<i>``), every ``per_axle`` node of a shared process once per
+        axle in ``/axle<i>``; checked to hold one vehicle node, one recorder and each axle's estimator,
+        controller and monitor exactly once (a :class:`GraphFileError` says what is missing or doubled)."""
+        where = str(self.path or self.name)
+        if not self.is_vehicle:
+            raise GraphFileError(
+                f"{where}: a scenario with a vehicle needs a vehicle graph (vehicle_embedded, vehicle_onboard): "
+                "one vehicle node and per_axle control units"
+            )
+        procs: list[ProcessSpec] = []
+        for p in self.processes:
+            copies = [(i, f"{p.name}_axle{i}") for i in range(1, n_axles + 1)] if p.per_axle else [(0, p.name)]
+            for axle, name in copies:
+                nodes: list[NodeSpec] = []
+                for n in p.nodes:
+                    axles = [axle] if axle else list(range(1, n_axles + 1)) if n.per_axle else [0]
+                    for i in axles:
+                        ns = f"/axle{i}" if i else n.namespace
+                        nodes.append(NodeSpec(n.kind, n.name, ns, dict(n.parameters), n.parameter_file))
+                procs.append(ProcessSpec(name, tuple(nodes), p.nice, p.cpu_affinity, p.in_run, p.executor, p.policy))
+        graph = GraphSpec(self.name, self.description, tuple(procs), self.path)
+        kinds = [(n.kind, n.namespace or "") for _, n in graph.nodes()]
+        want = {("vehicle", ""): 1, ("recorder", ""): 1}
+        want.update({(k, f"/axle{i}"): 1 for k in AXLE_KINDS for i in range(1, n_axles + 1)})
+        for key, count in sorted(want.items()):
+            if (got := kinds.count(key)) != count:
+                kind, ns = key
+                at = f" in {ns}" if ns else ""
+                raise GraphFileError(f"{where}: a vehicle of {n_axles} axles needs one {kind} node{at}, got {got}")
+        extra = sorted({f"{k} in {ns or '/'}" for k, ns in kinds if (k, ns) not in want})
+        if extra:
+            raise GraphFileError(f"{where}: nodes a vehicle run does not drive: {', '.join(extra)}")
+        return graph
 
 
 def graph_dir() -> Path:
@@ -197,7 +257,7 @@ def _node(where: str, raw: Any, index: str, base: Path) -> NodeSpec:
     kind = raw.get("node")
     if kind not in KINDS:
         raise GraphFileError(f"{where}: {index}.node must be one of {', '.join(KINDS)}, got {kind!r}")
-    name = raw.get("name", kind)
+    name = raw.get("name", "plant" if kind == "vehicle" else kind)  # a vehicle's drives are its plant node
     if not (isinstance(name, str) and name.isidentifier()):
         raise GraphFileError(f"{where}: {index}.name must be a ROS node name (letters, digits, _), got {name!r}")
     ns = raw.get("namespace")
@@ -212,7 +272,12 @@ def _node(where: str, raw: Any, index: str, base: Path) -> NodeSpec:
         path = (base / str(pfile)).resolve()
         if not path.is_file():
             raise GraphFileError(f"{where}: {index}.parameter_file {pfile!r}: no file {path}")
-    return NodeSpec(str(kind), name, ns, dict(params), path)
+    per_axle = raw.get("per_axle", False)
+    if not isinstance(per_axle, bool):
+        raise GraphFileError(f"{where}: {index}.per_axle must be true or false, got {per_axle!r}")
+    if per_axle and ns is not None:
+        raise GraphFileError(f"{where}: {index}: a per_axle node is placed in /axle<i>; it takes no namespace")
+    return NodeSpec(str(kind), name, ns, dict(params), path, per_axle)
 
 
 def _process(where: str, raw: Any, index: str, base: Path) -> ProcessSpec:
@@ -247,7 +312,12 @@ def _process(where: str, raw: Any, index: str, base: Path) -> ProcessSpec:
         raise GraphFileError(f"{where}: process {name}: an in_run process has one shared executor")
     if in_run and policy != "normal":
         raise GraphFileError(f"{where}: process {name}: an in_run process keeps the run's scheduling (policy)")
-    return ProcessSpec(name, nodes, nice, tuple(cpus), in_run, executor, policy)
+    per_axle = raw.get("per_axle", False)
+    if not isinstance(per_axle, bool):
+        raise GraphFileError(f"{where}: process {name}.per_axle must be true or false, got {per_axle!r}")
+    if per_axle and in_run:
+        raise GraphFileError(f"{where}: process {name}: an in_run process is one process; it cannot be per_axle")
+    return ProcessSpec(name, nodes, nice, tuple(cpus), in_run, executor, policy, per_axle)
 
 
 def load_graph(name_or_path: str | Path) -> GraphSpec:

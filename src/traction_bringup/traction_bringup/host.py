@@ -12,7 +12,7 @@ The process lowers its priority by ``nice`` (no privilege needed) and pins
 itself to ``cpu_affinity`` before rclpy starts, then hosts the nodes with
 :func:`traction_runtime.spin.spin_composed`: one executor, the lifecycle of
 each node driven from outside over its ``lifecycle_msgs`` services, one
-``TRACTION_SUMMARY <node> {json}`` line per node at exit. A node's parameters:
+``TRACTION_SUMMARY </namespace/node> {json}`` line per node at exit. A node's parameters:
 its ``parameter_file`` (a ROS parameter file) first, ``parameters`` over it.
 """
 

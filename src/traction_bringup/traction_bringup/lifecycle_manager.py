@@ -19,7 +19,7 @@ time and duration (the run summary's ``lifecycle`` section).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any, Protocol
@@ -31,6 +31,24 @@ BRINGUP_ORDER = ("recorder", "monitor", "estimator", "controller", "plant")
 #: nodes deactivated after the recorder has drained the plant's messages
 AFTER_DRAIN = ("controller", "estimator", "monitor")
 TRANSITIONS = ("configure", "activate", "deactivate", "cleanup", "shutdown")
+
+
+def kind_of(label: str) -> str:
+    """The node kind a member's label names: ``controller`` of ``axle2/controller`` (a vehicle's axle) or of
+    ``controller`` (one axle's graph)."""
+    return label.rsplit("/", 1)[-1]
+
+
+def in_bringup_order(labels: Iterable[str]) -> list[str]:
+    """The managed ``labels`` in :data:`BRINGUP_ORDER` of their kinds, a vehicle's axles in order within a
+    kind (``axle2`` before ``axle10``); labels of no managed kind are left out."""
+
+    def key(label: str) -> tuple[int, int, str]:
+        head = label.rsplit("/", 1)[0] if "/" in label else ""
+        digits = "".join(c for c in head if c.isdigit())
+        return BRINGUP_ORDER.index(kind_of(label)), int(digits) if digits else 0, label
+
+    return sorted((lb for lb in labels if kind_of(lb) in BRINGUP_ORDER), key=key)
 
 
 class LifecycleError(TractionError, RuntimeError):
@@ -170,7 +188,8 @@ class LifecycleManager:
     Parameters
     ----------
     members
-        ``{name: member}``; the names of :data:`BRINGUP_ORDER` that are present are managed.
+        ``{label: member}``; the labels whose kind (:func:`kind_of`) is in :data:`BRINGUP_ORDER` are managed,
+        in that order (:func:`in_bringup_order`).
     t0_monotonic
         The run's start (``time.monotonic()``), for ``at_s``.
     """
@@ -200,7 +219,7 @@ class LifecycleManager:
 
     def bring_up(self, should_stop: Callable[[], bool] = lambda: False) -> bool:
         """Configure all, then activate all (plant last). Returns False if ``should_stop`` interrupted it."""
-        names = [n for n in BRINGUP_ORDER if n in self.members]
+        names = in_bringup_order(self.members)
         for transition in ("configure", "activate"):
             for name in names:
                 if should_stop():
@@ -221,9 +240,15 @@ class LifecycleManager:
         if active and not self.change(name, "deactivate", strict=False):
             self._reached(name, "inactive", "the node deactivated itself first (a finished run)")
 
+    def deactivate_kind(self, kind: str) -> None:
+        """:meth:`deactivate` every member of ``kind`` (one axle's, or each axle's of a vehicle), in order."""
+        for name in in_bringup_order(self.members):
+            if kind_of(name) == kind:
+                self.deactivate(name)
+
     def shutdown_all(self) -> None:
         """Shut every member down, in reverse bring-up order (the recorder last); failures are recorded."""
-        for name in reversed([n for n in BRINGUP_ORDER if n in self.members]):
+        for name in reversed(in_bringup_order(self.members)):
             up = self.state(name) in ("unconfigured", "inactive", "active")
             if up and not self.change(name, "shutdown", strict=False):
                 self._reached(name, "finalized", "the node shut down by itself first")

@@ -37,10 +37,12 @@ from traction_contract import (
     PLANT_TOPICS,
     RECORDED_TOPICS,
     TORQUE_COMMAND,
+    VEHICLE_TOPICS,
     VIRTUAL_SENSORS,
     Topic,
 )
 from traction_contract.errors import ScenarioError, TractionError
+from traction_plant.vehicle_drive import axle_namespace
 from traction_runtime.supervision import StopSignals
 
 
@@ -63,7 +65,8 @@ def _params_file(directory: Path, name: str, flat: dict[str, Any]) -> Path:
 
 
 def _prepare(scenario: Scenario, out: Path | None, namespace: str) -> tuple[Path, dict[str, Any], list[str]]:
-    """Bag path (refusing to overwrite), the plant's parameters for a recorded run, recorded topics."""
+    """Bag path (refusing to overwrite), the plant's parameters for a recorded run, recorded topics (a
+    vehicle's: every axle's under ``/axle<i>``, the vehicle's own once)."""
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     bag = Path(out) if out else Path("bags") / f"{scenario.name}-{stamp}.mcap"
     if bag.exists():
@@ -71,6 +74,11 @@ def _prepare(scenario: Scenario, out: Path | None, namespace: str) -> tuple[Path
     plant_params = dict(scenario.plant_parameters)
     # recorder on every plant topic, controller on feedback and speed, estimator on feedback, monitor on the state
     plant_params["lockstep.min_subscribers"] = [1, 3, 2, 2]
+    if scenario.n_axles:
+        axles = [axle_namespace(i) for i in range(1, scenario.n_axles + 1)]
+        topics = [t.resolve(ns) for t in RECORDED_TOPICS if t.relative for ns in axles]
+        topics += [t.name for t in RECORDED_TOPICS if not t.relative] + [t.resolve("") for t in VEHICLE_TOPICS]
+        return bag, plant_params, topics
     topics = [t.resolve(namespace) for t in RECORDED_TOPICS]
     return bag, plant_params, topics
 
@@ -132,7 +140,7 @@ def _supervise(
 
             drained = _wait(graph, complete, bound)
         for name in AFTER_DRAIN:
-            mgr.deactivate(name)
+            mgr.deactivate_kind(name)
         if not fatal and not lockstep:
             # real time: the controller's and estimator's answers are counted by their publishers; their final
             # diagnostics (no longer active) give the counts, the recorder is drained against them too
@@ -191,7 +199,7 @@ def _supervise_external(
     expected: dict[str, int] = {}
     try:
         for name in AFTER_DRAIN:
-            mgr.deactivate(name)
+            mgr.deactivate_kind(name)
         if not fatal:
             answers = {TORQUE_COMMAND: "controller", VIRTUAL_SENSORS: "estimator", DRIVE_FEEDBACK: "controller"}
             expected = _published_counts(graph, topics, answers)
@@ -237,12 +245,18 @@ def _run_parameters(
 ) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, Any]]]:
     """Per node kind: the scenario's parameters (a graph file's ``parameters`` go over them) and the run's own
     (over everything: the bag, what is recorded, the lifecycle left to the run)."""
+    from traction_plant.vehicle_node import FROM_VEHICLE
+
     run = {
         "recorder": {},
         "monitor": {"publish_period_s": 1.0},
         "estimator": {"drivetrain": _drivetrain_name(scenario), **scenario.estimator_parameters},
         "controller": dict(scenario.controller_parameters),
         "plant": dict(plant_params),
+        "vehicle": {
+            **{k: v for k, v in plant_params.items() if k not in FROM_VEHICLE},
+            **scenario.vehicle_parameters,
+        },
     }
     fixed: dict[str, dict[str, Any]] = {kind: {"autostart": False} for kind in run}
     fixed["recorder"].update(output=str(bag.resolve()), topics=list(topics))
@@ -250,7 +264,7 @@ def _run_parameters(
 
 
 def _host_summaries(text: str) -> dict[str, dict[str, Any]]:
-    """The ``TRACTION_SUMMARY <node> {json}`` lines of a host process's output, by node name."""
+    """The ``TRACTION_SUMMARY </namespace/node> {json}`` lines of a host process's output, by fully-qualified name."""
     from traction_runtime.spin import SUMMARY_TAG
 
     out: dict[str, dict[str, Any]] = {}
@@ -293,8 +307,18 @@ def run_scenario(
     """
     from rclpy.parameter import Parameter
 
-    graph = graph or load_graph("one_per_node")
-    kinds = graph.single_axle()
+    graph = graph or load_graph("vehicle_onboard" if scenario.n_axles else "one_per_node")
+    if scenario.n_axles:
+        if namespace or realtime:
+            raise ScenarioError(
+                f"scenario {scenario.name}: a vehicle runs in lockstep with its axles in /axle1../axle"
+                f"{scenario.n_axles} (no --namespace, no --realtime)"
+            )
+        graph = graph.for_vehicle(scenario.n_axles)
+        kinds = {n.label: n for _, n in graph.nodes()}
+    else:
+        kinds = graph.single_axle()  # label = kind
+    proc_of = {n.label: p for p, n in graph.nodes()}
     external = graph.external_drive
     if duration_s is not None and not (external and math.isfinite(duration_s) and duration_s > 0):
         raise ScenarioError(
@@ -307,7 +331,7 @@ def run_scenario(
         plant_params["mode"], realtime = "realtime", True
         if domain_id is None:
             domain_id = int(os.environ.get("ROS_DOMAIN_ID") or 0)
-    here = {kind for kind, n in kinds.items() if graph.process_of(n.name).in_run}
+    here = {label for label in kinds if proc_of[label].in_run}
     if here == set(kinds):
         plant_params["lockstep.start_delay_s"] = 0.1  # one process: every reader matched as it is created
     else:
@@ -331,16 +355,18 @@ def run_scenario(
         run_params["controller"]["feedback_timeout_s"] = CONTROLLER_PARAMETERS["feedback_timeout_s"][0]
     fixed["recorder"]["provenance_file"] = str(_provenance(scenario, graph, run_params, fixed, work))
     local = {
-        kind: (n, [Parameter(k, value=v) for k, v in node_parameters(n, run_params[kind], fixed[kind]).items()])
-        for kind, n in kinds.items()
-        if kind in here
+        label: (n, [Parameter(k, value=v) for k, v in node_parameters(n, run_params[n.kind], fixed[n.kind]).items()])
+        for label, n in kinds.items()
+        if label in here
     }
     procs: dict[str, NodeProcess] = {}
     for proc in graph.processes:
         if not proc.in_run:
             spec = write_spec(work / f"{proc.name}.json", proc, run_params, fixed, namespace)
             procs[proc.name] = NodeProcess("traction_bringup.host", [str(spec)], env=env, name=proc.name)
-    host_of = {kind: graph.process_of(n.name).name for kind, n in kinds.items() if kind not in here}
+    host_of = {label: proc_of[label].name for label in kinds if label not in here}
+    prefix = namespace.rstrip("/")
+    fqn = {label: f"/{label}" if "/" in label else f"{prefix}/{label}" for label in kinds}
     t0 = time.monotonic()
     limit = timeout_s if timeout_s is not None else 60.0 + 20.0 * scenario.duration_s
     summaries: dict[str, dict[str, Any]] = {}
@@ -373,7 +399,7 @@ def run_scenario(
                 text = procs[name].output(tail_chars=1_000_000)
                 found = _host_summaries(text)
                 warnings += [f"{name}: {line}" for line in text.splitlines() if "[WARN]" in line or "[ERROR]" in line]
-                summaries.update({kind: found[n.name] for kind, n in kinds.items() if n.name in found})
+                summaries.update({label: found[fqn[label]] for label in kinds if fqn[label] in found})
             for p in procs.values():
                 p.close()
             if run is not None:
@@ -393,6 +419,10 @@ def run_scenario(
             "log_warnings": warnings[:100],  # what an integrator looks at first (a QoS mismatch, a FAULT)
         }
         return summarise_external(scenario, bag, wall_s, outcome, summaries, mode, lifecycle, topic_list, where)
+    if scenario.n_axles:
+        from traction_bringup.vehicle_summary import summarise_vehicle
+
+        return summarise_vehicle(scenario, bag, plant_params, wall_s, outcome, summaries, mode, lifecycle, topic_list)
     return summarise(scenario, bag, plant_params, wall_s, outcome, summaries, mode, lifecycle, topic_list)
 
 
@@ -413,7 +443,7 @@ def _provenance(
 
     drivetrain = str(scenario.plant_parameters.get("drivetrain", "branched"))
     params = {
-        n.name: {"ros__parameters": node_parameters(n, run_params[n.kind], fixed[n.kind])} for _, n in graph.nodes()
+        n.label: {"ros__parameters": node_parameters(n, run_params[n.kind], fixed[n.kind])} for _, n in graph.nodes()
     }
     attachments = {
         SCENARIO: scenario.path.read_text(),
@@ -422,6 +452,11 @@ def _provenance(
     }
     if graph.path is not None:
         attachments["graph.yaml"] = graph.path.read_text()
+    if scenario.n_axles:
+        from traction_plant.vehicle import VEHICLE_DIR
+
+        name = str(scenario.vehicle_parameters["vehicle"])
+        attachments["vehicle.yaml"] = (Path(name) if is_path(name) else VEHICLE_DIR / f"{name}.yaml").read_text()
     for _, n in graph.nodes():
         if n.parameter_file is not None:
             attachments[f"parameter_file.{n.name}.yaml"] = n.parameter_file.read_text()
@@ -429,6 +464,7 @@ def _provenance(
         "scenario": scenario.name,
         "graph": graph.name,
         "drivetrain": drivetrain,
+        **({"vehicle": str(scenario.vehicle_parameters["vehicle"])} if scenario.n_axles else {}),
         "version": __version__,
         "source_digest": code_digest(),
         "created_utc": f"{datetime.now(UTC):%Y-%m-%dT%H:%M:%SZ}",

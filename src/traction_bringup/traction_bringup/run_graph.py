@@ -17,7 +17,7 @@ from typing import Any
 
 from traction_bringup import CLI_ARGS
 from traction_bringup.graph import NodeSpec
-from traction_bringup.lifecycle_manager import LifecycleManager, LocalMember, Member, RemoteMember
+from traction_bringup.lifecycle_manager import LifecycleManager, LocalMember, Member, RemoteMember, kind_of
 from traction_bringup.processes import GraphTimeoutError, NodeProcess
 from traction_contract import DIAGNOSTICS, LATCHED_QOS, RECORDER_STATUS, STATUS_QOS, convert
 from traction_runtime.findings import Level
@@ -26,9 +26,15 @@ from traction_runtime.findings import Level
 LOCAL_ORDER = ("recorder", "monitor", "controller", "estimator", "plant")
 
 
+def _local_order(label: str) -> tuple[int, str]:
+    return LOCAL_ORDER.index(kind_of(label)), label
+
+
 class RunGraph:
-    """The nodes of one axle, ``local`` ones (kind -> its node spec and parameters) in this process and the
-    others in ``procs`` (``host_of``: kind -> process name), in ``namespace`` on ``env``'s ROS domain.
+    """The nodes of one axle or of a vehicle, ``local`` ones (label -> its node spec and parameters) in this
+    process and the others in ``procs`` (``host_of``: label -> process name), on ``env``'s ROS domain. A label is
+    the node's kind for one axle (its nodes in ``namespace``), ``axle<i>/<kind>`` for a vehicle's axle
+    (:attr:`~traction_bringup.graph.NodeSpec.label`).
 
     The run's own nodes share one executor with the supervisor's node (``$TRACTION_EXECUTOR``, by default
     rclpy's ``EventsExecutor``, :func:`traction_runtime.executor.make_executor`), turned for the whole of
@@ -63,12 +69,12 @@ class RunGraph:
         ns = namespace or None
         self.nodes: dict[str, Any] = {}
         try:
-            for kind in LOCAL_ORDER:
-                if kind in local:
-                    spec, overrides = local[kind]
-                    cli = ["--ros-args", "--params-file", str(spec.parameter_file)] if spec.parameter_file else None
-                    cls = spec.node_class()
-                    self.nodes[kind] = cls(context=self.ctx, namespace=ns, parameter_overrides=overrides, cli_args=cli)
+            for label in sorted(local, key=_local_order):
+                spec, overrides = local[label]
+                cli = ["--ros-args", "--params-file", str(spec.parameter_file)] if spec.parameter_file else None
+                cls = spec.node_class()
+                where = spec.namespace if spec.namespace is not None else ns
+                self.nodes[label] = cls(context=self.ctx, namespace=where, parameter_overrides=overrides, cli_args=cli)
         except BaseException:
             for node in self.nodes.values():
                 node.destroy_node()
@@ -80,25 +86,25 @@ class RunGraph:
         self._spin_for = spin_for
         self._reports: dict[str, dict[str, str]] = {}
         self._counts: dict[str, int] = {}
-        members: dict[str, Member] = {kind: LocalMember(kind, node) for kind, node in self.nodes.items()}
+        members: dict[str, Member] = {label: LocalMember(label, node) for label, node in self.nodes.items()}
         self.node: Any = None
         if self.procs:
             self.node = rclpy.create_node("traction_run", namespace=ns, context=self.ctx)
             self.executor.add_node(self.node)
-            self._follow_diagnostics(namespace)
             prefix = namespace.rstrip("/")
-            for kind, host in host_of.items():
-                members[kind] = RemoteMember(
-                    kind, self.node, self.spin, f"{prefix}/{kind}", self.procs[host].check_alive
-                )
+            fqn = {label: f"/{label}" if "/" in label else f"{prefix}/{label}" for label in host_of}
+            self._follow_diagnostics(fqn)
+            for label, host in host_of.items():
+                members[label] = RemoteMember(label, self.node, self.spin, fqn[label], self.procs[host].check_alive)
         self.manager = LifecycleManager(members, t0)
 
-    def _follow_diagnostics(self, namespace: str) -> None:
-        """What the other processes' nodes report: their ``/diagnostics``, the recorder's counts."""
+    def _follow_diagnostics(self, fqn: Mapping[str, str]) -> None:
+        """What the other processes' nodes report (``fqn``: label -> fully-qualified node name): their
+        ``/diagnostics``, the recorder's counts."""
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
-        prefix = namespace.rstrip("/")
-        names = {f"{prefix}/{n}: {n}": n for n in ("plant", "controller", "estimator")}
+        reporting = ("plant", "controller", "estimator")
+        names = {f"{name}: {kind_of(label)}": label for label, name in fqn.items() if kind_of(label) in reporting}
 
         def on_diag(msg: DiagnosticArray) -> None:
             for st in msg.status:
@@ -159,10 +165,10 @@ class RunGraph:
     def local_summaries(self) -> dict[str, dict[str, Any]]:
         """The run's own nodes' summaries (a monitor never configured has none)."""
         out: dict[str, dict[str, Any]] = {}
-        for kind in ("monitor", "controller", "estimator", "plant"):
-            node = self.nodes.get(kind)
-            if node is not None:
-                out[kind] = node.summary() if (kind != "monitor" or node.session is not None) else {}
+        for label, node in self.nodes.items():
+            kind = kind_of(label)
+            if kind in ("monitor", "controller", "estimator", "plant"):
+                out[label] = node.summary() if (kind != "monitor" or node.session is not None) else {}
         return out
 
     def close(self) -> None:
@@ -171,8 +177,8 @@ class RunGraph:
 
         if not self.nodes:
             self.executor.shutdown()
-        for kind, node in self.nodes.items():
-            if kind == "recorder":
+        for label, node in self.nodes.items():
+            if kind_of(label) == "recorder":
                 node.at_exit()  # the bag finished
             node.destroy_node()
         if self.node is not None:

@@ -38,7 +38,10 @@ TOP_KEYS = {
     "train",
     "estimator",
     "sweep",
+    "vehicle",
 }
+#: a scenario's ``vehicle:`` section (a locomotive: the vehicle node's parameters)
+VEHICLE_KEYS = {"name", "gradient_improvement_s_m_per_axle", "load_shift"}
 #: keys a scenario's ``sweep:`` may vary (one run per value)
 SWEEP_KEYS = {"wheel_radius_ratio", "rubber_stiffness_ratio"}
 ADHESION_KEYS = {
@@ -84,6 +87,10 @@ class Scenario:
     controller_parameters: dict[str, Any]
     estimator_parameters: dict[str, Any] = field(default_factory=dict)
     sweep: tuple[tuple[str, float], ...] = ()
+    #: a locomotive's scenario: the vehicle node's own parameters (``vehicle``, ``rail...``, ``load_shift``)
+    vehicle_parameters: dict[str, Any] = field(default_factory=dict)
+    #: the vehicle's driven axles (0: a scenario of one axle)
+    n_axles: int = 0
 
     def variants(self) -> list[Scenario]:
         """One scenario per value of ``sweep`` (named ``<name>-<key>-<value>``); ``[self]`` without a sweep."""
@@ -154,6 +161,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     plant.update({f"train.{k}": v for k, v in train.items()})
     if "adhesion.starts" in plant:
         plant["adhesion.starts"] = [float(x) for x in plant["adhesion.starts"]]
+    vehicle, n_axles = _vehicle(where, data, plant) if "vehicle" in data else ({}, 0)
     try:
         plant_config_from_parameters(plant)  # validates every value, names the parameter
         ref = SlipReference.from_points(driver.get("slip_reference", []))
@@ -206,4 +214,40 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         controller_parameters=controller,
         estimator_parameters=estimator,
         sweep=tuple(sweep),
+        vehicle_parameters=vehicle,
+        n_axles=n_axles,
     )
+
+
+def _vehicle(where: str, data: dict[str, Any], plant: dict[str, Any]) -> tuple[dict[str, Any], int]:
+    """The ``vehicle:`` section checked (the file loads, the rail is in range), its drive-train set as the
+    scenario's (a different ``drivetrain:`` is refused); the vehicle node's parameters and ``n_axles``."""
+    from traction_plant.vehicle import RailConditions, load_vehicle
+
+    sec = _section(where, data, "vehicle", VEHICLE_KEYS)
+    if "name" not in sec:
+        raise ScenarioError(f"{where}: vehicle.name is missing (a vehicle file: bobo_eurosprinter, ...)")
+    try:
+        v = load_vehicle(str(sec["name"]))
+        rail = RailConditions(
+            sec.get("gradient_improvement_s_m_per_axle", RailConditions().gradient_improvement_s_m_per_axle)
+        )
+    except ParameterError as exc:
+        raise ScenarioError(f"{where}: vehicle: {exc}") from exc
+    load_shift = sec.get("load_shift", True)
+    if not isinstance(load_shift, bool):
+        raise ScenarioError(f"{where}: vehicle.load_shift must be true or false, got {load_shift!r}")
+    if plant.setdefault("drivetrain", v.drivetrains[0]) != v.drivetrains[0]:
+        raise ScenarioError(
+            f"{where}: drivetrain {plant['drivetrain']!r} is not the vehicle's ({v.name}: {v.drivetrains[0]}); "
+            "leave drivetrain out of a vehicle's scenario"
+        )
+    for key in ("train.n_axles", "train.locomotive_mass_kg"):
+        if key in plant:
+            raise ScenarioError(f"{where}: {key} comes from the vehicle file ({v.name}); leave it out")
+    params = {
+        "vehicle": str(sec["name"]),
+        "rail.gradient_improvement_s_m_per_axle": rail.gradient_improvement_s_m_per_axle,
+        "load_shift": load_shift,
+    }
+    return params, v.n_axles

@@ -14,7 +14,15 @@ from typing import Any
 import numpy as np
 
 from traction_bringup.scenario import Scenario
-from traction_contract import CLOCK, DRIVE_FEEDBACK, PLANT_STATE, PLANT_TOPICS, TORQUE_COMMAND, VIRTUAL_SENSORS
+from traction_contract import (
+    CLOCK,
+    DRIVE_FEEDBACK,
+    PLANT_STATE,
+    PLANT_TOPICS,
+    TORQUE_COMMAND,
+    VEHICLE_TRACTION,
+    VIRTUAL_SENSORS,
+)
 from traction_contract.errors import TractionError
 from traction_plant.config import plant_config_from_parameters
 from traction_runtime.strict_json import dumps as json_dumps
@@ -36,7 +44,7 @@ def expected_counts(
     for t in topics:
         if CLOCK.matches(t) and not lockstep:
             continue
-        if any(p.matches(t) for p in PLANT_TOPICS):
+        if any(p.matches(t) for p in PLANT_TOPICS) or VEHICLE_TRACTION.matches(t):
             out[t] = published_steps
         elif TORQUE_COMMAND.matches(t):
             out[t] = published_steps if commands is None else commands
@@ -103,25 +111,23 @@ def _exit_code(outcome: dict[str, Any], lost: dict[str, int]) -> int:
     return 1 if lost else 0
 
 
-def summarise(
+def record_check(
     scenario: Scenario,
     bag: Path,
     plant_params: dict[str, Any],
-    wall: float,
     outcome: dict[str, Any],
-    summaries: dict[str, dict[str, Any]],
-    mode: str,
-    lifecycle: list[dict[str, Any]],
+    plant: dict[str, Any],
     topics: list[str],
+    commands: int | None = None,
+    virtual_sensors: int | None = None,
 ) -> dict[str, Any]:
+    """What a simulated run recorded against what it published (the lossless check), its status and exit code:
+    ``info`` (:func:`~traction_monitor.bag.inspect_bag`), ``recorded``, ``expected``, ``lost``, ``code``,
+    ``status``; a bag a node died writing is read as far as it goes, and the error says so (in ``outcome``)."""
     from traction_monitor.bag import inspect_bag
 
-    mon, ctrl = summaries.get("monitor", {}), summaries.get("controller", {})
-    est, plant = summaries.get("estimator", {}), summaries.get("plant", {})
     interrupted = bool(outcome.get("interrupted"))
     dt_s = float(plant_params.get("dt_s", 1e-3))
-    simulated_s = int(plant.get("steps") or 0) * dt_s
-    stepping_wall_s = plant.get("stepping_wall_s")
     try:
         info = inspect_bag(bag)
     except TractionError as exc:  # a node died mid-write: say so, and read what is there
@@ -133,13 +139,39 @@ def summarise(
     expected = expected_counts(
         int(outcome.get("published_steps") or 0),
         topics,
-        commands=ctrl.get("steps"),
-        virtual_sensors=est.get("samples_published"),
+        commands=commands,
+        virtual_sensors=virtual_sensors,
         lockstep=plant_params.get("mode") != "realtime",
     )
     lost = {t: n - recorded.get(t, 0) for t, n in expected.items() if n > recorded.get(t, 0)}
     code = _exit_code(outcome, lost)
     status = "interrupted" if interrupted else "failed" if outcome.get("error") else "messages lost" if lost else "ok"
+    return {"info": info, "recorded": recorded, "expected": expected, "lost": lost, "code": code, "status": status}
+
+
+def summarise(
+    scenario: Scenario,
+    bag: Path,
+    plant_params: dict[str, Any],
+    wall: float,
+    outcome: dict[str, Any],
+    summaries: dict[str, dict[str, Any]],
+    mode: str,
+    lifecycle: list[dict[str, Any]],
+    topics: list[str],
+) -> dict[str, Any]:
+    mon, ctrl = summaries.get("monitor", {}), summaries.get("controller", {})
+    est, plant = summaries.get("estimator", {}), summaries.get("plant", {})
+    interrupted = bool(outcome.get("interrupted"))
+    dt_s = float(plant_params.get("dt_s", 1e-3))
+    simulated_s = int(plant.get("steps") or 0) * dt_s
+    stepping_wall_s = plant.get("stepping_wall_s")
+    rec = record_check(
+        scenario, bag, plant_params, outcome, plant, topics, ctrl.get("steps"), est.get("samples_published")
+    )
+    info, recorded, expected, lost, code, status = (
+        rec[k] for k in ("info", "recorded", "expected", "lost", "code", "status")
+    )
     summary: dict[str, Any] = {
         "scenario": scenario.name,
         "figure": scenario.figure,
@@ -374,6 +406,10 @@ def format_summary(s: dict[str, Any]) -> str:
     """Human-readable form of :func:`run_scenario`'s summary."""
     if "drive_steps" in s:
         return "\n".join(_format_external(s))
+    if "per_axle" in s:
+        from traction_bringup.vehicle_summary import format_vehicle_summary
+
+        return "\n".join(format_vehicle_summary(s))
     status = s["status"]
     if s["interrupted"]:
         status = f"interrupted by {s['signal']} at {s['simulated_s']:.3f} s of {s['scenario_duration_s']:g} s"

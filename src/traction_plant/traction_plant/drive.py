@@ -200,11 +200,14 @@ class DriveSession:
             raise LockstepError(refusal)
         self.started = True
         matched_s, first_s = self.waited_s(now_s)
-        commander = describe([self.authority.authorised] if self.authority.authorised else [])
         return (
             f"lockstep start: readers matched {matched_s:.2f} s after activation, first step {first_s:.2f} s after; "
-            f"commanded by {commander}"
+            f"commanded by {self.commanders()}"
         )
+
+    def commanders(self) -> str:
+        """The command source the authority has taken, named for the logs (``none`` before one)."""
+        return describe([self.authority.authorised] if self.authority.authorised else [])
 
     def check_timeout(self, now_s: float) -> None:
         """Raise :class:`LockstepError` when the command of the current step is later than ``lockstep.timeout_s``."""

@@ -25,7 +25,14 @@ from traction_plant.drive import DriveIO, DriveSession
 from traction_plant.lockstep import Decision, Lockstep, ramp_toward_zero
 from traction_plant.simulation import PlantConfig
 from traction_plant.vehicle import RailConditions, VehicleParameters, VehicleSimulator
-from traction_runtime.authority import NAME_WAIT_S, CommandAuthority, Endpoint, conflicting_command, names_known
+from traction_runtime.authority import (
+    NAME_WAIT_S,
+    CommandAuthority,
+    Endpoint,
+    conflicting_command,
+    describe,
+    names_known,
+)
 from traction_runtime.findings import Finding
 
 
@@ -93,6 +100,13 @@ class VehicleDriveSession(DriveSession):
         self.authorities = [
             CommandAuthority(f"{axle_namespace(i + 1)}/drive/torque_command") for i in range(self.n_axles)
         ]
+
+    def commanders(self) -> str:
+        """Every axle's command source, named for the logs (``axle 1: /axle1/controller, ...``)."""
+        return ", ".join(
+            f"axle {i}: {describe([a.authorised] if a.authorised else [])}"
+            for i, a in enumerate(self.authorities, start=1)
+        )
 
     # --- commands --------------------------------------------------------------------------------
     def command(self, command_step: int, torque_nm: float, now_s: float) -> tuple[Decision, str]:

@@ -47,7 +47,7 @@ def spin_managed(
     return spin_composed([factory], label, args, signal_exit_code)
 
 
-#: prefix of a composed process's per-node summary line: ``TRACTION_SUMMARY <node> {json}``
+#: prefix of a composed process's per-node summary line: ``TRACTION_SUMMARY <fully-qualified node> {json}``
 SUMMARY_TAG = "TRACTION_SUMMARY"
 
 
@@ -142,7 +142,7 @@ def spin_composed(
     """Host several managed nodes in this process (composition, the onboard shape) with the life of
     :func:`spin_managed`: the loop ends on SIGINT / SIGTERM, when every node is finalized, or (with
     ``autostart``) when an autostarted node leaves *active* on its own; then every node still alive is shut
-    down and its summary printed - with ``tagged`` as ``TRACTION_SUMMARY <name> {json}`` lines (one per
+    down and its summary printed - with ``tagged`` as ``TRACTION_SUMMARY <fully-qualified name> {json}`` lines (one per
     node, :data:`SUMMARY_TAG`), else the bare JSON of a single node as the last stdout line. The nodes share
     one executor, or with ``executor_per_node`` each has its own in its own thread (:class:`_Spinner`)."""
     die_with_parent()
@@ -204,7 +204,7 @@ def spin_composed(
             for node in nodes:
                 node.at_exit()
                 summary = json_dumps(node.summary())
-                print(f"{SUMMARY_TAG} {node.get_name()} {summary}" if tagged else summary, flush=True)
+                print(f"{SUMMARY_TAG} {node.get_fully_qualified_name()} {summary}" if tagged else summary, flush=True)
                 node.destroy_node()
             rclpy.try_shutdown()
     # exiting: a late stop signal must not interrupt the interpreter's teardown of rclpy (it aborted a node

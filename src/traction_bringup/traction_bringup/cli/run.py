@@ -49,8 +49,10 @@ def run(args: argparse.Namespace) -> int:
     from traction_bringup.summary import format_summary
 
     scenario = load_scenario(args.scenario)
-    graph = load_graph(args.graph or ("embedded" if args.single_process else "one_per_node"))
-    graph.single_axle()  # refused before anything starts: the file, the key, the reason
+    shape = ("vehicle_embedded", "vehicle_onboard") if scenario.n_axles else ("embedded", "one_per_node")
+    graph = load_graph(args.graph or shape[0 if args.single_process else 1])
+    # refused before anything starts: the file, the key, the reason
+    graph.for_vehicle(scenario.n_axles) if scenario.n_axles else graph.single_axle()
     if args.duration is not None and not graph.external_drive:
         raise ParameterError(
             f"--duration {args.duration:g}: for a graph without a plant (an external drive, e.g. --graph "
