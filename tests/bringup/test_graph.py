@@ -17,7 +17,15 @@ EXE = str(Path(sys.executable).parent / "traction")
 
 def test_the_shipped_graph_files_load_and_describe_the_shapes() -> None:
     names = [n for n, _ in list_graphs()]
-    assert names == ["control_unit", "embedded", "onboard", "onboard_split", "one_per_node"]
+    assert names == [
+        "control_unit",
+        "embedded",
+        "onboard",
+        "onboard_split",
+        "one_per_node",
+        "vehicle_embedded",
+        "vehicle_onboard",
+    ]
     # the onboard shape without its drive: an external drive's control unit, the monitor on the virtual sensors
     unit = load_graph("control_unit")
     assert {p.name: [n.kind for n in p.nodes] for p in unit.processes} == {
@@ -43,6 +51,58 @@ def test_the_shipped_graph_files_load_and_describe_the_shapes() -> None:
     assert {n.namespace for _, n in split.nodes() if n.kind == "plant"} == {"/axle1", "/axle2"}
     with pytest.raises(GraphFileError, match=r"onboard_split.yaml: traction run drives one axle .* two plant nodes"):
         split.single_axle()
+
+
+def test_a_vehicle_graph_expands_to_every_axle_of_the_vehicle() -> None:
+    """per_axle processes once per axle (their nodes in /axle<i>), per_axle nodes of a shared process once per
+    axle; one vehicle node (the plant) and one recorder; a vehicle graph is no one-axle graph and back."""
+    onboard = load_graph("vehicle_onboard").for_vehicle(6)
+    shape = {p.name: [n.label for n in p.nodes] for p in onboard.processes}
+    assert list(shape) == ["drive"] + [f"control_unit_axle{i}" for i in range(1, 7)] + ["diagnostics"]
+    assert shape["drive"] == ["plant"] and shape["control_unit_axle5"] == ["axle5/controller", "axle5/estimator"]
+    assert shape["diagnostics"] == [f"axle{i}/monitor" for i in range(1, 7)] + ["recorder"]
+    assert onboard.processes[-1].nice == 10 and not onboard.external_drive
+    embedded = load_graph("vehicle_embedded").for_vehicle(4)
+    labels = [n.label for _, n in embedded.nodes()]
+    assert len(labels) == 2 + 3 * 4 and labels[-1] == "plant" and embedded.processes[0].in_run
+    with pytest.raises(
+        GraphFileError, match=r"vehicle_onboard.yaml: a vehicle graph .* runs a scenario with a vehicle"
+    ):
+        load_graph("vehicle_onboard").single_axle()
+    with pytest.raises(GraphFileError, match=r"onboard.yaml: a scenario with a vehicle needs a vehicle graph"):
+        load_graph("onboard").for_vehicle(4)
+
+
+@pytest.mark.parametrize(
+    ("nodes", "message"),
+    [
+        (
+            ["recorder", {"node": "monitor", "per_axle": True}, {"node": "controller", "per_axle": True}, "vehicle"],
+            r"needs one estimator node in /axle1, got 0",
+        ),
+        (["recorder", "vehicle", "vehicle", {"node": "estimator", "per_axle": True}], r"node plant is named twice"),
+        (
+            [
+                "recorder",
+                {"node": "monitor", "name": "overview"},
+                {"node": "monitor", "per_axle": True},
+                {"node": "estimator", "per_axle": True},
+                {"node": "controller", "per_axle": True},
+                "vehicle",
+            ],
+            r"nodes a vehicle run does not drive: monitor in /",
+        ),
+        ([{"node": "monitor", "per_axle": "yes"}], r"nodes\[0\].per_axle must be true or false, got 'yes'"),
+        ([{"node": "monitor", "per_axle": True, "namespace": "/axle9"}], r"a per_axle node is placed in /axle<i>"),
+    ],
+    ids=["missing-kind", "two-vehicles", "a-monitor-of-no-axle", "per-axle-not-bool", "per-axle-namespace"],
+)
+def test_a_vehicle_graph_that_cannot_drive_the_vehicle_is_refused_by_name(
+    tmp_path: Path, nodes: list[object], message: str
+) -> None:
+    path = _graph(tmp_path, {"schema_version": 1, "name": "v", "processes": [{"name": "a", "nodes": nodes}]})
+    with pytest.raises(GraphFileError, match=message):
+        load_graph(path).for_vehicle(4)
 
 
 def _graph(tmp_path: Path, data: object) -> Path:

@@ -17,6 +17,7 @@ from traction_contract import (
     RECORDER_STATUS,
     TOPICS,
     TORQUE_COMMAND,
+    VEHICLE_TOPICS,
     Topic,
     find,
 )
@@ -50,7 +51,7 @@ def test_groups() -> None:
 
 
 @pytest.mark.ros
-@pytest.mark.parametrize("topic", TOPICS, ids=lambda t: t.name)
+@pytest.mark.parametrize("topic", TOPICS + VEHICLE_TOPICS, ids=lambda t: t.name)
 def test_every_type_is_installed_and_in_the_readme(topic: Topic, repo_root: Path) -> None:
     pkg, kind, name = topic.type_name.split("/")
     assert hasattr(importlib.import_module(f"{pkg}.{kind}"), name)

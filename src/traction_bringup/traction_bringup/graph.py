@@ -169,7 +169,7 @@ class GraphSpec:
                 raise GraphFileError(
                     f"{where}: node {n.name}: traction run names each node of an axle by its kind ({n.kind})"
                 )
-        missing = sorted(set(KINDS) - set(out) - {"plant"})
+        missing = sorted(set(KINDS) - set(out) - {"plant", "vehicle"})
         if missing:
             raise GraphFileError(
                 f"{where}: traction run needs every node kind (the plant may be left to an external drive); "

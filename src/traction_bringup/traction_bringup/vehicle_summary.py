@@ -2,8 +2,9 @@
 tractive effort used against the adhesion available.
 
 Per axle (from its monitor's and controller's own summaries, and its ``/axle<i>/plant/state`` in the bag):
-vibration events, the peak T67 envelope, the largest indirect-wheel slip, the torque its passive readhesion
-took away, its controller's state transitions, the wheelset shaft's Miner damage. For the vehicle (from
+vibration events and when the first began, the peak T67 envelope, the largest indirect-wheel slip, the
+torque its passive readhesion took away, its controller's state transitions, the wheelset shaft's Miner
+damage. For the vehicle (from
 ``vehicle/traction``): the mean tractive effort demanded, applied and available (``sum mu_max,i N_i``), the
 share of the available one applied, and the tractive impulse ``int sum F_i dt`` (what moved the train).
 """
@@ -70,10 +71,12 @@ def summarise_vehicle(
     axles = []
     for i in range(1, n + 1):
         mon, ctrl = summaries.get(f"axle{i}/monitor", {}), summaries.get(f"axle{i}/controller", {})
+        events = mon.get("event_list", [])
         axles.append(
             {
                 "axle": i,
                 "vibration_events": mon.get("events", 0),
+                "first_event_s": events[0]["start_s"] if events else None,
                 "max_t67_amplitude_nm": mon.get("max_t67_amplitude_nm", 0.0),
                 "max_indirect_slip_m_s": slips[i - 1],
                 "torque_lost_to_passive_readhesion_nms": ctrl.get("passive_torque_reduction_nms", 0.0),
@@ -112,6 +115,10 @@ def summarise_vehicle(
     return summary
 
 
+def _seconds(value: float | None) -> str:
+    return "      -" if value is None else f"{value:7.2f}"
+
+
 def format_vehicle_summary(s: dict[str, Any]) -> list[str]:
     """The lines of a vehicle's summary: the run, the per-axle table, the vehicle's tractive effort."""
     status = s["status"]
@@ -121,11 +128,12 @@ def format_vehicle_summary(s: dict[str, Any]) -> list[str]:
         f"{s['scenario']} ({s['figure']}): {s['vehicle']}, {s['axles']} axles, {s['simulated_s']:.1f} s simulated "
         f"in {s['wall_s']:.1f} s ({s['realtime_factor']:.2f}x real time); {status}",
         f"  bag: {s['bag']}  ({s['messages_recorded']} messages, lost: {s['messages_lost'] or 'none'})",
-        "  axle  events  T67 max kN*m  slip max m/s  passive N*m*s  transitions  damage",
+        "  axle  events  first s  T67 max kN*m  slip max m/s  passive N*m*s  transitions  damage",
     ]
     for a in s["per_axle"]:
         lines.append(
-            f"  {a['axle']:4d}  {a['vibration_events']:6d}  {a['max_t67_amplitude_nm'] / 1e3:12.1f}  "
+            f"  {a['axle']:4d}  {a['vibration_events']:6d}  {_seconds(a['first_event_s'])}  "
+            f"{a['max_t67_amplitude_nm'] / 1e3:12.1f}  "
             f"{a['max_indirect_slip_m_s']:12.2f}  {a['torque_lost_to_passive_readhesion_nms']:13.0f}  "
             f"{a['state_transitions']:11d}  {a['wheelset_shaft_damage']:.2e}"
         )

@@ -1,0 +1,196 @@
+"""``traction run`` of a locomotive: the Bo'Bo' on wet rail in the embedded and the onboard vehicle graph.
+
+One run of each shape is shared by the checks that read it. The bag is read with rosbags (an independent
+reader): every axle's topics and the vehicle's are there, nothing is lost, and lockstep makes the two shapes
+bit-identical. The scenario's acceptance (Sec. 2.1: the leading axle, on the worst rail and the most
+unloaded, goes into slip-stick first) is checked on the bag, and the refusals name the field.
+"""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+
+from tests._support.runs import EXE, bag_series, shared_run
+from traction_bringup.scenario import load_scenario, scenario_dir
+from traction_contract.errors import ScenarioError
+from traction_plant.vehicle import axle_load_shift_n, load_vehicle
+
+pytestmark = pytest.mark.ros
+
+SCENARIO = "bobo_wet_rail_standard"
+AXLES = 4
+
+
+def _embedded() -> tuple[Path, dict[str, Any]]:
+    return shared_run(SCENARIO, "--single-process")
+
+
+def _onboard() -> tuple[Path, dict[str, Any]]:
+    return shared_run(SCENARIO)
+
+
+def test_a_vehicle_run_records_every_axle_and_the_vehicle_without_loss() -> None:
+    bag, s = _embedded()
+    assert s["status"] == "ok" and s["exit_code"] == 0 and not s["messages_lost"], s["error"]
+    assert (s["vehicle"], s["axles"], s["mode"]) == ("bobo_eurosprinter", AXLES, "single-process")
+    steps = round(load_scenario(SCENARIO).duration_s / 1e-3) + 1
+    for axle in range(1, AXLES + 1):
+        for topic in ("drive/feedback", "drive/torque_command", "plant/state", "estimator/virtual_sensors"):
+            got = bag_series(bag, f"/axle{axle}/{topic}", ("step",))["step"]
+            assert got == list(range(steps)), (axle, topic)
+    traction = bag_series(bag, "/vehicle/traction", ("step", "tractive_effort_applied_n"))
+    assert traction["step"] == list(range(steps))
+    assert s["messages_recorded_per_topic"]["/clock"] == steps  # one clock for the vehicle
+    assert [row["axle"] for row in s["per_axle"]] == list(range(1, AXLES + 1))
+    te = s["tractive_effort"]
+    assert 0 < te["mean_applied_kn"] < te["mean_available_kn"] and 0 < te["used_of_available"] < 1
+    # the impulse is the applied effort read back by an independent reader, summed over the run
+    assert te["impulse_kns"] == pytest.approx(sum(traction["tractive_effort_applied_n"]) * 1e-3 / 1e3, rel=1e-9)
+
+
+def test_the_axle_loads_in_the_bag_follow_the_load_shift_formula() -> None:
+    """Every step's axle loads are the static load plus the formula's shift at the previous step's forces
+    (traction_plant.vehicle.axle_load_shift_n, recomputed here from the bag's forces)."""
+    from rosbags.highlevel import AnyReader
+
+    bag, _ = _embedded()
+    v = load_vehicle("bobo_eurosprinter")
+    loads, forces = [], []
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/vehicle/traction"]
+        for conn, _t, raw in reader.messages(connections=conns):
+            m = reader.deserialize(raw, conn.msgtype)
+            loads.append(np.asarray(m.axle_loads_n))
+            forces.append(np.asarray(m.axle_tractive_forces_n))
+    for k in range(1, len(loads), 97):
+        want = v.static_axle_load_n + axle_load_shift_n(v, forces[k - 1])
+        np.testing.assert_allclose(loads[k], want, rtol=1e-12)
+    assert int(np.argmin(loads[-1])) == 0  # under traction the leading axle is the most unloaded
+
+
+def test_the_leading_axle_has_the_steepest_contact_and_the_strongest_slip_stick() -> None:
+    """bobo_wet_rail_standard on its bag. The contact's negative damping is r_w^2 N_i dmu/dDv (Eq. 2.14 with the
+    axle's own load), so the leading axle - curve III and the most unloaded - has the steepest effective
+    gradient N_i/N_0 dmu/dDv at the held 0.75 m/s slip (recomputed here from plant/state and vehicle/traction),
+    the strongest slip-stick, and the cleanest rail (axle 4) holds. The onset order of axles 1 and 2 is not
+    asserted: the load shift (axle 2 carries about 14 % more than axle 1) cancels most of the rail's 0.02 s/m
+    improvement (effective -0.109 against -0.103 s/m), and which of two so nearly equal growths crosses the
+    monitor's threshold first is decided by each axle's encoder noise."""
+    from rosbags.highlevel import AnyReader
+
+    bag, s = _embedded()
+    static_n = load_vehicle("bobo_eurosprinter").static_axle_load_n
+    loads = []
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/vehicle/traction"]
+        for conn, _t, raw in reader.messages(connections=conns):
+            loads.append(np.asarray(reader.deserialize(raw, conn.msgtype).axle_loads_n))
+    held = slice(700, 1100)  # the slip held at 0.75 m/s, before the slip-stick grows
+    effective = []
+    for axle in range(1, AXLES + 1):
+        g = bag_series(bag, f"/axle{axle}/plant/state", ("indirect_adhesion_gradient_s_m",))
+        grad = np.asarray(g["indirect_adhesion_gradient_s_m"])[held]
+        effective.append(float(np.mean(grad * np.asarray(loads)[held, axle - 1] / static_n)))
+    assert int(np.argmin(effective)) == 0, effective
+    rows = s["per_axle"]
+    peaks = [row["max_t67_amplitude_nm"] for row in rows]
+    assert rows[0]["vibration_events"] >= 1 and peaks[0] == max(peaks), peaks
+    assert rows[-1]["vibration_events"] == 0  # the cleanest rail holds
+    assert peaks[2] < 0.6 * peaks[0]  # axle 3, effective -0.076 s/m: weaker
+
+
+def test_the_onboard_vehicle_is_bit_identical_to_the_embedded_one() -> None:
+    """Lockstep across shapes: every axle's plant state and the vehicle's traction are the same numbers when
+    each axle's control unit is its own process and the diagnostics another."""
+    bag_e, _ = _embedded()
+    bag_o, s = _onboard()
+    assert s["status"] == "ok" and not s["messages_lost"] and s["mode"] == "graph vehicle_onboard", s["error"]
+    fields = ("step", "wheelset_shaft_torque_nm", "indirect_wheel_slip_m_s", "electromagnetic_torque_nm")
+    for axle in range(1, AXLES + 1):
+        topic = f"/axle{axle}/plant/state"
+        assert bag_series(bag_o, topic, fields) == bag_series(bag_e, topic, fields), axle
+    te = ("step", "tractive_effort_applied_n", "tractive_effort_available_n")
+    assert bag_series(bag_o, "/vehicle/traction", te) == bag_series(bag_e, "/vehicle/traction", te)
+
+
+def _scenario(tmp_path: Path, **change: Any) -> Path:
+    data = yaml.safe_load((scenario_dir() / f"{SCENARIO}.yaml").read_text())
+    for key, value in change.items():
+        if value is None:
+            data.pop(key, None)
+        elif isinstance(value, dict) and isinstance(data.get(key), dict):
+            data[key] = {**data[key], **value}
+        else:
+            data[key] = value
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"drivetrain": "axle_hung"}, "drivetrain 'axle_hung' is not the vehicle's (bobo_eurosprinter: branched)"),
+        ({"vehicle": {"name": "tram"}}, "vehicle: "),
+        ({"vehicle": {"gradient_improvement_s_m_per_axle": 0.5}}, "gradient_improvement_s_m_per_axle must be in"),
+        ({"vehicle": {"load_shift": "yes"}}, "vehicle.load_shift must be true or false, got 'yes'"),
+        ({"vehicle": {"colour": "red"}}, "unknown key(s) vehicle.colour"),
+        ({"train": {"n_axles": 6}}, "train.n_axles comes from the vehicle file (bobo_eurosprinter)"),
+    ],
+    ids=["drivetrain", "unknown-vehicle", "rail", "load-shift", "unknown-key", "n-axles"],
+)
+def test_a_vehicle_scenario_it_cannot_run_is_refused_naming_the_field(
+    tmp_path: Path, change: dict[str, Any], message: str
+) -> None:
+    with pytest.raises(ScenarioError, match=r"s\.yaml") as err:
+        load_scenario(_scenario(tmp_path, **change))
+    assert message in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--graph", "onboard"], "a scenario with a vehicle needs a vehicle graph"),
+        (["--namespace", "/axle1"], "a vehicle runs in lockstep with its axles in /axle1../axle4"),
+        (["--realtime"], "a vehicle runs in lockstep with its axles in /axle1../axle4"),
+    ],
+)
+def test_a_vehicle_run_in_a_shape_it_cannot_take_is_refused_before_anything_starts(
+    tmp_path: Path, args: list[str], message: str
+) -> None:
+    out = tmp_path / "v.mcap"
+    res = subprocess.run(
+        [EXE, "run", SCENARIO, *args, "--out", str(out)], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert res.returncode == 2 and message in res.stderr, res.stderr
+    assert not out.exists()
+
+
+def test_the_readme_locomotive_block_runs_as_written(tmp_path: Path, ros_env: dict[str, str]) -> None:
+    """The README's locomotive section, run as written with BAGS set to a scratch directory: the run's
+    per-axle table and tractive effort are printed, and inspect lists every axle's topics."""
+    import re
+
+    root = Path(__file__).resolve().parents[2]
+    match = re.search(r"<!-- locomotive -->\n```sh\n(.*?)```", (root / "README.md").read_text(), re.S)
+    assert match, "README.md lost its locomotive block"
+    res = subprocess.run(
+        ["bash", "-c", "set -e\n" + match.group(1)],
+        cwd=root,
+        env={**ros_env, "BAGS": str(tmp_path)},
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    assert "axle  events  first s  T67 max kN*m" in res.stdout and "tractive effort: mean" in res.stdout
+    for axle in range(1, AXLES + 1):
+        assert f"/axle{axle}/plant/state" in res.stdout
+    assert "/vehicle/traction" in res.stdout
