@@ -35,6 +35,20 @@ def _onboard() -> tuple[Path, dict[str, Any]]:
     return shared_run(SCENARIO)
 
 
+def _loads_and_forces(bag: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Every step's axle loads and tractive forces ``(steps, axles)`` from vehicle/traction, read with rosbags."""
+    from rosbags.highlevel import AnyReader
+
+    loads, forces = [], []
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/vehicle/traction"]
+        for conn, _t, raw in reader.messages(connections=conns):
+            m: Any = reader.deserialize(raw, conn.msgtype)
+            loads.append(np.asarray(m.axle_loads_n))
+            forces.append(np.asarray(m.axle_tractive_forces_n))
+    return np.asarray(loads), np.asarray(forces)
+
+
 def test_a_vehicle_run_records_every_axle_and_the_vehicle_without_loss() -> None:
     bag, s = _embedded()
     assert s["status"] == "ok" and s["exit_code"] == 0 and not s["messages_lost"], s["error"]
@@ -57,17 +71,9 @@ def test_a_vehicle_run_records_every_axle_and_the_vehicle_without_loss() -> None
 def test_the_axle_loads_in_the_bag_follow_the_load_shift_formula() -> None:
     """Every step's axle loads are the static load plus the formula's shift at the previous step's forces
     (traction_plant.vehicle.axle_load_shift_n, recomputed here from the bag's forces)."""
-    from rosbags.highlevel import AnyReader
-
     bag, _ = _embedded()
     v = load_vehicle("bobo_eurosprinter")
-    loads, forces = [], []
-    with AnyReader([bag]) as reader:
-        conns = [c for c in reader.connections if c.topic == "/vehicle/traction"]
-        for conn, _t, raw in reader.messages(connections=conns):
-            m = reader.deserialize(raw, conn.msgtype)
-            loads.append(np.asarray(m.axle_loads_n))
-            forces.append(np.asarray(m.axle_tractive_forces_n))
+    loads, forces = _loads_and_forces(bag)
     for k in range(1, len(loads), 97):
         want = v.static_axle_load_n + axle_load_shift_n(v, forces[k - 1])
         np.testing.assert_allclose(loads[k], want, rtol=1e-12)
@@ -82,21 +88,15 @@ def test_the_leading_axle_has_the_steepest_contact_and_the_strongest_slip_stick(
     asserted: the load shift (axle 2 carries about 14 % more than axle 1) cancels most of the rail's 0.02 s/m
     improvement (effective -0.109 against -0.103 s/m), and which of two so nearly equal growths crosses the
     monitor's threshold first is decided by each axle's encoder noise."""
-    from rosbags.highlevel import AnyReader
-
     bag, s = _embedded()
     static_n = load_vehicle("bobo_eurosprinter").static_axle_load_n
-    loads = []
-    with AnyReader([bag]) as reader:
-        conns = [c for c in reader.connections if c.topic == "/vehicle/traction"]
-        for conn, _t, raw in reader.messages(connections=conns):
-            loads.append(np.asarray(reader.deserialize(raw, conn.msgtype).axle_loads_n))
+    loads, _ = _loads_and_forces(bag)
     held = slice(700, 1100)  # the slip held at 0.75 m/s, before the slip-stick grows
     effective = []
     for axle in range(1, AXLES + 1):
         g = bag_series(bag, f"/axle{axle}/plant/state", ("indirect_adhesion_gradient_s_m",))
         grad = np.asarray(g["indirect_adhesion_gradient_s_m"])[held]
-        effective.append(float(np.mean(grad * np.asarray(loads)[held, axle - 1] / static_n)))
+        effective.append(float(np.mean(grad * loads[held, axle - 1] / static_n)))
     assert int(np.argmin(effective)) == 0, effective
     rows = s["per_axle"]
     peaks = [row["max_t67_amplitude_nm"] for row in rows]
@@ -117,6 +117,30 @@ def test_the_onboard_vehicle_is_bit_identical_to_the_embedded_one() -> None:
         assert bag_series(bag_o, topic, fields) == bag_series(bag_e, topic, fields), axle
     te = ("step", "tractive_effort_applied_n", "tractive_effort_available_n")
     assert bag_series(bag_o, "/vehicle/traction", te) == bag_series(bag_e, "/vehicle/traction", te)
+
+
+def test_the_virtual_absorber_holds_every_axle_and_pulls_more_than_passive_readhesion() -> None:
+    """bobo_wet_rail_virtual_absorber's acceptance: no axle's T67 envelope exceeds half of the standard PI's
+    peak, and the locomotive's tractive impulse over the run (int sum F_i dt, from vehicle/traction) is larger
+    than with the PI and passive readhesion (bobo_wet_rail_passive), which stops the vibrations by taking
+    torque off."""
+    _, standard = _embedded()
+    _, absorber = shared_run("bobo_wet_rail_virtual_absorber", "--single-process")
+    _, passive = shared_run("bobo_wet_rail_passive", "--single-process")
+    for s in (absorber, passive):
+        assert s["status"] == "ok" and not s["messages_lost"], s["error"]
+    peak = max(row["max_t67_amplitude_nm"] for row in standard["per_axle"])
+    for row in absorber["per_axle"]:
+        assert row["max_t67_amplitude_nm"] <= 0.5 * peak, (row, peak)
+    assert absorber["tractive_effort"]["impulse_kns"] > passive["tractive_effort"]["impulse_kns"]
+
+
+def test_a_vehicle_bag_is_refused_by_resim_and_listed_by_axle_by_inspect() -> None:
+    bag, _ = _embedded()
+    res = subprocess.run([EXE, "resim", str(bag)], capture_output=True, text=True, timeout=120, check=False)
+    assert res.returncode == 2 and "is a vehicle's (bobo_eurosprinter" in res.stderr, res.stderr
+    res = subprocess.run([EXE, "inspect", str(bag), "--json"], capture_output=True, text=True, timeout=120, check=False)
+    assert res.returncode == 0 and '"axles": [1, 2, 3, 4]' in res.stdout
 
 
 def _scenario(tmp_path: Path, **change: Any) -> Path:
@@ -194,3 +218,4 @@ def test_the_readme_locomotive_block_runs_as_written(tmp_path: Path, ros_env: di
     for axle in range(1, AXLES + 1):
         assert f"/axle{axle}/plant/state" in res.stdout
     assert "/vehicle/traction" in res.stdout
+    assert "axles: 1, 2, 3, 4 (bobo_eurosprinter; each axle's topics under /axle<i>/)" in res.stdout

@@ -144,7 +144,7 @@ def resim(
     Raises
     ------
     BagError
-        The bag holds no ``drive/feedback`` or no ``drive/torque_command`` (named).
+        The bag holds no ``drive/feedback`` or no ``drive/torque_command`` (named), or is a vehicle's.
     ParameterError
         An unknown override, a tolerance that is not a finite non-negative number, or parameters the
         controller refuses.
@@ -158,6 +158,11 @@ def resim(
         raise ParameterError(f"--tolerance must be a finite number >= 0 N*m, got {tolerance_nm!r}")
     path = resolve_bag(bag)
     provenance = read_provenance(path)
+    if provenance is not None and provenance.metadata.get("vehicle"):
+        raise BagError(
+            f"bag {path} is a vehicle's ({provenance.metadata['vehicle']}: every axle's topics under /axle<i>/); "
+            "traction resim replays one axle's controller and is not built for a vehicle's bag"
+        )
     text = None if provenance is None else provenance.attachments.get("parameters.yaml")
     values, assumed, parsed = controller_values(text, overrides or {})
     messages = list(decoded(path, *TOPICS))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterable
 
 from traction_runtime.strict_json import dumps as json_dumps
 from traction_runtime.timebase import ns_to_seconds
@@ -19,6 +20,16 @@ def build(p: argparse.ArgumentParser) -> None:
     )
 
 
+def axles_of(topics: Iterable[str]) -> list[int]:
+    """The axles a bag's topics name (``/axle2/plant/state`` -> 2), in order; a vehicle's bag lists them all."""
+    found = set()
+    for topic in topics:
+        head = topic.split("/")[1] if topic.startswith("/") and topic.count("/") > 1 else ""
+        if head.startswith("axle") and head[4:].isdigit():
+            found.add(int(head[4:]))
+    return sorted(found)
+
+
 def run(args: argparse.Namespace) -> int:
     """Topics, types, counts, duration, time range and step gaps of a bag."""
 
@@ -33,6 +44,7 @@ def run(args: argparse.Namespace) -> int:
         print(provenance.attachments[SCENARIO], end="")
         return 0
     info = inspect_bag(args.bag, recover=args.recover)
+    info["axles"] = axles_of(info["topics"])
     info["provenance"] = (
         None
         if provenance is None
@@ -55,6 +67,9 @@ def run(args: argparse.Namespace) -> int:
                 f"{ns_to_seconds(info['lost_end_ns']):.3f} s log time (the cut chunk)"
             )
         print(lost)
+    if info["axles"]:
+        vehicle = (provenance.metadata.get("vehicle") if provenance is not None else None) or "a vehicle"
+        print(f"  axles: {', '.join(str(a) for a in info['axles'])} ({vehicle}; each axle's topics under /axle<i>/)")
     if provenance is not None:
         print("  produced by: " + ", ".join(f"{k} {v}" for k, v in provenance.metadata.items()))
         print("  attachments: " + ", ".join(f"{n} ({b} B)" for n, b in info["provenance"]["attachments"].items()))

@@ -1,0 +1,86 @@
+"""A locomotive's lockstep graph against one axle's, in the same run: CPU per axle-step.
+
+Three ``traction run``s of the same physics, each stretched to ``--seconds`` of simulated time:
+
+* ``one_axle``: the leading axle of ``bobo_wet_rail_standard`` alone (curve III, branched drive, standard PI),
+  ``--graph embedded``: the baseline;
+* ``vehicle_embedded``: the Bo'Bo' of ``bobo_wet_rail_standard`` (4 axles) on ``vehicle_embedded``;
+* ``vehicle_onboard``: the same on ``vehicle_onboard`` (a control-unit process per axle, niced diagnostics).
+
+Each row: the lockstep loop's real-time factor and the CPU of every process of the run per control step,
+sampled at the plant's 1 Hz ``/diagnostics`` between its 1000th step and 1000 steps before the end
+(``benchmarks/graph.py``'s ``realtime_latency`` without a probe), and per axle-step. Printed: each vehicle
+shape's CPU per axle-step over the one-axle graph's (target for ``vehicle_embedded``: <= 0.9x; the plant,
+the recorder and ``/clock`` are shared). Usage: ``python benchmarks/vehicle_graph.py [--json] [--seconds S]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from graph import realtime_latency
+
+SCENARIO = "bobo_wet_rail_standard"
+
+
+def _scenarios(directory: Path, seconds: float) -> tuple[Path, Path]:
+    """The vehicle scenario stretched to ``seconds``, and its leading axle alone (no ``vehicle:``)."""
+    from traction_bringup.scenario import scenario_dir
+
+    data = yaml.safe_load((scenario_dir() / f"{SCENARIO}.yaml").read_text())
+    data["duration_s"] = seconds
+    vehicle = directory / f"{SCENARIO}_{seconds:g}s.yaml"
+    vehicle.write_text(yaml.safe_dump(data))
+    single = dict(data, name=f"{SCENARIO}_one_axle", drivetrain="branched")
+    single.pop("vehicle")
+    one = directory / f"{SCENARIO}_one_axle.yaml"
+    one.write_text(yaml.safe_dump(single))
+    return vehicle, one
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--seconds", type=float, default=8.0, help="simulated time of each run, s")
+    args = ap.parse_args()
+    from traction_bringup.processes import ros_isolation_env
+
+    env = ros_isolation_env()
+    out: dict[str, Any] = {"scenario": SCENARIO, "seconds": args.seconds}
+    with tempfile.TemporaryDirectory() as tmp:
+        t = Path(tmp)
+        vehicle, one = _scenarios(t, args.seconds)
+        runs: list[tuple[str, Path, str, int]] = [
+            ("one_axle", one, "embedded", 1),
+            ("vehicle_embedded", vehicle, "vehicle_embedded", 4),
+            ("vehicle_onboard", vehicle, "vehicle_onboard", 4),
+        ]
+        for key, scenario, graph, axles in runs:
+            row = realtime_latency(str(scenario), ["--graph", graph], t / f"{key}.mcap", env, False, False)
+            row["axles"] = axles
+            row["cpu_ms_per_axle_step"] = row["cpu_ms_per_step"] / axles
+            out[key] = row
+            print(
+                f"{key:18s} {axles} axle(s): lockstep loop x{row['stepping_realtime_factor']:.2f} real time, CPU "
+                f"{row['cpu_ms_per_step']:.3f} ms a step, {row['cpu_ms_per_axle_step']:.3f} ms an axle-step, "
+                f"{row['status']}"
+            )
+    base = out["one_axle"]["cpu_ms_per_axle_step"]
+    for key in ("vehicle_embedded", "vehicle_onboard"):
+        out[key]["per_axle_over_one_axle"] = ratio = out[key]["cpu_ms_per_axle_step"] / base
+        print(f"{key}: CPU per axle-step {ratio:.2f}x the one-axle embedded graph's")
+    if args.json:
+        print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
