@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import tempfile
 from pathlib import Path
@@ -54,6 +55,7 @@ def main() -> int:
     from traction_bringup.processes import ros_isolation_env
 
     env = ros_isolation_env()
+    os.environ.update(env)  # this process reads the runs' /diagnostics on their isolated graph
     out: dict[str, Any] = {"scenario": SCENARIO, "seconds": args.seconds}
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)

@@ -205,6 +205,7 @@ def test_each_axles_outputs_are_the_one_axle_simulators_with_its_own_sensor() ->
         torque = 8000.0 * min(1.0, k / 300)
         vehicle.advance(np.full(4, torque))
         one.advance(torque)
+    np.testing.assert_array_equal(vehicle.current_tractive_forces_n, vehicle.tractive_forces_n())
     with pytest.raises(SimulationError, match=r"axle must be 1\.\.4, got 5"):
         vehicle.outputs(5)
 

@@ -360,6 +360,7 @@ class VehicleSimulator:
         self.model = self.batch.model
         self.axle_loads_n = np.full(v.n_axles, v.static_axle_load_n)
         self._forces_n = np.zeros(v.n_axles)
+        self._forces_n[:] = self.tractive_forces_n()
         md, z, motor = self.model, self.batch.z, self.cfg.drivetrain.motor - 1
         # each axle's encoder and torque estimate, on its own generator (axle 1 draws what one drive of this
         # seed draws: Simulator's seed + 1_000_003)
@@ -403,6 +404,14 @@ class VehicleSimulator:
         mu_r, b, mu_f, lam = ad.curves[:, 0], ad.curves[:, 1], ad.curves[:, 2], ad.curves[:, 3]
         mu = np.sign(slips) * (mu_r * -np.expm1(-b * a) - mu_f * -np.expm1(-a / lam))
         return np.asarray((mu * ad.lever).sum(axis=0) / md.rw)
+
+    @property
+    def current_tractive_forces_n(self) -> FloatArray:
+        """:meth:`tractive_forces_n` at the current step, as :meth:`advance` computed it (a read-only view:
+        no second evaluation of the adhesion laws per step), N."""
+        view = self._forces_n.view()
+        view.flags.writeable = False
+        return view
 
     def available_forces_n(self) -> FloatArray:
         """Each axle's ``mu_max N_i`` on its own rail and load, N."""

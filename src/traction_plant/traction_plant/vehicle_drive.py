@@ -219,5 +219,5 @@ class VehicleDriveSession(DriveSession):
         sim = self.vehicle_sim
         gear = sim.model.dt.gear_ratio()
         demanded = float(self.applied_axles_nm.sum()) * gear / sim.model.rw
-        applied = float(sim.tractive_forces_n().sum())
+        applied = float(sim.current_tractive_forces_n.sum())
         return demanded, applied, float(sim.available_forces_n().sum())

@@ -142,7 +142,7 @@ class VehiclePlantNode(ManagedNode[VehicleDriveSession]):
         t.step = self._msgs[0].state.step
         t.tractive_effort_demanded_n, t.tractive_effort_applied_n, t.tractive_effort_available_n = s.traction()
         t.axle_loads_n = sim.axle_loads_n.tolist()
-        t.axle_tractive_forces_n = sim.tractive_forces_n().tolist()
+        t.axle_tractive_forces_n = sim.current_tractive_forces_n.tolist()
         self.pub_traction.publish(t)
 
     def report_health(self) -> None:
