@@ -8,6 +8,7 @@ unloaded, goes into slip-stick first) is checked on the bag, and the refusals na
 
 from __future__ import annotations
 
+import json
 import subprocess
 from pathlib import Path
 from typing import Any
@@ -141,6 +142,33 @@ def test_a_vehicle_bag_is_refused_by_resim_and_listed_by_axle_by_inspect() -> No
     assert res.returncode == 2 and "is a vehicle's (bobo_eurosprinter" in res.stderr, res.stderr
     res = subprocess.run([EXE, "inspect", str(bag), "--json"], capture_output=True, text=True, timeout=120, check=False)
     assert res.returncode == 0 and '"axles": [1, 2, 3, 4]' in res.stdout
+
+
+def test_a_vehicle_bag_is_reported_one_axle_at_a_time(tmp_path: Path) -> None:
+    """traction report refuses to mix a vehicle's axles into one plot, naming them, and draws the one asked for
+    (its controller's transitions are that axle's: the first is its own start)."""
+    bag, s = _embedded()
+    res = subprocess.run(
+        [EXE, "report", str(bag), "--out", str(tmp_path / "all")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert res.returncode == 2 and "holds several axles (/axle1, /axle2, /axle3, /axle4)" in res.stderr
+    assert not (tmp_path / "all").exists()
+    res = subprocess.run(
+        [EXE, "report", str(bag), "--out", str(tmp_path / "a3"), "--axle", "3"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr
+    report = json.loads(res.stdout.splitlines()[-1])
+    assert report["events"] == s["per_axle"][2]["vibration_events"]
+    assert [t["cause"] for t in report["transitions"]].count("start: standard") == 1  # one controller's
+    assert (tmp_path / "a3" / "timeseries.png").is_file()
 
 
 def _scenario(tmp_path: Path, **change: Any) -> Path:

@@ -39,13 +39,24 @@ from traction_monitor.fatigue import LoadCycleCounter
 from traction_runtime.timebase import ns_to_seconds
 
 
-def _load(bag: Path, recover: bool) -> dict[str, Any]:
-    """The plant's state, the controller's transitions and the drive's info, in one pass over the bag."""
+def _namespace(resolved: str, relative: str) -> str:
+    """The namespace of ``resolved`` as a contract topic ``relative``: ``/axle2`` of ``/axle2/plant/state``."""
+    return resolved[: -len(relative) - 1]
+
+
+def _load(bag: Path, recover: bool, namespace: str | None = None) -> dict[str, Any]:
+    """The plant's state, the controller's transitions and the drive's info, in one pass over the bag, of the
+    axle in ``namespace`` (``None``: the bag's only one; a vehicle's bag names its axles in the error)."""
     rows: list[tuple[float, ...]] = []
     inertia_speeds: list[Any] = []
     states: list[tuple[float, int, str]] = []
     info = None
+    seen: set[str] = set()
     for topic, m, msg in decoded(bag, PLANT_STATE, CONTROLLER_STATUS, DRIVE_INFO, recover=recover):
+        ns = _namespace(m.topic, topic.name)
+        seen.add(ns)
+        if namespace is not None and ns != namespace.rstrip("/"):
+            continue
         if topic is PLANT_STATE:
             w = msg.inertia_speeds_rad_s
             inertia_speeds.append(w)
@@ -67,8 +78,12 @@ def _load(bag: Path, recover: bool) -> dict[str, Any]:
                 states.append((ns_to_seconds(m.log_time_ns), int(msg.state), str(msg.transition_cause)))
         else:
             info = msg
+    if namespace is None and len(seen) > 1:
+        axles = ", ".join(sorted(seen))
+        raise BagError(f"bag {bag} holds several axles ({axles}): choose one (traction report --axle N)")
     if not rows:
-        raise BagError(f"bag {bag} has no plant/state messages to report on")
+        where = f" in {namespace}" if namespace is not None else ""
+        raise BagError(f"bag {bag} has no plant/state messages{where} to report on")
     arr = np.array(rows)
     # wheel speeds: the direct and indirect wheels are named in drive/info; default seed numbers 6, 7
     wheels = {"direct": 5, "indirect": 6}
@@ -112,10 +127,13 @@ def format_measured(value: float | None, spec: str) -> str:
     return format(value, spec) if value is not None and math.isfinite(value) else "n/a"
 
 
-def write_report(bag: str | Path, out_dir: str | Path, recover: bool = False) -> dict[str, Any]:
-    """Write the plots and ``report.md``; returns the paths and the figures."""
+def write_report(
+    bag: str | Path, out_dir: str | Path, recover: bool = False, namespace: str | None = None
+) -> dict[str, Any]:
+    """Write the plots and ``report.md`` of the axle in ``namespace`` (``None``: the bag's only axle; a
+    vehicle's bag needs one, ``/axle2``); returns the paths and the figures."""
     bag, out = Path(bag), Path(out_dir)
-    loaded = _load(bag, recover)  # a bag that cannot be read leaves no output directory behind
+    loaded = _load(bag, recover, namespace)  # a bag that cannot be read leaves no output directory behind
     made = not out.is_dir()
     try:
         out.mkdir(parents=True, exist_ok=True)

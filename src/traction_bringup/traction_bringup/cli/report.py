@@ -14,13 +14,18 @@ def build(p: argparse.ArgumentParser) -> None:
     p.add_argument("bag", help="an .mcap file")
     p.add_argument("--out", required=True, help="output directory for the PNG plots and report.md")
     p.add_argument("--recover", action="store_true", help="report on a truncated bag up to the damage")
+    p.add_argument("--axle", type=int, default=None, metavar="N", help="a vehicle's bag: the axle to report on")
 
 
 def run(args: argparse.Namespace) -> int:
     """PNG plots (time series, spectra, load cycles) and a Markdown summary of a bag."""
 
+    from traction_contract.errors import ParameterError
     from traction_monitor.report import write_report
 
+    if args.axle is not None and args.axle < 1:
+        raise ParameterError(f"--axle must be an axle number >= 1, got {args.axle}")
     out = output_directory(args.out)
-    print(json_dumps(write_report(args.bag, out, recover=args.recover)))
+    namespace = None if args.axle is None else f"/axle{args.axle}"
+    print(json_dumps(write_report(args.bag, out, recover=args.recover, namespace=namespace)))
     return 0
