@@ -19,8 +19,8 @@ change with its cause, every diagnostic that rose to WARN or ERROR, with the
 simulation time), the monitor's latest histograms side by side, and the
 diagnostics of the watched axle's nodes.
 
-A viewer must not disturb the control loop, and must not take a core (issue
-17, item 8). It is a sampling view, not a recorder (the recorder is the lossless
+A viewer must not disturb the control loop, and must not take a core. It is
+a sampling view, not a recorder (the recorder is the lossless
 reader): the control-rate topics are read best-effort (a writer is never held
 back) into shallow queues - ``drive/feedback`` keeps its newest sample
 (:data:`FEEDBACK_DEPTH`), ``estimator/virtual_sensors`` its newest 10 ms
@@ -401,7 +401,7 @@ def render(model: WatchModel, title: str = "traction watch") -> Group:
     return Group(banner, head, slow)
 
 
-def _drain(subscriptions: list[Any]) -> None:
+def drain_subscriptions(subscriptions: list[Any]) -> None:
     """Take every queued message of each subscription and hand it to its callback (no executor)."""
     for sub in subscriptions:
         with sub.handle:
@@ -469,12 +469,12 @@ def run_watch(namespace: str = "", rate_hz: float = 5.0, duration_s: float = 0.0
                 screen.update(render(model, title))
                 while time.monotonic() < t_end:
                     time.sleep(max(0.0, min(period, t_end - time.monotonic())))
-                    _drain(subs)
+                    drain_subscriptions(subs)
                     screen.update(render(model, title))
         else:
             while time.monotonic() < t_end:
                 time.sleep(max(0.0, min(period, t_end - time.monotonic())))
-                _drain(subs)
+                drain_subscriptions(subs)
             console.print(render(model, title))
     except KeyboardInterrupt:
         pass
