@@ -22,6 +22,10 @@ same ``step``), so the round trip through it is the middleware floor.
 ``plant_rt`` is the plant in real time (a 1 ms wall-clock timer, as ``--realtime``): it also prints the
 latency from publishing a step's feedback to receiving its command (p50, p99, the share within 2 ms).
 
+``vehicle`` is ``traction_plant.vehicle_node``'s skeleton with every axle's controller, estimator and monitor
+(under ``/axle<i>``) and the vehicle's recorder on its executor: the ``vehicle_embedded`` graph
+(``python _skeleton_node.py vehicle STEPS AXLES``).
+
 Usage: ``python _skeleton_node.py ROLE[+ROLE...] [STEPS]``; roles joined by ``+`` are
 composed in one process on one executor (a graph file's process: ``controller+estimator``
 is the onboard control unit; ``plant+controller+estimator+monitor+recorder`` the embedded graph).
@@ -35,12 +39,20 @@ from __future__ import annotations
 import json
 import sys
 import time
+from collections.abc import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from traction_msgs.msg import DriveFeedback, DriveTrainState, TorqueCommand, VehicleSpeed, VirtualSensors
+from traction_msgs.msg import (
+    DriveFeedback,
+    DriveTrainState,
+    TorqueCommand,
+    VehicleSpeed,
+    VehicleTraction,
+    VirtualSensors,
+)
 
 from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS, INPUT_QOS
 from traction_contract.cdr import step_from_cdr
@@ -159,8 +171,8 @@ class RealTimePlant(Plant):
 class Controller(Node):
     """One command per feedback, once the speed of the same step is in."""
 
-    def __init__(self) -> None:
-        super().__init__("skeleton_controller")
+    def __init__(self, namespace: str = "") -> None:
+        super().__init__("skeleton_controller", namespace=namespace)
         self.pub = self.create_publisher(TorqueCommand, "drive/torque_command", CONTROL_QOS)
         self.create_subscription(DriveFeedback, "drive/feedback", self._on_feedback, COMMAND_SUB_QOS, raw=True)
         self.create_subscription(VehicleSpeed, "vehicle/speed", self._on_speed, COMMAND_SUB_QOS, raw=True)
@@ -189,8 +201,8 @@ class Controller(Node):
 class Estimator(Node):
     """Virtual sensors for every feedback."""
 
-    def __init__(self) -> None:
-        super().__init__("skeleton_estimator")
+    def __init__(self, namespace: str = "") -> None:
+        super().__init__("skeleton_estimator", namespace=namespace)
         self.pub = self.create_publisher(VirtualSensors, "estimator/virtual_sensors", CONTROL_QOS)
         self.create_subscription(DriveFeedback, "drive/feedback", self._on_feedback, INPUT_QOS, raw=True)
         self.sensors = VirtualSensors()
@@ -203,8 +215,8 @@ class Estimator(Node):
 class Monitor(Node):
     """Takes plant/state and the virtual sensors."""
 
-    def __init__(self) -> None:
-        super().__init__("skeleton_monitor")
+    def __init__(self, namespace: str = "") -> None:
+        super().__init__("skeleton_monitor", namespace=namespace)
         self.count = 0
         self.create_subscription(DriveTrainState, "plant/state", self._on_any, INPUT_QOS, raw=True)
         self.create_subscription(VirtualSensors, "estimator/virtual_sensors", self._on_any, INPUT_QOS, raw=True)
@@ -220,6 +232,92 @@ class Recorder(Node):
         super().__init__("skeleton_recorder")
         self.count = 0
         for topic, cls in RECORDED:
+            self.create_subscription(cls, topic, self._on_raw, INPUT_QOS, raw=True)
+
+    def _on_raw(self, _: bytes) -> None:
+        self.count += 1
+
+
+class VehiclePlant(Plant):
+    """A vehicle's lockstep driver (``traction_plant.vehicle_node``'s topics): one ``/clock``, each axle's
+    ``plant/state``, ``vehicle/speed`` and ``drive/feedback`` under ``/axle<i>/``, ``/vehicle/traction``; step
+    k+1 once every axle's command of step k is in."""
+
+    def __init__(self, steps: int, axles: int) -> None:
+        Node.__init__(self, "skeleton_vehicle")
+        self.steps, self.axles, self.k = steps, axles, -1
+        self.t_first = self.t_last = self.cpu_first = self.cpu_last = 0.0
+        self.done = False
+        self.answered = [False] * axles
+        self.pub_clock = self.create_publisher(Clock, "/clock", CONTROL_QOS)
+        self.pub_traction = self.create_publisher(VehicleTraction, "/vehicle/traction", CONTROL_QOS)
+        self.pubs = [
+            tuple(
+                self.create_publisher(cls, f"/axle{i}/{topic}", CONTROL_QOS)
+                for cls, topic in (
+                    (DriveTrainState, "plant/state"),
+                    (VehicleSpeed, "vehicle/speed"),
+                    (DriveFeedback, "drive/feedback"),
+                )
+            )
+            for i in range(1, axles + 1)
+        ]
+        for i in range(axles):
+            self.create_subscription(
+                TorqueCommand, f"/axle{i + 1}/drive/torque_command", self._answer_of(i), COMMAND_SUB_QOS, raw=True
+            )
+        self.inertias = [0.0] * 10
+        self.shafts = [0.0] * 9
+        self.traction = VehicleTraction(axle_loads_n=[0.0] * axles, axle_tractive_forces_n=[0.0] * axles)
+
+    def ready(self) -> bool:
+        return (
+            all(
+                state.get_subscription_count() >= 2
+                and speed.get_subscription_count() >= 2
+                and fb.get_subscription_count() >= 3
+                and self.count_publishers(f"/axle{i + 1}/drive/torque_command") >= 1
+                for i, (state, speed, fb) in enumerate(self.pubs)
+            )
+            and self.pub_clock.get_subscription_count() >= 1
+        )
+
+    def publish_step(self) -> None:
+        self.k += 1
+        k = self.k
+        self.pub_clock.publish(Clock())
+        for state_pub, speed_pub, fb_pub in self.pubs:
+            state = DriveTrainState(step=k)
+            state.inertia_speeds_rad_s = self.inertias
+            state.shaft_torques_nm = self.shafts
+            state_pub.publish(state)
+            speed_pub.publish(VehicleSpeed(header=state.header, step=k, speed_m_s=10.0))
+            fb_pub.publish(DriveFeedback(header=state.header, step=k, motor_speed_rad_s=100.0))
+        self.traction.step = k
+        self.pub_traction.publish(self.traction)
+
+    def _answer_of(self, axle: int) -> Callable[[bytes], None]:
+        def on_command(data: bytes) -> None:
+            if step_from_cdr(data) != self.k or self.done:
+                return
+            self.answered[axle] = True
+            if not all(self.answered):
+                return
+            self.answered = [False] * self.axles
+            Plant._on_command(self, data)
+
+        return on_command
+
+
+class VehicleRecorder(Node):
+    """Every control-rate topic of a vehicle of ``axles`` axles, raw, not written."""
+
+    def __init__(self, axles: int) -> None:
+        super().__init__("skeleton_recorder")
+        self.count = 0
+        topics = [(t, c) for t, c in RECORDED if t.startswith("/")] + [("/vehicle/traction", VehicleTraction)]
+        topics += [(f"/axle{i}/{t}", c) for i in range(1, axles + 1) for t, c in RECORDED if not t.startswith("/")]
+        for topic, cls in topics:
             self.create_subscription(cls, topic, self._on_raw, INPUT_QOS, raw=True)
 
     def _on_raw(self, _: bytes) -> None:
@@ -246,9 +344,18 @@ def main() -> int:
     rclpy.init()
     executor = make_executor()
     try:
-        if first in ("plant", "plant_rt"):
-            plant = Plant(int(sys.argv[2])) if first == "plant" else RealTimePlant(int(sys.argv[2]))
-            executor.add_node(plant)
+        if first in ("plant", "plant_rt", "vehicle"):
+            if first == "vehicle":  # the vehicle_embedded graph: every axle's readers on the plant's executor
+                axles = int(sys.argv[3])
+                plant = VehiclePlant(int(sys.argv[2]), axles)
+                executor.add_node(plant)
+                executor.add_node(VehicleRecorder(axles))
+                for i in range(1, axles + 1):
+                    for role in (Controller, Estimator, Monitor):
+                        executor.add_node(role(f"/axle{i}"))
+            else:
+                plant = Plant(int(sys.argv[2])) if first == "plant" else RealTimePlant(int(sys.argv[2]))
+                executor.add_node(plant)
             for name in others:  # the embedded graph: the readers on the plant's executor
                 executor.add_node(ROLES[name]())
             deadline = time.monotonic() + 60

@@ -7,6 +7,10 @@ Three ``traction run``s of the same physics, each stretched to ``--seconds`` of 
 * ``vehicle_embedded``: the Bo'Bo' of ``bobo_wet_rail_standard`` (4 axles) on ``vehicle_embedded``;
 * ``vehicle_onboard``: the same on ``vehicle_onboard`` (a control-unit process per axle, niced diagnostics).
 
+Beside them, their message skeletons (``_skeleton_node.py``: the same topics, types and QoS, no work) in the
+same run: the one-axle ``embedded`` skeleton and the ``vehicle`` skeleton of 4 axles on one executor - the
+floor of each ratio (what the contract's messages alone cost per axle-step).
+
 Each row: the lockstep loop's real-time factor and the CPU of every process of the run per control step,
 sampled at the plant's 1 Hz ``/diagnostics`` between its 1000th step and 1000 steps before the end
 (``benchmarks/graph.py``'s ``realtime_latency`` without a probe), and per axle-step. Printed: each vehicle
@@ -19,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -30,6 +35,25 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from graph import realtime_latency
 
 SCENARIO = "bobo_wet_rail_standard"
+HERE = Path(__file__).resolve().parent
+
+
+def skeleton_cpu_ms(roles: list[str], env: dict[str, str], repeats: int = 3) -> float:
+    """The skeleton ``_skeleton_node.py ROLES...`` (one process): its CPU per lockstep step, ms (the least of
+    ``repeats`` runs: the floor)."""
+    best = float("inf")
+    for _ in range(repeats):
+        res = subprocess.run(
+            [sys.executable, str(HERE / "_skeleton_node.py"), *roles],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+            check=True,
+        )
+        got = json.loads(res.stdout.splitlines()[-1])
+        best = min(best, 1e3 * float(got["cpu_s"]) / float(got["steps"]))
+    return best
 
 
 def _scenarios(directory: Path, seconds: float) -> tuple[Path, Path]:
@@ -75,6 +99,25 @@ def main() -> int:
                 f"{row['cpu_ms_per_step']:.3f} ms a step, {row['cpu_ms_per_axle_step']:.3f} ms an axle-step, "
                 f"{row['status']}"
             )
+    steps = "5000"
+    one_skeleton = skeleton_cpu_ms(["plant+controller+estimator+monitor+recorder", steps], env)
+    vehicle_skeleton = skeleton_cpu_ms(["vehicle", steps, "4"], env)
+    out["skeleton"] = sk = {
+        "one_axle_ms_per_step": one_skeleton,
+        "vehicle_4_ms_per_step": vehicle_skeleton,
+        "vehicle_4_ms_per_axle_step": vehicle_skeleton / 4,
+        "per_axle_over_one_axle": vehicle_skeleton / 4 / one_skeleton,
+    }
+    print(
+        f"skeletons: one axle {one_skeleton:.3f} ms a step, 4-axle vehicle {vehicle_skeleton:.3f} ms "
+        f"({sk['vehicle_4_ms_per_axle_step']:.3f} ms an axle-step, {sk['per_axle_over_one_axle']:.2f}x one axle's)"
+    )
+    out["vehicle_embedded"]["over_own_skeleton"] = own = out["vehicle_embedded"]["cpu_ms_per_step"] / vehicle_skeleton
+    out["one_axle"]["over_own_skeleton"] = out["one_axle"]["cpu_ms_per_step"] / one_skeleton
+    print(
+        f"vehicle_embedded: {own:.2f}x its skeleton's CPU a step "
+        f"(one axle: {out['one_axle']['over_own_skeleton']:.2f}x its own)"
+    )
     base = out["one_axle"]["cpu_ms_per_axle_step"]
     for key in ("vehicle_embedded", "vehicle_onboard"):
         out[key]["per_axle_over_one_axle"] = ratio = out[key]["cpu_ms_per_axle_step"] / base
