@@ -3,9 +3,10 @@
 A virtual-absorber run (``fig6_21_virtual_absorber``, single process) is recorded once; then, interleaved
 ``--repeats`` times on one core:
 
-* ``read``: the floor, the same ``decoded`` pass over the bag that resim makes (every message read, the
-  controller's inputs and outputs deserialised), no controller;
-* ``resim``: :func:`traction_bringup.resim.resim` of the bag (read, controller session, comparison).
+* ``read``: the floor, the same ``decoded`` pass over the bag that resim makes (the controller's and the
+  estimator's inputs and outputs deserialised), no controller, no estimator;
+* ``resim``: :func:`traction_bringup.resim.resim` of the bag (read, controller and estimator sessions,
+  comparison).
 
 Printed: each one's wall time (median of the repeats), its multiple of the run's simulated time (the target for
 resim: >= 50x real time, one core), and resim's ratio to the floor. Usage:

@@ -58,6 +58,11 @@ def test_a_bag_of_the_current_code_resimulates_bit_for_bit(
     assert torque["missing_steps"] == 0 and torque["extra_steps"] == 0 and torque["steps_compared"] > 2000
     assert out["transitions_recorded"] == out["transitions_resimulated"] and out["assumed"] == []
     assert out["parameters_from"] == "the bag's provenance"
+    # the estimator too: the recorded feedback through today's estimator gives the recorded virtual sensors
+    vs = out["virtual_sensors"]
+    assert isinstance(vs, dict)
+    assert vs["max_abs_nm"] == 0.0 and vs["first_step_beyond"] is None and vs["missing_steps"] == 0
+    assert vs["steps_compared"] == torque["steps_compared"] and out["virtual_sensor_status_differs"] == 0
 
 
 def test_a_changed_parameter_is_found_from_the_step_it_acts(capsys: pytest.CaptureFixture[str]) -> None:
@@ -76,6 +81,18 @@ def test_a_changed_parameter_is_found_from_the_step_it_acts(capsys: pytest.Captu
     assert code == 0
 
 
+def test_a_changed_estimator_parameter_is_found_in_the_virtual_sensors(capsys: pytest.CaptureFixture[str]) -> None:
+    """--set estimator.observer.zeta=0.9 (the bag ran the default): the resimulated T~67 differs from step 1 on,
+    while T* (open loop: the controller reads the recorded feedback) stays the same; the verdict is different."""
+    bag, _ = shared_run("fig3_5_slip_levels", "--single-process")
+    code, out = _resim(capsys, str(bag), "--set", "estimator.observer.zeta=0.9")
+    vs, torque = out["virtual_sensors"], out["torque_command"]
+    assert isinstance(vs, dict) and isinstance(torque, dict)
+    assert code == 1 and out["verdict"] == "different" and out["overrides"] == {"estimator.observer.zeta": 0.9}
+    assert vs["first_step_beyond"] == 1 and vs["max_abs_nm"] > 1000.0
+    assert torque["max_abs_nm"] == 0.0
+
+
 def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from rclpy.serialization import serialize_message
 
@@ -85,6 +102,8 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, capsys: pytest.Capture
     bag, _ = shared_run("fig3_5_slip_levels", "--single-process")
     assert traction_main(["resim", str(bag), "--set", "no_such_key=1"]) == 2
     assert "no_such_key: no such controller parameter" in capsys.readouterr().err
+    assert traction_main(["resim", str(bag), "--set", "estimator.no_such_key=1"]) == 2
+    assert "estimator.no_such_key: no such estimator parameter" in capsys.readouterr().err
     assert traction_main(["resim", str(bag), "--tolerance", "-1"]) == 2
     assert "--tolerance" in capsys.readouterr().err
     only_feedback = tmp_path / "feedback.mcap"

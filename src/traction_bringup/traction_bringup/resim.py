@@ -1,4 +1,4 @@
-"""Re-simulating a bag through the current controller, open loop (``traction resim BAG``).
+"""Re-simulating a bag through the current controller and estimator, open loop (``traction resim BAG``).
 
 The recorded inputs of the controller, ``vehicle/speed``, ``drive/feedback``, ``drive/info`` and
 ``estimator/reduced_model``, are fed in the bag's order into a fresh
@@ -7,6 +7,13 @@ from the parameters the run recorded (the bag's provenance, :mod:`traction_monit
 ``--set key=value`` overrides over them. Its answers are compared step by step with the recorded
 ``drive/torque_command``, and its state transitions (step, target state, cause) with the changes of state on
 the recorded ``controller/status``.
+
+The recorded ``drive/feedback`` also goes, in step order, into a fresh
+:class:`~traction_estimator.session.EstimatorSession` configured from the estimator's recorded parameters (the
+code the estimator node runs, with its automatic identifications where they fall due); its virtual sensors are
+compared with the recorded ``estimator/virtual_sensors`` (``T~67``, the signal the controller's schemes and the
+monitor use, and the status). An identification requested over the estimator's service during the run is not
+in the bag: a difference that starts there says so.
 
 The first ``drive/info`` is taken before the first feedback, as a lockstep plant publishes it at its
 activation, before step 0. A wear estimate (``estimator/reduced_model``) is taken where the bag logged it,
@@ -33,13 +40,14 @@ from traction_contract import (
     REDUCED_MODEL,
     TORQUE_COMMAND,
     VEHICLE_SPEED,
+    VIRTUAL_SENSORS,
 )
 from traction_contract.errors import BagError, ParameterError
 
 #: the default tolerance on ``T*``, N·m: the current code reproduces its own bags bit for bit
 DEFAULT_TOLERANCE_NM = 1e-6
-#: what a resimulation reads of a bag: the controller's inputs and its recorded outputs
-TOPICS = (DRIVE_FEEDBACK, VEHICLE_SPEED, DRIVE_INFO, REDUCED_MODEL, TORQUE_COMMAND, CONTROLLER_STATUS)
+#: what a resimulation reads of a bag: the controller's and estimator's inputs and their recorded outputs
+TOPICS = (DRIVE_FEEDBACK, VEHICLE_SPEED, DRIVE_INFO, REDUCED_MODEL, TORQUE_COMMAND, CONTROLLER_STATUS, VIRTUAL_SENSORS)
 
 
 @dataclass(frozen=True)
@@ -73,6 +81,10 @@ class ResimResult:
     transitions_recorded: list[dict[str, Any]]
     transitions_resimulated: list[dict[str, Any]]
     assumed: list[str] = field(default_factory=list)
+    #: the estimator's ``T~67`` against the recorded virtual sensors (``None``: the bag recorded none)
+    virtual_sensors: SignalDiff | None = None
+    #: steps whose virtual-sensor status differs from the recorded one
+    status_differs: int = 0
 
     @property
     def transitions_differ(self) -> bool:
@@ -81,8 +93,9 @@ class ResimResult:
 
     @property
     def within(self) -> bool:
-        """The verdict: ``T*`` within tolerance on every step and the same transitions."""
-        return self.torque.within and not self.transitions_differ
+        """The verdict: ``T*`` and ``T~67`` within tolerance on every step, the same statuses and transitions."""
+        estimator = self.virtual_sensors is None or (self.virtual_sensors.within and not self.status_differs)
+        return self.torque.within and not self.transitions_differ and estimator
 
     def as_dict(self) -> dict[str, Any]:
         """For ``--json``."""
@@ -100,11 +113,60 @@ class ResimResult:
                 "missing_steps": self.torque.missing_steps,
                 "extra_steps": self.torque.extra_steps,
             },
+            "virtual_sensors": None if self.virtual_sensors is None else _as_dict(self.virtual_sensors, "nm"),
+            "virtual_sensor_status_differs": self.status_differs,
             "transitions_differ": self.transitions_differ,
             "transitions_recorded": self.transitions_recorded,
             "transitions_resimulated": self.transitions_resimulated,
             "verdict": "within tolerance" if self.within else "different",
         }
+
+
+def _as_dict(d: SignalDiff, unit: str) -> dict[str, Any]:
+    return {
+        "steps_compared": d.steps_compared,
+        f"max_abs_{unit}": d.max_abs,
+        f"rms_{unit}": d.rms,
+        f"tolerance_{unit}": d.tolerance,
+        "first_step_beyond": d.first_step_beyond,
+        "missing_steps": d.missing_steps,
+        "extra_steps": d.extra_steps,
+    }
+
+
+#: the prefix of an ``--set`` key that names an estimator parameter (``estimator.observer.zeta=0.9``)
+ESTIMATOR_PREFIX = "estimator."
+
+
+def _parse(key: str, text: str) -> Any:
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"--set {key}={text}: not a value ({exc})") from None
+
+
+def estimator_values(
+    provenance_parameters: str | None, overrides: Mapping[str, str] | None = None
+) -> tuple[dict[str, Any], list[str], dict[str, Any]]:
+    """The estimator's parameter values for a resimulation: its defaults, the recorded ones over them, the
+    ``--set estimator.<name>=VALUE`` overrides over both; returns ``(values, assumed, overrides)``."""
+    from traction_estimator.session import PARAMETERS
+
+    values = {k: default for k, (default, _) in PARAMETERS.items()}
+    assumed = []
+    if provenance_parameters is None:
+        assumed.append("the bag records no parameters: the estimator's defaults")
+    else:
+        recorded = (yaml.safe_load(provenance_parameters) or {}).get("estimator", {}).get("ros__parameters", {})
+        values.update({k: v for k, v in recorded.items() if k in PARAMETERS})
+    parsed = {}
+    for key, text in (overrides or {}).items():
+        name = key.removeprefix(ESTIMATOR_PREFIX)
+        if name not in PARAMETERS:
+            raise ParameterError(f"--set {key}: no such estimator parameter; known: {', '.join(sorted(PARAMETERS))}")
+        parsed[key] = _parse(key, text)
+    values.update({k.removeprefix(ESTIMATOR_PREFIX): v for k, v in parsed.items()})
+    return values, assumed, parsed
 
 
 def controller_values(
@@ -126,12 +188,14 @@ def controller_values(
         values.update({k: v for k, v in recorded.items() if k in PARAMETERS})
     parsed = {}
     for key, text in overrides.items():
+        if key.startswith(ESTIMATOR_PREFIX):
+            continue  # estimator_values'
         if key not in PARAMETERS:
-            raise ParameterError(f"--set {key}: no such controller parameter; known: {', '.join(sorted(PARAMETERS))}")
-        try:
-            parsed[key] = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ParameterError(f"--set {key}={text}: not a value ({exc})") from None
+            raise ParameterError(
+                f"--set {key}: no such controller parameter (an estimator's is {ESTIMATOR_PREFIX}<name>); known: "
+                f"{', '.join(sorted(PARAMETERS))}"
+            )
+        parsed[key] = _parse(key, text)
     values.update(parsed)
     return values, assumed, parsed
 
@@ -171,6 +235,16 @@ def resim(
         if needed not in topics:
             raise BagError(f"bag {path} holds no {needed.name}: nothing to resimulate against")
     session = ControllerSession(values)
+    estimator = None
+    if VIRTUAL_SENSORS in topics:
+        from traction_estimator.session import EstimatorSession
+
+        est_values, est_assumed, est_parsed = estimator_values(
+            text, {k: v for k, v in (overrides or {}).items() if k.startswith(ESTIMATOR_PREFIX)}
+        )
+        assumed += est_assumed
+        parsed.update(est_parsed)
+        estimator = EstimatorSession(est_values)
     infos = [m for t, _, m in messages if t is DRIVE_INFO]
     if infos:  # a lockstep plant publishes it at its activation, before step 0
         _info(session, infos[0])
@@ -179,6 +253,9 @@ def resim(
     recorded: dict[int, float] = {}
     resimulated: dict[int, float] = {}
     statuses: list[tuple[int, int, str]] = []
+    t67_recorded: dict[int, float] = {}
+    t67_resimulated: dict[int, float] = {}
+    vs_status: dict[int, tuple[int, int]] = {}  # step -> (recorded, resimulated)
     first_info = True
     for topic, _, m in messages:
         answers = []
@@ -187,6 +264,8 @@ def resim(
         elif topic is DRIVE_FEEDBACK:
             t = stamp_seconds(m.header.stamp.sec, m.header.stamp.nanosec)
             answers = session.on_feedback(int(m.step), t, m.motor_speed_rad_s, m.electromagnetic_torque_nm)
+            if estimator is not None:
+                _estimate(estimator, m, t67_resimulated, vs_status)
         elif topic is DRIVE_INFO:
             if not first_info:
                 session.on_info(
@@ -202,9 +281,19 @@ def resim(
             recorded.setdefault(int(m.step), float(m.torque_reference_nm))
         elif topic is CONTROLLER_STATUS:
             statuses.append((int(m.step), int(m.state), str(m.transition_cause)))
+        elif topic is VIRTUAL_SENSORS:
+            t67_recorded.setdefault(int(m.step), float(m.wheelset_shaft_torque_nm))
+            vs_status.setdefault(int(m.step), (-1, -1))
+            vs_status[int(m.step)] = (int(m.status), vs_status[int(m.step)][1])
         for a in answers:
             resimulated.setdefault(a.step, a.torque_nm)
     torque = _compare("drive/torque_command", recorded, resimulated, tolerance_nm)
+    vs = (
+        None
+        if estimator is None
+        else _compare("estimator/virtual_sensors", t67_recorded, t67_resimulated, tolerance_nm)
+    )
+    differs = sum(1 for a, b in vs_status.values() if a >= 0 and b >= 0 and a != b)
     return ResimResult(
         bag=str(path),
         parameters_from="the bag's provenance" if text is not None else "the controller's defaults",
@@ -215,7 +304,21 @@ def resim(
             {"step": tr.step, "to": tr.target.name, "cause": tr.cause} for tr in session.core.transitions
         ],
         assumed=assumed,
+        virtual_sensors=vs,
+        status_differs=differs,
     )
+
+
+def _estimate(estimator: Any, m: Any, t67: dict[int, float], status: dict[int, tuple[int, int]]) -> None:
+    """One recorded feedback through the estimator as its node takes it (an automatic identification where
+    it falls due): its ``T~67`` and status by step."""
+    step = int(m.step)
+    got, due = estimator.on_feedback(step, float(m.motor_speed_rad_s), float(m.electromagnetic_torque_nm))
+    t67.setdefault(step, float(estimator.core.reading.wheelset_shaft_torque_nm))
+    recorded = status.get(step, (-1, -1))[0]
+    status[step] = (recorded, int(got))
+    if due:
+        estimator.identify("automatic")
 
 
 def _info(session: Any, m: Any) -> None:

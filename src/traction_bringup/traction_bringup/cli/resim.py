@@ -1,4 +1,4 @@
-"""``traction resim``: a bag's controller inputs through the current controller, compared with the recording."""
+"""``traction resim``: a bag's inputs through the current controller and estimator, compared with the recording."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import argparse
 
 from traction_runtime.strict_json import dumps as json_dumps
 
-HELP = "feed a bag's controller inputs to the current controller and compare its answers with the recording"
+HELP = "feed a bag's inputs to the current controller and estimator and compare their answers with the recording"
 
 
 def _pair(text: str) -> tuple[str, str]:
@@ -26,7 +26,7 @@ def build(p: argparse.ArgumentParser) -> None:
         type=_pair,
         default=[],
         metavar="KEY=VALUE",
-        help="a controller parameter over the bag's",
+        help="a controller parameter over the bag's (estimator.<name>=VALUE: an estimator parameter)",
     )
     p.add_argument(
         "--tolerance",
@@ -59,6 +59,18 @@ def run(args: argparse.Namespace) -> int:
         + (f", {t['missing_steps']} recorded steps not answered" if t["missing_steps"] else "")
         + (f", {t['extra_steps']} answered steps not recorded" if t["extra_steps"] else "")
     )
+    v = out["virtual_sensors"]
+    if v is not None:
+        print(
+            f"  estimator T~67        {v['steps_compared']} steps, max |dT~67| {v['max_abs_nm']:.6g} N*m, "
+            f"RMS {v['rms_nm']:.6g} N*m, first step beyond {v['tolerance_nm']:g} N*m: {v['first_step_beyond']}"
+            + (f", {v['missing_steps']} recorded steps not estimated" if v["missing_steps"] else "")
+            + (
+                f", status differs on {out['virtual_sensor_status_differs']} steps"
+                if out["virtual_sensor_status_differs"]
+                else ""
+            )
+        )
     rec, sim = out["transitions_recorded"], out["transitions_resimulated"]
     print(
         f"  transitions           {len(rec)} recorded, {len(sim)} resimulated"
