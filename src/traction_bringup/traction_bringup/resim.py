@@ -287,11 +287,11 @@ def resim(
             vs_status[int(m.step)] = (int(m.status), vs_status[int(m.step)][1])
         for a in answers:
             resimulated.setdefault(a.step, a.torque_nm)
-    torque = _compare("drive/torque_command", recorded, resimulated, tolerance_nm)
+    torque = compare_signal("drive/torque_command", recorded, resimulated, tolerance_nm)
     vs = (
         None
         if estimator is None
-        else _compare("estimator/virtual_sensors", t67_recorded, t67_resimulated, tolerance_nm)
+        else compare_signal("estimator/virtual_sensors", t67_recorded, t67_resimulated, tolerance_nm)
     )
     differs = sum(1 for a, b in vs_status.values() if a >= 0 and b >= 0 and a != b)
     return ResimResult(
@@ -299,7 +299,7 @@ def resim(
         parameters_from="the bag's provenance" if text is not None else "the controller's defaults",
         overrides=parsed,
         torque=torque,
-        transitions_recorded=_status_changes(statuses),
+        transitions_recorded=status_changes(statuses),
         transitions_resimulated=[
             {"step": tr.step, "to": tr.target.name, "cause": tr.cause} for tr in session.core.transitions
         ],
@@ -325,7 +325,9 @@ def _info(session: Any, m: Any) -> None:
     session.on_info(float(m.gear_ratio), float(m.wheel_radius_m), str(m.drivetrain), float(m.control_period_s))
 
 
-def _compare(name: str, recorded: dict[int, float], resimulated: dict[int, float], tolerance: float) -> SignalDiff:
+def compare_signal(
+    name: str, recorded: dict[int, float], resimulated: dict[int, float], tolerance: float
+) -> SignalDiff:
     steps = sorted(set(recorded) & set(resimulated))
     a = np.array([resimulated[k] for k in steps]) - np.array([recorded[k] for k in steps])
     beyond = np.flatnonzero(~(np.abs(a) <= tolerance))  # NaN on one side counts as beyond
@@ -341,7 +343,7 @@ def _compare(name: str, recorded: dict[int, float], resimulated: dict[int, float
     )
 
 
-def _status_changes(statuses: list[tuple[int, int, str]]) -> list[dict[str, Any]]:
+def status_changes(statuses: list[tuple[int, int, str]]) -> list[dict[str, Any]]:
     """The recorded transitions: each ``controller/status`` whose state differs from the one before (the first
     status is the start state, no transition)."""
     from traction_controller.core import State

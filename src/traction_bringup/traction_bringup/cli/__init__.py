@@ -16,6 +16,7 @@ from traction_bringup import __version__
 from traction_bringup.cli import (
     campaign,
     damping_limit,
+    diff,
     estimate,
     graphs,
     group_control,
@@ -47,6 +48,7 @@ COMMANDS: dict[str, ModuleType] = {
     "graphs": graphs,
     "replay": replay,
     "resim": resim,
+    "diff": diff,
     "inspect": inspect,
     "record": record,
     "interfaces": interfaces,
