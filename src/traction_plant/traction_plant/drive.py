@@ -342,6 +342,10 @@ class DriveSession:
         """A ``drive/torque_command``: a fault stops the run, an applied lockstep command publishes the next
         step, a duplicate is logged (:meth:`command` decides)."""
         decision, reason = self.command(command_step, torque_nm, now_s)
+        self.act_on(decision, reason, now_s, io)
+
+    def act_on(self, decision: Decision, reason: str, now_s: float, io: DriveIO) -> None:
+        """What a command's ``decision`` does (:meth:`on_command`; a vehicle's axle commands alike)."""
         if decision is Decision.CONFLICT:
             # two different commands for one step: two commanders, although discovery may not show the second
             # publisher yet (under load a command of the intruder's came before). No command is applied from

@@ -145,18 +145,7 @@ class VehicleDriveSession(DriveSession):
     def on_axle_command(self, axle: int, command_step: int, torque_nm: float, now_s: float, io: DriveIO) -> None:
         """Act on :meth:`axle_command` as :meth:`DriveSession.on_command` does for one drive."""
         decision, reason = self.axle_command(axle, command_step, torque_nm, now_s)
-        drive_io = io
-        if decision is Decision.CONFLICT:
-            self.conflict = self.conflict or reason
-            self.fault = True
-            if self.authority_fault_since_s is None:
-                self.authority_fault_since_s = now_s
-        elif decision.is_fault:
-            self.on_fault(reason, drive_io)
-        elif decision is Decision.APPLY:
-            self.advanced(drive_io)
-        elif decision is Decision.DUPLICATE:
-            drive_io.logger.warning(f"ignoring {reason}")
+        self.act_on(decision, reason, now_s, io)
 
     def ramp(self, publish: Callable[[], object]) -> int:
         """Advance with every axle's applied torque ramped to zero at ``watchdog.ramp_nm_per_s``, calling
