@@ -4,22 +4,25 @@
 from __future__ import annotations
 
 import json
+import subprocess
 from pathlib import Path
 
 import pytest
 
-from tests._support.runs import shared_run
+from tests._support.runs import EXE, shared_run
 from traction_bringup.cli import main as traction_main
 
 pytestmark = pytest.mark.ros
 
 
-def test_a_rerun_of_a_vehicle_bag_is_bit_identical(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_rerun_of_a_vehicle_bag_is_bit_identical(tmp_path: Path) -> None:
     bag, _ = shared_run("bobo_wet_rail_standard", "--single-process")
     new = tmp_path / "again.mcap"
-    code = traction_main(["rerun", str(bag), "--out", str(new), "--json"])
-    out = json.loads(capsys.readouterr().out.splitlines()[-1])
-    assert code == 0, out
+    res = subprocess.run(
+        [EXE, "rerun", str(bag), "--out", str(new), "--json"], capture_output=True, text=True, timeout=600, check=False
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = json.loads(res.stdout.splitlines()[-1])
     assert out["rerun_status"] == "ok" and out["rerun_bag"] == str(new) and new.is_file()
     assert out["parameters_changed"] == []
     d = out["diff"]
