@@ -144,19 +144,27 @@ def test_a_vehicle_bag_is_refused_by_resim_and_listed_by_axle_by_inspect() -> No
     assert res.returncode == 0 and '"axles": [1, 2, 3, 4]' in res.stdout
 
 
-def test_a_vehicle_bag_is_reported_one_axle_at_a_time(tmp_path: Path) -> None:
-    """traction report refuses to mix a vehicle's axles into one plot, naming them, and draws the one asked for
-    (its controller's transitions are that axle's: the first is its own start)."""
+def test_a_vehicle_bag_is_reported_axle_by_axle_with_the_vehicles_totals(tmp_path: Path) -> None:
+    """traction report of a vehicle's bag: one panel set per axle (each the one-axle report of that axle alone:
+    its controller's transitions begin with one start) and vehicle.png of vehicle/traction, linked from
+    report.md with the tractive effort the run summary gives; --axle N draws one axle, an absent one is
+    refused by name."""
+    from tests._support.plots import assert_drawn_png
+
     bag, s = _embedded()
+    out = tmp_path / "report"
     res = subprocess.run(
-        [EXE, "report", str(bag), "--out", str(tmp_path / "all")],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
+        [EXE, "report", str(bag), "--out", str(out)], capture_output=True, text=True, timeout=300, check=False
     )
-    assert res.returncode == 2 and "holds several axles (/axle1, /axle2, /axle3, /axle4)" in res.stderr
-    assert not (tmp_path / "all").exists()
+    assert res.returncode == 0, res.stderr
+    report = json.loads(res.stdout.splitlines()[-1])
+    assert sorted(report["axles"]) == [f"axle{i}" for i in range(1, AXLES + 1)]
+    assert_drawn_png(out / "vehicle.png", min_width_px=600, min_height_px=600)
+    for axle, rep in report["axles"].items():
+        assert (out / axle / "timeseries.png").is_file() and (out / axle / "report.md").is_file()
+        assert [t["cause"] for t in rep["transitions"]].count("start: standard") == 1  # that axle's controller
+    md = (out / "report.md").read_text()
+    assert f"impulse {s['tractive_effort']['impulse_kns']:.0f} kN·s" in md and "(axle3/report.md)" in md
     res = subprocess.run(
         [EXE, "report", str(bag), "--out", str(tmp_path / "a3"), "--axle", "3"],
         capture_output=True,
@@ -165,10 +173,16 @@ def test_a_vehicle_bag_is_reported_one_axle_at_a_time(tmp_path: Path) -> None:
         check=False,
     )
     assert res.returncode == 0, res.stderr
-    report = json.loads(res.stdout.splitlines()[-1])
-    assert report["events"] == s["per_axle"][2]["vibration_events"]
-    assert [t["cause"] for t in report["transitions"]].count("start: standard") == 1  # one controller's
-    assert (tmp_path / "a3" / "timeseries.png").is_file()
+    assert json.loads(res.stdout.splitlines()[-1])["events"] == report["axles"]["axle3"]["events"]
+    res = subprocess.run(
+        [EXE, "report", str(bag), "--out", str(tmp_path / "a9"), "--axle", "9"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert res.returncode == 2 and "no plant/state messages in /axle9" in res.stderr
+    assert not (tmp_path / "a9").exists()
 
 
 def _scenario(tmp_path: Path, **change: Any) -> Path:

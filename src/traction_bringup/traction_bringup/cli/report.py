@@ -25,7 +25,12 @@ def run(args: argparse.Namespace) -> int:
 
     if args.axle is not None and args.axle < 1:
         raise ParameterError(f"--axle must be an axle number >= 1, got {args.axle}")
+    from traction_monitor.vehicle_report import axle_namespaces, write_vehicle_report
+
     out = output_directory(args.out)
+    if args.axle is None and len(axle_namespaces(args.bag, args.recover)) > 1:  # a vehicle's: every axle
+        print(json_dumps(write_vehicle_report(args.bag, out, recover=args.recover)))
+        return 0
     namespace = None if args.axle is None else f"/axle{args.axle}"
     print(json_dumps(write_report(args.bag, out, recover=args.recover, namespace=namespace)))
     return 0
