@@ -1,7 +1,8 @@
 """Write the shipped parameter files of the controller, monitor and recorder from their parameter tables.
 
 ``python tools/param_files.py`` (re)writes ``src/traction_controller/config/controller.yaml``,
-``src/traction_monitor/config/monitor.yaml`` and ``src/traction_monitor/config/recorder.yaml``: keyed ``/**``
+``src/traction_monitor/config/monitor.yaml``, ``src/traction_monitor/config/recorder.yaml`` and
+``src/traction_plant/config/vehicle.yaml``: keyed ``/**``
 (they apply under any namespace), every parameter with its default and its description as a comment,
 ``[run time]`` on those settable while the node runs. ``--check`` exits 1 if a file is not current
 (``tests/interop/test_parameter_files.py`` runs it). The plant's and estimator's files are written by hand.
@@ -52,6 +53,7 @@ def files() -> dict[Path, str]:
     from traction_controller.session import RUNTIME_PARAMETERS
     from traction_monitor.recorder_node import PARAMETERS as RECORDER
     from traction_monitor.session import PARAMETERS as MONITOR
+    from traction_plant.vehicle_node import vehicle_parameter_table
 
     return {
         ROOT / "src/traction_controller/config/controller.yaml": render(
@@ -69,6 +71,14 @@ def files() -> dict[Path, str]:
                 "Keyed /** so that it applies under any namespace; read-only. Written by tools/param_files.py.",
             ],
             MONITOR,
+        ),
+        ROOT / "src/traction_plant/config/vehicle.yaml": render(
+            [
+                "Vehicle plant node parameters (python -m traction_plant.vehicle_node --ros-args --params-file <this",
+                "file>): a locomotive's drives; drivetrain, train.n_axles and train.locomotive_mass_kg come from the",
+                "vehicle file. Keyed /**; read-only. Written by tools/param_files.py.",
+            ],
+            vehicle_parameter_table(),
         ),
         ROOT / "src/traction_monitor/config/recorder.yaml": render(
             [

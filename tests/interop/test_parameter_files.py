@@ -27,6 +27,7 @@ def _tables() -> dict[str, tuple[str, str, dict[str, Any]]]:
     from traction_monitor.recorder_node import PARAMETERS as RECORDER
     from traction_monitor.session import PARAMETERS as MONITOR
     from traction_plant.config import PLANT_PARAMETER_DEFAULTS
+    from traction_plant.vehicle_node import vehicle_parameter_table
 
     def defaults(table: dict[str, tuple[Any, str]]) -> dict[str, Any]:
         return {k: v for k, (v, _d) in table.items()}
@@ -41,6 +42,11 @@ def _tables() -> dict[str, tuple[str, str, dict[str, Any]]]:
         ),
         "monitor": ("traction_monitor.node", "src/traction_monitor/config/monitor.yaml", defaults(MONITOR)),
         "recorder": ("traction_monitor.recorder_node", "src/traction_monitor/config/recorder.yaml", defaults(RECORDER)),
+        "vehicle": (
+            "traction_plant.vehicle_node",
+            "src/traction_plant/config/vehicle.yaml",
+            defaults(vehicle_parameter_table()),
+        ),
     }
 
 
@@ -51,6 +57,7 @@ CHANGED = {
     "controller": ("kp_nms_per_rad", 1234.5),
     "monitor": ("publish_period_s", 0.7),
     "recorder": ("depth", 777),
+    "vehicle": ("rail.gradient_improvement_s_m_per_axle", 0.03),
 }
 
 
@@ -98,8 +105,9 @@ def test_a_namespaced_node_reads_its_shipped_file_and_refuses_run_time_sets_of_s
     changed = tmp_path / f"{name}.yaml"
     changed.write_text(yaml.safe_dump(data))
     args = ["--ros-args", "-r", "__ns:=/axle1", "--params-file", str(changed), "-p", "autostart:=false"]
+    node = "plant" if name == "vehicle" else name  # a vehicle's drives are its plant node
     with NodeProcess(module, args, env=ros_env, name=name) as proc:
-        client = AsyncParameterClient(ros_node, f"/axle1/{name}")
+        client = AsyncParameterClient(ros_node, f"/axle1/{node}")
         spin_until(ros_node, client.services_are_ready, 30, f"/axle1/{name} parameter services", [proc])
 
         def call(request: Callable[[], Any]) -> Any:

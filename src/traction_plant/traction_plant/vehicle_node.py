@@ -46,6 +46,18 @@ VEHICLE_PARAMETERS: dict[str, tuple[Any, str]] = {
 }
 
 
+#: the ROS ranges of the vehicle node's numeric parameters
+VEHICLE_PARAMETER_RANGES = {**PLANT_PARAMETER_RANGES, "rail.gradient_improvement_s_m_per_axle": (0.0, 0.1)}
+
+
+def vehicle_parameter_table() -> dict[str, tuple[Any, str]]:
+    """Every parameter of the vehicle node: ``name -> (default, description)`` (the plant's but
+    :data:`FROM_VEHICLE`, and :data:`VEHICLE_PARAMETERS`)."""
+    described = PLANT_PARAMETER_DESCRIPTIONS
+    table = {n: (d, described[n]) for n, d in PLANT_PARAMETER_DEFAULTS.items() if n not in FROM_VEHICLE}
+    return {**table, **VEHICLE_PARAMETERS}
+
+
 def axle_topic(topic: tc.Topic, axle: int) -> tc.Topic:
     """The contract topic ``topic`` of axle ``axle``: ``/axle<i>/drive/feedback``, ..."""
     return tc.Topic(topic.resolve(axle_namespace(axle)), topic.type_name, topic.control_rate, topic.latched)
@@ -60,9 +72,7 @@ class VehiclePlantNode(ManagedNode[VehicleDriveSession]):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("plant", **kwargs)
-        described = PLANT_PARAMETER_DESCRIPTIONS
-        table = {n: (d, described[n]) for n, d in PLANT_PARAMETER_DEFAULTS.items() if n not in FROM_VEHICLE}
-        self.declare_table({**table, **VEHICLE_PARAMETERS}, PLANT_PARAMETER_RANGES)
+        self.declare_table(vehicle_parameter_table(), VEHICLE_PARAMETER_RANGES)
         self._t_node = time.monotonic()
 
     def configure_node(self) -> None:
