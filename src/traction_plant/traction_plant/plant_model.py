@@ -133,6 +133,71 @@ def deadband(theta: Any, width: float) -> Any:
     return np.where(theta > half, theta - half, np.where(theta < -half, theta + half, 0.0))
 
 
+@dataclass(frozen=True)
+class Sensed:
+    """What a drive's sensors give for one sample, beside the ground truth (:func:`sample`)."""
+
+    estimated_torque_nm: float
+    measured_motor_speed_rad_s: float
+
+
+def sample(
+    model: PlantModel,
+    cfg: PlantConfig,
+    z: FloatArray,
+    curves: tuple[tuple[float, ...], tuple[float, ...]],
+    fluctuation: tuple[float, float],
+    wheel_load_n: float,
+    sensed: Sensed,
+    step: int,
+    distance_m: float,
+    segment: int,
+    train_force_n: float | None = None,
+) -> PlantOutputs:
+    """One drive's :class:`PlantOutputs` from its state ``z`` (the shaft torques with the backlash dead bands,
+    Eq. 2.8-2.9; the wheels' slips, adhesion coefficients and gradients on ``curves`` with the ``fluctuation``
+    of each wheel, Eq. 2.14-2.17; the train's acceleration, Eq. 2.16: from ``train_force_n``, the sum of a
+    vehicle's axles' tractive forces, or else ``n_a`` axles like this one). The steppers' one form of it."""
+    md = model
+    n, m = md.n, md.m
+    th = z[n : n + m].copy()
+    for k in md.backlash:
+        th[k] = deadband(th[k], cfg.drivetrain.shafts[k].backlash_rad)
+    torques = md.dt.c * th + md.dt.d * (md.gt_contiguous @ z[:n])
+    v = float(z[md.i_v])
+    dvd = md.rw * float(z[md.id]) - v
+    dvi = md.rw * float(z[md.ii]) - v
+    (mu_d, g_d), (mu_i, g_i) = mu_scalar(curves[0], dvd), mu_scalar(curves[1], dvi)
+    fl_d, fl_i = fluctuation
+    tr = cfg.train
+    if train_force_n is None:
+        f_tot = wheel_load_n * (mu_d * (1 + fl_d) + mu_i * (1 + fl_i))
+        train_force_n = tr.n_axles * f_tot
+    acc = (train_force_n - tr.resistance(v)) / tr.train_mass_kg
+    segs = cfg.adhesion.segments
+    return PlantOutputs(
+        step=step,
+        time_s=step * cfg.dt_s,
+        inertia_speeds_rad_s=z[:n].copy(),
+        shaft_torques_nm=torques,
+        electromagnetic_torque_nm=float(z[md.i_te]),
+        estimated_torque_nm=sensed.estimated_torque_nm,
+        measured_motor_speed_rad_s=sensed.measured_motor_speed_rad_s,
+        hollow_shaft_torque_nm=float(torques[md.k_hollow]),
+        wheelset_shaft_torque_nm=float(torques[md.k_wheelset]),
+        direct_wheel_slip_m_s=dvd,
+        indirect_wheel_slip_m_s=dvi,
+        direct_adhesion_coefficient=mu_d * (1 + fl_d),
+        indirect_adhesion_coefficient=mu_i * (1 + fl_i),
+        direct_adhesion_gradient_s_m=g_d,
+        indirect_adhesion_gradient_s_m=g_i,
+        train_speed_m_s=v,
+        train_acceleration_m_s2=acc,
+        distance_m=distance_m,
+        adhesion_condition=segs[segment if len(segs) > 1 else 0].condition.value,
+    )
+
+
 class PlantModel:
     """The plant's augmented linear model, its exact discretisation and the Heun operators (module docstring).
 
@@ -147,6 +212,8 @@ class PlantModel:
         p = cfg.drivetrain
         dt = DriveTrain(p)
         self.dt = dt
+        #: ``G^T`` in C order, as the steppers multiply it (one product form: the same bits in every stepper)
+        self.gt_contiguous = np.ascontiguousarray(dt.G.T)
         n, m = dt.n, dt.m
         self.n, self.m = n, m
         self.i_phi, self.i_te, self.i_dte, self.i_v = n + m, n + m + 1, n + m + 2, n + m + 3

@@ -14,9 +14,10 @@ from traction_plant.plant_model import (
     PlantConfig,
     PlantModel,
     PlantOutputs,
+    Sensed,
     checked_brake_torques,
-    deadband,
     mu_scalar,
+    sample,
 )
 
 
@@ -194,46 +195,22 @@ class Simulator:
         self.encoder.measure(float(z[md.i_phi]))
 
     def outputs(self) -> PlantOutputs:
-        """The sample at the current step (ground truth and measured signals)."""
-        md = self.model
-        cfg = self.cfg
-        z = self._z
-        n, m = md.n, md.m
-        th = z[n : n + m].copy()
-        for k in md.backlash:
-            th[k] = deadband(th[k], cfg.drivetrain.shafts[k].backlash_rad)
-        torques = self._c_vec * th + self._d_vec * (self._gt @ z[:n])
-        v = float(z[md.i_v])
-        dvd = md.rw * float(z[md.id]) - v
-        dvi = md.rw * float(z[md.ii]) - v
-        (mu_d, g_d), (mu_i, g_i) = mu_scalar(self._curve[0], dvd), mu_scalar(self._curve[1], dvi)
+        """The sample at the current step (ground truth and measured signals; :func:`plant_model.sample`)."""
+        md, cfg = self.model, self.cfg
+        te, tstd = float(self._z[md.i_te]), cfg.sensor.torque_noise_std_nm
+        sensed = Sensed(
+            te + (tstd * float(self._noise.standard_normal()) if tstd > 0 else 0.0), self.encoder.measured_rad_s
+        )
         fl = self.adhesion.fluct
-        fl_d, fl_i = float(fl[0, 0]), float(fl[1, 0])
-        f_tot = md.wheel_load_n * (mu_d * (1 + fl_d) + mu_i * (1 + fl_i))
-        tr = cfg.train
-        acc = (tr.n_axles * f_tot - tr.resistance(v)) / tr.train_mass_kg
-        te = float(z[md.i_te])
-        tstd = cfg.sensor.torque_noise_std_nm
-        segs = cfg.adhesion.segments
-        seg_idx = self.adhesion.segment if len(segs) > 1 else 0
-        return PlantOutputs(
-            step=self.step_index,
-            time_s=self.step_index * cfg.dt_s,
-            inertia_speeds_rad_s=z[:n].copy(),
-            shaft_torques_nm=torques,
-            electromagnetic_torque_nm=te,
-            estimated_torque_nm=te + (tstd * float(self._noise.standard_normal()) if tstd > 0 else 0.0),
-            measured_motor_speed_rad_s=self.encoder.measured_rad_s,
-            hollow_shaft_torque_nm=float(torques[md.k_hollow]),
-            wheelset_shaft_torque_nm=float(torques[md.k_wheelset]),
-            direct_wheel_slip_m_s=dvd,
-            indirect_wheel_slip_m_s=dvi,
-            direct_adhesion_coefficient=mu_d * (1 + fl_d),
-            indirect_adhesion_coefficient=mu_i * (1 + fl_i),
-            direct_adhesion_gradient_s_m=g_d,
-            indirect_adhesion_gradient_s_m=g_i,
-            train_speed_m_s=v,
-            train_acceleration_m_s2=acc,
-            distance_m=self.distance_m,
-            adhesion_condition=segs[seg_idx].condition.value,
+        return sample(
+            md,
+            cfg,
+            self._z,
+            (self._curve[0], self._curve[1]),
+            (float(fl[0, 0]), float(fl[1, 0])),
+            md.wheel_load_n,
+            sensed,
+            self.step_index,
+            self.distance_m,
+            self.adhesion.segment,
         )

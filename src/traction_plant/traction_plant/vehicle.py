@@ -45,7 +45,7 @@ from traction_plant.adhesion import REFERENCE_SLIP_M_S, AdhesionCondition, Adhes
 from traction_plant.batch_stepper import BatchSimulator
 from traction_plant.components import G_M_S2, TrainParameters
 from traction_plant.params_io import DRIVETRAIN_NAMES, dataclass_from_mapping, is_path, read_named_yaml
-from traction_plant.plant_model import AdhesionState, PlantConfig, PlantModel, PlantOutputs, deadband, mu_scalar
+from traction_plant.plant_model import AdhesionState, PlantConfig, PlantModel, PlantOutputs, Sensed, sample
 from traction_plant.single_stepper import Encoder
 
 FloatArray = NDArray[np.float64]
@@ -466,41 +466,19 @@ class VehicleSimulator:
         if not (isinstance(axle, int) and 1 <= axle <= self.n_axles):
             raise SimulationError(f"axle must be 1..{self.n_axles}, got {axle!r}")
         i = axle - 1
-        md, cfg, ad = self.model, self.cfg, self.batch.adhesion
-        z = self.batch.z[i]
-        n, m = md.n, md.m
-        th = z[n : n + m].copy()
-        for k in md.backlash:
-            th[k] = deadband(float(th[k]), cfg.drivetrain.shafts[k].backlash_rad)
-        torques = md.dt.c * th + md.dt.d * (md.dt.G.T @ z[:n])
-        v = float(z[md.i_v])
-        dvd, dvi = md.rw * float(z[md.id]) - v, md.rw * float(z[md.ii]) - v
-        (mu_d, g_d), (mu_i, g_i) = mu_scalar(ad.curve(0, i), dvd), mu_scalar(ad.curve(1, i), dvi)
-        fl_d, fl_i = float(ad.fluct[0, i]), float(ad.fluct[1, i])
-        forces = self._forces_n
-        acc = (float(forces.sum()) - cfg.train.resistance(v)) / cfg.train.train_mass_kg
-        segs = cfg.adhesion.segments
-        seg = ad.segment if len(segs) > 1 else 0
-        return PlantOutputs(
-            step=self.step_index,
-            time_s=self.step_index * cfg.dt_s,
-            inertia_speeds_rad_s=z[:n].copy(),
-            shaft_torques_nm=torques,
-            electromagnetic_torque_nm=float(z[md.i_te]),
-            estimated_torque_nm=float(self._estimated_nm[i]),
-            measured_motor_speed_rad_s=self.encoders[i].measured_rad_s,
-            hollow_shaft_torque_nm=float(torques[md.k_hollow]),
-            wheelset_shaft_torque_nm=float(torques[md.k_wheelset]),
-            direct_wheel_slip_m_s=dvd,
-            indirect_wheel_slip_m_s=dvi,
-            direct_adhesion_coefficient=mu_d * (1 + fl_d),
-            indirect_adhesion_coefficient=mu_i * (1 + fl_i),
-            direct_adhesion_gradient_s_m=g_d,
-            indirect_adhesion_gradient_s_m=g_i,
-            train_speed_m_s=v,
-            train_acceleration_m_s2=acc,
-            distance_m=float(self.batch.distance_m[i]),
-            adhesion_condition=segs[seg].condition.value,
+        ad = self.batch.adhesion
+        return sample(
+            self.model,
+            self.cfg,
+            self.batch.z[i],
+            (ad.curve(0, i), ad.curve(1, i)),
+            (float(ad.fluct[0, i]), float(ad.fluct[1, i])),
+            float(np.atleast_1d(ad.wheel_load_n)[i]),
+            Sensed(float(self._estimated_nm[i]), self.encoders[i].measured_rad_s),
+            self.step_index,
+            float(self.batch.distance_m[i]),
+            ad.segment,
+            train_force_n=float(self._forces_n.sum()),
         )
 
 
