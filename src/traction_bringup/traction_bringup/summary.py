@@ -149,6 +149,40 @@ def record_check(
     return {"info": info, "recorded": recorded, "expected": expected, "lost": lost, "code": code, "status": status}
 
 
+def run_fields(
+    scenario: Scenario,
+    bag: Path,
+    outcome: dict[str, Any],
+    rec: dict[str, Any],
+    mode: str,
+    wall: float,
+    plant: dict[str, Any],
+    dt_s: float,
+) -> dict[str, Any]:
+    """The head of a simulated run's summary: what ran, where it recorded, its status (:func:`record_check`'s
+    ``rec``), the simulated time against the wall time."""
+    simulated_s = int(plant.get("steps") or 0) * dt_s
+    stepping_wall_s = plant.get("stepping_wall_s")
+    return {
+        "scenario": scenario.name,
+        "figure": scenario.figure,
+        "mode": mode,
+        "bag": str(bag),
+        "status": rec["status"],
+        "exit_code": rec["code"],
+        "error": outcome.get("error") or None,
+        "interrupted": bool(outcome.get("interrupted")),
+        "signal": outcome.get("signal") or None,
+        "simulated_s": simulated_s,
+        "scenario_duration_s": scenario.duration_s,
+        "wall_s": wall,
+        "realtime_factor": simulated_s / wall if wall > 0 else 0.0,
+        # the lockstep loop alone (the plant's first to last step, no start-up or design stage)
+        "stepping_wall_s": stepping_wall_s,
+        "stepping_realtime_factor": None if not stepping_wall_s else simulated_s / stepping_wall_s,
+    }
+
+
 def summarise(
     scenario: Scenario,
     bag: Path,
@@ -162,33 +196,13 @@ def summarise(
 ) -> dict[str, Any]:
     mon, ctrl = summaries.get("monitor", {}), summaries.get("controller", {})
     est, plant = summaries.get("estimator", {}), summaries.get("plant", {})
-    interrupted = bool(outcome.get("interrupted"))
     dt_s = float(plant_params.get("dt_s", 1e-3))
-    simulated_s = int(plant.get("steps") or 0) * dt_s
-    stepping_wall_s = plant.get("stepping_wall_s")
     rec = record_check(
         scenario, bag, plant_params, outcome, plant, topics, ctrl.get("steps"), est.get("samples_published")
     )
-    info, recorded, expected, lost, code, status = (
-        rec[k] for k in ("info", "recorded", "expected", "lost", "code", "status")
-    )
+    info, recorded, expected, lost, status = (rec[k] for k in ("info", "recorded", "expected", "lost", "status"))
     summary: dict[str, Any] = {
-        "scenario": scenario.name,
-        "figure": scenario.figure,
-        "mode": mode,
-        "bag": str(bag),
-        "status": status,
-        "exit_code": code,
-        "error": outcome.get("error") or None,
-        "interrupted": interrupted,
-        "signal": outcome.get("signal") or None,
-        "simulated_s": simulated_s,
-        "scenario_duration_s": scenario.duration_s,
-        "wall_s": wall,
-        "realtime_factor": simulated_s / wall if wall > 0 else 0.0,
-        # the lockstep loop alone (the plant's first to last step, no start-up or design stage)
-        "stepping_wall_s": stepping_wall_s,
-        "stepping_realtime_factor": None if not stepping_wall_s else simulated_s / stepping_wall_s,
+        **run_fields(scenario, bag, outcome, rec, mode, wall, plant, dt_s),
         # real time: the drive's own measure, its publish of a step -> the arrival of that step's command
         "command_latency_ms": plant.get("command_latency"),
         # real time: the drive's watchdog (trips, steps ramped toward zero, the step of the first trip)

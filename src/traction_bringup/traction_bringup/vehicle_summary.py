@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from traction_bringup.scenario import Scenario
-from traction_bringup.summary import record_check
+from traction_bringup.summary import record_check, run_fields
 from traction_contract import PLANT_STATE, VEHICLE_TRACTION
 from traction_runtime.strict_json import dumps as json_dumps
 
@@ -64,7 +64,6 @@ def summarise_vehicle(
     ``summaries`` are the nodes' own, by label (``plant``, ``axle<i>/monitor``, ``axle<i>/controller``)."""
     plant = summaries.get("plant", {})
     dt_s = float(plant_params.get("dt_s", 1e-3))
-    simulated_s = int(plant.get("steps") or 0) * dt_s
     rec = record_check(scenario, bag, plant_params, outcome, plant, topics)
     n = scenario.n_axles
     slips, tractive = _from_bag(bag, n, dt_s) if rec["status"] != "failed" or rec["recorded"] else ([0.0] * n, {})
@@ -84,25 +83,10 @@ def summarise_vehicle(
                 "wheelset_shaft_damage": mon.get("t67_damage", 0.0),
             }
         )
-    stepping_wall_s = plant.get("stepping_wall_s")
     summary: dict[str, Any] = {
-        "scenario": scenario.name,
-        "figure": scenario.figure,
+        **run_fields(scenario, bag, outcome, rec, mode, wall, plant, dt_s),
         "vehicle": scenario.vehicle_parameters.get("vehicle"),
         "axles": n,
-        "mode": mode,
-        "bag": str(bag),
-        "status": rec["status"],
-        "exit_code": rec["code"],
-        "error": outcome.get("error") or None,
-        "interrupted": bool(outcome.get("interrupted")),
-        "signal": outcome.get("signal") or None,
-        "simulated_s": simulated_s,
-        "scenario_duration_s": scenario.duration_s,
-        "wall_s": wall,
-        "realtime_factor": simulated_s / wall if wall > 0 else 0.0,
-        "stepping_wall_s": stepping_wall_s,
-        "stepping_realtime_factor": None if not stepping_wall_s else simulated_s / stepping_wall_s,
         "per_axle": axles,
         "tractive_effort": tractive,
         "messages_published_per_topic": rec["expected"],
