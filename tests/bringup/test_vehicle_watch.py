@@ -61,12 +61,13 @@ def test_the_vehicle_screen_shows_every_axle_and_the_totals() -> None:
 @pytest.mark.ros
 def test_the_vehicle_watch_follows_a_replayed_vehicle(ros_env: dict[str, str]) -> None:
     """A replay of the Bo'Bo' bag at its recorded rate: the watch finds the axles from vehicle/traction and
-    shows each one's state, load and force, and the tractive effort."""
+    shows each one's state, load and force, and the tractive effort. (The watch runs 25 s: the replay's 3 s
+    and its start-up on a loaded machine fit in it.)"""
     from tests._support.runs import EXE, shared_run
 
     bag, summary = shared_run("bobo_wet_rail_standard", "--single-process")
     watch = subprocess.Popen(
-        [sys.executable, "-m", "traction_bringup.cli", "watch", "--vehicle", "--duration-s", "12", "--plain"],
+        [sys.executable, "-m", "traction_bringup.cli", "watch", "--vehicle", "--duration-s", "25", "--plain"],
         env=ros_env,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

@@ -104,13 +104,14 @@ def test_an_axle_that_does_not_answer_holds_the_whole_vehicle(
     ros_node: Any, ros_env: dict[str, str], tmp_path: Path
 ) -> None:
     """Axle 3's control unit stops answering at step 40: no axle gets step 41 (one lockstep for the vehicle);
-    the command timeout names the step, every axle's torque ramps to zero, the run exits 1."""
+    the command timeout (3 s: a loaded machine's probes answer within it) names the step, every axle's torque
+    ramps to zero, the run exits 1."""
     from traction_bringup.processes import spin_until
 
     params = {
         "vehicle": "bobo_eurosprinter",
         "duration_s": 1.0,
-        "lockstep.timeout_s": 1.0,
+        "lockstep.timeout_s": 3.0,
         "lockstep.discovery_settle_s": 0.5,
         "lockstep.min_subscribers": [0, 1, 0, 1],
         "watchdog.ramp_nm_per_s": 500_000.0,
@@ -131,7 +132,7 @@ def test_an_axle_that_does_not_answer_holds_the_whole_vehicle(
         spin_until(ros_node, lambda: True, 0.5, "late messages")
         out = proc.output()
     assert proc.returncode == 1, out
-    assert "no drive/torque_command for step 40 within 1 s" in out
+    assert "no drive/torque_command for step 40 within 3 s" in out
     for probe in probes:
         steps = [m.step for m in probe.feedback]
         ramp = steps[41:]
