@@ -19,11 +19,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from rich.console import Console, Group
+from rich.console import Group
 from rich.table import Table
 from rich.text import Text
 
-from traction_bringup.watch import STALE_AFTER_S, STATE_STYLE, drain_subscriptions
+from traction_bringup.watch import STALE_AFTER_S, STATE_STYLE, drain_subscriptions, frames
 from traction_contract.errors import ParameterError
 
 #: ControllerStatus.STATE_* by value
@@ -165,25 +165,12 @@ def run_vehicle_watch(rate_hz: float = 5.0, duration_s: float = 0.0, live: bool 
             subs.append(node.create_subscription(DriveTrainState, PLANT_STATE.resolve(ns), state, newest))
         followed = len(model.axles)
 
-    console = Console()
-    period = 1.0 / rate_hz
-    t_end = time.monotonic() + duration_s if duration_s > 0 else math.inf
+    def take() -> None:
+        drain_subscriptions(subs)
+        follow_axles()
+
     try:
-        if live:
-            with console.screen(hide_cursor=True) as screen:
-                while time.monotonic() < t_end:
-                    time.sleep(max(0.0, min(period, t_end - time.monotonic())))
-                    drain_subscriptions(subs)
-                    follow_axles()
-                    screen.update(render_vehicle(model))
-        else:
-            while time.monotonic() < t_end:
-                time.sleep(max(0.0, min(period, t_end - time.monotonic())))
-                drain_subscriptions(subs)
-                follow_axles()
-            console.print(render_vehicle(model))
-    except KeyboardInterrupt:
-        pass
+        frames(take, lambda: render_vehicle(model), rate_hz, duration_s, live)
     finally:
         for sub in subs:
             node.destroy_subscription(sub)

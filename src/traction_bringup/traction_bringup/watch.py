@@ -409,6 +409,30 @@ def drain_subscriptions(subscriptions: list[Any]) -> None:
                 sub.callback(taken[0])
 
 
+def frames(take: Callable[[], None], draw: Callable[[], Any], rate_hz: float, duration_s: float, live: bool) -> None:
+    """The viewers' frame loop until ``duration_s`` (0: until Ctrl-C): every ``1 / rate_hz`` ``take()`` what
+    arrived and redraw ``draw()`` on the alternate screen (``live``: this loop alone redraws it; rich's Live
+    re-renders 3x the cost per frame), or, not ``live``, print the last frame once at the end."""
+    console = Console()
+    period = 1.0 / rate_hz
+    t_end = time.monotonic() + duration_s if duration_s > 0 else math.inf
+    try:
+        if live:
+            with console.screen(hide_cursor=True) as screen:
+                screen.update(draw())
+                while time.monotonic() < t_end:
+                    time.sleep(max(0.0, min(period, t_end - time.monotonic())))
+                    take()
+                    screen.update(draw())
+        else:
+            while time.monotonic() < t_end:
+                time.sleep(max(0.0, min(period, t_end - time.monotonic())))
+                take()
+            console.print(draw())
+    except KeyboardInterrupt:
+        pass
+
+
 def run_watch(namespace: str = "", rate_hz: float = 5.0, duration_s: float = 0.0, live: bool = True) -> WatchModel:
     """Subscribe and redraw until Ctrl-C (or ``duration_s``); returns the final model."""
     import rclpy
@@ -458,26 +482,9 @@ def run_watch(namespace: str = "", rate_hz: float = 5.0, duration_s: float = 0.0
     for h in (LOAD_SPECTRUM, GRADIENT_SPECTRUM, LOAD_CYCLES):
         topic = h.resolve(ns)
         subs.append(node.create_subscription(Histogram, topic, _histogram_callback(model, topic), LATCHED_QOS))
-    console = Console()
-    period = 1.0 / rate_hz
-    t_end = time.monotonic() + duration_s if duration_s > 0 else math.inf
     title = f"traction watch {ns or '/'}"
     try:
-        if live:
-            # the alternate screen, redrawn by this loop alone (rich's Live re-renders 3x the cost per frame)
-            with console.screen(hide_cursor=True) as screen:
-                screen.update(render(model, title))
-                while time.monotonic() < t_end:
-                    time.sleep(max(0.0, min(period, t_end - time.monotonic())))
-                    drain_subscriptions(subs)
-                    screen.update(render(model, title))
-        else:
-            while time.monotonic() < t_end:
-                time.sleep(max(0.0, min(period, t_end - time.monotonic())))
-                drain_subscriptions(subs)
-            console.print(render(model, title))
-    except KeyboardInterrupt:
-        pass
+        frames(lambda: drain_subscriptions(subs), lambda: render(model, title), rate_hz, duration_s, live)
     finally:
         for sub in subs:
             node.destroy_subscription(sub)
