@@ -80,7 +80,7 @@ class DriveSession:
 
     def __init__(self, cfg: PlantConfig, settings: PlantNodeSettings, now_s: float) -> None:
         self.cfg, self.settings = cfg, settings
-        self.sim = Simulator(cfg)
+        self.sim = self._make_simulator(cfg)
         self.lockstep = Lockstep()
         self.watchdog = Watchdog(settings.watchdog_timeout_s, settings.watchdog_ramp_nm_per_s, cfg.dt_s)
         #: real time: publish of a step -> arrival of its command, as the drive sees it
@@ -104,6 +104,10 @@ class DriveSession:
         self.first_trip_step: int | None = None  # real time: the step at which the watchdog first tripped
         self.source_matched_s: float | None = None  # real time: when a command publisher was first matched
         self.refused_start = False  # lockstep: another /clock publisher was found at the start
+
+    def _make_simulator(self, cfg: PlantConfig) -> Simulator:
+        """The simulated drive this session runs (one axle's; a vehicle's session gives its own)."""
+        return Simulator(cfg)
 
     @property
     def lockstep_mode(self) -> bool:

@@ -16,6 +16,7 @@ configure with that reason.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -78,7 +79,6 @@ class VehicleDriveSession(DriveSession):
             )
         self.vehicle_sim = VehicleSimulator(vehicle, cfg, rail, load_shift)
         super().__init__(self.vehicle_sim.cfg, settings, now_s)
-        self.sim = self.vehicle_sim  # type: ignore[assignment]  # the vehicle's step_index is the run's step
         self.vehicle = vehicle
         n = vehicle.n_axles
         self.locksteps = [Lockstep() for _ in range(n)]
@@ -87,6 +87,11 @@ class VehicleDriveSession(DriveSession):
         self.applied_axles_nm = np.zeros(n)
         self._answered = np.zeros(n, dtype=bool)  # the axle's command of the current step has arrived
         self.held_steps = 0  # commands that waited for another axle's
+
+    def _make_simulator(self, cfg: PlantConfig) -> Any:
+        """The vehicle's simulator, built before the session (its ``step_index`` is the run's step; a
+        ``Simulator`` of one axle is never built)."""
+        return self.vehicle_sim
 
     @property
     def n_axles(self) -> int:
