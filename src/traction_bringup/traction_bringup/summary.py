@@ -416,6 +416,13 @@ def _number(value: float | None, spec: str) -> str:
     return format_measured(value, spec).rjust(len(format(0.0, spec)))
 
 
+def status_text(s: dict[str, Any]) -> str:
+    """A simulated run's status for its summary's first line: its ``status``, or where a signal stopped it."""
+    if s["interrupted"]:
+        return f"interrupted by {s['signal']} at {s['simulated_s']:.3f} s of {s['scenario_duration_s']:g} s"
+    return str(s["status"])
+
+
 def format_summary(s: dict[str, Any]) -> str:
     """Human-readable form of :func:`run_scenario`'s summary."""
     if "drive_steps" in s:
@@ -424,9 +431,7 @@ def format_summary(s: dict[str, Any]) -> str:
         from traction_bringup.vehicle_summary import format_vehicle_summary
 
         return "\n".join(format_vehicle_summary(s))
-    status = s["status"]
-    if s["interrupted"]:
-        status = f"interrupted by {s['signal']} at {s['simulated_s']:.3f} s of {s['scenario_duration_s']:g} s"
+    status = status_text(s)
     lines = [
         f"{s['scenario']} ({s['figure']}): {s['simulated_s']:.1f} s simulated in {s['wall_s']:.1f} s "
         f"({s['realtime_factor']:.2f}x real time); {status}",

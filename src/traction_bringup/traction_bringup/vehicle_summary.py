@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from traction_bringup.scenario import Scenario
-from traction_bringup.summary import record_check, run_fields
+from traction_bringup.summary import record_check, run_fields, status_text
 from traction_contract import PLANT_STATE, VEHICLE_TRACTION
 from traction_runtime.strict_json import dumps as json_dumps
 
@@ -105,9 +105,7 @@ def _seconds(value: float | None) -> str:
 
 def format_vehicle_summary(s: dict[str, Any]) -> list[str]:
     """The lines of a vehicle's summary: the run, the per-axle table, the vehicle's tractive effort."""
-    status = s["status"]
-    if s["interrupted"]:
-        status = f"interrupted by {s['signal']} at {s['simulated_s']:.3f} s of {s['scenario_duration_s']:g} s"
+    status = status_text(s)
     lines = [
         f"{s['scenario']} ({s['figure']}): {s['vehicle']}, {s['axles']} axles, {s['simulated_s']:.1f} s simulated "
         f"in {s['wall_s']:.1f} s ({s['realtime_factor']:.2f}x real time); {status}",

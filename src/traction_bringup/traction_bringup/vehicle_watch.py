@@ -23,7 +23,7 @@ from rich.console import Group
 from rich.table import Table
 from rich.text import Text
 
-from traction_bringup.watch import STALE_AFTER_S, STATE_STYLE, drain_subscriptions, frames
+from traction_bringup.watch import STALE_AFTER_S, STATE_STYLE, drain_subscriptions, frames, status_reader_qos
 from traction_contract.errors import ParameterError
 
 #: ControllerStatus.STATE_* by value
@@ -128,7 +128,7 @@ def run_vehicle_watch(rate_hz: float = 5.0, duration_s: float = 0.0, live: bool 
     """Subscribe and redraw until Ctrl-C (or ``duration_s``); returns the final model."""
     import rclpy
     from rclpy.context import Context
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
     from traction_msgs.msg import ControllerStatus, DriveTrainState, VehicleTraction
 
@@ -143,12 +143,7 @@ def run_vehicle_watch(rate_hz: float = 5.0, duration_s: float = 0.0, live: bool 
     rclpy.init(args=CLI_ARGS, context=ctx, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("traction_watch_vehicle", context=ctx)
     newest = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
-    status_qos = QoSProfile(
-        depth=50,
-        history=HistoryPolicy.KEEP_LAST,
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL,
-    )
+    status_qos = status_reader_qos()
     subs = [node.create_subscription(VehicleTraction, VEHICLE_TRACTION.resolve(""), model.on_traction, newest)]
     followed = 0
 

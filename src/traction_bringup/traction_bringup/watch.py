@@ -409,6 +409,19 @@ def drain_subscriptions(subscriptions: list[Any]) -> None:
                 sub.callback(taken[0])
 
 
+def status_reader_qos() -> Any:
+    """A viewer's reader of ``controller/status``: reliable, transient local, depth 50, so that every state
+    change between two frames reaches the alarm history (and the latched last one at join)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(
+        depth=50,
+        history=HistoryPolicy.KEEP_LAST,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+
+
 def frames(take: Callable[[], None], draw: Callable[[], Any], rate_hz: float, duration_s: float, live: bool) -> None:
     """The viewers' frame loop until ``duration_s`` (0: until Ctrl-C): every ``1 / rate_hz`` ``take()`` what
     arrived and redraw ``draw()`` on the alternate screen (``live``: this loop alone redraws it; rich's Live
@@ -438,7 +451,7 @@ def run_watch(namespace: str = "", rate_hz: float = 5.0, duration_s: float = 0.0
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.context import Context
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
     from traction_msgs.msg import ControllerStatus, DriveFeedback, Histogram, VirtualSensors
 
@@ -466,13 +479,7 @@ def run_watch(namespace: str = "", rate_hz: float = 5.0, duration_s: float = 0.0
         for d in (FEEDBACK_DEPTH, VIRTUAL_SENSORS_DEPTH)
     )
     diag_qos = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
-    # every state change between two frames reaches the alarm history (and the latched last one at join)
-    status_qos = QoSProfile(
-        depth=50,
-        history=HistoryPolicy.KEEP_LAST,
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL,
-    )
+    status_qos = status_reader_qos()
     subs = [
         node.create_subscription(DriveFeedback, DRIVE_FEEDBACK.resolve(ns), model.on_feedback, fb_qos),
         node.create_subscription(VirtualSensors, VIRTUAL_SENSORS.resolve(ns), model.on_virtual, vs_qos),

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import math
 import shutil
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -134,13 +136,21 @@ def write_report(
     vehicle's bag needs one, ``/axle2``); returns the paths and the figures."""
     bag, out = Path(bag), Path(out_dir)
     loaded = _load(bag, recover, namespace)  # a bag that cannot be read leaves no output directory behind
+    with report_directory(out):
+        return _write(bag, loaded, out, recover)
+
+
+@contextmanager
+def report_directory(out: Path) -> Iterator[Path]:
+    """``out``, made if need be (:class:`ParameterError` naming it if it cannot be), and removed again if this
+    made it and the report written into it fails: a failed report leaves nothing behind."""
     made = not out.is_dir()
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ParameterError(f"cannot make the report directory {out}: {exc.strerror or exc}") from exc
     try:
-        return _write(bag, loaded, out, recover)
+        yield out
     except BaseException:
         if made:
             shutil.rmtree(out, ignore_errors=True)

@@ -8,14 +8,13 @@ applied and available, each axle's load and tractive force over time) and ``repo
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from traction_contract import PLANT_STATE, VEHICLE_TRACTION
-from traction_contract.errors import BagError, ParameterError
+from traction_contract.errors import BagError
 from traction_runtime.timebase import ns_to_seconds
 
 
@@ -43,24 +42,15 @@ def write_vehicle_report(bag: str | Path, out_dir: str | Path, recover: bool = F
     ParameterError
         The output directory cannot be made.
     """
-    from traction_monitor.report import write_report
+    from traction_monitor.report import report_directory, write_report
 
     bag, out = Path(bag), Path(out_dir)
     totals = _traction(bag, recover)  # read first: a bag that is no vehicle's leaves no directory behind
     axles = axle_namespaces(bag, recover)
-    made = not out.is_dir()
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ParameterError(f"cannot make the report directory {out}: {exc.strerror or exc}") from exc
-    try:
+    with report_directory(out):
         per_axle = {ns.strip("/"): write_report(bag, out / ns.strip("/"), recover, ns) for ns in axles}
         png = _plot(totals, out / "vehicle.png")
         md = _markdown(bag, per_axle, totals, out / "report.md")
-    except BaseException:
-        if made:
-            shutil.rmtree(out, ignore_errors=True)
-        raise
     return {"vehicle": str(png), "markdown": str(md), "axles": per_axle}
 
 
