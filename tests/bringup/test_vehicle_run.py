@@ -136,6 +136,40 @@ def test_the_virtual_absorber_holds_every_axle_and_pulls_more_than_passive_readh
     assert absorber["tractive_effort"]["impulse_kns"] > passive["tractive_effort"]["impulse_kns"]
 
 
+def test_a_start_on_dry_rail_shifts_the_loads_by_the_formula_and_the_leading_axle_meets_its_limit_first() -> None:
+    """bobo_load_shift on its bag: the driver's lever ramps the tractive effort to the starting tractive effort
+    (300 kN). The axle loads are the Bo'Bo' closed form of the load shift (written out here, not the plant's
+    function) at the previous step's forces, and the adhesion each axle uses, F_i / (N_i mu_max) with mu_max
+    the dry curve's peak found here by scipy, is highest on the most unloaded, leading axle at every level: it
+    alone comes within 1 % of its limit, and it passes half of it first."""
+    from scipy.optimize import minimize_scalar
+
+    from traction_plant.adhesion import AdhesionCondition, AdhesionCurve
+
+    bag, s = shared_run("bobo_load_shift", "--single-process")
+    assert s["status"] == "ok" and s["exit_code"] == 0 and not s["messages_lost"], s["error"]
+    v = load_vehicle("bobo_eurosprinter")
+    loads, forces = _loads_and_forces(bag)
+    lever = bag_series(bag, "/vehicle/traction", ("tractive_effort_demanded_n",))["tractive_effort_demanded_n"]
+    assert max(lever) == pytest.approx(1e3 * v.starting_tractive_effort_kn, rel=1e-9)
+    body = (v.coupler_height_m - v.pivot_height_m) / (2.0 * v.pivot_spacing_m)
+    bogie = v.pivot_height_m / v.bogie_wheelbase_m
+    for k in range(1, len(loads), 41):
+        f = forces[k - 1]
+        total, front, rear = f.sum(), f[0] + f[1], f[2] + f[3]
+        shift = [-total * body - front * bogie, -total * body + front * bogie]
+        shift += [total * body - rear * bogie, total * body + rear * bogie]
+        np.testing.assert_allclose(loads[k], v.static_axle_load_n + np.asarray(shift), rtol=1e-12, atol=1e-6)
+    curve = AdhesionCurve.for_condition(AdhesionCondition.DRY)
+    mu_max = -minimize_scalar(lambda x: -float(curve.mu(x)), bounds=(0.0, 2.0), method="bounded").fun
+    used = forces / (loads * mu_max)  # (steps, axles)
+    assert used[:, 0].max() > 0.99 and used[:, 1:].max() < 0.95, used.max(axis=0)
+    first = [int(np.argmax(used[:, i] > 0.5)) for i in range(AXLES)]  # every axle passes half of its limit
+    assert first[0] == min(first), first
+    late = used[-1]
+    assert list(np.argsort(-late)) == list(np.argsort(loads[-1])), (late, loads[-1])  # the less load, the more used
+
+
 def test_a_vehicle_bag_is_refused_by_resim_and_listed_by_axle_by_inspect() -> None:
     bag, _ = _embedded()
     res = subprocess.run([EXE, "resim", str(bag)], capture_output=True, text=True, timeout=120, check=False)
@@ -208,8 +242,25 @@ def _scenario(tmp_path: Path, **change: Any) -> Path:
         ({"vehicle": {"load_shift": "yes"}}, "vehicle.load_shift must be true or false, got 'yes'"),
         ({"vehicle": {"colour": "red"}}, "unknown key(s) vehicle.colour"),
         ({"train": {"n_axles": 6}}, "train.n_axles comes from the vehicle file (bobo_eurosprinter)"),
+        (
+            {"driver": {"tractive_effort_kn": [[0.0, 0.0], [1.0, 300.0]]}},
+            "driver.tractive_effort_kn 300 kN needs 10781 N*m per axle at the motor (4 axles), above "
+            "controller.torque_limit_nm 10000",
+        ),
+        ({"driver": {"tractive_effort_kn": [[0.0, -5.0]]}}, "driver.tractive_effort_kn must be >= 0 kN, got -5.0"),
+        ({"driver": {"tractive_effort_kn": [[0.0]]}}, "driver.tractive_effort_kn must be [time_s, kN] pairs"),
     ],
-    ids=["drivetrain", "unknown-vehicle", "rail", "load-shift", "unknown-key", "n-axles"],
+    ids=[
+        "drivetrain",
+        "unknown-vehicle",
+        "rail",
+        "load-shift",
+        "unknown-key",
+        "n-axles",
+        "demand",
+        "negative",
+        "pairs",
+    ],
 )
 def test_a_vehicle_scenario_it_cannot_run_is_refused_naming_the_field(
     tmp_path: Path, change: dict[str, Any], message: str

@@ -320,3 +320,24 @@ def test_reset_fault_of_the_modal_state_scheme_slides_the_active_controller_in_a
         s.on_feedback(k, k * 1e-3, 40.0, 1000.0, speed_publisher=False)
         kappas.append(s.core.kappa)
     assert kappas[0] == 0.0 and kappas[-1] == 1.0 and all(b >= a for a, b in itertools.pairwise(kappas))
+
+
+@pytest.mark.parametrize("scheme", ["standard_pi", "modal_state", "virtual_absorber"])
+def test_the_drivers_traction_demand_caps_every_schemes_command(scheme: str) -> None:
+    """traction_demand.*: a drive far below its speed reference gets exactly the demanded share of
+    torque_limit_nm at each step (the ramp, then the hold), whatever the scheme; the default is the full limit."""
+    demand = {"traction_demand.times_s": [0.0, 0.2], "traction_demand.fractions": [0.0, 0.6]}
+    s = ControllerSession(_values(scheme=scheme, **demand))
+    full = ControllerSession(_values(scheme=scheme))
+    got: list[float] = []
+    plain: list[float] = []
+    for k in range(400):
+        t = k * 1e-3
+        for session, out in ((s, got), (full, plain)):
+            session.on_speed(k, 5.0)
+            out += [a.torque_nm for a in session.on_feedback(k, t, 0.0, 0.0)]  # the motor stands: T* saturates
+    want = [10_000.0 * min(0.6, 3.0 * k * 1e-3) for k in range(400)]
+    assert got == pytest.approx(want, abs=1e-6)
+    assert plain[50:] == pytest.approx([10_000.0] * 350)  # fraction 1: the limit itself
+    with pytest.raises(ParameterError, match=r"traction_demand\.fractions must be in \[0, 1\]"):
+        ControllerSession(_values(**{"traction_demand.fractions": [1.5]}))

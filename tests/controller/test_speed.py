@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from traction_contract.errors import ParameterError
-from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference
+from traction_controller.speed import AntiWindup, PIParameters, PISpeedController, SlipReference, TractionDemand
 
 J = 40.0  # rigid drive referred to the motor, kg*m^2
 
@@ -94,3 +94,22 @@ def test_the_tuning_notes_inertia_at_the_motor_is_the_drives() -> None:
         rel = np.asarray(dt.rigid_mode) / dt.rigid_mode[0]
         assert float(np.sum(np.asarray(dt.j_kgm2) * rel**2)) == pytest.approx(quoted, abs=0.05), name
         assert f"{quoted}" in note, name
+
+
+def test_the_traction_demand_scales_the_limit_the_pi_saturates_at() -> None:
+    """The driver's lever (TractionDemand): a saturated PI commands exactly f(t) T_max, its windup prevention
+    holds it there, and a demand of 1 is the plain limit."""
+    demand = TractionDemand((0.0, 1.0), (0.0, 0.5))
+    assert demand.fraction(-1.0) == 0.0 and demand.fraction(0.5) == 0.25 and demand.fraction(9.0) == 0.5
+    assert TractionDemand().full and not demand.full
+    pi = PISpeedController(PIParameters())
+    for k in range(1000):
+        pi.limit_nm = 10_000.0 * demand.fraction(k * 1e-3)
+        u = pi.step(50.0)  # far below the reference: saturated
+        assert u == pytest.approx(10_000.0 * demand.fraction(k * 1e-3), abs=1e-9) and pi.saturated
+    with pytest.raises(ParameterError, match=r"traction_demand\.fractions must be in \[0, 1\]"):
+        TractionDemand((0.0,), (1.2,))
+    with pytest.raises(ParameterError, match=r"traction_demand\.times_s must be finite and ascending"):
+        TractionDemand((1.0, 0.0), (0.5, 0.5))
+    with pytest.raises(ParameterError, match="equally long"):
+        TractionDemand((0.0, 1.0), (0.5,))

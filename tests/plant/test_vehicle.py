@@ -26,6 +26,7 @@ from traction_plant.vehicle import (
     VehicleSimulator,
     axle_load_shift_n,
     load_vehicle,
+    starting_motor_torque_nm,
 )
 
 VEHICLES = ("bobo_eurosprinter", "bobobo_japanese")
@@ -125,6 +126,22 @@ def test_the_vehicle_files_lie_inside_tab_2_1() -> None:
     assert japan.axle_load_t == 16.8 and 330 <= japan.starting_tractive_effort_kn <= 460
     assert 6 <= japan.n_axles <= 8 and set(japan.drivetrains) == {"axle_hung"}
     assert euro.locomotive_mass_kg == pytest.approx(86_000.0)  # the class 1016 the drive files assume
+
+
+def test_each_drives_torque_limit_gives_the_starting_tractive_effort() -> None:
+    """n motors at T_max through the gear pull F_st at the new wheels' radius (the Bo'Bo' by hand: 300 kN,
+    four axles, i_g 4, 0.575 m)."""
+    from traction_plant.drivetrain import DriveTrain
+
+    for name in ("bobo_eurosprinter", "bobobo_japanese"):
+        v = load_vehicle(name)
+        dt = load_drivetrain(v.drivetrains[0])
+        t_max = starting_motor_torque_nm(v, dt)
+        gear = DriveTrain(dt).gear_ratio()
+        assert v.n_axles * t_max * gear / dt.wheel_radius_new_m == pytest.approx(v.starting_tractive_effort_kn * 1e3)
+    assert starting_motor_torque_nm(load_vehicle("bobo_eurosprinter"), load_drivetrain("branched")) == pytest.approx(
+        300e3 * 0.575 / (4 * 4.0)
+    )
 
 
 def test_the_rail_gets_cleaner_behind_the_leading_axle() -> None:

@@ -8,6 +8,7 @@ Unknown keys and bad values are refused with the file, the key and the reason.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -58,7 +59,7 @@ ESTIMATOR_KEYS = {
     "identification_window_s": "identification.window_s",
     "vibration_threshold_nm": "identification.vibration_threshold_nm",
 }
-DRIVER_KEYS = {"slip_reference"}
+DRIVER_KEYS = {"slip_reference", "tractive_effort_kn"}
 CONTROLLER_KEYS = {
     "scheme",
     "kp_nms_per_rad",
@@ -69,6 +70,7 @@ CONTROLLER_KEYS = {
     "kappa_ramp_s",
     "passive_coupling",
     "max_amplitude_nm",
+    "torque_limit_nm",
 }
 SENSOR_KEYS = {"encoder_counts_per_rev", "speed_noise_std_rad_s", "torque_noise_std_nm"}
 TRAIN_KEYS = {"locomotive_mass_kg", "train_mass_kg", "n_axles", "initial_speed_m_s"}
@@ -163,10 +165,11 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         plant["adhesion.starts"] = [float(x) for x in plant["adhesion.starts"]]
     vehicle, n_axles = _vehicle(where, data, plant) if "vehicle" in data else ({}, 0)
     try:
-        plant_config_from_parameters(plant)  # validates every value, names the parameter
+        cfg, _ = plant_config_from_parameters(plant)  # validates every value, names the parameter
         ref = SlipReference.from_points(driver.get("slip_reference", []))
     except ParameterError as exc:
         raise ScenarioError(f"{where}: {exc}") from exc
+    demand = _traction_demand(where, driver, ctrl, cfg, n_axles or cfg.train.n_axles)
     from traction_controller import schemes  # the registry's names (it imports the controllers)
 
     scheme = ctrl.get("scheme", "standard_pi")
@@ -201,6 +204,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     controller["drivetrain"] = str(plant.get("drivetrain", "branched"))
     controller["slip_reference.times_s"] = list(ref.times_s)
     controller["slip_reference.slips_m_s"] = list(ref.slips_m_s)
+    if demand is not None:
+        controller["traction_demand.times_s"], controller["traction_demand.fractions"] = demand
     # the simulated drive's lockstep owns the timing (a stall of the loaded machine is no lost drive, and the
     # feedback ends with the run); a scenario may still set it
     controller.setdefault("feedback_timeout_s", 0.0)
@@ -217,6 +222,44 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         vehicle_parameters=vehicle,
         n_axles=n_axles,
     )
+
+
+def _traction_demand(
+    where: str, driver: dict[str, Any], ctrl: dict[str, Any], cfg: Any, n_axles: int
+) -> tuple[list[float], list[float]] | None:
+    """``driver.tractive_effort_kn`` (``[[t_s, F_kN], ...]``: the locomotive's tractive effort at the rail,
+    shared equally by its ``n_axles`` axles) as each controller's traction demand: the fraction
+    ``F r_w / (n_axles i_g T_max)`` of its reference-torque limit ``T_max`` (``controller.torque_limit_nm``),
+    the drive-train's losses neglected. ``None`` without one; a demand above ``T_max`` is refused."""
+    if "tractive_effort_kn" not in driver:
+        return None
+    from traction_controller.session import PARAMETERS
+    from traction_controller.speed import TractionDemand
+    from traction_plant.drivetrain import DriveTrain
+
+    points = driver["tractive_effort_kn"]
+    try:
+        times = [float(p[0]) for p in points]
+        forces_kn = [float(p[1]) for p in points]
+    except (TypeError, IndexError, ValueError):
+        raise ScenarioError(f"{where}: driver.tractive_effort_kn must be [time_s, kN] pairs, got {points!r}") from None
+    limit = ctrl.get("torque_limit_nm", PARAMETERS["torque_limit_nm"][0])
+    if isinstance(limit, bool) or not isinstance(limit, int | float) or not 1.0 <= limit <= 1e6:
+        raise ScenarioError(f"{where}: controller.torque_limit_nm must be a number in [1, 1e6] N*m, got {limit!r}")
+    per_kn = 1e3 * cfg.drivetrain.wheel_radius_m / (n_axles * DriveTrain(cfg.drivetrain).gear_ratio())
+    for f in forces_kn:
+        if not (math.isfinite(f) and f >= 0.0):
+            raise ScenarioError(f"{where}: driver.tractive_effort_kn must be >= 0 kN, got {f!r}")
+        if f * per_kn > limit:
+            raise ScenarioError(
+                f"{where}: driver.tractive_effort_kn {f:g} kN needs {f * per_kn:.0f} N*m per axle at the motor "
+                f"({n_axles} axles), above controller.torque_limit_nm {limit:g}"
+            )
+    try:
+        demand = TractionDemand(tuple(times), tuple(f * per_kn / limit for f in forces_kn))
+    except ParameterError as exc:
+        raise ScenarioError(f"{where}: driver.tractive_effort_kn: {exc}") from exc
+    return list(demand.times_s), list(demand.fractions)
 
 
 def _vehicle(where: str, data: dict[str, Any], plant: dict[str, Any]) -> tuple[dict[str, Any], int]:

@@ -32,6 +32,11 @@
       times_s: [0.0, 0.4]
       # demanded slip at the breakpoints, m/s [run time]
       slips_m_s: [0.0, 0.75]
+    traction_demand:
+      # breakpoints of the driver's traction demand, s [run time]
+      times_s: [0.0]
+      # the driver's traction demand at the breakpoints: the fraction of torque_limit_nm the controller may command (1 = the full limit) [run time]
+      fractions: [1.0]
     # motor/wheel speed ratio until drive/info arrives (then the drive's)
     gear_ratio: 4.0
     # wheel radius until drive/info arrives (then the drive's), m

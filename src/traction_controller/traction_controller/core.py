@@ -24,6 +24,9 @@ Looping state machine (Fig. 6.17) driven by the front end (Tab. 6.1):
 * ``FAULT`` on a non-finite input (latched): the command ramps to zero at
   ``fault_ramp_nm_per_s``.
 
+The driver's traction lever (:class:`~traction_controller.speed.TractionDemand`) scales every scheme's
+reference limit: ``|T*| <= f(t) T_max``.
+
 Every transition is recorded with its step and cause.
 """
 
@@ -47,7 +50,7 @@ from traction_controller.passive import (
     Recommendation,
 )
 from traction_controller.schemes import REGISTRY, Scheme
-from traction_controller.speed import PIParameters, PISpeedController
+from traction_controller.speed import PIParameters, PISpeedController, TractionDemand
 from traction_controller.virtual_filters import VirtualFilterController, VirtualFilterTuning
 from traction_estimator.observers import FullOrderObserver
 from traction_estimator.reduced_model import ThreeInertiaModel
@@ -79,8 +82,13 @@ class CoreParameters:
     kappa_start_s: float = 0.0
     kappa_ramp_s: float = 0.0
     passive_coupling: bool = True
+    traction_demand: TractionDemand = field(default_factory=TractionDemand)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.traction_demand, TractionDemand):
+            raise ParameterError(
+                f"CoreParameters.traction_demand must be a TractionDemand, got {self.traction_demand!r}"
+            )
         if not isinstance(self.scheme, Scheme):
             raise ParameterError(f"CoreParameters.scheme must be a Scheme, got {self.scheme!r}")
         if not REGISTRY[self.scheme].runtime:
@@ -275,6 +283,10 @@ class TractionControllerCore:
                 State.FAULT, f"non-finite input at step {step}: " + ", ".join(f"{k} = {v!r}" for k, v in bad), step
             )
             return self.step(step, 0.0, 0.0, 0.0)
+        if not p.traction_demand.full:  # the driver's lever scales the limit (TractionDemand)
+            self.pi.limit_nm = limit = p.pi.torque_limit_nm * p.traction_demand.fraction(step * dt)
+            if self.modal is not None:
+                self.modal.limit = limit
         self.last_error_rad_s = omega1_ref_rad_s - motor_speed_rad_s
         if self.modal is not None:
             kappa = self._kappa(step * dt)

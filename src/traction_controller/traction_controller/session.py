@@ -31,7 +31,7 @@ from traction_contract.errors import ParameterError, TractionError
 from traction_controller import schemes
 from traction_controller.controller_design import build_core, wear_parameters
 from traction_controller.core import Scheme, State, TractionControllerCore
-from traction_controller.speed import AntiWindup, PIParameters, SlipReference
+from traction_controller.speed import AntiWindup, PIParameters, SlipReference, TractionDemand
 from traction_plant.drivetrain import DriveTrainParameters
 from traction_runtime.authority import CommandAuthority, Endpoint, names_known
 from traction_runtime.findings import Finding, Level
@@ -59,6 +59,12 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "dt_s": (1e-3, "control period, s"),
     "slip_reference.times_s": ([0.0, 0.4], "breakpoints of the demanded slip, s"),
     "slip_reference.slips_m_s": ([0.0, 0.75], "demanded slip at the breakpoints, m/s"),
+    "traction_demand.times_s": ([0.0], "breakpoints of the driver's traction demand, s"),
+    "traction_demand.fractions": (
+        [1.0],
+        "the driver's traction demand at the breakpoints: the fraction of torque_limit_nm the controller may "
+        "command (1 = the full limit)",
+    ),
     "gear_ratio": (4.0, "motor/wheel speed ratio until drive/info arrives (then the drive's)"),
     "wheel_radius_m": (0.575, "wheel radius until drive/info arrives (then the drive's), m"),
     "status_period_s": (0.1, "period of controller/status, s"),
@@ -105,6 +111,8 @@ RUNTIME_PARAMETERS = {
     "max_amplitude_nm",
     "slip_reference.times_s",
     "slip_reference.slips_m_s",
+    "traction_demand.times_s",
+    "traction_demand.fractions",
 }
 
 
@@ -147,6 +155,10 @@ def configure(val: dict[str, Any]) -> tuple[SlipReference, Scheme, TractionContr
             "kappa_ramp_s": float(val["kappa_ramp_s"]),
             "passive_coupling": bool(val["passive_coupling"]),
             "max_amplitude_nm": float(val["max_amplitude_nm"]),
+            "traction_demand": TractionDemand(
+                tuple(float(x) for x in val["traction_demand.times_s"]),
+                tuple(float(x) for x in val["traction_demand.fractions"]),
+            ),
         }
     except (TypeError, ValueError) as exc:
         raise ParameterError(f"controller parameters: {exc}") from exc

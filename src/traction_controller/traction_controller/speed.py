@@ -127,6 +127,8 @@ class PISpeedController:
     def __init__(self, params: PIParameters) -> None:
         self.params = p = params
         self._a = math.exp(-p.delta1_1_s * p.dt_s)
+        #: the limit in force, N*m: ``torque_limit_nm``, or less under the driver's demand (:class:`TractionDemand`)
+        self.limit_nm = p.torque_limit_nm
         self.reset()
         self.saturated = False
 
@@ -142,7 +144,7 @@ class PISpeedController:
         p = self.params
         if not math.isfinite(error_rad_s):
             raise ParameterError(f"speed error must be finite, got {error_rad_s!r}")
-        lim = p.torque_limit_nm
+        lim = self.limit_nm
         kp, ki = p.kp_nms_per_rad, p.ki_nm_per_rad
         if p.anti_windup is AntiWindup.MODIFIED:
             v = kp * error_rad_s + self._x1 + self._x2
@@ -220,3 +222,40 @@ class SlipReference:
     ) -> float:
         """``omega_1* = (v_t + dv*) / r_w * u``, rad/s."""
         return (ground_speed_m_s + self.slip(time_s)) / wheel_radius_m * gear_ratio
+
+
+@dataclass(frozen=True)
+class TractionDemand:
+    """The driver's traction demand over time: the fraction of ``T_max`` the controller may command.
+
+    The traction lever sets how much torque the driver asks for; the slip controller (Eq. 2.1) takes it back
+    only when the slip reaches its reference. Here the lever scales the reference-torque limit,
+    ``|T*| <= f(t) T_max`` with ``f`` piecewise linear through ``(time_s, fraction)`` points and held beyond
+    the last one: below the adhesion limit the PI saturates at the demand (the windup prevention of Fig. 6.6
+    holds it there), and beyond it the slip grows to its reference and the PI takes torque off. ``f = 1``
+    throughout (the default) is the full limit.
+    """
+
+    times_s: tuple[float, ...] = (0.0,)
+    fractions: tuple[float, ...] = (1.0,)
+
+    def __post_init__(self) -> None:
+        t, f = self.times_s, self.fractions
+        if len(t) != len(f) or not t:
+            raise ParameterError(
+                "traction_demand.times_s and traction_demand.fractions must be equally long and non-empty, "
+                f"got {t!r}, {f!r}"
+            )
+        if any(b < a for a, b in itertools.pairwise(t)) or not all(map(math.isfinite, t)):
+            raise ParameterError(f"traction_demand.times_s must be finite and ascending, got {t!r}")
+        if any(not 0.0 <= x <= 1.0 for x in f):  # NaN fails too
+            raise ParameterError(f"traction_demand.fractions must be in [0, 1] (of torque_limit_nm), got {f!r}")
+
+    @property
+    def full(self) -> bool:
+        """The whole limit at every time (no demand below ``T_max``)."""
+        return all(x == 1.0 for x in self.fractions)
+
+    def fraction(self, time_s: float) -> float:
+        """``f(t)`` (held beyond the last point)."""
+        return float(np.interp(time_s, self.times_s, self.fractions))

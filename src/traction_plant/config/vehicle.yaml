@@ -34,8 +34,6 @@
       damping: 0.7
       # inverter dead time t_d (multiple of dt_s / substeps)
       dead_time_s: 0.00025
-      # limit of the reference torque at the motor
-      torque_limit_nm: 10000.0
     sensor:
       # encoder counts per revolution after quadrature (0: ideal)
       encoder_counts_per_rev: 8192

@@ -44,6 +44,7 @@ from traction_contract.errors import ParameterError, SimulationError
 from traction_plant.adhesion import REFERENCE_SLIP_M_S, AdhesionCondition, AdhesionCurve
 from traction_plant.batch_stepper import BatchSimulator
 from traction_plant.components import G_M_S2, TrainParameters
+from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
 from traction_plant.params_io import DRIVETRAIN_NAMES, dataclass_from_mapping, is_path, read_named_yaml
 from traction_plant.plant_model import AdhesionState, PlantConfig, PlantModel, PlantOutputs, Sensed, sample
 from traction_plant.single_stepper import Encoder
@@ -198,6 +199,17 @@ class VehicleParameters:
             resistance_n_per_m_s=b.resistance_n_per_m_s,
             resistance_n_per_m2_s2=b.resistance_n_per_m2_s2,
         )
+
+
+def starting_motor_torque_nm(vehicle: VehicleParameters, drivetrain: DriveTrainParameters) -> float:
+    """The motor torque limit that gives the vehicle its starting tractive effort on new wheels, N*m.
+
+    ``T_max = F_st r_w,new / (n_axles i_g)``: each inverter's reference-torque limit (the drive's
+    ``actuator.torque_limit_nm``), the drive-train's losses neglected. Bo'Bo' (300 kN, four branched drives,
+    ``i_g`` 4, 0.575 m): 10.78 kN*m; Bo'Bo'Bo' (400 kN, six axle-hung drives): 9.58 kN*m.
+    """
+    gear = DriveTrain(drivetrain).gear_ratio()
+    return vehicle.starting_tractive_effort_kn * 1e3 * drivetrain.wheel_radius_new_m / (vehicle.n_axles * gear)
 
 
 def axle_load_shift_n(vehicle: VehicleParameters, axle_forces_n: FloatArray) -> FloatArray:

@@ -27,14 +27,15 @@ from traction_plant.config import (
     plant_config_from_parameters,
 )
 from traction_plant.drive import NO_RUN
-from traction_plant.vehicle import RailConditions, load_vehicle
+from traction_plant.params_io import load_drivetrain
+from traction_plant.vehicle import RailConditions, load_vehicle, starting_motor_torque_nm
 from traction_plant.vehicle_drive import VehicleDriveSession, axle_namespace
 from traction_runtime.follow import Decode, endpoints_of
 from traction_runtime.lifecycle import ManagedNode
 from traction_runtime.spin import spin_managed
 
 #: the plant's parameters a vehicle takes from its vehicle file instead
-FROM_VEHICLE = ("drivetrain", "train.n_axles", "train.locomotive_mass_kg")
+FROM_VEHICLE = ("drivetrain", "train.n_axles", "train.locomotive_mass_kg", "actuator.torque_limit_nm")
 #: the vehicle's own parameters: default and description
 VEHICLE_PARAMETERS: dict[str, tuple[Any, str]] = {
     "vehicle": ("bobo_eurosprinter", "vehicle file: a name of traction_plant/data/vehicles or a path"),
@@ -81,6 +82,7 @@ class VehiclePlantNode(ManagedNode[VehicleDriveSession]):
         values.update(
             {"drivetrain": vehicle.drivetrains[0], "train.n_axles": vehicle.n_axles},
             **{"train.locomotive_mass_kg": vehicle.locomotive_mass_kg},
+            **{"actuator.torque_limit_nm": starting_motor_torque_nm(vehicle, load_drivetrain(vehicle.drivetrains[0]))},
         )
         cfg, settings = plant_config_from_parameters(values)
         try:
