@@ -249,6 +249,12 @@ def _scenario(tmp_path: Path, **change: Any) -> Path:
         ),
         ({"driver": {"tractive_effort_kn": [[0.0, -5.0]]}}, "driver.tractive_effort_kn must be >= 0 kN, got -5.0"),
         ({"driver": {"tractive_effort_kn": [[0.0]]}}, "driver.tractive_effort_kn must be [time_s, kN] pairs"),
+        (
+            {"vehicle": {"axle_conditions": {7: "II"}}},
+            "vehicle: rail.axle_conditions names axle 7; bobo_eurosprinter has axles 1-4",
+        ),
+        ({"vehicle": {"axle_conditions": {3: "mud"}}}, "vehicle: rail.axle_conditions: axle 3: unknown adhesion"),
+        ({"vehicle": {"axle_conditions": ["II"]}}, "vehicle.axle_conditions must map axle numbers to conditions"),
     ],
     ids=[
         "drivetrain",
@@ -260,6 +266,9 @@ def _scenario(tmp_path: Path, **change: Any) -> Path:
         "demand",
         "negative",
         "pairs",
+        "axle-7",
+        "axle-rail",
+        "axle-map",
     ],
 )
 def test_a_vehicle_scenario_it_cannot_run_is_refused_naming_the_field(

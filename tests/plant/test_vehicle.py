@@ -7,6 +7,7 @@ the momentum balance of the forces the adhesion law gives, the rail's curves aga
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -155,6 +156,41 @@ def test_the_rail_gets_cleaner_behind_the_leading_axle() -> None:
     assert RailConditions(0.0).curves(lead, 3) == [lead, lead, lead]
     with pytest.raises(ParameterError, match=r"gradient_improvement_s_m_per_axle must be in \[0, 0.1\], got -0.01"):
         RailConditions(-0.01)
+
+
+def test_a_set_rail_under_an_axle_replaces_the_rule_for_that_axle_only() -> None:
+    """rail.axle_conditions: axle 3 on curve II, axle 4 on a -0.05 s/m branch (its slope at 0.75 m/s taken
+    here by a central difference of mu), axle 2 by the improvement rule; the simulator's wheels carry them."""
+    rail = RailConditions(0.02, RailConditions.parse_axle_conditions("3=II, 4=gradient:-0.05"))
+    sim = VehicleSimulator(
+        load_vehicle("bobo_eurosprinter"), _config("branched", AdhesionCondition.CURVE_III, 2e6), rail
+    )
+    two = AdhesionCurve.for_condition(AdhesionCondition.CURVE_II)
+    for wheel in (0, 1):
+        assert AdhesionCurve(*sim.batch.adhesion.curve(wheel, 2)) == two
+        c4 = AdhesionCurve(*sim.batch.adhesion.curve(wheel, 3))
+        h = 1e-6
+        slope = (float(c4.mu(0.75 + h)) - float(c4.mu(0.75 - h))) / (2 * h)
+        assert slope == pytest.approx(-0.05, abs=1e-6)
+        assert float(AdhesionCurve(*sim.batch.adhesion.curve(wheel, 1)).gradient(REFERENCE_SLIP_M_S)) == pytest.approx(
+            -0.10, abs=1e-9
+        )
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("7=II", "rail.axle_conditions names axle 7; bobo_eurosprinter has axles 1-4"),
+        ("1=II", "axle 1 must be an axle number 2 or later"),
+        ("3=II, 3=I", "axle 3 is given twice"),
+        ("3=mud", "axle 3: unknown adhesion condition 'mud'"),
+        ("3:II", "'3:II' is not AXLE=CONDITION"),
+    ],
+)
+def test_a_set_rail_the_vehicle_cannot_take_is_refused_naming_the_axle(text: str, message: str) -> None:
+    with pytest.raises(ParameterError, match=re.escape(message)):
+        rail = RailConditions(0.02, RailConditions.parse_axle_conditions(text))
+        VehicleSimulator(load_vehicle("bobo_eurosprinter"), _config("branched", AdhesionCondition.CURVE_III, 2e6), rail)
 
 
 def _config(drivetrain: str, condition: AdhesionCondition, train_mass_kg: float) -> PlantConfig:

@@ -148,6 +148,7 @@ def test_an_axle_that_does_not_answer_holds_the_whole_vehicle(
         ("mode:=realtime", "a vehicle's drives run in lockstep only"),
         ("vehicle:=tram", "tram"),
         ("rail.gradient_improvement_s_m_per_axle:=0.5", "rail.gradient_improvement_s_m_per_axle"),
+        ("rail.axle_conditions:=7=II", "rail.axle_conditions names axle 7; bobo_eurosprinter has axles 1-4"),
     ],
 )
 def test_a_vehicle_it_cannot_run_is_refused_naming_the_field(ros_env: dict[str, str], arg: str, message: str) -> None:

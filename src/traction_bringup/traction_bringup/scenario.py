@@ -42,7 +42,7 @@ TOP_KEYS = {
     "vehicle",
 }
 #: a scenario's ``vehicle:`` section (a locomotive: the vehicle node's parameters)
-VEHICLE_KEYS = {"name", "gradient_improvement_s_m_per_axle", "load_shift"}
+VEHICLE_KEYS = {"name", "gradient_improvement_s_m_per_axle", "load_shift", "axle_conditions"}
 #: keys a scenario's ``sweep:`` may vary (one run per value)
 SWEEP_KEYS = {"wheel_radius_ratio", "rubber_stiffness_ratio"}
 ADHESION_KEYS = {
@@ -270,11 +270,18 @@ def _vehicle(where: str, data: dict[str, Any], plant: dict[str, Any]) -> tuple[d
     sec = _section(where, data, "vehicle", VEHICLE_KEYS)
     if "name" not in sec:
         raise ScenarioError(f"{where}: vehicle.name is missing (a vehicle file: bobo_eurosprinter, ...)")
+    conditions = sec.get("axle_conditions", {}) or {}
+    if not isinstance(conditions, dict):
+        raise ScenarioError(
+            f"{where}: vehicle.axle_conditions must map axle numbers to conditions (3: II), got {conditions!r}"
+        )
     try:
         v = load_vehicle(str(sec["name"]))
         rail = RailConditions(
-            sec.get("gradient_improvement_s_m_per_axle", RailConditions().gradient_improvement_s_m_per_axle)
+            sec.get("gradient_improvement_s_m_per_axle", RailConditions().gradient_improvement_s_m_per_axle),
+            tuple((axle, str(cond)) for axle, cond in conditions.items()),
         )
+        rail.check_axles(v.n_axles, v.name)
     except ParameterError as exc:
         raise ScenarioError(f"{where}: vehicle: {exc}") from exc
     load_shift = sec.get("load_shift", True)
@@ -291,6 +298,7 @@ def _vehicle(where: str, data: dict[str, Any], plant: dict[str, Any]) -> tuple[d
     params = {
         "vehicle": str(sec["name"]),
         "rail.gradient_improvement_s_m_per_axle": rail.gradient_improvement_s_m_per_axle,
+        "rail.axle_conditions": ", ".join(f"{axle}={cond}" for axle, cond in rail.axle_conditions),
         "load_shift": load_shift,
     }
     return params, v.n_axles

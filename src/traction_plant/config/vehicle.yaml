@@ -76,5 +76,7 @@
     rail:
       # how much less steep each following axle's falling-branch gradient is at 0.75 m/s, s/m (0: one rail)
       gradient_improvement_s_m_per_axle: 0.02
+      # a set rail under given axles, AXLE=CONDITION, comma-separated (3=II, 4=gradient:-0.05; axle 2 or later): instead of the improvement per axle
+      axle_conditions: ''
     # whether the axle loads follow the quasi-static axle-load shift (plant README)
     load_shift: true

@@ -41,12 +41,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from traction_contract.errors import ParameterError, SimulationError
-from traction_plant.adhesion import REFERENCE_SLIP_M_S, AdhesionCondition, AdhesionCurve
+from traction_plant.adhesion import AdhesionCurve
 from traction_plant.batch_stepper import BatchSimulator
 from traction_plant.components import G_M_S2, TrainParameters
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
 from traction_plant.params_io import DRIVETRAIN_NAMES, dataclass_from_mapping, is_path, read_named_yaml
 from traction_plant.plant_model import AdhesionState, PlantConfig, PlantModel, PlantOutputs, Sensed, sample
+from traction_plant.rail import RailConditions
 from traction_plant.single_stepper import Encoder
 
 FloatArray = NDArray[np.float64]
@@ -245,43 +246,6 @@ def axle_load_shift_n(vehicle: VehicleParameters, axle_forces_n: FloatArray) -> 
     return np.asarray((dq[:, None] / vehicle.axles_per_bogie + inner).ravel())
 
 
-@dataclass(frozen=True)
-class RailConditions:
-    """The rail along the train: cleaner behind the leading axle.
-
-    Parameters
-    ----------
-    gradient_improvement_s_m_per_axle
-        How much less steep each following axle's falling-branch gradient is (at the reference slip
-        0.75 m/s, where curves I-III are defined, Fig. 3.2), s/m. 0: every axle on the leading axle's rail.
-    """
-
-    gradient_improvement_s_m_per_axle: float = 0.02
-
-    def __post_init__(self) -> None:
-        g = self.gradient_improvement_s_m_per_axle
-        if not (isinstance(g, (int, float)) and math.isfinite(g) and 0.0 <= g <= 0.1):
-            raise ParameterError(f"RailConditions.gradient_improvement_s_m_per_axle must be in [0, 0.1], got {g!r}")
-
-    def curves(self, leading: AdhesionCurve, n_axles: int) -> list[AdhesionCurve]:
-        """Each axle's curve: the leading one's, then the falling-branch gradient at 0.75 m/s raised by the
-        improvement per axle (:meth:`AdhesionCurve.from_falling_gradient`), up to the dry rail's curve once
-        the gradient reaches the dry one's."""
-        dry = AdhesionCurve.for_condition(AdhesionCondition.DRY)
-        dry_gradient = float(dry.gradient(REFERENCE_SLIP_M_S))
-        g0 = float(leading.gradient(REFERENCE_SLIP_M_S))
-        out = [leading]
-        for i in range(1, n_axles):
-            g = g0 + i * self.gradient_improvement_s_m_per_axle
-            if self.gradient_improvement_s_m_per_axle == 0.0:
-                out.append(leading)
-            elif g >= dry_gradient or g0 >= dry_gradient:
-                out.append(dry)
-            else:
-                out.append(AdhesionCurve.from_falling_gradient(g, at_slip_m_s=REFERENCE_SLIP_M_S))
-        return out
-
-
 class _VehicleAdhesion(AdhesionState):
     """The adhesion of a vehicle's axles (the columns): the rail along the train and each axle's load."""
 
@@ -356,6 +320,7 @@ class VehicleSimulator:
 
     def __post_init__(self) -> None:
         v = self.vehicle
+        self.rail.check_axles(v.n_axles, v.name)
         train = v.train(max(self.cfg.train.train_mass_kg, v.locomotive_mass_kg), self.cfg.train)
         self.cfg = PlantConfig(
             self.cfg.drivetrain,

@@ -43,6 +43,11 @@ VEHICLE_PARAMETERS: dict[str, tuple[Any, str]] = {
         0.02,
         "how much less steep each following axle's falling-branch gradient is at 0.75 m/s, s/m (0: one rail)",
     ),
+    "rail.axle_conditions": (
+        "",
+        "a set rail under given axles, AXLE=CONDITION, comma-separated (3=II, 4=gradient:-0.05; axle 2 or later): "
+        "instead of the improvement per axle",
+    ),
     "load_shift": (True, "whether the axle loads follow the quasi-static axle-load shift (plant README)"),
 }
 
@@ -89,6 +94,8 @@ class VehiclePlantNode(ManagedNode[VehicleDriveSession]):
             rail = RailConditions(float(self.get_parameter("rail.gradient_improvement_s_m_per_axle").value))
         except ParameterError as exc:
             raise ParameterError(f"rail.gradient_improvement_s_m_per_axle: {exc}") from exc
+        text = str(self.get_parameter("rail.axle_conditions").value)
+        rail = RailConditions(rail.gradient_improvement_s_m_per_axle, RailConditions.parse_axle_conditions(text))
         load_shift = self.get_parameter("load_shift").value
         if not isinstance(load_shift, bool):
             raise ParameterError(f"load_shift must be true or false, got {load_shift!r}")
