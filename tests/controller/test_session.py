@@ -339,5 +339,5 @@ def test_the_drivers_traction_demand_caps_every_schemes_command(scheme: str) -> 
     want = [10_000.0 * min(0.6, 3.0 * k * 1e-3) for k in range(400)]
     assert got == pytest.approx(want, abs=1e-6)
     assert plain[50:] == pytest.approx([10_000.0] * 350)  # fraction 1: the limit itself
-    with pytest.raises(ParameterError, match=r"traction_demand\.fractions must be in \[0, 1\]"):
+    with pytest.raises(ParameterError, match=r"traction_demand\.fractions must be finite and in \[0, 1\]"):
         ControllerSession(_values(**{"traction_demand.fractions": [1.5]}))

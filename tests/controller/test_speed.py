@@ -107,7 +107,7 @@ def test_the_traction_demand_scales_the_limit_the_pi_saturates_at() -> None:
         pi.limit_nm = 10_000.0 * demand.fraction(k * 1e-3)
         u = pi.step(50.0)  # far below the reference: saturated
         assert u == pytest.approx(10_000.0 * demand.fraction(k * 1e-3), abs=1e-9) and pi.saturated
-    with pytest.raises(ParameterError, match=r"traction_demand\.fractions must be in \[0, 1\]"):
+    with pytest.raises(ParameterError, match=r"traction_demand\.fractions must be finite and in \[0, 1\]"):
         TractionDemand((0.0,), (1.2,))
     with pytest.raises(ParameterError, match=r"traction_demand\.times_s must be finite and ascending"):
         TractionDemand((1.0, 0.0), (0.5, 0.5))

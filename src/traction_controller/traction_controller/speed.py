@@ -184,6 +184,27 @@ class StandardController:
         self.pi.reset()
 
 
+def _check_schedule(
+    prefix: str,
+    name: str,
+    times_s: tuple[float, ...],
+    values: tuple[float, ...],
+    bounds: tuple[float, float],
+    unit: str,
+) -> None:
+    """A piecewise-linear schedule's breakpoints: equally long and non-empty, ascending finite times, values in
+    ``bounds``; the ParameterError names ``<prefix>.times_s`` or ``<prefix>.<name>`` and the values."""
+    if len(times_s) != len(values) or not times_s:
+        raise ParameterError(
+            f"{prefix}.times_s and {prefix}.{name} must be equally long and non-empty, got {times_s!r}, {values!r}"
+        )
+    if any(b < a for a, b in itertools.pairwise(times_s)) or not all(map(math.isfinite, times_s)):
+        raise ParameterError(f"{prefix}.times_s must be finite and ascending, got {times_s!r}")
+    lo, hi = bounds
+    if any(not lo <= x <= hi for x in values):  # NaN fails too
+        raise ParameterError(f"{prefix}.{name} must be finite and in [{lo:g}, {hi:g}]{unit}, got {values!r}")
+
+
 @dataclass(frozen=True)
 class SlipReference:
     """Demanded slip over time, piecewise linear through ``(time_s, slip_m_s)`` points."""
@@ -192,16 +213,7 @@ class SlipReference:
     slips_m_s: tuple[float, ...] = (0.0, 0.75)
 
     def __post_init__(self) -> None:
-        t, s = self.times_s, self.slips_m_s
-        if len(t) != len(s) or not t:
-            raise ParameterError(
-                "slip_reference.times_s and slip_reference.slips_m_s must be equally long and non-empty, "
-                f"got {t!r}, {s!r}"
-            )
-        if any(b < a for a, b in itertools.pairwise(t)) or not all(map(math.isfinite, t)):
-            raise ParameterError(f"slip_reference.times_s must be finite and ascending, got {t!r}")
-        if any(not -5.0 <= x <= 5.0 for x in s):  # NaN fails too
-            raise ParameterError(f"slip_reference.slips_m_s must be finite and in [-5, 5] m/s, got {s!r}")
+        _check_schedule("slip_reference", "slips_m_s", self.times_s, self.slips_m_s, (-5.0, 5.0), " m/s")
 
     @classmethod
     def from_points(cls, points: Sequence[Sequence[float]]) -> SlipReference:
@@ -240,16 +252,9 @@ class TractionDemand:
     fractions: tuple[float, ...] = (1.0,)
 
     def __post_init__(self) -> None:
-        t, f = self.times_s, self.fractions
-        if len(t) != len(f) or not t:
-            raise ParameterError(
-                "traction_demand.times_s and traction_demand.fractions must be equally long and non-empty, "
-                f"got {t!r}, {f!r}"
-            )
-        if any(b < a for a, b in itertools.pairwise(t)) or not all(map(math.isfinite, t)):
-            raise ParameterError(f"traction_demand.times_s must be finite and ascending, got {t!r}")
-        if any(not 0.0 <= x <= 1.0 for x in f):  # NaN fails too
-            raise ParameterError(f"traction_demand.fractions must be in [0, 1] (of torque_limit_nm), got {f!r}")
+        _check_schedule(
+            "traction_demand", "fractions", self.times_s, self.fractions, (0.0, 1.0), " (of torque_limit_nm)"
+        )
 
     @property
     def full(self) -> bool:

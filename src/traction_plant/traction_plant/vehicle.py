@@ -97,6 +97,10 @@ class VehicleParameters:
         Distance between neighbouring bogie pivots, m.
     bogie_wheelbase_m
         Distance between the outer axles of a bogie, m.
+    machine_slip_frequency_hz, machine_pole_pairs
+        The traction motors' rotor frequency at the starting torque and their pole pairs: the slope of the
+        torque-slip characteristic that shares a group's torque between its machines
+        (:meth:`machine_slope_nms_per_rad`). Assumptions (the seed gives neither): 1.5 Hz, 2.
     """
 
     name: str
@@ -111,6 +115,8 @@ class VehicleParameters:
     pivot_height_m: float
     pivot_spacing_m: float
     bogie_wheelbase_m: float
+    machine_slip_frequency_hz: float = 1.5
+    machine_pole_pairs: int = 2
 
     def __post_init__(self) -> None:
         where = f"VehicleParameters({self.name!r})"
@@ -129,12 +135,16 @@ class VehicleParameters:
             "pivot_height_m",
             "pivot_spacing_m",
             "bogie_wheelbase_m",
+            "machine_slip_frequency_hz",
         ):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ParameterError(f"{where}.{name} must be a positive number, got {value!r}")
         if not isinstance(self.control, AxleControl):
             raise ParameterError(f"{where}.control must be an AxleControl, got {self.control!r}")
+        pole_pairs = self.machine_pole_pairs
+        if isinstance(pole_pairs, bool) or not isinstance(pole_pairs, int) or not 1 <= pole_pairs <= 12:
+            raise ParameterError(f"{where}.machine_pole_pairs must be an int in [1, 12], got {pole_pairs!r}")
         if not isinstance(self.axles_per_bogie, int) or self.axles_per_bogie < 1:
             raise ParameterError(f"{where}.axles_per_bogie must be a positive int, got {self.axles_per_bogie!r}")
         if self.n_axles % self.axles_per_bogie:
@@ -176,6 +186,14 @@ class VehicleParameters:
     def locomotive_mass_kg(self) -> float:
         """``n_axles`` times the axle load, kg."""
         return self.n_axles * self.axle_load_t * 1000.0
+
+    def machine_slope_nms_per_rad(self, drivetrain: DriveTrainParameters) -> float:
+        """``k_s = T_max p / (2 pi f_slip)``: the slope ``-dT/domega_m`` of a machine's linear torque-slip range
+        at one stator frequency, at the motor shaft, N*m*s/rad, with ``T_max`` the starting torque
+        (:func:`starting_motor_torque_nm`): on one inverter the faster machine gives that much less torque
+        (:class:`~traction_plant.inverter_groups.InverterGroups`)."""
+        rated = starting_motor_torque_nm(self, drivetrain)
+        return rated * self.machine_pole_pairs / (2.0 * math.pi * self.machine_slip_frequency_hz)
 
     def pivot_positions_m(self) -> FloatArray:
         """``x_b``: the pivots from the body's centre, the leading bogie first (forward > 0), m."""

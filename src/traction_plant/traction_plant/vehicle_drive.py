@@ -9,6 +9,11 @@ command of step k has arrived** (one ``/clock`` for the vehicle; an axle whose c
 whole train, as a lockstep run must). A command of an axle that has already answered step k is a duplicate if
 it repeats the torque and a conflict (a second commander) if it does not.
 
+Under group axle control (Sec. 2.1.1, Fig. 2.8) the commands are the inverters': each group ``g`` speaks the
+contract under ``/group<g>/`` (its feedback the mean of its machines', :class:`InverterGroups`), its one
+torque reference shared by the machines' torque-slip slope; the lockstep waits for every group. Individual
+control is the case of one axle per group, under ``/axle<i>/``.
+
 Real time (each inverter on its own wall-clock watchdog) is not offered for a vehicle: the node refuses it at
 configure with that reason.
 """
@@ -23,9 +28,10 @@ import numpy as np
 from traction_contract.errors import ParameterError
 from traction_plant.config import PlantMode, PlantNodeSettings
 from traction_plant.drive import DriveIO, DriveSession
+from traction_plant.inverter_groups import InverterGroups
 from traction_plant.lockstep import Decision, Lockstep, ramp_toward_zero
 from traction_plant.simulation import PlantConfig
-from traction_plant.vehicle import RailConditions, VehicleParameters, VehicleSimulator
+from traction_plant.vehicle import AxleControl, RailConditions, VehicleParameters, VehicleSimulator
 from traction_runtime.authority import (
     NAME_WAIT_S,
     CommandAuthority,
@@ -40,6 +46,19 @@ from traction_runtime.findings import Finding
 def axle_namespace(axle: int) -> str:
     """The namespace of axle ``axle`` (1-based): ``/axle1``, the leading axle, ... (the README's contract)."""
     return f"/axle{axle}"
+
+
+def group_namespace(group: int) -> str:
+    """The namespace of inverter group ``group`` (1-based) under group axle control: ``/group1``, ..."""
+    return f"/group{group}"
+
+
+def command_namespaces(vehicle: VehicleParameters) -> list[str]:
+    """Where the vehicle's commands come from: each axle's namespace under individual control, each inverter
+    group's under group control (the control units' namespaces)."""
+    if vehicle.control is AxleControl.GROUP:
+        return [group_namespace(g) for g in range(1, len(vehicle.groups) + 1)]
+    return [axle_namespace(i) for i in range(1, vehicle.n_axles + 1)]
 
 
 class VehicleDriveSession(DriveSession):
@@ -80,13 +99,18 @@ class VehicleDriveSession(DriveSession):
         self.vehicle_sim = VehicleSimulator(vehicle, cfg, rail, load_shift)
         super().__init__(self.vehicle_sim.cfg, settings, now_s)
         self.vehicle = vehicle
-        n = vehicle.n_axles
-        self.locksteps = [Lockstep() for _ in range(n)]
-        self.authorities = [CommandAuthority(f"{axle_namespace(i + 1)}/drive/torque_command") for i in range(n)]
-        #: the torque each axle applies in the current period, N*m
+        self.inverters = InverterGroups(vehicle.groups, vehicle.machine_slope_nms_per_rad(self.cfg.drivetrain))
+        #: the control units' namespaces, one per command channel (:func:`command_namespaces`)
+        self.namespaces = command_namespaces(vehicle)
+        n, c = vehicle.n_axles, len(self.namespaces)
+        self.locksteps = [Lockstep() for _ in range(c)]
+        self.authorities = [CommandAuthority(f"{ns}/drive/torque_command") for ns in self.namespaces]
+        #: the torque reference of each channel (an axle, or an inverter group) in the current period, N*m
+        self.applied_channels_nm = np.zeros(c)
+        #: the torque each axle applies in the current period (the group's, shared by its machines), N*m
         self.applied_axles_nm = np.zeros(n)
-        self._answered = np.zeros(n, dtype=bool)  # the axle's command of the current step has arrived
-        self.held_steps = 0  # commands that waited for another axle's
+        self._answered = np.zeros(c, dtype=bool)  # the channel's command of the current step has arrived
+        self.held_steps = 0  # commands that waited for another channel's
 
     def _make_simulator(self, cfg: PlantConfig) -> Any:
         """The vehicle's simulator, built before the session (its ``step_index`` is the run's step; a
@@ -98,35 +122,39 @@ class VehicleDriveSession(DriveSession):
         """The vehicle's driven axles."""
         return self.vehicle.n_axles
 
+    @property
+    def n_channels(self) -> int:
+        """The command channels: the axles under individual control, the inverter groups under group control."""
+        return len(self.namespaces)
+
     def activate(self, now_s: float, command_topic: str = "") -> None:
-        """The node was activated: the start timeout counts from here; every axle's command authority takes
-        the next sole publisher of its ``/axle<i>/drive/torque_command``."""
-        super().activate(now_s, command_topic or f"{axle_namespace(1)}/drive/torque_command")
-        self.authorities = [
-            CommandAuthority(f"{axle_namespace(i + 1)}/drive/torque_command") for i in range(self.n_axles)
-        ]
+        """The node was activated: the start timeout counts from here; every channel's command authority takes
+        the next sole publisher of its ``<namespace>/drive/torque_command``."""
+        super().activate(now_s, command_topic or f"{self.namespaces[0]}/drive/torque_command")
+        self.authorities = [CommandAuthority(f"{ns}/drive/torque_command") for ns in self.namespaces]
 
     def commanders(self) -> str:
-        """Every axle's command source, named for the logs (``axle 1: /axle1/controller, ...``)."""
+        """Every channel's command source, named for the logs (``/axle1: /axle1/controller, ...``)."""
         return ", ".join(
-            f"axle {i}: {describe([a.authorised] if a.authorised else [])}"
-            for i, a in enumerate(self.authorities, start=1)
+            f"{ns}: {describe([a.authorised] if a.authorised else [])}"
+            for ns, a in zip(self.namespaces, self.authorities, strict=True)
         )
 
     # --- commands --------------------------------------------------------------------------------
     def command(self, command_step: int, torque_nm: float, now_s: float) -> tuple[Decision, str]:
-        """A vehicle has no single command: :meth:`axle_command` takes each axle's."""
-        raise TypeError("VehicleDriveSession.command: use axle_command(axle, step, torque_nm, now_s)")
+        """A vehicle has no single command: :meth:`channel_command` takes each axle's or group's."""
+        raise TypeError("VehicleDriveSession.command: use channel_command(channel, step, torque_nm, now_s)")
 
-    def axle_command(self, axle: int, command_step: int, torque_nm: float, now_s: float) -> tuple[Decision, str]:
-        """Axle ``axle``'s (1-based) ``drive/torque_command``. ``APPLY``: every axle has answered the current step
-        and the vehicle advanced one period (the caller publishes); ``IGNORED`` with an empty reason: this axle's
-        command is taken and waits for the others'; a fault decision is to be passed to :meth:`fail`."""
+    def channel_command(self, channel: int, command_step: int, torque_nm: float, now_s: float) -> tuple[Decision, str]:
+        """Channel ``channel``'s (1-based: an axle, or an inverter group) ``drive/torque_command``. ``APPLY``:
+        every channel has answered the current step and the vehicle advanced one period (the caller publishes);
+        ``IGNORED`` with an empty reason: this command is taken and waits for the others'; a fault decision is
+        to be passed to :meth:`fail`."""
         if self.done or self.fault:
             return Decision.IGNORED, "no command is applied (run over, or a fault)"
         if not self.started:
             return Decision.IGNORED, "lockstep not started"
-        i, step, where = axle - 1, self.step, f"axle {axle}"
+        i, step, where = channel - 1, self.step, self.namespaces[channel - 1]
         lock = self.locksteps[i]
         if self._answered[i] and command_step == step:
             conflict = conflicting_command(command_step, lock.applied_nm, torque_nm)
@@ -138,30 +166,36 @@ class VehicleDriveSession(DriveSession):
         if decision is not Decision.APPLY:
             return decision, f"{where}: {reason}"
         self._answered[i] = True
-        self.applied_axles_nm[i] = lock.applied_nm
+        self.applied_channels_nm[i] = lock.applied_nm
         if not self._answered.all():
             self.held_steps += 1
             return Decision.IGNORED, ""
         self._answered[:] = False
-        self.applied_nm = float(self.applied_axles_nm.mean())
-        self.vehicle_sim.advance(self.applied_axles_nm)
+        self._advance()
         return Decision.APPLY, ""
 
-    def on_axle_command(self, axle: int, command_step: int, torque_nm: float, now_s: float, io: DriveIO) -> None:
-        """Act on :meth:`axle_command` as :meth:`DriveSession.on_command` does for one drive."""
-        decision, reason = self.axle_command(axle, command_step, torque_nm, now_s)
+    def _advance(self) -> None:
+        """One period with the channels' references, each group's shared by its machines' slope."""
+        sim = self.vehicle_sim
+        motors = sim.z[:, self.cfg.drivetrain.motor - 1]
+        self.inverters.split(self.applied_channels_nm, motors, self.applied_axles_nm)
+        self.applied_nm = float(self.applied_axles_nm.mean())
+        sim.advance(self.applied_axles_nm)
+
+    def on_channel_command(self, channel: int, command_step: int, torque_nm: float, now_s: float, io: DriveIO) -> None:
+        """Act on :meth:`channel_command` as :meth:`DriveSession.on_command` does for one drive."""
+        decision, reason = self.channel_command(channel, command_step, torque_nm, now_s)
         self.act_on(decision, reason, now_s, io)
 
     def ramp(self, publish: Callable[[], object]) -> int:
-        """Advance with every axle's applied torque ramped to zero at ``watchdog.ramp_nm_per_s``, calling
+        """Advance with every channel's torque reference ramped to zero at ``watchdog.ramp_nm_per_s``, calling
         ``publish`` after each step; returns the number of steps (a fault, a deactivation during the run)."""
         rate, dt, steps = self.settings.watchdog_ramp_nm_per_s, self.cfg.dt_s, 0
-        applied = self.applied_axles_nm
+        applied = self.applied_channels_nm
         while np.any(applied != 0.0):
-            for i in range(self.n_axles):
+            for i in range(self.n_channels):
                 applied[i] = ramp_toward_zero(float(applied[i]), rate, dt)
-            self.applied_nm = float(applied.mean())
-            self.vehicle_sim.advance(applied)
+            self._advance()
             publish()
             steps += 1
         self._answered[:] = False
@@ -172,12 +206,12 @@ class VehicleDriveSession(DriveSession):
 
     # --- authority --------------------------------------------------------------------------------
     def check_authorities(self, commanders: Sequence[Sequence[Endpoint]], now_s: float) -> str | None:
-        """:meth:`DriveSession.check_authority` for every axle's command topic (``commanders[i]``: the publishers
-        of axle ``i + 1``'s); the fault message names the axle."""
+        """:meth:`DriveSession.check_authority` for every channel's command topic (``commanders[i]``: the
+        publishers of channel ``i + 1``'s); the fault message names the channel's namespace."""
         problems = []
         for i, pubs in enumerate(commanders):
             if (problem := self.authorities[i].check(pubs)) is not None:
-                problems.append((i + 1, problem, pubs))
+                problems.append((self.namespaces[i], problem, pubs))
         if not problems and self.conflict is None:
             return None
         if self.authority_fault_since_s is None:
@@ -187,7 +221,7 @@ class VehicleDriveSession(DriveSession):
             return f"command authority: {self.conflict}" if waited else None
         if not all(names_known(p) for _, _, p in problems) and not waited:
             return None
-        text = "; ".join(f"axle {axle}: {problem}" for axle, problem, _ in problems)
+        text = "; ".join(f"{ns}: {problem}" for ns, problem, _ in problems)
         return f"command authority: {text}" + (f"; {self.conflict}" if self.conflict else "")
 
     # --- what the node reports -----------------------------------------------------------------------
@@ -198,6 +232,7 @@ class VehicleDriveSession(DriveSession):
         values = dict(f.values)
         values.update(
             axles=self.n_axles,
+            control=self.vehicle.control.value,
             applied_torques_nm=" ".join(f"{t:.1f}" for t in self.applied_axles_nm),
             stale_commands=sum(lock.duplicates for lock in self.locksteps),
         )
@@ -205,7 +240,13 @@ class VehicleDriveSession(DriveSession):
 
     def summary(self) -> dict[str, object]:
         """:meth:`DriveSession.summary` and the vehicle: its name and axles."""
-        return {**super().summary(), "vehicle": self.vehicle.name, "axles": self.n_axles}
+        return {
+            **super().summary(),
+            "vehicle": self.vehicle.name,
+            "axles": self.n_axles,
+            "control": self.vehicle.control.value,
+            "command_namespaces": list(self.namespaces),
+        }
 
     def traction(self) -> tuple[float, float, float]:
         """The vehicle's tractive effort demanded (``sum T*_i i_g / r_w``), applied (``sum F_i``) and available

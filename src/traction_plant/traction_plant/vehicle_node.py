@@ -1,10 +1,14 @@
 """Vehicle plant node: the rclpy adapter of :class:`traction_plant.vehicle_drive.VehicleDriveSession`.
 
-One node (``plant``) for a locomotive's simulated drives on one train. Each axle ``i`` (1 leading) speaks the
-per-axle contract under ``/axle<i>/`` - ``drive/feedback``, ``vehicle/speed``, ``plant/state``, ``drive/info``
-out, ``drive/torque_command`` in - so that its control unit, simulated or a real inverter's, is the one-axle
-graph's. The vehicle adds one ``/clock`` (lockstep: step k advances when every axle's command of step k has
-arrived) and ``vehicle/traction`` (the tractive effort demanded, applied and available, the axle loads).
+One node (``plant``) for a locomotive's simulated drives on one train. Under individual axle control each axle
+``i`` (1 leading) speaks the per-axle contract under ``/axle<i>/`` - ``drive/feedback``, ``vehicle/speed``,
+``plant/state``, ``drive/info`` out, ``drive/torque_command`` in - so that its control unit, simulated or a real
+inverter's, is the one-axle graph's. Under group axle control each inverter group ``g`` speaks it under
+``/group<g>/`` (``drive/feedback`` the mean of its machines', one ``drive/torque_command`` shared by their
+torque-slip slope: :mod:`traction_plant.inverter_groups`) and each axle still publishes its
+``/axle<i>/plant/state``. The vehicle adds one ``/clock`` (lockstep: step k advances when every channel's
+command of step k has arrived) and ``vehicle/traction`` (the tractive effort demanded, applied and available,
+the axle loads).
 ``python -m traction_plant.vehicle_node --ros-args -p vehicle:=bobo_eurosprinter``.
 """
 
@@ -15,7 +19,7 @@ import time
 from typing import Any
 
 from std_msgs.msg import Header
-from traction_msgs.msg import TorqueCommand, VehicleTraction
+from traction_msgs.msg import DriveFeedback, TorqueCommand, VehicleSpeed, VehicleTraction
 
 import traction_contract as tc
 from traction_contract import convert
@@ -66,7 +70,12 @@ def vehicle_parameter_table() -> dict[str, tuple[Any, str]]:
 
 def axle_topic(topic: tc.Topic, axle: int) -> tc.Topic:
     """The contract topic ``topic`` of axle ``axle``: ``/axle<i>/drive/feedback``, ..."""
-    return tc.Topic(topic.resolve(axle_namespace(axle)), topic.type_name, topic.control_rate, topic.latched)
+    return namespaced(topic, axle_namespace(axle))
+
+
+def namespaced(topic: tc.Topic, namespace: str) -> tc.Topic:
+    """The contract topic ``topic`` under ``namespace``: ``/group1/drive/feedback``, ..."""
+    return tc.Topic(topic.resolve(namespace), topic.type_name, topic.control_rate, topic.latched)
 
 
 class VehiclePlantNode(ManagedNode[VehicleDriveSession]):
@@ -103,22 +112,26 @@ class VehiclePlantNode(ManagedNode[VehicleDriveSession]):
         n_in, n_sh = len(s.cfg.drivetrain.inertia_names), len(s.cfg.drivetrain.shaft_names)
         axles = range(1, vehicle.n_axles + 1)
         self._msgs = [convert.DriveMessages(n_in, n_sh) for _ in axles]
+        channels = s.namespaces
+        #: under group control each group's own feedback and speed messages (filled in place every step)
+        self._grouped = not s.inverters.individual
+        self._group_msgs = [(DriveFeedback(), VehicleSpeed()) for _ in channels] if self._grouped else []
         self.pub_clock = self.publisher(tc.CLOCK)
-        self.pub_feedback = [self.publisher(axle_topic(tc.DRIVE_FEEDBACK, i)) for i in axles]
-        self.pub_speed = [self.publisher(axle_topic(tc.VEHICLE_SPEED, i)) for i in axles]
+        self.pub_feedback = [self.publisher(namespaced(tc.DRIVE_FEEDBACK, ns)) for ns in channels]
+        self.pub_speed = [self.publisher(namespaced(tc.VEHICLE_SPEED, ns)) for ns in channels]
         self.pub_state = [self.publisher(axle_topic(tc.PLANT_STATE, i)) for i in axles]
-        self.pub_info = [self.publisher(axle_topic(tc.DRIVE_INFO, i)) for i in axles]
+        self.pub_info = [self.publisher(namespaced(tc.DRIVE_INFO, ns)) for ns in channels]
         self.pub_traction = self.publisher(tc.VEHICLE_TRACTION)
         self._traction = VehicleTraction()
         self.create_diagnostics()
         self.sub_command = [
             self.follow(
-                axle_topic(tc.TORQUE_COMMAND, i),
-                self._on_command_of(i),
+                namespaced(tc.TORQUE_COMMAND, ns),
+                self._on_command_of(c, ns),
                 tc.COMMAND_SUB_QOS.depth,
                 decode=Decode.SCALARS,
             )
-            for i in axles
+            for c, ns in enumerate(channels, start=1)
         ]
         self.timer(0.02, self._watch)
         self.timer(1.0, self.report_health, active_only=False)
@@ -149,9 +162,10 @@ class VehiclePlantNode(ManagedNode[VehicleDriveSession]):
         sim, stamp_ns = s.vehicle_sim, s.stamp_ns
         for i, msgs in enumerate(self._msgs):  # reused: filled in place
             msgs.fill(sim.outputs(i + 1), stamp_ns)
-        for i, msgs in enumerate(self._msgs):  # every control unit's inputs first, then the passive readers'
-            self.pub_speed[i].publish(msgs.speed)
-            self.pub_feedback[i].publish(msgs.feedback)
+        inputs = self._group_inputs() if self._grouped else [(m.feedback, m.speed) for m in self._msgs]
+        for c, (feedback, speed) in enumerate(inputs):  # every control unit's inputs first, then the others'
+            self.pub_speed[c].publish(speed)
+            self.pub_feedback[c].publish(feedback)
         s.published(time.monotonic())
         self.pub_clock.publish(self._msgs[0].clock)
         for i, msgs in enumerate(self._msgs):
@@ -163,6 +177,19 @@ class VehiclePlantNode(ManagedNode[VehicleDriveSession]):
         t.axle_loads_n = sim.axle_loads_n.tolist()
         t.axle_tractive_forces_n = sim.current_tractive_forces_n.tolist()
         self.pub_traction.publish(t)
+
+    def _group_inputs(self) -> list[tuple[DriveFeedback, VehicleSpeed]]:
+        """Each inverter group's feedback (the mean of its machines' measured speeds and torque estimates) and
+        the train's speed, stamped as the axles' messages of this step."""
+        first = self._msgs[0]
+        for members, (feedback, speed) in zip(self.configured_session.inverters.groups, self._group_msgs, strict=True):
+            m = [self._msgs[a - 1].feedback for a in members]
+            feedback.header.stamp, feedback.step = first.feedback.header.stamp, first.feedback.step
+            feedback.motor_speed_rad_s = sum(f.motor_speed_rad_s for f in m) / len(m)
+            feedback.electromagnetic_torque_nm = sum(f.electromagnetic_torque_nm for f in m) / len(m)
+            speed.header.stamp, speed.step = first.speed.header.stamp, first.speed.step
+            speed.speed_m_s, speed.acceleration_m_s2 = first.speed.speed_m_s, first.speed.acceleration_m_s2
+        return self._group_msgs
 
     def report_health(self) -> None:
         self.publish_health(self._header().stamp)
@@ -176,12 +203,12 @@ class VehiclePlantNode(ManagedNode[VehicleDriveSession]):
     def _header(self) -> Header:
         return Header(stamp=convert.stamp(self.configured_session.stamp_ns))
 
-    def _on_command_of(self, axle: int) -> Any:
+    def _on_command_of(self, channel: int, namespace: str) -> Any:
         def on_command(msg: TorqueCommand) -> None:
             s = self.configured_session
-            s.on_axle_command(axle, int(msg.step), float(msg.torque_reference_nm), time.monotonic(), self)
+            s.on_channel_command(channel, int(msg.step), float(msg.torque_reference_nm), time.monotonic(), self)
 
-        on_command.__name__ = f"on_command_axle{axle}"
+        on_command.__name__ = f"on_command_{namespace.strip('/')}"
         return on_command
 
     def _watch(self) -> None:
@@ -195,24 +222,27 @@ class VehiclePlantNode(ManagedNode[VehicleDriveSession]):
         try:
             if s.started:
                 return s.check_timeout(now)
-            per_axle = [
+            states = [pub.get_subscription_count() for pub in self.pub_state]
+            per_channel = [
                 (
                     self.pub_clock.get_subscription_count(),
-                    self.pub_feedback[i].get_subscription_count(),
-                    self.pub_speed[i].get_subscription_count(),
-                    self.pub_state[i].get_subscription_count(),
-                    self.sub_command[i].publisher_count,
+                    self.pub_feedback[c].get_subscription_count(),
+                    self.pub_speed[c].get_subscription_count(),
+                    min(states[a - 1] for a in members),
+                    self.sub_command[c].publisher_count,
                 )
-                for i in range(s.n_axles)
+                for c, members in enumerate(s.inverters.groups)
             ]
-            matched = all(s.readers_matched(*counts) for counts in per_axle)
+            matched = all(s.readers_matched(*counts) for counts in per_channel)
             me, domain = self.get_fully_qualified_name(), self.context.get_domain_id()
             clocks = lambda: endpoints_of(self, self.pub_clock.topic_name)  # noqa: E731
             started = s.try_start(now, matched, clocks, me, domain)
         except TractionError as exc:
             return s.on_fault(str(exc), self)
         if started is not None:
-            self.get_logger().info(f"{started} ({s.n_axles} axles of {s.vehicle.name})")
+            self.get_logger().info(
+                f"{started} ({s.n_axles} axles of {s.vehicle.name}, {s.vehicle.control.value} control)"
+            )
             self.publish_step()
 
 

@@ -16,8 +16,13 @@ def build(p: argparse.ArgumentParser) -> None:
     p.add_argument("--vehicle", default="bobobo_japanese", metavar="NAME|PATH", help="sets the wheel load and rating")
     p.add_argument("--drivetrain", default=None, metavar="NAME|PATH", help="default: the vehicle's drives")
     p.add_argument("--scheme", default="standard", choices=names, help="the group's controller, on the mean feedback")
-    p.add_argument("--slip-frequency-hz", type=float, default=1.5, help="the machines' rotor frequency at rated torque")
-    p.add_argument("--pole-pairs", type=int, default=2, help="the machines' pole pairs")
+    p.add_argument(
+        "--slip-frequency-hz",
+        type=float,
+        default=None,
+        help="the machines' rotor frequency at rated torque (default: the vehicle file's)",
+    )
+    p.add_argument("--pole-pairs", type=int, default=None, help="the machines' pole pairs (the vehicle's)")
     p.add_argument("--target", default="III", metavar="CURVE|S_PER_M", help="gradient the group must hold (I, II, III)")
     p.add_argument("--json", action="store_true", help="print a JSON object")
 
@@ -49,17 +54,18 @@ def run(args: argparse.Namespace) -> int:
     from traction_controller.schemes import lookup
     from traction_controller.speed import PIParameters
     from traction_controller.tuning import design_model_for
-    from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
+    from traction_plant.drivetrain import DriveTrainParameters
     from traction_plant.params_io import load_drivetrain
-    from traction_plant.vehicle import load_vehicle
+    from traction_plant.vehicle import load_vehicle, starting_motor_torque_nm
 
     target = _target_s_m(args.target)
     vehicle = load_vehicle(args.vehicle)
     params = load_drivetrain(args.drivetrain or vehicle.drivetrains[0])
     train = vehicle.train(train_mass_kg=10 * vehicle.locomotive_mass_kg)
-    gear = DriveTrain(params).gear_ratio()
-    rated_nm = vehicle.starting_tractive_effort_kn * 1e3 * params.wheel_radius_m / (vehicle.n_axles * gear)
-    machines = MachinePair.from_rating(rated_nm, args.slip_frequency_hz, args.pole_pairs)
+    rated_nm = starting_motor_torque_nm(vehicle, params)
+    slip_hz = vehicle.machine_slip_frequency_hz if args.slip_frequency_hz is None else args.slip_frequency_hz
+    pole_pairs = vehicle.machine_pole_pairs if args.pole_pairs is None else args.pole_pairs
+    machines = MachinePair.from_rating(rated_nm, slip_hz, pole_pairs)
     entry = lookup(args.scheme)
     pi = PIParameters()
     model = design_model_for(params)

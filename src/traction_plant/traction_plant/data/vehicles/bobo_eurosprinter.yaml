@@ -20,3 +20,6 @@ coupler_height_m: 1.06
 pivot_height_m: 0.45
 pivot_spacing_m: 9.9
 bogie_wheelbase_m: 3.0
+# the machines' torque-slip slope (used only when an inverter drives two of them: not under individual control)
+machine_slip_frequency_hz: 1.5
+machine_pole_pairs: 2

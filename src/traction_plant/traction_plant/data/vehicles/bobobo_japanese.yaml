@@ -24,3 +24,6 @@ coupler_height_m: 0.88
 pivot_height_m: 0.6
 pivot_spacing_m: 6.4
 bogie_wheelbase_m: 2.5
+# the machines' torque-slip slope shares each group's torque (assumptions: the seed gives neither)
+machine_slip_frequency_hz: 1.5
+machine_pole_pairs: 2
