@@ -24,6 +24,8 @@ def test_the_shipped_graph_files_load_and_describe_the_shapes() -> None:
         "onboard_split",
         "one_per_node",
         "vehicle_embedded",
+        "vehicle_group_embedded",
+        "vehicle_group_onboard",
         "vehicle_onboard",
     ]
     # the onboard shape without its drive: an external drive's control unit, the monitor on the virtual sensors
@@ -73,6 +75,32 @@ def test_a_vehicle_graph_expands_to_every_axle_of_the_vehicle() -> None:
         load_graph("onboard").for_vehicle(4)
 
 
+def test_a_group_graph_expands_to_a_controller_per_inverter_and_a_monitor_per_axle() -> None:
+    """Group axle control: per_group processes and nodes once per inverter group in /group<g>; each axle's
+    monitor on its drive-train state; no estimator. A group graph refuses an individually controlled vehicle
+    and an individual graph a group-controlled one, naming the graphs to use."""
+    onboard = load_graph("vehicle_group_onboard").for_vehicle(6, 3)
+    shape = {p.name: [n.label for n in p.nodes] for p in onboard.processes}
+    assert list(shape) == ["drive", "control_unit_group1", "control_unit_group2", "control_unit_group3", "diagnostics"]
+    assert shape["control_unit_group2"] == ["group2/controller"]
+    assert shape["diagnostics"] == [f"axle{i}/monitor" for i in range(1, 7)] + ["recorder"]
+    monitors = [n for _, n in onboard.nodes() if n.kind == "monitor"]
+    assert {n.parameters["source"] for n in monitors} == {"plant"}
+    embedded = load_graph("vehicle_group_embedded").for_vehicle(6, 3)
+    assert sorted(n.label for _, n in embedded.nodes() if n.kind == "controller") == [
+        "group1/controller",
+        "group2/controller",
+        "group3/controller",
+    ]
+    assert not any(n.kind == "estimator" for _, n in embedded.nodes())
+    with pytest.raises(
+        GraphFileError,
+        match=r"vehicle_onboard.yaml: a graph for individual axle control, and the "
+        r"vehicle has group axle control: use vehicle_group_embedded, vehicle_group_onboard",
+    ):
+        load_graph("vehicle_onboard").for_vehicle(6, 3)
+
+
 @pytest.mark.parametrize(
     ("nodes", "message"),
     [
@@ -93,9 +121,22 @@ def test_a_vehicle_graph_expands_to_every_axle_of_the_vehicle() -> None:
             r"nodes a vehicle run does not drive: monitor in /",
         ),
         ([{"node": "monitor", "per_axle": "yes"}], r"nodes\[0\].per_axle must be true or false, got 'yes'"),
-        ([{"node": "monitor", "per_axle": True, "namespace": "/axle9"}], r"a per_axle node is placed in /axle<i>"),
+        ([{"node": "monitor", "per_axle": True, "namespace": "/axle9"}], r"a per_axle or per_group node is placed"),
+        ([{"node": "monitor", "per_axle": True, "per_group": True}], r"per_axle and per_group exclude each other"),
+        (
+            ["recorder", {"node": "monitor", "per_axle": True}, {"node": "controller", "per_group": True}, "vehicle"],
+            r"a graph for group axle control, and the vehicle has individual axle control: use vehicle_embedded",
+        ),
     ],
-    ids=["missing-kind", "two-vehicles", "a-monitor-of-no-axle", "per-axle-not-bool", "per-axle-namespace"],
+    ids=[
+        "missing-kind",
+        "two-vehicles",
+        "a-monitor-of-no-axle",
+        "per-axle-not-bool",
+        "per-axle-namespace",
+        "both-repeats",
+        "group-graph-individual-vehicle",
+    ],
 )
 def test_a_vehicle_graph_that_cannot_drive_the_vehicle_is_refused_by_name(
     tmp_path: Path, nodes: list[object], message: str

@@ -31,11 +31,13 @@ of a real-time priority, no privilege needed), ``cpu_affinity`` (CPU numbers),
 ``in_run`` (true: hosted in the ``traction run`` process itself, managed by
 direct calls - the ``embedded`` shape; at most one such process), ``per_axle``
 (a vehicle graph: the process once per axle, ``<name>_axle<i>``, its nodes in
-``/axle<i>``). A **node**:
+``/axle<i>``), ``per_group`` (the same once per inverter group of a vehicle under group axle control,
+``<name>_group<g>`` in ``/group<g>``). A **node**:
 ``node`` (its kind: ``plant``, ``estimator``, ``controller``, ``monitor``,
 ``recorder``, or ``vehicle``: a locomotive's drives, :mod:`traction_plant.vehicle_node`),
 ``name`` (default the kind, ``plant`` for a vehicle; unique within its namespace),
-``per_axle`` (a vehicle graph: the node once per axle in ``/axle<i>``),
+``per_axle`` (a vehicle graph: the node once per axle in ``/axle<i>``), ``per_group`` (once per inverter
+group in ``/group<g>``: a group-controlled vehicle's control units),
 ``namespace`` (default: the run's ``--namespace``), ``parameters`` (a
 mapping, applied over what the run's scenario sets) and ``parameter_file`` (a
 ROS parameter file, relative to the graph file; its values come before
@@ -70,12 +72,16 @@ KINDS: dict[str, tuple[str, str]] = {
 #: the kinds of a vehicle graph's axle: one node of each per axle (``per_axle``)
 AXLE_KINDS = ("estimator", "controller", "monitor")
 TOP_KEYS = {"schema_version", "name", "description", "processes"}
-PROCESS_KEYS = {"name", "nodes", "nice", "policy", "cpu_affinity", "in_run", "executor", "per_axle"}
+PROCESS_KEYS = {"name", "nodes", "nice", "policy", "cpu_affinity", "in_run", "executor", "per_axle", "per_group"}
 #: a process's scheduling policy: ``normal`` (SCHED_OTHER) or ``idle`` (SCHED_IDLE)
 POLICIES = ("normal", "idle")
 #: ``executor`` of a process: every node on one (``shared``) or each on its own thread (``per_node``)
 EXECUTOR_MODES = ("shared", "per_node")
-NODE_KEYS = {"node", "name", "namespace", "parameters", "parameter_file", "per_axle"}
+NODE_KEYS = {"node", "name", "namespace", "parameters", "parameter_file", "per_axle", "per_group"}
+#: the kinds of a group-controlled vehicle: a controller per inverter group, a monitor per axle (no estimator:
+#: one stator voltage system for two machines gets no anti-vibration control, Sec. 2.1.1)
+GROUP_KINDS = ("controller",)
+GROUP_AXLE_KINDS = ("monitor",)
 
 
 class GraphFileError(ParameterError):
@@ -92,6 +98,7 @@ class NodeSpec:
     parameters: dict[str, Any] = field(default_factory=dict)
     parameter_file: Path | None = None
     per_axle: bool = False
+    per_group: bool = False
 
     @property
     def label(self) -> str:
@@ -119,6 +126,7 @@ class ProcessSpec:
     executor: str = "shared"
     policy: str = "normal"
     per_axle: bool = False
+    per_group: bool = False
 
 
 @dataclass(frozen=True)
@@ -185,34 +193,60 @@ class GraphSpec:
     @property
     def is_vehicle(self) -> bool:
         """A locomotive's graph: a ``vehicle`` node, or nodes and processes repeated ``per_axle``."""
-        return any(n.kind == "vehicle" or n.per_axle or p.per_axle for p, n in self.nodes())
+        return any(
+            n.kind == "vehicle" or n.per_axle or p.per_axle or n.per_group or p.per_group for p, n in self.nodes()
+        )
 
-    def for_vehicle(self, n_axles: int) -> GraphSpec:
-        """The graph of a vehicle of ``n_axles`` axles: every ``per_axle`` process once per axle (named
+    @property
+    def group_control(self) -> bool:
+        """A graph for a vehicle under group axle control: nodes or processes repeated ``per_group``."""
+        return any(n.per_group or p.per_group for p, n in self.nodes())
+
+    def for_vehicle(self, n_axles: int, n_groups: int = 0) -> GraphSpec:
+        """The graph of a vehicle of ``n_axles`` axles (and ``n_groups`` inverter groups under group axle
+        control, 0 under individual control): every ``per_axle`` process once per axle (named
         ``<name>_axle<i>``, its nodes in ``/axle<i>``), every ``per_axle`` node of a shared process once per
-        axle in ``/axle<i>``; checked to hold one vehicle node, one recorder and each axle's estimator,
-        controller and monitor exactly once (a :class:`GraphFileError` says what is missing or doubled)."""
+        axle in ``/axle<i>``, and ``per_group`` alike in ``/group<g>``; checked to hold one vehicle node, one
+        recorder and each axle's estimator, controller and monitor exactly once - under group control each
+        group's controller and each axle's monitor (a :class:`GraphFileError` says what is missing or doubled)."""
         where = str(self.path or self.name)
         if not self.is_vehicle:
             raise GraphFileError(
                 f"{where}: a scenario with a vehicle needs a vehicle graph (vehicle_embedded, vehicle_onboard): "
                 "one vehicle node and per_axle control units"
             )
+        if self.group_control != bool(n_groups):
+            have, use = ("group", "individual") if n_groups else ("individual", "group")
+            shapes = (
+                "vehicle_group_embedded, vehicle_group_onboard" if n_groups else "vehicle_embedded, vehicle_onboard"
+            )
+            raise GraphFileError(
+                f"{where}: a graph for {use} axle control, and the vehicle has {have} axle control: use {shapes}"
+            )
+
+        def places(per_axle: bool, per_group: bool) -> list[str]:
+            if per_axle:
+                return [f"/axle{i}" for i in range(1, n_axles + 1)]
+            return [f"/group{g}" for g in range(1, n_groups + 1)] if per_group else []
+
         procs: list[ProcessSpec] = []
         for p in self.processes:
-            copies = [(i, f"{p.name}_axle{i}") for i in range(1, n_axles + 1)] if p.per_axle else [(0, p.name)]
-            for axle, name in copies:
+            copies = [(ns, f"{p.name}_{ns.strip('/')}") for ns in places(p.per_axle, p.per_group)] or [("", p.name)]
+            for place, name in copies:
                 nodes: list[NodeSpec] = []
                 for n in p.nodes:
-                    axles = [axle] if axle else list(range(1, n_axles + 1)) if n.per_axle else [0]
-                    for i in axles:
-                        ns = f"/axle{i}" if i else n.namespace
+                    spots: list[str | None] = [place] if place else [*places(n.per_axle, n.per_group)]
+                    for ns in spots or [n.namespace]:
                         nodes.append(NodeSpec(n.kind, n.name, ns, dict(n.parameters), n.parameter_file))
                 procs.append(ProcessSpec(name, tuple(nodes), p.nice, p.cpu_affinity, p.in_run, p.executor, p.policy))
         graph = GraphSpec(self.name, self.description, tuple(procs), self.path)
         kinds = [(n.kind, n.namespace or "") for _, n in graph.nodes()]
         want = {("vehicle", ""): 1, ("recorder", ""): 1}
-        want.update({(k, f"/axle{i}"): 1 for k in AXLE_KINDS for i in range(1, n_axles + 1)})
+        if n_groups:
+            want.update({(k, f"/group{g}"): 1 for k in GROUP_KINDS for g in range(1, n_groups + 1)})
+            want.update({(k, f"/axle{i}"): 1 for k in GROUP_AXLE_KINDS for i in range(1, n_axles + 1)})
+        else:
+            want.update({(k, f"/axle{i}"): 1 for k in AXLE_KINDS for i in range(1, n_axles + 1)})
         for key, count in sorted(want.items()):
             if (got := kinds.count(key)) != count:
                 kind, ns = key
@@ -272,12 +306,25 @@ def _node(where: str, raw: Any, index: str, base: Path) -> NodeSpec:
         path = (base / str(pfile)).resolve()
         if not path.is_file():
             raise GraphFileError(f"{where}: {index}.parameter_file {pfile!r}: no file {path}")
-    per_axle = raw.get("per_axle", False)
-    if not isinstance(per_axle, bool):
-        raise GraphFileError(f"{where}: {index}.per_axle must be true or false, got {per_axle!r}")
-    if per_axle and ns is not None:
-        raise GraphFileError(f"{where}: {index}: a per_axle node is placed in /axle<i>; it takes no namespace")
-    return NodeSpec(str(kind), name, ns, dict(params), path, per_axle)
+    per_axle, per_group = _repeated(where, index, raw)
+    if (per_axle or per_group) and ns is not None:
+        raise GraphFileError(
+            f"{where}: {index}: a per_axle or per_group node is placed in /axle<i> or /group<g>; it takes no namespace"
+        )
+    return NodeSpec(str(kind), name, ns, dict(params), path, per_axle, per_group)
+
+
+def _repeated(where: str, index: str, raw: dict[str, Any]) -> tuple[bool, bool]:
+    """``per_axle`` and ``per_group`` of a node or process: booleans, not both."""
+    flags = []
+    for key in ("per_axle", "per_group"):
+        value = raw.get(key, False)
+        if not isinstance(value, bool):
+            raise GraphFileError(f"{where}: {index}.{key} must be true or false, got {value!r}")
+        flags.append(value)
+    if all(flags):
+        raise GraphFileError(f"{where}: {index}: per_axle and per_group exclude each other")
+    return flags[0], flags[1]
 
 
 def _process(where: str, raw: Any, index: str, base: Path) -> ProcessSpec:
@@ -312,12 +359,12 @@ def _process(where: str, raw: Any, index: str, base: Path) -> ProcessSpec:
         raise GraphFileError(f"{where}: process {name}: an in_run process has one shared executor")
     if in_run and policy != "normal":
         raise GraphFileError(f"{where}: process {name}: an in_run process keeps the run's scheduling (policy)")
-    per_axle = raw.get("per_axle", False)
-    if not isinstance(per_axle, bool):
-        raise GraphFileError(f"{where}: process {name}.per_axle must be true or false, got {per_axle!r}")
-    if per_axle and in_run:
-        raise GraphFileError(f"{where}: process {name}: an in_run process is one process; it cannot be per_axle")
-    return ProcessSpec(name, nodes, nice, tuple(cpus), in_run, executor, policy, per_axle)
+    per_axle, per_group = _repeated(where, f"process {name}", raw)
+    if (per_axle or per_group) and in_run:
+        raise GraphFileError(
+            f"{where}: process {name}: an in_run process is one process; it cannot be per_axle or per_group"
+        )
+    return ProcessSpec(name, nodes, nice, tuple(cpus), in_run, executor, policy, per_axle, per_group)
 
 
 def load_graph(name_or_path: str | Path) -> GraphSpec:

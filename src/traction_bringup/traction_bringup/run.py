@@ -32,17 +32,23 @@ from traction_bringup.scenario import Scenario
 from traction_bringup.summary import expected_counts, summarise, summarise_external
 from traction_contract import (
     CLOCK,
+    CONTROLLER_STATUS,
     DRIVE_FEEDBACK,
+    DRIVE_INFO,
+    GRADIENT_SPECTRUM,
+    LOAD_CYCLES,
+    LOAD_SPECTRUM,
     PLANT_STATE,
     PLANT_TOPICS,
     RECORDED_TOPICS,
     TORQUE_COMMAND,
+    VEHICLE_SPEED,
     VEHICLE_TOPICS,
     VIRTUAL_SENSORS,
     Topic,
 )
 from traction_contract.errors import ScenarioError, TractionError
-from traction_plant.vehicle_drive import axle_namespace
+from traction_plant.vehicle_drive import axle_namespace, group_namespace
 from traction_runtime.supervision import StopSignals
 
 
@@ -55,6 +61,21 @@ def _nest(flat: dict[str, Any]) -> dict[str, Any]:
             d = d.setdefault(h, {})
         d[last] = value
     return out
+
+
+#: a group-controlled vehicle's topics per inverter group (its control unit's, in /group<g>) and per axle
+GROUP_TOPICS = (DRIVE_FEEDBACK, VEHICLE_SPEED, DRIVE_INFO, TORQUE_COMMAND, CONTROLLER_STATUS)
+GROUP_AXLE_TOPICS = (PLANT_STATE, LOAD_SPECTRUM, GRADIENT_SPECTRUM, LOAD_CYCLES)
+
+
+def default_graph(scenario: Scenario, single_process: bool) -> str:
+    """The graph ``traction run`` takes for ``scenario`` without ``--graph``: one axle's ``one_per_node`` or
+    ``embedded``, a vehicle's ``vehicle_onboard`` or ``vehicle_embedded``, under group axle control
+    ``vehicle_group_onboard`` or ``vehicle_group_embedded``."""
+    if not scenario.n_axles:
+        return "embedded" if single_process else "one_per_node"
+    stem = "vehicle_group" if scenario.n_groups else "vehicle"
+    return f"{stem}_{'embedded' if single_process else 'onboard'}"
 
 
 def _params_file(directory: Path, name: str, flat: dict[str, Any]) -> Path:
@@ -76,9 +97,14 @@ def _prepare(scenario: Scenario, out: Path | None, namespace: str) -> tuple[Path
     plant_params["lockstep.min_subscribers"] = [1, 3, 2, 2]
     if scenario.n_axles:
         axles = [axle_namespace(i) for i in range(1, scenario.n_axles + 1)]
-        topics = [t.resolve(ns) for t in RECORDED_TOPICS if t.relative for ns in axles]
-        topics += [t.name for t in RECORDED_TOPICS if not t.relative] + [t.resolve("") for t in VEHICLE_TOPICS]
-        return bag, plant_params, topics
+        topics = [t.name for t in RECORDED_TOPICS if not t.relative] + [t.resolve("") for t in VEHICLE_TOPICS]
+        if not scenario.n_groups:
+            return bag, plant_params, [t.resolve(ns) for t in RECORDED_TOPICS if t.relative for ns in axles] + topics
+        # group control: each group's control unit (no estimator) in /group<g>, each axle's state and monitor
+        plant_params["lockstep.min_subscribers"] = [1, 2, 2, 2]
+        groups = [group_namespace(g) for g in range(1, scenario.n_groups + 1)]
+        topics += [t.resolve(ns) for t in GROUP_TOPICS for ns in groups]
+        return bag, plant_params, [t.resolve(ns) for t in GROUP_AXLE_TOPICS for ns in axles] + topics
     topics = [t.resolve(namespace) for t in RECORDED_TOPICS]
     return bag, plant_params, topics
 
@@ -241,16 +267,17 @@ def _published_counts(graph: RunGraph, topics: list[str], answers: dict[Topic, s
 
 
 def _run_parameters(
-    scenario: Scenario, bag: Path, plant_params: dict[str, Any], topics: list[str]
+    scenario: Scenario, bag: Path, plant_params: dict[str, Any], topics: list[str], estimator: bool = True
 ) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, Any]]]:
     """Per node kind: the scenario's parameters (a graph file's ``parameters`` go over them) and the run's own
-    (over everything: the bag, what is recorded, the lifecycle left to the run)."""
+    (over everything: the bag, what is recorded, the lifecycle left to the run); ``estimator``: the graph has
+    one (its drive-train must have a design stage)."""
     from traction_plant.vehicle_node import FROM_VEHICLE
 
     run = {
         "recorder": {},
         "monitor": {"publish_period_s": 1.0},
-        "estimator": {"drivetrain": _drivetrain_name(scenario), **scenario.estimator_parameters},
+        "estimator": {"drivetrain": _drivetrain_name(scenario), **scenario.estimator_parameters} if estimator else {},
         "controller": dict(scenario.controller_parameters),
         "plant": dict(plant_params),
         "vehicle": {
@@ -307,14 +334,14 @@ def run_scenario(
     """
     from rclpy.parameter import Parameter
 
-    graph = graph or load_graph("vehicle_onboard" if scenario.n_axles else "one_per_node")
+    graph = graph or load_graph(default_graph(scenario, single_process=False))
     if scenario.n_axles:
         if namespace or realtime:
             raise ScenarioError(
                 f"scenario {scenario.name}: a vehicle runs in lockstep with its axles in /axle1../axle"
                 f"{scenario.n_axles} (no --namespace, no --realtime)"
             )
-        graph = graph.for_vehicle(scenario.n_axles)
+        graph = graph.for_vehicle(scenario.n_axles, scenario.n_groups)
         kinds = {n.label: n for _, n in graph.nodes()}
     else:
         kinds = graph.single_axle()  # label = kind
@@ -345,7 +372,8 @@ def run_scenario(
     if external and os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):  # a drive on another computer: SUBNET
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]
     work = Path(tempfile.mkdtemp(prefix=f"traction-{scenario.name}-"))
-    run_params, fixed = _run_parameters(scenario, bag, plant_params, topic_list)
+    with_estimator = any(n.kind == "estimator" for _, n in graph.nodes())
+    run_params, fixed = _run_parameters(scenario, bag, plant_params, topic_list, with_estimator)
     if external:
         from traction_controller.session import PARAMETERS as CONTROLLER_PARAMETERS
 

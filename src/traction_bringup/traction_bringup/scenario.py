@@ -93,6 +93,8 @@ class Scenario:
     vehicle_parameters: dict[str, Any] = field(default_factory=dict)
     #: the vehicle's driven axles (0: a scenario of one axle)
     n_axles: int = 0
+    #: under group axle control the number of inverter groups, each commanded from ``/group<g>`` (0: individual)
+    n_groups: int = 0
 
     def variants(self) -> list[Scenario]:
         """One scenario per value of ``sweep`` (named ``<name>-<key>-<value>``); ``[self]`` without a sweep."""
@@ -163,7 +165,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     plant.update({f"train.{k}": v for k, v in train.items()})
     if "adhesion.starts" in plant:
         plant["adhesion.starts"] = [float(x) for x in plant["adhesion.starts"]]
-    vehicle, n_axles = _vehicle(where, data, plant) if "vehicle" in data else ({}, 0)
+    vehicle, n_axles, n_groups = _vehicle(where, data, plant) if "vehicle" in data else ({}, 0, 0)
     try:
         cfg, _ = plant_config_from_parameters(plant)  # validates every value, names the parameter
         ref = SlipReference.from_points(driver.get("slip_reference", []))
@@ -221,6 +223,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         sweep=tuple(sweep),
         vehicle_parameters=vehicle,
         n_axles=n_axles,
+        n_groups=n_groups,
     )
 
 
@@ -262,10 +265,11 @@ def _traction_demand(
     return list(demand.times_s), list(demand.fractions)
 
 
-def _vehicle(where: str, data: dict[str, Any], plant: dict[str, Any]) -> tuple[dict[str, Any], int]:
+def _vehicle(where: str, data: dict[str, Any], plant: dict[str, Any]) -> tuple[dict[str, Any], int, int]:
     """The ``vehicle:`` section checked (the file loads, the rail is in range), its drive-train set as the
-    scenario's (a different ``drivetrain:`` is refused); the vehicle node's parameters and ``n_axles``."""
-    from traction_plant.vehicle import RailConditions, load_vehicle
+    scenario's (a different ``drivetrain:`` is refused); the vehicle node's parameters, ``n_axles`` and the
+    inverter groups under group control (0 under individual control)."""
+    from traction_plant.vehicle import AxleControl, RailConditions, load_vehicle
 
     sec = _section(where, data, "vehicle", VEHICLE_KEYS)
     if "name" not in sec:
@@ -301,4 +305,4 @@ def _vehicle(where: str, data: dict[str, Any], plant: dict[str, Any]) -> tuple[d
         "rail.axle_conditions": ", ".join(f"{axle}={cond}" for axle, cond in rail.axle_conditions),
         "load_shift": load_shift,
     }
-    return params, v.n_axles
+    return params, v.n_axles, len(v.groups) if v.control is AxleControl.GROUP else 0

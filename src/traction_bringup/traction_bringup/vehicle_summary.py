@@ -49,6 +49,16 @@ def _from_bag(bag: Path, n_axles: int, dt_s: float) -> tuple[list[float], dict[s
     return slip, te
 
 
+def _groups(scenario: Scenario) -> dict[int, int]:
+    """Under group axle control each axle's inverter group (1-based), else empty."""
+    if not scenario.n_groups:
+        return {}
+    from traction_plant.vehicle import load_vehicle
+
+    vehicle = load_vehicle(str(scenario.vehicle_parameters["vehicle"]))
+    return {a: g for g, members in enumerate(vehicle.groups, start=1) for a in members}
+
+
 def summarise_vehicle(
     scenario: Scenario,
     bag: Path,
@@ -68,12 +78,15 @@ def summarise_vehicle(
     n = scenario.n_axles
     slips, tractive = _from_bag(bag, n, dt_s) if rec["status"] != "failed" or rec["recorded"] else ([0.0] * n, {})
     axles = []
+    group_of = _groups(scenario)
     for i in range(1, n + 1):
-        mon, ctrl = summaries.get(f"axle{i}/monitor", {}), summaries.get(f"axle{i}/controller", {})
+        unit = f"group{group_of[i]}" if group_of else f"axle{i}"  # under group control: its inverter's
+        mon, ctrl = summaries.get(f"axle{i}/monitor", {}), summaries.get(f"{unit}/controller", {})
         events = mon.get("event_list", [])
         axles.append(
             {
                 "axle": i,
+                **({"group": group_of[i]} if group_of else {}),
                 "vibration_events": mon.get("events", 0),
                 "first_event_s": events[0]["start_s"] if events else None,
                 "max_t67_amplitude_nm": mon.get("max_t67_amplitude_nm", 0.0),
@@ -87,6 +100,7 @@ def summarise_vehicle(
         **run_fields(scenario, bag, outcome, rec, mode, wall, plant, dt_s),
         "vehicle": scenario.vehicle_parameters.get("vehicle"),
         "axles": n,
+        "control": "group" if scenario.n_groups else "individual",
         "per_axle": axles,
         "tractive_effort": tractive,
         "messages_published_per_topic": rec["expected"],
@@ -107,10 +121,12 @@ def format_vehicle_summary(s: dict[str, Any]) -> list[str]:
     """The lines of a vehicle's summary: the run, the per-axle table, the vehicle's tractive effort."""
     status = status_text(s)
     lines = [
-        f"{s['scenario']} ({s['figure']}): {s['vehicle']}, {s['axles']} axles, {s['simulated_s']:.1f} s simulated "
+        f"{s['scenario']} ({s['figure']}): {s['vehicle']}, {s['axles']} axles ({s.get('control', 'individual')} "
+        f"control), {s['simulated_s']:.1f} s simulated "
         f"in {s['wall_s']:.1f} s ({s['realtime_factor']:.2f}x real time); {status}",
         f"  bag: {s['bag']}  ({s['messages_recorded']} messages, lost: {s['messages_lost'] or 'none'})",
-        "  axle  events  first s  T67 max kN*m  slip max m/s  passive N*m*s  transitions  damage",
+        "  axle  events  first s  T67 max kN*m  slip max m/s  passive N*m*s  transitions  damage"
+        + ("  group" if s.get("control") == "group" else ""),
     ]
     for a in s["per_axle"]:
         lines.append(
@@ -118,6 +134,7 @@ def format_vehicle_summary(s: dict[str, Any]) -> list[str]:
             f"{a['max_t67_amplitude_nm'] / 1e3:12.1f}  "
             f"{a['max_indirect_slip_m_s']:12.2f}  {a['torque_lost_to_passive_readhesion_nms']:13.0f}  "
             f"{a['state_transitions']:11d}  {a['wheelset_shaft_damage']:.2e}"
+            + (f"  {a['group']:5d}" if "group" in a else "")
         )
     te = s.get("tractive_effort") or {}
     if te:

@@ -44,15 +44,14 @@ def run(args: argparse.Namespace) -> int:
     """Run a scenario across the nodes, record it, print the summary."""
 
     from traction_bringup.graph import load_graph
-    from traction_bringup.run import run_scenario
+    from traction_bringup.run import default_graph, run_scenario
     from traction_bringup.scenario import load_scenario
     from traction_bringup.summary import format_summary
 
     scenario = load_scenario(args.scenario)
-    shape = ("vehicle_embedded", "vehicle_onboard") if scenario.n_axles else ("embedded", "one_per_node")
-    graph = load_graph(args.graph or shape[0 if args.single_process else 1])
+    graph = load_graph(args.graph or default_graph(scenario, bool(args.single_process)))
     # refused before anything starts: the file, the key, the reason
-    graph.for_vehicle(scenario.n_axles) if scenario.n_axles else graph.single_axle()
+    graph.for_vehicle(scenario.n_axles, scenario.n_groups) if scenario.n_axles else graph.single_axle()
     if args.duration is not None and not graph.external_drive:
         raise ParameterError(
             f"--duration {args.duration:g}: for a graph without a plant (an external drive, e.g. --graph "
