@@ -24,7 +24,11 @@ latency from publishing a step's feedback to receiving its command (p50, p99, th
 
 ``vehicle`` is ``traction_plant.vehicle_node``'s skeleton with every axle's controller, estimator and monitor
 (under ``/axle<i>``) and the vehicle's recorder on its executor: the ``vehicle_embedded`` graph
-(``python _skeleton_node.py vehicle STEPS AXLES``).
+(``python _skeleton_node.py vehicle STEPS AXLES``). ``vehicle_group`` is the same under group axle control,
+the ``vehicle_group_embedded`` graph (``python _skeleton_node.py vehicle_group STEPS AXLES GROUPS``): each
+axle's ``plant/state`` and monitor under ``/axle<i>``, each inverter group's ``vehicle/speed``,
+``drive/feedback``, command and controller under ``/group<g>`` (consecutive axles per group: the pairing
+changes no message), no estimator.
 
 Usage: ``python _skeleton_node.py ROLE[+ROLE...] [STEPS]``; roles joined by ``+`` are
 composed in one process on one executor (a graph file's process: ``controller+estimator``
@@ -243,28 +247,30 @@ class VehiclePlant(Plant):
     ``plant/state``, ``vehicle/speed`` and ``drive/feedback`` under ``/axle<i>/``, ``/vehicle/traction``; step
     k+1 once every axle's command of step k is in."""
 
-    def __init__(self, steps: int, axles: int) -> None:
+    def __init__(self, steps: int, axles: int, groups: int = 0) -> None:
         Node.__init__(self, "skeleton_vehicle")
         self.steps, self.axles, self.k = steps, axles, -1
         self.t_first = self.t_last = self.cpu_first = self.cpu_last = 0.0
         self.done = False
-        self.answered = [False] * axles
+        #: the command channels: each axle's namespace, or under group control each inverter group's
+        self.channels = [f"/group{g}" for g in range(1, groups + 1)] or [f"/axle{i}" for i in range(1, axles + 1)]
+        self.answered = [False] * len(self.channels)
+        self.feedback_readers = 2 if groups else 3  # no estimator under group control
         self.pub_clock = self.create_publisher(Clock, "/clock", CONTROL_QOS)
         self.pub_traction = self.create_publisher(VehicleTraction, "/vehicle/traction", CONTROL_QOS)
-        self.pubs = [
-            tuple(
-                self.create_publisher(cls, f"/axle{i}/{topic}", CONTROL_QOS)
-                for cls, topic in (
-                    (DriveTrainState, "plant/state"),
-                    (VehicleSpeed, "vehicle/speed"),
-                    (DriveFeedback, "drive/feedback"),
-                )
-            )
-            for i in range(1, axles + 1)
+        self.pub_states = [
+            self.create_publisher(DriveTrainState, f"/axle{i}/plant/state", CONTROL_QOS) for i in range(1, axles + 1)
         ]
-        for i in range(axles):
+        self.pubs = [
+            (
+                self.create_publisher(VehicleSpeed, f"{ns}/vehicle/speed", CONTROL_QOS),
+                self.create_publisher(DriveFeedback, f"{ns}/drive/feedback", CONTROL_QOS),
+            )
+            for ns in self.channels
+        ]
+        for i, ns in enumerate(self.channels):
             self.create_subscription(
-                TorqueCommand, f"/axle{i + 1}/drive/torque_command", self._answer_of(i), COMMAND_SUB_QOS, raw=True
+                TorqueCommand, f"{ns}/drive/torque_command", self._answer_of(i), COMMAND_SUB_QOS, raw=True
             )
         self.inertias = [0.0] * 10
         self.shafts = [0.0] * 9
@@ -272,12 +278,12 @@ class VehiclePlant(Plant):
 
     def ready(self) -> bool:
         return (
-            all(
-                state.get_subscription_count() >= 2
-                and speed.get_subscription_count() >= 2
-                and fb.get_subscription_count() >= 3
-                and self.count_publishers(f"/axle{i + 1}/drive/torque_command") >= 1
-                for i, (state, speed, fb) in enumerate(self.pubs)
+            all(state.get_subscription_count() >= 2 for state in self.pub_states)
+            and all(
+                speed.get_subscription_count() >= 2
+                and fb.get_subscription_count() >= self.feedback_readers
+                and self.count_publishers(f"{ns}/drive/torque_command") >= 1
+                for ns, (speed, fb) in zip(self.channels, self.pubs, strict=True)
             )
             and self.pub_clock.get_subscription_count() >= 1
         )
@@ -285,14 +291,18 @@ class VehiclePlant(Plant):
     def publish_step(self) -> None:
         self.k += 1
         k = self.k
-        self.pub_clock.publish(Clock())
-        for state_pub, speed_pub, fb_pub in self.pubs:
+        states = []
+        for state_pub in self.pub_states:
             state = DriveTrainState(step=k)
             state.inertia_speeds_rad_s = self.inertias
             state.shaft_torques_nm = self.shafts
+            states.append((state_pub, state))
+        for speed_pub, fb_pub in self.pubs:  # the control units' inputs first, as the vehicle node
+            speed_pub.publish(VehicleSpeed(header=states[0][1].header, step=k, speed_m_s=10.0))
+            fb_pub.publish(DriveFeedback(header=states[0][1].header, step=k, motor_speed_rad_s=100.0))
+        self.pub_clock.publish(Clock())
+        for state_pub, state in states:
             state_pub.publish(state)
-            speed_pub.publish(VehicleSpeed(header=state.header, step=k, speed_m_s=10.0))
-            fb_pub.publish(DriveFeedback(header=state.header, step=k, motor_speed_rad_s=100.0))
         self.traction.step = k
         self.pub_traction.publish(self.traction)
 
@@ -303,7 +313,7 @@ class VehiclePlant(Plant):
             self.answered[axle] = True
             if not all(self.answered):
                 return
-            self.answered = [False] * self.axles
+            self.answered = [False] * len(self.channels)
             Plant._on_command(self, data)
 
         return on_command
@@ -312,11 +322,18 @@ class VehiclePlant(Plant):
 class VehicleRecorder(Node):
     """Every control-rate topic of a vehicle of ``axles`` axles, raw, not written."""
 
-    def __init__(self, axles: int) -> None:
+    def __init__(self, axles: int, groups: int = 0) -> None:
         super().__init__("skeleton_recorder")
         self.count = 0
         topics = [(t, c) for t, c in RECORDED if t.startswith("/")] + [("/vehicle/traction", VehicleTraction)]
-        topics += [(f"/axle{i}/{t}", c) for i in range(1, axles + 1) for t, c in RECORDED if not t.startswith("/")]
+        if groups:  # each axle's state, each group's drive topics; no virtual sensors
+            topics += [(f"/axle{i}/plant/state", DriveTrainState) for i in range(1, axles + 1)]
+            per_group = [(t, c) for t, c in RECORDED if not t.startswith("/") and t not in ("plant/state",)]
+            topics += [
+                (f"/group{g}/{t}", c) for g in range(1, groups + 1) for t, c in per_group if "estimator" not in t
+            ]
+        else:
+            topics += [(f"/axle{i}/{t}", c) for i in range(1, axles + 1) for t, c in RECORDED if not t.startswith("/")]
         for topic, cls in topics:
             self.create_subscription(cls, topic, self._on_raw, INPUT_QOS, raw=True)
 
@@ -344,7 +361,7 @@ def main() -> int:
     rclpy.init()
     executor = make_executor()
     try:
-        if first in ("plant", "plant_rt", "vehicle"):
+        if first in ("plant", "plant_rt", "vehicle", "vehicle_group"):
             if first == "vehicle":  # the vehicle_embedded graph: every axle's readers on the plant's executor
                 axles = int(sys.argv[3])
                 plant = VehiclePlant(int(sys.argv[2]), axles)
@@ -353,6 +370,15 @@ def main() -> int:
                 for i in range(1, axles + 1):
                     for role in (Controller, Estimator, Monitor):
                         executor.add_node(role(f"/axle{i}"))
+            elif first == "vehicle_group":  # vehicle_group_embedded: a controller per group, a monitor per axle
+                axles, groups = int(sys.argv[3]), int(sys.argv[4])
+                plant = VehiclePlant(int(sys.argv[2]), axles, groups)
+                executor.add_node(plant)
+                executor.add_node(VehicleRecorder(axles, groups))
+                for g in range(1, groups + 1):
+                    executor.add_node(Controller(f"/group{g}"))
+                for i in range(1, axles + 1):
+                    executor.add_node(Monitor(f"/axle{i}"))
             else:
                 plant = Plant(int(sys.argv[2])) if first == "plant" else RealTimePlant(int(sys.argv[2]))
                 executor.add_node(plant)

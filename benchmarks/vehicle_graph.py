@@ -5,17 +5,21 @@ Three ``traction run``s of the same physics, each stretched to ``--seconds`` of 
 * ``one_axle``: the leading axle of ``bobo_wet_rail_standard`` alone (curve III, branched drive, standard PI),
   ``--graph embedded``: the baseline;
 * ``vehicle_embedded``: the Bo'Bo' of ``bobo_wet_rail_standard`` (4 axles) on ``vehicle_embedded``;
-* ``vehicle_onboard``: the same on ``vehicle_onboard`` (a control-unit process per axle, niced diagnostics).
+* ``vehicle_onboard``: the same on ``vehicle_onboard`` (a control-unit process per axle, niced diagnostics);
+* ``vehicle_group_embedded``: the Bo'Bo'Bo' of ``bobobo_group_control`` (6 axle-hung axles, three inverter
+  groups, a controller per group and a monitor per axle, no estimator) on ``vehicle_group_embedded``.
 
 Beside them, their message skeletons (``_skeleton_node.py``: the same topics, types and QoS, no work) in the
-same run: the one-axle ``embedded`` skeleton and the ``vehicle`` skeleton of 4 axles on one executor - the
-floor of each ratio (what the contract's messages alone cost per axle-step).
+same run: the one-axle ``embedded`` skeleton, the ``vehicle`` skeleton of 4 axles and the ``vehicle_group``
+skeleton of 6 axles in 3 groups, each on one executor - the floor of each ratio (what the contract's messages
+alone cost per axle-step).
 
 Each row: the lockstep loop's real-time factor and the CPU of every process of the run per control step,
 sampled at the plant's 1 Hz ``/diagnostics`` between its 1000th step and 1000 steps before the end
 (``benchmarks/graph.py``'s ``realtime_latency`` without a probe), and per axle-step. Printed: each vehicle
 shape's CPU per axle-step over the one-axle graph's (target for ``vehicle_embedded``: <= 0.9x; the plant,
-the recorder and ``/clock`` are shared). Usage: ``python benchmarks/vehicle_graph.py [--json] [--seconds S]``.
+the recorder and ``/clock`` are shared), and each embedded vehicle graph's CPU a step over its own skeleton's
+(target <= 2.5x). Usage: ``python benchmarks/vehicle_graph.py [--json] [--seconds S]``.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from graph import realtime_latency
 
 SCENARIO = "bobo_wet_rail_standard"
+GROUP_SCENARIO = "bobobo_group_control"
 HERE = Path(__file__).resolve().parent
 
 
@@ -56,14 +61,20 @@ def skeleton_cpu_ms(roles: list[str], env: dict[str, str], repeats: int = 3) -> 
     return best
 
 
-def _scenarios(directory: Path, seconds: float) -> tuple[Path, Path]:
-    """The vehicle scenario stretched to ``seconds``, and its leading axle alone (no ``vehicle:``)."""
+def _stretched(directory: Path, name: str, seconds: float) -> tuple[Path, dict[str, Any]]:
+    """The shipped scenario ``name`` stretched to ``seconds``: its file and its data."""
     from traction_bringup.scenario import scenario_dir
 
-    data = yaml.safe_load((scenario_dir() / f"{SCENARIO}.yaml").read_text())
+    data = yaml.safe_load((scenario_dir() / f"{name}.yaml").read_text())
     data["duration_s"] = seconds
-    vehicle = directory / f"{SCENARIO}_{seconds:g}s.yaml"
-    vehicle.write_text(yaml.safe_dump(data))
+    path = directory / f"{name}_{seconds:g}s.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path, data
+
+
+def _scenarios(directory: Path, seconds: float) -> tuple[Path, Path]:
+    """The vehicle scenario stretched to ``seconds``, and its leading axle alone (no ``vehicle:``)."""
+    vehicle, data = _stretched(directory, SCENARIO, seconds)
     single = dict(data, name=f"{SCENARIO}_one_axle", drivetrain="branched")
     single.pop("vehicle")
     one = directory / f"{SCENARIO}_one_axle.yaml"
@@ -84,10 +95,12 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)
         vehicle, one = _scenarios(t, args.seconds)
+        group, _ = _stretched(t, GROUP_SCENARIO, args.seconds)
         runs: list[tuple[str, Path, str, int]] = [
             ("one_axle", one, "embedded", 1),
             ("vehicle_embedded", vehicle, "vehicle_embedded", 4),
             ("vehicle_onboard", vehicle, "vehicle_onboard", 4),
+            ("vehicle_group_embedded", group, "vehicle_group_embedded", 6),
         ]
         for key, scenario, graph, axles in runs:
             row = realtime_latency(str(scenario), ["--graph", graph], t / f"{key}.mcap", env, False, False)
@@ -102,9 +115,11 @@ def main() -> int:
     steps = "5000"
     one_skeleton = skeleton_cpu_ms(["plant+controller+estimator+monitor+recorder", steps], env)
     vehicle_skeleton = skeleton_cpu_ms(["vehicle", steps, "4"], env)
+    group_skeleton = skeleton_cpu_ms(["vehicle_group", steps, "6", "3"], env)
     out["skeleton"] = sk = {
         "one_axle_ms_per_step": one_skeleton,
         "vehicle_4_ms_per_step": vehicle_skeleton,
+        "vehicle_group_6_ms_per_step": group_skeleton,
         "vehicle_4_ms_per_axle_step": vehicle_skeleton / 4,
         "per_axle_over_one_axle": vehicle_skeleton / 4 / one_skeleton,
     }
@@ -114,12 +129,15 @@ def main() -> int:
     )
     out["vehicle_embedded"]["over_own_skeleton"] = own = out["vehicle_embedded"]["cpu_ms_per_step"] / vehicle_skeleton
     out["one_axle"]["over_own_skeleton"] = out["one_axle"]["cpu_ms_per_step"] / one_skeleton
+    out["vehicle_group_embedded"]["over_own_skeleton"] = g_own = (
+        out["vehicle_group_embedded"]["cpu_ms_per_step"] / group_skeleton
+    )
     print(
-        f"vehicle_embedded: {own:.2f}x its skeleton's CPU a step "
-        f"(one axle: {out['one_axle']['over_own_skeleton']:.2f}x its own)"
+        f"vehicle_embedded: {own:.2f}x its skeleton's CPU a step; vehicle_group_embedded {g_own:.2f}x its own "
+        f"({group_skeleton:.3f} ms a step); one axle: {out['one_axle']['over_own_skeleton']:.2f}x its own"
     )
     base = out["one_axle"]["cpu_ms_per_axle_step"]
-    for key in ("vehicle_embedded", "vehicle_onboard"):
+    for key in ("vehicle_embedded", "vehicle_onboard", "vehicle_group_embedded"):
         out[key]["per_axle_over_one_axle"] = ratio = out[key]["cpu_ms_per_axle_step"] / base
         print(f"{key}: CPU per axle-step {ratio:.2f}x the one-axle embedded graph's")
     if args.json:

@@ -10,6 +10,7 @@ feedback reader waits for the offer and matches it at once (``wait_for_offer``: 
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import pytest
@@ -79,6 +80,10 @@ def test_a_minimal_default_qos_drive_connects_to_the_estimator_controller_and_mo
         spin_until(ros_node, lambda: drive.feedback.get_subscription_count() >= 2, 60, "feedback readers", procs)
         spin_until(ros_node, lambda: drive.speed.get_subscription_count() >= 2, 60, "speed readers", procs)
         spin_until(ros_node, lambda: drive.info.get_subscription_count() >= 2, 60, "drive/info readers", procs)
+        # matched is not delivered: on a loaded machine the latched drive/info can reach the controller after
+        # the first feedback (then it rightly reports answering without it); a drive starts once it is settled
+        settle = time.monotonic() + 1.0
+        spin_until(ros_node, lambda: time.monotonic() > settle, 10, "the latched drive/info to settle", procs)
         for k in range(200):
             drive.step(k)
 

@@ -345,7 +345,8 @@ def test_a_bad_vehicle_file_is_refused_naming_the_file_and_the_field(
 
 
 def test_an_unknown_vehicle_names_the_known_ones() -> None:
-    with pytest.raises(ParameterError, match=r"no vehicle file 'bo_bo_x'.*bobo_eurosprinter, bobobo_japanese"):
+    known = "bobo_eurosprinter, bobobo_group_branched, bobobo_japanese"
+    with pytest.raises(ParameterError, match=rf"no vehicle file 'bo_bo_x'.*{known}"):
         load_vehicle("bo_bo_x")
 
 

@@ -7,7 +7,7 @@
 # the 117 Hz wheelset mode; the cardan drive's -0.066 s/m at 65 Hz) the claim does not hold: the leading
 # group's axles go into slip-stick at the sum mode's 117 Hz, as bobobo_group_control_cardan's do at 65 Hz.
 name: bobobo_group_control
-figure: Sec. 2.1.1, Fig. 2.8 (Bo'Bo'Bo', group axle control)
+figure: Fig. 2.8 (Bo'Bo'Bo', group axle control, Sec. 2.1.1)
 description: Bo'Bo'Bo' axle-hung under group control on wet rail (curve III leading, cleaner behind), PI per inverter
 vehicle:
   name: bobobo_japanese

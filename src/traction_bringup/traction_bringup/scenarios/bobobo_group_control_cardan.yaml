@@ -2,7 +2,7 @@
 # branched cardan drives (bobobo_group_branched) in place of the axle-hung ones. The seed's claim expects this
 # one to vibrate and the axle-hung one not; both do, each at its own drive's wheelset mode (65 Hz here).
 name: bobobo_group_control_cardan
-figure: Sec. 2.1.1 (the cardan counter-example of its claim)
+figure: Fig. 2.8 with cardan drives (the counter-example of Sec. 2.1.1's claim)
 description: Bo'Bo'Bo' branched cardan under group control on wet rail (curve III leading, cleaner behind), PI per inverter
 vehicle:
   name: bobobo_group_branched
