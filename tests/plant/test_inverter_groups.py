@@ -59,3 +59,10 @@ def test_groups_that_miss_or_double_an_axle_are_refused(groups: tuple[tuple[int,
         InverterGroups(groups, 1000.0)
     with pytest.raises(ParameterError, match="torque_slip_slope_nms_per_rad"):
         InverterGroups(((1,),), -1.0)
+
+
+def test_one_axle_groups_in_any_order_give_each_axle_its_own_reference() -> None:
+    """Individual control with the groups listed out of order: channel g drives the axle of group g."""
+    inv = InverterGroups(((2,), (1,), (3,)), 2000.0)
+    out = inv.split(np.array([10.0, 20.0, 30.0]), np.array([1.0, 5.0, 9.0]), np.zeros(3))
+    assert inv.individual and out.tolist() == [20.0, 10.0, 30.0]

@@ -56,8 +56,9 @@ class InverterGroups:
         if not self.groups or axles != list(range(1, len(axles) + 1)):
             raise ParameterError(f"inverter groups must hold every axle 1..n once, got {[list(g) for g in groups]}")
         self.n_groups, self.n_axles = len(self.groups), len(axles)
-        #: every group one axle: the split is the identity (individual axle control)
+        #: every group one axle (individual axle control)
         self.individual = all(len(g) == 1 for g in self.groups)
+        self._identity = self.groups == tuple((a,) for a in range(1, len(axles) + 1))  # group i is axle i
         expand = np.zeros((self.n_axles, self.n_groups))  # axle i takes its group's reference
         for g, members in enumerate(self.groups):
             expand[[a - 1 for a in members], g] = 1.0
@@ -85,7 +86,7 @@ class InverterGroups:
         out
             Written in place and returned (no allocation per step).
         """
-        if self.individual:
+        if self._identity:
             out[:] = group_torques_nm
             return out
         np.matmul(self._deviation, motor_speeds_rad_s, out=self._buffer)

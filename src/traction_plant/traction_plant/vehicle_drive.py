@@ -58,7 +58,7 @@ def command_namespaces(vehicle: VehicleParameters) -> list[str]:
     group's under group control (the control units' namespaces)."""
     if vehicle.control is AxleControl.GROUP:
         return [group_namespace(g) for g in range(1, len(vehicle.groups) + 1)]
-    return [axle_namespace(i) for i in range(1, vehicle.n_axles + 1)]
+    return [axle_namespace(axle) for (axle,) in vehicle.groups]  # the file's order of its one-axle groups
 
 
 class VehicleDriveSession(DriveSession):
