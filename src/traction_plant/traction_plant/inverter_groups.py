@@ -58,7 +58,8 @@ class InverterGroups:
         self.n_groups, self.n_axles = len(self.groups), len(axles)
         #: every group one axle (individual axle control)
         self.individual = all(len(g) == 1 for g in self.groups)
-        self._identity = self.groups == tuple((a,) for a in range(1, len(axles) + 1))  # group i is axle i
+        #: group g is axle g: channels and axles are one (the split is the identity)
+        self.identity = self.groups == tuple((a,) for a in range(1, len(axles) + 1))
         expand = np.zeros((self.n_axles, self.n_groups))  # axle i takes its group's reference
         for g, members in enumerate(self.groups):
             expand[[a - 1 for a in members], g] = 1.0
@@ -86,7 +87,7 @@ class InverterGroups:
         out
             Written in place and returned (no allocation per step).
         """
-        if self._identity:
+        if self.identity:
             out[:] = group_torques_nm
             return out
         np.matmul(self._deviation, motor_speeds_rad_s, out=self._buffer)

@@ -113,8 +113,8 @@ class VehiclePlantNode(ManagedNode[VehicleDriveSession]):
         axles = range(1, vehicle.n_axles + 1)
         self._msgs = [convert.DriveMessages(n_in, n_sh) for _ in axles]
         channels = s.namespaces
-        #: under group control each group's own feedback and speed messages (filled in place every step)
-        self._grouped = not s.inverters.individual
+        #: unless channel i is axle i, each channel's own feedback and speed messages (filled in place every step)
+        self._grouped = not s.inverters.identity
         self._group_msgs = [(DriveFeedback(), VehicleSpeed()) for _ in channels] if self._grouped else []
         self.pub_clock = self.publisher(tc.CLOCK)
         self.pub_feedback = [self.publisher(namespaced(tc.DRIVE_FEEDBACK, ns)) for ns in channels]
