@@ -115,6 +115,19 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, capsys: pytest.Capture
             w.write("/drive/feedback", serialize_message(msg), k * 1_000_000)
     assert traction_main(["resim", str(only_feedback)]) == 2
     assert "holds no drive/torque_command" in capsys.readouterr().err
+    gapped = tmp_path / "gapped.mcap"
+    with BagWriter(gapped) as w:  # steps 3 and 4 lost
+        w.add_topic("/drive/feedback", "traction_msgs/msg/DriveFeedback")
+        w.add_topic("/drive/torque_command", "traction_msgs/msg/TorqueCommand")
+        for k in (0, 1, 2, 5, 6):
+            fb, cmd = make_sample("DriveFeedback"), make_sample("TorqueCommand")
+            fb.step = cmd.step = k
+            w.write("/drive/feedback", serialize_message(fb), k * 1_000_000)
+            w.write("/drive/torque_command", serialize_message(cmd), k * 1_000_000)
+    assert traction_main(["resim", str(gapped)]) == 2
+    err = capsys.readouterr().err
+    assert "gapped.mcap: drive/feedback jumps from step 2 to step 5 (2 steps missing)" in err
+    assert len(err.strip().splitlines()) == 1
     # a bag without provenance (traction record's, or one from before) is resimulated with the defaults, and
     # says so
     old = tmp_path / "old.mcap"

@@ -200,6 +200,17 @@ def controller_values(
     return values, assumed, parsed
 
 
+def _refuse_gaps(path: Path, steps: list[int]) -> None:
+    """BagError when the recorded ``drive/feedback`` skips steps: the controller's state at a step depends on
+    every step before it, so a bag with a gap is refused rather than compared past it."""
+    for a, b in itertools.pairwise(steps):
+        if b > a + 1:
+            raise BagError(
+                f"bag {path}: drive/feedback jumps from step {a} to step {b} ({b - a - 1} steps missing); resim "
+                "feeds the controller every step in order and refuses a bag with gaps"
+            )
+
+
 def resim(
     bag: str | Path, overrides: Mapping[str, str] | None = None, tolerance_nm: float = DEFAULT_TOLERANCE_NM
 ) -> ResimResult:
@@ -208,7 +219,8 @@ def resim(
     Raises
     ------
     BagError
-        The bag holds no ``drive/feedback`` or no ``drive/torque_command`` (named), or is a vehicle's.
+        The bag holds no ``drive/feedback`` or no ``drive/torque_command`` (named), is a vehicle's, or its
+        ``drive/feedback`` skips steps (the first gap named).
     ParameterError
         An unknown override, a tolerance that is not a finite non-negative number, or parameters the
         controller refuses.
@@ -234,6 +246,7 @@ def resim(
     for needed in (DRIVE_FEEDBACK, TORQUE_COMMAND):
         if needed not in topics:
             raise BagError(f"bag {path} holds no {needed.name}: nothing to resimulate against")
+    _refuse_gaps(path, [int(m.step) for t, _, m in messages if t is DRIVE_FEEDBACK])
     session = ControllerSession(values)
     estimator = None
     if VIRTUAL_SENSORS in topics:
