@@ -70,3 +70,34 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, capsys: pytest.Capture
         w.write("/vehicle/speed", serialize_message(make_sample("VehicleSpeed")), 0)
     assert traction_main(["diff", str(bag), str(other)]) == 2
     assert "share none of the compared topics" in capsys.readouterr().err
+
+
+def test_plot_draws_every_shared_signal_and_state(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """--plot DIR: one PNG per shared signal and per controller's state; the series drawn are A and B by step,
+    within the tolerance before the first step beyond it and apart at it."""
+    import numpy as np
+
+    from traction_bringup.diff import diff
+
+    standard, _ = shared_run("bobo_wet_rail_standard", "--single-process")
+    passive, _ = shared_run("bobo_wet_rail_passive", "--single-process")
+    code, out = _diff(capsys, str(standard), str(passive), "--plot", str(tmp_path / "plots"))
+    plots, signals, transitions = out["plots"], out["signals"], out["transitions"]
+    assert isinstance(plots, list) and isinstance(signals, list) and isinstance(transitions, dict)
+    assert code == 1 and len(plots) == len(signals) + len(transitions) == 21 + 4
+    assert all(Path(p).read_bytes()[:4] == b"\x89PNG" for p in plots)
+    assert "axle1_drive_torque_command_torque_reference_nm.png" in {Path(p).name for p in plots}
+    result = diff(standard, passive)
+    steps, a, b = result.series["/axle1/drive/torque_command.torque_reference_nm"]
+    first = next(d for n, _, d in result.signals if n == "/axle1/drive/torque_command.torque_reference_nm")
+    assert first.first_step_beyond is not None
+    gap = np.abs(b - a)
+    assert np.all(gap[steps < first.first_step_beyond] <= first.tolerance)
+    assert gap[steps == first.first_step_beyond] > first.tolerance
+    # the states drawn change exactly at the transitions the table lists, in each bag
+    at, state_a, state_b = result.series["/axle1/controller/status.state"]
+    table_a, table_b = result.transitions["/axle1/controller/status"]
+    for state, table in ((state_a, table_a), (state_b, table_b)):
+        changed = at[1:][np.diff(state) != 0]
+        assert changed.tolist() == [t["step"] for t in table] and len(table) > 0
+    assert table_a != table_b

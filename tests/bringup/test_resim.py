@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -146,3 +147,90 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, capsys: pytest.Capture
     assert any("records no parameters" in a for a in assumed) and any("no drive/info" in a for a in assumed)
     assert traction_main(["resim", str(tmp_path / "missing.mcap")]) == 2
     assert "missing.mcap" in capsys.readouterr().err
+
+
+def test_plot_draws_recorded_against_resimulated(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """--plot DIR writes T*, T~67 and the state as PNG; what it draws is the recording (read here from the bag
+    on its own) against the resimulation, which parts from it at the first step beyond the tolerance."""
+    from matplotlib.image import imread
+
+    from traction_bringup.resim import resim
+    from traction_contract import TORQUE_COMMAND
+    from traction_monitor.bag import decoded
+
+    bag, _ = shared_run("fig6_9_active_passive", "--single-process")
+    code, out = _resim(capsys, str(bag), "--set", "kappa_start_s=3.0", "--plot", str(tmp_path / "plots"))
+    assert code == 1
+    plots = out["plots"]
+    assert isinstance(plots, list)
+    assert [Path(p).name for p in plots] == ["torque_command.png", "wheelset_shaft_torque.png", "state.png"]
+    for p in plots:
+        assert Path(p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and imread(p).shape[0] > 300
+    result = resim(bag, {"kappa_start_s": "3.0"})
+    steps, rec, sim = result.series["torque_command"]
+    commands = {int(m.step): float(m.torque_reference_nm) for _, _, m in decoded(bag, TORQUE_COMMAND)}
+    assert steps.size == len(commands) and rec.tolist() == [commands[int(k)] for k in steps]
+    first = result.torque.first_step_beyond
+    assert first is not None
+    gap = np.abs(sim - rec)
+    assert np.all(gap[steps < first] <= result.torque.tolerance) and gap[steps == first] > result.torque.tolerance
+    same = resim(bag)
+    for key, (_, a, b) in same.series.items():
+        assert np.array_equal(a, b), key  # an unchanged resimulation draws one line over the other
+    assert set(np.unique(same.series["state"][1])) <= {0.0, 1.0, 2.0}  # GO, CAUTION, STOP: no FAULT, no NaN
+
+
+def test_scheme_drivetrain_and_a_truncated_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """--scheme is --set scheme=...; --drivetrain refuses a bag of another drive-train, naming both; a truncated
+    bag needs --recover and is then compared up to its last answered step."""
+    bag, _ = shared_run("fig3_5_slip_levels", "--single-process")
+    code, by_scheme = _resim(capsys, str(bag), "--scheme", "virtual_absorber")
+    code_set, by_set = _resim(capsys, str(bag), "--set", "scheme=virtual_absorber")
+    assert code == code_set == 1 and by_scheme["torque_command"] == by_set["torque_command"]
+    assert traction_main(["resim", str(bag), "--drivetrain", "axle_hung"]) == 2
+    err = capsys.readouterr().err
+    assert "is from drive-train 'branched' (its provenance), not 'axle_hung' (--drivetrain)" in err
+    code, out = _resim(capsys, str(bag), "--drivetrain", "branched")
+    assert code == 0 and out["assumed"] == []
+    full = out["torque_command"]
+    assert isinstance(full, dict)
+    cut = tmp_path / "cut.mcap"
+    data = bag.read_bytes()
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    assert traction_main(["resim", str(cut)]) == 2
+    assert "truncated" in capsys.readouterr().err
+    code, out = _resim(capsys, str(cut), "--recover")
+    torque, assumed = out["torque_command"], out["assumed"]
+    assert isinstance(torque, dict) and isinstance(assumed, list)
+    assert code == 0 and torque["max_abs_nm"] == 0.0 and torque["extra_steps"] == 0
+    assert 1000 < torque["steps_compared"] < full["steps_compared"]
+    assert any(f"compared up to step {torque['steps_compared'] - 1}" in a for a in assumed), assumed
+
+
+def test_a_bag_without_provenance_takes_the_drivetrain_of_its_drive_info(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from rclpy.serialization import serialize_message
+
+    from tests._support.samples import make_sample
+    from traction_monitor.bag import BagWriter
+
+    old = tmp_path / "old.mcap"
+    with BagWriter(old) as w:
+        for topic, kind in (("drive/info", "DriveTrainInfo"), ("drive/feedback", "DriveFeedback")):
+            w.add_topic(f"/{topic}", f"traction_msgs/msg/{kind}")
+        w.add_topic("/drive/torque_command", "traction_msgs/msg/TorqueCommand")
+        info = make_sample("DriveTrainInfo")
+        info.drivetrain, info.control_period_s = "branched", 0.001
+        w.write("/drive/info", serialize_message(info), 0)
+        for k in range(3):
+            fb, cmd = make_sample("DriveFeedback"), make_sample("TorqueCommand")
+            fb.step = cmd.step = k
+            w.write("/drive/feedback", serialize_message(fb), (k + 1) * 1_000_000)
+            w.write("/drive/torque_command", serialize_message(cmd), (k + 1) * 1_000_000)
+    code, out = _resim(capsys, str(old))
+    assumed = out["assumed"]
+    assert isinstance(assumed, list) and code in (0, 1)
+    assert "the controller and estimator designed for drive-train 'branched' (the bag's drive/info)" in assumed
+    assert traction_main(["resim", str(old), "--drivetrain", "axle_hung"]) == 2
+    assert "is from drive-train 'branched' (its drive/info), not 'axle_hung'" in capsys.readouterr().err

@@ -10,11 +10,14 @@ transitions (step, target state, cause) of both. A topic only one bag holds is n
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from traction_bringup.resim import SignalDiff, compare_signal, status_changes
+import numpy as np
+
+from traction_bringup.resim import SignalDiff, aligned, compare_signal, state_at, status_changes
 from traction_contract import (
     CONTROLLER_STATUS,
     DRIVE_FEEDBACK,
@@ -48,6 +51,9 @@ class DiffResult:
     #: per controller/status topic: (transitions of A, transitions of B)
     transitions: dict[str, tuple[list[dict[str, Any]], list[dict[str, Any]]]]
     only_in: dict[str, list[str]]
+    #: per shared signal and per shared ``controller/status`` (its state): steps, A, B on the steps both hold
+    #: (what ``--plot`` draws; not in :meth:`as_dict`)
+    series: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
 
     @property
     def within(self) -> bool:
@@ -129,4 +135,26 @@ def diff(a: str | Path, b: str | Path, tolerance: float = DEFAULT_TOLERANCE, rec
         "a": sorted({k.rsplit(".", 1)[0] for k in set(va) - set(vb)} | (set(sa) - set(sb))),
         "b": sorted({k.rsplit(".", 1)[0] for k in set(vb) - set(va)} | (set(sb) - set(sa))),
     }
-    return DiffResult((str(pa), str(pb)), signals, transitions, only_in)
+    series = {key: aligned(va[key], vb[key]) for key in shared}
+    for topic in transitions:
+        series[f"{topic}.state"] = _states(sa[topic], sb[topic])
+    return DiffResult((str(pa), str(pb)), signals, transitions, only_in, series)
+
+
+def _states(a: list[tuple[int, int, str]], b: list[tuple[int, int, str]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    steps = np.array(sorted({k for k, _, _ in a} | {k for k, _, _ in b}), np.int64)
+    return steps, state_at(a, steps), state_at(b, steps)
+
+
+def overlays(result: DiffResult) -> list[Any]:
+    """What ``traction diff --plot DIR`` draws: A against B for every shared signal and controller state."""
+    from traction_bringup.overlay import Overlay
+    from traction_controller.core import State
+
+    units = {key: unit for key, unit, _ in result.signals}
+    out = []
+    for key, (steps, a, b) in result.series.items():
+        state = key.endswith("/status.state")
+        unit, levels = ("state", tuple(s.name for s in State)) if state else (units[key], ())
+        out.append(Overlay(key, key, unit, steps, a, b, "A", "B", levels))
+    return out

@@ -19,6 +19,12 @@ The first ``drive/info`` is taken before the first feedback, as a lockstep plant
 activation, before step 0. A wear estimate (``estimator/reduced_model``) is taken where the bag logged it,
 which in a real-time run need not be where the controller received it: a difference that starts there says so.
 A bag without provenance is resimulated with the controller's defaults, and the result names that assumption.
+
+``drivetrain`` (``--drivetrain``) names the drive-train the bag must come from: a bag whose provenance or
+``drive/info`` names another is refused, naming both; a bag without provenance is resimulated with the
+controller and estimator designed for it (else for the one its ``drive/info`` names), and says so. A
+truncated bag is refused unless ``recover`` (``--recover``): then it is compared up to the last step whose
+command it holds, and the result says where it was cut.
 """
 
 from __future__ import annotations
@@ -85,6 +91,9 @@ class ResimResult:
     virtual_sensors: SignalDiff | None = None
     #: steps whose virtual-sensor status differs from the recorded one
     status_differs: int = 0
+    #: per signal (``torque_command``, ``wheelset_shaft_torque``, ``state``): steps, recorded, resimulated
+    #: on the steps both hold (what ``--plot`` draws; not in :meth:`as_dict`)
+    series: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
 
     @property
     def transitions_differ(self) -> bool:
@@ -211,15 +220,44 @@ def _refuse_gaps(path: Path, steps: list[int]) -> None:
             )
 
 
+def _series_name(drivetrain: str) -> str:
+    """``SERIES+VARIANT`` (a mechanical absorber added) -> ``SERIES``, as the controller compares them."""
+    return drivetrain.split("+", 1)[0]
+
+
+def _drivetrain(
+    path: Path, wanted: str | None, recorded: str | None, info: str | None, assumed: list[str]
+) -> str | None:
+    """The drive-train to design the resimulated controller and estimator for (``None``: as recorded).
+
+    ``wanted`` is ``--drivetrain``, ``recorded`` the provenance's controller parameter, ``info`` the first
+    ``drive/info``'s name; a bag of another drive-train than ``wanted`` is refused, naming both."""
+    for source, name in (("its provenance", recorded), ("its drive/info", info)):
+        if wanted is not None and name and _series_name(name) != _series_name(wanted):
+            raise BagError(f"bag {path} is from drive-train {name!r} ({source}), not {wanted!r} (--drivetrain)")
+    if recorded is not None:
+        return None
+    chosen = wanted or (_series_name(info) if info else None)
+    if chosen is not None:
+        how = "--drivetrain" if wanted else "the bag's drive/info"
+        assumed.append(f"the controller and estimator designed for drive-train {chosen!r} ({how})")
+    return chosen
+
+
 def resim(
-    bag: str | Path, overrides: Mapping[str, str] | None = None, tolerance_nm: float = DEFAULT_TOLERANCE_NM
+    bag: str | Path,
+    overrides: Mapping[str, str] | None = None,
+    tolerance_nm: float = DEFAULT_TOLERANCE_NM,
+    drivetrain: str | None = None,
+    recover: bool = False,
 ) -> ResimResult:
     """Resimulate the controller of ``bag`` open loop and compare it with the recording (module docstring).
 
     Raises
     ------
     BagError
-        The bag holds no ``drive/feedback`` or no ``drive/torque_command`` (named), is a vehicle's, or its
+        The bag holds no ``drive/feedback`` or no ``drive/torque_command`` (named), is a vehicle's, comes from
+        another drive-train than ``drivetrain`` (both named), is truncated and ``recover`` is false, or its
         ``drive/feedback`` skips steps (the first gap named).
     ParameterError
         An unknown override, a tolerance that is not a finite non-negative number, or parameters the
@@ -241,12 +279,18 @@ def resim(
         )
     text = None if provenance is None else provenance.attachments.get("parameters.yaml")
     values, assumed, parsed = controller_values(text, overrides or {})
-    messages = list(decoded(path, *TOPICS))
+    damage: dict[str, int] = {}
+    messages = list(decoded(path, *TOPICS, recover=recover, damage=damage))
     topics = {t for t, _, _ in messages}
     for needed in (DRIVE_FEEDBACK, TORQUE_COMMAND):
         if needed not in topics:
             raise BagError(f"bag {path} holds no {needed.name}: nothing to resimulate against")
     _refuse_gaps(path, [int(m.step) for t, _, m in messages if t is DRIVE_FEEDBACK])
+    infos = [m for t, _, m in messages if t is DRIVE_INFO]
+    recorded_drivetrain = None if text is None else str(values["drivetrain"])
+    chosen = _drivetrain(path, drivetrain, recorded_drivetrain, str(infos[0].drivetrain) if infos else None, assumed)
+    if chosen is not None:
+        values["drivetrain"] = chosen
     session = ControllerSession(values)
     estimator = None
     if VIRTUAL_SENSORS in topics:
@@ -257,8 +301,9 @@ def resim(
         )
         assumed += est_assumed
         parsed.update(est_parsed)
+        if chosen is not None:
+            est_values["drivetrain"] = chosen
         estimator = EstimatorSession(est_values)
-    infos = [m for t, _, m in messages if t is DRIVE_INFO]
     if infos:  # a lockstep plant publishes it at its activation, before step 0
         _info(session, infos[0])
     else:
@@ -269,6 +314,7 @@ def resim(
     t67_recorded: dict[int, float] = {}
     t67_resimulated: dict[int, float] = {}
     vs_status: dict[int, tuple[int, int]] = {}  # step -> (recorded, resimulated)
+    states: dict[int, int] = {}  # step -> the resimulated state once that step's feedback is taken
     first_info = True
     for topic, _, m in messages:
         answers = []
@@ -277,6 +323,7 @@ def resim(
         elif topic is DRIVE_FEEDBACK:
             t = stamp_seconds(m.header.stamp.sec, m.header.stamp.nanosec)
             answers = session.on_feedback(int(m.step), t, m.motor_speed_rad_s, m.electromagnetic_torque_nm)
+            states[int(m.step)] = int(session.core.state)
             if estimator is not None:
                 _estimate(estimator, m, t67_resimulated, vs_status)
         elif topic is DRIVE_INFO:
@@ -300,6 +347,15 @@ def resim(
             vs_status[int(m.step)] = (int(m.status), vs_status[int(m.step)][1])
         for a in answers:
             resimulated.setdefault(a.step, a.torque_nm)
+    if damage:  # cut short: the last step answered in the bag is the last one compared
+        last = max(recorded)
+        for d in (resimulated, t67_resimulated, t67_recorded, states):
+            for k in [k for k in d if k > last]:
+                del d[k]
+        assumed.append(
+            f"the bag is truncated at byte {damage['damage_at_byte']} of {damage['file_bytes']} (--recover): "
+            f"compared up to step {last}, the last step whose command it holds"
+        )
     torque = compare_signal("drive/torque_command", recorded, resimulated, tolerance_nm)
     vs = (
         None
@@ -319,7 +375,63 @@ def resim(
         assumed=assumed,
         virtual_sensors=vs,
         status_differs=differs,
+        series=_series(recorded, resimulated, t67_recorded, t67_resimulated, statuses, states),
     )
+
+
+def aligned(a: dict[int, float], b: dict[int, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(steps, a, b)`` on the steps both hold, ascending."""
+    steps = np.array(sorted(set(a) & set(b)), dtype=np.int64)
+    return steps, np.array([a[k] for k in steps], float), np.array([b[k] for k in steps], float)
+
+
+def _series(
+    torque_rec: dict[int, float],
+    torque_sim: dict[int, float],
+    t67_rec: dict[int, float],
+    t67_sim: dict[int, float],
+    statuses: list[tuple[int, int, str]],
+    states: dict[int, int],
+) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The signals ``--plot`` draws, on the steps both sides hold (the recorded state: :func:`state_at`)."""
+    out = {"torque_command": aligned(torque_rec, torque_sim)}
+    if t67_rec and t67_sim:
+        out["wheelset_shaft_torque"] = aligned(t67_rec, t67_sim)
+    if statuses:
+        steps = np.array(sorted(states), dtype=np.int64)
+        rec = state_at(statuses, steps)
+        known = ~np.isnan(rec)
+        out["state"] = (steps[known], rec[known], np.array([states[k] for k in steps[known]], float))
+    return out
+
+
+def state_at(statuses: list[tuple[int, int, str]], steps: np.ndarray) -> np.ndarray:
+    """The recorded state at each of ``steps``: that of the last ``controller/status`` published at or before
+    it (it is published on every change; NaN before the first)."""
+    order = sorted(range(len(statuses)), key=lambda i: statuses[i][0])  # stable: the last of a step wins
+    at = np.array([statuses[i][0] for i in order], np.int64)
+    level = np.array([statuses[i][1] for i in order], float)
+    idx = np.searchsorted(at, steps, side="right") - 1
+    return np.where(idx >= 0, level[np.maximum(idx, 0)], np.nan)
+
+
+def overlays(result: ResimResult) -> list[Any]:
+    """What ``traction resim --plot DIR`` draws: recorded against resimulated T*, T~67 and state."""
+    from traction_bringup.overlay import Overlay
+    from traction_controller.core import State
+
+    titles = {
+        "torque_command": ("drive/torque_command: reference torque T*", "N*m"),
+        "wheelset_shaft_torque": ("estimator/virtual_sensors: virtual wheelset-shaft torque T~67", "N*m"),
+        "state": ("controller state (Fig. 6.17)", "state"),
+    }
+    out = []
+    for key, (steps, rec, sim) in result.series.items():
+        title, unit = titles[key]
+        levels = tuple(s.name for s in State) if key == "state" else ()
+        name = f"{Path(result.bag).name}: {title}"
+        out.append(Overlay(key, name, unit, steps, rec, sim, "recorded", "resim", levels))
+    return out
 
 
 def _estimate(estimator: Any, m: Any, t67: dict[int, float], status: dict[int, tuple[int, int]]) -> None:

@@ -381,18 +381,24 @@ def read_messages(
             yield m
 
 
-def decoded(path: str | Path, *topics: Topic, recover: bool = False) -> Iterator[tuple[Topic, BagMessage, Any]]:
+def decoded(
+    path: str | Path, *topics: Topic, recover: bool = False, damage: dict[str, int] | None = None
+) -> Iterator[tuple[Topic, BagMessage, Any]]:
     """``(topic, raw, message)`` for each recorded message of one of ``topics`` (any namespace), deserialised.
 
-    The one way the tools read typed messages from a bag: :func:`read_messages` (its errors and
-    ``recover``), the topic matched by :meth:`traction_contract.Topic.matches` on the contract's name *and*
+    The one way the tools read typed messages from a bag: :func:`read_messages` (its errors, ``recover``
+    and ``damage``), the topic matched by :meth:`traction_contract.Topic.matches` on the contract's name *and*
     type (a foreign topic of the same name with another type is skipped), the class from
     :func:`message_class`.
     """
     from rclpy.serialization import deserialize_message
 
     classes = {t.type_name: message_class(t.type_name) for t in topics}
-    for m in read_messages(path, recover=recover, topics=lambda name: any(t.matches(name) for t in topics)):
+
+    def accept(name: str) -> bool:
+        return any(t.matches(name) for t in topics)
+
+    for m in read_messages(path, recover=recover, damage=damage, topics=accept):
         for t in topics:
             if m.type_name == t.type_name and t.matches(m.topic):
                 yield t, m, deserialize_message(m.data, classes[t.type_name])

@@ -21,15 +21,19 @@ def build(p: argparse.ArgumentParser) -> None:
         help=f"largest difference counted as equal, in each signal's unit (default {DEFAULT_TOLERANCE:g})",
     )
     p.add_argument("--recover", action="store_true", help="read truncated bags up to the damage")
+    p.add_argument("--plot", metavar="DIR", help="write A against B for every shared signal and state as PNG")
     p.add_argument("--json", action="store_true", help="print a JSON object")
 
 
 def run(args: argparse.Namespace) -> int:
     """Exit 0 within tolerance, 1 when different, 2 on bad input (a domain error)."""
-    from traction_bringup.diff import diff
+    from traction_bringup.diff import diff, overlays
+    from traction_bringup.overlay import write_overlays
 
     result = diff(args.bag_a, args.bag_b, args.tolerance, args.recover)
     out = result.as_dict()
+    if args.plot:
+        out["plots"] = [str(path) for path in write_overlays(args.plot, overlays(result))]
     if args.json:
         print(json_dumps(out))
         return 0 if result.within else 1
@@ -45,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"  {topic:56s} {len(t['a'])} / {len(t['b'])} transitions" + (", differ" if t["differ"] else ", the same")
         )
+    for path in out.get("plots", []):
+        print(f"  plot {path}")
     for side in ("a", "b"):
         if out["only_in"][side]:
             print(f"  only in {side.upper()}: {', '.join(out['only_in'][side])}")

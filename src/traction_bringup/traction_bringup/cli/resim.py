@@ -35,15 +35,30 @@ def build(p: argparse.ArgumentParser) -> None:
         metavar="NM",
         help=f"largest difference of T* counted as equal, N*m (default {DEFAULT_TOLERANCE_NM:g})",
     )
+    p.add_argument(
+        "--drivetrain",
+        metavar="NAME",
+        help="the drive-train the bag must come from (refused if it names another); for a bag without "
+        "provenance, the one the controller and estimator are designed for",
+    )
+    p.add_argument("--scheme", help="the controller's scheme over the bag's (the same as --set scheme=S)")
+    p.add_argument("--recover", action="store_true", help="compare a truncated bag up to its last answered step")
+    p.add_argument("--plot", metavar="DIR", help="write recorded-against-resimulated T*, T~67 and state as PNG")
     p.add_argument("--json", action="store_true", help="print a JSON object")
 
 
 def run(args: argparse.Namespace) -> int:
     """Exit 0 within tolerance, 1 when different, 2 on bad input (a domain error)."""
-    from traction_bringup.resim import resim
+    from traction_bringup.overlay import write_overlays
+    from traction_bringup.resim import overlays, resim
 
-    result = resim(args.bag, dict(args.set), args.tolerance)
+    overrides = dict(args.set)
+    if args.scheme is not None:
+        overrides["scheme"] = args.scheme
+    result = resim(args.bag, overrides, args.tolerance, drivetrain=args.drivetrain, recover=args.recover)
     out = result.as_dict()
+    if args.plot:
+        out["plots"] = [str(path) for path in write_overlays(args.plot, overlays(result))]
     if args.json:
         print(json_dumps(out))
         return 0 if result.within else 1
@@ -71,6 +86,8 @@ def run(args: argparse.Namespace) -> int:
                 else ""
             )
         )
+    for path in out.get("plots", []):
+        print(f"  plot                  {path}")
     rec, sim = out["transitions_recorded"], out["transitions_resimulated"]
     print(
         f"  transitions           {len(rec)} recorded, {len(sim)} resimulated"
