@@ -170,10 +170,30 @@ def test_a_start_on_dry_rail_shifts_the_loads_by_the_formula_and_the_leading_axl
     assert list(np.argsort(-late)) == list(np.argsort(loads[-1])), (late, loads[-1])  # the less load, the more used
 
 
-def test_a_vehicle_bag_is_refused_by_resim_and_listed_by_axle_by_inspect() -> None:
+def test_a_vehicle_bag_resimulates_axle_by_axle_and_is_listed_by_axle_by_inspect() -> None:
+    """traction resim of a vehicle's bag: every axle's controller and estimator, each from its own recorded
+    parameters, bit for bit; --axle N one of them, an absent one refused by name."""
     bag, _ = _embedded()
-    res = subprocess.run([EXE, "resim", str(bag)], capture_output=True, text=True, timeout=120, check=False)
-    assert res.returncode == 2 and "is a vehicle's (bobo_eurosprinter" in res.stderr, res.stderr
+    res = subprocess.run([EXE, "resim", str(bag), "--json"], capture_output=True, text=True, timeout=300, check=False)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["verdict"] == "within tolerance" and sorted(out["axles"]) == [f"/axle{i}" for i in range(1, 5)]
+    for ns, axle in out["axles"].items():
+        assert axle["namespace"] == ns and axle["parameters_from"] == "the bag's provenance" and not axle["assumed"]
+        assert axle["torque_command"]["max_abs_nm"] == 0.0 and axle["torque_command"]["steps_compared"] == 3001
+        assert axle["virtual_sensors"]["max_abs_nm"] == 0.0 and axle["transitions_recorded"]
+    res = subprocess.run(
+        [EXE, "resim", str(bag), "--axle", "2", "--set", "kp_nms_per_rad=100", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert res.returncode == 1 and list(json.loads(res.stdout)["axles"]) == ["/axle2"], res.stderr
+    res = subprocess.run(
+        [EXE, "resim", str(bag), "--axle", "7"], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert res.returncode == 2 and "holds no axle '/axle7'" in res.stderr, res.stderr
     res = subprocess.run([EXE, "inspect", str(bag), "--json"], capture_output=True, text=True, timeout=120, check=False)
     assert res.returncode == 0 and '"axles": [1, 2, 3, 4]' in res.stdout
 

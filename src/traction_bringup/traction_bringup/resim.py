@@ -20,6 +20,9 @@ activation, before step 0. A wear estimate (``estimator/reduced_model``) is take
 which in a real-time run need not be where the controller received it: a difference that starts there says so.
 A bag without provenance is resimulated with the controller's defaults, and the result names that assumption.
 
+A vehicle's bag is resimulated one axle at a time (``namespace``): that axle's topics, its controller's and
+estimator's recorded parameters.
+
 ``drivetrain`` (``--drivetrain``) names the drive-train the bag must come from: a bag whose provenance or
 ``drive/info`` names another is refused, naming both; a bag without provenance is resimulated with the
 controller and estimator designed for it (else for the one its ``drive/info`` names), and says so. A
@@ -94,6 +97,8 @@ class ResimResult:
     #: per signal (``torque_command``, ``wheelset_shaft_torque``, ``state``): steps, recorded, resimulated
     #: on the steps both hold (what ``--plot`` draws; not in :meth:`as_dict`)
     series: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
+    #: the axle's namespace (``/axle2`` in a vehicle's bag; ``""`` at the root)
+    namespace: str = ""
 
     @property
     def transitions_differ(self) -> bool:
@@ -110,6 +115,7 @@ class ResimResult:
         """For ``--json``."""
         return {
             "bag": self.bag,
+            "namespace": self.namespace,
             "parameters_from": self.parameters_from,
             "overrides": dict(self.overrides),
             "assumed": list(self.assumed),
@@ -154,11 +160,19 @@ def _parse(key: str, text: str) -> Any:
         raise ParameterError(f"--set {key}={text}: not a value ({exc})") from None
 
 
+def _recorded(provenance_parameters: str, node: str, namespace: str) -> dict[str, Any]:
+    """The recorded parameters of ``node`` (``axle2/controller`` in a vehicle's bag, else ``controller``)."""
+    files = yaml.safe_load(provenance_parameters) or {}
+    key = f"{namespace.strip('/')}/{node}" if f"{namespace.strip('/')}/{node}" in files else node
+    return dict(files.get(key, {}).get("ros__parameters", {}))
+
+
 def estimator_values(
-    provenance_parameters: str | None, overrides: Mapping[str, str] | None = None
+    provenance_parameters: str | None, overrides: Mapping[str, str] | None = None, namespace: str = ""
 ) -> tuple[dict[str, Any], list[str], dict[str, Any]]:
-    """The estimator's parameter values for a resimulation: its defaults, the recorded ones over them, the
-    ``--set estimator.<name>=VALUE`` overrides over both; returns ``(values, assumed, overrides)``."""
+    """The estimator's parameter values for a resimulation: its defaults, the recorded ones (of the estimator
+    in ``namespace``) over them, the ``--set estimator.<name>=VALUE`` overrides over both; returns
+    ``(values, assumed, overrides)``."""
     from traction_estimator.session import PARAMETERS
 
     values = {k: default for k, (default, _) in PARAMETERS.items()}
@@ -166,7 +180,7 @@ def estimator_values(
     if provenance_parameters is None:
         assumed.append("the bag records no parameters: the estimator's defaults")
     else:
-        recorded = (yaml.safe_load(provenance_parameters) or {}).get("estimator", {}).get("ros__parameters", {})
+        recorded = _recorded(provenance_parameters, "estimator", namespace)
         values.update({k: v for k, v in recorded.items() if k in PARAMETERS})
     parsed = {}
     for key, text in (overrides or {}).items():
@@ -179,9 +193,10 @@ def estimator_values(
 
 
 def controller_values(
-    provenance_parameters: str | None, overrides: Mapping[str, str]
+    provenance_parameters: str | None, overrides: Mapping[str, str], namespace: str = ""
 ) -> tuple[dict[str, Any], list[str], dict[str, Any]]:
-    """The controller's parameter values for a resimulation: its defaults, the recorded ones over them, the
+    """The controller's parameter values for a resimulation: its defaults, the recorded ones (of the controller
+    in ``namespace``) over them, the
     overrides over both (each text read as YAML: ``0.5``, ``true``, ``[0.0, 0.4]``, ``modal_state``).
 
     Returns ``(values, assumed, overrides)``; an override naming no controller parameter raises, listing them.
@@ -193,7 +208,7 @@ def controller_values(
     if provenance_parameters is None:
         assumed.append("the bag records no parameters: the controller's defaults")
     else:
-        recorded = (yaml.safe_load(provenance_parameters) or {}).get("controller", {}).get("ros__parameters", {})
+        recorded = _recorded(provenance_parameters, "controller", namespace)
         values.update({k: v for k, v in recorded.items() if k in PARAMETERS})
     parsed = {}
     for key, text in overrides.items():
@@ -244,19 +259,33 @@ def _drivetrain(
     return chosen
 
 
+def axle_namespaces(bag: str | Path, recover: bool = False) -> list[str]:
+    """The namespaces of the bag's ``drive/feedback`` topics in axle order (``/axle1``, ``/axle2``, ...; a
+    one-axle bag's single one, possibly ``""``)."""
+    from traction_monitor.bag import index_bag
+
+    found = [t[: -len(DRIVE_FEEDBACK.name) - 1] for t in index_bag(bag, recover).topics if DRIVE_FEEDBACK.matches(t)]
+    return sorted(found, key=lambda ns: (int("".join(c for c in ns if c.isdigit()) or 0), ns))
+
+
 def resim(
     bag: str | Path,
     overrides: Mapping[str, str] | None = None,
     tolerance_nm: float = DEFAULT_TOLERANCE_NM,
     drivetrain: str | None = None,
     recover: bool = False,
+    namespace: str | None = None,
 ) -> ResimResult:
     """Resimulate the controller of ``bag`` open loop and compare it with the recording (module docstring).
+
+    ``namespace`` names the axle of a vehicle's bag (``/axle2``: its topics, its controller's and estimator's
+    recorded parameters); ``None`` takes a one-axle bag's only one.
 
     Raises
     ------
     BagError
-        The bag holds no ``drive/feedback`` or no ``drive/torque_command`` (named), is a vehicle's, comes from
+        The bag holds no ``drive/feedback`` or no ``drive/torque_command`` (named), is a vehicle's and no
+        ``namespace`` is given, holds no axle ``namespace``, comes from
         another drive-train than ``drivetrain`` (both named), is truncated and ``recover`` is false, or its
         ``drive/feedback`` skips steps (the first gap named).
     ParameterError
@@ -272,15 +301,20 @@ def resim(
         raise ParameterError(f"--tolerance must be a finite number >= 0 N*m, got {tolerance_nm!r}")
     path = resolve_bag(bag)
     provenance = read_provenance(path)
-    if provenance is not None and provenance.metadata.get("vehicle"):
-        raise BagError(
-            f"bag {path} is a vehicle's ({provenance.metadata['vehicle']}: every axle's topics under /axle<i>/); "
-            "traction resim replays one axle's controller and is not built for a vehicle's bag"
-        )
+    axles = axle_namespaces(path, recover)
+    if namespace is None and len(axles) > 1:
+        raise BagError(f"bag {path} holds the axles {', '.join(axles)}: name one (--axle N) or resimulate every one")
+    ns = (axles[0] if axles else "") if namespace is None else namespace
+    if axles and ns not in axles:
+        raise BagError(f"bag {path} holds no axle {ns!r} (it holds {', '.join(repr(a) for a in axles)})")
     text = None if provenance is None else provenance.attachments.get("parameters.yaml")
-    values, assumed, parsed = controller_values(text, overrides or {})
+    values, assumed, parsed = controller_values(text, overrides or {}, ns)
     damage: dict[str, int] = {}
-    messages = list(decoded(path, *TOPICS, recover=recover, damage=damage))
+    messages = [
+        (t, raw, m)
+        for t, raw, m in decoded(path, *TOPICS, recover=recover, damage=damage)
+        if not t.relative or raw.topic == f"{ns}/{t.name}"
+    ]
     topics = {t for t, _, _ in messages}
     for needed in (DRIVE_FEEDBACK, TORQUE_COMMAND):
         if needed not in topics:
@@ -297,7 +331,7 @@ def resim(
         from traction_estimator.session import EstimatorSession
 
         est_values, est_assumed, est_parsed = estimator_values(
-            text, {k: v for k, v in (overrides or {}).items() if k.startswith(ESTIMATOR_PREFIX)}
+            text, {k: v for k, v in (overrides or {}).items() if k.startswith(ESTIMATOR_PREFIX)}, ns
         )
         assumed += est_assumed
         parsed.update(est_parsed)
@@ -376,6 +410,7 @@ def resim(
         virtual_sensors=vs,
         status_differs=differs,
         series=_series(recorded, resimulated, t67_recorded, t67_resimulated, statuses, states),
+        namespace=ns,
     )
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from traction_runtime.strict_json import dumps as json_dumps
 
@@ -43,27 +44,50 @@ def build(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--scheme", help="the controller's scheme over the bag's (the same as --set scheme=S)")
     p.add_argument("--recover", action="store_true", help="compare a truncated bag up to its last answered step")
+    p.add_argument("--axle", type=int, metavar="N", help="a vehicle's bag: this axle only (default: every axle)")
     p.add_argument("--plot", metavar="DIR", help="write recorded-against-resimulated T*, T~67 and state as PNG")
     p.add_argument("--json", action="store_true", help="print a JSON object")
 
 
 def run(args: argparse.Namespace) -> int:
-    """Exit 0 within tolerance, 1 when different, 2 on bad input (a domain error)."""
+    """Exit 0 within tolerance, 1 when different, 2 on bad input (a domain error). A vehicle's bag is
+    resimulated axle by axle (``--axle N``: that one); its verdict is every axle's."""
+    from pathlib import Path
+
     from traction_bringup.overlay import write_overlays
-    from traction_bringup.resim import overlays, resim
+    from traction_bringup.resim import axle_namespaces, overlays, resim
 
     overrides = dict(args.set)
     if args.scheme is not None:
         overrides["scheme"] = args.scheme
-    result = resim(args.bag, overrides, args.tolerance, drivetrain=args.drivetrain, recover=args.recover)
-    out = result.as_dict()
-    if args.plot:
-        out["plots"] = [str(path) for path in write_overlays(args.plot, overlays(result))]
+    axles = axle_namespaces(args.bag, args.recover)
+    vehicle = len(axles) > 1
+    if args.axle is not None:
+        axles = [f"/axle{args.axle}"]
+    outs: dict[str, dict[str, object]] = {}
+    within = True
+    for ns in axles if vehicle or args.axle is not None else [None]:
+        result = resim(args.bag, overrides, args.tolerance, args.drivetrain, args.recover, namespace=ns)
+        out = result.as_dict()
+        if args.plot:
+            where = Path(args.plot) / ns.strip("/") if vehicle and ns else Path(args.plot)
+            out["plots"] = [str(path) for path in write_overlays(where, overlays(result))]
+        outs[result.namespace] = out
+        within = within and result.within
     if args.json:
-        print(json_dumps(out))
-        return 0 if result.within else 1
+        one = len(outs) == 1 and not vehicle
+        verdict = "within tolerance" if within else "different"
+        print(json_dumps(next(iter(outs.values())) if one else {"bag": args.bag, "axles": outs, "verdict": verdict}))
+        return 0 if within else 1
+    for out in outs.values():
+        _print(out)
+    return 0 if within else 1
+
+
+def _print(out: dict[str, Any]) -> None:
     t = out["torque_command"]
-    print(f"{out['bag']}: {out['verdict']} (parameters: {out['parameters_from']})")
+    where = f" {out['namespace']}" if out["namespace"] else ""
+    print(f"{out['bag']}{where}: {out['verdict']} (parameters: {out['parameters_from']})")
     for note in out["assumed"]:
         print(f"  assumed: {note}")
     if out["overrides"]:
@@ -98,4 +122,3 @@ def run(args: argparse.Namespace) -> int:
             a, b = (rec[i] if i < len(rec) else None), (sim[i] if i < len(sim) else None)
             if a != b:
                 print(f"    recorded {a}\n    resim    {b}")
-    return 0 if result.within else 1
