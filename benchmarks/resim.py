@@ -6,7 +6,10 @@ A virtual-absorber run (``fig6_21_virtual_absorber``, single process) is recorde
 * ``read``: the floor, the same ``decoded`` pass over the bag that resim makes (the controller's and the
   estimator's inputs and outputs deserialised), no controller, no estimator;
 * ``resim``: :func:`traction_bringup.resim.resim` of the bag (read, controller and estimator sessions,
-  comparison).
+  comparison);
+* ``through_nodes`` (once, after the repeats; ``--no-through-nodes`` leaves it out):
+  :func:`traction_bringup.resim_nodes.resim_through_nodes`, the same bag through the controller and estimator
+  nodes over DDS (node start-up and the replay's discovery waits included), reported beside the core path.
 
 Printed: each one's wall time (median of the repeats), its multiple of the run's simulated time (the target for
 resim: >= 50x real time, one core), and resim's ratio to the floor. Usage:
@@ -55,6 +58,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print a last line of JSON")
     ap.add_argument("--repeats", type=int, default=3, help="interleaved repeats (default 3)")
+    ap.add_argument("--no-through-nodes", action="store_true", help="leave out the --through-nodes row")
     args = ap.parse_args()
     from traction_bringup.resim import resim
 
@@ -69,6 +73,15 @@ def main() -> int:
         result = resim(bag)
         times["resim"].append(time.perf_counter() - t0)
     assert result.within, result.as_dict()  # the benchmark measures a correct resimulation
+    if not args.no_through_nodes:
+        from traction_bringup.processes import ros_isolation_env
+        from traction_bringup.resim_nodes import resim_through_nodes
+
+        os.environ.update(ros_isolation_env())
+        t0 = time.perf_counter()
+        nodes = resim_through_nodes(bag)
+        times["through_nodes"] = [time.perf_counter() - t0]
+        assert nodes.within, nodes.as_dict()
     walls = {name: float(np.median(values)) for name, values in times.items()}
     out: dict[str, object] = {"simulated_s": simulated_s, "steps": result.torque.steps_compared}
     for name, wall in walls.items():

@@ -17,7 +17,7 @@ from tests._support.closed_loop import KP_NMS_PER_RAD, TN_S
 
 def params_file(tmp_path: Path, **params: Any) -> Path:
     """A ROS parameter file for the plant (the same writer ``traction run`` uses)."""
-    from traction_bringup.run import _params_file as write_params
+    from traction_bringup.run import params_file as write_params
 
     return write_params(tmp_path, "plant", params)
 

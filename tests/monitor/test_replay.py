@@ -393,13 +393,13 @@ def test_a_fast_replay_into_a_hand_started_controller_is_answered_step_by_step_b
 
     from tests._support.runs import bag_series, shared_run
     from traction_bringup.processes import NodeProcess, spin_until
-    from traction_bringup.run import _params_file
+    from traction_bringup.run import params_file
     from traction_bringup.scenario import load_scenario
     from traction_contract import LATCHED_QOS
 
     bag, _ = shared_run("fig6_9_active_passive", "--single-process")
     steps = 8001  # --end-s 8: within the controller's command history (depth 10 000)
-    params = _params_file(tmp_path, "controller", dict(load_scenario("fig6_9_active_passive").controller_parameters))
+    params = params_file(tmp_path, "controller", dict(load_scenario("fig6_9_active_passive").controller_parameters))
     answers: list[tuple[int, float]] = []
     controller = NodeProcess(
         "traction_controller.node", ["--ros-args", "--params-file", str(params)], env=ros_env, name="controller"

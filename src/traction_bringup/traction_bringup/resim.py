@@ -20,6 +20,9 @@ activation, before step 0. A wear estimate (``estimator/reduced_model``) is take
 which in a real-time run need not be where the controller received it: a difference that starts there says so.
 A bag without provenance is resimulated with the controller's defaults, and the result names that assumption.
 
+:mod:`traction_bringup.resim_nodes` (``--through-nodes``) gives the same comparison through the controller and
+estimator nodes over DDS.
+
 A vehicle's bag is resimulated one axle at a time (``namespace``): that axle's topics, its controller's and
 estimator's recorded parameters.
 
@@ -268,37 +271,41 @@ def axle_namespaces(bag: str | Path, recover: bool = False) -> list[str]:
     return sorted(found, key=lambda ns: (int("".join(c for c in ns if c.isdigit()) or 0), ns))
 
 
-def resim(
+@dataclass(frozen=True)
+class Prepared:
+    """A bag read for a resimulation, and the parameters to resimulate it with (:func:`prepare`)."""
+
+    path: Path
+    #: the axle's namespace (``""`` at the root)
+    namespace: str
+    #: ``(topic, raw, message)`` of :data:`TOPICS` in that namespace, in the bag's order
+    messages: list[tuple[Any, Any, Any]]
+    controller: dict[str, Any]
+    #: the estimator's parameters (``None``: the bag recorded no virtual sensors, no estimator compared)
+    estimator: dict[str, Any] | None
+    assumed: list[str]
+    overrides: dict[str, Any]
+    from_provenance: bool
+    #: where a truncated bag was cut (``--recover``; empty for a whole one)
+    damage: dict[str, int]
+
+    @property
+    def first_info(self) -> Any:
+        """The first recorded ``drive/info`` (``None``: the bag holds none)."""
+        return next((m for t, _, m in self.messages if t is DRIVE_INFO), None)
+
+
+def prepare(
     bag: str | Path,
     overrides: Mapping[str, str] | None = None,
-    tolerance_nm: float = DEFAULT_TOLERANCE_NM,
     drivetrain: str | None = None,
     recover: bool = False,
     namespace: str | None = None,
-) -> ResimResult:
-    """Resimulate the controller of ``bag`` open loop and compare it with the recording (module docstring).
-
-    ``namespace`` names the axle of a vehicle's bag (``/axle2``: its topics, its controller's and estimator's
-    recorded parameters); ``None`` takes a one-axle bag's only one.
-
-    Raises
-    ------
-    BagError
-        The bag holds no ``drive/feedback`` or no ``drive/torque_command`` (named), is a vehicle's and no
-        ``namespace`` is given, holds no axle ``namespace``, comes from
-        another drive-train than ``drivetrain`` (both named), is truncated and ``recover`` is false, or its
-        ``drive/feedback`` skips steps (the first gap named).
-    ParameterError
-        An unknown override, a tolerance that is not a finite non-negative number, or parameters the
-        controller refuses.
-    """
-    from traction_controller.session import ControllerSession
+) -> Prepared:
+    """Read ``bag`` for a resimulation and resolve the parameters (:func:`resim`'s, whose errors it raises)."""
     from traction_monitor.bag import decoded, resolve_bag
     from traction_monitor.provenance import read_provenance
-    from traction_runtime.timebase import stamp_seconds
 
-    if not (math.isfinite(tolerance_nm) and tolerance_nm >= 0):
-        raise ParameterError(f"--tolerance must be a finite number >= 0 N*m, got {tolerance_nm!r}")
     path = resolve_bag(bag)
     provenance = read_provenance(path)
     axles = axle_namespaces(path, recover)
@@ -320,16 +327,13 @@ def resim(
         if needed not in topics:
             raise BagError(f"bag {path} holds no {needed.name}: nothing to resimulate against")
     _refuse_gaps(path, [int(m.step) for t, _, m in messages if t is DRIVE_FEEDBACK])
-    infos = [m for t, _, m in messages if t is DRIVE_INFO]
+    info = next((m for t, _, m in messages if t is DRIVE_INFO), None)
     recorded_drivetrain = None if text is None else str(values["drivetrain"])
-    chosen = _drivetrain(path, drivetrain, recorded_drivetrain, str(infos[0].drivetrain) if infos else None, assumed)
+    chosen = _drivetrain(path, drivetrain, recorded_drivetrain, None if info is None else str(info.drivetrain), assumed)
     if chosen is not None:
         values["drivetrain"] = chosen
-    session = ControllerSession(values)
-    estimator = None
+    est_values = None
     if VIRTUAL_SENSORS in topics:
-        from traction_estimator.session import EstimatorSession
-
         est_values, est_assumed, est_parsed = estimator_values(
             text, {k: v for k, v in (overrides or {}).items() if k.startswith(ESTIMATOR_PREFIX)}, ns
         )
@@ -337,81 +341,148 @@ def resim(
         parsed.update(est_parsed)
         if chosen is not None:
             est_values["drivetrain"] = chosen
-        estimator = EstimatorSession(est_values)
-    if infos:  # a lockstep plant publishes it at its activation, before step 0
-        _info(session, infos[0])
-    else:
+    if info is None:
         assumed.append("the bag holds no drive/info: the parameters' gear ratio and wheel radius")
-    recorded: dict[int, float] = {}
-    resimulated: dict[int, float] = {}
-    statuses: list[tuple[int, int, str]] = []
-    t67_recorded: dict[int, float] = {}
-    t67_resimulated: dict[int, float] = {}
-    vs_status: dict[int, tuple[int, int]] = {}  # step -> (recorded, resimulated)
-    states: dict[int, int] = {}  # step -> the resimulated state once that step's feedback is taken
-    first_info = True
+    return Prepared(path, ns, messages, values, est_values, assumed, parsed, text is not None, damage)
+
+
+@dataclass
+class Outputs:
+    """What a controller and estimator answered, by step: ``T*``, ``T~67``, the virtual-sensor status, the
+    state once each step's feedback was taken, and the transitions (step, target state, cause)."""
+
+    torque_nm: dict[int, float] = field(default_factory=dict)
+    t67_nm: dict[int, float] = field(default_factory=dict)
+    vs_status: dict[int, int] = field(default_factory=dict)
+    states: dict[int, int] = field(default_factory=dict)
+    transitions: list[dict[str, Any]] = field(default_factory=list)
+
+
+def recorded_outputs(messages: list[tuple[Any, Any, Any]]) -> tuple[Outputs, list[tuple[int, int, str]]]:
+    """The recording's outputs (the first message of a step counts) and its ``controller/status`` as
+    ``(step, state, cause)``."""
+    out, statuses = Outputs(), []
     for topic, _, m in messages:
+        if topic is TORQUE_COMMAND:
+            out.torque_nm.setdefault(int(m.step), float(m.torque_reference_nm))
+        elif topic is CONTROLLER_STATUS:
+            statuses.append((int(m.step), int(m.state), str(m.transition_cause)))
+        elif topic is VIRTUAL_SENSORS:
+            out.t67_nm.setdefault(int(m.step), float(m.wheelset_shaft_torque_nm))
+            out.vs_status.setdefault(int(m.step), int(m.status))
+    out.transitions = status_changes(statuses)
+    return out, statuses
+
+
+def _core_outputs(prep: Prepared) -> Outputs:
+    """The recorded inputs through a fresh :class:`ControllerSession` and :class:`EstimatorSession`."""
+    from traction_controller.session import ControllerSession
+    from traction_runtime.timebase import stamp_seconds
+
+    session = ControllerSession(prep.controller)
+    estimator = None
+    if prep.estimator is not None:
+        from traction_estimator.session import EstimatorSession
+
+        estimator = EstimatorSession(prep.estimator)
+    if prep.first_info is not None:  # a lockstep plant publishes it at its activation, before step 0
+        _info(session, prep.first_info)
+    out = Outputs()
+    first_info = True
+    for topic, _, m in prep.messages:
         answers = []
         if topic is VEHICLE_SPEED:
             answers = session.on_speed(int(m.step), float(m.speed_m_s))
         elif topic is DRIVE_FEEDBACK:
             t = stamp_seconds(m.header.stamp.sec, m.header.stamp.nanosec)
             answers = session.on_feedback(int(m.step), t, m.motor_speed_rad_s, m.electromagnetic_torque_nm)
-            states[int(m.step)] = int(session.core.state)
+            out.states[int(m.step)] = int(session.core.state)
             if estimator is not None:
-                _estimate(estimator, m, t67_resimulated, vs_status)
+                _estimate(estimator, m, out.t67_nm, out.vs_status)
         elif topic is DRIVE_INFO:
             if not first_info:
-                session.on_info(
-                    float(m.gear_ratio), float(m.wheel_radius_m), str(m.drivetrain), float(m.control_period_s)
-                )
+                _info(session, m)
             first_info = False
         elif topic is REDUCED_MODEL:
             try:  # refused as the node refuses it: logged, the run goes on with the model it had
                 session.on_wear(int(m.revision), float(m.wheel_radius_ratio), float(m.rubber_stiffness_ratio))
             except ParameterError as exc:
-                assumed.append(f"estimator/reduced_model revision {m.revision} refused, as the node would: {exc}")
-        elif topic is TORQUE_COMMAND:
-            recorded.setdefault(int(m.step), float(m.torque_reference_nm))
-        elif topic is CONTROLLER_STATUS:
-            statuses.append((int(m.step), int(m.state), str(m.transition_cause)))
-        elif topic is VIRTUAL_SENSORS:
-            t67_recorded.setdefault(int(m.step), float(m.wheelset_shaft_torque_nm))
-            vs_status.setdefault(int(m.step), (-1, -1))
-            vs_status[int(m.step)] = (int(m.status), vs_status[int(m.step)][1])
+                prep.assumed.append(f"estimator/reduced_model revision {m.revision} refused, as the node would: {exc}")
         for a in answers:
-            resimulated.setdefault(a.step, a.torque_nm)
-    if damage:  # cut short: the last step answered in the bag is the last one compared
-        last = max(recorded)
-        for d in (resimulated, t67_resimulated, t67_recorded, states):
+            out.torque_nm.setdefault(a.step, a.torque_nm)
+    out.transitions = [{"step": tr.step, "to": tr.target.name, "cause": tr.cause} for tr in session.core.transitions]
+    return out
+
+
+def compare(prep: Prepared, sim: Outputs, tolerance_nm: float) -> ResimResult:
+    """The resimulated outputs ``sim`` against the recording of ``prep`` (a truncated bag up to its last
+    answered step)."""
+    rec, statuses = recorded_outputs(prep.messages)
+    assumed = list(prep.assumed)
+    if prep.damage:  # cut short: the last step answered in the bag is the last one compared
+        last = max(rec.torque_nm)
+        for d in (sim.torque_nm, sim.t67_nm, rec.t67_nm, sim.states):
             for k in [k for k in d if k > last]:
                 del d[k]
         assumed.append(
-            f"the bag is truncated at byte {damage['damage_at_byte']} of {damage['file_bytes']} (--recover): "
-            f"compared up to step {last}, the last step whose command it holds"
+            f"the bag is truncated at byte {prep.damage['damage_at_byte']} of {prep.damage['file_bytes']} "
+            f"(--recover): compared up to step {last}, the last step whose command it holds"
         )
-    torque = compare_signal("drive/torque_command", recorded, resimulated, tolerance_nm)
+    torque = compare_signal("drive/torque_command", rec.torque_nm, sim.torque_nm, tolerance_nm)
     vs = (
         None
-        if estimator is None
-        else compare_signal("estimator/virtual_sensors", t67_recorded, t67_resimulated, tolerance_nm)
+        if prep.estimator is None
+        else compare_signal("estimator/virtual_sensors", rec.t67_nm, sim.t67_nm, tolerance_nm)
     )
-    differs = sum(1 for a, b in vs_status.values() if a >= 0 and b >= 0 and a != b)
+    differs = sum(1 for k, a in rec.vs_status.items() if k in sim.vs_status and sim.vs_status[k] != a)
     return ResimResult(
-        bag=str(path),
-        parameters_from="the bag's provenance" if text is not None else "the controller's defaults",
-        overrides=parsed,
+        bag=str(prep.path),
+        parameters_from="the bag's provenance" if prep.from_provenance else "the controller's defaults",
+        overrides=prep.overrides,
         torque=torque,
-        transitions_recorded=status_changes(statuses),
-        transitions_resimulated=[
-            {"step": tr.step, "to": tr.target.name, "cause": tr.cause} for tr in session.core.transitions
-        ],
+        transitions_recorded=rec.transitions,
+        transitions_resimulated=sim.transitions,
         assumed=assumed,
         virtual_sensors=vs,
         status_differs=differs,
-        series=_series(recorded, resimulated, t67_recorded, t67_resimulated, statuses, states),
-        namespace=ns,
+        series=_series(rec.torque_nm, sim.torque_nm, rec.t67_nm, sim.t67_nm, statuses, sim.states),
+        namespace=prep.namespace,
     )
+
+
+def resim(
+    bag: str | Path,
+    overrides: Mapping[str, str] | None = None,
+    tolerance_nm: float = DEFAULT_TOLERANCE_NM,
+    drivetrain: str | None = None,
+    recover: bool = False,
+    namespace: str | None = None,
+) -> ResimResult:
+    """Resimulate the controller of ``bag`` open loop and compare it with the recording (module docstring).
+
+    ``namespace`` names the axle of a vehicle's bag (``/axle2``: its topics, its controller's and estimator's
+    recorded parameters); ``None`` takes a one-axle bag's only one.
+
+    Raises
+    ------
+    BagError
+        The bag holds no ``drive/feedback`` or no ``drive/torque_command`` (named), is a vehicle's and no
+        ``namespace`` is given, holds no axle ``namespace``, comes from another drive-train than
+        ``drivetrain`` (both named), is truncated and ``recover`` is false, or its ``drive/feedback`` skips
+        steps (the first gap named).
+    ParameterError
+        An unknown override, a tolerance that is not a finite non-negative number, or parameters the
+        controller refuses.
+    """
+    check_tolerance(tolerance_nm)
+    prep = prepare(bag, overrides, drivetrain, recover, namespace)
+    return compare(prep, _core_outputs(prep), tolerance_nm)
+
+
+def check_tolerance(tolerance_nm: float) -> None:
+    """A tolerance must be a finite number >= 0 (:class:`ParameterError` otherwise)."""
+    if not (math.isfinite(tolerance_nm) and tolerance_nm >= 0):
+        raise ParameterError(f"--tolerance must be a finite number >= 0 N*m, got {tolerance_nm!r}")
 
 
 def aligned(a: dict[int, float], b: dict[int, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -469,14 +540,13 @@ def overlays(result: ResimResult) -> list[Any]:
     return out
 
 
-def _estimate(estimator: Any, m: Any, t67: dict[int, float], status: dict[int, tuple[int, int]]) -> None:
+def _estimate(estimator: Any, m: Any, t67: dict[int, float], status: dict[int, int]) -> None:
     """One recorded feedback through the estimator as its node takes it (an automatic identification where
     it falls due): its ``T~67`` and status by step."""
     step = int(m.step)
     got, due = estimator.on_feedback(step, float(m.motor_speed_rad_s), float(m.electromagnetic_torque_nm))
     t67.setdefault(step, float(estimator.core.reading.wheelset_shaft_torque_nm))
-    recorded = status.get(step, (-1, -1))[0]
-    status[step] = (recorded, int(got))
+    status.setdefault(step, int(got))
     if due:
         estimator.identify("automatic")
 

@@ -78,7 +78,7 @@ def default_graph(scenario: Scenario, single_process: bool) -> str:
     return f"{stem}_{'embedded' if single_process else 'onboard'}"
 
 
-def _params_file(directory: Path, name: str, flat: dict[str, Any]) -> Path:
+def params_file(directory: Path, name: str, flat: dict[str, Any]) -> Path:
     """A ROS parameter file (keyed ``/**``) of the dotted ``flat`` parameters (tests start nodes with it)."""
     path = directory / f"{name}.yaml"
     path.write_text(yaml.safe_dump({"/**": {"ros__parameters": _nest(flat)}}, sort_keys=False))

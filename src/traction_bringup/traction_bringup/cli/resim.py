@@ -44,6 +44,12 @@ def build(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--scheme", help="the controller's scheme over the bag's (the same as --set scheme=S)")
     p.add_argument("--recover", action="store_true", help="compare a truncated bag up to its last answered step")
+    p.add_argument(
+        "--through-nodes",
+        action="store_true",
+        help="through the controller and estimator nodes over DDS (the inputs replayed step by step) instead of "
+        "their cores",
+    )
     p.add_argument("--axle", type=int, metavar="N", help="a vehicle's bag: this axle only (default: every axle)")
     p.add_argument("--plot", metavar="DIR", help="write recorded-against-resimulated T*, T~67 and state as PNG")
     p.add_argument("--json", action="store_true", help="print a JSON object")
@@ -56,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
 
     from traction_bringup.overlay import write_overlays
     from traction_bringup.resim import axle_namespaces, overlays, resim
+    from traction_bringup.resim_nodes import resim_through_nodes
 
     overrides = dict(args.set)
     if args.scheme is not None:
@@ -67,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     outs: dict[str, dict[str, object]] = {}
     within = True
     for ns in axles if vehicle or args.axle is not None else [None]:
-        result = resim(args.bag, overrides, args.tolerance, args.drivetrain, args.recover, namespace=ns)
+        how = resim_through_nodes if args.through_nodes else resim
+        result = how(args.bag, overrides, args.tolerance, args.drivetrain, args.recover, namespace=ns)
         out = result.as_dict()
         if args.plot:
             where = Path(args.plot) / ns.strip("/") if vehicle and ns else Path(args.plot)
