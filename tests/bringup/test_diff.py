@@ -28,7 +28,7 @@ def test_the_two_vehicle_shapes_are_the_same_on_every_axle(capsys: pytest.Captur
     assert code == 0 and out["verdict"] == "within tolerance", out
     signals = out["signals"]
     assert isinstance(signals, list)
-    assert len(signals) == 4 * 5 + 1  # five signals of each axle, the vehicle's tractive effort
+    assert len(signals) == 4 * 6 + 1  # six signals of each axle, the vehicle's tractive effort
     assert all(s["max_abs"] == 0.0 and s["steps_compared"] == 3001 for s in signals)
     transitions = out["transitions"]
     assert isinstance(transitions, dict)
@@ -84,7 +84,7 @@ def test_plot_draws_every_shared_signal_and_state(tmp_path: Path, capsys: pytest
     code, out = _diff(capsys, str(standard), str(passive), "--plot", str(tmp_path / "plots"))
     plots, signals, transitions = out["plots"], out["signals"], out["transitions"]
     assert isinstance(plots, list) and isinstance(signals, list) and isinstance(transitions, dict)
-    assert code == 1 and len(plots) == len(signals) + len(transitions) == 21 + 4
+    assert code == 1 and len(plots) == len(signals) + len(transitions) == 25 + 4
     assert all(Path(p).read_bytes()[:4] == b"\x89PNG" for p in plots)
     assert "axle1_drive_torque_command_torque_reference_nm.png" in {Path(p).name for p in plots}
     result = diff(standard, passive)

@@ -26,7 +26,7 @@ def test_a_rerun_of_a_vehicle_bag_is_bit_identical(tmp_path: Path) -> None:
     assert out["rerun_status"] == "ok" and out["rerun_bag"] == str(new) and new.is_file()
     assert out["parameters_changed"] == []
     d = out["diff"]
-    assert d["verdict"] == "within tolerance" and len(d["signals"]) == 21
+    assert d["verdict"] == "within tolerance" and len(d["signals"]) == 25
     assert all(s["max_abs"] == 0.0 and s["only_in_a_steps"] == 0 and s["only_in_b_steps"] == 0 for s in d["signals"])
 
 

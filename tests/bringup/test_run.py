@@ -355,6 +355,22 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
         streak = streak + 1 if 30.0 <= a - b <= 70.0 else 0
         longest = max(longest, streak)
     assert longest >= 10, (longest, te[k0 : k0 + 60])
+    # traction diff against the lockstep run of the same scenario: every step aligned (by the header's step),
+    # and the ramp is the difference it shows in the air-gap torque: the real-time drive's far below the
+    # lockstep one's after the first trip (the two part within a few steps anyway: a real-time drive takes a
+    # command when it comes)
+    from traction_bringup.diff import diff
+
+    lockstep = tmp_path / "lockstep.mcap"
+    subprocess.run([EXE, "run", str(tmp_path / "rt.yaml"), "--single-process", "--out", str(lockstep)], check=True)
+    result = diff(lockstep, bag)
+    assert not result.within
+    for _, _, d in result.signals:
+        assert d.steps_compared == 8001 and d.missing_steps == d.extra_steps == 0, d
+    steps, a, b = result.series["/plant/state.electromagnetic_torque_nm"]
+    dte = b - a
+    before, after = dte[steps < k0], dte[steps >= k0]
+    assert after.min() <= -2000.0 and after.min() <= 1.5 * before.min(), (after.min(), before.min())
 
 
 @pytest.mark.ros

@@ -34,6 +34,7 @@ SIGNALS: tuple[tuple[Topic, str, str], ...] = (
     (TORQUE_COMMAND, "torque_reference_nm", "N*m"),
     (DRIVE_FEEDBACK, "motor_speed_rad_s", "rad/s"),
     (VIRTUAL_SENSORS, "wheelset_shaft_torque_nm", "N*m"),
+    (PLANT_STATE, "electromagnetic_torque_nm", "N*m"),
     (PLANT_STATE, "wheelset_shaft_torque_nm", "N*m"),
     (PLANT_STATE, "indirect_wheel_slip_m_s", "m/s"),
     (VEHICLE_TRACTION, "tractive_effort_applied_n", "N"),
