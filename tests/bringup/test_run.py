@@ -367,8 +367,8 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
     assert not result.within
     for _, _, d in result.signals:
         assert d.steps_compared == 8001 and d.missing_steps == d.extra_steps == 0, d
-    steps, a, b = result.series["/plant/state.electromagnetic_torque_nm"]
-    dte = b - a
+    steps, te_lockstep, te_realtime = result.series["/plant/state.electromagnetic_torque_nm"]
+    dte = te_realtime - te_lockstep
     before, after = dte[steps < k0], dte[steps >= k0]
     assert after.min() <= -2000.0 and after.min() <= 1.5 * before.min(), (after.min(), before.min())
 
