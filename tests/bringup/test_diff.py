@@ -51,6 +51,14 @@ def test_two_schemes_on_one_scenario_differ_from_the_step_they_part(capsys: pyte
     assert torque["first_step_beyond"] is not None and torque["first_step_beyond"] > 100
     assert feedback["first_step_beyond"] > torque["first_step_beyond"]
     assert torque["max_abs"] > 1000.0
+    # per signal: everything loosened but the commanded T*, which alone then makes the difference
+    loose = ("--tolerance", "1e12", "--tolerance", "torque_reference_nm=0")
+    code, out = _diff(capsys, str(standard), str(passive), *loose)
+    signals = out["signals"]
+    assert isinstance(signals, list) and code == 1
+    beyond = {s["signal"] for s in signals if s["first_step_beyond"] is not None}
+    assert beyond and all(name.endswith("/drive/torque_command.torque_reference_nm") for name in beyond), beyond
+    assert {s["tolerance"] for s in signals if s["signal"] not in beyond} == {1e12}
 
 
 def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

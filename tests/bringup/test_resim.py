@@ -80,6 +80,13 @@ def test_a_changed_parameter_is_found_from_the_step_it_acts(capsys: pytest.Captu
     # a looser tolerance than the difference makes it pass: the verdict follows --tolerance
     code, out = _resim(capsys, str(bag), "--set", "kappa_start_s=3.0", "--tolerance", "1e9")
     assert code == 0
+    # per signal: T*'s alone loosened passes (T~67 is the same, open loop); T~67's alone does not
+    code, out = _resim(capsys, str(bag), "--set", "kappa_start_s=3.0", "--tolerance", "torque_command=1e9")
+    torque, vs = out["torque_command"], out["virtual_sensors"]
+    assert isinstance(torque, dict) and isinstance(vs, dict)
+    assert code == 0 and torque["tolerance_nm"] == 1e9 and vs["tolerance_nm"] == 1e-6
+    code, out = _resim(capsys, str(bag), "--set", "kappa_start_s=3.0", "--tolerance", "virtual_sensors=1e9")
+    assert code == 1
 
 
 def test_a_changed_estimator_parameter_is_found_in_the_virtual_sensors(capsys: pytest.CaptureFixture[str]) -> None:
@@ -106,7 +113,11 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, capsys: pytest.Capture
     assert traction_main(["resim", str(bag), "--set", "estimator.no_such_key=1"]) == 2
     assert "estimator.no_such_key: no such estimator parameter" in capsys.readouterr().err
     assert traction_main(["resim", str(bag), "--tolerance", "-1"]) == 2
-    assert "--tolerance" in capsys.readouterr().err
+    assert "--tolerance must be a finite number >= 0, got -1.0" in capsys.readouterr().err
+    assert traction_main(["resim", str(bag), "--tolerance", "t67=1"]) == 2
+    assert "no signal 't67'; the signals: drive/torque_command, estimator/virtual_sensors" in capsys.readouterr().err
+    assert traction_main(["resim", str(bag), "--tolerance", "torque_command=nan"]) == 2
+    assert "--tolerance torque_command=VALUE must be a finite number >= 0, got nan" in capsys.readouterr().err
     only_feedback = tmp_path / "feedback.mcap"
     with BagWriter(only_feedback) as w:  # no provenance, no commands
         w.add_topic("/drive/feedback", "traction_msgs/msg/DriveFeedback")

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from traction_bringup.resim import SignalDiff, aligned, compare_signal, state_at, status_changes
+from traction_bringup.tolerance import DEFAULT, Tolerances
 from traction_contract import (
     CONTROLLER_STATUS,
     DRIVE_FEEDBACK,
@@ -27,7 +28,7 @@ from traction_contract import (
     VIRTUAL_SENSORS,
     Topic,
 )
-from traction_contract.errors import BagError, ParameterError
+from traction_contract.errors import BagError
 
 #: what is compared: (topic, field, unit)
 SIGNALS: tuple[tuple[Topic, str, str], ...] = (
@@ -40,7 +41,9 @@ SIGNALS: tuple[tuple[Topic, str, str], ...] = (
     (VEHICLE_TRACTION, "tractive_effort_applied_n", "N"),
 )
 #: the default tolerance, in each signal's unit: the same code reproduces its own bags bit for bit
-DEFAULT_TOLERANCE = 1e-6
+DEFAULT_TOLERANCE = DEFAULT
+#: the compared signals' names (what ``--tolerance SIGNAL=VALUE`` names the end of)
+SIGNAL_NAMES = tuple(f"{t.name}.{name}" for t, name, _ in SIGNALS)
 
 
 @dataclass(frozen=True)
@@ -104,7 +107,9 @@ def _read(path: Path, recover: bool) -> tuple[dict[str, dict[int, float]], dict[
     return values, statuses
 
 
-def diff(a: str | Path, b: str | Path, tolerance: float = DEFAULT_TOLERANCE, recover: bool = False) -> DiffResult:
+def diff(
+    a: str | Path, b: str | Path, tolerance: float | Tolerances = DEFAULT_TOLERANCE, recover: bool = False
+) -> DiffResult:
     """Compare bag ``b`` with bag ``a`` by step (module docstring).
 
     Raises
@@ -114,12 +119,9 @@ def diff(a: str | Path, b: str | Path, tolerance: float = DEFAULT_TOLERANCE, rec
     BagError
         A bag that cannot be read, or two bags that share none of the compared topics.
     """
-    import math
-
     from traction_monitor.bag import resolve_bag
 
-    if not (math.isfinite(tolerance) and tolerance >= 0):
-        raise ParameterError(f"--tolerance must be a finite number >= 0, got {tolerance!r}")
+    tol = Tolerances.of_value(tolerance)
     pa, pb = resolve_bag(a), resolve_bag(b)
     (va, sa), (vb, sb) = _read(pa, recover), _read(pb, recover)
     shared = sorted(set(va) & set(vb))
@@ -130,7 +132,7 @@ def diff(a: str | Path, b: str | Path, tolerance: float = DEFAULT_TOLERANCE, rec
     signals = []
     for key in shared:
         unit = next(u for suffix, u in units.items() if key.endswith(suffix))
-        signals.append((key, unit, compare_signal(key, va[key], vb[key], tolerance)))
+        signals.append((key, unit, compare_signal(key, va[key], vb[key], tol.of(key))))
     transitions = {t: (status_changes(sa[t]), status_changes(sb[t])) for t in sorted(set(sa) & set(sb))}
     only_in = {
         "a": sorted({k.rsplit(".", 1)[0] for k in set(va) - set(vb)} | (set(sa) - set(sb))),

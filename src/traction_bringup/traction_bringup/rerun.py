@@ -17,6 +17,7 @@ from typing import Any
 import yaml
 
 from traction_bringup.diff import DEFAULT_TOLERANCE, DiffResult, diff
+from traction_bringup.tolerance import Tolerances
 from traction_contract import DRIVE_FEEDBACK
 from traction_contract.errors import BagError
 
@@ -32,7 +33,7 @@ def _namespace(bag: Path) -> str:
 
 
 def rerun(
-    bag: str | Path, out: Path | None = None, tolerance: float = DEFAULT_TOLERANCE
+    bag: str | Path, out: Path | None = None, tolerance: float | Tolerances = DEFAULT_TOLERANCE
 ) -> tuple[dict[str, Any], DiffResult, list[str]]:
     """Run ``bag``'s scenario again in its graph with the current code and compare the recordings.
 

@@ -36,7 +36,6 @@ command it holds, and the result says where it was cut.
 from __future__ import annotations
 
 import itertools
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,6 +44,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from traction_bringup.tolerance import DEFAULT, Tolerances
 from traction_contract import (
     CONTROLLER_STATUS,
     DRIVE_FEEDBACK,
@@ -56,8 +56,10 @@ from traction_contract import (
 )
 from traction_contract.errors import BagError, ParameterError
 
-#: the default tolerance on ``T*``, N·m: the current code reproduces its own bags bit for bit
-DEFAULT_TOLERANCE_NM = 1e-6
+#: the default tolerance on ``T*`` and ``T~67``, N·m: the current code reproduces its own bags bit for bit
+DEFAULT_TOLERANCE_NM = DEFAULT
+#: the signals a resimulation compares (``--tolerance torque_command=...``, :mod:`traction_bringup.tolerance`)
+SIGNAL_NAMES = ("drive/torque_command", "estimator/virtual_sensors")
 #: what a resimulation reads of a bag: the controller's and estimator's inputs and their recorded outputs
 TOPICS = (DRIVE_FEEDBACK, VEHICLE_SPEED, DRIVE_INFO, REDUCED_MODEL, TORQUE_COMMAND, CONTROLLER_STATUS, VIRTUAL_SENSORS)
 
@@ -414,7 +416,7 @@ def _core_outputs(prep: Prepared) -> Outputs:
     return out
 
 
-def compare(prep: Prepared, sim: Outputs, tolerance_nm: float) -> ResimResult:
+def compare(prep: Prepared, sim: Outputs, tolerance_nm: float | Tolerances) -> ResimResult:
     """The resimulated outputs ``sim`` against the recording of ``prep`` (a truncated bag up to its last
     answered step)."""
     rec, statuses = recorded_outputs(prep.messages)
@@ -428,12 +430,10 @@ def compare(prep: Prepared, sim: Outputs, tolerance_nm: float) -> ResimResult:
             f"the bag is truncated at byte {prep.damage['damage_at_byte']} of {prep.damage['file_bytes']} "
             f"(--recover): compared up to step {last}, the last step whose command it holds"
         )
-    torque = compare_signal("drive/torque_command", rec.torque_nm, sim.torque_nm, tolerance_nm)
-    vs = (
-        None
-        if prep.estimator is None
-        else compare_signal("estimator/virtual_sensors", rec.t67_nm, sim.t67_nm, tolerance_nm)
-    )
+    tol = Tolerances.of_value(tolerance_nm)
+    torque_name, vs_name = SIGNAL_NAMES
+    torque = compare_signal(torque_name, rec.torque_nm, sim.torque_nm, tol.of(torque_name))
+    vs = None if prep.estimator is None else compare_signal(vs_name, rec.t67_nm, sim.t67_nm, tol.of(vs_name))
     differs = sum(1 for k, a in rec.vs_status.items() if k in sim.vs_status and sim.vs_status[k] != a)
     return ResimResult(
         bag=str(prep.path),
@@ -453,7 +453,7 @@ def compare(prep: Prepared, sim: Outputs, tolerance_nm: float) -> ResimResult:
 def resim(
     bag: str | Path,
     overrides: Mapping[str, str] | None = None,
-    tolerance_nm: float = DEFAULT_TOLERANCE_NM,
+    tolerance_nm: float | Tolerances = DEFAULT_TOLERANCE_NM,
     drivetrain: str | None = None,
     recover: bool = False,
     namespace: str | None = None,
@@ -471,18 +471,12 @@ def resim(
         ``drivetrain`` (both named), is truncated and ``recover`` is false, or its ``drive/feedback`` skips
         steps (the first gap named).
     ParameterError
-        An unknown override, a tolerance that is not a finite non-negative number, or parameters the
+        An unknown override, a tolerance that is not a finite number >= 0, or parameters the
         controller refuses.
     """
-    check_tolerance(tolerance_nm)
+    tol = Tolerances.of_value(tolerance_nm)
     prep = prepare(bag, overrides, drivetrain, recover, namespace)
-    return compare(prep, _core_outputs(prep), tolerance_nm)
-
-
-def check_tolerance(tolerance_nm: float) -> None:
-    """A tolerance must be a finite number >= 0 (:class:`ParameterError` otherwise)."""
-    if not (math.isfinite(tolerance_nm) and tolerance_nm >= 0):
-        raise ParameterError(f"--tolerance must be a finite number >= 0 N*m, got {tolerance_nm!r}")
+    return compare(prep, _core_outputs(prep), tol)
 
 
 def aligned(a: dict[int, float], b: dict[int, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -24,7 +24,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from traction_bringup.resim import Outputs, Prepared, ResimResult, check_tolerance, compare, prepare, status_changes
+from traction_bringup.resim import Outputs, Prepared, ResimResult, compare, prepare, status_changes
+from traction_bringup.tolerance import Tolerances
 from traction_contract import (
     CLOCK,
     CONTROLLER_STATUS,
@@ -211,7 +212,7 @@ def _settle(capture: _Capture, quiet_s: float = 0.5, timeout_s: float = 30.0) ->
 def resim_through_nodes(
     bag: str | Path,
     overrides: Any = None,
-    tolerance_nm: float = 1e-6,
+    tolerance_nm: float | Tolerances = 1e-6,
     drivetrain: str | None = None,
     recover: bool = False,
     namespace: str | None = None,
@@ -226,8 +227,8 @@ def resim_through_nodes(
         A node did not come up within :data:`STARTUP_S`, left before the end (its output included), or left
         feedback steps unanswered.
     """
-    check_tolerance(tolerance_nm)
+    tol = Tolerances.of_value(tolerance_nm)
     prep = prepare(bag, overrides, drivetrain, recover, namespace)
     with tempfile.TemporaryDirectory(prefix="traction-resim-") as tmp:
         sim = _run_nodes(prep, Path(tmp))
-    return compare(prep, sim, tolerance_nm)
+    return compare(prep, sim, tol)

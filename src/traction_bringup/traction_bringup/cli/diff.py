@@ -10,15 +10,17 @@ HELP = "compare two recordings of one scenario step by step (T*, feedback, T~67,
 
 
 def build(p: argparse.ArgumentParser) -> None:
-    from traction_bringup.diff import DEFAULT_TOLERANCE
+    from traction_bringup.tolerance import DEFAULT
 
     p.add_argument("bag_a", help="an .mcap file (or a rosbag2 directory)")
     p.add_argument("bag_b", help="the recording to compare with it")
     p.add_argument(
         "--tolerance",
-        type=float,
-        default=DEFAULT_TOLERANCE,
-        help=f"largest difference counted as equal, in each signal's unit (default {DEFAULT_TOLERANCE:g})",
+        action="append",
+        default=[],
+        metavar="[SIGNAL=]VALUE",
+        help=f"every signal's tolerance, in its unit (VALUE), or one signal's (SIGNAL=VALUE, repeatable: the end "
+        f"of its name, e.g. plant/state.wheelset_shaft_torque_nm=10); default {DEFAULT:g}",
     )
     p.add_argument("--recover", action="store_true", help="read truncated bags up to the damage")
     p.add_argument("--plot", metavar="DIR", help="write A against B for every shared signal and state as PNG")
@@ -27,10 +29,11 @@ def build(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Exit 0 within tolerance, 1 when different, 2 on bad input (a domain error)."""
-    from traction_bringup.diff import diff, overlays
+    from traction_bringup.diff import SIGNAL_NAMES, diff, overlays
     from traction_bringup.overlay import write_overlays
+    from traction_bringup.tolerance import Tolerances
 
-    result = diff(args.bag_a, args.bag_b, args.tolerance, args.recover)
+    result = diff(args.bag_a, args.bag_b, Tolerances.parse(args.tolerance, SIGNAL_NAMES), args.recover)
     out = result.as_dict()
     if args.plot:
         out["plots"] = [str(path) for path in write_overlays(args.plot, overlays(result))]

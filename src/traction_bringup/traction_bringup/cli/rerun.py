@@ -11,15 +11,17 @@ HELP = "run a bag's scenario again in its graph with the current code and compar
 
 
 def build(p: argparse.ArgumentParser) -> None:
-    from traction_bringup.diff import DEFAULT_TOLERANCE
+    from traction_bringup.tolerance import DEFAULT
 
     p.add_argument("bag", help="an .mcap file written by traction run (it carries its scenario)")
     p.add_argument("--out", default=None, help="the new bag (default: a temporary directory)")
     p.add_argument(
         "--tolerance",
-        type=float,
-        default=DEFAULT_TOLERANCE,
-        help=f"largest difference counted as equal, in each signal's unit (default {DEFAULT_TOLERANCE:g})",
+        action="append",
+        default=[],
+        metavar="[SIGNAL=]VALUE",
+        help=f"every signal's tolerance, in its unit (VALUE), or one signal's (SIGNAL=VALUE, repeatable: the end "
+        f"of its name, e.g. torque_reference_nm=0.5); default {DEFAULT:g}",
     )
     p.add_argument("--json", action="store_true", help="print a JSON object")
 
@@ -31,7 +33,10 @@ def run(args: argparse.Namespace) -> int:
     from traction_bringup.rerun import rerun
 
     out = output_file(args.out) if args.out else None
-    summary, result, changed = rerun(args.bag, out, args.tolerance)
+    from traction_bringup.diff import SIGNAL_NAMES
+    from traction_bringup.tolerance import Tolerances
+
+    summary, result, changed = rerun(args.bag, out, Tolerances.parse(args.tolerance, SIGNAL_NAMES))
     report = {
         "bag": args.bag,
         "rerun_bag": summary["bag"],

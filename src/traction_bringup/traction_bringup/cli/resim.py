@@ -18,7 +18,7 @@ def _pair(text: str) -> tuple[str, str]:
 
 
 def build(p: argparse.ArgumentParser) -> None:
-    from traction_bringup.resim import DEFAULT_TOLERANCE_NM
+    from traction_bringup.tolerance import DEFAULT
 
     p.add_argument("bag", help="an .mcap file (or a rosbag2 directory)")
     p.add_argument(
@@ -31,10 +31,11 @@ def build(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--tolerance",
-        type=float,
-        default=DEFAULT_TOLERANCE_NM,
-        metavar="NM",
-        help=f"largest difference of T* counted as equal, N*m (default {DEFAULT_TOLERANCE_NM:g})",
+        action="append",
+        default=[],
+        metavar="[SIGNAL=]VALUE",
+        help=f"every signal's tolerance, in its unit (VALUE), or one signal's (SIGNAL=VALUE, repeatable: the end "
+        f"of its name, e.g. torque_command=0.5); default {DEFAULT:g}",
     )
     p.add_argument(
         "--drivetrain",
@@ -61,9 +62,11 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from traction_bringup.overlay import write_overlays
-    from traction_bringup.resim import axle_namespaces, overlays, resim
+    from traction_bringup.resim import SIGNAL_NAMES, axle_namespaces, overlays, resim
     from traction_bringup.resim_nodes import resim_through_nodes
+    from traction_bringup.tolerance import Tolerances
 
+    tolerance = Tolerances.parse(args.tolerance, SIGNAL_NAMES)
     overrides = dict(args.set)
     if args.scheme is not None:
         overrides["scheme"] = args.scheme
@@ -75,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     within = True
     for ns in axles if vehicle or args.axle is not None else [None]:
         how = resim_through_nodes if args.through_nodes else resim
-        result = how(args.bag, overrides, args.tolerance, args.drivetrain, args.recover, namespace=ns)
+        result = how(args.bag, overrides, tolerance, args.drivetrain, args.recover, namespace=ns)
         out = result.as_dict()
         if args.plot:
             where = Path(args.plot) / ns.strip("/") if vehicle and ns else Path(args.plot)
