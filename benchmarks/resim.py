@@ -5,6 +5,9 @@ A virtual-absorber run (``fig6_21_virtual_absorber``, single process) is recorde
 
 * ``read``: the floor, the same ``decoded`` pass over the bag that resim makes (the controller's and the
   estimator's inputs and outputs deserialised), no controller, no estimator;
+* ``sessions``: the controller and estimator sessions alone over the bag's messages, already read (what
+  resim computes beyond its reading; the cores' own step, ``controller_step.py`` and ``estimator_step.py``, is
+  the floor under it);
 * ``resim``: :func:`traction_bringup.resim.resim` of the bag (read, controller and estimator sessions,
   comparison);
 * ``through_nodes`` (once, after the repeats; ``--no-through-nodes`` leaves it out):
@@ -60,15 +63,19 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=3, help="interleaved repeats (default 3)")
     ap.add_argument("--no-through-nodes", action="store_true", help="leave out the --through-nodes row")
     args = ap.parse_args()
-    from traction_bringup.resim import resim
+    from traction_bringup.resim import _core_outputs, prepare, resim
 
     bag = Path(tempfile.mkdtemp(prefix="resim-bench-")) / "va.mcap"
     simulated_s = _record(bag)
-    times: dict[str, list[float]] = {"read": [], "resim": []}
+    times: dict[str, list[float]] = {"read": [], "sessions": [], "resim": []}
+    prepared = prepare(bag)
     for _ in range(args.repeats):
         t0 = time.perf_counter()
         _read_only(bag)
         times["read"].append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        _core_outputs(prepared)
+        times["sessions"].append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         result = resim(bag)
         times["resim"].append(time.perf_counter() - t0)
