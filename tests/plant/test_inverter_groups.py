@@ -18,7 +18,7 @@ def test_individual_control_is_the_identity_bit_for_bit() -> None:
     inv = InverterGroups(((1,), (2,), (3,), (4,)), 2000.0)
     torques, speeds = np.array([1.5e3, 2.0e3, 3.3e3, 0.1]), np.array([10.0, 11.0, 12.5, 9.0])
     out = np.zeros(4)
-    assert inv.individual and inv.split(torques, speeds, out) is out
+    assert inv.identity and inv.split(torques, speeds, out) is out
     assert out.tolist() == torques.tolist()
 
 
@@ -34,6 +34,9 @@ def test_a_group_shares_its_torque_by_the_machines_slope() -> None:
     np.testing.assert_allclose(out, want, rtol=1e-13)
     np.testing.assert_allclose(inv.combine(out), tc, rtol=1e-13)  # each group's mean torque is its reference
     np.testing.assert_allclose(inv.combine(w), [102.0, 100.5, 99.25], rtol=1e-13)
+    bad = w.copy()
+    bad[0] = np.nan  # one axle's NaN reaches its own group's mean only
+    assert np.isnan(inv.combine(bad)).tolist() == [inv.group_of(1) == g for g in range(1, inv.n_groups + 1)]
     assert [inv.group_of(a) for a in range(1, 7)] == [1, 2, 1, 3, 2, 3]
 
 
@@ -65,4 +68,4 @@ def test_one_axle_groups_in_any_order_give_each_axle_its_own_reference() -> None
     """Individual control with the groups listed out of order: channel g drives the axle of group g."""
     inv = InverterGroups(((2,), (1,), (3,)), 2000.0)
     out = inv.split(np.array([10.0, 20.0, 30.0]), np.array([1.0, 5.0, 9.0]), np.zeros(3))
-    assert inv.individual and out.tolist() == [20.0, 10.0, 30.0]
+    assert not inv.identity and out.tolist() == [20.0, 10.0, 30.0]

@@ -32,17 +32,13 @@ from traction_bringup.scenario import Scenario
 from traction_bringup.summary import expected_counts, summarise, summarise_external
 from traction_contract import (
     CLOCK,
-    CONTROLLER_STATUS,
     DRIVE_FEEDBACK,
-    DRIVE_INFO,
-    GRADIENT_SPECTRUM,
-    LOAD_CYCLES,
-    LOAD_SPECTRUM,
+    GROUP_AXLE_TOPICS,
+    GROUP_TOPICS,
     PLANT_STATE,
     PLANT_TOPICS,
     RECORDED_TOPICS,
     TORQUE_COMMAND,
-    VEHICLE_SPEED,
     VEHICLE_TOPICS,
     VIRTUAL_SENSORS,
     Topic,
@@ -61,11 +57,6 @@ def _nest(flat: dict[str, Any]) -> dict[str, Any]:
             d = d.setdefault(h, {})
         d[last] = value
     return out
-
-
-#: a group-controlled vehicle's topics per inverter group (its control unit's, in /group<g>) and per axle
-GROUP_TOPICS = (DRIVE_FEEDBACK, VEHICLE_SPEED, DRIVE_INFO, TORQUE_COMMAND, CONTROLLER_STATUS)
-GROUP_AXLE_TOPICS = (PLANT_STATE, LOAD_SPECTRUM, GRADIENT_SPECTRUM, LOAD_CYCLES)
 
 
 def default_graph(scenario: Scenario, single_process: bool) -> str:

@@ -93,6 +93,10 @@ RECORDED_TOPICS = tuple(t for t in TOPICS if t is not RECORDER_STATUS)
 CONTROL_TOPICS = tuple(t for t in TOPICS if t.control_rate)
 #: what the plant itself publishes once per step (its own count is the reference for loss)
 PLANT_TOPICS = (CLOCK, DRIVE_FEEDBACK, VEHICLE_SPEED, PLANT_STATE)
+#: a group-controlled vehicle's topics per inverter group (its control unit's, under /group<g>/) and per axle
+#: (under /axle<i>/)
+GROUP_TOPICS = (DRIVE_FEEDBACK, VEHICLE_SPEED, DRIVE_INFO, TORQUE_COMMAND, CONTROLLER_STATUS)
+GROUP_AXLE_TOPICS = (PLANT_STATE, LOAD_SPECTRUM, GRADIENT_SPECTRUM, LOAD_CYCLES)
 
 
 def find(resolved: str) -> Topic | None:

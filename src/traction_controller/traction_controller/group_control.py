@@ -65,6 +65,7 @@ from traction_controller.linear_analysis import (
 )
 from traction_plant.components import ActuatorParameters, TrainParameters
 from traction_plant.drivetrain import DriveTrainParameters
+from traction_plant.vehicle import torque_slip_slope_nms_per_rad
 from traction_runtime.validation import require_positive
 
 FloatArray = NDArray[np.float64]
@@ -104,7 +105,7 @@ class MachinePair:
         require_positive("rated_slip_frequency_hz", rated_slip_frequency_hz)
         if not isinstance(pole_pairs, int) or not 1 <= pole_pairs <= 12:
             raise ParameterError(f"pole_pairs must be an int in [1, 12], got {pole_pairs!r}")
-        return cls(rated_torque_nm * pole_pairs / (2.0 * math.pi * rated_slip_frequency_hz))
+        return cls(torque_slip_slope_nms_per_rad(rated_torque_nm, rated_slip_frequency_hz, pole_pairs))
 
 
 @dataclass(frozen=True)

@@ -56,8 +56,6 @@ class InverterGroups:
         if not self.groups or axles != list(range(1, len(axles) + 1)):
             raise ParameterError(f"inverter groups must hold every axle 1..n once, got {[list(g) for g in groups]}")
         self.n_groups, self.n_axles = len(self.groups), len(axles)
-        #: every group one axle (individual axle control)
-        self.individual = all(len(g) == 1 for g in self.groups)
         #: group g is axle g: channels and axles are one (the split is the identity)
         self.identity = self.groups == tuple((a,) for a in range(1, len(axles) + 1))
         expand = np.zeros((self.n_axles, self.n_groups))  # axle i takes its group's reference
@@ -96,6 +94,11 @@ class InverterGroups:
         np.subtract(out, self._buffer, out=out)
         return out
 
-    def combine(self, axle_values: FloatArray) -> FloatArray:
-        """Every group's mean of ``axle_values`` ``(n_axles,)``: what its controller reads, ``(n_groups,)``."""
-        return np.asarray(self._mean @ np.asarray(axle_values, dtype=float))
+    def combine(self, axle_values: FloatArray, out: FloatArray | None = None) -> FloatArray:
+        """Every group's mean of ``axle_values`` ``(n_axles,)``: what its controller reads, ``(n_groups,)``,
+        into ``out`` if given (no allocation per step). Each mean is taken over the group's own members only,
+        so that one axle's NaN reaches its own group's controller and no other's."""
+        result = np.empty(self.n_groups) if out is None else out
+        for g, members in enumerate(self.groups):
+            result[g] = sum(axle_values[a - 1] for a in members) / len(members)
+        return result

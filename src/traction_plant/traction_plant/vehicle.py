@@ -193,7 +193,7 @@ class VehicleParameters:
         (:func:`starting_motor_torque_nm`): on one inverter the faster machine gives that much less torque
         (:class:`~traction_plant.inverter_groups.InverterGroups`)."""
         rated = starting_motor_torque_nm(self, drivetrain)
-        return rated * self.machine_pole_pairs / (2.0 * math.pi * self.machine_slip_frequency_hz)
+        return torque_slip_slope_nms_per_rad(rated, self.machine_slip_frequency_hz, self.machine_pole_pairs)
 
     def pivot_positions_m(self) -> FloatArray:
         """``x_b``: the pivots from the body's centre, the leading bogie first (forward > 0), m."""
@@ -218,6 +218,13 @@ class VehicleParameters:
             resistance_n_per_m_s=b.resistance_n_per_m_s,
             resistance_n_per_m2_s2=b.resistance_n_per_m2_s2,
         )
+
+
+def torque_slip_slope_nms_per_rad(torque_nm: float, slip_frequency_hz: float, pole_pairs: int) -> float:
+    """``k_s = T p / (2 pi f_slip)``: the slope ``-dT/domega_m`` of an induction machine's linear torque-slip
+    range at one stator frequency, at the motor shaft, N*m*s/rad, from the torque ``T`` it gives at the slip
+    frequency ``f_slip`` (the mechanical slip speed is ``2 pi f_slip / p``)."""
+    return torque_nm * pole_pairs / (2.0 * math.pi * slip_frequency_hz)
 
 
 def starting_motor_torque_nm(vehicle: VehicleParameters, drivetrain: DriveTrainParameters) -> float:

@@ -18,6 +18,7 @@ import sys
 import time
 from typing import Any
 
+import numpy as np
 from std_msgs.msg import Header
 from traction_msgs.msg import DriveFeedback, TorqueCommand, VehicleSpeed, VehicleTraction
 
@@ -116,6 +117,8 @@ class VehiclePlantNode(ManagedNode[VehicleDriveSession]):
         #: unless channel i is axle i, each channel's own feedback and speed messages (filled in place every step)
         self._grouped = not s.inverters.identity
         self._group_msgs = [(DriveFeedback(), VehicleSpeed()) for _ in channels] if self._grouped else []
+        #: the axles' measured speeds and torque estimates of this step, and their group means (filled in place)
+        self._axle_inputs, self._group_inputs_of = np.zeros((2, vehicle.n_axles)), np.zeros((2, len(channels)))
         self.pub_clock = self.publisher(tc.CLOCK)
         self.pub_feedback = [self.publisher(namespaced(tc.DRIVE_FEEDBACK, ns)) for ns in channels]
         self.pub_speed = [self.publisher(namespaced(tc.VEHICLE_SPEED, ns)) for ns in channels]
@@ -181,12 +184,15 @@ class VehiclePlantNode(ManagedNode[VehicleDriveSession]):
     def _group_inputs(self) -> list[tuple[DriveFeedback, VehicleSpeed]]:
         """Each inverter group's feedback (the mean of its machines' measured speeds and torque estimates) and
         the train's speed, stamped as the axles' messages of this step."""
-        first = self._msgs[0]
-        for members, (feedback, speed) in zip(self.configured_session.inverters.groups, self._group_msgs, strict=True):
-            m = [self._msgs[a - 1].feedback for a in members]
+        first, inverters = self._msgs[0], self.configured_session.inverters
+        axle, group = self._axle_inputs, self._group_inputs_of
+        for i, msgs in enumerate(self._msgs):
+            axle[0, i], axle[1, i] = msgs.feedback.motor_speed_rad_s, msgs.feedback.electromagnetic_torque_nm
+        inverters.combine(axle[0], out=group[0])
+        inverters.combine(axle[1], out=group[1])
+        for g, (feedback, speed) in enumerate(self._group_msgs):
             feedback.header.stamp, feedback.step = first.feedback.header.stamp, first.feedback.step
-            feedback.motor_speed_rad_s = sum(f.motor_speed_rad_s for f in m) / len(m)
-            feedback.electromagnetic_torque_nm = sum(f.electromagnetic_torque_nm for f in m) / len(m)
+            feedback.motor_speed_rad_s, feedback.electromagnetic_torque_nm = float(group[0, g]), float(group[1, g])
             speed.header.stamp, speed.step = first.speed.header.stamp, first.speed.step
             speed.speed_m_s, speed.acceleration_m_s2 = first.speed.speed_m_s, first.speed.acceleration_m_s2
         return self._group_msgs
