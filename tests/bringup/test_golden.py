@@ -3,12 +3,12 @@ current code, axle by axle for the vehicle, and a changed controller is caught b
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 from types import ModuleType
 
 import pytest
 
+from tests._support.tools import load_tool
 from traction_bringup.resim import axle_namespaces, resim
 from traction_monitor.provenance import read_provenance
 
@@ -18,11 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _tool() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("make_golden", ROOT / "tools" / "make_golden.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_tool("make_golden")
 
 
 GOLDEN = _tool().GOLDEN

@@ -291,16 +291,11 @@ def test_the_literal_decoupling_values_estimate_the_indirect_driven_wheel() -> N
 
 def test_the_readme_table_of_the_two_laws_is_what_the_tool_prints(capsys: pytest.CaptureFixture[str]) -> None:
     """The estimator README's calibrated-vs-literal table is ``tools/estimation_laws.py``'s output, line for line."""
-    import importlib.util
+    from tests._support.tools import ROOT, load_tool
 
-    root = Path(__file__).resolve().parents[2]
-    spec = importlib.util.spec_from_file_location("estimation_laws", root / "tools" / "estimation_laws.py")
-    assert spec is not None and spec.loader is not None
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
-    assert tool.main() == 0
+    assert load_tool("estimation_laws").main() == 0
     printed = capsys.readouterr().out.strip().splitlines()
-    readme = [line.strip() for line in (root / "src/traction_estimator/README.md").read_text().splitlines()]
+    readme = [line.strip() for line in (ROOT / "src/traction_estimator/README.md").read_text().splitlines()]
     start = readme.index(printed[0])
     assert readme[start : start + len(printed)] == printed
 

@@ -71,13 +71,9 @@ def test_every_shipped_file_is_keyed_for_any_namespace_and_lists_every_parameter
 
 
 def test_the_generated_files_are_current() -> None:
-    import importlib.util
+    from tests._support.tools import load_tool
 
-    spec = importlib.util.spec_from_file_location("param_files", ROOT / "tools/param_files.py")
-    assert spec is not None and spec.loader is not None
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
-    assert tool.main(["--check"]) == 0
+    assert load_tool("param_files").main(["--check"]) == 0
 
 
 @pytest.mark.ros

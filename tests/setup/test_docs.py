@@ -3,7 +3,6 @@ repository, and the benchmark table's form (``tools/check_docs.py --benchmarks``
 
 from __future__ import annotations
 
-import importlib.util
 import re
 import subprocess
 import sys
@@ -14,6 +13,7 @@ import pytest
 
 from tests._support.plots import assert_drawn_png
 from tests._support.runs import shared_run
+from tests._support.tools import load_tool
 
 ROOT = Path(__file__).resolve().parents[2]
 README = ROOT / "README.md"
@@ -21,11 +21,7 @@ PICTURE = ROOT / "docs" / "fig6_9_active_passive.png"
 
 
 def _check_docs() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("check_docs", ROOT / "tools" / "check_docs.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_tool("check_docs")
 
 
 def test_the_readme_is_short_and_shows_its_picture() -> None:
