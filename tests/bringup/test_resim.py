@@ -245,3 +245,29 @@ def test_a_bag_without_provenance_takes_the_drivetrain_of_its_drive_info(
     assert "the controller and estimator designed for drive-train 'branched' (the bag's drive/info)" in assumed
     assert traction_main(["resim", str(old), "--drivetrain", "axle_hung"]) == 2
     assert "is from drive-train 'branched' (its drive/info), not 'axle_hung'" in capsys.readouterr().err
+
+
+def test_controller_params_go_over_the_recording_and_under_set(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--controller-params FILE (a ROS 2 parameter file, nested names as the shipped controller.yaml's) gives
+    the answer --set gives; --set goes over it; an unknown name or a missing file is refused by name."""
+    bag, _ = shared_run("fig6_9_active_passive", "--single-process")
+    params = tmp_path / "controller.yaml"
+    params.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"kappa_start_s": 3.0, "autostart": True}}}))
+    code, by_file = _resim(capsys, str(bag), "--controller-params", str(params))
+    _, by_set = _resim(capsys, str(bag), "--set", "kappa_start_s=3.0")
+    assert code == 1 and by_file["torque_command"] == by_set["torque_command"]
+    code, out = _resim(capsys, str(bag), "--controller-params", str(params), "--set", "kappa_start_s=0.0")
+    assert code == 0 and out["overrides"] == {"kappa_start_s": 0.0}
+    nested = tmp_path / "nested.yaml"
+    slips = {"slip_reference": {"slips_m_s": [0.0, 0.5]}}
+    nested.write_text(yaml.safe_dump({"controller": {"ros__parameters": slips}}))
+    code, out = _resim(capsys, str(bag), "--controller-params", str(nested))
+    assert code == 1 and out["overrides"] == {"slip_reference.slips_m_s": [0.0, 0.5]}
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"kp": 1.0}}}))
+    assert traction_main(["resim", str(bag), "--controller-params", str(bad)]) == 2
+    assert "--controller-params: kp: no such controller parameter" in capsys.readouterr().err
+    assert traction_main(["resim", str(bag), "--controller-params", str(tmp_path / "none.yaml")]) == 2
+    assert "none.yaml: cannot read it" in capsys.readouterr().err

@@ -197,8 +197,51 @@ def estimator_values(
     return values, assumed, parsed
 
 
+#: what a node's parameter file may hold beside the session's parameters (the node's own, not resimulated)
+NODE_KEYS = frozenset({"autostart", "use_sim_time"})
+
+
+def params_file_values(path: str | Path, node: str = "controller") -> dict[str, Any]:
+    """The parameters of ``node`` in a ROS 2 parameter file (``--controller-params``): its ``/**``, ``node`` or
+    ``/node`` entry, nested names joined by dots (``slip_reference.times_s``).
+
+    Raises
+    ------
+    ParameterError
+        The file is missing, not YAML, or holds no such entry with a ``ros__parameters`` mapping (named).
+    """
+    p = Path(path)
+    try:
+        files = yaml.safe_load(p.read_text())
+    except OSError as exc:
+        raise ParameterError(f"--controller-params {p}: cannot read it ({exc.strerror})") from None
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"--controller-params {p}: not YAML ({exc})") from None
+    entry = next((files[k] for k in ("/**", node, f"/{node}") if isinstance(files, dict) and k in files), None)
+    params = entry.get("ros__parameters") if isinstance(entry, dict) else None
+    if not isinstance(params, dict):
+        raise ParameterError(
+            f"--controller-params {p}: no '/**', '{node}' or '/{node}' entry with a ros__parameters mapping"
+        )
+    flat: dict[str, Any] = {}
+
+    def walk(prefix: str, d: Mapping[str, Any]) -> None:
+        for k, v in d.items():
+            name = f"{prefix}{k}"
+            if isinstance(v, dict):
+                walk(f"{name}.", v)
+            else:
+                flat[name] = v
+
+    walk("", params)
+    return flat
+
+
 def controller_values(
-    provenance_parameters: str | None, overrides: Mapping[str, str], namespace: str = ""
+    provenance_parameters: str | None,
+    overrides: Mapping[str, str],
+    namespace: str = "",
+    file_values: Mapping[str, Any] | None = None,
 ) -> tuple[dict[str, Any], list[str], dict[str, Any]]:
     """The controller's parameter values for a resimulation: its defaults, the recorded ones (of the controller
     in ``namespace``) over them, the
@@ -215,7 +258,15 @@ def controller_values(
     else:
         recorded = _recorded(provenance_parameters, "controller", namespace)
         values.update({k: v for k, v in recorded.items() if k in PARAMETERS})
-    parsed = {}
+    parsed: dict[str, Any] = {}
+    for key, value in (file_values or {}).items():  # --controller-params, under --set
+        if key in NODE_KEYS:
+            continue
+        if key not in PARAMETERS:
+            raise ParameterError(
+                f"--controller-params: {key}: no such controller parameter; known: {', '.join(sorted(PARAMETERS))}"
+            )
+        parsed[key] = value
     for key, text in overrides.items():
         if key.startswith(ESTIMATOR_PREFIX):
             continue  # estimator_values'
@@ -297,6 +348,45 @@ class Prepared:
         return next((m for t, _, m in self.messages if t is DRIVE_INFO), None)
 
 
+def prepare_axles(
+    bag: str | Path,
+    overrides: Mapping[str, str] | None = None,
+    drivetrain: str | None = None,
+    recover: bool = False,
+    namespaces: list[str] | None = None,
+    controller_params: Mapping[str, Any] | None = None,
+) -> list[Prepared]:
+    """Read ``bag`` once for the resimulation of every axle (``namespaces`` ``None``) or of those named, and
+    resolve each one's parameters (:func:`resim`'s errors); ``controller_params`` (``--controller-params``,
+    :func:`params_file_values`) go over the recorded ones, ``overrides`` over both."""
+    from traction_monitor.bag import decoded, resolve_bag
+    from traction_monitor.provenance import read_provenance
+
+    path = resolve_bag(bag)
+    provenance = read_provenance(path)
+    axles = axle_namespaces(path, recover)
+    wanted = (axles or [""]) if namespaces is None else namespaces
+    for ns in wanted:
+        if axles and ns not in axles:
+            raise BagError(f"bag {path} holds no axle {ns!r} (it holds {', '.join(repr(a) for a in axles)})")
+    text = None if provenance is None else provenance.attachments.get("parameters.yaml")
+    damage: dict[str, int] = {}
+    every = list(decoded(path, *TOPICS, recover=recover, damage=damage))
+    return [
+        _prepared(
+            path,
+            ns,
+            [(t, raw, m) for t, raw, m in every if not t.relative or raw.topic == f"{ns}/{t.name}"],
+            text,
+            overrides or {},
+            drivetrain,
+            damage,
+            controller_params,
+        )
+        for ns in wanted
+    ]
+
+
 def prepare(
     bag: str | Path,
     overrides: Mapping[str, str] | None = None,
@@ -304,30 +394,32 @@ def prepare(
     recover: bool = False,
     namespace: str | None = None,
 ) -> Prepared:
-    """Read ``bag`` for a resimulation and resolve the parameters (:func:`resim`'s, whose errors it raises)."""
-    from traction_monitor.bag import decoded, resolve_bag
-    from traction_monitor.provenance import read_provenance
+    """Read ``bag`` for the resimulation of one axle (``None``: a one-axle bag's) and resolve the parameters
+    (:func:`resim`'s, whose errors it raises)."""
+    preps = prepare_axles(bag, overrides, drivetrain, recover, None if namespace is None else [namespace])
+    if len(preps) > 1:
+        names = ", ".join(p.namespace for p in preps)
+        raise BagError(f"bag {preps[0].path} holds the axles {names}: name one (--axle N) or resimulate every one")
+    return preps[0]
 
-    path = resolve_bag(bag)
-    provenance = read_provenance(path)
-    axles = axle_namespaces(path, recover)
-    if namespace is None and len(axles) > 1:
-        raise BagError(f"bag {path} holds the axles {', '.join(axles)}: name one (--axle N) or resimulate every one")
-    ns = (axles[0] if axles else "") if namespace is None else namespace
-    if axles and ns not in axles:
-        raise BagError(f"bag {path} holds no axle {ns!r} (it holds {', '.join(repr(a) for a in axles)})")
-    text = None if provenance is None else provenance.attachments.get("parameters.yaml")
-    values, assumed, parsed = controller_values(text, overrides or {}, ns)
-    damage: dict[str, int] = {}
-    messages = [
-        (t, raw, m)
-        for t, raw, m in decoded(path, *TOPICS, recover=recover, damage=damage)
-        if not t.relative or raw.topic == f"{ns}/{t.name}"
-    ]
+
+def _prepared(
+    path: Path,
+    ns: str,
+    messages: list[tuple[Any, Any, Any]],
+    text: str | None,
+    overrides: Mapping[str, str],
+    drivetrain: str | None,
+    damage: dict[str, int],
+    controller_params: Mapping[str, Any] | None = None,
+) -> Prepared:
+    """One axle's messages checked, and its controller's and estimator's parameters resolved."""
+    values, assumed, parsed = controller_values(text, overrides, ns, controller_params)
     topics = {t for t, _, _ in messages}
     for needed in (DRIVE_FEEDBACK, TORQUE_COMMAND):
         if needed not in topics:
-            raise BagError(f"bag {path} holds no {needed.name}: nothing to resimulate against")
+            where = f" under {ns}" if ns else ""
+            raise BagError(f"bag {path} holds no {needed.name}{where}: nothing to resimulate against")
     _refuse_gaps(path, [int(m.step) for t, _, m in messages if t is DRIVE_FEEDBACK])
     info = next((m for t, _, m in messages if t is DRIVE_INFO), None)
     recorded_drivetrain = None if text is None else str(values["drivetrain"])
@@ -337,7 +429,7 @@ def prepare(
     est_values = None
     if VIRTUAL_SENSORS in topics:
         est_values, est_assumed, est_parsed = estimator_values(
-            text, {k: v for k, v in (overrides or {}).items() if k.startswith(ESTIMATOR_PREFIX)}, ns
+            text, {k: v for k, v in overrides.items() if k.startswith(ESTIMATOR_PREFIX)}, ns
         )
         assumed += est_assumed
         parsed.update(est_parsed)
@@ -475,8 +567,12 @@ def resim(
         controller refuses.
     """
     tol = Tolerances.of_value(tolerance_nm)
-    prep = prepare(bag, overrides, drivetrain, recover, namespace)
-    return compare(prep, _core_outputs(prep), tol)
+    return resimulate(prepare(bag, overrides, drivetrain, recover, namespace), tol)
+
+
+def resimulate(prep: Prepared, tolerance_nm: float | Tolerances = DEFAULT_TOLERANCE_NM) -> ResimResult:
+    """The core path of a bag already read (:func:`prepare`, :func:`prepare_axles`)."""
+    return compare(prep, _core_outputs(prep), tolerance_nm)
 
 
 def aligned(a: dict[int, float], b: dict[int, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

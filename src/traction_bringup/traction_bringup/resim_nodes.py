@@ -24,7 +24,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-from traction_bringup.resim import Outputs, Prepared, ResimResult, compare, prepare, status_changes
+from traction_bringup.resim import (
+    DEFAULT_TOLERANCE_NM,
+    Outputs,
+    Prepared,
+    ResimResult,
+    compare,
+    prepare,
+    status_changes,
+)
 from traction_bringup.tolerance import Tolerances
 from traction_contract import (
     CLOCK,
@@ -137,24 +145,17 @@ def _run_nodes(prep: Prepared, work: Path) -> Outputs:
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
     os.environ.pop("ROS_LOCALHOST_ONLY", None)
     ns_args = ["-r", f"__ns:={prep.namespace}"] if prep.namespace else []
-    controller = {**prep.controller, "feedback_timeout_s": 0.0}
+    nodes = {"controller": {**prep.controller, "feedback_timeout_s": 0.0}, "estimator": prep.estimator}
     procs = [
         NodeProcess(
-            "traction_controller.node",
-            ["--ros-args", "--params-file", str(_params(work, "controller", controller)), *ns_args],
+            f"traction_{name}.node",
+            ["--ros-args", "--params-file", str(_params(work, name, values)), *ns_args],
             env=env,
-            name="controller",
+            name=name,
         )
+        for name, values in nodes.items()
+        if values is not None
     ]
-    if prep.estimator is not None:
-        procs.append(
-            NodeProcess(
-                "traction_estimator.node",
-                ["--ros-args", "--params-file", str(_params(work, "estimator", prep.estimator)), *ns_args],
-                env=env,
-                name="estimator",
-            )
-        )
     recorded = {raw.topic for t, raw, _ in prep.messages if t in REPLAYED}
     ns = prep.namespace
     # the controller's feedback reader and both nodes' writers; the estimator reads the feedback once the
@@ -212,7 +213,7 @@ def _settle(capture: _Capture, quiet_s: float = 0.5, timeout_s: float = 30.0) ->
 def resim_through_nodes(
     bag: str | Path,
     overrides: Any = None,
-    tolerance_nm: float | Tolerances = 1e-6,
+    tolerance_nm: float | Tolerances = DEFAULT_TOLERANCE_NM,
     drivetrain: str | None = None,
     recover: bool = False,
     namespace: str | None = None,
@@ -228,7 +229,11 @@ def resim_through_nodes(
         feedback steps unanswered.
     """
     tol = Tolerances.of_value(tolerance_nm)
-    prep = prepare(bag, overrides, drivetrain, recover, namespace)
+    return through_nodes(prepare(bag, overrides, drivetrain, recover, namespace), tol)
+
+
+def through_nodes(prep: Prepared, tolerance_nm: float | Tolerances = DEFAULT_TOLERANCE_NM) -> ResimResult:
+    """The nodes' answers for a bag already read (:func:`~traction_bringup.resim.prepare`), compared."""
     with tempfile.TemporaryDirectory(prefix="traction-resim-") as tmp:
         sim = _run_nodes(prep, Path(tmp))
-    return compare(prep, sim, tol)
+    return compare(prep, sim, tolerance_nm)

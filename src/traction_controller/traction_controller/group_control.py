@@ -63,9 +63,8 @@ from traction_controller.linear_analysis import (
     linear_plant,
     most_negative_stable,
 )
-from traction_plant.components import ActuatorParameters, TrainParameters
+from traction_plant.components import ActuatorParameters, TrainParameters, torque_slip_slope_nms_per_rad
 from traction_plant.drivetrain import DriveTrainParameters
-from traction_plant.vehicle import torque_slip_slope_nms_per_rad
 from traction_runtime.validation import require_positive
 
 FloatArray = NDArray[np.float64]

@@ -227,3 +227,10 @@ class AdhesionProfile:
             if seg.start <= x:
                 idx = i
         return idx
+
+
+def torque_slip_slope_nms_per_rad(torque_nm: float, slip_frequency_hz: float, pole_pairs: int) -> float:
+    """``k_s = T p / (2 pi f_slip)``: the slope ``-dT/domega_m`` of an induction machine's linear torque-slip
+    range at one stator frequency, at the motor shaft, N*m*s/rad, from the torque ``T`` it gives at the slip
+    frequency ``f_slip`` (the mechanical slip speed is ``2 pi f_slip / p``)."""
+    return torque_nm * pole_pairs / (2.0 * math.pi * slip_frequency_hz)

@@ -43,7 +43,7 @@ from numpy.typing import NDArray
 from traction_contract.errors import ParameterError, SimulationError
 from traction_plant.adhesion import AdhesionCurve
 from traction_plant.batch_stepper import BatchSimulator
-from traction_plant.components import G_M_S2, TrainParameters
+from traction_plant.components import G_M_S2, TrainParameters, torque_slip_slope_nms_per_rad
 from traction_plant.drivetrain import DriveTrain, DriveTrainParameters
 from traction_plant.params_io import DRIVETRAIN_NAMES, dataclass_from_mapping, is_path, read_named_yaml
 from traction_plant.plant_model import AdhesionState, PlantConfig, PlantModel, PlantOutputs, Sensed, sample
@@ -218,13 +218,6 @@ class VehicleParameters:
             resistance_n_per_m_s=b.resistance_n_per_m_s,
             resistance_n_per_m2_s2=b.resistance_n_per_m2_s2,
         )
-
-
-def torque_slip_slope_nms_per_rad(torque_nm: float, slip_frequency_hz: float, pole_pairs: int) -> float:
-    """``k_s = T p / (2 pi f_slip)``: the slope ``-dT/domega_m`` of an induction machine's linear torque-slip
-    range at one stator frequency, at the motor shaft, N*m*s/rad, from the torque ``T`` it gives at the slip
-    frequency ``f_slip`` (the mechanical slip speed is ``2 pi f_slip / p``)."""
-    return torque_nm * pole_pairs / (2.0 * math.pi * slip_frequency_hz)
 
 
 def starting_motor_torque_nm(vehicle: VehicleParameters, drivetrain: DriveTrainParameters) -> float:

@@ -43,6 +43,12 @@ def build(p: argparse.ArgumentParser) -> None:
         help="the drive-train the bag must come from (refused if it names another); for a bag without "
         "provenance, the one the controller and estimator are designed for",
     )
+    p.add_argument(
+        "--controller-params",
+        metavar="FILE",
+        help="a ROS 2 parameter file of the controller (its /** or controller entry) over the bag's parameters, "
+        "under --set",
+    )
     p.add_argument("--scheme", help="the controller's scheme over the bag's (the same as --set scheme=S)")
     p.add_argument("--recover", action="store_true", help="compare a truncated bag up to its last answered step")
     p.add_argument(
@@ -62,26 +68,32 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from traction_bringup.overlay import write_overlays
-    from traction_bringup.resim import SIGNAL_NAMES, axle_namespaces, overlays, resim
-    from traction_bringup.resim_nodes import resim_through_nodes
+    from traction_bringup.resim import (
+        SIGNAL_NAMES,
+        axle_namespaces,
+        overlays,
+        params_file_values,
+        prepare_axles,
+        resimulate,
+    )
+    from traction_bringup.resim_nodes import through_nodes
     from traction_bringup.tolerance import Tolerances
 
     tolerance = Tolerances.parse(args.tolerance, SIGNAL_NAMES)
     overrides = dict(args.set)
     if args.scheme is not None:
         overrides["scheme"] = args.scheme
-    axles = axle_namespaces(args.bag, args.recover)
-    vehicle = len(axles) > 1
-    if args.axle is not None:
-        axles = [f"/axle{args.axle}"]
+    vehicle = len(axle_namespaces(args.bag, args.recover)) > 1
+    asked = None if args.axle is None else [f"/axle{args.axle}"]
     outs: dict[str, dict[str, object]] = {}
     within = True
-    for ns in axles if vehicle or args.axle is not None else [None]:
-        how = resim_through_nodes if args.through_nodes else resim
-        result = how(args.bag, overrides, tolerance, args.drivetrain, args.recover, namespace=ns)
+    from_file = None if args.controller_params is None else params_file_values(args.controller_params)
+    preps = prepare_axles(args.bag, overrides, args.drivetrain, args.recover, asked, from_file)  # the bag read once
+    for prep in preps:
+        result = (through_nodes if args.through_nodes else resimulate)(prep, tolerance)
         out = result.as_dict()
         if args.plot:
-            where = Path(args.plot) / ns.strip("/") if vehicle and ns else Path(args.plot)
+            where = Path(args.plot) / prep.namespace.strip("/") if vehicle and prep.namespace else Path(args.plot)
             out["plots"] = [str(path) for path in write_overlays(where, overlays(result))]
         outs[result.namespace] = out
         within = within and result.within
