@@ -80,7 +80,11 @@ def test_the_control_unit_runs_against_a_minimal_external_drive_as_the_readme_sa
     # no QoS warning on either side (the drive's own log; the control unit's host processes' WARN lines)
     assert "incompatible" not in out.lower(), out[-4000:]
     assert not [w for w in summary["log_warnings"] if "incompatible" in w.lower() or "re-subscribed" in w]
-    assert summary["controller_state"] == "GO" and summary["virtual_sensors"]["samples_published"] > 1000
+    # the drive's slip reference (0.75 m/s) lies beyond its curve's maximum (0.4 m/s): on that falling branch the
+    # gradient estimate may call for attention in a real-time run (seen once in the serial phase of a loaded
+    # fresh-clone run); a FAULT or a STOP fails
+    assert summary["controller_state"] in ("GO", "PROCEED_WITH_CAUTION"), summary["controller_state"]
+    assert summary["virtual_sensors"]["samples_published"] > 1000
     # the bag opens in rosbags with the drive's topics and the control unit's
     from rosbags.highlevel import AnyReader
 
