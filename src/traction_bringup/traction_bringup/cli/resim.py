@@ -72,11 +72,11 @@ def run(args: argparse.Namespace) -> int:
         SIGNAL_NAMES,
         axle_namespaces,
         overlays,
-        params_file_values,
         prepare_axles,
         resimulate,
     )
     from traction_bringup.resim_nodes import through_nodes
+    from traction_bringup.resim_parameters import params_file_values
     from traction_bringup.tolerance import Tolerances
 
     tolerance = Tolerances.parse(args.tolerance, SIGNAL_NAMES)
