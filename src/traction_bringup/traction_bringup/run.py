@@ -305,6 +305,7 @@ def run_scenario(
     timeout_s: float | None = None,
     graph: GraphSpec | None = None,
     duration_s: float | None = None,
+    bridge_port: int | None = None,
 ) -> dict[str, Any]:
     """Run ``scenario`` in the processes of ``graph`` (default ``one_per_node``: one process per node); returns
     the summary (also written next to the bag).
@@ -322,6 +323,10 @@ def run_scenario(
     the caller's ROS domain (``ROS_DOMAIN_ID``, else 0, ROS's default; ``domain_id`` over it), the monitor on
     the virtual sensors, nothing of the simulator recorded (``plant/state``, ``/clock``), for ``duration_s``
     or until a signal (:func:`_supervise_external`).
+
+    With ``bridge_port`` the live Foxglove bridge (``traction bridge``, its own niced process) serves the run
+    on ``ws://127.0.0.1:<bridge_port>`` from before the graph starts; the summary's ``bridge`` says what it
+    forwarded.
     """
     from rclpy.parameter import Parameter
 
@@ -393,6 +398,7 @@ def run_scenario(
     outcome: dict[str, Any] = {"interrupted": False, "signal": "", "error": "", "published_steps": 0, "drained": True}
     lifecycle: list[dict[str, Any]] = []
     warnings: list[str] = []  # the host processes' WARN and ERROR log lines
+    bridge = None if bridge_port is None else start_bridge(bridge_port, namespace, env)
     with StopSignals() as stop:
         try:
             for p in procs.values():
@@ -423,6 +429,7 @@ def run_scenario(
                 p.close()
             if run is not None:
                 run.close()
+            bridged = None if bridge is None else stop_bridge(bridge)
         outcome["interrupted"] = stop.requested
         outcome["signal"] = stop.name
     plant = summaries.get("plant", {})
@@ -431,18 +438,58 @@ def run_scenario(
     outcome["error"] = outcome["error"] or str(plant.get("error") or "")
     wall_s = time.monotonic() - t0
     mode = _mode(graph, bool(here) and not procs, realtime)
+    extra = {} if bridged is None else {"bridge": bridged}
     if external:
         where = {
             "ros_domain_id": int(env["ROS_DOMAIN_ID"]),
             "namespace": namespace or "/",
             "log_warnings": warnings[:100],  # what an integrator looks at first (a QoS mismatch, a FAULT)
         }
-        return summarise_external(scenario, bag, wall_s, outcome, summaries, mode, lifecycle, topic_list, where)
+        return extra | summarise_external(scenario, bag, wall_s, outcome, summaries, mode, lifecycle, topic_list, where)
     if scenario.n_axles:
         from traction_bringup.vehicle_summary import summarise_vehicle
 
-        return summarise_vehicle(scenario, bag, plant_params, wall_s, outcome, summaries, mode, lifecycle, topic_list)
-    return summarise(scenario, bag, plant_params, wall_s, outcome, summaries, mode, lifecycle, topic_list)
+        return extra | summarise_vehicle(
+            scenario, bag, plant_params, wall_s, outcome, summaries, mode, lifecycle, topic_list
+        )
+    return extra | summarise(scenario, bag, plant_params, wall_s, outcome, summaries, mode, lifecycle, topic_list)
+
+
+#: bound on the bridge's start-up (its port accepting connections), s
+BRIDGE_START_S = 30.0
+
+
+def start_bridge(port: int, namespace: str, env: dict[str, str]) -> NodeProcess:
+    """``traction bridge`` on ``port`` (serving ``namespace``, or everything) in its own niced process, once
+    it accepts connections; a bridge that exits first raises :class:`TractionError` with its output."""
+    import socket
+
+    args = ["bridge", "--port", str(port)] + (["--namespace", namespace] if namespace else [])
+    proc = NodeProcess("traction_bringup.cli", args, env=env, name="bridge").start()
+    end = time.monotonic() + BRIDGE_START_S
+    while time.monotonic() < end:
+        if proc.returncode is not None:
+            text = proc.output().strip().splitlines()
+            proc.close()
+            raise TractionError(f"the bridge did not start (exit {proc.returncode}): {text[-1] if text else ''}")
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.5).close()
+            return proc
+        except OSError:
+            time.sleep(0.1)
+    proc.close()
+    raise TractionError(f"the bridge did not listen on port {port} within {BRIDGE_START_S:g} s")
+
+
+def stop_bridge(proc: NodeProcess) -> dict[str, Any]:
+    """Stop the bridge (after the graph: the last messages reached it) and return its exit summary."""
+    proc.stop()
+    lines = [line for line in proc.output(tail_chars=200_000).splitlines() if line.startswith("{")]
+    proc.close()
+    try:
+        return dict(json.loads(lines[-1])) if lines else {}
+    except ValueError:
+        return {}
 
 
 def _provenance(

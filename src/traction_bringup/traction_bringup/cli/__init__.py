@@ -14,6 +14,7 @@ from types import ModuleType
 
 from traction_bringup import __version__
 from traction_bringup.cli import (
+    bridge,
     campaign,
     damping_limit,
     diff,
@@ -57,6 +58,7 @@ COMMANDS: dict[str, ModuleType] = {
     "modes": modes,
     "identify": identify,
     "watch": watch,
+    "bridge": bridge,
     "damping-limit": damping_limit,
     "group-control": group_control,
     "estimate": estimate,

@@ -38,6 +38,15 @@ def build(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--realtime", action="store_true", help="wall-clock pacing with the plant's watchdog")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument(
+        "--bridge",
+        type=int,
+        nargs="?",
+        const=8765,
+        default=None,
+        metavar="PORT",
+        help="serve the run live to Foxglove on ws://127.0.0.1:PORT (default 8765; traction bridge)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -60,12 +69,28 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None and not args.duration > 0:
         raise ParameterError(f"--duration must be > 0 s, got {args.duration:g}")
     out = output_file(args.out) if args.out else None
+    if args.bridge is not None and not 1 <= args.bridge <= 65535:
+        raise ParameterError(f"--bridge: a TCP port in [1, 65535], got {args.bridge}")
     if scenario.sweep:
+        if args.bridge is not None:
+            raise ParameterError(f"--bridge: one run at a time, and scenario {scenario.name} is a sweep")
         return _run_sweep(args, scenario, out, graph)
     summary = run_scenario(
-        scenario, out=out, namespace=args.namespace, realtime=args.realtime, graph=graph, duration_s=args.duration
+        scenario,
+        out=out,
+        namespace=args.namespace,
+        realtime=args.realtime,
+        graph=graph,
+        duration_s=args.duration,
+        bridge_port=args.bridge,
     )
     print(json_dumps(summary) if args.json else format_summary(summary))
+    if "bridge" in summary and not args.json:
+        b = summary["bridge"]
+        print(
+            f"  bridge: {b.get('url', '?')}, {len(b.get('clients', []))} clients, "
+            f"{sum(b.get('forwarded', {}).values())} messages forwarded"
+        )
     if summary["error"]:
         print(f"traction run: error: {summary['error']}", file=sys.stderr)
     return int(summary["exit_code"])
