@@ -286,10 +286,16 @@ def test_a_bridge_that_allows_client_publishing_still_refuses_the_torque_command
     try:
         thread.start()
         notice = ros_node.create_publisher(String, "/drive/notice", 10)
+        unwatched = ros_node.create_publisher(String, "/drive/unwatched", 10)
+        readers: list[tuple[int, int]] = []
         end = time.monotonic() + 8.0
         while time.monotonic() < end:
             notice.publish(String(data="a notice"))
+            unwatched.publish(String(data="nobody looks"))
             executor.spin_once(timeout_sec=0.05)
+            readers.append(
+                (ros_node.count_subscribers("/drive/notice"), ros_node.count_subscribers("/drive/unwatched"))
+            )
         ros_node.destroy_publisher(notice)
         end = time.monotonic() + 5.0
         while time.monotonic() < end:
@@ -307,6 +313,9 @@ def test_a_bridge_that_allows_client_publishing_still_refuses_the_torque_command
     assert "hello from the viewer" in got, err[-2000:]
     assert viewer.messages.get("/drive/notice"), viewer.channels
     assert "/drive/notice" in viewer.unadvertised
+    # the bridge reads a topic while a viewer watches it: the watched one got its reader, the other never did
+    assert readers[-1] == (1, 0) and all(u == 0 for _n, u in readers), readers[-5:]
+    assert "/drive/unwatched" in {c["topic"] for c in viewer.channels.values()}  # advertised all the same
     assert bridge.returncode == 130
 
 

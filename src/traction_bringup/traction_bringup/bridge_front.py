@@ -12,15 +12,18 @@ the SDK's server, which listens on an ephemeral loopback port. It reads the clie
 when the client offers only the older name, it asks the SDK's server for the newer one
 (:func:`rewrite_request`) and answers the client under the name it asked for (:func:`rewrite_response`;
 ``Sec-WebSocket-Accept`` depends on the key alone, so the handshake stays valid). After the handshake it
-relays the bytes both ways unchanged, one read of up to 64 KiB at a time, with back-pressure: a slow client
-fills the SDK's per-client queue (the bridge's ``backlog``), not this process's memory.
+relays the bytes both ways unchanged (:func:`_relay`: blocking reads of up to 64 KiB on two threads per
+viewer, a short read followed by a 2 ms pause so that a burst of small frames costs one iteration), with
+back-pressure: a slow client fills the SDK's per-client queue (the bridge's ``backlog``), not this process's
+memory.
 """
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
+import socket
 import threading
+import time
 from dataclasses import dataclass, field
 
 from traction_contract.errors import ParameterError
@@ -34,6 +37,10 @@ ACCEPTED = (CURRENT, "foxglove.sdk.v1.1")
 MAX_HEAD_BYTES = 16 * 1024
 #: how long a client has to send its upgrade request, s
 HANDSHAKE_TIMEOUT_S = 10.0
+#: the relay's read size, bytes
+RELAY_BYTES = 1 << 16
+#: the relay's pause after a short read, s (module docstring)
+COALESCE_S = 0.002
 _PROTOCOL_HEADER = b"sec-websocket-protocol"
 #: the answer when the SDK's server is gone (the bridge is stopping)
 UNAVAILABLE = b"HTTP/1.1 503 Service Unavailable\r\nContent-Length: 0\r\nConnection: close\r\n\r\n"
@@ -82,15 +89,38 @@ def rewrite_response(head: bytes, answer: str) -> bytes:
     return b"\r\n".join(lines)
 
 
-async def _pipe(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+def _read_head(sock: socket.socket, timeout_s: float) -> tuple[bytes, bytes]:
+    """An HTTP head (up to its blank line, at most :data:`MAX_HEAD_BYTES`) and the bytes read after it."""
+    sock.settimeout(timeout_s)
+    data = b""
+    while b"\r\n\r\n" not in data:
+        chunk = sock.recv(4096)
+        if not chunk or len(data) > MAX_HEAD_BYTES:
+            raise ConnectionError("no complete HTTP head")
+        data += chunk
+    sock.settimeout(None)
+    end = data.index(b"\r\n\r\n") + 4
+    return data[:end], data[end:]
+
+
+def _relay(source: socket.socket, sink: socket.socket) -> None:
+    """Copy ``source`` to ``sink`` until either closes. Blocking calls (the GIL is released in them); after a
+    short read it waits :data:`COALESCE_S`, so that a burst of small WebSocket frames costs one iteration,
+    not one each (the relay's CPU is bounded by 1 / COALESCE_S iterations a second; a viewer sees the data at
+    most that much later)."""
+    buffer = bytearray(RELAY_BYTES)
+    view = memoryview(buffer)
     try:
-        while data := await reader.read(65536):
-            writer.write(data)
-            await writer.drain()
-    except (ConnectionError, OSError):
+        while n := source.recv_into(buffer):
+            sink.sendall(view[:n])
+            if n < RELAY_BYTES // 4:
+                time.sleep(COALESCE_S)
+    except OSError:
         pass
     finally:
-        writer.close()
+        for sock in (source, sink):
+            with contextlib.suppress(OSError):
+                sock.shutdown(socket.SHUT_RDWR)
 
 
 @dataclass
@@ -111,90 +141,81 @@ class SubprotocolFront:
     upstream_port: int
     #: the subprotocol each accepted client asked for, in the order they came
     served: list[str] = field(default_factory=list)
-    _loop: asyncio.AbstractEventLoop | None = field(default=None, init=False, repr=False)
-    _thread: threading.Thread | None = field(default=None, init=False, repr=False)
-    _server: asyncio.Server | None = field(default=None, init=False, repr=False)
+    _listener: socket.socket | None = field(default=None, init=False, repr=False)
+    _open: set[socket.socket] = field(default_factory=set, init=False, repr=False)
+    _lock: threading.Lock = field(default_factory=threading.Lock, init=False, repr=False)
 
     def start(self) -> int:
-        """Bind and serve on a thread of its own; returns the port. A port in use raises
+        """Bind and accept on a thread of its own; returns the port. A port in use raises
         :class:`~traction_contract.errors.ParameterError` naming the host and port."""
-        ready = threading.Event()
-        failure: list[BaseException] = []
-
-        def serve() -> None:
-            loop = asyncio.new_event_loop()
-            self._loop = loop
-            try:
-                self._server = loop.run_until_complete(
-                    asyncio.start_server(self._connection, self.host, self.port, limit=MAX_HEAD_BYTES)
-                )
-                self.port = int(self._server.sockets[0].getsockname()[1])
-            except OSError as exc:
-                failure.append(exc)
-                ready.set()
-                loop.close()
-                return
-            ready.set()
-            try:
-                loop.run_forever()
-            finally:
-                loop.close()
-
-        self._thread = threading.Thread(target=serve, name="foxglove-front", daemon=True)
-        self._thread.start()
-        ready.wait()
-        if failure:
-            raise ParameterError(f"bridge: cannot listen on {self.host}:{self.port}: {failure[0]}") from failure[0]
+        try:
+            listener = socket.create_server((self.host, self.port), family=_family(self.host), reuse_port=False)
+        except OSError as exc:
+            raise ParameterError(f"bridge: cannot listen on {self.host}:{self.port}: {exc}") from exc
+        self._listener = listener
+        self.port = int(listener.getsockname()[1])
+        threading.Thread(target=self._accept, name="foxglove-front", daemon=True).start()
         return self.port
 
     def stop(self) -> None:
         """Close the listener and every relayed connection (idempotent)."""
-        loop, thread = self._loop, self._thread
-        if loop is None or thread is None or not thread.is_alive():
-            return
+        listener, self._listener = self._listener, None
+        if listener is not None:
+            with contextlib.suppress(OSError):
+                listener.shutdown(socket.SHUT_RDWR)
+            listener.close()
+        with self._lock:
+            for sock in self._open:
+                with contextlib.suppress(OSError):
+                    sock.shutdown(socket.SHUT_RDWR)
+            self._open.clear()
 
-        async def close() -> None:
-            if self._server is not None:
-                self._server.close()
-            tasks = [t for t in asyncio.all_tasks() if t is not asyncio.current_task()]
-            for t in tasks:
-                t.cancel()
-            await asyncio.gather(*tasks, return_exceptions=True)
-            loop.stop()
+    def _accept(self) -> None:
+        listener = self._listener
+        while listener is not None:
+            try:
+                client, _addr = listener.accept()
+            except OSError:
+                return  # stopped
+            threading.Thread(target=self._connection, args=(client,), name="foxglove-front-client", daemon=True).start()
 
-        asyncio.run_coroutine_threadsafe(close(), loop)
-        thread.join(5.0)
-
-    async def _connection(self, client_r: asyncio.StreamReader, client_w: asyncio.StreamWriter) -> None:
-        upstream_w: asyncio.StreamWriter | None = None
+    def _connection(self, client: socket.socket) -> None:
+        upstream: socket.socket | None = None
         try:
-            head = await asyncio.wait_for(client_r.readuntil(b"\r\n\r\n"), HANDSHAKE_TIMEOUT_S)
+            client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            head, rest = _read_head(client, HANDSHAKE_TIMEOUT_S)
             head, answer = rewrite_request(head)
             try:
-                upstream_r, upstream_w = await asyncio.open_connection("127.0.0.1", self.upstream_port)
+                upstream = socket.create_connection(("127.0.0.1", self.upstream_port), timeout=HANDSHAKE_TIMEOUT_S)
             except OSError:
-                client_w.write(UNAVAILABLE)
-                await client_w.drain()
+                client.sendall(UNAVAILABLE)
                 return
-            upstream_w.write(head)
-            await upstream_w.drain()
-            response = await asyncio.wait_for(upstream_r.readuntil(b"\r\n\r\n"), HANDSHAKE_TIMEOUT_S)
+            upstream.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            upstream.sendall(head + rest)
+            response, early = _read_head(upstream, HANDSHAKE_TIMEOUT_S)
             if answer is not None:
                 response = rewrite_response(response, answer)
             if response.startswith(b"HTTP/1.1 101"):
                 self.served.append(answer or _served_name(head))
-            client_w.write(response)
-            await client_w.drain()
-            await asyncio.gather(_pipe(client_r, upstream_w), _pipe(upstream_r, client_w))
-        except (asyncio.IncompleteReadError, asyncio.LimitOverrunError, TimeoutError, ConnectionError, OSError):
+            client.sendall(response + early)
+            with self._lock:
+                self._open.update((client, upstream))
+            back = threading.Thread(target=_relay, args=(client, upstream), name="foxglove-front-in", daemon=True)
+            back.start()
+            _relay(upstream, client)
+            back.join()
+        except (ConnectionError, OSError):
             pass
-        except asyncio.CancelledError:
-            pass  # stop(): the task ends here, not with an error the streams' callback would report
         finally:
-            for w in (client_w, upstream_w):
-                if w is not None:
-                    with contextlib.suppress(Exception):
-                        w.close()
+            with self._lock:
+                self._open.difference_update((client, upstream))
+            for sock in (client, upstream):
+                if sock is not None:
+                    sock.close()
+
+
+def _family(host: str) -> socket.AddressFamily:
+    return socket.AF_INET6 if ":" in host else socket.AF_INET
 
 
 def _served_name(head: bytes) -> str:

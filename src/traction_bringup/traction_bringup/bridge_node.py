@@ -5,7 +5,9 @@ time, what a viewer may publish). A managed node: *configure* starts the SDK's s
 loopback port and the :class:`~traction_bringup.bridge_front.SubprotocolFront` on the operator's host and
 port (both subprotocol names); *activate* starts discovering the graph's topics; *cleanup* and *shutdown*
 close both. Each topic with a publisher becomes one channel (``cdr``, ``ros2msg`` schema); a topic whose
-last publisher goes is unadvertised. Subscriptions are raw: the CDR bytes go to the SDK as received, logged
+last publisher goes is unadvertised. A topic is read while a viewer is subscribed to its channel (checked
+with the discovery, every ``discovery_period_s``; a latched topic always): a channel nobody watches costs the
+graph no reader. Subscriptions are raw: the CDR bytes go to the SDK as received, logged
 at their header stamp, and fanned out to the clients by the SDK's own threads. Latched topics (reliable,
 transient local) are read transient local, and a client that subscribes to one is sent its last sample at
 once (the other subscribers of that channel get it a second time: the SDK has no per-client send).
@@ -26,6 +28,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from traction_bringup.bridge import (
+    LOG,
     LOGGED_TOPICS,
     PARAMETERS,
     RANGES,
@@ -62,6 +65,8 @@ class Served:
     decimated: int = 0
     #: a latched topic's last sample and its stamp (sent to a client that subscribes later)
     last: tuple[bytes, int] | None = None
+    #: the message class and QoS of its reader (created while a viewer is subscribed)
+    reader: tuple[Any, QoSProfile] = (None, QoSProfile(depth=1))
 
 
 @dataclass
@@ -72,7 +77,7 @@ class BridgeSession:
     server: Any
     front: SubprotocolFront
     served: dict[str, Served] = field(default_factory=dict)
-    #: derived ``foxglove.Log`` channels by topic
+    #: derived ``foxglove.Log`` channels by topic (:data:`~traction_bringup.bridge.LOG`)
     logs: dict[str, Any] = field(default_factory=dict)
     time: ServerTime = field(default_factory=ServerTime)
     transitions: TransitionLog = field(default_factory=TransitionLog)
@@ -145,7 +150,10 @@ class BridgeNode(ManagedNode[BridgeSession]):
             raise
         if settings.port == 0:
             settings = BridgeSettings(**{**settings.__dict__, "port": port})
+        from foxglove.channels import LogChannel
+
         self.session = BridgeSession(settings, server, front)
+        self.session.logs[LOG] = LogChannel(LOG)  # advertised from the start: a viewer subscribes before a line
         if settings.remote:
             self.get_logger().warning(
                 f"listening on {settings.host}: every machine that reaches it can watch the drive live "
@@ -200,32 +208,48 @@ class BridgeNode(ManagedNode[BridgeSession]):
             )
             channel = Channel(topic, message_encoding="cdr", schema=schema)
             served = Served(channel, None, types[0], latched, Decimator(s.settings.max_rate_hz), len(infos))
+            served.reader = (cls, qos)
             s.served[topic] = served
-            served.subscription = self.create_subscription(
-                cls, topic, self._forward(topic, served, cls), qos, raw=True, event_callbacks=NO_EVENT_HANDLERS
-            )
             self.get_logger().info(f"serving {topic} [{types[0]}]")
         for topic, served in list(s.served.items()):
             if topic in graph and self.count_publishers(topic) > 0:
+                self._read(topic, served)
                 continue
-            self.destroy_subscription(served.subscription)
+            if served.subscription is not None:
+                self.destroy_subscription(served.subscription)
             served.channel.close()  # unadvertised to every client
             del s.served[topic]
             self.get_logger().info(f"{topic} has no publisher any more: unadvertised")
 
+    def _read(self, topic: str, served: Served) -> None:
+        """Read ``topic`` while a viewer is subscribed to it (a latched topic always: its last sample waits for
+        the next viewer); a topic nobody watches costs the graph no reader."""
+        log = self.configured_session.logs[LOG]
+        derived = any(t.matches(topic) for t in LOGGED_TOPICS)
+        wanted = served.latched or served.channel.has_sinks() or (derived and log.has_sinks())
+        if wanted and served.subscription is None:
+            cls, qos = served.reader
+            served.subscription = self.create_subscription(
+                cls, topic, self._forward(topic, served, cls), qos, raw=True, event_callbacks=NO_EVENT_HANDLERS
+            )
+        elif not wanted and served.subscription is not None:
+            self.destroy_subscription(served.subscription)
+            served.subscription = None
+
     def _forward(self, topic: str, served: Served, cls: Any) -> Any:
         s = self.configured_session
-        channel, decimator, server = served.channel, served.decimator, s.server
+        decimator, server, log = served.decimator, s.server, served.channel.base.log  # the SDK's own, no wrapper
         clock = CLOCK.matches(topic)
         derived = any(t.matches(topic) for t in LOGGED_TOPICS)
+        every = s.settings.max_rate_hz == 0
 
         def forward(data: bytes) -> None:
             stamp = stamp_ns_from_cdr(data)
-            if not decimator.due(stamp):
+            if not every and not decimator.due(stamp):
                 served.decimated += 1
                 return
             log_time = s.time.log_time_ns(stamp)
-            channel.log(data, log_time=log_time)
+            log(data, log_time, None)
             served.forwarded += 1
             if served.latched:
                 served.last = (data, log_time)
@@ -248,13 +272,9 @@ class BridgeNode(ManagedNode[BridgeSession]):
             self._log_line(line)
 
     def _log_line(self, line: LogLine) -> None:
-        from foxglove.channels import LogChannel
         from foxglove.messages import Log, LogLevel, Timestamp
 
-        s = self.configured_session
-        channel = s.logs.get(line.topic)
-        if channel is None:
-            channel = s.logs[line.topic] = LogChannel(line.topic)
+        channel = self.configured_session.logs[line.topic]
         sec, nsec = divmod(line.stamp_ns, 1_000_000_000)
         channel.log(
             Log(
