@@ -261,16 +261,17 @@ def main() -> int:
         "lockstep_ge_0_9x": ratios["lockstep_speed_with_over_without"] >= 0.9,
         "realtime_p99_le_1_1x": ratios["realtime_p99_with_over_without"] <= 1.1,
     }
+    q = ratios
     print(
-        f"medians of {len(rounds)} rounds: lockstep loop with the bridge {ratios['lockstep_speed_with_over_without']:.2f}x "
-        f"without (CPU a step {ratios['lockstep_cpu_with_over_without']:.2f}x; the bridge "
-        f"{ratios['bridge_cpu_ms_per_step_lockstep']:.3f} ms, the viewer {ratios['viewer_cpu_ms_per_step_lockstep']:.3f} ms"
-        f" a step); real-time p99 {ratios['realtime_p99_with_over_without']:.2f}x without (p50 "
-        f"{ratios['realtime_p50_with_ms']:.2f} against {ratios['realtime_p50_without_ms']:.2f} ms); "
-        f"control steps missed by any viewer {missed}; floor (a raw rclpy reader of the same topics, no "
-        f"forwarding): lockstep {ratios['floor_lockstep_speed_over_without']:.2f}x, real-time p99 "
-        f"{ratios['floor_realtime_p99_over_without']:.2f}x, the reader {ratios['floor_reader_cpu_ms_per_step_lockstep']:.3f}"
-        " ms a step"
+        f"medians of {len(rounds)} rounds: lockstep loop with the bridge "
+        f"{q['lockstep_speed_with_over_without']:.2f}x without (CPU a step {q['lockstep_cpu_with_over_without']:.2f}x;"
+        f" the bridge {q['bridge_cpu_ms_per_step_lockstep']:.3f} ms, the viewer "
+        f"{q['viewer_cpu_ms_per_step_lockstep']:.3f} ms a step); real-time p99 "
+        f"{q['realtime_p99_with_over_without']:.2f}x without (p50 {q['realtime_p50_with_ms']:.2f} against "
+        f"{q['realtime_p50_without_ms']:.2f} ms); control steps missed by any viewer {missed}; floor (a raw rclpy "
+        f"reader of the same topics, no forwarding): lockstep {q['floor_lockstep_speed_over_without']:.2f}x, "
+        f"real-time p99 {q['floor_realtime_p99_over_without']:.2f}x, the reader "
+        f"{q['floor_reader_cpu_ms_per_step_lockstep']:.3f} ms a step"
     )
     print("bridge targets: " + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in targets.items()))
     if args.json:
