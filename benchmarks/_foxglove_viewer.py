@@ -3,7 +3,8 @@ advertised, and counts what arrives until the server closes the connection (or S
 per topic the messages, the control steps missed (from the ``step`` field after the header, read in place)
 and the arrival span. Written from the protocol's spec on ``websockets``, like the tests' client.
 
-Usage: ``python benchmarks/_foxglove_viewer.py URL [SUBPROTOCOL]``.
+Usage: ``python benchmarks/_foxglove_viewer.py URL [SUBPROTOCOL] [LAYOUT]``; with ``LAYOUT`` (a Foxglove layout
+file) only the topics its panels name, as the app does with that layout open.
 """
 
 from __future__ import annotations
@@ -36,7 +37,23 @@ def step_of(payload: bytes) -> int:
     return int(struct.unpack_from("<Q", payload, pos)[0])
 
 
-async def main(url: str, subprotocol: str) -> dict[str, Any]:
+def layout_topics(path: str) -> set[str]:
+    """The topics a Foxglove layout's panels name (message paths ``/topic.field``, ``topicToRender``)."""
+
+    def walk(doc: Any) -> list[str]:
+        if isinstance(doc, dict):
+            return [
+                x
+                for k, v in doc.items()
+                for x in ([v] if k in ("value", "topicPath", "topicToRender") and isinstance(v, str) else walk(v))
+            ]
+        return [x for v in doc for x in walk(v)] if isinstance(doc, list) else []
+
+    with open(path, encoding="utf-8") as f:
+        return {p.split(".", 1)[0] for p in walk(json.load(f)["configById"])}
+
+
+async def main(url: str, subprotocol: str, wanted: set[str] | None) -> dict[str, Any]:
     for _ in range(600):
         try:
             ws = await websockets.connect(url, subprotocols=[subprotocol], max_size=None)  # type: ignore[list-item]
@@ -64,11 +81,14 @@ async def main(url: str, subprotocol: str) -> dict[str, Any]:
                 if op["op"] == "advertise":
                     subs = []
                     for ch in op["channels"]:
+                        if wanted is not None and ch["topic"] not in wanted:
+                            continue
                         topic_of[next_id] = ch["topic"]
                         stepped[next_id] = ch.get("schemaName") in STEPPED
                         subs.append({"id": next_id, "channelId": ch["id"]})
                         next_id += 1
-                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+                    if subs:
+                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
             elif frame[0] == 0x01:
                 (sub,) = struct.unpack_from("<I", frame, 1)
                 topic = topic_of[sub]
@@ -94,5 +114,6 @@ async def main(url: str, subprotocol: str) -> dict[str, Any]:
 
 
 if __name__ == "__main__":
-    result = asyncio.run(main(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else "foxglove.sdk.v1"))
+    layout = layout_topics(sys.argv[3]) if len(sys.argv) > 3 else None
+    result = asyncio.run(main(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else "foxglove.sdk.v1", layout))
     print(json.dumps(result), flush=True)

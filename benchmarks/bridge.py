@@ -13,8 +13,10 @@ one run count), each with and without ``traction run --bridge PORT`` and one vie
 * per run with the bridge, what the viewer got: messages per topic, control steps missed, and the bridge's and
   the viewer's own CPU per step (where the bridge's time goes).
 
-``floor``: the same runs beside ``_raw_reader.py`` instead (a raw rclpy reader of every topic, the bridge's QoS
-and executor, niced, forwarding nothing): what any rclpy bridge costs before it serves a byte.
+``layout``: as ``with``, the viewer subscribed to the shipped axle layout's topics only (what the app subscribes to
+with it open: the bridge reads only those). ``floor``: the same runs beside ``_raw_reader.py`` instead (a raw rclpy
+reader of every topic, the bridge's QoS and executor, niced, forwarding nothing): what any rclpy bridge costs before
+it serves a byte.
 
 Then ``fanout``: one real-time ``onboard`` run with three viewers: the messages per second each receives, and
 the control steps any of them missed. Targets (medians over the rounds): no control step lost at 1 kHz, the
@@ -41,6 +43,8 @@ from graph import _children, _long_scenario, _tree_cpu_s
 HERE = Path(__file__).resolve().parent
 TRACTION = str(Path(sys.executable).parent / "traction")
 VIEWER = str(HERE / "_foxglove_viewer.py")
+#: the shipped axle layout: a viewer with it open subscribes to the topics its panels name
+LAYOUT = HERE.parent / "src" / "traction_bringup" / "foxglove" / "traction_axle.json"
 CONTROL = (
     "/clock",
     "/drive/feedback",
@@ -74,11 +78,17 @@ def _roles(root: int) -> dict[str, float]:
 
 
 def measured_run(
-    scenario: Path, args: list[str], env: dict[str, str], viewers: int, directory: Path, floor: bool = False
+    scenario: Path,
+    args: list[str],
+    env: dict[str, str],
+    viewers: int,
+    directory: Path,
+    floor: bool = False,
+    layout: bool = False,
 ) -> dict[str, Any]:
     """``traction run SCENARIO ARGS`` (with ``--bridge`` and ``viewers`` viewers if ``viewers`` > 0; with
     ``floor`` and no viewer, beside ``_raw_reader.py``): its summary's loop speed and latency, the CPU per step
-    by role, and what each viewer received."""
+    by role, and what each viewer received; ``layout``: the viewers subscribe to the axle layout's topics only."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
 
@@ -102,7 +112,8 @@ def measured_run(
         port = free_port()
         run_cmd += ["--bridge", str(port)]
         url = f"ws://127.0.0.1:{port}"
-        starts = " ".join(f"{sys.executable} {VIEWER} {url} > {o} &" for o in outputs)
+        extra = f"foxglove.sdk.v1 {LAYOUT}" if layout else ""
+        starts = " ".join(f"{sys.executable} {VIEWER} {url} {extra} > {o} &" for o in outputs)
         cmd = ["sh", "-c", f"{starts} exec {' '.join(run_cmd)}"]  # the viewers are children of the run
     elif floor:
         cmd = ["sh", "-c", f"{sys.executable} {HERE / '_raw_reader.py'} > /dev/null & exec {' '.join(run_cmd)}"]
@@ -230,16 +241,27 @@ def main() -> int:
         r["lockstep_floor"]["stepping_realtime_factor"] / r["lockstep_without"]["stepping_realtime_factor"]
         for r in rounds
     ]
+    layout_lock = [
+        r["lockstep_layout"]["stepping_realtime_factor"] / r["lockstep_without"]["stepping_realtime_factor"]
+        for r in rounds
+    ]
+    layout_p99 = [r["realtime_layout"]["p99_ms"] / r["realtime_without"]["p99_ms"] for r in rounds]
     floor_p99 = [r["realtime_floor"]["p99_ms"] / r["realtime_without"]["p99_ms"] for r in rounds]
     cpu_ratio = [
         r["lockstep_with"]["cpu_ms_per_step"]["all"] / r["lockstep_without"]["cpu_ms_per_step"]["all"] for r in rounds
     ]
-    runs_with = [r[k] for r in rounds for k in ("lockstep_with", "realtime_with")] + [fan]
+    runs_with = [r[k] for r in rounds for k in ("lockstep_with", "realtime_with", "lockstep_layout", "realtime_layout")]
+    runs_with.append(fan)
     missed = sum(sum(v["missed_steps"].values()) for run in runs_with for v in run["viewers"])
     out["ratios"] = ratios = {
         "lockstep_speed_with_over_without": float(np.median(lock_ratio)),
         "lockstep_cpu_with_over_without": float(np.median(cpu_ratio)),
         "realtime_p99_with_over_without": float(np.median(p99_ratio)),
+        "layout_lockstep_speed_over_without": float(np.median(layout_lock)),
+        "layout_realtime_p99_over_without": float(np.median(layout_p99)),
+        "bridge_cpu_ms_per_step_lockstep_layout": float(
+            np.median([r["lockstep_layout"]["cpu_ms_per_step"]["bridge"] for r in rounds])
+        ),
         "floor_lockstep_speed_over_without": float(np.median(floor_lock)),
         "floor_realtime_p99_over_without": float(np.median(floor_p99)),
         "floor_reader_cpu_ms_per_step_lockstep": float(
@@ -260,6 +282,8 @@ def main() -> int:
         "no_control_step_lost": missed == 0,
         "lockstep_ge_0_9x": ratios["lockstep_speed_with_over_without"] >= 0.9,
         "realtime_p99_le_1_1x": ratios["realtime_p99_with_over_without"] <= 1.1,
+        "floor_allows_lockstep_0_9x": ratios["floor_lockstep_speed_over_without"] >= 0.9,
+        "floor_allows_realtime_p99_1_1x": ratios["floor_realtime_p99_over_without"] <= 1.1,
     }
     q = ratios
     print(
@@ -271,7 +295,10 @@ def main() -> int:
         f"{q['realtime_p50_without_ms']:.2f} ms); control steps missed by any viewer {missed}; floor (a raw rclpy "
         f"reader of the same topics, no forwarding): lockstep {q['floor_lockstep_speed_over_without']:.2f}x, "
         f"real-time p99 {q['floor_realtime_p99_over_without']:.2f}x, the reader "
-        f"{q['floor_reader_cpu_ms_per_step_lockstep']:.3f} ms a step"
+        f"{q['floor_reader_cpu_ms_per_step_lockstep']:.3f} ms a step; a viewer with the axle layout open (its "
+        f"topics only): lockstep {q['layout_lockstep_speed_over_without']:.2f}x, real-time p99 "
+        f"{q['layout_realtime_p99_over_without']:.2f}x, the bridge {q['bridge_cpu_ms_per_step_lockstep_layout']:.3f} "
+        "ms a step"
     )
     print("bridge targets: " + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in targets.items()))
     if args.json:
