@@ -198,14 +198,14 @@ def main() -> int:
         rt_scenario = _long_scenario(args.scenario, args.realtime_seconds, t)
         for r in range(args.rounds):
             row: dict[str, Any] = {}
-            order = ("without", "floor", "with") if r % 2 == 0 else ("with", "floor", "without")  # interleaved
-            for key in order:
-                viewers, floor = (1 if key == "with" else 0), key == "floor"
+            order = ("without", "floor", "layout", "with")  # interleaved, the order reversed every other round
+            for key in order if r % 2 == 0 else order[::-1]:
+                viewers, floor, layout = (1 if key in ("with", "layout") else 0), key == "floor", key == "layout"
                 row[f"lockstep_{key}"] = lock = measured_run(
-                    lock_scenario, ["--single-process"], env, viewers, t, floor
+                    lock_scenario, ["--single-process"], env, viewers, t, floor, layout
                 )
                 row[f"realtime_{key}"] = rt = measured_run(
-                    rt_scenario, ["--graph", "onboard", "--realtime"], env, viewers, t, floor
+                    rt_scenario, ["--graph", "onboard", "--realtime"], env, viewers, t, floor, layout
                 )
                 print(
                     f"round {r + 1} {key:7s}: lockstep x{lock['stepping_realtime_factor']:.2f} real time, "

@@ -330,6 +330,10 @@ def test_listening_beyond_loopback_needs_allow_remote_and_warns(ros_env: dict[st
     )
     assert refused.returncode == 2
     assert "'0.0.0.0'" in refused.stderr and "--allow-remote" in refused.stderr
+    bad_port = subprocess.run(
+        [EXE, "bridge", "--port", "70000"], env=ros_env, capture_output=True, text=True, timeout=120, check=False
+    )
+    assert bad_port.returncode == 2 and "port must be an integer in [0, 65535], got 70000" in bad_port.stderr
     port = free_port()
     allowed = subprocess.Popen(
         [EXE, "bridge", "--host", "0.0.0.0", "--allow-remote", "--port", str(port)],
