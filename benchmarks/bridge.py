@@ -21,7 +21,8 @@ it serves a byte.
 Then ``fanout``: one real-time ``onboard`` run with three viewers: the messages per second each receives, and
 the control steps any of them missed. Targets (medians over the rounds): no control step lost at 1 kHz, the
 lockstep loop >= 0.9x its speed without the bridge, the real-time p99 <= 1.1x without. Usage:
-``python benchmarks/bridge.py [--json] [--rounds N] [--scenario NAME] [--lockstep-seconds S] [--realtime-seconds S]``.
+``python benchmarks/bridge.py [--json] [--rounds N] [--scenario NAME] [--lockstep-seconds S] [--realtime-seconds S]
+[--fanout-only]``.
 """
 
 from __future__ import annotations
@@ -165,7 +166,9 @@ def measured_run(
             {
                 "control_messages": {t: r["counts"].get(t, 0) for t in CONTROL},
                 "missed_steps": r["missed_steps"],
-                "messages_per_s": sum(r["counts"].values()) / max(1e-9, max(r["span_s"].values(), default=0.0)),
+                # the control-rate topics' messages over the feedback's span (from its first to its last arrival)
+                "messages_per_s": sum(r["counts"].get(t, 0) for t in CONTROL)
+                / max(1e-9, r["span_s"].get("/drive/feedback", 0.0)),
             }
             for r in received
         ],
@@ -184,6 +187,7 @@ def main() -> int:
     ap.add_argument("--scenario", default="fig6_8_kappa_switching")
     ap.add_argument("--lockstep-seconds", type=float, default=10.0)
     ap.add_argument("--realtime-seconds", type=float, default=20.0)
+    ap.add_argument("--fanout-only", action="store_true", help="the three-viewer run alone")
     args = ap.parse_args()
     from traction_bringup.processes import ros_isolation_env
 
@@ -196,7 +200,7 @@ def main() -> int:
         t = Path(tmp)
         lock_scenario = _long_scenario(args.scenario, args.lockstep_seconds, t)
         rt_scenario = _long_scenario(args.scenario, args.realtime_seconds, t)
-        for r in range(args.rounds):
+        for r in range(0 if args.fanout_only else args.rounds):
             row: dict[str, Any] = {}
             order = ("without", "floor", "layout", "with")  # interleaved, the order reversed every other round
             for key in order if r % 2 == 0 else order[::-1]:
@@ -232,6 +236,10 @@ def main() -> int:
         + f"; p99 {fan['p99_ms']:.2f} ms, bridge CPU {fan['cpu_ms_per_step']['bridge']:.3f} ms a step"
     )
     rounds = out["rounds"]
+    if not rounds:
+        if args.json:
+            print(json.dumps(out))
+        return 0
     lock_ratio = [
         r["lockstep_with"]["stepping_realtime_factor"] / r["lockstep_without"]["stepping_realtime_factor"]
         for r in rounds
