@@ -29,6 +29,7 @@ ROSDEP = {
     "fatpack": "python3-fatpack-pip",
     "rosbags": "python3-rosbags-pip",
     "control": "python3-control-pip",
+    "foxglove": "python3-foxglove-sdk-pip",
 }
 
 
