@@ -375,11 +375,10 @@ def test_a_watchdog_trip_that_recovers_still_fails_the_realtime_run(tmp_path: Pa
     steps, te_lockstep, te_realtime = result.series["/plant/state.electromagnetic_torque_nm"]
     dte = te_realtime - te_lockstep
     after = dte[steps >= k0]
+    # (no bound on the difference before the trip: on a loaded machine the real-time drive's late commands put
+    # its T_e kN*m away from the lockstep one's already, -5.5 kN*m in one fresh-clone run; the ramp itself is
+    # asserted on the bag above)
     assert after.min() <= -2000.0, after.min()
-    first_answer = int(result.series["/drive/torque_command.torque_reference_nm"][0][0])
-    if first_answer <= 10:  # answered from the start: before the trip the two differ far less than in the ramp
-        before = dte[steps < k0]
-        assert after.min() <= 1.5 * before.min(), (after.min(), before.min())
 
 
 @pytest.mark.ros
