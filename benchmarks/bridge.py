@@ -41,19 +41,15 @@ import numpy as np
 from _timing import machine_times_s, process_cpu_s, steal_percent
 from graph import _children, _long_scenario, _tree_cpu_s
 
+from traction_contract import CONTROL_TOPICS
+
 HERE = Path(__file__).resolve().parent
 TRACTION = str(Path(sys.executable).parent / "traction")
 VIEWER = str(HERE / "_foxglove_viewer.py")
 #: the shipped axle layout: a viewer with it open subscribes to the topics its panels name
 LAYOUT = HERE.parent / "src" / "traction_bringup" / "foxglove" / "traction_axle.json"
-CONTROL = (
-    "/clock",
-    "/drive/feedback",
-    "/drive/torque_command",
-    "/vehicle/speed",
-    "/plant/state",
-    "/estimator/virtual_sensors",
-)
+#: the contract's control-rate topics at the root namespace
+CONTROL = tuple(t.resolve("") for t in CONTROL_TOPICS)
 
 
 def free_port() -> int:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import socket
 import struct
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -39,6 +40,13 @@ class Received:
     def channel(self, topic: str) -> dict[str, Any]:
         """The advertisement of ``topic``."""
         return next(c for c in self.channels.values() if c["topic"] == topic)
+
+
+def free_port() -> int:
+    """A TCP port free on the loopback interface now (for a bridge the test starts)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
 
 
 def typestore_for(type_name: str, schema: str) -> Any:

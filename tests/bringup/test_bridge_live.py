@@ -16,27 +16,16 @@ from typing import Any
 
 import pytest
 
-from tests._support.foxglove_client import Received, decoded, watch
+from tests._support.foxglove_client import Received, decoded, free_port, watch
 from tests._support.runs import EXE, strict_json
+from traction_contract import CONTROL_TOPICS
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 SCENARIO = "fig3_5_slip_levels"
 WATCHED = ("/drive/feedback", "/plant/state", "/clock", "/controller/status", "/log")
-CONTROL = (
-    "/clock",
-    "/drive/feedback",
-    "/drive/torque_command",
-    "/vehicle/speed",
-    "/plant/state",
-    "/estimator/virtual_sensors",
-)
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+#: the contract's control-rate topics at the root namespace
+CONTROL = tuple(t.resolve("") for t in CONTROL_TOPICS)
 
 
 def torque_command_cdr(step: int) -> bytes:

@@ -126,24 +126,29 @@ class BridgeSettings:
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any]) -> BridgeSettings:
         """From the node's parameter values (``['']`` lists: none)."""
+        numeric = ("port", "max_rate_hz", "backlog", "discovery_period_s")
         try:
-            return cls(
-                host=str(values["host"]),
-                port=int(values["port"]),
-                allow_remote=bool(values["allow_remote"]),
-                namespaces=tuple("/" + str(n).strip("/") for n in values["namespaces"] if str(n).strip("/")),
-                topics=tuple(str(t) for t in values["topics"] if t),
-                exclude=tuple(str(t) for t in values["exclude"]),
-                max_rate_hz=float(values["max_rate_hz"]),
-                allow_client_publish=bool(values["allow_client_publish"]),
-                backlog=int(values["backlog"]),
-                discovery_period_s=float(values["discovery_period_s"]),
+            port, rate, backlog, period = (
+                int(values["port"]),
+                float(values["max_rate_hz"]),
+                int(values["backlog"]),
+                float(values["discovery_period_s"]),
             )
-        except (TypeError, ValueError) as exc:
-            if isinstance(exc, ParameterError):
-                raise
-            bad = {k: values[k] for k in ("port", "max_rate_hz", "backlog", "discovery_period_s")}
-            raise ParameterError(f"bridge parameters port, max_rate_hz, backlog, discovery_period_s: {bad}") from None
+        except (TypeError, ValueError):
+            bad = {k: values[k] for k in numeric}
+            raise ParameterError(f"bridge parameters {', '.join(numeric)} must be numbers, got {bad}") from None
+        return cls(
+            host=str(values["host"]),
+            port=port,
+            allow_remote=bool(values["allow_remote"]),
+            namespaces=tuple("/" + str(n).strip("/") for n in values["namespaces"] if str(n).strip("/")),
+            topics=tuple(str(t) for t in values["topics"] if t),
+            exclude=tuple(str(t) for t in values["exclude"]),
+            max_rate_hz=rate,
+            allow_client_publish=bool(values["allow_client_publish"]),
+            backlog=backlog,
+            discovery_period_s=period,
+        )
 
     @property
     def url(self) -> str:

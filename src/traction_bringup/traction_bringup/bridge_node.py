@@ -53,20 +53,19 @@ from traction_runtime.spin import spin_managed
 
 @dataclass
 class Served:
-    """One topic served: its channel, reader and what went through."""
+    """One topic served: its channel, its reader and what went through."""
 
     channel: Any
-    subscription: Any
-    type_name: str
+    #: the message class and QoS of its reader (created while a viewer is subscribed)
+    reader: tuple[Any, QoSProfile]
     latched: bool
     decimator: Decimator
-    publishers: int
+    #: the ROS subscription, while it is read
+    subscription: Any = None
     forwarded: int = 0
     decimated: int = 0
     #: a latched topic's last sample and its stamp (sent to a client that subscribes later)
     last: tuple[bytes, int] | None = None
-    #: the message class and QoS of its reader (created while a viewer is subscribed)
-    reader: tuple[Any, QoSProfile] = (None, QoSProfile(depth=1))
 
 
 @dataclass
@@ -88,7 +87,6 @@ class BridgeSession:
     client_publishers: dict[tuple[int, int], Any] = field(default_factory=dict)
     #: topics whose type is not installed here (logged once)
     unservable: set[str] = field(default_factory=set)
-    subscriptions: int = 0
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     def findings(self) -> list[Finding]:
@@ -207,9 +205,7 @@ class BridgeNode(ManagedNode[BridgeSession]):
                 durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
             )
             channel = Channel(topic, message_encoding="cdr", schema=schema)
-            served = Served(channel, None, types[0], latched, Decimator(s.settings.max_rate_hz), len(infos))
-            served.reader = (cls, qos)
-            s.served[topic] = served
+            s.served[topic] = Served(channel, (cls, qos), latched, Decimator(s.settings.max_rate_hz))
             self.get_logger().info(f"serving {topic} [{types[0]}]")
         for topic, served in list(s.served.items()):
             if topic in graph and self.count_publishers(topic) > 0:
@@ -288,9 +284,7 @@ class BridgeNode(ManagedNode[BridgeSession]):
 
     # --- viewers' requests (called on the SDK's threads) ----------------------------------------
     def on_subscribe(self, topic: str) -> None:
-        s = self.configured_session
-        s.subscriptions += 1
-        served = s.served.get(topic)
+        served = self.configured_session.served.get(topic)
         if served is not None and served.latched and served.last is not None:
             data, log_time = served.last
             served.channel.log(data, log_time=log_time)
