@@ -14,9 +14,8 @@ import sys
 from typing import Any
 
 import rclpy
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from traction_contract import find
+from traction_bringup.bridge_node import viewer_reader_qos
 from traction_monitor.bag import message_class
 from traction_runtime.executor import make_executor
 from traction_runtime.follow import NO_EVENT_HANDLERS
@@ -39,15 +38,7 @@ def main() -> int:
             infos = node.get_publishers_info_by_topic(topic)
             if topic in subs or len(types) != 1 or not infos or topic in ("/rosout", "/parameter_events"):
                 continue
-            contract = find(topic)
-            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos) and bool(
-                contract is None or contract.latched
-            )
-            qos = QoSProfile(
-                depth=1 if latched else 10_000,
-                reliability=ReliabilityPolicy.RELIABLE,
-                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-            )
+            qos = viewer_reader_qos(topic, infos)  # the bridge's own reader
             counts[topic] = 0
 
             def count(_data: bytes, topic: str = topic) -> None:

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from foxglove.websocket import ServerListener
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
 
 from traction_bringup.bridge import (
@@ -45,6 +45,7 @@ from traction_bringup.bridge_front import CURRENT, LEGACY, SubprotocolFront
 from traction_contract import CLOCK, CONTROLLER_STATUS, find
 from traction_contract.cdr import stamp_ns_from_cdr
 from traction_contract.errors import BagError, TractionError
+from traction_contract.qos import ReaderProfile, offers_of, reader_profile, reader_qos
 from traction_runtime.findings import Finding, Level
 from traction_runtime.follow import NO_EVENT_HANDLERS
 from traction_runtime.lifecycle import ManagedNode
@@ -114,6 +115,18 @@ class BridgeSession:
         """Stop both servers (idempotent)."""
         self.front.stop()
         self.server.stop()
+
+
+def viewer_reader_qos(topic: str, infos: Any) -> QoSProfile:
+    """The bridge's reader of ``topic`` whose publishers are ``infos`` (``get_publishers_info_by_topic``): the
+    compatible-reader rule (:func:`traction_contract.qos.reader_profile`: reliable unless a publisher is best
+    effort), transient local with depth 1 only for a latched topic whose every publisher is (its last sample
+    waits for the next viewer), else volatile, keep last 10 000 (a viewer wants the live stream, not the writers'
+    10 s of history)."""
+    offered = reader_profile(offers_of(infos), 10_000)
+    contract = find(topic)
+    latched = offered.transient_local and (contract is None or contract.latched)
+    return reader_qos(ReaderProfile(offered.reliable, latched, 1 if latched else 10_000, 0), keep_all=False)
 
 
 class BridgeNode(ManagedNode[BridgeSession]):
@@ -194,16 +207,8 @@ class BridgeNode(ManagedNode[BridgeSession]):
                 self.get_logger().error(f"not serving {topic}: {exc}")
                 s.unservable.add(topic)
                 continue
-            contract = find(topic)
-            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos) and bool(
-                contract is None or contract.latched
-            )
-            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
-            qos = QoSProfile(
-                depth=1 if latched else 10_000,
-                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-            )
+            qos = viewer_reader_qos(topic, infos)
+            latched = qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
             channel = Channel(topic, message_encoding="cdr", schema=schema)
             s.served[topic] = Served(channel, (cls, qos), latched, Decimator(s.settings.max_rate_hz))
             self.get_logger().info(f"serving {topic} [{types[0]}]")
