@@ -116,21 +116,22 @@ def test_bad_parameter_file_is_refused_by_name(
 
 @pytest.mark.serial
 def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str, str], tmp_path: Path) -> None:
+    import signal
+
+    from traction_bringup.processes import NodeProcess, spin_until
+
+    # the plant runs until stopped, and is stopped (SIGINT) once it has published the step the ramp must have
+    # ended by: the steps checked follow the plant's own published steps, not a share of a fixed-length run
+    # (a fixed 4 s run once left the probe, matched late on a loaded machine, too few steps to see the ramp)
     path = params_file(
         tmp_path,
-        **{
-            "mode": "realtime",
-            "duration_s": 4.0,
-            "watchdog.timeout_s": 0.05,
-            "watchdog.ramp_nm_per_s": 20000.0,
-        },
+        **{"mode": "realtime", "duration_s": 0.0, "watchdog.timeout_s": 0.05, "watchdog.ramp_nm_per_s": 20000.0},
     )
-    # the controller "dies" 800 steps after the first feedback it sees, of a 4000-step run: answering by step,
-    # not by a count of answers (under load the probe can take seconds to send 300 answers), and counted from
-    # the probe's first feedback (a real-time drive does not wait for its readers: discovery can take a few
-    # seconds under load); the ramp (50 ms timeout + 4000 N*m at 20000 N*m/s) ends 250 steps after the last
-    # answer
-    answered, ramp_steps = 800, 250
+    # the controller "dies" 800 steps after the first feedback the probe sees: answering by step, not by a count
+    # of answers, counted from the probe's first feedback (a real-time drive does not wait for its readers); the
+    # ramp (50 ms timeout + 4000 N*m at 20000 N*m/s) ends 250 steps after the last answer; the last 100 of the
+    # 500 steps after that are checked (a loaded probe may send its last answers late)
+    answered, ramp_steps, margin_steps, checked_steps = 800, 250, 500, 100
     first_seen: list[int] = []
 
     def answer(m: Any) -> tuple[int, float] | None:
@@ -138,27 +139,36 @@ def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str
             first_seen.append(m.step)
         return None if m.step >= first_seen[0] + answered else (m.step, 4000.0)
 
+    def past_the_ramp() -> bool:
+        return bool(first_seen and probe.states) and (
+            probe.states[-1].step > first_seen[0] + answered + ramp_steps + margin_steps
+        )
+
     probe = Probe(ros_node, answer)
     for _attempt in range(3):
-        # a run in which discovery never matched the probe, or matched its publisher only after its last answer
-        # (nothing applied), is run again
+        # a run in which the plant matched the probe's publisher only after its last answer (nothing applied) is
+        # run again
         for seen in (probe.feedback, probe.states, probe.speeds, probe.clocks, probe.diags, first_seen):
             seen.clear()
-        code, out = _run(ros_node, ros_env, path, probe)
-        assert code == 0, out
-        if probe.states and max(s.electromagnetic_torque_nm for s in probe.states) > 3000.0:
+        proc = NodeProcess("traction_plant.node", ["--ros-args", "--params-file", str(path)], env=ros_env)
+        with proc:
+            spin_until(ros_node, past_the_ramp, 120, "the plant to publish the step after the ramp", [proc])
+            assert proc.popen is not None
+            proc.popen.send_signal(signal.SIGINT)
+            spin_until(ros_node, lambda p=proc: p.returncode is not None, 30, "the plant to stop")
+            out = proc.output()
+        assert proc.returncode == 0, out
+        if max(s.electromagnetic_torque_nm for s in probe.states) > 3000.0:
             break
-    te = np.array([s.electromagnetic_torque_nm for s in probe.states])
-    assert te.size > 0, "the probe saw no plant/state in three runs"
     # /clock paces lockstep only; a real-time drive publishes none (its headers keep the step's time)
     assert probe.clocks == [] and probe.states[-1].header.stamp.nanosec == (probe.states[-1].step % 1000) * 1_000_000
-    assert te.max() > 3000.0  # commands were applied while they came
+    te = {s.step: s.electromagnetic_torque_nm for s in probe.states}
+    assert max(te.values()) > 3000.0, "commands were applied while they came"
     ramp_end = first_seen[0] + answered + ramp_steps
-    last = max(probe.states, key=lambda s: s.step)
-    assert last.step > ramp_end, f"the probe saw the run only to step {last.step}"
-    assert abs(last.electromagnetic_torque_nm) < 50.0  # and ramped to zero after they stopped
+    after = [t for k, t in te.items() if k > ramp_end + margin_steps - checked_steps]
+    assert after and max(abs(t) for t in after) < 50.0, "the torque ramped to zero after the answers stopped"
     errors = [s for d in probe.diags for s in d.status if s.level == DiagnosticStatus.ERROR]
-    assert errors and "watchdog" in errors[-1].message
+    assert any("watchdog" in e.message for e in errors), [e.message for e in errors]
 
 
 @pytest.mark.parametrize("attempt", range(3))
