@@ -39,11 +39,11 @@ step overhead <= 1.5x the round trip, p99 latency <= 2 ms. Usage:
 ``python benchmarks/graph.py [--json] [--scenario NAME] [--round-trips N] [--skeleton-steps N] [--skeleton-repeats N]
 [--realtime-seconds S] [--graphs-only] [--external-drive-only]``. The graph targets are printed as ``graph targets``.
 
-``external_drive`` (``--external-drive-only``: with the ping-pong and ``skeleton_onboard_realtime``, the floor
-of the same three processes): the control unit and diagnostics as shipped (``--graph control_unit``) against
-``examples/minimal_drive.py`` for ``--realtime-seconds``; targets ``external drive targets``: >= 99.5 % of
-the steps answered within 2 ms, p99 <= 2 ms, no watchdog trip while commanded, in a run whose skeleton holds
->= 99.9 %.
+``external_drive`` (``--external-drive-only``: with the ping-pong and ``skeleton_control_unit_realtime``, the
+floor of the same processes at the same nice values): the control unit, virtual sensors and diagnostics as
+shipped (``--graph control_unit``) against ``examples/minimal_drive.py`` for ``--realtime-seconds``; targets
+``external drive targets``: >= 99.5 % of the steps answered within 2 ms, p99 <= 2 ms, no watchdog trip while
+commanded, in a run whose skeleton holds >= 99.9 %.
 """
 
 from __future__ import annotations
@@ -116,6 +116,8 @@ SKELETON_SHAPES: dict[str, tuple[tuple[str, int], ...]] = {
     "onboard": (("controller+estimator", 0), ("monitor+recorder", 10)),
     "embedded": (),
 }
+#: the external drive's floor: the ``control_unit`` graph's processes (the plant_rt role the drive)
+CONTROL_UNIT_SKELETON = (("controller", 0), ("estimator", 5), ("monitor+recorder", 10))
 #: the roles composed with the plant in its own process
 SKELETON_WITH_PLANT = {"embedded": "+controller+estimator+monitor+recorder"}
 
@@ -128,7 +130,7 @@ def skeleton_shape(steps: int, env: dict[str, str], shape: str, realtime: bool =
     (p50, p99, the share of steps within 2 ms): the real-time floor of the shape."""
     passive = [
         subprocess.Popen(["nice", "-n", str(nice), sys.executable, str(HERE / "_skeleton_node.py"), roles], env=env)
-        for roles, nice in SKELETON_SHAPES[shape]
+        for roles, nice in (CONTROL_UNIT_SKELETON if shape == "control_unit" else SKELETON_SHAPES[shape])
     ]
     try:
         time.sleep(3.0 if passive else 0.0)  # their start-up is not the steps' cost
@@ -421,6 +423,8 @@ def _children(root: int) -> dict[int, str]:
 
 
 DRIVE_ARGS = ("--until-controller-leaves",)
+#: the processes of the ``control_unit`` graph, each one's CPU reported
+CONTROL_UNIT_PROCESSES = ("control_unit", "virtual_sensors", "diagnostics")
 
 
 def external_drive_row(
@@ -455,7 +459,7 @@ def external_drive_row(
         while run.poll() is None:
             cpu: dict[str, float] = {"supervisor": process_cpu_s(run.pid)}
             for pid, cmdline in _children(run.pid).items():
-                name = next((n for n in ("control_unit", "diagnostics") if f"/{n}.json" in cmdline), None)
+                name = next((n for n in CONTROL_UNIT_PROCESSES if f"/{n}.json" in cmdline), None)
                 if name is not None:
                     try:
                         cpu[name] = process_cpu_s(pid)
@@ -468,9 +472,9 @@ def external_drive_row(
     out_text, _ = drive.communicate(timeout=120)
     report = json.loads(next(x for x in out_text.splitlines() if x.startswith("MINIMAL_DRIVE ")).split(" ", 1)[1])
     end = samples[-1][0]
-    window = [(t, c) for t, c in samples if 15.0 <= t <= end - 5.0 and {"control_unit", "diagnostics"} <= set(c)]
+    window = [(t, c) for t, c in samples if 15.0 <= t <= end - 5.0 and set(CONTROL_UNIT_PROCESSES) <= set(c)]
     (ta, ca), (tb, cb) = window[0], window[-1]
-    per_step = {k: (cb[k] - ca[k]) / ((tb - ta) * 1e3) * 1e3 for k in ("control_unit", "diagnostics", "supervisor")}
+    per_step = {k: (cb[k] - ca[k]) / ((tb - ta) * 1e3) * 1e3 for k in (*CONTROL_UNIT_PROCESSES, "supervisor")}
     return {
         "p50_ms": report.get("p50_ms"),
         "p99_ms": report.get("p99_ms"),
@@ -500,11 +504,12 @@ RUNS = (
 
 
 def _external_drive_rows(args: argparse.Namespace, env: dict[str, str], out: dict[str, Any], rt_steps: int) -> int:
-    """``--external-drive-only``: the floor (the onboard skeleton in real time: a no-work drive process, control
-    unit and diagnostics, the same processes) and the ``external drive`` row beside it, in one run."""
-    out["skeleton_onboard_realtime"] = skr = skeleton_shape(rt_steps, env, "onboard", realtime=True)
+    """``--external-drive-only``: the floor (the ``control_unit`` skeleton in real time: a no-work drive
+    process, control unit, virtual sensors and diagnostics, the same processes at the same nice values) and the
+    ``external drive`` row beside it, in one run."""
+    out["skeleton_control_unit_realtime"] = skr = skeleton_shape(rt_steps, env, "control_unit", realtime=True)
     print(
-        f"skeleton onboard real time      (no work, {args.realtime_seconds:g} s at 1 kHz): feedback -> command "
+        f"skeleton control_unit real time (no work, {args.realtime_seconds:g} s at 1 kHz): feedback -> command "
         f"p50 {skr['p50_ms']:.2f} ms, p99 {skr['p99_ms']:.2f} ms, {skr['within_2_ms_percent']:.2f} % within 2 ms, "
         f"CPU {skr['cpu_ms_per_step']:.3f} ms per step (all processes), {skr['steal_percent']:.1f} % stolen"
     )
@@ -515,7 +520,8 @@ def _external_drive_rows(args: argparse.Namespace, env: dict[str, str], out: dic
         f"p50 {ext['p50_ms']:.2f} ms, p99 {ext['p99_ms']:.2f} ms, max {ext['max_ms']:.1f} ms, "
         f"{ext['answered_within_2_ms_percent']:.2f} % of {ext['window_steps']} steps answered within 2 ms, "
         f"watchdog trips while commanded {ext['watchdog_trips_while_commanded']}; CPU per step: control unit "
-        f"{cpu['control_unit']:.3f} ms, diagnostics {cpu['diagnostics']:.3f} ms, supervisor "
+        f"{cpu['control_unit']:.3f} ms, virtual sensors {cpu['virtual_sensors']:.3f} ms, diagnostics "
+        f"{cpu['diagnostics']:.3f} ms, supervisor "
         f"{cpu['supervisor']:.3f} ms, drive {ext['drive_cpu_ms_per_step']:.3f} ms; status {ext['status']}, "
         f"{ext['steal_percent']:.1f} % stolen"
     )

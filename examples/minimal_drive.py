@@ -32,6 +32,7 @@ Run: ``python examples/minimal_drive.py --namespace /axle1 --duration 30`` (then
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import json
 import math
 import signal
@@ -254,10 +255,39 @@ def main(argv: list[str] | None = None) -> int:
     if args.latency_file:
         np.save(args.latency_file, drive.latency_s[: drive.k + 1])
     print("MINIMAL_DRIVE " + json.dumps(report), flush=True)
+    # Fast DDS 2.14 can deadlock deleting its participant while a remote participant's endpoints are being
+    # removed (a graph leaving as this drive does: a discovery listener thread waits for a mutex that the
+    # deleting thread holds, spinning until that listener returns). So the drive waits until the graph has
+    # been still for a second before it goes; a teardown that still hangs is ended after TEARDOWN_S with every
+    # thread's stack on stderr and exit code 1 (a C watchdog: the hung call may hold the GIL).
+    executor.remove_node(node)  # no tick, no callback after the report
+    settle_discovery(node)
+    faulthandler.dump_traceback_later(TEARDOWN_S, exit=True)
     executor.shutdown()
     node.destroy_node()
     rclpy.try_shutdown()
+    faulthandler.cancel_dump_traceback_later()
     return 0
+
+
+#: bound on the middleware's teardown, s (:func:`main`)
+TEARDOWN_S = 10.0
+
+
+def settle_discovery(node: rclpy.node.Node, quiet_s: float = 1.0, limit_s: float = 10.0) -> None:
+    """Spin until the graph (its nodes and the command topic's endpoints) has not changed for ``quiet_s``, at
+    most ``limit_s``: no remote endpoint is being removed while this participant is deleted."""
+
+    def graph() -> tuple[object, ...]:
+        names = tuple(sorted(node.get_node_names_and_namespaces()))
+        return names, node.count_publishers("drive/torque_command"), node.count_subscribers("drive/feedback")
+
+    end, last, still_since = time.monotonic() + limit_s, graph(), time.monotonic()
+    while time.monotonic() < end and time.monotonic() - still_since < quiet_s:
+        time.sleep(0.1)  # the graph is the middleware's: nothing to spin
+        now = graph()
+        if now != last:
+            last, still_since = now, time.monotonic()
 
 
 if __name__ == "__main__":

@@ -28,12 +28,15 @@ def test_the_shipped_graph_files_load_and_describe_the_shapes() -> None:
         "vehicle_group_onboard",
         "vehicle_onboard",
     ]
-    # the onboard shape without its drive: an external drive's control unit, the monitor on the virtual sensors
+    # an external drive's control unit: the controller alone on the command's path, the estimator below it,
+    # diagnostics (the monitor on the virtual sensors) lowest
     unit = load_graph("control_unit")
     assert {p.name: [n.kind for n in p.nodes] for p in unit.processes} == {
-        "control_unit": ["controller", "estimator"],
+        "control_unit": ["controller"],
+        "virtual_sensors": ["estimator"],
         "diagnostics": ["monitor", "recorder"],
     }
+    assert [p.nice for p in unit.processes] == [0, 5, 10]
     assert unit.external_drive and not load_graph("onboard").external_drive
     assert set(unit.single_axle()) == {"estimator", "controller", "monitor", "recorder"}
     onboard = load_graph("onboard")
@@ -276,6 +279,39 @@ def test_a_host_applies_its_scheduling_and_refuses_a_missing_cpu() -> None:
     )
     res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=False)
     assert res.returncode == 0 and res.stdout.split() == ["True", "True"], res.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("own_session", [True, False], ids=["session-leader", "in-the-callers-session"])
+def test_a_niced_host_that_leads_its_session_renices_its_autogroup(own_session: bool) -> None:
+    """With autogroups the kernel shares the CPU between sessions first: a graph's process leads a session of
+    its own, where its nice value alone weighs against nothing. Such a host renices its autogroup by its nice
+    too; a process in its caller's session leaves that session's autogroup alone."""
+    import os
+
+    from traction_bringup.host import AUTOGROUP
+
+    script = (
+        "import os; from traction_bringup.host import AUTOGROUP, apply_scheduling\n"
+        "def group_nice(): return int(AUTOGROUP.read_text().split('nice')[1]) if AUTOGROUP.exists() else None\n"
+        "before = group_nice(); apply_scheduling(4, []); print(before, group_nice(), os.nice(0))"
+    )
+    res = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+        start_new_session=own_session,
+    )
+    assert res.returncode == 0, res.stderr
+    before, after, nice = res.stdout.split()
+    assert int(nice) == os.nice(0) + 4
+    if not AUTOGROUP.exists():  # no autogroups here: nothing to renice, and nothing was tried
+        assert before == after == "None"
+        return
+    expected = min(19, int(before) + 4) if own_session else int(before)
+    assert int(after) == expected, res.stdout
 
 
 @pytest.mark.ros

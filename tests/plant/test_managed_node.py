@@ -1,6 +1,6 @@
 """A managed node's run-time hygiene (what stalled the real-time loop). ``NodeLogger``: its log
 reaches the console and ``/rosout`` as rclpy's did, with the caller's function, file and line, without rclpy's
-per-message source lookup (``inspect``); activation freezes the start-up heap (``settle_heap``). In a
+per-message source lookup (``inspect``); configuration freezes the start-up heap (``settle_heap``). In a
 subprocess: the console format, the logger's level and the collector are process-wide."""
 
 from __future__ import annotations
@@ -92,7 +92,7 @@ def test_a_managed_nodes_log_reaches_console_and_rosout_with_its_call_site(
         (20, "news", "<module>", lines["info"]),
     ]
     assert all(m["file"] == str(script) for m in rosout)
-    # activation settled the heap: what start-up left is frozen, out of the run's full collections' scans
+    # configuration settled the heap: what start-up left is frozen, out of the run's full collections' scans
     before, after = out["frozen"]
     assert before == 0 and after > 10_000, out["frozen"]
 

@@ -66,6 +66,27 @@ def write_spec(
     return path
 
 
+#: where Linux shows and sets the nice value of this process's autogroup (``CONFIG_SCHED_AUTOGROUP``, sched(7))
+AUTOGROUP = Path("/proc/self/autogroup")
+
+
+def renice_own_autogroup(nice: int) -> bool:
+    """Lower the priority of this process's autogroup by ``nice`` too, if the process leads a session of its own;
+    returns whether it did.
+
+    With autogroups on (``/proc/sys/kernel/sched_autogroup_enabled``), the kernel shares the CPU between sessions
+    first and by nice value only within one. A graph's process starts a session of its own (``setsid``: a
+    Ctrl-C to the terminal reaches the supervisor only), so it is alone in its autogroup, where its own nice
+    value weighs against nothing: a niced diagnostics process took as much CPU as the control unit beside it.
+    The autogroup's nice value (sched(7)) is what weighs between the sessions. A process in a session it does
+    not lead (a shell's) leaves that session's value alone; without autogroups the file is absent."""
+    if os.getsid(0) != os.getpid() or not AUTOGROUP.exists():
+        return False
+    current = int(AUTOGROUP.read_text().split("nice", 1)[1])
+    AUTOGROUP.write_text(str(min(19, current + nice)))
+    return True
+
+
 def apply_scheduling(nice: int, cpu_affinity: list[int], policy: str = "normal") -> None:
     """Lower this process's priority by ``nice`` (with ``policy`` ``idle``: to ``SCHED_IDLE``) and pin it to
     ``cpu_affinity`` (a CPU this machine lacks is refused by name). Before rclpy starts: the threads it
@@ -80,6 +101,7 @@ def apply_scheduling(nice: int, cpu_affinity: list[int], policy: str = "normal")
         os.sched_setaffinity(0, set(cpu_affinity))
     if nice:
         os.nice(nice)
+        renice_own_autogroup(nice)
     if policy == "idle":
         os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
     elif policy not in POLICIES:

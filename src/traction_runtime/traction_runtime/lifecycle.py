@@ -53,9 +53,11 @@ from traction_runtime.parameters import ParameterTable
 
 def settle_heap() -> None:
     """Collect the garbage of the start-up once, then freeze what survives (:func:`gc.freeze`): a node is
-    activated before its run, and the full (generation 2) collections of its run then scan only what the run
+    configured before its run, and the full (generation 2) collections of its run then scan only what the run
     allocated, not the drive train, the designs and the modules loaded at start-up: a full collection over
-    all of that takes longer than the real-time drive's watchdog allows."""
+    all of that takes longer than the real-time drive's watchdog allows. At the end of *configure*, not at
+    *activate*: the collection itself takes some 50 ms, and an activated controller would answer the feedback
+    that queued meanwhile that late (the first 50 commands of a real-time run, seen against an external drive)."""
     gc.collect()
     gc.freeze()
 
@@ -351,12 +353,12 @@ class ManagedNode(LifecycleNode, ParameterTable, Generic[S]):
             return ERROR
         self.configured = True
         self.last_error = ""
+        settle_heap()
         return SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         ret = super().on_activate(state)  # enables the lifecycle publishers
         self.active = True
-        settle_heap()
         try:
             self.activate_node()
         except TractionError as exc:
