@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 
 from traction_bringup.bridge import DEFAULT_MAX_RATE_HZ
 
@@ -51,7 +52,7 @@ def ros_arguments(args: argparse.Namespace) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     """Serve until Ctrl-C (the bridge node in this process, niced: it must never slow the control loop)."""
     from traction_bringup.bridge_node import main as bridge_main
-    from traction_bringup.host import apply_scheduling
 
-    apply_scheduling(args.nice, [])  # its autogroup too when it leads a session (traction run --bridge)
+    if args.nice:
+        os.nice(args.nice)
     return bridge_main(ros_arguments(args), signal_exit_code=True)
