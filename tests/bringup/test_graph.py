@@ -282,11 +282,15 @@ def test_a_host_applies_its_scheduling_and_refuses_a_missing_cpu() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("own_session", [True, False], ids=["session-leader", "in-the-callers-session"])
-def test_a_niced_host_that_leads_its_session_renices_its_autogroup(own_session: bool) -> None:
+@pytest.mark.parametrize(
+    ("own_session", "realtime"),
+    [(True, True), (True, False), (False, True)],
+    ids=["session-leader-realtime", "session-leader-lockstep", "in-the-callers-session"],
+)
+def test_a_niced_real_time_host_that_leads_its_session_renices_its_autogroup(own_session: bool, realtime: bool) -> None:
     """With autogroups the kernel shares the CPU between sessions first: a graph's process leads a session of
-    its own, where its nice value alone weighs against nothing. Such a host renices its autogroup by its nice
-    too; a process in its caller's session leaves that session's autogroup alone."""
+    its own, where its nice value alone weighs against nothing. In a real-time run such a host renices its
+    autogroup by its nice too; in lockstep it does not, nor does a process in its caller's session."""
     import os
 
     from traction_bringup.host import AUTOGROUP
@@ -294,7 +298,8 @@ def test_a_niced_host_that_leads_its_session_renices_its_autogroup(own_session: 
     script = (
         "import os; from traction_bringup.host import AUTOGROUP, apply_scheduling\n"
         "def group_nice(): return int(AUTOGROUP.read_text().split('nice')[1]) if AUTOGROUP.exists() else None\n"
-        "before = group_nice(); apply_scheduling(4, []); print(before, group_nice(), os.nice(0))"
+        f"before = group_nice(); apply_scheduling(4, [], realtime={realtime}); "
+        "print(before, group_nice(), os.nice(0))"
     )
     res = subprocess.run(
         [sys.executable, "-c", script],
@@ -310,7 +315,7 @@ def test_a_niced_host_that_leads_its_session_renices_its_autogroup(own_session: 
     if not AUTOGROUP.exists():  # no autogroups here: nothing to renice, and nothing was tried
         assert before == after == "None"
         return
-    expected = min(19, int(before) + 4) if own_session else int(before)
+    expected = min(19, int(before) + 4) if own_session and realtime else int(before)
     assert int(after) == expected, res.stdout
 
 

@@ -5,6 +5,7 @@ starts for every process that is not hosted in the run itself. ``SPEC.json``
 (written by :func:`write_spec`) names the process, its scheduling and its nodes::
 
     {"process": "control_unit", "nice": 0, "policy": "normal", "cpu_affinity": [], "executor": "shared",
+     "realtime": false,
      "nodes": [{"kind": "estimator", "name": "estimator", "namespace": "/axle1",
                 "parameters": {...}, "parameter_file": null}, ...]}
 
@@ -41,9 +42,11 @@ def write_spec(
     scenario: dict[str, dict[str, Any]],
     fixed: dict[str, dict[str, Any]],
     namespace: str,
+    realtime: bool = False,
 ) -> Path:
     """The host's spec for ``process``: each node's :func:`node_parameters` (``scenario`` and ``fixed`` by
-    node kind), in ``namespace`` unless the graph file places the node itself."""
+    node kind), in ``namespace`` unless the graph file places the node itself; ``realtime``: a run paced by the
+    wall clock (:func:`apply_scheduling`)."""
     nodes = [
         {
             "kind": n.kind,
@@ -60,6 +63,7 @@ def write_spec(
         "policy": process.policy,
         "cpu_affinity": list(process.cpu_affinity),
         "executor": process.executor,
+        "realtime": realtime,
         "nodes": nodes,
     }
     path.write_text(json.dumps(spec, indent=1))
@@ -87,10 +91,13 @@ def renice_own_autogroup(nice: int) -> bool:
     return True
 
 
-def apply_scheduling(nice: int, cpu_affinity: list[int], policy: str = "normal") -> None:
+def apply_scheduling(nice: int, cpu_affinity: list[int], policy: str = "normal", realtime: bool = False) -> None:
     """Lower this process's priority by ``nice`` (with ``policy`` ``idle``: to ``SCHED_IDLE``) and pin it to
-    ``cpu_affinity`` (a CPU this machine lacks is refused by name). Before rclpy starts: the threads it
-    creates (the middleware's) inherit all three."""
+    ``cpu_affinity`` (a CPU this machine lacks is refused by name). In a ``realtime`` run its autogroup too
+    (:func:`renice_own_autogroup`), where the loop must not wait for a niced process; a lockstep run waits for
+    nobody but the controller, and a niced recorder that really yields missed state changes on the latched
+    ``controller/status`` (depth 1: a later status replaced the change before the recorder took it). Before
+    rclpy starts: the threads it creates (the middleware's) inherit all three."""
     if cpu_affinity:
         available = os.sched_getaffinity(0)
         missing = sorted(set(cpu_affinity) - available)
@@ -101,7 +108,8 @@ def apply_scheduling(nice: int, cpu_affinity: list[int], policy: str = "normal")
         os.sched_setaffinity(0, set(cpu_affinity))
     if nice:
         os.nice(nice)
-        renice_own_autogroup(nice)
+        if realtime:
+            renice_own_autogroup(nice)
     if policy == "idle":
         os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
     elif policy not in POLICIES:
@@ -135,7 +143,8 @@ def main(argv: list[str] | None = None) -> int:
     spec = json.loads(Path(args[0]).read_text())
     label = f"host {spec['process']}"
     try:
-        apply_scheduling(int(spec.get("nice", 0)), list(spec.get("cpu_affinity", [])), spec.get("policy", "normal"))
+        nice, cpus, policy = int(spec.get("nice", 0)), list(spec.get("cpu_affinity", [])), spec.get("policy", "normal")
+        apply_scheduling(nice, cpus, policy, bool(spec.get("realtime", False)))
         factories = [node_factory(n) for n in spec["nodes"]]
     except GraphFileError as exc:
         print(f"{label}: error: {exc}", file=sys.stderr)

@@ -386,7 +386,7 @@ def run_scenario(
     procs: dict[str, NodeProcess] = {}
     for proc in graph.processes:
         if not proc.in_run:
-            spec = write_spec(work / f"{proc.name}.json", proc, run_params, fixed, namespace)
+            spec = write_spec(work / f"{proc.name}.json", proc, run_params, fixed, namespace, realtime)
             procs[proc.name] = NodeProcess("traction_bringup.host", [str(spec)], env=env, name=proc.name)
     host_of = {label: proc_of[label].name for label in kinds if label not in here}
     prefix = namespace.rstrip("/")
