@@ -275,7 +275,7 @@ TEARDOWN_S = 10.0
 
 
 def settle_discovery(node: rclpy.node.Node, quiet_s: float = 1.0, limit_s: float = 10.0) -> None:
-    """Spin until the graph (its nodes and the command topic's endpoints) has not changed for ``quiet_s``, at
+    """Wait until the graph (its nodes and the command topic's endpoints) has not changed for ``quiet_s``, at
     most ``limit_s``: no remote endpoint is being removed while this participant is deleted."""
 
     def graph() -> tuple[object, ...]:

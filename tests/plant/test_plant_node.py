@@ -155,7 +155,11 @@ def test_realtime_watchdog_ramps_torque_to_zero(ros_node: Any, ros_env: dict[str
             spin_until(ros_node, past_the_ramp, 120, "the plant to publish the step after the ramp", [proc])
             assert proc.popen is not None
             proc.popen.send_signal(signal.SIGINT)
-            spin_until(ros_node, lambda p=proc: p.returncode is not None, 30, "the plant to stop")
+
+            def stopped(p: NodeProcess = proc) -> bool:
+                return p.returncode is not None
+
+            spin_until(ros_node, stopped, 30, "the plant to stop")
             out = proc.output()
         assert proc.returncode == 0, out
         if max(s.electromagnetic_torque_nm for s in probe.states) > 3000.0:

@@ -86,8 +86,11 @@ def renice_own_autogroup(nice: int) -> bool:
     not lead (a shell's) leaves that session's value alone; without autogroups the file is absent."""
     if os.getsid(0) != os.getpid() or not AUTOGROUP.exists():
         return False
-    current = int(AUTOGROUP.read_text().split("nice", 1)[1])
-    AUTOGROUP.write_text(str(min(19, current + nice)))
+    try:
+        current = int(AUTOGROUP.read_text().split("nice", 1)[1])
+        AUTOGROUP.write_text(str(min(19, current + nice)))
+    except (OSError, ValueError, IndexError):  # a kernel or container that refuses: the process's own nice stands
+        return False
     return True
 
 
