@@ -116,8 +116,12 @@ SKELETON_SHAPES: dict[str, tuple[tuple[str, int], ...]] = {
     "onboard": (("controller+estimator", 0), ("monitor+recorder", 10)),
     "embedded": (),
 }
-#: the external drive's floor: the ``control_unit`` graph's processes (the plant_rt role the drive)
-CONTROL_UNIT_SKELETON = (("controller", 0), ("estimator", 5), ("monitor+recorder", 10))
+#: the real-time floors: the lockstep shapes, and the external drive's, the ``control_unit`` graph's processes
+#: (the plant_rt role is the drive)
+REALTIME_SKELETON_SHAPES = {
+    **SKELETON_SHAPES,
+    "control_unit": (("controller", 0), ("estimator", 5), ("monitor+recorder", 10)),
+}
 #: the roles composed with the plant in its own process
 SKELETON_WITH_PLANT = {"embedded": "+controller+estimator+monitor+recorder"}
 
@@ -130,7 +134,7 @@ def skeleton_shape(steps: int, env: dict[str, str], shape: str, realtime: bool =
     (p50, p99, the share of steps within 2 ms): the real-time floor of the shape."""
     passive = [
         subprocess.Popen(["nice", "-n", str(nice), sys.executable, str(HERE / "_skeleton_node.py"), roles], env=env)
-        for roles, nice in (CONTROL_UNIT_SKELETON if shape == "control_unit" else SKELETON_SHAPES[shape])
+        for roles, nice in (REALTIME_SKELETON_SHAPES if realtime else SKELETON_SHAPES)[shape]
     ]
     try:
         time.sleep(3.0 if passive else 0.0)  # their start-up is not the steps' cost
@@ -423,8 +427,13 @@ def _children(root: int) -> dict[int, str]:
 
 
 DRIVE_ARGS = ("--until-controller-leaves",)
-#: the processes of the ``control_unit`` graph, each one's CPU reported
-CONTROL_UNIT_PROCESSES = ("control_unit", "virtual_sensors", "diagnostics")
+
+
+def graph_processes(graph: str) -> tuple[str, ...]:
+    """The process names of graph file ``graph`` (each one's CPU is reported)."""
+    from traction_bringup.graph import load_graph
+
+    return tuple(p.name for p in load_graph(graph).processes)
 
 
 def external_drive_row(
@@ -453,13 +462,14 @@ def external_drive_row(
             text=True,
             env=env,
         )
+        names = graph_processes(graph)
         samples: list[tuple[float, dict[str, float]]] = []
         t0 = time.monotonic()
         machine_before = machine_times_s()
         while run.poll() is None:
             cpu: dict[str, float] = {"supervisor": process_cpu_s(run.pid)}
             for pid, cmdline in _children(run.pid).items():
-                name = next((n for n in CONTROL_UNIT_PROCESSES if f"/{n}.json" in cmdline), None)
+                name = next((n for n in names if f"/{n}.json" in cmdline), None)
                 if name is not None:
                     try:
                         cpu[name] = process_cpu_s(pid)
@@ -472,9 +482,9 @@ def external_drive_row(
     out_text, _ = drive.communicate(timeout=120)
     report = json.loads(next(x for x in out_text.splitlines() if x.startswith("MINIMAL_DRIVE ")).split(" ", 1)[1])
     end = samples[-1][0]
-    window = [(t, c) for t, c in samples if 15.0 <= t <= end - 5.0 and set(CONTROL_UNIT_PROCESSES) <= set(c)]
+    window = [(t, c) for t, c in samples if 15.0 <= t <= end - 5.0 and set(names) <= set(c)]
     (ta, ca), (tb, cb) = window[0], window[-1]
-    per_step = {k: (cb[k] - ca[k]) / ((tb - ta) * 1e3) * 1e3 for k in (*CONTROL_UNIT_PROCESSES, "supervisor")}
+    per_step = {k: (cb[k] - ca[k]) / ((tb - ta) * 1e3) * 1e3 for k in (*names, "supervisor")}
     return {
         "p50_ms": report.get("p50_ms"),
         "p99_ms": report.get("p99_ms"),
