@@ -256,14 +256,14 @@ def test_a_bridge_that_allows_client_publishing_still_refuses_the_torque_command
                     url,
                     "foxglove.sdk.v1",
                     (),
-                    timeout_s=30.0,
+                    timeout_s=180.0,
                     publish=("/axle1/drive/torque_command", "traction_msgs/msg/TorqueCommand", torque_command_cdr(0)),
                 ),
                 watch(
                     url,
                     "foxglove.websocket.v1",
                     ("/drive/notice",),
-                    timeout_s=30.0,
+                    timeout_s=180.0,
                     publish=("/viewer/note", "std_msgs/msg/String", note),
                 ),
             )
@@ -277,17 +277,24 @@ def test_a_bridge_that_allows_client_publishing_still_refuses_the_torque_command
         notice = ros_node.create_publisher(String, "/drive/notice", 10)
         unwatched = ros_node.create_publisher(String, "/drive/unwatched", 10)
         readers: list[tuple[int, int]] = []
-        end = time.monotonic() + 8.0
-        while time.monotonic() < end:
+        # until the watched topic has had the bridge's reader and the viewer's note has reached ROS for 2 s (a
+        # loaded machine starts the bridge late: a fixed span once ended before the viewer had subscribed)
+        settled_at, give_up = None, time.monotonic() + 90.0
+        while time.monotonic() < give_up and (settled_at is None or time.monotonic() < settled_at + 2.0):
             notice.publish(String(data="a notice"))
             unwatched.publish(String(data="nobody looks"))
             executor.spin_once(timeout_sec=0.05)
             readers.append(
                 (ros_node.count_subscribers("/drive/notice"), ros_node.count_subscribers("/drive/unwatched"))
             )
+            if settled_at is None and readers[-1][0] == 1 and "hello from the viewer" in got:
+                settled_at = time.monotonic()
         ros_node.destroy_publisher(notice)
-        end = time.monotonic() + 5.0
-        while time.monotonic() < end:
+        # until the bridge has dropped its reader of the topic whose publisher went (it unadvertises it then)
+        give_up = time.monotonic() + 60.0
+        while time.monotonic() < give_up and ros_node.count_subscribers("/drive/notice") > 0:
+            executor.spin_once(timeout_sec=0.05)
+        for _ in range(20):
             executor.spin_once(timeout_sec=0.05)
     finally:
         os.killpg(bridge.pid, signal.SIGINT)

@@ -297,7 +297,9 @@ def test_a_niced_real_time_host_that_leads_its_session_renices_its_autogroup(own
 
     script = (
         "import os; from traction_bringup.host import AUTOGROUP, apply_scheduling\n"
-        "def group_nice(): return int(AUTOGROUP.read_text().split('nice')[1]) if AUTOGROUP.exists() else None\n"
+        "def group_nice():\n"
+        "    shown = AUTOGROUP.read_text() if AUTOGROUP.exists() else ''\n"
+        "    return int(shown.split('nice')[1]) if 'nice' in shown else None\n"
         f"before = group_nice(); apply_scheduling(4, [], realtime={realtime}); "
         "print(before, group_nice(), os.nice(0))"
     )
@@ -315,8 +317,39 @@ def test_a_niced_real_time_host_that_leads_its_session_renices_its_autogroup(own
     if not AUTOGROUP.exists():  # no autogroups here: nothing to renice, and nothing was tried
         assert before == after == "None"
         return
+    if before == "None":  # in init's default autogroup (the kernel shows an empty file): left there, alone
+        assert not own_session and after == "None", res.stdout
+        return
     expected = min(19, int(before) + 4) if own_session and realtime else int(before)
     assert int(after) == expected, res.stdout
+
+
+@pytest.mark.parametrize(
+    ("shown", "leader", "expected"),
+    [
+        ("/autogroup-41 nice 3\n", True, "7"),
+        ("/autogroup-41 nice 17\n", True, "19"),
+        ("", True, ""),  # init's default autogroup: the kernel shows nothing and refuses a nice
+        ("/autogroup-41 nice 3\n", False, "/autogroup-41 nice 3\n"),
+    ],
+    ids=["leader", "leader-clamped-at-19", "default-autogroup", "not-the-leader"],
+)
+def test_the_autogroup_renice_reads_the_kernels_line_and_leaves_what_it_may_not_touch(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, shown: str, leader: bool, expected: str
+) -> None:
+    """The parse of ``/proc/self/autogroup`` on a stand-in file: a session leader's group gets its nice raised
+    (at most to 19); an empty file (a process outside any autogroup, as a CI runner under init is) and a
+    process that does not lead its session leave the file as it was."""
+    import os
+
+    from traction_bringup import host
+
+    stand_in = tmp_path / "autogroup"
+    stand_in.write_text(shown)
+    monkeypatch.setattr(host, "AUTOGROUP", stand_in)
+    monkeypatch.setattr(host.os, "getsid", lambda _pid: os.getpid() if leader else os.getpid() + 1)
+    assert host.renice_own_autogroup(4) is (leader and bool(shown))
+    assert stand_in.read_text() == expected
 
 
 @pytest.mark.ros

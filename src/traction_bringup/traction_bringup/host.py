@@ -83,11 +83,15 @@ def renice_own_autogroup(nice: int) -> bool:
     Ctrl-C to the terminal reaches the supervisor only), so it is alone in its autogroup, where its own nice
     value weighs against nothing: a niced diagnostics process took as much CPU as the control unit beside it.
     The autogroup's nice value (sched(7)) is what weighs between the sessions. A process in a session it does
-    not lead (a shell's) leaves that session's value alone; without autogroups the file is absent."""
+    not lead (a shell's) leaves that session's value alone. Without autogroups the file is absent; it is empty
+    for a process outside any autogroup (init's default group, or a cgroup of its own), which is left alone."""
     if os.getsid(0) != os.getpid() or not AUTOGROUP.exists():
         return False
     try:
-        current = int(AUTOGROUP.read_text().split("nice", 1)[1])
+        shown = AUTOGROUP.read_text()  # "/autogroup-<id> nice <n>"
+        if "nice" not in shown:
+            return False
+        current = int(shown.split("nice", 1)[1])
         AUTOGROUP.write_text(str(min(19, current + nice)))
     except (OSError, ValueError, IndexError):  # a kernel or container that refuses: the process's own nice stands
         return False
