@@ -201,14 +201,14 @@ class MinimalDrive:
         out: dict[str, object] = {"steps_sent": int(sent.size), "steps_answered": int(answered.size)}
         if answered.size:
             window = sent[(sent >= answered[0]) & (sent <= answered[-1])]
-            lat_ms = self.latency_s[window] * 1e3  # NaN: a step of the window never answered
+            lat_ms = self.latency_s[window] * 1e3  # NaN: a step of the window never answered (inf in p99, max)
             within = float(np.mean(np.nan_to_num(lat_ms, nan=np.inf) <= 2.0) * 100.0)
             got = lat_ms[~np.isnan(lat_ms)]
             out.update(
                 window_steps=int(window.size),
                 unanswered_in_window=int(np.isnan(lat_ms).sum()),
                 p50_ms=float(np.percentile(got, 50)),
-                p99_ms=float(np.percentile(np.nan_to_num(lat_ms, nan=np.inf), 99)),
+                p99_ms=float(np.percentile(np.nan_to_num(lat_ms, nan=np.inf), 99, method="higher")),
                 max_ms=float(np.max(np.nan_to_num(lat_ms, nan=np.inf))),
                 within_2ms_percent=within,
             )

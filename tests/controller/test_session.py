@@ -144,6 +144,34 @@ def test_lost_feedback_latches_fault_after_the_timeout() -> None:
     assert off.check_feedback_timeout(1e6) is None
 
 
+def test_a_feedback_older_than_max_feedback_age_goes_unanswered_and_is_counted() -> None:
+    """Wall-clock stamps: a backlog (the samples a late-matched reader is repaired) is skipped, its end logged
+    once with the count and the oldest age; fresh samples, a clock ahead of ours and 0 (off) are answered."""
+    now = 1_798_000_000.0  # the drive's and this machine's wall clock, s
+    s = ControllerSession(_values(max_feedback_age_s=0.05))
+    assert s.skip_stale(now - 0.001, now) == (False, None)
+    assert s.skip_stale(now + 0.2, now) == (False, None)  # the drive's clock runs ahead: never stale
+    backlog = [s.skip_stale(now - age, now) for age in (0.8, 0.4, 0.051)]
+    assert backlog == [(True, None)] * 3
+    skip, line = s.skip_stale(now - 0.049, now)
+    assert not skip and line is not None
+    assert "after 3 drive/feedback sample(s) older than max_feedback_age_s 0.05 s" in line and "0.800 s old" in line
+    assert s.skip_stale(now - 0.01, now) == (False, None)  # the run's end is logged once
+    assert s.summary()["stale_feedback_skipped"] == 3
+    assert s.summary()["stale_feedback_oldest_s"] == pytest.approx(0.8, abs=1e-6)  # float s at 1.8e9 s: 0.2 us
+    assert ControllerSession(_values()).skip_stale(now - 5.0, now) == (False, None)  # 0 (the default): off
+
+
+def test_feedback_stamped_on_another_time_base_is_never_taken_for_stale() -> None:
+    """The project's plant stamps its simulation time (0 at its first step), in real time too: an hour or more
+    off the wall clock is another time base, said once, and the check stays off for the session."""
+    s = ControllerSession(_values(max_feedback_age_s=0.05))
+    skip, line = s.skip_stale(0.001, 1_798_000_000.0)
+    assert not skip and line is not None and "max_feedback_age_s not checked" in line
+    assert s.skip_stale(0.002, 1_798_000_010.0) == (False, None)
+    assert s.summary()["stale_feedback_skipped"] == 0
+
+
 def test_answering_without_drive_info_or_vehicle_speed_is_reported_not_silent() -> None:
     from traction_runtime.findings import Level
 

@@ -230,3 +230,42 @@ def test_a_drive_info_with_another_period_mid_run_is_a_controller_fault_naming_b
         spin_until(ros_node, lambda: bool(states) and states[-1] == fault, 10, "controller/status FAULT", [ctrl])
         ctrl.stop()
         assert f"FAULT: {want}" in ctrl.output()
+
+
+def test_a_stale_feedback_goes_unanswered_over_dds_and_the_next_fresh_one_is_answered(
+    ros_node: Any, ros_env: dict[str, str]
+) -> None:
+    """A drive that stamps its wall clock; the controller with ``max_feedback_age_s`` 0.05 (what ``traction run``
+    sets against an external drive): fresh steps are answered, one stamped 1 s ago is not (its answer would
+    command a state the drive has left), the next fresh one is, and the log and the exit summary count it."""
+    import time
+
+    from traction_bringup.processes import NodeProcess, spin_until
+
+    drive = MinimalDrive(ros_node)
+
+    def step(k: int, age_s: float = 0.0) -> None:
+        fb_cls, speed_cls = drive.cls
+        fb = fb_cls(step=k, motor_speed_rad_s=80.0, electromagnetic_torque_nm=2000.0)
+        fb.header.stamp.sec, fb.header.stamp.nanosec = divmod(time.time_ns() - int(age_s * 1e9), 1_000_000_000)
+        drive.speed.publish(speed_cls(step=k, speed_m_s=11.0, header=fb.header))
+        drive.feedback.publish(fb)
+
+    ns = ["--ros-args", "-r", "__ns:=/axle1", "-p", "feedback_timeout_s:=0.0", "-p", "max_feedback_age_s:=0.05"]
+    with NodeProcess("traction_controller.node", ns, env=ros_env, name="controller") as ctrl:
+        spin_until(ros_node, lambda: drive.feedback.get_subscription_count() >= 1, 60, "the controller", [ctrl])
+        spin_until(ros_node, lambda: drive.speed.get_subscription_count() >= 1, 60, "its speed reader", [ctrl])
+        for k, age_s in enumerate([0.0] * 10 + [1.0, 0.0]):
+            step(k, age_s)
+            if age_s:
+                continue
+
+            def answered(k: int = k) -> bool:
+                return k in drive.commands
+
+            spin_until(ros_node, answered, 10, f"step {k} answered", [ctrl])
+        ctrl.stop()
+        out = ctrl.output()
+    assert sorted(drive.commands) == [*range(10), 11]  # step 10, 1 s old, unanswered
+    assert "answering again after 1 drive/feedback sample(s) older than max_feedback_age_s 0.05 s" in out, out[-3000:]
+    assert '"stale_feedback_skipped": 1' in out

@@ -103,6 +103,9 @@ def _prepare(scenario: Scenario, out: Path | None, namespace: str) -> tuple[Path
 #: bound on waiting for the recorder to write every message the plant published (after the run / on a signal)
 DRAIN_TIMEOUT_S = 30.0
 DRAIN_TIMEOUT_INTERRUPTED_S = 5.0
+#: against an external drive, a feedback older than this goes unanswered (five times the plant's 10 ms
+#: watchdog: by then the drive has ramped and left that state), s
+EXTERNAL_MAX_FEEDBACK_AGE_S = 0.05
 
 
 def _wait(graph: RunGraph, until: Callable[[], bool], timeout_s: float, stop: StopSignals | None = None) -> bool:
@@ -377,6 +380,7 @@ def run_scenario(
         # a lockstep scenario turns the feedback timeout off (the plant owns the timing); a real drive that
         # goes silent must latch FAULT: the controller's default (a graph file's parameters may still set it)
         run_params["controller"]["feedback_timeout_s"] = CONTROLLER_PARAMETERS["feedback_timeout_s"][0]
+        run_params["controller"].setdefault("max_feedback_age_s", EXTERNAL_MAX_FEEDBACK_AGE_S)
     fixed["recorder"]["provenance_file"] = str(_provenance(scenario, graph, run_params, fixed, work))
     local = {
         label: (n, [Parameter(k, value=v) for k, v in node_parameters(n, run_params[n.kind], fixed[n.kind]).items()])

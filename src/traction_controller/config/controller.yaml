@@ -47,3 +47,5 @@
     speed_join: same_step
     # FAULT when drive/feedback stops for this long while active (wall clock, after the first sample), s; 0 = off (traction run: the simulated drive's lockstep owns the timing)
     feedback_timeout_s: 0.5
+    # in real time against a drive that stamps drive/feedback with its wall clock: a sample older than this when it is read goes unanswered (a backlog, as the samples a late-matched reader is repaired at start-up); stamps more than an hour off this machine's clock are another time base and never checked, s; 0 = off (lockstep, replay: the drive owns the timing; traction run against an external drive sets 0.05)
+    max_feedback_age_s: 0.0

@@ -88,11 +88,17 @@ class ControllerNode(ManagedNode[ControllerSession]):
         self._send(self.configured_session.on_speed(int(m.step), float(m.speed_m_s)))
 
     def _on_feedback(self, m: DriveFeedback) -> None:
-        self.configured_session.feedback_seen(time.monotonic())
+        s = self.configured_session
+        s.feedback_seen(time.monotonic())
         t = stamp_seconds(m.header.stamp.sec, m.header.stamp.nanosec)
+        skip, line = s.skip_stale(t, time.time())
+        if line is not None:
+            self.get_logger().warning(line)
+        if skip:
+            return
         present = self._speed_sub.publisher_count > 0
         speed, torque = m.motor_speed_rad_s, m.electromagnetic_torque_nm
-        self._send(self.configured_session.on_feedback(int(m.step), t, speed, torque, present, tag=m.header))
+        self._send(s.on_feedback(int(m.step), t, speed, torque, present, tag=m.header))
 
     def _send(self, answers: list[Answer]) -> None:
         for a in answers:  # each answer carries the header of the feedback it answers

@@ -79,6 +79,13 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
         "FAULT when drive/feedback stops for this long while active (wall clock, after the first sample), s; "
         "0 = off (traction run: the simulated drive's lockstep owns the timing)",
     ),
+    "max_feedback_age_s": (
+        0.0,
+        "in real time against a drive that stamps drive/feedback with its wall clock: a sample older than this "
+        "when it is read goes unanswered (a backlog, as the samples a late-matched reader is repaired at start-up); "
+        "stamps more than an hour off this machine's clock are another time base and never checked, s; 0 = off "
+        "(lockstep, replay: the drive owns the timing; traction run against an external drive sets 0.05)",
+    ),
 }
 
 #: the inclusive range of each numeric parameter (declared as the ROS range, checked by :func:`configure`)
@@ -95,7 +102,11 @@ RANGES: dict[str, tuple[float, float]] = {
     "wheel_radius_m": (0.1, 2.0),
     "status_period_s": (1e-3, 60.0),
     "feedback_timeout_s": (0.0, 60.0),
+    "max_feedback_age_s": (0.0, 60.0),
 }
+
+#: a feedback stamp further than this from the wall clock is on another time base (a simulation's), s
+WALL_CLOCK_SPAN_S = 3600.0
 
 
 #: parameters the running node accepts through ``set_parameters`` (the others need a restart)
@@ -235,6 +246,9 @@ class ControllerSession:
         self._speed_step = -1
         self._pending: tuple[int, float, float, float, Any] | None = None
         self.feedback_timeout_s = float(values["feedback_timeout_s"])
+        self.max_feedback_age_s = float(values["max_feedback_age_s"])
+        self.stale_skipped, self.stale_oldest_s, self._stale_run = 0, 0.0, 0  # too old: in all, oldest, this run
+        self._stamps_off_clock = False
         join = str(values["speed_join"])
         if join not in ("same_step", "latest"):
             raise ParameterError(f"parameter speed_join must be 'same_step' or 'latest', got {join!r}")
@@ -253,6 +267,30 @@ class ControllerSession:
     def feedback_seen(self, now_s: float) -> None:
         """A ``drive/feedback`` sample arrived at monotonic ``now_s`` (the timeout counts from the last one)."""
         self.last_feedback_s = now_s
+
+    def skip_stale(self, stamp_s: float, now_s: float) -> tuple[bool, str | None]:
+        """Whether a ``drive/feedback`` stamped ``stamp_s`` is older than ``max_feedback_age_s`` at wall time
+        ``now_s`` (not answered: it would command a state the drive has left), and a line to log when a run of
+        skipped samples ends, or once if the stamps lie :data:`WALL_CLOCK_SPAN_S` off (never checked then)."""
+        limit = self.max_feedback_age_s
+        if limit <= 0.0 or self._stamps_off_clock:
+            return False, None
+        age_s = now_s - stamp_s
+        if abs(age_s) > WALL_CLOCK_SPAN_S:
+            self._stamps_off_clock = True
+            return False, f"drive/feedback stamps lie {age_s:.0f} s off this clock: max_feedback_age_s not checked"
+        if age_s > limit:
+            self.stale_skipped += 1
+            self._stale_run += 1
+            self.stale_oldest_s = max(self.stale_oldest_s, age_s)
+            return True, None
+        if not self._stale_run:
+            return False, None
+        run, self._stale_run = self._stale_run, 0
+        return False, (
+            f"answering again after {run} drive/feedback sample(s) older than max_feedback_age_s {limit:g} s went "
+            f"unanswered (the oldest {self.stale_oldest_s:.3f} s old: a backlog the drive has moved past)"
+        )
 
     def check_feedback_timeout(self, now_s: float) -> str | None:
         """Lost feedback (``ControllerStatus.STATE_FAULT``): no sample for ``feedback_timeout_s`` after the first
@@ -556,4 +594,6 @@ class ControllerSession:
             "wear": self.wear_log,
             "reconfigurations": self.reconfigurations,
             "fault_resets": self.fault_resets,
+            "stale_feedback_skipped": self.stale_skipped,
+            "stale_feedback_oldest_s": self.stale_oldest_s,
         }
