@@ -235,9 +235,9 @@ def test_a_drive_info_with_another_period_mid_run_is_a_controller_fault_naming_b
 def test_a_stale_feedback_goes_unanswered_over_dds_and_the_next_fresh_one_is_answered(
     ros_node: Any, ros_env: dict[str, str]
 ) -> None:
-    """A drive that stamps its wall clock; the controller with ``max_feedback_age_s`` 0.05 (what ``traction run``
-    sets against an external drive): fresh steps are answered, one stamped 1 s ago is not (its answer would
-    command a state the drive has left), the next fresh one is, and the log and the exit summary count it."""
+    """A drive that stamps its wall clock; the controller with ``max_feedback_age_s`` 1 s (generous: a loaded
+    machine must not make a fresh step stale): fresh steps are answered, one stamped 10 s ago is not (its answer
+    would command a state the drive has left), the next fresh one is, and the log and the exit summary count it."""
     import time
 
     from traction_bringup.processes import NodeProcess, spin_until
@@ -251,11 +251,11 @@ def test_a_stale_feedback_goes_unanswered_over_dds_and_the_next_fresh_one_is_ans
         drive.speed.publish(speed_cls(step=k, speed_m_s=11.0, header=fb.header))
         drive.feedback.publish(fb)
 
-    ns = ["--ros-args", "-r", "__ns:=/axle1", "-p", "feedback_timeout_s:=0.0", "-p", "max_feedback_age_s:=0.05"]
+    ns = ["--ros-args", "-r", "__ns:=/axle1", "-p", "feedback_timeout_s:=0.0", "-p", "max_feedback_age_s:=1.0"]
     with NodeProcess("traction_controller.node", ns, env=ros_env, name="controller") as ctrl:
         spin_until(ros_node, lambda: drive.feedback.get_subscription_count() >= 1, 60, "the controller", [ctrl])
         spin_until(ros_node, lambda: drive.speed.get_subscription_count() >= 1, 60, "its speed reader", [ctrl])
-        for k, age_s in enumerate([0.0] * 10 + [1.0, 0.0]):
+        for k, age_s in enumerate([0.0] * 10 + [10.0, 0.0]):
             step(k, age_s)
             if age_s:
                 continue
@@ -266,6 +266,6 @@ def test_a_stale_feedback_goes_unanswered_over_dds_and_the_next_fresh_one_is_ans
             spin_until(ros_node, answered, 10, f"step {k} answered", [ctrl])
         ctrl.stop()
         out = ctrl.output()
-    assert sorted(drive.commands) == [*range(10), 11]  # step 10, 1 s old, unanswered
-    assert "answering again after 1 drive/feedback sample(s) older than max_feedback_age_s 0.05 s" in out, out[-3000:]
+    assert sorted(drive.commands) == [*range(10), 11]  # step 10, 10 s old, unanswered
+    assert "answering again after 1 drive/feedback sample(s) older than max_feedback_age_s 1 s" in out, out[-3000:]
     assert '"stale_feedback_skipped": 1' in out

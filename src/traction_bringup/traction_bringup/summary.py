@@ -330,6 +330,8 @@ def summarise_external(
         "controller_state": state,
         "state_transitions": transitions,
         "fault_resets": ctrl.get("fault_resets", []),
+        # feedback older than max_feedback_age_s, left unanswered by the controller (a backlog the drive left)
+        "stale_feedback_skipped": int(ctrl.get("stale_feedback_skipped", 0)),
         "vibration_events": mon.get("events", 0),
         "max_t67_amplitude_nm": mon.get("max_t67_amplitude_nm", 0.0),
         "events": mon.get("event_list", []),
@@ -361,7 +363,8 @@ def _format_external(s: dict[str, Any]) -> list[str]:
         lines.append(
             f"  drive steps {d['first_step']}..{d['last_step']}: {d['answered_steps']} answered, "
             f"{d['unanswered_while_commanding']} unanswered while commanding ({d['unanswered_steps']} in all, "
-            f"before activation and after), {d['missing_steps']} missing from the drive's sequence"
+            f"before activation and after), {d['missing_steps']} missing from the drive's sequence; "
+            f"{s['stale_feedback_skipped']} left unanswered as stale (older than max_feedback_age_s)"
         )
     lines.append(
         f"  controller: {s['controller_state']}, {len(s['state_transitions'])} transitions, "
