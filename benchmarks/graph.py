@@ -499,6 +499,7 @@ def external_drive_row(
         "steal_percent": stolen,
         "status": summary.get("status"),
         "unanswered_while_commanding": (summary.get("drive_steps") or {}).get("unanswered_while_commanding"),
+        "stale_feedback_skipped": summary.get("stale_feedback_skipped"),
         "messages_lost": summary.get("messages_lost"),
     }
 
@@ -533,7 +534,7 @@ def _external_drive_rows(args: argparse.Namespace, env: dict[str, str], out: dic
         f"{cpu['control_unit']:.3f} ms, virtual sensors {cpu['virtual_sensors']:.3f} ms, diagnostics "
         f"{cpu['diagnostics']:.3f} ms, supervisor "
         f"{cpu['supervisor']:.3f} ms, drive {ext['drive_cpu_ms_per_step']:.3f} ms; status {ext['status']}, "
-        f"{ext['steal_percent']:.1f} % stolen"
+        f"{ext['steal_percent']:.1f} % stolen; {ext['stale_feedback_skipped']} feedback left unanswered as stale"
     )
     out["external_drive_targets"] = targets = {
         "floor_holds_99_9_percent": skr["within_2_ms_percent"] >= 99.9,
