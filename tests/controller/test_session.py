@@ -157,7 +157,10 @@ def test_a_feedback_older_than_max_feedback_age_goes_unanswered_and_is_counted()
     assert not skip and line is not None
     assert "after 3 drive/feedback sample(s) older than max_feedback_age_s 0.05 s" in line and "0.800 s old" in line
     assert s.skip_stale(now - 0.01, now) == (False, None)  # the run's end is logged once
-    assert s.summary()["stale_feedback_skipped"] == 3
+    assert s.skip_stale(now - 0.2, now) == (True, None)  # a second run names its own oldest, not the first's
+    skip, line = s.skip_stale(now, now)
+    assert not skip and line is not None and "after 1 drive/feedback sample(s)" in line and "0.200 s old" in line
+    assert s.summary()["stale_feedback_skipped"] == 4
     assert s.summary()["stale_feedback_oldest_s"] == pytest.approx(0.8, abs=1e-6)  # float s at 1.8e9 s: 0.2 us
     assert ControllerSession(_values()).skip_stale(now - 5.0, now) == (False, None)  # 0 (the default): off
 

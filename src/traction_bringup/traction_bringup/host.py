@@ -93,7 +93,7 @@ def renice_own_autogroup(nice: int) -> bool:
             return False
         current = int(shown.split("nice", 1)[1])
         AUTOGROUP.write_text(str(min(19, current + nice)))
-    except (OSError, ValueError, IndexError):  # a kernel or container that refuses: the process's own nice stands
+    except (OSError, ValueError):  # a kernel or container that refuses: the process's own nice stands
         return False
     return True
 

@@ -247,7 +247,8 @@ class ControllerSession:
         self._pending: tuple[int, float, float, float, Any] | None = None
         self.feedback_timeout_s = float(values["feedback_timeout_s"])
         self.max_feedback_age_s = float(values["max_feedback_age_s"])
-        self.stale_skipped, self.stale_oldest_s, self._stale_run = 0, 0.0, 0  # too old: in all, oldest, this run
+        self.stale_skipped, self.stale_oldest_s = 0, 0.0  # too old to answer: in all, the oldest
+        self._stale_run = (0, 0.0)  # the current run of them: count, oldest
         self._stamps_off_clock = False
         join = str(values["speed_join"])
         if join not in ("same_step", "latest"):
@@ -281,15 +282,15 @@ class ControllerSession:
             return False, f"drive/feedback stamps lie {age_s:.0f} s off this clock: max_feedback_age_s not checked"
         if age_s > limit:
             self.stale_skipped += 1
-            self._stale_run += 1
             self.stale_oldest_s = max(self.stale_oldest_s, age_s)
+            self._stale_run = (self._stale_run[0] + 1, max(self._stale_run[1], age_s))
             return True, None
-        if not self._stale_run:
+        (run, oldest_s), self._stale_run = self._stale_run, (0, 0.0)
+        if not run:
             return False, None
-        run, self._stale_run = self._stale_run, 0
         return False, (
             f"answering again after {run} drive/feedback sample(s) older than max_feedback_age_s {limit:g} s went "
-            f"unanswered (the oldest {self.stale_oldest_s:.3f} s old: a backlog the drive has moved past)"
+            f"unanswered (the oldest {oldest_s:.3f} s old: a backlog the drive has moved past)"
         )
 
     def check_feedback_timeout(self, now_s: float) -> str | None:
