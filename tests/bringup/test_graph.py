@@ -296,12 +296,9 @@ def test_a_niced_real_time_host_that_leads_its_session_renices_its_autogroup(own
     from traction_bringup.host import AUTOGROUP
 
     script = (
-        "import os; from traction_bringup.host import AUTOGROUP, apply_scheduling\n"
-        "def group_nice():\n"
-        "    shown = AUTOGROUP.read_text() if AUTOGROUP.exists() else ''\n"
-        "    return int(shown.split('nice')[1]) if 'nice' in shown else None\n"
-        f"before = group_nice(); apply_scheduling(4, [], realtime={realtime}); "
-        "print(before, group_nice(), os.nice(0))"
+        "import os; from traction_bringup.host import apply_scheduling, autogroup_nice\n"
+        f"before = autogroup_nice(); apply_scheduling(4, [], realtime={realtime}); "
+        "print(before, autogroup_nice(), os.nice(0))"
     )
     res = subprocess.run(
         [sys.executable, "-c", script],

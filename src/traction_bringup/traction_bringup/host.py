@@ -74,6 +74,15 @@ def write_spec(
 AUTOGROUP = Path("/proc/self/autogroup")
 
 
+def autogroup_nice() -> int | None:
+    """This process's autogroup nice value (``/proc/self/autogroup`` reads ``/autogroup-<id> nice <n>``);
+    ``None`` without autogroups (no file) or outside any (init's default group, a cgroup of its own: empty)."""
+    if not AUTOGROUP.exists():
+        return None
+    shown = AUTOGROUP.read_text()
+    return int(shown.split("nice", 1)[1]) if "nice" in shown else None
+
+
 def renice_own_autogroup(nice: int) -> bool:
     """Lower the priority of this process's autogroup by ``nice`` too, if the process leads a session of its own;
     returns whether it did.
@@ -85,13 +94,12 @@ def renice_own_autogroup(nice: int) -> bool:
     The autogroup's nice value (sched(7)) is what weighs between the sessions. A process in a session it does
     not lead (a shell's) leaves that session's value alone. Without autogroups the file is absent; it is empty
     for a process outside any autogroup (init's default group, or a cgroup of its own), which is left alone."""
-    if os.getsid(0) != os.getpid() or not AUTOGROUP.exists():
+    if os.getsid(0) != os.getpid():
         return False
     try:
-        shown = AUTOGROUP.read_text()  # "/autogroup-<id> nice <n>"
-        if "nice" not in shown:
+        current = autogroup_nice()
+        if current is None:
             return False
-        current = int(shown.split("nice", 1)[1])
         AUTOGROUP.write_text(str(min(19, current + nice)))
     except (OSError, ValueError):  # a kernel or container that refuses: the process's own nice stands
         return False
