@@ -19,6 +19,12 @@ The ``echo`` role is the ping-pong partner of ``ping_pong`` (the smallest node
 that does what the controller does on the contract: one command per feedback,
 same ``step``), so the round trip through it is the middleware floor.
 
+``$SKELETON_WORK_US`` (default 0): CPU time each process spends once a step on top, spun on the thread's own
+CPU clock (``time.thread_time``, so a preemption does not shorten it), where its node's step work lies: the
+controller's feedback, the estimator's feedback, the monitor's virtual sensors, the real-time plant's tick.
+It stands in for a graph's own work (``benchmarks/graph.py``'s *loaded floor*: the messages with the CPU
+the graph's nodes spend), never a wait.
+
 ``plant_rt`` is the plant in real time (a 1 ms wall-clock timer, as ``--realtime``): it also prints the
 latency from publishing a step's feedback to receiving its command (p50, p99, the share within 2 ms).
 
@@ -41,6 +47,7 @@ until SIGINT. The executor is ``$TRACTION_EXECUTOR`` (``single`` | ``events``).
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -62,6 +69,18 @@ from traction_contract import COMMAND_SUB_QOS, CONTROL_QOS, INPUT_QOS
 from traction_contract.cdr import step_from_cdr
 from traction_plant.lockstep import CommandLatency
 from traction_runtime.executor import make_executor
+
+#: CPU time spent once a step on top of the messages, s (``$SKELETON_WORK_US``)
+WORK_S = float(os.environ.get("SKELETON_WORK_US", "0")) * 1e-6
+
+
+def _work() -> None:
+    """Spend :data:`WORK_S` of this thread's CPU time (the stand-in for a node's step work)."""
+    if WORK_S > 0.0:
+        end = time.thread_time() + WORK_S
+        while time.thread_time() < end:
+            pass
+
 
 #: The recorder's control-rate topics (the latched ones carry no per-step load).
 RECORDED = (
@@ -156,6 +175,7 @@ class RealTimePlant(Plant):
             return
         self.publish_step()
         self.latency_meter.sent(self.k, time.monotonic())
+        _work()
 
     def _on_command(self, data: bytes) -> None:
         self.latency_meter.answered(step_from_cdr(data), time.monotonic())
@@ -191,6 +211,7 @@ class Controller(Node):
 
     def _on_feedback(self, data: bytes) -> None:
         step = step_from_cdr(data)
+        _work()
         if self.speed_step == step:
             self._answer(step)
         else:
@@ -213,6 +234,7 @@ class Estimator(Node):
 
     def _on_feedback(self, data: bytes) -> None:
         self.sensors.step = step_from_cdr(data)
+        _work()
         self.pub.publish(self.sensors)
 
 
@@ -223,10 +245,14 @@ class Monitor(Node):
         super().__init__("skeleton_monitor", namespace=namespace)
         self.count = 0
         self.create_subscription(DriveTrainState, "plant/state", self._on_any, INPUT_QOS, raw=True)
-        self.create_subscription(VirtualSensors, "estimator/virtual_sensors", self._on_any, INPUT_QOS, raw=True)
+        self.create_subscription(VirtualSensors, "estimator/virtual_sensors", self._on_sensors, INPUT_QOS, raw=True)
 
     def _on_any(self, data: bytes) -> None:
         self.count += step_from_cdr(data) >= 0
+
+    def _on_sensors(self, data: bytes) -> None:
+        self._on_any(data)
+        _work()
 
 
 class Recorder(Node):

@@ -36,12 +36,19 @@
 
 Targets: real-time factor >= 1.5 multi-process and >= 2 single-process,
 step overhead <= 1.5x the round trip, p99 latency <= 2 ms. Usage:
-``python benchmarks/graph.py [--json] [--scenario NAME] [--round-trips N] [--skeleton-steps N] [--skeleton-repeats N]
-[--realtime-seconds S] [--graphs-only] [--external-drive-only]``. The graph targets are printed as ``graph targets``.
+``python benchmarks/graph.py [--json] [--scenario NAME] [--round-trips N] [--skeleton-steps N]
+[--skeleton-repeats N] [--realtime-seconds S] [--graphs-only] [--external-drive-only [--graph G]
+[--drive-slice-us US]]``. The graph targets are printed as ``graph targets``.
 
 ``external_drive`` (``--external-drive-only``: with the ping-pong and ``skeleton_control_unit_realtime``, the
-floor of the same processes at the same nice values): the control unit, virtual sensors and diagnostics as
-shipped (``--graph control_unit``) against ``examples/minimal_drive.py`` for ``--realtime-seconds``; targets
+floor of the same processes at the same nice values and scheduler slices, read from the graph file): the
+control unit, virtual sensors and diagnostics as shipped (``--graph control_unit``) against
+``examples/minimal_drive.py`` for ``--realtime-seconds``, the drive (and the floor's) at a 0.4 ms scheduler
+slice (``--drive-slice-us``, 0 for the kernel's default); then ``skeleton_control_unit_loaded_realtime``, the
+*loaded floor*: that skeleton again, each process spending on top, once a step, the CPU its graph process
+spent beyond the skeleton's (``_skeleton_node.py``'s ``$SKELETON_WORK_US``; the drive's beyond the
+skeleton plant's): what the messages allow at the graph's CPU per step, which tells a gap the nodes' CPU
+makes from one their structure makes; targets
 ``external drive targets``: >= 99.5 % of the steps answered within 2 ms, p99 <= 2 ms, no watchdog trip while
 commanded, in a run whose skeleton holds >= 99.9 %.
 """
@@ -116,38 +123,67 @@ SKELETON_SHAPES: dict[str, tuple[tuple[str, int], ...]] = {
     "onboard": (("controller+estimator", 0), ("monitor+recorder", 10)),
     "embedded": (),
 }
-#: the real-time floors: the lockstep shapes, and the external drive's, the ``control_unit`` graph's processes
-#: (the plant_rt role is the drive)
-REALTIME_SKELETON_SHAPES = {
-    **SKELETON_SHAPES,
-    "control_unit": (("controller", 0), ("estimator", 5), ("monitor+recorder", 10)),
-}
+#: the slice the drive process asks for (``traction_bringup.host.set_own_slice``), us: the skeleton's and
+#: ``examples/minimal_drive.py``'s, as a drive's deployment sets it (the example itself, plain rclpy, sets none)
+DRIVE_SLICE_US = 400
 #: the roles composed with the plant in its own process
 SKELETON_WITH_PLANT = {"embedded": "+controller+estimator+monitor+recorder"}
 
 
-def skeleton_shape(steps: int, env: dict[str, str], shape: str, realtime: bool = False) -> dict[str, float]:
+def external_drive_skeleton(graph: str) -> tuple[tuple[str, int, int], ...]:
+    """The external drive's floor: the processes of graph file ``graph`` (``control_unit``) as skeleton roles,
+    each with its nice value and scheduler slice (the plant_rt role is the drive)."""
+    from traction_bringup.graph import load_graph
+
+    return tuple(("+".join(n.kind for n in p.nodes), p.nice, p.slice_us) for p in load_graph(graph).processes)
+
+
+def _with_slice(slice_us: int, cmd: list[str]) -> list[str]:
+    """``cmd`` run at the scheduler slice ``slice_us`` (0: as it is), through ``traction_bringup.sliced``."""
+    return [sys.executable, "-m", "traction_bringup.sliced", str(slice_us), *cmd] if slice_us else cmd
+
+
+def skeleton_shape(
+    steps: int,
+    env: dict[str, str],
+    shape: str,
+    realtime: bool = False,
+    layout: tuple[tuple[str, int, int], ...] | None = None,
+    drive_slice_us: int = 0,
+    work_us: tuple[float, ...] = (),
+    drive_work_us: float = 0.0,
+) -> dict[str, Any]:
     """The skeleton (no work) in the process layout of graph file ``shape``: lockstep step time and the CPU
     per step summed over its processes (each passive process's ``/proc`` CPU over the plant's stepping).
 
     ``realtime``: the plant on a 1 kHz wall-clock timer (``plant_rt``), and its feedback -> command latency
-    (p50, p99, the share of steps within 2 ms): the real-time floor of the shape."""
+    (p50, p99, the share of steps within 2 ms): the real-time floor of the shape. ``layout``: the passive
+    processes as ``(roles, nice, slice_us)`` instead of ``shape``'s; ``drive_slice_us``: the plant's slice.
+    ``work_us`` (one per passive process) and ``drive_work_us``: CPU time each spends a step on top of the
+    messages (``_skeleton_node.py``'s ``$SKELETON_WORK_US``): the loaded floor. The row's
+    ``cpu_ms_per_step_by_process`` has each process's share (by its roles; the plant's as ``drive``)."""
+    roles_of = layout or tuple((roles, nice, 0) for roles, nice in SKELETON_SHAPES[shape])
+    work = work_us or (0.0,) * len(roles_of)
     passive = [
-        subprocess.Popen(["nice", "-n", str(nice), sys.executable, str(HERE / "_skeleton_node.py"), roles], env=env)
-        for roles, nice in (REALTIME_SKELETON_SHAPES if realtime else SKELETON_SHAPES)[shape]
+        subprocess.Popen(
+            ["nice", "-n", str(nice), *_with_slice(slice_us, [sys.executable, str(HERE / "_skeleton_node.py"), roles])],
+            env={**env, "SKELETON_WORK_US": f"{w:.1f}"},
+        )
+        for (roles, nice, slice_us), w in zip(roles_of, work, strict=True)
     ]
     try:
         time.sleep(3.0 if passive else 0.0)  # their start-up is not the steps' cost
         before = [process_cpu_s(p.pid) for p in passive]
         machine_before = machine_times_s()
+        plant = [
+            sys.executable,
+            str(HERE / "_skeleton_node.py"),
+            ("plant_rt" if realtime else "plant") + SKELETON_WITH_PLANT.get(shape, ""),
+            str(steps),
+        ]
         res = subprocess.run(
-            [
-                sys.executable,
-                str(HERE / "_skeleton_node.py"),
-                ("plant_rt" if realtime else "plant") + SKELETON_WITH_PLANT.get(shape, ""),
-                str(steps),
-            ],
-            env=env,
+            _with_slice(drive_slice_us, plant),
+            env={**env, "SKELETON_WORK_US": f"{drive_work_us:.1f}"},
             capture_output=True,
             text=True,
             timeout=600,
@@ -163,10 +199,12 @@ def skeleton_shape(steps: int, env: dict[str, str], shape: str, realtime: bool =
     got = json.loads(res.stdout.splitlines()[-1])
     cpu = float(got["cpu_s"]) + sum(a - b for a, b in zip(after, before, strict=True))
     wall = float(got["wall_s"])
-    row = {
+    by_process = {r: 1e3 * (a - b) / steps for (r, _, _), a, b in zip(roles_of, after, before, strict=True)}
+    row: dict[str, Any] = {
         "realtime_factor": steps * 1e-3 / wall,
         "step_us": 1e6 * wall / steps,
         "cpu_ms_per_step": 1e3 * cpu / steps,
+        "cpu_ms_per_step_by_process": {**by_process, "drive": 1e3 * float(got["cpu_s"]) / steps},
         "steps": steps,
         "steal_percent": stolen,
     }
@@ -437,17 +475,17 @@ def graph_processes(graph: str) -> tuple[str, ...]:
 
 
 def external_drive_row(
-    scenario: str, seconds: float, env: dict[str, str], graph: str = "control_unit"
+    scenario: str, seconds: float, env: dict[str, str], graph: str = "control_unit", drive_slice_us: int = 0
 ) -> dict[str, Any]:
     """``traction run SCENARIO --graph control_unit --duration SECONDS`` against ``examples/minimal_drive.py``
     (plain rclpy, 1 kHz on the wall clock, a process of its own): the drive's own latency (its publish of a
     step -> that step's command, over the commanded window), its watchdog trips while commanded, and the CPU
     per 1 ms step of each process: the control unit's host, the diagnostics' host, the run's supervisor and
     the drive, from ``/proc`` samples once a second, the slope between 15 s after the run's start and 5 s
-    before its end (bring-up and teardown excluded)."""
+    before its end (bring-up and teardown excluded). ``drive_slice_us``: the drive's scheduler slice."""
     drive_cmd = [sys.executable, str(HERE.parent / "examples" / "minimal_drive.py"), "--namespace", "/axle1"]
     drive = subprocess.Popen(
-        [*drive_cmd, *DRIVE_ARGS, "--duration", str(seconds + 120)],
+        _with_slice(drive_slice_us, [*drive_cmd, *DRIVE_ARGS, "--duration", str(seconds + 120)]),
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         text=True,
@@ -518,13 +556,19 @@ def _external_drive_rows(args: argparse.Namespace, env: dict[str, str], out: dic
     """``--external-drive-only``: the floor (the ``control_unit`` skeleton in real time: a no-work drive
     process, control unit, virtual sensors and diagnostics, the same processes at the same nice values) and the
     ``external drive`` row beside it, in one run."""
-    out["skeleton_control_unit_realtime"] = skr = skeleton_shape(rt_steps, env, "control_unit", realtime=True)
+    layout = external_drive_skeleton(args.graph)
+    out["skeleton_control_unit_realtime"] = skr = skeleton_shape(
+        rt_steps, env, "control_unit", True, layout, args.drive_slice_us
+    )
     print(
         f"skeleton control_unit real time (no work, {args.realtime_seconds:g} s at 1 kHz): feedback -> command "
         f"p50 {skr['p50_ms']:.2f} ms, p99 {skr['p99_ms']:.2f} ms, {skr['within_2_ms_percent']:.2f} % within 2 ms, "
         f"CPU {skr['cpu_ms_per_step']:.3f} ms per step (all processes), {skr['steal_percent']:.1f} % stolen"
     )
-    out["external_drive"] = ext = external_drive_row(args.scenario, args.realtime_seconds, env)
+    out["external_drive"] = ext = external_drive_row(
+        args.scenario, args.realtime_seconds, env, args.graph, args.drive_slice_us
+    )
+    out["external_drive"]["graph"], out["external_drive"]["drive_slice_us"] = args.graph, args.drive_slice_us
     cpu = ext["cpu_ms_per_step"]
     print(
         f"external drive (control_unit graph + examples/minimal_drive.py, {args.realtime_seconds:g} s at 1 kHz): "
@@ -535,6 +579,23 @@ def _external_drive_rows(args: argparse.Namespace, env: dict[str, str], out: dic
         f"{cpu['diagnostics']:.3f} ms, supervisor "
         f"{cpu['supervisor']:.3f} ms, drive {ext['drive_cpu_ms_per_step']:.3f} ms; status {ext['status']}, "
         f"{ext['steal_percent']:.1f} % stolen; {ext['stale_feedback_skipped']} feedback left unanswered as stale"
+    )
+    # the loaded floor: the same skeleton, each process spending on top the CPU its graph process spent more
+    names = graph_processes(args.graph)
+    extra = tuple(
+        max(0.0, 1e3 * (cpu[n] - skr["cpu_ms_per_step_by_process"][roles]))
+        for n, (roles, _, _) in zip(names, layout, strict=True)
+    )
+    drive_extra = max(0.0, 1e3 * ((ext["drive_cpu_ms_per_step"] or 0.0) - skr["cpu_ms_per_step_by_process"]["drive"]))
+    out["skeleton_control_unit_loaded_realtime"] = lo = skeleton_shape(
+        rt_steps, env, "control_unit", True, layout, args.drive_slice_us, extra, drive_extra
+    )
+    lo["work_us_per_step"] = {**dict(zip(names, extra, strict=True)), "drive": drive_extra}
+    print(
+        "loaded floor (the skeleton, each process spending the CPU per step its graph process spent beyond it: "
+        + ", ".join(f"{k} {v:.0f} us" for k, v in lo["work_us_per_step"].items())
+        + f"): p50 {lo['p50_ms']:.2f} ms, p99 {lo['p99_ms']:.2f} ms, {lo['within_2_ms_percent']:.2f} % within 2 ms, "
+        f"CPU {lo['cpu_ms_per_step']:.3f} ms per step (all processes), {lo['steal_percent']:.1f} % stolen"
     )
     out["external_drive_targets"] = targets = {
         "floor_holds_99_9_percent": skr["within_2_ms_percent"] >= 99.9,
@@ -561,6 +622,15 @@ def main() -> int:
         "--external-drive-only",
         action="store_true",
         help="the onboard real-time skeleton and the control unit against examples/minimal_drive.py only",
+    )
+    ap.add_argument(
+        "--graph", default="control_unit", help="--external-drive-only: the control unit's graph file (name or path)"
+    )
+    ap.add_argument(
+        "--drive-slice-us",
+        type=int,
+        default=DRIVE_SLICE_US,
+        help="--external-drive-only: the drive's scheduler slice, us (0: the kernel's default)",
     )
     args = ap.parse_args()
     from traction_bringup.processes import ros_isolation_env

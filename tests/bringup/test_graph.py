@@ -3,6 +3,7 @@ the composed host, and ``traction run --graph`` refusing what it cannot drive.""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -37,6 +38,7 @@ def test_the_shipped_graph_files_load_and_describe_the_shapes() -> None:
         "diagnostics": ["monitor", "recorder"],
     }
     assert [p.nice for p in unit.processes] == [0, 5, 10]
+    assert [p.slice_us for p in unit.processes] == [400, 0, 0]  # the controller preempts the niced ones
     assert unit.external_drive and not load_graph("onboard").external_drive
     assert set(unit.single_axle()) == {"estimator", "controller", "monitor", "recorder"}
     onboard = load_graph("onboard")
@@ -191,7 +193,19 @@ GOOD = {"schema_version": 1, "name": "g", "processes": [{"name": "a", "nodes": [
         ),
         (
             {"processes": [{"name": "a", "in_run": True, "policy": "idle", "nodes": ["plant"]}]},
-            r"process a: an in_run process keeps the run's scheduling \(policy\)",
+            r"process a: an in_run process keeps the run's scheduling \(policy, slice_us\)",
+        ),
+        (
+            {"processes": [{"name": "a", "slice_us": 50, "nodes": ["plant"]}]},
+            r"process a.slice_us must be 0 or an integer in 100..100000 \(us\), got 50",
+        ),
+        (
+            {"processes": [{"name": "a", "slice_us": 100, "policy": "idle", "nodes": ["plant"]}]},
+            r"process a: slice_us is for policy normal, not idle",
+        ),
+        (
+            {"processes": [{"name": "a", "in_run": True, "slice_us": 100, "nodes": ["plant"]}]},
+            r"process a: an in_run process keeps the run's scheduling \(policy, slice_us\)",
         ),
         ({"schema_version": 2}, r"schema_version must be 1, got 2"),
         (
@@ -279,6 +293,68 @@ def test_a_host_applies_its_scheduling_and_refuses_a_missing_cpu() -> None:
     )
     res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=False)
     assert res.returncode == 0 and res.stdout.split() == ["True", "True"], res.stderr
+
+
+@pytest.mark.slow
+def test_a_host_asks_for_its_slice_keeping_its_nice_and_its_threads_and_children_inherit_it() -> None:
+    """``slice_us``: sched_setattr's runtime under SCHED_OTHER, read back from the kernel's own ``se.slice``
+    (``/proc/<tid>/sched``) of the thread, of a thread started after and of a child process."""
+    import os
+
+    from traction_bringup.host import own_slice_ns, set_own_slice
+
+    default = own_slice_ns()
+    assert default is not None and default > 100_000, "this kernel shows no EEVDF slice"
+    script = (
+        "import os, subprocess, sys, threading; from traction_bringup.host import apply_scheduling, own_slice_ns\n"
+        "apply_scheduling(3, [], slice_us=250); seen = []\n"
+        "t = threading.Thread(target=lambda: seen.append(own_slice_ns())); t.start(); t.join()\n"
+        "child = subprocess.run(['grep', 'se.slice', '/proc/self/sched'], capture_output=True, text=True).stdout\n"
+        "print(own_slice_ns(), seen[0], child.split(':')[1].strip(), os.nice(0))"
+    )
+    res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=False)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split() == ["250000", "250000", "250000", str(os.nice(0) + 3)]
+    assert own_slice_ns() == default  # the test's own process untouched
+    for bad in (99, 100_001):
+        with pytest.raises(GraphFileError, match=rf"slice_us {bad}: the kernel takes 100..100000 us"):
+            set_own_slice(bad)
+
+
+def test_the_host_spec_carries_each_process_scheduling_from_the_graph_file(tmp_path: Path) -> None:
+    """What ``traction run`` writes for a host (``write_spec``) is what the host applies: the control unit's
+    slice, the niced processes' nice values, their executors."""
+    from traction_bringup.host import write_spec
+
+    specs = {
+        p.name: json.loads(write_spec(tmp_path / f"{p.name}.json", p, {}, {}, "/axle1", realtime=True).read_text())
+        for p in load_graph("control_unit").processes
+    }
+    got = {n: (s["nice"], s["slice_us"], s["policy"], s["executor"], s["realtime"]) for n, s in specs.items()}
+    assert got == {
+        "control_unit": (0, load_graph("control_unit").processes[0].slice_us, "normal", "shared", True),
+        "virtual_sensors": (5, 0, "normal", "shared", True),
+        "diagnostics": (10, 0, "normal", "per_node", True),
+    }
+    assert got["control_unit"][1] >= 100
+    assert [n["namespace"] for n in specs["diagnostics"]["nodes"]] == ["/axle1", "/axle1"]
+
+
+@pytest.mark.slow
+def test_sliced_runs_a_command_at_its_slice_and_refuses_a_bad_one_running_nothing(tmp_path: Path) -> None:
+    """``python -m traction_bringup.sliced US CMD``: the deployment's way to give a drive of one's own the
+    control unit's short slice (``chrt`` cannot before util-linux 2.41)."""
+    run = [sys.executable, "-m", "traction_bringup.sliced"]
+    res = subprocess.run(
+        [*run, "150", "grep", "se.slice", "/proc/self/sched"], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert res.returncode == 0 and res.stdout.split(":")[1].strip() == "150000", res.stderr
+    marker = tmp_path / "ran"
+    res = subprocess.run([*run, "20", "touch", str(marker)], capture_output=True, text=True, timeout=60, check=False)
+    assert res.returncode == 2 and "slice_us 20: the kernel takes 100..100000 us" in res.stderr
+    res = subprocess.run([*run, "150", "no-such-drive-cmd"], capture_output=True, text=True, timeout=60, check=False)
+    assert res.returncode == 2 and "command 'no-such-drive-cmd' not found" in res.stderr
+    assert not marker.exists()
 
 
 @pytest.mark.slow

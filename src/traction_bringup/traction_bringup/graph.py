@@ -11,6 +11,7 @@ shape of the node graph on a vehicle's computers::
         nodes:
           - node: plant           # ... hosting these nodes, composed on one executor
       - name: control_unit
+        slice_us: 100             # optional: a short scheduler slice, to preempt the niced processes at once
         nodes: [estimator, controller]   # a bare kind is {node: <kind>}
       - name: diagnostics
         nice: 10                  # scheduling of the whole process (its nodes share one thread)
@@ -25,7 +26,10 @@ Keys. A **process**: ``name`` (unique), ``nodes`` (at least one), ``nice``
 (0..19: a process may only lower its own priority, no privilege needed),
 ``policy`` (``normal``, the default, or ``idle``: Linux's ``SCHED_IDLE``, which runs
 the process only on CPU time no other process wants and lets any of them preempt it at once; the opposite
-of a real-time priority, no privilege needed), ``cpu_affinity`` (CPU numbers),
+of a real-time priority, no privilege needed), ``slice_us`` (100..100000, or 0 for the kernel's default: the
+scheduler slice the process asks for, so that it takes a CPU at its wake-up from a longer-sliced process
+instead of waiting out that one's slice; its share of the CPU is unchanged, :func:`traction_bringup.host.set_own_slice`;
+``normal`` policy only), ``cpu_affinity`` (CPU numbers),
 ``executor`` (``shared``: one executor for the process's nodes, the default;
 ``per_node``: each node on its own executor and thread, so that one blocked in a callback delays none of the others),
 ``in_run`` (true: hosted in the ``traction run`` process itself, managed by
@@ -72,7 +76,18 @@ KINDS: dict[str, tuple[str, str]] = {
 #: the kinds of a vehicle graph's axle: one node of each per axle (``per_axle``)
 AXLE_KINDS = ("estimator", "controller", "monitor")
 TOP_KEYS = {"schema_version", "name", "description", "processes"}
-PROCESS_KEYS = {"name", "nodes", "nice", "policy", "cpu_affinity", "in_run", "executor", "per_axle", "per_group"}
+PROCESS_KEYS = {
+    "name",
+    "nodes",
+    "nice",
+    "policy",
+    "slice_us",
+    "cpu_affinity",
+    "in_run",
+    "executor",
+    "per_axle",
+    "per_group",
+}
 #: a process's scheduling policy: ``normal`` (SCHED_OTHER) or ``idle`` (SCHED_IDLE)
 POLICIES = ("normal", "idle")
 #: ``executor`` of a process: every node on one (``shared``) or each on its own thread (``per_node``)
@@ -127,6 +142,7 @@ class ProcessSpec:
     policy: str = "normal"
     per_axle: bool = False
     per_group: bool = False
+    slice_us: int = 0
 
 
 @dataclass(frozen=True)
@@ -238,7 +254,11 @@ class GraphSpec:
                     spots: list[str | None] = [place] if place else [*places(n.per_axle, n.per_group)]
                     for ns in spots or [n.namespace]:
                         nodes.append(NodeSpec(n.kind, n.name, ns, dict(n.parameters), n.parameter_file))
-                procs.append(ProcessSpec(name, tuple(nodes), p.nice, p.cpu_affinity, p.in_run, p.executor, p.policy))
+                procs.append(
+                    ProcessSpec(
+                        name, tuple(nodes), p.nice, p.cpu_affinity, p.in_run, p.executor, p.policy, slice_us=p.slice_us
+                    )
+                )
         graph = GraphSpec(self.name, self.description, tuple(procs), self.path)
         kinds = [(n.kind, n.namespace or "") for _, n in graph.nodes()]
         want = {("vehicle", ""): 1, ("recorder", ""): 1}
@@ -344,6 +364,15 @@ def _process(where: str, raw: Any, index: str, base: Path) -> ProcessSpec:
     policy = raw.get("policy", "normal")
     if policy not in POLICIES:
         raise GraphFileError(f"{where}: process {name}.policy must be one of {', '.join(POLICIES)}, got {policy!r}")
+    slice_us = raw.get("slice_us", 0)
+    if not (
+        isinstance(slice_us, int) and not isinstance(slice_us, bool) and (slice_us == 0 or 100 <= slice_us <= 100_000)
+    ):
+        raise GraphFileError(
+            f"{where}: process {name}.slice_us must be 0 or an integer in 100..100000 (us), got {slice_us!r}"
+        )
+    if slice_us and policy != "normal":
+        raise GraphFileError(f"{where}: process {name}: slice_us is for policy normal, not {policy}")
     cpus = raw.get("cpu_affinity", [])
     if not (isinstance(cpus, list) and all(isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in cpus)):
         raise GraphFileError(f"{where}: process {name}.cpu_affinity must be a list of CPU numbers, got {cpus!r}")
@@ -357,14 +386,16 @@ def _process(where: str, raw: Any, index: str, base: Path) -> ProcessSpec:
         )
     if in_run and executor != "shared":
         raise GraphFileError(f"{where}: process {name}: an in_run process has one shared executor")
-    if in_run and policy != "normal":
-        raise GraphFileError(f"{where}: process {name}: an in_run process keeps the run's scheduling (policy)")
+    if in_run and (policy != "normal" or slice_us):
+        raise GraphFileError(
+            f"{where}: process {name}: an in_run process keeps the run's scheduling (policy, slice_us)"
+        )
     per_axle, per_group = _repeated(where, f"process {name}", raw)
     if (per_axle or per_group) and in_run:
         raise GraphFileError(
             f"{where}: process {name}: an in_run process is one process; it cannot be per_axle or per_group"
         )
-    return ProcessSpec(name, nodes, nice, tuple(cpus), in_run, executor, policy, per_axle, per_group)
+    return ProcessSpec(name, nodes, nice, tuple(cpus), in_run, executor, policy, per_axle, per_group, slice_us)
 
 
 def load_graph(name_or_path: str | Path) -> GraphSpec:

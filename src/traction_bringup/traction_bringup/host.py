@@ -4,13 +4,14 @@
 starts for every process that is not hosted in the run itself. ``SPEC.json``
 (written by :func:`write_spec`) names the process, its scheduling and its nodes::
 
-    {"process": "control_unit", "nice": 0, "policy": "normal", "cpu_affinity": [], "executor": "shared",
-     "realtime": false,
+    {"process": "control_unit", "nice": 0, "policy": "normal", "slice_us": 400, "cpu_affinity": [],
+     "executor": "shared", "realtime": false,
      "nodes": [{"kind": "estimator", "name": "estimator", "namespace": "/axle1",
                 "parameters": {...}, "parameter_file": null}, ...]}
 
-The process lowers its priority by ``nice`` (no privilege needed) and pins
-itself to ``cpu_affinity`` before rclpy starts, then hosts the nodes with
+The process lowers its priority by ``nice`` (no privilege needed), asks for a
+short scheduler slice (``slice_us``, :func:`set_own_slice`) and pins itself to
+``cpu_affinity`` before rclpy starts, then hosts the nodes with
 :func:`traction_runtime.spin.spin_composed`: one executor, the lifecycle of
 each node driven from outside over its ``lifecycle_msgs`` services, one
 ``TRACTION_SUMMARY </namespace/node> {json}`` line per node at exit. A node's parameters:
@@ -19,9 +20,12 @@ its ``parameter_file`` (a ROS parameter file) first, ``parameters`` over it.
 
 from __future__ import annotations
 
+import ctypes
 import json
 import os
+import struct
 import sys
+import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -61,6 +65,7 @@ def write_spec(
         "process": process.name,
         "nice": process.nice,
         "policy": process.policy,
+        "slice_us": process.slice_us,
         "cpu_affinity": list(process.cpu_affinity),
         "executor": process.executor,
         "realtime": realtime,
@@ -106,13 +111,66 @@ def renice_own_autogroup(nice: int) -> bool:
     return True
 
 
-def apply_scheduling(nice: int, cpu_affinity: list[int], policy: str = "normal", realtime: bool = False) -> None:
+#: ``sched_setattr(2)``'s system call number by machine (glibc has no wrapper for it)
+SCHED_SETATTR = {"x86_64": 314, "aarch64": 274}
+#: ``struct sched_attr`` (its first version, 56 bytes): size, policy, flags, nice, priority, runtime, deadline,
+#: period (ns), utilisation clamps
+SCHED_ATTR = struct.Struct("IIQiIQQQII")
+#: where Linux shows a thread's scheduler entity, its ``se.slice`` (ns) among it (``CONFIG_SCHED_DEBUG``)
+SCHED_FILE = "/proc/self/task/{tid}/sched"
+
+
+def own_slice_ns(tid: int = 0) -> int | None:
+    """The scheduler slice of thread ``tid`` (0: the calling one), ns, as ``/proc`` shows it; ``None`` where the
+    kernel shows none (no ``CONFIG_SCHED_DEBUG``, or no ``se.slice``: a kernel before EEVDF)."""
+    path = Path(SCHED_FILE.format(tid=tid or threading.get_native_id()))
+    try:
+        lines = path.read_text().splitlines()
+    except OSError:
+        return None
+    return next((int(x.split(":")[1]) for x in lines if x.split(":")[0].strip() == "se.slice"), None)
+
+
+def set_own_slice(slice_us: int) -> int | None:
+    """Ask for a scheduler slice of ``slice_us`` for the calling thread and every thread and process it starts
+    after (they inherit it); returns the slice the kernel then shows (:func:`own_slice_ns`), ns.
+
+    Linux's EEVDF scheduler (6.6 on) lets the task on a CPU run to the end of its slice before a task that
+    wakes may take the CPU, whatever their nice values. The default slice is 0.7 ms times 1 + log2 of the
+    CPUs: 1.4 ms on two, as ``se.slice`` shows. From 6.12 a task that asks for a shorter slice
+    (``sched_setattr(2)``'s ``sched_runtime`` under ``SCHED_OTHER``, 0.1 to 100 ms) preempts a longer-sliced
+    one at its wake-up. A control unit that answers each 1 ms step in 0.1-0.4 ms of CPU would otherwise wait
+    behind a niced estimator's or recorder's slice for up to 1.4 ms a hop. A slice shorter than the bursts
+    the task runs gets it preempted inside them once the slice is spent: choose one that covers a callback
+    (0.4 ms for the control unit). The slice changes when a task runs, never its share of the CPU: not a
+    real-time priority, nothing starves, no privilege needed. The nice value is kept. An older kernel
+    accepts the call and ignores the runtime; what it shows tells (``None`` where it shows nothing)."""
+    if not 100 <= slice_us <= 100_000:
+        raise GraphFileError(f"slice_us {slice_us}: the kernel takes 100..100000 us")
+    number = SCHED_SETATTR.get(os.uname().machine)
+    if number is None:
+        raise GraphFileError(f"slice_us {slice_us}: sched_setattr is not known on {os.uname().machine}")
+    attr = ctypes.create_string_buffer(
+        SCHED_ATTR.pack(SCHED_ATTR.size, os.SCHED_OTHER, 0, os.nice(0), 0, slice_us * 1000, 0, 0, 0, 0),
+        SCHED_ATTR.size,
+    )
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.syscall(number, 0, attr, 0) != 0:
+        errno = ctypes.get_errno()
+        raise GraphFileError(f"slice_us {slice_us}: sched_setattr refused: {os.strerror(errno)}")
+    return own_slice_ns()
+
+
+def apply_scheduling(
+    nice: int, cpu_affinity: list[int], policy: str = "normal", realtime: bool = False, slice_us: int = 0
+) -> None:
     """Lower this process's priority by ``nice`` (with ``policy`` ``idle``: to ``SCHED_IDLE``) and pin it to
-    ``cpu_affinity`` (a CPU this machine lacks is refused by name). In a ``realtime`` run its autogroup too
+    ``cpu_affinity`` (a CPU this machine lacks is refused by name); under ``normal`` a ``slice_us`` other than
+    0 asks for that scheduler slice (:func:`set_own_slice`). In a ``realtime`` run its autogroup too
     (:func:`renice_own_autogroup`), where the loop must not wait for a niced process; a lockstep run waits for
     nobody but the controller, and a niced recorder that really yields missed state changes on the latched
     ``controller/status`` (depth 1: a later status replaced the change before the recorder took it). Before
-    rclpy starts: the threads it creates (the middleware's) inherit all three."""
+    rclpy starts: the threads it creates (the middleware's) inherit all of it."""
     if cpu_affinity:
         available = os.sched_getaffinity(0)
         missing = sorted(set(cpu_affinity) - available)
@@ -129,6 +187,8 @@ def apply_scheduling(nice: int, cpu_affinity: list[int], policy: str = "normal",
         os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
     elif policy not in POLICIES:
         raise GraphFileError(f"policy {policy!r}: not one of {', '.join(POLICIES)}")
+    elif slice_us:
+        set_own_slice(slice_us)
 
 
 def node_factory(node: dict[str, Any]) -> Callable[[], Any]:
@@ -159,7 +219,8 @@ def main(argv: list[str] | None = None) -> int:
     label = f"host {spec['process']}"
     try:
         nice, cpus, policy = int(spec.get("nice", 0)), list(spec.get("cpu_affinity", [])), spec.get("policy", "normal")
-        apply_scheduling(nice, cpus, policy, bool(spec.get("realtime", False)))
+        slice_us = int(spec.get("slice_us", 0))
+        apply_scheduling(nice, cpus, policy, bool(spec.get("realtime", False)), slice_us)
         factories = [node_factory(n) for n in spec["nodes"]]
     except GraphFileError as exc:
         print(f"{label}: error: {exc}", file=sys.stderr)
