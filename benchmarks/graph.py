@@ -591,11 +591,16 @@ def _external_drive_rows(args: argparse.Namespace, env: dict[str, str], out: dic
         rt_steps, env, "control_unit", True, layout, args.drive_slice_us, extra, drive_extra
     )
     lo["work_us_per_step"] = {**dict(zip(names, extra, strict=True)), "drive": drive_extra}
+    graph_cpu = sum(cpu[n] for n in names) + (ext["drive_cpu_ms_per_step"] or 0.0)
+    # a floor at the graph's CPU only when it spent that CPU (on a busier phase its own CPU rose beyond it)
+    lo["cpu_within_10_percent_of_graph"] = abs(lo["cpu_ms_per_step"] - graph_cpu) <= 0.1 * graph_cpu
     print(
         "loaded floor (the skeleton, each process spending the CPU per step its graph process spent beyond it: "
         + ", ".join(f"{k} {v:.0f} us" for k, v in lo["work_us_per_step"].items())
         + f"): p50 {lo['p50_ms']:.2f} ms, p99 {lo['p99_ms']:.2f} ms, {lo['within_2_ms_percent']:.2f} % within 2 ms, "
-        f"CPU {lo['cpu_ms_per_step']:.3f} ms per step (all processes), {lo['steal_percent']:.1f} % stolen"
+        f"CPU {lo['cpu_ms_per_step']:.3f} ms per step (all processes; the graph's {graph_cpu:.3f}: "
+        f"{'matched' if lo['cpu_within_10_percent_of_graph'] else 'NOT matched, no floor at its CPU'}), "
+        f"{lo['steal_percent']:.1f} % stolen"
     )
     out["external_drive_targets"] = targets = {
         "floor_holds_99_9_percent": skr["within_2_ms_percent"] >= 99.9,
