@@ -11,7 +11,7 @@ shape of the node graph on a vehicle's computers::
         nodes:
           - node: plant           # ... hosting these nodes, composed on one executor
       - name: control_unit
-        slice_us: 100             # optional: a short scheduler slice, to preempt the niced processes at once
+        slice_us: 400             # optional: a short scheduler slice, to preempt the niced processes at once
         nodes: [estimator, controller]   # a bare kind is {node: <kind>}
       - name: diagnostics
         nice: 10                  # scheduling of the whole process (its nodes share one thread)
