@@ -88,6 +88,8 @@ PROCESS_KEYS = {
     "per_axle",
     "per_group",
 }
+#: a process's ``slice_us`` other than 0: what the kernel takes (``sched_setattr(2)``'s runtime), us
+SLICE_US_RANGE = (100, 100_000)
 #: a process's scheduling policy: ``normal`` (SCHED_OTHER) or ``idle`` (SCHED_IDLE)
 POLICIES = ("normal", "idle")
 #: ``executor`` of a process: every node on one (``shared``) or each on its own thread (``per_node``)
@@ -366,7 +368,9 @@ def _process(where: str, raw: Any, index: str, base: Path) -> ProcessSpec:
         raise GraphFileError(f"{where}: process {name}.policy must be one of {', '.join(POLICIES)}, got {policy!r}")
     slice_us = raw.get("slice_us", 0)
     if not (
-        isinstance(slice_us, int) and not isinstance(slice_us, bool) and (slice_us == 0 or 100 <= slice_us <= 100_000)
+        isinstance(slice_us, int)
+        and not isinstance(slice_us, bool)
+        and (slice_us == 0 or SLICE_US_RANGE[0] <= slice_us <= SLICE_US_RANGE[1])
     ):
         raise GraphFileError(
             f"{where}: process {name}.slice_us must be 0 or an integer in 100..100000 (us), got {slice_us!r}"

@@ -30,7 +30,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from traction_bringup.graph import KINDS, POLICIES, GraphFileError, NodeSpec, ProcessSpec
+from traction_bringup.graph import KINDS, POLICIES, SLICE_US_RANGE, GraphFileError, NodeSpec, ProcessSpec
 
 
 def node_parameters(node: NodeSpec, scenario: dict[str, Any], fixed: dict[str, Any]) -> dict[str, Any]:
@@ -145,7 +145,7 @@ def set_own_slice(slice_us: int) -> int | None:
     (0.4 ms for the control unit). The slice changes when a task runs, never its share of the CPU: not a
     real-time priority, nothing starves, no privilege needed. The nice value is kept. An older kernel
     accepts the call and ignores the runtime; what it shows tells (``None`` where it shows nothing)."""
-    if not 100 <= slice_us <= 100_000:
+    if not SLICE_US_RANGE[0] <= slice_us <= SLICE_US_RANGE[1]:
         raise GraphFileError(f"slice_us {slice_us}: the kernel takes 100..100000 us")
     number = SCHED_SETATTR.get(os.uname().machine)
     if number is None:
