@@ -5,12 +5,20 @@ Text frames are JSON operations (``serverInfo``, ``advertise``, ``unadvertise``,
 ``subscribe`` and, to publish, ``advertise`` / binary ``0x01``). Binary frames from the server: opcode ``0x01``
 message data (``uint32`` subscription id, ``uint64`` receive timestamp ns, payload), ``0x02`` time (``uint64``
 ns), all little-endian. Payloads are decoded with rosbags from the advertised ``ros2msg`` schema text.
+
+foxglove-sdk's server (0.30.3, and its ``main`` as of late 2026) queues a channel's ``advertise`` to the client
+before it records the channel as advertised to that client (``ConnectedClient::advertise_channels``), and
+refuses a ``subscribe`` that arrives in between with the status ``Unknown channel ID: <id>``. A client that
+subscribes as soon as it reads the advertisement loses that subscription about once in a few hundred. This
+client, like a careful viewer, subscribes again (after :data:`RESUBSCRIBE_S`, up to :data:`RESUBSCRIBE_TRIES`
+times) while the channel is still advertised.
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+import re
 import socket
 import struct
 from collections.abc import Iterable
@@ -20,6 +28,11 @@ from typing import Any
 import websockets
 
 SEPARATOR = "=" * 80
+#: how long to wait before subscribing again to a channel the server refused as unknown, s (module docstring)
+RESUBSCRIBE_S = 0.05
+#: how many times to subscribe again to one channel
+RESUBSCRIBE_TRIES = 20
+_UNKNOWN_CHANNEL = re.compile(r"Unknown channel ID: (\d+)")
 
 
 @dataclass
@@ -30,6 +43,10 @@ class Received:
     server_info: dict[str, Any] = field(default_factory=dict)
     #: channel id -> its advertisement
     channels: dict[int, dict[str, Any]] = field(default_factory=dict)
+    #: (topic, channel id) subscribed to, in order
+    subscribed: list[tuple[str, int]] = field(default_factory=list)
+    #: (topic, channel id) of each subscription the server refused as an unknown channel (module docstring)
+    refused: list[tuple[str, int]] = field(default_factory=list)
     #: topics unadvertised, in order
     unadvertised: list[str] = field(default_factory=list)
     statuses: list[dict[str, Any]] = field(default_factory=list)
@@ -94,6 +111,10 @@ async def watch(
     subscription_topic: dict[int, str] = {}
     next_id = 1
     senders: list[asyncio.Task[None]] = []
+    #: channel id -> advertisement, of the wanted channels advertised now
+    advertised: dict[int, dict[str, Any]] = {}
+    #: channel id -> subscriptions sent again
+    tries: dict[int, int] = {}
 
     async def send_every(frame: bytes) -> None:
         """A publishing viewer sends its message again every 0.2 s (a ROS reader matches a new publisher late)."""
@@ -101,8 +122,24 @@ async def watch(
             await ws.send(frame)
             await asyncio.sleep(0.2)
 
-    async def receive() -> None:
+    async def subscribe(channels: list[dict[str, Any]]) -> None:
         nonlocal next_id
+        subscriptions = []
+        for ch in channels:
+            subscription_topic[next_id] = ch["topic"]
+            out.subscribed.append((ch["topic"], int(ch["id"])))
+            subscriptions.append({"id": next_id, "channelId": ch["id"]})
+            next_id += 1
+        if subscriptions:
+            await ws.send(json.dumps({"op": "subscribe", "subscriptions": subscriptions}))
+
+    async def subscribe_again(channel_id: int) -> None:
+        await asyncio.sleep(RESUBSCRIBE_S)
+        ch = advertised.get(channel_id)
+        if ch is not None:
+            await subscribe([ch])
+
+    async def receive() -> None:
         async for frame in ws:
             if isinstance(frame, str):
                 op = json.loads(frame)
@@ -114,21 +151,26 @@ async def watch(
                         await ws.send(json.dumps({"op": "advertise", "channels": [ch]}))
                         senders.append(asyncio.create_task(send_every(b"\x01" + struct.pack("<I", 1) + data)))
                 elif op["op"] == "advertise":
-                    subscribe = []
                     for ch in op["channels"]:
                         out.channels[int(ch["id"])] = ch
                         if ch["topic"] in wanted:
-                            subscription_topic[next_id] = ch["topic"]
-                            subscribe.append({"id": next_id, "channelId": ch["id"]})
-                            next_id += 1
-                    if subscribe:
-                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": subscribe}))
+                            advertised[int(ch["id"])] = ch
+                    await subscribe([ch for ch in op["channels"] if ch["topic"] in wanted])
                 elif op["op"] == "unadvertise":
                     out.unadvertised += [
                         out.channels[int(i)]["topic"] for i in op["channelIds"] if int(i) in out.channels
                     ]
+                    for i in op["channelIds"]:
+                        advertised.pop(int(i), None)
                 elif op["op"] == "status":
                     out.statuses.append(op)
+                    unknown = _UNKNOWN_CHANNEL.fullmatch(str(op.get("message", "")))
+                    channel_id = int(unknown.group(1)) if unknown else -1
+                    if channel_id in advertised:
+                        out.refused.append((advertised[channel_id]["topic"], channel_id))
+                        if tries.get(channel_id, 0) < RESUBSCRIBE_TRIES:
+                            tries[channel_id] = tries.get(channel_id, 0) + 1
+                            senders.append(asyncio.create_task(subscribe_again(channel_id)))
             elif frame[0] == 0x01:
                 sub, stamp = struct.unpack_from("<IQ", frame, 1)
                 out.messages.setdefault(subscription_topic[sub], []).append((stamp, bytes(frame[13:])))

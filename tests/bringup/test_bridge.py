@@ -6,7 +6,9 @@ from __future__ import annotations
 import asyncio
 import itertools
 import json
+import os
 import re
+import time
 from pathlib import Path
 
 import pytest
@@ -107,6 +109,48 @@ def test_the_front_serves_both_names_from_the_sdks_server_and_refuses_others() -
         assert [int.from_bytes(d[4:], "little") for _t, d in got] == list(range(2000))
         assert r.times_ns == [42]
     assert sorted(front.served) == ["foxglove.sdk.v1", "foxglove.websocket.v1"]  # the refused ones are not counted
+
+
+def test_a_subscription_the_sdk_refuses_as_an_unknown_channel_is_sent_again_and_served() -> None:
+    """foxglove-sdk refuses, now and then, a subscribe sent as soon as the advertisement is read (the test
+    client's module docstring); channels appearing one by one while a viewer watches them all each reach it."""
+    import threading
+
+    import foxglove
+    from foxglove import Channel
+
+    n = 1000
+    server = foxglove.start_server(port=0)
+    unserved: list[str] = []
+
+    def appear_and_log() -> None:  # the bridge's discovery: channels created on another thread, niced
+        os.nice(19)  # this thread only (Linux): preempted more often between the advertisement and its record
+        channels = []
+        for i in range(n):
+            channels.append(Channel(f"/t{i}", message_encoding="json"))
+            time.sleep(0.001)
+        end = time.monotonic() + 20
+        for ch in channels:
+            while not ch.has_sinks() and time.monotonic() < end:
+                time.sleep(0.01)
+            if not ch.has_sinks():
+                unserved.append(ch.topic())
+            ch.log(b"{}", log_time=1)
+        time.sleep(0.5)
+        server.stop()
+
+    producer = threading.Thread(target=appear_and_log)
+    try:
+        producer.start()
+        got = asyncio.run(watch(f"ws://127.0.0.1:{server.port}", "foxglove.sdk.v1", [f"/t{i}" for i in range(n)]))
+    finally:
+        producer.join(timeout=120)
+        server.stop()
+    assert not unserved, (unserved, got.refused)
+    assert sorted(got.messages) == sorted(f"/t{i}" for i in range(n)), got.refused
+    assert all(len(m) == 1 for m in got.messages.values())
+    refused = {topic for topic, _id in got.refused}
+    assert refused <= set(got.messages)  # each refused subscription was sent again and served
 
 
 def test_a_port_in_use_is_refused_naming_it() -> None:

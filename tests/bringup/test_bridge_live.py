@@ -174,6 +174,7 @@ def test_the_viewers_time_follows_clock(
     r = seen[viewer]
     clocks = [m.clock.sec * 10**9 + m.clock.nanosec for m in decoded(r, "/clock")]
     times = r.times_ns
+    assert clocks, (r.subscribed, r.refused, r.unadvertised, r.statuses, {t: len(m) for t, m in r.messages.items()})
     assert len(times) > 10
     assert times == sorted(times)
     # at most 10 ms of simulation time apart, and the last within 10 ms of the last /clock

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -17,6 +18,8 @@ pytestmark = pytest.mark.ros
 
 N = 400
 NAN_STEP = 300
+#: how long the far ends get to match after this side's have, s (the test's step 0)
+SETTLE_S = 1.0
 
 
 def _all_matched(endpoints: Any) -> bool:
@@ -70,6 +73,11 @@ def test_controller_node_answers_like_the_core(ros_node: Any, ros_env: dict[str,
         # graph entries are not matched endpoints: a volatile step 0 sent before the match is lost
         matched = (pub_fb, pub_v, cmd_sub)
         spin_until(ros_node, lambda: _all_matched(matched), 20, "matched endpoints", [proc])
+        # and this side sees only its own ends matched: the controller's readers and writer match on their own
+        # schedule (a speed of step 0 lost there holds feedback 0 until a feedback 1 that never comes), so wait
+        # as the plant waits lockstep.start_delay_s once it sees its ends matched
+        settled = time.monotonic() + SETTLE_S
+        spin_until(ros_node, lambda: time.monotonic() > settled, SETTLE_S + 20, "the settling", [proc])
         for k in range(N):
             stamp = divmod(k * 1_000_000, 1_000_000_000)
             v = VehicleSpeed(step=k, speed_m_s=ground[k])
