@@ -27,6 +27,8 @@ the graph's nodes spend), never a wait.
 
 ``plant_rt`` is the plant in real time (a 1 ms wall-clock timer, as ``--realtime``): it also prints the
 latency from publishing a step's feedback to receiving its command (p50, p99, the share within 2 ms).
+``drive_rt`` is an external drive in real time (``RealTimeDrive``: ``examples/minimal_drive.py``'s topics, and
+its latency counted from before its publish calls, as that drive counts it).
 
 ``vehicle`` is ``traction_plant.vehicle_node``'s skeleton with every axle's controller, estimator and monitor
 (under ``/axle<i>``) and the vehicle's recorder on its executor: the ``vehicle_embedded`` graph
@@ -189,6 +191,52 @@ class RealTimePlant(Plant):
             "p99_ms": float(got["p99_ms"]),
             "answered": float(got["steps_answered"]),
             "within_2_ms_percent": float(got["within_limit_percent"]),
+        }
+
+
+class RealTimeDrive(RealTimePlant):
+    """An external drive in real time (``examples/minimal_drive.py``'s messages and measurement, no work): step
+    k's ``vehicle/speed`` then ``drive/feedback`` every period, no ``plant/state``, and the latency counted, as
+    that drive counts it, from just before it publishes (its own publish calls inside); also how long those
+    calls took. The floor of ``benchmarks/graph.py --external-drive-only``."""
+
+    def __init__(self, steps: int) -> None:
+        super().__init__(steps)
+        self.publish_s = [0.0] * (steps + 1)
+
+    def ready(self) -> bool:
+        """Every reader the control unit's graph has matched (controller, estimator, recorder; controller and
+        recorder on the speed) and the command has a publisher."""
+        return (
+            self.pub_feedback.get_subscription_count() >= 3
+            and self.pub_speed.get_subscription_count() >= 2
+            and self.count_publishers("drive/torque_command") >= 1
+        )
+
+    def _tick(self) -> None:
+        if self.k >= self.steps:
+            if not self.done:
+                self.t_last, self.cpu_last = time.perf_counter(), time.process_time()
+                self.done = True
+            return
+        self.k += 1
+        k = self.k
+        t_pub = time.monotonic()
+        self.latency_meter.sent(k, t_pub)
+        self.pub_speed.publish(VehicleSpeed(step=k, speed_m_s=10.0))
+        self.pub_feedback.publish(DriveFeedback(step=k, motor_speed_rad_s=100.0))
+        self.publish_s[k] = time.monotonic() - t_pub
+        _work()
+
+    def latency(self) -> dict[str, float]:
+        """:meth:`RealTimePlant.latency` and the publish calls' p99 and maximum, ms, and the steps where they
+        took over 1 ms."""
+        pub_ms = sorted(1e3 * x for x in self.publish_s[: self.k + 1])
+        return {
+            **super().latency(),
+            "publish_p99_ms": pub_ms[min(len(pub_ms) - 1, int(0.99 * len(pub_ms)))],
+            "publish_max_ms": pub_ms[-1],
+            "publish_over_1ms_steps": float(sum(x > 1.0 for x in pub_ms)),
         }
 
 
@@ -387,7 +435,7 @@ def main() -> int:
     rclpy.init()
     executor = make_executor()
     try:
-        if first in ("plant", "plant_rt", "vehicle", "vehicle_group"):
+        if first in ("plant", "plant_rt", "drive_rt", "vehicle", "vehicle_group"):
             if first == "vehicle":  # the vehicle_embedded graph: every axle's readers on the plant's executor
                 axles = int(sys.argv[3])
                 plant = VehiclePlant(int(sys.argv[2]), axles)
@@ -406,7 +454,8 @@ def main() -> int:
                 for i in range(1, axles + 1):
                     executor.add_node(Monitor(f"/axle{i}"))
             else:
-                plant = Plant(int(sys.argv[2])) if first == "plant" else RealTimePlant(int(sys.argv[2]))
+                kinds = {"plant": Plant, "plant_rt": RealTimePlant, "drive_rt": RealTimeDrive}
+                plant = kinds[first](int(sys.argv[2]))
                 executor.add_node(plant)
             for name in others:  # the embedded graph: the readers on the plant's executor
                 executor.add_node(ROLES[name]())

@@ -126,6 +126,8 @@ SKELETON_SHAPES: dict[str, tuple[tuple[str, int], ...]] = {
 #: the slice the drive process asks for (``traction_bringup.host.set_own_slice``), us: the skeleton's and
 #: ``examples/minimal_drive.py``'s, as a drive's deployment sets it (the example itself, plain rclpy, sets none)
 DRIVE_SLICE_US = 400
+#: the drive's own publish calls (inside its latency): ``examples/minimal_drive.py``'s and ``drive_rt``'s keys
+PUBLISH_KEYS = ("publish_p99_ms", "publish_max_ms", "publish_over_1ms_steps")
 #: the roles composed with the plant in its own process
 SKELETON_WITH_PLANT = {"embedded": "+controller+estimator+monitor+recorder"}
 
@@ -152,12 +154,14 @@ def skeleton_shape(
     drive_slice_us: int = 0,
     work_us: tuple[float, ...] = (),
     drive_work_us: float = 0.0,
+    realtime_role: str = "plant_rt",
 ) -> dict[str, Any]:
     """The skeleton (no work) in the process layout of graph file ``shape``: lockstep step time and the CPU
     per step summed over its processes (each passive process's ``/proc`` CPU over the plant's stepping).
 
-    ``realtime``: the plant on a 1 kHz wall-clock timer (``plant_rt``), and its feedback -> command latency
-    (p50, p99, the share of steps within 2 ms): the real-time floor of the shape. ``layout``: the passive
+    ``realtime``: the plant on a 1 kHz wall-clock timer (``realtime_role``: ``plant_rt``, or ``drive_rt`` for
+    an external drive's floor), and its feedback -> command latency (p50, p99, the share of steps within 2 ms):
+    the real-time floor of the shape. ``layout``: the passive
     processes as ``(roles, nice, slice_us)`` instead of ``shape``'s; ``drive_slice_us``: the plant's slice.
     ``work_us`` (one per passive process) and ``drive_work_us``: CPU time each spends a step on top of the
     messages (``_skeleton_node.py``'s ``$SKELETON_WORK_US``): the loaded floor. The row's
@@ -178,7 +182,7 @@ def skeleton_shape(
         plant = [
             sys.executable,
             str(HERE / "_skeleton_node.py"),
-            ("plant_rt" if realtime else "plant") + SKELETON_WITH_PLANT.get(shape, ""),
+            (realtime_role if realtime else "plant") + SKELETON_WITH_PLANT.get(shape, ""),
             str(steps),
         ]
         res = subprocess.run(
@@ -208,7 +212,8 @@ def skeleton_shape(
         "steps": steps,
         "steal_percent": stolen,
     }
-    row.update({k: float(got[k]) for k in ("p50_ms", "p99_ms", "answered", "within_2_ms_percent") if k in got})
+    keys = ("p50_ms", "p99_ms", "answered", "within_2_ms_percent", *PUBLISH_KEYS)
+    row.update({k: float(got[k]) for k in keys if k in got})
     return row
 
 
@@ -539,7 +544,17 @@ def external_drive_row(
         "unanswered_while_commanding": (summary.get("drive_steps") or {}).get("unanswered_while_commanding"),
         "stale_feedback_skipped": summary.get("stale_feedback_skipped"),
         "messages_lost": summary.get("messages_lost"),
+        **{k: report.get(k) for k in PUBLISH_KEYS},
     }
+
+
+def _publish_cost(row: dict[str, Any]) -> str:
+    """The drive's own publish calls of a row (inside its latency): p99, maximum, the steps over 1 ms."""
+    return (
+        f"the drive's publish p99 {row.get('publish_p99_ms') or float('nan'):.2f} ms, max "
+        f"{row.get('publish_max_ms') or float('nan'):.1f} ms, "
+        f"{row.get('publish_over_1ms_steps') or 0:.0f} steps over 1 ms"
+    )
 
 
 #: ``(key, traction run mode, $TRACTION_EXECUTOR)``: every node runs rclpy's EventsExecutor by default; each shape
@@ -558,11 +573,12 @@ def _external_drive_rows(args: argparse.Namespace, env: dict[str, str], out: dic
     ``external drive`` row beside it, in one run."""
     layout = external_drive_skeleton(args.graph)
     out["skeleton_control_unit_realtime"] = skr = skeleton_shape(
-        rt_steps, env, "control_unit", True, layout, args.drive_slice_us
+        rt_steps, env, "control_unit", True, layout, args.drive_slice_us, realtime_role="drive_rt"
     )
     print(
         f"skeleton control_unit real time (no work, {args.realtime_seconds:g} s at 1 kHz): feedback -> command "
         f"p50 {skr['p50_ms']:.2f} ms, p99 {skr['p99_ms']:.2f} ms, {skr['within_2_ms_percent']:.2f} % within 2 ms, "
+        f"{_publish_cost(skr)}, "
         f"CPU {skr['cpu_ms_per_step']:.3f} ms per step (all processes), {skr['steal_percent']:.1f} % stolen"
     )
     out["external_drive"] = ext = external_drive_row(
@@ -574,6 +590,7 @@ def _external_drive_rows(args: argparse.Namespace, env: dict[str, str], out: dic
         f"external drive (control_unit graph + examples/minimal_drive.py, {args.realtime_seconds:g} s at 1 kHz): "
         f"p50 {ext['p50_ms']:.2f} ms, p99 {ext['p99_ms']:.2f} ms, max {ext['max_ms']:.1f} ms, "
         f"{ext['answered_within_2_ms_percent']:.2f} % of {ext['window_steps']} steps answered within 2 ms, "
+        f"{_publish_cost(ext)}, "
         f"watchdog trips while commanded {ext['watchdog_trips_while_commanded']}; CPU per step: control unit "
         f"{cpu['control_unit']:.3f} ms, virtual sensors {cpu['virtual_sensors']:.3f} ms, diagnostics "
         f"{cpu['diagnostics']:.3f} ms, supervisor "
@@ -588,7 +605,7 @@ def _external_drive_rows(args: argparse.Namespace, env: dict[str, str], out: dic
     )
     drive_extra = max(0.0, 1e3 * ((ext["drive_cpu_ms_per_step"] or 0.0) - skr["cpu_ms_per_step_by_process"]["drive"]))
     out["skeleton_control_unit_loaded_realtime"] = lo = skeleton_shape(
-        rt_steps, env, "control_unit", True, layout, args.drive_slice_us, extra, drive_extra
+        rt_steps, env, "control_unit", True, layout, args.drive_slice_us, extra, drive_extra, "drive_rt"
     )
     lo["work_us_per_step"] = {**dict(zip(names, extra, strict=True)), "drive": drive_extra}
     graph_cpu = sum(cpu[n] for n in names) + (ext["drive_cpu_ms_per_step"] or 0.0)
@@ -598,6 +615,7 @@ def _external_drive_rows(args: argparse.Namespace, env: dict[str, str], out: dic
         "loaded floor (the skeleton, each process spending the CPU per step its graph process spent beyond it: "
         + ", ".join(f"{k} {v:.0f} us" for k, v in lo["work_us_per_step"].items())
         + f"): p50 {lo['p50_ms']:.2f} ms, p99 {lo['p99_ms']:.2f} ms, {lo['within_2_ms_percent']:.2f} % within 2 ms, "
+        f"{_publish_cost(lo)}, "
         f"CPU {lo['cpu_ms_per_step']:.3f} ms per step (all processes; the graph's {graph_cpu:.3f}: "
         f"{'matched' if lo['cpu_within_10_percent_of_graph'] else 'NOT matched, no floor at its CPU'}), "
         f"{lo['steal_percent']:.1f} % stolen"

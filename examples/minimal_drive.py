@@ -19,7 +19,9 @@ It is what an integrator's own drive (an inverter's gateway, a drive simulator) 
 At exit (``--duration``, Ctrl-C, or ``--until-controller-leaves`` once the commanding node has left and the
 torque is zero) it prints one line ``MINIMAL_DRIVE {json}``: steps sent, the command latency measured here
 (a step's publish -> the arrival of its command: p50, p99, max, the share within 2 ms) over the commanded
-window, watchdog trips while commanded, authority faults and the publishers it saw.
+window, how long its own two ``publish`` calls took (p99, max, the steps where they took over 1 ms: time
+inside the latency that no control unit can shorten), watchdog trips while commanded, authority faults and the
+publishers it saw.
 
 Fault injection for the README's walkthrough, times counted from the first command: ``--silence AT:FOR``
 stops publishing (a lost link; the steps go on), ``--change-period AT:PERIOD`` republishes ``drive/info``
@@ -80,6 +82,7 @@ class MinimalDrive:
         n = int(args.duration / self.dt_s) + 10
         self.t_pub = np.full(n, np.nan)  # wall time each step was published
         self.latency_s = np.full(n, np.nan)  # its command's arrival - its publish
+        self.publish_s = np.full(n, np.nan)  # how long its two publish calls took
         self.k = -1
         self.omega_rad_s = V0_M_S / WHEEL_RADIUS_M * GEAR_RATIO
         self.v_m_s, self.torque_nm, self.applied_nm = V0_M_S, 0.0, 0.0
@@ -190,9 +193,10 @@ class MinimalDrive:
         fb.header.stamp.sec, fb.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         fb.step, fb.motor_speed_rad_s, fb.electromagnetic_torque_nm = self.k, self.omega_rad_s, self.torque_nm
         sp.header, sp.step, sp.speed_m_s = fb.header, self.k, self.v_m_s
-        self.t_pub[self.k] = time.monotonic()
+        self.t_pub[self.k] = t_pub = time.monotonic()
         self.speed.publish(sp)  # the speed first: the controller answers a feedback once its speed is there
         self.fb.publish(fb)
+        self.publish_s[self.k] = time.monotonic() - t_pub
 
     def report(self, cpu_s: float) -> dict[str, object]:
         """The run's figures (module docstring), over the steps from the first to the last answered one."""
@@ -212,6 +216,14 @@ class MinimalDrive:
                 max_ms=float(np.max(np.nan_to_num(lat_ms, nan=np.inf))),
                 within_2ms_percent=within,
             )
+            pub_ms = self.publish_s[window] * 1e3
+            pub_ms = pub_ms[~np.isnan(pub_ms)]
+            if pub_ms.size:
+                out.update(
+                    publish_p99_ms=float(np.percentile(pub_ms, 99, method="higher")),
+                    publish_max_ms=float(np.max(pub_ms)),
+                    publish_over_1ms_steps=int(np.sum(pub_ms > 1.0)),
+                )
         out.update(
             watchdog_trips_recovered=self.trips_recovered,  # trips while commanded: the controller came back
             watchdog_trips=self.trips,  # with the final one, when the control unit stopped

@@ -74,6 +74,9 @@ def test_the_control_unit_runs_against_a_minimal_external_drive_as_the_readme_sa
     drive = _drive_report(res.stdout)
     assert drive["steps_answered"] == d["answered_steps"]  # every command reached the drive and the bag
     assert drive["unanswered_in_window"] == d["unanswered_while_commanding"]
+    # its own publish calls, timed inside its latency: a share of it, never more
+    assert 0.0 < drive["publish_p99_ms"] <= drive["publish_max_ms"] <= drive["max_ms"]
+    assert 0 <= drive["publish_over_1ms_steps"] <= drive["window_steps"]
     # one command publisher, the controller's; no fault at the drive
     assert drive["command_publishers_seen"] == ["/axle1/controller"] and drive["authority_fault"] is None
     # the bag's time range lies within the run's wall time (nothing logged at t = 0)
@@ -107,7 +110,13 @@ def test_a_fault_is_recovered_on_the_same_publisher_and_a_changed_period_faults_
     assert "traction run: exit 2" in res.stdout, out[-4000:]
     summary = json.loads((tmp_path / "fault.summary.json").read_text())
     period = "drive/info: control_period_s 0.002 s, but the controller's dt_s is 0.001 s"
-    assert summary["exit_code"] == 2 and summary["error"] == f"the controller ended in FAULT: {period}"
+    stepped = [(t["step"], t["to"], t["cause"]) for t in summary["state_transitions"]]
+    assert summary["exit_code"] == 2 and summary["error"] == f"the controller ended in FAULT: {period}", (
+        stepped,
+        summary.get("fault_resets"),
+        summary.get("drive_steps"),
+        _drive_report(res.stdout),
+    )
     moves = [(t["to"], t["cause"]) for t in summary["state_transitions"]]
     faults = [i for i, (to, _) in enumerate(moves) if to == "FAULT"]
     assert len(faults) == 2, moves

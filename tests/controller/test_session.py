@@ -130,6 +130,8 @@ def test_lost_feedback_latches_fault_after_the_timeout() -> None:
         (a,) = s.on_feedback(k, k * 1e-3, 40.0, torques[-1], speed_publisher=False)
         torques.append(a.torque_nm)
     assert abs(torques[-1]) > 1000.0
+    for i in range(1, 11):  # the status timer's checks, every 0.1 s (a check late after a stall holds its verdict)
+        assert s.check_feedback_timeout(100.0 + 0.1 * i) is None
     assert s.check_feedback_timeout(100.599 + 0.5) is None and s.status().state != int(State.FAULT)
     cause = s.check_feedback_timeout(100.599 + 0.61)
     assert cause is not None and cause.startswith("feedback timeout: no drive/feedback for 0.61 s after step 599")

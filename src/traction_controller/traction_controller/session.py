@@ -31,6 +31,7 @@ from traction_contract.errors import ParameterError, TractionError
 from traction_controller import schemes
 from traction_controller.controller_design import build_core, wear_parameters
 from traction_controller.core import Scheme, State, TractionControllerCore
+from traction_controller.liveness import FeedbackWatch
 from traction_controller.speed import AntiWindup, PIParameters, SlipReference, TractionDemand
 from traction_plant.drivetrain import DriveTrainParameters
 from traction_runtime.authority import CommandAuthority, Endpoint, names_known
@@ -246,6 +247,7 @@ class ControllerSession:
         self._speed_step = -1
         self._pending: tuple[int, float, float, float, Any] | None = None
         self.feedback_timeout_s = float(values["feedback_timeout_s"])
+        self.feedback_watch = FeedbackWatch(self.feedback_timeout_s)
         self.max_feedback_age_s = float(values["max_feedback_age_s"])
         self.stale_skipped, self.stale_oldest_s = 0, 0.0  # too old to answer: in all, the oldest
         self._stale_run = (0, 0.0)  # the current run of them: count, oldest
@@ -263,11 +265,11 @@ class ControllerSession:
         timeout arms at the first sample."""
         self.authority = CommandAuthority(feedback_topic)
         self._named = False
-        self.last_feedback_s: float | None = None
+        self.feedback_watch.arm()
 
     def feedback_seen(self, now_s: float) -> None:
         """A ``drive/feedback`` sample arrived at monotonic ``now_s`` (the timeout counts from the last one)."""
-        self.last_feedback_s = now_s
+        self.feedback_watch.seen(now_s)
 
     def skip_stale(self, stamp_s: float, now_s: float) -> tuple[bool, str | None]:
         """Whether a ``drive/feedback`` stamped ``stamp_s`` is older than ``max_feedback_age_s`` at wall time
@@ -294,15 +296,13 @@ class ControllerSession:
         )
 
     def check_feedback_timeout(self, now_s: float) -> str | None:
-        """Lost feedback (``ControllerStatus.STATE_FAULT``): no sample for ``feedback_timeout_s`` after the first
-        one latches FAULT; returns the cause once, when it does (``None`` otherwise, or with the timeout off)."""
-        last = self.last_feedback_s
-        if self.feedback_timeout_s <= 0 or last is None or self.core.state is State.FAULT:
-            return None
-        if now_s - last <= self.feedback_timeout_s:
+        """Lost feedback (FAULT): no sample for ``feedback_timeout_s`` after the first one, judged while the
+        controller itself ran (:mod:`.liveness`); the cause once, when it latches (else ``None``)."""
+        silence_s = self.feedback_watch.silence_s(now_s)
+        if silence_s is None or self.core.state is State.FAULT:
             return None
         self.fault(
-            f"feedback timeout: no drive/feedback for {now_s - last:.2f} s after step {self.step} "
+            f"feedback timeout: no drive/feedback for {silence_s:.2f} s after step {self.step} "
             f"(feedback_timeout_s {self.feedback_timeout_s:g} s)"
         )
         return self.core.cause
@@ -437,8 +437,8 @@ class ControllerSession:
         old = self.core
         if old.state is not State.FAULT:
             raise FaultResetError(f"reset_fault refused: the controller is not in FAULT (state {old.state.name})")
-        last = self.last_feedback_s
-        if last is None or (self.feedback_timeout_s > 0 and now_s - last > self.feedback_timeout_s):
+        last = self.feedback_watch.last_s
+        if last is None or not self.feedback_watch.flowing(now_s):
             since = "never" if last is None else f"{now_s - last:.2f} s ago"
             raise FaultResetError(
                 f"reset_fault refused: drive/feedback is not flowing (last sample {since}); FAULT kept: {old.cause}"
