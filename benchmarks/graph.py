@@ -41,8 +41,10 @@ step overhead <= 1.5x the round trip, p99 latency <= 2 ms. Usage:
 [--drive-slice-us US]]``. The graph targets are printed as ``graph targets``.
 
 ``external_drive`` (``--external-drive-only``: with the ping-pong and ``skeleton_control_unit_realtime``, the
-floor of the same processes at the same nice values and scheduler slices, read from the graph file): the
-control unit, virtual sensors and diagnostics as shipped (``--graph control_unit``) against
+floor of the same processes at the same nice values and scheduler slices, read from the graph file, its drive
+``drive_rt``: the minimal drive's two topics, its latency counted as that drive counts it, from before its
+publish calls, whose own time both rows print): the control unit, virtual sensors and diagnostics as shipped
+(``--graph control_unit``) against
 ``examples/minimal_drive.py`` for ``--realtime-seconds``, the drive (and the floor's) at a 0.4 ms scheduler
 slice (``--drive-slice-us``, 0 for the kernel's default); then ``skeleton_control_unit_loaded_realtime``, the
 *loaded floor*: that skeleton again, each process spending on top, once a step, the CPU its graph process
@@ -367,6 +369,7 @@ def realtime_latency(
             "steal_percent": stolen,
             "cpu_ms_per_step": 1e3 * per_step,
             "status": summary.get("status"),
+        "error": summary.get("error"),
             "error": summary.get("error"),
             # real time: the drive's watchdog trips (a trip that recovered fails the run too)
             "watchdog_trips": (summary.get("watchdog") or {}).get("trips"),
@@ -541,8 +544,11 @@ def external_drive_row(
         "cpu_window_s": [ta, tb],
         "steal_percent": stolen,
         "status": summary.get("status"),
+        "error": summary.get("error"),
         "unanswered_while_commanding": (summary.get("drive_steps") or {}).get("unanswered_while_commanding"),
         "stale_feedback_skipped": summary.get("stale_feedback_skipped"),
+        # where they were: the controller's line when it answers again after a run of them
+        "stale_notes": [w for w in summary.get("log_warnings", []) if "max_feedback_age_s" in w],
         "messages_lost": summary.get("messages_lost"),
         **{k: report.get(k) for k in PUBLISH_KEYS},
     }
