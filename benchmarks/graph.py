@@ -369,7 +369,6 @@ def realtime_latency(
             "steal_percent": stolen,
             "cpu_ms_per_step": 1e3 * per_step,
             "status": summary.get("status"),
-        "error": summary.get("error"),
             "error": summary.get("error"),
             # real time: the drive's watchdog trips (a trip that recovered fails the run too)
             "watchdog_trips": (summary.get("watchdog") or {}).get("trips"),
