@@ -10,7 +10,9 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test", "tests"]),
-    package_data={PACKAGE: ["py.typed", "data/*.yaml", "data/**/*.yaml", "scenarios/*.yaml", "graphs/*.yaml"]},
+    package_data={
+        PACKAGE: ["py.typed", "data/*.yaml", "data/*.xml", "data/**/*.yaml", "scenarios/*.yaml", "graphs/*.yaml"]
+    },
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),

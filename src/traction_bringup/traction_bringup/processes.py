@@ -34,9 +34,13 @@ DOMAIN_ID_RULE = (
     "Linux's ephemeral port range (32768-60999), where the system hands them to other sockets"
 )
 
+#: the graph's Fast DDS profile: every writer heartbeats every 50 ms (the file says why)
+FASTDDS_PROFILE = Path(__file__).resolve().parent / "data" / "fastdds_profile.xml"
+
 
 def ros_isolation_env(domain_id: int | None = None) -> dict[str, str]:
-    """Environment for an isolated local ROS graph (docs/design.md, *Conventions*).
+    """Environment for an isolated local ROS graph (docs/design.md, *Conventions*), with the graph's Fast DDS
+    profile (:data:`FASTDDS_PROFILE`) unless ``FASTRTPS_DEFAULT_PROFILES_FILE`` names one already.
 
     Parameters
     ----------
@@ -53,6 +57,7 @@ def ros_isolation_env(domain_id: int | None = None) -> dict[str, str]:
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy, conflicts with the range
     env["PYTHONUNBUFFERED"] = "1"
+    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(FASTDDS_PROFILE))
     return env
 
 
