@@ -82,8 +82,10 @@ def test_the_control_unit_runs_against_a_minimal_external_drive_as_the_readme_sa
     # the bag's time range lies within the run's wall time (nothing logged at t = 0)
     lo, hi = summary["bag_time_range_s"]
     assert t0 <= lo <= hi <= t1, (t0, lo, hi, t1)
-    # no QoS warning on either side (the drive's own log; the control unit's host processes' WARN lines)
+    # no QoS warning on either side (the drive's own log; the control unit's host processes' WARN lines), and
+    # the graph's Fast DDS profile found by the drive and the processes alike
     assert "incompatible" not in out.lower(), out[-4000:]
+    assert "XMLPARSER" not in out, out[-4000:]
     assert not [w for w in summary["log_warnings"] if "incompatible" in w.lower() or "re-subscribed" in w]
     # the drive's slip reference (0.75 m/s) lies beyond its curve's maximum (0.4 m/s): on that falling branch the
     # state machine may call for attention or reduce the torque in a real-time run, whose late commands on a
