@@ -175,9 +175,13 @@ class RealTimePlant(Plant):
                 self.t_last, self.cpu_last = time.perf_counter(), time.process_time()
                 self.done = True
             return
+        self._send()
+        _work()
+
+    def _send(self) -> None:
+        """Step k+1's topics out, its time sent recorded (after the publish calls, as the plant node does)."""
         self.publish_step()
         self.latency_meter.sent(self.k, time.monotonic())
-        _work()
 
     def _on_command(self, data: bytes) -> None:
         self.latency_meter.answered(step_from_cdr(data), time.monotonic())
@@ -213,12 +217,8 @@ class RealTimeDrive(RealTimePlant):
             and self.count_publishers("drive/torque_command") >= 1
         )
 
-    def _tick(self) -> None:
-        if self.k >= self.steps:
-            if not self.done:
-                self.t_last, self.cpu_last = time.perf_counter(), time.process_time()
-                self.done = True
-            return
+    def _send(self) -> None:
+        """Step k+1's speed and feedback out, its time sent recorded before the publish calls (as the drive)."""
         self.k += 1
         k = self.k
         t_pub = time.monotonic()
@@ -226,7 +226,6 @@ class RealTimeDrive(RealTimePlant):
         self.pub_speed.publish(VehicleSpeed(step=k, speed_m_s=10.0))
         self.pub_feedback.publish(DriveFeedback(step=k, motor_speed_rad_s=100.0))
         self.publish_s[k] = time.monotonic() - t_pub
-        _work()
 
     def latency(self) -> dict[str, float]:
         """:meth:`RealTimePlant.latency` and the publish calls' p99 and maximum, ms, and the steps where they
