@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -92,6 +93,8 @@ def test_replay_into_a_fresh_monitor_reproduces_its_histograms(
                 "--topics",
                 "/plant/state",
                 "/clock",
+                "--wait-for-node",
+                "monitor",
             ],
             env=ros_env,
             capture_output=True,
@@ -381,6 +384,46 @@ def test_a_replay_without_readers_says_what_it_waits_for_and_warns(tmp_path: Pat
         [*cmd, "--wait-readers", "-1"], env=ros_env, capture_output=True, text=True, timeout=120, check=False
     )
     assert res.returncode == 2 and "--wait-readers" in res.stderr and "-1" in res.stderr
+
+
+def test_a_replay_waits_for_a_named_node_whose_reader_appears_after_another_topics_reader(
+    ros_node: Any, ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """A fresh monitor once got 0 of 2501 samples: the test's own ``/clock`` reader matched first, the replay
+    settled 0.5 s and ended before the monitor's ``/plant/state`` reader matched. ``--wait-for-node`` waits for
+    the named node's reader; the replay then also waits for every reader the graph lists to be matched."""
+    import rclpy
+    from rosgraph_msgs.msg import Clock
+    from traction_msgs.msg import DriveTrainInfo
+
+    from traction_bringup.processes import spin_until
+    from traction_contract import LATCHED_QOS
+
+    bag = _window_bag(tmp_path / "w.mcap")
+    deep = type(LATCHED_QOS)(depth=1000, reliability=LATCHED_QOS.reliability, durability=LATCHED_QOS.durability)
+    clocks: list[Any] = []
+    ros_node.create_subscription(Clock, "/clock", clocks.append, deep)  # matched at once, as the probe's was
+    exe = str(Path(sys.executable).parent / "traction")
+    cmd = [exe, "replay", str(bag), "--fast", "--topics", "/clock", "/drive/info"]
+    cmd += ["--wait-for-node", "late_reader", "--wait-readers", "60"]
+    proc = subprocess.Popen(cmd, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    spin_until(ros_node, lambda: ros_node.count_publishers("/clock") >= 1, 60, "the replay's /clock writer")
+    later = time.monotonic() + 2.0  # well past the 0.5 s settle after the first match
+    spin_until(ros_node, lambda: proc.poll() is not None or time.monotonic() > later, 10, "2 s")
+    assert proc.poll() is None and not clocks, proc.communicate()  # waiting: nothing published yet
+    late: Any = rclpy.create_node("late_reader", context=ros_node.context)
+    infos: list[float] = []
+    late.create_subscription(DriveTrainInfo, "/drive/info", lambda m: infos.append(m.gear_ratio), deep)
+    try:
+        spin_until(late, lambda: proc.poll() is not None, 120, "the replay")
+        out, err = proc.communicate()
+        spin_until(late, lambda: len(infos) >= 1, 10, "the drive info")
+    finally:
+        late.destroy_node()
+    assert proc.returncode == 0, err
+    assert infos == [4.2]
+    assert "and for node(s) late_reader" in err
+    assert json.loads(out.splitlines()[-1])["replayed"] == {"/clock": 300, "/drive/info": 1}
 
 
 def test_a_fast_replay_into_a_hand_started_controller_is_answered_step_by_step_bit_identical(

@@ -33,7 +33,8 @@ so simulated time jumps back at a pass's start - ``clock=False``
 (``--no-clock``) leaves ``/clock`` to another source.
 
 Run: ``traction replay BAG [--fast | --rate R] [--start-s S] [--end-s S] [--loop [N]] [--no-clock]
-[--topics T ...] [--remap FROM:=TO ...] [--namespace NS] [--wait-readers S] [--reply-timeout S]``.
+[--topics T ...] [--remap FROM:=TO ...] [--namespace NS] [--wait-for-node N ...] [--wait-readers S]
+[--reply-timeout S]``.
 """
 
 from __future__ import annotations
@@ -64,6 +65,9 @@ class ReplayOptions:
     remap: dict[str, str] = field(default_factory=dict)
     recover: bool = False
     wait_for_subscribers: int = 1
+    #: nodes (``monitor`` or ``/axle1/monitor``) that must read a replayed topic before the replay starts
+    #: (``--wait-for-node``), awaited as the first reader is
+    wait_for_nodes: Sequence[str] = ()
     #: how long to wait for the first reader (``--wait-readers``), s; then a warning, and the replay goes on
     wait_readers_s: float = 5.0
     #: how long the end waits for the matched readers' acknowledgements, s
@@ -259,6 +263,42 @@ def _readers_known(node: Any, replies: dict[str, Replies], pubs: dict[str, Any],
     return True
 
 
+def _unmatched(node: Any, pubs: dict[str, Any], replies: dict[str, Replies]) -> list[str]:
+    """The replayed topics on which the graph lists more readers (the replay's own command readers aside)
+    than are matched to the replay's writer."""
+    own = node.get_fully_qualified_name()
+    out = []
+    for topic, pub in pubs.items():
+        listed = sum(
+            1
+            for info in node.get_subscriptions_info_by_topic(pub.topic_name)
+            if f"{info.node_namespace.rstrip('/')}/{info.node_name}" != own
+        )
+        if int(pub.get_subscription_count()) - (pub.topic_name in replies) < listed:
+            out.append(topic)
+    return sorted(out)
+
+
+def _await_listed_readers(
+    node: Any, executor: Any, pubs: dict[str, Any], replies: dict[str, Replies], timeout_s: float
+) -> None:
+    """Spin (up to ``timeout_s``) until every reader the graph lists on a replayed topic is matched; warn if not."""
+    deadline = time.monotonic() + timeout_s
+    while (late := _unmatched(node, pubs, replies)) and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.02)
+    if late:
+        node.get_logger().warning(f"listed readers still unmatched after {timeout_s:g} s: {', '.join(late)}")
+
+
+def _nodes_missing(node: Any, names: Sequence[str], pubs: dict[str, Any]) -> list[str]:
+    """The ``names`` (``monitor`` or ``/ns/monitor``) of no node with a reader of a replayed topic."""
+    readers: set[str] = set()
+    for pub in pubs.values():
+        for info in node.get_subscriptions_info_by_topic(pub.topic_name):
+            readers.update({info.node_name, f"{info.node_namespace.rstrip('/')}/{info.node_name}"})
+    return [n for n in names if n not in readers]
+
+
 def _await_reply(replies: Replies, executor: Any, timeout_s: float, node: Any) -> None:
     """Spin until the controller answered ``replies.pending_step`` or ``timeout_s`` passed; book the outcome."""
     step = replies.pending_step
@@ -288,8 +328,10 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> ReplayResult:
     """Publish the bag's messages through ``node``; returns the per-topic counts (over every pass) and, for a
     fast replay paced by a controller (module docstring), its answers.
 
-    Waits (bounded) until every replayed topic that has a subscriber in the
-    graph is matched, then publishes. A truncated bag raises :class:`BagError`
+    Waits (bounded) until a replayed topic has ``wait_for_subscribers`` matched
+    readers and every node of ``wait_for_nodes`` reads one, then until every
+    reader the graph lists on a replayed topic is matched, then publishes; the
+    end waits again for late-listed readers before their acknowledgements. A truncated bag raises :class:`BagError`
     before anything is published, unless ``options.recover``.
     """
     from rclpy.duration import Duration
@@ -337,9 +379,10 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> ReplayResult:
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     try:
-        # wait (bounded) until some replayed topic has a matched reader, then let discovery
-        # settle for the others; the writers are transient-local, so a reader matched a little
-        # late still gets everything as long as this process is alive (see the final acks)
+        # wait (bounded) until some replayed topic has a matched reader (and every --wait-for-node is in the
+        # graph), let discovery settle, then until every reader the graph lists on a replayed topic is matched:
+        # a reader matched only after the replay ended (its transient-local history leaves with this process)
+        # once left a fresh monitor with 0 of 2501 samples, the test's own /clock reader having matched first
         need = options.wait_for_subscribers
         log = node.get_logger()
 
@@ -347,23 +390,34 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> ReplayResult:
             """The readers matched on ``pub`` but the replay's own command reader."""
             return int(pub.get_subscription_count()) - (pub.topic_name in replies)
 
-        if need and not any(others(p) >= need for p in pubs.values()):
+        def ready() -> bool:
+            return (not need or any(others(p) >= need for p in pubs.values())) and not _nodes_missing(
+                node, options.wait_for_nodes, pubs
+            )
+
+        if not ready():
             log.info(
                 f"waiting up to {options.wait_readers_s:g} s for {need} reader(s) of any of "
                 f"{', '.join(target_topic(t, options) for t in sorted(selected))}"
+                + (f" and for node(s) {', '.join(options.wait_for_nodes)}" if options.wait_for_nodes else "")
             )
             deadline = time.monotonic() + options.wait_readers_s
-            while not any(others(p) >= need for p in pubs.values()):
+            while not ready():
                 if time.monotonic() > deadline:
+                    missing = _nodes_missing(node, options.wait_for_nodes, pubs)
+                    nobody = need and not any(others(p) >= need for p in pubs.values())
+                    why = [f"no reader of node(s) {', '.join(missing)}"] if missing else []
+                    why += ["no reader matched any replayed topic"] if nobody else []
                     log.warning(
-                        f"no reader matched any replayed topic within {options.wait_readers_s:g} s "
-                        "(--wait-readers): replaying to nobody"
+                        f"{'; '.join(why)} within {options.wait_readers_s:g} s (--wait-readers): "
+                        + ("replaying to nobody" if nobody else "replaying anyway")
                     )
                     break
                 executor.spin_once(timeout_sec=0.02)
         settle = time.monotonic() + 0.5
         while time.monotonic() < settle:
             executor.spin_once(timeout_sec=0.02)
+        _await_listed_readers(node, executor, pubs, replies, options.wait_readers_s)
         # a node is announced piecemeal: a reader that does not show itself as a controller (command publisher
         # and feedback reader) is given CONTROLLER_DISCOVERY_S before it is taken for a passive reader
         deadline = time.monotonic() + options.wait_readers_s + CONTROLLER_DISCOVERY_S
@@ -402,6 +456,7 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> ReplayResult:
                 if not r.gave_up:
                     _await_reply(r, executor, options.reply_timeout_s, node)
             done += 1
+        _await_listed_readers(node, executor, pubs, replies, options.match_timeout_s)
         unacked = [t for t, p in pubs.items() if not p.wait_for_all_acked(Duration(seconds=options.match_timeout_s))]
         if unacked:
             node.get_logger().warning(f"not acknowledged by every matched reader: {', '.join(sorted(unacked))}")

@@ -42,6 +42,13 @@ def build(p: argparse.ArgumentParser) -> None:
         help="wait (up to --wait-readers) until a topic has N matched readers (0: do not wait)",
     )
     p.add_argument(
+        "--wait-for-node",
+        nargs="*",
+        default=[],
+        metavar="NODE",
+        help="also wait (up to --wait-readers) until each NODE (monitor, /axle1/monitor) reads a replayed topic",
+    )
+    p.add_argument(
         "--reply-timeout",
         type=float,
         default=2.0,
@@ -72,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
         recover=args.recover,
         fast_msgs_per_s=args.fast_rate,
         wait_for_subscribers=args.wait_for_subscribers,
+        wait_for_nodes=args.wait_for_node,
         wait_readers_s=args.wait_readers,
         reply_timeout_s=args.reply_timeout,
         namespace=args.namespace,
