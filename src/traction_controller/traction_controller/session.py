@@ -246,8 +246,7 @@ class ControllerSession:
         self._state_seen = self.core.state
         self._speed_step = -1
         self._pending: tuple[int, float, float, float, Any] | None = None
-        self.feedback_timeout_s = float(values["feedback_timeout_s"])
-        self.feedback_watch = FeedbackWatch(self.feedback_timeout_s)
+        self.feedback_watch = FeedbackWatch(float(values["feedback_timeout_s"]))
         self.max_feedback_age_s = float(values["max_feedback_age_s"])
         self.stale_skipped, self.stale_oldest_s = 0, 0.0  # too old to answer: in all, the oldest
         self._stale_run = (0, 0.0)  # the current run of them: count, oldest
@@ -303,7 +302,7 @@ class ControllerSession:
             return None
         self.fault(
             f"feedback timeout: no drive/feedback for {silence_s:.2f} s after step {self.step} "
-            f"(feedback_timeout_s {self.feedback_timeout_s:g} s)"
+            f"(feedback_timeout_s {self.feedback_watch.timeout_s:g} s)"
         )
         return self.core.cause
 
@@ -437,8 +436,8 @@ class ControllerSession:
         old = self.core
         if old.state is not State.FAULT:
             raise FaultResetError(f"reset_fault refused: the controller is not in FAULT (state {old.state.name})")
-        last = self.feedback_watch.last_s
-        if last is None or not self.feedback_watch.flowing(now_s):
+        if not self.feedback_watch.flowing(now_s):
+            last = self.feedback_watch.last_s
             since = "never" if last is None else f"{now_s - last:.2f} s ago"
             raise FaultResetError(
                 f"reset_fault refused: drive/feedback is not flowing (last sample {since}); FAULT kept: {old.cause}"
