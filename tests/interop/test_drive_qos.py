@@ -31,11 +31,29 @@ class MinimalDrive:
         self.feedback = node.create_publisher(DriveFeedback, "/axle1/drive/feedback", 10)
         self.speed = node.create_publisher(VehicleSpeed, "/axle1/vehicle/speed", 10)
         self.info = node.create_publisher(DriveTrainInfo, "/axle1/drive/info", LATCHED_QOS)  # the section: latched
-        node.create_subscription(
+        self.command = node.create_subscription(
             TorqueCommand, "/axle1/drive/torque_command", lambda m: self.commands.__setitem__(m.step, m), 10
         )
+        self.node = node
         self.info.publish(DriveTrainInfo(drivetrain="branched", gear_ratio=4.0, wheel_radius_m=0.575))
         self.cls = (DriveFeedback, VehicleSpeed)
+
+    def connect(self, procs: list[Any], readers: int = 1, settle_s: float = 1.0) -> None:
+        """Wait until ``readers`` readers of feedback, speed and drive/info and a command writer are matched, then
+        ``settle_s`` more: matched is not delivered, and a step's feedback or speed (volatile) or its command sent
+        before then is lost (step 0 once went unanswered for 10 s, the speed reader unmatched)."""
+        from traction_bringup.processes import spin_until
+
+        writers: tuple[tuple[str, Any], ...] = (("feedback", self.feedback), ("speed", self.speed), ("info", self.info))
+        for what, writer in writers:
+
+            def matched(w: Any = writer) -> bool:
+                return int(w.get_subscription_count()) >= readers
+
+            spin_until(self.node, matched, 60, f"{what} readers", procs)
+        spin_until(self.node, lambda: self.command.get_publisher_count() >= 1, 60, "the command writer", procs)
+        settle = time.monotonic() + settle_s
+        spin_until(self.node, lambda: time.monotonic() > settle, settle_s + 10, "the matches to settle", procs)
 
     def step(self, k: int) -> None:
         fb_cls, speed_cls = self.cls
@@ -76,14 +94,10 @@ def test_a_minimal_default_qos_drive_connects_to_the_estimator_controller_and_mo
     )
     procs = [est, ctrl, mon]
     with est, ctrl, mon:
-        # feedback: estimator + controller; speed: controller + monitor
-        spin_until(ros_node, lambda: drive.feedback.get_subscription_count() >= 2, 60, "feedback readers", procs)
-        spin_until(ros_node, lambda: drive.speed.get_subscription_count() >= 2, 60, "speed readers", procs)
-        spin_until(ros_node, lambda: drive.info.get_subscription_count() >= 2, 60, "drive/info readers", procs)
-        # matched is not delivered: on a loaded machine the latched drive/info can reach the controller after
-        # the first feedback (then it rightly reports answering without it); a drive starts once it is settled
-        settle = time.monotonic() + 1.0
-        spin_until(ros_node, lambda: time.monotonic() > settle, 10, "the latched drive/info to settle", procs)
+        # feedback: estimator + controller; speed: controller + monitor. Matched is not delivered: on a loaded
+        # machine the latched drive/info can reach the controller after the first feedback (then it rightly
+        # reports answering without it); a drive starts once it is settled
+        drive.connect(procs, readers=2)
         for k in range(200):
             drive.step(k)
 
@@ -207,8 +221,7 @@ def test_a_drive_info_with_another_period_mid_run_is_a_controller_fault_naming_b
     drive = MinimalDrive(ros_node)
     ns = ["--ros-args", "-r", "__ns:=/axle1", "-p", "feedback_timeout_s:=0.0"]
     with NodeProcess("traction_controller.node", ns, env=ros_env, name="controller") as ctrl:
-        spin_until(ros_node, lambda: drive.feedback.get_subscription_count() >= 1, 60, "the controller", [ctrl])
-        spin_until(ros_node, lambda: drive.info.get_subscription_count() >= 1, 60, "its drive/info reader", [ctrl])
+        drive.connect([ctrl])
         for k in range(50):
             drive.step(k)
 
@@ -253,8 +266,7 @@ def test_a_stale_feedback_goes_unanswered_over_dds_and_the_next_fresh_one_is_ans
 
     ns = ["--ros-args", "-r", "__ns:=/axle1", "-p", "feedback_timeout_s:=0.0", "-p", "max_feedback_age_s:=1.0"]
     with NodeProcess("traction_controller.node", ns, env=ros_env, name="controller") as ctrl:
-        spin_until(ros_node, lambda: drive.feedback.get_subscription_count() >= 1, 60, "the controller", [ctrl])
-        spin_until(ros_node, lambda: drive.speed.get_subscription_count() >= 1, 60, "its speed reader", [ctrl])
+        drive.connect([ctrl])
         for k, age_s in enumerate([0.0] * 10 + [10.0, 0.0]):
             step(k, age_s)
             if age_s:
