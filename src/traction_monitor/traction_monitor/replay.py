@@ -51,6 +51,7 @@ from traction_contract.cdr import step_from_cdr
 from traction_contract.errors import BagError, ParameterError
 from traction_contract.topics import DRIVE_FEEDBACK, TORQUE_COMMAND
 from traction_monitor.bag import BagIndex, BagMessage, index_bag, message_class, read_messages
+from traction_runtime.authority import Endpoint
 from traction_runtime.timebase import ns_to_seconds, seconds_to_ns
 from traction_runtime.validation import require_positive
 
@@ -248,7 +249,7 @@ def _readers_known(node: Any, replies: dict[str, Replies], pubs: dict[str, Any],
     have been seen for :data:`CONTROLLER_DISCOVERY_S` (``first_seen``: monotonic s, by node)."""
     now = time.monotonic()
     readers = {
-        f"{info.node_namespace.rstrip('/')}/{info.node_name}"  # fully qualified, as endpoints_of names publishers
+        Endpoint.qualified_name(info)
         for pub in pubs.values()
         for info in node.get_subscriptions_info_by_topic(pub.topic_name)
     }
@@ -270,9 +271,7 @@ def _unmatched(node: Any, pubs: dict[str, Any], replies: dict[str, Replies]) -> 
     out = []
     for topic, pub in pubs.items():
         listed = sum(
-            1
-            for info in node.get_subscriptions_info_by_topic(pub.topic_name)
-            if f"{info.node_namespace.rstrip('/')}/{info.node_name}" != own
+            1 for info in node.get_subscriptions_info_by_topic(pub.topic_name) if Endpoint.qualified_name(info) != own
         )
         if int(pub.get_subscription_count()) - (pub.topic_name in replies) < listed:
             out.append(topic)
@@ -295,7 +294,7 @@ def _nodes_missing(node: Any, names: Sequence[str], pubs: dict[str, Any]) -> lis
     readers: set[str] = set()
     for pub in pubs.values():
         for info in node.get_subscriptions_info_by_topic(pub.topic_name):
-            readers.update({info.node_name, f"{info.node_namespace.rstrip('/')}/{info.node_name}"})
+            readers.update({info.node_name, Endpoint.qualified_name(info)})
     return [n for n in names if n not in readers]
 
 
@@ -331,8 +330,9 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> ReplayResult:
     Waits (bounded) until a replayed topic has ``wait_for_subscribers`` matched
     readers and every node of ``wait_for_nodes`` reads one, then until every
     reader the graph lists on a replayed topic is matched, then publishes; the
-    end waits again for late-listed readers before their acknowledgements. A truncated bag raises :class:`BagError`
-    before anything is published, unless ``options.recover``.
+    end waits again for late-listed readers before their acknowledgements. A
+    truncated bag raises :class:`BagError` before anything is published, unless
+    ``options.recover``.
     """
     from rclpy.duration import Duration
     from rclpy.executors import SingleThreadedExecutor
@@ -390,10 +390,12 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> ReplayResult:
             """The readers matched on ``pub`` but the replay's own command reader."""
             return int(pub.get_subscription_count()) - (pub.topic_name in replies)
 
+        def nobody() -> bool:
+            """Fewer than ``need`` readers matched on every replayed topic."""
+            return bool(need) and not any(others(p) >= need for p in pubs.values())
+
         def ready() -> bool:
-            return (not need or any(others(p) >= need for p in pubs.values())) and not _nodes_missing(
-                node, options.wait_for_nodes, pubs
-            )
+            return not nobody() and not _nodes_missing(node, options.wait_for_nodes, pubs)
 
         if not ready():
             log.info(
@@ -404,13 +406,12 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> ReplayResult:
             deadline = time.monotonic() + options.wait_readers_s
             while not ready():
                 if time.monotonic() > deadline:
-                    missing = _nodes_missing(node, options.wait_for_nodes, pubs)
-                    nobody = need and not any(others(p) >= need for p in pubs.values())
+                    missing, alone = _nodes_missing(node, options.wait_for_nodes, pubs), nobody()
                     why = [f"no reader of node(s) {', '.join(missing)}"] if missing else []
-                    why += ["no reader matched any replayed topic"] if nobody else []
+                    why += ["no reader matched any replayed topic"] if alone else []
                     log.warning(
                         f"{'; '.join(why)} within {options.wait_readers_s:g} s (--wait-readers): "
-                        + ("replaying to nobody" if nobody else "replaying anyway")
+                        + ("replaying to nobody" if alone else "replaying anyway")
                     )
                     break
                 executor.spin_once(timeout_sec=0.02)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from traction_contract.errors import ParameterError
 
@@ -29,6 +30,11 @@ class Endpoint:
     def __post_init__(self) -> None:
         if not self.node:
             raise ParameterError("Endpoint.node must be a node name, got ''")
+
+    @staticmethod
+    def qualified_name(info: Any) -> str:
+        """The fully-qualified node name of a graph endpoint (rclpy's ``TopicEndpointInfo``)."""
+        return f"{info.node_namespace.rstrip('/')}/{info.node_name}"
 
 
 #: how long a fault report waits for DDS discovery to name a new publisher's node (the fault itself does not wait)

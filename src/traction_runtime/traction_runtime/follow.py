@@ -19,7 +19,7 @@ from traction_runtime.authority import Endpoint
 def endpoints_of(node: Any, topic: str) -> list[Endpoint]:
     """The publishers on ``topic`` as the graph knows them (node name may still be ``_NODE_NAME_UNKNOWN_``)."""
     return [
-        Endpoint(f"{i.node_namespace.rstrip('/')}/{i.node_name}", bytes(i.endpoint_gid).hex())
+        Endpoint(Endpoint.qualified_name(i), bytes(i.endpoint_gid).hex())
         for i in node.get_publishers_info_by_topic(topic)
     ]
 
