@@ -264,6 +264,11 @@ def _readers_known(node: Any, replies: dict[str, Replies], pubs: dict[str, Any],
     return True
 
 
+def _matched_others(pub: Any, replies: dict[str, Replies]) -> int:
+    """The readers matched on ``pub`` but the replay's own command reader."""
+    return int(pub.get_subscription_count()) - (pub.topic_name in replies)
+
+
 def _unmatched(node: Any, pubs: dict[str, Any], replies: dict[str, Replies]) -> list[str]:
     """The replayed topics on which the graph lists more readers (the replay's own command readers aside)
     than are matched to the replay's writer."""
@@ -273,7 +278,7 @@ def _unmatched(node: Any, pubs: dict[str, Any], replies: dict[str, Replies]) -> 
         listed = sum(
             1 for info in node.get_subscriptions_info_by_topic(pub.topic_name) if Endpoint.qualified_name(info) != own
         )
-        if int(pub.get_subscription_count()) - (pub.topic_name in replies) < listed:
+        if _matched_others(pub, replies) < listed:
             out.append(topic)
     return sorted(out)
 
@@ -386,13 +391,9 @@ def replay(node: Any, bag: str | Path, options: ReplayOptions) -> ReplayResult:
         need = options.wait_for_subscribers
         log = node.get_logger()
 
-        def others(pub: Any) -> int:
-            """The readers matched on ``pub`` but the replay's own command reader."""
-            return int(pub.get_subscription_count()) - (pub.topic_name in replies)
-
         def nobody() -> bool:
             """Fewer than ``need`` readers matched on every replayed topic."""
-            return bool(need) and not any(others(p) >= need for p in pubs.values())
+            return bool(need) and not any(_matched_others(p, replies) >= need for p in pubs.values())
 
         def ready() -> bool:
             return not nobody() and not _nodes_missing(node, options.wait_for_nodes, pubs)
